@@ -12,8 +12,7 @@ def test_missing_or_outdated_fmus_are_stale_and_fresh_ones_are_not(tmp_path):
     assert build.stale_fmus(tmp_path) == names  # nothing built yet
     built = build.build_all(tmp_path, names)
     assert build.stale_fmus(tmp_path) == []
-    old = time.time() - 3600
-    os.utime(built[0], (old, old))  # an FMU older than its wrapper and the bundled packages
+    os.utime(built[0], (1.0, 1.0))  # an FMU older than its wrapper and the bundled packages, however old they are
     assert build.stale_fmus(tmp_path) == [built[0].stem]
 
 
