@@ -3,9 +3,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import fields
-from typing import Any
 
-from vtol_fmi import Var, VtolSlave, real
+from vtol_fmi import CoreSlave, Var, real
 from vtol_physics.controller import Controller as ControllerCore
 from vtol_physics.controller import ControllerParameters, ControlOutput
 
@@ -93,47 +92,21 @@ def _variables() -> tuple[Var, ...]:
     return (*inputs, *parameters, *outputs)
 
 
-class Controller(VtolSlave):
+class Controller(CoreSlave):
     """The flight controller as an FMU: the inputs at the start of a step give the output at its end."""
 
     VARIABLES = _variables()
     DESCRIPTION = DESCRIPTION
 
-    def __init__(self, **kwargs: Any) -> None:
-        super().__init__(**kwargs)
-        self._controller: ControllerCore | None = None
-        self._start_time = 0.0
-        self._refresh_on_set = True
+    def make_core(self) -> ControllerCore:
+        return ControllerCore(ControllerParameters(**self.parameter_values()))
 
-    def setup_experiment(self, start_time: float, stop_time: float | None, tolerance: float | None) -> None:
-        self._start_time = start_time
-        self._preview()
-
-    def refresh_after_set(self) -> None:
-        self._preview()
-
-    def enter_initialization_mode(self) -> None:
-        self._preview()
-
-    def exit_initialization_mode(self) -> None:
-        self._controller = ControllerCore(ControllerParameters(**self.parameter_values()))
-        self._refresh_on_set = False
-        self._publish(self._controller.reset(self._start_time, self, self))
+    def publish_start(self, core: ControllerCore) -> None:
+        self._publish(core.reset(self._start_time, self, self))
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        self._publish(self._controller.update(current_time, step_size, self, self))
+        self._publish(self._core.update(current_time, step_size, self, self))
         return True
-
-    def _preview(self) -> None:
-        """Until initialisation ends, the outputs show the control for the inputs and parameters set so
-        far; a parameter set still inconsistent while the master sets it is reported at its end."""
-        if self._controller is not None:
-            return
-        try:
-            controller = ControllerCore(ControllerParameters(**self.parameter_values()))
-        except ValueError:
-            return
-        self._publish(controller.reset(self._start_time, self, self))
 
     def _publish(self, out: ControlOutput) -> None:
         (self.omega1, self.omega2, self.omega3, self.omega4, self.thrust,

@@ -4,7 +4,7 @@ from __future__ import annotations
 from dataclasses import fields
 from typing import Any
 
-from vtol_fmi import Var, VtolSlave, real
+from vtol_fmi import CoreSlave, Var, real
 from vtol_physics.stores import PayloadReleaseParameters, StorePhase, Stores
 
 _DEFAULTS = PayloadReleaseParameters()
@@ -76,7 +76,7 @@ def _variables() -> tuple[Var, ...]:
     return (*parameters, *outputs)
 
 
-class PayloadRelease(VtolSlave):
+class PayloadRelease(CoreSlave):
     """The stores' release schedule as an FMU: the phase at each communication point."""
 
     VARIABLES = _variables()
@@ -84,42 +84,19 @@ class PayloadRelease(VtolSlave):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        self._stores: Stores | None = None
-        self._start_time = 0.0
-        self._refresh_on_set = True
         self._published: StorePhase | None = None
 
-    def setup_experiment(self, start_time: float, stop_time: float | None, tolerance: float | None) -> None:
-        self._start_time = start_time
-        self._preview()
+    def make_core(self) -> Stores:
+        return Stores(PayloadReleaseParameters(**self.parameter_values()))
 
-    def refresh_after_set(self) -> None:
-        self._preview()
-
-    def enter_initialization_mode(self) -> None:
-        self._preview()
-
-    def exit_initialization_mode(self) -> None:
-        self._stores = Stores(PayloadReleaseParameters(**self.parameter_values()))
-        self._refresh_on_set = False
-        self._publish(self._stores.at(self._start_time))
+    def publish_start(self, core: Stores) -> None:
+        self._publish(core.at(self._start_time))
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        phase = self._stores.at(current_time + step_size)
+        phase = self._core.at(current_time + step_size)
         if phase is not self._published:
             self._publish(phase)
         return True
-
-    def _preview(self) -> None:
-        """Until initialisation ends, the outputs show the phase at the start time for the parameters
-        set so far; a set still inconsistent while the master sets it is reported at its end."""
-        if self._stores is not None:
-            return
-        try:
-            stores = Stores(PayloadReleaseParameters(**self.parameter_values()))
-        except ValueError:
-            return
-        self._publish(stores.at(self._start_time))
 
     def _publish(self, phase: StorePhase) -> None:
         self._published = phase

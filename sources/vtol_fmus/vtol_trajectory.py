@@ -2,9 +2,8 @@
 from __future__ import annotations
 
 from dataclasses import fields
-from typing import Any
 
-from vtol_fmi import Var, VtolSlave, real
+from vtol_fmi import CoreSlave, Var, real
 from vtol_physics.trajectory import Reference, TrajectoryParameters
 from vtol_physics.trajectory import Trajectory as TrajectoryCore
 
@@ -53,47 +52,21 @@ def _variables() -> tuple[Var, ...]:
     return (*parameters, *outputs)
 
 
-class Trajectory(VtolSlave):
+class Trajectory(CoreSlave):
     """The mission reference as an FMU: the reference at each communication point."""
 
     VARIABLES = _variables()
     DESCRIPTION = DESCRIPTION
 
-    def __init__(self, **kwargs: Any) -> None:
-        super().__init__(**kwargs)
-        self._trajectory: TrajectoryCore | None = None
-        self._start_time = 0.0
-        self._refresh_on_set = True
+    def make_core(self) -> TrajectoryCore:
+        return TrajectoryCore(TrajectoryParameters(**self.parameter_values()))
 
-    def setup_experiment(self, start_time: float, stop_time: float | None, tolerance: float | None) -> None:
-        self._start_time = start_time
-        self._preview()
-
-    def refresh_after_set(self) -> None:
-        self._preview()
-
-    def enter_initialization_mode(self) -> None:
-        self._preview()
-
-    def exit_initialization_mode(self) -> None:
-        self._trajectory = TrajectoryCore(TrajectoryParameters(**self.parameter_values()))
-        self._refresh_on_set = False
-        self._publish(self._trajectory.at(self._start_time))
+    def publish_start(self, core: TrajectoryCore) -> None:
+        self._publish(core.at(self._start_time))
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        self._publish(self._trajectory.at(current_time + step_size))
+        self._publish(self._core.at(current_time + step_size))
         return True
-
-    def _preview(self) -> None:
-        """Until initialisation ends, the outputs show the reference at the start time for the
-        parameters set so far; a set still inconsistent while the master sets it is reported at its end."""
-        if self._trajectory is not None:
-            return
-        try:
-            trajectory = TrajectoryCore(TrajectoryParameters(**self.parameter_values()))
-        except ValueError:
-            return
-        self._publish(trajectory.at(self._start_time))
 
     def _publish(self, ref: Reference) -> None:
         self.x_ref, self.y_ref, self.z_ref, self.psi_ref = ref.x_ref, ref.y_ref, ref.z_ref, ref.psi_ref
