@@ -89,3 +89,32 @@ def test_do_step_cost() -> None:
     cost = (time.perf_counter() - start) / n
     print(f"Trajectory.do_step: {cost * 1e6:.2f} us")
     assert cost < 20e-6
+
+
+def test_outputs_preview_the_parameters_set_so_far_until_initialisation_ends(fmu: Path, unzipped: Path) -> None:
+    """CoreSlave's life cycle: each set during initialisation shows the reference at the start time for
+    the values set so far; a transiently inconsistent pair (circle before the take-off ends) leaves
+    the preview as it was; exit gives the core's reference. Exact: the same core computes all three."""
+    md = read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    outputs = [vr[n] for n in OUTPUTS]
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=str(unzipped), modelIdentifier="Trajectory", instanceName="ref")
+    slave.instantiate()
+    slave.setupExperiment(startTime=100.0)
+    slave.enterInitializationMode()
+
+    def expected(**changes: float) -> list[float]:
+        ref = Trajectory(TrajectoryParameters(**changes)).at(100.0)
+        return [getattr(ref, n) for n in OUTPUTS]
+
+    assert slave.getReal(outputs) == expected()
+    slave.setReal([vr["radius"]], [50.0])
+    assert slave.getReal(outputs) == expected(radius=50.0)
+    slave.setReal([vr["takeoff_duration"]], [150.0])  # circle_start_time 180 s still after it
+    slave.setReal([vr["circle_start_time"]], [120.0])  # now before the take-off ends: kept as it was
+    assert slave.getReal(outputs) == expected(radius=50.0, takeoff_duration=150.0)
+    slave.setReal([vr["takeoff_duration"]], [60.0])
+    slave.exitInitializationMode()
+    assert slave.getReal(outputs) == expected(radius=50.0, takeoff_duration=60.0, circle_start_time=120.0)
+    slave.terminate()
+    slave.freeInstance()
