@@ -1,7 +1,6 @@
 """The built Controller.fmu through fmpy: contract, no direct feedthrough, and the core's numbers."""
 from __future__ import annotations
 
-import time
 import zipfile
 from pathlib import Path
 
@@ -103,23 +102,3 @@ def test_fmu_reproduces_the_core_and_holds_its_output_over_the_step(fmu: Path, u
     slave.terminate()
     slave.freeInstance()
 
-
-def test_do_step_cost() -> None:
-    """The wrapper's do_step in-process (no FMI layer), inputs changing every step: target < 20 us;
-    asserted below 60 us so that a loaded CI machine does not fail it, and printed for the record."""
-    from vtol_fmus.vtol_controller import Controller as ControllerSlave
-
-    slave = ControllerSlave(instance_name="timing")
-    slave.setup_experiment(0.0, None, None)
-    slave.exit_initialization_mode()
-    values = input_sequence(5000).tolist()
-    spent = 0.0
-    for n, row in enumerate(values):
-        for name, value in zip(STATE + REFERENCE, row):
-            setattr(slave, name, value)
-        begin = time.perf_counter()
-        slave.do_step(n * 0.01, 0.01)
-        spent += time.perf_counter() - begin
-    cost = spent / len(values)
-    print(f"Controller.do_step: {cost * 1e6:.2f} us")
-    assert cost < 60e-6

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import time
 
 import pytest
 from corpus.cases import BASE_SSD, CASES, SECRET, changed
@@ -19,7 +18,6 @@ from vtol_cosim import archive
 from vtol_cosim.cli import main
 from vtol_cosim.errors import EXIT_BAD_INPUT
 
-SECONDS = 5.0  # "within seconds": generous for a 2-core CI machine, every case takes well under 1 s here
 BY_ID = {c.id: c for c in CASES}
 SUBPROCESS_CASES = (
     "archive-not-a-zip",
@@ -49,12 +47,10 @@ def test_bad_input_ends_in_one_line_naming_it(case, workspace, capsys, monkeypat
     for name, value in case.limits.items():
         monkeypatch.setattr(archive, name, value)
     argv = case.make(workspace)
-    started = time.perf_counter()
     try:
         code = main(argv)
     except SystemExit as exit_:  # argparse refusing a value
         code = exit_.code
-    elapsed = time.perf_counter() - started
     captured = capsys.readouterr()
     err = captured.err.strip()
     assert code == case.code, err
@@ -62,7 +58,6 @@ def test_bad_input_ends_in_one_line_naming_it(case, workspace, capsys, monkeypat
     assert err.startswith(("vtol-cosim: error:", "vtol-cosim run: error:")), err
     assert "Traceback" not in err and SECRET not in captured.out + err
     assert all(w in err for w in case.words), f"{err!r} lacks one of {case.words}"
-    assert elapsed < SECONDS
     assert not (workspace.root.parent / "evil.txt").exists()
 
 

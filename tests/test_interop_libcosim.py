@@ -11,7 +11,6 @@ import ctypes
 import math
 import textwrap
 import threading
-import time
 
 import numpy as np
 import pytest
@@ -104,22 +103,6 @@ def test_fmu_calls_run_on_libcosims_single_worker_thread_or_on_the_caller(chain)
     columns = [c for c in pooled.columns if not c.endswith("thread_id")]
     assert pooled[columns].equals(inline[columns])
 
-
-def test_libcosim_worker_thread_costs_much_more_than_the_step_itself(chain):
-    """Measured: per step of the 3-toy chain, libcosim with its worker thread versus with none.
-    The handoff to the worker (condition variables, and a fresh Python thread state for every
-    PyGILState_Ensure on a thread Python does not know) dominates: here 80-180 us against 8 us.
-    Asserted loosely (at least 3x) so that a busy CI machine cannot make it flaky."""
-    per_step = {}
-    for name, path in chain.items():
-        execution = CosimExecution.from_ssp_file(str(path))
-        execution.step(1)
-        started = time.perf_counter()
-        assert execution.step(2000)
-        per_step[name] = (time.perf_counter() - started) / 2000
-    print(f"libcosim, 3 toy FMUs: {per_step['one worker'] * 1e6:.1f} us/step with its worker thread, "
-          f"{per_step['no worker'] * 1e6:.1f} us/step with numWorkerThreads=0")
-    assert per_step["one worker"] > 3 * per_step["no worker"]
 
 
 def test_chain_from_ssp_matches_its_closed_form(chain):

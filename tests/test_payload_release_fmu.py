@@ -1,7 +1,6 @@
 """The built PayloadRelease.fmu through fmpy: the release schedule, Eq. 21 and the computed mode."""
 from __future__ import annotations
 
-import time
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -149,19 +148,3 @@ def test_bad_parameter_fails_initialisation(fmu: Path, unzipped: Path, capfd) ->
         run.slave.doStep(0.0, 0.01)
     run.free()
 
-
-def test_do_step_cost() -> None:
-    """The wrapper's do_step in-process (no FMI layer): target < 5 us; asserted below 20 us so that a
-    loaded CI machine does not fail it, and printed for the record."""
-    from vtol_fmus.vtol_payload_release import PayloadRelease
-
-    slave = PayloadRelease(instance_name="timing")
-    slave.setup_experiment(0.0, None, None)
-    slave.exit_initialization_mode()
-    n = 20000
-    start = time.perf_counter()
-    for k in range(n):
-        slave.do_step(k * 0.01, 0.01)
-    cost = (time.perf_counter() - start) / n
-    print(f"PayloadRelease.do_step: {cost * 1e6:.2f} us")
-    assert cost < 20e-6

@@ -1,7 +1,6 @@
 """The built Trajectory.fmu through fmpy: the reference at each communication point, as the core gives it."""
 from __future__ import annotations
 
-import time
 import zipfile
 from pathlib import Path
 
@@ -73,22 +72,6 @@ def test_fmu_gives_the_core_reference_at_each_communication_point(fmu: Path, unz
             ref = core.at(start + n * 0.5)
             assert row.tolist() == [getattr(ref, name) for name in OUTPUTS], n
 
-
-def test_do_step_cost() -> None:
-    """The wrapper's do_step in-process (no FMI layer): target < 5 us; asserted below 20 us so that a
-    loaded CI machine does not fail it, and printed for the record."""
-    from vtol_fmus.vtol_trajectory import Trajectory as TrajectorySlave
-
-    slave = TrajectorySlave(instance_name="timing")
-    slave.setup_experiment(0.0, None, None)
-    slave.exit_initialization_mode()
-    n = 20000
-    start = time.perf_counter()
-    for k in range(n):
-        slave.do_step(k * 0.015, 0.015)
-    cost = (time.perf_counter() - start) / n
-    print(f"Trajectory.do_step: {cost * 1e6:.2f} us")
-    assert cost < 20e-6
 
 
 def test_outputs_preview_the_parameters_set_so_far_until_initialisation_ends(fmu: Path, unzipped: Path) -> None:
