@@ -40,8 +40,9 @@ def build_fmus(folder: Path) -> Path:
     return folder
 
 
-def refusal_time(case: Case, root: Path, fmu_dir: Path) -> float:
-    """Seconds `cli.main` takes to refuse the case (files written beforehand, not timed)."""
+def refusal_time(case: Case, root: Path, fmu_dir: Path) -> tuple[float, bool]:
+    """Seconds `cli.main` takes on the case (files written beforehand, not timed), and whether it
+    refused it with the case's exit code."""
     workspace = Workspace(root, fmu_dir)
     argv = case.make(workspace)
     saved = {name: getattr(archive, name) for name in case.limits}
@@ -51,10 +52,10 @@ def refusal_time(case: Case, root: Path, fmu_dir: Path) -> float:
         with contextlib.redirect_stderr(io.StringIO()), contextlib.redirect_stdout(io.StringIO()):
             started = time.perf_counter()
             try:
-                cli_main(argv)
-            except SystemExit:  # argparse refusing a value
-                pass
-            return time.perf_counter() - started
+                code = cli_main(argv)
+            except SystemExit as exit_:  # argparse refusing a value
+                code = exit_.code
+            return time.perf_counter() - started, code == case.code
     finally:
         for name, value in saved.items():
             setattr(archive, name, value)
@@ -66,11 +67,15 @@ def main() -> None:
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="vtol_bad_input_") as folder:
         fmu_dir = build_fmus(Path(folder) / "fmus")
-        times = {}
+        times, wrong = {}, []
         for k, case in enumerate(CASES):
             root = Path(folder) / f"case{k}"
             root.mkdir()
-            times[case.id] = refusal_time(case, root, fmu_dir)
+            times[case.id], refused = refusal_time(case, root, fmu_dir)
+            if not refused:
+                wrong.append(case.id)
+    if wrong:
+        sys.exit(f"bad_input.py: not refused with the expected exit code: {', '.join(wrong)}")
     values = sorted(times.values())
     p95 = values[min(len(values) - 1, round(0.95 * (len(values) - 1)))]
     print(f"{len(values)} bad inputs refused; median {statistics.median(values) * 1e3:.1f} ms, "

@@ -1,0 +1,34 @@
+"""The small benchmarks run end to end and print a row for everything they measure.
+
+They measure nothing here (a shared CI machine would make the numbers meaningless); these tests
+guard the scripts against the code moving under them.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+def run(script: str, *args: str) -> str:
+    done = subprocess.run([sys.executable, str(BENCHMARKS / script), *args],
+                          capture_output=True, text=True, timeout=300, check=False)
+    assert done.returncode == 0, done.stderr[-3000:]
+    return done.stdout
+
+
+def test_fmu_steps_prints_every_wrapper():
+    text = run("fmu_steps.py", "--steps", "200", "--repeat", "1")
+    for name in ("Plant", "Controller", "Wind", "Trajectory", "PayloadRelease"):
+        assert f"| {name} |" in text, name
+
+
+def test_bad_input_times_the_whole_corpus():
+    from corpus.cases import CASES
+
+    text = run("bad_input.py", "--slowest", "3")
+    assert text.startswith(f"{len(CASES)} bad inputs refused")
+    assert len(text.splitlines()) == 4
