@@ -28,10 +28,12 @@ from .ssp import System
 
 @dataclass
 class StepTimings:
-    """Wall time [s] spent in FMI calls and in routing, summed over the steps done so far."""
+    """Wall time [s] spent in FMI calls, in routing and (two processes) waiting for the worker,
+    summed over the steps done so far."""
 
     fmi: float = 0.0
     routing: float = 0.0
+    waiting: float = 0.0
 
 
 class CouplingAlgorithm(Protocol):

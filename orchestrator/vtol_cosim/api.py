@@ -13,7 +13,7 @@ import os
 import signal
 import time
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -23,6 +23,8 @@ from .execution import Execution, ExecutionReport, TimeGrid
 from .interrupts import deferred_interrupts, raise_if_interrupted
 from .modeldesc import read_fmu_info
 from .observers import CsvSink, MemorySink, Result, Sink, write_mat
+from .parallel import WorkerProcess
+from .partition import resolve_processes
 from .plan import Plan, make_plan
 from .schema import require_schema_valid
 from .ssp import System, open_system
@@ -50,6 +52,9 @@ class ScenarioSpec:
     `source` is a scenario name (a folder of ssp/scenarios/) or a path to an .ssp, an unpacked
     folder or an .ssd. `stop_time`/`step_size` default to the SSD's DefaultExperiment (step 10 ms
     if it gives none). `seed` sets every component's Integer parameter `seed`.
+    `processes`: 1 (the default, as a campaign keeps every core busy with flights), 2 (Jacobi on
+    x86-64 only: a worker process steps `worker_components`, or a share chosen by their estimated
+    cost) or "auto" (2 where that pays, see partition.py). Results are the same either way.
     """
 
     source: str | Path
@@ -61,6 +66,8 @@ class ScenarioSpec:
     seed: int | None = None
     outputs: Outputs = field(default_factory=Outputs)
     keep_result: bool = True
+    processes: int | str = 1
+    worker_components: tuple[str, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -175,18 +182,37 @@ def run_scenario(spec: ScenarioSpec, progress: Callable[[float], None] | None = 
     are written up to there and `Interrupted` (a KeyboardInterrupt) is raised.
     """
     path = resolve_source(spec.source)
-    with open_system(path) as system:
+    with open_system(path) as system, ExitStack() as stack:
+        worker = _early_worker(system, spec, stack)
         require_schema_valid(system)
         grid = time_grid(system, spec)
         overrides = spec.overrides + (seed_overrides(system, spec.seed) if spec.seed is not None else ())
         plan = make_plan(system, overrides)
         if spec.out_dir is not None:
             check_out_dir(Path(spec.out_dir))
-        return _execute(spec, plan, grid, system.name, progress)
+        return _execute(spec, plan, grid, system.name, progress, worker)
+
+
+def _early_worker(system: System, spec: ScenarioSpec, stack: ExitStack) -> WorkerProcess | None:
+    """The worker process, started before the checks so that its start-up overlaps them, if the run
+    will use two processes; closed with `stack` (the run closes it first when it gets that far).
+    Whatever cannot be decided yet is left to the checks in their order (then no early worker)."""
+    if str(spec.processes) == "1":
+        return None
+    try:
+        processes = resolve_processes(spec.processes, spec.algorithm, time_grid(system, spec).steps)
+    except ConfigurationError:
+        return None
+    return stack.enter_context(WorkerProcess()) if processes == 2 else None
 
 
 def _execute(
-    spec: ScenarioSpec, plan: Plan, grid: TimeGrid, scenario: str, progress: Callable[[float], None] | None
+    spec: ScenarioSpec,
+    plan: Plan,
+    grid: TimeGrid,
+    scenario: str,
+    progress: Callable[[float], None] | None,
+    worker: WorkerProcess | None = None,
 ) -> RunResult:
     out_dir = None if spec.out_dir is None else Path(spec.out_dir)
     memory = MemorySink()
@@ -201,7 +227,9 @@ def _execute(
         if progress is not None:
             progress(t)
 
-    execution = Execution(plan, grid, spec.algorithm, sinks, tick)
+    execution = Execution(
+        plan, grid, spec.algorithm, sinks, tick, spec.processes, spec.worker_components, worker
+    )
     failure: BaseException | None = None
     started = time.perf_counter()
     try:

@@ -7,6 +7,10 @@ slave reads and writes its slots of them directly through ctypes, and a route is
 Within a component's slots of an output buffer its connected outputs come first (in the plan's
 order), then the others: the outputs a step must read when nothing is recorded are then one
 contiguous run, read by one call. `output_position` maps the plan's slots to the buffer's.
+
+The buffers are plain numpy arrays, or views into a block of shared memory (`memory`, from byte
+`start` on, `buffer_bytes` long) that the master and its worker process both map: the two-process
+Jacobi (parallel.py) builds the same layout from the same plan on both sides.
 """
 
 from __future__ import annotations
@@ -17,14 +21,42 @@ from .plan import SIGNAL_TYPES, Plan, Routes
 
 DTYPES = {"Real": np.float64, "Integer": np.int32, "Boolean": np.int32}
 Layout = dict[str, tuple[tuple[str, ...], np.ndarray]]
+_ALIGN = 64  # every buffer starts on a cache line of its own
+
+
+def _sizes(plan: Plan) -> list[tuple[str, str, int]]:
+    """(outputs or inputs, type, length) of every buffer, in their order in shared memory."""
+    return [
+        (kind, t, offsets[t][-1])
+        for t in SIGNAL_TYPES
+        for kind, offsets in (("outputs", plan.output_offsets), ("inputs", plan.input_offsets))
+    ]
+
+
+def _aligned(n: int) -> int:
+    return -(-n // _ALIGN) * _ALIGN
+
+
+def buffer_bytes(plan: Plan) -> int:
+    """Bytes the buffers of `plan` take in shared memory (each aligned to a cache line)."""
+    return sum(_aligned(length * np.dtype(DTYPES[t]).itemsize) for _, t, length in _sizes(plan))
 
 
 class SignalBuffers:
     """Flat output and input buffers per type (fmi2Integer and fmi2Boolean are C ints)."""
 
-    def __init__(self, plan: Plan) -> None:
-        self.outputs = {t: np.zeros(plan.output_offsets[t][-1], DTYPES[t]) for t in SIGNAL_TYPES}
-        self.inputs = {t: np.zeros(plan.input_offsets[t][-1], DTYPES[t]) for t in SIGNAL_TYPES}
+    def __init__(self, plan: Plan, memory: memoryview | None = None, start: int = 0) -> None:
+        """Zeroed numpy buffers, or views into `memory` from byte `start` (see `buffer_bytes`)."""
+        self.outputs: dict[str, np.ndarray] = {}
+        self.inputs: dict[str, np.ndarray] = {}
+        position = start
+        for kind, t, length in _sizes(plan):
+            if memory is None:
+                array = np.zeros(length, DTYPES[t])
+            else:
+                array = np.frombuffer(memory, DTYPES[t], length, position)
+                position += _aligned(array.nbytes)
+            getattr(self, kind)[t] = array
         self._plan = plan
         connected = {t: {int(s) for routes in plan.routes for s in routes[t].source} for t in SIGNAL_TYPES}
         self.output_position: dict[str, np.ndarray] = {}
@@ -73,21 +105,32 @@ class SignalBuffers:
 class Router:
     """Applies the plan's connections: into one component (Gauss-Seidel) or into all (Jacobi)."""
 
-    def __init__(self, plan: Plan, buffers: SignalBuffers) -> None:
+    def __init__(self, plan: Plan, buffers: SignalBuffers, into: tuple[int, ...] | None = None) -> None:
+        """`into`: the components `route_all` routes into (all by default; one process's share)."""
         self._per_component = [self._compile(routes, buffers) for routes in plan.routes]
-        merged = {
+        merged = self._merged(plan.routes)
+        # a share routes like the whole does: affine (x * 1 + 0 turns -0.0 into 0.0) when any route is
+        affine = {t: not merged[t].is_copy for t in SIGNAL_TYPES}
+        share = merged if into is None else self._merged([plan.routes[k] for k in into])
+        self._all = self._compile(share, buffers, affine)
+
+    @staticmethod
+    def _merged(routes: list[dict[str, Routes]] | tuple[dict[str, Routes], ...]) -> dict[str, Routes]:
+        return {
             t: Routes(
                 *(
-                    np.concatenate([getattr(r[t], f) for r in plan.routes]) if plan.routes else np.zeros(0)
+                    np.concatenate([getattr(r[t], f) for r in routes]) if routes else np.zeros(0)
                     for f in ("source", "target", "factor", "offset")
                 )
             )
             for t in SIGNAL_TYPES
         }
-        self._all = self._compile(merged, buffers)
 
     @staticmethod
-    def _compile(routes: dict[str, Routes], buffers: SignalBuffers) -> tuple:
+    def _compile(
+        routes: dict[str, Routes], buffers: SignalBuffers, affine: dict[str, bool] | None = None
+    ) -> tuple:
+        """`affine`: per type, whether to apply factor and offset (default: unless all are copies)."""
         compiled = []
         for type_name, r in routes.items():
             if len(r.source) == 0:
@@ -95,8 +138,9 @@ class Router:
             out, inp = buffers.outputs[type_name], buffers.inputs[type_name]
             source = buffers.output_position[type_name][r.source.astype(np.intp)]
             target = r.target.astype(np.intp)
-            affine = type_name == "Real" and not r.is_copy
-            compiled.append((out, inp, source, target, r.factor if affine else None, r.offset))
+            scaled = not r.is_copy if affine is None else affine[type_name]
+            scaled = scaled and type_name == "Real"
+            compiled.append((out, inp, source, target, r.factor if scaled else None, r.offset))
         return tuple(compiled)
 
     def route_into(self, k: int) -> None:

@@ -1,0 +1,82 @@
+"""How many processes a run uses, and which components the worker process steps.
+
+Two processes pay only for Jacobi (Gauss-Seidel steps one FMU after another by nature), on
+x86-64 (the spin barriers of parallel.py rely on its total store order) with two CPUs for this
+process, and only for runs long enough to earn back the worker's start-up (`MIN_STEPS`).
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+
+from .errors import ConfigurationError
+from .plan import SIGNAL_TYPES, Plan
+
+PROCESS_CHOICES = ("1", "2", "auto")
+MIN_STEPS = 5000  # auto: fewer steps than this run in one process (see docs/performance.md)
+
+
+def parallel_supported() -> bool:
+    """x86-64 and at least two CPUs this process may run on."""
+    if platform.machine().lower() not in ("x86_64", "amd64"):
+        return False
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except AttributeError:  # no sched_getaffinity (macOS)
+        cpus = os.cpu_count() or 1
+    return cpus >= 2
+
+
+def resolve_processes(processes: int | str, algorithm: str, steps: int) -> int:
+    """1 or 2 from `processes` (1, 2 or "auto"); a ConfigurationError for what cannot be done."""
+    text = str(processes)
+    if isinstance(processes, bool) or text not in PROCESS_CHOICES:
+        raise ConfigurationError(f"must be 1, 2 or auto, not {processes!r}", element="--processes")
+    if text == "auto":
+        return 2 if algorithm == "jacobi" and steps >= MIN_STEPS and parallel_supported() else 1
+    if text == "2" and algorithm != "jacobi":
+        raise ConfigurationError(
+            f"2 processes need the jacobi algorithm ({algorithm} steps one FMU after another)",
+            element="--processes",
+        )
+    if text == "2" and platform.machine().lower() not in ("x86_64", "amd64"):
+        raise ConfigurationError(
+            f"2 processes need an x86-64 machine, not {platform.machine()}", element="--processes"
+        )
+    return int(text)
+
+
+def estimated_cost(plan: Plan, k: int) -> float:
+    """A component's relative cost per step: a fixed part for its doStep and one per value moved."""
+    component = plan.components[k]
+    values = sum(len(component.outputs[t]) + len(component.inputs[t]) for t in SIGNAL_TYPES)
+    return 8.0 + values
+
+
+def worker_share(plan: Plan, names: tuple[str, ...] | None = None) -> tuple[int, ...]:
+    """Indices of the components the worker steps: `names` if given, else the lighter half by
+    longest-processing-time-first over `estimated_cost` (the main process keeps the heaviest)."""
+    known = [c.name for c in plan.components]
+    if names is not None:
+        unknown = [n for n in names if n not in known]
+        if unknown:
+            raise ConfigurationError(
+                f"no component {unknown[0]!r} (components: {', '.join(known)})", element="--worker-components"
+            )
+        share = tuple(sorted({known.index(n) for n in names}))
+        if not share or len(share) == len(known):
+            raise ConfigurationError(
+                "the worker must get some but not all components", element="--worker-components"
+            )
+        return share
+    if len(known) < 2:
+        raise ConfigurationError("2 processes need at least two components", element="--processes")
+    loads = [0.0, 0.0]  # main, worker
+    worker: list[int] = []
+    for k in sorted(range(len(known)), key=lambda k: (-estimated_cost(plan, k), k)):
+        side = 0 if loads[0] <= loads[1] else 1
+        loads[side] += estimated_cost(plan, k)
+        if side:
+            worker.append(k)
+    return tuple(sorted(worker))
