@@ -84,7 +84,14 @@ def _spec(args: argparse.Namespace, source: str, out_dir: Path):
         algorithm=args.algorithm,
         overrides=tuple(Override.parse(s) for s in args.set),
         seed=args.seed,
+        processes=args.processes,
+        worker_components=_names(args.worker_components),
     )
+
+
+def _names(text: str | None) -> tuple[str, ...] | None:
+    """`A,B` as ("A", "B"); None stays None."""
+    return None if text is None else tuple(n.strip() for n in text.split(",") if n.strip())
 
 
 def _run_one(spec, label: str):
@@ -196,6 +203,18 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
         help="override a parameter (repeatable), e.g. --set Wind.W20=15.4",
     )
     parser.add_argument("--seed", type=int, metavar="N", help="seed of every random stream (Wind.seed)")
+    parser.add_argument(
+        "--processes",
+        choices=("1", "2", "auto"),
+        default="auto",
+        help="processes stepping the FMUs (jacobi, x86-64): auto = 2 for runs of 5000 steps or more "
+        "with 2 CPUs free, else 1; the results are the same",
+    )
+    parser.add_argument(
+        "--worker-components",
+        metavar="A,B",
+        help="with 2 processes: the components the second one steps (default: by estimated cost)",
+    )
 
 
 def make_parser() -> argparse.ArgumentParser:

@@ -29,7 +29,10 @@ def main(argv: list[str]) -> int:
     from .worker_loop import serve  # the heavy imports (numpy, fmpy) after the signals are ignored
 
     try:
-        setup = connection.recv()[1]
+        message = connection.recv()
+        if message[0] != "setup":  # the run ended before it needed us
+            return 0
+        setup = message[1]
         _, fds, _, _ = socket.recv_fds(raw, 1, 1)
     except (EOFError, OSError):
         return 0
