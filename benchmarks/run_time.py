@@ -12,7 +12,9 @@ Measured on the same archive and time grid, as wall time of the whole call (arch
 unpacking, instantiation and initialisation included):
 - ours: `run_scenario` writing `results.csv` (how `vtol-cosim run` records, before its .mat and
   plots), `run_scenario` without a folder (all outputs kept in memory, as a campaign worker does),
-  and the bare `Execution` recording nothing (it then reads only the connected outputs);
+  and the bare `Execution` recording nothing (it then reads only the connected outputs); each
+  also with `processes=2` (a worker process steps part of the FMUs: `--worker-components`, or the
+  default share), its worker started before the archive is read, as `run_scenario` does;
 - libcosim (libcosimpy) on the same archive, through `vtol_cosim.interop.run_with_libcosim`:
   recording every Real and Integer output (its time-series observer, read out in chunks) and
   recording nothing, each with the SSD's `numWorkerThreads="0"` and with libcosim's default pool
@@ -45,6 +47,9 @@ KINDS = {
     "ours-csv": "ours, results.csv (run_scenario)",
     "ours-memory": "ours, all outputs in memory (run_scenario)",
     "ours-off": "ours, no recording (Execution)",
+    "ours2-csv": "ours, 2 processes, results.csv (run_scenario)",
+    "ours2-memory": "ours, 2 processes, all outputs in memory (run_scenario)",
+    "ours2-off": "ours, 2 processes, no recording (Execution)",
     "libcosim-0-all": "libcosim numWorkerThreads=0, all outputs",
     "libcosim-0-off": "libcosim numWorkerThreads=0, no recording",
     "libcosim-pool-all": "libcosim default pool, all outputs",
@@ -72,27 +77,34 @@ def _plan_and_grid(archive: Path, stop: float, step: float):
         return make_plan(system), TimeGrid(system.default_experiment.start_time, stop, step)
 
 
-def _run(kind: str, archive: Path, stop: float, step: float, out_dir: Path) -> tuple[int, float | None]:
+def _run(kind: str, archive: Path, stop: float, step: float, out_dir: Path,
+         share: tuple[str, ...] | None = None) -> tuple[int, float | None]:
     """One run of `kind`: its number of communication points, and for ours the seconds spent in
     `Execution.run` (the rest of `run_scenario` reads and checks the configuration)."""
+    processes = 2 if kind.startswith("ours2-") else 1
+    kind = kind.replace("ours2-", "ours-")
     if kind in ("ours-csv", "ours-memory"):
         from vtol_cosim.api import Outputs, ScenarioSpec, run_scenario
 
         csv = kind == "ours-csv"
         spec = ScenarioSpec(archive, out_dir=out_dir if csv else None, stop_time=stop, step_size=step,
-                            outputs=Outputs(csv=csv, mat=False, summary=False, plots=False))
+                            outputs=Outputs(csv=csv, mat=False, summary=False, plots=False),
+                            processes=processes, worker_components=share)
         report = run_scenario(spec).report
         return report.communication_points, report.wall_time
     if kind in ("ours-off", "ours-stream"):
         from vtol_cosim.execution import Execution, TimeGrid
         from vtol_cosim.observers import CsvSink
+        from vtol_cosim.parallel import WorkerProcess
         from vtol_cosim.plan import make_plan
         from vtol_cosim.ssp import open_system
 
+        worker = WorkerProcess() if processes == 2 else None
         with open_system(archive) as system:
             grid = TimeGrid(system.default_experiment.start_time, stop, step)
             sinks = [CsvSink(out_dir / "results.csv")] if kind == "ours-stream" else []
-            report = Execution(make_plan(system), grid, "jacobi", sinks).run()
+            report = Execution(make_plan(system), grid, "jacobi", sinks, processes=processes,
+                               worker_components=share, worker=worker).run()
             return report.communication_points, report.wall_time
     if kind.startswith("libcosim-"):
         from vtol_cosim.interop import run_with_libcosim
@@ -112,7 +124,8 @@ def _import_everything() -> None:
     import vtol_cosim.interop  # noqa: F401
 
 
-def measure(kind: str, archive: Path, stop: float, step: float, trace: bool) -> dict:
+def measure(kind: str, archive: Path, stop: float, step: float, trace: bool,
+            share: tuple[str, ...] | None = None) -> dict:
     """Wall and CPU time [s] of one run of `kind`, its peak RSS and (with `trace`) tracemalloc peak.
 
     Timed: reading the archive, unpacking and instantiating the FMUs, the run, freeing them. For the
@@ -131,7 +144,7 @@ def measure(kind: str, archive: Path, stop: float, step: float, trace: bool) -> 
             floor.fly(params, grid.start, points)
             points, execution = len(points) + 1, None
         else:
-            points, execution = _run(kind, archive, stop, step, Path(tmp))
+            points, execution = _run(kind, archive, stop, step, Path(tmp), share)
         wall, cpu = time.perf_counter() - started, time.process_time() - cpu
         traced = tracemalloc.get_traced_memory()[1] if trace else None
     return {"kind": kind, "stop": stop, "wall": wall, "cpu": cpu, "points": points, "execution": execution,
@@ -192,7 +205,7 @@ def profile_master(archive: Path, stop: float, step: float) -> dict:
     class TimedExecution(Execution):
         loop_time = 0.0
 
-        def _algorithm(self, slaves, router):
+        def _algorithm(self, slaves, router, worker=None):
             return TimedJacobi(slaves, router, self.report.timings)
 
         def _loop(self, algorithm) -> None:
@@ -255,7 +268,8 @@ def profile_floor(archive: Path, stop: float, step: float) -> dict:
 def child(request: dict) -> dict:
     archive, stop, step = Path(request["archive"]), request["stop"], request["step"]
     if request["what"] == "measure":
-        return measure(request["kind"], archive, stop, step, request["trace"])
+        share = request.get("share")
+        return measure(request["kind"], archive, stop, step, request["trace"], tuple(share) if share else None)
     if request["what"] == "profile-master":
         return profile_master(archive, stop, step)
     return profile_floor(archive, stop, step)
@@ -313,6 +327,16 @@ def target_lines(runs: dict[str, list[dict]], stop: float) -> list[str]:
          wall["ours-off"] <= TARGET_FLOOR_RATIO * wall["floor"]),
         ("ours with results.csv / floor", wall["ours-csv"] / wall["floor"],
          wall["ours-csv"] <= TARGET_FLOOR_RATIO * wall["floor"]),
+        ("ours, 2 processes (results.csv) / libcosim at its best (all outputs)", wall["ours2-csv"] / best_all,
+         wall["ours2-csv"] <= best_all),
+        ("ours, 2 processes (in memory) / libcosim at its best (all outputs)", wall["ours2-memory"] / best_all,
+         wall["ours2-memory"] <= best_all),
+        ("ours, 2 processes / libcosim at its best, neither recording", wall["ours2-off"] / best_off,
+         wall["ours2-off"] <= best_off),
+        (f"ours, 2 processes, without recording / floor <= {TARGET_FLOOR_RATIO}", wall["ours2-off"] / wall["floor"],
+         wall["ours2-off"] <= TARGET_FLOOR_RATIO * wall["floor"]),
+        ("ours, 2 processes, with results.csv / floor", wall["ours2-csv"] / wall["floor"],
+         wall["ours2-csv"] <= TARGET_FLOOR_RATIO * wall["floor"]),
     ]
     return ["| target | measured | met |", "|---|---|---|"] + [
         f"| {name} | {value:.2f} | {'yes' if ok else 'no'} |" for name, value, ok in checks]
@@ -366,6 +390,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--memory-stops", type=float, nargs="*", default=[100.0, 300.0, 1000.0])
     parser.add_argument("--quick", action="store_true", help="1 repeat, memory at a third of the flight and all of it")
     parser.add_argument("--json", type=Path, help="write every measurement here")
+    parser.add_argument("--worker-components", metavar="A,B",
+                        help="the worker's share in the 2-process runs (default: partition.worker_share's)")
     parser.add_argument("--child", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.child:
@@ -376,7 +402,8 @@ def main(argv: list[str] | None = None) -> int:
     from vtol_cosim.build import ensure_scenario
 
     archive = str(args.archive.resolve() if args.archive else ensure_scenario(args.scenario))
-    base = {"archive": archive, "step": args.step}
+    share = args.worker_components.split(",") if args.worker_components else None
+    base = {"archive": archive, "step": args.step, "share": share}
     print(f"{args.scenario}: {args.stop:g} s at {args.step:g} s, {archive}", file=sys.stderr)
     runs = {kind: [] for kind in KINDS}
     for _ in range(args.repeat):  # interleaved, so that a noisy minute spreads over all kinds
