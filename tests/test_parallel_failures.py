@@ -25,6 +25,7 @@ from vtol_cosim.api import ScenarioSpec, run_scenario
 from vtol_cosim.errors import Interrupted, StepFailure, VtolCosimError
 from vtol_cosim.validate import Override
 
+_BEFORE: list[int] = []
 HANG_GUARD = 120.0  # s: a test that takes longer has hung; faulthandler then ends the session loudly
 
 
@@ -33,6 +34,13 @@ def hang_guard():
     faulthandler.dump_traceback_later(HANG_GUARD, exit=True)
     yield
     faulthandler.cancel_dump_traceback_later()
+
+
+@pytest.fixture(autouse=True)
+def children_before() -> None:
+    """The child processes alive before the test (a session may keep some, e.g. multiprocessing's
+    resource tracker): only new ones count as left behind."""
+    _BEFORE[:] = children()
 
 
 @pytest.fixture()
@@ -74,7 +82,8 @@ def shared_memory_of_ours() -> list[str]:
 
 
 def assert_nothing_left(private_tmp: Path) -> None:
-    assert children() == []
+    left = [pid for pid in children() if pid not in _BEFORE]
+    assert left == [], [Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ") for pid in left]
     assert list(private_tmp.iterdir()) == []
     assert shared_memory_of_ours() == []
 

@@ -15,6 +15,8 @@ from .plan import SIGNAL_TYPES, Plan
 
 PROCESS_CHOICES = ("1", "2", "auto")
 MIN_STEPS = 5000  # auto: fewer steps than this run in one process (see docs/performance.md)
+MAIN_OVERHEAD_US = 6.0  # the main's own work a step besides its FMUs (docs/performance.md)
+EXHAUSTIVE_UP_TO = 12
 
 
 def parallel_supported() -> bool:
@@ -48,15 +50,21 @@ def resolve_processes(processes: int | str, algorithm: str, steps: int) -> int:
 
 
 def estimated_cost(plan: Plan, k: int) -> float:
-    """A component's relative cost per step: a fixed part for its doStep and one per value moved."""
+    """A component's cost per step [us]: its SSD step-cost hint (`vc:StepCost`), else a rough guess
+    from what a modelDescription shows: 8 us for the doStep and 1 us per value moved."""
+    hint = plan.system.components[k].step_cost
+    if hint is not None:
+        return hint
     component = plan.components[k]
     values = sum(len(component.outputs[t]) + len(component.inputs[t]) for t in SIGNAL_TYPES)
     return 8.0 + values
 
 
 def worker_share(plan: Plan, names: tuple[str, ...] | None = None) -> tuple[int, ...]:
-    """Indices of the components the worker steps: `names` if given, else the lighter half by
-    longest-processing-time-first over `estimated_cost` (the main process keeps the heaviest)."""
+    """Indices of the components the worker steps: `names` if given, else the split that makes the
+    slower side fastest, the main side carrying `MAIN_OVERHEAD_US` a step on top (its time grid,
+    finiteness check and recording). Exhaustive up to `EXHAUSTIVE_UP_TO` components (2^(n-1)
+    splits), longest-processing-time-first beyond."""
     known = [c.name for c in plan.components]
     if names is not None:
         unknown = [n for n in names if n not in known]
@@ -72,11 +80,30 @@ def worker_share(plan: Plan, names: tuple[str, ...] | None = None) -> tuple[int,
         return share
     if len(known) < 2:
         raise ConfigurationError("2 processes need at least two components", element="--processes")
-    loads = [0.0, 0.0]  # main, worker
+    costs = [estimated_cost(plan, k) for k in range(len(known))]
+    if len(known) <= EXHAUSTIVE_UP_TO:
+        return _best_split(costs)
+    return _longest_first(costs)
+
+
+def _slowest_side(costs: list[float], worker: tuple[int, ...]) -> float:
+    on_worker = sum(costs[k] for k in worker)
+    return max(MAIN_OVERHEAD_US + sum(costs) - on_worker, on_worker)
+
+
+def _best_split(costs: list[float]) -> tuple[int, ...]:
+    """The worker share minimising the slower side; ties go to the smaller worker share."""
+    n = len(costs)
+    splits = (tuple(k for k in range(n) if mask >> k & 1) for mask in range(1, 2**n - 1))
+    return min(splits, key=lambda worker: (_slowest_side(costs, worker), len(worker), worker))
+
+
+def _longest_first(costs: list[float]) -> tuple[int, ...]:
+    loads = [MAIN_OVERHEAD_US, 0.0]  # main, worker
     worker: list[int] = []
-    for k in sorted(range(len(known)), key=lambda k: (-estimated_cost(plan, k), k)):
+    for k in sorted(range(len(costs)), key=lambda k: (-costs[k], k)):
         side = 0 if loads[0] <= loads[1] else 1
-        loads[side] += estimated_cost(plan, k)
+        loads[side] += costs[k]
         if side:
             worker.append(k)
     return tuple(sorted(worker))

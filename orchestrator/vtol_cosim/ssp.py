@@ -99,7 +99,9 @@ class Component:
     """An FMU component: its name, FMU file, connectors, parameter bindings and event-time parameters.
 
     `event_parameters` (a vtol-cosim annotation) names the parameters whose values are time events of
-    the component: the master places a communication point exactly on each.
+    the component: the master places a communication point exactly on each. `step_cost` (another)
+    is what one communication step of the component costs, in microseconds on the machine it was
+    measured on: only the ratios matter, to share the components between two processes.
     """
 
     name: str
@@ -108,6 +110,7 @@ class Component:
     connectors: tuple[Connector, ...] = ()
     parameter_bindings: tuple[ParameterBinding, ...] = ()
     event_parameters: tuple[str, ...] = ()
+    step_cost: float | None = None
     line: int | None = field(default=None, compare=False)
 
     def connector(self, name: str) -> Connector | None:
@@ -390,11 +393,30 @@ def _read_connector(connector: etree._Element, file: Path) -> Connector:
     )
 
 
-def _vc_annotation(element: etree._Element) -> etree._Element | None:
+def _vc_annotation(element: etree._Element, tag: str) -> etree._Element | None:
+    """The element `vc:<tag>` of the component's vtol-cosim annotation, if it has one."""
     for annotation in element.findall("ssd:Annotations/ssc:Annotation", NAMESPACES):
-        if annotation.get("type") == VC_ANNOTATION and len(annotation):
-            return annotation[0]
+        if annotation.get("type") == VC_ANNOTATION:
+            found = annotation.find(f"{{{VC_NS}}}{tag}")
+            if found is not None:
+                return found
     return None
+
+
+def _step_cost(component: etree._Element, file: Path) -> float | None:
+    cost = _vc_annotation(component, "StepCost")
+    if cost is None:
+        return None
+    text = cost.get("microseconds", "")
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise ConfigurationError(
+            f"microseconds must be a positive number, not {text!r}", file=file, element=element_name(cost)
+        )
+    return value
 
 
 def _read_component(component: etree._Element, base_dir: Path, file: Path, shown: System) -> Component:
@@ -416,7 +438,7 @@ def _read_component(component: etree._Element, base_dir: Path, file: Path, shown
         raise ConfigurationError(
             "two connectors of the component have this name", file=file, element=element_name(duplicate)
         )
-    events = _vc_annotation(component)
+    events = _vc_annotation(component, "EventTimes")
     event_parameters = () if events is None else tuple((events.get("parameters") or "").split())
     return Component(
         name=name,
@@ -425,6 +447,7 @@ def _read_component(component: etree._Element, base_dir: Path, file: Path, shown
         connectors=connectors,
         parameter_bindings=_read_bindings(component, base_dir, file, shown),
         event_parameters=event_parameters,
+        step_cost=_step_cost(component, file),
         line=component.sourceline,
     )
 

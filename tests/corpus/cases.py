@@ -596,6 +596,16 @@ def _(ws):
     return _ssd(ws, "</ssd:Component>\n    </ssd:Elements>", annotation)
 
 
+@case("ssd-step-cost-not-positive", "SystemStructure.ssd", "vc:StepCost", "microseconds", "-3")
+def _(ws):
+    annotation = (
+        '<ssd:Annotations><ssc:Annotation type="org.vtol-cosim"><vc:StepCost xmlns:vc="https://github.com/'
+        'vtol-cosim/ssp-annotations" microseconds="-3"/></ssc:Annotation></ssd:Annotations></ssd:Component>\n'
+        '    </ssd:Elements>'
+    )
+    return _ssd(ws, "</ssd:Component>\n    </ssd:Elements>", annotation)
+
+
 @case("ssd-stop-before-start", "SystemStructure.ssd", "ssd:DefaultExperiment", "after")
 def _(ws):
     return _ssd(ws, 'stopTime="1"', 'stopTime="-1"')

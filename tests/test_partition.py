@@ -1,0 +1,63 @@
+"""How a two-process run shares the components: the SSD's step-cost hints, the exhaustive split,
+longest-processing-time-first beyond it, and the fallback guess without hints."""
+
+from __future__ import annotations
+
+import itertools
+
+import pytest
+from vtol_cosim import build, partition
+from vtol_cosim.plan import make_plan
+from vtol_cosim.ssp import open_system
+
+
+@pytest.fixture(scope="module")
+def plan(fmu_path, tmp_path_factory):
+    fmu_dir = fmu_path("Plant").parent
+    for name in ("Trajectory", "PayloadRelease", "Controller", "Wind"):
+        fmu_path(name)
+    archive = build.pack_scenario("simultaneous", fmu_dir=fmu_dir, ssp_dir=tmp_path_factory.mktemp("ssp"))
+    with open_system(archive) as system:
+        yield make_plan(system)
+
+
+def test_the_study_s_system_goes_to_the_split_measured_fastest(plan):
+    """docs/performance.md: worker Controller, Wind, Trajectory beat every other split tried
+    (1.55 s against 1.93 s for the guess without hints)."""
+    assert [c.step_cost for c in plan.system.components] == [8.0, 7.0, 19.0, 14.0, 31.0]
+    share = partition.worker_share(plan)
+    assert sorted(plan.components[k].name for k in share) == ["Controller", "Trajectory", "Wind"]
+
+
+def test_the_exhaustive_split_is_the_best_of_all():
+    costs = [31.0, 19.0, 14.0, 8.0, 7.0, 3.0]
+    overhead = partition.MAIN_OVERHEAD_US
+    best = partition._best_split(costs)
+
+    def slowest(worker):
+        on_worker = sum(costs[k] for k in worker)
+        return max(overhead + sum(costs) - on_worker, on_worker)
+
+    every = [w for r in range(1, len(costs)) for w in itertools.combinations(range(len(costs)), r)]
+    assert slowest(best) == min(map(slowest, every))
+
+
+def test_longest_first_balances_many_components_within_the_largest_cost():
+    """Graham's bound for two machines: LPT's slower side exceeds the ideal by at most the
+    largest job; here equal jobs, so the sides differ by at most one job."""
+    costs = [5.0] * 20
+    worker = partition._longest_first(costs)
+    on_worker = sum(costs[k] for k in worker)
+    on_main = partition.MAIN_OVERHEAD_US + sum(costs) - on_worker
+    assert abs(on_main - on_worker) <= 5.0
+
+
+def test_without_hints_the_guess_counts_the_values_moved(plan):
+    """8 us for the doStep plus 1 us per value: Trajectory moves its 8 outputs and no inputs."""
+    from dataclasses import replace
+
+    bare = replace(plan, system=replace(plan.system, components=tuple(
+        replace(c, step_cost=None) for c in plan.system.components)))
+    k = [c.name for c in plan.components].index("Trajectory")
+    assert partition.estimated_cost(bare, k) == 8.0 + 8
+    assert partition.estimated_cost(plan, k) == 8.0
