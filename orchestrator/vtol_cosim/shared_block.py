@@ -2,7 +2,7 @@
 
 The block is a memfd (Linux) or an unnamed temporary file: it has no name anywhere, so nothing can
 be left behind on any path (success, error, Ctrl-C, SIGKILL); its pages are freed when the last
-process unmaps them. The worker gets the file descriptor at spawn (`pass_fds`) and maps it too.
+process unmaps them. The worker gets the file descriptor over its socket (SCM_RIGHTS) and maps it too.
 No `multiprocessing.shared_memory`: in Python 3.11 a process that only attaches still registers
 the segment with its resource tracker, which unlinks it (and warns) when that process exits.
 
