@@ -15,21 +15,25 @@ an answer carries is raised as it was raised in the worker.
 A communication step n from t to t + h (words of the shared block's control area):
 
     master                                      worker
-    route into its components (outputs at t)
     write T = t, H = h, then GO = n       --->  wait for GO >= n; read T, H
-    set, doStep its components                  route into its components (outputs at t)
-                                          <---  ROUTED = n
-                                                set, doStep, get its components (outputs at t + h)
-    wait for ROUTED >= n                  <---  DONE = n
+    route into its components (outputs at t)    route into its components (outputs at t)
+    MAIN_ROUTED = n                       --->  ROUTED = n
+    set, doStep its components                  set, doStep its components
+                                                wait for MAIN_ROUTED >= n (long since true)
+    wait for ROUTED >= n                  <---  get its components (outputs at t + h)
     get its components (outputs at t + h)
-    wait for DONE >= n
+    wait for DONE >= n                    <---  DONE = n
     (return: the caller checks every output is finite and records t + h)
+
+GO comes first so that the worker's routing overlaps the master's: nothing stands between the
+master seeing DONE and the worker starting but the master's own checks and recording.
 
 Why no output is read while it is written, and every read sees the value it should:
 - the worker reads the outputs at t (routing) after GO = n, which the master writes after it
-  has read the worker's outputs at t (it waited for DONE = n - 1 in step n - 1), checked and
-  recorded them and routed its own inputs; so all outputs at t are complete and the master has
-  finished reading them before the worker overwrites its own with those at t + h;
+  has read the worker's outputs at t (it waited for DONE = n - 1 in step n - 1) and checked and
+  recorded them: all outputs at t are complete, and no checking or recording reads them any more;
+- the worker overwrites its outputs (gets at t + h) only after MAIN_ROUTED = n: the master has
+  then finished reading the outputs at t (its routing);
 - the master overwrites its outputs (gets at t + h) only after ROUTED = n: the worker has then
   finished reading the outputs at t;
 - the master checks and records t + h after DONE = n: the worker's outputs at t + h are written;
@@ -64,13 +68,13 @@ from .algorithms import StepTimings
 from .errors import StepFailure
 from .plan import Plan
 from .routing import Router
-from .shared_block import DONE, FAILED, GO, ROUTED, STOP, H, SharedBlock, T, word
+from .shared_block import DONE, FAILED, GO, MAIN_ROUTED, ROUTED, STOP, H, SharedBlock, T, word
 from .slave import Slave
 from .spin import spin_until
 from .worker_errors import rebuilt
 
 CLOSE_WAIT = 30.0  # s for the worker to free its instances and exit before it is killed
-_GO, _T, _H, _ROUTED, _DONE = (word(slot) for slot in (GO, T, H, ROUTED, DONE))
+_GO, _T, _H, _MAIN_ROUTED, _ROUTED, _DONE = (word(slot) for slot in (GO, T, H, MAIN_ROUTED, ROUTED, DONE))
 
 
 @dataclass
@@ -287,10 +291,11 @@ class ParallelJacobi:
         words, floats = self._words, self._floats
         n = self._n = self._n + 1
         t0 = clock()
-        self._route()
         floats[_T] = t
         floats[_H] = h
         words[_GO] = n
+        self._route()
+        words[_MAIN_ROUTED] = n
         t1 = clock()
         for function, call, slave in self._sets:
             status = function()

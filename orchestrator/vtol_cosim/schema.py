@@ -4,14 +4,16 @@ modelDescription.xml against the FMI 2.0 schema (XSD 1.0, libxml2 through lxml).
 Documents are parsed by the hardened parser first (`xmlsafe`); the validators see the parsed
 tree only, never the file, so they cannot load a DTD, an entity or a schema location hint.
 Results are cached by the document's bytes: a campaign running one scenario many times pays once.
+xmlschema (0.12 s to import) is imported when an SSP schema is first needed, not with this module:
+the two-process worker imports the plan's modules and never validates.
 """
 
 from __future__ import annotations
 
 from functools import cache, lru_cache
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import xmlschema
 from lxml import etree
 
 from .archive import extract_archive, private_folder
@@ -19,6 +21,9 @@ from .errors import ConfigurationError, Problem, ValidationError
 from .paths import SCHEMA_DIR
 from .ssp import SSD_NAME, System, element_name
 from .xmlsafe import parse_xml, parse_xml_bytes
+
+if TYPE_CHECKING:
+    import xmlschema
 
 SSP_SCHEMAS = SCHEMA_DIR / "ssp-1.0"
 FMI_SCHEMA = SCHEMA_DIR / "fmi-2.0" / "fmi2ModelDescription.xsd"
@@ -28,6 +33,8 @@ SSV_SCHEMA = "SystemStructureParameterValues.xsd"
 
 @cache
 def _schema(name: str) -> xmlschema.XMLSchema11:
+    import xmlschema
+
     return xmlschema.XMLSchema11(str(SSP_SCHEMAS / name))
 
 

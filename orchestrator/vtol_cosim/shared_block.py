@@ -27,7 +27,8 @@ H = 3  # main -> worker: h of step GO [s] (a float64 word)
 ROUTED = 4  # worker -> main: last step whose inputs the worker has routed (outputs at t read)
 DONE = 5  # worker -> main: last step whose outputs at t + h the worker has written
 FAILED = 6  # worker -> main: step (or -1 in initialisation) at which it failed; 0 while all is well
-SLOTS = 7
+MAIN_ROUTED = 7  # main -> worker: last step whose inputs the main has routed (outputs at t read)
+SLOTS = 8
 
 
 def word(slot: int) -> int:

@@ -18,7 +18,7 @@ import numpy as np
 from .errors import StepFailure
 from .plan import Plan
 from .routing import Router, SignalBuffers
-from .shared_block import CONTROL_BYTES, DONE, FAILED, GO, ROUTED, STOP, H, SharedBlock, T, word
+from .shared_block import CONTROL_BYTES, DONE, FAILED, GO, MAIN_ROUTED, ROUTED, STOP, H, SharedBlock, T, word
 from .slave import Slave
 from .spin import spin_until
 from .worker_errors import portable
@@ -82,7 +82,7 @@ def serve(
 def _loop(block: SharedBlock, router: Router, slaves: list[Slave], parent: int, stats: dict) -> None:
     """Step the worker's share each time GO moves on, until STOP (or the parent is gone)."""
     words, floats = block.words, block.floats
-    go, stop, routed, done = word(GO), word(STOP), word(ROUTED), word(DONE)
+    go, stop, routed, done, main_routed = word(GO), word(STOP), word(ROUTED), word(DONE), word(MAIN_ROUTED)
     t_word, h_word = word(T), word(H)
     sets = [(f, name, s) for s in slaves for f, name in s.input_calls]
     steps = [(s.step_call, s) for s in slaves]
@@ -111,6 +111,8 @@ def _loop(block: SharedBlock, router: Router, slaves: list[Slave], parent: int, 
                 status = do_step(t, h, 1)
                 if status > 1:
                     slave.check(status, "fmi2DoStep", t, StepFailure)
+            if words[main_routed] < n and not spin_until(words, main_routed, n, idle):
+                return
             t_end = t + h
             for function, call, slave in gets:
                 status = function()
