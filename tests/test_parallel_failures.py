@@ -11,6 +11,7 @@ from __future__ import annotations
 import faulthandler
 import gc
 import os
+import platform
 import signal
 import subprocess
 import sys
@@ -25,6 +26,9 @@ from vtol_cosim.api import ScenarioSpec, run_scenario
 from vtol_cosim.errors import Interrupted, StepFailure, VtolCosimError
 from vtol_cosim.validate import Override
 
+pytestmark = pytest.mark.skipif(
+    platform.machine().lower() not in ("x86_64", "amd64"), reason="two processes run on x86-64 only"
+)
 _BEFORE: list[int] = []
 HANG_GUARD = 120.0  # s: a test that takes longer has hung; faulthandler then ends the session loudly
 

@@ -8,14 +8,20 @@ whichever process runs it, and the routes apply the same factors and offsets.
 
 from __future__ import annotations
 
+import platform
+
 import numpy as np
 import pytest
 from test_performance_results import OVERRIDES, STOP, archive, reference  # noqa: F401 (fixtures)
 from vtol_cosim.api import Outputs, ScenarioSpec, run_scenario
 
 SHARES = (None, ("Controller", "Wind", "Trajectory"), ("Plant",))
+X86_64_ONLY = pytest.mark.skipif(
+    platform.machine().lower() not in ("x86_64", "amd64"), reason="two processes run on x86-64 only"
+)
 
 
+@X86_64_ONLY
 @pytest.mark.parametrize("share", SHARES, ids=["default-share", "controller-wind-trajectory", "plant"])
 def test_two_processes_fly_the_reference_bit_for_bit(archive, reference, share, tmp_path):  # noqa: F811
     spec = ScenarioSpec(
