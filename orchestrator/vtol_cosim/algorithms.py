@@ -52,6 +52,34 @@ def _calls(slaves: list[Slave], kind: str) -> list[Call]:
     return [(function, name, slave) for slave in slaves for function, name in getattr(slave, kind)]
 
 
+class FlatStep:
+    """One step's FMI calls for a set of slaves as three flat lists (all sets, all doSteps, all
+    gets), built once the FMUs are instantiated; each status above 1 goes to its slave's check."""
+
+    def __init__(self, slaves: list[Slave]) -> None:
+        self.sets = _calls(slaves, "input_calls")
+        self.steps = [(slave.step_call, slave) for slave in slaves]
+        self.gets = _calls(slaves, "output_calls")
+
+    def set_and_step(self, t: float, h: float) -> None:
+        """Set every slave's inputs (routed beforehand), then step each from t by h."""
+        for function, call, slave in self.sets:
+            status = function()
+            if status > 1:
+                slave.check(status, call, t)
+        for do_step, slave in self.steps:
+            status = do_step(t, h, 1)
+            if status > 1:
+                slave.check(status, "fmi2DoStep", t, StepFailure)
+
+    def get(self, t_end: float) -> None:
+        """Read every slave's outputs (at t_end) into the buffers."""
+        for function, call, slave in self.gets:
+            status = function()
+            if status > 1:
+                slave.check(status, call, t_end)
+
+
 class Jacobi:
     """All FMUs step from the same inputs (the outputs at t): parallel in principle, one step of lag.
 
@@ -64,28 +92,15 @@ class Jacobi:
     def __init__(self, slaves: list[Slave], router: Router, timings: StepTimings) -> None:
         self._router = router
         self._timings = timings
-        self._sets = _calls(slaves, "input_calls")
-        self._steps = [(slave.step_call, slave) for slave in slaves]
-        self._gets = _calls(slaves, "output_calls")
+        self._calls = FlatStep(slaves)
 
     def step(self, t: float, h: float) -> None:
-        clock = time.perf_counter
+        clock, calls = time.perf_counter, self._calls
         t0 = clock()
         self._router.route_all()
         t1 = clock()
-        for function, call, slave in self._sets:
-            status = function()
-            if status > 1:
-                slave.check(status, call, t)
-        for do_step, slave in self._steps:
-            status = do_step(t, h, 1)
-            if status > 1:
-                slave.check(status, "fmi2DoStep", t, StepFailure)
-        t_end = t + h
-        for function, call, slave in self._gets:
-            status = function()
-            if status > 1:
-                slave.check(status, call, t_end)
+        calls.set_and_step(t, h)
+        calls.get(t + h)
         t2 = clock()
         self._timings.routing += t1 - t0
         self._timings.fmi += t2 - t1

@@ -64,7 +64,7 @@ from multiprocessing.connection import Connection
 from pathlib import Path
 from shutil import rmtree
 
-from .algorithms import StepTimings
+from .algorithms import FlatStep, StepTimings
 from .errors import StepFailure
 from .plan import Plan
 from .routing import Router
@@ -276,9 +276,7 @@ class ParallelJacobi:
         self._route = router.route_all
         self._worker = worker
         self._timings = timings
-        self._sets = [(f, name, s) for s in slaves for f, name in s.input_calls]
-        self._steps = [(s.step_call, s) for s in slaves]
-        self._gets = [(f, name, s) for s in slaves for f, name in s.output_calls]
+        self._calls = FlatStep(slaves)
         self._words, self._floats = worker.block.words, worker.block.floats
         self._n = 0
         worker.start_loop()
@@ -287,7 +285,7 @@ class ParallelJacobi:
         spin_until(self._words, index, n, lambda: self._worker.idle_check("fmi2DoStep", t))
 
     def step(self, t: float, h: float) -> None:
-        clock = time.perf_counter
+        clock, calls = time.perf_counter, self._calls
         words, floats = self._words, self._floats
         n = self._n = self._n + 1
         t0 = clock()
@@ -297,23 +295,12 @@ class ParallelJacobi:
         self._route()
         words[_MAIN_ROUTED] = n
         t1 = clock()
-        for function, call, slave in self._sets:
-            status = function()
-            if status > 1:
-                slave.check(status, call, t)
-        for do_step, slave in self._steps:
-            status = do_step(t, h, 1)
-            if status > 1:
-                slave.check(status, "fmi2DoStep", t, StepFailure)
+        calls.set_and_step(t, h)
         t2 = clock()
         if words[_ROUTED] < n:
             self._wait(_ROUTED, n, t)
         t3 = clock()
-        t_end = t + h
-        for function, call, slave in self._gets:
-            status = function()
-            if status > 1:
-                slave.check(status, call, t_end)
+        calls.get(t + h)
         t4 = clock()
         if words[_DONE] < n:
             self._wait(_DONE, n, t)

@@ -15,7 +15,7 @@ from multiprocessing.connection import Connection
 
 import numpy as np
 
-from .errors import StepFailure
+from .algorithms import FlatStep
 from .plan import Plan
 from .routing import Router, SignalBuffers
 from .shared_block import CONTROL_BYTES, DONE, FAILED, GO, MAIN_ROUTED, ROUTED, STOP, H, SharedBlock, T, word
@@ -84,9 +84,7 @@ def _loop(block: SharedBlock, router: Router, slaves: list[Slave], parent: int, 
     words, floats = block.words, block.floats
     go, stop, routed, done, main_routed = word(GO), word(STOP), word(ROUTED), word(DONE), word(MAIN_ROUTED)
     t_word, h_word = word(T), word(H)
-    sets = [(f, name, s) for s in slaves for f, name in s.input_calls]
-    steps = [(s.step_call, s) for s in slaves]
-    gets = [(f, name, s) for s in slaves for f, name in s.output_calls]
+    calls = FlatStep(slaves)
     route = router.route_all
     clock = time.perf_counter
     busy, n = 0.0, 0
@@ -103,21 +101,10 @@ def _loop(block: SharedBlock, router: Router, slaves: list[Slave], parent: int, 
             t, h = floats[t_word], floats[h_word]
             route()
             words[routed] = n
-            for function, call, slave in sets:
-                status = function()
-                if status > 1:
-                    slave.check(status, call, t)
-            for do_step, slave in steps:
-                status = do_step(t, h, 1)
-                if status > 1:
-                    slave.check(status, "fmi2DoStep", t, StepFailure)
+            calls.set_and_step(t, h)
             if words[main_routed] < n and not spin_until(words, main_routed, n, idle):
                 return
-            t_end = t + h
-            for function, call, slave in gets:
-                status = function()
-                if status > 1:
-                    slave.check(status, call, t_end)
+            calls.get(t + h)
             words[done] = n
             busy += clock() - started
     finally:
