@@ -10,13 +10,11 @@ terminate and free calls in the file CFAULT_LOG names.
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pandas as pd
 import pytest
-from corpus.cases import BASE_SSD, changed
+from corpus.cases import BASE_SSD, changed, run_command
 from corpus.fixtures import error_fmu_dir, toy_fmu_dir, workspace  # noqa: F401 (fixtures)
 from corpus.toy_faulty import DISCARD, NAN, RAISE, RAISE_AT_INIT
 from corpus.toys import HAVE_GCC, free_log
@@ -173,13 +171,7 @@ def test_an_fmu_that_cannot_be_loaded_is_an_fmu_error_and_later_runs_still_work(
 @pytest.mark.parametrize("mode, words", [(RAISE, "F broke down on purpose"), (NAN, "output 'y' is nan")])
 def test_the_installed_command_reports_a_failing_fmu_in_one_line(mode, words, workspace):  # noqa: F811
     argv = workspace.run(workspace.system(), "--set", f"F.mode={mode}", "--set", "F.t_fail=0.3")
-    done = subprocess.run(
-        [sys.executable, "-m", "vtol_cosim.cli", *argv],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        check=False,
-    )
+    done = run_command(argv)
     assert done.returncode == EXIT_RUN_FAILED
     assert (
         done.stderr.count("\n") == 1

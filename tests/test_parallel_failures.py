@@ -13,12 +13,11 @@ import gc
 import os
 import platform
 import signal
-import subprocess
-import sys
 import tempfile
 from pathlib import Path
 
 import pytest
+from corpus.cases import run_command
 from corpus.fixtures import error_fmu_dir, toy_fmu_dir, workspace  # noqa: F401 (fixtures)
 from corpus.toy_faulty import DISCARD, NAN, RAISE, RAISE_AT_INIT
 from vtol_cosim import parallel
@@ -122,13 +121,7 @@ def test_the_command_line_reports_a_worker_failure_like_a_serial_one(workspace):
     def run(processes: str) -> tuple[int, str, str]:
         argv = workspace.run(folder, "--set", f"F.mode={RAISE}", "--set", "F.t_fail=0.3")
         argv += ["--processes", processes, "--worker-components", "F"]
-        done = subprocess.run(
-            [sys.executable, "-m", "vtol_cosim.cli", *argv],
-            capture_output=True,
-            text=True,
-            timeout=60,
-            check=False,
-        )
+        done = run_command(argv)
         return done.returncode, done.stderr, (workspace.out / "results.csv").read_text()
 
     assert run("2") == run("1")

@@ -11,6 +11,8 @@ from __future__ import annotations
 import io
 import shutil
 import stat
+import subprocess
+import sys
 import warnings
 import zipfile
 from collections.abc import Callable
@@ -155,6 +157,13 @@ class Workspace:
 
     def run(self, source: Path | str, *options: str) -> list[str]:
         return ["run", str(source), "--out", str(self.out), *options]
+
+
+def run_command(argv: list[str], timeout: float = 60.0) -> subprocess.CompletedProcess[str]:
+    """`vtol-cosim ARGV` in a fresh process, as a user runs it; output captured as text."""
+    return subprocess.run(
+        [sys.executable, "-m", "vtol_cosim.cli", *argv], capture_output=True, text=True, timeout=timeout, check=False
+    )
 
 
 @dataclass(frozen=True)
