@@ -213,7 +213,7 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--worker-components",
         metavar="A,B",
-        help="with 2 processes: the components the second one steps (default: by estimated cost)",
+        help="with 2 processes: the components the second one steps (default: the best split of the SSD's step costs)",
     )
 
 
