@@ -16,12 +16,10 @@ import numpy as np
 import pytest
 from interop_fmus import toy_ssp
 from interop_fmus.fixtures import CHAIN_TOYS, run_python, toys  # noqa: F401 (fixture)
-from vtol_cosim.interop import LibcosimError, run_with_libcosim
-
-libcosimpy = pytest.importorskip("libcosimpy")
-from libcosimpy.CosimExecution import CosimExecution
+from libcosimpy.CosimExecution import CosimExecution  # a test dependency: missing, the tests fail
 from libcosimpy.CosimObserver import CosimObserver
 from libcosimpy.CosimSlave import CosimLocalSlave
+from vtol_cosim.interop import LibcosimError, run_with_libcosim
 
 NS = 1_000_000_000
 ONE_WORKER = toy_ssp.SSD

@@ -17,8 +17,6 @@ from vtol_cosim.interop import LibcosimError, run_with_libcosim
 from vtol_cosim.interop.ssp_subset import libcosim_problems, ssv_problems
 from vtol_cosim.paths import SCHEMA_DIR, SSP_DIR
 
-pytest.importorskip("libcosimpy")
-
 S = toy_ssp.SSD
 NS_OSP = ' xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations"'
 INTEGRATOR_U = '<ssd:Connector name="u" kind="input"><ssc:Real unit="m/s"/></ssd:Connector>'
@@ -212,8 +210,6 @@ def test_the_projects_ssp_stays_inside_libcosims_subset():
     """ssp/SystemStructure.ssd and every scenario .ssv pass the static check, and no component that a
     scenario binds already has a binding of its own (libcosim would apply only the first)."""
     ssd = SSP_DIR / "SystemStructure.ssd"
-    if not ssd.is_file():
-        pytest.skip("ssp/SystemStructure.ssd has not landed yet")
     problems = libcosim_problems(ssd)
     from lxml import etree
 
