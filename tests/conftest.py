@@ -1,12 +1,11 @@
 """Shared fixtures: FMUs built from the current sources, once per test session and on demand."""
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import pytest
-
-from vtol_cosim.build import build_all
+from vtol_cosim.build import archive_path, build_all, discover_fmu_sources, pack_scenario
 
 
 @pytest.fixture(scope="session")
@@ -22,5 +21,20 @@ def fmu_path(fmu_dir: Path) -> Callable[[str], Path]:
         candidate = fmu_dir / f"{model_identifier}.fmu"
         if not candidate.exists():
             build_all(dest_dir=fmu_dir, names=[model_identifier])
+        return candidate
+    return path
+
+
+@pytest.fixture(scope="session")
+def scenario_archive(fmu_path: Callable[[str], Path], tmp_path_factory: pytest.TempPathFactory
+                     ) -> Callable[[str], Path]:
+    """`scenario_archive("staggered")` -> ssp/staggered.ssp packed from the session's FMUs, once."""
+    ssp_dir = tmp_path_factory.mktemp("ssp")
+
+    def path(scenario: str) -> Path:
+        candidate = archive_path(scenario, ssp_dir)
+        if not candidate.exists():
+            fmus = [fmu_path(source.model_identifier) for source in discover_fmu_sources()]
+            pack_scenario(scenario, fmu_dir=fmus[0].parent, ssp_dir=ssp_dir)
         return candidate
     return path

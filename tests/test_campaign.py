@@ -21,7 +21,6 @@ import pyarrow.parquet as pq
 import pytest
 from fmus.fixtures import toy_fmu_dir  # noqa: F401 (fixture)
 from fmus.systems import Link, gain, integrator, write_system
-from vtol_cosim import build
 from vtol_cosim.api import ScenarioSpec, run_scenario
 from vtol_cosim.campaign.cli import register
 from vtol_cosim.campaign.run import prepare_campaign
@@ -30,7 +29,6 @@ from vtol_cosim.campaign.spec import flight_seed
 from vtol_cosim.errors import ConfigurationError
 from vtol_cosim.validate import Override
 
-FIVE = ("Trajectory", "PayloadRelease", "Controller", "Wind", "Plant")
 W20 = ("7.72", "23.2")
 # Same tolerance as tests/test_system.py: the study's "approximately 1.6 m", one realisation per seed.
 EXCURSION_TOLERANCE = 0.20
@@ -50,12 +48,8 @@ def figures(frame: pd.DataFrame) -> pd.DataFrame:
 
 
 @pytest.fixture(scope="module")
-def archives(fmu_path, tmp_path_factory) -> dict[str, Path]:
-    for name in FIVE:
-        fmu_path(name)
-    ssp_dir = tmp_path_factory.mktemp("ssp")
-    fmu_dir = fmu_path("Plant").parent
-    return {name: build.pack_scenario(name, fmu_dir, ssp_dir) for name in ("simultaneous", "staggered")}
+def archives(scenario_archive) -> dict[str, Path]:
+    return {name: scenario_archive(name) for name in ("simultaneous", "staggered")}
 
 
 def w20_campaign(archive: Path, out: Path, *where: str) -> list[str]:

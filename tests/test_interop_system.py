@@ -19,13 +19,9 @@ STEP, STOP = 0.01, 300.0
 
 
 @pytest.fixture(scope="module")
-def simultaneous(fmu_path, fmu_dir, tmp_path_factory) -> Path:
+def simultaneous(scenario_archive) -> Path:
     """`simultaneous.ssp` packed from freshly built FMUs."""
-    from vtol_cosim.build import pack_scenario
-
-    for name in FMUS:
-        fmu_path(name)
-    return pack_scenario("simultaneous", fmu_dir=fmu_dir, ssp_dir=tmp_path_factory.mktemp("ssp"))
+    return scenario_archive("simultaneous")
 
 
 def test_libcosim_runs_the_whole_system_from_the_archive_unchanged(simultaneous):

@@ -6,18 +6,14 @@ from __future__ import annotations
 import itertools
 
 import pytest
-from vtol_cosim import build, partition
+from vtol_cosim import partition
 from vtol_cosim.plan import make_plan
 from vtol_cosim.ssp import open_system
 
 
 @pytest.fixture(scope="module")
-def plan(fmu_path, tmp_path_factory):
-    fmu_dir = fmu_path("Plant").parent
-    for name in ("Trajectory", "PayloadRelease", "Controller", "Wind"):
-        fmu_path(name)
-    archive = build.pack_scenario("simultaneous", fmu_dir=fmu_dir, ssp_dir=tmp_path_factory.mktemp("ssp"))
-    with open_system(archive) as system:
+def plan(scenario_archive):
+    with open_system(scenario_archive("simultaneous")) as system:
         yield make_plan(system)
 
 

@@ -11,18 +11,13 @@ import sys
 from pathlib import Path
 
 import pytest
-from vtol_cosim import build
 
-FIVE = ("Trajectory", "PayloadRelease", "Controller", "Wind", "Plant")
 SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "run_time.py"
 
 
 @pytest.fixture(scope="module")
-def archive(fmu_path, tmp_path_factory) -> Path:
-    for name in FIVE:
-        fmu_path(name)
-    return build.pack_scenario("simultaneous", fmu_dir=fmu_path("Plant").parent,
-                               ssp_dir=tmp_path_factory.mktemp("ssp"))
+def archive(scenario_archive) -> Path:
+    return scenario_archive("simultaneous")
 
 
 def test_the_benchmark_prints_every_table(archive, tmp_path):

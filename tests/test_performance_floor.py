@@ -16,14 +16,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from vtol_cosim import build
 from vtol_cosim.execution import Execution, TimeGrid
 from vtol_cosim.observers import MemorySink
 from vtol_cosim.plan import make_plan
 from vtol_cosim.ssp import open_system
 from vtol_cosim.validate import Override
 
-FIVE = ("Trajectory", "PayloadRelease", "Controller", "Wind", "Plant")
 FLOOR_PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "floor.py"
 OVERRIDES = (Override("PayloadRelease", "t_release_right", 1.005), Override("PayloadRelease", "t_release_left", 2.5))
 
@@ -39,10 +37,8 @@ def _floor_module():
 
 
 @pytest.fixture(scope="module")
-def archive(fmu_path, tmp_path_factory) -> Path:
-    for name in FIVE:
-        fmu_path(name)
-    return build.pack_scenario("staggered", fmu_dir=fmu_path("Plant").parent, ssp_dir=tmp_path_factory.mktemp("ssp"))
+def archive(scenario_archive) -> Path:
+    return scenario_archive("staggered")
 
 
 def test_the_floor_is_our_jacobi_flight_bit_for_bit(archive):

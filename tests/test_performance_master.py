@@ -21,22 +21,17 @@ import numpy as np
 import pytest
 from fmus.fixtures import toy_fmu_dir  # noqa: F401 (fixture)
 from fmus.systems import Link, gain, integrator, write_system
-from vtol_cosim import build
 from vtol_cosim.execution import Execution, TimeGrid
 from vtol_cosim.observers import CsvSink, MemorySink
 from vtol_cosim.plan import Routes, make_plan
 from vtol_cosim.ssp import open_system
 
-FIVE = ("Trajectory", "PayloadRelease", "Controller", "Wind", "Plant")
 GRID = TimeGrid(0.0, 2.0, 0.01)
 
 
 @pytest.fixture(scope="module")
-def archive(fmu_path, tmp_path_factory) -> Path:
-    for name in FIVE:
-        fmu_path(name)
-    return build.pack_scenario("simultaneous", fmu_dir=fmu_path("Plant").parent,
-                               ssp_dir=tmp_path_factory.mktemp("ssp"))
+def archive(scenario_archive) -> Path:
+    return scenario_archive("simultaneous")
 
 
 def _slot(plan, component: str, output: str) -> int:

@@ -49,10 +49,8 @@ def _key(algorithm: str) -> str:
 
 
 @pytest.fixture(scope="module")
-def archive(fmu_path, tmp_path_factory) -> Path:
-    for name in FIVE:
-        fmu_path(name)
-    return build.pack_scenario("staggered", fmu_dir=fmu_path("Plant").parent, ssp_dir=tmp_path_factory.mktemp("ssp"))
+def archive(scenario_archive) -> Path:
+    return scenario_archive("staggered")
 
 
 @pytest.fixture(scope="module")

@@ -19,7 +19,6 @@ from vtol_cosim.api import ScenarioSpec, run_scenario
 from vtol_cosim.cli import main
 from vtol_cosim.validate import Override
 
-FIVE = ("Trajectory", "PayloadRelease", "Controller", "Wind", "Plant")
 # The study says "approximately 1.6 m" and "approximately 0.8 m"; one turbulence realisation
 # (seed of the Wind FMU's default) moves our peak by a few per cent, so we accept +-20 %.
 EXCURSION_TOLERANCE = 0.20
@@ -30,14 +29,8 @@ ALGORITHM_EXCURSION_TOLERANCE = 0.05
 
 
 @pytest.fixture(scope="module")
-def archives(fmu_path, tmp_path_factory) -> dict[str, Path]:
-    fmu_dir = fmu_path("Plant").parent
-    for name in FIVE:
-        fmu_path(name)
-    ssp_dir = tmp_path_factory.mktemp("ssp")
-    return {
-        name: build.pack_scenario(name, fmu_dir=fmu_dir, ssp_dir=ssp_dir) for name in build.scenario_names()
-    }
+def archives(scenario_archive) -> dict[str, Path]:
+    return {name: scenario_archive(name) for name in build.scenario_names()}
 
 
 @pytest.fixture(scope="module")
