@@ -53,8 +53,8 @@ class ScenarioSpec:
     folder or an .ssd. `stop_time`/`step_size` default to the SSD's DefaultExperiment (step 10 ms
     if it gives none). `seed` sets every component's Integer parameter `seed`.
     `processes`: 1 (the default, as a campaign keeps every core busy with flights), 2 (Jacobi on
-    x86-64 only: a worker process steps `worker_components`, or a share chosen by their estimated
-    cost) or "auto" (2 where that pays, see partition.py). Results are the same either way.
+    x86-64 only: a worker process steps `worker_components`, or the best split of the SSD's
+    step costs) or "auto" (2 where that pays, see partition.py). Results are the same either way.
     """
 
     source: str | Path
