@@ -62,6 +62,8 @@ def build_fmu(source: FmuSource, dest_dir: Path = FMU_DIR) -> Path:
                 source.script,
                 dest=dest_dir / f"{source.model_identifier}.fmu",
                 project_files=[*BUNDLED_PACKAGES, requirements],
+                canGetAndSetFMUstate=True,
+                canSerializeFMUstate=True,
             )
         )
 

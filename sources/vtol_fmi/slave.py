@@ -25,6 +25,7 @@ from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Causality, Fmi2Status, Fmi2Variability
 from pythonfmu.variables import Boolean, Integer, Real
 
+from . import fmu_state
 from .units import UNITS
 from .variables import Var
 
@@ -45,6 +46,10 @@ class VtolSlave(Fmi2Slave):
     time and the cause) and remembered; `do_step` then returns False, which pythonfmu reports as
     fmi2Discard. A master watching the log (ours does) stops at the first error message; any other
     master stops at the discarded step. Either way the instance can still be freed.
+
+    FMU state (get/set/serialise) is a deep copy of every attribute not set up here as structure:
+    whatever a subclass or its core adds is captured without being listed (fmu_state.py,
+    docs/fmu-state.md).
     """
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
@@ -80,9 +85,9 @@ class VtolSlave(Fmi2Slave):
             type_name: {} for type_name in _PYTHONFMU_TYPES}
         self._setters: dict[str, dict[tuple[int, ...], tuple[str, ...]]] = {
             type_name: {} for type_name in _PYTHONFMU_TYPES}
-        for type_name in _PYTHONFMU_TYPES:  # the list of value references asked for last, per type
-            setattr(self, _last(type_name, "get_vrs"), None)
-            setattr(self, _last(type_name, "set_vrs"), None)
+        for type_name in _PYTHONFMU_TYPES:  # the value references asked for last, per type, and their accessors
+            for what in ("get_vrs", "getter", "set_vrs", "names"):
+                setattr(self, _last(type_name, what), None)
         self._refresh_on_set = False
         for var in self.VARIABLES:
             setattr(self, var.name, var.start)
@@ -92,6 +97,8 @@ class VtolSlave(Fmi2Slave):
                 variability=Fmi2Variability[var.variability],
                 description=var.description,
             ))
+        # what exists now, less the values and flags that evolve, is structure, not FMU state
+        self._structure = frozenset(vars(self)) - set(self._names) - _BASE_STATE | {"_structure"}
 
     # -- helpers for subclasses -------------------------------------------------------------
     def parameter_values(self) -> dict[str, Any]:
@@ -183,6 +190,26 @@ class VtolSlave(Fmi2Slave):
             if self._refresh_on_set:
                 self.refresh_after_set()
 
+    # -- FMU state (canGetAndSetFMUstate, canSerializeFMUstate) -------------------------------
+    def _get_fmu_state(self) -> dict[str, Any]:
+        return fmu_state.snapshot(self, self._structure)
+
+    def _set_fmu_state(self, state: Any) -> None:
+        if isinstance(state, fmu_state.InvalidState):
+            self._fail(f"{type(self).__name__}: {state.reason}")
+        elif not isinstance(state, dict):
+            self._fail(f"{type(self).__name__}: an FMU state must come from this FMU's fmi2GetFMUstate")
+        else:
+            fmu_state.restore(self, state)
+
+    @classmethod
+    def _fmu_state_to_bytes(cls, state: Any) -> bytes:
+        return fmu_state.to_bytes(cls.__name__, VERSION, state)
+
+    @classmethod
+    def _fmu_state_from_bytes(cls, data: bytes) -> Any:
+        return fmu_state.from_bytes(cls.__name__, VERSION, data)
+
     # -- modelDescription ---------------------------------------------------------------------
     def to_xml(self, model_options: dict[str, str] = {}) -> Element:  # noqa: B006 (pythonfmu's signature)
         root = super().to_xml(model_options)
@@ -223,6 +250,7 @@ class VtolSlave(Fmi2Slave):
             SubElement(initial_unknowns, "Unknown", index=unknown.get("index"))
 
 
+_BASE_STATE = frozenset({"_failure", "_refresh_on_set"})  # set here, changed by the life cycle
 _LIFECYCLE = ("setup_experiment", "enter_initialization_mode", "exit_initialization_mode", "do_step",
               "terminate")
 
