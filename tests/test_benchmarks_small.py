@@ -32,3 +32,11 @@ def test_bad_input_times_the_whole_corpus():
     text = run("bad_input.py", "--slowest", "3")
     assert text.startswith(f"{len(CASES)} bad inputs refused")
     assert len(text.splitlines()) == 4
+
+
+def test_coupling_error_prints_a_row_per_run(tmp_path):
+    figure = tmp_path / "curves.png"
+    text = run("coupling_error.py", "--stop", "3", "--steps", "0.01,0.05", "--algorithms", "jacobi",
+               "--cases", "staggered", "--figure", str(figure))
+    assert text.count("| staggered | jacobi |") == 2
+    assert figure.stat().st_size > 0

@@ -216,6 +216,14 @@ class Airframe:
         ax, ay, az, _, _, _, _, p_dot, q_dot, r_dot = derivative(*self._vel, *self._quat, *self._rates)
         return Accelerations(ax, ay, az, p_dot, q_dot, r_dot)
 
+    def equations_of_motion(self, *, omega: tuple[float, float, float, float], mass: float,
+                            inertia: InertiaEntries, wind: Vector3 = (0.0, 0.0, 0.0)
+                            ) -> Callable[..., tuple[float, ...]]:
+        """The free-flight right-hand side with these inputs held and the CoM at the rotor-cross centre:
+        (v, quaternion, nu) -> (CoM acceleration, quaternion rate, nu_dot), as `step` integrates it.
+        For a solver that owns the state (vtol_cosim's monolithic reference)."""
+        return self._apply_inputs(omega, mass, inertia, wind, (0.0, 0.0, 0.0))
+
     # -- internals ------------------------------------------------------------------------------
     def _rotate(self, bx: float, by: float, bz: float) -> Vector3:
         """Body components -> inertial components with the current attitude."""

@@ -163,6 +163,13 @@ class Controller:
         self._setpoint_rates = (0.0, 0.0)
         return self.update(t, 0.0, state, ref)
 
+    def set_history(self, integrals: list[float], setpoints: tuple[float, float], setpoint_time: float) -> None:
+        """Put the error integrals and the last set-points (and their time) where a caller wants them:
+        a solver that owns the controller's state evaluates the law at states of its choosing."""
+        self.integrals = list(integrals)
+        self._setpoints = setpoints
+        self._setpoint_time = setpoint_time
+
     def update(self, t: float, h: float, state: VehicleState, ref: ReferenceInput) -> ControlOutput:
         """The output for the inputs at time t; then integrate the errors over the step h [s]."""
         prm = self.params
