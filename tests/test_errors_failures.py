@@ -16,7 +16,7 @@ import pandas as pd
 import pytest
 from corpus.cases import BASE_SSD, changed, run_command
 from corpus.fixtures import error_fmu_dir, toy_fmu_dir, workspace  # noqa: F401 (fixtures)
-from corpus.toy_faulty import DISCARD, NAN, RAISE, RAISE_AT_INIT
+from corpus.toy_faulty import NAN, RAISE, RAISE_AT_INIT
 from corpus.toys import HAVE_GCC, free_log
 from fmpy import platform, sharedLibraryExtension
 from fmpy.fmi2 import FMU2Slave
@@ -83,11 +83,10 @@ def assert_failure_recorded(code, err, csv, summary, times, words):
     "mode, times, words",
     [
         (RAISE, BEFORE_FAILURE, ("fmi2DoStep at t = 0.3 s", "F broke down on purpose")),
-        (DISCARD, BEFORE_FAILURE, ("fmi2DoStep at t = 0.3 s", "returned discard")),
         (NAN, BEFORE_FAILURE, ("fmi2GetReal at t = 0.4 s", "output 'y' is nan")),
         (RAISE_AT_INIT, [], ("fmi2ExitInitializationMode at t = 0 s", "cannot initialise")),
     ],
-    ids=["raises", "discards", "outputs-nan", "raises-at-init"],
+    ids=["raises", "outputs-nan", "raises-at-init"],
 )
 def test_a_python_fmu_failing_mid_run(mode, times, words, workspace, capsys, lifecycle):  # noqa: F811
     code, err, csv, summary = run_cli(workspace, capsys, "Faulty", mode)

@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 from corpus.cases import run_command
 from corpus.fixtures import error_fmu_dir, toy_fmu_dir, workspace  # noqa: F401 (fixtures)
-from corpus.toy_faulty import DISCARD, NAN, RAISE, RAISE_AT_INIT
+from corpus.toy_faulty import NAN, RAISE, RAISE_AT_INIT
 from vtol_cosim import parallel
 from vtol_cosim.api import ScenarioSpec, run_scenario
 from vtol_cosim.errors import Interrupted, StepFailure, VtolCosimError
@@ -104,7 +104,7 @@ def failure(spec: ScenarioSpec) -> VtolCosimError:
 
 
 @pytest.mark.parametrize(
-    "mode", [RAISE, DISCARD, NAN, RAISE_AT_INIT], ids=["raises", "discards", "nan", "at-init"]
+    "mode", [RAISE, NAN, RAISE_AT_INIT], ids=["raises", "nan", "at-init"]
 )
 def test_a_worker_fmu_failing_gives_the_serial_message(mode, workspace, private_tmp):  # noqa: F811
     folder = workspace.system()

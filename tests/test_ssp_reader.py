@@ -103,7 +103,7 @@ def test_bad_parameter_values_are_all_reported(tmp_path, toy_fmu_dir):  # noqa: 
     with open_system(folder) as system, pytest.raises(ValidationError) as error:
         make_plan(system, (Override.parse("G.k=abc"), Override.parse("Nobody.k=1")))
     messages = [str(p) for p in error.value.problems]
-    assert any("'nonsense'" in m and "no such variable" in m for m in messages)
+    assert not any("'nonsense'" in m for m in messages)  # SSP 1.0: ignored, with a warning
     assert any("--set G.k" in m and "bad value" in m for m in messages)
     assert any("unknown component 'Nobody'" in m for m in messages)
 

@@ -20,7 +20,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
-from .errors import StepFailure
+from .errors import SimulationEnded
 from .routing import Router
 from .slave import Slave
 from .ssp import System
@@ -52,14 +52,34 @@ def _calls(slaves: list[Slave], kind: str) -> list[Call]:
     return [(function, name, slave) for slave in slaves for function, name in getattr(slave, kind)]
 
 
+def step_failed(slave: Slave, status: int, t: float, h: float, ended: list[SimulationEnded]) -> None:
+    """Hand a doStep status above 1 to the slave's check. An FMU that ended the simulation after
+    completing the step is kept in `ended` (the others complete it too, then `raise_if_ended`);
+    one that ended within the step raises at once, as a failure does."""
+    try:
+        slave.check_step(status, t, h)
+    except SimulationEnded as end:
+        if end.time <= t:
+            raise
+        ended.append(end)
+
+
+def raise_if_ended(ended: list[SimulationEnded]) -> None:
+    """After a whole step: raise the first FMU's end of the simulation, if one ended it."""
+    if ended:
+        raise ended[0]
+
+
 class FlatStep:
     """One step's FMI calls for a set of slaves as three flat lists (all sets, all doSteps, all
-    gets), built once the FMUs are instantiated; each status above 1 goes to its slave's check."""
+    gets), built once the FMUs are instantiated; each status above 1 goes to its slave's check.
+    `ended`: the FMUs that ended the simulation in the step (see `step_failed`)."""
 
     def __init__(self, slaves: list[Slave]) -> None:
         self.sets = _calls(slaves, "input_calls")
         self.steps = [(slave.step_call, slave) for slave in slaves]
         self.gets = _calls(slaves, "output_calls")
+        self.ended: list[SimulationEnded] = []
 
     def set_and_step(self, t: float, h: float) -> None:
         """Set every slave's inputs (routed beforehand), then step each from t by h."""
@@ -70,7 +90,7 @@ class FlatStep:
         for do_step, slave in self.steps:
             status = do_step(t, h, 1)
             if status > 1:
-                slave.check(status, "fmi2DoStep", t, StepFailure)
+                step_failed(slave, status, t, h, self.ended)
 
     def get(self, t_end: float) -> None:
         """Read every slave's outputs (at t_end) into the buffers."""
@@ -104,6 +124,8 @@ class Jacobi:
         t2 = clock()
         self._timings.routing += t1 - t0
         self._timings.fmi += t2 - t1
+        if calls.ended:
+            raise_if_ended(calls.ended)
 
 
 class GaussSeidel:
@@ -117,6 +139,7 @@ class GaussSeidel:
         ]
         self._router = router
         self._timings = timings
+        self._ended: list[SimulationEnded] = []
 
     def step(self, t: float, h: float) -> None:
         clock = time.perf_counter
@@ -133,7 +156,7 @@ class GaussSeidel:
                     slave.check(status, call, t)
             status = do_step(t, h, 1)
             if status > 1:
-                slave.check(status, "fmi2DoStep", t, StepFailure)
+                step_failed(slave, status, t, h, self._ended)
             for function, call in gets:
                 status = function()
                 if status > 1:
@@ -142,6 +165,8 @@ class GaussSeidel:
             fmi += clock() - t1
         self._timings.routing += routing
         self._timings.fmi += fmi
+        if self._ended:
+            raise_if_ended(self._ended)
 
 
 def gauss_seidel_order(system: System) -> list[int]:

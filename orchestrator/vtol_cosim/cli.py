@@ -116,6 +116,8 @@ def _report(run) -> None:
             file=sys.stderr,
         )
     report = run.report
+    if report.ended:
+        print(f"note: {report.ended}", file=sys.stderr)
     simulated = report.end_time - run.grid.start
     print(
         f"{run.scenario}: {report.communication_points} points to t = {report.end_time:g} s in "

@@ -109,6 +109,14 @@ class StepFailure(FmuError):
     """A step could not be completed: doStep refused (discard, error) or an output became non-finite."""
 
 
+class SimulationEnded(FmuError):
+    """An FMU ended the simulation (FMI 2.0: fmi2Discard with fmi2Terminated; FMI 3.0: terminateSimulation).
+
+    Not a failure: the run stops and succeeds, with every result up to `time`, the last
+    communication point every FMU reached (t + h when the FMU completed the step it ended in, else t).
+    """
+
+
 class InitializationError(VtolCosimError):
     """The coupled outputs did not settle during initialisation within the allowed iterations."""
 

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .algorithms import CouplingAlgorithm, GaussSeidel, Jacobi, StepTimings, gauss_seidel_order
-from .errors import ConfigurationError, InitializationError, StepFailure
+from .errors import ConfigurationError, InitializationError, SimulationEnded, StepFailure
 from .observers import Recorder, Sink
 from .parallel import ParallelJacobi, RemoteSlave, WorkerProcess
 from .partition import resolve_processes, worker_share
@@ -73,6 +73,7 @@ class ExecutionReport:
     recording: float = 0.0
     wall_time: float = 0.0
     initialization_iterations: int = 0
+    ended: str | None = None  # the note of an FMU that ended the simulation, if one did
 
 
 def event_points(plan: Plan, grid: TimeGrid) -> list[float]:
@@ -180,12 +181,14 @@ class Execution:
         return GaussSeidel(slaves, router, self.report.timings, gauss_seidel_order(self.plan.system))
 
     def _initialize(self, slaves: list[Slave], router: Router) -> None:
-        """Parameters, setupExperiment, initialisation mode with outputs propagated until they settle."""
+        """Instantiate, setupExperiment, parameters and start values, initialisation mode with outputs
+        propagated until they settle (the order of fmpy and libcosim: some FMUs reset their variables
+        in setupExperiment, so values set before it would be lost)."""
         t0 = self.grid.start
         for slave in slaves:
             slave.instantiate()
-            slave.set_parameters()
             slave.setup_experiment(t0, self.grid.stop)
+            slave.set_parameters()
         for slave in slaves:
             slave.enter_initialization_mode(t0)
         previous: list[np.ndarray] | None = None
@@ -244,7 +247,14 @@ class Execution:
         t, points, recording = report.end_time, 0, 0.0
         try:
             for t_next, n in self._points():
-                step(t, t_next - t)
+                try:
+                    step(t, t_next - t)
+                except SimulationEnded as ended:
+                    self._end(ended, t, t_next, n)
+                    if ended.time > t + 0.5 * (t_next - t):  # the step was completed: keep its results
+                        points += 1
+                        t = t_next
+                    break
                 if not finite(outputs.dot(zeros)):
                     self._check_finite(t_next)
                 if sample is not None:
@@ -261,6 +271,19 @@ class Execution:
             report.communication_points += points
             report.end_time = t
             report.recording += recording
+
+    def _end(self, ended: SimulationEnded, t: float, t_next: float, n: int) -> None:
+        """An FMU ended the simulation in the step from t to t_next: record t_next if that step was
+        completed, and note who ended the run and when."""
+        end_time = t_next if ended.time > t + 0.5 * (t_next - t) else t
+        if end_time == t_next:
+            self._check_finite(t_next)
+            if self.recorder.active:
+                self.recorder.sample(t_next)
+            if n:
+                self.report.grid_steps = n
+        fmu = self.plan.components[self.plan.index(ended.component)].info.path.name
+        self.report.ended = f"{ended.component} ({fmu}) ended the simulation at t = {end_time:.9g} s ({ended.call})"
 
     def _record(self, t: float) -> None:
         if self.recorder.active:

@@ -64,7 +64,7 @@ from multiprocessing.connection import Connection
 from pathlib import Path
 from shutil import rmtree
 
-from .algorithms import FlatStep, StepTimings
+from .algorithms import FlatStep, StepTimings, raise_if_ended
 from .errors import StepFailure
 from .plan import Plan
 from .routing import Router
@@ -308,3 +308,5 @@ class ParallelJacobi:
         self._timings.routing += t1 - t0
         self._timings.fmi += (t2 - t1) + (t4 - t3)
         self._timings.waiting += (t3 - t2) + (t5 - t4)
+        if calls.ended:
+            raise_if_ended(calls.ended)

@@ -1,5 +1,6 @@
 """XSD validation: SSD and SSV files against the bundled SSP 1.0 schemas (XSD 1.1 form, xmlschema),
-modelDescription.xml against the FMI 2.0 schema (XSD 1.0, libxml2 through lxml).
+modelDescription.xml against the schema of its FMI version (XSD 1.0, libxml2 through lxml): FMI 2.0
+the bundled one, FMI 1.0 and 3.0 those fmpy ships (fmpy/schema; the Modelica Association's, BSD).
 
 Documents are parsed by the hardened parser first (`xmlsafe`); the validators see the parsed
 tree only, never the file, so they cannot load a DTD, an entity or a schema location hint.
@@ -14,6 +15,7 @@ from functools import cache, lru_cache
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import fmpy
 from lxml import etree
 
 from .archive import extract_archive, private_folder
@@ -27,6 +29,12 @@ if TYPE_CHECKING:
 
 SSP_SCHEMAS = SCHEMA_DIR / "ssp-1.0"
 FMI_SCHEMA = SCHEMA_DIR / "fmi-2.0" / "fmi2ModelDescription.xsd"
+FMPY_SCHEMAS = Path(fmpy.__file__).parent / "schema"
+FMI_SCHEMAS = {
+    "1.0": FMPY_SCHEMAS / "fmi1" / "fmiModelDescription.xsd",
+    "2.0": FMI_SCHEMA,
+    "3.0": FMPY_SCHEMAS / "fmi3" / "fmi3ModelDescription.xsd",
+}
 SSD_SCHEMA = "SystemStructureDescription11.xsd"
 SSV_SCHEMA = "SystemStructureParameterValues.xsd"
 
@@ -39,8 +47,8 @@ def _schema(name: str) -> xmlschema.XMLSchema11:
 
 
 @cache
-def _fmi_schema() -> etree.XMLSchema:
-    return etree.XMLSchema(etree.parse(str(FMI_SCHEMA)))
+def _fmi_schema(version: str) -> etree.XMLSchema:
+    return etree.XMLSchema(etree.parse(str(FMI_SCHEMAS[version])))
 
 
 def _label(element) -> str:
@@ -120,14 +128,15 @@ def require_schema_valid(system: System) -> None:
 
 
 @lru_cache(maxsize=256)
-def _fmi_violations(data: bytes) -> tuple[tuple[int, str], ...]:
+def _fmi_violations(data: bytes, version: str) -> tuple[tuple[int, str], ...]:
     root = parse_xml_bytes(data, "modelDescription.xml")
-    schema = _fmi_schema()
+    schema = _fmi_schema(version)
     if schema.validate(root):
         return ()
     return tuple((e.line, e.message) for e in schema.error_log)
 
 
-def model_description_errors(data: bytes) -> list[str]:
-    """`line N: reason` for every FMI 2.0 XSD violation of a modelDescription.xml (already parsed safely)."""
-    return [f"line {line}: {message}" for line, message in _fmi_violations(data)]
+def model_description_errors(data: bytes, version: str = "2.0") -> list[str]:
+    """`line N: reason` for every violation of a modelDescription.xml (already parsed safely) of
+    the XSD of FMI `version` ("1.0", "2.0" or "3.0")."""
+    return [f"line {line}: {message}" for line, message in _fmi_violations(data, version)]

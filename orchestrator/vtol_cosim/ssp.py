@@ -324,8 +324,10 @@ def is_file(path: Path) -> bool:
         return False
 
 
-def _resolve_uri(uri: str, base_dir: Path, file: Path, element: etree._Element) -> Path:
-    """A relative URI of the SSD as a path inside `base_dir` (absolute or escaping URIs are refused)."""
+def _resolve_uri(uri: str, base_dir: Path, file: Path, element: etree._Element, sealed: bool) -> Path:
+    """A relative URI of the SSD as a path under `base_dir`; absolute URIs are refused, and so are
+    URIs leading out of `base_dir` when it is `sealed` (an unpacked archive). An SSD in a folder
+    of the user's own may reach files beside the folder, as other masters' examples do."""
     try:
         parsed = urlparse(uri)
     except ValueError as error:
@@ -337,7 +339,8 @@ def _resolve_uri(uri: str, base_dir: Path, file: Path, element: etree._Element) 
             f"only relative file URIs are supported, not {uri!r}", file=file, element=element_name(element)
         )
     relative = PurePosixPath(unquote(parsed.path))
-    if relative.is_absolute() or ".." in relative.parts or "\x00" in str(relative) or not relative.parts:
+    escapes = sealed and ".." in relative.parts
+    if relative.is_absolute() or escapes or "\x00" in str(relative) or not relative.parts:
         raise ConfigurationError(
             f"URI {uri!r} points outside the system's folder", file=file, element=element_name(element)
         )
@@ -360,7 +363,7 @@ def _read_bindings(
         source = binding.get("source")
         inline = binding.find("ssd:ParameterValues", NAMESPACES)
         if source is not None:
-            path = _resolve_uri(source, base_dir, file, binding)
+            path = _resolve_uri(source, base_dir, file, binding, shown.archive is not None)
             if not is_file(path):
                 raise ConfigurationError(
                     f"parameter set {source!r} not found", file=file, element=element_name(binding)
@@ -443,7 +446,7 @@ def _read_component(component: etree._Element, base_dir: Path, file: Path, shown
     return Component(
         name=name,
         source=source,
-        fmu_path=_resolve_uri(source, base_dir, file, component),
+        fmu_path=_resolve_uri(source, base_dir, file, component, shown.archive is not None),
         connectors=connectors,
         parameter_bindings=_read_bindings(component, base_dir, file, shown),
         event_parameters=event_parameters,

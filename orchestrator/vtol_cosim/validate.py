@@ -160,6 +160,33 @@ def _not_a_parameter(component: Component, info: FmuInfo, name: str) -> str | No
     return None
 
 
+def _not_bindable(component: Component, info: FmuInfo, name: str) -> str | None:
+    """Why a parameter binding cannot give variable `name` a value, or None if it can.
+
+    SSP 1.0 binds "the FMU's parameters and start values of other variables": a parameter (fixed or
+    tunable), an input, or any other variable whose start value the FMU takes before initialisation
+    (FMI 2.0 and 3.0: not constant, initial exact or approx; FMI 1.0: not constant, with a start).
+    All are set after setupExperiment, before initialisation, where FMI allows each of them.
+    """
+    variable = info.variables[name]
+    where = f"{component.name}.{name}"
+    if variable.causality == "parameter":
+        return _not_a_parameter(component, info, name)
+    if info.variable_type(variable) not in ("Real", "Integer", "Boolean", "String"):
+        return f"{where} is {_a(info.variable_type(variable))} variable: it cannot be bound"
+    if variable.variability == "constant":
+        return f"{where} is a constant: it cannot be set"
+    if variable.causality == "input":
+        return None
+    if info.fmi_version == "1.0":
+        takes_start = variable.start is not None
+    else:
+        takes_start = variable.initial in ("exact", "approx") and variable.causality != "structuralParameter"
+    if not takes_start:
+        return f"{where} is {_a(variable.causality)} the FMU calculates (no start value to set): it cannot be set"
+    return None
+
+
 def parameter_values(
     component: Component,
     info: FmuInfo,
@@ -167,11 +194,13 @@ def parameter_values(
     overrides: tuple[Override, ...],
     problems: list[Problem],
 ) -> dict[str, float | int | bool | str]:
-    """The parameter values to set on one component: its bindings in order, then the overrides.
+    """The values to set on one component: its bindings in order, then the overrides.
 
     Values are converted to the FMU's types and units and checked against its min/max; problems
-    are appended for anything that does not fit. Parameters given nowhere keep the FMU's own start
-    values (not set, not copied here).
+    are appended for anything that does not fit. A binding's name that matches no variable is
+    ignored, as SSP 1.0 says, with a warning (a set may serve several components; a typo stays
+    visible); an override (`--set`) must name a parameter. Variables given nowhere keep the FMU's
+    own start values (not set, not copied here).
     """
     values: dict[str, float | int | bool | str] = {}
     for binding in component.parameter_bindings:
@@ -188,9 +217,15 @@ def parameter_values(
             }
             variable = info.variables.get(name)
             if variable is None:
-                problems.append(Problem(f"{component.name} has no such variable '{name}'", **place))
+                problems.append(
+                    Problem(
+                        f"{component.name} has no such variable '{name}': the value is ignored",
+                        severity="warning",
+                        **place,
+                    )
+                )
                 continue
-            refused = _not_a_parameter(component, info, name)
+            refused = _not_bindable(component, info, name)
             if refused:
                 problems.append(Problem(refused, **place))
                 continue

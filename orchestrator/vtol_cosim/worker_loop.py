@@ -15,7 +15,7 @@ from multiprocessing.connection import Connection
 
 import numpy as np
 
-from .algorithms import FlatStep
+from .algorithms import FlatStep, raise_if_ended
 from .plan import Plan
 from .routing import Router, SignalBuffers
 from .shared_block import CONTROL_BYTES, DONE, FAILED, GO, MAIN_ROUTED, ROUTED, STOP, H, SharedBlock, T, word
@@ -107,5 +107,7 @@ def _loop(block: SharedBlock, router: Router, slaves: list[Slave], parent: int, 
             calls.get(t + h)
             words[done] = n
             busy += clock() - started
+            if calls.ended:  # the master records t + h, then meets the end at its next step
+                raise_if_ended(calls.ended)
     finally:
         stats["busy"], stats["steps"] = busy, n - 1

@@ -561,10 +561,17 @@ def _(ws):
 
 
 @case(
-    "ssd-uri-outside-the-folder", "ssd:Component 'G' (line 5)", "'../Gain.fmu'", "outside the system's folder"
+    "ssd-uri-outside-the-archive",
+    "bad.ssp!SystemStructure.ssd",
+    "ssd:Component 'G' (line 5)",
+    "'../Gain.fmu'",
+    "outside the system's folder",
 )
 def _(ws):
-    return _ssd(ws, 'source="Gain.fmu"', 'source="../Gain.fmu"')
+    """A folder may reach FMUs beside it (test_interop_fmi_versions.py); an archive stays sealed."""
+    folder = ws.system(changed(BASE_SSD, 'source="Gain.fmu"', 'source="../Gain.fmu"'), name="sealed")
+    shutil.copy(folder / "Gain.fmu", ws.root / "Gain.fmu")
+    return ws.run(ws.archive(zip_bytes(ws.archive_entries(folder))))
 
 
 @case("ssd-uri-with-a-host", "ssd:Component 'G' (line 5)", "only relative file URIs")
@@ -652,12 +659,9 @@ def _(ws):
     return _ssv(ws, 'value="1"', 'value="one"')
 
 
-@case("ssv-unknown-parameter", "I.ssv", "ssv:Parameter 'x9' (line 4)", "no such variable 'x9'")
-def _(ws):
-    return _ssv(ws, 'name="x0"', 'name="x9"')
-
-
-@case("ssv-not-a-parameter", "I.ssv", "ssv:Parameter 'x' (line 4)", "I.x is an output, not a parameter")
+@case(
+    "ssv-calculated-output", "I.ssv", "ssv:Parameter 'x' (line 4)", "I.x is an output the FMU calculates"
+)
 def _(ws):
     return _ssv(ws, 'name="x0"', 'name="x"')
 
@@ -690,11 +694,6 @@ def _(ws):
 @case("ssd-inline-real-non-finite", "ssv:Real (line 10)", "not a finite number", "'-INF'")
 def _(ws):
     return _ssd(ws, '<ssv:Real value="-1"/>', '<ssv:Real value="-INF"/>')
-
-
-@case("ssd-inline-unknown-parameter", "ssv:Parameter 'gain' (line 10)", "G has no such variable 'gain'")
-def _(ws):
-    return _ssd(ws, '<ssv:Parameter name="k">', '<ssv:Parameter name="gain">')
 
 
 # -- the command line ---------------------------------------------------------------------------
