@@ -114,6 +114,7 @@ class SimulationEnded(FmuError):
 
     Not a failure: the run stops and succeeds, with every result up to `time`, the last
     communication point every FMU reached (t + h when the FMU completed the step it ended in, else t).
+    `detail` says how the FMU ended it.
     """
 
 

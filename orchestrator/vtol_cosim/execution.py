@@ -283,7 +283,9 @@ class Execution:
             if n:
                 self.report.grid_steps = n
         fmu = self.plan.components[self.plan.index(ended.component)].info.path.name
-        self.report.ended = f"{ended.component} ({fmu}) ended the simulation at t = {end_time:.9g} s ({ended.call})"
+        self.report.ended = (
+            f"{ended.component} ({fmu}) ended the simulation at t = {end_time:.9g} s ({ended.call}: {ended.detail})"
+        )
 
     def _record(self, t: float) -> None:
         if self.recorder.active:

@@ -235,9 +235,7 @@ class Slave:
                 how = (
                     "terminateSimulation" if self.api.version == "3.0" else "fmi2Discard with fmi2Terminated"
                 )
-                raise SimulationEnded(
-                    self.name, self.step_name, t + h if completed else t, f"ended the simulation ({how})"
-                )
+                raise SimulationEnded(self.name, self.step_name, t + h if completed else t, how)
         self.check(status, self.step_name, t, StepFailure)
 
     def _checked(self, result: tuple[str, int] | None, time: float | None) -> None:
