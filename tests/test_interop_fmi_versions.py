@@ -28,8 +28,12 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 from vtol_cosim.api import Outputs, ScenarioSpec, run_scenario
 from vtol_cosim.cli import main
-from vtol_cosim.errors import ConfigurationError
+from vtol_cosim.errors import ConfigurationError, SimulationEnded
 from vtol_cosim.modeldesc import read_fmu_info
+from vtol_cosim.plan import make_plan
+from vtol_cosim.routing import SignalBuffers
+from vtol_cosim.slave import Slave
+from vtol_cosim.ssp import open_system
 
 pytestmark = pytest.mark.skipif(not HAVE_GCC, reason="CToy is compiled with gcc")
 
@@ -317,3 +321,36 @@ def test_a_pythonfmu_step_returning_false_ends_the_run_in_one_process_or_two(wor
         written = pd.read_csv(workspace.out / "results.csv")
         assert list(written["time"]) == pytest.approx([0.0, 0.1, 0.2, 0.3], abs=1e-12)
     assert outputs[0] == outputs[1]
+
+
+@pytest.mark.parametrize("component", ["A", "B", "C"])
+def test_between_steps_only_inputs_and_tunable_parameters_can_be_set(tmp_path, fmus, component):
+    """k is fixed: before initialisation only. t_end is tunable in FMI 2.0 and 3.0 (FMI 1.0 has no
+    tunable parameters). v is an input: it changes the next step's rate."""
+    folder = system(tmp_path, fmus)
+    with open_system(folder) as ring:
+        plan = make_plan(ring)
+    k, buffers = plan.index(component), SignalBuffers(plan)
+    with Slave(plan.components[k], k, buffers) as slave:
+        slave.instantiate()
+        slave.setup_experiment(0.0, STOP)
+        slave.set_parameters()
+        slave.set_value("k", 4.0)  # a fixed parameter, before initialisation: allowed
+        slave.enter_initialization_mode(0.0)
+        slave.exit_initialization_mode(0.0)
+        slave.do_step(0.0, H)
+        with pytest.raises(ConfigurationError, match=rf"{component}\.k is a fixed parameter: .* before init"):
+            slave.set_value("k", 5.0, H)
+        if VERSION[component] > 1:
+            slave.set_value("t_end", 0.15, H)
+            with pytest.raises(SimulationEnded):
+                slave.do_step(H, H)
+        else:
+            with pytest.raises(ConfigurationError, match="C.t_end is a fixed parameter"):
+                slave.set_value("t_end", 0.15, H)
+            slave.set_value("v", 10.0, H)
+            slave.do_step(H, H)
+            slave.get_all_outputs(2 * H)
+            reals = buffers.outputs["Real"]
+            x = next(p for p in range(len(reals)) if buffers.output_name("Real", p) == "C.x")
+            assert reals[x] == pytest.approx(H * VALUES["C"]["v"] + H * 10.0, abs=1e-15)  # u stays 0

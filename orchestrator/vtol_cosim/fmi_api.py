@@ -161,7 +161,8 @@ class FmiApi:
         step = self.function(dll, "DoStep", _VOID, _DOUBLE, _DOUBLE, ctypes.c_bool, *[_VOID] * 4)
         event, terminate, early = ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool()
         last = _DOUBLE()
-        pointers = [ctypes.addressof(x) for x in (event, terminate, early, last)]
+        end.outputs = (event, terminate, early, last)  # alive as long as the call: the FMU writes them
+        pointers = [ctypes.addressof(x) for x in end.outputs]
 
         def step3(t: float, h: float, no_prior_state: int) -> int:
             status = step(pointer, t, h, True, *pointers)
@@ -181,6 +182,7 @@ class StepEnd:
     def __init__(self) -> None:
         self.ended = False
         self.last_time: float | None = None
+        self.outputs: tuple = ()
         self.query: Callable[[], tuple[bool, float | None]] = lambda: (False, None)
 
 

@@ -76,12 +76,47 @@ class FmuInfo:
             return None
         return self.units.get(variable.unit, Unit(variable.unit))
 
+    def why_not_settable(self, name: str, between_steps: bool = False) -> str | None:
+        """Why FMI forbids setting variable `name` before initialisation (or `between_steps`), or None.
+
+        Before initialisation (after setupExperiment, where the master sets every bound value): a
+        fixed or tunable parameter, an input, or any other variable that takes a start value (FMI
+        2.0 and 3.0: not constant, initial exact or approx; FMI 1.0: not constant, with a start).
+        Between steps: only inputs and tunable parameters.
+        """
+        variable = self.variables[name]
+        causality, variability = variable.causality, variable.variability
+        if self.variable_type(variable) not in ("Real", "Integer", "Boolean", "String"):
+            return f"is {_a(self.variable_type(variable))} variable"
+        if variability == "constant":
+            return "is a constant"
+        if between_steps:
+            if causality == "input" or (causality == "parameter" and variability == "tunable"):
+                return None
+            if causality == "parameter":
+                return f"is {_a(variability)} parameter: it can be set only before initialisation"
+            return f"is {_a(causality)}: only inputs and tunable parameters can be set between steps"
+        if causality == "parameter":
+            return None if variability in ("fixed", "tunable") else f"is {variability}"
+        if causality == "input":
+            return None
+        if self.fmi_version == "1.0":
+            takes_start = variable.start is not None
+        else:
+            takes_start = variable.initial in ("exact", "approx") and causality != "structuralParameter"
+        return None if takes_start else f"is {_a(causality)} the FMU calculates (no start value to set)"
+
     def by_causality(self, causality: str, type_name: str | None = None) -> list[ModelVariable]:
         return [
             v
             for v in self.description.modelVariables
             if v.causality == causality and (type_name is None or self.variable_type(v) == type_name)
         ]
+
+
+def _a(word: str) -> str:
+    """`a parameter`, `an output`."""
+    return f"an {word}" if word[:1].lower() in "aeiou" else f"a {word}"
 
 
 def fmi_version(text: str | None) -> str:

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 from fmpy import extract
 
-from .errors import FmuError, SimulationEnded, StepFailure
+from .errors import ConfigurationError, FmuError, SimulationEnded, StepFailure
 from .fmi_api import ENDED, FmiApi
 from .plan import ComponentPlan
 from .routing import DTYPES, SignalBuffers
@@ -117,6 +117,7 @@ class Slave:
         self._unzip_dir = Path(tempfile.mkdtemp(prefix=f"vtol_{plan.name}_"))
         self._fmu = None
         self._initialized = False
+        self._stepping = False
         self._times = (0.0, 0.0)
         self.messages: deque[str] = deque(maxlen=KEPT_MESSAGES)
         self._error_logged = False
@@ -246,17 +247,26 @@ class Slave:
     def set_parameters(self) -> None:
         """Set the bound parameters and start values (before initialisation, after setupExperiment)."""
         for name, value in self.plan.parameters:
-            variable = self.plan.info.variables[name]
-            native = self.plan.info.native_type(variable)
-            references = (ctypes.c_uint * 1)(variable.valueReference)
-            if native == "String":
-                values = (ctypes.c_char_p * 1)(str(value).encode())
-            else:
-                values = (self.api.c_type(native)[0] * 1)(value)
-            size = ctypes.c_size_t(1)
-            function = self.api.transfer(self._dll, "Set", native, ctypes.c_void_p(self._component),
-                                         references, size, values)
-            self.check(function(), f"{self.api.name('Set' + native)}({name})", None)
+            self.set_value(name, value)
+
+    def set_value(self, name: str, value: float | int | bool | str, time: float | None = None) -> None:
+        """Set one variable: before initialisation whatever FMI allows then, between steps (`time`,
+        the communication point) only an input or a tunable parameter. Anything else is refused
+        with a ConfigurationError naming it, before the FMU sees the call."""
+        refused = self.plan.info.why_not_settable(name, between_steps=self._stepping)
+        if refused:
+            at = "" if time is None else f" (at t = {time:.9g} s)"
+            raise ConfigurationError(f"{self.name}.{name} {refused}{at}", variable=f"{self.name}.{name}")
+        variable = self.plan.info.variables[name]
+        native = self.plan.info.native_type(variable)
+        references = (ctypes.c_uint * 1)(variable.valueReference)
+        if native == "String":
+            values = (ctypes.c_char_p * 1)(str(value).encode())
+        else:
+            values = (self.api.c_type(native)[0] * 1)(value)
+        component, size = ctypes.c_void_p(self._component), ctypes.c_size_t(1)
+        function = self.api.transfer(self._dll, "Set", native, component, references, size, values)
+        self.check(function(), f"{self.api.name('Set' + native)}({name})", time)
 
     def setup_experiment(self, start_time: float, stop_time: float) -> None:
         self._times = (start_time, stop_time)
@@ -269,6 +279,7 @@ class Slave:
 
     def exit_initialization_mode(self, time: float) -> None:
         self._checked(self.api.exit_initialization(self._dll, self._component), time)
+        self._stepping = True
 
     # -- the hot path -----------------------------------------------------------------------
     # `input_calls`, `output_calls` (each a list of (bound FMI call, its name)) and `step_call`

@@ -163,28 +163,11 @@ def _not_a_parameter(component: Component, info: FmuInfo, name: str) -> str | No
 def _not_bindable(component: Component, info: FmuInfo, name: str) -> str | None:
     """Why a parameter binding cannot give variable `name` a value, or None if it can.
 
-    SSP 1.0 binds "the FMU's parameters and start values of other variables": a parameter (fixed or
-    tunable), an input, or any other variable whose start value the FMU takes before initialisation
-    (FMI 2.0 and 3.0: not constant, initial exact or approx; FMI 1.0: not constant, with a start).
-    All are set after setupExperiment, before initialisation, where FMI allows each of them.
+    SSP 1.0 binds "the FMU's parameters and start values of other variables": whatever FMI lets
+    the master set before initialisation (`FmuInfo.why_not_settable`), which is when it sets them.
     """
-    variable = info.variables[name]
-    where = f"{component.name}.{name}"
-    if variable.causality == "parameter":
-        return _not_a_parameter(component, info, name)
-    if info.variable_type(variable) not in ("Real", "Integer", "Boolean", "String"):
-        return f"{where} is {_a(info.variable_type(variable))} variable: it cannot be bound"
-    if variable.variability == "constant":
-        return f"{where} is a constant: it cannot be set"
-    if variable.causality == "input":
-        return None
-    if info.fmi_version == "1.0":
-        takes_start = variable.start is not None
-    else:
-        takes_start = variable.initial in ("exact", "approx") and variable.causality != "structuralParameter"
-    if not takes_start:
-        return f"{where} is {_a(variable.causality)} the FMU calculates (no start value to set): it cannot be set"
-    return None
+    refused = info.why_not_settable(name)
+    return None if refused is None else f"{component.name}.{name} {refused}: it cannot be bound"
 
 
 def parameter_values(

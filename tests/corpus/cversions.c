@@ -4,8 +4,8 @@
  * Outputs are computed when initialisation ends and after each step. From the step that ends at
  * or after t_end the FMU ends the simulation: FMI 2.0 fmi2Discard with fmi2Terminated (the step
  * completed: fmi2LastSuccessfulTime is its end), FMI 3.0 terminateSimulation; FMI 1.0 has no
- * such thing and goes on. Like some exporters (a 20-sim FMU seen in issue 14), the FMI 2.0 build
- * resets k to 0 in fmi2SetupExperiment: a value set before that call is lost.
+ * such thing and goes on; t_end is tunable in FMI 2.0 and 3.0. Like some exporters (a 20-sim FMU
+ * seen in issue 14), the FMI 2.0 build resets k to 0 in fmi2SetupExperiment: a value set before that call is lost.
  * FMI 3.0 declares j as Int64 and adds yf = y as Float32, so that the master's staging arrays
  * are exercised, and the independent variable time that FMI 3.0 requires; FMI 1.0's Boolean is a char.
  *

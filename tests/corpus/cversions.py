@@ -57,7 +57,7 @@ _FMI2 = """<?xml version="1.0" encoding="UTF-8"?>
       </ScalarVariable>
     <ScalarVariable name="x" valueReference="4" causality="output" variability="continuous"><Real/></ScalarVariable>
     <ScalarVariable name="y" valueReference="5" causality="output" variability="continuous"><Real/></ScalarVariable>
-    <ScalarVariable name="t_end" valueReference="6" causality="parameter" variability="fixed">
+    <ScalarVariable name="t_end" valueReference="6" causality="parameter" variability="tunable">
       <Real start="1e300"/></ScalarVariable>
     <ScalarVariable name="i" valueReference="7" causality="input" variability="discrete"><Integer start="0"/>
       </ScalarVariable>
@@ -89,7 +89,7 @@ _FMI3 = """<?xml version="1.0" encoding="UTF-8"?>
     <Float64 name="x0" valueReference="3" causality="parameter" variability="fixed" start="0"/>
     <Float64 name="x" valueReference="4" causality="output"/>
     <Float64 name="y" valueReference="5" causality="output"/>
-    <Float64 name="t_end" valueReference="6" causality="parameter" variability="fixed" start="1e300"/>
+    <Float64 name="t_end" valueReference="6" causality="parameter" variability="tunable" start="1e300"/>
     <Int32 name="i" valueReference="7" causality="input" start="0"/>
     <Int64 name="j" valueReference="8" causality="output"/>
     <Boolean name="b" valueReference="9" causality="input" start="false"/>
