@@ -103,9 +103,10 @@ def ssd(extra: dict[str, dict[str, float]] | None = None) -> str:
                 f'endConnector="{input_}">{linear}</ssd:Connection>'
             )
     return (
-        f'<?xml version="1.0" encoding="UTF-8"?><ssd:SystemStructureDescription {NS} version="1.0" name="ring">'
+        '<?xml version="1.0" encoding="UTF-8"?>'
+        f'<ssd:SystemStructureDescription {NS} version="1.0" name="ring">'
         f'<ssd:System name="ring"><ssd:Elements>{"".join(components)}</ssd:Elements>'
-        f'<ssd:Connections>{"".join(connections)}</ssd:Connections></ssd:System>'
+        f"<ssd:Connections>{''.join(connections)}</ssd:Connections></ssd:System>"
         f'<ssd:DefaultExperiment startTime="0" stopTime="{STOP}"/></ssd:SystemStructureDescription>'
     )
 
@@ -271,14 +272,26 @@ def test_an_fmu_ending_the_simulation_ends_the_run_with_its_results(tmp_path, fm
     assert main(["run", str(folder), "--out", str(out), "--step", str(H), "--processes", "1"]) == 0
     err = capsys.readouterr().err
     how = "terminateSimulation" if component == "A" else "fmi2Discard with fmi2Terminated"
-    note = f"note: {component} (CToy{VERSION[component]}.fmu) ended the simulation at t = 0.4 s ({call}: {how})"
+    note = (
+        f"note: {component} (CToy{VERSION[component]}.fmu) ended the simulation at t = 0.4 s ({call}: {how})"
+    )
     assert note in err and "error" not in err
     written = pd.read_csv(out / "results.csv")
     assert list(written["time"]) == pytest.approx([0.0, 0.1, 0.2, 0.3, 0.4], abs=1e-12)
     for column in COLUMNS:  # every result up to the end, as the full run has it
         np.testing.assert_allclose(written[column], full[column][:5], rtol=0, atol=1e-12, err_msg=column)
     two = out.parent / "two"
-    argv = ["run", str(folder), "--out", str(two), "--step", str(H), "--processes", "2", "--worker-components"]
+    argv = [
+        "run",
+        str(folder),
+        "--out",
+        str(two),
+        "--step",
+        str(H),
+        "--processes",
+        "2",
+        "--worker-components",
+    ]
     assert main([*argv, component]) == 0
     assert (two / "results.csv").read_bytes() == (out / "results.csv").read_bytes()
 

@@ -103,9 +103,7 @@ def failure(spec: ScenarioSpec) -> VtolCosimError:
     return error.value.with_traceback(None)
 
 
-@pytest.mark.parametrize(
-    "mode", [RAISE, NAN, RAISE_AT_INIT], ids=["raises", "nan", "at-init"]
-)
+@pytest.mark.parametrize("mode", [RAISE, NAN, RAISE_AT_INIT], ids=["raises", "nan", "at-init"])
 def test_a_worker_fmu_failing_gives_the_serial_message(mode, workspace, private_tmp):  # noqa: F811
     folder = workspace.system()
     serial = failure(spec(folder, mode, 1))

@@ -283,9 +283,8 @@ class Execution:
             if n:
                 self.report.grid_steps = n
         fmu = self.plan.components[self.plan.index(ended.component)].info.path.name
-        self.report.ended = (
-            f"{ended.component} ({fmu}) ended the simulation at t = {end_time:.9g} s ({ended.call}: {ended.detail})"
-        )
+        at = f"at t = {end_time:.9g} s ({ended.call}: {ended.detail})"
+        self.report.ended = f"{ended.component} ({fmu}) ended the simulation {at}"
 
     def _record(self, t: float) -> None:
         if self.recorder.active:

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from functools import partial
 
 import numpy as np
+from fmpy import calloc, fmi1, fmi2, free
 from fmpy.fmi1 import FMU1Slave
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
@@ -99,19 +100,21 @@ class FmiApi:
 
             fmu.instantiate(loggingOn=True, logMessage=log3)
             return log3
-        module = __import__(f"fmpy.fmi{self.version[0]}", fromlist=["_"])
-        prefix = "fmi1" if self.version == "1.0" else "fmi2"
 
         def log(environment, instance, status, category, message) -> None:
             logger(status, message)
 
-        callbacks = getattr(module, f"{prefix}CallbackFunctions")()
-        callbacks.logger = getattr(module, f"{prefix}CallbackLoggerTYPE")(log)
-        callbacks.allocateMemory = getattr(module, f"{prefix}CallbackAllocateMemoryTYPE")(module.calloc)
-        callbacks.freeMemory = getattr(module, f"{prefix}CallbackFreeMemoryTYPE")(module.free)
         if self.version == "1.0":
+            callbacks = fmi1.fmi1CallbackFunctions()
+            callbacks.logger = fmi1.fmi1CallbackLoggerTYPE(log)
+            callbacks.allocateMemory = fmi1.fmi1CallbackAllocateMemoryTYPE(calloc)
+            callbacks.freeMemory = fmi1.fmi1CallbackFreeMemoryTYPE(free)
             fmu.instantiate(functions=callbacks, loggingOn=True)
         else:
+            callbacks = fmi2.fmi2CallbackFunctions()
+            callbacks.logger = fmi2.fmi2CallbackLoggerTYPE(log)
+            callbacks.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(calloc)
+            callbacks.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(free)
             fmu.instantiate(callbacks=callbacks, loggingOn=True)
         return callbacks
 
@@ -127,9 +130,9 @@ class FmiApi:
             initialize = self.function(dll, "InitializeSlave", _VOID, _DOUBLE, ctypes.c_char, _DOUBLE)
             return self.name("InitializeSlave"), initialize(component, start, b"\x01", stop)
         if self.version == "2.0":
-            return self.name("EnterInitializationMode"), self.function(
-                dll, "EnterInitializationMode", _VOID
-            )(component)
+            return self.name("EnterInitializationMode"), self.function(dll, "EnterInitializationMode", _VOID)(
+                component
+            )
         flag = ctypes.c_bool
         enter = self.function(dll, "EnterInitializationMode", _VOID, flag, _DOUBLE, _DOUBLE, flag, _DOUBLE)
         return self.name("EnterInitializationMode"), enter(component, False, 0.0, start, True, stop)
@@ -194,5 +197,3 @@ def _fmi2_end(boolean_status, real_status, component) -> tuple[bool, float | Non
     if real_status(component, _LAST_SUCCESSFUL_TIME, ctypes.byref(last)) > 1:
         return True, None
     return True, last.value
-
-

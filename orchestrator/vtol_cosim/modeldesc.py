@@ -56,7 +56,7 @@ class FmuInfo:
 
     @property
     def fmi_version(self) -> str:
-        """"1.0", "2.0" or "3.0" (any FMI 3.x reads as 3.0)."""
+        """ "1.0", "2.0" or "3.0" (any FMI 3.x reads as 3.0)."""
         return fmi_version(self.description.fmiVersion)
 
     def variable_type(self, variable: ModelVariable) -> str:

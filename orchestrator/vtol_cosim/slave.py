@@ -175,13 +175,15 @@ class Slave:
                 instanceName=self.name,
             )
             self._callbacks = self.api.instantiate(self._fmu, self._log)
-        except Exception as error:  # noqa: BLE001 - fmpy raises plain Exceptions when loading or instantiating fails
+        except Exception as error:  # noqa: BLE001 - fmpy raises plain Exceptions when loading or instantiating
             raise FmuError(self.name, call, None, str(error)) from None
         dll = self._hot_path_library(self._fmu.dll)
         self._dll = self._fmu.dll
         self._component = self._fmu.component
         component = ctypes.c_void_p(self._component)
-        self._all_output_calls = [b.call(self.api, dll, "Get", component, self.name) for b in self._all_outputs]
+        self._all_output_calls = [
+            b.call(self.api, dll, "Get", component, self.name) for b in self._all_outputs
+        ]
         self.output_calls = [b.call(self.api, dll, "Get", component, self.name) for b in self._step_outputs]
         self.input_calls = [b.call(self.api, dll, "Set", component, self.name) for b in self._inputs]
         self.step_call, self._step_end = self.api.step_call(dll, self._component)
@@ -249,7 +251,7 @@ class Slave:
         for name, value in self.plan.parameters:
             self.set_value(name, value)
 
-    def set_value(self, name: str, value: float | int | bool | str, time: float | None = None) -> None:
+    def set_value(self, name: str, value: float | bool | str, time: float | None = None) -> None:
         """Set one variable: before initialisation whatever FMI allows then, between steps (`time`,
         the communication point) only an input or a tunable parameter. Anything else is refused
         with a ConfigurationError naming it, before the FMU sees the call."""
@@ -270,7 +272,9 @@ class Slave:
 
     def setup_experiment(self, start_time: float, stop_time: float) -> None:
         self._times = (start_time, stop_time)
-        self._checked(self.api.setup_experiment(self._dll, self._component, start_time, stop_time), start_time)
+        self._checked(
+            self.api.setup_experiment(self._dll, self._component, start_time, stop_time), start_time
+        )
 
     def enter_initialization_mode(self, time: float) -> None:
         start, stop = self._times

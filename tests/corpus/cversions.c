@@ -5,7 +5,8 @@
  * or after t_end the FMU ends the simulation: FMI 2.0 fmi2Discard with fmi2Terminated (the step
  * completed: fmi2LastSuccessfulTime is its end), FMI 3.0 terminateSimulation; FMI 1.0 has no
  * such thing and goes on; t_end is tunable in FMI 2.0 and 3.0. Like some exporters (a 20-sim FMU
- * seen in issue 14), the FMI 2.0 build resets k to 0 in fmi2SetupExperiment: a value set before that call is lost.
+ * seen in issue 14), the FMI 2.0 build resets k to 0 in fmi2SetupExperiment: a value set before
+ * that call is lost.
  * FMI 3.0 declares j as Int64 and adds yf = y as Float32, so that the master's staging arrays
  * are exercised, and the independent variable time that FMI 3.0 requires; FMI 1.0's Boolean is a char.
  *
@@ -151,7 +152,9 @@ EXPORT int F(InitializeSlave)(void* c, double start, char stop_defined, double s
 EXPORT int F(TerminateSlave)(void* c) { return OK; }
 EXPORT int F(ResetSlave)(void* c) { return ERROR; }
 EXPORT void F(FreeSlaveInstance)(void* c) { free(c); }
-EXPORT int F(GetReal)(void* c, const unsigned int vr[], size_t n, double value[]) { return get_reals(c, vr, n, value); }
+EXPORT int F(GetReal)(void* c, const unsigned int vr[], size_t n, double value[]) {
+    return get_reals(c, vr, n, value);
+}
 EXPORT int F(SetReal)(void* c, const unsigned int vr[], size_t n, const double value[]) {
     return set_reals(c, vr, n, value);
 }
@@ -183,8 +186,8 @@ EXPORT void* F(Instantiate)(const char* name, int type, const char* guid, const 
     return create();
 }
 EXPORT void F(FreeInstance)(void* c) { free(c); }
-EXPORT int F(SetupExperiment)(void* c, int tolerance_defined, double tolerance, double start, int stop_defined,
-                              double stop) {
+EXPORT int F(SetupExperiment)(void* c, int tolerance_defined, double tolerance, double start,
+                              int stop_defined, double stop) {
     Toy* toy = c;
     toy->time = start;
     toy->k = 0.0; /* the reset some exporters do here */
@@ -197,7 +200,9 @@ EXPORT int F(ExitInitializationMode)(void* c) {
 }
 EXPORT int F(Terminate)(void* c) { return OK; }
 EXPORT int F(SetDebugLogging)(void* c, int on, size_t n, const char* const categories[]) { return OK; }
-EXPORT int F(GetReal)(void* c, const unsigned int vr[], size_t n, double value[]) { return get_reals(c, vr, n, value); }
+EXPORT int F(GetReal)(void* c, const unsigned int vr[], size_t n, double value[]) {
+    return get_reals(c, vr, n, value);
+}
 EXPORT int F(SetReal)(void* c, const unsigned int vr[], size_t n, const double value[]) {
     return set_reals(c, vr, n, value);
 }
@@ -237,8 +242,8 @@ STUB(GetStringStatus)
 /* ---------------------------------------------------------------- FMI 3.0 co-simulation */
 EXPORT const char* F(GetVersion)(void) { return "3.0"; }
 EXPORT int F(SetDebugLogging)(void* c, bool on, size_t n, const char* const categories[]) { return OK; }
-EXPORT void* F(InstantiateCoSimulation)(const char* name, const char* token, const char* resources, bool visible,
-                                        bool logging, bool event_mode, bool early_return,
+EXPORT void* F(InstantiateCoSimulation)(const char* name, const char* token, const char* resources,
+                                        bool visible, bool logging, bool event_mode, bool early_return,
                                         const unsigned int required[], size_t n_required, void* environment,
                                         void* log, void* intermediate_update) {
     return create();
@@ -282,8 +287,8 @@ EXPORT int F(GetBoolean)(void* c, const unsigned int vr[], size_t n, bool value[
 EXPORT int F(SetBoolean)(void* c, const unsigned int vr[], size_t n, const bool value[], size_t n_values) {
     SET_INTS()
 }
-EXPORT int F(DoStep)(void* c, double t, double h, bool no_prior_state, bool* event, bool* terminate, bool* early,
-                     double* last) {
+EXPORT int F(DoStep)(void* c, double t, double h, bool no_prior_state, bool* event, bool* terminate,
+                     bool* early, double* last) {
     *event = false;
     *early = false;
     *terminate = step(c, t, h);

@@ -27,11 +27,14 @@ _FMI1 = """<?xml version="1.0" encoding="UTF-8"?>
     <ScalarVariable name="x0" valueReference="3" variability="parameter"><Real start="0"/></ScalarVariable>
     <ScalarVariable name="x" valueReference="4" causality="output"><Real/></ScalarVariable>
     <ScalarVariable name="y" valueReference="5" causality="output"><Real/></ScalarVariable>
-    <ScalarVariable name="t_end" valueReference="6" variability="parameter"><Real start="1e300"/></ScalarVariable>
+    <ScalarVariable name="t_end" valueReference="6" variability="parameter">
+      <Real start="1e300"/></ScalarVariable>
     <ScalarVariable name="i" valueReference="7" causality="input" variability="discrete"><Integer start="0"/>
       </ScalarVariable>
-    <ScalarVariable name="j" valueReference="8" causality="output" variability="discrete"><Integer/></ScalarVariable>
-    <ScalarVariable name="b" valueReference="9" causality="input" variability="discrete"><Boolean start="false"/>
+    <ScalarVariable name="j" valueReference="8" causality="output" variability="discrete">
+      <Integer/></ScalarVariable>
+    <ScalarVariable name="b" valueReference="9" causality="input" variability="discrete">
+      <Boolean start="false"/>
       </ScalarVariable>
     <ScalarVariable name="c" valueReference="10" causality="output" variability="discrete"><Boolean/>
       </ScalarVariable>
@@ -55,15 +58,18 @@ _FMI2 = """<?xml version="1.0" encoding="UTF-8"?>
       </ScalarVariable>
     <ScalarVariable name="x0" valueReference="3" causality="parameter" variability="fixed"><Real start="0"/>
       </ScalarVariable>
-    <ScalarVariable name="x" valueReference="4" causality="output" variability="continuous"><Real/></ScalarVariable>
-    <ScalarVariable name="y" valueReference="5" causality="output" variability="continuous"><Real/></ScalarVariable>
+    <ScalarVariable name="x" valueReference="4" causality="output" variability="continuous">
+      <Real/></ScalarVariable>
+    <ScalarVariable name="y" valueReference="5" causality="output" variability="continuous">
+      <Real/></ScalarVariable>
     <ScalarVariable name="t_end" valueReference="6" causality="parameter" variability="tunable">
       <Real start="1e300"/></ScalarVariable>
     <ScalarVariable name="i" valueReference="7" causality="input" variability="discrete"><Integer start="0"/>
       </ScalarVariable>
     <ScalarVariable name="j" valueReference="8" causality="output" variability="discrete"><Integer/>
       </ScalarVariable>
-    <ScalarVariable name="b" valueReference="9" causality="input" variability="discrete"><Boolean start="false"/>
+    <ScalarVariable name="b" valueReference="9" causality="input" variability="discrete">
+      <Boolean start="false"/>
       </ScalarVariable>
     <ScalarVariable name="c" valueReference="10" causality="output" variability="discrete"><Boolean/>
       </ScalarVariable>
@@ -78,7 +84,8 @@ _FMI2 = """<?xml version="1.0" encoding="UTF-8"?>
 """
 
 _FMI3 = """<?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="3.0" modelName="CToy3" instantiationToken="{5c0d9a1e-cfa0-4000-8000-000000000013}"
+<fmiModelDescription fmiVersion="3.0" modelName="CToy3"
+    instantiationToken="{5c0d9a1e-cfa0-4000-8000-000000000013}"
     generationTool="vtol-cosim tests" variableNamingConvention="flat">
   <CoSimulation modelIdentifier="CToy3" canHandleVariableCommunicationStepSize="true"/>
   <ModelVariables>
@@ -99,7 +106,8 @@ _FMI3 = """<?xml version="1.0" encoding="UTF-8"?>
   <ModelStructure>
     <Output valueReference="4"/><Output valueReference="5"/><Output valueReference="8"/>
     <Output valueReference="10"/><Output valueReference="11"/>
-    <InitialUnknown valueReference="4"/><InitialUnknown valueReference="5"/><InitialUnknown valueReference="8"/>
+    <InitialUnknown valueReference="4"/><InitialUnknown valueReference="5"/>
+    <InitialUnknown valueReference="8"/>
     <InitialUnknown valueReference="10"/><InitialUnknown valueReference="11"/>
   </ModelStructure>
 </fmiModelDescription>
@@ -116,8 +124,21 @@ def build_ctoy(dest_dir: Path, version: int) -> Path:
     with tempfile.TemporaryDirectory() as tmp:
         library = Path(tmp) / f"{name}{fmpy.sharedLibraryExtension}"
         subprocess.run(
-            ["gcc", "-shared", "-fPIC", "-O1", f"-DFMI_VERSION={version}", "-fvisibility=hidden", "-Wall",
-             "-Wextra", "-Wno-unused-parameter", "-Werror", "-o", str(library), str(HERE / "cversions.c")],
+            [
+                "gcc",
+                "-shared",
+                "-fPIC",
+                "-O1",
+                f"-DFMI_VERSION={version}",
+                "-fvisibility=hidden",
+                "-Wall",
+                "-Wextra",
+                "-Wno-unused-parameter",
+                "-Werror",
+                "-o",
+                str(library),
+                str(HERE / "cversions.c"),
+            ],
             check=True,
         )
         with zipfile.ZipFile(target, "w") as zf:
