@@ -34,6 +34,7 @@ from vtol_cosim.plan import make_plan
 from vtol_cosim.routing import SignalBuffers
 from vtol_cosim.slave import Slave
 from vtol_cosim.ssp import open_system
+from vtol_cosim.validate import check_range
 
 pytestmark = pytest.mark.skipif(not HAVE_GCC, reason="CToy is compiled with gcc")
 
@@ -367,3 +368,11 @@ def test_between_steps_only_inputs_and_tunable_parameters_can_be_set(tmp_path, f
             reals = buffers.outputs["Real"]
             x = next(p for p in range(len(reals)) if buffers.output_name("Real", p) == "C.x")
             assert reals[x] == pytest.approx(H * VALUES["C"]["v"] + H * 10.0, abs=1e-15)  # u stays 0
+
+
+def test_a_value_outside_an_fmi3_integer_type_is_refused(fmus):
+    info = read_fmu_info(fmus / "CToy3.fmu")
+    assert check_range(info, "i", 2**31 - 1) is None  # Int32
+    info.variables["i"].type = "Int8"  # as an FMU declaring an Int8 input would
+    assert check_range(info, "i", 127) is None
+    assert check_range(info, "i", 128) == "value 128 does not fit the FMU's Int8"

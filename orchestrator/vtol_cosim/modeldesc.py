@@ -39,6 +39,11 @@ FMI_TYPES = {
     **{f"{sign}Int{bits}": "Integer" for sign in ("", "U") for bits in (8, 16, 32, 64)},
 }
 FMI_VERSIONS = ("1.0", "2.0", "3.0")
+INTEGER_RANGES = {  # FMI 3.0's integer types: (min, max)
+    f"{sign}Int{bits}": (0, 2**bits - 1) if sign else (-(2 ** (bits - 1)), 2 ** (bits - 1) - 1)
+    for sign in ("", "U")
+    for bits in (8, 16, 32, 64)
+}
 
 
 @dataclass(frozen=True)

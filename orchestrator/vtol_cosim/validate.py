@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass
 
 from .errors import ConfigurationError, Problem, ValidationError
-from .modeldesc import FmuInfo, read_fmu_info
+from .modeldesc import INTEGER_RANGES, FmuInfo, read_fmu_info
 from .ssp import INT32, Component, Connection, Connector, ParameterBinding, ParameterValue, System, Unit
 from .units import IDENTITY, Affine, UnitMismatch, conversion
 
@@ -131,10 +131,14 @@ def _bound(text: str | None) -> float | None:
 
 
 def check_range(info: FmuInfo, name: str, value: float | bool | str) -> str | None:
-    """Why `value` is outside the variable's min/max in the modelDescription, or None."""
+    """Why `value` is outside the variable's min/max in the modelDescription (or, for an FMI 3.0
+    integer type, its range), or None."""
     variable = info.variables[name]
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         return None
+    native = info.native_type(variable)
+    if native in INTEGER_RANGES and not INTEGER_RANGES[native][0] <= value <= INTEGER_RANGES[native][1]:
+        return f"value {value:g} does not fit the FMU's {native}"
     low, high = _bound(variable.min), _bound(variable.max)
     if low is not None and value < low:
         return f"value {value:g} is below the minimum {variable.min} of the FMU"

@@ -124,6 +124,27 @@ static int set_reals(Toy* toy, const unsigned int vr[], size_t n, const double v
     }                                                                           \
     return OK;
 
+/* The getters and setters FMI 1.0 and 2.0 share; `boolean` is their Boolean's C type. */
+#define SCALAR_IO(boolean)                                                                       \
+    EXPORT int F(GetReal)(void* c, const unsigned int vr[], size_t n, double value[]) {          \
+        return get_reals(c, vr, n, value);                                                       \
+    }                                                                                            \
+    EXPORT int F(SetReal)(void* c, const unsigned int vr[], size_t n, const double value[]) {    \
+        return set_reals(c, vr, n, value);                                                       \
+    }                                                                                            \
+    EXPORT int F(GetInteger)(void* c, const unsigned int vr[], size_t n, int value[]) {          \
+        GET_INTS(int)                                                                            \
+    }                                                                                            \
+    EXPORT int F(SetInteger)(void* c, const unsigned int vr[], size_t n, const int value[]) {    \
+        SET_INTS()                                                                               \
+    }                                                                                            \
+    EXPORT int F(GetBoolean)(void* c, const unsigned int vr[], size_t n, boolean value[]) {      \
+        GET_INTS(boolean)                                                                        \
+    }                                                                                            \
+    EXPORT int F(SetBoolean)(void* c, const unsigned int vr[], size_t n, const boolean value[]) { \
+        SET_INTS()                                                                               \
+    }
+
 #define STUB(name) \
     EXPORT int F(name)(void) { return ERROR; }
 
@@ -152,16 +173,7 @@ EXPORT int F(InitializeSlave)(void* c, double start, char stop_defined, double s
 EXPORT int F(TerminateSlave)(void* c) { return OK; }
 EXPORT int F(ResetSlave)(void* c) { return ERROR; }
 EXPORT void F(FreeSlaveInstance)(void* c) { free(c); }
-EXPORT int F(GetReal)(void* c, const unsigned int vr[], size_t n, double value[]) {
-    return get_reals(c, vr, n, value);
-}
-EXPORT int F(SetReal)(void* c, const unsigned int vr[], size_t n, const double value[]) {
-    return set_reals(c, vr, n, value);
-}
-EXPORT int F(GetInteger)(void* c, const unsigned int vr[], size_t n, int value[]) { GET_INTS(int) }
-EXPORT int F(SetInteger)(void* c, const unsigned int vr[], size_t n, const int value[]) { SET_INTS() }
-EXPORT int F(GetBoolean)(void* c, const unsigned int vr[], size_t n, char value[]) { GET_INTS(char) }
-EXPORT int F(SetBoolean)(void* c, const unsigned int vr[], size_t n, const char value[]) { SET_INTS() }
+SCALAR_IO(char)
 EXPORT int F(DoStep)(void* c, double t, double h, char new_step) {
     step(c, t, h);
     return OK;
@@ -200,16 +212,7 @@ EXPORT int F(ExitInitializationMode)(void* c) {
 }
 EXPORT int F(Terminate)(void* c) { return OK; }
 EXPORT int F(SetDebugLogging)(void* c, int on, size_t n, const char* const categories[]) { return OK; }
-EXPORT int F(GetReal)(void* c, const unsigned int vr[], size_t n, double value[]) {
-    return get_reals(c, vr, n, value);
-}
-EXPORT int F(SetReal)(void* c, const unsigned int vr[], size_t n, const double value[]) {
-    return set_reals(c, vr, n, value);
-}
-EXPORT int F(GetInteger)(void* c, const unsigned int vr[], size_t n, int value[]) { GET_INTS(int) }
-EXPORT int F(SetInteger)(void* c, const unsigned int vr[], size_t n, const int value[]) { SET_INTS() }
-EXPORT int F(GetBoolean)(void* c, const unsigned int vr[], size_t n, int value[]) { GET_INTS(int) }
-EXPORT int F(SetBoolean)(void* c, const unsigned int vr[], size_t n, const int value[]) { SET_INTS() }
+SCALAR_IO(int)
 EXPORT int F(DoStep)(void* c, double t, double h, int no_prior_state) { return step(c, t, h) ? DISCARD : OK; }
 EXPORT int F(GetBooleanStatus)(void* c, int kind, int* value) {
     if (kind != 3) return DISCARD; /* fmi2Terminated */

@@ -7,37 +7,51 @@ FMU2Slave and FMU3Slave driven by hand.
 
 from __future__ import annotations
 
-import subprocess
-import tempfile
-import zipfile
 from pathlib import Path
 
 import fmpy
 
+from .toys import build_c_fmu
+
 HERE = Path(__file__).resolve().parent
 
-_FMI1 = """<?xml version="1.0" encoding="UTF-8"?>
+# name, value reference, causality, variability, FMI 1.0/2.0 type, start
+VARIABLES = (
+    ("u", 0, "input", "continuous", "Real", "0"),
+    ("v", 1, "input", "continuous", "Real", "0"),
+    ("k", 2, "parameter", "fixed", "Real", "1"),
+    ("x0", 3, "parameter", "fixed", "Real", "0"),
+    ("x", 4, "output", "continuous", "Real", None),
+    ("y", 5, "output", "continuous", "Real", None),
+    ("t_end", 6, "parameter", "tunable", "Real", "1e300"),
+    ("i", 7, "input", "discrete", "Integer", "0"),
+    ("j", 8, "output", "discrete", "Integer", None),
+    ("b", 9, "input", "discrete", "Boolean", "false"),
+    ("c", 10, "output", "discrete", "Boolean", None),
+)
+
+
+def _scalar_variables(version: int) -> str:
+    """The ModelVariables of FMI 1.0 (parameters are variability="parameter") or 2.0."""
+    lines = []
+    for name, vr, causality, variability, type_name, start in VARIABLES:
+        if version == 1 and causality == "parameter":
+            kind = 'variability="parameter"'
+        else:
+            kind = f'causality="{causality}" variability="{variability}"'
+        value = f'<{type_name} start="{start}"/>' if start is not None else f"<{type_name}/>"
+        lines.append(
+            f'    <ScalarVariable name="{name}" valueReference="{vr}" {kind}>{value}</ScalarVariable>'
+        )
+    return "\n".join(lines)
+
+
+_FMI1 = f"""<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="1.0" modelName="CToy1" modelIdentifier="CToy1"
-    guid="{5c0d9a1e-cfa0-4000-8000-000000000011}" generationTool="vtol-cosim tests"
+    guid="{{5c0d9a1e-cfa0-4000-8000-000000000011}}" generationTool="vtol-cosim tests"
     numberOfContinuousStates="0" numberOfEventIndicators="0">
   <ModelVariables>
-    <ScalarVariable name="u" valueReference="0" causality="input"><Real start="0"/></ScalarVariable>
-    <ScalarVariable name="v" valueReference="1" causality="input"><Real start="0"/></ScalarVariable>
-    <ScalarVariable name="k" valueReference="2" variability="parameter"><Real start="1"/></ScalarVariable>
-    <ScalarVariable name="x0" valueReference="3" variability="parameter"><Real start="0"/></ScalarVariable>
-    <ScalarVariable name="x" valueReference="4" causality="output"><Real/></ScalarVariable>
-    <ScalarVariable name="y" valueReference="5" causality="output"><Real/></ScalarVariable>
-    <ScalarVariable name="t_end" valueReference="6" variability="parameter">
-      <Real start="1e300"/></ScalarVariable>
-    <ScalarVariable name="i" valueReference="7" causality="input" variability="discrete"><Integer start="0"/>
-      </ScalarVariable>
-    <ScalarVariable name="j" valueReference="8" causality="output" variability="discrete">
-      <Integer/></ScalarVariable>
-    <ScalarVariable name="b" valueReference="9" causality="input" variability="discrete">
-      <Boolean start="false"/>
-      </ScalarVariable>
-    <ScalarVariable name="c" valueReference="10" causality="output" variability="discrete"><Boolean/>
-      </ScalarVariable>
+{_scalar_variables(1)}
   </ModelVariables>
   <Implementation><CoSimulation_StandAlone>
     <Capabilities canHandleVariableCommunicationStepSize="true"/>
@@ -45,34 +59,12 @@ _FMI1 = """<?xml version="1.0" encoding="UTF-8"?>
 </fmiModelDescription>
 """
 
-_FMI2 = """<?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="CToy2" guid="{5c0d9a1e-cfa0-4000-8000-000000000012}"
+_FMI2 = f"""<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="CToy2" guid="{{5c0d9a1e-cfa0-4000-8000-000000000012}}"
     generationTool="vtol-cosim tests" variableNamingConvention="flat">
   <CoSimulation modelIdentifier="CToy2" canHandleVariableCommunicationStepSize="true"/>
   <ModelVariables>
-    <ScalarVariable name="u" valueReference="0" causality="input" variability="continuous"><Real start="0"/>
-      </ScalarVariable>
-    <ScalarVariable name="v" valueReference="1" causality="input" variability="continuous"><Real start="0"/>
-      </ScalarVariable>
-    <ScalarVariable name="k" valueReference="2" causality="parameter" variability="fixed"><Real start="1"/>
-      </ScalarVariable>
-    <ScalarVariable name="x0" valueReference="3" causality="parameter" variability="fixed"><Real start="0"/>
-      </ScalarVariable>
-    <ScalarVariable name="x" valueReference="4" causality="output" variability="continuous">
-      <Real/></ScalarVariable>
-    <ScalarVariable name="y" valueReference="5" causality="output" variability="continuous">
-      <Real/></ScalarVariable>
-    <ScalarVariable name="t_end" valueReference="6" causality="parameter" variability="tunable">
-      <Real start="1e300"/></ScalarVariable>
-    <ScalarVariable name="i" valueReference="7" causality="input" variability="discrete"><Integer start="0"/>
-      </ScalarVariable>
-    <ScalarVariable name="j" valueReference="8" causality="output" variability="discrete"><Integer/>
-      </ScalarVariable>
-    <ScalarVariable name="b" valueReference="9" causality="input" variability="discrete">
-      <Boolean start="false"/>
-      </ScalarVariable>
-    <ScalarVariable name="c" valueReference="10" causality="output" variability="discrete"><Boolean/>
-      </ScalarVariable>
+{_scalar_variables(2)}
   </ModelVariables>
   <ModelStructure>
     <Outputs><Unknown index="5" dependencies=""/><Unknown index="6" dependencies=""/>
@@ -118,30 +110,10 @@ DESCRIPTIONS = {1: _FMI1, 2: _FMI2, 3: _FMI3}
 
 def build_ctoy(dest_dir: Path, version: int) -> Path:
     """`dest_dir/CToy<version>.fmu`: cversions.c compiled for FMI `version` (1, 2 or 3)."""
-    name = f"CToy{version}"
-    target = dest_dir / f"{name}.fmu"
-    folder = fmpy.platform_tuple if version == 3 else fmpy.platform
-    with tempfile.TemporaryDirectory() as tmp:
-        library = Path(tmp) / f"{name}{fmpy.sharedLibraryExtension}"
-        subprocess.run(
-            [
-                "gcc",
-                "-shared",
-                "-fPIC",
-                "-O1",
-                f"-DFMI_VERSION={version}",
-                "-fvisibility=hidden",
-                "-Wall",
-                "-Wextra",
-                "-Wno-unused-parameter",
-                "-Werror",
-                "-o",
-                str(library),
-                str(HERE / "cversions.c"),
-            ],
-            check=True,
-        )
-        with zipfile.ZipFile(target, "w") as zf:
-            zf.writestr("modelDescription.xml", DESCRIPTIONS[version])
-            zf.write(library, f"binaries/{folder}/{library.name}")
-    return target
+    return build_c_fmu(
+        HERE / "cversions.c",
+        DESCRIPTIONS[version],
+        dest_dir / f"CToy{version}.fmu",
+        fmpy.platform_tuple if version == 3 else fmpy.platform,
+        (f"-DFMI_VERSION={version}", "-fvisibility=hidden"),
+    )

@@ -48,12 +48,14 @@ def build_faulty(dest_dir: Path) -> Path:
     )
 
 
-def build_cfault(dest_dir: Path) -> Path:
-    """`dest_dir/CFault.fmu`: cfault.c compiled against fmpy's copy of the FMI 2.0 headers."""
+def build_c_fmu(
+    source: Path, description: str, dest: Path, platform_folder: str = fmpy.platform, flags: tuple[str, ...] = ()
+) -> Path:
+    """`dest` (an .fmu named as the model identifier): `source` compiled with gcc (warnings are
+    errors) beside `description` as its modelDescription.xml."""
     headers = Path(fmpy.__file__).parent / "c-code"
-    target = dest_dir / "CFault.fmu"
     with tempfile.TemporaryDirectory() as tmp:
-        library = Path(tmp) / f"CFault{fmpy.sharedLibraryExtension}"
+        library = Path(tmp) / f"{dest.stem}{fmpy.sharedLibraryExtension}"
         subprocess.run(
             [
                 "gcc",
@@ -64,18 +66,24 @@ def build_cfault(dest_dir: Path) -> Path:
                 "-Wextra",
                 "-Wno-unused-parameter",
                 "-Werror",
+                *flags,
                 f"-I{headers}",
                 "-o",
                 str(library),
-                str(HERE / "cfault.c"),
+                str(source),
                 "-lm",
             ],
             check=True,
         )
-        with zipfile.ZipFile(target, "w") as zf:
-            zf.writestr("modelDescription.xml", CFAULT_DESCRIPTION)
-            zf.write(library, f"binaries/{fmpy.platform}/{library.name}")
-    return target
+        with zipfile.ZipFile(dest, "w") as zf:
+            zf.writestr("modelDescription.xml", description)
+            zf.write(library, f"binaries/{platform_folder}/{library.name}")
+    return dest
+
+
+def build_cfault(dest_dir: Path) -> Path:
+    """`dest_dir/CFault.fmu`: cfault.c compiled against fmpy's copy of the FMI 2.0 headers."""
+    return build_c_fmu(HERE / "cfault.c", CFAULT_DESCRIPTION, dest_dir / "CFault.fmu")
 
 
 def free_log(path: Path) -> dict[str, list[str]]:
