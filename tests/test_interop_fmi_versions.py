@@ -78,8 +78,9 @@ def _ssv_binding(prefix: str) -> str:
     )
 
 
-def ssd(extra: dict[str, dict[str, float]] | None = None) -> str:
-    """The ring; `extra` adds inline values per component (after the others)."""
+def ssd(extra: dict[str, dict[str, float]] | None = None, in_cm: bool = False) -> str:
+    """The ring; `extra` adds inline values per component (after the others); `in_cm`: A's connector
+    y in cm (A's FMU gives y in m: the master converts, then the transformation applies)."""
     extra = extra or {}
     components = []
     for name, version in VERSION.items():
@@ -88,9 +89,14 @@ def ssd(extra: dict[str, dict[str, float]] | None = None) -> str:
             bindings = bindings.replace(
                 "</ssd:ParameterBindings>", _inline(extra[name])[len("<ssd:ParameterBindings>") :]
             )
+        connectors = _connectors()
+        if in_cm and name == "A":
+            connectors = connectors.replace(
+                'kind="output"><ssc:Real/>', 'kind="output"><ssc:Real unit="cm"/>'
+            )
         components.append(
             f'<ssd:Component name="{name}" source="../fmus/CToy{version}.fmu">'
-            f"<ssd:Connectors>{_connectors()}</ssd:Connectors>{bindings}</ssd:Component>"
+            f"<ssd:Connectors>{connectors}</ssd:Connectors>{bindings}</ssd:Component>"
         )
     connections = []
     for end, start in FEED.items():
@@ -103,11 +109,12 @@ def ssd(extra: dict[str, dict[str, float]] | None = None) -> str:
                 f'<ssd:Connection startElement="{start}" startConnector="{output}" endElement="{end}" '
                 f'endConnector="{input_}">{linear}</ssd:Connection>'
             )
+    units = '<ssd:Units><ssc:Unit name="cm"><ssc:BaseUnit m="1" factor="0.01"/></ssc:Unit></ssd:Units>'
     return (
         '<?xml version="1.0" encoding="UTF-8"?>'
         f'<ssd:SystemStructureDescription {NS} version="1.0" name="ring">'
         f'<ssd:System name="ring"><ssd:Elements>{"".join(components)}</ssd:Elements>'
-        f"<ssd:Connections>{''.join(connections)}</ssd:Connections></ssd:System>"
+        f"<ssd:Connections>{''.join(connections)}</ssd:Connections></ssd:System>{units if in_cm else ''}"
         f'<ssd:DefaultExperiment startTime="0" stopTime="{STOP}"/></ssd:SystemStructureDescription>'
     )
 
@@ -133,13 +140,15 @@ def fmus(tmp_path_factory) -> Path:
     return folder
 
 
-def system(root: Path, fmus: Path, extra: dict[str, dict[str, float]] | None = None) -> Path:
+def system(
+    root: Path, fmus: Path, extra: dict[str, dict[str, float]] | None = None, in_cm: bool = False
+) -> Path:
     """`root/sys` with the SSD and the .ssv; the FMUs in `root/fmus`, beside it."""
     if not (root / "fmus").exists():
         shutil.copytree(fmus, root / "fmus")
     folder = root / "sys"
     folder.mkdir(exist_ok=True)
-    (folder / "SystemStructure.ssd").write_text(ssd(extra))
+    (folder / "SystemStructure.ssd").write_text(ssd(extra, in_cm))
     (folder / "shared.ssv").write_text(ssv())
     return folder
 
@@ -178,7 +187,7 @@ class Reference:
         self._call("set", name)([self.vr[name]], [value])
 
 
-def fmpy_answers(fmus: Path, tmp: Path, values: dict, steps: int) -> pd.DataFrame:
+def fmpy_answers(fmus: Path, tmp: Path, values: dict, steps: int, linear: dict = LINEAR) -> pd.DataFrame:
     """The ring stepped by hand with fmpy: instantiate, (setupExperiment,) set, initialise with the
     outputs routed into the inputs until they settle (as the master does), then Jacobi steps."""
     slaves = {c: Reference(fmus / f"CToy{v}.fmu", c, tmp / c) for c, v in VERSION.items()}
@@ -189,7 +198,7 @@ def fmpy_answers(fmus: Path, tmp: Path, values: dict, steps: int) -> pd.DataFram
 
     def route(row: dict) -> None:
         for c, slave in slaves.items():
-            factor, offset = LINEAR.get(c, (1.0, 0.0))
+            factor, offset = linear.get(c, (1.0, 0.0))
             slave.set("u", factor * row[f"{FEED[c]}.y"] + offset)
             slave.set("i", int(row[f"{FEED[c]}.j"]))
             slave.set("b", bool(row[f"{FEED[c]}.c"]))
@@ -231,9 +240,12 @@ def ours(folder: Path, **options) -> pd.DataFrame:
     return run_scenario(spec).result.to_pandas().reset_index().astype(float)
 
 
-def test_a_system_mixing_fmi_1_2_and_3_equals_fmpy(tmp_path, fmus):
-    folder = system(tmp_path, fmus)
-    theirs = fmpy_answers(fmus, tmp_path, VALUES, round(STOP / H))
+@pytest.mark.parametrize("in_cm", [False, True], ids=["same-units", "A.y-in-cm"])
+def test_a_system_mixing_fmi_1_2_and_3_equals_fmpy(tmp_path, fmus, in_cm):
+    """With A's connector y in cm, B.u = 0.5 (100 A.y) + 0.1: units convert before the transformation."""
+    folder = system(tmp_path, fmus, in_cm=in_cm)
+    linear = {"B": (50.0, 0.1)} if in_cm else LINEAR
+    theirs = fmpy_answers(fmus, tmp_path, VALUES, round(STOP / H), linear)
     mine = ours(folder)
     assert len(mine) == len(theirs) == 11
     np.testing.assert_allclose(mine["time"], theirs["time"], rtol=0, atol=1e-12)

@@ -77,9 +77,11 @@ class FmuInfo:
         return variable.type
 
     def unit_of(self, variable: ModelVariable) -> Unit | None:
-        if variable.unit is None:
+        """The variable's unit: its own, else its declared type's (FMI 2.0 and 3.0 allow either)."""
+        name = variable.unit or getattr(variable.declaredType, "unit", None)
+        if name is None:
             return None
-        return self.units.get(variable.unit, Unit(variable.unit))
+        return self.units.get(name, Unit(name))
 
     def why_not_settable(self, name: str, between_steps: bool = False) -> str | None:
         """Why FMI forbids setting variable `name` before initialisation (or `between_steps`), or None.

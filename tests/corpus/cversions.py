@@ -1,6 +1,7 @@
 """Build CToy (cversions.c) as an FMI 1.0, 2.0 or 3.0 co-simulation FMU with gcc: `CToy1.fmu` ...
 
-The same model in each version (see cversions.c), each with the modelDescription of its version,
+The same model in each version (see cversions.c), each with the modelDescription of its version
+(FMI 3.0's y has the unit m through a declared type),
 so that one system can mix the three and a test can compare them with fmpy's FMU1Slave,
 FMU2Slave and FMU3Slave driven by hand.
 """
@@ -80,6 +81,8 @@ _FMI3 = """<?xml version="1.0" encoding="UTF-8"?>
     instantiationToken="{5c0d9a1e-cfa0-4000-8000-000000000013}"
     generationTool="vtol-cosim tests" variableNamingConvention="flat">
   <CoSimulation modelIdentifier="CToy3" canHandleVariableCommunicationStepSize="true"/>
+  <UnitDefinitions><Unit name="m"><BaseUnit m="1"/></Unit></UnitDefinitions>
+  <TypeDefinitions><Float64Type name="Length" unit="m"/></TypeDefinitions>
   <ModelVariables>
     <Float64 name="time" valueReference="12" causality="independent" variability="continuous"/>
     <Float64 name="u" valueReference="0" causality="input" start="0"/>
@@ -87,7 +90,7 @@ _FMI3 = """<?xml version="1.0" encoding="UTF-8"?>
     <Float64 name="k" valueReference="2" causality="parameter" variability="fixed" start="1"/>
     <Float64 name="x0" valueReference="3" causality="parameter" variability="fixed" start="0"/>
     <Float64 name="x" valueReference="4" causality="output"/>
-    <Float64 name="y" valueReference="5" causality="output"/>
+    <Float64 name="y" valueReference="5" causality="output" declaredType="Length"/>
     <Float64 name="t_end" valueReference="6" causality="parameter" variability="tunable" start="1e300"/>
     <Int32 name="i" valueReference="7" causality="input" start="0"/>
     <Int64 name="j" valueReference="8" causality="output"/>
