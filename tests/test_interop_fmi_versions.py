@@ -12,6 +12,7 @@ with fmpy's slaves, in the order of fmpy's own simulate_fmu.
 
 from __future__ import annotations
 
+import re
 import shutil
 from pathlib import Path
 
@@ -388,3 +389,39 @@ def test_a_value_outside_an_fmi3_integer_type_is_refused(fmus):
     info.variables["i"].type = "Int8"  # as an FMU declaring an Int8 input would
     assert check_range(info, "i", 127) is None
     assert check_range(info, "i", 128) == "value 128 does not fit the FMU's Int8"
+
+
+TOOL = b'<Model entryPoint="fmu://m" manualStart="false" type="application/x-tool"/></CoSimulation_Tool>'
+
+
+@pytest.mark.parametrize(
+    "version, replacements, message",
+    [
+        (
+            2,
+            [(b'fmiVersion="2.0"', b'fmiVersion="4.0"')],
+            "fmiVersion '4.0' is not supported (FMI 1.0, 2.0 or 3.0)",
+        ),
+        (1, [(b"<Implementation>", b"<!--"), (b"</Implementation>", b"-->")], "not a co-simulation FMU"),
+        (
+            1,
+            [(b"<CoSimulation_StandAlone>", b"<CoSimulation_Tool>"), (b"</CoSimulation_StandAlone>", TOOL)],
+            "co-simulation through a tool is not supported",
+        ),
+    ],
+    ids=["fmi-4", "fmi-1-model-exchange", "fmi-1-tool"],
+)
+def test_what_is_not_a_supported_co_simulation_fmu_is_refused(tmp_path, fmus, version, replacements, message):
+    import zipfile
+
+    doctored = tmp_path / f"CToy{version}.fmu"
+    with zipfile.ZipFile(fmus / doctored.name) as zin, zipfile.ZipFile(doctored, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item)
+            if item.filename == "modelDescription.xml":
+                for old, new in replacements:
+                    assert old in data
+                    data = data.replace(old, new)
+            zout.writestr(item, data)
+    with pytest.raises(ConfigurationError, match=re.escape(message)):
+        read_fmu_info(doctored)
