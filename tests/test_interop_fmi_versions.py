@@ -12,6 +12,7 @@ with fmpy's slaves, in the order of fmpy's own simulate_fmu.
 
 from __future__ import annotations
 
+import platform
 import re
 import shutil
 from pathlib import Path
@@ -38,6 +39,9 @@ from vtol_cosim.ssp import open_system
 from vtol_cosim.validate import check_range
 
 pytestmark = pytest.mark.skipif(not HAVE_GCC, reason="CToy is compiled with gcc")
+x86_64 = pytest.mark.skipif(
+    platform.machine().lower() not in ("x86_64", "amd64"), reason="two processes run on x86-64 only"
+)
 
 H, STOP = 0.1, 1.0
 VERSION = {"A": 3, "B": 2, "C": 1}
@@ -258,6 +262,7 @@ def test_a_system_mixing_fmi_1_2_and_3_equals_fmpy(tmp_path, fmus, in_cm):
     assert mine["A.yf"].iloc[-1] == pytest.approx(mine["A.y"].iloc[-1], rel=1e-7)  # through a Float32
 
 
+@x86_64
 def test_two_processes_step_the_mixed_system_as_one_does(tmp_path, fmus):
     folder = system(tmp_path, fmus)
     one = ours(folder, processes=1)
@@ -275,6 +280,7 @@ def test_a_name_no_variable_has_is_ignored_with_a_warning_that_validate_lists(tm
     assert code == 2 and "B has no parameter 'nonsense'" in capsys.readouterr().err  # --set stays strict
 
 
+@x86_64
 @pytest.mark.parametrize(
     "component, call", [("A", "fmi3DoStep"), ("B", "fmi2DoStep")], ids=["fmi3-terminate", "fmi2-terminated"]
 )
@@ -335,6 +341,7 @@ def test_each_model_description_is_checked_against_its_own_fmi_xsd(tmp_path, fmu
         read_fmu_info(broken)
 
 
+@x86_64
 def test_a_pythonfmu_step_returning_false_ends_the_run_in_one_process_or_two(workspace, capsys):  # noqa: F811
     """pythonfmu turns do_step's False into fmi2Discard with fmi2Terminated: the FMU ends the
     simulation within the step from 0.3 s, so the run keeps the points up to 0.3 s and succeeds."""
