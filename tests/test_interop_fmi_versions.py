@@ -432,3 +432,13 @@ def test_what_is_not_a_supported_co_simulation_fmu_is_refused(tmp_path, fmus, ve
             zout.writestr(item, data)
     with pytest.raises(ConfigurationError, match=re.escape(message)):
         read_fmu_info(doctored)
+
+
+def test_gauss_seidel_ends_where_jacobi_does_with_its_own_results(tmp_path, fmus):
+    """B ends the simulation after completing the step to 0.4 s; the FMUs after it in Gauss-Seidel
+    order complete that step too, and the results equal the full Gauss-Seidel run's up to there."""
+    ended = ours(system(tmp_path, fmus, {"B": {"t_end": 0.35}}), algorithm="gauss-seidel")
+    full = ours(system(tmp_path / "full", fmus), algorithm="gauss-seidel")
+    assert list(ended["time"]) == pytest.approx([0.0, 0.1, 0.2, 0.3, 0.4], abs=1e-12)
+    pd.testing.assert_frame_equal(ended[COLUMNS], full[COLUMNS].iloc[:5])
+    assert not full[COLUMNS].iloc[:5].equals(ours(system(tmp_path / "jacobi", fmus))[COLUMNS].iloc[:5])
