@@ -1,4 +1,4 @@
-"""`CoreSlave`: a `VtolSlave` around one physics core, built when initialisation ends.
+"""`CoreModel`: an `FmuModel` around one physics core, built when initialisation ends.
 
 Trajectory, Controller and PayloadRelease share one life cycle: until `exit_initialization_mode`
 their outputs preview what the parameters (and inputs) set so far give at the start time, so a
@@ -7,16 +7,22 @@ final parameters, and publishes the outputs at the start time. Parameters that a
 while the master is still setting them (one set, the other not yet) leave the preview as it was;
 if they are still inconsistent when initialisation ends, building the core fails there and is
 reported as that call's error.
+
+pythonfmu3 0.3.4 does not hand the start time to Python (fmi3EnterInitializationMode drops it), so
+the FMI 3.0 versions assume the default experiment's start, 0 s, and refuse a first step elsewhere
+(`START_TIME_MATTERS`).
 """
 from __future__ import annotations
 
 from typing import Any
 
-from .slave import VtolSlave
+from .model import FmuModel
 
 
-class CoreSlave(VtolSlave):
+class CoreModel(FmuModel):
     """Subclasses implement `make_core` and `publish_start`; `do_step` uses `self._core`."""
+
+    START_TIME_MATTERS = True
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)

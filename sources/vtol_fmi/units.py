@@ -1,5 +1,9 @@
-"""SI units used by the vtol-cosim FMUs, as FMI 2.0 BaseUnit exponents."""
+"""SI units used by the vtol-cosim FMUs, as BaseUnit exponents (the same in FMI 2.0 and 3.0)."""
 from __future__ import annotations
+
+from collections.abc import Iterable
+
+from .variables import Var
 
 # unit name -> exponents of the SI base units (FMI 2.0 BaseUnit attributes)
 UNITS: dict[str, dict[str, int]] = {
@@ -32,3 +36,12 @@ UNITS: dict[str, dict[str, int]] = {
     "1/s3": {"s": -3},
     "rad/m": {"rad": 1, "m": -1},
 }
+
+
+def units_of(variables: Iterable[Var], owner: str) -> list[str]:
+    """The units the Real variables use, sorted; ValueError naming `owner` if one is not in UNITS."""
+    used = sorted({v.unit for v in variables if v.type_name == "Real"})
+    unknown = [u for u in used if u not in UNITS]
+    if unknown:
+        raise ValueError(f"{owner}: units {unknown} missing from vtol_fmi.units.UNITS")
+    return used

@@ -1,15 +1,17 @@
 """Declarative description of one FMU interface variable.
 
-Each wrapper lists its variables once, as a tuple of `Var`; registration with pythonfmu, the
-modelDescription (units, ranges, descriptions) and the fast get/set tables all derive from it.
+Each wrapper lists its variables once, as a tuple of `Var`; registration with pythonfmu (FMI 2.0)
+and pythonfmu3 (FMI 3.0), both modelDescriptions (units, ranges, descriptions) and the fast get/set
+tables all derive from it.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Literal, Optional, Union
 
-Causality = Literal["parameter", "input", "output"]
+Causality = Literal["parameter", "input", "output", "independent"]
 Value = Union[float, int, bool]
+TYPE_NAMES = ("Real", "Integer", "Boolean")  # FMI 2.0 and SSP 1.0 names; FMI 3.0: Float64, Int32, Boolean
 
 
 @dataclass(frozen=True)
@@ -18,6 +20,7 @@ class Var:
 
     `start` fixes the type: a float makes a Real, an int an Integer, a bool a Boolean.
     Parameters are `fixed` unless `tunable`; non-Real outputs are `discrete` as FMI 2.0 requires.
+    `independent` is FMI 3.0's time variable, which that standard requires and FMI 2.0 leaves implicit.
     """
 
     name: str
@@ -42,6 +45,11 @@ class Var:
         if self.causality == "parameter":
             return "tunable" if self.tunable else "fixed"
         return "continuous" if self.type_name == "Real" else "discrete"
+
+    def bounds(self) -> dict[str, str]:
+        """The modelDescription's `min` and `max` attributes of this variable (those it has)."""
+        return {name: f"{value:.16g}" for name, value in (("min", self.min), ("max", self.max))
+                if value is not None}
 
 
 def real(name: str, causality: Causality, unit: str, description: str, start: float = 0.0,

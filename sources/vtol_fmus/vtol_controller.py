@@ -4,7 +4,7 @@ from __future__ import annotations
 import math
 from dataclasses import fields
 
-from vtol_fmi import CoreSlave, Var, real
+from vtol_fmi import CoreModel, Var, VtolSlave, real
 from vtol_physics.controller import Controller as ControllerCore
 from vtol_physics.controller import ControllerParameters, ControlOutput
 
@@ -92,7 +92,7 @@ def _variables() -> tuple[Var, ...]:
     return (*inputs, *parameters, *outputs)
 
 
-class Controller(CoreSlave):
+class ControllerModel(CoreModel):
     """The flight controller as an FMU: the inputs at the start of a step give the output at its end."""
 
     VARIABLES = _variables()
@@ -111,3 +111,7 @@ class Controller(CoreSlave):
     def _publish(self, out: ControlOutput) -> None:
         (self.omega1, self.omega2, self.omega3, self.omega4, self.thrust,
          self.torque_x, self.torque_y, self.torque_z, self.phi_setpoint, self.theta_setpoint) = out
+
+
+class Controller(ControllerModel, VtolSlave):
+    """FMI 2.0, through pythonfmu (the FMI 3.0 Controller is built from ControllerModel too)."""

@@ -4,7 +4,7 @@ from __future__ import annotations
 from dataclasses import fields
 from typing import Any
 
-from vtol_fmi import CoreSlave, Var, real
+from vtol_fmi import CoreModel, Var, VtolSlave, real
 from vtol_physics.stores import PayloadReleaseParameters, StorePhase, Stores
 
 _DEFAULTS = PayloadReleaseParameters()
@@ -76,7 +76,7 @@ def _variables() -> tuple[Var, ...]:
     return (*parameters, *outputs)
 
 
-class PayloadRelease(CoreSlave):
+class PayloadReleaseModel(CoreModel):
     """The stores' release schedule as an FMU: the phase at each communication point."""
 
     VARIABLES = _variables()
@@ -105,3 +105,7 @@ class PayloadRelease(CoreSlave):
         self.Ixy, self.Ixz, self.Iyz = phase.Ixy, phase.Ixz, phase.Iyz
         self.com_x, self.com_y, self.com_z = phase.com_x, phase.com_y, phase.com_z
         self.left_attached, self.right_attached = phase.left_attached, phase.right_attached
+
+
+class PayloadRelease(PayloadReleaseModel, VtolSlave):
+    """FMI 2.0, through pythonfmu (the FMI 3.0 PayloadRelease is built from PayloadReleaseModel too)."""

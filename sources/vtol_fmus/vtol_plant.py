@@ -5,7 +5,7 @@ import math
 from dataclasses import fields
 from typing import Any
 
-from vtol_fmi import Var, VtolSlave, real
+from vtol_fmi import FmuModel, Var, VtolSlave, real
 from vtol_physics.airframe import Airframe, AirframeParameters
 from vtol_physics.rotors import AZIMUTHS_DEG, SPIN_CCW
 
@@ -121,7 +121,7 @@ def _variables() -> tuple[Var, ...]:
     return (*inputs, *parameters, *outputs)
 
 
-class Plant(VtolSlave):
+class PlantModel(FmuModel):
     """The airframe as an FMU: inputs held over each step, state out after it."""
 
     VARIABLES = _variables()
@@ -164,3 +164,7 @@ class Plant(VtolSlave):
             setattr(self, name, getattr(self, f"{name}0"))
         self.speed = math.sqrt(self.vx0 ** 2 + self.vy0 ** 2 + self.vz0 ** 2)
         self.on_ground = self.z0 <= 0.0 and self.vz0 <= 0.0
+
+
+class Plant(PlantModel, VtolSlave):
+    """FMI 2.0, through pythonfmu (the FMI 3.0 Plant is built from PlantModel too)."""

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from dataclasses import fields
 
-from vtol_fmi import CoreSlave, Var, real
+from vtol_fmi import CoreModel, Var, VtolSlave, real
 from vtol_physics.trajectory import Reference, TrajectoryParameters
 from vtol_physics.trajectory import Trajectory as TrajectoryCore
 
@@ -52,7 +52,7 @@ def _variables() -> tuple[Var, ...]:
     return (*parameters, *outputs)
 
 
-class Trajectory(CoreSlave):
+class TrajectoryModel(CoreModel):
     """The mission reference as an FMU: the reference at each communication point."""
 
     VARIABLES = _variables()
@@ -71,3 +71,7 @@ class Trajectory(CoreSlave):
     def _publish(self, ref: Reference) -> None:
         self.x_ref, self.y_ref, self.z_ref, self.psi_ref = ref.x_ref, ref.y_ref, ref.z_ref, ref.psi_ref
         self.vx_ref, self.vy_ref, self.vz_ref, self.r_ref = ref.vx_ref, ref.vy_ref, ref.vz_ref, ref.r_ref
+
+
+class Trajectory(TrajectoryModel, VtolSlave):
+    """FMI 2.0, through pythonfmu (the FMI 3.0 Trajectory is built from TrajectoryModel too)."""

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from vtol_fmi import Var, VtolSlave, real
+from vtol_fmi import FmuModel, Var, VtolSlave, real
 from vtol_physics.dryden import (
     CATEGORY_C_ROUGHNESS,
     LOWEST_MIN_AIRSPEED,
@@ -26,7 +26,7 @@ DESCRIPTION = (
 )
 
 
-class Wind(VtolSlave):
+class WindModel(FmuModel):
     """Wind field at the vehicle, inertial frame (see docs/wind.md)."""
 
     DESCRIPTION = DESCRIPTION
@@ -89,3 +89,7 @@ class Wind(VtolSlave):
         self.wind_x, self.wind_y, self.wind_z = core.wind_x, core.wind_y, core.wind_z
         self.u_gust, self.v_gust, self.w_gust = core.u, core.v, core.w
         self.convection_speed = core.convection_speed
+
+
+class Wind(WindModel, VtolSlave):
+    """FMI 2.0, through pythonfmu (the FMI 3.0 Wind is built from WindModel too)."""
