@@ -68,8 +68,17 @@ def build_fmu(source: FmuSource, dest_dir: Path = FMU_DIR) -> Path:
         )
 
 
-def build_all(dest_dir: Path = FMU_DIR, names: list[str] | None = None) -> list[Path]:
-    """Build the named FMUs (all when `names` is None) and return their paths."""
+def output_dirs(fmi_version: int) -> tuple[Path, Path]:
+    """Where `vtol-cosim build` writes the FMUs and the archives: fmus/ and ssp/ for FMI 2.0 (the
+    default), fmus/fmi3/ and ssp/fmi3/ for FMI 3.0."""
+    return (FMU_DIR, SSP_DIR) if fmi_version == 2 else (FMU_DIR / "fmi3", SSP_DIR / "fmi3")
+
+
+def build_all(dest_dir: Path = FMU_DIR, names: list[str] | None = None, fmi_version: int = 2) -> list[Path]:
+    """Build the named FMUs (all when `names` is None) for FMI 2.0 or 3.0 and return their paths."""
+    from .build_fmi3 import build_fmu3
+
+    build = build_fmu if fmi_version == 2 else build_fmu3
     sources = discover_fmu_sources()
     if names:
         unknown = sorted(set(names) - {s.model_identifier for s in sources})
@@ -78,7 +87,7 @@ def build_all(dest_dir: Path = FMU_DIR, names: list[str] | None = None) -> list[
                 f"unknown FMU {', '.join(unknown)}; known: " + ", ".join(s.model_identifier for s in sources)
             )
         sources = [s for s in sources if s.model_identifier in names]
-    return [build_fmu(source, dest_dir) for source in sources]
+    return [build(source, dest_dir) for source in sources]
 
 
 # -- SSP archives, one per scenario ------------------------------------------------------------

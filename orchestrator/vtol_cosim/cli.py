@@ -26,6 +26,7 @@ examples:
   vtol-cosim run ssp/simultaneous.ssp --out runs/seed7 --seed 7
   vtol-cosim validate ssp/staggered.ssp      check an archive, folder or .ssd without running it
   vtol-cosim build                           rebuild fmus/*.fmu and ssp/*.ssp from the sources
+  vtol-cosim build --fmi-version 3           the same as FMI 3.0, in fmus/fmi3/ and ssp/fmi3/
   vtol-cosim campaign simultaneous --runs 10 --vary Wind.W20=7.72,15.4,23.2 --out camp/w20
                                              10 seeds x 3 turbulence levels, flown in parallel
 
@@ -45,13 +46,14 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _build(args: argparse.Namespace) -> int:
-    from .build import build_all, pack_all, stale_fmus
+    from .build import build_all, output_dirs, pack_all, stale_fmus
 
-    for path in build_all(names=args.fmus or None):
+    fmu_dir, ssp_dir = output_dirs(args.fmi_version)
+    for path in build_all(fmu_dir, names=args.fmus or None, fmi_version=args.fmi_version):
         print(f"built {path}")
-    if not args.fmus or not stale_fmus():
+    if not args.fmus or not stale_fmus(fmu_dir):
         try:
-            for path in pack_all():
+            for path in pack_all(fmu_dir, ssp_dir):
                 print(f"packed {path}")
         except FileNotFoundError as error:
             print(f"not packed: {error}", file=sys.stderr)
@@ -263,6 +265,9 @@ def make_parser() -> argparse.ArgumentParser:
 
     build = commands.add_parser("build", help="build fmus/*.fmu from sources/ and pack ssp/<scenario>.ssp")
     build.add_argument("fmus", nargs="*", help="model identifiers to build (default: all)")
+    build.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
+                       help="2 (default): fmus/*.fmu and ssp/*.ssp; 3: FMI 3.0 FMUs in fmus/fmi3/ and "
+                       "their archives in ssp/fmi3/")
     build.set_defaults(handler=_build)
     register_campaign(commands)
     return parser
