@@ -14,15 +14,26 @@ def fmu_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return tmp_path_factory.mktemp("fmus")
 
 
-@pytest.fixture(scope="session")
-def fmu_path(fmu_dir: Path) -> Callable[[str], Path]:
-    """`fmu_path("Plant")` -> path of Plant.fmu, built from the sources the first time it is asked for."""
+def _built_on_demand(fmu_dir: Path, fmi_version: int) -> Callable[[str], Path]:
+    """A function giving `fmu_dir/<Id>.fmu`, built from the sources the first time it is asked for."""
     def path(model_identifier: str) -> Path:
         candidate = fmu_dir / f"{model_identifier}.fmu"
         if not candidate.exists():
-            build_all(dest_dir=fmu_dir, names=[model_identifier])
+            build_all(dest_dir=fmu_dir, names=[model_identifier], fmi_version=fmi_version)
         return candidate
     return path
+
+
+@pytest.fixture(scope="session")
+def fmu_path(fmu_dir: Path) -> Callable[[str], Path]:
+    """`fmu_path("Plant")` -> path of Plant.fmu, built from the sources the first time it is asked for."""
+    return _built_on_demand(fmu_dir, 2)
+
+
+@pytest.fixture(scope="session")
+def fmu3_path(tmp_path_factory: pytest.TempPathFactory) -> Callable[[str], Path]:
+    """`fmu3_path("Plant")` -> the FMI 3.0 Plant.fmu, built from the sources the first time it is asked for."""
+    return _built_on_demand(tmp_path_factory.mktemp("fmus3"), 3)
 
 
 @pytest.fixture(scope="session")
