@@ -13,6 +13,7 @@ import sys
 import zipfile
 from collections.abc import Callable
 from pathlib import Path
+from xml.etree import ElementTree
 
 import fmpy
 import pytest
@@ -260,3 +261,37 @@ def test_fmpy_simulate_runs_it_as_it_runs_the_fmi2_fmu(fmu_path, fmu3_path, name
     frame2 = fmpy_simulate(fmu_path(name), tmp_path / "fmi2.csv", 2.0, 0.01)
     assert len(frame3) == 201 and list(frame3.columns) == list(frame2.columns)
     assert frame3.equals(frame2)
+
+
+def test_build_fmi_version_3_writes_self_contained_fmi3_archives(tmp_path, monkeypatch, capsys):
+    """`vtol-cosim build --fmi-version 3` builds the five FMI 3.0 FMUs and packs every scenario with
+    them (SSD, FMUs and .ssv in one archive); without the option it builds FMI 2.0, and a version
+    other than 2 or 3 is bad input (exit 2, one line)."""
+    from vtol_cosim import build
+    from vtol_cosim.cli import EXIT_BAD_INPUT, main
+
+    asked: list[int] = []
+
+    def output_dirs(fmi_version: int) -> tuple[Path, Path]:
+        asked.append(fmi_version)
+        return tmp_path / f"fmus{fmi_version}", tmp_path / f"ssp{fmi_version}"
+    monkeypatch.setattr(build, "output_dirs", output_dirs)
+    assert main(["build", "--fmi-version", "3"]) == 0
+    assert asked == [3]
+    assert sorted(p.stem for p in (tmp_path / "fmus3").glob("*.fmu")) == sorted(PROJECT_FMUS)
+    archives = sorted((tmp_path / "ssp3").glob("*.ssp"))
+    assert [a.stem for a in archives] == build.scenario_names()
+    with zipfile.ZipFile(tmp_path / "ssp3" / "simultaneous.ssp") as archive:
+        names = archive.namelist()
+        assert "SystemStructure.ssd" in names and "resources/PayloadRelease.ssv" in names
+        for name in PROJECT_FMUS:
+            with zipfile.ZipFile(archive.open(f"resources/{name}.fmu")) as fmu:
+                assert ElementTree.fromstring(fmu.read("modelDescription.xml")).get("fmiVersion") == "3.0"
+    monkeypatch.setattr(build, "build_all", lambda *args, **kwargs: [])
+    monkeypatch.setattr(build, "pack_all", lambda *args, **kwargs: [])
+    assert main(["build"]) == 0 and asked == [3, 2]
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exit_:
+        main(["build", "--fmi-version", "4"])
+    assert exit_.value.code == EXIT_BAD_INPUT
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
