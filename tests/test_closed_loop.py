@@ -19,6 +19,7 @@ from vtol_physics.trajectory import Reference, Trajectory
 STATE = ("x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r")
 REFERENCE = ("x_ref", "y_ref", "z_ref", "psi_ref", "vx_ref", "vy_ref", "vz_ref", "r_ref")
 INERTIA = ("Ixx", "Iyy", "Izz", "Ixy", "Ixz", "Iyz")
+OMEGAS = ("omega1", "omega2", "omega3", "omega4")
 NEVER = 1e6
 
 
@@ -33,27 +34,31 @@ class Hold:
 
 
 def fly(right: float, left: float, stop: float, h: float = 0.01, mission=None,
-        airframe: AirframeParameters | None = None, com_shift: bool = False) -> dict[str, np.ndarray]:
+        airframe: AirframeParameters | None = None, com_shift: bool = False,
+        feedforward: bool = False) -> dict[str, np.ndarray]:
     """Jacobi coupling of the cores, as a co-simulation master does it: every component steps from
-    t = n h with the others' outputs at t. Columns: time, the Plant state, the reference, the mass.
-    `com_shift`: the stores from their geometry, CoM offset included (the paper's model has none)."""
+    t = n h with the others' outputs at t. Columns: time, the Plant state, the reference, the mass, the
+    rotor speeds applied. `com_shift`: the stores from their geometry, CoM offset included (the paper's
+    model has none); `feedforward`: the controller re-trims for the CoM offset PayloadRelease gives."""
     mission = mission or Trajectory()
-    plant, controller = Airframe(airframe or AirframeParameters()), Controller(ControllerParameters())
+    controller = Controller(ControllerParameters(com_feedforward=feedforward))
+    plant = Airframe(airframe or AirframeParameters())
     stores = Stores(PayloadReleaseParameters(t_release_right=right, t_release_left=left, from_geometry=com_shift))
     ref, phase = mission.at(0.0), stores.at(0.0)
-    control = controller.reset(0.0, plant.state, ref)
+    control = controller.reset(0.0, plant.state, ref, phase)
     rows = []
     for n in range(round(stop / h) + 1):
         t, state = n * h, plant.state
-        rows.append([t, *(getattr(state, s) for s in STATE), *(getattr(ref, r) for r in REFERENCE), phase.mass])
+        rows.append([t, *(getattr(state, s) for s in STATE), *(getattr(ref, r) for r in REFERENCE), phase.mass,
+                     *control[:4]])
         if n * h >= stop - 1e-9:
             break
-        new_control = controller.update(t, h, state, ref)
+        new_control = controller.update(t, h, state, ref, phase)
         plant.step(h, omega=control[:4], mass=phase.mass, inertia=phase.inertia,
                    com=(phase.com_x, phase.com_y, phase.com_z))
         control, ref, phase = new_control, mission.at(t + h), stores.at(t + h)
     table = np.array(rows)
-    return {name: table[:, i] for i, name in enumerate(("time", *STATE, *REFERENCE, "mass"))}
+    return {name: table[:, i] for i, name in enumerate(("time", *STATE, *REFERENCE, "mass", *OMEGAS))}
 
 
 def excursion(run: dict[str, np.ndarray], release: float, window: float = 60.0) -> tuple[float, float]:
@@ -154,6 +159,41 @@ def test_with_the_com_shift_the_published_gains_would_lose_the_aircraft() -> Non
     assert np.abs(fly(100.0, 200.0, 105.0)["phi"]).max() < 0.01
 
 
+def test_the_uncompensated_physical_release_is_lost_as_the_review_measured() -> None:
+    """With the CoM shift and the paper's controller the roll passes 0.5 rad 3.1 s after the 100 s release
+    (the review: 103.1 s), the rotors saturate at both limits and the aircraft hits the ground at 107 s."""
+    run = fly(100.0, 200.0, 110.0, com_shift=True)
+    t, after = run["time"], run["time"] > 100.0
+    assert t[np.nonzero(np.abs(run["phi"]) > 0.5)[0][0]] - 100.0 == pytest.approx(3.1, abs=0.3)
+    assert t[np.nonzero(after & (run["z"] <= 0.0))[0][0]] == pytest.approx(107.1, abs=0.5)
+    speeds = np.array([run[name][after] for name in OMEGAS])
+    assert speeds.min() == 0.0 and speeds.max() == ControllerParameters().omega_max
+
+
+@pytest.fixture(scope="module")
+def physical() -> dict[str, np.ndarray]:
+    """The staggered flight with the CoM shift and the release-aware trim."""
+    return fly(100.0, 200.0, 300.0, com_shift=True, feedforward=True)
+
+
+@pytest.mark.parametrize("release", [100.0, 200.0])
+def test_release_aware_trim_flies_the_physical_staggered_flight(physical: dict[str, np.ndarray],
+                                                                staggered: dict[str, np.ndarray],
+                                                                release: float) -> None:
+    """The trimmed allocation cancels the CoM moment from the step after PayloadRelease shows it: roll
+    and pitch differ from the paper's flight by under 5 mrad (the one uncancelled 10 ms step and the new
+    tensor), more than the paper model's 1e-5 rad; the altitude excursion is the paper's within 0.1 %;
+    the rotor speeds stay inside 7-10.5 rad/s, far from the limits 0 and 13 rad/s."""
+    t = physical["time"]
+    window = (t >= release) & (t < release + 60.0)
+    for name in ("phi", "theta"):
+        response = np.abs(physical[name][window] - staggered[name][window]).max()
+        assert 1e-3 < response < 5e-3, name
+    assert excursion(physical, release)[0] == pytest.approx(excursion(staggered, release)[0], rel=1e-3)
+    speeds = np.array([physical[name][t >= 90.0] for name in OMEGAS])
+    assert 7.0 < speeds.min() and speeds.max() < 10.5
+
+
 # -- the four built FMUs through fmpy ------------------------------------------------------------------
 class Slave:
     """One built FMU over FMU2Slave, variables by name."""
@@ -191,11 +231,10 @@ def test_the_built_fmus_fly_the_core_harness_flight(fmu_path, tmp_path: Path) ->
     controller = Slave(fmu_path("Controller"), tmp_path, {})
     plant = Slave(fmu_path("Plant"), tmp_path, {})
     slaves = (trajectory, stores, controller, plant)
-    omegas = ("omega1", "omega2", "omega3", "omega4")
 
     def exchange() -> None:
         controller.set(STATE + REFERENCE, plant.get(STATE) + trajectory.get(REFERENCE))
-        plant.set(("mass", *INERTIA, *omegas), stores.get(("mass", *INERTIA)) + controller.get(omegas))
+        plant.set(("mass", *INERTIA, *OMEGAS), stores.get(("mass", *INERTIA)) + controller.get(OMEGAS))
 
     controller.set(STATE + REFERENCE, plant.get(STATE) + trajectory.get(REFERENCE))
     for slave in slaves:

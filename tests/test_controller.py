@@ -9,9 +9,10 @@ import pytest
 from scipy import signal
 from vtol_physics.airframe import Airframe, AirframeParameters
 from vtol_physics.controller import Controller, ControllerParameters, wrap_angle
+from vtol_physics.euler_lagrange import inertia_matrix
 from vtol_physics.frames import rotation_matrix
 from vtol_physics.rotors import RotorLayout
-from vtol_physics.stores import EQ21_BOTH, EQ21_LEFT_ONLY, EQ21_NONE
+from vtol_physics.stores import EQ21_BOTH, EQ21_LEFT_ONLY, EQ21_NONE, PayloadReleaseParameters, Stores
 from vtol_physics.trajectory import Reference
 
 P = ControllerParameters()
@@ -138,6 +139,63 @@ def test_hover_at_the_nominal_mass_needs_equal_rotor_speeds_and_no_torque() -> N
     hover_speed = math.sqrt(HOVER_THRUST / (4 * P.k_lift))
     assert out[:4] == pytest.approx((hover_speed,) * 4, rel=1e-12)
     assert (out.torque_x, out.torque_y, out.torque_z) == (0.0, 0.0, 0.0)
+
+
+# -- release-aware trim for an offset centre of mass ---------------------------------------------------
+class Offset:
+    """PayloadRelease's CoM outputs."""
+
+    def __init__(self, com_x: float, com_y: float) -> None:
+        self.com_x, self.com_y = com_x, com_y
+
+
+def closed_form_split(thrust: float, com_x: float, com_y: float) -> np.ndarray:
+    """Rotor thrusts that hold a hover with the CoM at (c_x, c_y) from the rotor-cross centre: sum T,
+    no moment about the CoM, no yaw: T_i = T/4 (1 + (c_x x_i + c_y y_i)/d^2), d = l/sqrt(2)."""
+    d = ROTORS.half_span
+    return np.array([thrust / 4 * (1 + (com_x * x + com_y * y) / d ** 2) for x, y in ROTORS.positions()])
+
+
+GEOMETRY_OFFSETS = [(s.com_x, s.com_y) for s in (Stores(PayloadReleaseParameters(from_geometry=True)).phase(*a)
+                                                  for a in ((True, False), (False, True), (False, False)))]
+
+
+@pytest.mark.parametrize("com", [*GEOMETRY_OFFSETS, (0.0, 0.15), (-0.05, -0.1)])
+def test_feedforward_trim_at_hover_is_the_closed_form_thrust_split(com: tuple[float, float]) -> None:
+    """At rest on the reference, the trimmed allocation gives each rotor the closed-form share (1e-12):
+    the rotor moments about the shifted CoM vanish (direct sum of (r_i - c) x F_i), the total is T."""
+    out = Controller(ControllerParameters(com_feedforward=True)).update(0.0, 0.01, State(z=10.0), hold(),
+                                                                        Offset(*com))
+    thrusts = P.k_lift * np.array(out[:4]) ** 2
+    np.testing.assert_allclose(thrusts, closed_form_split(HOVER_THRUST, *com), rtol=1e-12)
+    arms = np.array([(x - com[0], y - com[1], 0.0) for x, y in ROTORS.positions()])
+    moment = sum(np.cross(arm, (0.0, 0.0, f)) for arm, f in zip(arms, thrusts))
+    np.testing.assert_allclose(moment, 0.0, atol=1e-12 * HOVER_THRUST)
+    assert (out.torque_x, out.torque_y) == pytest.approx((com[1] * HOVER_THRUST, -com[0] * HOVER_THRUST))
+
+
+@pytest.mark.parametrize("com", GEOMETRY_OFFSETS)
+def test_trimmed_hover_puts_no_moment_on_the_plant_with_the_shifted_com(com: tuple[float, float]) -> None:
+    """The Plant core with the CoM offset input: the trimmed speeds give no angular acceleration
+    (1e-12 rad/s^2) and the untrimmed ones the moment c x T (the paper's controller: -c_y T in roll)."""
+    state = State(z=10.0)
+    plant = Airframe(AirframeParameters(z0=10.0))
+    mass, inertia = 36.47, EQ21_LEFT_ONLY
+    for feedforward in (True, False):
+        out = Controller(ControllerParameters(com_feedforward=feedforward)).update(0.0, 0.01, state, hold(),
+                                                                                   Offset(*com))
+        acc = plant.accelerations(omega=out[:4], mass=mass, inertia=inertia, com=(*com, 0.0))
+        expected = np.linalg.solve(np.array(inertia_matrix(inertia)), [-com[1] * HOVER_THRUST,
+                                                                       com[0] * HOVER_THRUST, 0.0])
+        np.testing.assert_allclose((acc.p_dot, acc.q_dot, acc.r_dot), 0.0 if feedforward else expected,
+                                   rtol=1e-12, atol=1e-12)
+
+
+def test_without_feedforward_the_offset_input_is_ignored() -> None:
+    """The paper's controller: the same output, bit for bit, whatever the CoM offset input says."""
+    state, ref = State(z=10.3, vx=0.2, phi=0.01, q=0.02), hold(x=0.5)
+    assert Controller().update(0.0, 0.01, state, ref, Offset(0.0117, 0.0786)) == Controller().update(
+        0.0, 0.01, state, ref)
 
 
 # -- yaw wrap --------------------------------------------------------------------------------------

@@ -11,6 +11,9 @@ Definitions (docs/orchestrator.md gives them with the reasons):
 - tracking RMSE = root mean square of the 3-D distance between (x, y, z) and (x_ref, y_ref, z_ref)
   over all communication points [m]; altitude RMSE likewise for e.
 - peak roll and pitch = max |phi|, max |theta| [rad]; peak yaw error = max |psi - psi_ref| [rad].
+- per release: peak roll = max |phi| over its window [rad], peak_roll_delay = when it occurs after t_r,
+  lowest altitude = min Plant.z over the window [m] (0: ground contact). What the aircraft's attitude
+  does at an asymmetric release, and whether it was lost (docs/stores.md, stability map).
 """
 
 from __future__ import annotations
@@ -45,6 +48,9 @@ class Release:
     recovered: bool
     error_before: float
     noise_before: float
+    peak_roll: float
+    peak_roll_delay: float
+    lowest_altitude: float
 
 
 @dataclass(frozen=True)
@@ -114,8 +120,11 @@ def _release(result: Result, t_r: float, window_end: float, stores: tuple[str, .
     mass = result.get("PayloadRelease.mass")
     before = float(mass[t < t_r][-1]) if mass is not None and (t < t_r).any() else math.nan
     after = float(mass[inside][0]) if mass is not None else math.nan
+    roll = np.abs(result["Plant.phi"][inside])
+    peak_roll = int(np.argmax(roll))
     return Release(
-        t_r, stores, before, after, excursion, float(times[peak] - t_r), recovery, recovered, e_pre, noise
+        t_r, stores, before, after, excursion, float(times[peak] - t_r), recovery, recovered, e_pre, noise,
+        float(roll[peak_roll]), float(times[peak_roll] - t_r), float(np.min(result["Plant.z"][inside])),
     )
 
 

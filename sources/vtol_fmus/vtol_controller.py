@@ -15,8 +15,9 @@ DESCRIPTION = (
     "Flight controller of the study (Fig. 4): a translational PID (Eq. 22 gains read as forces, N per m, "
     "N per m s, N s per m) gives the thrust (gravity feed-forward with the take-off mass, tilt compensated) "
     "and the roll and pitch set-points; a rotational PID (Eq. 23 gains read as angular accelerations times "
-    "the nominal inertia, derivative on the error) gives the body torques; the allocation gives the four "
-    "rotor speeds within [omega_min, omega_max] with priorities roll/pitch, thrust, yaw, and anti-windup. "
+    "the nominal inertia, derivative on the error) gives the body torques (com_feedforward: re-trimmed "
+    "for the CoM offset inputs, release-aware); the allocation gives the four rotor speeds within "
+    "[omega_min, omega_max] with priorities roll/pitch, thrust, yaw, and anti-windup. "
     "The yaw error is wrapped to (-pi, pi]. Inputs: the Plant's state and the Trajectory's reference, same "
     "names. The output computed from the inputs at the start of a step is held until its end "
     "(docs/controller-gains.md)."
@@ -44,6 +45,9 @@ _PARAMETER_TEXT = {
     "omega_min": ("rad/s", "Lowest rotor speed the allocation commands"),
     "omega_max": ("rad/s", "Highest rotor speed the allocation commands"),
     "tilt_max": ("rad", "Largest tilt of the thrust from the vertical that the roll/pitch set-points ask for"),
+    "com_feedforward": ("1", ("false: the paper's controller, rotors allocated about the rotor-cross centre; "
+                              "true: release-aware trim, the roll/pitch torques re-trimmed for the CoM offset "
+                              "inputs com_x, com_y (tau_x + com_y*thrust, tau_y - com_x*thrust)")),
 }
 _STATE_TEXT = {
     "x": ("m", "Position x, inertial (from Plant.x)"),
@@ -66,6 +70,10 @@ _STATE_TEXT = {
     "vy_ref": ("m/s", "Reference velocity y, inertial (from Trajectory.vy_ref)"),
     "vz_ref": ("m/s", "Reference velocity z, inertial z up (from Trajectory.vz_ref)"),
     "r_ref": ("rad/s", "Reference heading rate d(psi_ref)/dt (from Trajectory.r_ref)"),
+    "com_x": ("m", ("CoM offset from the rotor-cross centre, body x (from PayloadRelease.com_x); read only "
+                    "with com_feedforward")),
+    "com_y": ("m", ("CoM offset from the rotor-cross centre, body y (from PayloadRelease.com_y); read only "
+                    "with com_feedforward")),
 }
 _OUTPUT_TEXT = {
     "omega1": ("rad/s", "Speed command of rotor 1 (front-right, counter-clockwise; vtol_physics/rotors.py)"),
@@ -73,8 +81,10 @@ _OUTPUT_TEXT = {
     "omega3": ("rad/s", "Speed command of rotor 3 (rear-left, counter-clockwise)"),
     "omega4": ("rad/s", "Speed command of rotor 4 (rear-right, clockwise)"),
     "thrust": ("N", "Total rotor thrust the commanded speeds deliver, along body +z"),
-    "torque_x": ("N.m", "Rotor torque about body x the commanded speeds deliver (after saturation)"),
-    "torque_y": ("N.m", "Rotor torque about body y the commanded speeds deliver (after saturation)"),
+    "torque_x": ("N.m", ("Rotor torque about body x the commanded speeds deliver (after saturation), about the "
+                         "rotor-cross centre")),
+    "torque_y": ("N.m", ("Rotor torque about body y the commanded speeds deliver (after saturation), about the "
+                         "rotor-cross centre")),
     "torque_z": ("N.m", "Rotor torque about body z the commanded speeds deliver (after saturation)"),
     "phi_setpoint": ("rad", "Roll set-point from the translational PID, ZYX Euler (Eq. 1)"),
     "theta_setpoint": ("rad", "Pitch set-point from the translational PID, ZYX Euler (Eq. 1)"),
@@ -83,10 +93,17 @@ _OUTPUT_START = {"omega1": _HOVER_OMEGA, "omega2": _HOVER_OMEGA, "omega3": _HOVE
                  "thrust": _DEFAULTS.mass_nominal * _DEFAULTS.g}
 
 
+def _parameter(name: str) -> Var:
+    """A parameter with its default: a Boolean switch, or a Real that is never negative."""
+    default = getattr(_DEFAULTS, name)
+    if isinstance(default, bool):
+        return Var(name, "parameter", *_PARAMETER_TEXT[name], default)
+    return real(name, "parameter", *_PARAMETER_TEXT[name], default, min=0.0)
+
+
 def _variables() -> tuple[Var, ...]:
     inputs = [real(name, "input", unit, text) for name, (unit, text) in _STATE_TEXT.items()]
-    parameters = [real(f.name, "parameter", *_PARAMETER_TEXT[f.name], getattr(_DEFAULTS, f.name), min=0.0)
-                  for f in fields(ControllerParameters)]
+    parameters = [_parameter(f.name) for f in fields(ControllerParameters)]
     outputs = [real(name, "output", unit, text, _OUTPUT_START.get(name, 0.0))
                for name, (unit, text) in _OUTPUT_TEXT.items()]
     return (*inputs, *parameters, *outputs)
@@ -102,10 +119,10 @@ class ControllerModel(CoreModel):
         return ControllerCore(ControllerParameters(**self.parameter_values()))
 
     def publish_start(self, core: ControllerCore) -> None:
-        self._publish(core.reset(self._start_time, self, self))
+        self._publish(core.reset(self._start_time, self, self, self))
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        self._publish(self._core.update(current_time, step_size, self, self))
+        self._publish(self._core.update(current_time, step_size, self, self, self))
         return True
 
     def _publish(self, out: ControlOutput) -> None:

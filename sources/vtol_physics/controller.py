@@ -13,6 +13,13 @@ stable, well-damped attitude loop; derivation in docs/controller-gains.md):
 The gravity feed-forward uses the take-off mass and the take-off inertia: the controller does not
 know when the stores go; its integrators take up the difference.
 
+Release-aware trim (`com_feedforward`, off by default: the paper's controller): the controller reads
+the CoM offset from the rotor-cross centre (PayloadRelease's `com_x`, `com_y`, which say which store
+left) and re-trims the allocation for it. The rotors push at the rotor-cross centre, so the torque
+they must give there is the demanded torque about the CoM plus c x (0, 0, T):
+tau_x + c_y T, tau_y - c_x T. At hover this is the closed-form thrust split that zeroes the moment
+about the CoM, rotor i at (x_i, y_i): T_i = T/4 (1 + (c_x x_i + c_y y_i) / d^2), d = l_m / sqrt(2).
+
 Saturation, in order of priority: roll/pitch torque (scaled down if the rotor-speed range cannot
 hold it), then thrust (shifted into the range left), then yaw torque (scaled into what remains);
 the horizontal acceleration is limited to tilt the thrust at most `tilt_max`. Anti-windup: an
@@ -55,6 +62,7 @@ class ControllerParameters:
     omega_min: float = 0.0        # rad/s
     omega_max: float = 13.0       # rad/s: thrust-to-weight 2.0 at take-off mass
     tilt_max: float = math.radians(30.0)  # rad, largest tilt of the thrust the set-points ask for
+    com_feedforward: bool = False  # True: trim the allocation for the CoM offset input (the paper: False)
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -104,6 +112,13 @@ class ReferenceInput(Protocol):
     r_ref: float
 
 
+class CentreOfMass(Protocol):
+    """PayloadRelease's CoM offset from the rotor-cross centre [m, body axes] (names as on that FMU)."""
+
+    com_x: float
+    com_y: float
+
+
 class ControlOutput(NamedTuple):
     """Rotor speeds [rad/s] and the wrench they deliver (after saturation) [N, N m, body]; set-points [rad]."""
 
@@ -112,7 +127,7 @@ class ControlOutput(NamedTuple):
     omega3: float
     omega4: float
     thrust: float
-    torque_x: float
+    torque_x: float  # about the rotor-cross centre (the CoM unless com_feedforward trims for an offset)
     torque_y: float
     torque_z: float
     phi_setpoint: float
@@ -141,6 +156,13 @@ def wrap_angle(angle: float) -> float:
     return wrapped
 
 
+def trimmed_torques(tau_x: float, tau_y: float, thrust: float, com_x: float,
+                    com_y: float) -> tuple[float, float]:
+    """Roll and pitch torques about the rotor-cross centre that give (tau_x, tau_y) about a CoM at
+    (com_x, com_y) from it while the rotors push `thrust` along body z: tau + c x (0, 0, T)."""
+    return tau_x + com_y * thrust, tau_y - com_x * thrust
+
+
 class Controller:
     """The cascade with its integrators and set-point history; `update` once per communication step."""
 
@@ -156,12 +178,13 @@ class Controller:
         self._setpoint_rates = (0.0, 0.0)
         self._setpoint_time = -math.inf
 
-    def reset(self, t: float, state: VehicleState, ref: ReferenceInput) -> ControlOutput:
+    def reset(self, t: float, state: VehicleState, ref: ReferenceInput,
+              com: CentreOfMass | None = None) -> ControlOutput:
         """Clear the integrators, start the set-point history at time t and return the output there."""
         self.integrals = [0.0] * 6
         self._setpoint_time = -math.inf
         self._setpoint_rates = (0.0, 0.0)
-        return self.update(t, 0.0, state, ref)
+        return self.update(t, 0.0, state, ref, com)
 
     def set_history(self, integrals: list[float], setpoints: tuple[float, float], setpoint_time: float) -> None:
         """Put the error integrals and the last set-points (and their time) where a caller wants them:
@@ -170,8 +193,10 @@ class Controller:
         self._setpoints = setpoints
         self._setpoint_time = setpoint_time
 
-    def update(self, t: float, h: float, state: VehicleState, ref: ReferenceInput) -> ControlOutput:
-        """The output for the inputs at time t; then integrate the errors over the step h [s]."""
+    def update(self, t: float, h: float, state: VehicleState, ref: ReferenceInput,
+               com: CentreOfMass | None = None) -> ControlOutput:
+        """The output for the inputs at time t; then integrate the errors over the step h [s].
+        `com` is read only with `com_feedforward` (None: no offset)."""
         prm = self.params
         g, mass = prm.g, prm.mass_nominal
         ix, iy, iz, iphi, itheta, ipsi = self.integrals
@@ -217,7 +242,10 @@ class Controller:
         tau_x = prm.Ixx_nominal * (kp * ephi + ki * iphi + kd * (phi_sp_rate - phi_rate))
         tau_y = prm.Iyy_nominal * (kp * etheta + ki * itheta + kd * (theta_sp_rate - theta_rate))
         tau_z = prm.Izz_nominal * (kp * epsi + ki * ipsi + kd * (ref.r_ref - psi_rate))
-        w1, w2, w3, w4, delivered, attitude_scale, yaw_scale = self.allocate(thrust, tau_x, tau_y, tau_z)
+        rotor_x, rotor_y = tau_x, tau_y
+        if prm.com_feedforward and com is not None:
+            rotor_x, rotor_y = trimmed_torques(tau_x, tau_y, thrust, com.com_x, com.com_y)
+        w1, w2, w3, w4, delivered, attitude_scale, yaw_scale = self.allocate(thrust, rotor_x, rotor_y, tau_z)
         # -- integrate the errors over the step, except where a limit holds the channel
         if h > 0.0:
             if not (tilt_limited and ex * ax > 0.0):
@@ -233,7 +261,7 @@ class Controller:
             if not (yaw_scale < 1.0 and epsi * tau_z > 0.0):
                 ipsi += epsi * h
             self.integrals = [ix, iy, iz, iphi, itheta, ipsi]
-        return ControlOutput(w1, w2, w3, w4, delivered, attitude_scale * tau_x, attitude_scale * tau_y,
+        return ControlOutput(w1, w2, w3, w4, delivered, attitude_scale * rotor_x, attitude_scale * rotor_y,
                              yaw_scale * tau_z, phi_sp, theta_sp)
 
     def allocate(self, thrust: float, tau_x: float, tau_y: float, tau_z: float) -> Allocation:

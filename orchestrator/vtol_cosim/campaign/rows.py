@@ -10,7 +10,8 @@ Columns, in order (units in each field's metadata, SI):
 - per release slot k = 1 .. K (K = the system's number of release-time parameters, releases in
   time order; stores released together are one release, so later slots may be null):
   release{k}_time, _stores, _mass_before, _mass_after, _excursion, _peak_delay,
-  _recovery_time, _recovered, _error_before, _noise_before;
+  _recovery_time, _recovered, _error_before, _noise_before, _peak_roll, _peak_roll_delay,
+  _lowest_altitude;
 - wall_time [s]: the flight's wall clock in its process (the only column that differs between two
   runs of the same flight).
 A failed or crashed flight has null figures.
@@ -60,6 +61,9 @@ RELEASE_FIELDS = (
     ("recovered", _BOOL, "", "whether the error came back into the band within the window"),
     ("error_before", _F64, "m", "mean altitude error e_pre over the 5 s before the release"),
     ("noise_before", _F64, "m", "standard deviation of the altitude error over those 5 s"),
+    ("peak_roll", _F64, "rad", "max |phi| over the release window"),
+    ("peak_roll_delay", _F64, "s", "time of that peak roll after the release"),
+    ("lowest_altitude", _F64, "m", "min Plant.z over the release window (0: ground contact)"),
 )
 WALL_FIELD = ("wall_time", _F64, "s", "wall-clock time of the flight in its process")
 
