@@ -75,9 +75,36 @@ def altitude(result: Result, summary: FlightSummary, path: Path, title: str) -> 
     return _save(fig, path)
 
 
-def attitude(result: Result, path: Path, title: str) -> Path:
-    """Fig. 8: roll, pitch and yaw."""
-    fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+ATTITUDE_ZOOM_BEFORE, ATTITUDE_ZOOM_AFTER = 2.0, 10.0
+
+
+def _attitude_zooms(fig, grid, result: Result, summary: FlightSummary) -> None:
+    """One panel per release in the grid's last row: roll and pitch from 2 s before to 10 s after,
+    so that the response to the release (mrad in the paper's model) is visible."""
+    t = result.time
+    for k, r in enumerate(summary.releases):
+        zoom = fig.add_subplot(grid[-1, k])
+        near = (t >= r.time - ATTITUDE_ZOOM_BEFORE) & (t <= r.time + ATTITUDE_ZOOM_AFTER)
+        for name, label in (("phi", "roll"), ("theta", "pitch")):
+            zoom.plot(t[near], np.degrees(result[f"Plant.{name}"][near]), label=label)
+        zoom.axvline(r.time, color="grey", lw=0.8, ls=":")
+        stores = ", ".join(s.removeprefix("t_release_") for s in r.stores)
+        zoom.set_title(f"{stores} store at {r.time:g} s; max |roll| in its window {np.degrees(r.peak_roll):.2f} deg",
+                       fontsize=9)
+        zoom.set_xlabel("time [s]")
+        zoom.set_ylabel("angle [deg]")
+        zoom.legend(fontsize=8, loc="upper left")
+
+
+def attitude(result: Result, path: Path, title: str, summary: FlightSummary | None = None) -> Path:
+    """Fig. 8: roll, pitch and yaw; with a summary, a zoom on roll and pitch at each release."""
+    releases = summary.releases if summary is not None else ()
+    fig = plt.figure(figsize=(9, 10 if releases else 7))
+    grid = fig.add_gridspec(4 if releases else 3, max(1, len(releases)))
+    axes = [fig.add_subplot(grid[0, :])]
+    axes += [fig.add_subplot(grid[row, :], sharex=axes[0]) for row in (1, 2)]
+    if releases:
+        _attitude_zooms(fig, grid, result, summary)
     for ax, name, label in zip(axes, ("phi", "theta", "psi"), ("roll phi", "pitch theta", "yaw psi")):
         ax.plot(result.time, np.degrees(result[f"Plant.{name}"]), color="tab:blue", label=label)
         if name == "psi" and "Trajectory.psi_ref" in result:
@@ -123,7 +150,7 @@ def flight_plots(result: Result, summary: FlightSummary, out_dir: Path) -> list[
     paths = [
         trajectory_3d(result, out_dir / "trajectory_3d.png", f"{name}: desired and actual trajectory"),
         altitude(result, summary, out_dir / "altitude.png", f"{name}: altitude"),
-        attitude(result, out_dir / "attitude.png", f"{name}: roll, pitch and yaw"),
+        attitude(result, out_dir / "attitude.png", f"{name}: roll, pitch and yaw", summary),
     ]
     if "Wind.wind_x" in result:
         paths.append(wind(result, out_dir / "wind.png", f"{name}: wind components"))
