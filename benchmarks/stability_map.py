@@ -10,7 +10,7 @@ default W20 and seed), one flight per combination of: the right store's lateral 
 store stays on: its release is past the stop time); `Controller.com_feedforward` true (release-aware
 trim) and false (the paper's controller). A flight is **lost** when, after the release, |roll| exceeds
 LOST_ROLL or the aircraft touches the ground (`release1_peak_roll`, `release1_lowest_altitude` of
-runs.parquet). Flights stop STOP_AFTER seconds after the last release time: short flights, to keep
+runs.parquet); the table says **ground** for a lost flight that hit the ground within the flight. Flights stop STOP_AFTER seconds after the last release time: short flights, to keep
 the campaign small on a shared 2-core machine. Prints the markdown table; writes the figure.
 """
 
@@ -31,6 +31,7 @@ from vtol_cosim.campaign.spec import Variation
 from vtol_physics.stores import PayloadReleaseParameters, Stores
 
 LOST_ROLL = 0.5  # rad
+GROUND = 1e-6  # m: the Plant rests at z = 0 (to rounding, with the CoM offset) once it has touched down
 STOP_AFTER = 30.0  # s after the last release time
 OFFSET, TIME, TRIM = "PayloadRelease.store_y", "PayloadRelease.t_release_right", "Controller.com_feedforward"
 
@@ -57,7 +58,8 @@ def fly(offsets_cm: list[float], times: list[float], out: Path, workers: int) ->
     result = run_campaign(prepared, out, LocalPool(workers), say=print, plots=False)
     table = result.table.to_pandas()
     table["offset_cm"] = [round(100 * lateral_shift(y), 3) for y in table[OFFSET]]
-    table["lost"] = (table["release1_peak_roll"] > LOST_ROLL) | (table["release1_lowest_altitude"] <= 0.0)
+    table["ground"] = table["release1_lowest_altitude"] < GROUND
+    table["lost"] = (table["release1_peak_roll"] > LOST_ROLL) | table["ground"]
     return table
 
 
@@ -72,7 +74,7 @@ def markdown(table: pd.DataFrame) -> str:
             for t in sorted(table[TIME].unique()):
                 row = rows[(rows[TIME] == t) & (rows[TRIM] == trim)].iloc[0]
                 roll = row["release1_peak_roll"]
-                cells.append("**lost**" if row["lost"] else f"{roll:.3f}")
+                cells.append(("**ground**" if row["ground"] else "**lost**") if row["lost"] else f"{roll:.3f}")
         lines.append(f"| {offset:g} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -115,6 +117,8 @@ def main() -> None:
                 args.out, args.workers)
     figure(table, args.figure or args.out / "stability_map.png")
     print(markdown(table))
+    print(f"\n{len(table)} flights, {int(table['lost'].sum())} lost ({int(table['ground'].sum())} on the ground); "
+          f"flight wall times sum to {table['wall_time'].sum():.0f} s")
 
 
 if __name__ == "__main__":

@@ -170,6 +170,17 @@ def test_the_uncompensated_physical_release_is_lost_as_the_review_measured() -> 
     assert speeds.min() == 0.0 and speeds.max() == ControllerParameters().omega_max
 
 
+def test_in_the_papers_model_a_release_hardly_moves_the_attitude(staggered: dict[str, np.ndarray]) -> None:
+    """Rotor forces about the CoM, only the tensor changes: against the flight that keeps its stores, roll
+    and pitch change by less than 3e-5 rad in the 10 s after each release (the review: <= 1e-5 rad)."""
+    kept = fly(NEVER, NEVER, 215.0)
+    t = kept["time"]
+    for release in (100.0, 200.0):
+        window = (t >= release) & (t <= release + 10.0)
+        for name in ("phi", "theta"):
+            assert np.abs(staggered[name][: len(t)][window] - kept[name][window]).max() < 3e-5, (release, name)
+
+
 @pytest.fixture(scope="module")
 def physical() -> dict[str, np.ndarray]:
     """The staggered flight with the CoM shift and the release-aware trim."""
