@@ -38,6 +38,10 @@ FLIGHTS = {  # label: scenario, overrides, stop time, the flight without release
 PLOTTED = ("paper model (staggered)", "physical, release-aware trim (physical)")  # as <scenario>_<plot>.png
 
 
+def _first_time(t: np.ndarray, indices: np.ndarray) -> str:
+    return f"{t[indices[0]]:.2f} s" if len(indices) else "-"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--img", type=Path, help="copy the staggered and physical plots here")
@@ -47,15 +51,15 @@ def main() -> None:
         for label, (scenario, overrides, stop, _) in FLIGHTS.items():
             out = Path(tmp) / f"{scenario}{len(runs)}"
             plots = args.img is not None and label in PLOTTED
-            runs[label] = run_scenario(ScenarioSpec(scenario, out_dir=out, overrides=overrides, stop_time=stop,
-                                                    outputs=Outputs(csv=False, mat=False, summary=True,
-                                                                    plots=plots)))
+            outputs = Outputs(csv=False, mat=False, summary=True, plots=plots)
+            spec = ScenarioSpec(scenario, out_dir=out, overrides=overrides, stop_time=stop, outputs=outputs)
+            runs[label] = run_scenario(spec)
             if plots:
                 for name in ("altitude", "attitude"):
                     shutil.copyfile(out / f"{name}.png", args.img / f"{scenario}_{name}.png")
     released = {label: run for label, run in runs.items() if FLIGHTS[label][3] is not None}
-    print("| flight | release | altitude excursion [m] | peak roll in the window [rad] | roll / pitch change in 10 s "
-          "[rad] | lowest altitude [m] |")
+    print("| flight | release | altitude excursion [m] | peak roll in the window [rad] "
+          "| roll / pitch change in 10 s [rad] | lowest altitude [m] |")
     print("|---|---|---|---|---|---|")
     for label, run in released.items():
         result, t = run.result, run.result.time
@@ -68,8 +72,8 @@ def main() -> None:
                   f"{release.time:g} s | {release.excursion:.3f} | {release.peak_roll:.4f} | "
                   f"{changes[0]:.2e} / {changes[1]:.2e} | {release.lowest_altitude:.2f} |")
     print()
-    print("| flight | rotor commands [rad/s] | peak roll / pitch [rad] | tracking RMSE [m] | roll past 0.5 rad at | "
-          "ground contact at |")
+    print("| flight | rotor commands [rad/s] | peak roll / pitch [rad] | tracking RMSE [m] "
+          "| roll past 0.5 rad at | ground contact at |")
     print("|---|---|---|---|---|---|")
     for label, run in released.items():
         result, t = run.result, run.result.time
@@ -79,7 +83,7 @@ def main() -> None:
         ground = np.nonzero(flying & (result["Plant.z"] <= 0.0))[0]
         print(f"| {label} | {speeds.min():.2f} - {speeds.max():.2f} | {run.summary.peak_roll:.4f} / "
               f"{run.summary.peak_pitch:.4f} | {run.summary.tracking_rmse:.3f} | "
-              f"{f'{t[over[0]]:.2f} s' if len(over) else '-'} | {f'{t[ground[0]]:.2f} s' if len(ground) else '-'} |")
+              f"{_first_time(t, over)} | {_first_time(t, ground)} |")
 
 
 if __name__ == "__main__":

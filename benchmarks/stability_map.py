@@ -10,7 +10,8 @@ default W20 and seed), one flight per combination of: the right store's lateral 
 store stays on: its release is past the stop time); `Controller.com_feedforward` true (release-aware
 trim) and false (the paper's controller). A flight is **lost** when, after the release, |roll| exceeds
 LOST_ROLL or the aircraft touches the ground (`release1_peak_roll`, `release1_lowest_altitude` of
-runs.parquet); the table says **ground** for a lost flight that hit the ground within the flight. Flights stop STOP_AFTER seconds after the last release time: short flights, to keep
+runs.parquet); the table says **ground** for a lost flight that hit the ground within the flight.
+Flights stop STOP_AFTER seconds after the last release time: short flights, to keep
 the campaign small on a shared 2-core machine. Prints the markdown table; writes the figure.
 """
 
@@ -50,7 +51,8 @@ def pylon_for_offset(offset: float) -> float:
 def fly(offsets_cm: list[float], times: list[float], out: Path, workers: int) -> pd.DataFrame:
     variations = (
         Variation("PayloadRelease", "store_x", ("0",)),
-        Variation("PayloadRelease", "store_y", tuple(repr(round(pylon_for_offset(c / 100), 6)) for c in offsets_cm)),
+        Variation("PayloadRelease", "store_y",
+                  tuple(repr(round(pylon_for_offset(c / 100), 6)) for c in offsets_cm)),
         Variation("PayloadRelease", "t_release_right", tuple(repr(t) for t in times)),
         Variation("Controller", "com_feedforward", ("true", "false")),
     )
@@ -74,7 +76,8 @@ def markdown(table: pd.DataFrame) -> str:
             for t in sorted(table[TIME].unique()):
                 row = rows[(rows[TIME] == t) & (rows[TRIM] == trim)].iloc[0]
                 roll = row["release1_peak_roll"]
-                cells.append(("**ground**" if row["ground"] else "**lost**") if row["lost"] else f"{roll:.3f}")
+                verdict = "**ground**" if row["ground"] else "**lost**"
+                cells.append(verdict if row["lost"] else f"{roll:.3f}")
         lines.append(f"| {offset:g} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -91,8 +94,9 @@ def figure(table: pd.DataFrame, path: Path) -> None:
         image = ax.imshow(np.minimum(roll.to_numpy(), LOST_ROLL), norm=norm, cmap="viridis", aspect="auto",
                           origin="lower")
         for (i, j), gone in np.ndenumerate(lost.to_numpy()):
-            ax.text(j, i, "lost" if gone else f"{1000 * roll.iloc[i, j]:.0f}", ha="center", va="center", fontsize=8,
-                    color="white" if gone or roll.iloc[i, j] < 0.05 else "black", weight="bold" if gone else None)
+            ax.text(j, i, "lost" if gone else f"{1000 * roll.iloc[i, j]:.0f}", ha="center", va="center",
+                    fontsize=8, color="white" if gone or roll.iloc[i, j] < 0.05 else "black",
+                    weight="bold" if gone else None)
             if gone:
                 ax.add_patch(plt.Rectangle((j - 0.5, i - 0.5), 1, 1, color="tab:red", alpha=0.85))
         ax.set_xticks(range(len(offsets)), [f"{o:g}" for o in offsets])
@@ -117,7 +121,8 @@ def main() -> None:
                 args.out, args.workers)
     figure(table, args.figure or args.out / "stability_map.png")
     print(markdown(table))
-    print(f"\n{len(table)} flights, {int(table['lost'].sum())} lost ({int(table['ground'].sum())} on the ground); "
+    lost, ground = int(table["lost"].sum()), int(table["ground"].sum())
+    print(f"\n{len(table)} flights, {lost} lost ({ground} on the ground); "
           f"flight wall times sum to {table['wall_time'].sum():.0f} s")
 
 

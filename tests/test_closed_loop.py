@@ -49,8 +49,8 @@ def fly(right: float, left: float, stop: float, h: float = 0.01, mission=None,
     rows = []
     for n in range(round(stop / h) + 1):
         t, state = n * h, plant.state
-        rows.append([t, *(getattr(state, s) for s in STATE), *(getattr(ref, r) for r in REFERENCE), phase.mass,
-                     *control[:4]])
+        rows.append([t, *(getattr(state, s) for s in STATE), *(getattr(ref, r) for r in REFERENCE),
+                     phase.mass, *control[:4]])
         if n * h >= stop - 1e-9:
             break
         new_control = controller.update(t, h, state, ref, phase)
@@ -178,7 +178,8 @@ def test_in_the_papers_model_a_release_hardly_moves_the_attitude(staggered: dict
     for release in (100.0, 200.0):
         window = (t >= release) & (t <= release + 10.0)
         for name in ("phi", "theta"):
-            assert np.abs(staggered[name][: len(t)][window] - kept[name][window]).max() < 3e-5, (release, name)
+            change = np.abs(staggered[name][: len(t)][window] - kept[name][window]).max()
+            assert change < 3e-5, (release, name)
 
 
 @pytest.fixture(scope="module")

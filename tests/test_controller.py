@@ -156,8 +156,9 @@ def closed_form_split(thrust: float, com_x: float, com_y: float) -> np.ndarray:
     return np.array([thrust / 4 * (1 + (com_x * x + com_y * y) / d ** 2) for x, y in ROTORS.positions()])
 
 
-GEOMETRY_OFFSETS = [(s.com_x, s.com_y) for s in (Stores(PayloadReleaseParameters(from_geometry=True)).phase(*a)
-                                                  for a in ((True, False), (False, True), (False, False)))]
+GEOMETRY = Stores(PayloadReleaseParameters(from_geometry=True))
+GEOMETRY_OFFSETS = [(GEOMETRY.phase(*a).com_x, GEOMETRY.phase(*a).com_y)
+                    for a in ((True, False), (False, True), (False, False))]
 
 
 @pytest.mark.parametrize("com", [*GEOMETRY_OFFSETS, (0.0, 0.15), (-0.05, -0.1)])

@@ -52,13 +52,16 @@ def input_sequence(steps: int) -> np.ndarray:
     return values
 
 
-def open_slave(fmu: Path, unzipped: Path, first: np.ndarray) -> tuple[FMU2Slave, dict[str, int]]:
+def open_slave(fmu: Path, unzipped: Path, first: np.ndarray,
+               feedforward: bool = False) -> tuple[FMU2Slave, dict[str, int]]:
     md = read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
     slave = FMU2Slave(guid=md.guid, unzipDirectory=str(unzipped), modelIdentifier="Controller",
                       instanceName="controller")
     slave.instantiate()
     slave.setupExperiment(startTime=0.0)
+    if feedforward:
+        slave.setBoolean([vr["com_feedforward"]], [True])
     slave.enterInitializationMode()
     slave.setReal([vr[n] for n in STATE + REFERENCE], first.tolist())
     slave.exitInitializationMode()
@@ -102,3 +105,31 @@ def test_fmu_reproduces_the_core_and_holds_its_output_over_the_step(fmu: Path, u
     slave.terminate()
     slave.freeInstance()
 
+
+
+class Offset:
+    """PayloadRelease's CoM outputs by name."""
+
+    def __init__(self, com_x: float, com_y: float) -> None:
+        self.com_x, self.com_y = com_x, com_y
+
+
+def test_release_aware_trim_through_fmpy_equals_the_core(fmu: Path, unzipped: Path) -> None:
+    """com_feedforward = true and a CoM offset that steps as the stores go (0, one store, none): every
+    output equals the core's to the last bit; the trim is the one the core computes."""
+    variables = {v.name: v for v in read_model_description(str(fmu)).modelVariables}
+    assert (variables["com_feedforward"].type, variables["com_feedforward"].start) == ("Boolean", "false")
+    assert all((variables[n].causality, variables[n].unit) == ("input", "m") for n in ("com_x", "com_y"))
+    values = input_sequence(301)
+    slave, vr = open_slave(fmu, unzipped, values[0], feedforward=True)
+    core = Controller(ControllerParameters(com_feedforward=True))
+    inputs, outputs = [vr[n] for n in STATE + REFERENCE + ["com_x", "com_y"]], [vr[n] for n in OUTPUTS]
+    core.reset(0.0, Inputs(values[0]), Inputs(values[0]), Offset(0.0, 0.0))
+    for n in range(300):
+        offset = (0.0, 0.0) if n < 100 else (0.0117, 0.0786) if n < 200 else (0.0262, 0.0)
+        slave.setReal(inputs, values[n].tolist() + list(offset))
+        slave.doStep(n * 0.01, 0.01)
+        expected = core.update(n * 0.01, 0.01, Inputs(values[n]), Inputs(values[n]), Offset(*offset))
+        assert slave.getReal(outputs) == list(expected), n
+    slave.terminate()
+    slave.freeInstance()

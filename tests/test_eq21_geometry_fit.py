@@ -182,13 +182,13 @@ def test_the_fit_machinery_recovers_a_geometry_exactly() -> None:
     truth = np.array([-0.1, 0.8, -0.05, 0.2, 0.15, 1.2, 8.4, 0.01, -0.5])
     made = tensors(family.layout(truth))
     lower, upper = np.array(family.lower), np.array(family.upper)
-    fit = least_squares(lambda x: tensors(family.layout(x)) - made, (lower + upper) / 2, bounds=(lower, upper),
-                        xtol=1e-14, ftol=1e-14, gtol=1e-14)
+    fit = least_squares(lambda x: tensors(family.layout(x)) - made, (lower + upper) / 2,
+                        bounds=(lower, upper), xtol=1e-14, ftol=1e-14, gtol=1e-14)
     assert np.abs(fit.fun).max() < 1e-9
 
 
 if __name__ == "__main__":
-    print("| geometry family | free parameters | RMS miss [kg·m²] | largest miss [kg·m²] | left store at [m] "
-          "| right store at [m] |")
+    print("| geometry family | free parameters | RMS miss [kg·m²] | largest miss [kg·m²] "
+          "| left store at [m] | right store at [m] |")
     print("|---|---|---|---|---|---|")
     print("\n".join(markdown_rows([best_fit(family) for family in FAMILIES])))

@@ -89,8 +89,8 @@ def _attitude_zooms(fig, grid, result: Result, summary: FlightSummary) -> None:
             zoom.plot(t[near], np.degrees(result[f"Plant.{name}"][near]), label=label)
         zoom.axvline(r.time, color="grey", lw=0.8, ls=":")
         stores = ", ".join(s.removeprefix("t_release_") for s in r.stores)
-        zoom.set_title(f"{stores} store at {r.time:g} s; max |roll| in its window {np.degrees(r.peak_roll):.2f} deg",
-                       fontsize=9)
+        zoom.set_title(f"{stores} store at {r.time:g} s; max |roll| in its window "
+                       f"{np.degrees(r.peak_roll):.2f} deg", fontsize=9)
         zoom.set_xlabel("time [s]")
         zoom.set_ylabel("angle [deg]")
         zoom.legend(fontsize=8, loc="upper left")

@@ -46,8 +46,8 @@ _PARAMETER_TEXT = {
     "omega_max": ("rad/s", "Highest rotor speed the allocation commands"),
     "tilt_max": ("rad", "Largest tilt of the thrust from the vertical that the roll/pitch set-points ask for"),
     "com_feedforward": ("1", ("false: the paper's controller, rotors allocated about the rotor-cross centre; "
-                              "true: release-aware trim, the roll/pitch torques re-trimmed for the CoM offset "
-                              "inputs com_x, com_y (tau_x + com_y*thrust, tau_y - com_x*thrust)")),
+                              "true: release-aware trim, the roll/pitch torques re-trimmed for the CoM "
+                              "offset inputs com_x, com_y (tau_x + com_y*thrust, tau_y - com_x*thrust)")),
 }
 _STATE_TEXT = {
     "x": ("m", "Position x, inertial (from Plant.x)"),
@@ -81,10 +81,10 @@ _OUTPUT_TEXT = {
     "omega3": ("rad/s", "Speed command of rotor 3 (rear-left, counter-clockwise)"),
     "omega4": ("rad/s", "Speed command of rotor 4 (rear-right, clockwise)"),
     "thrust": ("N", "Total rotor thrust the commanded speeds deliver, along body +z"),
-    "torque_x": ("N.m", ("Rotor torque about body x the commanded speeds deliver (after saturation), about the "
-                         "rotor-cross centre")),
-    "torque_y": ("N.m", ("Rotor torque about body y the commanded speeds deliver (after saturation), about the "
-                         "rotor-cross centre")),
+    "torque_x": ("N.m", ("Rotor torque about body x the commanded speeds deliver (after saturation), about "
+                         "the rotor-cross centre")),
+    "torque_y": ("N.m", ("Rotor torque about body y the commanded speeds deliver (after saturation), about "
+                         "the rotor-cross centre")),
     "torque_z": ("N.m", "Rotor torque about body z the commanded speeds deliver (after saturation)"),
     "phi_setpoint": ("rad", "Roll set-point from the translational PID, ZYX Euler (Eq. 1)"),
     "theta_setpoint": ("rad", "Pitch set-point from the translational PID, ZYX Euler (Eq. 1)"),
