@@ -15,7 +15,7 @@ from interop_fmus import toy_ssp
 from interop_fmus.fixtures import run_python, toys  # noqa: F401 (fixture)
 from vtol_cosim.interop import LibcosimError, run_with_libcosim
 from vtol_cosim.interop.ssp_subset import libcosim_problems, ssv_problems
-from vtol_cosim.paths import SCHEMA_DIR, SSP_DIR
+from vtol_cosim.paths import SCENARIO_DIR, SCHEMA_DIR, SYSTEM_SSD
 
 S = toy_ssp.SSD
 NS_OSP = ' xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations"'
@@ -209,13 +209,13 @@ def test_static_check_flags_an_enumeration_value():
 def test_the_projects_ssp_stays_inside_libcosims_subset():
     """ssp/SystemStructure.ssd and every scenario .ssv pass the static check, and no component that a
     scenario binds already has a binding of its own (libcosim would apply only the first)."""
-    ssd = SSP_DIR / "SystemStructure.ssd"
+    ssd = SYSTEM_SSD
     problems = libcosim_problems(ssd)
     from lxml import etree
 
     root = etree.parse(str(ssd)).getroot()
     namespaces = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription"}
-    for ssv in sorted((SSP_DIR / "scenarios").glob("*/*.ssv")):
+    for ssv in sorted(SCENARIO_DIR.glob("*/*.ssv")):
         problems += ssv_problems(ssv.read_bytes(), str(ssv))
         component = root.find(f"ssd:System/ssd:Elements/ssd:Component[@name='{ssv.stem}']", namespaces)
         if component is not None and component.find("ssd:ParameterBindings", namespaces) is not None:

@@ -22,7 +22,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
-from vtol_cosim.paths import PROJECT_ROOT, SCHEMA_DIR
+from vtol_cosim.paths import CHECKOUT, SCHEMA_DIR
 from vtol_physics.airframe import AirframeParameters
 
 DEFAULTS = AirframeParameters()
@@ -298,6 +298,6 @@ def test_loads_and_steps_where_only_fmpy_and_numpy_are_installed(plant: Path, tm
     report = json.loads(result.stdout.strip().splitlines()[-1])
     assert report["missing"] == ["scipy", "pythonfmu", "vtol_physics", "vtol_fmi", "vtol_cosim"]
     assert report["physics"].endswith("/resources/vtol_physics/airframe.py")
-    assert not report["physics"].startswith(str(PROJECT_ROOT))
+    assert not report["physics"].startswith(str(CHECKOUT))
     expected = 4 * DEFAULTS.k_lift * w * w / M_LOADED - DEFAULTS.g
     assert report["z"] == pytest.approx(0.5 * expected, rel=1e-9)

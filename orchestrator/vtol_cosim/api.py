@@ -96,8 +96,10 @@ def resolve_source(source: str | Path) -> Path:
         exists = False
     if exists:
         return path
+    where = "" if path.is_absolute() else f" (a relative path, looked up from the current folder {Path.cwd()})"
     raise ConfigurationError(
-        f"unknown scenario or missing file; scenarios: {', '.join(scenario_names())}", file=text
+        f"unknown scenario, and no such file or folder{where}; scenarios: {', '.join(scenario_names())}",
+        file=text,
     )
 
 

@@ -1,8 +1,9 @@
-"""Build every FMU of the project from `sources/` with pythonfmu.
+"""Build every FMU of the project from its sources with pythonfmu, and pack the scenario archives.
 
 Each FMU bundles its wrapper module, the shared `vtol_fmi` plumbing and the `vtol_physics` cores
 (identical in every FMU, so that the interpreter pythonfmu shares per process may cache them once),
-plus `resources/requirements.txt` naming what the host Python must provide.
+plus `resources/requirements.txt` naming what the host Python must provide. Where the sources are
+read and the products written: paths.py (`dest_dir`/`fmu_dir`/`ssp_dir` None means its default).
 """
 
 from __future__ import annotations
@@ -15,10 +16,8 @@ from pathlib import Path
 
 from pythonfmu.builder import FmuBuilder
 
-from .paths import FMU_DIR, SOURCES, SSP_DIR
+from .paths import BUNDLED_PACKAGES, SCENARIO_DIR, SYSTEM_SSD, WRAPPER_DIR, build_dirs
 
-WRAPPER_DIR = SOURCES / "vtol_fmus"
-BUNDLED_PACKAGES = (SOURCES / "vtol_physics", SOURCES / "vtol_fmi")
 HOST_REQUIREMENTS = "numpy>=1.24\n"
 
 
@@ -36,7 +35,7 @@ def model_identifier_of(script: Path) -> str:
 
 
 def discover_fmu_sources() -> list[FmuSource]:
-    """All wrappers `sources/vtol_fmus/vtol_*.py` (found by file name; nothing is imported)."""
+    """All wrappers `vtol_fmus/vtol_*.py` (found by file name; nothing is imported)."""
     return [FmuSource(model_identifier_of(s), s) for s in sorted(WRAPPER_DIR.glob("vtol_*.py"))]
 
 
@@ -50,9 +49,10 @@ def check_wrapper(source: FmuSource) -> None:
         raise RuntimeError(f"{source.script}: must define class {source.model_identifier}(VtolSlave)")
 
 
-def build_fmu(source: FmuSource, dest_dir: Path = FMU_DIR) -> Path:
+def build_fmu(source: FmuSource, dest_dir: Path | None = None) -> Path:
     """Build one FMU into `dest_dir` and return its path."""
     check_wrapper(source)
+    dest_dir = build_dirs().fmus if dest_dir is None else dest_dir
     dest_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="vtol_build_") as tmp:
         requirements = Path(tmp) / "requirements.txt"
@@ -68,17 +68,21 @@ def build_fmu(source: FmuSource, dest_dir: Path = FMU_DIR) -> Path:
         )
 
 
-def output_dirs(fmi_version: int) -> tuple[Path, Path]:
-    """Where `vtol-cosim build` writes the FMUs and the archives: fmus/ and ssp/ for FMI 2.0 (the
-    default), fmus/fmi3/ and ssp/fmi3/ for FMI 3.0."""
-    return (FMU_DIR, SSP_DIR) if fmi_version == 2 else (FMU_DIR / "fmi3", SSP_DIR / "fmi3")
+def output_dirs(fmi_version: int, root: Path | None = None) -> tuple[Path, Path]:
+    """Where `vtol-cosim build` writes the FMUs and the archives (`paths.build_dirs(root)`): fmus/ and
+    ssp/ for FMI 2.0 (the default), fmus/fmi3/ and ssp/fmi3/ for FMI 3.0."""
+    dirs = build_dirs(root)
+    return (dirs.fmus, dirs.ssp) if fmi_version == 2 else (dirs.fmus / "fmi3", dirs.ssp / "fmi3")
 
 
-def build_all(dest_dir: Path = FMU_DIR, names: list[str] | None = None, fmi_version: int = 2) -> list[Path]:
+def build_all(
+    dest_dir: Path | None = None, names: list[str] | None = None, fmi_version: int = 2
+) -> list[Path]:
     """Build the named FMUs (all when `names` is None) for FMI 2.0 or 3.0 and return their paths."""
     from .build_fmi3 import build_fmu3
 
     build = build_fmu if fmi_version == 2 else build_fmu3
+    dest_dir = output_dirs(fmi_version)[0] if dest_dir is None else dest_dir
     sources = discover_fmu_sources()
     if names:
         unknown = sorted(set(names) - {s.model_identifier for s in sources})
@@ -91,13 +95,11 @@ def build_all(dest_dir: Path = FMU_DIR, names: list[str] | None = None, fmi_vers
 
 
 # -- SSP archives, one per scenario ------------------------------------------------------------
-SCENARIO_DIR = SSP_DIR / "scenarios"
-SYSTEM_SSD = SSP_DIR / "SystemStructure.ssd"
 _ZIP_TIME = (1980, 1, 1, 0, 0, 0)
 
 
 def scenario_names() -> list[str]:
-    """Scenarios are the folders of `ssp/scenarios/`, each holding `<Component>.ssv` parameter sets."""
+    """Scenarios are the folders of `scenarios/` beside the SSD, each holding `<Component>.ssv` sets."""
     return sorted(p.name for p in SCENARIO_DIR.iterdir() if p.is_dir()) if SCENARIO_DIR.is_dir() else []
 
 
@@ -109,8 +111,8 @@ def scenario_description(name: str) -> str:
     return "; ".join(t for t in texts if t)
 
 
-def archive_path(name: str, ssp_dir: Path = SSP_DIR) -> Path:
-    return ssp_dir / f"{name}.ssp"
+def archive_path(name: str, ssp_dir: Path | None = None) -> Path:
+    return (build_dirs().ssp if ssp_dir is None else ssp_dir) / f"{name}.ssp"
 
 
 def _scenario_ssd(name: str) -> tuple[bytes, list[Path], list[str]]:
@@ -141,7 +143,7 @@ def _scenario_ssd(name: str) -> tuple[bytes, list[Path], list[str]]:
     return text, ssvs, [c.get("source") for c in components.values()]
 
 
-def pack_scenario(name: str, fmu_dir: Path = FMU_DIR, ssp_dir: Path = SSP_DIR) -> Path:
+def pack_scenario(name: str, fmu_dir: Path | None = None, ssp_dir: Path | None = None) -> Path:
     """Write the self-contained `ssp_dir/<name>.ssp`: the SSD at the root, FMUs and .ssv under resources/.
 
     The archive's bytes depend only on its contents (fixed entry times and order).
@@ -151,6 +153,7 @@ def pack_scenario(name: str, fmu_dir: Path = FMU_DIR, ssp_dir: Path = SSP_DIR) -
     if name not in scenario_names():
         raise ValueError(f"unknown scenario {name!r}; known: {', '.join(scenario_names())}")
     ssd, ssvs, sources = _scenario_ssd(name)
+    fmu_dir = build_dirs().fmus if fmu_dir is None else fmu_dir
     fmus = [fmu_dir / Path(s).name for s in sources]
     missing = [str(f) for f in fmus if not f.is_file()]
     if missing:
@@ -173,7 +176,7 @@ def pack_scenario(name: str, fmu_dir: Path = FMU_DIR, ssp_dir: Path = SSP_DIR) -
     return target
 
 
-def pack_all(fmu_dir: Path = FMU_DIR, ssp_dir: Path = SSP_DIR) -> list[Path]:
+def pack_all(fmu_dir: Path | None = None, ssp_dir: Path | None = None) -> list[Path]:
     return [pack_scenario(name, fmu_dir, ssp_dir) for name in scenario_names()]
 
 
@@ -185,8 +188,9 @@ def _fmu_inputs(source: FmuSource) -> list[Path]:
     return [source.script, *(f for d in BUNDLED_PACKAGES for f in d.rglob("*.py"))]
 
 
-def stale_fmus(fmu_dir: Path = FMU_DIR) -> list[str]:
+def stale_fmus(fmu_dir: Path | None = None) -> list[str]:
     """Model identifiers whose FMU is missing or older than its wrapper or the bundled packages."""
+    fmu_dir = build_dirs().fmus if fmu_dir is None else fmu_dir
     stale = []
     for source in discover_fmu_sources():
         fmu = fmu_dir / f"{source.model_identifier}.fmu"
@@ -195,8 +199,11 @@ def stale_fmus(fmu_dir: Path = FMU_DIR) -> list[str]:
     return stale
 
 
-def ensure_scenario(name: str, fmu_dir: Path = FMU_DIR, ssp_dir: Path = SSP_DIR) -> Path:
+def ensure_scenario(name: str, fmu_dir: Path | None = None, ssp_dir: Path | None = None) -> Path:
     """The scenario's archive, building stale FMUs and repacking first if anything it holds is newer."""
+    defaults = build_dirs()
+    fmu_dir = defaults.fmus if fmu_dir is None else fmu_dir
+    ssp_dir = defaults.ssp if ssp_dir is None else ssp_dir
     stale = stale_fmus(fmu_dir)
     if stale:
         build_all(fmu_dir, stale)

@@ -20,9 +20,7 @@ from pathlib import Path
 import pythonfmu
 
 from .build import BUNDLED_PACKAGES, HOST_REQUIREMENTS, WRAPPER_DIR, FmuSource
-from .paths import SOURCES
-
-FMI3_PACKAGE = SOURCES / "vtol_fmi3"
+from .paths import FMI3_PACKAGE
 
 SCRIPT = '''"""{name} as an FMI 3.0 co-simulation FMU, written by `vtol-cosim build --fmi-version 3`.
 

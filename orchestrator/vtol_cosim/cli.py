@@ -27,10 +27,13 @@ examples:
   vtol-cosim validate ssp/staggered.ssp      check an archive, folder or .ssd without running it
   vtol-cosim build                           rebuild fmus/*.fmu and ssp/*.ssp from the sources
   vtol-cosim build --fmi-version 3           the same as FMI 3.0, in fmus/fmi3/ and ssp/fmi3/
+  vtol-cosim export fmus-for-my-tool/        the five FMUs and the .ssp archives, to take elsewhere
   vtol-cosim campaign simultaneous --runs 10 --vary Wind.W20=7.72,15.4,23.2 --out camp/w20
                                              10 seeds x 3 turbulence levels, flown in parallel
 
-`run` and `paper` build whatever FMU or archive is missing or older than its sources first.
+`run` and `paper` build whatever FMU or archive is missing or older than its sources first:
+inside the clone vtol-cosim is installed from into its fmus/ and ssp/, anywhere else into a
+cache folder of this installation (`vtol-cosim build --help` names it).
 An output folder gets results.csv (time, then Component.variable), results.mat, summary.json
 and PNG plots.
 """
@@ -48,7 +51,7 @@ class _Parser(argparse.ArgumentParser):
 def _build(args: argparse.Namespace) -> int:
     from .build import build_all, output_dirs, pack_all, stale_fmus
 
-    fmu_dir, ssp_dir = output_dirs(args.fmi_version)
+    fmu_dir, ssp_dir = output_dirs(args.fmi_version, None if args.out is None else Path(args.out))
     for path in build_all(fmu_dir, names=args.fmus or None, fmi_version=args.fmi_version):
         print(f"built {path}")
     if not args.fmus or not stale_fmus(fmu_dir):
@@ -221,6 +224,16 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _default_build_root() -> str:
+    """Where `build` writes without --out, as --help says it."""
+    from .paths import CHECKOUT, user_cache_root
+
+    cache = f"this installation's cache folder, {user_cache_root()}"
+    if CHECKOUT is None:
+        return cache
+    return f"the clone vtol-cosim is installed from ({CHECKOUT}) when run inside it, else {cache}"
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="vtol-cosim",
@@ -263,12 +276,28 @@ def make_parser() -> argparse.ArgumentParser:
     listing = commands.add_parser("list", help="list the scenarios")
     listing.set_defaults(handler=_list)
 
-    build = commands.add_parser("build", help="build fmus/*.fmu from sources/ and pack ssp/<scenario>.ssp")
+    build = commands.add_parser(
+        "build",
+        help="build the FMUs from their sources into fmus/*.fmu and pack ssp/<scenario>.ssp",
+        description="Build the five FMUs into DIR/fmus/ and pack each scenario's self-contained archive "
+        f"into DIR/ssp/. Default DIR: {_default_build_root()}.",
+    )
     build.add_argument("fmus", nargs="*", help="model identifiers to build (default: all)")
     build.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
                        help="2 (default): fmus/*.fmu and ssp/*.ssp; 3: FMI 3.0 FMUs in fmus/fmi3/ and "
                        "their archives in ssp/fmi3/")
+    build.add_argument("--out", metavar="DIR", help="write DIR/fmus/ and DIR/ssp/ (created if needed)")
     build.set_defaults(handler=_build)
+
+    export = commands.add_parser(
+        "export",
+        help="write the five FMUs and the scenarios' .ssp archives into a folder, for another tool",
+        description="The same as `build --out DIR`: DIR/fmus/*.fmu and DIR/ssp/<scenario>.ssp.",
+    )
+    export.add_argument("out", metavar="DIR", help="the folder (created if needed)")
+    export.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
+                        help="2 (default) or 3: FMI 3.0 FMUs in DIR/fmus/fmi3/, archives in DIR/ssp/fmi3/")
+    export.set_defaults(handler=_build, fmus=[])
     register_campaign(commands)
     return parser
 

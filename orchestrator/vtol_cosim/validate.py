@@ -8,6 +8,7 @@ what runs.
 
 from __future__ import annotations
 
+import difflib
 import math
 from dataclasses import dataclass
 
@@ -174,6 +175,14 @@ def _not_bindable(component: Component, info: FmuInfo, name: str) -> str | None:
     return None if refused is None else f"{component.name}.{name} {refused}: it cannot be bound"
 
 
+def _no_such_parameter(component: str, info: FmuInfo, name: str) -> str:
+    """The message for a parameter the FMU does not have: the closest names it has, or all of them."""
+    names = sorted(n for n, v in info.variables.items() if v.causality == "parameter")
+    closest = difflib.get_close_matches(name, names, n=4, cutoff=0.6)
+    listed = f"closest: {', '.join(closest)}" if closest else f"its parameters: {', '.join(names) or 'none'}"
+    return f"{component} has no parameter '{name}' ({listed})"
+
+
 def parameter_values(
     component: Component,
     info: FmuInfo,
@@ -244,7 +253,7 @@ def parameter_values(
             continue
         place = {"element": override.element, "variable": override.name}
         if override.parameter not in info.variables:
-            problems.append(Problem(f"{component.name} has no parameter '{override.parameter}'", **place))
+            problems.append(Problem(_no_such_parameter(component.name, info, override.parameter), **place))
             continue
         refused = _not_a_parameter(component, info, override.parameter)
         if refused:

@@ -1,0 +1,33 @@
+"""Where builds go by default: the clone's fmus/ and ssp/ only when the command runs inside the
+clone this package is installed from; from any other folder (another clone included) the cache."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from vtol_cosim import paths
+
+
+def test_inside_the_installed_clone_builds_go_to_its_fmus_and_ssp(monkeypatch: pytest.MonkeyPatch) -> None:
+    assert paths.CHECKOUT is not None  # the tests run from a clone
+    monkeypatch.chdir(paths.CHECKOUT / "docs")
+    assert paths.build_dirs() == paths.BuildDirs(paths.CHECKOUT / "fmus", paths.CHECKOUT / "ssp")
+
+
+def test_from_another_folder_or_clone_builds_go_to_the_users_cache(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    other_clone = tmp_path / "other-clone"
+    (other_clone / "ssp").mkdir(parents=True)
+    (other_clone / "pyproject.toml").write_text("")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    monkeypatch.chdir(other_clone)
+    dirs = paths.build_dirs()
+    assert dirs.fmus.parent == dirs.ssp.parent == paths.user_cache_root()
+    assert dirs.fmus.is_relative_to(tmp_path / "cache" / "vtol-cosim")
+    assert paths.build_dirs(Path("out")) == paths.BuildDirs(Path("out/fmus"), Path("out/ssp"))
+
+
+def test_the_inputs_are_the_clones_own() -> None:
+    assert paths.SYSTEM_SSD == paths.CHECKOUT / "ssp" / "SystemStructure.ssd"
+    assert paths.WRAPPER_DIR == paths.CHECKOUT / "sources" / "vtol_fmus"
