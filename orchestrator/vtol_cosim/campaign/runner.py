@@ -35,6 +35,7 @@ from .host import RECYCLE_AFTER, FlightHost, HostDied, HostError
 from .spec import Flight
 
 CONNECT_TIMEOUT = 10.0
+PROBE_TIMEOUT = 2.0
 
 
 class Backend(Protocol):
@@ -139,6 +140,38 @@ def check_scheduler_address(address: str) -> None:
         )
 
 
+def probe_scheduler(address: str, timeout: float = PROBE_TIMEOUT) -> None:
+    """A one-line ConfigurationError unless a Dask scheduler answers at `address` within `timeout`.
+
+    Dask's own connect and handshake, bounded as a whole (the handshake's read has no time limit of
+    its own) and with whatever it raises caught: another protocol's bytes read as a Dask frame
+    length ask numpy for exabytes (MemoryError). No Client is made before this passes, so a failed
+    one cannot print a traceback from its `__del__` later.
+    """
+    import asyncio
+
+    from distributed.comm import connect
+
+    async def handshake() -> None:  # connecting gives up first, so that a refusal says so
+        comm = await asyncio.wait_for(connect(address, timeout=0.8 * timeout), timeout)
+        await comm.close()
+
+    place = {"element": f"--scheduler {address}"}
+    try:
+        asyncio.run(handshake())
+    except asyncio.TimeoutError:
+        raise ConfigurationError(f"no Dask scheduler answered within {timeout:g} s", **place) from None
+    except OSError as error:  # refused, unreachable, closed at once
+        root: BaseException = error
+        while root.__cause__ is not None:
+            root = root.__cause__
+        reason = str(error) if root is error else f"{error} ({type(root).__name__}: {root})"
+        raise ConfigurationError(f"cannot connect: {one_line(reason)}", **place) from None
+    except Exception:  # noqa: BLE001 - anything else: what listens there is not a scheduler
+        raise ConfigurationError("something listens there, but it does not answer as a Dask scheduler",
+                                 **place) from None
+
+
 class DaskCluster:
     """Flights as tasks on the `distributed` cluster whose scheduler listens at `address`."""
 
@@ -146,6 +179,7 @@ class DaskCluster:
         self, address: str, timeout: float = CONNECT_TIMEOUT, recycle_after: int = RECYCLE_AFTER
     ) -> None:
         check_scheduler_address(address)
+        probe_scheduler(address, min(timeout, PROBE_TIMEOUT))
         from distributed import Client
 
         try:
