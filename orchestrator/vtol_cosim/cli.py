@@ -9,6 +9,7 @@ after SIGTERM (docs/errors.md).
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -135,9 +136,10 @@ def _report(run) -> None:
                 f"{r.mass_after:.2f} kg, altitude excursion {r.excursion:.3f} m, "
                 f"recovery {r.recovery_time:.1f} s"
             )
+        roll, pitch = run.summary.peak_roll, run.summary.peak_pitch
         print(
-            f"  tracking RMSE {run.summary.tracking_rmse:.3f} m, peak roll {run.summary.peak_roll:.4f} rad, "
-            f"peak pitch {run.summary.peak_pitch:.4f} rad"
+            f"  tracking RMSE {run.summary.tracking_rmse:.3f} m, peak roll {roll:.4f} rad "
+            f"({math.degrees(roll):.2f} deg), peak pitch {pitch:.4f} rad ({math.degrees(pitch):.2f} deg)"
         )
     if run.files:
         print(f"  wrote {len(run.files)} files to {run.files[0].parent}")

@@ -31,6 +31,7 @@ from .plan import EventTime
 PRE_WINDOW = 5.0
 MAX_WINDOW = 100.0
 RECOVERY_FRACTION = 0.1
+UNITS_NOTE = "SI: lengths m, times s, masses kg; angles rad (peak_roll, peak_pitch, peak_yaw_error)"
 FLIGHT_COLUMNS = ("Plant.x", "Plant.y", "Plant.z", "Trajectory.x_ref", "Trajectory.y_ref", "Trajectory.z_ref")
 
 
@@ -76,7 +77,8 @@ class FlightSummary:
     warnings: tuple[str, ...] = field(default=())
 
     def to_json(self) -> str:
-        return json.dumps(asdict(self), indent=2, allow_nan=False, default=_json_default)
+        record = {**asdict(self), "units": UNITS_NOTE}
+        return json.dumps(record, indent=2, allow_nan=False, default=_json_default)
 
     def write(self, path: Path) -> None:
         path.write_text(self.to_json() + "\n", encoding="utf-8")
