@@ -135,18 +135,21 @@ def test_dask_cluster_gives_identical_figures(local_run, archives, tmp_path):
 
 
 def test_a_failing_flight_is_a_row_and_release_timing_is_swept(archives, tmp_path, capsys):
-    """Plant.max_substep = 0 makes the Plant refuse to initialise: two failed rows, two flown.
-    The right store goes at 3 s or 4 s (during take-off); the left one after the stop time."""
+    """Trajectory.circle_start_time = 1 s, before the take-off ends (a condition between parameters,
+    which the FMU's bounds cannot state), makes the Trajectory refuse to initialise: two failed
+    rows, two flown. The right store goes at 3 s or 4 s (during take-off); the left one after the
+    stop time."""
     out = tmp_path / "sweep"
     argv = [str(archives["staggered"]), "--runs", "1", "--stop", "6", "--out", str(out), "--workers", "2",
-            "--vary", "PayloadRelease.t_release_right=3,4", "--vary", "Plant.max_substep=0.01,0"]  # fmt: skip
+            "--vary", "PayloadRelease.t_release_right=3,4",
+            "--vary", "Trajectory.circle_start_time=180,1"]  # fmt: skip
     assert campaign(*argv) == 0
     assert "2 ok, 2 failed, 0 crashed" in capsys.readouterr().out
     runs = pd.read_parquet(out / "runs.parquet")
     failed = runs[runs["status"] == "failed"]
-    assert sorted(failed["Plant.max_substep"]) == [0.0, 0.0]
-    assert failed["error"].str.contains("Plant: fmi2ExitInitializationMode").all()
-    assert failed["error"].str.contains("max_substep must be > 0").all()
+    assert sorted(failed["Trajectory.circle_start_time"]) == [1.0, 1.0]
+    assert failed["error"].str.contains("Trajectory: fmi2ExitInitializationMode").all()
+    assert failed["error"].str.contains("circle_start_time").all()
     assert failed["tracking_rmse"].isna().all()
     flown = runs[runs["status"] == "ok"]
     assert (flown["release1_time"] == flown["PayloadRelease.t_release_right"]).all()

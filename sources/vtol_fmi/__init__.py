@@ -6,6 +6,6 @@ FMI 2.0 FMU (pythonfmu); `vtol_fmi3.Vtol3Slave` makes it an FMI 3.0 one (pythonf
 from .core_slave import CoreModel
 from .model import VERSION, FmuModel
 from .slave import VtolSlave
-from .variables import Var, real
+from .variables import POSITIVE, Var, real
 
-__all__ = ["VERSION", "CoreModel", "FmuModel", "Var", "VtolSlave", "real"]
+__all__ = ["POSITIVE", "VERSION", "CoreModel", "FmuModel", "Var", "VtolSlave", "real"]

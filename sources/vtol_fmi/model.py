@@ -118,12 +118,25 @@ class FmuModel:
         core): subclasses override it to show the outputs the values set so far give."""
 
     # -- fast value access --------------------------------------------------------------------
-    def _check(self, vrs: tuple[int, ...], type_name: str) -> bool:
-        """True if every value reference names a variable of `type_name`; else log an error."""
+    def _check(self, vrs: tuple[int, ...], type_name: str, call: str) -> bool:
+        """True if every value reference names a variable of `type_name`; else log an error.
+
+        A get of the wrong type (FMI 2.0 section 2.1.3: an error of that call) is logged with
+        status error and answered with NaN, 0 or false; it leaves the instance as it was, since it
+        changed nothing. pythonfmu 0.7 cannot return fmi2Error from a getter (it answers fmi2OK
+        whenever the Python method returns; an exception becomes fmi2Fatal and frees the
+        instance), so the logged error is the signal (docs/interop.md). A set of the wrong type
+        drops the values, so the next `do_step` is discarded: the FMU would step on inputs the
+        master did not mean.
+        """
         if self._vrs_of_type[type_name].issuperset(vrs):
             return True
         bad = sorted(set(vrs) - self._vrs_of_type[type_name])
-        self._fail(f"value references {bad} are not of type {type_name}")
+        message = f"a {call} of {type_name} values: value references {bad} are not of type {type_name}"
+        if call == "get":
+            self.log(message, self.ERROR_STATUS)
+        else:
+            self._fail(message)
         return False
 
     def _fail(self, message: str) -> None:
@@ -133,11 +146,11 @@ class FmuModel:
 
     def _getter(self, vrs: list[int], type_name: str) -> Callable[[Any], tuple[Any, ...]] | None:
         """The reader of these value references (a tuple of values), cached and remembered as the
-        last one; None if one is not of `type_name` (an error is then logged)."""
+        last one; None if one is not of `type_name` (an error is then logged, nothing else)."""
         key = tuple(vrs)
         getter = self._getters[type_name].get(key)
         if getter is None:
-            if not self._check(key, type_name):
+            if not self._check(key, type_name, "get"):
                 return None
             names = [self._names[vr] for vr in key]
             getter = attrgetter(*names) if len(names) > 1 else _few_getter(names)
@@ -152,7 +165,7 @@ class FmuModel:
         key = tuple(vrs)
         names = self._setters[type_name].get(key)
         if names is None:
-            if not self._check(key, type_name):
+            if not self._check(key, type_name, "set"):
                 return None
             names = self._setters[type_name][key] = tuple(self._names[vr] for vr in key)
         setattr(self, _last(type_name, "set_vrs"), list(vrs))

@@ -6,12 +6,17 @@ tables all derive from it.
 """
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 from typing import Literal, Optional, Union
 
 Causality = Literal["parameter", "input", "output", "independent"]
 Value = Union[float, int, bool]
 TYPE_NAMES = ("Real", "Integer", "Boolean")  # FMI 2.0 and SSP 1.0 names; FMI 3.0: Float64, Int32, Boolean
+
+# FMI 2.0 bounds are inclusive: "greater than zero" is declared as min = the smallest positive normal
+# double (a subnormal one would be exact, but some XML readers refuse to parse it: strtod's ERANGE).
+POSITIVE = sys.float_info.min
 
 
 @dataclass(frozen=True)
@@ -48,8 +53,14 @@ class Var:
 
     def bounds(self) -> dict[str, str]:
         """The modelDescription's `min` and `max` attributes of this variable (those it has)."""
-        return {name: f"{value:.16g}" for name, value in (("min", self.min), ("max", self.max))
+        return {name: _exact(value) for name, value in (("min", self.min), ("max", self.max))
                 if value is not None}
+
+
+def _exact(value: float) -> str:
+    """A bound as text that reads back as the same double (16 digits where they suffice)."""
+    text = f"{value:.16g}"
+    return text if float(text) == value else repr(float(value))
 
 
 def real(name: str, causality: Causality, unit: str, description: str, start: float = 0.0,

@@ -4,7 +4,7 @@ from __future__ import annotations
 import math
 from dataclasses import fields
 
-from vtol_fmi import CoreModel, Var, VtolSlave, real
+from vtol_fmi import POSITIVE, CoreModel, Var, VtolSlave, real
 from vtol_physics.controller import Controller as ControllerCore
 from vtol_physics.controller import ControllerParameters, ControlOutput
 
@@ -93,12 +93,19 @@ _OUTPUT_START = {"omega1": _HOVER_OMEGA, "omega2": _HOVER_OMEGA, "omega3": _HOVE
                  "thrust": _DEFAULTS.mass_nominal * _DEFAULTS.g}
 
 
+_POSITIVE = {"mass_nominal", "Ixx_nominal", "Iyy_nominal", "Izz_nominal", "k_lift", "k_drag", "arm_length",
+             "omega_max", "tilt_max"}
+_MAXIMUM = {"tilt_max": math.nextafter(0.5 * math.pi, 0.0)}  # below pi/2
+
+
 def _parameter(name: str) -> Var:
-    """A parameter with its default: a Boolean switch, or a Real that is never negative."""
+    """A parameter with its default: a Boolean switch, or a Real that is never negative (and for some
+    never zero, or below a maximum)."""
     default = getattr(_DEFAULTS, name)
     if isinstance(default, bool):
         return Var(name, "parameter", *_PARAMETER_TEXT[name], default)
-    return real(name, "parameter", *_PARAMETER_TEXT[name], default, min=0.0)
+    return real(name, "parameter", *_PARAMETER_TEXT[name], default,
+                min=POSITIVE if name in _POSITIVE else 0.0, max=_MAXIMUM.get(name))
 
 
 def _variables() -> tuple[Var, ...]:

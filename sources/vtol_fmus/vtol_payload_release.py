@@ -4,7 +4,7 @@ from __future__ import annotations
 from dataclasses import fields
 from typing import Any
 
-from vtol_fmi import CoreModel, Var, VtolSlave, real
+from vtol_fmi import POSITIVE, CoreModel, Var, VtolSlave, real
 from vtol_physics.stores import PayloadReleaseParameters, StorePhase, Stores
 
 _DEFAULTS = PayloadReleaseParameters()
@@ -43,8 +43,10 @@ _PARAMETER_TEXT = {
     "store_Iyy": ("kg.m2", "Moment of inertia of each store about its own CoM, body y"),
     "store_Izz": ("kg.m2", "Moment of inertia of each store about its own CoM, body z"),
 }
-_MINIMUM = {"m_uav": 0.0, "m_missile_left": 0.0, "m_missile_right": 0.0, "bare_Ixx": 0.0, "bare_Iyy": 0.0,
-            "bare_Izz": 0.0, "store_Ixx": 0.0, "store_Iyy": 0.0, "store_Izz": 0.0}
+# The bare moments must also make a positive definite matrix with bare_Ixz, and no store moment may
+# exceed the sum of the other two: conditions between parameters, which no bound can say.
+_MINIMUM = {"m_uav": POSITIVE, "m_missile_left": 0.0, "m_missile_right": 0.0, "bare_Ixx": POSITIVE,
+            "bare_Iyy": POSITIVE, "bare_Izz": POSITIVE, "store_Ixx": 0.0, "store_Iyy": 0.0, "store_Izz": 0.0}
 
 _INERTIA_TEXT = {
     "Ixx": "moment of inertia about body x", "Iyy": "moment of inertia about body y",

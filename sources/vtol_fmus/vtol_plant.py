@@ -5,8 +5,8 @@ import math
 from dataclasses import fields
 from typing import Any
 
-from vtol_fmi import FmuModel, Var, VtolSlave, real
-from vtol_physics.airframe import Airframe, AirframeParameters
+from vtol_fmi import POSITIVE, FmuModel, Var, VtolSlave, real
+from vtol_physics.airframe import MIN_SUBSTEP, Airframe, AirframeParameters
 from vtol_physics.rotors import AZIMUTHS_DEG, SPIN_CCW
 
 _DEFAULTS = AirframeParameters()
@@ -68,9 +68,9 @@ _PARAMETER_TEXT = {
     "q0": ("rad/s", "Initial pitch rate q, body y"),
     "r0": ("rad/s", "Initial yaw rate r, body z"),
 }
-_PARAMETER_BOUNDS = {"k_lift": 0.0, "k_drag": 0.0, "arm_length": 0.0, "g": 0.0, "drag_coeff": 0.0,
+_PARAMETER_BOUNDS = {"k_lift": POSITIVE, "k_drag": 0.0, "arm_length": POSITIVE, "g": 0.0, "drag_coeff": 0.0,
                      "air_density": 0.0, "area_x": 0.0, "area_y": 0.0, "area_z": 0.0, "drag_arm": 0.0,
-                     "max_substep": 0.0, "z0": 0.0}
+                     "max_substep": MIN_SUBSTEP, "z0": 0.0}
 
 _OUTPUT_TEXT = {
     "x": ("m", "Position x of the rotor-cross centre, inertial"),
@@ -94,7 +94,7 @@ def _variables() -> tuple[Var, ...]:
                    f"Speed of {_rotor_text(i)}; thrust k_lift*omega^2 (sign of omega ignored)")
               for i in range(4)]
     inputs.append(real("mass", "input", "kg", "Total mass m of Eq. 7: airframe and attached stores (Eq. 8)", _LOADED_MASS,
-                       min=0.0))
+                       min=POSITIVE))
     axes = {"x": "x", "y": "y", "z": "z"}
     for name, start in zip(_INERTIA, _LOADED_INERTIA):
         row, col = axes[name[1]], axes[name[2]]

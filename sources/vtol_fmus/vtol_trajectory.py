@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from dataclasses import fields
 
-from vtol_fmi import CoreModel, Var, VtolSlave, real
+from vtol_fmi import POSITIVE, CoreModel, Var, VtolSlave, real
 from vtol_physics.trajectory import Reference, TrajectoryParameters
 from vtol_physics.trajectory import Trajectory as TrajectoryCore
 
@@ -39,6 +39,10 @@ _OUTPUT_TEXT = {
 }
 
 
+# circle_start_time must also come after takeoff_duration, which no bound can say
+_POSITIVE = {"takeoff_duration", "circle_period", "circle_start_time"}
+
+
 def _variables() -> tuple[Var, ...]:
     parameters = []
     for f in fields(TrajectoryParameters):
@@ -47,7 +51,8 @@ def _variables() -> tuple[Var, ...]:
         if isinstance(default, bool):
             parameters.append(Var(f.name, "parameter", unit, text, default))
         else:
-            parameters.append(real(f.name, "parameter", unit, text, default, min=0.0))
+            minimum = POSITIVE if f.name in _POSITIVE else 0.0
+            parameters.append(real(f.name, "parameter", unit, text, default, min=minimum))
     outputs = [real(name, "output", unit, text) for name, (unit, text) in _OUTPUT_TEXT.items()]
     return (*parameters, *outputs)
 

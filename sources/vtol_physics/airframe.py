@@ -30,6 +30,7 @@ from .rotors import RotorLayout
 Vector3 = tuple[float, float, float]
 InertiaEntries = tuple[float, float, float, float, float, float]  # Ixx, Iyy, Izz, Ixy, Ixz, Iyz
 STANDARD_GRAVITY = 9.80665
+MIN_SUBSTEP = 1e-6  # s: shorter RK4 sub-steps would make one 10 ms step take 10^4 of them and more
 
 
 @dataclass(frozen=True)
@@ -66,9 +67,11 @@ class AirframeParameters:
             value = getattr(self, f.name)
             if f.name != "wind_drag_relative" and not math.isfinite(value):
                 raise ValueError(f"airframe parameter {f.name} must be finite, got {value!r}")
-        for name in ("k_lift", "arm_length", "max_substep"):
+        for name in ("k_lift", "arm_length"):
             if getattr(self, name) <= 0.0:
                 raise ValueError(f"airframe parameter {name} must be > 0, got {getattr(self, name)!r}")
+        if not self.max_substep >= MIN_SUBSTEP:
+            raise ValueError(f"airframe parameter max_substep must be >= {MIN_SUBSTEP:g} s, got {self.max_substep!r}")
         for name in ("k_drag", "g", "drag_coeff", "air_density", "area_x", "area_y", "area_z",
                      "drag_arm", "z0"):
             if getattr(self, name) < 0.0:
