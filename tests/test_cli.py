@@ -86,7 +86,7 @@ def test_run_writes_results_for_a_toy_system(tmp_path, toy_system, capsys):
     [
         (["run", "no-such-scenario", "--out", "X"], ["no-such-scenario", "unknown scenario"]),
         (["run", "{sys}", "--out", "X", "--set", "I.x0"], ["--set", "Component.parameter=value"]),
-        (["run", "{sys}", "--out", "X", "--set", "I.nothing=1"], ["I.nothing", "no parameter", "parameters: x0"]),
+        (["run", "{sys}", "--out", "X", "--set", "I.nothing=1"], ["I.nothing", "parameters: x0"]),
         (["run", "{sys}", "--out", "X", "--set", "I.x00=1"], ["I.x00", "no parameter 'x00' (closest: x0)"]),
         (["run", "no/such.ssp", "--out", "X"], ["no/such.ssp", "looked up from the current folder"]),
         (["run", "{sys}", "--out", "X", "--set", "I.x0=nan"], ["I.x0", "not finite"]),

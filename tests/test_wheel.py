@@ -57,8 +57,8 @@ def installed(wheel: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     purelib = subprocess.run([python, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
                              check=True, capture_output=True, text=True).stdout.strip()
     Path(purelib, "test-environment.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
-    subprocess.run([sys.executable, "-m", "pip", "--python", str(python), "install", "--no-deps", "--no-index",
-                    "-q", str(wheel)], check=True, capture_output=True, timeout=300)
+    subprocess.run([sys.executable, "-m", "pip", "--python", str(python), "install", "--no-deps",
+                    "--no-index", "-q", str(wheel)], check=True, capture_output=True, timeout=300)
     return venv / "bin" / "vtol-cosim"
 
 
@@ -105,7 +105,8 @@ def test_the_installed_command_works_in_an_empty_folder(installed: Path, tmp_pat
 
     paper = _run(installed, work, cache, "paper", "--out", "r", "--stop", "20")
     assert paper.returncode == 0, paper.stderr
-    assert (work / "r" / "comparison.md").is_file() and (work / "r" / "simultaneous" / "summary.json").is_file()
+    assert (work / "r" / "comparison.md").is_file()
+    assert (work / "r" / "simultaneous" / "summary.json").is_file()
 
     built = _run(installed, work, cache, "build", "--out", "b")
     assert built.returncode == 0, built.stderr

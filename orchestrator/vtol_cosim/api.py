@@ -96,7 +96,7 @@ def resolve_source(source: str | Path) -> Path:
         exists = False
     if exists:
         return path
-    where = "" if path.is_absolute() else f" (a relative path, looked up from the current folder {Path.cwd()})"
+    where = "" if path.is_absolute() else f" (relative: looked up from the current folder {os.getcwd()})"
     raise ConfigurationError(
         f"unknown scenario, and no such file or folder{where}; scenarios: {', '.join(scenario_names())}",
         file=text,

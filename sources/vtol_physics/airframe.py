@@ -71,7 +71,8 @@ class AirframeParameters:
             if getattr(self, name) <= 0.0:
                 raise ValueError(f"airframe parameter {name} must be > 0, got {getattr(self, name)!r}")
         if not self.max_substep >= MIN_SUBSTEP:
-            raise ValueError(f"airframe parameter max_substep must be >= {MIN_SUBSTEP:g} s, got {self.max_substep!r}")
+            raise ValueError(f"airframe parameter max_substep must be >= {MIN_SUBSTEP:g} s, "
+                             f"got {self.max_substep!r}")
         for name in ("k_drag", "g", "drag_coeff", "air_density", "area_x", "area_y", "area_z",
                      "drag_arm", "z0"):
             if getattr(self, name) < 0.0:
