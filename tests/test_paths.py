@@ -31,3 +31,14 @@ def test_from_another_folder_or_clone_builds_go_to_the_users_cache(
 def test_the_inputs_are_the_clones_own() -> None:
     assert paths.SYSTEM_SSD == paths.CHECKOUT / "ssp" / "SystemStructure.ssd"
     assert paths.WRAPPER_DIR == paths.CHECKOUT / "sources" / "vtol_fmus"
+
+
+def test_build_help_names_the_default_folder(capsys: pytest.CaptureFixture[str]) -> None:
+    from vtol_cosim.cli import main
+
+    with pytest.raises(SystemExit) as exit_:
+        main(["build", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert exit_.value.code == 0
+    assert f"Default DIR: the clone vtol-cosim is installed from ({paths.CHECKOUT})" in text
+    assert str(paths.user_cache_root()) in text

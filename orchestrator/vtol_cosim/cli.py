@@ -226,14 +226,20 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _default_build_root() -> str:
-    """Where `build` writes without --out, as --help says it."""
-    from .paths import CHECKOUT, user_cache_root
+class _BuildHelp(argparse.Action):
+    """`build --help`, naming the default folder: found only when asked (platformdirs is not
+    imported by every command)."""
 
-    cache = f"this installation's cache folder, {user_cache_root()}"
-    if CHECKOUT is None:
-        return cache
-    return f"the clone vtol-cosim is installed from ({CHECKOUT}) when run inside it, else {cache}"
+    def __call__(self, parser, namespace, values, option_string=None) -> None:  # noqa: ANN001
+        from .paths import CHECKOUT, user_cache_root
+
+        default = f"this installation's cache folder, {user_cache_root()}"
+        if CHECKOUT is not None:
+            inside = f"the clone vtol-cosim is installed from ({CHECKOUT}) when run inside it"
+            default = f"{inside}, else {default}"
+        parser.description = f"{parser.description} Default DIR: {default}."
+        parser.print_help()
+        parser.exit()
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -282,8 +288,10 @@ def make_parser() -> argparse.ArgumentParser:
         "build",
         help="build the FMUs from their sources into fmus/*.fmu and pack ssp/<scenario>.ssp",
         description="Build the five FMUs into DIR/fmus/ and pack each scenario's self-contained archive "
-        f"into DIR/ssp/. Default DIR: {_default_build_root()}.",
+        "into DIR/ssp/.",
+        add_help=False,
     )
+    build.add_argument("-h", "--help", action=_BuildHelp, nargs=0, help="show this help message and exit")
     build.add_argument("fmus", nargs="*", help="model identifiers to build (default: all)")
     build.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
                        help="2 (default): fmus/*.fmu and ssp/*.ssp; 3: FMI 3.0 FMUs in fmus/fmi3/ and "
