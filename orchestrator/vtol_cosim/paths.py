@@ -2,7 +2,8 @@
 
 Inputs, read only:
 - the FMU sources are the packages `vtol_fmus`, `vtol_physics`, `vtol_fmi` and `vtol_fmi3`
-  wherever Python imports them from (a clone's `sources/` under `pip install -e .`, site-packages from a wheel);
+  wherever Python imports them from (a clone's `sources/` under `pip install -e .`, site-packages
+  from a wheel);
 - the SSD and the scenarios' parameter sets are the clone's `ssp/`, or the copy a wheel carries
   as `vtol_cosim/ssp_data/`.
 
