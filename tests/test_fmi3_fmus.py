@@ -272,7 +272,8 @@ def test_build_fmi_version_3_writes_self_contained_fmi3_archives(tmp_path, monke
 
     asked: list[int] = []
 
-    def output_dirs(fmi_version: int) -> tuple[Path, Path]:
+    def output_dirs(fmi_version: int, root: Path | None = None) -> tuple[Path, Path]:
+        assert root is None  # no --out: the default place
         asked.append(fmi_version)
         return tmp_path / f"fmus{fmi_version}", tmp_path / f"ssp{fmi_version}"
     monkeypatch.setattr(build, "output_dirs", output_dirs)

@@ -42,3 +42,10 @@ def test_build_help_names_the_default_folder(capsys: pytest.CaptureFixture[str])
     assert exit_.value.code == 0
     assert f"Default DIR: the clone vtol-cosim is installed from ({paths.CHECKOUT})" in text
     assert str(paths.user_cache_root()) in text
+
+
+def test_fmi3_products_go_to_fmi3_folders_wherever_the_root_is() -> None:
+    from vtol_cosim.build import output_dirs
+
+    assert output_dirs(2, Path("out")) == (Path("out/fmus"), Path("out/ssp"))
+    assert output_dirs(3, Path("out")) == (Path("out/fmus/fmi3"), Path("out/ssp/fmi3"))
