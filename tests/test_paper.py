@@ -18,7 +18,7 @@ def flight(name: str, end: float, releases: tuple[Release, ...] = ()) -> FlightS
     )  # fmt: skip
 
 
-RIGHT = Release(100.0, ("t_release_right",), 40.47, 36.47, 0.83, 3.0, 21.2, True, 0.0, 0.01)
+RIGHT = Release(100.0, ("t_release_right",), 40.47, 36.47, 0.83, 3.0, 21.2, True, 0.0, 0.01, 0.001, 1.0, 9.9)
 
 
 def rows(markdown: str) -> dict[str, str]:
