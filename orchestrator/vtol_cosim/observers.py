@@ -16,7 +16,6 @@ from typing import Protocol
 import numpy as np
 import pyarrow as pa
 import pyarrow.csv as pa_csv
-import scipy.io
 
 try:
     import fcntl as fcntl_module
@@ -204,7 +203,11 @@ class MemorySink:
 
 
 def write_mat(result: Result, path: Path) -> None:
-    """A MATLAB file: `time` and one struct per component (`Plant.z` in MATLAB as in the CSV)."""
+    """A MATLAB file: `time` and one struct per component (`Plant.z` in MATLAB as in the CSV).
+
+    scipy.io is imported here, not with the module: it takes 0.25 s, which every command would pay."""
+    import scipy.io
+
     components: dict[str, dict[str, np.ndarray]] = {}
     for k, name in enumerate(result.columns):
         component, _, variable = name.partition(".")
@@ -216,6 +219,8 @@ def write_mat(result: Result, path: Path) -> None:
 
 def read_mat(path: Path) -> Result:
     """Read back a file written by `write_mat` (for tests and users in Python)."""
+    import scipy.io
+
     data = scipy.io.loadmat(path, squeeze_me=True, struct_as_record=False)
     columns, values = [], []
     for component in sorted(k for k in data if not k.startswith("__") and k != "time"):

@@ -6,7 +6,9 @@ Documents are parsed by the hardened parser first (`xmlsafe`); the validators se
 tree only, never the file, so they cannot load a DTD, an entity or a schema location hint.
 Results are cached by the document's bytes: a campaign running one scenario many times pays once.
 xmlschema (0.12 s to import) is imported when an SSP schema is first needed, not with this module:
-the two-process worker imports the plan's modules and never validates.
+the two-process worker imports the plan's modules and never validates. The built SSP schemas are
+kept once per installation in the user's cache folder (`schema_cache`): building them costs
+0.4-1.4 s, loading them 0.05 s.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from lxml import etree
 from .archive import extract_archive, private_folder
 from .errors import ConfigurationError, Problem, ValidationError
 from .paths import SCHEMA_DIR
+from .schema_cache import compiled_schema
 from .ssp import SSD_NAME, System, element_name
 from .xmlsafe import parse_xml, parse_xml_bytes
 
@@ -41,9 +44,7 @@ SSV_SCHEMA = "SystemStructureParameterValues.xsd"
 
 @cache
 def _schema(name: str) -> xmlschema.XMLSchema11:
-    import xmlschema
-
-    return xmlschema.XMLSchema11(str(SSP_SCHEMAS / name))
+    return compiled_schema(SSP_SCHEMAS / name, "1.1")
 
 
 @cache

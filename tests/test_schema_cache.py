@@ -1,0 +1,101 @@
+"""The compiled-schema cache: a cached schema finds exactly the violations a freshly built one finds,
+is used only while its schema files, xmlschema and Python are the same, and only if it is ours."""
+
+from __future__ import annotations
+
+import os
+import shutil
+from pathlib import Path
+
+import pytest
+import xmlschema
+from lxml import etree
+from vtol_cosim import schema_cache
+from vtol_cosim.schema import SSD_SCHEMA, SSP_SCHEMAS
+
+SSD = Path(__file__).resolve().parents[1] / "ssp" / "SystemStructure.ssd"
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch) -> Path:
+    folder = tmp_path / "cache"
+    monkeypatch.setattr(schema_cache, "cache_dir", lambda: folder)
+    return folder
+
+
+def violations(schema, text: str) -> list[tuple[int | None, str]]:
+    tree = etree.ElementTree(etree.fromstring(text.encode()))
+    return [(e.sourceline, str(e.reason)) for e in schema.iter_errors(tree)]
+
+
+def broken_ssd() -> str:
+    text = SSD.read_text(encoding="utf-8")
+    text = text.replace('kind="input"', 'kind="sideways"', 1).replace('kind="output"', "", 1)
+    return text.replace("<ssd:Connections>", "<ssd:Connections><ssd:Bogus/>", 1)
+
+
+def test_a_cached_schema_finds_what_a_fresh_one_finds(cache, monkeypatch):
+    xsd = SSP_SCHEMAS / SSD_SCHEMA
+    fresh = xmlschema.XMLSchema11(str(xsd))
+    first = schema_cache.compiled_schema(xsd)
+    assert len(list(cache.glob("*.pickle"))) == 1
+
+    def no_build(*args, **kwargs):
+        raise AssertionError("built again although the cache holds it")
+
+    monkeypatch.setattr(xmlschema.XMLSchema11, "__init__", no_build)
+    cached = schema_cache.compiled_schema(xsd)
+    assert cached is not first  # loaded from the file, not this process's object
+    expected = violations(fresh, broken_ssd())
+    assert len(expected) >= 3
+    assert violations(cached, broken_ssd()) == expected
+    assert violations(cached, SSD.read_text(encoding="utf-8")) == []
+
+
+def test_a_changed_schema_file_is_a_new_build(cache, tmp_path):
+    copy = tmp_path / "ssp-1.0"
+    shutil.copytree(SSP_SCHEMAS, copy)
+    xsd = copy / SSD_SCHEMA
+    schema_cache.compiled_schema(xsd)
+    key = schema_cache.schema_key(xsd, "XMLSchema11", xmlschema.__version__)
+    common = copy / "SystemStructureCommon.xsd"  # imported, not the entry file: it counts too
+    common.write_text(common.read_text() + "<!-- changed -->\n")
+    assert schema_cache.schema_key(xsd, "XMLSchema11", xmlschema.__version__) != key
+    xsd.write_text(xsd.read_text().replace('<xs:enumeration value="input"/>', '<xs:enumeration value="in"/>', 1))
+    changed = schema_cache.compiled_schema(xsd)
+    assert len(list(cache.glob("*.pickle"))) == 2
+    assert violations(changed, SSD.read_text(encoding="utf-8"))  # kind="input" is no longer allowed
+    assert schema_cache.schema_key(xsd, "XMLSchema11", "0.0.0") != schema_cache.schema_key(
+        xsd, "XMLSchema11", xmlschema.__version__)
+
+
+def test_a_damaged_cache_file_is_rebuilt(cache):
+    xsd = SSP_SCHEMAS / SSD_SCHEMA
+    schema_cache.compiled_schema(xsd)
+    (path,) = cache.glob("*.pickle")
+    path.write_bytes(b"not a pickle")
+    schema = schema_cache.compiled_schema(xsd)
+    assert violations(schema, broken_ssd())
+    assert path.read_bytes().startswith(b"\x80")  # written again
+
+
+@pytest.mark.skipif(not hasattr(os, "getuid"), reason="POSIX file modes")
+def test_a_cache_file_others_can_write_is_not_loaded(cache, tmp_path):
+    xsd = SSP_SCHEMAS / SSD_SCHEMA
+    schema_cache.compiled_schema(xsd)
+    (path,) = cache.glob("*.pickle")
+    path.chmod(0o666)
+    assert schema_cache._load(path, xmlschema.XMLSchema11) is None
+    path.chmod(0o600)
+    assert schema_cache._load(path, xmlschema.XMLSchema11) is not None
+    os.symlink(path, tmp_path / "link.pickle")
+    assert schema_cache._load(tmp_path / "link.pickle", xmlschema.XMLSchema11) is None
+
+
+def test_an_unwritable_cache_only_costs_the_build(tmp_path, monkeypatch):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    monkeypatch.setattr(schema_cache, "cache_dir", lambda: blocker / "cache")  # cannot be created
+    schema = schema_cache.compiled_schema(SSP_SCHEMAS / SSD_SCHEMA)
+    assert violations(schema, broken_ssd())
+    assert not list(tmp_path.rglob("*.pickle")) and not list(tmp_path.rglob(".tmp-*"))
