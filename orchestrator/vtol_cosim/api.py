@@ -314,6 +314,11 @@ def _write_outputs(
     report: ExecutionReport,
 ) -> list[Path]:
     files = []
+    plotting = None
+    if outputs.plots and summary is not None and failure is None:
+        from .plots import write_flight_plots
+
+        plotting = write_flight_plots(result, summary, out_dir)  # drawn in its own process meanwhile
     if outputs.mat and len(result.time):
         write_mat(result, out_dir / "results.mat")
         files.append(out_dir / "results.mat")
@@ -324,8 +329,6 @@ def _write_outputs(
         text = json.dumps(failure_record(failure, report), indent=2, allow_nan=False)
         (out_dir / "summary.json").write_text(text + "\n", encoding="utf-8")
         files.append(out_dir / "summary.json")
-    if outputs.plots and summary is not None and failure is None:
-        from .plots import flight_plots
-
-        files += flight_plots(result, summary, out_dir)
+    if plotting is not None:
+        files += plotting.wait()
     return files

@@ -140,7 +140,15 @@ def _report(run) -> None:
         print(f"  wrote {len(run.files)} files to {run.files[0].parent}")
 
 
+def _start_plots() -> None:
+    """Start the plot process now: its imports then run on the other core while this one works."""
+    from .plots import start_plot_process
+
+    start_plot_process()
+
+
 def _run(args: argparse.Namespace) -> int:
+    _start_plots()
     _report(_run_one(_spec(args, args.scenario, Path(args.out)), str(args.scenario)))
     return 0
 
@@ -148,6 +156,7 @@ def _run(args: argparse.Namespace) -> int:
 def _paper(args: argparse.Namespace) -> int:
     from .paper import write_comparison
 
+    _start_plots()
     out = Path(args.out)
     summaries = {}
     for scenario in ("simultaneous", "staggered"):

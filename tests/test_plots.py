@@ -1,0 +1,133 @@
+"""The flight plots: what each shows (issue 16's findings), that the fixed layout clips and overlaps
+nothing, and that the plot process draws the very pixels the plain in-process drawing does."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from PIL import Image
+from vtol_cosim import plots
+from vtol_cosim.plots import FlightData, PlotProcess, ReleaseMark
+
+STEP, STOP = 0.01, 300.0
+
+
+def synthetic_flight(releases=(100.0, 200.0)) -> FlightData:
+    """A 300 s flight shaped like ours: climb, spiral out to a 30 m circle, a bump after each release,
+    seeded turbulence, the mass and inertia stepping down at each release."""
+    t = np.arange(round(STOP / STEP) + 1) * STEP
+    rng = np.random.default_rng(7)
+    z_ref = np.minimum(30.0, 10.0 * (1 - np.cos(np.pi * np.minimum(t, 20) / 20)) / 2 + np.maximum(t - 20, 0) / 8)
+    radius = np.minimum(30.0, np.maximum(t - 30, 0) / 5)
+    x_ref, y_ref = radius * np.cos(t / 25), radius * np.sin(t / 25)
+    bump = np.zeros_like(t) + sum(np.where(t > r, 0.8 * np.exp(-(t - r) / 8) * np.sin((t - r) / 4), 0.0) for r in releases)
+    stores = np.zeros_like(t) + sum((t >= r).astype(float) for r in releases)
+    columns = {
+        "Trajectory.x_ref": x_ref, "Trajectory.y_ref": y_ref, "Trajectory.z_ref": z_ref,
+        "Trajectory.psi_ref": np.zeros_like(t),
+        "Plant.x": x_ref + 0.2 * np.sin(t / 3), "Plant.y": y_ref - 0.2 * np.cos(t / 3), "Plant.z": z_ref + bump,
+        "Plant.phi": 0.01 * np.sin(t / 2), "Plant.theta": 0.02 * np.cos(t / 5), "Plant.psi": 0.005 * np.sin(t),
+        "Wind.wind_x": np.cumsum(rng.normal(0, 0.05, t.size)), "Wind.wind_y": rng.normal(0, 0.5, t.size),
+        "Wind.wind_z": rng.normal(0, 0.2, t.size), "PayloadRelease.mass": 40.47 - 4.0 * stores,
+        "PayloadRelease.Ixx": 12.5 - 2.1 * stores, "PayloadRelease.Iyy": 1.7 - 0.25 * stores,
+        "PayloadRelease.Izz": 14.1 - 2.3 * stores, "PayloadRelease.Ixy": np.zeros_like(t),
+        "PayloadRelease.Ixz": 0.09 - 0.03 * stores, "PayloadRelease.Iyz": 0.34 * (stores == 1),
+    }
+    marks = tuple(ReleaseMark(r, (f"t_release_{k}",), 0.8, 22.0) for k, r in enumerate(releases))
+    return FlightData("synthetic", t, columns, marks)
+
+
+@pytest.fixture
+def figures(monkeypatch):
+    """Every figure the plot functions make, drawn but not written."""
+    made = {}
+
+    def keep(figure, path):
+        figure.canvas.draw()
+        made[path.name] = figure
+        return path
+
+    monkeypatch.setattr(plots, "save_png", keep)
+    return made
+
+
+def test_the_products_of_inertia_have_their_own_axis(figures, tmp_path):
+    plots.flight_plots(synthetic_flight(), tmp_path)
+    mass, moments, products = figures["mass_inertia.png"].axes
+    assert [line.get_label() for line in products.get_lines()] == ["Ixy", "Ixz", "Iyz"]
+    low, high = products.get_ylim()
+    assert -0.05 < low < 0 and 0.34 < high < 0.4  # scaled to 0..0.34 kg m^2, not to the moments' 0..14
+    assert moments.get_ylim()[1] > 14
+
+
+def test_every_altitude_zoom_has_a_legend(figures, tmp_path):
+    plots.flight_plots(synthetic_flight(), tmp_path)
+    main, *zooms = figures["altitude.png"].axes
+    assert len(zooms) == 2
+    for zoom in [main, *zooms]:
+        names = [t.get_text() for t in zoom.get_legend().get_texts()]
+        assert names[:2] == ["desired z_ref", "actual z"]
+
+
+def test_angles_are_plotted_in_degrees_and_labelled_so(figures, tmp_path):
+    data = synthetic_flight()
+    plots.flight_plots(data, tmp_path)
+    for ax, name in zip(figures["attitude.png"].axes, ("phi", "theta", "psi")):
+        assert ax.get_ylabel().endswith("[deg]")
+        np.testing.assert_allclose(ax.get_lines()[0].get_ydata(), np.degrees(data[f"Plant.{name}"]))
+
+
+def test_the_trajectory_has_a_top_view_and_marks_the_releases(figures, tmp_path):
+    data = synthetic_flight()
+    plots.flight_plots(data, tmp_path)
+    space, top = figures["trajectory_3d.png"].axes
+    assert space.name == "3d" and top.name == "rectilinear"
+    marks = top.get_lines()[-1]
+    at = np.searchsorted(data.time, [100.0, 200.0])
+    np.testing.assert_array_equal(marks.get_xdata(), data["Plant.x"][at])
+    np.testing.assert_array_equal(marks.get_ydata(), data["Plant.y"][at])
+    assert len(top.get_lines()[0].get_xdata()) == len(data.time)  # every sample drawn
+
+
+@pytest.mark.parametrize("releases", [(100.0, 200.0), (200.0,), ()], ids=["two", "one", "none"])
+def test_the_fixed_layout_clips_and_overlaps_nothing(figures, tmp_path, releases):
+    """What tight_layout was for: every label inside the figure, no label over another's."""
+    plots.flight_plots(synthetic_flight(releases), tmp_path)
+    for name, figure in figures.items():
+        renderer = figure.canvas.get_renderer()
+        inside = figure.bbox.padded(1)
+        boxes = [ax.get_tightbbox(renderer) for ax in figure.axes] + [
+            t.get_window_extent(renderer) for t in figure.texts if t.get_text()]
+        for box in boxes:
+            assert inside.contains(box.x0, box.y0) and inside.contains(box.x1, box.y1), (name, box)
+        for k, a in enumerate(boxes):
+            for b in boxes[k + 1:]:
+                assert not a.overlaps(b), (name, a, b)
+
+
+def test_the_plot_process_draws_the_same_pixels(tmp_path):
+    data = synthetic_flight()
+    (tmp_path / "here").mkdir()
+    (tmp_path / "there").mkdir()
+    here = plots.flight_plots(data, tmp_path / "here")
+    process = PlotProcess()
+    try:
+        process.submit(data, tmp_path / "there")
+        there = process.wait()
+    finally:
+        process.close()
+    assert [p.name for p in there] == [p.name for p in here] == [
+        "trajectory_3d.png", "altitude.png", "attitude.png", "wind.png", "mass_inertia.png"]
+    for a, b in zip(here, there):
+        pixels_a, pixels_b = np.asarray(Image.open(a)), np.asarray(Image.open(b))
+        assert pixels_a.shape == pixels_b.shape and np.array_equal(pixels_a, pixels_b), a.name
+
+
+def test_a_failing_plot_process_is_one_clear_error(tmp_path):
+    process = PlotProcess()
+    try:
+        process.submit(synthetic_flight(), tmp_path / "no" / "such" / "folder")
+        with pytest.raises(OSError, match="plots not written: FileNotFoundError"):
+            process.wait()
+    finally:
+        process.close()
