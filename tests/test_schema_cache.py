@@ -99,3 +99,37 @@ def test_an_unwritable_cache_only_costs_the_build(tmp_path, monkeypatch):
     schema = schema_cache.compiled_schema(SSP_SCHEMAS / SSD_SCHEMA)
     assert violations(schema, broken_ssd())
     assert not list(tmp_path.rglob("*.pickle")) and not list(tmp_path.rglob(".tmp-*"))
+
+
+def test_a_verdict_is_what_validating_again_finds(cache, tmp_path, monkeypatch):
+    from vtol_cosim import schema
+
+    bad = tmp_path / "bad.ssd"
+    bad.write_text(broken_ssd(), encoding="utf-8")
+    schema._ssp_violations.cache_clear()
+    first = schema.ssd_errors(bad)
+    assert len(first) >= 3 and len(list((cache / "verdicts").glob("*.json"))) == 1
+
+    def no_validator(name):
+        raise AssertionError("validated again although the cache holds the verdict")
+
+    monkeypatch.setattr(schema, "_schema", no_validator)
+    schema._ssp_violations.cache_clear()
+    assert schema.ssd_errors(bad) == first
+    bad.write_text(broken_ssd().replace('kind="sideways"', 'kind="upwards"'), encoding="utf-8")
+    schema._ssp_violations.cache_clear()
+    with pytest.raises(AssertionError, match="validated again"):  # other bytes: validated, not recalled
+        schema.ssd_errors(bad)
+
+
+def test_verdicts_are_bounded_and_only_ours_are_read(cache, monkeypatch):
+    monkeypatch.setattr(schema_cache, "MAX_VERDICTS", 3)
+    for k in range(5):
+        schema_cache.store_verdict(f"key{k}", ((k, "reason"),))
+        os.utime(cache / "verdicts" / f"key{k}.json", (k, k))  # the write order, whatever the clock
+    assert sorted(p.stem for p in (cache / "verdicts").glob("*.json")) == ["key2", "key3", "key4"]
+    assert schema_cache.cached_verdict("key4") == ((4, "reason"),)
+    if hasattr(os, "getuid"):
+        (cache / "verdicts" / "key4.json").chmod(0o666)
+        assert schema_cache.cached_verdict("key4") is None
+    assert schema_cache.cached_verdict("key0") is None

@@ -8,7 +8,8 @@ Results are cached by the document's bytes: a campaign running one scenario many
 xmlschema (0.12 s to import) is imported when an SSP schema is first needed, not with this module:
 the two-process worker imports the plan's modules and never validates. The built SSP schemas are
 kept once per installation in the user's cache folder (`schema_cache`): building them costs
-0.4-1.4 s, loading them 0.05 s.
+0.4-1.4 s, loading them 0.05 s; so are the verdicts on the documents seen, so that running the
+same archive again does not even import xmlschema.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from lxml import etree
 from .archive import extract_archive, private_folder
 from .errors import ConfigurationError, Problem, ValidationError
 from .paths import SCHEMA_DIR
-from .schema_cache import compiled_schema
+from .schema_cache import cached_verdict, compiled_schema, store_verdict, verdict_key
 from .ssp import SSD_NAME, System, element_name
 from .xmlsafe import parse_xml, parse_xml_bytes
 
@@ -58,11 +59,18 @@ def _label(element) -> str:
 
 @lru_cache(maxsize=256)
 def _ssp_violations(schema_name: str, data: bytes) -> tuple[tuple[int | None, str], ...]:
-    root = parse_xml_bytes(data, "document")
-    return tuple(
-        (getattr(e, "sourceline", None), f"{_label(e.elem)}: {e.reason}" if _label(e.elem) else str(e.reason))
-        for e in _schema(schema_name).iter_errors(etree.ElementTree(root))
-    )
+    """(line, reason) of every violation; the installation's verdict cache answers for a document
+    it has seen under the same schema files and xmlschema (`schema_cache`), xmlschema otherwise."""
+    key = verdict_key(SSP_SCHEMAS / schema_name, data)
+    found = cached_verdict(key)
+    if found is None:
+        root = parse_xml_bytes(data, "document")
+        found = tuple(
+            (getattr(e, "sourceline", None), f"{_label(e.elem)}: {e.reason}" if _label(e.elem) else str(e.reason))
+            for e in _schema(schema_name).iter_errors(etree.ElementTree(root))
+        )
+        store_verdict(key, found)
+    return found
 
 
 def schema_problems(path: Path, schema_name: str, shown_as: str | Path | None = None) -> list[Problem]:
