@@ -1,0 +1,142 @@
+"""Wall time of the commands as a user types them, beside libcosim's whole process (issue 17).
+
+    python benchmarks/command_time.py                 # 5 repeats of every command (~3 min idle)
+    python benchmarks/command_time.py --repeat 9 --json command_time.json
+    python benchmarks/command_time.py --repeat 1 --stop 2 --flights 2 --campaign-stop 2   # smoke run
+
+Every command runs in a fresh process, with every default output into a fresh folder, the
+repeats interleaved (command 1, 2, ..., then again) so that the machine's load moves all of them
+alike; the table gives the median and the range. Timed is the whole process, from exec to exit:
+the interpreter's start, imports, checks, the flight, results.csv, results.mat, summary.json and
+the plots. One untimed `run --stop 1` first builds whatever is stale and the per-installation
+caches (the compiled XSD schemas), as a user's first command does.
+
+libcosim (libcosimpy) runs in a process of its own at its best on the same archive: `python -c`
+loading the .ssp with the SSD's own algorithm (numWorkerThreads="0", no explicit step size: an
+explicit one makes libcosim use its thread pool, 4-5 times slower with our FMUs) and stepping it
+to the stop time, recording nothing and writing nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_STOP = 300.0
+LIBCOSIM = """
+import sys
+from libcosimpy.CosimExecution import CosimExecution
+from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+log_output_level(CosimLogLevel.WARNING)
+execution = CosimExecution.from_ssp_file(sys.argv[1])
+start = execution.status().current_time
+assert execution.step(1), "libcosim failed"
+step = execution.status().current_time - start
+assert execution.step(round(float(sys.argv[2]) * 1e9) // step - 1), "libcosim failed"
+"""
+
+
+@dataclass(frozen=True)
+class Command:
+    key: str
+    label: str
+    argv: tuple[str, ...]
+    target: float | None = None  # s, whole process
+    beside: str | None = None  # the libcosim command it is compared with
+
+
+def vtol_cosim() -> list[str]:
+    """The installed console script next to this interpreter (what a user runs), else the module."""
+    script = Path(sys.executable).with_name("vtol-cosim")
+    return [str(script)] if script.exists() else [sys.executable, "-m", "vtol_cosim.cli"]
+
+
+def commands(stop: float, flights: int, campaign_stop: float) -> list[Command]:
+    cli, archive = vtol_cosim(), ROOT / "ssp" / "simultaneous.ssp"
+    stop_option = () if stop == DEFAULT_STOP else ("--stop", f"{stop:g}")  # as typed: the SSD's 300 s
+    libcosim = [sys.executable, "-c", LIBCOSIM, str(archive)]
+    return [
+        Command("run", f"vtol-cosim run simultaneous --out D ({stop:g} s flight)",
+                (*cli, "run", "simultaneous", *stop_option, "--out", "{out}"), 3.0, "libcosim"),
+        Command("libcosim", f"libcosim, python -c, {stop:g} s flight", (*libcosim, f"{stop:g}")),
+        Command("run1", "vtol-cosim run simultaneous --stop 1 --out D",
+                (*cli, "run", "simultaneous", "--stop", "1", "--out", "{out}"), 1.0, "libcosim1"),
+        Command("libcosim1", "libcosim, python -c, 1 s flight", (*libcosim, "1")),
+        Command("paper", f"vtol-cosim paper --out D ({stop:g} s flights)",
+                (*cli, "paper", *stop_option, "--out", "{out}"), 6.0),
+        Command("validate", "vtol-cosim validate ssp/staggered.ssp",
+                (*cli, "validate", str(ROOT / "ssp" / "staggered.ssp")), 0.5),
+        Command("help", "vtol-cosim --help", (*cli, "--help"), 0.3),
+        Command("campaign", f"vtol-cosim campaign simultaneous --runs {flights} --stop {campaign_stop:g}",
+                (*cli, "campaign", "simultaneous", "--runs", str(flights), "--stop", f"{campaign_stop:g}",
+                 "--out", "{out}")),
+    ]
+
+
+def time_once(command: Command, scratch: Path) -> float:
+    """Wall time [s] of one fresh process of `command`, its outputs into a new folder (removed after)."""
+    out = Path(tempfile.mkdtemp(prefix=f"{command.key}_", dir=scratch))
+    argv = [a.replace("{out}", str(out / "o")) for a in command.argv]
+    started = time.perf_counter()
+    done = subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, check=False)
+    wall = time.perf_counter() - started
+    if done.returncode != 0:
+        raise SystemExit(f"{' '.join(argv)}: exit {done.returncode}: {done.stderr.strip()[-2000:]}")
+    shutil.rmtree(out)
+    return wall
+
+
+def spread(values: list[float]) -> str:
+    return f"{statistics.median(values):.2f} [{min(values):.2f}-{max(values):.2f}]"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--stop", type=float, default=DEFAULT_STOP, help="the long flight's stop time [s]")
+    parser.add_argument("--flights", type=int, default=20, help="flights of the campaign")
+    parser.add_argument("--campaign-stop", type=float, default=30.0, help="the campaign's stop time [s]")
+    parser.add_argument("--only", nargs="*", help="keys of the commands to time (default: all)")
+    parser.add_argument("--json", type=Path, help="write every measurement here")
+    args = parser.parse_args()
+
+    chosen = [c for c in commands(args.stop, args.flights, args.campaign_stop) if not args.only or c.key in args.only]
+    load_before = os.getloadavg()
+    times: dict[str, list[float]] = {c.key: [] for c in chosen}
+    with tempfile.TemporaryDirectory(prefix="vtol_command_time_") as scratch:
+        warm = Command("warm", "", (*vtol_cosim(), "run", "simultaneous", "--stop", "1", "--out", "{out}"))
+        time_once(warm, Path(scratch))
+        for _ in range(args.repeat):
+            for command in chosen:
+                times[command.key].append(time_once(command, Path(scratch)))
+    load_after = os.getloadavg()
+
+    print(f"{os.cpu_count()} CPUs; load average (1/5/15 min) before {'/'.join(f'{x:.1f}' for x in load_before)}, "
+          f"after {'/'.join(f'{x:.1f}' for x in load_after)}; {args.repeat} fresh processes each, interleaved")
+    print()
+    print("| command | wall [s], median [min-max] | target [s] | / libcosim's process |")
+    print("|---|---|---|---|")
+    medians = {key: statistics.median(values) for key, values in times.items()}
+    for command in chosen:
+        target = "-" if command.target is None else f"<= {command.target:g}"
+        ratio = f"{medians[command.key] / medians[command.beside]:.2f}" if command.beside in medians else "-"
+        print(f"| {command.label} | {spread(times[command.key])} | {target} | {ratio} |")
+    if "campaign" in medians:
+        print(f"\ncampaign: {args.flights / medians['campaign']:.2f} flights/s of {args.campaign_stop:g} s")
+    if args.json:
+        args.json.write_text(json.dumps({"load_before": load_before, "load_after": load_after,
+                                         "times": times}, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
