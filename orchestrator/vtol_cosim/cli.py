@@ -156,13 +156,16 @@ def _run(args: argparse.Namespace) -> int:
 def _paper(args: argparse.Namespace) -> int:
     from .paper import write_comparison
 
+    from .plots import drawn_at_end
+
     _start_plots()
     out = Path(args.out)
     summaries = {}
-    for scenario in ("simultaneous", "staggered"):
-        run = _run_one(_spec(args, scenario, out / scenario), scenario)
-        _report(run)
-        summaries[scenario] = run.summary
+    with drawn_at_end():  # the second flight flies while the first one's plots are drawn
+        for scenario in ("simultaneous", "staggered"):
+            run = _run_one(_spec(args, scenario, out / scenario), scenario)
+            _report(run)
+            summaries[scenario] = run.summary
     path = write_comparison(summaries, out)
     print(path.read_text(encoding="utf-8"))
     print(f"comparison written to {path}")

@@ -18,6 +18,8 @@ import json
 import pickle
 import subprocess
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -316,8 +318,43 @@ def _close_plot_process() -> None:
         _process.close()
 
 
-def write_flight_plots(result: Result, summary: FlightSummary, out_dir: Path) -> PlotProcess:
+@dataclass(frozen=True)
+class Drawing:
+    """The plots of one flight being drawn by the plot process."""
+
+    process: PlotProcess
+    paths: tuple[Path, ...]
+    deferred: bool
+
+    def wait(self) -> list[Path]:
+        """The files once written (inside `drawn_at_end`, at once: the block's end waits for them)."""
+        return list(self.paths) if self.deferred else self.process.wait()
+
+
+_deferred = False
+
+
+@contextmanager
+def drawn_at_end() -> Iterator[None]:
+    """Within the block, each flight's plots are waited for when the block ends instead of when its run
+    ends, so that the next flight starts while they are drawn (`vtol-cosim paper`)."""
+    global _deferred
+    _deferred = True
+    try:
+        yield
+    except BaseException:
+        _deferred = False
+        if _process is not None and _process.alive:
+            _process.close()  # lets what was submitted finish, reports nothing over the error in flight
+        raise
+    _deferred = False
+    if _process is not None and _process.alive:
+        _process.wait()
+
+
+def write_flight_plots(result: Result, summary: FlightSummary, out_dir: Path) -> Drawing:
     """Hand a flight's plots to the plot process (started now if none was); `.wait()` gives the files."""
+    data = flight_data(result, summary)
     process = start_plot_process()
-    process.submit(flight_data(result, summary), out_dir)
-    return process
+    process.submit(data, out_dir)
+    return Drawing(process, tuple(path for _, path, _ in _plots(data, Path(out_dir))), _deferred)
