@@ -3,6 +3,7 @@
     python benchmarks/command_time.py                 # 5 repeats of every command (~3 min idle)
     python benchmarks/command_time.py --repeat 9 --json command_time.json
     python benchmarks/command_time.py --repeat 1 --stop 2 --flights 2 --campaign-stop 2   # smoke run
+    python benchmarks/command_time.py --baseline /tmp/old   # also an exported older commit, side by side
 
 Every command runs in a fresh process, with every default output into a fresh folder, the
 repeats interleaved (command 1, 2, ..., then again) so that the machine's load moves all of them
@@ -15,6 +16,10 @@ libcosim (libcosimpy) runs in a process of its own at its best on the same archi
 loading the .ssp with the SSD's own algorithm (numWorkerThreads="0", no explicit step size: an
 explicit one makes libcosim use its thread pool, 4-5 times slower with our FMUs) and stepping it
 to the stop time, recording nothing and writing nothing.
+
+`--baseline DIR` times the same commands also with the code of another checkout or `git archive`
+export (its orchestrator/ and sources/ first on PYTHONPATH, its own fmus/ and ssp/, which must be
+built and fresh), interleaved with the rest: what a change bought, measured under the same load.
 """
 
 from __future__ import annotations
@@ -53,12 +58,23 @@ class Command:
     argv: tuple[str, ...]
     target: float | None = None  # s, whole process
     beside: str | None = None  # the libcosim command it is compared with
+    env: dict[str, str] | None = None
 
 
 def vtol_cosim() -> list[str]:
     """The installed console script next to this interpreter (what a user runs), else the module."""
     script = Path(sys.executable).with_name("vtol-cosim")
     return [str(script)] if script.exists() else [sys.executable, "-m", "vtol_cosim.cli"]
+
+
+def baseline(command: Command, checkout: Path) -> Command:
+    """`command` run by the code of `checkout` (a vtol-cosim command; None for libcosim's)."""
+    cli = vtol_cosim()
+    path = os.pathsep.join(str(checkout / d) for d in ("orchestrator", "sources"))
+    argv = (sys.executable, "-m", "vtol_cosim.cli", *command.argv[len(cli):])
+    return Command(f"before-{command.key}", f"{command.label}, before ({checkout.name})",
+                   tuple(a.replace(str(ROOT), str(checkout)) for a in argv), None, command.key,
+                   {**os.environ, "PYTHONPATH": path})
 
 
 def commands(stop: float, flights: int, campaign_stop: float) -> list[Command]:
@@ -88,7 +104,8 @@ def time_once(command: Command, scratch: Path) -> float:
     out = Path(tempfile.mkdtemp(prefix=f"{command.key}_", dir=scratch))
     argv = [a.replace("{out}", str(out / "o")) for a in command.argv]
     started = time.perf_counter()
-    done = subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, check=False)
+    done = subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, check=False,
+                          env=command.env)
     wall = time.perf_counter() - started
     if done.returncode != 0:
         raise SystemExit(f"{' '.join(argv)}: exit {done.returncode}: {done.stderr.strip()[-2000:]}")
@@ -108,9 +125,15 @@ def main() -> None:
     parser.add_argument("--campaign-stop", type=float, default=30.0, help="the campaign's stop time [s]")
     parser.add_argument("--only", nargs="*", help="keys of the commands to time (default: all)")
     parser.add_argument("--json", type=Path, help="write every measurement here")
+    parser.add_argument("--baseline", type=Path, metavar="DIR", help="also time the code of this checkout")
+    parser.add_argument("--baseline-only", nargs="*", metavar="KEY", help="with --baseline: only these commands")
     args = parser.parse_args()
 
     chosen = [c for c in commands(args.stop, args.flights, args.campaign_stop) if not args.only or c.key in args.only]
+    if args.baseline:
+        twins = {c.key for c in chosen if not c.key.startswith("libcosim")
+                 and (not args.baseline_only or c.key in args.baseline_only)}
+        chosen = [d for c in chosen for d in ([c, baseline(c, args.baseline.resolve())] if c.key in twins else [c])]
     load_before = os.getloadavg()
     times: dict[str, list[float]] = {c.key: [] for c in chosen}
     with tempfile.TemporaryDirectory(prefix="vtol_command_time_") as scratch:
@@ -124,7 +147,7 @@ def main() -> None:
     print(f"{os.cpu_count()} CPUs; load average (1/5/15 min) before {'/'.join(f'{x:.1f}' for x in load_before)}, "
           f"after {'/'.join(f'{x:.1f}' for x in load_after)}; {args.repeat} fresh processes each, interleaved")
     print()
-    print("| command | wall [s], median [min-max] | target [s] | / libcosim's process |")
+    print("| command | wall [s], median [min-max] | target [s] | / libcosim's process (before: / now) |")
     print("|---|---|---|---|")
     medians = {key: statistics.median(values) for key, values in times.items()}
     for command in chosen:

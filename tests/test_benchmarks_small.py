@@ -40,3 +40,13 @@ def test_coupling_error_prints_a_row_per_run(tmp_path):
                "--cases", "staggered", "--figure", str(figure))
     assert text.count("| staggered | jacobi |") == 2
     assert figure.stat().st_size > 0
+
+
+def test_command_time_times_every_command_beside_libcosim():
+    text = run("command_time.py", "--repeat", "1", "--stop", "2", "--flights", "2", "--campaign-stop", "2")
+    for label in ("vtol-cosim run simultaneous --out D (2 s flight)", "libcosim, python -c, 2 s flight",
+                  "vtol-cosim run simultaneous --stop 1 --out D", "libcosim, python -c, 1 s flight",
+                  "vtol-cosim paper --out D (2 s flights)", "vtol-cosim validate ssp/staggered.ssp",
+                  "vtol-cosim --help", "vtol-cosim campaign simultaneous --runs 2 --stop 2"):
+        assert f"| {label} |" in text, label
+    assert "campaign: " in text and "flights/s of 2 s" in text

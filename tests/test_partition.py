@@ -57,3 +57,23 @@ def test_without_hints_the_guess_counts_the_values_moved(plan):
     k = [c.name for c in plan.components].index("Trajectory")
     assert partition.estimated_cost(bare, k) == 8.0 + 8
     assert partition.estimated_cost(plan, k) == 8.0
+
+
+@pytest.mark.parametrize(("free", "expected"), [(1.9, 2), (1.5, 2), (1.4, 1), (-6.0, 1)])
+def test_auto_takes_two_processes_only_while_the_cpus_are_free(monkeypatch, free, expected):
+    """On a machine already busy, two processes waiting on each other every step are several times
+    slower than one: `auto` then keeps one (explicit `2` is still obeyed)."""
+    monkeypatch.setattr(partition, "parallel_supported", lambda: True)
+    monkeypatch.setattr(partition, "cpus_free", lambda: free)
+    assert partition.resolve_processes("auto", "jacobi", 30_000) == expected
+    assert partition.resolve_processes("auto", "jacobi", 100) == 1
+    assert partition.resolve_processes("auto", "gauss-seidel", 30_000) == 1
+
+
+def test_the_free_cpus_are_sampled_once_per_process(monkeypatch):
+    partition.cpus_free.cache_clear()
+    loads = iter([(0.1, 0, 0), (9.0, 0, 0)])
+    monkeypatch.setattr(partition.os, "getloadavg", lambda: next(loads))
+    first = partition.cpus_free()
+    assert partition.cpus_free() == first == partition._cpus() - 0.1  # the early worker and the run agree
+    partition.cpus_free.cache_clear()

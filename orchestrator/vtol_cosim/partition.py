@@ -2,32 +2,48 @@
 
 Two processes pay only for Jacobi (Gauss-Seidel steps one FMU after another by nature), on
 x86-64 (the spin barriers of parallel.py rely on its total store order) with two CPUs for this
-process, and only for runs long enough to earn back the worker's start-up (`MIN_STEPS`).
+process, and only for runs long enough to earn back the worker's start-up (`MIN_STEPS`); "auto"
+takes two only while other work leaves them free (the load average), as two processes waiting on
+each other at every step on a busy machine run several times slower than one.
 """
 
 from __future__ import annotations
 
 import os
 import platform
+from functools import cache
 
 from .errors import ConfigurationError
 from .plan import SIGNAL_TYPES, Plan
 
 PROCESS_CHOICES = ("1", "2", "auto")
 MIN_STEPS = 5000  # auto: fewer steps than this run in one process (see docs/performance.md)
+MIN_FREE_CPUS = 1.5  # auto: two processes only while others leave this much of the CPUs free
 MAIN_OVERHEAD_US = 6.0  # the main's own work a step besides its FMUs (docs/performance.md)
 EXHAUSTIVE_UP_TO = 12
 
 
+def _cpus() -> int:
+    """The CPUs this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # no sched_getaffinity (macOS)
+        return os.cpu_count() or 1
+
+
 def parallel_supported() -> bool:
     """x86-64 and at least two CPUs this process may run on."""
-    if platform.machine().lower() not in ("x86_64", "amd64"):
-        return False
+    return platform.machine().lower() in ("x86_64", "amd64") and _cpus() >= 2
+
+
+@cache
+def cpus_free() -> float:
+    """The CPUs this process may run on less the 1-minute load average (others' work), sampled once
+    per process so that every decision of a run agrees; without a load average, every CPU."""
     try:
-        cpus = len(os.sched_getaffinity(0))
-    except AttributeError:  # no sched_getaffinity (macOS)
-        cpus = os.cpu_count() or 1
-    return cpus >= 2
+        return _cpus() - os.getloadavg()[0]
+    except (AttributeError, OSError):  # no load average (Windows)
+        return float(_cpus())
 
 
 def resolve_processes(processes: int | str, algorithm: str, steps: int) -> int:
@@ -36,7 +52,9 @@ def resolve_processes(processes: int | str, algorithm: str, steps: int) -> int:
     if isinstance(processes, bool) or text not in PROCESS_CHOICES:
         raise ConfigurationError(f"must be 1, 2 or auto, not {processes!r}", element="--processes")
     if text == "auto":
-        return 2 if algorithm == "jacobi" and steps >= MIN_STEPS and parallel_supported() else 1
+        # two busy processes on a machine already busy wait on each other at every step (5 times slower)
+        parallel = parallel_supported() and cpus_free() >= MIN_FREE_CPUS
+        return 2 if algorithm == "jacobi" and steps >= MIN_STEPS and parallel else 1
     if text == "2" and algorithm != "jacobi":
         raise ConfigurationError(
             f"2 processes need the jacobi algorithm ({algorithm} steps one FMU after another)",

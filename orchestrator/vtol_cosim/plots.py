@@ -45,12 +45,10 @@ PLOTTED = (
 
 @dataclass(frozen=True)
 class ReleaseMark:
-    """What the plots show of one release."""
+    """A release as the plots show it: when, and the caption of its zoom."""
 
     time: float
-    stores: tuple[str, ...]
-    excursion: float
-    recovery_time: float
+    caption: str
 
 
 @dataclass(frozen=True)
@@ -71,7 +69,14 @@ class FlightData:
 
 def flight_data(result: Result, summary: FlightSummary) -> FlightData:
     columns = {name: np.ascontiguousarray(result[name]) for name in PLOTTED if name in result}
-    releases = tuple(ReleaseMark(r.time, r.stores, r.excursion, r.recovery_time) for r in summary.releases)
+    releases = tuple(
+        ReleaseMark(
+            r.time,
+            f"release of {', '.join(s.removeprefix('t_release_') for s in r.stores)} at {r.time:g} s:"
+            f" {r.excursion:.2f} m, recovery {r.recovery_time:.0f} s",
+        )
+        for r in summary.releases
+    )
     return FlightData(summary.scenario, np.ascontiguousarray(result.time), columns, releases)
 
 
@@ -140,11 +145,7 @@ def altitude(data: FlightData, path: Path, title: str) -> Path:
         zoom.plot(t[near], z_ref[near], "--", color="tab:red", label="desired z_ref")
         zoom.plot(t[near], z[near], color="tab:blue", label="actual z")
         zoom.axvline(r.time, color="grey", lw=0.8, ls=":", label="release")
-        zoom.set_title(
-            f"release of {', '.join(s.removeprefix('t_release_') for s in r.stores)} at {r.time:g} s:"
-            f" {r.excursion:.2f} m, recovery {r.recovery_time:.0f} s",
-            fontsize=9,
-        )
+        zoom.set_title(r.caption, fontsize=9)
         zoom.set_xlabel("time [s]")
         zoom.set_ylabel("altitude [m]")
         zoom.legend(loc="upper right", fontsize=8)
