@@ -71,10 +71,10 @@ def baseline(command: Command, checkout: Path) -> Command:
     """`command` run by the code of `checkout` (a vtol-cosim command; None for libcosim's)."""
     cli = vtol_cosim()
     path = os.pathsep.join(str(checkout / d) for d in ("orchestrator", "sources"))
-    argv = (sys.executable, "-m", "vtol_cosim.cli", *command.argv[len(cli):])
-    return Command(f"before-{command.key}", f"{command.label}, before ({checkout.name})",
-                   tuple(a.replace(str(ROOT), str(checkout)) for a in argv), None, command.key,
-                   {**os.environ, "PYTHONPATH": path})
+    argv = (sys.executable, "-m", "vtol_cosim.cli",
+            *(a.replace(str(ROOT), str(checkout)) for a in command.argv[len(cli):]))
+    return Command(f"before-{command.key}", f"{command.label}, before ({checkout.name})", argv, None,
+                   command.key, {**os.environ, "PYTHONPATH": path})
 
 
 def commands(stop: float, flights: int, campaign_stop: float) -> list[Command]:
@@ -118,7 +118,8 @@ def spread(values: list[float]) -> str:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--stop", type=float, default=DEFAULT_STOP, help="the long flight's stop time [s]")
     parser.add_argument("--flights", type=int, default=20, help="flights of the campaign")
@@ -126,14 +127,17 @@ def main() -> None:
     parser.add_argument("--only", nargs="*", help="keys of the commands to time (default: all)")
     parser.add_argument("--json", type=Path, help="write every measurement here")
     parser.add_argument("--baseline", type=Path, metavar="DIR", help="also time the code of this checkout")
-    parser.add_argument("--baseline-only", nargs="*", metavar="KEY", help="with --baseline: only these commands")
+    parser.add_argument("--baseline-only", nargs="*", metavar="KEY",
+                        help="with --baseline: only these commands")
     args = parser.parse_args()
 
-    chosen = [c for c in commands(args.stop, args.flights, args.campaign_stop) if not args.only or c.key in args.only]
+    chosen = [c for c in commands(args.stop, args.flights, args.campaign_stop)
+              if not args.only or c.key in args.only]
     if args.baseline:
         twins = {c.key for c in chosen if not c.key.startswith("libcosim")
                  and (not args.baseline_only or c.key in args.baseline_only)}
-        chosen = [d for c in chosen for d in ([c, baseline(c, args.baseline.resolve())] if c.key in twins else [c])]
+        chosen = [d for c in chosen
+                  for d in ([c, baseline(c, args.baseline.resolve())] if c.key in twins else [c])]
     load_before = os.getloadavg()
     times: dict[str, list[float]] = {c.key: [] for c in chosen}
     with tempfile.TemporaryDirectory(prefix="vtol_command_time_") as scratch:
@@ -144,8 +148,11 @@ def main() -> None:
                 times[command.key].append(time_once(command, Path(scratch)))
     load_after = os.getloadavg()
 
-    print(f"{os.cpu_count()} CPUs; load average (1/5/15 min) before {'/'.join(f'{x:.1f}' for x in load_before)}, "
-          f"after {'/'.join(f'{x:.1f}' for x in load_after)}; {args.repeat} fresh processes each, interleaved")
+    def loads(values: tuple[float, ...]) -> str:
+        return "/".join(f"{x:.1f}" for x in values)
+
+    print(f"{os.cpu_count()} CPUs; load average (1/5/15 min) before {loads(load_before)}, after "
+          f"{loads(load_after)}; {args.repeat} fresh processes each, interleaved")
     print()
     print("| command | wall [s], median [min-max] | target [s] | / libcosim's process (before: / now) |")
     print("|---|---|---|---|")

@@ -17,16 +17,19 @@ def synthetic_flight(releases=(100.0, 200.0)) -> FlightData:
     seeded turbulence, the mass and inertia stepping down at each release."""
     t = np.arange(round(STOP / STEP) + 1) * STEP
     rng = np.random.default_rng(7)
-    z_ref = np.minimum(30.0, 10.0 * (1 - np.cos(np.pi * np.minimum(t, 20) / 20)) / 2 + np.maximum(t - 20, 0) / 8)
+    climb = 10.0 * (1 - np.cos(np.pi * np.minimum(t, 20) / 20)) / 2
+    z_ref = np.minimum(30.0, climb + np.maximum(t - 20, 0) / 8)
     radius = np.minimum(30.0, np.maximum(t - 30, 0) / 5)
     x_ref, y_ref = radius * np.cos(t / 25), radius * np.sin(t / 25)
-    bump = np.zeros_like(t) + sum(np.where(t > r, 0.8 * np.exp(-(t - r) / 8) * np.sin((t - r) / 4), 0.0) for r in releases)
+    bump = np.zeros_like(t) + sum(
+        np.where(t > r, 0.8 * np.exp(-(t - r) / 8) * np.sin((t - r) / 4), 0.0) for r in releases)
     stores = np.zeros_like(t) + sum((t >= r).astype(float) for r in releases)
     columns = {
         "Trajectory.x_ref": x_ref, "Trajectory.y_ref": y_ref, "Trajectory.z_ref": z_ref,
         "Trajectory.psi_ref": np.zeros_like(t),
-        "Plant.x": x_ref + 0.2 * np.sin(t / 3), "Plant.y": y_ref - 0.2 * np.cos(t / 3), "Plant.z": z_ref + bump,
-        "Plant.phi": 0.01 * np.sin(t / 2), "Plant.theta": 0.02 * np.cos(t / 5), "Plant.psi": 0.005 * np.sin(t),
+        "Plant.x": x_ref + 0.2 * np.sin(t / 3), "Plant.y": y_ref - 0.2 * np.cos(t / 3),
+        "Plant.z": z_ref + bump, "Plant.phi": 0.01 * np.sin(t / 2), "Plant.theta": 0.02 * np.cos(t / 5),
+        "Plant.psi": 0.005 * np.sin(t),
         "Wind.wind_x": np.cumsum(rng.normal(0, 0.05, t.size)), "Wind.wind_y": rng.normal(0, 0.5, t.size),
         "Wind.wind_z": rng.normal(0, 0.2, t.size), "PayloadRelease.mass": 40.47 - 4.0 * stores,
         "PayloadRelease.Ixx": 12.5 - 2.1 * stores, "PayloadRelease.Iyy": 1.7 - 0.25 * stores,

@@ -61,7 +61,8 @@ def test_a_changed_schema_file_is_a_new_build(cache, tmp_path):
     common = copy / "SystemStructureCommon.xsd"  # imported, not the entry file: it counts too
     common.write_text(common.read_text() + "<!-- changed -->\n")
     assert schema_cache.schema_key(xsd, "XMLSchema11", xmlschema.__version__) != key
-    xsd.write_text(xsd.read_text().replace('<xs:enumeration value="input"/>', '<xs:enumeration value="in"/>', 1))
+    text = xsd.read_text().replace('<xs:enumeration value="input"/>', '<xs:enumeration value="in"/>', 1)
+    xsd.write_text(text)
     changed = schema_cache.compiled_schema(xsd)
     assert len(list(cache.glob("*.pickle"))) == 2
     assert violations(changed, SSD.read_text(encoding="utf-8"))  # kind="input" is no longer allowed

@@ -189,7 +189,8 @@ def mass_inertia(data: FlightData, path: Path, title: str) -> Path:
     mass.plot(data.time, data["PayloadRelease.mass"], color="tab:blue")
     mass.set_ylabel("mass [kg]")
     mass.set_title(title)
-    for ax, names, colors in ((moments, DIAGONAL, ("C0", "C1", "C2")), (products, OFF_DIAGONAL, ("C3", "C4", "C5"))):
+    groups = ((moments, DIAGONAL, ("C0", "C1", "C2")), (products, OFF_DIAGONAL, ("C3", "C4", "C5")))
+    for ax, names, colors in groups:
         for name, color in zip(names, colors):
             ax.plot(data.time, data[f"PayloadRelease.{name}"], color=color, label=name)
         ax.legend(loc="center left", ncol=3)

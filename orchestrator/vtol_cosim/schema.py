@@ -66,7 +66,8 @@ def _ssp_violations(schema_name: str, data: bytes) -> tuple[tuple[int | None, st
     if found is None:
         root = parse_xml_bytes(data, "document")
         found = tuple(
-            (getattr(e, "sourceline", None), f"{_label(e.elem)}: {e.reason}" if _label(e.elem) else str(e.reason))
+            (getattr(e, "sourceline", None),
+             f"{_label(e.elem)}: {e.reason}" if _label(e.elem) else str(e.reason))
             for e in _schema(schema_name).iter_errors(etree.ElementTree(root))
         )
         store_verdict(key, found)

@@ -8,7 +8,8 @@ live beside it), the xmlschema version and the Python version: any change to one
 name, so a stale schema is never used. A verdict (the violations xmlschema found in a document,
 none for a valid one) is named by the document's bytes, its schema's name and the source of
 xmlschema and elementpath themselves, so it is what validating again would give; the newest
-MAX_VERDICTS are kept. A cache that cannot be read or written only costs the validation. A pickle can run code when loaded, so only our own files are loaded: a regular file owned by
+MAX_VERDICTS are kept. A cache that cannot be read or written only costs the validation.
+A pickle can run code when loaded, so only our own files are loaded: a regular file owned by
 this user and writable by no one else, in a folder made private to this user.
 """
 
@@ -73,7 +74,7 @@ def _load(path: Path, kind: type) -> object | None:
 
 
 def _store(path: Path, schema: object) -> None:
-    """Write the pickle beside its final name and rename it into place (readers see it whole or not at all)."""
+    """Write the pickle beside its final name, then rename it into place (readers see it whole or not)."""
     try:
         path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
         file = tempfile.NamedTemporaryFile(dir=path.parent, prefix=".tmp-", delete=False)
@@ -121,7 +122,8 @@ def store_verdict(key: str, violations: tuple[tuple[int | None, str], ...]) -> N
     folder = cache_dir() / "verdicts"
     try:
         folder.mkdir(parents=True, exist_ok=True, mode=0o700)
-        with tempfile.NamedTemporaryFile("w", dir=folder, prefix=".tmp-", delete=False, encoding="utf-8") as file:
+        temporary = tempfile.NamedTemporaryFile("w", dir=folder, prefix=".tmp-", delete=False, encoding="utf-8")
+        with temporary as file:
             json.dump([list(v) for v in violations], file)
         os.replace(file.name, folder / f"{key}.json")
         kept = sorted(folder.glob("*.json"), key=lambda p: p.stat().st_mtime, reverse=True)
