@@ -155,7 +155,6 @@ def _run(args: argparse.Namespace) -> int:
 
 def _paper(args: argparse.Namespace) -> int:
     from .paper import write_comparison
-
     from .plots import drawn_at_end
 
     _start_plots()

@@ -18,6 +18,7 @@ import json
 import pickle
 import subprocess
 import sys
+import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -224,14 +225,16 @@ class PlotProcess:
     """Renders flights' plots in a process of its own: started before the flight so that matplotlib's
     import (0.3-0.6 s) runs on the other core meanwhile, then given a flight with `submit` and
     waited for with `wait`. Jobs and answers go through its stdin and stdout (a pickle in, one JSON
-    line out); it ignores Ctrl-C (the run in front decides) and ends when its stdin closes."""
+    line out), its stderr into a file (read for the reason when it fails: a pipe could fill and stall
+    it); it ignores Ctrl-C (the run in front decides) and ends when its stdin closes."""
 
     def __init__(self) -> None:
+        self._stderr = tempfile.TemporaryFile()
         self._process = subprocess.Popen(
             [sys.executable, "-c", "from vtol_cosim.plots import serve; serve()"],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
+            stderr=self._stderr,
             start_new_session=True,
         )
         self._pending = 0
@@ -269,7 +272,7 @@ class PlotProcess:
             self._process.terminate()
         self._process.wait()
         self._process.stdout.close()
-        self._process.stderr.close()
+        self._stderr.close()
 
     def _fail(self) -> None:
         self._pending = 0
@@ -277,8 +280,11 @@ class PlotProcess:
             self._process.stdin.close()
         except BrokenPipeError:
             pass
-        message = self._process.stderr.read().decode("utf-8", "replace").strip().splitlines()
         self._process.wait()
+        self._stderr.seek(0)
+        message = self._stderr.read().decode("utf-8", "replace").strip().splitlines()
+        self._process.stdout.close()
+        self._stderr.close()
         raise OSError(f"plots not written: {message[-1] if message else f'exit {self._process.returncode}'}")
 
 
