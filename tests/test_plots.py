@@ -36,7 +36,8 @@ def synthetic_flight(releases=(100.0, 200.0)) -> FlightData:
         "PayloadRelease.Izz": 14.1 - 2.3 * stores, "PayloadRelease.Ixy": np.zeros_like(t),
         "PayloadRelease.Ixz": 0.09 - 0.03 * stores, "PayloadRelease.Iyz": 0.34 * (stores == 1),
     }
-    marks = tuple(ReleaseMark(r, f"release of store {k} at {r:g} s: 0.80 m, recovery 22 s")
+    marks = tuple(ReleaseMark(r, f"release of store {k} at {r:g} s: 0.80 m, recovery 22 s",
+                              f"store {k} at {r:g} s; max |roll| in its window 0.57 deg")
                   for k, r in enumerate(releases))
     return FlightData("synthetic", t, columns, marks)
 
@@ -76,9 +77,15 @@ def test_every_altitude_zoom_has_a_legend(figures, tmp_path):
 def test_angles_are_plotted_in_degrees_and_labelled_so(figures, tmp_path):
     data = synthetic_flight()
     plots.flight_plots(data, tmp_path)
-    for ax, name in zip(figures["attitude.png"].axes, ("phi", "theta", "psi")):
+    roll, pitch, yaw, *zooms = figures["attitude.png"].axes
+    for ax, name in zip((roll, pitch, yaw), ("phi", "theta", "psi")):
         assert ax.get_ylabel().endswith("[deg]")
         np.testing.assert_allclose(ax.get_lines()[0].get_ydata(), np.degrees(data[f"Plant.{name}"]))
+    assert len(zooms) == 2  # roll and pitch at each release, in degrees too
+    for zoom, at in zip(zooms, (100.0, 200.0)):
+        assert zoom.get_ylabel() == "angle [deg]"
+        near = (data.time >= at - 2) & (data.time <= at + 10)
+        np.testing.assert_allclose(zoom.get_lines()[0].get_ydata(), np.degrees(data["Plant.phi"][near]))
 
 
 def test_the_trajectory_has_a_top_view_and_marks_the_releases(figures, tmp_path):

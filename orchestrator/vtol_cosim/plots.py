@@ -35,6 +35,7 @@ if TYPE_CHECKING:
 
 DPI = 110
 ZOOM_BEFORE, ZOOM_AFTER = 10.0, 50.0
+ATTITUDE_ZOOM_BEFORE, ATTITUDE_ZOOM_AFTER = 2.0, 10.0
 DIAGONAL, OFF_DIAGONAL = ("Ixx", "Iyy", "Izz"), ("Ixy", "Ixz", "Iyz")
 PLOTTED = (
     ("Trajectory.x_ref", "Trajectory.y_ref", "Trajectory.z_ref", "Trajectory.psi_ref")
@@ -46,10 +47,11 @@ PLOTTED = (
 
 @dataclass(frozen=True)
 class ReleaseMark:
-    """A release as the plots show it: when, and the caption of its zoom."""
+    """A release as the plots show it: when, and the captions of its altitude and attitude zooms."""
 
     time: float
     caption: str
+    attitude_caption: str
 
 
 @dataclass(frozen=True)
@@ -70,11 +72,14 @@ class FlightData:
 
 def flight_data(result: Result, summary: FlightSummary) -> FlightData:
     columns = {name: np.ascontiguousarray(result[name]) for name in PLOTTED if name in result}
+    def stores(r) -> str:
+        return ", ".join(s.removeprefix("t_release_") for s in r.stores)
+
     releases = tuple(
         ReleaseMark(
             r.time,
-            f"release of {', '.join(s.removeprefix('t_release_') for s in r.stores)} at {r.time:g} s:"
-            f" {r.excursion:.2f} m, recovery {r.recovery_time:.0f} s",
+            f"release of {stores(r)} at {r.time:g} s: {r.excursion:.2f} m, recovery {r.recovery_time:.0f} s",
+            f"{stores(r)} store at {r.time:g} s; max |roll| in its window {np.degrees(r.peak_roll):.2f} deg",
         )
         for r in summary.releases
     )
@@ -154,9 +159,27 @@ def altitude(data: FlightData, path: Path, title: str) -> Path:
 
 
 def attitude(data: FlightData, path: Path, title: str) -> Path:
-    """Fig. 8: roll, pitch and yaw, in degrees."""
-    fig = _figure(9, 7, left=0.1, right=0.98, bottom=0.08, top=0.94, hspace=0.1)
-    axes = fig.subplots(3, 1, sharex=True)
+    """Fig. 8: roll, pitch and yaw, in degrees; a zoom on roll and pitch at each release, from 2 s
+    before to 10 s after, so that the response to the release (mrad in the paper's model) shows."""
+    releases = data.releases
+    if not releases:
+        fig = _figure(9, 7, left=0.1, right=0.98, bottom=0.08, top=0.94, hspace=0.1)
+        axes = fig.subplots(3, 1, sharex=True)
+    else:
+        fig = _figure(9, 10, left=0.1, right=0.98, bottom=0.06, top=0.96)
+        rows = fig.add_gridspec(2, 1, height_ratios=(3, 1), hspace=0.22)
+        axes = rows[0].subgridspec(3, 1, hspace=0.1).subplots(sharex=True)
+        zooms = rows[1].subgridspec(1, len(releases), wspace=0.3).subplots(squeeze=False)[0]
+        t = data.time
+        for zoom, r in zip(zooms, releases):
+            near = (t >= r.time - ATTITUDE_ZOOM_BEFORE) & (t <= r.time + ATTITUDE_ZOOM_AFTER)
+            for name, label in (("phi", "roll"), ("theta", "pitch")):
+                zoom.plot(t[near], np.degrees(data[f"Plant.{name}"][near]), label=label)
+            zoom.axvline(r.time, color="grey", lw=0.8, ls=":")
+            zoom.set_title(r.attitude_caption, fontsize=9)
+            zoom.set_xlabel("time [s]")
+            zoom.set_ylabel("angle [deg]")
+            zoom.legend(fontsize=8, loc="upper left")
     for ax, name, label in zip(axes, ("phi", "theta", "psi"), ("roll phi", "pitch theta", "yaw psi")):
         ax.plot(data.time, np.degrees(data[f"Plant.{name}"]), color="tab:blue", label=label)
         if name == "psi" and "Trajectory.psi_ref" in data:
