@@ -36,8 +36,8 @@ def synthetic_flight(releases=(100.0, 200.0)) -> FlightData:
         "PayloadRelease.Izz": 14.1 - 2.3 * stores, "PayloadRelease.Ixy": np.zeros_like(t),
         "PayloadRelease.Ixz": 0.09 - 0.03 * stores, "PayloadRelease.Iyz": 0.34 * (stores == 1),
     }
-    marks = tuple(ReleaseMark(r, f"release of store {k} at {r:g} s: 0.80 m, recovery 22 s",
-                              f"store {k} at {r:g} s; max |roll| in its window 0.57 deg")
+    marks = tuple(ReleaseMark(r, {"altitude": f"release of store {k} at {r:g} s: 0.80 m, recovery 22 s",
+                                  "attitude": f"store {k} at {r:g} s; max |roll| in its window 0.57 deg"})
                   for k, r in enumerate(releases))
     return FlightData("synthetic", t, columns, marks)
 

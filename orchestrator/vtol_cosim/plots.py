@@ -47,11 +47,11 @@ PLOTTED = (
 
 @dataclass(frozen=True)
 class ReleaseMark:
-    """A release as the plots show it: when, and the captions of its altitude and attitude zooms."""
+    """A release as the plots show it: when, and the captions of its zooms by plot ("altitude",
+    "attitude")."""
 
     time: float
-    caption: str
-    attitude_caption: str
+    captions: dict[str, str]
 
 
 @dataclass(frozen=True)
@@ -78,8 +78,12 @@ def flight_data(result: Result, summary: FlightSummary) -> FlightData:
     releases = tuple(
         ReleaseMark(
             r.time,
-            f"release of {stores(r)} at {r.time:g} s: {r.excursion:.2f} m, recovery {r.recovery_time:.0f} s",
-            f"{stores(r)} store at {r.time:g} s; max |roll| in its window {np.degrees(r.peak_roll):.2f} deg",
+            {
+                "altitude": f"release of {stores(r)} at {r.time:g} s: {r.excursion:.2f} m, "
+                f"recovery {r.recovery_time:.0f} s",
+                "attitude": f"{stores(r)} store at {r.time:g} s; max |roll| in its window "
+                f"{np.degrees(r.peak_roll):.2f} deg",
+            },
         )
         for r in summary.releases
     )
@@ -151,7 +155,7 @@ def altitude(data: FlightData, path: Path, title: str) -> Path:
         zoom.plot(t[near], z_ref[near], "--", color="tab:red", label="desired z_ref")
         zoom.plot(t[near], z[near], color="tab:blue", label="actual z")
         zoom.axvline(r.time, color="grey", lw=0.8, ls=":", label="release")
-        zoom.set_title(r.caption, fontsize=9)
+        zoom.set_title(r.captions["altitude"], fontsize=9)
         zoom.set_xlabel("time [s]")
         zoom.set_ylabel("altitude [m]")
         zoom.legend(loc="upper right", fontsize=8)
@@ -176,7 +180,7 @@ def attitude(data: FlightData, path: Path, title: str) -> Path:
             for name, label in (("phi", "roll"), ("theta", "pitch")):
                 zoom.plot(t[near], np.degrees(data[f"Plant.{name}"][near]), label=label)
             zoom.axvline(r.time, color="grey", lw=0.8, ls=":")
-            zoom.set_title(r.attitude_caption, fontsize=9)
+            zoom.set_title(r.captions["attitude"], fontsize=9)
             zoom.set_xlabel("time [s]")
             zoom.set_ylabel("angle [deg]")
             zoom.legend(fontsize=8, loc="upper left")
