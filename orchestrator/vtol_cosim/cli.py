@@ -145,20 +145,31 @@ def _report(run) -> None:
         print(f"  wrote {len(run.files)} files to {run.files[0].parent}")
 
 
+def _start_plots() -> None:
+    """Start the plot process now: its imports then run on the other core while this one works."""
+    from .plots import start_plot_process
+
+    start_plot_process()
+
+
 def _run(args: argparse.Namespace) -> int:
+    _start_plots()
     _report(_run_one(_spec(args, args.scenario, Path(args.out)), str(args.scenario)))
     return 0
 
 
 def _paper(args: argparse.Namespace) -> int:
     from .paper import write_comparison
+    from .plots import drawn_at_end
 
+    _start_plots()
     out = Path(args.out)
     summaries = {}
-    for scenario in ("simultaneous", "staggered"):
-        run = _run_one(_spec(args, scenario, out / scenario), scenario)
-        _report(run)
-        summaries[scenario] = run.summary
+    with drawn_at_end():  # the second flight flies while the first one's plots are drawn
+        for scenario in ("simultaneous", "staggered"):
+            run = _run_one(_spec(args, scenario, out / scenario), scenario)
+            _report(run)
+            summaries[scenario] = run.summary
     path = write_comparison(summaries, out)
     print(path.read_text(encoding="utf-8"))
     print(f"comparison written to {path}")
@@ -217,7 +228,8 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
         choices=("1", "2", "auto"),
         default="auto",
         help="processes stepping the FMUs (jacobi, x86-64): auto = 2 for runs of 5000 steps or more "
-        "with 2 CPUs free, else 1; the results are the same",
+        "while 1.5 CPUs are free of other work (CPUs less the 1-minute load average), else 1; "
+        "the results are the same",
     )
     parser.add_argument(
         "--worker-components",
