@@ -8,26 +8,36 @@ Corrupt or truncated archives, whichever of zipfile's many exceptions they raise
 `ConfigurationError` naming the archive (and the entry).
 
 Private folders are removed when their context ends, on errors and Ctrl-C too, and, should a
-context never end, when the interpreter exits.
+context never end, when the interpreter exits. Their names are made here (a fixed prefix and
+mkdtemp's random part), never from names found in the input.
+
+A run unpacks each distinct FMU file once (`unpacked_fmu`: components sharing an FMU share its
+folder, as in libcosim), and `unpack_budget` bounds what one run may unpack in all (the .ssp
+and every FMU), on top of the bound per archive.
 """
 
 from __future__ import annotations
 
 import atexit
+import os
 import shutil
 import stat
 import struct
 import tempfile
+import threading
 import zipfile
 import zlib
 from collections.abc import Iterator
 from contextlib import contextmanager
+from contextvars import ContextVar
+from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 
 from .errors import ConfigurationError
 
 MAX_ENTRIES = 10_000
 MAX_TOTAL_BYTES = 4 * 2**30
+MAX_RUN_BYTES = 4 * 2**30  # unpacked by one run in all: the .ssp and each distinct FMU once
 ZIP_ERRORS = (
     zipfile.BadZipFile,
     zipfile.LargeZipFile,
@@ -42,6 +52,42 @@ ZIP_ERRORS = (
 )
 
 _live_folders: set[Path] = set()
+
+
+@dataclass
+class UnpackBudget:
+    """What one run may still unpack [bytes], charged by every `extract_archive` while it is active."""
+
+    limit: int
+    used: int = 0
+
+    def charge(self, total: int, archive: str | Path) -> None:
+        if self.used + total > self.limit:
+            raise ConfigurationError(
+                f"unpacking it would bring this run to {(self.used + total) / 2**20:.0f} MiB unpacked, "
+                f"more than {self.limit / 2**20:.0f} MiB",
+                file=archive,
+            )
+        self.used += total
+
+
+_budget: ContextVar[UnpackBudget | None] = ContextVar("vtol_unpack_budget", default=None)
+
+
+@contextmanager
+def unpack_budget(limit: int | None = None) -> Iterator[UnpackBudget]:
+    """While it lasts, every archive unpacked in this context counts against one budget of `limit`
+    bytes (MAX_RUN_BYTES by default); an enclosing budget, if any, stays the one charged."""
+    outer = _budget.get()
+    if outer is not None:
+        yield outer
+        return
+    budget = UnpackBudget(MAX_RUN_BYTES if limit is None else limit)
+    token = _budget.set(budget)
+    try:
+        yield budget
+    finally:
+        _budget.reset(token)
 
 
 def _entry_problem(info: zipfile.ZipInfo) -> str | None:
@@ -114,6 +160,9 @@ def extract_archive(archive: Path, dest: Path, what: str = "SSP archive (zip)") 
     """Unpack `archive` into `dest` after checking every entry; nothing lands outside `dest`."""
     root = dest.resolve()
     with open_zip(archive, what) as zf:
+        budget = _budget.get()
+        if budget is not None:
+            budget.charge(sum(i.file_size for i in zf.infolist()), archive)
         for info in zf.infolist():
             target = root.joinpath(*PurePosixPath(info.filename).parts)
             if not target.resolve().is_relative_to(root):
@@ -145,7 +194,63 @@ def private_folder(prefix: str) -> Iterator[Path]:
         _live_folders.discard(folder)
 
 
-@atexit.register
-def _remove_live_folders() -> None:
+@dataclass
+class _Unpacked:
+    folder: Path
+    users: int
+
+
+_unpacked: dict[tuple, _Unpacked] = {}
+_unpacked_lock = threading.Lock()
+
+
+def _identity(fmu: Path) -> tuple:
+    """The file behind `fmu` (device, inode, size, mtime): one folder per distinct FMU file."""
+    info = os.stat(fmu)
+    return (info.st_dev, info.st_ino, info.st_size, info.st_mtime_ns)
+
+
+def acquire_unpacked(fmu: Path) -> tuple[Path, tuple]:
+    """The folder `fmu` is unpacked in (unpacked now unless an instance alive already has it) and
+    the key to hand back to `release_unpacked`."""
+    key = _identity(fmu)
+    with _unpacked_lock:
+        entry = _unpacked.get(key)
+        if entry is None:
+            folder = Path(tempfile.mkdtemp(prefix="vtol_fmu_"))
+            _live_folders.add(folder)
+            try:
+                extract_archive(fmu, folder, "FMU (a zip archive with modelDescription.xml)")
+            except BaseException:
+                _remove(folder)
+                raise
+            entry = _unpacked[key] = _Unpacked(folder, 0)
+        entry.users += 1
+        return entry.folder, key
+
+
+def release_unpacked(key: tuple) -> None:
+    """One user less of an unpacked FMU; the last one removes its folder."""
+    with _unpacked_lock:
+        entry = _unpacked.get(key)
+        if entry is None:
+            return
+        entry.users -= 1
+        if entry.users > 0:
+            return
+        del _unpacked[key]
+    _remove(entry.folder)
+
+
+def _remove(folder: Path) -> None:
+    shutil.rmtree(folder, ignore_errors=True)
+    _live_folders.discard(folder)
+
+
+def remove_live_folders() -> None:
+    """Remove every private folder still alive (at exit, or when a run must end at once)."""
     for folder in list(_live_folders):
         shutil.rmtree(folder, ignore_errors=True)
+
+
+atexit.register(remove_live_folders)

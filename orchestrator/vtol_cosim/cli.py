@@ -15,6 +15,7 @@ from pathlib import Path
 
 from . import __version__
 from .campaign.cli import register as register_campaign
+from .cli_types import ascii_float, ascii_int
 from .errors import EXIT_BAD_INPUT, EXIT_INTERNAL_ERROR, EXIT_RUN_FAILED, Interrupted, one_line
 
 EPILOG = """\
@@ -205,9 +206,11 @@ def _list(args: argparse.Namespace) -> int:
 
 def _add_run_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, metavar="DIR", help="output folder (created if needed)")
-    parser.add_argument("--stop", type=float, metavar="S", help="stop time [s] (default: the SSD's, 300 s)")
     parser.add_argument(
-        "--step", type=float, metavar="H", help="communication step [s] (default: the SSD's, 0.01)"
+        "--stop", type=ascii_float, metavar="S", help="stop time [s] (default: the SSD's, 300 s)"
+    )
+    parser.add_argument(
+        "--step", type=ascii_float, metavar="H", help="communication step [s] (default: the SSD's, 0.01)"
     )
     parser.add_argument(
         "--algorithm",
@@ -222,7 +225,7 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
         metavar="Component.parameter=value",
         help="override a parameter (repeatable), e.g. --set Wind.W20=15.4",
     )
-    parser.add_argument("--seed", type=int, metavar="N", help="seed of every random stream (Wind.seed)")
+    parser.add_argument("--seed", type=ascii_int, metavar="N", help="seed of every random stream (Wind.seed)")
     parser.add_argument(
         "--processes",
         choices=("1", "2", "auto"),

@@ -118,6 +118,16 @@ class SimulationEnded(FmuError):
     """
 
 
+class OutputError(VtolCosimError):
+    """A result file could not be written (a full disk, a vanished folder): names the file and,
+    in `detail`, what happened and what was kept. Exit code 1: the run itself had started."""
+
+    def __init__(self, file: str | Path, detail: str) -> None:
+        self.file = str(file)
+        self.detail = detail
+        super().__init__(one_line(f"{self.file}: {detail}"))
+
+
 class InitializationError(VtolCosimError):
     """The coupled outputs did not settle during initialisation within the allowed iterations."""
 

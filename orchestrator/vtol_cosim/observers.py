@@ -7,8 +7,10 @@ that fails keeps every step up to the failure. Observers only read.
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
@@ -22,6 +24,8 @@ try:
 except ImportError:  # not on Windows: the pipe keeps its default size there
     fcntl_module = None
 
+from .errors import OutputError
+from .outfiles import atomic_file, create_exclusive, reason
 from .plan import SIGNAL_TYPES, Plan
 from .routing import SignalBuffers
 
@@ -74,26 +78,37 @@ class Sink(Protocol):
 
 
 # The CSV writer process: reads blocks (row count, then the block's columns as little-endian doubles)
-# from stdin until EOF and appends them to the file through Arrow's CSV writer. Only pyarrow is
-# imported, so it starts in a fraction of a second; terminal signals are ignored (it stops at EOF,
-# when the run closes the pipe or dies), so an interrupted run's file stays complete.
+# from stdin until EOF and appends them, through Arrow's CSV writer, to the file it inherits as a
+# descriptor (so neither a link planted in the folder nor an FMU changing the working directory can
+# redirect it). Only pyarrow is imported, so it starts in a fraction of a second; terminal signals
+# are ignored (it stops at EOF, when the run closes the pipe or dies), so an interrupted run's file
+# stays complete. A block it cannot write whole (a full disk) is cut off again, so that the file
+# ends on a complete row, and the error is its last line on stderr.
 _CSV_WRITER = """
-import signal, sys
+import os, signal, sys
 signal.signal(signal.SIGINT, signal.SIG_IGN)
 import pyarrow as pa, pyarrow.csv as csv
-path, width = sys.argv[1], int(sys.argv[2])
+fd, width, rows_written = int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3])
 schema = pa.schema([(str(k), pa.float64()) for k in range(width)])
 options = csv.WriteOptions(include_header=False, quoting_style="none")
 source = sys.stdin.buffer
-with pa.OSFile(path, "ab") as out:
-    writer = csv.CSVWriter(out, schema, write_options=options)
-    while head := source.read(8):
-        rows = int.from_bytes(head, "little")
-        data = pa.py_buffer(source.read(8 * rows * width))
-        columns = [pa.Array.from_buffers(pa.float64(), rows, [None, data.slice(8 * rows * k, 8 * rows)])
-                   for k in range(width)]
-        writer.write_table(pa.Table.from_arrays(columns, schema=schema))
-    writer.close()
+while head := source.read(8):
+    rows = int.from_bytes(head, "little")
+    data = pa.py_buffer(source.read(8 * rows * width))
+    columns = [pa.Array.from_buffers(pa.float64(), rows, [None, data.slice(8 * rows * k, 8 * rows)])
+               for k in range(width)]
+    text = pa.BufferOutputStream()
+    csv.write_csv(pa.Table.from_arrays(columns, schema=schema), text, write_options=options)
+    view, good = memoryview(text.getvalue()), os.lseek(fd, 0, os.SEEK_END)
+    try:
+        while view:
+            view = view[os.write(fd, view):]
+    except OSError as error:
+        os.ftruncate(fd, good)
+        kept = f"the {rows_written} complete rows before it are kept"
+        sys.stderr.write(f"cannot write: {error.strerror or error}; {kept}\\n")
+        sys.exit(1)
+    rows_written += rows
 """
 _PIPE_BYTES = 1 << 20  # room for two blocks: a writer still starting never stalls the run
 _WRITER_WAIT = 60.0  # s, for the writer to finish its last blocks at close
@@ -106,17 +121,22 @@ class CsvSink:
     `repr` (integral values are written without `.0`, as `0` or `1`). It takes the GIL while it
     works, so a thread would stall the run; instead full blocks go through a pipe to a writer
     process on another core, started with the first full block. A run shorter than one block
-    writes its rows here at `close`. `close` waits until every row is on disk.
+    writes its rows here at `close`. `close` waits until every row is on disk. The file is
+    created anew (outfiles.create_exclusive) and written through its descriptor only; a write
+    that fails (a full disk) is cut back to the last complete row and raises `OutputError`.
     """
 
     def __init__(self, path: Path) -> None:
-        self.path = path
+        self.path = Path(os.path.abspath(path))
         self._width = 0
+        self._rows = 0
+        self._fd: int | None = None
         self._writer: subprocess.Popen | None = None
 
     def open(self, columns: tuple[str, ...]) -> None:
-        self.path.write_text(",".join(("time",) + columns) + "\n", encoding="utf-8")
+        self._fd = create_exclusive(self.path)
         self._width = len(columns) + 1
+        self._append((",".join(("time",) + columns) + "\n").encode("utf-8"), 0)
 
     def write(self, rows: np.ndarray) -> None:
         data = np.ascontiguousarray(rows.T, dtype="<f8")  # column-major; a copy, the block is reused
@@ -130,19 +150,42 @@ class CsvSink:
             self._writer.stdin.write(memoryview(data))
         except BrokenPipeError:
             self._fail()
+        self._rows += len(rows)
 
     def _write_here(self, columns: np.ndarray) -> None:
         arrays = [pa.Array.from_buffers(_FLOAT64, len(c), [None, pa.py_buffer(c)]) for c in columns]
         schema = pa.schema([(str(k), pa.float64()) for k in range(self._width)])
-        with pa.OSFile(str(self.path), "ab") as out:
-            pa_csv.write_csv(pa.Table.from_arrays(arrays, schema=schema), out, write_options=_CSV_OPTIONS)
+        text = pa.BufferOutputStream()
+        pa_csv.write_csv(pa.Table.from_arrays(arrays, schema=schema), text, write_options=_CSV_OPTIONS)
+        self._append(text.getvalue(), len(columns[0]))
+
+    def _append(self, data, rows: int) -> None:
+        """`data` appended whole; if it cannot be (a full disk) the file is cut back to where it was."""
+        view, good = memoryview(data), os.lseek(self._fd, 0, os.SEEK_END)
+        try:
+            while view:
+                view = view[os.write(self._fd, view) :]
+        except OSError as error:
+            os.ftruncate(self._fd, good)
+            self._close_file()
+            raise OutputError(
+                self.path, f"cannot write: {reason(error)}; the {self._rows} complete rows before it are kept"
+            ) from None
+        self._rows += rows
+
+    def _close_file(self) -> None:
+        fd, self._fd = self._fd, None
+        if fd is not None:
+            os.close(fd)
 
     def _start_writer(self) -> subprocess.Popen:
+        fd = self._fd
         writer = subprocess.Popen(
-            [sys.executable, "-c", _CSV_WRITER, str(self.path), str(self._width)],
+            [sys.executable, "-c", _CSV_WRITER, str(fd), str(self._width), str(self._rows)],
             stdin=subprocess.PIPE,
             stderr=subprocess.PIPE,
             start_new_session=True,
+            pass_fds=(fd,),
         )
         if hasattr(fcntl_module, "F_SETPIPE_SZ"):
             try:
@@ -159,12 +202,14 @@ class CsvSink:
             pass
         message = writer.stderr.read().decode("utf-8", "replace").strip().splitlines()
         writer.wait()
-        raise OSError(
-            f"{self.path}: the CSV writer failed: {message[-1] if message else f'exit {writer.returncode}'}"
+        self._close_file()
+        raise OutputError(
+            self.path, f"the CSV writer failed: {message[-1] if message else f'exit {writer.returncode}'}"
         )
 
     def close(self) -> None:
         if self._writer is None:
+            self._close_file()
             return
         try:
             self._writer.stdin.close()
@@ -178,6 +223,7 @@ class CsvSink:
             self._fail()
         self._writer.stderr.close()
         self._writer = None
+        self._close_file()
 
 
 class MemorySink:
@@ -212,9 +258,13 @@ def write_mat(result: Result, path: Path) -> None:
     for k, name in enumerate(result.columns):
         component, _, variable = name.partition(".")
         components.setdefault(component, {})[variable] = result.values[:, k].reshape(-1, 1)
-    scipy.io.savemat(
-        path, {"time": result.time.reshape(-1, 1), **components}, long_field_names=True, do_compression=True
-    )
+    with atomic_file(path) as stream:
+        scipy.io.savemat(
+            stream,
+            {"time": result.time.reshape(-1, 1), **components},
+            long_field_names=True,
+            do_compression=True,
+        )
 
 
 def read_mat(path: Path) -> Result:

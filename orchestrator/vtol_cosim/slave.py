@@ -20,15 +20,13 @@ so it is freed without terminating. An FMU that ends the simulation raises `Simu
 from __future__ import annotations
 
 import ctypes
-import shutil
-import tempfile
 from collections import deque
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-from fmpy import extract
 
+from .archive import acquire_unpacked, release_unpacked
 from .errors import ConfigurationError, FmuError, SimulationEnded, StepFailure
 from .fmi_api import ENDED, FmiApi
 from .plan import ComponentPlan
@@ -114,7 +112,7 @@ class Slave:
         self.name = plan.name
         self.plan = plan
         self.api = FmiApi(plan.info.fmi_version, plan.info.model_identifier)
-        self._unzip_dir = Path(tempfile.mkdtemp(prefix=f"vtol_{plan.name}_"))
+        self._unpacked: tuple | None = None  # the key of its FMU's folder, shared by the run (archive.py)
         self._fmu = None
         self._initialized = False
         self._stepping = False
@@ -166,17 +164,18 @@ class Slave:
         description = self.plan.info.description
         token = description.instantiationToken if self.api.version == "3.0" else description.guid
         call = self.api.name("InstantiateSlave" if self.api.version == "1.0" else "Instantiate")
+        folder, self._unpacked = acquire_unpacked(Path(self.plan.info.path))
         try:
-            extract(str(self.plan.info.path), str(self._unzip_dir))
             self._fmu = self.api.fmpy_class(
                 guid=token,
-                unzipDirectory=str(self._unzip_dir),
+                unzipDirectory=str(folder),
                 modelIdentifier=self.plan.info.model_identifier,
                 instanceName=self.name,
             )
             self._callbacks = self.api.instantiate(self._fmu, self._log)
         except Exception as error:  # noqa: BLE001 - fmpy raises plain Exceptions when loading or instantiating
-            raise FmuError(self.name, call, None, str(error)) from None
+            said = next((f": {m}" for m in reversed(self.messages) if not m.startswith("[ok]")), "")
+            raise FmuError(self.name, call, None, f"{error}{said}") from None
         dll = self._hot_path_library(self._fmu.dll)
         self._dll = self._fmu.dll
         self._component = self._fmu.component
@@ -214,7 +213,9 @@ class Slave:
                 fmu.freeInstance()
             except Exception:  # noqa: BLE001, S110 - a failed free must not hide the error that led here
                 pass
-        shutil.rmtree(self._unzip_dir, ignore_errors=True)
+        unpacked, self._unpacked = self._unpacked, None
+        if unpacked is not None:
+            release_unpacked(unpacked)
 
     def check(self, status: int, call: str, time: float | None, error: type[FmuError] = FmuError) -> None:
         """Raise `error` if `status` is worse than a warning or the FMU logged an error."""

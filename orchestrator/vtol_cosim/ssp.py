@@ -181,8 +181,9 @@ class System:
 
 
 # -- elements and attributes ------------------------------------------------------------------
-_DOUBLE = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?")
-_INT = re.compile(r"[+-]?\d{1,10}")
+_DOUBLE = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?", re.ASCII)
+_INT = re.compile(r"[+-]?\d{1,10}", re.ASCII)
+_UNSAFE_NAME = re.compile(r"[/\\\x00-\x1f\x7f]")
 INT32 = (-(2**31), 2**31 - 1)
 
 
@@ -301,11 +302,16 @@ def read_parameter_set(
     if root.tag != _q("ssv", "ParameterSet"):
         raise ConfigurationError(f"expected ssv:ParameterSet, found {element_name(root)}", file=file)
     parameters = root.find("ssv:Parameters", NAMESPACES)
-    values = (
-        ()
-        if parameters is None
-        else tuple(_parameter_value(p, file) for p in parameters.findall("ssv:Parameter", NAMESPACES))
-    )
+    elements = [] if parameters is None else parameters.findall("ssv:Parameter", NAMESPACES)
+    values = tuple(_parameter_value(p, file) for p in elements)
+    names = [v.name for v in values]
+    twice = next((e for k, (e, name) in enumerate(zip(elements, names)) if name in names[:k]), None)
+    if twice is not None:
+        raise ConfigurationError(
+            "given twice in one parameter set (SSP: the names of a set are unique)",
+            file=file,
+            element=element_name(twice),
+        )
     return root.get("name", ""), values, _read_units(root.find("ssv:Units", NAMESPACES), file)
 
 
@@ -424,6 +430,12 @@ def _step_cost(component: etree._Element, file: Path) -> float | None:
 
 def _read_component(component: etree._Element, base_dir: Path, file: Path, shown: System) -> Component:
     name = _required(component, "name", file)
+    if _UNSAFE_NAME.search(name) or name.strip() in (".", ".."):
+        raise ConfigurationError(
+            "a component name may not hold '/', '\\', control characters or be '.' or '..'",
+            file=file,
+            element=element_name(component),
+        )
     source = _required(component, "source", file)
     kind = component.get("type", "application/x-fmu-sharedlibrary")
     if kind != "application/x-fmu-sharedlibrary":

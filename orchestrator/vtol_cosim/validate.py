@@ -92,7 +92,12 @@ def read_fmu_infos(system: System) -> tuple[dict[str, FmuInfo], list[Problem]]:
 
 
 def coerce(value: OverrideValue, type_name: str) -> float | int | bool | str:
-    """A value as the FMU variable's type; ValueError if it does not fit (Integer: 32 bits)."""
+    """A value as the FMU variable's type; ValueError if it does not fit (Integer: 32 bits).
+
+    Text must be written as XML Schema writes numbers: ASCII digits, no `_` (Python's float()
+    and int() would also take `1_5` and Arabic-Indic digits as 15)."""
+    if type_name in ("Real", "Integer") and isinstance(value, str) and (not value.isascii() or "_" in value):
+        raise ValueError(f"{value!r} is not a number (ASCII digits only, no '_')")
     if type_name == "Real":
         if isinstance(value, bool):
             raise ValueError("a boolean is not a Real")

@@ -11,6 +11,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..cli_types import ascii_float, ascii_int
+
 EXIT_INCOMPLETE = 1
 
 EPILOG = """\
@@ -46,11 +48,11 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     )
     parser.add_argument("scenario", metavar="SCENARIO|PATH")
     parser.add_argument(
-        "--runs", type=int, required=True, metavar="N", help="seeds per combination of varied values"
+        "--runs", type=ascii_int, required=True, metavar="N", help="seeds per combination of varied values"
     )
     parser.add_argument(
         "--seed",
-        type=int,
+        type=ascii_int,
         default=0,
         metavar="S",
         help="campaign seed the flight seeds derive from (default 0)",
@@ -64,13 +66,22 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     )
     where = parser.add_mutually_exclusive_group()
     where.add_argument(
-        "--workers", type=int, metavar="W", help="local worker processes (default: the CPU count)"
+        "--workers", type=ascii_int, metavar="W", help="local worker processes (default: the CPU count)"
     )
     where.add_argument(
         "--scheduler", metavar="tcp://HOST:PORT", help="run on the Dask cluster of this scheduler instead"
     )
     parser.add_argument("--out", required=True, metavar="DIR", help="output folder (created if needed)")
-    parser.add_argument("--stop", type=float, metavar="S", help="stop time [s] (default: the SSD's, 300 s)")
+    parser.add_argument(
+        "--stop", type=ascii_float, metavar="S", help="stop time [s] (default: the SSD's, 300 s)"
+    )
+    parser.add_argument(
+        "--timeout",
+        type=ascii_float,
+        metavar="S",
+        help="wall-clock limit of one flight [s]: a flight still flying then is killed and its row says so "
+        "(flown again by the next command)",
+    )
     parser.set_defaults(handler=campaign_command)
     return parser
 
