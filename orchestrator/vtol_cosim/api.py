@@ -11,18 +11,23 @@ import json
 import math
 import os
 import signal
+import stat
 import time
 from collections.abc import Callable, Iterator
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .archive import unpack_budget
 from .build import ensure_scenario, scenario_names
-from .errors import ConfigurationError, Interrupted, VtolCosimError, one_line
+from .errors import ConfigurationError, Interrupted, OutputError, VtolCosimError, one_line
 from .execution import Execution, ExecutionReport, TimeGrid
-from .interrupts import deferred_interrupts, raise_if_interrupted
+from .fmu_contents import check_fmu_contents
+from .interrupts import deferred_interrupts, exit_now, raise_if_interrupted
+from .memory import check_memory
 from .modeldesc import read_fmu_info
 from .observers import CsvSink, MemorySink, Result, Sink, write_mat
+from .outfiles import claim_folder, write_atomic
 from .parallel import WorkerProcess
 from .partition import resolve_processes
 from .plan import Plan, make_plan
@@ -33,6 +38,8 @@ from .validate import Override, Problem
 
 DEFAULT_STEP = 0.01
 MAX_STEPS = 1e8
+PLOT_FILES = ("trajectory_3d.png", "altitude.png", "attitude.png", "wind.png", "mass_inertia.png")
+RUN_FILES = ("results.csv", "results.mat", "summary.json", *PLOT_FILES)  # what a run may write
 
 
 @dataclass(frozen=True)
@@ -91,10 +98,12 @@ def resolve_source(source: str | Path) -> Path:
         return ensure_scenario(text)
     path = Path(source)
     try:
-        exists = path.exists()
+        mode = path.stat().st_mode
     except (OSError, ValueError):
-        exists = False
-    if exists:
+        mode = None
+    if mode is not None and not (stat.S_ISDIR(mode) or stat.S_ISREG(mode)):
+        raise ConfigurationError("neither a file nor a folder (a device, FIFO or socket)", file=text)
+    if mode is not None:
         return path
     where = "" if path.is_absolute() else f" (relative: looked up from the current folder {os.getcwd()})"
     raise ConfigurationError(
@@ -159,20 +168,16 @@ def time_grid(system: System, spec: ScenarioSpec) -> TimeGrid:
         raise ConfigurationError(
             f"step {step:g} s is longer than the run ({start:g} s to {stop:g} s)", **step_place
         )
-    if (stop - start) / step > MAX_STEPS:
-        raise ConfigurationError(f"step {step:g} s gives more than {MAX_STEPS:.0e} steps", **step_place)
+    steps = (stop - start) / step
+    if steps > MAX_STEPS:
+        # blame what the user gave: a --stop with the SSD's step is too long, not the SSD's step too short
+        given_stop = spec.stop_time is not None and spec.step_size is None
+        place = stop_place if given_stop else step_place
+        raise ConfigurationError(
+            f"{start:g} s to {stop:g} s at a step of {step:g} s is {steps:.3g} steps, more than {MAX_STEPS:.0e}",
+            **place,
+        )
     return TimeGrid(start, stop, step)
-
-
-def check_out_dir(out_dir: Path) -> None:
-    """Create the output folder; a ConfigurationError naming it if that is impossible or it is not writable."""
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except (OSError, ValueError) as error:
-        reason = getattr(error, "strerror", None) or str(error)
-        raise ConfigurationError(f"cannot create the output folder: {reason}", file=out_dir) from None
-    if not os.access(out_dir, os.W_OK | os.X_OK):
-        raise ConfigurationError("the output folder is not writable", file=out_dir)
 
 
 def run_scenario(spec: ScenarioSpec, progress: Callable[[float], None] | None = None) -> RunResult:
@@ -180,18 +185,23 @@ def run_scenario(spec: ScenarioSpec, progress: Callable[[float], None] | None = 
 
     Checked before anything runs, each error naming its place: the source, the SSD and .ssv files
     against the SSP XSD, the FMUs, the whole configuration with the overrides and seed, the times,
-    the output folder. Ctrl-C during the run stops it at the next communication point: results
-    are written up to there and `Interrupted` (a KeyboardInterrupt) is raised.
+    what the FMU files hold (fmu_contents.py), the memory the results need, the output folder
+    (the files of an earlier run in it are removed: a run owns its folder). Ctrl-C during the run
+    stops it at the next communication point: results are written up to there and `Interrupted`
+    (a KeyboardInterrupt) is raised; if an FMU's step does not return within a second, the process
+    writes what it has and exits (interrupts.py).
     """
     path = resolve_source(spec.source)
-    with open_system(path) as system, ExitStack() as stack:
+    with unpack_budget(), open_system(path) as system, ExitStack() as stack:
         worker = _early_worker(system, spec, stack)
         require_schema_valid(system)
         grid = time_grid(system, spec)
         overrides = spec.overrides + (seed_overrides(system, spec.seed) if spec.seed is not None else ())
         plan = make_plan(system, overrides)
+        check_fmu_contents(plan, grid)
+        check_memory(plan, grid)
         if spec.out_dir is not None:
-            check_out_dir(Path(spec.out_dir))
+            claim_folder(Path(os.path.abspath(spec.out_dir)), RUN_FILES)
         return _execute(spec, plan, grid, system.name, progress, worker)
 
 
@@ -216,7 +226,7 @@ def _execute(
     progress: Callable[[float], None] | None,
     worker: WorkerProcess | None = None,
 ) -> RunResult:
-    out_dir = None if spec.out_dir is None else Path(spec.out_dir)
+    out_dir = None if spec.out_dir is None else Path(os.path.abspath(spec.out_dir))  # whatever an FMU's cwd
     memory = MemorySink()
     sinks: list[Sink] = [memory]
     files: list[Path] = []
@@ -234,8 +244,22 @@ def _execute(
     )
     failure: BaseException | None = None
     started = time.perf_counter()
+
+    def overdue(signal_number: int) -> None:
+        """An FMU's step does not return after a signal: keep what is recorded, then end the process."""
+        try:
+            execution.recorder.close()
+            recorded, report = memory.result(), execution.report
+            if len(recorded.time):
+                report.end_time, report.communication_points = float(recorded.time[-1]), len(recorded.time)
+            stopped = Interrupted(signal_number, execution.recorder.last_time)
+            if out_dir is not None:
+                _write_outputs(spec.outputs, out_dir, recorded, None, stopped, report)
+        finally:
+            exit_now(signal_number, execution.recorder.last_time)
+
     try:
-        with deferred_interrupts(), _working_directory_kept():
+        with deferred_interrupts(overdue), _working_directory_kept():
             report = execution.run()
     except (Exception, KeyboardInterrupt) as error:  # noqa: BLE001 - recorded, then raised again below
         failure = error
@@ -261,7 +285,9 @@ def _execute(
             warnings=tuple(str(w) for w in plan.warnings),
         )
     if out_dir is not None:
-        files += _write_outputs(spec.outputs, out_dir, result, summary, failure, report)
+        written, output_error = _write_outputs(spec.outputs, out_dir, result, summary, failure, report)
+        files += written
+        failure = failure or output_error
     if failure is not None:
         raise failure
     return RunResult(
@@ -314,23 +340,32 @@ def _write_outputs(
     summary: FlightSummary | None,
     failure: BaseException | None,
     report: ExecutionReport,
-) -> list[Path]:
-    files = []
+) -> tuple[list[Path], OutputError | None]:
+    """Write the run's files; one that cannot be written (a full disk) does not stop the others.
+    Returns the files written and the first OutputError met."""
+    files: list[Path] = []
+    errors: list[OutputError] = []
+
+    def attempt(write: Callable[[], Path | list[Path]]) -> None:
+        try:
+            written = write()
+        except OutputError as error:
+            errors.append(error)
+            return
+        files.extend(written if isinstance(written, list) else [written])
+
     plotting = None
     if outputs.plots and summary is not None and failure is None:
         from .plots import write_flight_plots
 
         plotting = write_flight_plots(result, summary, out_dir)  # drawn in its own process meanwhile
     if outputs.mat and len(result.time):
-        write_mat(result, out_dir / "results.mat")
-        files.append(out_dir / "results.mat")
+        attempt(lambda: write_mat(result, out_dir / "results.mat"))
     if outputs.summary and summary is not None:
-        summary.write(out_dir / "summary.json")
-        files.append(out_dir / "summary.json")
+        attempt(lambda: write_atomic(out_dir / "summary.json", (summary.to_json() + "\n").encode("utf-8")))
     elif outputs.summary and failure is not None:
-        text = json.dumps(failure_record(failure, report), indent=2, allow_nan=False)
-        (out_dir / "summary.json").write_text(text + "\n", encoding="utf-8")
-        files.append(out_dir / "summary.json")
+        text = json.dumps(failure_record(failure, report), indent=2, allow_nan=False) + "\n"
+        attempt(lambda: write_atomic(out_dir / "summary.json", text.encode("utf-8")))
     if plotting is not None:
-        files += plotting.wait()
-    return files
+        attempt(plotting.wait)
+    return files, (errors[0] if errors else None)

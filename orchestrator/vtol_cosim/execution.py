@@ -21,6 +21,7 @@ import numpy as np
 
 from .algorithms import CouplingAlgorithm, GaussSeidel, Jacobi, StepTimings, gauss_seidel_order
 from .errors import ConfigurationError, InitializationError, SimulationEnded, StepFailure
+from .interrupts import pending_signals, raise_if_interrupted
 from .observers import Recorder, Sink
 from .parallel import ParallelJacobi, RemoteSlave, WorkerProcess
 from .partition import resolve_processes, worker_share
@@ -244,6 +245,7 @@ class Execution:
         )
         finite, outputs, zeros, clock = math.isfinite, self._real_outputs, self._zeros, wall.perf_counter
         progress, report_every = self._progress, max(1, self.grid.steps // 200)
+        signals = pending_signals  # Ctrl-C and SIGTERM are honoured at the next point (interrupts.py)
         t, points, recording = report.end_time, 0, 0.0
         try:
             for t_next, n in self._points():
@@ -263,6 +265,8 @@ class Execution:
                     recording += clock() - started
                 t = t_next
                 points += 1
+                if signals:
+                    raise_if_interrupted(t)
                 if n:
                     report.grid_steps = n
                     if progress is not None and n % report_every == 0:

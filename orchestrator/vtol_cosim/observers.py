@@ -248,8 +248,9 @@ class MemorySink:
         return Result(rows[:, 0].copy(), self._columns, rows[:, 1:].copy())
 
 
-def write_mat(result: Result, path: Path) -> None:
-    """A MATLAB file: `time` and one struct per component (`Plant.z` in MATLAB as in the CSV).
+def write_mat(result: Result, path: Path) -> Path:
+    """A MATLAB file: `time` and one struct per component (`Plant.z` in MATLAB as in the CSV);
+    written under a temporary name and renamed, so that a failed write leaves no partial file.
 
     scipy.io is imported here, not with the module: it takes 0.25 s, which every command would pay."""
     import scipy.io
@@ -265,6 +266,7 @@ def write_mat(result: Result, path: Path) -> None:
             long_field_names=True,
             do_compression=True,
         )
+    return path
 
 
 def read_mat(path: Path) -> Result:
@@ -286,7 +288,8 @@ class Recorder:
 
     A sample is one row copy per type into that type's block (a gather where the buffers hold
     connected outputs first, see routing.py) and the time into a time block; full blocks are joined
-    into rows (column 0 the time) for the sinks. Without sinks there is nothing to do.
+    into rows (column 0 the time) for the sinks. Without sinks there is nothing to do. A lock makes
+    each sample whole against a `close` from another thread.
     """
 
     def __init__(self, plan: Plan, buffers: SignalBuffers, sinks: list[Sink]) -> None:
@@ -303,19 +306,26 @@ class Recorder:
         self._row = 0
         self._sinks = sinks
         self.active = bool(sinks)
+        self.last_time: float | None = None  # of the last row sampled
+        self._lock = threading.Lock()
+        self._closed = False
 
     def open(self) -> None:
         for sink in self._sinks:
             sink.open(self.columns)
 
     def sample(self, time: float) -> None:
-        row = self._row
-        self._times[row] = time
-        for block, source, gather in self._copies:
-            block[row] = source if gather is None else source[gather]
-        self._row = row + 1
-        if self._row == BLOCK_ROWS:
-            self.flush()
+        with self._lock:
+            if self._closed:
+                return
+            row = self._row
+            self._times[row] = time
+            for block, source, gather in self._copies:
+                block[row] = source if gather is None else source[gather]
+            self._row = row + 1
+            self.last_time = time
+            if self._row == BLOCK_ROWS:
+                self.flush()
 
     def flush(self) -> None:
         count = self._row
@@ -331,6 +341,12 @@ class Recorder:
             self._row = 0
 
     def close(self) -> None:
-        self.flush()
-        for sink in self._sinks:
-            sink.close()
+        """Hand the last rows to the sinks and close them; once only, from whichever thread comes first
+        (the run's end, or the watchdog of interrupts.py when an FMU's step does not return)."""
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+            self.flush()
+            for sink in self._sinks:
+                sink.close()

@@ -78,6 +78,14 @@ def write_atomic(path: Path, data: bytes, durable: bool = False) -> Path:
     return Path(path)
 
 
+def save_figure(fig, path: Path, dpi: int = 110) -> Path:
+    """A matplotlib figure as a PNG at `path`, written as `atomic_file` writes."""
+    fig.tight_layout()
+    with atomic_file(path) as stream:
+        fig.savefig(stream, format="png", dpi=dpi)
+    return Path(path)
+
+
 def create_exclusive(path: Path) -> int:
     """A file descriptor of a new, empty `path` (opened for appending), see the module docstring."""
     path = Path(path)

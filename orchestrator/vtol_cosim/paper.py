@@ -9,6 +9,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from .outfiles import write_atomic
 from .summary import RECOVERY_FRACTION, FlightSummary
 
 
@@ -107,8 +108,5 @@ def comparison_markdown(summaries: dict[str, FlightSummary]) -> str:
 
 
 def write_comparison(summaries: dict[str, FlightSummary], out_dir: Path) -> Path:
-    path = out_dir / "comparison.md"
-    path.write_text(
-        "# Our flights beside the study's figures\n\n" + comparison_markdown(summaries), encoding="utf-8"
-    )
-    return path
+    text = "# Our flights beside the study's figures\n\n" + comparison_markdown(summaries)
+    return write_atomic(out_dir / "comparison.md", text.encode("utf-8"))

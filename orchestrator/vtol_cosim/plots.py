@@ -27,6 +27,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .outfiles import atomic_file
+
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
@@ -102,8 +104,10 @@ def _figure(width: float, height: float, **margins: float) -> Figure:
 
 
 def save_png(figure: Figure, path: Path) -> Path:
-    """Write one plot (every PNG of a flight goes through here)."""
-    figure.savefig(path, dpi=DPI)
+    """Write one plot (every PNG of a flight goes through here), as outfiles.atomic_file writes:
+    a link planted at `path` is replaced, not followed, and the file is whole or absent."""
+    with atomic_file(path) as stream:
+        figure.savefig(stream, format="png", dpi=DPI)
     return path
 
 

@@ -20,6 +20,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
+from ..outfiles import save_figure
 from .flight import OK
 from .rows import release_column
 from .run import PreparedCampaign
@@ -32,10 +33,10 @@ MIN_VIOLIN = 5  # distinct values below which a kernel density says more than th
 
 
 def _save(fig, path: Path) -> Path:
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    try:
+        return save_figure(fig, path)
+    finally:
+        plt.close(fig)
 
 
 def _slots(frame: pd.DataFrame, release_slots: int) -> list[int]:

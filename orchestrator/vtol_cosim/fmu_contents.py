@@ -1,0 +1,147 @@
+"""Checks of what the FMU files hold beyond their modelDescription, made before any is loaded.
+
+- Python modules: pythonfmu runs every FMU's Python code in one interpreter per process, and a
+  module is imported once per name (`sys.modules`): of two FMUs that bundle a module of the
+  same name with different contents (their own `airframe.py`), the second silently runs the
+  first one's code. Such a pair is refused, naming both FMUs and the module; identical copies
+  (every FMU of this project bundles the same vtol_physics, vtol_fmi and pythonfmu) are fine.
+- GUID: FMI 2.0 leaves it to fmi2Instantiate to check that the modelDescription belongs to the
+  binary; binaries built from generated C code hold their GUID as a string. A binary that holds
+  GUIDs, none of them the modelDescription's, belongs to another build: refused. A binary with
+  no GUID in it (pythonfmu's, which checks nothing) cannot be checked here.
+- Variable steps: an FMU whose CoSimulation lacks canHandleVariableCommunicationStepSize="true"
+  must get the same step every time (FMI 2.0, 4.3.1); a shortened last step (a stop time that is
+  not a whole number of steps) or a step split at an event time would break that: refused,
+  naming the component and the shortened step (fmpy's simulate_fmu would send it silently).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import re
+from collections import defaultdict
+from functools import lru_cache
+from pathlib import Path, PurePosixPath
+
+from fmpy import platform, sharedLibraryExtension
+
+from .archive import open_zip, read_entry
+from .errors import Problem, ValidationError
+from .execution import TimeGrid, event_points
+from .modeldesc import FmuInfo
+from .plan import Plan
+
+_GUID = re.compile(rb"[0-9a-fA-F]{8}-[0-9a-fA-F]{4}-[0-9a-fA-F]{4}-[0-9a-fA-F]{4}-[0-9a-fA-F]{12}")
+_MODULE_SUFFIXES = (".py", ".pyc", ".so", ".pyd")
+MAX_BINARY_BYTES = 512 * 2**20
+
+
+def _identity(path: Path) -> tuple[str, int, int]:
+    info = path.stat()
+    return (str(path.resolve()), info.st_size, info.st_mtime_ns)
+
+
+@lru_cache(maxsize=64)
+def _python_modules(identity: tuple[str, int, int]) -> dict[str, str]:
+    """Top-level Python modules and packages under resources/ -> SHA-256 of their files."""
+    path = Path(identity[0])
+    parts: dict[str, list[tuple[str, bytes]]] = defaultdict(list)
+    with open_zip(path, "FMU") as zf:
+        for info in zf.infolist():
+            name = PurePosixPath(info.filename)
+            if info.is_dir() or len(name.parts) < 2 or name.parts[0] != "resources":
+                continue
+            inside = name.parts[1:]
+            if name.suffix not in _MODULE_SUFFIXES:
+                continue
+            module = inside[0].split(".")[0] if len(inside) == 1 else inside[0]
+            parts[module].append(("/".join(inside), read_entry(zf, info.filename, path, MAX_BINARY_BYTES)))
+    digests = {}
+    for module, files in parts.items():
+        digest = hashlib.sha256()
+        for name, data in sorted(files):
+            digest.update(name.encode() + b"\0" + hashlib.sha256(data).digest())
+        digests[module] = digest.hexdigest()
+    return digests
+
+
+def python_module_problems(infos: dict[str, FmuInfo]) -> list[Problem]:
+    """Pairs of Python FMUs that bundle different modules of one name (components by name)."""
+    owner: dict[str, tuple[str, Path, str]] = {}
+    problems = []
+    for component, info in infos.items():
+        if not (info.description.generationTool or "").startswith("PythonFMU"):
+            continue
+        for module, digest in sorted(_python_modules(_identity(info.path)).items()):
+            first = owner.setdefault(module, (component, info.path, digest))
+            if first[2] != digest and first[1] != info.path:
+                problems.append(
+                    Problem(
+                        f"{first[1].name} (component {first[0]}) and {info.path.name} (component "
+                        f"{component}) bundle different Python modules '{module}': in one process "
+                        "the second would run the first one's; rename one of them",
+                        str(info.path),
+                    )
+                )
+    return problems
+
+
+@lru_cache(maxsize=64)
+def _binary_guids(identity: tuple[str, int, int], model_identifier: str) -> frozenset[str]:
+    path = Path(identity[0])
+    with open_zip(path, "FMU") as zf:
+        binary = f"binaries/{platform}/{model_identifier}{sharedLibraryExtension}"
+        data = read_entry(zf, binary, path, MAX_BINARY_BYTES)
+    return frozenset(g.decode("ascii").lower() for g in _GUID.findall(data))
+
+
+def guid_problems(infos: dict[str, FmuInfo]) -> list[Problem]:
+    """FMUs whose binary holds GUIDs but not the one of their modelDescription."""
+    problems = []
+    for info in {i.path: i for i in infos.values()}.values():
+        guids = _binary_guids(_identity(info.path), info.model_identifier)
+        guid = (info.description.guid or "").strip().strip("{}").lower()
+        if guids and guid not in guids:
+            problems.append(
+                Problem(
+                    f"the modelDescription's guid {info.description.guid!r} is none of the "
+                    f"{len(guids)} GUIDs its binary holds: the binary is of another build of the FMU",
+                    f"{info.path}!modelDescription.xml",
+                )
+            )
+    return problems
+
+
+def variable_step_problems(plan: Plan, grid: TimeGrid) -> list[Problem]:
+    """Components that cannot take a shortened step, if this grid would send them one."""
+    steps = (grid.stop - grid.start) / grid.step
+    shortened = []
+    if not math.isclose(steps, round(steps), rel_tol=0, abs_tol=1e-9 * max(1.0, steps)):
+        shortened.append(f"the stop time {grid.stop:g} s is {steps:.6g} steps of {grid.step:g} s: the last is shorter")
+    shortened += [f"a step is split at the event time {t:g} s" for t in event_points(plan, grid)]
+    if not shortened:
+        return []
+    return [
+        Problem(
+            f"{c.info.path.name} cannot handle variable communication step sizes "
+            f"(canHandleVariableCommunicationStepSize is not true), but {shortened[0]}: "
+            "choose a stop time and step that give whole steps",
+            element=f"ssd:Component '{c.name}'",
+        )
+        for c in plan.components
+        if not c.info.description.coSimulation.canHandleVariableCommunicationStepSize
+    ]
+
+
+def content_problems(infos: dict[str, FmuInfo]) -> list[Problem]:
+    """Everything above that needs no time grid (what `validate` reports)."""
+    return python_module_problems(infos) + guid_problems(infos)
+
+
+def check_fmu_contents(plan: Plan, grid: TimeGrid) -> None:
+    """ValidationError listing every problem above, if there is any."""
+    problems = content_problems({c.name: c.info for c in plan.components})
+    problems += variable_step_problems(plan, grid)
+    if problems:
+        raise ValidationError(problems)
