@@ -2,7 +2,8 @@
 
 `register(subparsers)` adds the subcommand to the main parser; its handler raises the project's
 errors (a ConfigurationError for bad input), which the main command prints as one line. Exit code
-0 when every flight has its final row (ok or failed), 1 when some crashed (flown again next time).
+0 when every flight has its final row (ok or failed), 1 when some crashed or timed out (flown again
+next time).
 """
 
 from __future__ import annotations
@@ -95,7 +96,11 @@ def campaign_command(args: argparse.Namespace) -> int:
     prepared = prepare_campaign(
         args.scenario, args.runs, seed=args.seed, variations=variations, stop_time=args.stop
     )
-    backend = DaskCluster(args.scheduler) if args.scheduler else LocalPool(args.workers)
+    backend = (
+        DaskCluster(args.scheduler, flight_timeout=args.timeout)
+        if args.scheduler
+        else LocalPool(args.workers, timeout=args.timeout)
+    )
     out = Path(args.out)
     try:
         result = run_campaign(prepared, out, backend)
@@ -110,12 +115,14 @@ def campaign_command(args: argparse.Namespace) -> int:
         print(
             f"flew {result.flown} flights in {result.wall_time:.1f} s ({rate:.2f} flights/s): "
             f"{counts['ok']} ok, {counts['failed']} failed, {counts['crashed']} crashed"
+            + (f", {counts['timeout']} timed out" if counts["timeout"] else "")
         )
     _print_excursions(result.table, prepared.release_slots)
     plots = f"{len(result.files)} plots" if result.files else "no plots (no flight ended ok with a release)"
     print(f"wrote {out / 'runs.parquet'} ({result.table.num_rows} flights) and {plots}")
-    if counts["crashed"]:
-        print(f"{counts['crashed']} flights crashed: the same command flies them again", file=sys.stderr)
+    again = counts["crashed"] + counts["timeout"]
+    if again:
+        print(f"{again} flights crashed or timed out: the same command flies them again", file=sys.stderr)
         return EXIT_INCOMPLETE
     return 0
 

@@ -18,6 +18,8 @@ from .spec import Flight
 OK = "ok"
 FAILED = "failed"
 CRASHED = "crashed"
+TIMEOUT = "timeout"
+FLY_AGAIN = (CRASHED, TIMEOUT)  # statuses a resumed campaign flies again
 NOTHING_WRITTEN = Outputs(csv=False, mat=False, summary=False, plots=False)
 
 
@@ -25,7 +27,8 @@ NOTHING_WRITTEN = Outputs(csv=False, mat=False, summary=False, plots=False)
 class Outcome:
     """How a flight ended: `ok` with its summary; `failed` (the co-simulation refused or stopped:
     the same inputs fail again, so a resumed campaign keeps it); `crashed` (its process died or the
-    cluster lost it: a resumed campaign flies it again). `wall_time` [s] is the flight's wall clock."""
+    cluster lost it) or `timeout` (killed after --timeout seconds): a resumed campaign flies those
+    again. `wall_time` [s] is the flight's wall clock."""
 
     run_id: str
     status: str

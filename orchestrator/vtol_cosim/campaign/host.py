@@ -23,16 +23,22 @@ calls on its stdin and answering on its stdout. Why a process of our own:
 The child runs in a session of its own, so a Ctrl-C at the terminal reaches only the scheduling
 process, which decides what to stop and kills its hosts itself; a child whose parent is gone ends
 at the end of its input. Anything the flight prints goes to stderr, never into the replies.
+A call may have a timeout: the child's process group is then killed (`HostTimedOut`). Every child
+gets a private TMPDIR, removed when it ends, so a killed flight leaves no unpacked FMU behind.
 """
 
 from __future__ import annotations
 
 import os
 import pickle
+import shutil
 import signal
 import subprocess
 import sys
+import tempfile
+import threading
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, BinaryIO
 
 RECYCLE_AFTER = 50
@@ -41,6 +47,10 @@ CLOSE_TIMEOUT = 10.0
 
 class HostDied(Exception):
     """The flight process ended during a call (killed, crashed, or closed)."""
+
+
+class HostTimedOut(HostDied):
+    """The call took longer than its timeout: the flight process was killed."""
 
 
 class HostError(Exception):
@@ -65,6 +75,7 @@ class FlightHost:
             raise ValueError(f"recycle_after must be at least 1, got {recycle_after}")
         self.recycle_after = recycle_after
         self._process: subprocess.Popen | None = None
+        self._folder: Path | None = None  # the child's TMPDIR
         self._calls = 0
         self._closed = False
 
@@ -72,14 +83,20 @@ class FlightHost:
     def pid(self) -> int | None:
         return None if self._process is None else self._process.pid
 
-    def call(self, function: Callable[..., Any], *args: Any) -> Any:
-        """`function(*args)` in the child process; both must pickle."""
+    def call(self, function: Callable[..., Any], *args: Any, timeout: float | None = None) -> Any:
+        """`function(*args)` in the child process; both must pickle. After `timeout` seconds the
+        child is killed and HostTimedOut raised."""
         if self._closed:
             raise HostDied("the flight process was stopped")
         if self._process is None or self._calls >= self.recycle_after:
             self._end()
             self._start()
         process = self._process
+        killed = threading.Event()
+        timer = None if timeout is None else threading.Timer(timeout, _kill_group, (process, killed))
+        if timer is not None:
+            timer.daemon = True
+            timer.start()
         try:
             pickle.dump((function, args), process.stdin, protocol=pickle.HIGHEST_PROTOCOL)
             process.stdin.flush()
@@ -89,7 +106,15 @@ class FlightHost:
             self._process = None
             _close(process.stdin)
             _close(process.stdout)
+            self._remove_folder()
+            if killed.is_set():
+                raise HostTimedOut(f"killed after the --timeout of {timeout:g} s") from None
             raise HostDied(f"the flight process died ({describe_exit(code)})") from None
+        finally:
+            if timer is not None:
+                timer.cancel()
+        if killed.is_set():  # the answer came as the time ran out: the process is gone all the same
+            self._end()
         self._calls += 1
         if not succeeded:
             raise HostError(value)
@@ -109,9 +134,15 @@ class FlightHost:
         try:
             process.wait(CLOSE_TIMEOUT)
         except subprocess.TimeoutExpired:
-            process.kill()
+            _kill_group(process)
             process.wait()
         _close(process.stdout)
+        self._remove_folder()
+
+    def _remove_folder(self) -> None:
+        folder, self._folder = self._folder, None
+        if folder is not None:
+            shutil.rmtree(folder, ignore_errors=True)
 
     def interrupt(self) -> None:
         """Ask the child to stop (SIGINT: its flight ends at the next communication point, cleaning
@@ -121,14 +152,26 @@ class FlightHost:
             self._process.send_signal(signal.SIGINT)
 
     def _start(self) -> None:
+        self._folder = Path(tempfile.mkdtemp(prefix="vtol_host_"))
         self._process = subprocess.Popen(
             [sys.executable, "-m", "vtol_cosim.campaign.host"],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             close_fds=True,
             start_new_session=True,
+            env={**os.environ, "TMPDIR": str(self._folder)},
         )
         self._calls = 0
+
+
+def _kill_group(process: subprocess.Popen, killed: threading.Event | None = None) -> None:
+    """SIGKILL the child and whatever it started (its own session: the group is its pid)."""
+    if killed is not None:
+        killed.set()
+    try:
+        os.killpg(process.pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
 
 
 def _close(pipe: BinaryIO) -> None:

@@ -4,7 +4,7 @@ Columns, in order (units in each field's metadata, SI):
 - run_id, scenario, seed_index, seed: the flight's identity (spec.py);
 - one column per varied parameter, named `Component.parameter` (float64, or string when a value
   is not a number);
-- stop_time [s]; status (`ok`, `failed`, `crashed`) and error (the message, null when ok);
+- stop_time [s]; status (`ok`, `failed`, `crashed`, `timeout`) and error (the message, null when ok);
 - the flight summary (summary.py): end_time, mass_initial, mass_final, tracking_rmse,
   altitude_rmse, peak_roll, peak_pitch, peak_yaw_error;
 - per release slot k = 1 .. K (K = the system's number of release-time parameters, releases in
@@ -37,7 +37,12 @@ IDENTITY_FIELDS = (
 )
 STATUS_FIELDS = (
     ("stop_time", _F64, "s", "stop time of the flight"),
-    ("status", _STR, "", "ok, failed (the co-simulation refused or stopped) or crashed (process lost)"),
+    (
+        "status",
+        _STR,
+        "",
+        "ok, failed (the co-simulation refused or stopped), crashed (process lost) or timeout (--timeout)",
+    ),
     ("error", _STR, "", "why the flight failed or crashed; null when ok"),
 )
 SUMMARY_FIELDS = (

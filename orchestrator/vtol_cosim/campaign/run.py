@@ -24,16 +24,17 @@ from ..api import ScenarioSpec, resolve_source, seed_overrides, time_grid
 from ..build import scenario_names
 from ..errors import ConfigurationError
 from ..modeldesc import read_fmu_info
+from ..outfiles import check_encodable, refuse_link, write_atomic
 from ..ssp import open_system
-from ..validate import coerce
-from .flight import CRASHED, FAILED, OK
+from ..validate import check_range, coerce
+from .flight import CRASHED, FAILED, OK, TIMEOUT
+from .folder import CAMPAIGN_FILE, check_same_scenario, locked_folder, previous_definition
 from .rows import flight_row, row_schema
 from .runner import Backend
 from .spec import Campaign, Variation
-from .store import RunStore
+from .store import PARTS_DIR, RunStore
 
 COMPACT_EVERY = 60.0
-CAMPAIGN_FILE = "campaign.json"
 REQUIRED_COMPONENTS = ("Plant", "Trajectory")
 
 
@@ -72,9 +73,11 @@ def _check_variation(system, variation: Variation) -> str:
         raise ConfigurationError(f"{variation.component} has no parameter '{variation.parameter}'", **place)
     for value in variation.values:
         try:
-            coerce(value, info.variable_type(variable))
+            outside = check_range(info, variation.parameter, coerce(value, info.variable_type(variable)))
         except ValueError as error:
             raise ConfigurationError(f"bad value: {error}", **place) from None
+        if outside:
+            raise ConfigurationError(outside, **place)
     unit = info.unit_of(variable)
     return "" if unit is None else unit.name
 
@@ -124,13 +127,6 @@ def archive_digest(archive: Path) -> str | None:
     return hashlib.sha256(archive.read_bytes()).hexdigest() if archive.is_file() else None
 
 
-def _previous_digest(out_dir: Path) -> str | None:
-    try:
-        return json.loads((out_dir / CAMPAIGN_FILE).read_text(encoding="utf-8")).get("archive_sha256")
-    except (OSError, ValueError, AttributeError):
-        return None
-
-
 def _write_definition(prepared: PreparedCampaign, out_dir: Path, digest: str | None) -> None:
     campaign = prepared.campaign
     definition = {
@@ -143,7 +139,7 @@ def _write_definition(prepared: PreparedCampaign, out_dir: Path, digest: str | N
         "vary": {v.name: list(v.values) for v in campaign.variations},
         "flights": campaign.runs * campaign.combinations,
     }
-    (out_dir / CAMPAIGN_FILE).write_text(json.dumps(definition, indent=2) + "\n", encoding="utf-8")
+    write_atomic(out_dir / CAMPAIGN_FILE, (json.dumps(definition, indent=2) + "\n").encode("utf-8"))
 
 
 def run_campaign(
@@ -159,20 +155,30 @@ def run_campaign(
     Interrupted (KeyboardInterrupt) or not, the rows of every finished flight are in
     `out_dir/runs.parquet` when this returns or raises.
     """
-    campaign = prepared.campaign
+    check_encodable(out_dir)
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise ConfigurationError(f"cannot create the output folder: {error.strerror}", file=out_dir) from None
+    with locked_folder(out_dir):
+        return _run_locked(prepared, out_dir, backend, say, plots)
+
+
+def _run_locked(
+    prepared: PreparedCampaign, out_dir: Path, backend: Backend, say: Callable[[str], None], plots: bool
+) -> CampaignResult:
+    campaign = prepared.campaign
+    refuse_link(out_dir / PARTS_DIR)
     schema = row_schema(campaign, prepared.release_slots, prepared.units)
     store = RunStore(out_dir, schema)
+    check_same_scenario(out_dir, campaign.scenario, set(pc.unique(store.table()["scenario"]).to_pylist()))
+    say(campaign.describe())  # before listing the flights, which takes seconds for the largest campaigns
     flights = campaign.flights()
     by_id = {f.run_id: f for f in flights}
     done = store.done() & by_id.keys()
     todo = [f for f in flights if f.run_id not in done]
-    digest, previous = archive_digest(prepared.archive), _previous_digest(out_dir)
+    digest, previous = archive_digest(prepared.archive), previous_definition(out_dir).get("archive_sha256")
     _write_definition(prepared, out_dir, digest)
-    say(campaign.describe())
     if done:
         say(f"{len(done)} of {len(flights)} flights already done")
         if previous is not None and previous != digest:
@@ -183,7 +189,7 @@ def run_campaign(
     if todo:
         say(f"flying {len(todo)} on {backend.description}")
     sort_keys = [v.name for v in campaign.variations] + ["seed_index", "run_id"]
-    counts = {OK: 0, FAILED: 0, CRASHED: 0}
+    counts = {OK: 0, FAILED: 0, CRASHED: 0, TIMEOUT: 0}
     update, close_bar = _progress_bar(len(flights), len(done))
     started = last_compaction = time.perf_counter()
     try:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import atexit
 import hashlib
+import math
 import os
 import queue
 import shutil
@@ -30,8 +31,8 @@ from typing import Protocol
 from urllib.parse import urlsplit
 
 from ..errors import ConfigurationError
-from .flight import CRASHED, Outcome, fly
-from .host import RECYCLE_AFTER, FlightHost, HostDied, HostError
+from .flight import CRASHED, TIMEOUT, Outcome, fly
+from .host import RECYCLE_AFTER, FlightHost, HostDied, HostError, HostTimedOut
 from .spec import Flight
 
 CONNECT_TIMEOUT = 10.0
@@ -58,11 +59,14 @@ def one_line(text: str) -> str:
     return " ".join(text.split())
 
 
-def fly_in_host(host: FlightHost, flight: Flight, archive: str) -> Outcome:
-    """One flight in the host's process; a process that dies makes a `crashed` outcome."""
+def fly_in_host(host: FlightHost, flight: Flight, archive: str, timeout: float | None = None) -> Outcome:
+    """One flight in the host's process; a process that dies makes a `crashed` outcome, one killed
+    after `timeout` seconds a `timeout` outcome."""
     started = time.perf_counter()
     try:
-        return host.call(fly, flight, archive)
+        return host.call(fly, flight, archive, timeout=timeout)
+    except HostTimedOut as error:
+        return Outcome(flight.run_id, TIMEOUT, None, one_line(str(error)), time.perf_counter() - started)
     except (HostDied, HostError) as error:
         return Outcome(flight.run_id, CRASHED, None, one_line(str(error)), time.perf_counter() - started)
 
@@ -70,11 +74,14 @@ def fly_in_host(host: FlightHost, flight: Flight, archive: str) -> Outcome:
 class LocalPool:
     """`workers` flight processes on this machine, fed by as many threads (which only wait on pipes)."""
 
-    def __init__(self, workers: int | None = None, recycle_after: int = RECYCLE_AFTER) -> None:
+    def __init__(
+        self, workers: int | None = None, recycle_after: int = RECYCLE_AFTER, timeout: float | None = None
+    ) -> None:
         self.workers = default_workers() if workers is None else workers
         if self.workers < 1:
             raise ConfigurationError(f"--workers {self.workers}: must be at least 1")
         self.recycle_after = recycle_after
+        self.timeout = check_timeout(timeout)
         self.description = f"{self.workers} local worker process{'es' if self.workers > 1 else ''}"
 
     def outcomes(self, flights: Sequence[Flight], archive: Path) -> Iterator[Outcome]:
@@ -92,7 +99,7 @@ class LocalPool:
         def one(flight: Flight) -> Outcome:
             host = idle.get()
             try:
-                return fly_in_host(host, flight, str(archive))
+                return fly_in_host(host, flight, str(archive), self.timeout)
             finally:
                 idle.put(host)
 
@@ -121,6 +128,13 @@ def _snapshot(archive: Path, folder: Path) -> Path:
     if not archive.is_file() or archive.suffix != ".ssp":
         return archive
     return Path(shutil.copy2(archive, folder / archive.name))
+
+
+def check_timeout(timeout: float | None) -> float | None:
+    """A per-flight --timeout: None (no limit) or a positive, finite number of seconds."""
+    if timeout is not None and not (math.isfinite(timeout) and timeout > 0):
+        raise ConfigurationError(f"must be a positive number of seconds, not {timeout:g}", element="--timeout")
+    return timeout
 
 
 def check_scheduler_address(address: str) -> None:
@@ -176,8 +190,13 @@ class DaskCluster:
     """Flights as tasks on the `distributed` cluster whose scheduler listens at `address`."""
 
     def __init__(
-        self, address: str, timeout: float = CONNECT_TIMEOUT, recycle_after: int = RECYCLE_AFTER
+        self,
+        address: str,
+        timeout: float = CONNECT_TIMEOUT,
+        recycle_after: int = RECYCLE_AFTER,
+        flight_timeout: float | None = None,
     ) -> None:
+        self.flight_timeout = check_timeout(flight_timeout)
         check_scheduler_address(address)
         probe_scheduler(address, min(timeout, PROBE_TIMEOUT))
         from distributed import Client
@@ -217,6 +236,7 @@ class DaskCluster:
                 shipped,
                 digest,
                 self.recycle_after,
+                self.flight_timeout,
                 key=f"vtol-flight-{flight.run_id}-{command}",
                 retries=0,
             ): flight
@@ -258,10 +278,12 @@ def _local_archive(data: bytes, digest: str) -> Path:
         return path
 
 
-def fly_on_dask_worker(flight: Flight, data: bytes, digest: str, recycle_after: int) -> Outcome:
+def fly_on_dask_worker(
+    flight: Flight, data: bytes, digest: str, recycle_after: int, timeout: float | None = None
+) -> Outcome:
     """A Dask task: one flight in the flight process of the worker thread that runs it."""
     host = getattr(_WORKER_STATE, "host", None)
     if host is None:
         host = _WORKER_STATE.host = FlightHost(recycle_after)
         atexit.register(host.close)
-    return fly_in_host(host, flight, str(_local_archive(data, digest)))
+    return fly_in_host(host, flight, str(_local_archive(data, digest)), timeout)

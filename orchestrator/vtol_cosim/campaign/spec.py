@@ -29,6 +29,7 @@ from ..validate import Override
 
 SEED_BITS = 31
 RUN_ID_DIGITS = 16
+MAX_FLIGHTS = 100_000  # a campaign's flights are listed in memory at its start; weeks of flying on one machine
 
 
 def flight_seed(campaign_seed: int, index: int) -> int:
@@ -145,6 +146,12 @@ class Campaign:
             raise ConfigurationError(f"--seed {self.seed}: must be a non-negative integer")
         if not (math.isfinite(self.stop_time) and self.stop_time > 0):
             raise ConfigurationError(f"--stop {self.stop_time:g}: must be a positive number of seconds")
+        flights = self.runs * self.combinations
+        if flights > MAX_FLIGHTS:
+            raise ConfigurationError(
+                f"--runs {self.runs} x {self.combinations} combinations is {flights} flights, more than "
+                f"{MAX_FLIGHTS} in one campaign: split it into several (each its own --out and --seed)"
+            )
         names = [v.name for v in self.variations]
         twice = sorted({n for n in names if names.count(n) > 1})
         if twice:

@@ -2,7 +2,8 @@
 that were still in the air.
 
 Each finished flight is written at once to its own part file `DIR/runs.parts/<run_id>.parquet`,
-under a temporary name then renamed, so a part is whole or absent (about 1.3 ms; no fsync: a kill
+under a temporary name of its own then renamed (outfiles.atomic_file: a link planted in the
+folder is never followed), so a part is whole or absent (about 1.3 ms; no fsync: a kill
 of the process loses nothing, a power cut may lose the last parts, which then fly again).
 `compact()` writes every row into a new runs.parquet (temporary name, fsync, rename) and deletes
 the parts it holds; it runs every minute or so while the campaign goes and at its end, also when
@@ -10,12 +11,11 @@ it is interrupted. The store keeps its rows in memory, so a merge writes, never 
 opening, parts left by a killed command are read back (unreadable ones are dropped: their flights
 fly again); a part wins over a row of runs.parquet with the same run id (it is newer: a crashed
 flight flown again), so a kill between the rename and the deletion loses nothing. One campaign
-command at a time per folder.
+command at a time per folder (folder.py holds its lock).
 """
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Any
 
@@ -24,20 +24,16 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from ..errors import ConfigurationError
-from .flight import CRASHED
+from ..outfiles import atomic_file
+from .flight import FLY_AGAIN
 
 RUNS_FILE = "runs.parquet"
 PARTS_DIR = "runs.parts"
 
 
 def _write(table: pa.Table, path: Path, durable: bool) -> None:
-    partial = path.with_name(path.name + ".partial")
-    with open(partial, "wb") as stream:
+    with atomic_file(path, durable) as stream:
         pq.write_table(table, stream)
-        if durable:
-            stream.flush()
-            os.fsync(stream.fileno())
-    os.replace(partial, path)
 
 
 def _without(table: pa.Table, run_ids: list[str]) -> pa.Table:
@@ -99,9 +95,10 @@ class RunStore:
         return pa.concat_tables([_without(self._rows, new["run_id"].to_pylist()), new])
 
     def done(self) -> set[str]:
-        """Run ids that need not fly again: every row except crashed ones."""
+        """Run ids that need not fly again: every row except crashed and timed-out ones."""
         table = self.table()
-        return set(table.filter(pc.not_equal(table["status"], CRASHED))["run_id"].to_pylist())
+        again = pa.array(FLY_AGAIN, pa.string())
+        return set(table.filter(pc.invert(pc.is_in(table["status"], value_set=again)))["run_id"].to_pylist())
 
     def compact(self, sort_keys: list[str]) -> Path:
         """Write every row, sorted by `sort_keys`, into runs.parquet and delete the parts it holds."""
