@@ -160,14 +160,17 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _paper(args: argparse.Namespace) -> int:
+    from .outfiles import check_encodable, refuse_link
     from .paper import write_comparison
     from .plots import drawn_at_end
 
     _start_plots()
     out = Path(args.out)
+    check_encodable(out)
     summaries = {}
     with drawn_at_end():  # the second flight flies while the first one's plots are drawn
         for scenario in ("simultaneous", "staggered"):
+            refuse_link(out / scenario)
             run = _run_one(_spec(args, scenario, out / scenario), scenario)
             _report(run)
             summaries[scenario] = run.summary
@@ -179,6 +182,7 @@ def _paper(args: argparse.Namespace) -> int:
 
 def _validate(args: argparse.Namespace) -> int:
     from .api import resolve_source
+    from .fmu_contents import content_problems
     from .schema import xsd_errors
     from .ssp import open_system
     from .validate import check_system, read_fmu_infos
@@ -187,7 +191,7 @@ def _validate(args: argparse.Namespace) -> int:
     problems = [f"{e} (XSD)" for e in xsd_errors(path)]
     with open_system(path) as system:
         infos, read_problems = read_fmu_infos(system)
-        found = read_problems + check_system(system, infos)
+        found = read_problems + check_system(system, infos) + content_problems(infos)
     problems += [str(p) for p in found]
     errors = sum(1 for p in found if p.severity == "error") + sum(1 for p in problems if p.endswith("(XSD)"))
     for problem in problems:

@@ -84,9 +84,9 @@ def schema_problems(path: Path, schema_name: str, shown_as: str | Path | None = 
     ]
 
 
-def schema_errors(path: Path, schema_name: str) -> list[str]:
+def schema_errors(path: Path, schema_name: str, shown_as: str | None = None) -> list[str]:
     """One line per XSD violation of an XML file: `file: line N: element: reason`."""
-    return [str(p).removesuffix(" (XSD)") for p in schema_problems(path, schema_name)]
+    return [str(p).removesuffix(" (XSD)") for p in schema_problems(path, schema_name, shown_as)]
 
 
 def ssd_errors(path: Path) -> list[str]:
@@ -103,10 +103,13 @@ def archive_errors(path: Path) -> list[str]:
         extract_archive(path, root)
         if not (root / SSD_NAME).is_file():
             raise ConfigurationError(f"archive has no {SSD_NAME} at its root", file=path)
-        errors = ssd_errors(root / SSD_NAME)
+        def shown(file: Path) -> str:  # also for a malformed file, which raises before any replace
+            return f"{path}!{file.relative_to(root).as_posix()}"
+
+        errors = schema_errors(root / SSD_NAME, SSD_SCHEMA, shown(root / SSD_NAME))
         for ssv in sorted(root.rglob("*.ssv")):
-            errors += ssv_errors(ssv)
-        return [e.replace(f"{root}/", f"{path}!") for e in errors]
+            errors += schema_errors(ssv, SSV_SCHEMA, shown(ssv))
+        return errors
 
 
 def xsd_errors(path: Path) -> list[str]:

@@ -9,6 +9,7 @@ message must contain (the file, element or variable named), `Case.code` the exit
 from __future__ import annotations
 
 import io
+import os
 import shutil
 import stat
 import subprocess
@@ -838,3 +839,231 @@ def _(ws):
 @case("command-unknown", "invalid choice: 'fly'")
 def _(ws):
     return ["fly"]
+
+
+# -- round two (issue 13): inputs ---------------------------------------------------------------
+TWICE = '<ssv:Parameter name="x0"><ssv:Real value="2"/></ssv:Parameter>\n  </ssv:Parameters>'
+
+
+@case("ssv-parameter-twice", "I.ssv", "ssv:Parameter 'x0' (line 5)", "given twice")
+def _(ws):
+    return _ssv(ws, "\n  </ssv:Parameters>", "\n    " + TWICE)
+
+
+@case("ssd-inline-parameter-twice", "SystemStructure.ssd", "ssv:Parameter 'k' (line 10)", "given twice")
+def _(ws):
+    return _ssd(ws, "</ssv:Parameter></ssv:Parameters>", '</ssv:Parameter><ssv:Parameter name="k">'
+                '<ssv:Real value="2"/></ssv:Parameter></ssv:Parameters>')
+
+
+@case("set-arabic-indic-digits", "--set G.k", "'١٥'", "ASCII digits")
+def _(ws):
+    return ws.run(ws.system(), "--set", "G.k=١٥")
+
+
+@case("set-integer-with-underscore", "--set F.mode", "'1_0'", "no '_'")
+def _(ws):
+    return ws.run(ws.system(), "--set", "F.mode=1_0")
+
+
+@case("set-fullwidth-digits", "--set I.x0", "ASCII digits")
+def _(ws):
+    return ws.run(ws.system(), "--set", "I.x0=２")
+
+
+@case("stop-arabic-indic-digits", "--stop", "invalid float value", "ASCII digits")
+def _(ws):
+    return ws.run(ws.system(), "--stop", "١")
+
+
+@case("seed-with-underscore", "--seed", "invalid int value: '1_000'")
+def _(ws):
+    return ws.run(ws.system(), "--seed", "1_000")
+
+
+@case("ssv-arabic-indic-digits", "I.ssv", "١")
+def _(ws):
+    return _ssv(ws, 'value="1"', 'value="١"')
+
+
+def _fifo(ws: Workspace, name: str) -> Path:
+    path = ws.root / name
+    os.mkfifo(path)
+    return path
+
+
+@case("source-fifo", "pipe.ssp", "neither a file nor a folder")
+def _(ws):
+    return ws.run(_fifo(ws, "pipe.ssp"))
+
+
+@case("validate-fifo", "pipe.ssd", "neither a file nor a folder")
+def _(ws):
+    return ["validate", str(_fifo(ws, "pipe.ssd"))]
+
+
+@case("validate-device", "/dev/zero", "neither a file nor a folder")
+def _(ws):
+    return ["validate", "/dev/zero"]
+
+
+@case("validate-archive-malformed-ssd", "bad.ssp!SystemStructure.ssd", "malformed XML")
+def _(ws):
+    folder = ws.system(BASE_SSD.replace("</ssd:Elements>", ""))
+    return ["validate", str(ws.archive(zip_bytes(ws.archive_entries(folder))))]
+
+
+@case("validate-archive-malformed-ssv", "bad.ssp!I.ssv", "malformed XML")
+def _(ws):
+    folder = ws.system(ssv=changed(BASE_SSV, "</ssv:Parameters>", ""))
+    return ["validate", str(ws.archive(zip_bytes(ws.archive_entries(folder))))]
+
+
+# -- round two: temporary space -----------------------------------------------------------------
+def _component_named(ws: Workspace, name: str, command: str = "run") -> list[str]:
+    folder = ws.system(changed(BASE_SSD, '<ssd:Component name="G"', f'<ssd:Component name="{name}"'))
+    return ws.run(folder) if command == "run" else ["validate", str(folder)]
+
+
+@case("component-name-with-slash", "ssd:Component '../../escape' (line 5)", "may not hold '/'")
+def _(ws):
+    return _component_named(ws, "../../escape")
+
+
+@case("component-name-dotdot", "ssd:Component '..' (line 5)", "'.' or '..'")
+def _(ws):
+    return _component_named(ws, "..")
+
+
+@case("component-name-backslash", "ssd:Component 'a\\b' (line 5)", "may not hold")
+def _(ws):
+    return _component_named(ws, "a\\b")
+
+
+@case("validate-component-name-with-slash", "ssd:Component 'x/y' (line 5)", "may not hold '/'")
+def _(ws):
+    return _component_named(ws, "x/y", "validate")
+
+
+@case("run-unpack-budget-folder", "Faulty.fmu", "this run to", "more than 2 MiB", MAX_RUN_BYTES=2 << 20)
+def _(ws):  # Gain and Integrator (0.75 MB each unpacked) fit, Faulty is one too many
+    return ws.run(ws.system())
+
+
+@case("run-unpack-budget-archive", "bad.ssp", "this run to", "more than 1 MiB", MAX_RUN_BYTES=1 << 20)
+def _(ws):  # the archive's 2.3 MB already
+    return ws.run(ws.archive(zip_bytes(ws.archive_entries())))
+
+
+# -- round two: misbehaving FMUs ----------------------------------------------------------------
+def _with_module(ws: Workspace, fmu: str, entry: str, text: str) -> bytes:
+    with zipfile.ZipFile(ws.fmu_dir / f"{fmu}.fmu") as zf:
+        present = entry in zf.namelist()
+    return ws.fmu(fmu, {entry: text.encode()}) if present else ws.fmu(fmu, add=[(entry, text.encode())])
+
+
+@case("python-fmus-bundle-different-vtol-fmi", "Gain.fmu (component G)", "Integrator.fmu", "'vtol_fmi'")
+def _(ws):
+    return _with_fmu(ws, "Gain", _with_module(ws, "Gain", "resources/vtol_fmi/units.py", "# not the same\n"))
+
+
+@case("python-fmus-bundle-different-helpers", "Gain.fmu (component G)", "Faulty.fmu", "'helper'")
+def _(ws):
+    folder = ws.system()
+    ws.write(folder / "Gain.fmu", _with_module(ws, "Gain", "resources/helper.py", "SCALE = 1\n"))
+    ws.write(folder / "Faulty.fmu", _with_module(ws, "Faulty", "resources/helper.py", "SCALE = 2\n"))
+    return ws.run(folder)
+
+
+def _cfault_system(ws: Workspace, description: str | None = None) -> Path:
+    import pytest
+
+    from .toys import HAVE_GCC
+
+    if not HAVE_GCC:
+        pytest.skip("the C toy FMU needs gcc")
+    folder = ws.system(changed(BASE_SSD, 'source="Faulty.fmu"', 'source="CFault.fmu"'))
+    replace = {} if description is None else {"modelDescription.xml": description.encode()}
+    ws.write(folder / "CFault.fmu", ws.fmu("CFault", replace))
+    return folder
+
+
+def _cfault_description(old: str, new: str) -> str:
+    from .toys import CFAULT_DESCRIPTION
+
+    return changed(CFAULT_DESCRIPTION, old, new)
+
+
+GUID = "{5c0d9a1e-cfa0-4000-8000-000000000001}"
+
+
+@case("fmu-guid-of-another-build", "CFault.fmu!modelDescription.xml", "guid", "none of the 1 GUIDs")
+def _(ws):
+    return ws.run(_cfault_system(ws, _cfault_description(GUID, "{00000000-0000-4000-8000-00000000beef}")))
+
+
+@case("fmu-guid-without-braces-of-another-build", "CFault.fmu", "none of the 1 GUIDs")
+def _(ws):
+    return ws.run(_cfault_system(ws, _cfault_description(GUID, "5c0d9a1e-cfa0-4000-8000-000000000002")))
+
+
+FIXED_STEP = ('canHandleVariableCommunicationStepSize="true"', 'canHandleVariableCommunicationStepSize="false"')
+
+
+@case("fixed-step-fmu-shortened-last-step", "ssd:Component 'F'", "cannot handle variable", "10.5 steps")
+def _(ws):
+    return ws.run(_cfault_system(ws, _cfault_description(*FIXED_STEP)), "--stop", "1.05")
+
+
+@case("fixed-step-fmu-attribute-absent", "ssd:Component 'F'", "cannot handle variable", "last is shorter")
+def _(ws):
+    absent = _cfault_description('canHandleVariableCommunicationStepSize="true"', "")
+    return ws.run(_cfault_system(ws, absent), "--step", "0.3")
+
+
+@case("fixed-step-fmu-step-split-at-an-event", "ssd:Component 'F'", "split at the event time 0.35 s")
+def _(ws):
+    events = (
+        '<ssd:Annotations><ssc:Annotation type="org.vtol-cosim"><vc:EventTimes xmlns:vc="https://github.com/'
+        'vtol-cosim/ssp-annotations" parameters="t_fail"/></ssc:Annotation></ssd:Annotations></ssd:Component>\n'
+        "    </ssd:Elements>"
+    )
+    folder = _cfault_system(ws, _cfault_description(*FIXED_STEP))
+    ws.write(folder / "SystemStructure.ssd", changed(
+        changed(BASE_SSD, 'source="Faulty.fmu"', 'source="CFault.fmu"'), "</ssd:Component>\n    </ssd:Elements>",
+        events))
+    return ws.run(folder, "--set", "F.t_fail=0.35")
+
+
+# -- round two: time and memory -----------------------------------------------------------------
+@case("stop-too-long-for-the-ssd-step", "--stop", "1e+12 s at a step of 0.1 s", "more than 1e+08")
+def _(ws):
+    return ws.run(ws.system(), "--stop", "1e12")
+
+
+@case("step-too-short-for-the-ssd-stop", "--step", "at a step of 1e-09 s", "more than 1e+08")
+def _(ws):
+    return ws.run(ws.system(), "--step", "1e-9")
+
+
+@case("ssd-step-too-short-for-its-stop", "osp:FixedStepAlgorithm baseStepSize", "more than 1e+08")
+def _(ws):
+    return _ssd(ws, 'baseStepSize="0.1"', 'baseStepSize="1e-9"')
+
+
+# -- round two: output folders ------------------------------------------------------------------
+@case("out-holds-a-folder-named-results-csv", "results.csv", "is a folder where the run writes a file")
+def _(ws):
+    (ws.out / "results.csv").mkdir(parents=True)
+    return ws.run(ws.system())
+
+
+@case("out-holds-a-folder-named-summary-json", "summary.json", "is a folder where the run writes a file")
+def _(ws):
+    (ws.out / "summary.json").mkdir(parents=True)
+    return ws.run(ws.system())
+
+
+@case("out-name-not-utf8", "out-\\udcff", "not valid UTF-8")
+def _(ws):
+    return ["run", str(ws.system()), "--out", str(ws.root / "out-\udcff")]

@@ -3,7 +3,9 @@
  * y = t (the time at the end of the last step); from the step that starts at t >= t_fail on,
  * `mode` picks the failure: 1 doStep returns fmi2Error (after logging why), 2 doStep returns
  * fmi2Discard, 3 doStep returns fmi2Fatal, 4 fmi2GetReal returns fmi2Error, 5 y becomes NaN,
- * 6 fmi2EnterInitializationMode returns fmi2Error. If the environment variable CFAULT_LOG names
+ * 6 fmi2EnterInitializationMode returns fmi2Error, 7 doStep sleeps 30 s (a step that does not return
+ * soon; a signal must still stop the run). fmi2Instantiate refuses a GUID other than its own, as
+ * C FMUs made from generated code do. If the environment variable CFAULT_LOG names
  * a file, every instantiate, terminate and free is appended to it with the instance name, so a
  * test can check that each instance is freed (and, after fmi2Fatal, that it is not).
  */
@@ -11,8 +13,11 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "fmi2Functions.h"
+
+#define GUID "{5c0d9a1e-cfa0-4000-8000-000000000001}"
 
 enum { VR_Y = 0, VR_U = 1, VR_T_FAIL = 2, VR_MODE = 3 };
 
@@ -50,6 +55,12 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const 
 fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String resources,
                               const fmi2CallbackFunctions* callbacks, fmi2Boolean visible,
                               fmi2Boolean loggingOn) {
+    if (guid == NULL || strcmp(guid, GUID) != 0) {
+        if (callbacks != NULL && callbacks->logger != NULL)
+            callbacks->logger(callbacks->componentEnvironment, name, fmi2Error, "logStatusError",
+                              "CFault: wrong GUID, this binary is " GUID);
+        return NULL;
+    }
     Instance* instance = calloc(1, sizeof(Instance));
     if (instance == NULL) return NULL;
     snprintf(instance->name, sizeof instance->name, "%s", name ? name : "?");
@@ -190,6 +201,11 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
             case 2: say(instance, fmi2Warning, "CFault discards the step (mode 2)"); return fmi2Discard;
             case 3: say(instance, fmi2Fatal, "CFault is beyond repair (mode 3)"); return fmi2Fatal;
             case 5: instance->y = NAN; instance->time = t + h; return fmi2OK;
+            case 7: {
+                struct timespec pause = {30, 0};
+                nanosleep(&pause, NULL);
+                break;
+            }
             default: break;
         }
     }

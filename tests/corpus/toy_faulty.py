@@ -7,6 +7,8 @@ later crash the process): VtolSlave logs it as an error and discards the step.
 from __future__ import annotations
 
 import math
+import os
+import time
 
 from vtol_fmi import Var, VtolSlave, real
 
@@ -14,7 +16,8 @@ NONE, RAISE, DISCARD, NAN, RAISE_AT_INIT = 0, 1, 2, 3, 4
 
 
 class Faulty(VtolSlave):
-    """y(t) = t until it fails; with `talk` = 1 it logs one message per step naming its instance."""
+    """y(t) = t until it fails; with `talk` = 1 it logs one message per step naming its instance;
+    `sleep` makes each step from t_fail on take that long, `wander` changes the working directory."""
 
     DESCRIPTION = "Toy FMU that fails on purpose (raises, discards, outputs NaN) for testing the master"
     VARIABLES = (
@@ -32,6 +35,8 @@ class Faulty(VtolSlave):
         ),
         Var("talk", "parameter", "1", "1: log a message per step naming the instance", 0, min=0, max=1),
         Var("seed", "parameter", "1", "unused: a seed parameter for the --seed tests", 1, min=0),
+        real("sleep", "parameter", "s", "wall-clock time of each step from t_fail on", start=0.0),
+        Var("wander", "parameter", "1", "1: change the working directory to / in each step", 0, min=0, max=1),
     )
 
     def exit_initialization_mode(self) -> None:
@@ -43,8 +48,12 @@ class Faulty(VtolSlave):
         if self.talk:
             self.log(f"{self.instance_name} steps from t = {current_time:.6g} s")
         self.y = current_time + step_size
+        if self.wander:
+            os.chdir("/")
         if current_time < self.t_fail - 1e-12:
             return True
+        if self.sleep > 0:
+            time.sleep(self.sleep)
         if self.mode == RAISE:
             raise ValueError(f"{self.instance_name} broke down on purpose")
         if self.mode == NAN:

@@ -30,8 +30,8 @@ CFAULT_DESCRIPTION = """<?xml version="1.0" encoding="UTF-8"?>
     <ScalarVariable name="t_fail" valueReference="2" causality="parameter" variability="fixed"
         description="the first step starting at or after it fails"><Real unit="s" start="1e300"/></ScalarVariable>
     <ScalarVariable name="mode" valueReference="3" causality="parameter" variability="fixed"
-        description="1 doStep error, 2 discard, 3 fatal, 4 GetReal error, 5 NaN, 6 init error">
-      <Integer start="0" min="0" max="6"/></ScalarVariable>
+        description="1 doStep error, 2 discard, 3 fatal, 4 GetReal error, 5 NaN, 6 init error, 7 sleep 30 s">
+      <Integer start="0" min="0" max="7"/></ScalarVariable>
   </ModelVariables>
   <ModelStructure><Outputs><Unknown index="1" dependencies=""/></Outputs>
     <InitialUnknowns><Unknown index="1"/></InitialUnknowns></ModelStructure>
