@@ -46,7 +46,7 @@ def check_memory(plan: Plan, grid: TimeGrid, available: int | None = None) -> No
     need = results_bytes(plan, grid)
     if available is not None and need > available:
         raise ConfigurationError(
-            f"{grid.start:g} s to {grid.stop:g} s at a step of {grid.step:g} s records {grid.steps + 1:.3g} "
+            f"{grid.start:g} s to {grid.stop:g} s at a step of {grid.step:g} s records {grid.steps + 1} "
             f"points of {1 + len(plan.columns)} values: about {need / 1e9:.3g} GB of memory, more than "
             f"the {available / 1e9:.3g} GB available; shorten --stop or lengthen --step",
             element="results",

@@ -139,6 +139,8 @@ class CsvSink:
         self._append((",".join(("time",) + columns) + "\n").encode("utf-8"), 0)
 
     def write(self, rows: np.ndarray) -> None:
+        if self._fd is None:  # it failed (and said so): the rows of a run that goes on are not written
+            return
         data = np.ascontiguousarray(rows.T, dtype="<f8")  # column-major; a copy, the block is reused
         if self._writer is None and len(rows) < BLOCK_ROWS:
             self._write_here(data)
@@ -336,9 +338,9 @@ class Recorder:
             for block, _, _ in self._copies:
                 rows[:, start : start + block.shape[1]] = block[:count]
                 start += block.shape[1]
+            self._row = 0  # first: a sink that fails must not have the block handed to the others again
             for sink in self._sinks:
                 sink.write(rows)
-            self._row = 0
 
     def close(self) -> None:
         """Hand the last rows to the sinks and close them; once only, from whichever thread comes first

@@ -9,6 +9,7 @@
  * a file, every instantiate, terminate and free is appended to it with the instance name, so a
  * test can check that each instance is freed (and, after fmi2Fatal, that it is not).
  */
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -203,7 +204,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
             case 5: instance->y = NAN; instance->time = t + h; return fmi2OK;
             case 7: {
                 struct timespec pause = {30, 0};
-                nanosleep(&pause, NULL);
+                while (nanosleep(&pause, &pause) == -1 && errno == EINTR) continue; /* signals do not end it */
                 break;
             }
             default: break;
