@@ -182,16 +182,27 @@ def extract_archive(archive: Path, dest: Path, what: str = "SSP archive (zip)") 
                 ) from None
 
 
+def new_private_folder(prefix: str) -> Path:
+    """A fresh temporary folder (mode 0700), removed by `remove_private_folder` or, failing that,
+    by `remove_live_folders` (at exit, or when an interrupted run must end at once)."""
+    folder = Path(tempfile.mkdtemp(prefix=prefix))
+    _live_folders.add(folder)
+    return folder
+
+
+def remove_private_folder(folder: Path) -> None:
+    shutil.rmtree(folder, ignore_errors=True)
+    _live_folders.discard(folder)
+
+
 @contextmanager
 def private_folder(prefix: str) -> Iterator[Path]:
     """A fresh temporary folder (mode 0700), removed when the context ends or, failing that, at exit."""
-    folder = Path(tempfile.mkdtemp(prefix=prefix))
-    _live_folders.add(folder)
+    folder = new_private_folder(prefix)
     try:
         yield folder
     finally:
-        shutil.rmtree(folder, ignore_errors=True)
-        _live_folders.discard(folder)
+        remove_private_folder(folder)
 
 
 @dataclass
@@ -217,12 +228,11 @@ def acquire_unpacked(fmu: Path) -> tuple[Path, tuple]:
     with _unpacked_lock:
         entry = _unpacked.get(key)
         if entry is None:
-            folder = Path(tempfile.mkdtemp(prefix="vtol_fmu_"))
-            _live_folders.add(folder)
+            folder = new_private_folder("vtol_fmu_")
             try:
                 extract_archive(fmu, folder, "FMU (a zip archive with modelDescription.xml)")
             except BaseException:
-                _remove(folder)
+                remove_private_folder(folder)
                 raise
             entry = _unpacked[key] = _Unpacked(folder, 0)
         entry.users += 1
@@ -239,12 +249,7 @@ def release_unpacked(key: tuple) -> None:
         if entry.users > 0:
             return
         del _unpacked[key]
-    _remove(entry.folder)
-
-
-def _remove(folder: Path) -> None:
-    shutil.rmtree(folder, ignore_errors=True)
-    _live_folders.discard(folder)
+    remove_private_folder(entry.folder)
 
 
 def remove_live_folders() -> None:

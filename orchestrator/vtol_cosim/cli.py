@@ -191,7 +191,7 @@ def _validate(args: argparse.Namespace) -> int:
     problems = [f"{e} (XSD)" for e in xsd_errors(path)]
     with open_system(path) as system:
         infos, read_problems = read_fmu_infos(system)
-        found = read_problems + check_system(system, infos) + content_problems(infos)
+        found = read_problems + check_system(system, infos) + content_problems(infos, system.display)
     problems += [str(p) for p in found]
     errors = sum(1 for p in found if p.severity == "error") + sum(1 for p in problems if p.endswith("(XSD)"))
     for problem in problems:

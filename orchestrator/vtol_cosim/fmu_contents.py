@@ -8,7 +8,8 @@
 - GUID: FMI 2.0 leaves it to fmi2Instantiate to check that the modelDescription belongs to the
   binary; binaries built from generated C code hold their GUID as a string. A binary that holds
   GUIDs, none of them the modelDescription's, belongs to another build: refused. A binary with
-  no GUID in it (pythonfmu's, which checks nothing) cannot be checked here.
+  no GUID in it cannot be checked here; pythonfmu's (one generic binary that checks nothing) is
+  not searched. When fmi2Instantiate refuses, the error line quotes what the FMU logged.
 - Variable steps: an FMU whose CoSimulation lacks canHandleVariableCommunicationStepSize="true"
   must get the same step every time (FMI 2.0, 4.3.1); a shortened last step (a stop time that is
   not a whole number of steps) or a step split at an event time would break that: refused,
@@ -18,9 +19,10 @@
 from __future__ import annotations
 
 import hashlib
-import math
 import re
 from collections import defaultdict
+from collections.abc import Callable
+from dataclasses import replace
 from functools import lru_cache
 from pathlib import Path, PurePosixPath
 
@@ -44,9 +46,11 @@ def _identity(path: Path) -> tuple[str, int, int]:
 
 @lru_cache(maxsize=64)
 def _python_modules(identity: tuple[str, int, int]) -> dict[str, str]:
-    """Top-level Python modules and packages under resources/ -> SHA-256 of their files."""
+    """Top-level Python modules and packages under resources/ -> a digest of their files' names,
+    sizes and CRC-32s (from the zip directory: nothing is decompressed; two different files of
+    one name that agree in size and CRC would pass, which no accidental clash does)."""
     path = Path(identity[0])
-    parts: dict[str, list[tuple[str, bytes]]] = defaultdict(list)
+    parts: dict[str, list[str]] = defaultdict(list)
     with open_zip(path, "FMU") as zf:
         for info in zf.infolist():
             name = PurePosixPath(info.filename)
@@ -56,14 +60,8 @@ def _python_modules(identity: tuple[str, int, int]) -> dict[str, str]:
             if name.suffix not in _MODULE_SUFFIXES:
                 continue
             module = inside[0].split(".")[0] if len(inside) == 1 else inside[0]
-            parts[module].append(("/".join(inside), read_entry(zf, info.filename, path, MAX_BINARY_BYTES)))
-    digests = {}
-    for module, files in parts.items():
-        digest = hashlib.sha256()
-        for name, data in sorted(files):
-            digest.update(name.encode() + b"\0" + hashlib.sha256(data).digest())
-        digests[module] = digest.hexdigest()
-    return digests
+            parts[module].append(f"{PurePosixPath(*inside)} {info.file_size} {info.CRC}")
+    return {name: hashlib.sha256("\n".join(sorted(f)).encode()).hexdigest() for name, f in parts.items()}
 
 
 def python_module_problems(infos: dict[str, FmuInfo]) -> list[Problem]:
@@ -100,6 +98,8 @@ def guid_problems(infos: dict[str, FmuInfo]) -> list[Problem]:
     """FMUs whose binary holds GUIDs but not the one of their modelDescription."""
     problems = []
     for info in {i.path: i for i in infos.values()}.values():
+        if (info.description.generationTool or "").startswith("PythonFMU"):
+            continue  # pythonfmu's binary is the same for every FMU and checks no GUID
         guids = _binary_guids(_identity(info.path), info.model_identifier)
         guid = (info.description.guid or "").strip().strip("{}").lower()
         if guids and guid not in guids:
@@ -114,11 +114,13 @@ def guid_problems(infos: dict[str, FmuInfo]) -> list[Problem]:
 
 
 def variable_step_problems(plan: Plan, grid: TimeGrid) -> list[Problem]:
-    """Components that cannot take a shortened step, if this grid would send them one."""
-    steps = (grid.stop - grid.start) / grid.step
+    """Components that cannot take a shortened step, if this grid would send them one (steps that
+    differ from the step size by float rounding only, 1e-6 of it, are the same step)."""
+    last = grid.stop - (grid.start + (grid.steps - 1) * grid.step)
     shortened = []
-    if not math.isclose(steps, round(steps), rel_tol=0, abs_tol=1e-9 * max(1.0, steps)):
-        shortened.append(f"the stop time {grid.stop:g} s is {steps:.6g} steps of {grid.step:g} s: the last is shorter")
+    if abs(last - grid.step) > 1e-6 * grid.step:
+        steps = f"{(grid.stop - grid.start) / grid.step:.6g} steps of {grid.step:g} s"
+        shortened.append(f"the stop time {grid.stop:g} s is {steps}, the last shorter")
     shortened += [f"a step is split at the event time {t:g} s" for t in event_points(plan, grid)]
     if not shortened:
         return []
@@ -134,14 +136,15 @@ def variable_step_problems(plan: Plan, grid: TimeGrid) -> list[Problem]:
     ]
 
 
-def content_problems(infos: dict[str, FmuInfo]) -> list[Problem]:
-    """Everything above that needs no time grid (what `validate` reports)."""
-    return python_module_problems(infos) + guid_problems(infos)
+def content_problems(infos: dict[str, FmuInfo], display: Callable[[str], str] = str) -> list[Problem]:
+    """Everything above that needs no time grid (what `validate` reports); `display` shows the
+    files of an unpacked archive under the archive's name (System.display)."""
+    return [replace(p, file=display(p.file)) for p in python_module_problems(infos) + guid_problems(infos)]
 
 
 def check_fmu_contents(plan: Plan, grid: TimeGrid) -> None:
     """ValidationError listing every problem above, if there is any."""
-    problems = content_problems({c.name: c.info for c in plan.components})
+    problems = content_problems({c.name: c.info for c in plan.components}, plan.system.display)
     problems += variable_step_problems(plan, grid)
     if problems:
         raise ValidationError(problems)

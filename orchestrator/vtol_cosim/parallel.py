@@ -57,14 +57,12 @@ import signal
 import socket
 import subprocess
 import sys
-import tempfile
 import time
 from dataclasses import dataclass, replace
 from multiprocessing.connection import Connection
-from pathlib import Path
-from shutil import rmtree
 
 from .algorithms import FlatStep, StepTimings, raise_if_ended
+from .archive import new_private_folder, remove_private_folder
 from .errors import StepFailure
 from .plan import Plan
 from .routing import Router
@@ -92,7 +90,7 @@ class WorkerProcess:
     folder removed, whatever happened, so no process and no file outlives the run."""
 
     def __init__(self) -> None:
-        self._folder = Path(tempfile.mkdtemp(prefix="vtol_worker_"))
+        self._folder = new_private_folder("vtol_worker_")
         ours, theirs = socket.socketpair()
         self._socket = ours
         self._connection = Connection(os.dup(ours.fileno()))
@@ -230,7 +228,7 @@ class WorkerProcess:
         self._socket.close()
         if self.block is not None:
             self.block.release_fd()
-        rmtree(self._folder, ignore_errors=True)
+        remove_private_folder(self._folder)
 
 
 class RemoteSlave:

@@ -1015,7 +1015,7 @@ def _(ws):
     return ws.run(_cfault_system(ws, _cfault_description(*FIXED_STEP)), "--stop", "1.05")
 
 
-@case("fixed-step-fmu-attribute-absent", "ssd:Component 'F'", "cannot handle variable", "last is shorter")
+@case("fixed-step-fmu-attribute-absent", "ssd:Component 'F'", "cannot handle variable", "the last shorter")
 def _(ws):
     absent = _cfault_description('canHandleVariableCommunicationStepSize="true"', "")
     return ws.run(_cfault_system(ws, absent), "--step", "0.3")
