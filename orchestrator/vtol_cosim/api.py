@@ -174,7 +174,8 @@ def time_grid(system: System, spec: ScenarioSpec) -> TimeGrid:
         given_stop = spec.stop_time is not None and spec.step_size is None
         place = stop_place if given_stop else step_place
         raise ConfigurationError(
-            f"{start:g} s to {stop:g} s at a step of {step:g} s is {steps:.3g} steps, more than {MAX_STEPS:.0e}",
+            f"{start:g} s to {stop:g} s at a step of {step:g} s is {steps:.3g} steps, "
+            f"more than {MAX_STEPS:.0e}",
             **place,
         )
     return TimeGrid(start, stop, step)

@@ -133,7 +133,9 @@ def _snapshot(archive: Path, folder: Path) -> Path:
 def check_timeout(timeout: float | None) -> float | None:
     """A per-flight --timeout: None (no limit) or a positive, finite number of seconds."""
     if timeout is not None and not (math.isfinite(timeout) and timeout > 0):
-        raise ConfigurationError(f"must be a positive number of seconds, not {timeout:g}", element="--timeout")
+        raise ConfigurationError(
+            f"must be a positive number of seconds, not {timeout:g}", element="--timeout"
+        )
     return timeout
 
 

@@ -29,7 +29,7 @@ from ..validate import Override
 
 SEED_BITS = 31
 RUN_ID_DIGITS = 16
-MAX_FLIGHTS = 100_000  # a campaign's flights are listed in memory at its start; weeks of flying on one machine
+MAX_FLIGHTS = 100_000  # listed in memory when a campaign starts; weeks of flying on one machine
 
 
 def flight_seed(campaign_seed: int, index: int) -> int:
