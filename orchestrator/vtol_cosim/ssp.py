@@ -254,6 +254,11 @@ def _boolean(element: etree._Element, attribute: str, file: Path, default: bool)
 
 
 # -- units and parameter sets -------------------------------------------------------------------
+def _second_of_a_name(elements: list[etree._Element], names: list[str]) -> etree._Element | None:
+    """The first element whose name an earlier one already has (None if every name is unique)."""
+    return next((e for k, (e, name) in enumerate(zip(elements, names)) if name in names[:k]), None)
+
+
 def _read_units(units_element: etree._Element | None, file: Path) -> tuple[Unit, ...]:
     if units_element is None:
         return ()
@@ -304,8 +309,7 @@ def read_parameter_set(
     parameters = root.find("ssv:Parameters", NAMESPACES)
     elements = [] if parameters is None else parameters.findall("ssv:Parameter", NAMESPACES)
     values = tuple(_parameter_value(p, file) for p in elements)
-    names = [v.name for v in values]
-    twice = next((e for k, (e, name) in enumerate(zip(elements, names)) if name in names[:k]), None)
+    twice = _second_of_a_name(elements, [v.name for v in values])
     if twice is not None:
         raise ConfigurationError(
             "given twice in one parameter set (SSP: the names of a set are unique)",
@@ -447,8 +451,7 @@ def _read_component(component: etree._Element, base_dir: Path, file: Path, shown
     container = component.find("ssd:Connectors", NAMESPACES)
     elements = [] if container is None else container.findall("ssd:Connector", NAMESPACES)
     connectors = tuple(_read_connector(c, file) for c in elements)
-    names = [c.name for c in connectors]
-    duplicate = next((e for k, (e, name) in enumerate(zip(elements, names)) if name in names[:k]), None)
+    duplicate = _second_of_a_name(elements, [c.name for c in connectors])
     if duplicate is not None:
         raise ConfigurationError(
             "two connectors of the component have this name", file=file, element=element_name(duplicate)

@@ -768,7 +768,7 @@ def _(ws):
     return ws.run(ws.system(), "--step", "5")
 
 
-@case("step-too-many", "--step", "more than")
+@case("step-too-many", "--step", "at a step of 1e-09 s", "more than 1e+08")
 def _(ws):
     return ws.run(ws.system(), "--step", "1e-9")
 
@@ -1039,11 +1039,6 @@ def _(ws):
 @case("stop-too-long-for-the-ssd-step", "--stop", "1e+12 s at a step of 0.1 s", "more than 1e+08")
 def _(ws):
     return ws.run(ws.system(), "--stop", "1e12")
-
-
-@case("step-too-short-for-the-ssd-stop", "--step", "at a step of 1e-09 s", "more than 1e+08")
-def _(ws):
-    return ws.run(ws.system(), "--step", "1e-9")
 
 
 @case("ssd-step-too-short-for-its-stop", "osp:FixedStepAlgorithm baseStepSize", "more than 1e+08")
