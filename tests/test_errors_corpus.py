@@ -14,7 +14,7 @@ import sys
 import pytest
 from corpus.cases import BASE_SSD, CASES, SECRET, changed
 from corpus.fixtures import error_fmu_dir, toy_fmu_dir, workspace  # noqa: F401 (fixtures)
-from vtol_cosim import archive
+from vtol_cosim import archive, fmu_contents
 from vtol_cosim.cli import main
 from vtol_cosim.errors import EXIT_BAD_INPUT
 
@@ -46,6 +46,7 @@ def test_the_good_system_runs(workspace, capsys):  # noqa: F811
 def test_bad_input_ends_in_one_line_naming_it(case, workspace, capsys, monkeypatch):  # noqa: F811
     for name, value in case.limits.items():
         monkeypatch.setattr(archive, name, value)
+    monkeypatch.setattr(fmu_contents, "_loaded", {})  # as in a fresh process: no earlier run's modules
     argv = case.make(workspace)
     try:
         code = main(argv)

@@ -22,7 +22,7 @@ import pytest
 from corpus.cases import BASE_SSD, changed, run_command
 from corpus.fixtures import error_fmu_dir, toy_fmu_dir, workspace  # noqa: F401 (fixtures)
 from corpus.toys import CFAULT_DESCRIPTION, HAVE_GCC
-from vtol_cosim import archive, memory
+from vtol_cosim import archive, fmu_contents, memory
 from vtol_cosim.cli import main
 from vtol_cosim.errors import EXIT_BAD_INPUT, EXIT_RUN_FAILED
 from vtol_cosim.observers import read_mat
@@ -160,13 +160,17 @@ def test_enospc_on_a_small_file_system(workspace):  # noqa: F811
     mount_point = workspace.root / "small"
     mount_point.mkdir()
     mounted = subprocess.run(
-        ["mount", "-t", "tmpfs", "-o", "size=512k", "tmpfs", str(mount_point)], capture_output=True, check=False
+        ["mount", "-t", "tmpfs", "-o", "size=512k", "tmpfs", str(mount_point)],
+        capture_output=True,
+        check=False,
     )
     if mounted.returncode != 0:
         pytest.skip(f"cannot mount a tmpfs here: {mounted.stderr.decode().strip()}")
     try:
         out = mount_point / "out"
-        done = run_command(["run", str(workspace.system()), "--out", str(out), "--stop", "100", "--step", "0.001"])
+        done = run_command(
+            ["run", str(workspace.system()), "--out", str(out), "--stop", "100", "--step", "0.001"]
+        )
         assert done.returncode == EXIT_RUN_FAILED, done.stderr
         assert "results.csv" in done.stderr and "No space left on device" in done.stderr
         assert assert_kept_whole(out, 0.001) >= 1024
@@ -197,7 +201,10 @@ TWIN_GAIN = """
 
 
 def test_components_sharing_an_fmu_unpack_it_once_into_folders_the_master_names(
-    workspace, capsys, monkeypatch, tmp_path  # noqa: F811
+    workspace,  # noqa: F811
+    capsys,
+    monkeypatch,
+    tmp_path,
 ):
     unpacked = []
     extract = archive.extract_archive
@@ -224,30 +231,62 @@ def _with_entry(workspace, fmu: str, entry: str, text: str) -> bytes:  # noqa: F
 
 def test_validate_lists_python_module_clashes_naming_both_fmus(workspace, capsys):  # noqa: F811
     folder = workspace.system()
-    workspace.write(folder / "Integrator.fmu", _with_entry(workspace, "Integrator", "resources/helper.py", "A = 1\n"))
-    workspace.write(folder / "Faulty.fmu", _with_entry(workspace, "Faulty", "resources/helper/__init__.py", "A = 2\n"))
+    workspace.write(
+        folder / "Integrator.fmu", _with_entry(workspace, "Integrator", "resources/helper.py", "A = 1\n")
+    )
+    workspace.write(
+        folder / "Faulty.fmu", _with_entry(workspace, "Faulty", "resources/helper/__init__.py", "A = 2\n")
+    )
     assert main(["validate", str(folder)]) == EXIT_BAD_INPUT
     out = capsys.readouterr().out.splitlines()
-    assert any("Integrator.fmu (component I) and Faulty.fmu (component F)" in line and "'helper'" in line
-               for line in out), out
+    assert any(
+        "Integrator.fmu (component I) and Faulty.fmu (component F)" in line and "'helper'" in line
+        for line in out
+    ), out
 
 
-def test_identical_bundled_modules_are_no_clash(workspace, capsys):  # noqa: F811
+def test_identical_bundled_modules_are_no_clash(workspace, capsys, monkeypatch):  # noqa: F811
+    monkeypatch.setattr(fmu_contents, "_loaded", {})  # what this process loaded: this test's only
     folder = workspace.system()
     for fmu in ("Gain", "Faulty"):
-        workspace.write(folder / f"{fmu}.fmu", _with_entry(workspace, fmu, "resources/helper.py", "SAME = 1\n"))
+        workspace.write(
+            folder / f"{fmu}.fmu", _with_entry(workspace, fmu, "resources/helper.py", "SAME = 1\n")
+        )
     assert main(workspace.run(folder)) == 0, capsys.readouterr().err
+
+
+def test_a_module_an_earlier_run_of_the_process_loaded_clashes_too(
+    workspace,  # noqa: F811
+    capsys,
+    monkeypatch,
+):
+    """pythonfmu's modules stay in sys.modules after a run: the next run's FMU with another
+    `helper` would run the first one's, so it is refused, naming the FMU and the earlier one."""
+    monkeypatch.setattr(fmu_contents, "_loaded", {})
+    first, second = workspace.system(name="first"), workspace.system(name="second")
+    workspace.write(first / "Gain.fmu", _with_entry(workspace, "Gain", "resources/helper.py", "A = 1\n"))
+    workspace.write(second / "Gain.fmu", _with_entry(workspace, "Gain", "resources/helper.py", "A = 2\n"))
+    assert main(workspace.run(first)) == 0, capsys.readouterr().err
+    assert main(workspace.run(second)) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert (
+        "bundles another Python module 'helper' than Gain.fmu (component G), loaded by an earlier run" in err
+    )
 
 
 def _cfault_folder(workspace, description: str = CFAULT_DESCRIPTION):  # noqa: F811
     folder = workspace.system(changed(BASE_SSD, 'source="Faulty.fmu"', 'source="CFault.fmu"'))
-    workspace.write(folder / "CFault.fmu", workspace.fmu("CFault", {"modelDescription.xml": description.encode()}))
+    workspace.write(
+        folder / "CFault.fmu", workspace.fmu("CFault", {"modelDescription.xml": description.encode()})
+    )
     return folder
 
 
 @needs_gcc
 def test_validate_reports_a_guid_of_another_build(workspace, capsys):  # noqa: F811
-    other = changed(CFAULT_DESCRIPTION, "{5c0d9a1e-cfa0-4000-8000-000000000001}", "{9c0d9a1e-cfa0-4000-8000-0000000000ff}")
+    other = changed(
+        CFAULT_DESCRIPTION, "{5c0d9a1e-cfa0-4000-8000-000000000001}", "{9c0d9a1e-cfa0-4000-8000-0000000000ff}"
+    )
     assert main(["validate", str(_cfault_folder(workspace, other))]) == EXIT_BAD_INPUT
     out = capsys.readouterr().out
     assert "CFault.fmu!modelDescription.xml" in out and "none of the 1 GUIDs" in out
@@ -255,8 +294,11 @@ def test_validate_reports_a_guid_of_another_build(workspace, capsys):  # noqa: F
 
 @needs_gcc
 def test_a_fixed_step_fmu_flies_when_every_step_is_whole(workspace, capsys):  # noqa: F811
-    fixed = changed(CFAULT_DESCRIPTION, 'canHandleVariableCommunicationStepSize="true"',
-                    'canHandleVariableCommunicationStepSize="false"')
+    fixed = changed(
+        CFAULT_DESCRIPTION,
+        'canHandleVariableCommunicationStepSize="true"',
+        'canHandleVariableCommunicationStepSize="false"',
+    )
     assert main(workspace.run(_cfault_folder(workspace, fixed), "--stop", "2")) == 0, capsys.readouterr().err
     assert len(data_rows(workspace.out / "results.csv")) == 21
 
@@ -265,7 +307,11 @@ def test_a_fixed_step_fmu_flies_when_every_step_is_whole(workspace, capsys):  # 
 def start_run(workspace, tmp, *options: str) -> subprocess.Popen:  # noqa: F811
     command = [sys.executable, "-m", "vtol_cosim.cli", *options]
     return subprocess.Popen(
-        command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env={**os.environ, "TMPDIR": str(tmp)}
+        command,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "TMPDIR": str(tmp)},
     )
 
 
@@ -292,7 +338,13 @@ LONG = "60"  # [s] a step of this length: without the watchdog the run would not
     ],
     ids=["python-step-sigint", "python-step-two-ctrl-c", "native-step-sigterm"],
 )
-def test_a_signal_stops_a_run_inside_a_step_that_does_not_return(fmu, options, signals, code, workspace):  # noqa: F811
+def test_a_signal_stops_a_run_inside_a_step_that_does_not_return(
+    fmu,
+    options,
+    signals,
+    code,
+    workspace,  # noqa: F811
+):
     """The step from t = 0.5 s does not return: the signal still ends the run, with the exit code
     of the signal, one line, the six complete rows up to t = 0.5 s, summary.json saying so and
     every temporary folder removed."""
@@ -315,14 +367,20 @@ def test_a_signal_stops_a_run_inside_a_step_that_does_not_return(fmu, options, s
             process.kill()
     assert process.returncode == code, err
     name = signal.Signals(signals[0]).name
-    assert len(err.strip().splitlines()) == 1 and err.startswith(f"vtol-cosim: interrupted by {name} at t = 0.5 s")
+    assert len(err.strip().splitlines()) == 1 and err.startswith(
+        f"vtol-cosim: interrupted by {name} at t = 0.5 s"
+    )
     frame = pd.read_csv(workspace.out / "results.csv")
     assert list(frame["time"]) == pytest.approx([0, 0.1, 0.2, 0.3, 0.4, 0.5]) and frame.notna().all().all()
     assert json.loads((workspace.out / "summary.json").read_text())["type"] == "Interrupted"
     assert list(tmp.iterdir()) == []
 
 
-def test_results_that_cannot_fit_in_memory_are_refused_with_the_numbers(workspace, capsys, monkeypatch):  # noqa: F811
+def test_results_that_cannot_fit_in_memory_are_refused_with_the_numbers(
+    workspace,  # noqa: F811
+    capsys,
+    monkeypatch,
+):
     monkeypatch.setattr(memory, "available_memory", lambda: 500_000)
     assert main(workspace.run(workspace.system(), "--stop", "1000")) == EXIT_BAD_INPUT
     err = capsys.readouterr().err.strip()
@@ -401,9 +459,24 @@ def test_a_flight_over_its_timeout_is_killed_with_a_row_saying_so(tmp_path, caps
     victim = tmp_path / "victim.json"
     victim.write_text(VICTIM)
     (out / "campaign.json").symlink_to(victim)
-    argv = ["campaign", "calm", "--runs", "1", "--stop", "300", "--workers", "1", "--out", str(out), "--timeout", "1"]
+    argv = [
+        "campaign",
+        "calm",
+        "--runs",
+        "1",
+        "--stop",
+        "300",
+        "--workers",
+        "1",
+        "--out",
+        str(out),
+        "--timeout",
+        "1",
+    ]
     assert main(argv) == EXIT_RUN_FAILED
     rows = pd.read_parquet(out / "runs.parquet")
     assert list(rows["status"]) == ["timeout"] and "--timeout of 1 s" in rows["error"].iloc[0]
-    assert victim.read_text() == VICTIM and json.loads((out / "campaign.json").read_text())["scenario"] == "calm"
+    assert (
+        victim.read_text() == VICTIM and json.loads((out / "campaign.json").read_text())["scenario"] == "calm"
+    )
     assert [p for p in tmp.iterdir() if p.name.startswith("vtol_host_")] == []

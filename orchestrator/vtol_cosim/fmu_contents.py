@@ -3,8 +3,9 @@
 - Python modules: pythonfmu runs every FMU's Python code in one interpreter per process, and a
   module is imported once per name (`sys.modules`): of two FMUs that bundle a module of the
   same name with different contents (their own `airframe.py`), the second silently runs the
-  first one's code. Such a pair is refused, naming both FMUs and the module; identical copies
-  (every FMU of this project bundles the same vtol_physics, vtol_fmi and pythonfmu) are fine.
+  first one's code. Such a pair is refused, naming both FMUs and the module, also when the first
+  was loaded by an earlier run of the same process; identical copies (every FMU of this project
+  bundles the same vtol_physics, vtol_fmi and pythonfmu) are fine.
 - GUID: FMI 2.0 leaves it to fmi2Instantiate to check that the modelDescription belongs to the
   binary; binaries built from generated C code hold their GUID as a string. A binary that holds
   GUIDs, none of them the modelDescription's, belongs to another build: refused. A binary with
@@ -64,25 +65,46 @@ def _python_modules(identity: tuple[str, int, int]) -> dict[str, str]:
     return {name: hashlib.sha256("\n".join(sorted(f)).encode()).hexdigest() for name, f in parts.items()}
 
 
-def python_module_problems(infos: dict[str, FmuInfo]) -> list[Problem]:
-    """Pairs of Python FMUs that bundle different modules of one name (components by name)."""
-    owner: dict[str, tuple[str, Path, str]] = {}
+# module -> (component, FMU file, digest) of the pythonfmu FMUs that runs of this process loaded:
+# their modules stay in sys.modules, so a later run's FMU with another module of a name clashes too
+_loaded: dict[str, tuple[str, Path, str]] = {}
+
+
+def _python_fmus(infos: dict[str, FmuInfo]) -> list[tuple[str, FmuInfo]]:
+    return [(c, i) for c, i in infos.items() if (i.description.generationTool or "").startswith("PythonFMU")]
+
+
+def python_module_problems(infos: dict[str, FmuInfo], earlier: bool = False) -> list[Problem]:
+    """Pairs of Python FMUs that bundle different modules of one name (components by name);
+    `earlier`: also against the modules that earlier runs of this process loaded."""
+    owner = dict(_loaded) if earlier else {}
     problems = []
-    for component, info in infos.items():
-        if not (info.description.generationTool or "").startswith("PythonFMU"):
-            continue
+    for component, info in _python_fmus(infos):
         for module, digest in sorted(_python_modules(_identity(info.path)).items()):
             first = owner.setdefault(module, (component, info.path, digest))
-            if first[2] != digest and first[1] != info.path:
-                problems.append(
-                    Problem(
-                        f"{first[1].name} (component {first[0]}) and {info.path.name} (component "
-                        f"{component}) bundle different Python modules '{module}': in one process "
-                        "the second would run the first one's; rename one of them",
-                        str(info.path),
-                    )
+            if first[2] == digest:
+                continue
+            if module in _loaded and first == _loaded[module]:
+                text = (
+                    f"{info.path.name} (component {component}) bundles another Python module '{module}' "
+                    f"than {first[1].name} (component {first[0]}), loaded by an earlier run of this "
+                    "process: it would run that one; run it in a process of its own"
                 )
+            else:
+                text = (
+                    f"{first[1].name} (component {first[0]}) and {info.path.name} (component {component}) "
+                    f"bundle different Python modules '{module}': in one process the second would run "
+                    "the first one's; rename one of them"
+                )
+            problems.append(Problem(text, str(info.path)))
     return problems
+
+
+def remember_modules(infos: dict[str, FmuInfo]) -> None:
+    """Note the modules of the Python FMUs a run of this process is about to load."""
+    for component, info in _python_fmus(infos):
+        for module, digest in _python_modules(_identity(info.path)).items():
+            _loaded.setdefault(module, (component, info.path, digest))
 
 
 @lru_cache(maxsize=64)
@@ -136,15 +158,20 @@ def variable_step_problems(plan: Plan, grid: TimeGrid) -> list[Problem]:
     ]
 
 
-def content_problems(infos: dict[str, FmuInfo], display: Callable[[str], str] = str) -> list[Problem]:
+def content_problems(
+    infos: dict[str, FmuInfo], display: Callable[[str], str] = str, earlier: bool = False
+) -> list[Problem]:
     """Everything above that needs no time grid (what `validate` reports); `display` shows the
     files of an unpacked archive under the archive's name (System.display)."""
-    return [replace(p, file=display(p.file)) for p in python_module_problems(infos) + guid_problems(infos)]
+    found = python_module_problems(infos, earlier) + guid_problems(infos)
+    return [replace(p, file=display(p.file)) for p in found]
 
 
 def check_fmu_contents(plan: Plan, grid: TimeGrid) -> None:
-    """ValidationError listing every problem above, if there is any."""
-    problems = content_problems({c.name: c.info for c in plan.components}, plan.system.display)
-    problems += variable_step_problems(plan, grid)
+    """ValidationError listing every problem above (modules also against earlier runs of this
+    process), if there is any; else the run's modules are remembered."""
+    infos = {c.name: c.info for c in plan.components}
+    problems = content_problems(infos, plan.system.display, earlier=True) + variable_step_problems(plan, grid)
     if problems:
         raise ValidationError(problems)
+    remember_modules(infos)

@@ -285,7 +285,10 @@ def fly_on_dask_worker(
 ) -> Outcome:
     """A Dask task: one flight in the flight process of the worker thread that runs it."""
     host = getattr(_WORKER_STATE, "host", None)
-    if host is None:
+    if host is None or getattr(_WORKER_STATE, "digest", None) != digest:
+        if host is not None:  # a flight process runs one archive only: its FMUs' modules stay loaded
+            host.close()
         host = _WORKER_STATE.host = FlightHost(recycle_after)
+        _WORKER_STATE.digest = digest
         atexit.register(host.close)
     return fly_in_host(host, flight, str(_local_archive(data, digest)), timeout)
