@@ -14,6 +14,7 @@ column, which the comparison with the real run catches.
 from __future__ import annotations
 
 import dataclasses
+import os
 import tracemalloc
 from pathlib import Path
 
@@ -21,6 +22,7 @@ import numpy as np
 import pytest
 from fmus.fixtures import toy_fmu_dir  # noqa: F401 (fixture)
 from fmus.systems import Link, gain, integrator, write_system
+from vtol_cosim.errors import OutputError
 from vtol_cosim.execution import Execution, TimeGrid
 from vtol_cosim.observers import CsvSink, MemorySink
 from vtol_cosim.plan import Routes, make_plan
@@ -141,12 +143,13 @@ def test_results_csv_from_the_writer_process_holds_the_same_doubles(tmp_path):
 
 
 def test_a_failing_csv_writer_is_reported_with_the_file(tmp_path):
-    folder = tmp_path / "out"
-    folder.mkdir()
-    sink = CsvSink(folder / "results.csv")
+    """The writer process writes through the descriptor it inherits: /dev/full behind it makes every
+    write fail with ENOSPC, as a full disk does."""
+    sink = CsvSink(tmp_path / "results.csv")
     sink.open(("A.x",))
-    (folder / "results.csv").unlink()
-    folder.rmdir()  # the writer process cannot open the file any more
+    full = os.open("/dev/full", os.O_WRONLY)
+    os.dup2(full, sink._fd)
+    os.close(full)
     sink.write(np.zeros((1024, 2)))
-    with pytest.raises(OSError, match="results.csv: the CSV writer failed"):
+    with pytest.raises(OutputError, match="results.csv: the CSV writer failed: cannot write: No space left"):
         sink.close()

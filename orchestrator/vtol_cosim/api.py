@@ -363,7 +363,7 @@ def _write_outputs(
     if outputs.mat and len(result.time):
         attempt(lambda: write_mat(result, out_dir / "results.mat"))
     if outputs.summary and summary is not None:
-        attempt(lambda: write_atomic(out_dir / "summary.json", (summary.to_json() + "\n").encode("utf-8")))
+        attempt(lambda: summary.write(out_dir / "summary.json"))
     elif outputs.summary and failure is not None:
         text = json.dumps(failure_record(failure, report), indent=2, allow_nan=False) + "\n"
         attempt(lambda: write_atomic(out_dir / "summary.json", text.encode("utf-8")))

@@ -7,6 +7,7 @@ that fails keeps every step up to the failure. Observers only read.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import subprocess
 import sys
@@ -104,7 +105,10 @@ while head := source.read(8):
         while view:
             view = view[os.write(fd, view):]
     except OSError as error:
-        os.ftruncate(fd, good)
+        try:
+            os.ftruncate(fd, good)
+        except OSError:
+            pass  # not a regular file: nothing to cut
         kept = f"the {rows_written} complete rows before it are kept"
         sys.stderr.write(f"cannot write: {error.strerror or error}; {kept}\\n")
         sys.exit(1)
@@ -168,7 +172,8 @@ class CsvSink:
             while view:
                 view = view[os.write(self._fd, view) :]
         except OSError as error:
-            os.ftruncate(self._fd, good)
+            with contextlib.suppress(OSError):  # not a regular file: nothing to cut back
+                os.ftruncate(self._fd, good)
             self._close_file()
             raise OutputError(
                 self.path, f"cannot write: {reason(error)}; the {self._rows} complete rows before it are kept"

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from .observers import Result
+from .outfiles import write_atomic
 from .plan import EventTime
 
 PRE_WINDOW = 5.0
@@ -80,8 +81,9 @@ class FlightSummary:
         record = {**asdict(self), "units": UNITS_NOTE}
         return json.dumps(record, indent=2, allow_nan=False, default=_json_default)
 
-    def write(self, path: Path) -> None:
-        path.write_text(self.to_json() + "\n", encoding="utf-8")
+    def write(self, path: Path) -> Path:
+        """summary.json, written as outfiles.write_atomic writes (a link there is replaced, not followed)."""
+        return write_atomic(path, (self.to_json() + "\n").encode("utf-8"))
 
 
 def _json_default(value):
