@@ -17,6 +17,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pandas as pd
 import pytest
 from corpus.cases import BASE_SSD, changed, run_command
@@ -24,8 +25,8 @@ from corpus.fixtures import error_fmu_dir, toy_fmu_dir, workspace  # noqa: F401 
 from corpus.toys import CFAULT_DESCRIPTION, HAVE_GCC
 from vtol_cosim import archive, fmu_contents, memory
 from vtol_cosim.cli import main
-from vtol_cosim.errors import EXIT_BAD_INPUT, EXIT_RUN_FAILED
-from vtol_cosim.observers import read_mat
+from vtol_cosim.errors import EXIT_BAD_INPUT, EXIT_RUN_FAILED, OutputError
+from vtol_cosim.observers import CsvSink, read_mat
 
 needs_gcc = pytest.mark.skipif(not HAVE_GCC, reason="CFault is compiled with gcc")
 VICTIM = "belongs to someone else\n"
@@ -153,6 +154,21 @@ def test_a_full_disk_names_the_file_and_keeps_every_complete_row(workspace):  # 
     assert len(err.splitlines()) == 1 and "results.csv" in err and "File too large" in err, err
     kept = assert_kept_whole(workspace.out, 0.001)
     assert 1024 <= kept < 100_000 and f"the {kept} complete rows before it are kept" in err
+
+
+def test_a_full_disk_in_a_short_run_keeps_the_rows_before_it(tmp_path):
+    """Rows of a run shorter than a block are written by the run itself: the same message, and
+    the file keeps what it had (here /dev/full behind the descriptor, as a disk that just filled)."""
+    sink = CsvSink(tmp_path / "results.csv")
+    sink.open(("A.x",))
+    sink.write(np.array([[0.0, 1.0], [0.1, 2.0], [0.2, 3.0]]))
+    full = os.open("/dev/full", os.O_WRONLY)
+    os.dup2(full, sink._fd)
+    os.close(full)
+    with pytest.raises(OutputError, match="No space left on device; the 3 complete rows before it are kept"):
+        sink.write(np.array([[0.3, 4.0]]))
+    sink.close()
+    assert (tmp_path / "results.csv").read_text() == "time,A.x\n0,1\n0.1,2\n0.2,3\n"
 
 
 def test_enospc_on_a_small_file_system(workspace):  # noqa: F811
