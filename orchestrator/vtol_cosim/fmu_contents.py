@@ -27,13 +27,14 @@ from dataclasses import replace
 from functools import lru_cache
 from pathlib import Path, PurePosixPath
 
-from fmpy import platform, sharedLibraryExtension
+from fmpy import platform, platform_tuple, sharedLibraryExtension
 
 from .archive import open_zip, read_entry
 from .errors import Problem, ValidationError
 from .execution import TimeGrid, event_points
 from .modeldesc import FmuInfo
 from .plan import Plan
+from .xmlsafe import MAX_XML_BYTES, parse_xml_bytes
 
 _GUID = re.compile(rb"[0-9a-fA-F]{8}-[0-9a-fA-F]{4}-[0-9a-fA-F]{4}-[0-9a-fA-F]{4}-[0-9a-fA-F]{12}")
 _MODULE_SUFFIXES = (".py", ".pyc", ".so", ".pyd")
@@ -108,10 +109,11 @@ def remember_modules(infos: dict[str, FmuInfo]) -> None:
 
 
 @lru_cache(maxsize=64)
-def _binary_guids(identity: tuple[str, int, int], model_identifier: str) -> frozenset[str]:
+def _binary_guids(identity: tuple[str, int, int], model_identifier: str, version: str) -> frozenset[str]:
     path = Path(identity[0])
     with open_zip(path, "FMU") as zf:
-        binary = f"binaries/{platform}/{model_identifier}{sharedLibraryExtension}"
+        folder = platform_tuple if version == "3.0" else platform  # FMI 3.0 names the folder x86_64-linux
+        binary = f"binaries/{folder}/{model_identifier}{sharedLibraryExtension}"
         data = read_entry(zf, binary, path, MAX_BINARY_BYTES)
     return frozenset(g.decode("ascii").lower() for g in _GUID.findall(data))
 
@@ -122,12 +124,14 @@ def guid_problems(infos: dict[str, FmuInfo]) -> list[Problem]:
     for info in {i.path: i for i in infos.values()}.values():
         if (info.description.generationTool or "").startswith("PythonFMU"):
             continue  # pythonfmu's binary is the same for every FMU and checks no GUID
-        guids = _binary_guids(_identity(info.path), info.model_identifier)
-        guid = (info.description.guid or "").strip().strip("{}").lower()
-        if guids and guid not in guids:
+        guids = _binary_guids(_identity(info.path), info.model_identifier, info.fmi_version)
+        description = info.description
+        token = description.instantiationToken if info.fmi_version == "3.0" else description.guid
+        if guids and (token or "").strip().strip("{}").lower() not in guids:
             problems.append(
                 Problem(
-                    f"the modelDescription's guid {info.description.guid!r} is none of the "
+                    f"the modelDescription's {'instantiationToken' if info.fmi_version == '3.0' else 'guid'} "
+                    f"{token!r} is none of the "
                     f"{len(guids)} GUIDs its binary holds: the binary is of another build of the FMU",
                     f"{info.path}!modelDescription.xml",
                 )
@@ -154,8 +158,28 @@ def variable_step_problems(plan: Plan, grid: TimeGrid) -> list[Problem]:
             element=f"ssd:Component '{c.name}'",
         )
         for c in plan.components
-        if not c.info.description.coSimulation.canHandleVariableCommunicationStepSize
+        if not handles_variable_steps(c.info)
     ]
+
+
+@lru_cache(maxsize=64)
+def _fmi1_variable_steps(identity: tuple[str, int, int]) -> bool:
+    """FMI 1.0 keeps the capability in Implementation/CoSimulation_*/Capabilities (fmpy reads it not)."""
+    path = Path(identity[0])
+    with open_zip(path, "FMU") as zf:
+        xml = read_entry(zf, "modelDescription.xml", path, MAX_XML_BYTES)
+    capabilities = parse_xml_bytes(xml, f"{path}!modelDescription.xml").find("Implementation/*/Capabilities")
+    return capabilities is not None and capabilities.get("canHandleVariableCommunicationStepSize") in (
+        "true",
+        "1",
+    )
+
+
+def handles_variable_steps(info: FmuInfo) -> bool:
+    """canHandleVariableCommunicationStepSize="true" in the FMU's modelDescription (default false)."""
+    if info.fmi_version == "1.0":
+        return _fmi1_variable_steps(_identity(info.path))
+    return bool(info.description.coSimulation.canHandleVariableCommunicationStepSize)
 
 
 def content_problems(
