@@ -138,7 +138,7 @@ def test_a_failing_plot_process_is_one_clear_error(tmp_path):
     process = PlotProcess()
     try:
         process.submit(synthetic_flight(), tmp_path / "no" / "such" / "folder")
-        with pytest.raises(OSError, match="plots not written: FileNotFoundError"):
+        with pytest.raises(OSError, match="plots not written: .*trajectory_3d.png: cannot write: No such file"):
             process.wait()
     finally:
         process.close()
