@@ -25,7 +25,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from corpus.cases import CASES, Case, Workspace  # the corpus lives with the tests
 from corpus.toys import HAVE_GCC, build_cfault, build_faulty
 from fmus.build import build_toy
-from vtol_cosim import archive
+from vtol_cosim.ssp import archive
 from vtol_cosim.cli import main as cli_main
 
 TARGET_SECONDS = 1.0

@@ -1,8 +1,8 @@
 """Coupling error of each master algorithm against the monolithic reference, with wall time.
 
 For each study case (calm air; both stores at 200 s, or right at 100 s and left at 200 s) the
-reference is solved once (vtol_cosim.monolithic), then the co-simulation is flown with each
-algorithm at each step, and the errors against the reference (vtol_cosim.coupling_error) are
+reference is solved once (vtol_cosim.study.monolithic), then the co-simulation is flown with each
+algorithm at each step, and the errors against the reference (vtol_cosim.study.coupling_error) are
 printed as a Markdown table beside the run's wall time. `--figure PATH` also draws error against
 step and against wall time (docs/coupling-error.md shows it).
 
@@ -17,8 +17,8 @@ from dataclasses import replace
 from pathlib import Path
 
 from vtol_cosim.api import ScenarioSpec, run_scenario
-from vtol_cosim.coupling_error import STUDY_CASES, CouplingError, StudyCase, coupling_error
-from vtol_cosim.validate import Override
+from vtol_cosim.study.coupling_error import STUDY_CASES, CouplingError, StudyCase, coupling_error
+from vtol_cosim.plan.checks import Override
 
 STEPS = (0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1)
 ALGORITHMS = ("jacobi", "gauss-seidel")

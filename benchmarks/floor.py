@@ -15,8 +15,8 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, fields
 
-from vtol_cosim.execution import TimeGrid, event_points
-from vtol_cosim.plan import Plan
+from vtol_cosim.master.execution import TimeGrid, event_points
+from vtol_cosim.plan.resolve import Plan
 from vtol_physics.airframe import Airframe, AirframeParameters
 from vtol_physics.controller import Controller, ControllerParameters
 from vtol_physics.dryden import DrydenParameters, DrydenTurbulence

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 from vtol_cosim.api import Outputs, ScenarioSpec, run_scenario
-from vtol_cosim.validate import Override
+from vtol_cosim.plan.checks import Override
 
 RESPONSE_WINDOW = 10.0  # s after a release
 RUN_AFTER_LOSS = 15.0   # s after the first release (100 s), for the flight that is lost

@@ -69,9 +69,9 @@ TARGET_FLOOR_RATIO = 1.5
 
 # -- in the child process -------------------------------------------------------------------------
 def _plan_and_grid(archive: Path, stop: float, step: float):
-    from vtol_cosim.execution import TimeGrid
-    from vtol_cosim.plan import make_plan
-    from vtol_cosim.ssp import open_system
+    from vtol_cosim.master.execution import TimeGrid
+    from vtol_cosim.plan.resolve import make_plan
+    from vtol_cosim.ssp.reader import open_system
 
     with open_system(archive) as system:
         return make_plan(system), TimeGrid(system.default_experiment.start_time, stop, step)
@@ -93,11 +93,11 @@ def _run(kind: str, archive: Path, stop: float, step: float, out_dir: Path,
         report = run_scenario(spec).report
         return report.communication_points, report.wall_time
     if kind in ("ours-off", "ours-stream"):
-        from vtol_cosim.execution import Execution, TimeGrid
-        from vtol_cosim.observers import CsvSink
-        from vtol_cosim.parallel import WorkerProcess
-        from vtol_cosim.plan import make_plan
-        from vtol_cosim.ssp import open_system
+        from vtol_cosim.master.execution import Execution, TimeGrid
+        from vtol_cosim.outputs.recorders import CsvSink
+        from vtol_cosim.master.parallel.jacobi import WorkerProcess
+        from vtol_cosim.plan.resolve import make_plan
+        from vtol_cosim.ssp.reader import open_system
 
         worker = WorkerProcess() if processes == 2 else None
         with open_system(archive) as system:
@@ -164,10 +164,10 @@ def _timer_cost(samples: int = 200_000) -> float:
 def profile_master(archive: Path, stop: float, step: float) -> dict:
     """Per step [us]: each FMI call by component and type, routing, recording, the rest of the loop;
     with the in-memory result and results.csv that `vtol-cosim run` records."""
-    from vtol_cosim.algorithms import Jacobi
+    from vtol_cosim.master.algorithms import Jacobi
     from vtol_cosim.errors import StepFailure
-    from vtol_cosim.execution import Execution
-    from vtol_cosim.observers import CsvSink, MemorySink
+    from vtol_cosim.master.execution import Execution
+    from vtol_cosim.outputs.recorders import CsvSink, MemorySink
 
     clock = time.perf_counter
     spent: dict[str, float] = defaultdict(float)
@@ -213,9 +213,9 @@ def profile_master(archive: Path, stop: float, step: float) -> dict:
             super()._loop(algorithm)
             self.loop_time = clock() - started
 
-    from vtol_cosim.execution import TimeGrid
-    from vtol_cosim.plan import make_plan
-    from vtol_cosim.ssp import open_system
+    from vtol_cosim.master.execution import TimeGrid
+    from vtol_cosim.plan.resolve import make_plan
+    from vtol_cosim.ssp.reader import open_system
 
     with open_system(archive) as system, tempfile.TemporaryDirectory(prefix="vtol_bench_") as tmp:
         grid = TimeGrid(system.default_experiment.start_time, stop, step)
@@ -399,7 +399,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.quick:
         args.repeat, args.memory_stops = 1, [round(args.stop / 3 / args.step) * args.step, args.stop]
-    from vtol_cosim.build import ensure_scenario
+    from vtol_cosim.build.fmus import ensure_scenario
 
     archive = str(args.archive.resolve() if args.archive else ensure_scenario(args.scenario))
     share = args.worker_components.split(",") if args.worker_components else None

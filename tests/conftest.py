@@ -5,7 +5,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-from vtol_cosim.build import archive_path, build_all, discover_fmu_sources, pack_scenario
+from vtol_cosim.build.fmus import archive_path, build_all, discover_fmu_sources, pack_scenario
 
 
 @pytest.fixture(scope="session")

@@ -28,7 +28,7 @@ RECORDED = ("Plant.z", "Plant.phi", "Plant.theta", "Plant.vx", "Controller.omega
 def project_connections() -> list[tuple[str, str, str, str]]:
     """(start component, start connector, end component, end connector) of ssp/SystemStructure.ssd."""
     from vtol_cosim.paths import SYSTEM_SSD
-    from vtol_cosim.ssp import read_ssd
+    from vtol_cosim.ssp.reader import read_ssd
 
     system = read_ssd(SYSTEM_SSD)
     return [(c.start_element, c.start_connector, c.end_element, c.end_connector) for c in system.connections]

@@ -27,7 +27,7 @@ from vtol_cosim.campaign.run import prepare_campaign
 from vtol_cosim.campaign.runner import DaskCluster
 from vtol_cosim.campaign.spec import flight_seed
 from vtol_cosim.errors import ConfigurationError
-from vtol_cosim.validate import Override
+from vtol_cosim.plan.checks import Override
 
 W20 = ("7.72", "23.2")
 # Same tolerance as tests/test_system.py: the study's "approximately 1.6 m", one realisation per seed.

@@ -4,7 +4,7 @@ from __future__ import annotations
 import os
 import time
 
-from vtol_cosim import build
+from vtol_cosim.build import fmus as build
 
 
 def test_missing_or_outdated_fmus_are_stale_and_fresh_ones_are_not(tmp_path):

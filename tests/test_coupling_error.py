@@ -12,9 +12,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from vtol_cosim.api import ScenarioSpec, run_scenario
-from vtol_cosim.coupling_error import StudyCase, coupling_error
-from vtol_cosim.monolithic import FlightCores, MonolithicSettings, fly_reference
-from vtol_cosim.validate import Override
+from vtol_cosim.study.coupling_error import StudyCase, coupling_error
+from vtol_cosim.study.monolithic import FlightCores, MonolithicSettings, fly_reference
+from vtol_cosim.plan.checks import Override
 
 # a short flight with both releases: take-off, right store at 8 s, left at 14 s
 CASE = StudyCase("staggered, short", t_release_right=8.0, t_release_left=14.0, stop_time=20.0)

@@ -23,7 +23,7 @@ from fmpy.fmi2 import FMU2Slave
 from vtol_cosim.api import ScenarioSpec, run_scenario
 from vtol_cosim.cli import main
 from vtol_cosim.errors import EXIT_RUN_FAILED, FmuError, StepFailure
-from vtol_cosim.validate import Override
+from vtol_cosim.plan.checks import Override
 
 H = 0.1  # communication step of the base system [s]; it fails from the step that starts at 0.3 s
 BEFORE_FAILURE = [0.0, 0.1, 0.2, 0.3]  # the points recorded before a failure in the step from 0.3 s

@@ -23,10 +23,12 @@ import pytest
 from corpus.cases import BASE_SSD, changed, run_command
 from corpus.fixtures import error_fmu_dir, toy_fmu_dir, workspace  # noqa: F401 (fixtures)
 from corpus.toys import CFAULT_DESCRIPTION, HAVE_GCC
-from vtol_cosim import archive, fmu_contents, memory
+from vtol_cosim.ssp import archive
+from vtol_cosim.plan import fmu_contents
+from vtol_cosim.plan import memory
 from vtol_cosim.cli import main
 from vtol_cosim.errors import EXIT_BAD_INPUT, EXIT_RUN_FAILED, OutputError
-from vtol_cosim.observers import CsvSink, read_mat
+from vtol_cosim.outputs.recorders import CsvSink, read_mat
 
 needs_gcc = pytest.mark.skipif(not HAVE_GCC, reason="CFault is compiled with gcc")
 VICTIM = "belongs to someone else\n"
@@ -407,8 +409,8 @@ def test_results_that_cannot_fit_in_memory_are_refused_with_the_numbers(
 def test_the_memory_estimate_is_what_the_result_holds(workspace):  # noqa: F811
     """results_bytes counts PEAK_COPIES of (points x (1 + columns)) doubles: one copy is the result."""
     from vtol_cosim.api import ScenarioSpec, run_scenario, time_grid
-    from vtol_cosim.plan import make_plan
-    from vtol_cosim.ssp import open_system
+    from vtol_cosim.plan.resolve import make_plan
+    from vtol_cosim.ssp.reader import open_system
 
     folder = workspace.system()
     run = run_scenario(ScenarioSpec(folder, stop_time=5.0))

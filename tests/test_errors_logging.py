@@ -18,11 +18,11 @@ from corpus.fixtures import error_fmu_dir, toy_fmu_dir, workspace  # noqa: F401 
 from corpus.toy_faulty import RAISE
 from vtol_cosim.api import ScenarioSpec, run_scenario
 from vtol_cosim.errors import StepFailure
-from vtol_cosim.plan import make_plan
-from vtol_cosim.routing import SignalBuffers
-from vtol_cosim.slave import Slave
-from vtol_cosim.ssp import open_system
-from vtol_cosim.validate import Override
+from vtol_cosim.plan.resolve import make_plan
+from vtol_cosim.master.routing import SignalBuffers
+from vtol_cosim.master.slave import Slave
+from vtol_cosim.ssp.reader import open_system
+from vtol_cosim.plan.checks import Override
 
 H = 0.1
 
@@ -96,7 +96,7 @@ def test_runs_after_freed_instances_do_not_crash(talkers):
         f"""
         from vtol_cosim.api import ScenarioSpec, run_scenario
         from vtol_cosim.errors import StepFailure
-        from vtol_cosim.validate import Override
+        from vtol_cosim.plan.checks import Override
         talk = (Override("A", "talk", 1), Override("B", "talk", 1))
         for _ in range(2):
             print(run_scenario(ScenarioSpec({str(talkers)!r}, overrides=talk)).report.communication_points)

@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 from corpus.cases import run_command
 from test_interop_fmpy import PROJECT_FMUS
-from vtol_cosim.build import pack_scenario
+from vtol_cosim.build.fmus import pack_scenario
 
 
 def test_the_simultaneous_flight_with_fmi3_fmus_is_the_fmi2_flight(fmu3_path, scenario_archive, tmp_path):

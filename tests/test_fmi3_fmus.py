@@ -267,7 +267,7 @@ def test_build_fmi_version_3_writes_self_contained_fmi3_archives(tmp_path, monke
     """`vtol-cosim build --fmi-version 3` builds the five FMI 3.0 FMUs and packs every scenario with
     them (SSD, FMUs and .ssv in one archive); without the option it builds FMI 2.0, and a version
     other than 2 or 3 is bad input (exit 2, one line)."""
-    from vtol_cosim import build
+    from vtol_cosim.build import fmus as build
     from vtol_cosim.cli import EXIT_BAD_INPUT, main
 
     asked: list[int] = []

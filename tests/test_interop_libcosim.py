@@ -118,10 +118,10 @@ def test_our_jacobi_master_and_libcosim_agree_on_the_chain(chain):
     """Same SSP, same step: the orchestrator in Jacobi mode and libcosim give the same outputs at every
     point, initialisation included (Gain.y at t = 0 comes from initialisation-mode values in both):
     1e-12, rounding only."""
-    from vtol_cosim.execution import Execution, TimeGrid
-    from vtol_cosim.observers import MemorySink
-    from vtol_cosim.plan import make_plan
-    from vtol_cosim.ssp import open_system
+    from vtol_cosim.master.execution import Execution, TimeGrid
+    from vtol_cosim.outputs.recorders import MemorySink
+    from vtol_cosim.plan.resolve import make_plan
+    from vtol_cosim.ssp.reader import open_system
 
     with open_system(chain["one worker"]) as system:
         sink = MemorySink()

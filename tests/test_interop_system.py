@@ -37,11 +37,11 @@ def test_libcosim_runs_the_whole_system_from_the_archive_unchanged(simultaneous)
 
 
 def test_our_jacobi_and_libcosim_fly_the_same_300_s(simultaneous):
-    from vtol_cosim.execution import Execution, TimeGrid
+    from vtol_cosim.master.execution import Execution, TimeGrid
     from vtol_cosim.interop import run_with_libcosim
-    from vtol_cosim.observers import MemorySink
-    from vtol_cosim.plan import make_plan
-    from vtol_cosim.ssp import open_system
+    from vtol_cosim.outputs.recorders import MemorySink
+    from vtol_cosim.plan.resolve import make_plan
+    from vtol_cosim.ssp.reader import open_system
 
     columns = [f"Plant.{name}" for name in PLANT_OUTPUTS]
     theirs = run_with_libcosim(simultaneous, STEP, STOP, variables=columns)

@@ -15,12 +15,12 @@ import numpy as np
 import pytest
 from fmus.fixtures import toy_fmu_dir  # noqa: F401 (fixture)
 from fmus.systems import Link, Toy, gain, integrator, write_system
-from vtol_cosim.algorithms import gauss_seidel_order
+from vtol_cosim.master.algorithms import gauss_seidel_order
 from vtol_cosim.errors import ValidationError
-from vtol_cosim.execution import Execution, TimeGrid
-from vtol_cosim.observers import MemorySink
-from vtol_cosim.plan import make_plan
-from vtol_cosim.ssp import Component, Connection, System, open_system
+from vtol_cosim.master.execution import Execution, TimeGrid
+from vtol_cosim.outputs.recorders import MemorySink
+from vtol_cosim.plan.resolve import make_plan
+from vtol_cosim.ssp.reader import Component, Connection, System, open_system
 
 K, X0, H, STOP = -2.0, 1.5, 0.1, 2.0
 LOOP = [Link("I.x", "G.u"), Link("G.y", "I.u")]

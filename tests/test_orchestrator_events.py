@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 from fmus.fixtures import toy_fmu_dir  # noqa: F401 (fixture)
 from fmus.systems import Link, Toy, integrator, write_system
-from vtol_cosim.execution import Execution, TimeGrid, event_points
-from vtol_cosim.observers import MemorySink
-from vtol_cosim.plan import make_plan
-from vtol_cosim.ssp import open_system
+from vtol_cosim.master.execution import Execution, TimeGrid, event_points
+from vtol_cosim.outputs.recorders import MemorySink
+from vtol_cosim.plan.resolve import make_plan
+from vtol_cosim.ssp.reader import open_system
 
 H, T_EVENT, STOP = 0.03, 0.1, 0.3
 

@@ -12,7 +12,7 @@ from fmus.fixtures import toy_fmu_dir  # noqa: F401 (fixture)
 from fmus.systems import Link, Toy, gain, integrator, write_system
 from vtol_cosim.api import ScenarioSpec, run_scenario
 from vtol_cosim.errors import InitializationError, StepFailure
-from vtol_cosim.execution import MAX_INITIALIZATION_ITERATIONS
+from vtol_cosim.master.execution import MAX_INITIALIZATION_ITERATIONS
 
 
 def leftovers(prefix: str) -> set[Path]:

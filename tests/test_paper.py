@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from vtol_cosim.paper import PAPER_FIGURES, comparison_markdown
-from vtol_cosim.summary import FlightSummary, Release
+from vtol_cosim.study.paper import PAPER_FIGURES, comparison_markdown
+from vtol_cosim.study.summary import FlightSummary, Release
 
 
 def flight(name: str, end: float, releases: tuple[Release, ...] = ()) -> FlightSummary:

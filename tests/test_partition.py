@@ -6,9 +6,9 @@ from __future__ import annotations
 import itertools
 
 import pytest
-from vtol_cosim import partition
-from vtol_cosim.plan import make_plan
-from vtol_cosim.ssp import open_system
+from vtol_cosim.master.parallel import partition
+from vtol_cosim.plan.resolve import make_plan
+from vtol_cosim.ssp.reader import open_system
 
 
 @pytest.fixture(scope="module")

@@ -45,7 +45,7 @@ def test_build_help_names_the_default_folder(capsys: pytest.CaptureFixture[str])
 
 
 def test_fmi3_products_go_to_fmi3_folders_wherever_the_root_is() -> None:
-    from vtol_cosim.build import output_dirs
+    from vtol_cosim.build.fmus import output_dirs
 
     assert output_dirs(2, Path("out")) == (Path("out/fmus"), Path("out/ssp"))
     assert output_dirs(3, Path("out")) == (Path("out/fmus/fmi3"), Path("out/ssp/fmi3"))

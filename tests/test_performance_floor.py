@@ -16,11 +16,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from vtol_cosim.execution import Execution, TimeGrid
-from vtol_cosim.observers import MemorySink
-from vtol_cosim.plan import make_plan
-from vtol_cosim.ssp import open_system
-from vtol_cosim.validate import Override
+from vtol_cosim.master.execution import Execution, TimeGrid
+from vtol_cosim.outputs.recorders import MemorySink
+from vtol_cosim.plan.resolve import make_plan
+from vtol_cosim.ssp.reader import open_system
+from vtol_cosim.plan.checks import Override
 
 FLOOR_PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "floor.py"
 OVERRIDES = (Override("PayloadRelease", "t_release_right", 1.005), Override("PayloadRelease", "t_release_left", 2.5))

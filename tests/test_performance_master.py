@@ -23,10 +23,10 @@ import pytest
 from fmus.fixtures import toy_fmu_dir  # noqa: F401 (fixture)
 from fmus.systems import Link, gain, integrator, write_system
 from vtol_cosim.errors import OutputError
-from vtol_cosim.execution import Execution, TimeGrid
-from vtol_cosim.observers import CsvSink, MemorySink
-from vtol_cosim.plan import Routes, make_plan
-from vtol_cosim.ssp import open_system
+from vtol_cosim.master.execution import Execution, TimeGrid
+from vtol_cosim.outputs.recorders import CsvSink, MemorySink
+from vtol_cosim.plan.resolve import Routes, make_plan
+from vtol_cosim.ssp.reader import open_system
 
 GRID = TimeGrid(0.0, 2.0, 0.01)
 

@@ -21,9 +21,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from vtol_cosim import build
+from vtol_cosim.build import fmus as build
 from vtol_cosim.api import Outputs, ScenarioSpec, run_scenario
-from vtol_cosim.validate import Override
+from vtol_cosim.plan.checks import Override
 
 REFERENCE = Path(__file__).parent / "data" / "performance_reference.npz"
 FIVE = ("Trajectory", "PayloadRelease", "Controller", "Wind", "Plant")

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from vtol_cosim.api import ScenarioSpec, run_scenario
 from vtol_cosim.cli import main
-from vtol_cosim.validate import Override
+from vtol_cosim.plan.checks import Override
 
 RELEASE = 100.0
 OMEGAS = tuple(f"Controller.omega{i}" for i in range(1, 5))

@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from PIL import Image
-from vtol_cosim import plots
-from vtol_cosim.plots import FlightData, PlotProcess, ReleaseMark
+from vtol_cosim.study import plots
+from vtol_cosim.study.plots import FlightData, PlotProcess, ReleaseMark
 
 STEP, STOP = 0.01, 300.0
 

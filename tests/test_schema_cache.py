@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 import xmlschema
 from lxml import etree
-from vtol_cosim import schema_cache
-from vtol_cosim.schema import SSD_SCHEMA, SSP_SCHEMAS
+from vtol_cosim.ssp import schema_cache
+from vtol_cosim.ssp.schema import SSD_SCHEMA, SSP_SCHEMAS
 
 SSD = Path(__file__).resolve().parents[1] / "ssp" / "SystemStructure.ssd"
 
@@ -103,7 +103,7 @@ def test_an_unwritable_cache_only_costs_the_build(tmp_path, monkeypatch):
 
 
 def test_a_verdict_is_what_validating_again_finds(cache, tmp_path, monkeypatch):
-    from vtol_cosim import schema
+    from vtol_cosim.ssp import schema
 
     bad = tmp_path / "bad.ssd"
     bad.write_text(broken_ssd(), encoding="utf-8")

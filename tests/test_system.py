@@ -14,10 +14,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from vtol_cosim import build
+from vtol_cosim.build import fmus as build
 from vtol_cosim.api import ScenarioSpec, run_scenario
 from vtol_cosim.cli import main
-from vtol_cosim.validate import Override
+from vtol_cosim.plan.checks import Override
 
 # The study says "approximately 1.6 m" and "approximately 0.8 m"; one turbulence realisation
 # (seed of the Wind FMU's default) moves our peak by a few per cent, so we accept +-20 %.

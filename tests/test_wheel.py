@@ -17,7 +17,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
-from vtol_cosim.build import scenario_names
+from vtol_cosim.build.fmus import scenario_names
 
 try:
     import tomllib

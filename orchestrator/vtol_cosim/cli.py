@@ -13,10 +13,10 @@ import math
 import sys
 from pathlib import Path
 
-from . import __version__
-from .campaign.cli import register as register_campaign
-from .cli_types import ascii_float, ascii_int
-from .errors import EXIT_BAD_INPUT, EXIT_INTERNAL_ERROR, EXIT_RUN_FAILED, Interrupted, one_line
+from vtol_cosim import __version__
+from vtol_cosim.campaign.cli import register as register_campaign
+from vtol_cosim.cli_types import ascii_float, ascii_int
+from vtol_cosim.errors import EXIT_BAD_INPUT, EXIT_INTERNAL_ERROR, EXIT_RUN_FAILED, Interrupted, one_line
 
 EPILOG = """\
 examples:
@@ -51,7 +51,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _build(args: argparse.Namespace) -> int:
-    from .build import build_all, output_dirs, pack_all, stale_fmus
+    from vtol_cosim.build.fmus import build_all, output_dirs, pack_all, stale_fmus
 
     fmu_dir, ssp_dir = output_dirs(args.fmi_version, None if args.out is None else Path(args.out))
     for path in build_all(fmu_dir, names=args.fmus or None, fmi_version=args.fmi_version):
@@ -80,8 +80,8 @@ def _progress_bar(stop: float, label: str):
 
 
 def _spec(args: argparse.Namespace, source: str, out_dir: Path):
-    from .api import ScenarioSpec
-    from .validate import Override
+    from vtol_cosim.api import ScenarioSpec
+    from vtol_cosim.plan.checks import Override
 
     return ScenarioSpec(
         source=source,
@@ -102,7 +102,7 @@ def _names(text: str | None) -> tuple[str, ...] | None:
 
 
 def _run_one(spec, label: str):
-    from .api import run_scenario
+    from vtol_cosim.api import run_scenario
 
     update, close = _progress_bar(spec.stop_time or 300.0, label)
     try:
@@ -148,7 +148,7 @@ def _report(run) -> None:
 
 def _start_plots() -> None:
     """Start the plot process now: its imports then run on the other core while this one works."""
-    from .plots import start_plot_process
+    from vtol_cosim.study.plots import start_plot_process
 
     start_plot_process()
 
@@ -160,9 +160,9 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _paper(args: argparse.Namespace) -> int:
-    from .outfiles import check_encodable, refuse_link
-    from .paper import write_comparison
-    from .plots import drawn_at_end
+    from vtol_cosim.outputs.files import check_encodable, refuse_link
+    from vtol_cosim.study.paper import write_comparison
+    from vtol_cosim.study.plots import drawn_at_end
 
     _start_plots()
     out = Path(args.out)
@@ -181,11 +181,11 @@ def _paper(args: argparse.Namespace) -> int:
 
 
 def _validate(args: argparse.Namespace) -> int:
-    from .api import resolve_source
-    from .fmu_contents import content_problems
-    from .schema import xsd_errors
-    from .ssp import open_system
-    from .validate import check_system, read_fmu_infos
+    from vtol_cosim.api import resolve_source
+    from vtol_cosim.plan.fmu_contents import content_problems
+    from vtol_cosim.ssp.schema import xsd_errors
+    from vtol_cosim.ssp.reader import open_system
+    from vtol_cosim.plan.checks import check_system, read_fmu_infos
 
     path = resolve_source(args.path)
     problems = [f"{e} (XSD)" for e in xsd_errors(path)]
@@ -201,7 +201,7 @@ def _validate(args: argparse.Namespace) -> int:
 
 
 def _list(args: argparse.Namespace) -> int:
-    from .build import scenario_description, scenario_names
+    from vtol_cosim.build.fmus import scenario_description, scenario_names
 
     for name in scenario_names():
         print(f"{name:14s} {scenario_description(name)}")
@@ -250,7 +250,7 @@ class _BuildHelp(argparse.Action):
     imported by every command)."""
 
     def __call__(self, parser, namespace, values, option_string=None) -> None:  # noqa: ANN001
-        from .paths import CHECKOUT, user_cache_root
+        from vtol_cosim.paths import CHECKOUT, user_cache_root
 
         default = f"this installation's cache folder, {user_cache_root()}"
         if CHECKOUT is not None:
@@ -333,8 +333,8 @@ def make_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command; every error becomes one line on stderr and an exit code (see the module docstring)."""
-    from .errors import VtolCosimError
-    from .interrupts import terminate_like_interrupt
+    from vtol_cosim.errors import VtolCosimError
+    from vtol_cosim.master.interrupts import terminate_like_interrupt
 
     args = make_parser().parse_args(argv)
     terminate_like_interrupt()

@@ -19,10 +19,10 @@ import importlib.util
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import __version__
+from vtol_cosim import __version__
 
 PACKAGE_DIR = Path(__file__).resolve().parent
-SCHEMA_DIR = PACKAGE_DIR / "schemas"
+SCHEMA_DIR = PACKAGE_DIR / "ssp" / "schemas"
 
 
 def _find_checkout() -> Path | None:

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import fmpy
 from pythonfmu.builder import FmuBuilder
-from vtol_cosim.build import BUNDLED_PACKAGES
+from vtol_cosim.build.fmus import BUNDLED_PACKAGES
 
 HERE = Path(__file__).resolve().parent
 HAVE_GCC = shutil.which("gcc") is not None

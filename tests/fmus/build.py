@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from pythonfmu.builder import FmuBuilder
-from vtol_cosim.build import BUNDLED_PACKAGES
+from vtol_cosim.build.fmus import BUNDLED_PACKAGES
 
 HERE = Path(__file__).resolve().parent
 TOYS = {

@@ -12,7 +12,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..cli_types import ascii_float, ascii_int
+from vtol_cosim.cli_types import ascii_float, ascii_int
 
 EXIT_INCOMPLETE = 1
 
@@ -88,9 +88,9 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 
 def campaign_command(args: argparse.Namespace) -> int:
-    from .run import prepare_campaign, run_campaign
-    from .runner import DaskCluster, LocalPool
-    from .spec import Variation
+    from vtol_cosim.campaign.run import prepare_campaign, run_campaign
+    from vtol_cosim.campaign.runner import DaskCluster, LocalPool
+    from vtol_cosim.campaign.spec import Variation
 
     variations = tuple(Variation.parse(text) for text in args.vary)
     prepared = prepare_campaign(
@@ -128,7 +128,7 @@ def campaign_command(args: argparse.Namespace) -> int:
 
 
 def _print_excursions(table, release_slots: int) -> None:
-    from .rows import release_column
+    from vtol_cosim.campaign.rows import release_column
 
     frame = table.to_pandas()
     frame = frame[frame["status"] == "ok"]

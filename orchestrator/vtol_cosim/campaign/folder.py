@@ -16,8 +16,8 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from ..errors import ConfigurationError
-from ..outfiles import reason
+from vtol_cosim.errors import ConfigurationError
+from vtol_cosim.outputs.files import reason
 
 LOCK_FILE = ".campaign.lock"
 CAMPAIGN_FILE = "campaign.json"

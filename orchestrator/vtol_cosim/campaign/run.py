@@ -20,19 +20,19 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.compute as pc
 
-from ..api import ScenarioSpec, resolve_source, seed_overrides, time_grid
-from ..build import scenario_names
-from ..errors import ConfigurationError
-from ..modeldesc import read_fmu_info
-from ..outfiles import check_encodable, refuse_link, write_atomic
-from ..ssp import open_system
-from ..validate import check_range, coerce
-from .flight import CRASHED, FAILED, OK, TIMEOUT
-from .folder import CAMPAIGN_FILE, check_same_scenario, locked_folder, previous_definition
-from .rows import flight_row, row_schema
-from .runner import Backend
-from .spec import Campaign, Variation
-from .store import PARTS_DIR, RunStore
+from vtol_cosim.api import ScenarioSpec, resolve_source, seed_overrides, time_grid
+from vtol_cosim.build.fmus import scenario_names
+from vtol_cosim.errors import ConfigurationError
+from vtol_cosim.plan.model_description import read_fmu_info
+from vtol_cosim.outputs.files import check_encodable, refuse_link, write_atomic
+from vtol_cosim.ssp.reader import open_system
+from vtol_cosim.plan.checks import check_range, coerce
+from vtol_cosim.campaign.flight import CRASHED, FAILED, OK, TIMEOUT
+from vtol_cosim.campaign.folder import CAMPAIGN_FILE, check_same_scenario, locked_folder, previous_definition
+from vtol_cosim.campaign.rows import flight_row, row_schema
+from vtol_cosim.campaign.runner import Backend
+from vtol_cosim.campaign.spec import Campaign, Variation
+from vtol_cosim.campaign.store import PARTS_DIR, RunStore
 
 COMPACT_EVERY = 60.0
 REQUIRED_COMPONENTS = ("Plant", "Trajectory")
@@ -210,7 +210,7 @@ def _run_locked(
     table = table.sort_by([(key, "ascending") for key in sort_keys])
     files: tuple[Path, ...] = ()
     if plots:
-        from .plots import campaign_plots
+        from vtol_cosim.campaign.plots import campaign_plots
 
         files = tuple(campaign_plots(table.to_pandas(), prepared, out_dir))
     return CampaignResult(table, len(done), sum(counts.values()), counts, wall, files)

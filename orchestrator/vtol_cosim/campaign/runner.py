@@ -30,10 +30,10 @@ from pathlib import Path
 from typing import Protocol
 from urllib.parse import urlsplit
 
-from ..errors import ConfigurationError
-from .flight import CRASHED, TIMEOUT, Outcome, fly
-from .host import RECYCLE_AFTER, FlightHost, HostDied, HostError, HostTimedOut
-from .spec import Flight
+from vtol_cosim.errors import ConfigurationError
+from vtol_cosim.campaign.flight import CRASHED, TIMEOUT, Outcome, fly
+from vtol_cosim.campaign.host import RECYCLE_AFTER, FlightHost, HostDied, HostError, HostTimedOut
+from vtol_cosim.campaign.spec import Flight
 
 CONNECT_TIMEOUT = 10.0
 PROBE_TIMEOUT = 2.0

@@ -24,8 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ConfigurationError
-from ..validate import Override
+from vtol_cosim.errors import ConfigurationError
+from vtol_cosim.plan.checks import Override
 
 SEED_BITS = 31
 RUN_ID_DIGITS = 16

@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..errors import VtolCosimError
-from ..xmlsafe import parse_xml_bytes
+from vtol_cosim.errors import VtolCosimError
+from vtol_cosim.ssp.xmlsafe import parse_xml_bytes
 
 NANOSECONDS = 1_000_000_000
 _REAL, _INTEGER = 0, 1          # libcosimc's cosim_variable_type

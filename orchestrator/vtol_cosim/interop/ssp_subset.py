@@ -11,7 +11,7 @@ from urllib.parse import urlparse
 
 from lxml import etree
 
-from ..xmlsafe import parse_xml_bytes
+from vtol_cosim.ssp.xmlsafe import parse_xml_bytes
 
 PREFIXES = {"http://ssp-standard.org/SSP1/SystemStructureDescription": "ssd",
             "http://ssp-standard.org/SSP1/SystemStructureCommon": "ssc",

@@ -1,0 +1,308 @@
+"""The execution: owns time, initialises the FMUs consistently, steps them and feeds the recorder.
+
+Time is t0 + n*h from an integer step counter, never accumulated. A communication step that
+would cross an event time (a release, from the parameters the SSD marks as event times) is split
+there, so a communication point lands exactly on it; the grid after it is unchanged.
+One step reads top to bottom in `_loop` and the algorithm's `step`: route the outputs at t through
+the connections, set inputs, step each FMU, read the outputs at t + h, check them, record at t + h.
+With `processes=2` (Jacobi only) a worker process steps part of the components, over buffers in
+shared memory (parallel.py); everything else here is the same, and so are the results.
+"""
+
+from __future__ import annotations
+
+import math
+import time as wall
+from collections.abc import Callable, Iterator
+from contextlib import ExitStack
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from vtol_cosim.master.algorithms import CouplingAlgorithm, GaussSeidel, Jacobi, StepTimings, gauss_seidel_order
+from vtol_cosim.errors import ConfigurationError, InitializationError, SimulationEnded, StepFailure
+from vtol_cosim.master.interrupts import pending_signals, raise_if_interrupted
+from vtol_cosim.outputs.recorders import Recorder, Sink
+from vtol_cosim.master.parallel.jacobi import ParallelJacobi, RemoteSlave, WorkerProcess
+from vtol_cosim.master.parallel.partition import resolve_processes, worker_share
+from vtol_cosim.plan.resolve import SIGNAL_TYPES, Plan
+from vtol_cosim.master.routing import Router, SignalBuffers, buffer_bytes
+from vtol_cosim.master.parallel.shared_block import CONTROL_BYTES, SharedBlock
+from vtol_cosim.master.slave import Slave
+
+MAX_INITIALIZATION_ITERATIONS = 20
+
+
+@dataclass(frozen=True)
+class TimeGrid:
+    """Start, stop and communication step [s]."""
+
+    start: float
+    stop: float
+    step: float
+
+    def __post_init__(self) -> None:
+        for name in ("start", "stop", "step"):
+            if not math.isfinite(getattr(self, name)):
+                raise ConfigurationError(f"{name} time must be finite", element=f"--{name}")
+        if self.step <= 0:
+            raise ConfigurationError(f"step must be positive, not {self.step:g}", element="--step")
+        if self.stop <= self.start:
+            raise ConfigurationError(
+                f"stop time {self.stop:g} must be after the start time {self.start:g}", element="--stop"
+            )
+        if (self.stop - self.start) / self.step > 1e8:
+            raise ConfigurationError(f"step {self.step:g} s gives more than 1e8 steps", element="--step")
+
+    @property
+    def steps(self) -> int:
+        """Grid steps; the last one is shortened to end exactly on `stop`."""
+        return max(1, math.ceil((self.stop - self.start) / self.step - 1e-9))
+
+    def point(self, n: int) -> float:
+        return min(self.start + n * self.step, self.stop)
+
+
+@dataclass
+class ExecutionReport:
+    """What a finished (or failed) execution did: points recorded, last time, where the time went."""
+
+    grid_steps: int = 0
+    communication_points: int = 0
+    end_time: float = 0.0
+    timings: StepTimings = field(default_factory=StepTimings)
+    recording: float = 0.0
+    wall_time: float = 0.0
+    initialization_iterations: int = 0
+    ended: str | None = None  # the note of an FMU that ended the simulation, if one did
+
+
+def event_points(plan: Plan, grid: TimeGrid) -> list[float]:
+    """Event times strictly inside the run that are not already grid points, sorted."""
+    tolerance = 1e-9 * grid.step
+    points = []
+    for event in plan.events:
+        if not grid.start + tolerance < event.time < grid.stop - tolerance:
+            continue
+        n = round((event.time - grid.start) / grid.step)
+        if abs(grid.point(n) - event.time) <= tolerance:
+            continue
+        if not points or event.time - points[-1] > tolerance:
+            points.append(event.time)
+    return points
+
+
+def _same(a: np.ndarray, b: np.ndarray) -> bool:
+    return bool(np.array_equal(a, b, equal_nan=True))
+
+
+def _elementwise_same(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return (a == b) | (np.isnan(a) & np.isnan(b))
+
+
+class Execution:
+    """One run of a plan: use `run()`; every FMU instance (and a worker process) is freed on every path.
+
+    `processes`: 1, 2 or "auto" (partition.py); with 2 the worker steps `worker_components`
+    (names), or a share chosen by partition.worker_share. `worker`: a WorkerProcess started
+    earlier (its start-up then overlaps the caller's reading of the system); this run owns it.
+    """
+
+    def __init__(
+        self,
+        plan: Plan,
+        grid: TimeGrid,
+        algorithm: str = "jacobi",
+        sinks: list[Sink] | None = None,
+        progress: Callable[[float], None] | None = None,
+        processes: int | str = 1,
+        worker_components: tuple[str, ...] | None = None,
+        worker: WorkerProcess | None = None,
+    ) -> None:
+        if algorithm not in ("jacobi", "gauss-seidel"):
+            raise ConfigurationError(
+                f"unknown algorithm {algorithm!r} (jacobi or gauss-seidel)", element="--algorithm"
+            )
+        self.plan = plan
+        self.grid = grid
+        self.algorithm_name = algorithm
+        self.processes = resolve_processes(processes, algorithm, grid.steps)
+        self.worker_share = worker_share(plan, worker_components) if self.processes == 2 else ()
+        self.worker_stats = None
+        self._early_worker = worker
+        self._block = SharedBlock(CONTROL_BYTES + buffer_bytes(plan)) if self.processes == 2 else None
+        memory = None if self._block is None else self._block.memory
+        self.buffers = SignalBuffers(plan, memory, CONTROL_BYTES)
+        self.recorder = Recorder(plan, self.buffers, sinks or [])
+        self.report = ExecutionReport()
+        self._progress = progress
+        self._real_outputs = self.buffers.outputs["Real"]
+        self._zeros = np.zeros_like(self._real_outputs)
+
+    def run(self) -> ExecutionReport:
+        started = wall.perf_counter()
+        with ExitStack() as stack:
+            worker = None
+            if self._block is not None:  # first, so that its start-up overlaps ours
+                worker = self._early_worker or WorkerProcess()
+                stack.callback(self._keep_worker_stats, worker)  # after it has closed
+                stack.enter_context(worker)
+                worker.setup(self.plan, self.worker_share, self._block, self.recorder.active)
+            slaves = [
+                worker.proxy(self.plan, k)
+                if k in self.worker_share
+                else stack.enter_context(Slave(c, k, self.buffers, read_all=self.recorder.active))
+                for k, c in enumerate(self.plan.components)
+            ]
+            if worker is not None:
+                stack.callback(worker.stop)  # before our slaves are freed: it frees its own meanwhile
+            router = Router(self.plan, self.buffers)
+            self.recorder.open()
+            stack.callback(self.recorder.close)
+            with np.errstate(invalid="ignore", over="ignore"):  # non-finite outputs are ours to report
+                self._initialize(slaves, router)
+                self._loop(self._algorithm(slaves, router, worker))
+        self.report.wall_time = wall.perf_counter() - started
+        return self.report
+
+    def _keep_worker_stats(self, worker: WorkerProcess) -> None:
+        self.worker_stats = worker.stats
+
+    def _algorithm(
+        self, slaves: list[Slave | RemoteSlave], router: Router, worker: WorkerProcess | None
+    ) -> CouplingAlgorithm:
+        if worker is not None:
+            local = tuple(k for k in range(len(slaves)) if k not in self.worker_share)
+            own = [slaves[k] for k in local]
+            return ParallelJacobi(
+                own, Router(self.plan, self.buffers, into=local), worker, self.report.timings
+            )
+        if self.algorithm_name == "jacobi":
+            return Jacobi(slaves, router, self.report.timings)
+        return GaussSeidel(slaves, router, self.report.timings, gauss_seidel_order(self.plan.system))
+
+    def _initialize(self, slaves: list[Slave], router: Router) -> None:
+        """Instantiate, setupExperiment, parameters and start values, initialisation mode with outputs
+        propagated until they settle (the order of fmpy and libcosim: some FMUs reset their variables
+        in setupExperiment, so values set before it would be lost)."""
+        t0 = self.grid.start
+        for slave in slaves:
+            slave.instantiate()
+            slave.setup_experiment(t0, self.grid.stop)
+            slave.set_parameters()
+        for slave in slaves:
+            slave.enter_initialization_mode(t0)
+        previous: list[np.ndarray] | None = None
+        for iteration in range(1, MAX_INITIALIZATION_ITERATIONS + 1):
+            for slave in slaves:
+                slave.get_all_outputs(t0)
+            current = [self.buffers.outputs[t].copy() for t in SIGNAL_TYPES]
+            if previous is not None and all(map(_same, previous, current)):
+                break
+            previous = current
+            router.route_all()
+            for slave in slaves:
+                slave.set_inputs(t0)
+        else:
+            for slave in slaves:
+                slave.get_all_outputs(t0)
+            changing = [
+                self.buffers.output_name(t, int(position))
+                for t, before in zip(SIGNAL_TYPES, previous)
+                for position in np.flatnonzero(~_elementwise_same(before, self.buffers.outputs[t]))
+            ]
+            raise InitializationError(
+                f"outputs did not settle in {MAX_INITIALIZATION_ITERATIONS} "
+                f"initialisation iterations: {', '.join(changing[:5])}"
+            )
+        self.report.initialization_iterations = iteration
+        for slave in slaves:
+            slave.exit_initialization_mode(t0)
+        for slave in slaves:
+            slave.get_all_outputs(t0)
+        self._check_finite(t0)
+        self._record(t0)
+
+    def _points(self) -> Iterator[tuple[float, int]]:
+        """Each communication point after the start with the grid steps done once it is reached:
+        t0 + n*h from the counter (the last one on the stop time), event times in between (0)."""
+        start, h, stop = self.grid.start, self.grid.step, self.grid.stop
+        events = event_points(self.plan, self.grid)
+        next_event = 0
+        for n in range(1, self.grid.steps + 1):
+            t_grid = min(start + n * h, stop)
+            while next_event < len(events) and events[next_event] < t_grid:
+                yield events[next_event], 0
+                next_event += 1
+            yield t_grid, n
+
+    def _loop(self, algorithm: CouplingAlgorithm) -> None:
+        """Step to each point, check the outputs, record; the report is brought up to date on any exit."""
+        report, step, sample = (
+            self.report,
+            algorithm.step,
+            self.recorder.sample if self.recorder.active else None,
+        )
+        finite, outputs, zeros, clock = math.isfinite, self._real_outputs, self._zeros, wall.perf_counter
+        progress, report_every = self._progress, max(1, self.grid.steps // 200)
+        signals = pending_signals  # Ctrl-C and SIGTERM are honoured at the next point (interrupts.py)
+        t, points, recording = report.end_time, 0, 0.0
+        try:
+            for t_next, n in self._points():
+                try:
+                    step(t, t_next - t)
+                except SimulationEnded as ended:
+                    self._end(ended, t, t_next, n)
+                    if ended.time > t + 0.5 * (t_next - t):  # the step was completed: keep its results
+                        points += 1
+                        t = t_next
+                    break
+                if not finite(outputs.dot(zeros)):
+                    self._check_finite(t_next)
+                if sample is not None:
+                    started = clock()
+                    sample(t_next)
+                    recording += clock() - started
+                t = t_next
+                points += 1
+                if signals:
+                    raise_if_interrupted(t)
+                if n:
+                    report.grid_steps = n
+                    if progress is not None and n % report_every == 0:
+                        progress(t)
+        finally:
+            report.communication_points += points
+            report.end_time = t
+            report.recording += recording
+
+    def _end(self, ended: SimulationEnded, t: float, t_next: float, n: int) -> None:
+        """An FMU ended the simulation in the step from t to t_next: record t_next if that step was
+        completed, and note who ended the run and when."""
+        end_time = t_next if ended.time > t + 0.5 * (t_next - t) else t
+        if end_time == t_next:
+            self._check_finite(t_next)
+            if self.recorder.active:
+                self.recorder.sample(t_next)
+            if n:
+                self.report.grid_steps = n
+        fmu = self.plan.components[self.plan.index(ended.component)].info.path.name
+        at = f"at t = {end_time:.9g} s ({ended.call}: {ended.detail})"
+        self.report.ended = f"{ended.component} ({fmu}) ended the simulation {at}"
+
+    def _record(self, t: float) -> None:
+        if self.recorder.active:
+            clock = wall.perf_counter()
+            self.recorder.sample(t)
+            self.report.recording += wall.perf_counter() - clock
+        self.report.communication_points += 1
+        self.report.end_time = t
+
+    def _check_finite(self, t: float) -> None:
+        """Raise a StepFailure naming the first Real output that is inf or NaN at time t."""
+        # outputs . 0 is 0 unless an output is inf or NaN (0 * inf is NaN): the cheapest test in numpy
+        if math.isfinite(self._real_outputs.dot(self._zeros)):
+            return
+        bad = next(k for k, v in enumerate(self._real_outputs) if not math.isfinite(v))
+        component, _, variable = self.buffers.output_name("Real", bad).partition(".")
+        raise StepFailure(component, "fmi2GetReal", t, f"output '{variable}' is {self._real_outputs[bad]}")

@@ -1,0 +1,1 @@
+"""The two-process Jacobi, private to the master: worker process, shared block, spin waits."""

@@ -1,0 +1,45 @@
+"""The worker process of the two-process Jacobi: `python -m vtol_cosim.master.parallel.worker SOCKET_FD PARENT_PID`.
+
+Started fresh by the master (never forked: pythonfmu's embedded interpreter state must not be
+copied). It ignores SIGINT and SIGTERM: the master handles them and tells it to stop. It gets
+the plan, its share of the components and the shared block over its socket; builds the same
+buffers over the block and real `Slave`s for its components; serves the initialisation calls;
+then steps its share each time the master lets it (protocol in parallel.py). It stops when told,
+when its socket reaches EOF or when its parent is gone (checked every millisecond while waiting),
+and frees its instances on every path.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import signal
+import socket
+import sys
+from contextlib import ExitStack
+from multiprocessing.connection import Connection
+
+
+def main(argv: list[str]) -> int:
+    for number in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(number, signal.SIG_IGN)
+    fd, parent = int(argv[1]), int(argv[2])
+    raw = socket.socket(fileno=fd)
+    connection = Connection(os.dup(fd))
+    from vtol_cosim.master.parallel.worker_loop import serve  # the heavy imports (numpy, fmpy) after the signals are ignored
+
+    try:
+        message = connection.recv()
+        if message[0] != "setup":  # the run ended before it needed us
+            return 0
+        setup = message[1]
+        _, fds, _, _ = socket.recv_fds(raw, 1, 1)
+    except (EOFError, OSError):
+        return 0
+    with ExitStack() as stack:
+        serve(connection, pickle.loads(setup["plan"]), setup, fds[0], parent, stack)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))

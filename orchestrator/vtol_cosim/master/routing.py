@@ -1,0 +1,152 @@
+"""The signal buffers of a run and the router that moves outputs to inputs through them.
+
+One numpy buffer per type holds every output (and one every input) of every component; each
+slave reads and writes its slots of them directly through ctypes, and a route is one vectorised
+`inputs[target] = factor * outputs[source] + offset` per component and type.
+
+Within a component's slots of an output buffer its connected outputs come first (in the plan's
+order), then the others: the outputs a step must read when nothing is recorded are then one
+contiguous run, read by one call. `output_position` maps the plan's slots to the buffer's.
+
+The buffers are plain numpy arrays, or views into a block of shared memory (`memory`, from byte
+`start` on, `buffer_bytes` long) that the master and its worker process both map: the two-process
+Jacobi (parallel.py) builds the same layout from the same plan on both sides.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vtol_cosim.plan.resolve import SIGNAL_TYPES, Plan, Routes
+
+DTYPES = {"Real": np.float64, "Integer": np.int32, "Boolean": np.int32}
+Layout = dict[str, tuple[tuple[str, ...], np.ndarray]]
+_ALIGN = 64  # every buffer starts on a cache line of its own
+
+
+def _sizes(plan: Plan) -> list[tuple[str, str, int]]:
+    """(outputs or inputs, type, length) of every buffer, in their order in shared memory."""
+    return [
+        (kind, t, offsets[t][-1])
+        for t in SIGNAL_TYPES
+        for kind, offsets in (("outputs", plan.output_offsets), ("inputs", plan.input_offsets))
+    ]
+
+
+def _aligned(n: int) -> int:
+    return -(-n // _ALIGN) * _ALIGN
+
+
+def buffer_bytes(plan: Plan) -> int:
+    """Bytes the buffers of `plan` take in shared memory (each aligned to a cache line)."""
+    return sum(_aligned(length * np.dtype(DTYPES[t]).itemsize) for _, t, length in _sizes(plan))
+
+
+class SignalBuffers:
+    """Flat output and input buffers per type (fmi2Integer and fmi2Boolean are C ints)."""
+
+    def __init__(self, plan: Plan, memory: memoryview | None = None, start: int = 0) -> None:
+        """Zeroed numpy buffers, or views into `memory` from byte `start` (see `buffer_bytes`)."""
+        self.outputs: dict[str, np.ndarray] = {}
+        self.inputs: dict[str, np.ndarray] = {}
+        position = start
+        for kind, t, length in _sizes(plan):
+            if memory is None:
+                array = np.zeros(length, DTYPES[t])
+            else:
+                array = np.frombuffer(memory, DTYPES[t], length, position)
+                position += _aligned(array.nbytes)
+            getattr(self, kind)[t] = array
+        self._plan = plan
+        connected = {t: {int(s) for routes in plan.routes for s in routes[t].source} for t in SIGNAL_TYPES}
+        self.output_position: dict[str, np.ndarray] = {}
+        self._connected_outputs: dict[str, list[tuple[str, ...]]] = {}
+        self._output_names: dict[str, list[tuple[str, ...]]] = {}
+        for t in SIGNAL_TYPES:
+            offsets = plan.output_offsets[t]
+            position = np.zeros(offsets[-1], dtype=np.intp)
+            self._connected_outputs[t], self._output_names[t] = [], []
+            for k, component in enumerate(plan.components):
+                slots = range(offsets[k], offsets[k + 1])
+                first = [s for s in slots if s in connected[t]]
+                order = first + [s for s in slots if s not in connected[t]]
+                position[order] = np.arange(offsets[k], offsets[k + 1])
+                names = component.outputs[t]
+                self._output_names[t].append(tuple(names[s - offsets[k]] for s in order))
+                self._connected_outputs[t].append(tuple(names[s - offsets[k]] for s in first))
+            self.output_position[t] = position
+
+    def output_layout(self, k: int, read_all: bool) -> Layout:
+        """Per type: the names of component k's outputs to read (all, or only the connected ones)
+        in buffer order, and the buffer view they are read into."""
+        layout = {}
+        for t in SIGNAL_TYPES:
+            names = self._output_names[t][k] if read_all else self._connected_outputs[t][k]
+            start = self._plan.output_offsets[t][k]
+            layout[t] = (names, self.outputs[t][start : start + len(names)])
+        return layout
+
+    def input_layout(self, k: int) -> Layout:
+        """Per type: component k's connected inputs and the buffer view they are written from."""
+        offsets = self._plan.input_offsets
+        return {
+            t: (self._plan.components[k].inputs[t], self.inputs[t][offsets[t][k] : offsets[t][k + 1]])
+            for t in SIGNAL_TYPES
+        }
+
+    def output_name(self, type_name: str, position: int) -> str:
+        """'Component.variable' of the output in buffer slot `position`."""
+        offsets = self._plan.output_offsets[type_name]
+        k = int(np.searchsorted(offsets, position, side="right")) - 1
+        names = self._output_names[type_name][k]
+        return f"{self._plan.components[k].name}.{names[position - offsets[k]]}"
+
+
+class Router:
+    """Applies the plan's connections: into one component (Gauss-Seidel) or into all (Jacobi)."""
+
+    def __init__(self, plan: Plan, buffers: SignalBuffers, into: tuple[int, ...] | None = None) -> None:
+        """`into`: the components `route_all` routes into (all by default; one process's share)."""
+        self._per_component = [self._compile(routes, buffers) for routes in plan.routes]
+        merged = self._merged(plan.routes)
+        # a share routes like the whole does: affine (x * 1 + 0 turns -0.0 into 0.0) when any route is
+        affine = {t: not merged[t].is_copy for t in SIGNAL_TYPES}
+        share = merged if into is None else self._merged([plan.routes[k] for k in into])
+        self._all = self._compile(share, buffers, affine)
+
+    @staticmethod
+    def _merged(routes: list[dict[str, Routes]] | tuple[dict[str, Routes], ...]) -> dict[str, Routes]:
+        return {
+            t: Routes(
+                *(
+                    np.concatenate([getattr(r[t], f) for r in routes]) if routes else np.zeros(0)
+                    for f in ("source", "target", "factor", "offset")
+                )
+            )
+            for t in SIGNAL_TYPES
+        }
+
+    @staticmethod
+    def _compile(
+        routes: dict[str, Routes], buffers: SignalBuffers, affine: dict[str, bool] | None = None
+    ) -> tuple:
+        """`affine`: per type, whether to apply factor and offset (default: unless all are copies)."""
+        compiled = []
+        for type_name, r in routes.items():
+            if len(r.source) == 0:
+                continue
+            out, inp = buffers.outputs[type_name], buffers.inputs[type_name]
+            source = buffers.output_position[type_name][r.source.astype(np.intp)]
+            target = r.target.astype(np.intp)
+            scaled = not r.is_copy if affine is None else affine[type_name]
+            scaled = scaled and type_name == "Real"
+            compiled.append((out, inp, source, target, r.factor if scaled else None, r.offset))
+        return tuple(compiled)
+
+    def route_into(self, k: int) -> None:
+        for out, inp, source, target, factor, offset in self._per_component[k]:
+            inp[target] = out[source] if factor is None else factor * out[source] + offset
+
+    def route_all(self) -> None:
+        for out, inp, source, target, factor, offset in self._all:
+            inp[target] = out[source] if factor is None else factor * out[source] + offset

@@ -1,0 +1,317 @@
+"""One FMU instance (FMI 1.0, 2.0 or 3.0, over fmpy's FMU1Slave, FMU2Slave or FMU3Slave), its I/O
+batched through cached ctypes arrays.
+
+Value references are resolved once; each get/set is one call of the FMU's own fmi2GetReal,
+fmi3GetFloat64, ... on pointers into the run's flat numpy buffers (no per-call list or array
+building as in fmpy's `getReal`). The calls go through function pointers of their own with every
+argument prebuilt as a ctypes object (fmpy's pointers carry `argtypes`, whose conversion costs as
+much again as the call), and a type with nothing to read or write is not called at all. Values
+whose C type is not the buffer's (an FMI 1.0 char Boolean, an FMI 3.0 Float32 or Int64) go
+through a staging array of their own C type, copied (and range-checked into 32-bit Integers)
+after each get and before each set. What differs between the FMI versions is in fmi_api.py.
+
+Every status worse than a warning, and every message the FMU logs with status error or fatal
+during a call (how our pythonfmu FMUs report a failure in a call that has no status of its own),
+becomes our `FmuError` naming the component, the call and the time. After a fatal status FMI
+allows no further call on the instance, so it is then not freed; after an error only freeing it,
+so it is freed without terminating. An FMU that ends the simulation raises `SimulationEnded`.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from collections import deque
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from vtol_cosim.ssp.archive import acquire_unpacked, release_unpacked
+from vtol_cosim.errors import ConfigurationError, FmuError, SimulationEnded, StepFailure
+from vtol_cosim.master.fmi_api import ENDED, FmiApi
+from vtol_cosim.plan.resolve import ComponentPlan
+from vtol_cosim.master.routing import DTYPES, SignalBuffers
+
+STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending", ENDED: "ended"}
+KEPT_MESSAGES = 20
+_INT32 = np.iinfo(np.int32)
+
+
+class _Batch:
+    """The variables of one native FMI type among a component's slots of one buffer, and their call.
+
+    The values live in `values` (a view into the buffer) when the type's C type is the buffer's;
+    otherwise in a staging array of the C type, copied to or from the slots at `positions`.
+    """
+
+    def __init__(
+        self,
+        api: FmiApi,
+        native_type: str,
+        references: list[int],
+        values: np.ndarray,
+        positions: list[int],
+        signal_type: str,
+    ) -> None:
+        self.native_type = native_type
+        self.size = ctypes.c_size_t(len(references))
+        self.references = (ctypes.c_uint * len(references))(*references)
+        c_type, dtype = api.c_type(native_type)
+        direct = np.dtype(dtype) == np.dtype(DTYPES[signal_type]) and positions == list(range(len(values)))
+        self.slots = values
+        self.positions = np.array(positions, dtype=np.intp)
+        self.staging = None if direct else np.zeros(len(references), dtype)
+        target = values if direct else self.staging
+        self.pointer = target.ctypes.data_as(ctypes.POINTER(c_type))
+        self.checked = not direct and np.dtype(dtype).kind in "iu" and np.dtype(dtype).itemsize >= 4
+
+    def call(
+        self, api: FmiApi, dll: ctypes.CDLL, direction: str, component: ctypes.c_void_p, name: str
+    ) -> tuple[Callable[[], int], str]:
+        """The FMI call that moves this batch (`direction` Get or Set), bound to all its arguments."""
+        raw = api.transfer(
+            dll, direction, self.native_type, component, self.references, self.size, self.pointer
+        )
+        call = api.name(f"{direction}{self.native_type}")
+        if self.staging is None:
+            return raw, call
+        staging, slots, positions, checked = self.staging, self.slots, self.positions, self.checked
+
+        if direction == "Get":
+
+            def get() -> int:
+                status = raw()
+                if checked and len(staging) and (staging.max() > _INT32.max or staging.min() < _INT32.min):
+                    bad = int(staging[(staging > _INT32.max) | (staging < _INT32.min)][0])
+                    raise StepFailure(name, call, None, f"value {bad} does not fit a 32-bit Integer")
+                slots[positions] = staging
+                return status
+
+            return get, call
+
+        def put() -> int:
+            staging[:] = slots[positions]
+            return raw()
+
+        return put, call
+
+
+def _native_groups(plan: ComponentPlan, names: tuple[str, ...]) -> dict[str, list[int]]:
+    """The positions of `names` grouped by their native FMI type, in order of first appearance."""
+    groups: dict[str, list[int]] = {}
+    for position, name in enumerate(names):
+        groups.setdefault(plan.info.native_type(plan.info.variables[name]), []).append(position)
+    return groups
+
+
+class Slave:
+    """An instantiated FMU of one component; use as a context manager so it is always freed."""
+
+    def __init__(self, plan: ComponentPlan, k: int, buffers: SignalBuffers, read_all: bool = True) -> None:
+        """`read_all`: read every output after each step (to record them), not only the connected ones."""
+        self.name = plan.name
+        self.plan = plan
+        self.api = FmiApi(plan.info.fmi_version, plan.info.model_identifier)
+        self._unpacked: tuple | None = None  # the key of its FMU's folder, shared by the run (archive.py)
+        self._fmu = None
+        self._initialized = False
+        self._stepping = False
+        self._times = (0.0, 0.0)
+        self.messages: deque[str] = deque(maxlen=KEPT_MESSAGES)
+        self._error_logged = False
+        self._fatal = False
+        self._errored = False
+        self._all_outputs = self._batches(buffers.output_layout(k, read_all=True))
+        self._step_outputs = self._batches(buffers.output_layout(k, read_all))
+        self._inputs = self._batches(buffers.input_layout(k))
+
+    def _batches(self, layout: dict[str, tuple[tuple[str, ...], np.ndarray]]) -> list[_Batch]:
+        return [
+            _Batch(
+                self.api,
+                native,
+                self.plan.value_references(tuple(names[i] for i in positions)),
+                values,
+                positions,
+                signal_type,
+            )
+            for signal_type, (names, values) in layout.items()
+            for native, positions in _native_groups(self.plan, names).items()
+        ]
+
+    # -- life cycle -------------------------------------------------------------------------
+    def __enter__(self) -> Slave:  # noqa: PYI034 - Python 3.10 has no typing.Self
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def _log(self, status: int, message: bytes | None) -> None:
+        """The FMU's logger: keeps its last messages, to explain a failing call.
+
+        No fmpy logger proxy: it formats printf arguments through one process-wide logger pointer,
+        so every instance's messages would reach the last-registered logger, and a freed one would
+        crash the process at the next message. The message argument is taken as the text (as
+        pythonfmu sends it); printf arguments of other FMUs are not expanded.
+        """
+        text = (message or b"").decode("utf-8", "replace").strip()
+        if text:
+            self.messages.append(f"[{STATUS.get(status, status)}] {text}")
+        if status >= 3:
+            self._error_logged = True
+
+    def instantiate(self) -> None:
+        description = self.plan.info.description
+        token = description.instantiationToken if self.api.version == "3.0" else description.guid
+        call = self.api.name("InstantiateSlave" if self.api.version == "1.0" else "Instantiate")
+        folder, self._unpacked = acquire_unpacked(Path(self.plan.info.path))
+        try:
+            self._fmu = self.api.fmpy_class(
+                guid=token,
+                unzipDirectory=str(folder),
+                modelIdentifier=self.plan.info.model_identifier,
+                instanceName=self.name,
+            )
+            self._callbacks = self.api.instantiate(self._fmu, self._log)
+        except Exception as error:  # noqa: BLE001 - fmpy raises plain Exceptions when loading or instantiating
+            said = next((f": {m}" for m in reversed(self.messages) if not m.startswith("[ok]")), "")
+            raise FmuError(self.name, call, None, f"{error}{said}") from None
+        dll = self._hot_path_library(self._fmu.dll)
+        self._dll = self._fmu.dll
+        self._component = self._fmu.component
+        component = ctypes.c_void_p(self._component)
+        self._all_output_calls = [
+            b.call(self.api, dll, "Get", component, self.name) for b in self._all_outputs
+        ]
+        self.output_calls = [b.call(self.api, dll, "Get", component, self.name) for b in self._step_outputs]
+        self.input_calls = [b.call(self.api, dll, "Set", component, self.name) for b in self._inputs]
+        self.step_call, self._step_end = self.api.step_call(dll, self._component)
+        self.step_name = self.api.name("DoStep")
+
+    def _hot_path_library(self, dll: ctypes.CDLL) -> ctypes.CDLL:
+        """The FMU's library for the per-step calls: as a `PyDLL` (the GIL stays held) for FMUs made
+        by pythonfmu, whose every call takes the GIL anyway and logs from the calling thread; so
+        ctypes need not release the GIL for pythonfmu to take it back at once. Other FMUs may run
+        long or call back from threads of their own: they keep the releasing `CDLL`."""
+        tool = self.plan.info.description.generationTool or ""
+        if tool.startswith("PythonFMU"):
+            return ctypes.PyDLL(dll._name, handle=dll._handle)
+        return dll
+
+    def close(self) -> None:
+        """Terminate (if initialised) and free the instance, then remove its unpacked files; never raises.
+
+        After an error status FMI allows only freeing the instance (or resetting it): no terminate then."""
+        fmu, self._fmu = self._fmu, None
+        if fmu is not None and not self._fatal:
+            try:
+                if self._initialized and not self._errored:
+                    self.api.terminate(self._dll, fmu.component)
+            except Exception:  # noqa: BLE001, S110 - freeing must go on whatever terminate says
+                pass
+            try:
+                fmu.freeInstance()
+            except Exception:  # noqa: BLE001, S110 - a failed free must not hide the error that led here
+                pass
+        unpacked, self._unpacked = self._unpacked, None
+        if unpacked is not None:
+            release_unpacked(unpacked)
+
+    def check(self, status: int, call: str, time: float | None, error: type[FmuError] = FmuError) -> None:
+        """Raise `error` if `status` is worse than a warning or the FMU logged an error."""
+        if status == 4:
+            self._fatal = True
+        elif status == 3:
+            self._errored = True
+        if status > 1 or self._error_logged:
+            last = next((m for m in reversed(self.messages) if not m.startswith("[ok]")), None)
+            said = f": {last.splitlines()[-1]}" if last else ""
+            outcome = f"returned {STATUS.get(status, status)}" if status > 1 else "logged an error"
+            raise error(self.name, call, time, f"{outcome}{said}")
+
+    def check_step(self, status: int, t: float, h: float) -> None:
+        """`check` for doStep from t by h: `SimulationEnded` if the FMU ended the simulation (its
+        time is t + h if the FMU completed the step, else t), else a StepFailure for a bad status."""
+        if status in (2, ENDED) and not self._error_logged:
+            ended, last_time = self._step_end.query()
+            if ended:
+                completed = last_time is not None and last_time >= t + h - 1e-9 * h
+                how = (
+                    "terminateSimulation" if self.api.version == "3.0" else "fmi2Discard with fmi2Terminated"
+                )
+                raise SimulationEnded(self.name, self.step_name, t + h if completed else t, how)
+        self.check(status, self.step_name, t, StepFailure)
+
+    def _checked(self, result: tuple[str, int] | None, time: float | None) -> None:
+        if result is not None:
+            self.check(result[1], result[0], time)
+
+    # -- initialisation ---------------------------------------------------------------------
+    def set_parameters(self) -> None:
+        """Set the bound parameters and start values (before initialisation, after setupExperiment)."""
+        for name, value in self.plan.parameters:
+            self.set_value(name, value)
+
+    def set_value(self, name: str, value: float | bool | str, time: float | None = None) -> None:
+        """Set one variable: before initialisation whatever FMI allows then, between steps (`time`,
+        the communication point) only an input or a tunable parameter. Anything else is refused
+        with a ConfigurationError naming it, before the FMU sees the call."""
+        refused = self.plan.info.why_not_settable(name, between_steps=self._stepping)
+        if refused:
+            at = "" if time is None else f" (at t = {time:.9g} s)"
+            raise ConfigurationError(f"{self.name}.{name} {refused}{at}", variable=f"{self.name}.{name}")
+        variable = self.plan.info.variables[name]
+        native = self.plan.info.native_type(variable)
+        references = (ctypes.c_uint * 1)(variable.valueReference)
+        if native == "String":
+            values = (ctypes.c_char_p * 1)(str(value).encode())
+        else:
+            values = (self.api.c_type(native)[0] * 1)(value)
+        component, size = ctypes.c_void_p(self._component), ctypes.c_size_t(1)
+        function = self.api.transfer(self._dll, "Set", native, component, references, size, values)
+        self.check(function(), f"{self.api.name('Set' + native)}({name})", time)
+
+    def setup_experiment(self, start_time: float, stop_time: float) -> None:
+        self._times = (start_time, stop_time)
+        self._checked(
+            self.api.setup_experiment(self._dll, self._component, start_time, stop_time), start_time
+        )
+
+    def enter_initialization_mode(self, time: float) -> None:
+        start, stop = self._times
+        self._checked(self.api.enter_initialization(self._dll, self._component, start, stop), time)
+        self._initialized = True
+
+    def exit_initialization_mode(self, time: float) -> None:
+        self._checked(self.api.exit_initialization(self._dll, self._component), time)
+        self._stepping = True
+
+    # -- the hot path -----------------------------------------------------------------------
+    # `input_calls`, `output_calls` (each a list of (bound FMI call, its name)) and `step_call`
+    # (doStep bound to the instance: call it with time, step, 1) let an algorithm run a whole
+    # step as flat loops; a status above 1 is handed to `check` (`check_step` for doStep).
+    def get_all_outputs(self, time: float) -> None:
+        """Read every output into this component's slots of the output buffers."""
+        for function, call in self._all_output_calls:
+            status = function()
+            if status > 1:
+                self.check(status, call, time)
+
+    def get_outputs(self, time: float) -> None:
+        """Read the outputs the run needs after a step (connected ones, and all when recording)."""
+        for function, call in self.output_calls:
+            status = function()
+            if status > 1:
+                self.check(status, call, time)
+
+    def set_inputs(self, time: float) -> None:
+        """Write this component's slots of the input buffers to its connected inputs."""
+        for function, call in self.input_calls:
+            status = function()
+            if status > 1:
+                self.check(status, call, time)
+
+    def do_step(self, time: float, step: float) -> None:
+        status = self.step_call(time, step, 1)
+        if status > 1:
+            self.check_step(status, time, step)

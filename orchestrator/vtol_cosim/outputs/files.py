@@ -1,0 +1,135 @@
+"""Files written into an output folder, so that nothing planted there can redirect them.
+
+- `atomic_file(path)`: the bytes go to a new file of an unguessable name in the same folder
+  (mkstemp: O_CREAT | O_EXCL), renamed onto `path` when complete: a symbolic link at `path` is
+  replaced, never followed, and `path` is the old file or the whole new one, never a part (a
+  full disk leaves no 0-byte results.mat). A failure removes the temporary file and raises
+  `OutputError` naming `path`.
+- `create_exclusive(path)`: a new file for streaming (results.csv), after removing whatever is
+  at `path` (unlink removes a link, not what it points to); O_EXCL | O_NOFOLLOW refuse a link
+  planted in between.
+- `claim_folder(folder, names)`: the folder created and checked (its name must encode in the
+  file system's encoding, UTF-8 here, so that the results are not lost after the run); the
+  files of an earlier run (`names`) removed, so nothing stale is left beside the new results.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import BinaryIO
+
+from vtol_cosim.errors import ConfigurationError, OutputError
+
+FILE_MODE = 0o644
+
+
+def reason(error: OSError) -> str:
+    """An OSError's text without the file name (our messages name the file themselves)."""
+    return error.strerror or str(error)
+
+
+def check_encodable(path: Path, what: str = "the output folder") -> None:
+    """A ConfigurationError if `path` cannot be written as a file name of this system (UTF-8 on
+    Linux): a name from undecodable bytes would pass the checks and fail when results are written."""
+    encoding = sys.getfilesystemencoding()
+    try:
+        str(path).encode(encoding)
+    except UnicodeEncodeError:
+        shown = str(path).encode(encoding, "backslashreplace").decode("ascii", "backslashreplace")
+        raise ConfigurationError(
+            f"the name of {what} is not valid {encoding.upper()}: rename it", file=shown
+        ) from None
+
+
+@contextmanager
+def atomic_file(path: Path, durable: bool = False) -> Iterator[BinaryIO]:
+    """A binary file to write `path`'s new content into; renamed onto `path` when the block ends
+    (see the module docstring). `durable`: fsync before the rename."""
+    path = Path(path)
+    try:
+        fd, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent)
+    except OSError as error:
+        raise OutputError(path, f"cannot write: {reason(error)}") from None
+    try:
+        os.fchmod(fd, FILE_MODE)
+        with os.fdopen(fd, "wb") as stream:
+            yield stream
+            stream.flush()
+            if durable:
+                os.fsync(stream.fileno())
+        os.replace(temporary, path)
+    except OSError as error:
+        _remove_temporary(temporary)
+        raise OutputError(path, f"cannot write: {reason(error)}") from None
+    except BaseException:
+        _remove_temporary(temporary)
+        raise
+
+
+def write_atomic(path: Path, data: bytes, durable: bool = False) -> Path:
+    """`path` holds `data`, written as `atomic_file` writes."""
+    with atomic_file(path, durable) as stream:
+        stream.write(data)
+    return Path(path)
+
+
+def save_figure(fig, path: Path, dpi: int = 110) -> Path:
+    """A matplotlib figure as a PNG at `path`, written as `atomic_file` writes."""
+    fig.tight_layout()
+    with atomic_file(path) as stream:
+        fig.savefig(stream, format="png", dpi=dpi)
+    return Path(path)
+
+
+def create_exclusive(path: Path) -> int:
+    """A file descriptor of a new, empty `path` (opened for appending), see the module docstring."""
+    path = Path(path)
+    _unlink(path)
+    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_APPEND | getattr(os, "O_NOFOLLOW", 0)
+    try:
+        return os.open(path, flags | getattr(os, "O_CLOEXEC", 0), FILE_MODE)
+    except OSError as error:
+        raise OutputError(path, f"cannot create: {reason(error)}") from None
+
+
+def claim_folder(folder: Path, names: Iterable[str]) -> None:
+    """Create `folder` if needed and remove the files `names` an earlier run left there."""
+    check_encodable(folder)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except (OSError, ValueError) as error:
+        text = reason(error) if isinstance(error, OSError) else str(error)
+        raise ConfigurationError(f"cannot create the output folder: {text}", file=folder) from None
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise ConfigurationError("the output folder is not writable", file=folder)
+    for name in names:
+        _unlink(folder / name)
+
+
+def refuse_link(path: Path) -> None:
+    """A ConfigurationError if `path` is a symbolic link (a folder the command creates itself)."""
+    if path.is_symlink():
+        raise ConfigurationError("is a symbolic link where a folder of ours belongs: remove it", file=path)
+
+
+def _unlink(path: Path) -> None:
+    try:
+        path.unlink()
+    except FileNotFoundError:
+        pass
+    except IsADirectoryError:
+        raise ConfigurationError("is a folder where the run writes a file: remove it", file=path) from None
+    except OSError as error:
+        raise OutputError(path, f"cannot replace: {reason(error)}") from None
+
+
+def _remove_temporary(name: str) -> None:
+    try:
+        os.unlink(name)
+    except OSError:
+        pass

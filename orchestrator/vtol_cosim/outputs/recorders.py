@@ -1,0 +1,359 @@
+"""Recording every output of every component: streamed CSV, MATLAB .mat, and an in-memory Result.
+
+The `Recorder` copies the flat output buffers into a block of rows (one numpy copy per type and
+step) and hands full blocks to its sinks, so results reach the disk as the run goes and a run
+that fails keeps every step up to the failure. Observers only read.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import subprocess
+import sys
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.csv as pa_csv
+
+try:
+    import fcntl as fcntl_module
+except ImportError:  # not on Windows: the pipe keeps its default size there
+    fcntl_module = None
+
+from vtol_cosim.errors import OutputError
+from vtol_cosim.outputs.files import atomic_file, create_exclusive, reason
+from vtol_cosim.plan.resolve import SIGNAL_TYPES, Plan
+from vtol_cosim.master.routing import SignalBuffers
+
+BLOCK_ROWS = 1024
+_CSV_OPTIONS = pa_csv.WriteOptions(include_header=False, quoting_style="none")
+_FLOAT64 = pa.float64()
+
+
+@dataclass(frozen=True)
+class Result:
+    """Recorded outputs: `time` [s] and one column per `Component.variable`."""
+
+    time: np.ndarray
+    columns: tuple[str, ...]
+    values: np.ndarray
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name == "time":
+            return self.time
+        try:
+            return self.values[:, self.columns.index(name)]
+        except ValueError:
+            raise KeyError(name) from None
+
+    def get(self, name: str) -> np.ndarray | None:
+        """The column, or None if the result has none of that name."""
+        try:
+            return self[name]
+        except KeyError:
+            return None
+
+    def __contains__(self, name: str) -> bool:
+        return name == "time" or name in self.columns
+
+    def to_pandas(self):
+        """A DataFrame indexed by `time`, one column per `Component.variable`."""
+        import pandas as pd
+
+        return pd.DataFrame(self.values, index=pd.Index(self.time, name="time"), columns=list(self.columns))
+
+
+class Sink(Protocol):
+    """Where blocks of rows go (column 0 is time)."""
+
+    def open(self, columns: tuple[str, ...]) -> None: ...
+
+    def write(self, rows: np.ndarray) -> None: ...
+
+    def close(self) -> None: ...
+
+
+# The CSV writer process: reads blocks (row count, then the block's columns as little-endian doubles)
+# from stdin until EOF and appends them, through Arrow's CSV writer, to the file it inherits as a
+# descriptor (so neither a link planted in the folder nor an FMU changing the working directory can
+# redirect it). Only pyarrow is imported, so it starts in a fraction of a second; terminal signals
+# are ignored (it stops at EOF, when the run closes the pipe or dies), so an interrupted run's file
+# stays complete. A block it cannot write whole (a full disk) is cut off again, so that the file
+# ends on a complete row, and the error is its last line on stderr.
+_CSV_WRITER = """
+import os, signal, sys
+signal.signal(signal.SIGINT, signal.SIG_IGN)
+import pyarrow as pa, pyarrow.csv as csv
+fd, width, rows_written = int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3])
+schema = pa.schema([(str(k), pa.float64()) for k in range(width)])
+options = csv.WriteOptions(include_header=False, quoting_style="none")
+source = sys.stdin.buffer
+while head := source.read(8):
+    rows = int.from_bytes(head, "little")
+    data = pa.py_buffer(source.read(8 * rows * width))
+    columns = [pa.Array.from_buffers(pa.float64(), rows, [None, data.slice(8 * rows * k, 8 * rows)])
+               for k in range(width)]
+    text = pa.BufferOutputStream()
+    csv.write_csv(pa.Table.from_arrays(columns, schema=schema), text, write_options=options)
+    view, good = memoryview(text.getvalue()), os.lseek(fd, 0, os.SEEK_END)
+    try:
+        while view:
+            view = view[os.write(fd, view):]
+    except OSError as error:
+        try:
+            os.ftruncate(fd, good)
+        except OSError:
+            pass  # not a regular file: nothing to cut
+        kept = f"the {rows_written} complete rows before it are kept"
+        sys.stderr.write(f"cannot write: {error.strerror or error}; {kept}\\n")
+        sys.exit(1)
+    rows_written += rows
+"""
+_PIPE_BYTES = 1 << 20  # room for two blocks: a writer still starting never stalls the run
+_WRITER_WAIT = 60.0  # s, for the writer to finish its last blocks at close
+
+
+class CsvSink:
+    """`results.csv`: header `time,Component.variable,...`, values as shortest round-trip decimals.
+
+    Values are formatted by Arrow's CSV writer: about 5 us a row, against 21 us for Python's
+    `repr` (integral values are written without `.0`, as `0` or `1`). It takes the GIL while it
+    works, so a thread would stall the run; instead full blocks go through a pipe to a writer
+    process on another core, started with the first full block. A run shorter than one block
+    writes its rows here at `close`. `close` waits until every row is on disk. The file is
+    created anew (outfiles.create_exclusive) and written through its descriptor only; a write
+    that fails (a full disk) is cut back to the last complete row and raises `OutputError`.
+    """
+
+    def __init__(self, path: Path) -> None:
+        self.path = Path(os.path.abspath(path))
+        self._width = 0
+        self._rows = 0
+        self._fd: int | None = None
+        self._writer: subprocess.Popen | None = None
+
+    def open(self, columns: tuple[str, ...]) -> None:
+        self._fd = create_exclusive(self.path)
+        self._width = len(columns) + 1
+        self._append((",".join(("time",) + columns) + "\n").encode("utf-8"), 0)
+
+    def write(self, rows: np.ndarray) -> None:
+        if self._fd is None:  # it failed (and said so): the rows of a run that goes on are not written
+            return
+        data = np.ascontiguousarray(rows.T, dtype="<f8")  # column-major; a copy, the block is reused
+        if self._writer is None and len(rows) < BLOCK_ROWS:
+            self._write_here(data)
+            return
+        if self._writer is None:
+            self._writer = self._start_writer()
+        try:
+            self._writer.stdin.write(len(rows).to_bytes(8, "little"))
+            self._writer.stdin.write(memoryview(data))
+        except BrokenPipeError:
+            self._fail()
+        self._rows += len(rows)
+
+    def _write_here(self, columns: np.ndarray) -> None:
+        arrays = [pa.Array.from_buffers(_FLOAT64, len(c), [None, pa.py_buffer(c)]) for c in columns]
+        schema = pa.schema([(str(k), pa.float64()) for k in range(self._width)])
+        text = pa.BufferOutputStream()
+        pa_csv.write_csv(pa.Table.from_arrays(arrays, schema=schema), text, write_options=_CSV_OPTIONS)
+        self._append(text.getvalue(), len(columns[0]))
+
+    def _append(self, data, rows: int) -> None:
+        """`data` appended whole; if it cannot be (a full disk) the file is cut back to where it was."""
+        view, good = memoryview(data), os.lseek(self._fd, 0, os.SEEK_END)
+        try:
+            while view:
+                view = view[os.write(self._fd, view) :]
+        except OSError as error:
+            with contextlib.suppress(OSError):  # not a regular file: nothing to cut back
+                os.ftruncate(self._fd, good)
+            self._close_file()
+            raise OutputError(
+                self.path, f"cannot write: {reason(error)}; the {self._rows} complete rows before it are kept"
+            ) from None
+        self._rows += rows
+
+    def _close_file(self) -> None:
+        fd, self._fd = self._fd, None
+        if fd is not None:
+            os.close(fd)
+
+    def _start_writer(self) -> subprocess.Popen:
+        fd = self._fd
+        writer = subprocess.Popen(
+            [sys.executable, "-c", _CSV_WRITER, str(fd), str(self._width), str(self._rows)],
+            stdin=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            start_new_session=True,
+            pass_fds=(fd,),
+        )
+        if hasattr(fcntl_module, "F_SETPIPE_SZ"):
+            try:
+                fcntl_module.fcntl(writer.stdin.fileno(), fcntl_module.F_SETPIPE_SZ, _PIPE_BYTES)
+            except OSError:
+                pass  # a smaller pipe only means the run may wait for the writer now and then
+        return writer
+
+    def _fail(self) -> None:
+        writer, self._writer = self._writer, None
+        try:
+            writer.stdin.close()
+        except BrokenPipeError:
+            pass
+        message = writer.stderr.read().decode("utf-8", "replace").strip().splitlines()
+        writer.wait()
+        self._close_file()
+        raise OutputError(
+            self.path, f"the CSV writer failed: {message[-1] if message else f'exit {writer.returncode}'}"
+        )
+
+    def close(self) -> None:
+        if self._writer is None:
+            self._close_file()
+            return
+        try:
+            self._writer.stdin.close()
+            status = self._writer.wait(timeout=_WRITER_WAIT)
+        except BrokenPipeError:
+            status = -1
+        except subprocess.TimeoutExpired:
+            self._writer.kill()
+            status = -1
+        if status != 0:
+            self._fail()
+        self._writer.stderr.close()
+        self._writer = None
+        self._close_file()
+
+
+class MemorySink:
+    """Keeps every block; `result()` joins them."""
+
+    def __init__(self) -> None:
+        self._blocks: list[np.ndarray] = []
+        self._columns: tuple[str, ...] = ()
+
+    def open(self, columns: tuple[str, ...]) -> None:
+        self._columns = columns
+        self._blocks = []
+
+    def write(self, rows: np.ndarray) -> None:
+        self._blocks.append(rows.copy())
+
+    def close(self) -> None:
+        pass
+
+    def result(self) -> Result:
+        rows = np.vstack(self._blocks) if self._blocks else np.zeros((0, len(self._columns) + 1))
+        return Result(rows[:, 0].copy(), self._columns, rows[:, 1:].copy())
+
+
+def write_mat(result: Result, path: Path) -> Path:
+    """A MATLAB file: `time` and one struct per component (`Plant.z` in MATLAB as in the CSV);
+    written under a temporary name and renamed, so that a failed write leaves no partial file.
+
+    scipy.io is imported here, not with the module: it takes 0.25 s, which every command would pay."""
+    import scipy.io
+
+    components: dict[str, dict[str, np.ndarray]] = {}
+    for k, name in enumerate(result.columns):
+        component, _, variable = name.partition(".")
+        components.setdefault(component, {})[variable] = result.values[:, k].reshape(-1, 1)
+    with atomic_file(path) as stream:
+        scipy.io.savemat(
+            stream,
+            {"time": result.time.reshape(-1, 1), **components},
+            long_field_names=True,
+            do_compression=True,
+        )
+    return path
+
+
+def read_mat(path: Path) -> Result:
+    """Read back a file written by `write_mat` (for tests and users in Python)."""
+    import scipy.io
+
+    data = scipy.io.loadmat(path, squeeze_me=True, struct_as_record=False)
+    columns, values = [], []
+    for component in sorted(k for k in data if not k.startswith("__") and k != "time"):
+        struct = data[component]
+        for variable in struct._fieldnames:
+            columns.append(f"{component}.{variable}")
+            values.append(np.atleast_1d(getattr(struct, variable)))
+    return Result(np.atleast_1d(data["time"]), tuple(columns), np.column_stack(values))
+
+
+class Recorder:
+    """Samples the output buffers at each communication point into blocks for its sinks.
+
+    A sample is one row copy per type into that type's block (a gather where the buffers hold
+    connected outputs first, see routing.py) and the time into a time block; full blocks are joined
+    into rows (column 0 the time) for the sinks. Without sinks there is nothing to do. A lock makes
+    each sample whole against a `close` from another thread.
+    """
+
+    def __init__(self, plan: Plan, buffers: SignalBuffers, sinks: list[Sink]) -> None:
+        self.columns = plan.columns
+        self._times = np.zeros(BLOCK_ROWS)
+        self._copies = []
+        for t in SIGNAL_TYPES:
+            source, position = buffers.outputs[t], buffers.output_position[t]
+            if len(source):
+                in_order = bool(np.array_equal(position, np.arange(len(source))))
+                block = np.zeros((BLOCK_ROWS, len(source)), source.dtype)
+                self._copies.append((block, source, None if in_order else position))
+        self._rows = np.zeros((BLOCK_ROWS, 1 + len(self.columns)))
+        self._row = 0
+        self._sinks = sinks
+        self.active = bool(sinks)
+        self.last_time: float | None = None  # of the last row sampled
+        self._lock = threading.Lock()
+        self._closed = False
+
+    def open(self) -> None:
+        for sink in self._sinks:
+            sink.open(self.columns)
+
+    def sample(self, time: float) -> None:
+        with self._lock:
+            if self._closed:
+                return
+            row = self._row
+            self._times[row] = time
+            for block, source, gather in self._copies:
+                block[row] = source if gather is None else source[gather]
+            self._row = row + 1
+            self.last_time = time
+            if self._row == BLOCK_ROWS:
+                self.flush()
+
+    def flush(self) -> None:
+        count = self._row
+        if count:
+            rows = self._rows[:count]
+            rows[:, 0] = self._times[:count]
+            start = 1
+            for block, _, _ in self._copies:
+                rows[:, start : start + block.shape[1]] = block[:count]
+                start += block.shape[1]
+            self._row = 0  # first: a sink that fails must not have the block handed to the others again
+            for sink in self._sinks:
+                sink.write(rows)
+
+    def close(self) -> None:
+        """Hand the last rows to the sinks and close them; once only, from whichever thread comes first
+        (the run's end, or the watchdog of interrupts.py when an FMU's step does not return)."""
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+            self.flush()
+            for sink in self._sinks:
+                sink.close()

@@ -1,0 +1,1 @@
+"""SSP files: the reader, hardened XML, safe archives, the XSD schemas and their cache."""

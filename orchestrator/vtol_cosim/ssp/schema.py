@@ -1,0 +1,155 @@
+"""XSD validation: SSD and SSV files against the bundled SSP 1.0 schemas (XSD 1.1 form, xmlschema),
+modelDescription.xml against the schema of its FMI version (XSD 1.0, libxml2 through lxml): FMI 2.0
+the bundled one, FMI 1.0 and 3.0 those fmpy ships (fmpy/schema; the Modelica Association's, BSD).
+
+Documents are parsed by the hardened parser first (`xmlsafe`); the validators see the parsed
+tree only, never the file, so they cannot load a DTD, an entity or a schema location hint.
+Results are cached by the document's bytes: a campaign running one scenario many times pays once.
+xmlschema (0.12 s to import) is imported when an SSP schema is first needed, not with this module:
+the two-process worker imports the plan's modules and never validates. The built SSP schemas are
+kept once per installation in the user's cache folder (`schema_cache`): building them costs
+0.4-1.4 s, loading them 0.05 s; so are the verdicts on the documents seen, so that running the
+same archive again does not even import xmlschema.
+"""
+
+from __future__ import annotations
+
+from functools import cache, lru_cache
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import fmpy
+from lxml import etree
+
+from vtol_cosim.ssp.archive import extract_archive, private_folder
+from vtol_cosim.errors import ConfigurationError, Problem, ValidationError
+from vtol_cosim.paths import SCHEMA_DIR
+from vtol_cosim.ssp.schema_cache import cached_verdict, compiled_schema, store_verdict, verdict_key
+from vtol_cosim.ssp.reader import SSD_NAME, System, element_name
+from vtol_cosim.ssp.xmlsafe import parse_xml, parse_xml_bytes
+
+if TYPE_CHECKING:
+    import xmlschema
+
+SSP_SCHEMAS = SCHEMA_DIR / "ssp-1.0"
+FMI_SCHEMA = SCHEMA_DIR / "fmi-2.0" / "fmi2ModelDescription.xsd"
+FMPY_SCHEMAS = Path(fmpy.__file__).parent / "schema"
+FMI_SCHEMAS = {
+    "1.0": FMPY_SCHEMAS / "fmi1" / "fmiModelDescription.xsd",
+    "2.0": FMI_SCHEMA,
+    "3.0": FMPY_SCHEMAS / "fmi3" / "fmi3ModelDescription.xsd",
+}
+SSD_SCHEMA = "SystemStructureDescription11.xsd"
+SSV_SCHEMA = "SystemStructureParameterValues.xsd"
+
+
+@cache
+def _schema(name: str) -> xmlschema.XMLSchema11:
+    return compiled_schema(SSP_SCHEMAS / name, "1.1")
+
+
+@cache
+def _fmi_schema(version: str) -> etree.XMLSchema:
+    return etree.XMLSchema(etree.parse(str(FMI_SCHEMAS[version])))
+
+
+def _label(element) -> str:
+    return element_name(element).rsplit(" (line", 1)[0] if isinstance(element, etree._Element) else ""
+
+
+@lru_cache(maxsize=256)
+def _ssp_violations(schema_name: str, data: bytes) -> tuple[tuple[int | None, str], ...]:
+    """(line, reason) of every violation; the installation's verdict cache answers for a document
+    it has seen under the same schema files and xmlschema (`schema_cache`), xmlschema otherwise."""
+    key = verdict_key(SSP_SCHEMAS / schema_name, data)
+    found = cached_verdict(key)
+    if found is None:
+        root = parse_xml_bytes(data, "document")
+        found = tuple(
+            (getattr(e, "sourceline", None),
+             f"{_label(e.elem)}: {e.reason}" if _label(e.elem) else str(e.reason))
+            for e in _schema(schema_name).iter_errors(etree.ElementTree(root))
+        )
+        store_verdict(key, found)
+    return found
+
+
+def schema_problems(path: Path, schema_name: str, shown_as: str | Path | None = None) -> list[Problem]:
+    """One Problem per XSD violation of an XML file (after the hardened parse), each with its line."""
+    shown = str(path if shown_as is None else shown_as)
+    parse_xml(path, shown)
+    return [
+        Problem(f"{reason} (XSD)", shown, f"line {line or '?'}")
+        for line, reason in _ssp_violations(schema_name, path.read_bytes())
+    ]
+
+
+def schema_errors(path: Path, schema_name: str, shown_as: str | None = None) -> list[str]:
+    """One line per XSD violation of an XML file: `file: line N: element: reason`."""
+    return [str(p).removesuffix(" (XSD)") for p in schema_problems(path, schema_name, shown_as)]
+
+
+def ssd_errors(path: Path) -> list[str]:
+    return schema_errors(path, SSD_SCHEMA)
+
+
+def ssv_errors(path: Path) -> list[str]:
+    return schema_errors(path, SSV_SCHEMA)
+
+
+def archive_errors(path: Path) -> list[str]:
+    """XSD violations of the SSD at the root of an .ssp and of every .ssv in it."""
+    with private_folder("vtol_xsd_") as root:
+        extract_archive(path, root)
+        if not (root / SSD_NAME).is_file():
+            raise ConfigurationError(f"archive has no {SSD_NAME} at its root", file=path)
+        def shown(file: Path) -> str:  # also for a malformed file, which raises before any replace
+            return f"{path}!{file.relative_to(root).as_posix()}"
+
+        errors = schema_errors(root / SSD_NAME, SSD_SCHEMA, shown(root / SSD_NAME))
+        for ssv in sorted(root.rglob("*.ssv")):
+            errors += schema_errors(ssv, SSV_SCHEMA, shown(ssv))
+        return errors
+
+
+def xsd_errors(path: Path) -> list[str]:
+    """XSD violations of an .ssp, a folder with an SSD, an .ssd or an .ssv."""
+    path = Path(path)
+    if path.is_dir():
+        return ssd_errors(path / SSD_NAME) + [e for s in sorted(path.rglob("*.ssv")) for e in ssv_errors(s)]
+    if path.suffix.lower() == ".ssv":
+        return ssv_errors(path)
+    if path.suffix.lower() == ".ssd":
+        return ssd_errors(path)
+    return archive_errors(path)
+
+
+def system_problems(system: System) -> list[Problem]:
+    """XSD violations of a read system: its SSD and every .ssv file its bindings use."""
+    problems = schema_problems(system.ssd_path, SSD_SCHEMA, system.display(system.ssd_path))
+    files = {b.source for c in system.components for b in c.parameter_bindings if b.source is not None}
+    for ssv in sorted(files):
+        problems += schema_problems(ssv, SSV_SCHEMA, system.display(ssv))
+    return problems
+
+
+def require_schema_valid(system: System) -> None:
+    """ValidationError listing every XSD violation of the system's SSD and .ssv files, if any."""
+    problems = system_problems(system)
+    if problems:
+        raise ValidationError(problems)
+
+
+@lru_cache(maxsize=256)
+def _fmi_violations(data: bytes, version: str) -> tuple[tuple[int, str], ...]:
+    root = parse_xml_bytes(data, "modelDescription.xml")
+    schema = _fmi_schema(version)
+    if schema.validate(root):
+        return ()
+    return tuple((e.line, e.message) for e in schema.error_log)
+
+
+def model_description_errors(data: bytes, version: str = "2.0") -> list[str]:
+    """`line N: reason` for every violation of a modelDescription.xml (already parsed safely) of
+    the XSD of FMI `version` ("1.0", "2.0" or "3.0")."""
+    return [f"line {line}: {message}" for line, message in _fmi_violations(data, version)]

@@ -1,0 +1,103 @@
+"""How far a co-simulated flight is from the monolithic reference: the coupling error of an algorithm.
+
+A study case is the calm-air scenario with the releases it names; the same release times go to the
+co-simulation (as overrides of PayloadRelease) and to the reference (as its Stores parameters), so
+the two differ only by the coupling. Errors are taken at the co-simulation's communication points
+on the reference's 1 ms grid (every step studied is a multiple of it):
+- altitude: max |z - z_ref| [m]; position: max of the 3-D distance [m];
+- attitude: max over roll, pitch and yaw of |angle - angle_ref| [rad];
+- excursion: max over the releases of |excursion - excursion_ref| [m], both by summary.py's
+  definition (the figure the paper reports).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+from vtol_physics.stores import Stores
+from vtol_physics.trajectory import Trajectory
+
+from vtol_cosim.study.monolithic import FlightCores, ReferenceFlight, fly_reference
+from vtol_cosim.outputs.recorders import Result
+from vtol_cosim.plan.resolve import EventTime
+from vtol_cosim.study.summary import summarize
+
+REFERENCE_GRID = 0.001  # s
+ANGLES = ("phi", "theta", "psi")
+
+
+@dataclass(frozen=True)
+class StudyCase:
+    """A calm flight with the given release times [s] and stop time [s]."""
+
+    name: str
+    t_release_right: float
+    t_release_left: float
+    stop_time: float = 300.0
+
+    def cores(self) -> FlightCores:
+        base = FlightCores()
+        return replace(base, stores=replace(base.stores, t_release_right=self.t_release_right,
+                                            t_release_left=self.t_release_left))
+
+    def overrides(self) -> dict[str, float]:
+        """PayloadRelease parameters for the co-simulation of the `calm` scenario."""
+        return {"t_release_right": self.t_release_right, "t_release_left": self.t_release_left}
+
+    def events(self) -> tuple[EventTime, ...]:
+        return (EventTime(self.t_release_right, "PayloadRelease", "t_release_right"),
+                EventTime(self.t_release_left, "PayloadRelease", "t_release_left"))
+
+    def reference(self) -> ReferenceFlight:
+        steps = round(self.stop_time / REFERENCE_GRID)
+        return fly_reference(np.arange(steps + 1) * REFERENCE_GRID, self.cores())
+
+
+STUDY_CASES = (StudyCase("simultaneous", 200.0, 200.0), StudyCase("staggered", 100.0, 200.0))
+
+
+@dataclass(frozen=True)
+class CouplingError:
+    """One co-simulated flight against the reference (m, rad, s)."""
+
+    altitude: float
+    position: float
+    attitude: float
+    excursion: float
+
+
+def reference_result(case: StudyCase, reference: ReferenceFlight) -> Result:
+    """The reference as a Result with the columns summary.py reads."""
+    cores = case.cores()
+    trajectory = Trajectory(cores.trajectory)
+    refs = [trajectory.at(t) for t in reference.times]
+    columns = {f"Plant.{name}": values for name, values in reference.outputs.items()}
+    for axis in ("x", "y", "z", "psi"):
+        columns[f"Trajectory.{axis}_ref"] = np.array([getattr(r, f"{axis}_ref") for r in refs])
+    stores = Stores(cores.stores)
+    columns["PayloadRelease.mass"] = np.array([stores.at(t).mass for t in reference.times])
+    names = tuple(columns)
+    return Result(reference.times, names, np.column_stack([columns[n] for n in names]))
+
+
+def coupling_error(case: StudyCase, result: Result, reference: ReferenceFlight) -> CouplingError:
+    """The errors of a co-simulated `result` (communication points on the 1 ms grid) against `reference`."""
+    index = np.round(result.time / REFERENCE_GRID).astype(int)
+    if not np.allclose(index * REFERENCE_GRID, result.time, rtol=0.0, atol=1e-9):
+        raise ValueError("communication points must lie on the reference's 1 ms grid")
+    out = reference.outputs
+    distance = np.sqrt(sum((result[f"Plant.{a}"] - out[a][index]) ** 2 for a in ("x", "y", "z")))
+    attitude = max(float(np.max(np.abs(result[f"Plant.{a}"] - out[a][index]))) for a in ANGLES)
+
+    def excursions(flight: Result) -> list[float]:
+        summary = summarize(flight, case.events(), scenario=case.name, algorithm="", step_size=0.0,
+                            stop_time=case.stop_time, wall_time=0.0)
+        return [release.excursion for release in summary.releases]
+
+    ours, theirs = excursions(result), excursions(reference_result(case, reference))
+    return CouplingError(
+        altitude=float(np.max(np.abs(result["Plant.z"] - out["z"][index]))),
+        position=float(np.max(distance)),
+        attitude=attitude,
+        excursion=max((abs(a - b) for a, b in zip(ours, theirs)), default=0.0),
+    )

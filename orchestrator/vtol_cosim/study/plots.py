@@ -1,0 +1,399 @@
+"""PNG plots of a flight, after the study's figures (matplotlib's Agg canvas: no screen needed).
+
+Fast without dropping a sample (docs/performance.md): figures are made with
+`matplotlib.figure.Figure` and a fixed layout (no pyplot, no `tight_layout`, legends at fixed
+places instead of "best", which scans every point of every line); Agg's own path simplification
+already skips what a pixel cannot show, so every sample is handed to it. `PlotProcess` renders
+in a process of its own, started early so that matplotlib's import overlaps the flight, and
+draws while the caller writes results.mat.
+
+Angles are plotted in degrees (the axis labels say so); summary.json gives them in radians.
+Every PNG is written by `save_png`.
+"""
+
+from __future__ import annotations
+
+import atexit
+import json
+import pickle
+import subprocess
+import sys
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from vtol_cosim.outputs.files import atomic_file
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from vtol_cosim.outputs.recorders import Result
+    from vtol_cosim.study.summary import FlightSummary
+
+DPI = 110
+ZOOM_BEFORE, ZOOM_AFTER = 10.0, 50.0
+ATTITUDE_ZOOM_BEFORE, ATTITUDE_ZOOM_AFTER = 2.0, 10.0
+DIAGONAL, OFF_DIAGONAL = ("Ixx", "Iyy", "Izz"), ("Ixy", "Ixz", "Iyz")
+PLOTTED = (
+    ("Trajectory.x_ref", "Trajectory.y_ref", "Trajectory.z_ref", "Trajectory.psi_ref")
+    + ("Plant.x", "Plant.y", "Plant.z", "Plant.phi", "Plant.theta", "Plant.psi")
+    + ("Wind.wind_x", "Wind.wind_y", "Wind.wind_z", "PayloadRelease.mass")
+    + tuple(f"PayloadRelease.{name}" for name in DIAGONAL + OFF_DIAGONAL)
+)
+
+
+@dataclass(frozen=True)
+class ReleaseMark:
+    """A release as the plots show it: when, and the captions of its zooms by plot ("altitude",
+    "attitude")."""
+
+    time: float
+    captions: dict[str, str]
+
+
+@dataclass(frozen=True)
+class FlightData:
+    """The columns the plots draw and the releases they mark (small enough to send to `PlotProcess`)."""
+
+    scenario: str
+    time: np.ndarray
+    columns: dict[str, np.ndarray]
+    releases: tuple[ReleaseMark, ...]
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.columns[name]
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.columns
+
+
+def flight_data(result: Result, summary: FlightSummary) -> FlightData:
+    columns = {name: np.ascontiguousarray(result[name]) for name in PLOTTED if name in result}
+    def stores(r) -> str:
+        return ", ".join(s.removeprefix("t_release_") for s in r.stores)
+
+    releases = tuple(
+        ReleaseMark(
+            r.time,
+            {
+                "altitude": f"release of {stores(r)} at {r.time:g} s: {r.excursion:.2f} m, "
+                f"recovery {r.recovery_time:.0f} s",
+                "attitude": f"{stores(r)} store at {r.time:g} s; max |roll| in its window "
+                f"{np.degrees(r.peak_roll):.2f} deg",
+            },
+        )
+        for r in summary.releases
+    )
+    return FlightData(summary.scenario, np.ascontiguousarray(result.time), columns, releases)
+
+
+# -- the plots ----------------------------------------------------------------------------------------
+def _figure(width: float, height: float, **margins: float) -> Figure:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(width, height), dpi=DPI)
+    FigureCanvasAgg(figure)
+    figure.subplots_adjust(**margins)
+    return figure
+
+
+def save_png(figure: Figure, path: Path) -> Path:
+    """Write one plot (every PNG of a flight goes through here), as outfiles.atomic_file writes:
+    a link planted at `path` is replaced, not followed, and the file is whole or absent."""
+    with atomic_file(path) as stream:
+        figure.savefig(stream, format="png", dpi=DPI)
+    return path
+
+
+def trajectory_3d(data: FlightData, path: Path, title: str) -> Path:
+    """Fig. 5: desired and actual trajectory in 3-D (orthographic), with a top view beside it:
+    in 3-D alone, the climb at a release on the circle's near side lands on the spiral behind it."""
+    fig = _figure(12, 5.6, left=0.0, right=0.97, bottom=0.1, top=0.9, wspace=0.22)
+    fig.suptitle(title)
+    space = fig.add_subplot(1, 2, 1, projection="3d", proj_type="ortho")
+    top = fig.add_subplot(1, 2, 2)
+    desired = (data["Trajectory.x_ref"], data["Trajectory.y_ref"], data["Trajectory.z_ref"])
+    actual = (data["Plant.x"], data["Plant.y"], data["Plant.z"])
+    at = [int(np.searchsorted(data.time, r.time)) for r in data.releases if r.time <= data.time[-1]]
+    for ax, dims in ((space, 3), (top, 2)):
+        ax.plot(*desired[:dims], "--", color="tab:red")
+        ax.plot(*actual[:dims], color="tab:blue")
+        if at:
+            ax.plot(*(c[at] for c in actual[:dims]), "o", color="black", ms=5, ls="none")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+    space.set_zlabel("z [m]")
+    space.set_title("3-D (orthographic)", fontsize=10)
+    top.set_aspect("equal", adjustable="datalim")
+    top.set_title("seen from above", fontsize=10)
+    names = ["desired", "actual"] + (["release"] if at else [])
+    top.legend(names, loc="upper right", fontsize=9)
+    return save_png(fig, path)
+
+
+def altitude(data: FlightData, path: Path, title: str) -> Path:
+    """Figs. 6-7: altitude and its reference, with a zoom at each release."""
+    releases = data.releases
+    fig = _figure(10, 7 if releases else 4, left=0.08, right=0.98, bottom=0.08 if releases else 0.13,
+                  top=0.93 if releases else 0.9, hspace=0.35, wspace=0.25)
+    grid = fig.add_gridspec(2 if releases else 1, max(1, len(releases)))
+    ax = fig.add_subplot(grid[0, :])
+    t, z_ref, z = data.time, data["Trajectory.z_ref"], data["Plant.z"]
+    ax.plot(t, z_ref, "--", color="tab:red", label="desired z_ref")
+    ax.plot(t, z, color="tab:blue", label="actual z")
+    for r in releases:
+        ax.axvline(r.time, color="grey", lw=0.8, ls=":")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("altitude [m]")
+    ax.set_title(title)
+    ax.legend(loc="lower right")
+    for k, r in enumerate(releases):
+        zoom = fig.add_subplot(grid[1, k])
+        near = (t >= r.time - ZOOM_BEFORE) & (t <= r.time + ZOOM_AFTER)
+        zoom.plot(t[near], z_ref[near], "--", color="tab:red", label="desired z_ref")
+        zoom.plot(t[near], z[near], color="tab:blue", label="actual z")
+        zoom.axvline(r.time, color="grey", lw=0.8, ls=":", label="release")
+        zoom.set_title(r.captions["altitude"], fontsize=9)
+        zoom.set_xlabel("time [s]")
+        zoom.set_ylabel("altitude [m]")
+        zoom.legend(loc="upper right", fontsize=8)
+    return save_png(fig, path)
+
+
+def attitude(data: FlightData, path: Path, title: str) -> Path:
+    """Fig. 8: roll, pitch and yaw, in degrees; a zoom on roll and pitch at each release, from 2 s
+    before to 10 s after, so that the response to the release (mrad in the paper's model) shows."""
+    releases = data.releases
+    if not releases:
+        fig = _figure(9, 7, left=0.1, right=0.98, bottom=0.08, top=0.94, hspace=0.1)
+        axes = fig.subplots(3, 1, sharex=True)
+    else:
+        fig = _figure(9, 10, left=0.1, right=0.98, bottom=0.06, top=0.96)
+        rows = fig.add_gridspec(2, 1, height_ratios=(3, 1), hspace=0.22)
+        axes = rows[0].subgridspec(3, 1, hspace=0.1).subplots(sharex=True)
+        zooms = rows[1].subgridspec(1, len(releases), wspace=0.3).subplots(squeeze=False)[0]
+        t = data.time
+        for zoom, r in zip(zooms, releases):
+            near = (t >= r.time - ATTITUDE_ZOOM_BEFORE) & (t <= r.time + ATTITUDE_ZOOM_AFTER)
+            for name, label in (("phi", "roll"), ("theta", "pitch")):
+                zoom.plot(t[near], np.degrees(data[f"Plant.{name}"][near]), label=label)
+            zoom.axvline(r.time, color="grey", lw=0.8, ls=":")
+            zoom.set_title(r.captions["attitude"], fontsize=9)
+            zoom.set_xlabel("time [s]")
+            zoom.set_ylabel("angle [deg]")
+            zoom.legend(fontsize=8, loc="upper left")
+    for ax, name, label in zip(axes, ("phi", "theta", "psi"), ("roll phi", "pitch theta", "yaw psi")):
+        ax.plot(data.time, np.degrees(data[f"Plant.{name}"]), color="tab:blue", label=label)
+        if name == "psi" and "Trajectory.psi_ref" in data:
+            reference = np.degrees(data["Trajectory.psi_ref"])
+            ax.plot(data.time, reference, "--", color="tab:red", label="psi_ref")
+        ax.set_ylabel(f"{label} [deg]")
+        ax.legend(loc="upper left")
+    axes[0].set_title(title)
+    axes[-1].set_xlabel("time [s]")
+    return save_png(fig, path)
+
+
+def wind(data: FlightData, path: Path, title: str) -> Path:
+    """Fig. 3: the wind components the plant felt."""
+    fig = _figure(9, 4, left=0.09, right=0.98, bottom=0.13, top=0.9)
+    ax = fig.subplots()
+    for axis in "xyz":
+        ax.plot(data.time, data[f"Wind.wind_{axis}"], lw=0.8, label=f"wind_{axis}")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("wind velocity [m/s] (inertial)")
+    ax.set_title(title)
+    ax.legend(loc="upper right", ncol=3, fontsize=9)
+    return save_png(fig, path)
+
+
+def mass_inertia(data: FlightData, path: Path, title: str) -> Path:
+    """Mass and the inertia-matrix entries of Eq. 21 over time; the products of inertia, two orders
+    of magnitude below the moments, on an axis of their own."""
+    fig = _figure(9, 8, left=0.1, right=0.98, bottom=0.07, top=0.95, hspace=0.1)
+    mass, moments, products = fig.subplots(3, 1, sharex=True)
+    mass.plot(data.time, data["PayloadRelease.mass"], color="tab:blue")
+    mass.set_ylabel("mass [kg]")
+    mass.set_title(title)
+    groups = ((moments, DIAGONAL, ("C0", "C1", "C2")), (products, OFF_DIAGONAL, ("C3", "C4", "C5")))
+    for ax, names, colors in groups:
+        for name, color in zip(names, colors):
+            ax.plot(data.time, data[f"PayloadRelease.{name}"], color=color, label=name)
+        ax.legend(loc="center left", ncol=3)
+    moments.set_ylabel("moment of inertia [kg m$^2$]")
+    products.set_ylabel("product of inertia [kg m$^2$]")
+    products.set_xlabel("time [s]")
+    return save_png(fig, path)
+
+
+def flight_plots(data: FlightData, out_dir: Path) -> list[Path]:
+    """Every plot of a flight into `out_dir`, for the columns it has, drawn in this process."""
+    return [draw(data, path, title) for draw, path, title in _plots(data, Path(out_dir))]
+
+
+def _plots(data: FlightData, out_dir: Path):
+    name = data.scenario
+    plots = [
+        (trajectory_3d, out_dir / "trajectory_3d.png", f"{name}: desired and actual trajectory"),
+        (altitude, out_dir / "altitude.png", f"{name}: altitude"),
+        (attitude, out_dir / "attitude.png", f"{name}: roll, pitch and yaw"),
+    ]
+    if "Wind.wind_x" in data:
+        plots.append((wind, out_dir / "wind.png", f"{name}: wind components"))
+    if "PayloadRelease.mass" in data:
+        plots.append((mass_inertia, out_dir / "mass_inertia.png", f"{name}: mass and inertia"))
+    return plots
+
+
+# -- a process of its own -----------------------------------------------------------------------------
+class PlotProcess:
+    """Renders flights' plots in a process of its own: started before the flight so that matplotlib's
+    import (0.3-0.6 s) runs on the other core meanwhile, then given a flight with `submit` and
+    waited for with `wait`. Jobs and answers go through its stdin and stdout (a pickle in, one JSON
+    line out), its stderr into a file (read for the reason when it fails: a pipe could fill and stall
+    it); it ignores Ctrl-C (the run in front decides) and ends when its stdin closes."""
+
+    def __init__(self) -> None:
+        self._stderr = tempfile.TemporaryFile()
+        self._process = subprocess.Popen(
+            [sys.executable, "-c", "from vtol_cosim.study.plots import serve; serve()"],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=self._stderr,
+            start_new_session=True,
+        )
+        self._pending = 0
+
+    @property
+    def alive(self) -> bool:
+        return self._process.poll() is None and not self._process.stdin.closed
+
+    def submit(self, data: FlightData, out_dir: Path) -> None:
+        try:
+            pickle.dump((data, str(out_dir)), self._process.stdin, protocol=pickle.HIGHEST_PROTOCOL)
+            self._process.stdin.flush()
+        except BrokenPipeError:
+            self._fail()
+        self._pending += 1
+
+    def wait(self) -> list[Path]:
+        """The files of every flight submitted since the last wait, once they are written."""
+        files: list[Path] = []
+        while self._pending:
+            line = self._process.stdout.readline()
+            self._pending -= 1
+            if not line:
+                self._fail()
+            files += [Path(p) for p in json.loads(line)]
+        return files
+
+    def close(self) -> None:
+        """End the process: at once if it has nothing to draw, else once it has drawn it."""
+        try:
+            self._process.stdin.close()
+        except BrokenPipeError:
+            pass
+        if not self._pending:
+            self._process.terminate()
+        self._process.wait()
+        self._process.stdout.close()
+        self._stderr.close()
+
+    def _fail(self) -> None:
+        self._pending = 0
+        try:
+            self._process.stdin.close()
+        except BrokenPipeError:
+            pass
+        self._process.wait()
+        self._stderr.seek(0)
+        message = self._stderr.read().decode("utf-8", "replace").strip().splitlines()
+        self._process.stdout.close()
+        self._stderr.close()
+        raise OSError(f"plots not written: {message[-1] if message else f'exit {self._process.returncode}'}")
+
+
+def serve() -> None:
+    """The loop of `PlotProcess`: import matplotlib first, then draw each flight that arrives."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    import matplotlib.backends.backend_agg  # noqa: F401 - the imports are what is done ahead of the flight
+    import matplotlib.figure  # noqa: F401
+    import mpl_toolkits.mplot3d  # noqa: F401
+
+    source = sys.stdin.buffer
+    while True:
+        try:
+            data, out_dir = pickle.load(source)
+        except EOFError:
+            return
+        paths = flight_plots(data, Path(out_dir))
+        sys.stdout.write(json.dumps([str(p) for p in paths]) + "\n")
+        sys.stdout.flush()
+
+
+_process: PlotProcess | None = None
+
+
+def start_plot_process() -> PlotProcess:
+    """The process-wide `PlotProcess`, started now if none is running (closed at exit)."""
+    global _process
+    if _process is None or not _process.alive:
+        if _process is None:
+            atexit.register(_close_plot_process)
+        _process = PlotProcess()
+    return _process
+
+
+def _close_plot_process() -> None:
+    if _process is not None and _process.alive:
+        _process.close()
+
+
+@dataclass(frozen=True)
+class Drawing:
+    """The plots of one flight being drawn by the plot process."""
+
+    process: PlotProcess
+    paths: tuple[Path, ...]
+    deferred: bool
+
+    def wait(self) -> list[Path]:
+        """The files once written (inside `drawn_at_end`, at once: the block's end waits for them)."""
+        return list(self.paths) if self.deferred else self.process.wait()
+
+
+_deferred = False
+
+
+@contextmanager
+def drawn_at_end() -> Iterator[None]:
+    """Within the block, each flight's plots are waited for when the block ends instead of when its run
+    ends, so that the next flight starts while they are drawn (`vtol-cosim paper`)."""
+    global _deferred
+    _deferred = True
+    try:
+        yield
+    except BaseException:
+        _deferred = False
+        if _process is not None and _process.alive:
+            _process.close()  # lets what was submitted finish, reports nothing over the error in flight
+        raise
+    _deferred = False
+    if _process is not None and _process.alive:
+        _process.wait()
+
+
+def write_flight_plots(result: Result, summary: FlightSummary, out_dir: Path) -> Drawing:
+    """Hand a flight's plots to the plot process (started now if none was); `.wait()` gives the files."""
+    data = flight_data(result, summary)
+    process = start_plot_process()
+    process.submit(data, out_dir)
+    return Drawing(process, tuple(path for _, path, _ in _plots(data, Path(out_dir))), _deferred)
