@@ -25,8 +25,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from corpus.cases import CASES, Case, Workspace  # the corpus lives with the tests
 from corpus.toys import HAVE_GCC, build_cfault, build_faulty
 from fmus.build import build_toy
-from vtol_cosim.ssp import archive
 from vtol_cosim.cli import main as cli_main
+from vtol_cosim.ssp import archive
 
 TARGET_SECONDS = 1.0
 
@@ -78,9 +78,11 @@ def main() -> None:
         sys.exit(f"bad_input.py: not refused with the expected exit code: {', '.join(wrong)}")
     values = sorted(times.values())
     p95 = values[min(len(values) - 1, round(0.95 * (len(values) - 1)))]
-    print(f"{len(values)} bad inputs refused; median {statistics.median(values) * 1e3:.1f} ms, "
-          f"95th percentile {p95 * 1e3:.1f} ms, slowest {values[-1] * 1e3:.1f} ms "
-          f"(target {TARGET_SECONDS:g} s a case: {'met' if values[-1] <= TARGET_SECONDS else 'not met'})")
+    print(
+        f"{len(values)} bad inputs refused; median {statistics.median(values) * 1e3:.1f} ms, "
+        f"95th percentile {p95 * 1e3:.1f} ms, slowest {values[-1] * 1e3:.1f} ms "
+        f"(target {TARGET_SECONDS:g} s a case: {'met' if values[-1] <= TARGET_SECONDS else 'not met'})"
+    )
     for case_id, seconds in sorted(times.items(), key=lambda item: -item[1])[: args.slowest]:
         print(f"  {seconds * 1e3:8.1f} ms  {case_id}")
 

@@ -71,10 +71,20 @@ def baseline(command: Command, checkout: Path) -> Command:
     """`command` run by the code of `checkout` (a vtol-cosim command; None for libcosim's)."""
     cli = vtol_cosim()
     path = os.pathsep.join(str(checkout / d) for d in ("orchestrator", "sources"))
-    argv = (sys.executable, "-m", "vtol_cosim.cli",
-            *(a.replace(str(ROOT), str(checkout)) for a in command.argv[len(cli):]))
-    return Command(f"before-{command.key}", f"{command.label}, before ({checkout.name})", argv, None,
-                   command.key, {**os.environ, "PYTHONPATH": path})
+    argv = (
+        sys.executable,
+        "-m",
+        "vtol_cosim.cli",
+        *(a.replace(str(ROOT), str(checkout)) for a in command.argv[len(cli) :]),
+    )
+    return Command(
+        f"before-{command.key}",
+        f"{command.label}, before ({checkout.name})",
+        argv,
+        None,
+        command.key,
+        {**os.environ, "PYTHONPATH": path},
+    )
 
 
 def commands(stop: float, flights: int, campaign_stop: float) -> list[Command]:
@@ -82,20 +92,50 @@ def commands(stop: float, flights: int, campaign_stop: float) -> list[Command]:
     stop_option = () if stop == DEFAULT_STOP else ("--stop", f"{stop:g}")  # as typed: the SSD's 300 s
     libcosim = [sys.executable, "-c", LIBCOSIM, str(archive)]
     return [
-        Command("run", f"vtol-cosim run simultaneous --out D ({stop:g} s flight)",
-                (*cli, "run", "simultaneous", *stop_option, "--out", "{out}"), 3.0, "libcosim"),
+        Command(
+            "run",
+            f"vtol-cosim run simultaneous --out D ({stop:g} s flight)",
+            (*cli, "run", "simultaneous", *stop_option, "--out", "{out}"),
+            3.0,
+            "libcosim",
+        ),
         Command("libcosim", f"libcosim, python -c, {stop:g} s flight", (*libcosim, f"{stop:g}")),
-        Command("run1", "vtol-cosim run simultaneous --stop 1 --out D",
-                (*cli, "run", "simultaneous", "--stop", "1", "--out", "{out}"), 1.0, "libcosim1"),
+        Command(
+            "run1",
+            "vtol-cosim run simultaneous --stop 1 --out D",
+            (*cli, "run", "simultaneous", "--stop", "1", "--out", "{out}"),
+            1.0,
+            "libcosim1",
+        ),
         Command("libcosim1", "libcosim, python -c, 1 s flight", (*libcosim, "1")),
-        Command("paper", f"vtol-cosim paper --out D ({stop:g} s flights)",
-                (*cli, "paper", *stop_option, "--out", "{out}"), 6.0),
-        Command("validate", "vtol-cosim validate ssp/staggered.ssp",
-                (*cli, "validate", str(ROOT / "ssp" / "staggered.ssp")), 0.5),
+        Command(
+            "paper",
+            f"vtol-cosim paper --out D ({stop:g} s flights)",
+            (*cli, "paper", *stop_option, "--out", "{out}"),
+            6.0,
+        ),
+        Command(
+            "validate",
+            "vtol-cosim validate ssp/staggered.ssp",
+            (*cli, "validate", str(ROOT / "ssp" / "staggered.ssp")),
+            0.5,
+        ),
         Command("help", "vtol-cosim --help", (*cli, "--help"), 0.3),
-        Command("campaign", f"vtol-cosim campaign simultaneous --runs {flights} --stop {campaign_stop:g}",
-                (*cli, "campaign", "simultaneous", "--runs", str(flights), "--stop", f"{campaign_stop:g}",
-                 "--out", "{out}")),
+        Command(
+            "campaign",
+            f"vtol-cosim campaign simultaneous --runs {flights} --stop {campaign_stop:g}",
+            (
+                *cli,
+                "campaign",
+                "simultaneous",
+                "--runs",
+                str(flights),
+                "--stop",
+                f"{campaign_stop:g}",
+                "--out",
+                "{out}",
+            ),
+        ),
     ]
 
 
@@ -104,8 +144,9 @@ def time_once(command: Command, scratch: Path) -> float:
     out = Path(tempfile.mkdtemp(prefix=f"{command.key}_", dir=scratch))
     argv = [a.replace("{out}", str(out / "o")) for a in command.argv]
     started = time.perf_counter()
-    done = subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, check=False,
-                          env=command.env)
+    done = subprocess.run(
+        argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, check=False, env=command.env
+    )
     wall = time.perf_counter() - started
     if done.returncode != 0:
         raise SystemExit(f"{' '.join(argv)}: exit {done.returncode}: {done.stderr.strip()[-2000:]}")
@@ -119,7 +160,8 @@ def spread(values: list[float]) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--stop", type=float, default=DEFAULT_STOP, help="the long flight's stop time [s]")
     parser.add_argument("--flights", type=int, default=20, help="flights of the campaign")
@@ -127,17 +169,25 @@ def main() -> None:
     parser.add_argument("--only", nargs="*", help="keys of the commands to time (default: all)")
     parser.add_argument("--json", type=Path, help="write every measurement here")
     parser.add_argument("--baseline", type=Path, metavar="DIR", help="also time the code of this checkout")
-    parser.add_argument("--baseline-only", nargs="*", metavar="KEY",
-                        help="with --baseline: only these commands")
+    parser.add_argument(
+        "--baseline-only", nargs="*", metavar="KEY", help="with --baseline: only these commands"
+    )
     args = parser.parse_args()
 
-    chosen = [c for c in commands(args.stop, args.flights, args.campaign_stop)
-              if not args.only or c.key in args.only]
+    chosen = [
+        c
+        for c in commands(args.stop, args.flights, args.campaign_stop)
+        if not args.only or c.key in args.only
+    ]
     if args.baseline:
-        twins = {c.key for c in chosen if not c.key.startswith("libcosim")
-                 and (not args.baseline_only or c.key in args.baseline_only)}
-        chosen = [d for c in chosen
-                  for d in ([c, baseline(c, args.baseline.resolve())] if c.key in twins else [c])]
+        twins = {
+            c.key
+            for c in chosen
+            if not c.key.startswith("libcosim") and (not args.baseline_only or c.key in args.baseline_only)
+        }
+        chosen = [
+            d for c in chosen for d in ([c, baseline(c, args.baseline.resolve())] if c.key in twins else [c])
+        ]
     load_before = os.getloadavg()
     times: dict[str, list[float]] = {c.key: [] for c in chosen}
     with tempfile.TemporaryDirectory(prefix="vtol_command_time_") as scratch:
@@ -151,8 +201,10 @@ def main() -> None:
     def loads(values: tuple[float, ...]) -> str:
         return "/".join(f"{x:.1f}" for x in values)
 
-    print(f"{os.cpu_count()} CPUs; load average (1/5/15 min) before {loads(load_before)}, after "
-          f"{loads(load_after)}; {args.repeat} fresh processes each, interleaved")
+    print(
+        f"{os.cpu_count()} CPUs; load average (1/5/15 min) before {loads(load_before)}, after "
+        f"{loads(load_after)}; {args.repeat} fresh processes each, interleaved"
+    )
     print()
     print("| command | wall [s], median [min-max] | target [s] | / libcosim's process (before: / now) |")
     print("|---|---|---|---|")
@@ -164,8 +216,10 @@ def main() -> None:
     if "campaign" in medians:
         print(f"\ncampaign: {args.flights / medians['campaign']:.2f} flights/s of {args.campaign_stop:g} s")
     if args.json:
-        args.json.write_text(json.dumps({"load_before": load_before, "load_after": load_after,
-                                         "times": times}, indent=2) + "\n")
+        args.json.write_text(
+            json.dumps({"load_before": load_before, "load_after": load_after, "times": times}, indent=2)
+            + "\n"
+        )
 
 
 if __name__ == "__main__":

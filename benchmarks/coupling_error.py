@@ -9,6 +9,7 @@ step and against wall time (docs/coupling-error.md shows it).
     python benchmarks/coupling_error.py                      # the full study (about half an hour)
     python benchmarks/coupling_error.py --stop 20 --steps 0.01,0.05 --algorithms jacobi
 """
+
 from __future__ import annotations
 
 import argparse
@@ -17,8 +18,8 @@ from dataclasses import replace
 from pathlib import Path
 
 from vtol_cosim.api import ScenarioSpec, run_scenario
-from vtol_cosim.study.coupling_error import STUDY_CASES, CouplingError, StudyCase, coupling_error
 from vtol_cosim.plan.checks import Override
+from vtol_cosim.study.coupling_error import STUDY_CASES, CouplingError, StudyCase, coupling_error
 
 STEPS = (0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1)
 ALGORITHMS = ("jacobi", "gauss-seidel")
@@ -26,34 +27,56 @@ ALGORITHMS = ("jacobi", "gauss-seidel")
 
 def cosimulate(case: StudyCase, step: float, algorithm: str):
     overrides = tuple(Override("PayloadRelease", k, v) for k, v in case.overrides().items())
-    spec = ScenarioSpec("calm", stop_time=case.stop_time, step_size=step, algorithm=algorithm,
-                        overrides=overrides, processes=1, keep_result=True)
+    spec = ScenarioSpec(
+        "calm",
+        stop_time=case.stop_time,
+        step_size=step,
+        algorithm=algorithm,
+        overrides=overrides,
+        processes=1,
+        keep_result=True,
+    )
     return run_scenario(spec)
 
 
-def study(cases: list[StudyCase], steps: list[float], algorithms: list[str]
-          ) -> list[tuple[str, str, float, float, CouplingError]]:
+def study(
+    cases: list[StudyCase], steps: list[float], algorithms: list[str]
+) -> list[tuple[str, str, float, float, CouplingError]]:
     rows = []
     for case in cases:
         started = time.perf_counter()
         reference = case.reference()
-        print(f"reference {case.name}: {time.perf_counter() - started:.1f} s, "
-              f"{reference.evaluations} right-hand-side evaluations", flush=True)
+        print(
+            f"reference {case.name}: {time.perf_counter() - started:.1f} s, "
+            f"{reference.evaluations} right-hand-side evaluations",
+            flush=True,
+        )
         for algorithm in algorithms:
             for step in steps:
                 run = cosimulate(case, step, algorithm)
-                rows.append((case.name, algorithm, step, run.report.wall_time,
-                             coupling_error(case, run.result, reference)))
+                rows.append(
+                    (
+                        case.name,
+                        algorithm,
+                        step,
+                        run.report.wall_time,
+                        coupling_error(case, run.result, reference),
+                    )
+                )
     return rows
 
 
 def print_table(rows) -> None:
-    print("| case | algorithm | step [ms] | wall [s] | altitude [m] | position [m] | attitude [rad] "
-          "| excursion [m] |")
+    print(
+        "| case | algorithm | step [ms] | wall [s] | altitude [m] | position [m] | attitude [rad] "
+        "| excursion [m] |"
+    )
     print("|---|---|---|---|---|---|---|---|")
     for name, algorithm, step, wall, error in rows:
-        print(f"| {name} | {algorithm} | {step * 1e3:g} | {wall:.2f} | {error.altitude:.3g} | "
-              f"{error.position:.3g} | {error.attitude:.3g} | {error.excursion:.3g} |")
+        print(
+            f"| {name} | {algorithm} | {step * 1e3:g} | {wall:.2f} | {error.altitude:.3g} | "
+            f"{error.position:.3g} | {error.attitude:.3g} | {error.excursion:.3g} |"
+        )
 
 
 def draw(rows, path: Path) -> None:
@@ -69,10 +92,16 @@ def draw(rows, path: Path) -> None:
             label = f"{algorithm}, {name}"
             by_step.loglog([r[2] * 1e3 for r in mine], [r[4].altitude for r in mine], "o-", label=label)
             by_wall.loglog([r[3] for r in mine], [r[4].altitude for r in mine], "o-", label=label)
-    by_step.set(xlabel="communication step [ms]", ylabel="max altitude error [m]",
-                title="coupling error against the monolithic reference")
-    by_wall.set(xlabel="wall time of the 300 s flight [s]", ylabel="max altitude error [m]",
-                title="error against cost")
+    by_step.set(
+        xlabel="communication step [ms]",
+        ylabel="max altitude error [m]",
+        title="coupling error against the monolithic reference",
+    )
+    by_wall.set(
+        xlabel="wall time of the 300 s flight [s]",
+        ylabel="max altitude error [m]",
+        title="error against cost",
+    )
     for axes in (by_step, by_wall):
         axes.grid(True, which="both", alpha=0.3)
     by_step.legend(fontsize=8)

@@ -87,12 +87,16 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=20000)
     parser.add_argument("--repeat", type=int, default=5)
     args = parser.parse_args()
-    print(f"do_step of each wrapper in-process, h = {H * 1e3:g} ms, best of {args.repeat} x {args.steps} steps")
+    print(
+        f"do_step of each wrapper in-process, h = {H * 1e3:g} ms, best of {args.repeat} x {args.steps} steps"
+    )
     print("| wrapper | do_step [us] | target [us] | met |")
     print("|---|---|---|---|")
     for case in CASES:
         cost = min(step_cost(case, args.steps) for _ in range(args.repeat)) * 1e6
-        print(f"| {case.name} | {cost:.2f} | {case.target_us:g} | {'yes' if cost <= case.target_us else 'no'} |")
+        print(
+            f"| {case.name} | {cost:.2f} | {case.target_us:g} | {'yes' if cost <= case.target_us else 'no'} |"
+        )
 
 
 if __name__ == "__main__":

@@ -51,8 +51,9 @@ def pylon_for_offset(offset: float) -> float:
 def fly(offsets_cm: list[float], times: list[float], out: Path, workers: int) -> pd.DataFrame:
     variations = (
         Variation("PayloadRelease", "store_x", ("0",)),
-        Variation("PayloadRelease", "store_y",
-                  tuple(repr(round(pylon_for_offset(c / 100), 6)) for c in offsets_cm)),
+        Variation(
+            "PayloadRelease", "store_y", tuple(repr(round(pylon_for_offset(c / 100), 6)) for c in offsets_cm)
+        ),
         Variation("PayloadRelease", "t_release_right", tuple(repr(t) for t in times)),
         Variation("Controller", "com_feedforward", ("true", "false")),
     )
@@ -66,9 +67,15 @@ def fly(offsets_cm: list[float], times: list[float], out: Path, workers: int) ->
 
 
 def markdown(table: pd.DataFrame) -> str:
-    lines = ["| lateral CoM offset [cm] | " + " | ".join(
-        f"{t:g} s: {'trim' if trim == 'true' else 'paper'}" for trim in ("true", "false")
-        for t in sorted(table[TIME].unique())) + " |"]
+    lines = [
+        "| lateral CoM offset [cm] | "
+        + " | ".join(
+            f"{t:g} s: {'trim' if trim == 'true' else 'paper'}"
+            for trim in ("true", "false")
+            for t in sorted(table[TIME].unique())
+        )
+        + " |"
+    ]
     lines.append("|---" * (1 + 2 * table[TIME].nunique()) + "|")
     for offset, rows in table.groupby("offset_cm"):
         cells = []
@@ -91,12 +98,20 @@ def figure(table: pd.DataFrame, path: Path) -> None:
         rows = table[table[TRIM] == trim]
         roll = rows.pivot(index=TIME, columns="offset_cm", values="release1_peak_roll").loc[times, offsets]
         lost = rows.pivot(index=TIME, columns="offset_cm", values="lost").loc[times, offsets]
-        image = ax.imshow(np.minimum(roll.to_numpy(), LOST_ROLL), norm=norm, cmap="viridis", aspect="auto",
-                          origin="lower")
+        image = ax.imshow(
+            np.minimum(roll.to_numpy(), LOST_ROLL), norm=norm, cmap="viridis", aspect="auto", origin="lower"
+        )
         for (i, j), gone in np.ndenumerate(lost.to_numpy()):
-            ax.text(j, i, "lost" if gone else f"{1000 * roll.iloc[i, j]:.0f}", ha="center", va="center",
-                    fontsize=8, color="white" if gone or roll.iloc[i, j] < 0.05 else "black",
-                    weight="bold" if gone else None)
+            ax.text(
+                j,
+                i,
+                "lost" if gone else f"{1000 * roll.iloc[i, j]:.0f}",
+                ha="center",
+                va="center",
+                fontsize=8,
+                color="white" if gone or roll.iloc[i, j] < 0.05 else "black",
+                weight="bold" if gone else None,
+            )
             if gone:
                 ax.add_patch(plt.Rectangle((j - 0.5, i - 0.5), 1, 1, color="tab:red", alpha=0.85))
         ax.set_xticks(range(len(offsets)), [f"{o:g}" for o in offsets])
@@ -117,13 +132,19 @@ def main() -> None:
     parser.add_argument("--out", type=Path, required=True, help="campaign folder (runs.parquet, the figure)")
     parser.add_argument("--figure", type=Path, help="where to write the PNG (default: OUT/stability_map.png)")
     args = parser.parse_args()
-    table = fly([float(v) for v in args.offsets.split(",")], [float(v) for v in args.times.split(",")],
-                args.out, args.workers)
+    table = fly(
+        [float(v) for v in args.offsets.split(",")],
+        [float(v) for v in args.times.split(",")],
+        args.out,
+        args.workers,
+    )
     figure(table, args.figure or args.out / "stability_map.png")
     print(markdown(table))
     lost, ground = int(table["lost"].sum()), int(table["ground"].sum())
-    print(f"\n{len(table)} flights, {lost} lost ({ground} on the ground); "
-          f"flight wall times sum to {table['wall_time'].sum():.0f} s")
+    print(
+        f"\n{len(table)} flights, {lost} lost ({ground} on the ground); "
+        f"flight wall times sum to {table['wall_time'].sum():.0f} s"
+    )
 
 
 if __name__ == "__main__":

@@ -7,6 +7,7 @@ continue a serialised flight in a fresh process:
 
     python fmu_state_flight.py FMU_DIR STATE_FILE STEPS_DONE STEPS OUT.npy
 """
+
 from __future__ import annotations
 
 import pickle
@@ -21,8 +22,15 @@ COMPONENTS = ("Trajectory", "PayloadRelease", "Wind", "Controller", "Plant")
 STEP = 0.01
 # The releases early, so that a short flight crosses both latches.
 PARAMETERS = {"PayloadRelease": {"t_release_right": 1.0, "t_release_left": 2.0}, "Wind": {"seed": 7}}
-RECORDED = ("Plant.z", "Plant.phi", "Plant.theta", "Plant.vx", "Controller.omega1", "Wind.wind_z",
-            "PayloadRelease.mass")
+RECORDED = (
+    "Plant.z",
+    "Plant.phi",
+    "Plant.theta",
+    "Plant.vx",
+    "Controller.omega1",
+    "Wind.wind_z",
+    "PayloadRelease.mass",
+)
 
 
 def project_connections() -> list[tuple[str, str, str, str]]:
@@ -44,8 +52,9 @@ class Flight:
             fmu = fmu_dir / f"{name}.fmu"
             md = read_model_description(str(fmu))
             self.refs[name] = {v.name: v.valueReference for v in md.modelVariables}
-            slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu)), modelIdentifier=name,
-                              instanceName=name)
+            slave = FMU2Slave(
+                guid=md.guid, unzipDirectory=extract(str(fmu)), modelIdentifier=name, instanceName=name
+            )
             slave.instantiate(loggingOn=True)  # errors reach fmpy's logger, which prints them
             slave.setupExperiment(startTime=0.0)
             for parameter, value in PARAMETERS.get(name, {}).items():
@@ -54,8 +63,9 @@ class Flight:
             slave.enterInitializationMode()
             slave.exitInitializationMode()
             self.slaves[name] = slave
-        self.links = [(self.slaves[a], self.refs[a][x], self.slaves[b], self.refs[b][y])
-                      for a, x, b, y in connections]
+        self.links = [
+            (self.slaves[a], self.refs[a][x], self.slaves[b], self.refs[b][y]) for a, x, b, y in connections
+        ]
         self.recorded = [(self.slaves[c], self.refs[c][v]) for c, v in (r.split(".") for r in RECORDED)]
         self.steps_done = 0
 

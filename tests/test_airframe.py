@@ -4,6 +4,7 @@ Every test states its tolerance. RK4 at the default 10 ms sub-step has a global 
 1e-9 on 30 s of tumbling at ~1 rad/s (measured against DOP853 at rtol 1e-12), so comparisons with
 references use 1e-7; motions RK4 integrates exactly (constant acceleration) use 1e-9 relative.
 """
+
 from __future__ import annotations
 
 import math
@@ -49,8 +50,15 @@ def rigid_body_reference(inertia: np.ndarray, r0: np.ndarray, nu0: np.ndarray, t
         s = np.array([[0.0, -nu[2], nu[1]], [nu[2], 0.0, -nu[0]], [-nu[1], nu[0], 0.0]])
         return np.concatenate([(r @ s).ravel(), inverse @ -np.cross(nu, inertia @ nu)])
 
-    solution = solve_ivp(rhs, (0.0, times[-1]), np.concatenate([r0.ravel(), nu0]), method="DOP853",
-                         rtol=1e-12, atol=1e-12, t_eval=times)
+    solution = solve_ivp(
+        rhs,
+        (0.0, times[-1]),
+        np.concatenate([r0.ravel(), nu0]),
+        method="DOP853",
+        rtol=1e-12,
+        atol=1e-12,
+        t_eval=times,
+    )
     return solution.y[:9].T.reshape(-1, 3, 3), solution.y[9:].T
 
 
@@ -83,7 +91,8 @@ def test_vertical_acceleration_is_4kw2_over_m_minus_g(mass: float) -> None:
         assert state.z == pytest.approx(0.5 * expected * t * t, rel=1e-9)
         assert state.vz == pytest.approx(expected * t, rel=1e-9)
     assert airframe.accelerations(omega=(w,) * 4, mass=mass, inertia=BOTH_STORES).az == pytest.approx(
-        expected, rel=1e-12)
+        expected, rel=1e-12
+    )
 
 
 def test_tilted_thrust_follows_eq7() -> None:
@@ -98,8 +107,9 @@ def test_tilted_thrust_follows_eq7() -> None:
 
 # -- rotation with the full tensor ---------------------------------------------------------------
 def torque_free_setup(inertia_entries, nu0=(0.4, -0.7, 1.1), eta0=(0.2, -0.3, 0.5)):
-    params = replace(DEFAULTS, g=0.0, z0=100.0, phi0=eta0[0], theta0=eta0[1], psi0=eta0[2],
-                     p0=nu0[0], q0=nu0[1], r0=nu0[2])
+    params = replace(
+        DEFAULTS, g=0.0, z0=100.0, phi0=eta0[0], theta0=eta0[1], psi0=eta0[2], p0=nu0[0], q0=nu0[1], r0=nu0[2]
+    )
     return Airframe(params), np.array(rotation_matrix(*eta0)), np.array(nu0)
 
 
@@ -155,7 +165,9 @@ def test_angular_acceleration_uses_the_full_tensor(entries) -> None:
 def random_rotational_cases(count: int, seed: int = 3):
     rng = np.random.default_rng(seed)
     for _ in range(count):
-        eta = np.array([rng.uniform(-math.pi, math.pi), rng.uniform(-1.3, 1.3), rng.uniform(-math.pi, math.pi)])
+        eta = np.array(
+            [rng.uniform(-math.pi, math.pi), rng.uniform(-1.3, 1.3), rng.uniform(-math.pi, math.pi)]
+        )
         eta_dot = rng.normal(scale=1.0, size=3)
         torque = rng.uniform(-8.0, 8.0, size=3) * [1.0, 1.0, 0.5]
         yield eta, eta_dot, torque
@@ -170,7 +182,9 @@ def test_newton_euler_core_agrees_with_euler_lagrange(entries) -> None:
     for eta, eta_dot, torque in random_rotational_cases(20):
         w = np.array(w_eta(eta[0], eta[1]))
         nu = w @ eta_dot
-        params = replace(DEFAULTS, z0=10.0, phi0=eta[0], theta0=eta[1], psi0=eta[2], p0=nu[0], q0=nu[1], r0=nu[2])
+        params = replace(
+            DEFAULTS, z0=10.0, phi0=eta[0], theta0=eta[1], psi0=eta[2], p0=nu[0], q0=nu[1], r0=nu[2]
+        )
         airframe = Airframe(params)
         squares = airframe.rotors.speeds_squared(420.0, *torque)
         omega = tuple(math.sqrt(v) for v in squares)
@@ -197,8 +211,9 @@ def test_coriolis_matrix_is_the_lagrangian_one() -> None:
         christoffel = np.zeros((3, 3))
         for k in range(3):
             for j in range(3):
-                christoffel[k, j] = sum(0.5 * (d_j[i][k, j] + d_j[j][k, i] - d_j[k][i, j]) * eta_dot[i]
-                                        for i in range(3))
+                christoffel[k, j] = sum(
+                    0.5 * (d_j[i][k, j] + d_j[j][k, i] - d_j[k][i, j]) * eta_dot[i] for i in range(3)
+                )
         c = coriolis(eta, eta_dot, inertia)
         scale = np.abs(christoffel @ eta_dot).max()
         assert np.allclose(c @ eta_dot, christoffel @ eta_dot, atol=1e-6 * scale)
@@ -245,7 +260,9 @@ def test_tumbling_through_90_deg_pitch_keeps_momentum() -> None:
     for _ in range(2000):
         state = airframe.step(0.01, omega=IDLE, mass=M_ONE, inertia=ONE_STORE)
         nu = np.array([state.p, state.q, state.r])
-        assert np.linalg.norm(rotation_of(airframe) @ inertia @ nu - momentum0) < 1e-7 * np.linalg.norm(momentum0)
+        assert np.linalg.norm(rotation_of(airframe) @ inertia @ nu - momentum0) < 1e-7 * np.linalg.norm(
+            momentum0
+        )
 
 
 def test_yaw_output_is_continuous() -> None:
@@ -275,7 +292,7 @@ def test_lift_off_only_when_thrust_exceeds_weight() -> None:
     above = Airframe()
     w_above = math.sqrt(1.01) * hover_omega(M_LOADED)
     state = run(above, 2.0, omega=(w_above,) * 4, mass=M_LOADED, inertia=BOTH_STORES)[-1]
-    assert state.z == pytest.approx(0.5 * 0.01 * G * 2.0 ** 2, rel=1e-9)
+    assert state.z == pytest.approx(0.5 * 0.01 * G * 2.0**2, rel=1e-9)
     assert not state.on_ground
 
 
@@ -288,7 +305,7 @@ def test_touch_down_is_plastic_and_never_below_ground() -> None:
     landing = next(n for n, s in enumerate(states, start=1) if s.on_ground) * 0.01
     assert abs(landing - math.sqrt(2 * 5.0 / G)) <= 0.01
     assert all(s.z == 0.0 and s.speed == 0.0 for s in states if s.on_ground)
-    assert all(s.on_ground for s in states[int(landing / 0.01):])
+    assert all(s.on_ground for s in states[int(landing / 0.01) :])
 
 
 # -- inputs that change in flight ----------------------------------------------------------------
@@ -359,9 +376,12 @@ def test_wind_drag_is_eq20_in_body_axes_with_sign_kept() -> None:
     assert np.allclose([acc.ax, acc.ay, acc.az], [-force / M_LOADED, 0.0, 0.0], rtol=1e-12, atol=1e-12)
     expected = np.linalg.solve(inertia_matrix(NO_STORES), [0.0, p.drag_arm * force, 0.0])
     assert np.allclose([acc.p_dot, acc.q_dot, acc.r_dot], expected, rtol=1e-12, atol=1e-14)
-    upward = Airframe(replace(p, z0=10.0, g=0.0)).accelerations(omega=IDLE, mass=M_LOADED, inertia=NO_STORES,
-                                                               wind=(0.0, 0.0, -2.0))
-    assert upward.az == pytest.approx(-0.5 * p.drag_coeff * p.air_density * p.area_z * 4.0 / M_LOADED, rel=1e-12)
+    upward = Airframe(replace(p, z0=10.0, g=0.0)).accelerations(
+        omega=IDLE, mass=M_LOADED, inertia=NO_STORES, wind=(0.0, 0.0, -2.0)
+    )
+    assert upward.az == pytest.approx(
+        -0.5 * p.drag_coeff * p.air_density * p.area_z * 4.0 / M_LOADED, rel=1e-12
+    )
 
 
 def test_relative_wind_drag_vanishes_when_moving_with_the_air() -> None:
@@ -404,14 +424,17 @@ def test_results_depend_on_the_communication_step_only_within_the_stated_bound()
 
 
 # -- bad input ----------------------------------------------------------------------------------
-@pytest.mark.parametrize("inputs, message", [
-    ({"mass": 0.0}, "mass"),
-    ({"mass": float("nan")}, "mass"),
-    ({"omega": (1.0, float("inf"), 1.0, 1.0)}, "omega2"),
-    ({"wind": (0.0, 0.0, float("nan"))}, "wind_z"),
-    ({"inertia": (1.0, 1.0, 3.0, 0.0, 0.0, 0.0)}, "not physical"),
-    ({"inertia": (1.0, 1.0, 1.0, 2.0, 0.0, 0.0)}, "not positive definite"),
-])
+@pytest.mark.parametrize(
+    "inputs, message",
+    [
+        ({"mass": 0.0}, "mass"),
+        ({"mass": float("nan")}, "mass"),
+        ({"omega": (1.0, float("inf"), 1.0, 1.0)}, "omega2"),
+        ({"wind": (0.0, 0.0, float("nan"))}, "wind_z"),
+        ({"inertia": (1.0, 1.0, 3.0, 0.0, 0.0, 0.0)}, "not physical"),
+        ({"inertia": (1.0, 1.0, 1.0, 2.0, 0.0, 0.0)}, "not positive definite"),
+    ],
+)
 def test_bad_inputs_are_named(inputs, message) -> None:
     base = {"omega": IDLE, "mass": M_LOADED, "inertia": BOTH_STORES}
     with pytest.raises(ValueError, match=message):
@@ -426,5 +449,7 @@ def test_bad_parameters_are_named(field: str, value: float) -> None:
 
 def test_principal_moments_match_numpy() -> None:
     for entries in (BOTH_STORES, ONE_STORE, NO_STORES):
-        assert np.allclose(principal_moments(entries), np.linalg.eigvalsh(inertia_matrix(entries)), rtol=1e-12)
+        assert np.allclose(
+            principal_moments(entries), np.linalg.eigvalsh(inertia_matrix(entries)), rtol=1e-12
+        )
         check_inertia(entries)

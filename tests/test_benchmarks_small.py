@@ -14,8 +14,13 @@ BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 
 
 def run(script: str, *args: str) -> str:
-    done = subprocess.run([sys.executable, str(BENCHMARKS / script), *args],
-                          capture_output=True, text=True, timeout=300, check=False)
+    done = subprocess.run(
+        [sys.executable, str(BENCHMARKS / script), *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
     assert done.returncode == 0, done.stderr[-3000:]
     return done.stdout
 
@@ -36,17 +41,34 @@ def test_bad_input_times_the_whole_corpus():
 
 def test_coupling_error_prints_a_row_per_run(tmp_path):
     figure = tmp_path / "curves.png"
-    text = run("coupling_error.py", "--stop", "3", "--steps", "0.01,0.05", "--algorithms", "jacobi",
-               "--cases", "staggered", "--figure", str(figure))
+    text = run(
+        "coupling_error.py",
+        "--stop",
+        "3",
+        "--steps",
+        "0.01,0.05",
+        "--algorithms",
+        "jacobi",
+        "--cases",
+        "staggered",
+        "--figure",
+        str(figure),
+    )
     assert text.count("| staggered | jacobi |") == 2
     assert figure.stat().st_size > 0
 
 
 def test_command_time_times_every_command_beside_libcosim():
     text = run("command_time.py", "--repeat", "1", "--stop", "2", "--flights", "2", "--campaign-stop", "2")
-    for label in ("vtol-cosim run simultaneous --out D (2 s flight)", "libcosim, python -c, 2 s flight",
-                  "vtol-cosim run simultaneous --stop 1 --out D", "libcosim, python -c, 1 s flight",
-                  "vtol-cosim paper --out D (2 s flights)", "vtol-cosim validate ssp/staggered.ssp",
-                  "vtol-cosim --help", "vtol-cosim campaign simultaneous --runs 2 --stop 2"):
+    for label in (
+        "vtol-cosim run simultaneous --out D (2 s flight)",
+        "libcosim, python -c, 2 s flight",
+        "vtol-cosim run simultaneous --stop 1 --out D",
+        "libcosim, python -c, 1 s flight",
+        "vtol-cosim paper --out D (2 s flights)",
+        "vtol-cosim validate ssp/staggered.ssp",
+        "vtol-cosim --help",
+        "vtol-cosim campaign simultaneous --runs 2 --stop 2",
+    ):
         assert f"| {label} |" in text, label
     assert "campaign: " in text and "flights/s of 2 s" in text

@@ -1,6 +1,7 @@
 """`--scheduler` where no Dask scheduler answers: one line naming the address, exit code 2, no
 traceback (none from a half-made Client's `__del__` either), whatever listens there or does not.
 The fake servers listen on 127.0.0.1 only."""
+
 from __future__ import annotations
 
 import socket
@@ -51,8 +52,10 @@ HTTP = b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\n\r\n" * 4
 
 @pytest.mark.parametrize(
     "reply, expected",
-    [(HTTP, "something listens there, but it does not answer as a Dask scheduler"),
-     (None, "no Dask scheduler answered within 1 s")],
+    [
+        (HTTP, "something listens there, but it does not answer as a Dask scheduler"),
+        (None, "no Dask scheduler answered within 1 s"),
+    ],
     ids=["another-protocol", "silent"],
 )
 def test_something_that_is_not_a_scheduler_is_one_line(reply, expected):
@@ -71,8 +74,19 @@ def test_a_port_where_nothing_listens_is_one_line():
 
 def test_the_command_says_one_line_and_exits_2(scenario_archive, tmp_path):
     with fake_server(HTTP) as port:
-        command = [sys.executable, "-m", "vtol_cosim.cli", "campaign", str(scenario_archive("simultaneous")),
-                   "--runs", "1", "--scheduler", f"tcp://127.0.0.1:{port}", "--out", str(tmp_path / "c")]
+        command = [
+            sys.executable,
+            "-m",
+            "vtol_cosim.cli",
+            "campaign",
+            str(scenario_archive("simultaneous")),
+            "--runs",
+            "1",
+            "--scheduler",
+            f"tcp://127.0.0.1:{port}",
+            "--out",
+            str(tmp_path / "c"),
+        ]
         result = subprocess.run(command, capture_output=True, text=True, timeout=120)
     assert result.returncode == EXIT_BAD_INPUT
     assert result.stderr.splitlines() == [

@@ -1,4 +1,4 @@
-"""runs.parquet and its part files: what a kill leaves is read back, newest row wins, nothing re-flown twice."""
+"""runs.parquet and its part files: what a kill leaves is read back, newest row wins, nothing flown twice."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
 """`vtol-cosim run` rebuilds what is missing or older than its sources, and nothing else."""
+
 from __future__ import annotations
 
 import os
@@ -12,7 +13,9 @@ def test_missing_or_outdated_fmus_are_stale_and_fresh_ones_are_not(tmp_path):
     assert build.stale_fmus(tmp_path) == names  # nothing built yet
     built = build.build_all(tmp_path, names)
     assert build.stale_fmus(tmp_path) == []
-    os.utime(built[0], (1.0, 1.0))  # an FMU older than its wrapper and the bundled packages, however old they are
+    os.utime(
+        built[0], (1.0, 1.0)
+    )  # an FMU older than its wrapper and the bundled packages, however old they are
     assert build.stale_fmus(tmp_path) == [built[0].stem]
 
 

@@ -1,6 +1,7 @@
 """Closed loop, zero wind: Trajectory, PayloadRelease and Controller with the Plant, as cores in a small
 Jacobi harness and as the four built FMUs through fmpy. The paper's figures: 1.6 m after both stores
 go, 0.8 m after one, at least 25 s to recover (Section IV)."""
+
 from __future__ import annotations
 
 import math
@@ -33,9 +34,16 @@ class Hold:
         return self.reference
 
 
-def fly(right: float, left: float, stop: float, h: float = 0.01, mission=None,
-        airframe: AirframeParameters | None = None, com_shift: bool = False,
-        feedforward: bool = False) -> dict[str, np.ndarray]:
+def fly(
+    right: float,
+    left: float,
+    stop: float,
+    h: float = 0.01,
+    mission=None,
+    airframe: AirframeParameters | None = None,
+    com_shift: bool = False,
+    feedforward: bool = False,
+) -> dict[str, np.ndarray]:
     """Jacobi coupling of the cores, as a co-simulation master does it: every component steps from
     t = n h with the others' outputs at t. Columns: time, the Plant state, the reference, the mass, the
     rotor speeds applied. `com_shift`: the stores from their geometry, CoM offset included (the paper's
@@ -43,19 +51,33 @@ def fly(right: float, left: float, stop: float, h: float = 0.01, mission=None,
     mission = mission or Trajectory()
     controller = Controller(ControllerParameters(com_feedforward=feedforward))
     plant = Airframe(airframe or AirframeParameters())
-    stores = Stores(PayloadReleaseParameters(t_release_right=right, t_release_left=left, from_geometry=com_shift))
+    stores = Stores(
+        PayloadReleaseParameters(t_release_right=right, t_release_left=left, from_geometry=com_shift)
+    )
     ref, phase = mission.at(0.0), stores.at(0.0)
     control = controller.reset(0.0, plant.state, ref, phase)
     rows = []
     for n in range(round(stop / h) + 1):
         t, state = n * h, plant.state
-        rows.append([t, *(getattr(state, s) for s in STATE), *(getattr(ref, r) for r in REFERENCE),
-                     phase.mass, *control[:4]])
+        rows.append(
+            [
+                t,
+                *(getattr(state, s) for s in STATE),
+                *(getattr(ref, r) for r in REFERENCE),
+                phase.mass,
+                *control[:4],
+            ]
+        )
         if n * h >= stop - 1e-9:
             break
         new_control = controller.update(t, h, state, ref, phase)
-        plant.step(h, omega=control[:4], mass=phase.mass, inertia=phase.inertia,
-                   com=(phase.com_x, phase.com_y, phase.com_z))
+        plant.step(
+            h,
+            omega=control[:4],
+            mass=phase.mass,
+            inertia=phase.inertia,
+            com=(phase.com_x, phase.com_y, phase.com_z),
+        )
         control, ref, phase = new_control, mission.at(t + h), stores.at(t + h)
     table = np.array(rows)
     return {name: table[:, i] for i, name in enumerate(("time", *STATE, *REFERENCE, "mass", *OMEGAS))}
@@ -73,7 +95,7 @@ def excursion(run: dict[str, np.ndarray], release: float, window: float = 60.0) 
 
 
 def linear_peak(drop: float, mass_after: float) -> float:
-    """Peak of the linear altitude response drop g / (m s^3 + Kd s^2 + Kp s + Ki) (docs/controller-gains.md)."""
+    """Peak of the linear altitude drop g / (m s^3 + Kd s^2 + Kp s + Ki) (docs/controller-gains.md)."""
     p = ControllerParameters()
     t = np.linspace(0.0, 60.0, 60001)
     return float(signal.impulse(signal.lti([drop * p.g], [mass_after, p.Kd_t, p.Kp_t, p.Ki_t]), T=t)[1].max())
@@ -104,8 +126,10 @@ def test_the_mission_is_tracked_without_wind() -> None:
     """No release, 300 s: position RMSE (3-D) below 0.1 m over the flight, below 3 cm from 30 s on (the
     take-off's 1 m/s climb from rest leads the altitude by up to 0.22 m); heading within 0.5 mrad."""
     run = fly(NEVER, NEVER, 300.0)
-    error = np.sqrt((run["x"] - run["x_ref"]) ** 2 + (run["y"] - run["y_ref"]) ** 2 + (run["z"] - run["z_ref"]) ** 2)
-    assert np.sqrt(np.mean(error ** 2)) < 0.1
+    error = np.sqrt(
+        (run["x"] - run["x_ref"]) ** 2 + (run["y"] - run["y_ref"]) ** 2 + (run["z"] - run["z_ref"]) ** 2
+    )
+    assert np.sqrt(np.mean(error**2)) < 0.1
     assert np.sqrt(np.mean(error[run["time"] >= 30.0] ** 2)) < 0.03
     assert error.max() < 0.3
     assert np.abs(run["psi"] - run["psi_ref"]).max() < 5e-4
@@ -124,8 +148,9 @@ def test_simultaneous_release_altitude_excursion_and_recovery(simultaneous: dict
 
 
 @pytest.mark.parametrize("release, mass_after", [(100.0, 36.47), (200.0, 32.47)])
-def test_staggered_releases_each_give_the_papers_0_8_m(staggered: dict[str, np.ndarray], release: float,
-                                                       mass_after: float) -> None:
+def test_staggered_releases_each_give_the_papers_0_8_m(
+    staggered: dict[str, np.ndarray], release: float, mass_after: float
+) -> None:
     """Right store at 100 s (during the climb), left at 200 s (on the circle): 0.8 m within 15 % each
     (the paper's Fig. 7), the linear prediction within 1 %, recovery at least 25 s."""
     peak, recovery = excursion(staggered, release)
@@ -141,8 +166,17 @@ def test_left_and_right_single_releases_are_mirror_images() -> None:
     start = AirframeParameters(z0=10.0)
     right = fly(5.0, NEVER, 30.0, mission=Hold(1.0, 0.5, 10.0, 0.3), airframe=start)
     left = fly(NEVER, 5.0, 30.0, mission=Hold(1.0, -0.5, 10.0, -0.3), airframe=start)
-    for name, sign in (("x", 1), ("z", 1), ("theta", 1), ("q", 1), ("y", -1), ("phi", -1), ("psi", -1),
-                       ("p", -1), ("r", -1)):
+    for name, sign in (
+        ("x", 1),
+        ("z", 1),
+        ("theta", 1),
+        ("q", 1),
+        ("y", -1),
+        ("phi", -1),
+        ("psi", -1),
+        ("p", -1),
+        ("r", -1),
+    ):
         np.testing.assert_allclose(left[name], sign * right[name], rtol=0, atol=1e-12, err_msg=name)
     # the phase matters far beyond that tolerance: with both stores gone the roll differs by ~1e-4 rad
     moving = fly(5.0, 5.0, 30.0, mission=Hold(1.0, 0.5, 10.0, 0.3), airframe=start)
@@ -189,9 +223,9 @@ def physical() -> dict[str, np.ndarray]:
 
 
 @pytest.mark.parametrize("release", [100.0, 200.0])
-def test_release_aware_trim_flies_the_physical_staggered_flight(physical: dict[str, np.ndarray],
-                                                                staggered: dict[str, np.ndarray],
-                                                                release: float) -> None:
+def test_release_aware_trim_flies_the_physical_staggered_flight(
+    physical: dict[str, np.ndarray], staggered: dict[str, np.ndarray], release: float
+) -> None:
     """The trimmed allocation cancels the CoM moment from the step after PayloadRelease shows it: roll
     and pitch differ from the paper's flight by under 5 mrad (the one uncancelled 10 ms step and the new
     tensor), more than the paper model's 1e-5 rad; the altitude excursion is the paper's within 0.1 %;
@@ -214,8 +248,12 @@ class Slave:
         md = read_model_description(str(fmu))
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
         identifier = md.coSimulation.modelIdentifier
-        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu), unzipdir=str(unzip_dir / identifier)),
-                             modelIdentifier=identifier, instanceName=identifier)
+        self.fmu = FMU2Slave(
+            guid=md.guid,
+            unzipDirectory=extract(str(fmu), unzipdir=str(unzip_dir / identifier)),
+            modelIdentifier=identifier,
+            instanceName=identifier,
+        )
         self.fmu.instantiate()
         self.fmu.setupExperiment(startTime=0.0)
         for name, value in parameters.items():

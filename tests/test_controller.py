@@ -1,5 +1,6 @@
 """Controller core: allocation, saturation and anti-windup, the yaw wrap, and the linear analysis of
 docs/controller-gains.md against closed loops with the Plant core."""
+
 from __future__ import annotations
 
 import math
@@ -39,12 +40,17 @@ def test_allocation_round_trip_through_the_rotor_model() -> None:
     wrench back to 1e-9 relative, with nothing scaled."""
     controller = Controller()
     generator = np.random.default_rng(4)
-    for thrust, tau_x, tau_y, tau_z in zip(generator.uniform(300, 500, 50), generator.uniform(-20, 20, 50),
-                                           generator.uniform(-20, 20, 50), generator.uniform(-3, 3, 50)):
+    for thrust, tau_x, tau_y, tau_z in zip(
+        generator.uniform(300, 500, 50),
+        generator.uniform(-20, 20, 50),
+        generator.uniform(-20, 20, 50),
+        generator.uniform(-3, 3, 50),
+    ):
         allocation = controller.allocate(thrust, tau_x, tau_y, tau_z)
         assert (allocation.attitude_scale, allocation.yaw_scale, allocation.thrust) == (1.0, 1.0, thrust)
-        np.testing.assert_allclose(ROTORS.wrench(*allocation[:4]), (thrust, tau_x, tau_y, tau_z), rtol=1e-9,
-                                   atol=1e-9 * thrust)
+        np.testing.assert_allclose(
+            ROTORS.wrench(*allocation[:4]), (thrust, tau_x, tau_y, tau_z), rtol=1e-9, atol=1e-9 * thrust
+        )
 
 
 def within_limits(speeds) -> bool:
@@ -57,9 +63,12 @@ def test_yaw_is_given_up_first_keeping_thrust_and_roll_pitch_exact() -> None:
     assert 0.0 < allocation.yaw_scale < 1.0 and allocation.attitude_scale == 1.0
     speeds = allocation[:4]
     assert within_limits(speeds)
-    assert min(abs(w - P.omega_max) for w in speeds) < 1e-9 or min(abs(w - P.omega_min) for w in speeds) < 1e-9
-    np.testing.assert_allclose(ROTORS.wrench(*speeds), (HOVER_THRUST, 5.0, -3.0, 80.0 * allocation.yaw_scale),
-                               rtol=1e-9, atol=1e-9)
+    assert (
+        min(abs(w - P.omega_max) for w in speeds) < 1e-9 or min(abs(w - P.omega_min) for w in speeds) < 1e-9
+    )
+    np.testing.assert_allclose(
+        ROTORS.wrench(*speeds), (HOVER_THRUST, 5.0, -3.0, 80.0 * allocation.yaw_scale), rtol=1e-9, atol=1e-9
+    )
 
 
 def test_roll_pitch_torque_beyond_the_speed_range_is_scaled_and_the_thrust_moved_to_fit() -> None:
@@ -69,12 +78,14 @@ def test_roll_pitch_torque_beyond_the_speed_range_is_scaled_and_the_thrust_moved
     speeds = allocation[:4]
     assert within_limits(speeds)
     thrust, tau_x, tau_y, _ = ROTORS.wrench(*speeds)
-    assert (tau_x, tau_y) == pytest.approx((400.0 * allocation.attitude_scale, 100.0 * allocation.attitude_scale),
-                                           rel=1e-9)
+    assert (tau_x, tau_y) == pytest.approx(
+        (400.0 * allocation.attitude_scale, 100.0 * allocation.attitude_scale), rel=1e-9
+    )
     assert thrust == pytest.approx(allocation.thrust, rel=1e-9)
     # the whole range is used: the rotors pushing hardest at omega_max, the others at omega_min
-    assert max(speeds) == pytest.approx(P.omega_max, rel=1e-12) and min(speeds) == pytest.approx(P.omega_min,
-                                                                                              abs=1e-9)
+    assert max(speeds) == pytest.approx(P.omega_max, rel=1e-12) and min(speeds) == pytest.approx(
+        P.omega_min, abs=1e-9
+    )
 
 
 @pytest.mark.parametrize("thrust, speed", [(1e4, P.omega_max), (-50.0, P.omega_min)])
@@ -153,20 +164,23 @@ def closed_form_split(thrust: float, com_x: float, com_y: float) -> np.ndarray:
     """Rotor thrusts that hold a hover with the CoM at (c_x, c_y) from the rotor-cross centre: sum T,
     no moment about the CoM, no yaw: T_i = T/4 (1 + (c_x x_i + c_y y_i)/d^2), d = l/sqrt(2)."""
     d = ROTORS.half_span
-    return np.array([thrust / 4 * (1 + (com_x * x + com_y * y) / d ** 2) for x, y in ROTORS.positions()])
+    return np.array([thrust / 4 * (1 + (com_x * x + com_y * y) / d**2) for x, y in ROTORS.positions()])
 
 
 GEOMETRY = Stores(PayloadReleaseParameters(from_geometry=True))
-GEOMETRY_OFFSETS = [(GEOMETRY.phase(*a).com_x, GEOMETRY.phase(*a).com_y)
-                    for a in ((True, False), (False, True), (False, False))]
+GEOMETRY_OFFSETS = [
+    (GEOMETRY.phase(*a).com_x, GEOMETRY.phase(*a).com_y)
+    for a in ((True, False), (False, True), (False, False))
+]
 
 
 @pytest.mark.parametrize("com", [*GEOMETRY_OFFSETS, (0.0, 0.15), (-0.05, -0.1)])
 def test_feedforward_trim_at_hover_is_the_closed_form_thrust_split(com: tuple[float, float]) -> None:
     """At rest on the reference, the trimmed allocation gives each rotor the closed-form share (1e-12):
     the rotor moments about the shifted CoM vanish (direct sum of (r_i - c) x F_i), the total is T."""
-    out = Controller(ControllerParameters(com_feedforward=True)).update(0.0, 0.01, State(z=10.0), hold(),
-                                                                        Offset(*com))
+    out = Controller(ControllerParameters(com_feedforward=True)).update(
+        0.0, 0.01, State(z=10.0), hold(), Offset(*com)
+    )
     thrusts = P.k_lift * np.array(out[:4]) ** 2
     np.testing.assert_allclose(thrusts, closed_form_split(HOVER_THRUST, *com), rtol=1e-12)
     arms = np.array([(x - com[0], y - com[1], 0.0) for x, y in ROTORS.positions()])
@@ -183,28 +197,35 @@ def test_trimmed_hover_puts_no_moment_on_the_plant_with_the_shifted_com(com: tup
     plant = Airframe(AirframeParameters(z0=10.0))
     mass, inertia = 36.47, EQ21_LEFT_ONLY
     for feedforward in (True, False):
-        out = Controller(ControllerParameters(com_feedforward=feedforward)).update(0.0, 0.01, state, hold(),
-                                                                                   Offset(*com))
+        out = Controller(ControllerParameters(com_feedforward=feedforward)).update(
+            0.0, 0.01, state, hold(), Offset(*com)
+        )
         acc = plant.accelerations(omega=out[:4], mass=mass, inertia=inertia, com=(*com, 0.0))
-        expected = np.linalg.solve(np.array(inertia_matrix(inertia)), [-com[1] * HOVER_THRUST,
-                                                                       com[0] * HOVER_THRUST, 0.0])
-        np.testing.assert_allclose((acc.p_dot, acc.q_dot, acc.r_dot), 0.0 if feedforward else expected,
-                                   rtol=1e-12, atol=1e-12)
+        expected = np.linalg.solve(
+            np.array(inertia_matrix(inertia)), [-com[1] * HOVER_THRUST, com[0] * HOVER_THRUST, 0.0]
+        )
+        np.testing.assert_allclose(
+            (acc.p_dot, acc.q_dot, acc.r_dot), 0.0 if feedforward else expected, rtol=1e-12, atol=1e-12
+        )
 
 
 def test_without_feedforward_the_offset_input_is_ignored() -> None:
     """The paper's controller: the same output, bit for bit, whatever the CoM offset input says."""
     state, ref = State(z=10.3, vx=0.2, phi=0.01, q=0.02), hold(x=0.5)
     assert Controller().update(0.0, 0.01, state, ref, Offset(0.0117, 0.0786)) == Controller().update(
-        0.0, 0.01, state, ref)
+        0.0, 0.01, state, ref
+    )
 
 
 # -- yaw wrap --------------------------------------------------------------------------------------
-@pytest.mark.parametrize("psi_ref, psi, error", [
-    (6 * math.pi + 0.1, 0.0, 0.1),                  # an unwrapped reference three turns on
-    (math.pi - 0.05, -math.pi + 0.05, -0.1),        # across the +-pi seam: the short way
-    (0.2, 4 * math.pi - 0.1, 0.3),                  # an unwrapped Plant yaw
-])
+@pytest.mark.parametrize(
+    "psi_ref, psi, error",
+    [
+        (6 * math.pi + 0.1, 0.0, 0.1),  # an unwrapped reference three turns on
+        (math.pi - 0.05, -math.pi + 0.05, -0.1),  # across the +-pi seam: the short way
+        (0.2, 4 * math.pi - 0.1, 0.3),  # an unwrapped Plant yaw
+    ],
+)
 def test_yaw_error_is_wrapped_the_short_way(psi_ref: float, psi: float, error: float) -> None:
     out = Controller().update(0.0, 0.01, State(z=10.0, psi=psi), hold(psi=psi_ref))
     assert out.torque_z == pytest.approx(P.Izz_nominal * P.Kp_r * error, rel=1e-9)
@@ -244,8 +265,9 @@ def test_gain_readings_altitude_excursions_of_the_linear_analysis() -> None:
     assert 40.0 < ratio < 45.0
 
 
-def attitude_loop_matrix(axis: str, inertia: float, torque_reading: bool = False,
-                         derivative_on_error: bool = True) -> np.ndarray:
+def attitude_loop_matrix(
+    axis: str, inertia: float, torque_reading: bool = False, derivative_on_error: bool = True
+) -> np.ndarray:
     """Linear cascade about hover for one lateral axis, states (position, velocity, integral of the
     position error, angle, angle rate, integral of the angle error), reference at 0. Translational PID
     as forces over mass_nominal (set-point angle = sign a / g, sign -1 for roll/y); rotational PID as
@@ -277,13 +299,22 @@ def test_gain_readings_attitude_stability_of_the_linear_analysis(phase: str) -> 
         assert poles.real.max() < -0.05
         fastest = poles[np.argmin(poles.real)]
         assert -fastest.real / abs(fastest) > 0.6
-        assert np.linalg.eigvals(attitude_loop_matrix(axis, inertia, derivative_on_error=False)).real.max() > 0
+        assert (
+            np.linalg.eigvals(attitude_loop_matrix(axis, inertia, derivative_on_error=False)).real.max() > 0
+        )
     if phase != "none":
         assert np.linalg.eigvals(attitude_loop_matrix("y", ixx, torque_reading=True)).real.max() > 0.05
 
 
-def hover_flight(steps: int, h: float, airframe: Airframe, controller: Controller, ref: Reference,
-                 mass=lambda t: 40.47, inertia=lambda t: EQ21_BOTH) -> np.ndarray:
+def hover_flight(
+    steps: int,
+    h: float,
+    airframe: Airframe,
+    controller: Controller,
+    ref: Reference,
+    mass=lambda t: 40.47,
+    inertia=lambda t: EQ21_BOTH,
+) -> np.ndarray:
     """Jacobi coupling as in the co-simulation: the control computed from the state at t drives the
     plant over the next step. Rows: t, x, y, z, phi, theta."""
     out = controller.reset(0.0, airframe.state, ref)
@@ -303,9 +334,15 @@ def test_altitude_after_a_mass_drop_follows_the_transfer_function() -> None:
     0.2 %. The co-simulation's one-step coupling delay (1.5 h on average) shifts the curve by 15 ms:
     at the steepest 0.6 m/s that is 9 mm, 0.55 % of the peak."""
     h, drop_time = 0.01, 2.0
-    rows = hover_flight(6000, h, Airframe(AirframeParameters(z0=10.0)), Controller(), hold(),
-                        mass=lambda t: 40.47 if t < drop_time - 1e-9 else 32.47,
-                        inertia=lambda t: EQ21_BOTH if t < drop_time - 1e-9 else EQ21_NONE)
+    rows = hover_flight(
+        6000,
+        h,
+        Airframe(AirframeParameters(z0=10.0)),
+        Controller(),
+        hold(),
+        mass=lambda t: 40.47 if t < drop_time - 1e-9 else 32.47,
+        inertia=lambda t: EQ21_BOTH if t < drop_time - 1e-9 else EQ21_NONE,
+    )
     after = rows[:, 0] >= drop_time
     predicted = altitude_drop_response(8.0, 32.47, rows[after, 0] - drop_time)
     measured = rows[after, 3] - 10.0
@@ -321,12 +358,15 @@ def lateral_mismatch(axis: str, tensor, h: float) -> tuple[float, float]:
     airframe = Airframe(AirframeParameters(z0=10.0, **{f"{axis}0": -0.5}))
     rows = hover_flight(steps, h, airframe, Controller(), hold(), inertia=lambda t: tensor)
     inertia = tensor[0] if axis == "y" else tensor[1]
-    model = signal.StateSpace(attitude_loop_matrix(axis, inertia), np.zeros((6, 1)), np.eye(6)[[0, 3]],
-                              np.zeros((2, 1)))
+    model = signal.StateSpace(
+        attitude_loop_matrix(axis, inertia), np.zeros((6, 1)), np.eye(6)[[0, 3]], np.zeros((2, 1))
+    )
     _, predicted, _ = signal.lsim(model, np.zeros(steps), rows[:, 0], X0=[-0.5, 0, 0, 0, 0, 0])
     position, angle = rows[:, 1 if axis == "x" else 2], rows[:, 4 if axis == "y" else 5]
-    return (np.abs(position - predicted[:, 0]).max() / 0.5,
-            np.abs(angle - predicted[:, 1]).max() / np.abs(predicted[:, 1]).max())
+    return (
+        np.abs(position - predicted[:, 0]).max() / 0.5,
+        np.abs(angle - predicted[:, 1]).max() / np.abs(predicted[:, 1]).max(),
+    )
 
 
 @pytest.mark.parametrize("axis, phase", [("y", "both"), ("y", "none"), ("x", "both"), ("x", "one")])
@@ -342,13 +382,16 @@ def test_lateral_recovery_from_an_offset_follows_the_linear_cascade(axis: str, p
     assert finer_position < 0.6 * position and finer_angle < 0.6 * angle
 
 
-@pytest.mark.parametrize("change, message", [
-    ({"omega_min": 14.0}, "omega_min"),
-    ({"mass_nominal": 0.0}, "mass_nominal must be > 0"),
-    ({"Kp_t": math.nan}, "Kp_t must be finite"),
-    ({"tilt_max": 2.0}, "tilt_max"),
-    ({"Ki_r": -0.1}, "Ki_r must be >= 0"),
-])
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ({"omega_min": 14.0}, "omega_min"),
+        ({"mass_nominal": 0.0}, "mass_nominal must be > 0"),
+        ({"Kp_t": math.nan}, "Kp_t must be finite"),
+        ({"tilt_max": 2.0}, "tilt_max"),
+        ({"Ki_r": -0.1}, "Ki_r must be >= 0"),
+    ],
+)
 def test_bad_parameters_are_refused_with_their_name(change: dict, message: str) -> None:
     with pytest.raises(ValueError, match=message):
         ControllerParameters(**change)

@@ -1,4 +1,5 @@
 """The built Controller.fmu through fmpy: contract, no direct feedthrough, and the core's numbers."""
+
 from __future__ import annotations
 
 import zipfile
@@ -15,10 +16,29 @@ from vtol_physics.controller import Controller, ControllerParameters
 
 STATE = ["x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r"]
 REFERENCE = ["x_ref", "y_ref", "z_ref", "psi_ref", "vx_ref", "vy_ref", "vz_ref", "r_ref"]
-OUTPUTS = ["omega1", "omega2", "omega3", "omega4", "thrust", "torque_x", "torque_y", "torque_z",
-           "phi_setpoint", "theta_setpoint"]
-PARAMETER_UNITS = {"Kp_t": "N/m", "Ki_t": "N/(m.s)", "Kd_t": "N.s/m", "Kp_r": "1/s2", "Ki_r": "1/s3", "Kd_r": "1/s",
-                   "mass_nominal": "kg", "omega_min": "rad/s", "omega_max": "rad/s"}
+OUTPUTS = [
+    "omega1",
+    "omega2",
+    "omega3",
+    "omega4",
+    "thrust",
+    "torque_x",
+    "torque_y",
+    "torque_z",
+    "phi_setpoint",
+    "theta_setpoint",
+]
+PARAMETER_UNITS = {
+    "Kp_t": "N/m",
+    "Ki_t": "N/(m.s)",
+    "Kd_t": "N.s/m",
+    "Kp_r": "1/s2",
+    "Ki_r": "1/s3",
+    "Kd_r": "1/s",
+    "mass_nominal": "kg",
+    "omega_min": "rad/s",
+    "omega_max": "rad/s",
+}
 
 
 @pytest.fixture(scope="module")
@@ -52,12 +72,14 @@ def input_sequence(steps: int) -> np.ndarray:
     return values
 
 
-def open_slave(fmu: Path, unzipped: Path, first: np.ndarray,
-               feedforward: bool = False) -> tuple[FMU2Slave, dict[str, int]]:
+def open_slave(
+    fmu: Path, unzipped: Path, first: np.ndarray, feedforward: bool = False
+) -> tuple[FMU2Slave, dict[str, int]]:
     md = read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=str(unzipped), modelIdentifier="Controller",
-                      instanceName="controller")
+    slave = FMU2Slave(
+        guid=md.guid, unzipDirectory=str(unzipped), modelIdentifier="Controller", instanceName="controller"
+    )
     slave.instantiate()
     slave.setupExperiment(startTime=0.0)
     if feedforward:
@@ -104,7 +126,6 @@ def test_fmu_reproduces_the_core_and_holds_its_output_over_the_step(fmu: Path, u
         assert slave.getReal(outputs) == list(expected), n
     slave.terminate()
     slave.freeInstance()
-
 
 
 class Offset:

@@ -5,6 +5,7 @@ Radau on the cores without any coupling — must approach each other as the comm
 shrinks, at the first order of a zero-order-hold coupling; and the reference must be far more
 accurate than the smallest step studied (1 ms gives about 1e-4 m).
 """
+
 from __future__ import annotations
 
 from dataclasses import replace
@@ -12,9 +13,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from vtol_cosim.api import ScenarioSpec, run_scenario
+from vtol_cosim.plan.checks import Override
 from vtol_cosim.study.coupling_error import StudyCase, coupling_error
 from vtol_cosim.study.monolithic import FlightCores, MonolithicSettings, fly_reference
-from vtol_cosim.plan.checks import Override
 
 # a short flight with both releases: take-off, right store at 8 s, left at 14 s
 CASE = StudyCase("staggered, short", t_release_right=8.0, t_release_left=14.0, stop_time=20.0)
@@ -27,8 +28,14 @@ def reference():
 
 def cosimulate(step: float, algorithm: str = "jacobi"):
     overrides = tuple(Override("PayloadRelease", k, v) for k, v in CASE.overrides().items())
-    spec = ScenarioSpec("calm", stop_time=CASE.stop_time, step_size=step, algorithm=algorithm,
-                        overrides=overrides, processes=1)
+    spec = ScenarioSpec(
+        "calm",
+        stop_time=CASE.stop_time,
+        step_size=step,
+        algorithm=algorithm,
+        overrides=overrides,
+        processes=1,
+    )
     return run_scenario(spec).result
 
 
@@ -36,8 +43,9 @@ def test_reference_is_converged(reference):
     """Tighter tolerances and a ten times faster set-point filter move it by < 1e-6 m: a hundred times
     below the coupling error of the smallest step studied."""
     times = reference.times[::100]
-    tight = fly_reference(times, CASE.cores(), settings=MonolithicSettings(rtol=1e-12, atol=1e-12,
-                                                                            setpoint_filter=1e-5))
+    tight = fly_reference(
+        times, CASE.cores(), settings=MonolithicSettings(rtol=1e-12, atol=1e-12, setpoint_filter=1e-5)
+    )
     assert np.max(np.abs(tight.outputs["z"] - reference.outputs["z"][::100])) < 1e-6
     assert reference.outputs["z"][-1] > 5.0  # it did take off and climb
 

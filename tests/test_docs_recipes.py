@@ -1,6 +1,7 @@
 """The recipes of docs/interop.md run as printed, from a folder laid out as `vtol-cosim export`
 writes it (fmus/, ssp/), and fly as the text says: at 9.5 rad/s, above hover, the Plant climbs
 at the constant acceleration 4 k omega^2 / m - g (no wind, so no drag)."""
+
 from __future__ import annotations
 
 import re
@@ -63,8 +64,14 @@ def test_the_fmpy_command_line_recipe(exported: Path):
 
 def test_the_libcosimpy_recipe(exported: Path):
     code = re.search(r"```python\n(.*?)```", section("### 2.1 One FMU alone"), re.S).group(1)
-    result = subprocess.run([sys.executable, "-c", code + "\nprint('z =', repr(z))"], cwd=exported,
-                            capture_output=True, text=True, timeout=300, check=True)
+    result = subprocess.run(
+        [sys.executable, "-c", code + "\nprint('z =', repr(z))"],
+        cwd=exported,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=True,
+    )
     z = float(re.search(r"^z = (\S+)$", result.stdout, re.M).group(1))
     assert z == pytest.approx(climb(9.5, 2.0), rel=1e-9)
 
@@ -73,6 +80,12 @@ def test_the_run_with_libcosim_recipe(exported: Path):
     """As printed, but 10 s of flight instead of 300 (the whole flight: test_interop_libcosim.py)."""
     code = indented_block(section("### 2.2 A whole SSP")).replace("300.0", "10.0")
     code = code.replace(" frame =", "\nframe =")
-    result = subprocess.run([sys.executable, "-c", code + "\nprint('end =', frame['time'].iloc[-1])"],
-                            cwd=exported, capture_output=True, text=True, timeout=300, check=True)
+    result = subprocess.run(
+        [sys.executable, "-c", code + "\nprint('end =', frame['time'].iloc[-1])"],
+        cwd=exported,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=True,
+    )
     assert re.search(r"^end = 10\.0$", result.stdout, re.M)

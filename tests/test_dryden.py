@@ -6,6 +6,7 @@ autocorrelation of the process (constant steps), or from batch means over batche
 the correlation time (variable steps). Each such test also asserts that its tolerance is small
 enough to catch a real error (a wrong noise scaling changes a variance by far more).
 """
+
 from __future__ import annotations
 
 import itertools
@@ -37,9 +38,9 @@ ALTITUDE, AIRSPEED = 1.0, 15.0
 L_UV, L_W, SIGMA_UV, SIGMA_W = 23.0548, 3.048, 1.51542, 0.772
 TAU_UV, TAU_W = L_UV / AIRSPEED, L_W / AIRSPEED
 SEEDS = (1, 2, 3, 4, 5, 6)
-DURATION = 3000.0        # s per seed: >= 2000 correlation times of u
-STEPS = (0.01, 0.05)     # s, the two communication steps
-N_SE = 4.0               # tolerance in standard errors
+DURATION = 3000.0  # s per seed: >= 2000 correlation times of u
+STEPS = (0.01, 0.05)  # s, the two communication steps
+N_SE = 4.0  # tolerance in standard errors
 COMPONENTS = ("u", "v", "w")
 
 
@@ -54,8 +55,9 @@ def sigma_of(component: str) -> float:
     return SIGMA_W if component == "w" else SIGMA_UV
 
 
-def simulate(params: DrydenParameters, steps: np.ndarray, altitudes: np.ndarray,
-             airspeeds: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def simulate(
+    params: DrydenParameters, steps: np.ndarray, altitudes: np.ndarray, airspeeds: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Run the core; rows of (wind_x, wind_y, wind_z) at t0 and after each step, and the V of each step."""
     core = DrydenTurbulence(params, float(altitudes[0]), float(airspeeds[0]))
     rows = [(core.wind_x, core.wind_y, core.wind_z)]
@@ -70,8 +72,12 @@ def simulate(params: DrydenParameters, steps: np.ndarray, altitudes: np.ndarray,
 
 def constant_run(seed: int, dt: float, duration: float = DURATION, **params) -> np.ndarray:
     n = round(duration / dt)
-    wind, _ = simulate(DrydenParameters(W20=W20, seed=seed, **params), np.full(n, dt),
-                       np.full(n, ALTITUDE), np.full(n, AIRSPEED))
+    wind, _ = simulate(
+        DrydenParameters(W20=W20, seed=seed, **params),
+        np.full(n, dt),
+        np.full(n, ALTITUDE),
+        np.full(n, AIRSPEED),
+    )
     return wind
 
 
@@ -105,8 +111,8 @@ def lag_coefficients(component: str, dt: float, n: int) -> np.ndarray:
 #   30 kt (1e-3 curve) at 5000 ft: 10.6 - 0.5/3 = 10.4333 ft/s = 3.18008 m/s
 #   45 kt (1e-5 curve) at 2000 ft: 17.6 + 5.4/8 = 18.275 ft/s = 5.57022 m/s
 SCALE_CASES = [  # altitude [m], W20 [m/s], L_u = L_v, L_w [m], sigma_u = sigma_v, sigma_w [m/s]
-    (-5.0, 7.72, 23.0548, 3.048, 1.51542, 0.772),         # below ground: clipped to 10 ft
-    (1.0, 7.72, 23.0548, 3.048, 1.51542, 0.772),          # below 10 ft: clipped
+    (-5.0, 7.72, 23.0548, 3.048, 1.51542, 0.772),  # below ground: clipped to 10 ft
+    (1.0, 7.72, 23.0548, 3.048, 1.51542, 0.772),  # below 10 ft: clipped
     (10 * FOOT, 7.72, 23.0548, 3.048, 1.51542, 0.772),
     (100 * FOOT, 7.72, 153.976, 30.48, 1.32464, 0.772),
     (500 * FOOT, 7.72, 287.932, 152.4, 0.954374, 0.772),
@@ -138,20 +144,25 @@ def test_scales_continuous_at_band_edges(edge, w20):
         assert getattr(above, name) == pytest.approx(getattr(below, name), rel=1e-5, abs=1e-12), name
 
 
-@pytest.mark.parametrize("altitude, expected", [
-    (20 * FOOT, 7.72),                 # the definition of W20
-    (100 * FOOT, 10.259390),           # 7.72 ln(100/0.15) / ln(20/0.15) = 7.72 * 6.502290 / 4.892852
-    (0.1, 4.726702),                   # below 3 ft: clipped to 3 ft, 7.72 ln(20) / ln(133.33)
-    (3000 * FOOT, 13.892436),          # above 1000 ft: held at 1000 ft
-])
+@pytest.mark.parametrize(
+    "altitude, expected",
+    [
+        (20 * FOOT, 7.72),  # the definition of W20
+        (100 * FOOT, 10.259390),  # 7.72 ln(100/0.15) / ln(20/0.15) = 7.72 * 6.502290 / 4.892852
+        (0.1, 4.726702),  # below 3 ft: clipped to 3 ft, 7.72 ln(20) / ln(133.33)
+        (3000 * FOOT, 13.892436),  # above 1000 ft: held at 1000 ft
+    ],
+)
 def test_mean_wind_profile(altitude, expected):
     """MIL-F-8785C logarithmic profile with z0 = 0.15 ft (category C); 1e-6: rounding of the literals."""
     assert mean_wind_speed(altitude, 7.72) == pytest.approx(expected, rel=1e-6)
 
 
 # -- the analytic spectra and the exact discretisation --------------------------------------------
-@pytest.mark.parametrize("psd, acf", [(longitudinal_psd, longitudinal_autocorrelation),
-                                      (transverse_psd, transverse_autocorrelation)])
+@pytest.mark.parametrize(
+    "psd, acf",
+    [(longitudinal_psd, longitudinal_autocorrelation), (transverse_psd, transverse_autocorrelation)],
+)
 def test_spectra_are_the_fourier_pairs_of_the_autocorrelations(psd, acf):
     """One-sided PSD integrates to sigma^2 and R(t) = int_0^inf Phi(omega) cos(omega t) d omega
     (quadrature to 1e-9; the test's tolerance 1e-7 leaves room for the oscillatory integrals)."""
@@ -190,13 +201,15 @@ def test_transverse_step_is_exact(b):
     h = b * tau
     A, B, _ = transverse_state_space(tau)
     e, l11, l21, l22 = transverse_step(b)
-    np.testing.assert_allclose(e * np.array([[1.0, 0.0], [b, 1.0]]), scipy.linalg.expm(A * h), rtol=1e-12,
-                               atol=1e-15)
+    np.testing.assert_allclose(
+        e * np.array([[1.0, 0.0], [b, 1.0]]), scipy.linalg.expm(A * h), rtol=1e-12, atol=1e-15
+    )
 
     def entry(i: int, j: int) -> float:
         def integrand(s: float) -> float:
             g = scipy.linalg.expm(A * s) @ B
             return float(g[i, 0] * g[j, 0])
+
         return quad(integrand, 0.0, h, epsabs=0.0, epsrel=1e-13, limit=200)[0]
 
     q = np.array([[entry(0, 0), entry(0, 1)], [entry(0, 1), entry(1, 1)]])
@@ -242,7 +255,7 @@ def expected_welch(component: str, dt: float, window: np.ndarray) -> np.ndarray:
     2 sum_n c_w(n) R(n dt) e^{-2 pi i k n / M} / (fs sum w^2), c_w the window's autocorrelation."""
     m = len(window)
     lags = np.arange(m)
-    c_w = np.correlate(window, window, mode="full")[m - 1:]
+    c_w = np.correlate(window, window, mode="full")[m - 1 :]
     r = autocorrelation(component, lags * dt) * c_w
     circular = np.concatenate([r, [0.0], r[:0:-1]])
     spectrum = np.fft.fft(circular).real[::2][: m // 2 + 1]
@@ -253,7 +266,7 @@ def welch_standard_error_factor(window: np.ndarray, n_segments: int) -> tuple[fl
     """(overlap variance factor 1 + 2 (1 - 1/K) c^2 for 50 % overlap, bin-to-bin correlation rho_w(j)) for
     Welch estimates of a locally flat spectrum of Gaussian data, from the window itself."""
     m = len(window)
-    c = np.sum(window[: m // 2] * window[m // 2:]) / np.sum(window**2)
+    c = np.sum(window[: m // 2] * window[m // 2 :]) / np.sum(window**2)
     rho_bins = np.abs(np.fft.fft(window**2)) ** 2 / np.sum(window**2) ** 2
     return 1.0 + 2.0 * (1.0 - 1.0 / n_segments) * c**2, rho_bins
 
@@ -267,10 +280,11 @@ def test_welch_psd_matches_dryden_spectrum(long_runs, dt, index, component):
     the bins' correlation, derived from the window; bias = the exact expectation of the Welch
     estimate (window smoothing of the analytic spectrum) against the analytic spectrum itself."""
     x = long_runs[dt][:, :, index] / sigma_of(component)
-    nperseg = 8192 if dt == 0.01 else 2048    # ~82 s / ~102 s segments: bins of 1/8 of the u corner
+    nperseg = 8192 if dt == 0.01 else 2048  # ~82 s / ~102 s segments: bins of 1/8 of the u corner
     fs = 1.0 / dt
-    f, p = scipy.signal.welch(x, fs=fs, window="hann", nperseg=nperseg, noverlap=nperseg // 2,
-                              detrend=False, axis=-1)
+    f, p = scipy.signal.welch(
+        x, fs=fs, window="hann", nperseg=nperseg, noverlap=nperseg // 2, detrend=False, axis=-1
+    )
     p = p.mean(axis=0)
     window = scipy.signal.get_window("hann", nperseg)
     n_segments = (x.shape[1] - nperseg) // (nperseg // 2) + 1
@@ -287,7 +301,8 @@ def test_welch_psd_matches_dryden_spectrum(long_runs, dt, index, component):
         error = np.mean(p[band] / reference[band]) - 1.0
         assert se < 0.05, "too few segments to detect a 20 % spectral error"
         assert abs(error) < N_SE * se + abs(bias), (
-            f"{component} band {lo:.3g}-{hi:.3g} Hz: PSD off by {error:+.3f} (SE {se:.3f}, bias {bias:+.3f})")
+            f"{component} band {lo:.3g}-{hi:.3g} Hz: PSD off by {error:+.3f} (SE {se:.3f}, bias {bias:+.3f})"
+        )
         worst = max(worst, abs(error))
     print(f"{component} dt={dt}: largest band error of the Welch PSD {worst:.3f}")
 
@@ -320,8 +335,11 @@ def test_different_seeds_uncorrelated(long_runs, index, component):
 def test_same_seed_same_bytes():
     """Same seed and inputs: identical bytes, with inputs and steps that vary."""
     rng = np.random.default_rng(7)
-    steps, altitudes, airspeeds = (rng.uniform(1e-3, 0.1, 3000), rng.uniform(0.0, 800.0, 3000),
-                                   rng.uniform(0.0, 30.0, 3000))
+    steps, altitudes, airspeeds = (
+        rng.uniform(1e-3, 0.1, 3000),
+        rng.uniform(0.0, 800.0, 3000),
+        rng.uniform(0.0, 30.0, 3000),
+    )
     first, _ = simulate(DrydenParameters(seed=42), steps, altitudes, airspeeds)
     second, _ = simulate(DrydenParameters(seed=42), steps, altitudes, airspeeds)
     other, _ = simulate(DrydenParameters(seed=43), steps, altitudes, airspeeds)
@@ -367,7 +385,7 @@ def test_variable_steps_keep_the_statistics():
         scales = [turbulence_scales(a, W20) for a in altitudes]
         sigma = np.array([[s.sigma_u, s.sigma_v, s.sigma_w] for s in scales])
         lengths = np.array([[s.L_u, s.L_v, s.L_w] for s in scales])
-        z = wind[1:] / sigma                     # the output after step n used sigma(h_n)
+        z = wind[1:] / sigma  # the output after step n used sigma(h_n)
         b = steps[:, None] * speeds[:, None] / lengths
         for i, c in enumerate(COMPONENTS):
             acf = longitudinal_autocorrelation if c == "u" else transverse_autocorrelation
@@ -398,8 +416,12 @@ def test_axes_follow_wind_direction_and_mean_wind_profile():
     along_mean, along, cross = [], [], []
     for seed in (21, 22, 23):
         n = int(3000.0 / dt)
-        wind, _ = simulate(DrydenParameters(W20=W20, seed=seed, wind_direction=psi, mean_wind=True),
-                           np.full(n, dt), np.full(n, altitude), np.full(n, airspeed))
+        wind, _ = simulate(
+            DrydenParameters(W20=W20, seed=seed, wind_direction=psi, mean_wind=True),
+            np.full(n, dt),
+            np.full(n, altitude),
+            np.full(n, airspeed),
+        )
         a = wind[:, 0] * math.cos(psi) + wind[:, 1] * math.sin(psi)
         c = -wind[:, 0] * math.sin(psi) + wind[:, 1] * math.cos(psi)
         along_mean.append(a)
@@ -410,16 +432,19 @@ def test_axes_follow_wind_direction_and_mean_wind_profile():
     b = lag * dt / tau
     for products, rho in ((along, math.exp(-b)), (cross, (1.0 - 0.5 * b) * math.exp(-b))):
         p = np.concatenate(products)
-        assert batch_se(p) < 0.04                    # the two correlations differ by 0.18
+        assert batch_se(p) < 0.04  # the two correlations differ by 0.18
         assert abs(p.mean() - rho) < N_SE * batch_se(p)
 
 
 # -- convection speed at hover, bad input --------------------------------------------------------------
-@pytest.mark.parametrize("w20, altitude, airspeed, expected", [
-    (7.72, 20 * FOOT, 0.0, 7.72),        # hover: the mean wind at 20 ft carries the frozen field
-    (7.72, 20 * FOOT, 30.0, 30.0),       # faster than the mean wind: the airspeed
-    (0.0, 0.0, 0.0, 1.0),                # calm air at hover: the min_airspeed floor
-])
+@pytest.mark.parametrize(
+    "w20, altitude, airspeed, expected",
+    [
+        (7.72, 20 * FOOT, 0.0, 7.72),  # hover: the mean wind at 20 ft carries the frozen field
+        (7.72, 20 * FOOT, 30.0, 30.0),  # faster than the mean wind: the airspeed
+        (0.0, 0.0, 0.0, 1.0),  # calm air at hover: the min_airspeed floor
+    ],
+)
 def test_convection_speed_never_zero(w20, altitude, airspeed, expected):
     core = DrydenTurbulence(DrydenParameters(W20=w20), altitude, airspeed)
     core.step(0.01, altitude, airspeed)
@@ -429,11 +454,17 @@ def test_convection_speed_never_zero(w20, altitude, airspeed, expected):
         assert (core.wind_x, core.wind_y, core.wind_z) == (0.0, 0.0, 0.0)
 
 
-@pytest.mark.parametrize("field, value, message", [
-    ("W20", -1.0, "W20"), ("W20", math.nan, "W20"), ("min_airspeed", 0.0, "min_airspeed"),
-    ("roughness_length", 1.0, "roughness_length"), ("seed", -3, "seed"), ("wind_direction", math.inf,
-                                                                          "wind_direction"),
-])
+@pytest.mark.parametrize(
+    "field, value, message",
+    [
+        ("W20", -1.0, "W20"),
+        ("W20", math.nan, "W20"),
+        ("min_airspeed", 0.0, "min_airspeed"),
+        ("roughness_length", 1.0, "roughness_length"),
+        ("seed", -3, "seed"),
+        ("wind_direction", math.inf, "wind_direction"),
+    ],
+)
 def test_bad_parameters_are_named(field, value, message):
     with pytest.raises(ValueError, match=message):
         DrydenParameters(**{field: value})

@@ -9,12 +9,13 @@ tensors of the three tabulated phases (both, left only, none) follow from the pa
 several seeded starts. docs/stores.md prints the table `python tests/test_eq21_geometry_fit.py` makes;
 the test below recomputes it and checks the page against it.
 """
+
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -63,7 +64,7 @@ class Family:
     products_of_inertia: bool = False  # read Eq. 21's off-diagonal entries as +integral(x y dm)
 
 
-PYLON = ((-2.0, 0.0, -1.0), (2.0, 2.0, 1.0))        # m: left pylon, anywhere on the left
+PYLON = ((-2.0, 0.0, -1.0), (2.0, 2.0, 1.0))  # m: left pylon, anywhere on the left
 RIGHT_PYLON = ((-2.0, -2.0, -1.0), (2.0, 0.0, 1.0))
 BARE = ((0.0, 0.0, 0.0, -1.0), (20.0, 20.0, 5.0, 1.0))  # second moments [kg m^2], xz correlation
 SLENDER = ((0.0, 0.0), (1.0, 1.0))
@@ -71,27 +72,58 @@ STORE_BODY = ((0.0, 0.0, 0.0, -1.0), (1.0, 1.0, 1.0, 1.0))  # a 4 kg store up to
 
 
 def _family(name: str, parts, layout, products_of_inertia: bool = False) -> Family:
-    return Family(name, tuple(v for low, _ in parts for v in low), tuple(v for _, up in parts for v in up),
-                  layout, products_of_inertia)
+    return Family(
+        name,
+        tuple(v for low, _ in parts for v in low),
+        tuple(v for _, up in parts for v in up),
+        layout,
+        products_of_inertia,
+    )
 
 
 FAMILIES = (
-    _family("point stores, mirror pylons, bare airframe = Eq. 21 none", (PYLON,),
-            lambda x: (EQ21_NONE, *mirror_pylons(x), NO_INERTIA, NO_INERTIA)),
-    _family("point stores, mirror pylons, bare airframe free", (PYLON, BARE),
-            lambda x: (body(*x[3:7]), *mirror_pylons(x), NO_INERTIA, NO_INERTIA)),
-    _family("slender stores, mirror pylons, bare airframe = Eq. 21 none", (PYLON, SLENDER),
-            lambda x: (EQ21_NONE, *mirror_pylons(x), slender(*x[3:5]), slender(*x[3:5]))),
-    _family("slender stores, mirror pylons, bare airframe free (the defaults)", (PYLON, SLENDER, BARE),
-            lambda x: (body(*x[5:9]), *mirror_pylons(x), slender(*x[3:5]), slender(*x[3:5]))),
-    _family("stores of any shape (tilted in xz), mirror pylons, bare free", (PYLON, STORE_BODY, BARE),
-            lambda x: (body(*x[7:11]), *mirror_pylons(x), body(*x[3:7]), mirrored(body(*x[3:7])))),
-    _family("slender stores, two independent pylons, bare free", (PYLON, RIGHT_PYLON, SLENDER, BARE),
-            lambda x: (body(*x[8:12]), (x[0], x[1], x[2]), (x[3], x[4], x[5]), slender(*x[6:8]),
-                       slender(*x[6:8]))),
-    _family("as the defaults, off-diagonals read as products of inertia", (PYLON, SLENDER, BARE),
-            lambda x: (body(*x[5:9]), *mirror_pylons(x), slender(*x[3:5]), slender(*x[3:5])),
-            products_of_inertia=True),
+    _family(
+        "point stores, mirror pylons, bare airframe = Eq. 21 none",
+        (PYLON,),
+        lambda x: (EQ21_NONE, *mirror_pylons(x), NO_INERTIA, NO_INERTIA),
+    ),
+    _family(
+        "point stores, mirror pylons, bare airframe free",
+        (PYLON, BARE),
+        lambda x: (body(*x[3:7]), *mirror_pylons(x), NO_INERTIA, NO_INERTIA),
+    ),
+    _family(
+        "slender stores, mirror pylons, bare airframe = Eq. 21 none",
+        (PYLON, SLENDER),
+        lambda x: (EQ21_NONE, *mirror_pylons(x), slender(*x[3:5]), slender(*x[3:5])),
+    ),
+    _family(
+        "slender stores, mirror pylons, bare airframe free (the defaults)",
+        (PYLON, SLENDER, BARE),
+        lambda x: (body(*x[5:9]), *mirror_pylons(x), slender(*x[3:5]), slender(*x[3:5])),
+    ),
+    _family(
+        "stores of any shape (tilted in xz), mirror pylons, bare free",
+        (PYLON, STORE_BODY, BARE),
+        lambda x: (body(*x[7:11]), *mirror_pylons(x), body(*x[3:7]), mirrored(body(*x[3:7]))),
+    ),
+    _family(
+        "slender stores, two independent pylons, bare free",
+        (PYLON, RIGHT_PYLON, SLENDER, BARE),
+        lambda x: (
+            body(*x[8:12]),
+            (x[0], x[1], x[2]),
+            (x[3], x[4], x[5]),
+            slender(*x[6:8]),
+            slender(*x[6:8]),
+        ),
+    ),
+    _family(
+        "as the defaults, off-diagonals read as products of inertia",
+        (PYLON, SLENDER, BARE),
+        lambda x: (body(*x[5:9]), *mirror_pylons(x), slender(*x[3:5]), slender(*x[3:5])),
+        products_of_inertia=True,
+    ),
 )
 
 
@@ -122,7 +154,7 @@ class Fit:
 
     @property
     def rms(self) -> float:
-        return float(np.sqrt(np.mean(self.residuals ** 2)))
+        return float(np.sqrt(np.mean(self.residuals**2)))
 
     @property
     def worst(self) -> tuple[float, str]:
@@ -138,8 +170,14 @@ def best_fit(family: Family, starts: int = STARTS) -> Fit:
     best = None
     for _ in range(starts):
         start = lower + (upper - lower) * generator.uniform(0.05, 0.95, len(lower))
-        fit = least_squares(lambda x: tensors(family.layout(x)) - goal, start, bounds=(lower, upper),
-                            xtol=1e-12, ftol=1e-12, gtol=1e-12)
+        fit = least_squares(
+            lambda x: tensors(family.layout(x)) - goal,
+            start,
+            bounds=(lower, upper),
+            xtol=1e-12,
+            ftol=1e-12,
+            gtol=1e-12,
+        )
         if best is None or fit.cost < best.cost:
             best = fit
     return Fit(family, best.x, best.fun)
@@ -154,8 +192,10 @@ def markdown_rows(fits: list[Fit]) -> list[str]:
     for fit in fits:
         value, where = fit.worst
         _, left, right, _, _ = fit.family.layout(fit.parameters)
-        rows.append(f"| {fit.family.name} | {len(fit.parameters)} | {fit.rms:.3f} | {value:+.3f} ({where}) | "
-                    f"{_position(left)} | {_position(right)} |")
+        rows.append(
+            f"| {fit.family.name} | {len(fit.parameters)} | {fit.rms:.3f} | {value:+.3f} ({where}) | "
+            f"{_position(left)} | {_position(right)} |"
+        )
     return rows
 
 
@@ -182,13 +222,21 @@ def test_the_fit_machinery_recovers_a_geometry_exactly() -> None:
     truth = np.array([-0.1, 0.8, -0.05, 0.2, 0.15, 1.2, 8.4, 0.01, -0.5])
     made = tensors(family.layout(truth))
     lower, upper = np.array(family.lower), np.array(family.upper)
-    fit = least_squares(lambda x: tensors(family.layout(x)) - made, (lower + upper) / 2,
-                        bounds=(lower, upper), xtol=1e-14, ftol=1e-14, gtol=1e-14)
+    fit = least_squares(
+        lambda x: tensors(family.layout(x)) - made,
+        (lower + upper) / 2,
+        bounds=(lower, upper),
+        xtol=1e-14,
+        ftol=1e-14,
+        gtol=1e-14,
+    )
     assert np.abs(fit.fun).max() < 1e-9
 
 
 if __name__ == "__main__":
-    print("| geometry family | free parameters | RMS miss [kg·m²] | largest miss [kg·m²] "
-          "| left store at [m] | right store at [m] |")
+    print(
+        "| geometry family | free parameters | RMS miss [kg·m²] | largest miss [kg·m²] "
+        "| left store at [m] | right store at [m] |"
+    )
     print("|---|---|---|---|---|---|")
     print("\n".join(markdown_rows([best_fit(family) for family in FAMILIES])))

@@ -14,10 +14,10 @@ import sys
 import pytest
 from corpus.cases import BASE_SSD, CASES, SECRET, changed
 from corpus.fixtures import error_fmu_dir, toy_fmu_dir, workspace  # noqa: F401 (fixtures)
-from vtol_cosim.ssp import archive
-from vtol_cosim.plan import fmu_contents
 from vtol_cosim.cli import main
 from vtol_cosim.errors import EXIT_BAD_INPUT
+from vtol_cosim.plan import fmu_contents
+from vtol_cosim.ssp import archive
 
 BY_ID = {c.id: c for c in CASES}
 SUBPROCESS_CASES = (

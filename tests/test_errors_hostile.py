@@ -23,12 +23,11 @@ import pytest
 from corpus.cases import BASE_SSD, changed, run_command
 from corpus.fixtures import error_fmu_dir, toy_fmu_dir, workspace  # noqa: F401 (fixtures)
 from corpus.toys import CFAULT_DESCRIPTION, HAVE_GCC
-from vtol_cosim.ssp import archive
-from vtol_cosim.plan import fmu_contents
-from vtol_cosim.plan import memory
 from vtol_cosim.cli import main
 from vtol_cosim.errors import EXIT_BAD_INPUT, EXIT_RUN_FAILED, OutputError
 from vtol_cosim.outputs.recorders import CsvSink, read_mat
+from vtol_cosim.plan import fmu_contents, memory
+from vtol_cosim.ssp import archive
 
 needs_gcc = pytest.mark.skipif(not HAVE_GCC, reason="CFault is compiled with gcc")
 VICTIM = "belongs to someone else\n"

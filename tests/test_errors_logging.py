@@ -18,11 +18,11 @@ from corpus.fixtures import error_fmu_dir, toy_fmu_dir, workspace  # noqa: F401 
 from corpus.toy_faulty import RAISE
 from vtol_cosim.api import ScenarioSpec, run_scenario
 from vtol_cosim.errors import StepFailure
-from vtol_cosim.plan.resolve import make_plan
 from vtol_cosim.master.routing import SignalBuffers
 from vtol_cosim.master.slave import Slave
-from vtol_cosim.ssp.reader import open_system
 from vtol_cosim.plan.checks import Override
+from vtol_cosim.plan.resolve import make_plan
+from vtol_cosim.ssp.reader import open_system
 
 H = 0.1
 
@@ -101,7 +101,8 @@ def test_runs_after_freed_instances_do_not_crash(talkers):
         for _ in range(2):
             print(run_scenario(ScenarioSpec({str(talkers)!r}, overrides=talk)).report.communication_points)
         try:
-            run_scenario(ScenarioSpec({str(talkers)!r}, overrides=(*talk, Override("B", "mode", 1), Override("B", "t_fail", 0.2))))
+            failing = (*talk, Override("B", "mode", 1), Override("B", "t_fail", 0.2))
+            run_scenario(ScenarioSpec({str(talkers)!r}, overrides=failing))
         except StepFailure as error:
             print(error)
         """

@@ -4,6 +4,7 @@ The same models behind another FMI version must fly the same flight: every Plant
 1e-9 (m, m/s, rad, rad/s) of the FMI 2.0 flight at every one of the 30001 points. Both run as a
 user runs them, the installed command in a fresh process, with the defaults.
 """
+
 from __future__ import annotations
 
 import json
@@ -17,8 +18,10 @@ from vtol_cosim.build.fmus import pack_scenario
 
 def test_the_simultaneous_flight_with_fmi3_fmus_is_the_fmi2_flight(fmu3_path, scenario_archive, tmp_path):
     fmu3_dir = [fmu3_path(name) for name in PROJECT_FMUS][0].parent
-    archives = {"fmi2": scenario_archive("simultaneous"),
-                "fmi3": pack_scenario("simultaneous", fmu_dir=fmu3_dir, ssp_dir=tmp_path / "ssp" / "fmi3")}
+    archives = {
+        "fmi2": scenario_archive("simultaneous"),
+        "fmi3": pack_scenario("simultaneous", fmu_dir=fmu3_dir, ssp_dir=tmp_path / "ssp" / "fmi3"),
+    }
     flights = {}
     for version, archive in archives.items():
         done = run_command(["run", str(archive), "--out", str(tmp_path / version)], timeout=600)

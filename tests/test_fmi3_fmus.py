@@ -5,6 +5,7 @@ interface from both modelDescriptions and, given the same parameters and inputs,
 return the same outputs as FMU2Slave, bit for bit. Each FMI 3.0 FMU also passes fmpy's validation,
 the FMI 3.0 XSD that fmpy ships, and `fmpy simulate` in a process of its own.
 """
+
 from __future__ import annotations
 
 import ast
@@ -35,19 +36,32 @@ def fmi3_schema() -> xmlschema.XMLSchema:
 class Instance:
     """One co-simulation instance over fmpy's FMU2Slave or FMU3Slave, addressed by variable name."""
 
-    def __init__(self, fmu: Path, unzipped: Path, parameters: dict[str, object], start_time: float = 0.0,
-                 log: list[str] | None = None) -> None:
+    def __init__(
+        self,
+        fmu: Path,
+        unzipped: Path,
+        parameters: dict[str, object],
+        start_time: float = 0.0,
+        log: list[str] | None = None,
+    ) -> None:
         """Instantiated, parametrised and initialised at `start_time`; FMI 3.0 messages go to `log`."""
         md = read_model_description(str(fmu))
         self.fmi3 = md.fmiVersion == "3.0"
         self.variables = {v.name: v for v in md.modelVariables}
         self.outputs = [v.name for v in md.modelVariables if v.causality == "output"]
         cls = FMU3Slave if self.fmi3 else FMU2Slave
-        self.slave = cls(guid=md.guid, unzipDirectory=str(unzipped),
-                         modelIdentifier=md.coSimulation.modelIdentifier, instanceName=fmu.stem)
+        self.slave = cls(
+            guid=md.guid,
+            unzipDirectory=str(unzipped),
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName=fmu.stem,
+        )
         if self.fmi3:
-            self.slave.instantiate(logMessage=None if log is None else (
-                lambda _env, _status, _category, message: log.append(message.decode())))
+            self.slave.instantiate(
+                logMessage=None
+                if log is None
+                else (lambda _env, _status, _category, message: log.append(message.decode()))
+            )
             self.set(parameters)
             self.slave.enterInitializationMode(startTime=start_time)
         else:
@@ -78,11 +92,22 @@ def _wave(mean: float, amplitude: float, omega: float, phase: float = 0.0) -> Ca
 
 
 _PLANT_WAVES = {f"omega{i}": _wave(9.3, 0.05, 3.0, i) for i in range(1, 5)}
-_PLANT_WAVES |= {"wind_x": _wave(0.0, 2.0, 1.0), "wind_y": _wave(0.5, 1.0, 2.0), "wind_z": _wave(0.0, 0.3, 5.0)}
-_CONTROLLER_WAVES = {name: _wave(0.0, 0.2, 1.0 + 0.1 * i, i) for i, name in enumerate(
-    ("x", "y", "vx", "vy", "phi", "theta", "psi", "p", "q", "r"))}
-_CONTROLLER_WAVES |= {"z": _wave(1.0, 0.5, 0.7), "vz": _wave(0.0, 0.3, 0.7), "z_ref": _wave(2.0, 1.0, 0.2),
-                      "x_ref": _wave(0.0, 1.0, 0.3), "psi_ref": _wave(0.0, 0.5, 0.4)}
+_PLANT_WAVES |= {
+    "wind_x": _wave(0.0, 2.0, 1.0),
+    "wind_y": _wave(0.5, 1.0, 2.0),
+    "wind_z": _wave(0.0, 0.3, 5.0),
+}
+_CONTROLLER_WAVES = {
+    name: _wave(0.0, 0.2, 1.0 + 0.1 * i, i)
+    for i, name in enumerate(("x", "y", "vx", "vy", "phi", "theta", "psi", "p", "q", "r"))
+}
+_CONTROLLER_WAVES |= {
+    "z": _wave(1.0, 0.5, 0.7),
+    "vz": _wave(0.0, 0.3, 0.7),
+    "z_ref": _wave(2.0, 1.0, 0.2),
+    "x_ref": _wave(0.0, 1.0, 0.3),
+    "psi_ref": _wave(0.0, 0.5, 0.4),
+}
 _WIND_WAVES = {"altitude": _wave(30.0, 25.0, 1.0), "airspeed": _wave(5.0, 4.0, 0.5)}
 
 # name: (parameters other than the defaults, inputs at each communication point, step size, steps)
@@ -106,6 +131,7 @@ def unzipped(fmu_path, fmu3_path, tmp_path_factory) -> Callable[[str, int], tupl
             folder = tmp_path_factory.mktemp(f"{name}{version}")
             cache[name, version] = (fmu, Path(extract(str(fmu), unzipdir=str(folder))))
         return cache[name, version]
+
     return get
 
 
@@ -124,8 +150,11 @@ def test_carries_everything_it_imports_beyond_numpy(fmu3_path, name):
     inside functions the FMU never calls), names the standard library, numpy or a carried module."""
     with zipfile.ZipFile(fmu3_path(name)) as fmu:
         assert fmu.read("resources/requirements.txt").decode().split() == ["numpy>=1.24"]
-        modules = {n.split("/", 1)[1]: fmu.read(n) for n in fmu.namelist()
-                   if n.startswith("resources/") and n.endswith(".py")}
+        modules = {
+            n.split("/", 1)[1]: fmu.read(n)
+            for n in fmu.namelist()
+            if n.startswith("resources/") and n.endswith(".py")
+        }
     carried = {path.split("/")[0].removesuffix(".py") for path in modules}
     assert {"vtol_fmi3", "vtol_fmi", "vtol_fmus", "vtol_physics", "pythonfmu", "pythonfmu3"} < carried
     allowed = set(sys.stdlib_module_names) | carried | {"numpy"}
@@ -158,10 +187,17 @@ def test_declares_the_fmi2_interface(fmu_path, fmu3_path, name):
             assert getattr(v3, attribute) == getattr(v2, attribute), (v2.name, attribute)
         assert _value(v3.start) == _value(v2.start), v2.name
     time = variables3.pop("time")
-    assert (time.causality, time.variability, time.unit, time.start) == ("independent", "continuous", "s", None)
+    assert (time.causality, time.variability, time.unit, time.start) == (
+        "independent",
+        "continuous",
+        "s",
+        None,
+    )
     assert variables3 == {}
     units2, units3 = ({u.name: _exponents(u.baseUnit) for u in md.unitDefinitions} for md in (md2, md3))
-    assert units3 == units2 | {"s": _exponents(next(u.baseUnit for u in md3.unitDefinitions if u.name == "s"))}
+    assert units3 == units2 | {
+        "s": _exponents(next(u.baseUnit for u in md3.unitDefinitions if u.name == "s"))
+    }
     assert units3["s"] == {"s": 1}
     assert [o.variable.name for o in md3.outputs] == [o.variable.name for o in md2.outputs]
     assert all(o.dependencies == [] for o in md3.outputs)
@@ -276,6 +312,7 @@ def test_build_fmi_version_3_writes_self_contained_fmi3_archives(tmp_path, monke
         assert root is None  # no --out: the default place
         asked.append(fmi_version)
         return tmp_path / f"fmus{fmi_version}", tmp_path / f"ssp{fmi_version}"
+
     monkeypatch.setattr(build, "output_dirs", output_dirs)
     assert main(["build", "--fmi-version", "3"]) == 0
     assert asked == [3]

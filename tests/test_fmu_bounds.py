@@ -5,13 +5,13 @@ parameter or input at its bound initialises and steps; the nearest value beyond 
 "Greater than zero" has no inclusive bound in FMI; it is declared as the smallest positive normal
 double (vtol_fmi.variables.POSITIVE), and values between 0 and it, all subnormal, are the one
 place where the FMU accepts more than it declares."""
+
 from __future__ import annotations
 
 import math
 import shutil
 from collections.abc import Iterator
 
-import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from vtol_fmi.variables import POSITIVE
@@ -40,8 +40,11 @@ def bounded_variables(fmu_path) -> Iterator[tuple[str, str, str, float, float]]:
                 if bound is None:
                     continue
                 bound = float(bound)
-                beyond = (bound + math.copysign(1, outward) if v.type == "Integer"
-                          else math.nextafter(bound, outward))
+                beyond = (
+                    bound + math.copysign(1, outward)
+                    if v.type == "Integer"
+                    else math.nextafter(bound, outward)
+                )
                 yield name, v.name, v.type, bound, beyond
 
 

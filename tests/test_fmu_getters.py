@@ -3,6 +3,7 @@ built Plant.fmu: an error logged at that call naming it, NaN for the value, and 
 on as if the call had not been made (FMI 2.0 section 2.1.3 makes it an error of that call; it
 changes nothing). The status stays fmi2OK: pythonfmu 0.7 has no way for a getter to return
 fmi2Error (docs/interop.md). A set of the wrong type still discards the next step."""
+
 from __future__ import annotations
 
 import math

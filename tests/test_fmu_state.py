@@ -6,6 +6,7 @@ flying again must give the same bits, in the same process and, from serialised b
 one. Anything an FMU leaves out of its state (an integrator, a filter, a generator, a latch) makes
 the second flight differ.
 """
+
 from __future__ import annotations
 
 import pickle
@@ -61,8 +62,8 @@ def test_the_flight_exercises_every_state(uninterrupted: np.ndarray) -> None:
     """Both releases happen, the wind moves, the aircraft climbs: the state test below has teeth."""
     mass = uninterrupted[:, 6]
     assert sorted(set(np.round(mass, 6))) == [32.47, 36.47, 40.47]
-    assert np.ptp(uninterrupted[:, 5]) > 0.01           # Wind.wind_z varies
-    assert np.ptp(uninterrupted[:, 0]) > 0.01           # Plant.z moves
+    assert np.ptp(uninterrupted[:, 5]) > 0.01  # Wind.wind_z varies
+    assert np.ptp(uninterrupted[:, 0]) > 0.01  # Plant.z moves
 
 
 def test_restored_state_flies_the_same_bits(flight: Flight, uninterrupted: np.ndarray) -> None:
@@ -101,13 +102,25 @@ def test_serialised_bytes_are_deterministic(built_fmus: Path, connections) -> No
     assert data[0] == data[1]
 
 
-def test_serialised_state_continues_in_a_fresh_process(flight: Flight, built_fmus: Path,
-                                                       uninterrupted: np.ndarray, tmp_path: Path) -> None:
+def test_serialised_state_continues_in_a_fresh_process(
+    flight: Flight, built_fmus: Path, uninterrupted: np.ndarray, tmp_path: Path
+) -> None:
     flight.fly(SAVE_STEPS)
     state_file, out = tmp_path / "state.pickle", tmp_path / "rest.npy"
     state_file.write_bytes(pickle.dumps(flight.serialize()))
-    subprocess.run([sys.executable, str(HERE / "fmu_state_flight.py"), str(built_fmus), str(state_file),
-                    str(SAVE_STEPS), str(MORE_STEPS), str(out)], check=True, cwd=HERE)
+    subprocess.run(
+        [
+            sys.executable,
+            str(HERE / "fmu_state_flight.py"),
+            str(built_fmus),
+            str(state_file),
+            str(SAVE_STEPS),
+            str(MORE_STEPS),
+            str(out),
+        ],
+        check=True,
+        cwd=HERE,
+    )
     assert np.array_equal(np.load(out), uninterrupted[SAVE_STEPS:])
 
 
@@ -118,15 +131,19 @@ def test_unusable_bytes_are_an_error_naming_why(flight: Flight, corrupt: str, ca
     flight.fly(2)
     data = flight.serialize()
     plant = flight.slaves["Plant"]
-    bad = {"truncated": data["Plant"][:40], "other FMU": data["Wind"],
-           "not ours": pickle.dumps({"x": 1.0})}[corrupt]
+    bad = {"truncated": data["Plant"][:40], "other FMU": data["Wind"], "not ours": pickle.dumps({"x": 1.0})}[
+        corrupt
+    ]
     state = plant.deSerializeFMUstate(bad)
     plant.setFMUstate(state)
     plant.freeFMUstate(state)
     with pytest.raises(FMICallException, match="discard"):
         plant.doStep(currentCommunicationPoint=0.02, communicationStepSize=0.01)
-    why = {"truncated": "not readable", "other FMU": "state is of Wind, not Plant",
-           "not ours": "not one of vtol-cosim's"}[corrupt]
+    why = {
+        "truncated": "not readable",
+        "other FMU": "state is of Wind, not Plant",
+        "not ours": "not one of vtol-cosim's",
+    }[corrupt]
     assert why in capfd.readouterr().out
 
 
@@ -134,8 +151,10 @@ def test_from_bytes_says_why() -> None:
     good = fmu_state.to_bytes("Plant", VERSION, {"z": 1.0})
     assert fmu_state.from_bytes("Plant", VERSION, good) == {"z": 1.0}
     assert "of Plant, not Wind" in fmu_state.from_bytes("Wind", VERSION, good).reason
-    assert "from vtol_fmi 0.0.0" in fmu_state.from_bytes("Plant", VERSION,
-                                                         fmu_state.to_bytes("Plant", "0.0.0", {})).reason
+    assert (
+        "from vtol_fmi 0.0.0"
+        in fmu_state.from_bytes("Plant", VERSION, fmu_state.to_bytes("Plant", "0.0.0", {})).reason
+    )
     assert "not readable" in fmu_state.from_bytes("Plant", VERSION, good[:-3]).reason
 
 

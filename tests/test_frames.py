@@ -5,6 +5,7 @@ derivatives of R for the body rates. Tolerances: 1e-13 for closed-form identitie
 products of sines), 1e-8 for central differences with step 1e-6 (truncation ~1e-12, round-off
 ~1e-10 scaled by the entries).
 """
+
 from __future__ import annotations
 
 import math
@@ -23,8 +24,10 @@ from vtol_physics.frames import (
 )
 
 RNG = np.random.default_rng(20240611)
-ANGLES = [(RNG.uniform(-math.pi, math.pi), RNG.uniform(-1.5, 1.5), RNG.uniform(-math.pi, math.pi))
-          for _ in range(25)]
+ANGLES = [
+    (RNG.uniform(-math.pi, math.pi), RNG.uniform(-1.5, 1.5), RNG.uniform(-math.pi, math.pi))
+    for _ in range(25)
+]
 
 
 @pytest.mark.parametrize("phi, theta, psi", ANGLES)
@@ -59,8 +62,9 @@ def test_gimbal_lock_outputs_reproduce_the_attitude(theta: float) -> None:
     phi_out, theta_out, psi_out = euler_from_quaternion(*q)
     assert all(math.isfinite(v) for v in (phi_out, theta_out, psi_out))
     assert theta_out == pytest.approx(theta, abs=1e-12)
-    assert np.allclose(rotation_matrix(phi_out, theta_out, psi_out), rotation_matrix_from_quaternion(*q),
-                       atol=1e-7)  # near the lock the attitude is well defined, the split phi/psi is not
+    assert np.allclose(
+        rotation_matrix(phi_out, theta_out, psi_out), rotation_matrix_from_quaternion(*q), atol=1e-7
+    )  # near the lock the attitude is well defined, the split phi/psi is not
 
 
 @pytest.mark.parametrize("phi, theta, psi", ANGLES[:10])
@@ -69,7 +73,9 @@ def test_eq4_gives_body_rates(phi: float, theta: float, psi: float) -> None:
     eta = np.array([phi, theta, psi])
     eta_dot = RNG.normal(size=3)
     dt = 1e-6
-    r_dot = (np.array(rotation_matrix(*(eta + dt * eta_dot))) - np.array(rotation_matrix(*(eta - dt * eta_dot)))) / (2 * dt)
+    r_dot = (
+        np.array(rotation_matrix(*(eta + dt * eta_dot))) - np.array(rotation_matrix(*(eta - dt * eta_dot)))
+    ) / (2 * dt)
     s = np.array(rotation_matrix(*eta)).T @ r_dot
     nu_numeric = np.array([s[2, 1], s[0, 2], s[1, 0]])
     assert np.allclose(nu_numeric, np.array(w_eta(phi, theta)) @ eta_dot, atol=1e-8)
@@ -82,7 +88,9 @@ def test_w_eta_dot_is_the_time_derivative(phi: float, theta: float, psi: float) 
     dt = 1e-6
     forward = np.array(w_eta(phi + dt * eta_dot[0], theta + dt * eta_dot[1]))
     backward = np.array(w_eta(phi - dt * eta_dot[0], theta - dt * eta_dot[1]))
-    assert np.allclose((forward - backward) / (2 * dt), w_eta_dot(phi, theta, eta_dot[0], eta_dot[1]), atol=1e-8)
+    assert np.allclose(
+        (forward - backward) / (2 * dt), w_eta_dot(phi, theta, eta_dot[0], eta_dot[1]), atol=1e-8
+    )
 
 
 def test_unwrap_keeps_yaw_continuous() -> None:

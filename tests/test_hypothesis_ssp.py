@@ -28,8 +28,8 @@ from lxml import etree
 from vtol_cosim.cli import main
 from vtol_cosim.errors import EXIT_BAD_INPUT, EXIT_RUN_FAILED, VtolCosimError
 from vtol_cosim.plan.resolve import make_plan
-from vtol_cosim.ssp.schema import require_schema_valid
 from vtol_cosim.ssp.reader import open_system
+from vtol_cosim.ssp.schema import require_schema_valid
 
 SETTINGS = {
     "derandomize": True,

@@ -31,12 +31,12 @@ from fmpy.fmi3 import FMU3Slave
 from vtol_cosim.api import Outputs, ScenarioSpec, run_scenario
 from vtol_cosim.cli import main
 from vtol_cosim.errors import ConfigurationError, SimulationEnded
-from vtol_cosim.plan.model_description import read_fmu_info
-from vtol_cosim.plan.resolve import make_plan
 from vtol_cosim.master.routing import SignalBuffers
 from vtol_cosim.master.slave import Slave
-from vtol_cosim.ssp.reader import open_system
 from vtol_cosim.plan.checks import check_range
+from vtol_cosim.plan.model_description import read_fmu_info
+from vtol_cosim.plan.resolve import make_plan
+from vtol_cosim.ssp.reader import open_system
 
 pytestmark = pytest.mark.skipif(not HAVE_GCC, reason="CToy is compiled with gcc")
 x86_64 = pytest.mark.skipif(

@@ -4,6 +4,7 @@
 also checks that each FMU carries what it imports. The toy FMUs (tests/interop_fmus/) check the
 path from wrapper to command line against closed forms; the project's FMUs are checked as they land.
 """
+
 from __future__ import annotations
 
 import math
@@ -16,17 +17,27 @@ import pandas as pd
 import pytest
 import xmlschema
 from fmpy.validation import validate_fmu
-from interop_fmus.fixtures import toys  # noqa: F401 (fixture)
 from vtol_cosim.paths import SCHEMA_DIR
 
 PROJECT_FMUS = ("Plant", "Wind", "Controller", "Trajectory", "PayloadRelease")
-FMPY = [str(Path(sys.executable).with_name("fmpy"))]   # the console script users type
+FMPY = [str(Path(sys.executable).with_name("fmpy"))]  # the console script users type
 
 
-def fmpy_simulate(fmu: Path, out: Path, stop: float, interval: float, start_values: dict[str, float] | None = None):
+def fmpy_simulate(
+    fmu: Path, out: Path, stop: float, interval: float, start_values: dict[str, float] | None = None
+):
     """`fmpy simulate` in a new process; returns its CSV as a DataFrame (columns: time, outputs)."""
-    command = [*FMPY, "simulate", str(fmu), "--stop-time", repr(stop), "--output-interval", repr(interval),
-               "--output-file", str(out)]
+    command = [
+        *FMPY,
+        "simulate",
+        str(fmu),
+        "--stop-time",
+        repr(stop),
+        "--output-interval",
+        repr(interval),
+        "--output-file",
+        str(out),
+    ]
     if start_values:
         command += ["--start-values", *[str(item) for pair in start_values.items() for item in pair]]
     done = subprocess.run(command, capture_output=True, text=True, timeout=300, check=False)
@@ -51,7 +62,9 @@ def test_toy_fmus_pass_fmpy_validation_and_the_fmi_schema(toys, name):
 def test_fmpy_cli_oscillator_matches_the_closed_form(toys, tmp_path):
     """x = x0 cos(omega t) at every output point; the FMU steps with its exact solution, so the only
     error is rounding over 200 steps: 1e-12 m."""
-    frame = fmpy_simulate(toys["InteropOscillator"], tmp_path / "osc.csv", 2.0, 0.01, {"omega": 2.0, "x0": 3.0})
+    frame = fmpy_simulate(
+        toys["InteropOscillator"], tmp_path / "osc.csv", 2.0, 0.01, {"omega": 2.0, "x0": 3.0}
+    )
     assert len(frame) == 201
     np.testing.assert_allclose(frame["x"], 3.0 * np.cos(2.0 * frame["time"]), rtol=0, atol=1e-12)
     np.testing.assert_allclose(frame["v"], -6.0 * np.sin(2.0 * frame["time"]), rtol=0, atol=1e-12)
@@ -62,8 +75,9 @@ def test_fmpy_cli_integrator_and_gain_with_inputs_held(toys, tmp_path):
     y = k u + bias, with the Boolean output following the sign."""
     integ = fmpy_simulate(toys["InteropIntegrator"], tmp_path / "int.csv", 1.0, 0.01, {"x0": 1.5, "u": 2.0})
     np.testing.assert_allclose(integ["x"], 1.5 + 2.0 * integ["time"], rtol=0, atol=1e-12)
-    gain = fmpy_simulate(toys["InteropGain"], tmp_path / "gain.csv", 0.1, 0.01,
-                         {"k": 0.5, "bias": -3, "u": 4.0})
+    gain = fmpy_simulate(
+        toys["InteropGain"], tmp_path / "gain.csv", 0.1, 0.01, {"k": 0.5, "bias": -3, "u": 4.0}
+    )
     assert np.all(gain["y"] == -1.0) and not gain["positive"].any()
 
 

@@ -5,6 +5,7 @@ calls the FMU and why that cannot deadlock (libcosimpy loads libcosimc with ctyp
 releases the GIL around every C call); the cost of libcosim's worker thread; the toy chain from an
 SSP against its closed form and against our orchestrator in Jacobi mode.
 """
+
 from __future__ import annotations
 
 import ctypes
@@ -15,7 +16,7 @@ import threading
 import numpy as np
 import pytest
 from interop_fmus import toy_ssp
-from interop_fmus.fixtures import CHAIN_TOYS, run_python, toys  # noqa: F401 (fixture)
+from interop_fmus.fixtures import run_python
 from libcosimpy.CosimExecution import CosimExecution  # a test dependency: missing, the tests fail
 from libcosimpy.CosimObserver import CosimObserver
 from libcosimpy.CosimSlave import CosimLocalSlave
@@ -29,8 +30,10 @@ NO_WORKER = toy_ssp.SSD.replace('baseStepSize="0.01"', 'baseStepSize="0.01" numW
 @pytest.fixture()
 def chain(toys, tmp_path):
     """The toy chain as .ssp archives: libcosim's default thread pool, and numWorkerThreads="0"."""
-    return {"one worker": toy_ssp.write_ssp(tmp_path / "one.ssp", toys, ONE_WORKER),
-            "no worker": toy_ssp.write_ssp(tmp_path / "none.ssp", toys, NO_WORKER)}
+    return {
+        "one worker": toy_ssp.write_ssp(tmp_path / "one.ssp", toys, ONE_WORKER),
+        "no worker": toy_ssp.write_ssp(tmp_path / "none.ssp", toys, NO_WORKER),
+    }
 
 
 def test_libcosimpy_runs_one_pythonfmu_alone(toys):
@@ -78,10 +81,19 @@ def test_stepping_with_the_gil_held_deadlocks_unless_libcosim_has_no_worker_thre
     import sys
 
     with pytest.raises(subprocess.TimeoutExpired):
-        subprocess.run([sys.executable, "-c", code, str(chain["one worker"])], capture_output=True, timeout=10,
-                       check=False)
-    done = subprocess.run([sys.executable, "-c", code, str(chain["no worker"])], capture_output=True,
-                          text=True, timeout=60, check=False)
+        subprocess.run(
+            [sys.executable, "-c", code, str(chain["one worker"])],
+            capture_output=True,
+            timeout=10,
+            check=False,
+        )
+    done = subprocess.run(
+        [sys.executable, "-c", code, str(chain["no worker"])],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
     assert "returned 0" in done.stdout, done.stderr
 
 
@@ -102,16 +114,20 @@ def test_fmu_calls_run_on_libcosims_single_worker_thread_or_on_the_caller(chain)
     assert pooled[columns].equals(inline[columns])
 
 
-
 def test_chain_from_ssp_matches_its_closed_form(chain):
     """.ssv and inline parameters (Real, Integer, Boolean), a LinearTransformation, Real and Boolean
     connections, the OSP step: libcosim gives the closed-form Jacobi trajectory (1e-12)."""
     frame = run_with_libcosim(chain["one worker"], None, 1.0)
     reference = toy_ssp.chain_reference(100, 0.01)
     assert np.array_equal(frame["time"], np.arange(101) * 1e7 / NS)
-    for column, attribute in (("Oscillator.x", "oscillator_x"), ("Gain.y", "gain_y"),
-                              ("Integrator.x", "integrator_x")):
-        np.testing.assert_allclose(frame[column], [getattr(r, attribute) for r in reference], rtol=0, atol=1e-12)
+    for column, attribute in (
+        ("Oscillator.x", "oscillator_x"),
+        ("Gain.y", "gain_y"),
+        ("Integrator.x", "integrator_x"),
+    ):
+        np.testing.assert_allclose(
+            frame[column], [getattr(r, attribute) for r in reference], rtol=0, atol=1e-12
+        )
 
 
 def test_our_jacobi_master_and_libcosim_agree_on_the_chain(chain):
@@ -140,8 +156,10 @@ def test_runner_refuses_what_would_crash_libcosim(chain, toys, tmp_path):
     with pytest.raises(LibcosimError, match="no osp:FixedStepAlgorithm"):
         run_with_libcosim(bare, None, 1.0)
     assert len(run_with_libcosim(bare, 0.01, 0.1)) == 11
-    crash = run_python(f"from libcosimpy.CosimExecution import CosimExecution\n"
-                       f"CosimExecution.from_ssp_file({str(bare)!r}).step(1)")
+    crash = run_python(
+        f"from libcosimpy.CosimExecution import CosimExecution\n"
+        f"CosimExecution.from_ssp_file({str(bare)!r}).step(1)"
+    )
     assert crash.returncode < 0, "libcosimpy no longer crashes here: the runner's guard may go"
 
 

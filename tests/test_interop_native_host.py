@@ -6,6 +6,7 @@ preloaded (the pythonfmu binary leaves every Py* symbol to the process), PYTHONH
 interpreter cannot find its own library from the host's executable, and the FMU's requirements
 (numpy) on the path of that interpreter.
 """
+
 from __future__ import annotations
 
 import math
@@ -19,10 +20,10 @@ from pathlib import Path
 from xml.etree import ElementTree
 
 import pytest
-from interop_fmus.fixtures import toys  # noqa: F401 (fixture)
 
-pytestmark = pytest.mark.skipif(sys.platform != "linux" or shutil.which("gcc") is None,
-                                reason="needs Linux and gcc")
+pytestmark = pytest.mark.skipif(
+    sys.platform != "linux" or shutil.which("gcc") is None, reason="needs Linux and gcc"
+)
 LIBPYTHON = Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var("INSTSONAME")
 C_HOST = Path(__file__).parent / "interop_fmus" / "c_host.c"
 
@@ -41,17 +42,39 @@ def unpack(fmu: Path, dest: Path) -> tuple[Path, str, str, dict[str, int]]:
     root = ElementTree.parse(dest / "modelDescription.xml").getroot()
     identifier = root.find("CoSimulation").get("modelIdentifier")
     refs = {v.get("name"): int(v.get("valueReference")) for v in root.iter("ScalarVariable")}
-    return (dest / "binaries" / "linux64" / f"{identifier}.so", (dest / "resources").as_uri(),
-            root.get("guid"), refs)
+    return (
+        dest / "binaries" / "linux64" / f"{identifier}.so",
+        (dest / "resources").as_uri(),
+        root.get("guid"),
+        refs,
+    )
 
 
-def run_host(c_host: Path, fmu: Path, dest: Path, steps: int, h: float, inputs: dict[str, float],
-             outputs: list[str], env: dict[str, str]) -> subprocess.CompletedProcess:
+def run_host(
+    c_host: Path,
+    fmu: Path,
+    dest: Path,
+    steps: int,
+    h: float,
+    inputs: dict[str, float],
+    outputs: list[str],
+    env: dict[str, str],
+) -> subprocess.CompletedProcess:
     binary, resources, guid, refs = unpack(fmu, dest)
-    args = [str(c_host), str(binary), resources, guid, str(steps), repr(h),
-            *[f"{refs[k]}={v!r}" for k, v in inputs.items()], "--", *[str(refs[o]) for o in outputs]]
-    return subprocess.run(args, capture_output=True, text=True, timeout=120, check=False,
-                          env={"PATH": "/usr/bin:/bin", **env})
+    args = [
+        str(c_host),
+        str(binary),
+        resources,
+        guid,
+        str(steps),
+        repr(h),
+        *[f"{refs[k]}={v!r}" for k, v in inputs.items()],
+        "--",
+        *[str(refs[o]) for o in outputs],
+    ]
+    return subprocess.run(
+        args, capture_output=True, text=True, timeout=120, check=False, env={"PATH": "/usr/bin:/bin", **env}
+    )
 
 
 def test_without_libpython_preloaded_the_fmu_binary_does_not_load(c_host, toys, tmp_path):
@@ -64,7 +87,9 @@ def test_with_libpython_preloaded_a_c_host_runs_the_fmu(c_host, toys, tmp_path):
     """LD_PRELOAD of this venv's libpython and PYTHONHOME = its base prefix: the C host steps the
     oscillator and gets x0 cos(omega t) to rounding (1e-12 m) at every one of 50 steps."""
     env = {"LD_PRELOAD": str(LIBPYTHON), "PYTHONHOME": sys.base_prefix}
-    done = run_host(c_host, toys["InteropOscillator"], tmp_path, 50, 0.02, {"omega": 2.0, "x0": 3.0}, ["x", "v"], env)
+    done = run_host(
+        c_host, toys["InteropOscillator"], tmp_path, 50, 0.02, {"omega": 2.0, "x0": 3.0}, ["x", "v"], env
+    )
     assert done.returncode == 0, done.stderr
     rows = [[float(v) for v in line.split(",")] for line in done.stdout.splitlines()]
     assert len(rows) == 50
@@ -87,8 +112,15 @@ def test_the_plant_needs_numpy_on_the_embedded_interpreters_path(c_host, fmu_pat
     final = [float(v) for v in done.stdout.splitlines()[-1].split(",")]
     assert math.isclose(final[0], 1.0) and abs(final[1]) <= 1e-9 and abs(final[2]) <= 1e-9
     base_python = Path(sys.base_prefix) / "bin" / "python3"
-    base_has_numpy = subprocess.run([str(base_python), "-c", "import numpy"], capture_output=True, check=False,
-                                    env={"PATH": os.environ.get("PATH", "")}).returncode == 0
+    base_has_numpy = (
+        subprocess.run(
+            [str(base_python), "-c", "import numpy"],
+            capture_output=True,
+            check=False,
+            env={"PATH": os.environ.get("PATH", "")},
+        ).returncode
+        == 0
+    )
     if not base_has_numpy:
         without = run_host(c_host, fmu, tmp_path / "without", 1, 0.01, {}, ["z"], env)
         assert without.returncode != 0 and "numpy" in without.stderr

@@ -5,6 +5,7 @@ whose modules share a name are not: pythonfmu imports a module by name through `
 the first FMU loaded decides what every later namesake runs. Each case runs in a fresh
 interpreter so that the load order is the one written here.
 """
+
 from __future__ import annotations
 
 import json
@@ -12,7 +13,7 @@ import math
 import textwrap
 
 from interop_fmus import toy_ssp
-from interop_fmus.fixtures import run_python, toys  # noqa: F401 (fixture)
+from interop_fmus.fixtures import run_python
 
 LOAD_WITH_FMPY = textwrap.dedent("""
     import json, sys
@@ -44,8 +45,8 @@ def test_two_instances_of_one_fmu_with_different_parameters_are_independent(toys
     """Two oscillators of the same FMU, omega 1 and 3 rad/s, stepped in lock-step for 1 s: each
     follows its own x0 cos(omega t) (1e-12 m), so no state is shared between instances."""
     out = fresh(f"""
-        a, ra = load({str(toys['InteropOscillator'])!r}, "a", omega=1.0, x0=2.0)
-        b, rb = load({str(toys['InteropOscillator'])!r}, "b", omega=3.0, x0=-1.0)
+        a, ra = load({str(toys["InteropOscillator"])!r}, "a", omega=1.0, x0=2.0)
+        b, rb = load({str(toys["InteropOscillator"])!r}, "b", omega=3.0, x0=-1.0)
         for n in range(100):
             a.doStep(n * 0.01, 0.01)
             b.doStep(n * 0.01, 0.01)
@@ -65,11 +66,18 @@ def test_two_instances_of_one_fmu_in_libcosim_are_independent(toys, tmp_path):
         '<ssd:Component name="Oscillator2" source="resources/InteropOscillator.fmu"><ssd:Connectors>'
         '<ssd:Connector name="x" kind="output"><ssc:Real unit="m"/></ssd:Connector></ssd:Connectors>'
         '<ssd:ParameterBindings><ssd:ParameterBinding source="resources/oscillator2.ssv"/>'
-        "</ssd:ParameterBindings></ssd:Component></ssd:Elements>")
-    ssp = toy_ssp.write_ssp(tmp_path / "twins.ssp", toys, twin,
-                            {"resources/oscillator2.ssv": toy_ssp.ssv("oscillator2", omega=5.0, x0=-2.0)})
+        "</ssd:ParameterBindings></ssd:Component></ssd:Elements>",
+    )
+    ssp = toy_ssp.write_ssp(
+        tmp_path / "twins.ssp",
+        toys,
+        twin,
+        {"resources/oscillator2.ssv": toy_ssp.ssv("oscillator2", omega=5.0, x0=-2.0)},
+    )
     frame = run_with_libcosim(ssp, None, 1.0)
-    assert math.isclose(frame["Oscillator.x"].iloc[-1], toy_ssp.X0_OSC * math.cos(toy_ssp.OMEGA), abs_tol=1e-12)
+    assert math.isclose(
+        frame["Oscillator.x"].iloc[-1], toy_ssp.X0_OSC * math.cos(toy_ssp.OMEGA), abs_tol=1e-12
+    )
     assert math.isclose(frame["Oscillator2.x"].iloc[-1], -2.0 * math.cos(5.0), abs_tol=1e-12)
 
 
@@ -77,9 +85,9 @@ def test_different_fmus_sharing_identical_packages_work_together(toys):
     """All three chain toys bundle the same vtol_fmi and pythonfmu; loaded into one process they
     share one cached copy of each, and each FMU still runs its own class (y = k u + bias)."""
     out = fresh(f"""
-        osc, ro = load({str(toys['InteropOscillator'])!r}, "osc", omega=2.0, x0=3.0)
-        gain, rg = load({str(toys['InteropGain'])!r}, "gain", k=0.5)
-        integ, ri = load({str(toys['InteropIntegrator'])!r}, "integ", x0=1.0)
+        osc, ro = load({str(toys["InteropOscillator"])!r}, "osc", omega=2.0, x0=3.0)
+        gain, rg = load({str(toys["InteropGain"])!r}, "gain", k=0.5)
+        integ, ri = load({str(toys["InteropIntegrator"])!r}, "integ", x0=1.0)
         gain.setReal([rg["u"]], [4.0]); integ.setReal([ri["u"]], [2.0])
         for s in (osc, gain, integ):
             s.doStep(0.0, 0.5)
@@ -97,16 +105,16 @@ def test_second_fmu_with_the_same_module_name_fails_to_instantiate(toys):
     TwinB's module returns TwinA's from the cache, which has no class TwinB, and fmi2Instantiate
     fails. Alone, in its own process, TwinB works."""
     out = fresh(f"""
-        a, ra = load({str(toys['TwinA'])!r}, "a")
+        a, ra = load({str(toys["TwinA"])!r}, "a")
         try:
-            load({str(toys['TwinB'])!r}, "b")
+            load({str(toys["TwinB"])!r}, "b")
             print(json.dumps("instantiated"))
         except Exception as error:
             print(json.dumps(type(error).__name__ + ": " + str(error)))
     """)
     assert out == "Exception: Failed to instantiate model"
     alone = fresh(f"""
-        b, rb = load({str(toys['TwinB'])!r}, "b")
+        b, rb = load({str(toys["TwinB"])!r}, "b")
         print(json.dumps(b.getReal([rb["y"]])[0]))
     """)
     assert alone == 2.0
@@ -117,13 +125,13 @@ def test_a_shared_helper_module_name_silently_runs_the_first_fmus_code(toys):
     2). Loaded together, B gets A's cached `twin_core`: y = 1, not 2, and nothing reports it.
     This is why every FMU of the project must bundle the *same* vtol_physics and vtol_fmi."""
     together = fresh(f"""
-        a, ra = load({str(toys['CoreUserA'])!r}, "a")
-        b, rb = load({str(toys['CoreUserB'])!r}, "b")
+        a, ra = load({str(toys["CoreUserA"])!r}, "a")
+        b, rb = load({str(toys["CoreUserB"])!r}, "b")
         print(json.dumps([a.getReal([ra["y"]])[0], b.getReal([rb["y"]])[0]]))
     """)
     assert together == [1.0, 1.0]
     alone = fresh(f"""
-        b, rb = load({str(toys['CoreUserB'])!r}, "b")
+        b, rb = load({str(toys["CoreUserB"])!r}, "b")
         print(json.dumps(b.getReal([rb["y"]])[0]))
     """)
     assert alone == 2.0
@@ -135,13 +143,13 @@ def test_whoever_imports_vtol_fmi_first_decides_which_copy_every_fmu_uses(toys):
     serves all later FMUs. Either way the bundled copy must equal the installed source."""
     project_first = fresh(f"""
         import vtol_fmi
-        osc, ro = load({str(toys['InteropOscillator'])!r}, "osc", omega=1.0, x0=1.0)
+        osc, ro = load({str(toys["InteropOscillator"])!r}, "osc", omega=1.0, x0=1.0)
         print(json.dumps(sys.modules["vtol_fmi"].__file__))
     """)
     assert project_first.endswith("sources/vtol_fmi/__init__.py")
     fmu_first = fresh(f"""
-        osc, ro = load({str(toys['InteropOscillator'])!r}, "osc", omega=1.0, x0=1.0)
-        gain, rg = load({str(toys['InteropGain'])!r}, "gain")
+        osc, ro = load({str(toys["InteropOscillator"])!r}, "osc", omega=1.0, x0=1.0)
+        gain, rg = load({str(toys["InteropGain"])!r}, "gain")
         print(json.dumps(sys.modules["vtol_fmi"].__file__))
     """)
     assert "/resources/vtol_fmi/__init__.py" in fmu_first and "/sources/vtol_fmi/" not in fmu_first

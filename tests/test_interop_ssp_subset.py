@@ -5,6 +5,7 @@ libcosim does with it: runs it as written, refuses it with a message, or - the d
 runs it while silently ignoring the detail. The last value of Integrator.x after 5 steps of 10 ms
 tells which parameters and couplings were applied.
 """
+
 from __future__ import annotations
 
 import math
@@ -12,7 +13,7 @@ import math
 import pytest
 import xmlschema
 from interop_fmus import toy_ssp
-from interop_fmus.fixtures import run_python, toys  # noqa: F401 (fixture)
+from interop_fmus.fixtures import run_python
 from vtol_cosim.interop import LibcosimError, run_with_libcosim
 from vtol_cosim.interop.ssp_subset import libcosim_problems, ssv_problems
 from vtol_cosim.paths import SCENARIO_DIR, SCHEMA_DIR, SYSTEM_SSD
@@ -24,8 +25,13 @@ INTEGRATOR_BINDING = '<ssd:ParameterBinding source="resources/integrator.ssv"/>'
 TEN = {"resources/integrator2.ssv": toy_ssp.ssv("integrator2", x0=10.0)}
 
 
-def final_integrator_x(x0_integrator: float = toy_ssp.X0_INT, factor: float = toy_ssp.FACTOR,
-                       offset: float = toy_ssp.OFFSET, steps: int = 5, h: float = 0.01) -> float:
+def final_integrator_x(
+    x0_integrator: float = toy_ssp.X0_INT,
+    factor: float = toy_ssp.FACTOR,
+    offset: float = toy_ssp.OFFSET,
+    steps: int = 5,
+    h: float = 0.01,
+) -> float:
     """Integrator.x after `steps` Jacobi steps of the chain, for a given x0 and transformation."""
     gain_y = [toy_ssp.K * offset + toy_ssp.BIAS]
     x_osc = [toy_ssp.X0_OSC * math.cos(toy_ssp.OMEGA * n * h) for n in range(steps)]
@@ -39,91 +45,215 @@ EXPECTED = final_integrator_x()
 RUNS = {
     "the chain as written": (S, {}, None, EXPECTED),
     "osp namespace declared on ssc:Annotation": (
-        S.replace(NS_OSP, "").replace('<ssc:Annotation type="com.opensimulationplatform">',
-                                      f'<ssc:Annotation type="com.opensimulationplatform"{NS_OSP}>'), {}, None, EXPECTED),
-    "numWorkerThreads=0": (S.replace('baseStepSize="0.01"', 'baseStepSize="0.01" numWorkerThreads="0"'), {}, None,
-                           EXPECTED),
+        S.replace(NS_OSP, "").replace(
+            '<ssc:Annotation type="com.opensimulationplatform">',
+            f'<ssc:Annotation type="com.opensimulationplatform"{NS_OSP}>',
+        ),
+        {},
+        None,
+        EXPECTED,
+    ),
+    "numWorkerThreads=0": (
+        S.replace('baseStepSize="0.01"', 'baseStepSize="0.01" numWorkerThreads="0"'),
+        {},
+        None,
+        EXPECTED,
+    ),
     "no OSP annotation, step from the caller": (S.replace(toy_ssp.OSP_STEP, ""), {}, 0.01, EXPECTED),
     "no DefaultExperiment, step from the caller": (
-        S[:S.index("<ssd:DefaultExperiment")] + "</ssd:SystemStructureDescription>\n", {}, 0.01, EXPECTED),
+        S[: S.index("<ssd:DefaultExperiment")] + "</ssd:SystemStructureDescription>\n",
+        {},
+        0.01,
+        EXPECTED,
+    ),
     "the caller's step overrides the SSD's (2 steps of 25 ms)": (
-        S, {}, 0.025, toy_ssp.X0_INT + 0.025 * (toy_ssp.K * toy_ssp.OFFSET + toy_ssp.BIAS)
-        + 0.025 * (toy_ssp.K * (toy_ssp.FACTOR * toy_ssp.X0_OSC + toy_ssp.OFFSET) + toy_ssp.BIAS)),
-    "FMU by absolute path": (S.replace('source="resources/InteropGain.fmu"', 'source="{toys}/InteropGain.fmu"'),
-                             {}, None, EXPECTED),
-    "FMU by file:/// URI": (S.replace('source="resources/InteropGain.fmu"', 'source="file://{toys}/InteropGain.fmu"'),
-                            {}, None, EXPECTED),
-    "FMU path with ./": (S.replace('source="resources/InteropGain.fmu"', 'source="./resources/InteropGain.fmu"'),
-                         {}, None, EXPECTED),
+        S,
+        {},
+        0.025,
+        toy_ssp.X0_INT
+        + 0.025 * (toy_ssp.K * toy_ssp.OFFSET + toy_ssp.BIAS)
+        + 0.025 * (toy_ssp.K * (toy_ssp.FACTOR * toy_ssp.X0_OSC + toy_ssp.OFFSET) + toy_ssp.BIAS),
+    ),
+    "FMU by absolute path": (
+        S.replace('source="resources/InteropGain.fmu"', 'source="{toys}/InteropGain.fmu"'),
+        {},
+        None,
+        EXPECTED,
+    ),
+    "FMU by file:/// URI": (
+        S.replace('source="resources/InteropGain.fmu"', 'source="file://{toys}/InteropGain.fmu"'),
+        {},
+        None,
+        EXPECTED,
+    ),
+    "FMU path with ./": (
+        S.replace('source="resources/InteropGain.fmu"', 'source="./resources/InteropGain.fmu"'),
+        {},
+        None,
+        EXPECTED,
+    ),
     "other annotations anywhere": (
-        S.replace('endConnector="enable"/>', 'endConnector="enable"><ssd:Annotations><ssc:Annotation type="org.x">'
-                  '<x/></ssc:Annotation></ssd:Annotations></ssd:Connection>')
-         .replace("</ssd:SystemStructureDescription>", '<ssd:Annotations><ssc:Annotation type="org.vtol-cosim"/>'
-                  "</ssd:Annotations></ssd:SystemStructureDescription>"), {}, None, EXPECTED),
+        S.replace(
+            'endConnector="enable"/>',
+            'endConnector="enable"><ssd:Annotations><ssc:Annotation type="org.x">'
+            "<x/></ssc:Annotation></ssd:Annotations></ssd:Connection>",
+        ).replace(
+            "</ssd:SystemStructureDescription>",
+            '<ssd:Annotations><ssc:Annotation type="org.vtol-cosim"/>'
+            "</ssd:Annotations></ssd:SystemStructureDescription>",
+        ),
+        {},
+        None,
+        EXPECTED,
+    ),
     "empty LinearTransformation = factor 1, offset 0": (
-        S.replace(f'<ssc:LinearTransformation factor="{toy_ssp.FACTOR}" offset="{toy_ssp.OFFSET}"/>',
-                  "<ssc:LinearTransformation/>"), {}, None, final_integrator_x(factor=1.0, offset=0.0)),
+        S.replace(
+            f'<ssc:LinearTransformation factor="{toy_ssp.FACTOR}" offset="{toy_ssp.OFFSET}"/>',
+            "<ssc:LinearTransformation/>",
+        ),
+        {},
+        None,
+        final_integrator_x(factor=1.0, offset=0.0),
+    ),
     # silently ignored
     "units: m/s into km/s is NOT converted": (
         S.replace(INTEGRATOR_U, INTEGRATOR_U.replace('unit="m/s"', 'unit="km/s"')).replace(
-            "</ssd:System>", '</ssd:System>\n  <ssd:Units><ssc:Unit name="m/s"><ssc:BaseUnit m="1" s="-1"/></ssc:Unit>'
-            '<ssc:Unit name="km/s"><ssc:BaseUnit m="1" s="-1" factor="1000"/></ssc:Unit></ssd:Units>'),
-        {}, None, EXPECTED),
+            "</ssd:System>",
+            '</ssd:System>\n  <ssd:Units><ssc:Unit name="m/s"><ssc:BaseUnit m="1" s="-1"/></ssc:Unit>'
+            '<ssc:Unit name="km/s"><ssc:BaseUnit m="1" s="-1" factor="1000"/></ssc:Unit></ssd:Units>',
+        ),
+        {},
+        None,
+        EXPECTED,
+    ),
     "connector type in the SSD is not checked (Real declared for a Boolean)": (
-        S.replace('<ssd:Connector name="positive" kind="output"><ssc:Boolean/>',
-                  '<ssd:Connector name="positive" kind="output"><ssc:Real/>'), {}, None, EXPECTED),
+        S.replace(
+            '<ssd:Connector name="positive" kind="output"><ssc:Boolean/>',
+            '<ssd:Connector name="positive" kind="output"><ssc:Real/>',
+        ),
+        {},
+        None,
+        EXPECTED,
+    ),
     "only the FIRST ParameterBinding of a component applies": (
-        S.replace(INTEGRATOR_BINDING, INTEGRATOR_BINDING + '<ssd:ParameterBinding source="resources/integrator2.ssv"/>'),
-        TEN, None, EXPECTED),
+        S.replace(
+            INTEGRATOR_BINDING,
+            INTEGRATOR_BINDING + '<ssd:ParameterBinding source="resources/integrator2.ssv"/>',
+        ),
+        TEN,
+        None,
+        EXPECTED,
+    ),
     "... so reversing the bindings changes the result": (
-        S.replace(INTEGRATOR_BINDING, '<ssd:ParameterBinding source="resources/integrator2.ssv"/>' + INTEGRATOR_BINDING),
-        TEN, None, final_integrator_x(10.0)),
+        S.replace(
+            INTEGRATOR_BINDING,
+            '<ssd:ParameterBinding source="resources/integrator2.ssv"/>' + INTEGRATOR_BINDING,
+        ),
+        TEN,
+        None,
+        final_integrator_x(10.0),
+    ),
     "a misspelled parameter is only a warning": (
-        S, {"resources/integrator.ssv": toy_ssp.ssv("integrator", x_0=10.0)}, None, final_integrator_x(0.0)),
+        S,
+        {"resources/integrator.ssv": toy_ssp.ssv("integrator", x_0=10.0)},
+        None,
+        final_integrator_x(0.0),
+    ),
     "a value for an output is only a warning": (
-        S, {"resources/integrator.ssv": toy_ssp.ssv("integrator", x=10.0)}, None, final_integrator_x(0.0)),
+        S,
+        {"resources/integrator.ssv": toy_ssp.ssv("integrator", x=10.0)},
+        None,
+        final_integrator_x(0.0),
+    ),
     "ParameterBinding prefix is ignored": (
         S.replace(INTEGRATOR_BINDING, INTEGRATOR_BINDING.replace("/>", ' prefix="Integrator."/>')),
-        {"resources/integrator.ssv": toy_ssp.ssv("integrator", **{"Integrator.x0": 10.0})}, None,
-        final_integrator_x(0.0)),
+        {"resources/integrator.ssv": toy_ssp.ssv("integrator", **{"Integrator.x0": 10.0})},
+        None,
+        final_integrator_x(0.0),
+    ),
     "system-level ParameterBindings are ignored, without a warning": (
-        S.replace(f"<ssd:ParameterBindings>\n          {INTEGRATOR_BINDING}\n        </ssd:ParameterBindings>", "")
-         .replace("<ssd:Elements>", '<ssd:ParameterBindings><ssd:ParameterBinding source="resources/sys.ssv"/>'
-                  "</ssd:ParameterBindings>\n    <ssd:Elements>"),
-        {"resources/sys.ssv": toy_ssp.ssv("sys", **{"Integrator.x0": 10.0})}, None, final_integrator_x(0.0)),
+        S.replace(
+            f"<ssd:ParameterBindings>\n          {INTEGRATOR_BINDING}\n        </ssd:ParameterBindings>", ""
+        ).replace(
+            "<ssd:Elements>",
+            '<ssd:ParameterBindings><ssd:ParameterBinding source="resources/sys.ssv"/>'
+            "</ssd:ParameterBindings>\n    <ssd:Elements>",
+        ),
+        {"resources/sys.ssv": toy_ssp.ssv("sys", **{"Integrator.x0": 10.0})},
+        None,
+        final_integrator_x(0.0),
+    ),
 }
 
 # case -> (SSD text, extra files, what libcosim says)
 REFUSED = {
     "default namespace instead of the ssd: prefix": (
-        S.replace("xmlns:ssd=", "xmlns=").replace("ssd:", ""), {}, "No such node (ssd:SystemStructureDescription)"),
+        S.replace("xmlns:ssd=", "xmlns=").replace("ssd:", ""),
+        {},
+        "No such node (ssd:SystemStructureDescription)",
+    ),
     "another prefix for the OSP namespace": (
-        S.replace("xmlns:osp=", "xmlns:o=").replace("osp:", "o:"), {}, "No such node (osp:Algorithm)"),
+        S.replace("xmlns:osp=", "xmlns:o=").replace("osp:", "o:"),
+        {},
+        "No such node (osp:Algorithm)",
+    ),
     "osp namespace declared on osp:Algorithm": (
-        S.replace(NS_OSP, "").replace("<osp:Algorithm>", f"<osp:Algorithm{NS_OSP}>"), {},
-        "Unknown algorithm: <xmlattr>"),
+        S.replace(NS_OSP, "").replace("<osp:Algorithm>", f"<osp:Algorithm{NS_OSP}>"),
+        {},
+        "Unknown algorithm: <xmlattr>",
+    ),
     "connector without a type element": (
-        S.replace(INTEGRATOR_U, '<ssd:Connector name="u" kind="input"/>'), {}, "A valid connector type was not found"),
+        S.replace(INTEGRATOR_U, '<ssd:Connector name="u" kind="input"/>'),
+        {},
+        "A valid connector type was not found",
+    ),
     "connector without kind": (
-        S.replace(INTEGRATOR_U, '<ssd:Connector name="u"><ssc:Real unit="m/s"/></ssd:Connector>'), {},
-        "No such node (<xmlattr>.kind)"),
+        S.replace(INTEGRATOR_U, '<ssd:Connector name="u"><ssc:Real unit="m/s"/></ssd:Connector>'),
+        {},
+        "No such node (<xmlattr>.kind)",
+    ),
     "connected variable not declared as a connector": (
-        S.replace(INTEGRATOR_U, ""), {}, "No connector named: 'u' in Component 'Integrator'"),
+        S.replace(INTEGRATOR_U, ""),
+        {},
+        "No connector named: 'u' in Component 'Integrator'",
+    ),
     "connection to a system connector (no startElement)": (
-        S.replace('<ssd:Connection startElement="Gain" startConnector="y"', '<ssd:Connection startConnector="y"')
-         .replace("<ssd:Elements>", '<ssd:Connectors><ssd:Connector name="y" kind="output"><ssc:Real/>'
-                  "</ssd:Connector></ssd:Connectors>\n    <ssd:Elements>"), {}, "No such node (<xmlattr>.startElement)"),
+        S.replace(
+            '<ssd:Connection startElement="Gain" startConnector="y"', '<ssd:Connection startConnector="y"'
+        ).replace(
+            "<ssd:Elements>",
+            '<ssd:Connectors><ssd:Connector name="y" kind="output"><ssc:Real/>'
+            "</ssd:Connector></ssd:Connectors>\n    <ssd:Elements>",
+        ),
+        {},
+        "No such node (<xmlattr>.startElement)",
+    ),
     "anything but components in ssd:Elements": (
-        S.replace("</ssd:Elements>", '<ssd:SignalDictionaryReference name="sd" dictionary="d"/></ssd:Elements>'), {},
-        "No such node (<xmlattr>.source)"),
+        S.replace(
+            "</ssd:Elements>", '<ssd:SignalDictionaryReference name="sd" dictionary="d"/></ssd:Elements>'
+        ),
+        {},
+        "No such node (<xmlattr>.source)",
+    ),
     "two sources into one input": (
-        S.replace("</ssd:Connections>", '<ssd:Connection startElement="Oscillator" startConnector="x" '
-                  'endElement="Integrator" endConnector="u"/></ssd:Connections>'), {}, "already connected"),
+        S.replace(
+            "</ssd:Connections>",
+            '<ssd:Connection startElement="Oscillator" startConnector="x" '
+            'endElement="Integrator" endConnector="u"/></ssd:Connections>',
+        ),
+        {},
+        "already connected",
+    ),
     ".ssv referenced by a URI": (
-        S.replace('source="resources/integrator.ssv"', 'source="file:resources/integrator.ssv"'), {},
-        "does not exists"),
+        S.replace('source="resources/integrator.ssv"', 'source="file:resources/integrator.ssv"'),
+        {},
+        "does not exists",
+    ),
     "FMU path with a backslash": (
-        S.replace('source="resources/InteropGain.fmu"', 'source="resources\\InteropGain.fmu"'), {}, "ZIP file error"),
+        S.replace('source="resources/InteropGain.fmu"', 'source="resources\\InteropGain.fmu"'),
+        {},
+        "ZIP file error",
+    ),
 }
 
 
@@ -141,7 +271,9 @@ def test_the_toy_ssd_is_valid_ssp_1_0():
 def test_libcosim_runs(case, toys, tmp_path):
     """Integrator.x after 5 steps shows what was applied (1e-12: rounding of five additions)."""
     ssd, extra, step, expected = RUNS[case]
-    ssp = toy_ssp.write_ssp(tmp_path / "case.ssp", toys, ssd.replace("{toys}", str(toys["InteropGain"].parent)), extra)
+    ssp = toy_ssp.write_ssp(
+        tmp_path / "case.ssp", toys, ssd.replace("{toys}", str(toys["InteropGain"].parent)), extra
+    )
     frame = run_with_libcosim(ssp, step, 0.05)
     assert math.isclose(frame["Integrator.x"].iloc[-1], expected, abs_tol=1e-12)
 
@@ -158,7 +290,9 @@ def test_unpacked_folder_and_ssd_file_load_too(toys, tmp_path):
     """libcosim takes the archive, its unpacked folder, or the .ssd file itself."""
     folder = toy_ssp.write_ssp(tmp_path / "unpacked", toys, folder=True)
     for path in (folder, folder / "SystemStructure.ssd"):
-        assert math.isclose(run_with_libcosim(path, None, 0.05)["Integrator.x"].iloc[-1], EXPECTED, abs_tol=1e-12)
+        assert math.isclose(
+            run_with_libcosim(path, None, 0.05)["Integrator.x"].iloc[-1], EXPECTED, abs_tol=1e-12
+        )
 
 
 def test_start_time_comes_from_the_default_experiment(toys, tmp_path):
@@ -173,19 +307,30 @@ def test_an_enumeration_parameter_aborts_the_whole_process(toys, tmp_path):
     """ssv:Enumeration (or any type but Real, Integer, Boolean, String) hits COSIM_PANIC in the SSP
     parser: the interpreter is killed by SIGABRT, no exception reaches Python."""
     ssv = toy_ssp.ssv("integrator", x0=0.25).replace(
-        "</ssv:Parameters>", '<ssv:Parameter name="x0"><ssv:Enumeration value="a"/></ssv:Parameter></ssv:Parameters>')
+        "</ssv:Parameters>",
+        '<ssv:Parameter name="x0"><ssv:Enumeration value="a"/></ssv:Parameter></ssv:Parameters>',
+    )
     ssp = toy_ssp.write_ssp(tmp_path / "enum.ssp", toys, extra_files={"resources/integrator.ssv": ssv})
-    done = run_python(f"from libcosimpy.CosimExecution import CosimExecution\n"
-                      f"CosimExecution.from_ssp_file({str(ssp)!r})")
+    done = run_python(
+        f"from libcosimpy.CosimExecution import CosimExecution\nCosimExecution.from_ssp_file({str(ssp)!r})"
+    )
     assert done.returncode == -6 and "ssp_parser.cpp" in done.stderr
 
 
 # cases the static check must flag: everything refused, and every silent trap it can see without FMUs
-FLAGGED = {**{case: REFUSED[case][:2] for case in REFUSED if case != "two sources into one input"},
-           **{case: RUNS[case][:2] for case in (
-               "units: m/s into km/s is NOT converted", "only the FIRST ParameterBinding of a component applies",
-               "ParameterBinding prefix is ignored", "system-level ParameterBindings are ignored, without a warning",
-               "no OSP annotation, step from the caller")}}
+FLAGGED = {
+    **{case: REFUSED[case][:2] for case in REFUSED if case != "two sources into one input"},
+    **{
+        case: RUNS[case][:2]
+        for case in (
+            "units: m/s into km/s is NOT converted",
+            "only the FIRST ParameterBinding of a component applies",
+            "ParameterBinding prefix is ignored",
+            "system-level ParameterBindings are ignored, without a warning",
+            "no OSP annotation, step from the caller",
+        )
+    },
+}
 
 
 def test_static_check_passes_the_toy_chain(toys, tmp_path):
@@ -219,5 +364,7 @@ def test_the_projects_ssp_stays_inside_libcosims_subset():
         problems += ssv_problems(ssv.read_bytes(), str(ssv))
         component = root.find(f"ssd:System/ssd:Elements/ssd:Component[@name='{ssv.stem}']", namespaces)
         if component is not None and component.find("ssd:ParameterBindings", namespaces) is not None:
-            problems.append(f"{ssv}: component {ssv.stem} already has a binding; the scenario's would come second")
+            problems.append(
+                f"{ssv}: component {ssv.stem} already has a binding; the scenario's would come second"
+            )
     assert problems == []

@@ -6,6 +6,7 @@
    and the same initialisation, so they differ only where floating point does (libcosim's clock is
    integer nanoseconds, ours t0 + n h in floats); 1e-3 is the bound the issue sets, far above that.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -37,8 +38,8 @@ def test_libcosim_runs_the_whole_system_from_the_archive_unchanged(simultaneous)
 
 
 def test_our_jacobi_and_libcosim_fly_the_same_300_s(simultaneous):
-    from vtol_cosim.master.execution import Execution, TimeGrid
     from vtol_cosim.interop import run_with_libcosim
+    from vtol_cosim.master.execution import Execution, TimeGrid
     from vtol_cosim.outputs.recorders import MemorySink
     from vtol_cosim.plan.resolve import make_plan
     from vtol_cosim.ssp.reader import open_system

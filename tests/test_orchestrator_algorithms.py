@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 from fmus.fixtures import toy_fmu_dir  # noqa: F401 (fixture)
 from fmus.systems import Link, Toy, gain, integrator, write_system
-from vtol_cosim.master.algorithms import gauss_seidel_order
 from vtol_cosim.errors import ValidationError
+from vtol_cosim.master.algorithms import gauss_seidel_order
 from vtol_cosim.master.execution import Execution, TimeGrid
 from vtol_cosim.outputs.recorders import MemorySink
 from vtol_cosim.plan.resolve import make_plan

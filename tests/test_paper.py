@@ -1,6 +1,7 @@
 """comparison.md: a row for every figure of the study, with our number, or "not run" for a flight
 that did not run, or "not reached" for one that stopped before the release the figure follows;
 our recovery is set against the study's lower bound with the band that defines it."""
+
 from __future__ import annotations
 
 from dataclasses import replace

@@ -20,9 +20,9 @@ import pytest
 from corpus.cases import run_command
 from corpus.fixtures import error_fmu_dir, toy_fmu_dir, workspace  # noqa: F401 (fixtures)
 from corpus.toy_faulty import NAN, RAISE, RAISE_AT_INIT
-from vtol_cosim.master.parallel import jacobi as parallel
 from vtol_cosim.api import ScenarioSpec, run_scenario
 from vtol_cosim.errors import Interrupted, StepFailure, VtolCosimError
+from vtol_cosim.master.parallel import jacobi as parallel
 from vtol_cosim.plan.checks import Override
 
 pytestmark = pytest.mark.skipif(

@@ -52,8 +52,12 @@ def test_without_hints_the_guess_counts_the_values_moved(plan):
     """8 us for the doStep plus 1 us per value: Trajectory moves its 8 outputs and no inputs."""
     from dataclasses import replace
 
-    bare = replace(plan, system=replace(plan.system, components=tuple(
-        replace(c, step_cost=None) for c in plan.system.components)))
+    bare = replace(
+        plan,
+        system=replace(
+            plan.system, components=tuple(replace(c, step_cost=None) for c in plan.system.components)
+        ),
+    )
     k = [c.name for c in plan.components].index("Trajectory")
     assert partition.estimated_cost(bare, k) == 8.0 + 8
     assert partition.estimated_cost(plan, k) == 8.0

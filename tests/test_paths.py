@@ -1,5 +1,6 @@
 """Where builds go by default: the clone's fmus/ and ssp/ only when the command runs inside the
 clone this package is installed from; from any other folder (another clone included) the cache."""
+
 from __future__ import annotations
 
 from pathlib import Path

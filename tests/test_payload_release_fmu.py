@@ -1,4 +1,5 @@
 """The built PayloadRelease.fmu through fmpy: the release schedule, Eq. 21 and the computed mode."""
+
 from __future__ import annotations
 
 import zipfile
@@ -39,12 +40,22 @@ def unzipped(fmu: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
 class Instance:
     """One FMU2Slave instance, parameters set by name before initialisation."""
 
-    def __init__(self, fmu: Path, unzipped: Path, parameters: dict[str, Any], start_time: float = 0.0,
-                 logging: bool = False) -> None:
+    def __init__(
+        self,
+        fmu: Path,
+        unzipped: Path,
+        parameters: dict[str, Any],
+        start_time: float = 0.0,
+        logging: bool = False,
+    ) -> None:
         md = read_model_description(str(fmu))
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.slave = FMU2Slave(guid=md.guid, unzipDirectory=str(unzipped), modelIdentifier="PayloadRelease",
-                               instanceName="stores")
+        self.slave = FMU2Slave(
+            guid=md.guid,
+            unzipDirectory=str(unzipped),
+            modelIdentifier="PayloadRelease",
+            instanceName="stores",
+        )
         self.slave.instantiate(loggingOn=logging)
         self.slave.setupExperiment(startTime=start_time)
         for name, value in parameters.items():
@@ -55,8 +66,10 @@ class Instance:
         self.slave.enterInitializationMode()
 
     def outputs(self) -> tuple[list[float], list[bool]]:
-        return (self.slave.getReal([self.vr[n] for n in REALS]),
-                self.slave.getBoolean([self.vr[n] for n in BOOLEANS]))
+        return (
+            self.slave.getReal([self.vr[n] for n in REALS]),
+            self.slave.getBoolean([self.vr[n] for n in BOOLEANS]),
+        )
 
     def free(self) -> None:
         self.slave.terminate()
@@ -77,24 +90,45 @@ def test_contract_names_units_and_causalities(fmu: Path) -> None:
         assert (variables[name].causality, variables[name].unit) == ("parameter", "kg")
     assert float(variables["m_uav"].start) == 32.47 and float(variables["m_missile_left"].start) == 4.0
     for name in REALS:
-        assert variables[name].causality == "output" and variables[name].unit == ("kg" if name == "mass" else
-                                                                                  "kg.m2" if name in INERTIA
-                                                                                  else "m")
+        assert variables[name].causality == "output" and variables[name].unit == (
+            "kg" if name == "mass" else "kg.m2" if name in INERTIA else "m"
+        )
     for name in BOOLEANS:
-        assert (variables[name].causality, variables[name].type, variables[name].variability) == \
-               ("output", "Boolean", "discrete")
+        assert (variables[name].causality, variables[name].type, variables[name].variability) == (
+            "output",
+            "Boolean",
+            "discrete",
+        )
     assert all(v.description for v in variables.values())
 
 
-@pytest.mark.parametrize("right, left, phases", [
-    (100.0, 200.0, [(0, 40.47, EQ21_BOTH, [True, True]), (10000, 36.47, EQ21_LEFT_ONLY, [True, False]),
-                    (20000, 32.47, EQ21_NONE, [False, False])]),
-    (200.0, 100.0, [(0, 40.47, EQ21_BOTH, [True, True]), (10000, 36.47, mirrored(EQ21_LEFT_ONLY), [False, True]),
-                    (20000, 32.47, EQ21_NONE, [False, False])]),
-    (200.0, 200.0, [(0, 40.47, EQ21_BOTH, [True, True]), (20000, 32.47, EQ21_NONE, [False, False])]),
-])
-def test_schedules_through_fmpy_change_at_the_release_points(fmu: Path, unzipped: Path, right: float, left: float,
-                                                             phases: list) -> None:
+@pytest.mark.parametrize(
+    "right, left, phases",
+    [
+        (
+            100.0,
+            200.0,
+            [
+                (0, 40.47, EQ21_BOTH, [True, True]),
+                (10000, 36.47, EQ21_LEFT_ONLY, [True, False]),
+                (20000, 32.47, EQ21_NONE, [False, False]),
+            ],
+        ),
+        (
+            200.0,
+            100.0,
+            [
+                (0, 40.47, EQ21_BOTH, [True, True]),
+                (10000, 36.47, mirrored(EQ21_LEFT_ONLY), [False, True]),
+                (20000, 32.47, EQ21_NONE, [False, False]),
+            ],
+        ),
+        (200.0, 200.0, [(0, 40.47, EQ21_BOTH, [True, True]), (20000, 32.47, EQ21_NONE, [False, False])]),
+    ],
+)
+def test_schedules_through_fmpy_change_at_the_release_points(
+    fmu: Path, unzipped: Path, right: float, left: float, phases: list
+) -> None:
     """Steps of 10 ms at t = n h: each phase starts exactly at n = t_release / h, with Table 1's mass and
     Eq. 21's entries (tolerance 0 for the copied table, 1e-12 kg for the summed mass)."""
     run = Instance(fmu, unzipped, {"t_release_right": right, "t_release_left": left})
@@ -147,4 +181,3 @@ def test_bad_parameter_fails_initialisation(fmu: Path, unzipped: Path, capfd) ->
     with pytest.raises(FMICallException, match="discard"):
         run.slave.doStep(0.0, 0.01)
     run.free()
-

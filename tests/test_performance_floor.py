@@ -18,12 +18,15 @@ import numpy as np
 import pytest
 from vtol_cosim.master.execution import Execution, TimeGrid
 from vtol_cosim.outputs.recorders import MemorySink
+from vtol_cosim.plan.checks import Override
 from vtol_cosim.plan.resolve import make_plan
 from vtol_cosim.ssp.reader import open_system
-from vtol_cosim.plan.checks import Override
 
 FLOOR_PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "floor.py"
-OVERRIDES = (Override("PayloadRelease", "t_release_right", 1.005), Override("PayloadRelease", "t_release_left", 2.5))
+OVERRIDES = (
+    Override("PayloadRelease", "t_release_right", 1.005),
+    Override("PayloadRelease", "t_release_left", 2.5),
+)
 
 
 def _floor_module():
@@ -50,8 +53,12 @@ def test_the_floor_is_our_jacobi_flight_bit_for_bit(archive):
         Execution(plan, grid, "jacobi", [sink]).run()
     result = sink.result()
     rows: list[list[float]] = []
-    floor.fly(floor.core_parameters(plan), grid.start, floor.communication_points(plan, grid),
-              lambda t, state: rows.append([t, *(getattr(state, n) for n in floor.PLANT_OUTPUTS)]))
+    floor.fly(
+        floor.core_parameters(plan),
+        grid.start,
+        floor.communication_points(plan, grid),
+        lambda t, state: rows.append([t, *(getattr(state, n) for n in floor.PLANT_OUTPUTS)]),
+    )
     table = np.array(rows)
     assert np.array_equal(table[:, 0], result.time) and 1.005 in result.time.tolist()
     for k, name in enumerate(floor.PLANT_OUTPUTS, start=1):

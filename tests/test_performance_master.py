@@ -112,8 +112,12 @@ def _traced_peak(folder: Path, steps: int, tmp_path: Path) -> int:
 def test_memory_does_not_grow_with_the_flight(tmp_path, toy_fmu_dir):  # noqa: F811
     """Streaming to results.csv, 10x the steps must not raise the traced peak (within 64 kB, the
     noise of one-off caches): nothing in the loop keeps per-step state."""
-    folder = write_system(tmp_path / "sys", [gain(k=-1.0), integrator(x0=1.0)],
-                          [Link("I.x", "G.u"), Link("G.y", "I.u")], fmu_dir=toy_fmu_dir)
+    folder = write_system(
+        tmp_path / "sys",
+        [gain(k=-1.0), integrator(x0=1.0)],
+        [Link("I.x", "G.u"), Link("G.y", "I.u")],
+        fmu_dir=toy_fmu_dir,
+    )
     _traced_peak(folder, 100, tmp_path)  # first-use caches (imports, schemas) out of the way
     short, long = _traced_peak(folder, 2000, tmp_path), _traced_peak(folder, 20000, tmp_path)
     assert long - short < 64 * 1024, (short, long)

@@ -21,14 +21,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from vtol_cosim.build import fmus as build
 from vtol_cosim.api import Outputs, ScenarioSpec, run_scenario
+from vtol_cosim.build import fmus as build
 from vtol_cosim.plan.checks import Override
 
 REFERENCE = Path(__file__).parent / "data" / "performance_reference.npz"
 FIVE = ("Trajectory", "PayloadRelease", "Controller", "Wind", "Plant")
 STOP = 3.0
-OVERRIDES = (Override("PayloadRelease", "t_release_right", 1.005), Override("PayloadRelease", "t_release_left", 2.5))
+OVERRIDES = (
+    Override("PayloadRelease", "t_release_right", 1.005),
+    Override("PayloadRelease", "t_release_left", 2.5),
+)
 ALGORITHMS = ("jacobi", "gauss-seidel")
 
 
@@ -87,7 +90,9 @@ def test_the_reference_is_a_flight_that_exercises_every_component(reference):
     for algorithm in ALGORITHMS:
         key = _key(algorithm)
         time, values = reference[f"{key}_time"], reference[f"{key}_values"]
-        column = {name: values[:, columns.index(name)] for name in ("Plant.z", "PayloadRelease.mass", "Wind.wind_x")}
+        column = {
+            name: values[:, columns.index(name)] for name in ("Plant.z", "PayloadRelease.mass", "Wind.wind_x")
+        }
         assert 1.005 in time.tolist() and 2.5 in time.tolist() and time[-1] == STOP
         assert column["Plant.z"][0] == 0.0 and column["Plant.z"][-1] > 0.05  # off the ground
         assert np.ptp(column["Wind.wind_x"]) > 0.1  # turbulence on

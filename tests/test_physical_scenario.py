@@ -61,8 +61,11 @@ def test_per_release_figures_are_those_of_the_recorded_columns(trimmed) -> None:
 def test_without_the_trim_the_physical_release_is_lost(archive) -> None:
     """The paper's controller on the physical aircraft: roll past 0.5 rad about 3.1 s after the release
     (the review: 103.1 s in calm air; the turbulence moves it by hundredths), then the ground."""
-    run = run_scenario(ScenarioSpec(archive, stop_time=RELEASE + 10.0,
-                                    overrides=(Override("Controller", "com_feedforward", False),)))
+    run = run_scenario(
+        ScenarioSpec(
+            archive, stop_time=RELEASE + 10.0, overrides=(Override("Controller", "com_feedforward", False),)
+        )
+    )
     (release,) = run.summary.releases
     assert release.peak_roll > 0.5
     assert release.lowest_altitude < 1e-6

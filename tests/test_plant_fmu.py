@@ -3,6 +3,7 @@
 Physics tolerances as in test_airframe.py (the FMU runs the same core): hover within 1e-8 m over
 60 s, vertical acceleration 1e-9 relative (RK4 is exact for constant acceleration).
 """
+
 from __future__ import annotations
 
 import importlib.metadata
@@ -28,11 +29,45 @@ from vtol_physics.airframe import AirframeParameters
 DEFAULTS = AirframeParameters()
 M_LOADED, M_EMPTY = 40.47, 32.47
 NO_STORES = (8.3268, 1.2168, 9.5178, 0.0, 0.0288, 0.0)
-CONTRACT_INPUTS = {"omega1", "omega2", "omega3", "omega4", "mass", "Ixx", "Iyy", "Izz", "Ixy", "Ixz", "Iyz",
-                   "wind_x", "wind_y", "wind_z"}
+CONTRACT_INPUTS = {
+    "omega1",
+    "omega2",
+    "omega3",
+    "omega4",
+    "mass",
+    "Ixx",
+    "Iyy",
+    "Izz",
+    "Ixy",
+    "Ixz",
+    "Iyz",
+    "wind_x",
+    "wind_y",
+    "wind_z",
+}
 CONTRACT_OUTPUTS = {"x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r", "speed"}
-ISSUE_PARAMETERS = {"k_lift", "k_drag", "arm_length", "g", "drag_coeff", "area_x", "area_y", "area_z",
-                    "x0", "y0", "z0", "phi0", "theta0", "psi0", "vx0", "vy0", "vz0", "p0", "q0", "r0"}
+ISSUE_PARAMETERS = {
+    "k_lift",
+    "k_drag",
+    "arm_length",
+    "g",
+    "drag_coeff",
+    "area_x",
+    "area_y",
+    "area_z",
+    "x0",
+    "y0",
+    "z0",
+    "phi0",
+    "theta0",
+    "psi0",
+    "vx0",
+    "vy0",
+    "vz0",
+    "p0",
+    "q0",
+    "r0",
+}
 
 
 @pytest.fixture(scope="module")
@@ -51,8 +86,9 @@ class PlantRun:
     def __init__(self, fmu: Path, unzipped: Path, parameters: dict[str, float], name: str = "plant") -> None:
         md = read_model_description(str(fmu))
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.slave = FMU2Slave(guid=md.guid, unzipDirectory=str(unzipped), modelIdentifier="Plant",
-                               instanceName=name)
+        self.slave = FMU2Slave(
+            guid=md.guid, unzipDirectory=str(unzipped), modelIdentifier="Plant", instanceName=name
+        )
         self.slave.instantiate()
         self.slave.setupExperiment(startTime=0.0)
         self.slave.enterInitializationMode()
@@ -118,11 +154,18 @@ def test_every_variable_has_a_description_and_every_real_a_declared_unit(descrip
 
 def test_rotor_numbering_positions_and_spin_are_described(description) -> None:
     text = description.description
-    for number, place, spin in ((1, "front-right", "counter-clockwise"), (2, "front-left", "clockwise"),
-                                (3, "rear-left", "counter-clockwise"), (4, "rear-right", "clockwise")):
+    for number, place, spin in (
+        (1, "front-right", "counter-clockwise"),
+        (2, "front-left", "clockwise"),
+        (3, "rear-left", "counter-clockwise"),
+        (4, "rear-right", "clockwise"),
+    ):
         assert re.search(rf"rotor {number} {place}: azimuth [-+]\d+ deg.*?spins {spin}", text), number
         omega = next(v for v in description.modelVariables if v.name == f"omega{number}")
-        assert f"rotor {number} {place}" in omega.description and f"spins {spin} seen from above" in omega.description
+        assert (
+            f"rotor {number} {place}" in omega.description
+            and f"spins {spin} seen from above" in omega.description
+        )
     assert "k_lift*omega^2" in text and "k_drag*omega^2" in text
 
 
@@ -151,7 +194,9 @@ def test_hover_through_fmi(plant: Path, unzipped: Path) -> None:
 def test_outputs_show_the_initial_state_during_initialisation(plant: Path, unzipped: Path) -> None:
     md = read_model_description(str(plant))
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=str(unzipped), modelIdentifier="Plant", instanceName="init")
+    slave = FMU2Slave(
+        guid=md.guid, unzipDirectory=str(unzipped), modelIdentifier="Plant", instanceName="init"
+    )
     slave.instantiate()
     slave.setupExperiment(startTime=0.0)
     slave.enterInitializationMode()
@@ -173,7 +218,7 @@ def test_vertical_acceleration_through_fmi(plant: Path, unzipped: Path, mass: fl
         run.step(0.01)
     z, vz = run.get("z", "vz")
     run.close()
-    assert z == pytest.approx(0.5 * expected * 2.0 ** 2, rel=1e-9)
+    assert z == pytest.approx(0.5 * expected * 2.0**2, rel=1e-9)
     assert vz == pytest.approx(expected * 2.0, rel=1e-9)
 
 
@@ -215,9 +260,18 @@ def test_bad_input_stops_the_step(plant: Path, unzipped: Path) -> None:
 def test_archive_holds_everything_it_imports_beyond_numpy(plant: Path) -> None:
     with zipfile.ZipFile(plant) as archive:
         names = set(archive.namelist())
-    for module in ("vtol_plant.py", "vtol_physics/__init__.py", "vtol_physics/airframe.py",
-                   "vtol_physics/frames.py", "vtol_physics/rotors.py", "vtol_fmi/__init__.py",
-                   "vtol_fmi/slave.py", "pythonfmu/fmi2slave.py", "requirements.txt", "slavemodule.txt"):
+    for module in (
+        "vtol_plant.py",
+        "vtol_physics/__init__.py",
+        "vtol_physics/airframe.py",
+        "vtol_physics/frames.py",
+        "vtol_physics/rotors.py",
+        "vtol_fmi/__init__.py",
+        "vtol_fmi/slave.py",
+        "pythonfmu/fmi2slave.py",
+        "requirements.txt",
+        "slavemodule.txt",
+    ):
         assert f"resources/{module}" in names, module
     with zipfile.ZipFile(plant) as archive:
         assert archive.read("resources/requirements.txt").decode().split() == ["numpy>=1.24"]
@@ -280,7 +334,8 @@ def test_loads_and_steps_where_only_fmpy_and_numpy_are_installed(plant: Path, tm
         fmu = {str(plant)!r}
         md = read_model_description(fmu)
         vr = {{v.name: v.valueReference for v in md.modelVariables}}
-        slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(fmu), modelIdentifier="Plant", instanceName="p")
+        unzipped = extract(fmu)
+        slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier="Plant", instanceName="p")
         slave.instantiate(); slave.setupExperiment(startTime=0.0)
         slave.enterInitializationMode(); slave.exitInitializationMode()
         slave.setReal([vr["omega%d" % i] for i in range(1, 5)], [{w!r}] * 4)
@@ -292,8 +347,15 @@ def test_loads_and_steps_where_only_fmpy_and_numpy_are_installed(plant: Path, tm
         print(json.dumps({{"missing": missing, "z": z, "physics": physics}}))
     """)
     environment = {k: v for k, v in os.environ.items() if not k.startswith("PYTHON")}
-    result = subprocess.run([sys.executable, "-S", "-c", script], check=False, cwd=tmp_path, env=environment,
-                            capture_output=True, text=True, timeout=120)
+    result = subprocess.run(
+        [sys.executable, "-S", "-c", script],
+        check=False,
+        cwd=tmp_path,
+        env=environment,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert result.returncode == 0, result.stderr
     report = json.loads(result.stdout.strip().splitlines()[-1])
     assert report["missing"] == ["scipy", "pythonfmu", "vtol_physics", "vtol_fmi", "vtol_cosim"]

@@ -22,23 +22,41 @@ def synthetic_flight(releases=(100.0, 200.0)) -> FlightData:
     radius = np.minimum(30.0, np.maximum(t - 30, 0) / 5)
     x_ref, y_ref = radius * np.cos(t / 25), radius * np.sin(t / 25)
     bump = np.zeros_like(t) + sum(
-        np.where(t > r, 0.8 * np.exp(-(t - r) / 8) * np.sin((t - r) / 4), 0.0) for r in releases)
+        np.where(t > r, 0.8 * np.exp(-(t - r) / 8) * np.sin((t - r) / 4), 0.0) for r in releases
+    )
     stores = np.zeros_like(t) + sum((t >= r).astype(float) for r in releases)
     columns = {
-        "Trajectory.x_ref": x_ref, "Trajectory.y_ref": y_ref, "Trajectory.z_ref": z_ref,
+        "Trajectory.x_ref": x_ref,
+        "Trajectory.y_ref": y_ref,
+        "Trajectory.z_ref": z_ref,
         "Trajectory.psi_ref": np.zeros_like(t),
-        "Plant.x": x_ref + 0.2 * np.sin(t / 3), "Plant.y": y_ref - 0.2 * np.cos(t / 3),
-        "Plant.z": z_ref + bump, "Plant.phi": 0.01 * np.sin(t / 2), "Plant.theta": 0.02 * np.cos(t / 5),
+        "Plant.x": x_ref + 0.2 * np.sin(t / 3),
+        "Plant.y": y_ref - 0.2 * np.cos(t / 3),
+        "Plant.z": z_ref + bump,
+        "Plant.phi": 0.01 * np.sin(t / 2),
+        "Plant.theta": 0.02 * np.cos(t / 5),
         "Plant.psi": 0.005 * np.sin(t),
-        "Wind.wind_x": np.cumsum(rng.normal(0, 0.05, t.size)), "Wind.wind_y": rng.normal(0, 0.5, t.size),
-        "Wind.wind_z": rng.normal(0, 0.2, t.size), "PayloadRelease.mass": 40.47 - 4.0 * stores,
-        "PayloadRelease.Ixx": 12.5 - 2.1 * stores, "PayloadRelease.Iyy": 1.7 - 0.25 * stores,
-        "PayloadRelease.Izz": 14.1 - 2.3 * stores, "PayloadRelease.Ixy": np.zeros_like(t),
-        "PayloadRelease.Ixz": 0.09 - 0.03 * stores, "PayloadRelease.Iyz": 0.34 * (stores == 1),
+        "Wind.wind_x": np.cumsum(rng.normal(0, 0.05, t.size)),
+        "Wind.wind_y": rng.normal(0, 0.5, t.size),
+        "Wind.wind_z": rng.normal(0, 0.2, t.size),
+        "PayloadRelease.mass": 40.47 - 4.0 * stores,
+        "PayloadRelease.Ixx": 12.5 - 2.1 * stores,
+        "PayloadRelease.Iyy": 1.7 - 0.25 * stores,
+        "PayloadRelease.Izz": 14.1 - 2.3 * stores,
+        "PayloadRelease.Ixy": np.zeros_like(t),
+        "PayloadRelease.Ixz": 0.09 - 0.03 * stores,
+        "PayloadRelease.Iyz": 0.34 * (stores == 1),
     }
-    marks = tuple(ReleaseMark(r, {"altitude": f"release of store {k} at {r:g} s: 0.80 m, recovery 22 s",
-                                  "attitude": f"store {k} at {r:g} s; max |roll| in its window 0.57 deg"})
-                  for k, r in enumerate(releases))
+    marks = tuple(
+        ReleaseMark(
+            r,
+            {
+                "altitude": f"release of store {k} at {r:g} s: 0.80 m, recovery 22 s",
+                "attitude": f"store {k} at {r:g} s; max |roll| in its window 0.57 deg",
+            },
+        )
+        for k, r in enumerate(releases)
+    )
     return FlightData("synthetic", t, columns, marks)
 
 
@@ -108,11 +126,12 @@ def test_the_fixed_layout_clips_and_overlaps_nothing(figures, tmp_path, releases
         renderer = figure.canvas.get_renderer()
         inside = figure.bbox.padded(1)
         boxes = [ax.get_tightbbox(renderer) for ax in figure.axes] + [
-            t.get_window_extent(renderer) for t in figure.texts if t.get_text()]
+            t.get_window_extent(renderer) for t in figure.texts if t.get_text()
+        ]
         for box in boxes:
             assert inside.contains(box.x0, box.y0) and inside.contains(box.x1, box.y1), (name, box)
         for k, a in enumerate(boxes):
-            for b in boxes[k + 1:]:
+            for b in boxes[k + 1 :]:
                 assert not a.overlaps(b), (name, a, b)
 
 
@@ -127,8 +146,11 @@ def test_the_plot_process_draws_the_same_pixels(tmp_path):
         there = process.wait()
     finally:
         process.close()
-    assert [p.name for p in there] == [p.name for p in here] == [
-        "trajectory_3d.png", "altitude.png", "attitude.png", "wind.png", "mass_inertia.png"]
+    assert (
+        [p.name for p in there]
+        == [p.name for p in here]
+        == ["trajectory_3d.png", "altitude.png", "attitude.png", "wind.png", "mass_inertia.png"]
+    )
     for a, b in zip(here, there):
         pixels_a, pixels_b = np.asarray(Image.open(a)), np.asarray(Image.open(b))
         assert pixels_a.shape == pixels_b.shape and np.array_equal(pixels_a, pixels_b), a.name
@@ -138,7 +160,9 @@ def test_a_failing_plot_process_is_one_clear_error(tmp_path):
     process = PlotProcess()
     try:
         process.submit(synthetic_flight(), tmp_path / "no" / "such" / "folder")
-        with pytest.raises(OSError, match="plots not written: .*trajectory_3d.png: cannot write: No such file"):
+        with pytest.raises(
+            OSError, match="plots not written: .*trajectory_3d.png: cannot write: No such file"
+        ):
             process.wait()
     finally:
         process.close()

@@ -1,4 +1,5 @@
 """The README's two set-up commands are the ones CI runs and the CLI understands."""
+
 from __future__ import annotations
 
 from pathlib import Path

@@ -4,6 +4,7 @@ Each rotor i is a force k w_i^2 along body +z at its hub r_i plus a reaction tor
 -spin_i * h * w_i^2 about body z; the body wrench is sum(F_i) and sum(r_i x F_i + reaction_i).
 Tolerance 1e-12 relative: the two differ only in the order of floating-point operations.
 """
+
 from __future__ import annotations
 
 import math
@@ -54,7 +55,7 @@ def test_speeds_squared_inverts_wrench() -> None:
     for _ in range(50):
         omegas = RNG.uniform(5.0, 40.0, size=4)
         wrench = LAYOUT.wrench(*omegas)
-        assert np.allclose(LAYOUT.speeds_squared(*wrench), omegas ** 2, rtol=1e-12)
+        assert np.allclose(LAYOUT.speeds_squared(*wrench), omegas**2, rtol=1e-12)
         demand = (RNG.uniform(300, 500), *RNG.uniform(-10, 10, size=3))
         squares = LAYOUT.speeds_squared(*demand)
         assert min(squares) > 0.0
@@ -63,9 +64,9 @@ def test_speeds_squared_inverts_wrench() -> None:
 
 def test_torque_signs_follow_the_right_hand_rule() -> None:
     base = 20.0
-    faster_left = LAYOUT.wrench(base, base + 1, base + 1, base)   # rotors 2, 3 on the left (+y)
+    faster_left = LAYOUT.wrench(base, base + 1, base + 1, base)  # rotors 2, 3 on the left (+y)
     faster_front = LAYOUT.wrench(base + 1, base + 1, base, base)  # rotors 1, 2 in front (+x)
-    faster_cw = LAYOUT.wrench(base, base + 1, base, base + 1)     # rotors 2, 4 spin clockwise
-    assert faster_left[1] > 0.0    # left side up: positive roll about +x
-    assert faster_front[2] < 0.0   # nose up: negative pitch about +y (y points left)
-    assert faster_cw[3] > 0.0      # clockwise rotors push the body counter-clockwise: +z
+    faster_cw = LAYOUT.wrench(base, base + 1, base, base + 1)  # rotors 2, 4 spin clockwise
+    assert faster_left[1] > 0.0  # left side up: positive roll about +x
+    assert faster_front[2] < 0.0  # nose up: negative pitch about +y (y points left)
+    assert faster_cw[3] > 0.0  # clockwise rotors push the body counter-clockwise: +z

@@ -67,7 +67,8 @@ def test_a_changed_schema_file_is_a_new_build(cache, tmp_path):
     assert len(list(cache.glob("*.pickle"))) == 2
     assert violations(changed, SSD.read_text(encoding="utf-8"))  # kind="input" is no longer allowed
     assert schema_cache.schema_key(xsd, "XMLSchema11", "0.0.0") != schema_cache.schema_key(
-        xsd, "XMLSchema11", xmlschema.__version__)
+        xsd, "XMLSchema11", xmlschema.__version__
+    )
 
 
 def test_a_damaged_cache_file_is_rebuilt(cache):

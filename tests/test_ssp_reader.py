@@ -13,9 +13,9 @@ from fmus.systems import Link, gain, integrator, write_system
 from vtol_cosim.errors import ConfigurationError, ValidationError
 from vtol_cosim.master.execution import Execution, TimeGrid
 from vtol_cosim.outputs.recorders import MemorySink
+from vtol_cosim.plan.checks import Override
 from vtol_cosim.plan.resolve import make_plan
 from vtol_cosim.ssp.reader import LinearTransformation, open_system
-from vtol_cosim.plan.checks import Override
 
 SSV = """<?xml version="1.0" encoding="UTF-8"?>
 <ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"

@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 from fmus.fixtures import toy_fmu_dir  # noqa: F401 (fixture)
 from vtol_cosim.build import fmus as build
-from vtol_cosim.ssp.schema import archive_errors, ssd_errors, ssv_errors, xsd_errors
 from vtol_cosim.ssp.reader import read_ssd
+from vtol_cosim.ssp.schema import archive_errors, ssd_errors, ssv_errors, xsd_errors
 
 SSP_DIR = Path(__file__).resolve().parents[1] / "ssp"
 SCENARIOS = build.scenario_names()

@@ -1,4 +1,5 @@
 """PayloadRelease core: release phases, Eq. 21, the mirror phase and the computed (parallel-axis) mode."""
+
 from __future__ import annotations
 
 import math
@@ -40,8 +41,11 @@ def test_simultaneous_release_at_the_first_point_at_or_after_200_s(h: float) -> 
 @pytest.mark.parametrize("h", [0.01, 0.003])
 def test_staggered_schedule_right_at_100_s_left_at_200_s(h: float) -> None:
     stores = Stores(PayloadReleaseParameters(t_release_right=100.0, t_release_left=200.0))
-    assert phases_over(stores, h) == [(0, (True, True)), (math.ceil(round(100.0 / h, 6)), (True, False)),
-                                      (math.ceil(round(200.0 / h, 6)), (False, False))]
+    assert phases_over(stores, h) == [
+        (0, (True, True)),
+        (math.ceil(round(100.0 / h, 6)), (True, False)),
+        (math.ceil(round(200.0 / h, 6)), (False, False)),
+    ]
 
 
 def test_masses_and_tabulated_eq21_entries_in_every_phase() -> None:
@@ -65,7 +69,11 @@ def test_mirror_case_left_first_flips_ixy_and_iyz_and_the_lateral_com() -> None:
     assert right_only.inertia == (ixx, iyy, izz, -ixy, ixz, -iyz)
     geometric = Stores(PayloadReleaseParameters(from_geometry=True))
     right_com, left_com = geometric.phase(False, True), geometric.phase(True, False)
-    assert (right_com.com_x, right_com.com_y, right_com.com_z) == (left_com.com_x, -left_com.com_y, left_com.com_z)
+    assert (right_com.com_x, right_com.com_y, right_com.com_z) == (
+        left_com.com_x,
+        -left_com.com_y,
+        left_com.com_z,
+    )
     assert left_com.com_y > 0.0  # the CoM moves towards the store that remains (left: body +y)
 
 
@@ -103,8 +111,11 @@ def point_cloud(mass: float, centre, inertia) -> tuple[np.ndarray, np.ndarray]:
     tensor = as_matrix(inertia)
     second_moments = 0.5 * np.trace(tensor) * np.eye(3) - tensor  # integral of r r^T dm
     values, vectors = np.linalg.eigh(second_moments)
-    offsets = [sign * math.sqrt(3.0 * max(v, 0.0) / mass) * vectors[:, k]
-               for k, v in enumerate(values) for sign in (1.0, -1.0)]
+    offsets = [
+        sign * math.sqrt(3.0 * max(v, 0.0) / mass) * vectors[:, k]
+        for k, v in enumerate(values)
+        for sign in (1.0, -1.0)
+    ]
     return np.full(6, mass / 6.0), np.asarray(centre) + np.array(offsets)
 
 
@@ -168,13 +179,24 @@ def fit_parameters(x: np.ndarray) -> PayloadReleaseParameters:
     the left store's position, and the store as a body of revolution along x."""
     sxx, syy, szz, correlation, a, b, c, own_axial, own_transverse = x
     return PayloadReleaseParameters(
-        from_geometry=True, bare_Ixx=syy + szz, bare_Iyy=sxx + szz, bare_Izz=sxx + syy,
-        bare_Ixz=-correlation * math.sqrt(sxx * szz), store_x=a, store_y=b, store_z=c,
-        store_Ixx=own_axial, store_Iyy=own_transverse, store_Izz=own_transverse)
+        from_geometry=True,
+        bare_Ixx=syy + szz,
+        bare_Iyy=sxx + szz,
+        bare_Izz=sxx + syy,
+        bare_Ixz=-correlation * math.sqrt(sxx * szz),
+        store_x=a,
+        store_y=b,
+        store_z=c,
+        store_Ixx=own_axial,
+        store_Iyy=own_transverse,
+        store_Izz=own_transverse,
+    )
 
 
 def residuals(params: PayloadReleaseParameters) -> np.ndarray:
-    return np.concatenate([np.subtract(store_phase(params, *key).inertia, table) for key, table in TABLE.items()])
+    return np.concatenate(
+        [np.subtract(store_phase(params, *key).inertia, table) for key, table in TABLE.items()]
+    )
 
 
 def test_default_geometry_is_the_least_squares_fit_to_eq21() -> None:
@@ -183,7 +205,7 @@ def test_default_geometry_is_the_least_squares_fit_to_eq21() -> None:
     start = np.array([1.0, 7.0, 0.05, 0.0, -0.3, 0.6, -0.2, 0.02, 0.1])
     bounds = ([0, 0, 0, -1, -2, 0, -1, 0, 0], [20, 20, 5, 1, 2, 2, 1, 1, 1])
     fit = least_squares(lambda x: residuals(fit_parameters(x)), start, bounds=bounds, xtol=1e-12, ftol=1e-12)
-    optimum = float(np.sum(fit.fun ** 2))
+    optimum = float(np.sum(fit.fun**2))
     defaults = float(np.sum(residuals(COMPUTED) ** 2))
     assert optimum <= defaults <= 1.001 * optimum
     best = fit_parameters(fit.x)
@@ -213,14 +235,17 @@ def test_no_store_geometry_can_match_eq21_exactly() -> None:
     assert mu1 * math.sqrt(a_squared_plus_c_squared_max) < EQ21_LEFT_ONLY[3] / 5
 
 
-@pytest.mark.parametrize("change, message", [
-    ({"m_uav": 0.0}, "m_uav must be > 0 kg"),
-    ({"m_missile_left": -1.0}, "m_missile_left must be >= 0 kg"),
-    ({"t_release_right": math.nan}, "t_release_right must be a time"),
-    ({"store_Ixx": 1.0}, "store inertia"),
-    ({"bare_Izz": 20.0}, "bare_I"),
-    ({"store_y": math.inf}, "store_y must be finite"),
-])
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ({"m_uav": 0.0}, "m_uav must be > 0 kg"),
+        ({"m_missile_left": -1.0}, "m_missile_left must be >= 0 kg"),
+        ({"t_release_right": math.nan}, "t_release_right must be a time"),
+        ({"store_Ixx": 1.0}, "store inertia"),
+        ({"bare_Izz": 20.0}, "bare_I"),
+        ({"store_y": math.inf}, "store_y must be finite"),
+    ],
+)
 def test_bad_parameters_are_refused_with_their_name(change: dict, message: str) -> None:
     with pytest.raises(ValueError, match=message):
         PayloadReleaseParameters(**change)

@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from vtol_cosim.build import fmus as build
 from vtol_cosim.api import ScenarioSpec, run_scenario
+from vtol_cosim.build import fmus as build
 from vtol_cosim.cli import main
 from vtol_cosim.plan.checks import Override
 

@@ -1,4 +1,5 @@
 """Trajectory core: smoothness (C2), rates that are the derivatives, timing and shape of the mission."""
+
 from __future__ import annotations
 
 import math
@@ -70,8 +71,12 @@ def test_on_the_circle_from_180_s_at_fixed_altitude_radius_and_speed() -> None:
 
 
 def test_the_last_120_s_fly_exactly_one_lap() -> None:
-    np.testing.assert_allclose(values(300.0, ("x_ref", "y_ref", "z_ref")), values(180.0, ("x_ref", "y_ref", "z_ref")),
-                               rtol=0, atol=1e-9)
+    np.testing.assert_allclose(
+        values(300.0, ("x_ref", "y_ref", "z_ref")),
+        values(180.0, ("x_ref", "y_ref", "z_ref")),
+        rtol=0,
+        atol=1e-9,
+    )
     assert DEFAULT.at(300.0).psi_ref - DEFAULT.at(180.0).psi_ref == pytest.approx(2 * math.pi, abs=1e-12)
 
 
@@ -88,12 +93,15 @@ def test_a_reference_rests_on_the_ground_before_the_start() -> None:
     assert np.all(values(-5.0) == 0.0)
 
 
-@pytest.mark.parametrize("change, message", [
-    ({"takeoff_duration": 0.0}, "takeoff_duration must be > 0 s"),
-    ({"circle_start_time": 10.0}, "circle_start_time"),
-    ({"radius": -1.0}, "radius must be >= 0 m"),
-    ({"altitude": math.nan}, "altitude must be finite"),
-])
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ({"takeoff_duration": 0.0}, "takeoff_duration must be > 0 s"),
+        ({"circle_start_time": 10.0}, "circle_start_time"),
+        ({"radius": -1.0}, "radius must be >= 0 m"),
+        ({"altitude": math.nan}, "altitude must be finite"),
+    ],
+)
 def test_bad_parameters_are_refused_with_their_name(change: dict, message: str) -> None:
     with pytest.raises(ValueError, match=message):
         TrajectoryParameters(**change)

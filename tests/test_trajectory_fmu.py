@@ -1,4 +1,5 @@
 """The built Trajectory.fmu through fmpy: the reference at each communication point, as the core gives it."""
+
 from __future__ import annotations
 
 import zipfile
@@ -14,8 +15,16 @@ from vtol_cosim.paths import SCHEMA_DIR
 from vtol_physics.trajectory import Trajectory, TrajectoryParameters
 
 OUTPUTS = ["x_ref", "y_ref", "z_ref", "psi_ref", "vx_ref", "vy_ref", "vz_ref", "r_ref"]
-UNITS = {"x_ref": "m", "y_ref": "m", "z_ref": "m", "psi_ref": "rad", "vx_ref": "m/s", "vy_ref": "m/s",
-         "vz_ref": "m/s", "r_ref": "rad/s"}
+UNITS = {
+    "x_ref": "m",
+    "y_ref": "m",
+    "z_ref": "m",
+    "psi_ref": "rad",
+    "vx_ref": "m/s",
+    "vy_ref": "m/s",
+    "vz_ref": "m/s",
+    "r_ref": "rad/s",
+}
 
 
 @pytest.fixture(scope="module")
@@ -32,7 +41,9 @@ def run(fmu: Path, unzipped: Path, parameters: dict, start: float, h: float, ste
     """Outputs at t0 (after initialisation) and after each of `steps` steps of h."""
     md = read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=str(unzipped), modelIdentifier="Trajectory", instanceName="ref")
+    slave = FMU2Slave(
+        guid=md.guid, unzipDirectory=str(unzipped), modelIdentifier="Trajectory", instanceName="ref"
+    )
     slave.instantiate()
     slave.setupExperiment(startTime=start)
     for name, value in parameters.items():
@@ -65,7 +76,10 @@ def test_outputs_have_the_contract_names_and_units(fmu: Path) -> None:
 def test_fmu_gives_the_core_reference_at_each_communication_point(fmu: Path, unzipped: Path) -> None:
     """Through fmpy from t0 = 0 with 0.5 s steps to 300 s, and with a changed shape from t0 = 50 s: the
     output after a step from t is the core's reference at t + h, to the last bit."""
-    for parameters, start in (({}, 0.0), ({"radius": 12.0, "altitude": 40.0, "heading_along_path": False}, 50.0)):
+    for parameters, start in (
+        ({}, 0.0),
+        ({"radius": 12.0, "altitude": 40.0, "heading_along_path": False}, 50.0),
+    ):
         rows = run(fmu, unzipped, parameters, start, 0.5, 600 if start == 0.0 else 100)
         core = Trajectory(TrajectoryParameters(**parameters))
         for n, row in enumerate(rows):
@@ -73,15 +87,18 @@ def test_fmu_gives_the_core_reference_at_each_communication_point(fmu: Path, unz
             assert row.tolist() == [getattr(ref, name) for name in OUTPUTS], n
 
 
-
-def test_outputs_preview_the_parameters_set_so_far_until_initialisation_ends(fmu: Path, unzipped: Path) -> None:
+def test_outputs_preview_the_parameters_set_so_far_until_initialisation_ends(
+    fmu: Path, unzipped: Path
+) -> None:
     """CoreSlave's life cycle: each set during initialisation shows the reference at the start time for
     the values set so far; a transiently inconsistent pair (circle before the take-off ends) leaves
     the preview as it was; exit gives the core's reference. Exact: the same core computes all three."""
     md = read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
     outputs = [vr[n] for n in OUTPUTS]
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=str(unzipped), modelIdentifier="Trajectory", instanceName="ref")
+    slave = FMU2Slave(
+        guid=md.guid, unzipDirectory=str(unzipped), modelIdentifier="Trajectory", instanceName="ref"
+    )
     slave.instantiate()
     slave.setupExperiment(startTime=100.0)
     slave.enterInitializationMode()

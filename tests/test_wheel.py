@@ -6,6 +6,7 @@ The fresh environment gets the wheel alone (`--no-deps`) and sees this test envi
 site-packages through a .pth file, so nothing is downloaded. A .pth line adds a folder to sys.path
 without running the .pth files inside it: this environment's editable install stays invisible.
 """
+
 from __future__ import annotations
 
 import os
@@ -42,8 +43,12 @@ def _copy_sources(dest: Path) -> Path:
 def wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
     sources = _copy_sources(tmp_path_factory.mktemp("wheel_sources"))
     out = tmp_path_factory.mktemp("wheel")
-    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(out), str(sources)],
-                   check=True, capture_output=True, timeout=600)
+    subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(out), str(sources)],
+        check=True,
+        capture_output=True,
+        timeout=600,
+    )
     [built] = out.glob("vtol_cosim-*.whl")
     return built
 
@@ -54,11 +59,30 @@ def installed(wheel: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     venv = tmp_path_factory.mktemp("venv")
     subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True, timeout=120)
     python = venv / "bin" / "python"
-    purelib = subprocess.run([python, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
-                             check=True, capture_output=True, text=True).stdout.strip()
+    purelib = subprocess.run(
+        [python, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout.strip()
     Path(purelib, "test-environment.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
-    subprocess.run([sys.executable, "-m", "pip", "--python", str(python), "install", "--no-deps",
-                    "--no-index", "-q", str(wheel)], check=True, capture_output=True, timeout=300)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "--python",
+            str(python),
+            "install",
+            "--no-deps",
+            "--no-index",
+            "-q",
+            str(wheel),
+        ],
+        check=True,
+        capture_output=True,
+        timeout=300,
+    )
     return venv / "bin" / "vtol-cosim"
 
 
@@ -86,8 +110,9 @@ def test_every_package_of_the_sources_is_listed_for_the_wheel() -> None:
 def _run(script: Path, cwd: Path, cache: Path, *args: str) -> subprocess.CompletedProcess:
     environment = {k: v for k, v in os.environ.items() if not k.startswith("PYTHON")}
     environment["XDG_CACHE_HOME"] = str(cache)
-    return subprocess.run([str(script), *args], cwd=cwd, env=environment, capture_output=True, text=True,
-                          timeout=600)
+    return subprocess.run(
+        [str(script), *args], cwd=cwd, env=environment, capture_output=True, text=True, timeout=600
+    )
 
 
 def test_the_installed_command_works_in_an_empty_folder(installed: Path, tmp_path: Path) -> None:

@@ -4,6 +4,7 @@ The FMU must reproduce the core (`vtol_physics.dryden`, whose statistics test_dr
 runs) bit for bit, and a short run through fmpy must already show the Eq. 19 variance within its
 standard error (derived as in test_dryden.py).
 """
+
 from __future__ import annotations
 
 import math
@@ -27,11 +28,24 @@ from vtol_physics.dryden import (
 )
 
 OUTPUTS = ("wind_x", "wind_y", "wind_z")
-CONTRACT = {"altitude": ("input", "m"), "airspeed": ("input", "m/s"), "wind_x": ("output", "m/s"),
-            "wind_y": ("output", "m/s"), "wind_z": ("output", "m/s"), "W20": ("parameter", "m/s"),
-            "seed": ("parameter", None), "wind_direction": ("parameter", "rad")}
-DEFAULT_STARTS = {"W20": "7.72", "seed": "1", "wind_direction": "0", "mean_wind": "false",
-                  "min_airspeed": "1", "roughness_length": "0.04572"}
+CONTRACT = {
+    "altitude": ("input", "m"),
+    "airspeed": ("input", "m/s"),
+    "wind_x": ("output", "m/s"),
+    "wind_y": ("output", "m/s"),
+    "wind_z": ("output", "m/s"),
+    "W20": ("parameter", "m/s"),
+    "seed": ("parameter", None),
+    "wind_direction": ("parameter", "rad"),
+}
+DEFAULT_STARTS = {
+    "W20": "7.72",
+    "seed": "1",
+    "wind_direction": "0",
+    "mean_wind": "false",
+    "min_airspeed": "1",
+    "roughness_length": "0.04572",
+}
 
 
 @pytest.fixture(scope="module")
@@ -47,19 +61,30 @@ def unzipped(wind_fmu: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
 class WindRun:
     """One instance of the FMU over FMU2Slave; parameters set by name with their FMI type."""
 
-    def __init__(self, fmu: Path, unzipped: Path, parameters: dict[str, float | int | bool],
-                 altitude: float, airspeed: float, logging: bool = False) -> None:
+    def __init__(
+        self,
+        fmu: Path,
+        unzipped: Path,
+        parameters: dict[str, float | int | bool],
+        altitude: float,
+        airspeed: float,
+        logging: bool = False,
+    ) -> None:
         md = read_model_description(str(fmu))
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
         types = {v.name: v.type for v in md.modelVariables}
-        self.slave = FMU2Slave(guid=md.guid, unzipDirectory=str(unzipped), modelIdentifier="Wind",
-                               instanceName="wind")
+        self.slave = FMU2Slave(
+            guid=md.guid, unzipDirectory=str(unzipped), modelIdentifier="Wind", instanceName="wind"
+        )
         self.slave.instantiate(loggingOn=logging)
         self.slave.setupExperiment(startTime=0.0)
         self.slave.enterInitializationMode()
         for name, value in parameters.items():
-            setter = {"Real": self.slave.setReal, "Integer": self.slave.setInteger,
-                      "Boolean": self.slave.setBoolean}[types[name]]
+            setter = {
+                "Real": self.slave.setReal,
+                "Integer": self.slave.setInteger,
+                "Boolean": self.slave.setBoolean,
+            }[types[name]]
             setter([self.vr[name]], [value])
         self.inputs = [self.vr["altitude"], self.vr["airspeed"]]
         self.outputs = [self.vr[n] for n in OUTPUTS]
@@ -70,8 +95,9 @@ class WindRun:
         """Outputs at t = 0 and after each step; step n holds altitudes[n], airspeeds[n]."""
         rows = [self.slave.getReal(self.outputs)]
         times = np.concatenate([[0.0], np.cumsum(steps)])
-        for t, h, altitude, airspeed in zip(times.tolist(), steps.tolist(), altitudes.tolist(),
-                                            airspeeds.tolist()):
+        for t, h, altitude, airspeed in zip(
+            times.tolist(), steps.tolist(), altitudes.tolist(), airspeeds.tolist()
+        ):
             self.slave.setReal(self.inputs, [altitude, airspeed])
             self.slave.doStep(t, h)
             rows.append(self.slave.getReal(self.outputs))
@@ -80,8 +106,9 @@ class WindRun:
         return np.array(rows)
 
 
-def run_core(params: DrydenParameters, steps: np.ndarray, altitudes: np.ndarray,
-             airspeeds: np.ndarray) -> np.ndarray:
+def run_core(
+    params: DrydenParameters, steps: np.ndarray, altitudes: np.ndarray, airspeeds: np.ndarray
+) -> np.ndarray:
     core = DrydenTurbulence(params, float(altitudes[0]), float(airspeeds[0]))
     rows = [(core.wind_x, core.wind_y, core.wind_z)]
     for h, altitude, airspeed in zip(steps.tolist(), altitudes.tolist(), airspeeds.tolist()):
@@ -128,8 +155,14 @@ def test_interface_follows_the_contract(wind_fmu: Path):
 def test_fmu_reproduces_the_core_bit_for_bit(wind_fmu: Path, unzipped: Path):
     """Non-default parameters of every type, variable steps, inputs across all altitude bands: the FMU's
     outputs (t = 0 included) are the core's, byte for byte."""
-    parameters = {"W20": 15.4, "seed": 7, "wind_direction": 0.5, "mean_wind": True, "min_airspeed": 2.0,
-                  "roughness_length": 0.6096}
+    parameters = {
+        "W20": 15.4,
+        "seed": 7,
+        "wind_direction": 0.5,
+        "mean_wind": True,
+        "min_airspeed": 2.0,
+        "roughness_length": 0.6096,
+    }
     steps, altitudes, airspeeds = varying_inputs(3000)
     fmu = WindRun(wind_fmu, unzipped, parameters, altitudes[0], airspeeds[0]).run(steps, altitudes, airspeeds)
     core = run_core(DrydenParameters(**parameters), steps, altitudes, airspeeds)
@@ -138,8 +171,12 @@ def test_fmu_reproduces_the_core_bit_for_bit(wind_fmu: Path, unzipped: Path):
 
 def test_fmu_same_seed_same_bytes(wind_fmu: Path, unzipped: Path):
     steps, altitudes, airspeeds = varying_inputs(2000)
-    runs = [WindRun(wind_fmu, unzipped, {"seed": seed}, altitudes[0], airspeeds[0]).run(
-        steps, altitudes, airspeeds) for seed in (3, 3, 4)]
+    runs = [
+        WindRun(wind_fmu, unzipped, {"seed": seed}, altitudes[0], airspeeds[0]).run(
+            steps, altitudes, airspeeds
+        )
+        for seed in (3, 3, 4)
+    ]
     assert runs[0].tobytes() == runs[1].tobytes()
     assert not np.any(runs[0] == runs[2])
 
@@ -149,11 +186,15 @@ def test_short_fmu_run_has_the_eq19_variance(wind_fmu: Path, unzipped: Path):
     1200 s: mean squares = sigma^2 within 4 SE, SE^2 = 2 sum_k (1 - |k|/N) rho_k^2 / N (N samples)."""
     dt, n, altitude, airspeed = 0.01, 120_000, 1.0, 50.0
     wind = WindRun(wind_fmu, unzipped, {}, altitude, airspeed).run(
-        np.full(n, dt), np.full(n, altitude), np.full(n, airspeed))
+        np.full(n, dt), np.full(n, altitude), np.full(n, airspeed)
+    )
     s = turbulence_scales(altitude, 7.72)
     lags = np.arange(2000) * dt
-    cases = ((longitudinal_autocorrelation, s.L_u, s.sigma_u), (transverse_autocorrelation, s.L_v, s.sigma_v),
-             (transverse_autocorrelation, s.L_w, s.sigma_w))
+    cases = (
+        (longitudinal_autocorrelation, s.L_u, s.sigma_u),
+        (transverse_autocorrelation, s.L_v, s.sigma_v),
+        (transverse_autocorrelation, s.L_w, s.sigma_w),
+    )
     for i, (acf, length, sigma) in enumerate(cases):
         rho2 = acf(lags, 1.0, length / airspeed) ** 2
         k = np.arange(len(rho2))

@@ -18,23 +18,23 @@ from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from vtol_cosim.ssp.archive import unpack_budget
 from vtol_cosim.build.fmus import ensure_scenario, scenario_names
 from vtol_cosim.errors import ConfigurationError, Interrupted, OutputError, VtolCosimError, one_line
 from vtol_cosim.master.execution import Execution, ExecutionReport, TimeGrid
-from vtol_cosim.plan.fmu_contents import check_fmu_contents
 from vtol_cosim.master.interrupts import deferred_interrupts, exit_now, raise_if_interrupted
-from vtol_cosim.plan.memory import check_memory
-from vtol_cosim.plan.model_description import read_fmu_info
-from vtol_cosim.outputs.recorders import CsvSink, MemorySink, Result, Sink, write_mat
-from vtol_cosim.outputs.files import claim_folder, write_atomic
 from vtol_cosim.master.parallel.jacobi import WorkerProcess
 from vtol_cosim.master.parallel.partition import resolve_processes
-from vtol_cosim.plan.resolve import Plan, make_plan
-from vtol_cosim.ssp.schema import require_schema_valid
-from vtol_cosim.ssp.reader import System, open_system
-from vtol_cosim.study.summary import FlightSummary, is_flight, summarize
+from vtol_cosim.outputs.files import claim_folder, write_atomic
+from vtol_cosim.outputs.recorders import CsvSink, MemorySink, Result, Sink, write_mat
 from vtol_cosim.plan.checks import Override, Problem
+from vtol_cosim.plan.fmu_contents import check_fmu_contents
+from vtol_cosim.plan.memory import check_memory
+from vtol_cosim.plan.model_description import read_fmu_info
+from vtol_cosim.plan.resolve import Plan, make_plan
+from vtol_cosim.ssp.archive import unpack_budget
+from vtol_cosim.ssp.reader import System, open_system
+from vtol_cosim.ssp.schema import require_schema_valid
+from vtol_cosim.study.summary import FlightSummary, is_flight, summarize
 
 DEFAULT_STEP = 0.01
 MAX_STEPS = 1e8

@@ -182,10 +182,10 @@ def _paper(args: argparse.Namespace) -> int:
 
 def _validate(args: argparse.Namespace) -> int:
     from vtol_cosim.api import resolve_source
-    from vtol_cosim.plan.fmu_contents import content_problems
-    from vtol_cosim.ssp.schema import xsd_errors
-    from vtol_cosim.ssp.reader import open_system
     from vtol_cosim.plan.checks import check_system, read_fmu_infos
+    from vtol_cosim.plan.fmu_contents import content_problems
+    from vtol_cosim.ssp.reader import open_system
+    from vtol_cosim.ssp.schema import xsd_errors
 
     path = resolve_source(args.path)
     problems = [f"{e} (XSD)" for e in xsd_errors(path)]
@@ -241,7 +241,8 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--worker-components",
         metavar="A,B",
-        help="with 2 processes: the components the second one steps (default: the best split of the SSD's step costs)",
+        help="with 2 processes: the components the second one steps "
+        "(default: the best split of the SSD's step costs)",
     )
 
 
@@ -312,9 +313,14 @@ def make_parser() -> argparse.ArgumentParser:
     )
     build.add_argument("-h", "--help", action=_BuildHelp, nargs=0, help="show this help message and exit")
     build.add_argument("fmus", nargs="*", help="model identifiers to build (default: all)")
-    build.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
-                       help="2 (default): fmus/*.fmu and ssp/*.ssp; 3: FMI 3.0 FMUs in fmus/fmi3/ and "
-                       "their archives in ssp/fmi3/")
+    build.add_argument(
+        "--fmi-version",
+        type=int,
+        choices=(2, 3),
+        default=2,
+        help="2 (default): fmus/*.fmu and ssp/*.ssp; 3: FMI 3.0 FMUs in fmus/fmi3/ and "
+        "their archives in ssp/fmi3/",
+    )
     build.add_argument("--out", metavar="DIR", help="write DIR/fmus/ and DIR/ssp/ (created if needed)")
     build.set_defaults(handler=_build)
 
@@ -324,8 +330,13 @@ def make_parser() -> argparse.ArgumentParser:
         description="The same as `build --out DIR`: DIR/fmus/*.fmu and DIR/ssp/<scenario>.ssp.",
     )
     export.add_argument("out", metavar="DIR", help="the folder (created if needed)")
-    export.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
-                        help="2 (default) or 3: FMI 3.0 FMUs in DIR/fmus/fmi3/, archives in DIR/ssp/fmi3/")
+    export.add_argument(
+        "--fmi-version",
+        type=int,
+        choices=(2, 3),
+        default=2,
+        help="2 (default) or 3: FMI 3.0 FMUs in DIR/fmus/fmi3/, archives in DIR/ssp/fmi3/",
+    )
     export.set_defaults(handler=_build, fmus=[])
     register_campaign(commands)
     return parser

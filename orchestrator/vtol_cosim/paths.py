@@ -12,6 +12,7 @@ command runs inside the clone this package is installed from; anywhere else (a w
 editable install used from another folder or another clone) to a cache folder of the user, one
 per installation, so that nothing is ever written into site-packages or into someone else's clone.
 """
+
 from __future__ import annotations
 
 import hashlib

@@ -3,6 +3,7 @@
 `FmuModel` and `CoreModel` hold an FMU's behaviour whatever its FMI version; `VtolSlave` makes it an
 FMI 2.0 FMU (pythonfmu); `vtol_fmi3.Vtol3Slave` makes it an FMI 3.0 one (pythonfmu3).
 """
+
 from .core_slave import CoreModel
 from .model import VERSION, FmuModel
 from .slave import VtolSlave

@@ -12,6 +12,7 @@ pythonfmu3 0.3.4 does not hand the start time to Python (fmi3EnterInitialization
 the FMI 3.0 versions assume the default experiment's start, 0 s, and refuse a first step elsewhere
 (`START_TIME_MATTERS`).
 """
+
 from __future__ import annotations
 
 from typing import Any

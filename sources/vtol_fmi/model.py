@@ -13,6 +13,7 @@ list comparison and one C-level pass. pythonfmu and pythonfmu3 read the values b
 `PyList_GetItem`, so a get returns a list. The accessors carry the FMI 2.0 (and SSP 1.0) type names,
 Real, Integer and Boolean; FMI 3.0 calls them Float64, Int32 and Boolean.
 """
+
 from __future__ import annotations
 
 import functools
@@ -80,9 +81,11 @@ class FmuModel:
             for type_name in TYPE_NAMES
         }
         self._getters: dict[str, dict[tuple[int, ...], Callable[[Any], tuple[Any, ...]]]] = {
-            type_name: {} for type_name in TYPE_NAMES}
+            type_name: {} for type_name in TYPE_NAMES
+        }
         self._setters: dict[str, dict[tuple[int, ...], tuple[str, ...]]] = {
-            type_name: {} for type_name in TYPE_NAMES}
+            type_name: {} for type_name in TYPE_NAMES
+        }
         for type_name in TYPE_NAMES:  # the value references asked for last, per type, and their accessors
             for what in ("get_vrs", "getter", "set_vrs", "names"):
                 setattr(self, _last(type_name, what), None)
@@ -190,22 +193,30 @@ class FmuModel:
             self.refresh_after_set()
 
     def get_integer(self, vrs: list[int]) -> list[int]:
-        getter = self._last_integer_getter if vrs == self._last_integer_get_vrs else self._getter(vrs, "Integer")
+        getter = (
+            self._last_integer_getter if vrs == self._last_integer_get_vrs else self._getter(vrs, "Integer")
+        )
         return [0] * len(vrs) if getter is None else [int(value) for value in getter(self)]
 
     def set_integer(self, vrs: list[int], values: list[int]) -> None:
-        names = self._last_integer_names if vrs == self._last_integer_set_vrs else self._setter(vrs, "Integer")
+        names = (
+            self._last_integer_names if vrs == self._last_integer_set_vrs else self._setter(vrs, "Integer")
+        )
         if names is not None:
             self.__dict__.update(zip(names, map(int, values)))
             if self._refresh_on_set:
                 self.refresh_after_set()
 
     def get_boolean(self, vrs: list[int]) -> list[bool]:
-        getter = self._last_boolean_getter if vrs == self._last_boolean_get_vrs else self._getter(vrs, "Boolean")
+        getter = (
+            self._last_boolean_getter if vrs == self._last_boolean_get_vrs else self._getter(vrs, "Boolean")
+        )
         return [False] * len(vrs) if getter is None else [bool(value) for value in getter(self)]
 
     def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
-        names = self._last_boolean_names if vrs == self._last_boolean_set_vrs else self._setter(vrs, "Boolean")
+        names = (
+            self._last_boolean_names if vrs == self._last_boolean_set_vrs else self._setter(vrs, "Boolean")
+        )
         if names is not None:
             self.__dict__.update(zip(names, map(bool, values)))
             if self._refresh_on_set:
@@ -233,8 +244,13 @@ class FmuModel:
 
 
 _BASE_STATE = frozenset({"_failure", "_refresh_on_set"})  # set here, changed by the life cycle
-_LIFECYCLE = ("setup_experiment", "enter_initialization_mode", "exit_initialization_mode", "do_step",
-              "terminate")
+_LIFECYCLE = (
+    "setup_experiment",
+    "enter_initialization_mode",
+    "exit_initialization_mode",
+    "do_step",
+    "terminate",
+)
 
 
 def _last(type_name: str, what: str) -> str:
@@ -244,8 +260,10 @@ def _last(type_name: str, what: str) -> str:
 
 def _few_getter(names: list[str]) -> Callable[[Any], tuple[Any, ...]]:
     """A reader of zero or one attribute that, like attrgetter of several, gives a tuple."""
+
     def get(instance: Any) -> tuple[Any, ...]:
         return tuple(getattr(instance, name) for name in names)
+
     return get
 
 
@@ -256,15 +274,18 @@ def _guarded(name: str, method: Callable[..., Any]) -> Callable[..., Any]:
     earlier failure: the core may never have been built.
     """
     if name == "do_step":
+
         @functools.wraps(method)
         def guarded_step(self: FmuModel, current_time: float, step_size: float) -> bool:
             if self._failure is None:
                 try:
                     return method(self, current_time, step_size)
                 except Exception as error:  # noqa: BLE001 - must reach the master as a status
-                    self._fail(f"{type(self).__name__} failed in the step from t = {current_time:.9g} s: "
-                               f"{error}")
+                    self._fail(
+                        f"{type(self).__name__} failed in the step from t = {current_time:.9g} s: {error}"
+                    )
             return False
+
         return guarded_step
 
     @functools.wraps(method)
@@ -273,4 +294,5 @@ def _guarded(name: str, method: Callable[..., Any]) -> Callable[..., Any]:
             method(self, *args)
         except Exception as error:  # noqa: BLE001 - must reach the master as a status
             self._fail(f"{type(self).__name__} failed in {name}: {error}")
+
     return guarded_call

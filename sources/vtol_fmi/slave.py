@@ -4,6 +4,7 @@ It declares the variables to pythonfmu and completes the modelDescription that p
 short: units and their definitions, min/max, and the ModelStructure's output dependencies and
 InitialUnknowns.
 """
+
 from __future__ import annotations
 
 from xml.etree.ElementTree import Element, SubElement
@@ -26,16 +27,19 @@ class VtolSlave(FmuModel, Fmi2Slave):
     ERROR_STATUS = Fmi2Status.error
 
     def _declare_model(self) -> None:
-        self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=self.STOP_TIME,
-                                                    step_size=self.STEP_SIZE)
+        self.default_experiment = DefaultExperiment(
+            start_time=0.0, stop_time=self.STOP_TIME, step_size=self.STEP_SIZE
+        )
 
     def _register(self, var: Var) -> None:
-        self.register_variable(_PYTHONFMU_TYPES[var.type_name](
-            var.name,
-            causality=Fmi2Causality[var.causality],
-            variability=Fmi2Variability[var.variability],
-            description=var.description,
-        ))
+        self.register_variable(
+            _PYTHONFMU_TYPES[var.type_name](
+                var.name,
+                causality=Fmi2Causality[var.causality],
+                variability=Fmi2Variability[var.variability],
+                description=var.description,
+            )
+        )
 
     # -- modelDescription ---------------------------------------------------------------------
     def to_xml(self, model_options: dict[str, str] = {}) -> Element:  # noqa: B006 (pythonfmu's signature)
@@ -55,8 +59,11 @@ class VtolSlave(FmuModel, Fmi2Slave):
     def _add_unit_definitions(self, root: Element) -> None:
         definitions = Element("UnitDefinitions")
         for unit in units_of(self.VARIABLES, type(self).__name__):
-            SubElement(SubElement(definitions, "Unit", name=unit), "BaseUnit",
-                       {k: str(e) for k, e in UNITS[unit].items()})
+            SubElement(
+                SubElement(definitions, "Unit", name=unit),
+                "BaseUnit",
+                {k: str(e) for k, e in UNITS[unit].items()},
+            )
         # FMI 2.0 order: CoSimulation, UnitDefinitions, TypeDefinitions, LogCategories, ...
         position = list(root).index(root.find("CoSimulation")) + 1
         root.insert(position, definitions)

@@ -1,4 +1,5 @@
 """SI units used by the vtol-cosim FMUs, as BaseUnit exponents (the same in FMI 2.0 and 3.0)."""
+
 from __future__ import annotations
 
 from collections.abc import Iterable

@@ -4,14 +4,15 @@ Each wrapper lists its variables once, as a tuple of `Var`; registration with py
 and pythonfmu3 (FMI 3.0), both modelDescriptions (units, ranges, descriptions) and the fast get/set
 tables all derive from it.
 """
+
 from __future__ import annotations
 
 import sys
 from dataclasses import dataclass
-from typing import Literal, Optional, Union
+from typing import Literal
 
 Causality = Literal["parameter", "input", "output", "independent"]
-Value = Union[float, int, bool]
+Value = float | int | bool
 TYPE_NAMES = ("Real", "Integer", "Boolean")  # FMI 2.0 and SSP 1.0 names; FMI 3.0: Float64, Int32, Boolean
 
 # FMI 2.0 bounds are inclusive: "greater than zero" is declared as min = the smallest positive normal
@@ -33,8 +34,8 @@ class Var:
     unit: str
     description: str
     start: Value = 0.0
-    min: Optional[float] = None
-    max: Optional[float] = None
+    min: float | None = None
+    max: float | None = None
     tunable: bool = False
 
     @property
@@ -53,8 +54,9 @@ class Var:
 
     def bounds(self) -> dict[str, str]:
         """The modelDescription's `min` and `max` attributes of this variable (those it has)."""
-        return {name: _exact(value) for name, value in (("min", self.min), ("max", self.max))
-                if value is not None}
+        return {
+            name: _exact(value) for name, value in (("min", self.min), ("max", self.max)) if value is not None
+        }
 
 
 def _exact(value: float) -> str:
@@ -63,7 +65,6 @@ def _exact(value: float) -> str:
     return text if float(text) == value else repr(float(value))
 
 
-def real(name: str, causality: Causality, unit: str, description: str, start: float = 0.0,
-         **kwargs) -> Var:
+def real(name: str, causality: Causality, unit: str, description: str, start: float = 0.0, **kwargs) -> Var:
     """A Real variable; `start` is coerced to float so that `0` cannot make an Integer by accident."""
     return Var(name, causality, unit, description, float(start), **kwargs)

@@ -8,6 +8,7 @@ writes the units, InitialUnknowns and Outputs; this class adds min/max and the o
 dependencies. pythonfmu3 finds the FMU's class by the name `Fmi3Slave` among its bases, so a script
 declares it as `class Wind(Vtol3Slave, WindModel, Fmi3Slave)`: this class first, to see each step.
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -15,7 +16,6 @@ from xml.etree.ElementTree import Element
 
 from pythonfmu3 import Boolean, DefaultExperiment, Float64, Fmi3Slave, Int32, Unit
 from pythonfmu3.enums import Fmi3Causality, Fmi3Status, Fmi3Variability
-
 from vtol_fmi.model import FmuModel
 from vtol_fmi.units import UNITS, units_of
 from vtol_fmi.variables import Var
@@ -38,8 +38,9 @@ class Vtol3Slave(FmuModel, Fmi3Slave):
         self._stepped = False  # FMU state, not structure
 
     def _declare_model(self) -> None:
-        self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=self.STOP_TIME,
-                                                    step_size=self.STEP_SIZE)
+        self.default_experiment = DefaultExperiment(
+            start_time=0.0, stop_time=self.STOP_TIME, step_size=self.STEP_SIZE
+        )
         used = units_of(self.interface_variables(), type(self).__name__)
         self.register_units([Unit(unit, **UNITS[unit]) for unit in used])
 
@@ -48,21 +49,25 @@ class Vtol3Slave(FmuModel, Fmi3Slave):
 
     def _register(self, var: Var) -> None:
         unit = {"unit": var.unit} if var.type_name == "Real" else {}
-        self.register_variable(_PYTHONFMU3_TYPES[var.type_name](
-            var.name,
-            causality=Fmi3Causality[var.causality],
-            variability=Fmi3Variability[var.variability],
-            description=var.description,
-            **unit,
-        ))
+        self.register_variable(
+            _PYTHONFMU3_TYPES[var.type_name](
+                var.name,
+                causality=Fmi3Causality[var.causality],
+                variability=Fmi3Variability[var.variability],
+                description=var.description,
+                **unit,
+            )
+        )
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         """The model's step, then `time` at its end; a core built for t = 0 refuses a later start."""
         if not self._stepped:
             self._stepped = True
             if self.START_TIME_MATTERS and current_time != 0.0:
-                raise ValueError(f"the FMI 3.0 version starts at t = 0 s only (pythonfmu3 does not pass "
-                                 f"the start time), not at {current_time:.9g} s")
+                raise ValueError(
+                    f"the FMI 3.0 version starts at t = 0 s only (pythonfmu3 does not pass "
+                    f"the start time), not at {current_time:.9g} s"
+                )
         done = super().do_step(current_time, step_size)
         self.time = current_time + step_size
         return done

@@ -1,4 +1,5 @@
 """Controller FMU: the thin pythonfmu wrapper around `vtol_physics.controller.Controller`."""
+
 from __future__ import annotations
 
 import math
@@ -24,17 +25,34 @@ DESCRIPTION = (
 )
 
 _PARAMETER_TEXT = {
-    "Kp_t": ("N/m", ("Translational proportional gain (Eq. 22): force per metre of position error, each inertial "
-                     "axis")),
+    "Kp_t": (
+        "N/m",
+        ("Translational proportional gain (Eq. 22): force per metre of position error, each inertial axis"),
+    ),
     "Ki_t": ("N/(m.s)", "Translational integral gain (Eq. 22): force per metre-second of integrated error"),
     "Kd_t": ("N.s/m", "Translational derivative gain (Eq. 22): force per m/s of velocity error"),
-    "Kp_r": ("1/s2", ("Rotational proportional gain (Eq. 23): angular acceleration [rad/s2] per rad of Euler-angle "
-                      "error, times the nominal inertia gives the body torque")),
+    "Kp_r": (
+        "1/s2",
+        (
+            "Rotational proportional gain (Eq. 23): angular acceleration [rad/s2] per rad of Euler-angle "
+            "error, times the nominal inertia gives the body torque"
+        ),
+    ),
     "Ki_r": ("1/s3", "Rotational integral gain (Eq. 23): angular acceleration per rad.s of integrated error"),
-    "Kd_r": ("1/s", ("Rotational derivative gain (Eq. 23): angular acceleration per rad/s of error rate "
-                     "(set-point rate minus Euler-angle rate)")),
-    "mass_nominal": ("kg", ("Mass for the gravity feed-forward and the force-to-acceleration conversion (take-off "
-                            "mass, Table 1; the controller does not know when stores go)")),
+    "Kd_r": (
+        "1/s",
+        (
+            "Rotational derivative gain (Eq. 23): angular acceleration per rad/s of error rate "
+            "(set-point rate minus Euler-angle rate)"
+        ),
+    ),
+    "mass_nominal": (
+        "kg",
+        (
+            "Mass for the gravity feed-forward and the force-to-acceleration conversion (take-off "
+            "mass, Table 1; the controller does not know when stores go)"
+        ),
+    ),
     "Ixx_nominal": ("kg.m2", "Nominal inertia about body x for the rotational PID (take-off tensor, Eq. 21)"),
     "Iyy_nominal": ("kg.m2", "Nominal inertia about body y for the rotational PID (take-off tensor, Eq. 21)"),
     "Izz_nominal": ("kg.m2", "Nominal inertia about body z for the rotational PID (take-off tensor, Eq. 21)"),
@@ -44,10 +62,18 @@ _PARAMETER_TEXT = {
     "arm_length": ("m", "Rotor hub distance from the rotor-cross centre in the allocation (Table 1, l_m)"),
     "omega_min": ("rad/s", "Lowest rotor speed the allocation commands"),
     "omega_max": ("rad/s", "Highest rotor speed the allocation commands"),
-    "tilt_max": ("rad", "Largest tilt of the thrust from the vertical that the roll/pitch set-points ask for"),
-    "com_feedforward": ("1", ("false: the paper's controller, rotors allocated about the rotor-cross centre; "
-                              "true: release-aware trim, the roll/pitch torques re-trimmed for the CoM "
-                              "offset inputs com_x, com_y (tau_x + com_y*thrust, tau_y - com_x*thrust)")),
+    "tilt_max": (
+        "rad",
+        "Largest tilt of the thrust from the vertical that the roll/pitch set-points ask for",
+    ),
+    "com_feedforward": (
+        "1",
+        (
+            "false: the paper's controller, rotors allocated about the rotor-cross centre; "
+            "true: release-aware trim, the roll/pitch torques re-trimmed for the CoM "
+            "offset inputs com_x, com_y (tau_x + com_y*thrust, tau_y - com_x*thrust)"
+        ),
+    ),
 }
 _STATE_TEXT = {
     "x": ("m", "Position x, inertial (from Plant.x)"),
@@ -70,10 +96,20 @@ _STATE_TEXT = {
     "vy_ref": ("m/s", "Reference velocity y, inertial (from Trajectory.vy_ref)"),
     "vz_ref": ("m/s", "Reference velocity z, inertial z up (from Trajectory.vz_ref)"),
     "r_ref": ("rad/s", "Reference heading rate d(psi_ref)/dt (from Trajectory.r_ref)"),
-    "com_x": ("m", ("CoM offset from the rotor-cross centre, body x (from PayloadRelease.com_x); read only "
-                    "with com_feedforward")),
-    "com_y": ("m", ("CoM offset from the rotor-cross centre, body y (from PayloadRelease.com_y); read only "
-                    "with com_feedforward")),
+    "com_x": (
+        "m",
+        (
+            "CoM offset from the rotor-cross centre, body x (from PayloadRelease.com_x); read only "
+            "with com_feedforward"
+        ),
+    ),
+    "com_y": (
+        "m",
+        (
+            "CoM offset from the rotor-cross centre, body y (from PayloadRelease.com_y); read only "
+            "with com_feedforward"
+        ),
+    ),
 }
 _OUTPUT_TEXT = {
     "omega1": ("rad/s", "Speed command of rotor 1 (front-right, counter-clockwise; vtol_physics/rotors.py)"),
@@ -81,20 +117,44 @@ _OUTPUT_TEXT = {
     "omega3": ("rad/s", "Speed command of rotor 3 (rear-left, counter-clockwise)"),
     "omega4": ("rad/s", "Speed command of rotor 4 (rear-right, clockwise)"),
     "thrust": ("N", "Total rotor thrust the commanded speeds deliver, along body +z"),
-    "torque_x": ("N.m", ("Rotor torque about body x the commanded speeds deliver (after saturation), about "
-                         "the rotor-cross centre")),
-    "torque_y": ("N.m", ("Rotor torque about body y the commanded speeds deliver (after saturation), about "
-                         "the rotor-cross centre")),
+    "torque_x": (
+        "N.m",
+        (
+            "Rotor torque about body x the commanded speeds deliver (after saturation), about "
+            "the rotor-cross centre"
+        ),
+    ),
+    "torque_y": (
+        "N.m",
+        (
+            "Rotor torque about body y the commanded speeds deliver (after saturation), about "
+            "the rotor-cross centre"
+        ),
+    ),
     "torque_z": ("N.m", "Rotor torque about body z the commanded speeds deliver (after saturation)"),
     "phi_setpoint": ("rad", "Roll set-point from the translational PID, ZYX Euler (Eq. 1)"),
     "theta_setpoint": ("rad", "Pitch set-point from the translational PID, ZYX Euler (Eq. 1)"),
 }
-_OUTPUT_START = {"omega1": _HOVER_OMEGA, "omega2": _HOVER_OMEGA, "omega3": _HOVER_OMEGA, "omega4": _HOVER_OMEGA,
-                 "thrust": _DEFAULTS.mass_nominal * _DEFAULTS.g}
+_OUTPUT_START = {
+    "omega1": _HOVER_OMEGA,
+    "omega2": _HOVER_OMEGA,
+    "omega3": _HOVER_OMEGA,
+    "omega4": _HOVER_OMEGA,
+    "thrust": _DEFAULTS.mass_nominal * _DEFAULTS.g,
+}
 
 
-_POSITIVE = {"mass_nominal", "Ixx_nominal", "Iyy_nominal", "Izz_nominal", "k_lift", "k_drag", "arm_length",
-             "omega_max", "tilt_max"}
+_POSITIVE = {
+    "mass_nominal",
+    "Ixx_nominal",
+    "Iyy_nominal",
+    "Izz_nominal",
+    "k_lift",
+    "k_drag",
+    "arm_length",
+    "omega_max",
+    "tilt_max",
+}
 _MAXIMUM = {"tilt_max": math.nextafter(0.5 * math.pi, 0.0)}  # below pi/2
 
 
@@ -104,15 +164,23 @@ def _parameter(name: str) -> Var:
     default = getattr(_DEFAULTS, name)
     if isinstance(default, bool):
         return Var(name, "parameter", *_PARAMETER_TEXT[name], default)
-    return real(name, "parameter", *_PARAMETER_TEXT[name], default,
-                min=POSITIVE if name in _POSITIVE else 0.0, max=_MAXIMUM.get(name))
+    return real(
+        name,
+        "parameter",
+        *_PARAMETER_TEXT[name],
+        default,
+        min=POSITIVE if name in _POSITIVE else 0.0,
+        max=_MAXIMUM.get(name),
+    )
 
 
 def _variables() -> tuple[Var, ...]:
     inputs = [real(name, "input", unit, text) for name, (unit, text) in _STATE_TEXT.items()]
     parameters = [_parameter(f.name) for f in fields(ControllerParameters)]
-    outputs = [real(name, "output", unit, text, _OUTPUT_START.get(name, 0.0))
-               for name, (unit, text) in _OUTPUT_TEXT.items()]
+    outputs = [
+        real(name, "output", unit, text, _OUTPUT_START.get(name, 0.0))
+        for name, (unit, text) in _OUTPUT_TEXT.items()
+    ]
     return (*inputs, *parameters, *outputs)
 
 
@@ -133,8 +201,18 @@ class ControllerModel(CoreModel):
         return True
 
     def _publish(self, out: ControlOutput) -> None:
-        (self.omega1, self.omega2, self.omega3, self.omega4, self.thrust,
-         self.torque_x, self.torque_y, self.torque_z, self.phi_setpoint, self.theta_setpoint) = out
+        (
+            self.omega1,
+            self.omega2,
+            self.omega3,
+            self.omega4,
+            self.thrust,
+            self.torque_x,
+            self.torque_y,
+            self.torque_z,
+            self.phi_setpoint,
+            self.theta_setpoint,
+        ) = out
 
 
 class Controller(ControllerModel, VtolSlave):

@@ -1,4 +1,5 @@
 """PayloadRelease FMU: the thin pythonfmu wrapper around `vtol_physics.stores.Stores`."""
+
 from __future__ import annotations
 
 from dataclasses import fields
@@ -28,16 +29,32 @@ _PARAMETER_TEXT = {
     "m_uav": ("kg", "Mass of the aircraft without stores (Table 1)"),
     "m_missile_left": ("kg", "Mass of the left store (Table 1, m_lm)"),
     "m_missile_right": ("kg", "Mass of the right store (Table 1, m_rm)"),
-    "from_geometry": ("1", ("false: the paper's model, inertia from Eq. 21 as tabulated and CoM offset 0; "
-                            "true: inertia by the parallel-axis theorem about the current CoM and the CoM "
-                            "offset, both from the bare airframe and the store geometry")),
+    "from_geometry": (
+        "1",
+        (
+            "false: the paper's model, inertia from Eq. 21 as tabulated and CoM offset 0; "
+            "true: inertia by the parallel-axis theorem about the current CoM and the CoM "
+            "offset, both from the bare airframe and the store geometry"
+        ),
+    ),
     "bare_Ixx": ("kg.m2", "Bare airframe (no stores) inertia matrix entry (x,x) about its CoM, body axes"),
     "bare_Iyy": ("kg.m2", "Bare airframe inertia matrix entry (y,y) about its CoM, body axes"),
     "bare_Izz": ("kg.m2", "Bare airframe inertia matrix entry (z,z) about its CoM, body axes"),
-    "bare_Ixz": ("kg.m2", ("Bare airframe inertia matrix entry (x,z) (minus the product of inertia) about its CoM, "
-                           "body axes; Ixy = Iyz = 0 by symmetry about the xz plane")),
-    "store_x": ("m", "Left store CoM relative to the bare airframe's CoM, body x (forward); right store: same"),
-    "store_y": ("m", "Left store CoM relative to the bare airframe's CoM, body y (left); right store at -store_y"),
+    "bare_Ixz": (
+        "kg.m2",
+        (
+            "Bare airframe inertia matrix entry (x,z) (minus the product of inertia) about its CoM, "
+            "body axes; Ixy = Iyz = 0 by symmetry about the xz plane"
+        ),
+    ),
+    "store_x": (
+        "m",
+        "Left store CoM relative to the bare airframe's CoM, body x (forward); right store: same",
+    ),
+    "store_y": (
+        "m",
+        "Left store CoM relative to the bare airframe's CoM, body y (left); right store at -store_y",
+    ),
     "store_z": ("m", "Left store CoM relative to the bare airframe's CoM, body z (up); right store: same"),
     "store_Ixx": ("kg.m2", "Moment of inertia of each store about its own CoM, body x"),
     "store_Iyy": ("kg.m2", "Moment of inertia of each store about its own CoM, body y"),
@@ -45,14 +62,25 @@ _PARAMETER_TEXT = {
 }
 # The bare moments must also make a positive definite matrix with bare_Ixz, and no store moment may
 # exceed the sum of the other two: conditions between parameters, which no bound can say.
-_MINIMUM = {"m_uav": POSITIVE, "m_missile_left": 0.0, "m_missile_right": 0.0, "bare_Ixx": POSITIVE,
-            "bare_Iyy": POSITIVE, "bare_Izz": POSITIVE, "store_Ixx": 0.0, "store_Iyy": 0.0, "store_Izz": 0.0}
+_MINIMUM = {
+    "m_uav": POSITIVE,
+    "m_missile_left": 0.0,
+    "m_missile_right": 0.0,
+    "bare_Ixx": POSITIVE,
+    "bare_Iyy": POSITIVE,
+    "bare_Izz": POSITIVE,
+    "store_Ixx": 0.0,
+    "store_Iyy": 0.0,
+    "store_Izz": 0.0,
+}
 
 _INERTIA_TEXT = {
-    "Ixx": "moment of inertia about body x", "Iyy": "moment of inertia about body y",
+    "Ixx": "moment of inertia about body x",
+    "Iyy": "moment of inertia about body y",
     "Izz": "moment of inertia about body z",
-    "Ixy": "off-diagonal entry (x,y): minus the product of inertia", "Ixz": "off-diagonal entry (x,z): minus the "
-    "product of inertia", "Iyz": "off-diagonal entry (y,z): minus the product of inertia",
+    "Ixy": "off-diagonal entry (x,y): minus the product of inertia",
+    "Ixz": "off-diagonal entry (x,z): minus the product of inertia",
+    "Iyz": "off-diagonal entry (y,z): minus the product of inertia",
 }
 
 
@@ -65,16 +93,40 @@ def _variables() -> tuple[Var, ...]:
             parameters.append(Var(f.name, "parameter", unit, text, default))
         else:
             parameters.append(real(f.name, "parameter", unit, text, default, min=_MINIMUM.get(f.name)))
-    outputs = [real("mass", "output", "kg", "Total mass of the aircraft and its attached stores (Eq. 8)",
-                    _FIRST_PHASE.mass)]
-    outputs += [real(name, "output", "kg.m2", f"Inertia matrix (Eq. 21) {text}, about the current CoM, body axes",
-                     getattr(_FIRST_PHASE, name)) for name, text in _INERTIA_TEXT.items()]
-    outputs += [Var("left_attached", "output", "1", "True while the left store (body +y) is attached", True),
-                Var("right_attached", "output", "1", "True while the right store (body -y) is attached", True)]
-    outputs += [real(f"com_{axis}", "output", "m", f"Current CoM relative to the rotor-cross centre (the CoM with "
-                                                   f"both stores attached), body {axis}; 0 unless "
-                                                   f"from_geometry")
-                for axis in "xyz"]
+    outputs = [
+        real(
+            "mass",
+            "output",
+            "kg",
+            "Total mass of the aircraft and its attached stores (Eq. 8)",
+            _FIRST_PHASE.mass,
+        )
+    ]
+    outputs += [
+        real(
+            name,
+            "output",
+            "kg.m2",
+            f"Inertia matrix (Eq. 21) {text}, about the current CoM, body axes",
+            getattr(_FIRST_PHASE, name),
+        )
+        for name, text in _INERTIA_TEXT.items()
+    ]
+    outputs += [
+        Var("left_attached", "output", "1", "True while the left store (body +y) is attached", True),
+        Var("right_attached", "output", "1", "True while the right store (body -y) is attached", True),
+    ]
+    outputs += [
+        real(
+            f"com_{axis}",
+            "output",
+            "m",
+            f"Current CoM relative to the rotor-cross centre (the CoM with "
+            f"both stores attached), body {axis}; 0 unless "
+            f"from_geometry",
+        )
+        for axis in "xyz"
+    ]
     return (*parameters, *outputs)
 
 

@@ -1,4 +1,5 @@
 """Plant FMU: the thin pythonfmu wrapper around `vtol_physics.airframe.Airframe`."""
+
 from __future__ import annotations
 
 import math
@@ -23,8 +24,10 @@ def _rotor_text(i: int) -> str:
     azimuth = AZIMUTHS_DEG[i]
     cos, sin = math.cos(math.radians(azimuth)), math.sin(math.radians(azimuth))
     spin = "counter-clockwise" if SPIN_CCW[i] > 0 else "clockwise"
-    return (f"rotor {i + 1} {_ROTOR_NAMES[i]}: azimuth {azimuth:+.0f} deg from body +x towards +y, hub at "
-            f"arm_length*({cos:+.4f}, {sin:+.4f}, 0) in body axes, spins {spin} seen from above")
+    return (
+        f"rotor {i + 1} {_ROTOR_NAMES[i]}: azimuth {azimuth:+.0f} deg from body +x towards +y, hub at "
+        f"arm_length*({cos:+.4f}, {sin:+.4f}, 0) in body axes, spins {spin} seen from above"
+    )
 
 
 def _rotors_text() -> str:
@@ -42,8 +45,13 @@ DESCRIPTION = (
 
 _PARAMETER_TEXT = {
     "k_lift": ("N.s2/rad2", "Rotor thrust constant k: thrust = k_lift*omega^2 along body +z (Table 1)"),
-    "k_drag": ("N.m.s2/rad2", ("Rotor reaction-torque constant h: torque = k_drag*omega^2 about body z, "
-                               "against the spin (Table 1)")),
+    "k_drag": (
+        "N.m.s2/rad2",
+        (
+            "Rotor reaction-torque constant h: torque = k_drag*omega^2 about body z, "
+            "against the spin (Table 1)"
+        ),
+    ),
     "arm_length": ("m", "Distance of each rotor hub from the rotor-cross centre (Table 1, l_m)"),
     "g": ("m/s2", "Gravitational acceleration, along inertial -z"),
     "drag_coeff": ("1", "Drag coefficient c of Eq. 20"),
@@ -51,9 +59,17 @@ _PARAMETER_TEXT = {
     "area_x": ("m2", "Frontal area S_x of Eq. 20, normal to body x"),
     "area_y": ("m2", "Side area S_y of Eq. 20, normal to body y"),
     "area_z": ("m2", "Planform area S_z of Eq. 20, normal to body z"),
-    "drag_arm": ("m", "Moment arm l of Eq. 20: wind moment about body axis i = l * wind force along body axis i"),
-    "wind_drag_relative": ("1", ("false: Eq. 20 with W = wind velocity (as published); true: W = wind "
-                                 "velocity minus the airframe's velocity (air-relative drag, adds damping)")),
+    "drag_arm": (
+        "m",
+        "Moment arm l of Eq. 20: wind moment about body axis i = l * wind force along body axis i",
+    ),
+    "wind_drag_relative": (
+        "1",
+        (
+            "false: Eq. 20 with W = wind velocity (as published); true: W = wind "
+            "velocity minus the airframe's velocity (air-relative drag, adds damping)"
+        ),
+    ),
     "max_substep": ("s", "Longest fixed RK4 sub-step inside one communication step"),
     "x0": ("m", "Initial x of the rotor-cross centre, inertial"),
     "y0": ("m", "Initial y of the rotor-cross centre, inertial"),
@@ -68,9 +84,20 @@ _PARAMETER_TEXT = {
     "q0": ("rad/s", "Initial pitch rate q, body y"),
     "r0": ("rad/s", "Initial yaw rate r, body z"),
 }
-_PARAMETER_BOUNDS = {"k_lift": POSITIVE, "k_drag": 0.0, "arm_length": POSITIVE, "g": 0.0, "drag_coeff": 0.0,
-                     "air_density": 0.0, "area_x": 0.0, "area_y": 0.0, "area_z": 0.0, "drag_arm": 0.0,
-                     "max_substep": MIN_SUBSTEP, "z0": 0.0}
+_PARAMETER_BOUNDS = {
+    "k_lift": POSITIVE,
+    "k_drag": 0.0,
+    "arm_length": POSITIVE,
+    "g": 0.0,
+    "drag_coeff": 0.0,
+    "air_density": 0.0,
+    "area_x": 0.0,
+    "area_y": 0.0,
+    "area_z": 0.0,
+    "drag_arm": 0.0,
+    "max_substep": MIN_SUBSTEP,
+    "z0": 0.0,
+}
 
 _OUTPUT_TEXT = {
     "x": ("m", "Position x of the rotor-cross centre, inertial"),
@@ -90,22 +117,48 @@ _OUTPUT_TEXT = {
 
 
 def _variables() -> tuple[Var, ...]:
-    inputs = [real(f"omega{i + 1}", "input", "rad/s",
-                   f"Speed of {_rotor_text(i)}; thrust k_lift*omega^2 (sign of omega ignored)")
-              for i in range(4)]
-    inputs.append(real("mass", "input", "kg", "Total mass m of Eq. 7: airframe and attached stores (Eq. 8)", _LOADED_MASS,
-                       min=POSITIVE))
+    inputs = [
+        real(
+            f"omega{i + 1}",
+            "input",
+            "rad/s",
+            f"Speed of {_rotor_text(i)}; thrust k_lift*omega^2 (sign of omega ignored)",
+        )
+        for i in range(4)
+    ]
+    inputs.append(
+        real(
+            "mass",
+            "input",
+            "kg",
+            "Total mass m of Eq. 7: airframe and attached stores (Eq. 8)",
+            _LOADED_MASS,
+            min=POSITIVE,
+        )
+    )
     axes = {"x": "x", "y": "y", "z": "z"}
     for name, start in zip(_INERTIA, _LOADED_INERTIA):
         row, col = axes[name[1]], axes[name[2]]
         kind = "moment of inertia" if row == col else "off-diagonal entry (minus the product of inertia)"
-        inputs.append(real(name, "input", "kg.m2",
-                           f"Inertia matrix entry ({row},{col}) as printed in Eq. 21: {kind}, "
-                           "about the current CoM, body axes", start))
-    inputs += [real(f"wind_{a}", "input", "m/s", f"Wind velocity component {a}, inertial (z up)")
-               for a in "xyz"]
-    inputs += [real(f"com_{a}", "input", "m",
-                    f"Centre of mass position relative to the rotor-cross centre, body {a}") for a in "xyz"]
+        inputs.append(
+            real(
+                name,
+                "input",
+                "kg.m2",
+                f"Inertia matrix entry ({row},{col}) as printed in Eq. 21: {kind}, "
+                "about the current CoM, body axes",
+                start,
+            )
+        )
+    inputs += [
+        real(f"wind_{a}", "input", "m/s", f"Wind velocity component {a}, inertial (z up)") for a in "xyz"
+    ]
+    inputs += [
+        real(
+            f"com_{a}", "input", "m", f"Centre of mass position relative to the rotor-cross centre, body {a}"
+        )
+        for a in "xyz"
+    ]
     parameters = []
     for f in fields(AirframeParameters):
         unit, text = _PARAMETER_TEXT[f.name]
@@ -113,11 +166,16 @@ def _variables() -> tuple[Var, ...]:
         if isinstance(default, bool):
             parameters.append(Var(f.name, "parameter", unit, text, default))
         else:
-            parameters.append(real(f.name, "parameter", unit, text, default, min=_PARAMETER_BOUNDS.get(f.name)))
-    outputs = [real(name, "output", *_OUTPUT_TEXT[name], getattr(_DEFAULTS, f"{name}0", 0.0))
-               for name in (*_STATE, "speed")]
-    outputs.append(Var("on_ground", "output", "1", "True while resting on the ground (z = 0, held by the gear)",
-                       True))
+            parameters.append(
+                real(f.name, "parameter", unit, text, default, min=_PARAMETER_BOUNDS.get(f.name))
+            )
+    outputs = [
+        real(name, "output", *_OUTPUT_TEXT[name], getattr(_DEFAULTS, f"{name}0", 0.0))
+        for name in (*_STATE, "speed")
+    ]
+    outputs.append(
+        Var("on_ground", "output", "1", "True while resting on the ground (z = 0, held by the gear)", True)
+    )
     return (*inputs, *parameters, *outputs)
 
 
@@ -141,13 +199,16 @@ class PlantModel(FmuModel):
         self._publish(self._airframe.state)
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        self._publish(self._airframe.step(
-            step_size,
-            omega=(self.omega1, self.omega2, self.omega3, self.omega4),
-            mass=self.mass,
-            inertia=(self.Ixx, self.Iyy, self.Izz, self.Ixy, self.Ixz, self.Iyz),
-            wind=(self.wind_x, self.wind_y, self.wind_z),
-            com=(self.com_x, self.com_y, self.com_z)))
+        self._publish(
+            self._airframe.step(
+                step_size,
+                omega=(self.omega1, self.omega2, self.omega3, self.omega4),
+                mass=self.mass,
+                inertia=(self.Ixx, self.Iyy, self.Izz, self.Ixy, self.Ixz, self.Iyz),
+                wind=(self.wind_x, self.wind_y, self.wind_z),
+                com=(self.com_x, self.com_y, self.com_z),
+            )
+        )
         return True
 
     def _publish(self, state: Any) -> None:
@@ -162,7 +223,7 @@ class PlantModel(FmuModel):
         """Before initialisation ends, the outputs show the initial state the parameters give."""
         for name in _STATE:
             setattr(self, name, getattr(self, f"{name}0"))
-        self.speed = math.sqrt(self.vx0 ** 2 + self.vy0 ** 2 + self.vz0 ** 2)
+        self.speed = math.sqrt(self.vx0**2 + self.vy0**2 + self.vz0**2)
         self.on_ground = self.z0 <= 0.0 and self.vz0 <= 0.0
 
 

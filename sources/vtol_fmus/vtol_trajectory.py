@@ -1,4 +1,5 @@
 """Trajectory FMU: the thin pythonfmu wrapper around `vtol_physics.trajectory.Trajectory`."""
+
 from __future__ import annotations
 
 from dataclasses import fields
@@ -24,8 +25,13 @@ _PARAMETER_TEXT = {
     "radius": ("m", "Radius of the circle about the take-off point (inertial x = y = 0)"),
     "circle_start_time": ("s", "Time from which the reference is on the circle (end of the climb)"),
     "circle_period": ("s", "Time for one lap of the circle (counter-clockwise seen from above)"),
-    "heading_along_path": ("1", ("true: heading turns from +x to the circle's tangent during the climb; "
-                                 "false: psi_ref = 0 throughout")),
+    "heading_along_path": (
+        "1",
+        (
+            "true: heading turns from +x to the circle's tangent during the climb; "
+            "false: psi_ref = 0 throughout"
+        ),
+    ),
 }
 _OUTPUT_TEXT = {
     "x_ref": ("m", "Reference position x, inertial"),

@@ -1,4 +1,5 @@
 """Wind FMU: the thin pythonfmu wrapper around `vtol_physics.dryden.DrydenTurbulence`."""
+
 from __future__ import annotations
 
 from typing import Any
@@ -31,43 +32,99 @@ class WindModel(FmuModel):
 
     DESCRIPTION = DESCRIPTION
     VARIABLES: tuple[Var, ...] = (
-        real("altitude", "input", "m",
-             "Height of the vehicle above ground, inertial z up (from Plant.z); clipped to 10 ft for the "
-             "turbulence scales and to 3..1000 ft for the mean-wind profile", 0.0),
-        real("airspeed", "input", "m/s",
-             "Speed of the vehicle (from Plant.speed); the turbulence is convected past it at "
-             "V = max(airspeed, mean wind speed at the altitude, min_airspeed)", 0.0),
+        real(
+            "altitude",
+            "input",
+            "m",
+            "Height of the vehicle above ground, inertial z up (from Plant.z); clipped to 10 ft for the "
+            "turbulence scales and to 3..1000 ft for the mean-wind profile",
+            0.0,
+        ),
+        real(
+            "airspeed",
+            "input",
+            "m/s",
+            "Speed of the vehicle (from Plant.speed); the turbulence is convected past it at "
+            "V = max(airspeed, mean wind speed at the altitude, min_airspeed)",
+            0.0,
+        ),
         real("wind_x", "output", "m/s", "Wind velocity x (turbulence plus optional mean wind), inertial"),
         real("wind_y", "output", "m/s", "Wind velocity y (turbulence plus optional mean wind), inertial"),
         real("wind_z", "output", "m/s", "Wind velocity z (vertical turbulence), inertial z up"),
-        real("u_gust", "output", "m/s",
-             "Turbulence u along the mean-wind direction (wind axes, horizontal), without the mean wind"),
-        real("v_gust", "output", "m/s",
-             "Turbulence v across the mean wind (wind axes, horizontal, 90 deg counter-clockwise from u "
-             "seen from above)"),
+        real(
+            "u_gust",
+            "output",
+            "m/s",
+            "Turbulence u along the mean-wind direction (wind axes, horizontal), without the mean wind",
+        ),
+        real(
+            "v_gust",
+            "output",
+            "m/s",
+            "Turbulence v across the mean wind (wind axes, horizontal, 90 deg counter-clockwise from u "
+            "seen from above)",
+        ),
         real("w_gust", "output", "m/s", "Turbulence w, vertical, positive up (wind axes = inertial z)"),
-        real("convection_speed", "output", "m/s",
-             "Speed V at which the frozen turbulence passes the vehicle: max(airspeed, mean wind speed "
-             "at the altitude, min_airspeed); time scales are L / V"),
-        real("W20", "parameter", "m/s",
-             "Mean wind speed at 20 ft; sets the turbulence intensity (sigma_w = 0.1 W20 at low altitude): "
-             "15/30/45 kt = 7.72/15.4/23.2 m/s for light/moderate/severe", _DEFAULTS.W20, min=0.0),
-        Var("seed", "parameter", "1",
+        real(
+            "convection_speed",
+            "output",
+            "m/s",
+            "Speed V at which the frozen turbulence passes the vehicle: max(airspeed, mean wind speed "
+            "at the altitude, min_airspeed); time scales are L / V",
+        ),
+        real(
+            "W20",
+            "parameter",
+            "m/s",
+            "Mean wind speed at 20 ft; sets the turbulence intensity (sigma_w = 0.1 W20 at low altitude): "
+            "15/30/45 kt = 7.72/15.4/23.2 m/s for light/moderate/severe",
+            _DEFAULTS.W20,
+            min=0.0,
+        ),
+        Var(
+            "seed",
+            "parameter",
+            "1",
             "Seed of the random streams: u, v and w each draw from their own stream spawned from it "
-            "(numpy SeedSequence(seed).spawn(3), PCG64)", _DEFAULTS.seed, min=0, max=MAX_SEED),
-        real("wind_direction", "parameter", "rad",
-             "Direction the mean wind blows towards (the along-wind axis u), from inertial +x towards +y",
-             _DEFAULTS.wind_direction),
-        Var("mean_wind", "parameter", "1",
+            "(numpy SeedSequence(seed).spawn(3), PCG64)",
+            _DEFAULTS.seed,
+            min=0,
+            max=MAX_SEED,
+        ),
+        real(
+            "wind_direction",
+            "parameter",
+            "rad",
+            "Direction the mean wind blows towards (the along-wind axis u), from inertial +x towards +y",
+            _DEFAULTS.wind_direction,
+        ),
+        Var(
+            "mean_wind",
+            "parameter",
+            "1",
             "true: add the steady mean wind W20 ln(h/z0)/ln(20 ft/z0) along wind_direction to the "
-            "turbulence; false (as in the study): turbulence only", _DEFAULTS.mean_wind),
-        real("roughness_length", "parameter", "m",
-             f"Roughness length z0 of the mean-wind profile ({CATEGORY_C_ROUGHNESS:.5f} m = 0.15 ft for "
-             "take-off and landing, MIL-F-8785C category C; 2 ft otherwise); at most 3 ft",
-             _DEFAULTS.roughness_length, min=ROUGHNESS_RANGE[0], max=ROUGHNESS_RANGE[1]),
-        real("min_airspeed", "parameter", "m/s",
-             "Lowest convection speed V, used when both the airspeed and the mean wind are smaller "
-             "(keeps L / V finite at hover in calm air)", _DEFAULTS.min_airspeed, min=LOWEST_MIN_AIRSPEED),
+            "turbulence; false (as in the study): turbulence only",
+            _DEFAULTS.mean_wind,
+        ),
+        real(
+            "roughness_length",
+            "parameter",
+            "m",
+            f"Roughness length z0 of the mean-wind profile ({CATEGORY_C_ROUGHNESS:.5f} m = 0.15 ft for "
+            "take-off and landing, MIL-F-8785C category C; 2 ft otherwise); at most 3 ft",
+            _DEFAULTS.roughness_length,
+            min=ROUGHNESS_RANGE[0],
+            max=ROUGHNESS_RANGE[1],
+        ),
+        real(
+            "min_airspeed",
+            "parameter",
+            "m/s",
+            "Lowest convection speed V, used when both the airspeed and the mean wind are smaller "
+            "(keeps L / V finite at hover in calm air)",
+            _DEFAULTS.min_airspeed,
+            min=LOWEST_MIN_AIRSPEED,
+        ),
     )
 
     def __init__(self, **kwargs: Any) -> None:

@@ -18,6 +18,7 @@ plastic (no sinking, no bounce). Fixed RK4 sub-steps of at most `max_substep` in
 The derivative runs in plain floats (four calls per sub-step): numpy on 3-vectors would cost more
 than the arithmetic.
 """
+
 from __future__ import annotations
 
 import math
@@ -37,18 +38,18 @@ MIN_SUBSTEP = 1e-6  # s: shorter RK4 sub-steps would make one 10 ms step take 10
 class AirframeParameters:
     """Constants and initial state of the airframe; the defaults are the Plant FMU's (docs/plant.md)."""
 
-    k_lift: float = 1.2          # N s^2/rad^2, rotor thrust k omega^2 (Table 1)
-    k_drag: float = 0.083        # N m s^2/rad^2, rotor reaction torque h omega^2 (Table 1)
-    arm_length: float = 0.5      # m, rotor hub to rotor-cross centre (Table 1, l_m)
+    k_lift: float = 1.2  # N s^2/rad^2, rotor thrust k omega^2 (Table 1)
+    k_drag: float = 0.083  # N m s^2/rad^2, rotor reaction torque h omega^2 (Table 1)
+    arm_length: float = 0.5  # m, rotor hub to rotor-cross centre (Table 1, l_m)
     g: float = STANDARD_GRAVITY  # m/s^2
-    drag_coeff: float = 1.0      # -, c of Eq. 20 (bluff airframe, flat-plate-like)
-    air_density: float = 1.225   # kg/m^3, rho of Eq. 20 (ISA sea level)
-    area_x: float = 0.2          # m^2, S_x: frontal area, normal to body x
-    area_y: float = 0.6          # m^2, S_y: side area, normal to body y
-    area_z: float = 1.8          # m^2, S_z: planform area, normal to body z
-    drag_arm: float = 0.1        # m, l of Eq. 20: centre-of-pressure offset (docs/plant.md)
+    drag_coeff: float = 1.0  # -, c of Eq. 20 (bluff airframe, flat-plate-like)
+    air_density: float = 1.225  # kg/m^3, rho of Eq. 20 (ISA sea level)
+    area_x: float = 0.2  # m^2, S_x: frontal area, normal to body x
+    area_y: float = 0.6  # m^2, S_y: side area, normal to body y
+    area_z: float = 1.8  # m^2, S_z: planform area, normal to body z
+    drag_arm: float = 0.1  # m, l of Eq. 20: centre-of-pressure offset (docs/plant.md)
     wind_drag_relative: bool = False  # False: W = wind (Eq. 20 as published); True: W = wind - velocity
-    max_substep: float = 0.01    # s, longest RK4 sub-step
+    max_substep: float = 0.01  # s, longest RK4 sub-step
     x0: float = 0.0
     y0: float = 0.0
     z0: float = 0.0
@@ -71,10 +72,20 @@ class AirframeParameters:
             if getattr(self, name) <= 0.0:
                 raise ValueError(f"airframe parameter {name} must be > 0, got {getattr(self, name)!r}")
         if not self.max_substep >= MIN_SUBSTEP:
-            raise ValueError(f"airframe parameter max_substep must be >= {MIN_SUBSTEP:g} s, "
-                             f"got {self.max_substep!r}")
-        for name in ("k_drag", "g", "drag_coeff", "air_density", "area_x", "area_y", "area_z",
-                     "drag_arm", "z0"):
+            raise ValueError(
+                f"airframe parameter max_substep must be >= {MIN_SUBSTEP:g} s, got {self.max_substep!r}"
+            )
+        for name in (
+            "k_drag",
+            "g",
+            "drag_coeff",
+            "air_density",
+            "area_x",
+            "area_y",
+            "area_z",
+            "drag_arm",
+            "z0",
+        ):
             if getattr(self, name) < 0.0:
                 raise ValueError(f"airframe parameter {name} must be >= 0, got {getattr(self, name)!r}")
 
@@ -124,8 +135,8 @@ def principal_moments(inertia: InertiaEntries) -> tuple[float, float, float]:
         return tuple(sorted((ixx, iyy, izz)))  # type: ignore[return-value]
     a, b, c = ixx - mean, iyy - mean, izz - mean
     spread = math.sqrt((a * a + b * b + c * c + 2.0 * off) / 6.0)
-    det = (a * (b * c - iyz * iyz) - ixy * (ixy * c - iyz * ixz) + ixz * (ixy * iyz - b * ixz))
-    half_cos = max(-1.0, min(1.0, det / (2.0 * spread ** 3)))
+    det = a * (b * c - iyz * iyz) - ixy * (ixy * c - iyz * ixz) + ixz * (ixy * iyz - b * ixz)
+    half_cos = max(-1.0, min(1.0, det / (2.0 * spread**3)))
     angle = math.acos(half_cos) / 3.0
     largest = mean + 2.0 * spread * math.cos(angle)
     smallest = mean + 2.0 * spread * math.cos(angle + 2.0 * math.pi / 3.0)
@@ -145,8 +156,10 @@ def check_inertia(inertia: InertiaEntries) -> None:
     if small <= 0.0:
         raise ValueError(f"inertia {inertia!r} is not positive definite (principal moment {small:.6g})")
     if large > small + middle + tolerance:
-        raise ValueError(f"inertia {inertia!r} is not physical: principal moment {large:.6g} exceeds "
-                         f"the sum of the other two ({small + middle:.6g})")
+        raise ValueError(
+            f"inertia {inertia!r} is not physical: principal moment {large:.6g} exceeds "
+            f"the sum of the other two ({small + middle:.6g})"
+        )
 
 
 def inverse_inertia(inertia: InertiaEntries) -> InertiaEntries:
@@ -180,10 +193,22 @@ class Airframe:
         self._inverse: InertiaEntries = (0.0,) * 6
         self._on_ground = params.z0 <= 0.0 and params.vz0 <= 0.0
         self._psi = params.psi0
-        self._state = AirframeState(params.x0, params.y0, params.z0, params.vx0, params.vy0, params.vz0,
-                                    params.phi0, params.theta0, params.psi0, params.p0, params.q0, params.r0,
-                                    math.sqrt(params.vx0 ** 2 + params.vy0 ** 2 + params.vz0 ** 2),
-                                    self._on_ground)
+        self._state = AirframeState(
+            params.x0,
+            params.y0,
+            params.z0,
+            params.vx0,
+            params.vy0,
+            params.vz0,
+            params.phi0,
+            params.theta0,
+            params.psi0,
+            params.p0,
+            params.q0,
+            params.r0,
+            math.sqrt(params.vx0**2 + params.vy0**2 + params.vz0**2),
+            self._on_ground,
+        )
 
     @property
     def state(self) -> AirframeState:
@@ -195,9 +220,16 @@ class Airframe:
         """Attitude as a unit quaternion (w, x, y, z), body to inertial."""
         return tuple(self._quat)  # type: ignore[return-value]
 
-    def step(self, h: float, *, omega: tuple[float, float, float, float], mass: float,
-             inertia: InertiaEntries, wind: Vector3 = (0.0, 0.0, 0.0),
-             com: Vector3 = (0.0, 0.0, 0.0)) -> AirframeState:
+    def step(
+        self,
+        h: float,
+        *,
+        omega: tuple[float, float, float, float],
+        mass: float,
+        inertia: InertiaEntries,
+        wind: Vector3 = (0.0, 0.0, 0.0),
+        com: Vector3 = (0.0, 0.0, 0.0),
+    ) -> AirframeState:
         """Advance by h seconds with the inputs held constant, and return the new state.
 
         omega: rotor speeds 1..4 [rad/s] (rotors.py); mass [kg]; inertia: tuple (Ixx, Iyy, Izz, Ixy,
@@ -212,17 +244,28 @@ class Airframe:
         self._state = self._output_state()
         return self._state
 
-    def accelerations(self, *, omega: tuple[float, float, float, float], mass: float,
-                      inertia: InertiaEntries, wind: Vector3 = (0.0, 0.0, 0.0),
-                      com: Vector3 = (0.0, 0.0, 0.0)) -> Accelerations:
+    def accelerations(
+        self,
+        *,
+        omega: tuple[float, float, float, float],
+        mass: float,
+        inertia: InertiaEntries,
+        wind: Vector3 = (0.0, 0.0, 0.0),
+        com: Vector3 = (0.0, 0.0, 0.0),
+    ) -> Accelerations:
         """The equations of motion evaluated at the current state, in free flight (no ground)."""
         derivative = self._apply_inputs(omega, mass, inertia, wind, com)
         ax, ay, az, _, _, _, _, p_dot, q_dot, r_dot = derivative(*self._vel, *self._quat, *self._rates)
         return Accelerations(ax, ay, az, p_dot, q_dot, r_dot)
 
-    def equations_of_motion(self, *, omega: tuple[float, float, float, float], mass: float,
-                            inertia: InertiaEntries, wind: Vector3 = (0.0, 0.0, 0.0)
-                            ) -> Callable[..., tuple[float, ...]]:
+    def equations_of_motion(
+        self,
+        *,
+        omega: tuple[float, float, float, float],
+        mass: float,
+        inertia: InertiaEntries,
+        wind: Vector3 = (0.0, 0.0, 0.0),
+    ) -> Callable[..., tuple[float, ...]]:
         """The free-flight right-hand side with these inputs held and the CoM at the rotor-cross centre:
         (v, quaternion, nu) -> (CoM acceleration, quaternion rate, nu_dot), as `step` integrates it.
         For a solver that owns the state (vtol_cosim's monolithic reference)."""
@@ -232,9 +275,11 @@ class Airframe:
     def _rotate(self, bx: float, by: float, bz: float) -> Vector3:
         """Body components -> inertial components with the current attitude."""
         w, x, y, z = self._quat
-        return ((1.0 - 2.0 * (y * y + z * z)) * bx + 2.0 * (x * y - w * z) * by + 2.0 * (x * z + w * y) * bz,
-                2.0 * (x * y + w * z) * bx + (1.0 - 2.0 * (x * x + z * z)) * by + 2.0 * (y * z - w * x) * bz,
-                2.0 * (x * z - w * y) * bx + 2.0 * (y * z + w * x) * by + (1.0 - 2.0 * (x * x + y * y)) * bz)
+        return (
+            (1.0 - 2.0 * (y * y + z * z)) * bx + 2.0 * (x * y - w * z) * by + 2.0 * (x * z + w * y) * bz,
+            2.0 * (x * y + w * z) * bx + (1.0 - 2.0 * (x * x + z * z)) * by + 2.0 * (y * z - w * x) * bz,
+            2.0 * (x * z - w * y) * bx + 2.0 * (y * z + w * x) * by + (1.0 - 2.0 * (x * x + y * y)) * bz,
+        )
 
     def _reference_offsets(self) -> tuple[Vector3, Vector3]:
         """Inertial position and velocity of the CoM relative to the rotor-cross centre."""
@@ -264,11 +309,31 @@ class Airframe:
         phi, theta, psi = euler_from_quaternion(*self._quat)
         self._psi = psi = unwrap_angle(psi, self._psi)
         p, q, r = self._rates
-        return AirframeState(self._pos[0] - dx, self._pos[1] - dy, max(0.0, self._pos[2] - dz), vx, vy, vz,
-                             phi, theta, psi, p, q, r, math.sqrt(vx * vx + vy * vy + vz * vz), self._on_ground)
+        return AirframeState(
+            self._pos[0] - dx,
+            self._pos[1] - dy,
+            max(0.0, self._pos[2] - dz),
+            vx,
+            vy,
+            vz,
+            phi,
+            theta,
+            psi,
+            p,
+            q,
+            r,
+            math.sqrt(vx * vx + vy * vy + vz * vz),
+            self._on_ground,
+        )
 
-    def _apply_inputs(self, omega: tuple[float, float, float, float], mass: float, inertia: InertiaEntries,
-                      wind: Vector3, com: Vector3) -> Callable[..., tuple[float, ...]]:
+    def _apply_inputs(
+        self,
+        omega: tuple[float, float, float, float],
+        mass: float,
+        inertia: InertiaEntries,
+        wind: Vector3,
+        com: Vector3,
+    ) -> Callable[..., tuple[float, ...]]:
         """Check and take the inputs; return the right-hand side they hold constant:
         (v, quaternion, nu) -> (xi_dd of the CoM, quaternion rate, nu_dot)."""
         if not (mass > 0.0 and math.isfinite(mass)):
@@ -280,8 +345,14 @@ class Airframe:
         w1, w2, w3, w4 = omega
         wx, wy, wz = wind
         if not math.isfinite(w1 + w2 + w3 + w4 + wx + wy + wz):
-            name = next(n for n, v in zip(("omega1", "omega2", "omega3", "omega4", "wind_x", "wind_y", "wind_z"),
-                                          (w1, w2, w3, w4, wx, wy, wz)) if not math.isfinite(v))
+            name = next(
+                n
+                for n, v in zip(
+                    ("omega1", "omega2", "omega3", "omega4", "wind_x", "wind_y", "wind_z"),
+                    (w1, w2, w3, w4, wx, wy, wz),
+                )
+                if not math.isfinite(v)
+            )
             raise ValueError(f"input {name} must be finite")
         if com != self._com:
             self._move_com(com)
@@ -298,8 +369,18 @@ class Airframe:
         i11, i22, i33, i12, i13, i23 = self._inverse
         inv_m = 1.0 / mass
 
-        def derivative(vx: float, vy: float, vz: float, a: float, b: float, c: float, d: float,
-                       p: float, q: float, r: float) -> tuple[float, ...]:
+        def derivative(
+            vx: float,
+            vy: float,
+            vz: float,
+            a: float,
+            b: float,
+            c: float,
+            d: float,
+            p: float,
+            q: float,
+            r: float,
+        ) -> tuple[float, ...]:
             r11 = 1.0 - 2.0 * (c * c + d * d)
             r12 = 2.0 * (b * c - a * d)
             r13 = 2.0 * (b * d + a * c)
@@ -329,16 +410,18 @@ class Airframe:
             ex = mx - (q * hz - r * hy)
             ey = my - (r * hx - p * hz)
             ez = mz - (p * hy - q * hx)
-            return ((r11 * fx + r12 * fy + r13 * fz) * inv_m,
-                    (r21 * fx + r22 * fy + r23 * fz) * inv_m,
-                    (r31 * fx + r32 * fy + r33 * fz) * inv_m - g,
-                    -0.5 * (b * p + c * q + d * r),
-                    0.5 * (a * p + c * r - d * q),
-                    0.5 * (a * q - b * r + d * p),
-                    0.5 * (a * r + b * q - c * p),
-                    i11 * ex + i12 * ey + i13 * ez,
-                    i12 * ex + i22 * ey + i23 * ez,
-                    i13 * ex + i23 * ey + i33 * ez)
+            return (
+                (r11 * fx + r12 * fy + r13 * fz) * inv_m,
+                (r21 * fx + r22 * fy + r23 * fz) * inv_m,
+                (r31 * fx + r32 * fy + r33 * fz) * inv_m - g,
+                -0.5 * (b * p + c * q + d * r),
+                0.5 * (a * p + c * r - d * q),
+                0.5 * (a * q - b * r + d * p),
+                0.5 * (a * r + b * q - c * p),
+                i11 * ex + i12 * ey + i13 * ez,
+                i12 * ex + i22 * ey + i23 * ez,
+                i13 * ex + i23 * ey + i33 * ez,
+            )
 
         return derivative
 
@@ -359,14 +442,38 @@ class Airframe:
                 self._on_ground = False
             k1 = derivative(vx, vy, vz, a, b, c, d, p, q, r)
             v2 = (vx + half * k1[0], vy + half * k1[1], vz + half * k1[2])
-            k2 = derivative(*v2, a + half * k1[3], b + half * k1[4], c + half * k1[5], d + half * k1[6],
-                            p + half * k1[7], q + half * k1[8], r + half * k1[9])
+            k2 = derivative(
+                *v2,
+                a + half * k1[3],
+                b + half * k1[4],
+                c + half * k1[5],
+                d + half * k1[6],
+                p + half * k1[7],
+                q + half * k1[8],
+                r + half * k1[9],
+            )
             v3 = (vx + half * k2[0], vy + half * k2[1], vz + half * k2[2])
-            k3 = derivative(*v3, a + half * k2[3], b + half * k2[4], c + half * k2[5], d + half * k2[6],
-                            p + half * k2[7], q + half * k2[8], r + half * k2[9])
+            k3 = derivative(
+                *v3,
+                a + half * k2[3],
+                b + half * k2[4],
+                c + half * k2[5],
+                d + half * k2[6],
+                p + half * k2[7],
+                q + half * k2[8],
+                r + half * k2[9],
+            )
             v4 = (vx + dt * k3[0], vy + dt * k3[1], vz + dt * k3[2])
-            k4 = derivative(*v4, a + dt * k3[3], b + dt * k3[4], c + dt * k3[5], d + dt * k3[6],
-                            p + dt * k3[7], q + dt * k3[8], r + dt * k3[9])
+            k4 = derivative(
+                *v4,
+                a + dt * k3[3],
+                b + dt * k3[4],
+                c + dt * k3[5],
+                d + dt * k3[6],
+                p + dt * k3[7],
+                q + dt * k3[8],
+                r + dt * k3[9],
+            )
             x += sixth * (vx + 2.0 * (v2[0] + v3[0]) + v4[0])
             y += sixth * (vy + 2.0 * (v2[1] + v3[1]) + v4[1])
             z += sixth * (vz + 2.0 * (v2[2] + v3[2]) + v4[2])
@@ -383,8 +490,9 @@ class Airframe:
             norm = 1.0 / math.sqrt(a * a + b * b + c * c + d * d)
             a, b, c, d = a * norm, b * norm, c * norm, d * norm
             # touch-down: the rotor-cross centre below z = 0 is put back on the ground, at rest
-            height = z - (2.0 * (b * d - a * c) * cx + 2.0 * (c * d + a * b) * cy
-                          + (1.0 - 2.0 * (b * b + c * c)) * cz)
+            height = z - (
+                2.0 * (b * d - a * c) * cx + 2.0 * (c * d + a * b) * cy + (1.0 - 2.0 * (b * b + c * c)) * cz
+            )
             if height < 0.0:
                 z -= height
                 vx = vy = vz = p = q = r = 0.0

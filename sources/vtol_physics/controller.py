@@ -28,6 +28,7 @@ integrator stops while its channel is limited and its error pushes further into 
 The output computed from the inputs at time t is held over the next step (no direct feedthrough).
 Plain floats: this runs every communication step.
 """
+
 from __future__ import annotations
 
 import math
@@ -45,22 +46,22 @@ SETPOINT_RATE_MIN_INTERVAL = 1e-9  # s: shorter intervals keep the previous set-
 class ControllerParameters:
     """Gains (Eqs. 22-23, in the units of the reading above), nominal plant, rotors and limits."""
 
-    Kp_t: float = 25.0            # N/m
-    Ki_t: float = 8.0             # N/(m s)
-    Kd_t: float = 110.0           # N s/m
-    Kp_r: float = 2.0             # 1/s^2   (rad/s^2 per rad)
-    Ki_r: float = 0.1             # 1/s^3   (rad/s^2 per rad s)
-    Kd_r: float = 5.0             # 1/s     (rad/s^2 per rad/s)
-    mass_nominal: float = 40.47   # kg, take-off mass (Table 1)
+    Kp_t: float = 25.0  # N/m
+    Ki_t: float = 8.0  # N/(m s)
+    Kd_t: float = 110.0  # N s/m
+    Kp_r: float = 2.0  # 1/s^2   (rad/s^2 per rad)
+    Ki_r: float = 0.1  # 1/s^3   (rad/s^2 per rad s)
+    Kd_r: float = 5.0  # 1/s     (rad/s^2 per rad/s)
+    mass_nominal: float = 40.47  # kg, take-off mass (Table 1)
     Ixx_nominal: float = 12.5298  # kg m^2, take-off inertia (Eq. 21, both stores)
     Iyy_nominal: float = 1.6518
     Izz_nominal: float = 14.0937
-    g: float = STANDARD_GRAVITY   # m/s^2
-    k_lift: float = 1.2           # N s^2/rad^2 (Table 1, k)
-    k_drag: float = 0.083         # N m s^2/rad^2 (Table 1, h)
-    arm_length: float = 0.5       # m (Table 1, l_m)
-    omega_min: float = 0.0        # rad/s
-    omega_max: float = 13.0       # rad/s: thrust-to-weight 2.0 at take-off mass
+    g: float = STANDARD_GRAVITY  # m/s^2
+    k_lift: float = 1.2  # N s^2/rad^2 (Table 1, k)
+    k_drag: float = 0.083  # N m s^2/rad^2 (Table 1, h)
+    arm_length: float = 0.5  # m (Table 1, l_m)
+    omega_min: float = 0.0  # rad/s
+    omega_max: float = 13.0  # rad/s: thrust-to-weight 2.0 at take-off mass
     tilt_max: float = math.radians(30.0)  # rad, largest tilt of the thrust the set-points ask for
     com_feedforward: bool = False  # True: trim the allocation for the CoM offset input (the paper: False)
 
@@ -71,13 +72,24 @@ class ControllerParameters:
                 raise ValueError(f"Controller parameter {f.name} must be finite, got {value!r}")
             if value < 0.0:
                 raise ValueError(f"Controller parameter {f.name} must be >= 0, got {value!r}")
-        for name in ("mass_nominal", "Ixx_nominal", "Iyy_nominal", "Izz_nominal", "k_lift", "k_drag",
-                     "arm_length", "omega_max", "tilt_max"):
+        for name in (
+            "mass_nominal",
+            "Ixx_nominal",
+            "Iyy_nominal",
+            "Izz_nominal",
+            "k_lift",
+            "k_drag",
+            "arm_length",
+            "omega_max",
+            "tilt_max",
+        ):
             if getattr(self, name) <= 0.0:
                 raise ValueError(f"Controller parameter {name} must be > 0, got {getattr(self, name)!r}")
         if self.omega_min >= self.omega_max:
-            raise ValueError(f"Controller parameter omega_min ({self.omega_min!r} rad/s) must be below "
-                             f"omega_max ({self.omega_max!r} rad/s)")
+            raise ValueError(
+                f"Controller parameter omega_min ({self.omega_min!r} rad/s) must be below "
+                f"omega_max ({self.omega_max!r} rad/s)"
+            )
         if self.tilt_max >= 0.5 * math.pi:
             raise ValueError(f"Controller parameter tilt_max must be below pi/2 rad, got {self.tilt_max!r}")
 
@@ -120,7 +132,7 @@ class CentreOfMass(Protocol):
 
 
 class ControlOutput(NamedTuple):
-    """Rotor speeds [rad/s] and the wrench they deliver (after saturation) [N, N m, body]; set-points [rad]."""
+    """Rotor speeds [rad/s], the wrench they deliver after saturation [N, N m, body], set-points [rad]."""
 
     omega1: float
     omega2: float
@@ -143,7 +155,7 @@ class Allocation(NamedTuple):
     omega4: float
     thrust: float
     attitude_scale: float  # roll and pitch torque delivered / demanded
-    yaw_scale: float       # yaw torque delivered / demanded
+    yaw_scale: float  # yaw torque delivered / demanded
 
 
 def wrap_angle(angle: float) -> float:
@@ -156,8 +168,9 @@ def wrap_angle(angle: float) -> float:
     return wrapped
 
 
-def trimmed_torques(tau_x: float, tau_y: float, thrust: float, com_x: float,
-                    com_y: float) -> tuple[float, float]:
+def trimmed_torques(
+    tau_x: float, tau_y: float, thrust: float, com_x: float, com_y: float
+) -> tuple[float, float]:
     """Roll and pitch torques about the rotor-cross centre that give (tau_x, tau_y) about a CoM at
     (com_x, com_y) from it while the rotors push `thrust` along body z: tau + c x (0, 0, T)."""
     return tau_x + com_y * thrust, tau_y - com_x * thrust
@@ -178,23 +191,27 @@ class Controller:
         self._setpoint_rates = (0.0, 0.0)
         self._setpoint_time = -math.inf
 
-    def reset(self, t: float, state: VehicleState, ref: ReferenceInput,
-              com: CentreOfMass | None = None) -> ControlOutput:
+    def reset(
+        self, t: float, state: VehicleState, ref: ReferenceInput, com: CentreOfMass | None = None
+    ) -> ControlOutput:
         """Clear the integrators, start the set-point history at time t and return the output there."""
         self.integrals = [0.0] * 6
         self._setpoint_time = -math.inf
         self._setpoint_rates = (0.0, 0.0)
         return self.update(t, 0.0, state, ref, com)
 
-    def set_history(self, integrals: list[float], setpoints: tuple[float, float], setpoint_time: float) -> None:
+    def set_history(
+        self, integrals: list[float], setpoints: tuple[float, float], setpoint_time: float
+    ) -> None:
         """Put the error integrals and the last set-points (and their time) where a caller wants them:
         a solver that owns the controller's state evaluates the law at states of its choosing."""
         self.integrals = list(integrals)
         self._setpoints = setpoints
         self._setpoint_time = setpoint_time
 
-    def update(self, t: float, h: float, state: VehicleState, ref: ReferenceInput,
-               com: CentreOfMass | None = None) -> ControlOutput:
+    def update(
+        self, t: float, h: float, state: VehicleState, ref: ReferenceInput, com: CentreOfMass | None = None
+    ) -> ControlOutput:
         """The output for the inputs at time t; then integrate the errors over the step h [s].
         `com` is read only with `com_feedforward` (None: no offset)."""
         prm = self.params
@@ -221,8 +238,10 @@ class Controller:
         phi_sp = math.atan2(-left, math.sqrt(forward * forward + vertical * vertical))
         interval = t - self._setpoint_time
         if interval >= SETPOINT_RATE_MIN_INTERVAL and math.isfinite(interval):
-            self._setpoint_rates = ((phi_sp - self._setpoints[0]) / interval,
-                                    (theta_sp - self._setpoints[1]) / interval)
+            self._setpoint_rates = (
+                (phi_sp - self._setpoints[0]) / interval,
+                (theta_sp - self._setpoints[1]) / interval,
+            )
         if interval != 0.0:
             self._setpoints = (phi_sp, theta_sp)
             self._setpoint_time = t
@@ -261,8 +280,18 @@ class Controller:
             if not (yaw_scale < 1.0 and epsi * tau_z > 0.0):
                 ipsi += epsi * h
             self.integrals = [ix, iy, iz, iphi, itheta, ipsi]
-        return ControlOutput(w1, w2, w3, w4, delivered, attitude_scale * rotor_x, attitude_scale * rotor_y,
-                             yaw_scale * tau_z, phi_sp, theta_sp)
+        return ControlOutput(
+            w1,
+            w2,
+            w3,
+            w4,
+            delivered,
+            attitude_scale * rotor_x,
+            attitude_scale * rotor_y,
+            yaw_scale * tau_z,
+            phi_sp,
+            theta_sp,
+        )
 
     def allocate(self, thrust: float, tau_x: float, tau_y: float, tau_z: float) -> Allocation:
         """Rotor speeds for a wrench [N, N m, body] within [omega_min, omega_max]; priorities: roll/pitch
@@ -275,19 +304,32 @@ class Controller:
         attitude_scale = 1.0
         if b_high - b_low > hi - lo:
             attitude_scale = (hi - lo) / (b_high - b_low)
-            b1, b2, b3, b4 = b1 * attitude_scale, b2 * attitude_scale, b3 * attitude_scale, b4 * attitude_scale
+            b1, b2, b3, b4 = (
+                b1 * attitude_scale,
+                b2 * attitude_scale,
+                b3 * attitude_scale,
+                b4 * attitude_scale,
+            )
             b_low, b_high = b_low * attitude_scale, b_high * attitude_scale
         delivered = min(max(collective, lo - b_low), hi - b_high)
         yaw_scale = 1.0
-        for base, c in ((delivered + b1, c1), (delivered + b2, c2), (delivered + b3, c3), (delivered + b4, c4)):
+        for base, c in (
+            (delivered + b1, c1),
+            (delivered + b2, c2),
+            (delivered + b3, c3),
+            (delivered + b4, c4),
+        ):
             if c > 0.0 and base + c * yaw_scale > hi:
                 yaw_scale = (hi - base) / c
             elif c < 0.0 and base + c * yaw_scale < lo:
                 yaw_scale = (lo - base) / c
         yaw_scale = max(yaw_scale, 0.0)
-        return Allocation(math.sqrt(max(delivered + b1 + yaw_scale * c1, 0.0)),
-                          math.sqrt(max(delivered + b2 + yaw_scale * c2, 0.0)),
-                          math.sqrt(max(delivered + b3 + yaw_scale * c3, 0.0)),
-                          math.sqrt(max(delivered + b4 + yaw_scale * c4, 0.0)),
-                          thrust if delivered == collective else 4.0 * self.params.k_lift * delivered,
-                          attitude_scale, yaw_scale)
+        return Allocation(
+            math.sqrt(max(delivered + b1 + yaw_scale * c1, 0.0)),
+            math.sqrt(max(delivered + b2 + yaw_scale * c2, 0.0)),
+            math.sqrt(max(delivered + b3 + yaw_scale * c3, 0.0)),
+            math.sqrt(max(delivered + b4 + yaw_scale * c4, 0.0)),
+            thrust if delivered == collective else 4.0 * self.params.k_lift * delivered,
+            attitude_scale,
+            yaw_scale,
+        )

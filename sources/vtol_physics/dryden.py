@@ -21,6 +21,7 @@ x <- e^{A h} x + n with n ~ N(0, P - e^{A h} P e^{A^T h}), in closed form, so th
 the Dryden variance and autocorrelation at every step size, and a change of h, L or V between steps
 leaves the state in its stationary distribution. The derivation is in docs/wind.md.
 """
+
 from __future__ import annotations
 
 import math
@@ -29,23 +30,35 @@ from dataclasses import dataclass
 
 import numpy as np
 
-FOOT = 0.3048                        # m
-KNOT = 1852.0 / 3600.0               # m/s
-LOW_ALTITUDE_TOP = 1000.0 * FOOT     # m, top of the low-altitude model
+FOOT = 0.3048  # m
+KNOT = 1852.0 / 3600.0  # m/s
+LOW_ALTITUDE_TOP = 1000.0 * FOOT  # m, top of the low-altitude model
 HIGH_ALTITUDE_BOTTOM = 2000.0 * FOOT  # m, bottom of the medium/high-altitude model
 MIN_TURBULENCE_HEIGHT = 10.0 * FOOT  # m, h is clipped to this below
 HIGH_ALTITUDE_SCALE = 1750.0 * FOOT  # m, L_u = L_v = L_w above 2000 ft
 PROFILE_HEIGHTS = (3.0 * FOOT, 1000.0 * FOOT)  # m, range of the standard's logarithmic mean-wind profile
-CATEGORY_C_ROUGHNESS = 0.15 * FOOT   # m, z0 of the profile for take-off and landing (category C)
+CATEGORY_C_ROUGHNESS = 0.15 * FOOT  # m, z0 of the profile for take-off and landing (category C)
 ROUGHNESS_RANGE = (1e-6, PROFILE_HEIGHTS[0])  # m, z0 <= 3 ft keeps the profile >= 0 over its range
-LOWEST_MIN_AIRSPEED = 0.1            # m/s, smallest allowed floor of the convection speed
-MAX_SEED = 2**31 - 1                 # the FMI Integer range
+LOWEST_MIN_AIRSPEED = 0.1  # m/s, smallest allowed floor of the convection speed
+MAX_SEED = 2**31 - 1  # the FMI Integer range
 
 # MIL-F-8785C Fig. 7: RMS turbulence amplitude [ft/s] against altitude [ft] for the probabilities of
 # exceedance 1e-2, 1e-3 and 1e-5, which the standard calls light, moderate and severe, as it does
 # W20 = 15, 30 and 45 kt at low altitude.
-CHART_ALTITUDES_FT = (500.0, 1750.0, 3750.0, 7500.0, 15000.0, 25000.0, 35000.0, 45000.0,
-                      55000.0, 65000.0, 75000.0, 80000.0)
+CHART_ALTITUDES_FT = (
+    500.0,
+    1750.0,
+    3750.0,
+    7500.0,
+    15000.0,
+    25000.0,
+    35000.0,
+    45000.0,
+    55000.0,
+    65000.0,
+    75000.0,
+    80000.0,
+)
 CHART_SIGMA_FT_S = {
     15.0: (6.6, 6.9, 7.4, 6.7, 4.6, 2.7, 0.4, 0.0, 0.0, 0.0, 0.0, 0.0),
     30.0: (8.6, 9.6, 10.6, 10.1, 8.0, 6.6, 5.0, 4.2, 2.7, 0.0, 0.0, 0.0),
@@ -53,7 +66,7 @@ CHART_SIGMA_FT_S = {
 }
 
 _SQRT3 = math.sqrt(3.0)
-_C1 = _SQRT3 / math.sqrt(2.0)          # output y = C1 z1 + C2 z2 of the transverse filter
+_C1 = _SQRT3 / math.sqrt(2.0)  # output y = C1 z1 + C2 z2 of the transverse filter
 _C2 = (1.0 - _SQRT3) / math.sqrt(2.0)
 # Below x = 2 h / tau = _SERIES_LIMIT the innovation covariance is summed as a series,
 # P(n+1, x) = e^{-x} x^{n+1} / (n+1)! (1 + sum_{j=1..10} x^j (n+1)! / (n+1+j)!): truncation < 2e-17
@@ -61,32 +74,40 @@ _C2 = (1.0 - _SQRT3) / math.sqrt(2.0)
 _SERIES_LIMIT = 0.25
 _P2_SERIES = tuple(math.factorial(2) / math.factorial(2 + j) for j in range(1, 11))
 _P3_SERIES = tuple(math.factorial(3) / math.factorial(3 + j) for j in range(1, 11))
-_BLOCK = 1024                          # normals drawn per refill of a stream (the sequence is the same)
+_BLOCK = 1024  # normals drawn per refill of a stream (the sequence is the same)
 
 
 @dataclass(frozen=True)
 class DrydenParameters:
     """Parameters of the turbulence model; defaults are the study's (light turbulence, no mean wind)."""
 
-    W20: float = 7.72                  # m/s, mean wind at 20 ft: 15/30/45 kt light/moderate/severe
-    wind_direction: float = 0.0        # rad, direction the mean wind blows towards, from +x towards +y
-    seed: int = 1                      # seed of the three independent normal streams (u, v, w)
-    mean_wind: bool = False            # add the steady logarithmic mean wind to the turbulence
+    W20: float = 7.72  # m/s, mean wind at 20 ft: 15/30/45 kt light/moderate/severe
+    wind_direction: float = 0.0  # rad, direction the mean wind blows towards, from +x towards +y
+    seed: int = 1  # seed of the three independent normal streams (u, v, w)
+    mean_wind: bool = False  # add the steady logarithmic mean wind to the turbulence
     roughness_length: float = CATEGORY_C_ROUGHNESS  # m, z0 of the mean-wind profile
-    min_airspeed: float = 1.0          # m/s, lowest convection speed V
+    min_airspeed: float = 1.0  # m/s, lowest convection speed V
 
     def __post_init__(self) -> None:
         checks = (
-            (math.isfinite(self.W20) and self.W20 >= 0.0,
-             f"W20 must be a finite speed >= 0 m/s, got {self.W20}"),
+            (
+                math.isfinite(self.W20) and self.W20 >= 0.0,
+                f"W20 must be a finite speed >= 0 m/s, got {self.W20}",
+            ),
             (math.isfinite(self.wind_direction), f"wind_direction must be finite, got {self.wind_direction}"),
-            (isinstance(self.seed, int) and 0 <= self.seed <= MAX_SEED,
-             f"seed must be an integer in [0, {MAX_SEED}], got {self.seed!r}"),
-            (ROUGHNESS_RANGE[0] <= self.roughness_length <= ROUGHNESS_RANGE[1],
-             f"roughness_length must lie in [{ROUGHNESS_RANGE[0]:g}, {ROUGHNESS_RANGE[1]:.4f}] m, "
-             + f"at most 3 ft, got {self.roughness_length}"),
-            (math.isfinite(self.min_airspeed) and self.min_airspeed >= LOWEST_MIN_AIRSPEED,
-             f"min_airspeed must be a finite speed >= {LOWEST_MIN_AIRSPEED} m/s, got {self.min_airspeed}"),
+            (
+                isinstance(self.seed, int) and 0 <= self.seed <= MAX_SEED,
+                f"seed must be an integer in [0, {MAX_SEED}], got {self.seed!r}",
+            ),
+            (
+                ROUGHNESS_RANGE[0] <= self.roughness_length <= ROUGHNESS_RANGE[1],
+                f"roughness_length must lie in [{ROUGHNESS_RANGE[0]:g}, {ROUGHNESS_RANGE[1]:.4f}] m, "
+                + f"at most 3 ft, got {self.roughness_length}",
+            ),
+            (
+                math.isfinite(self.min_airspeed) and self.min_airspeed >= LOWEST_MIN_AIRSPEED,
+                f"min_airspeed must be a finite speed >= {LOWEST_MIN_AIRSPEED} m/s, got {self.min_airspeed}",
+            ),
         )
         for ok, message in checks:
             if not ok:
@@ -219,10 +240,59 @@ def transverse_step(b: float) -> tuple[float, float, float, float]:
     if x < _SERIES_LIMIT:
         c, d = _P2_SERIES, _P3_SERIES
         q11 = -math.expm1(-x)
-        q12 = 0.25 * ex * x * x * (1.0 + x * (c[0] + x * (c[1] + x * (c[2] + x * (c[3] + x * (
-            c[4] + x * (c[5] + x * (c[6] + x * (c[7] + x * (c[8] + x * c[9]))))))))))
-        q22 = ex * x * x * x / 12.0 * (1.0 + x * (d[0] + x * (d[1] + x * (d[2] + x * (d[3] + x * (
-            d[4] + x * (d[5] + x * (d[6] + x * (d[7] + x * (d[8] + x * d[9]))))))))))
+        q12 = (
+            0.25
+            * ex
+            * x
+            * x
+            * (
+                1.0
+                + x
+                * (
+                    c[0]
+                    + x
+                    * (
+                        c[1]
+                        + x
+                        * (
+                            c[2]
+                            + x
+                            * (
+                                c[3]
+                                + x * (c[4] + x * (c[5] + x * (c[6] + x * (c[7] + x * (c[8] + x * c[9])))))
+                            )
+                        )
+                    )
+                )
+            )
+        )
+        q22 = (
+            ex
+            * x
+            * x
+            * x
+            / 12.0
+            * (
+                1.0
+                + x
+                * (
+                    d[0]
+                    + x
+                    * (
+                        d[1]
+                        + x
+                        * (
+                            d[2]
+                            + x
+                            * (
+                                d[3]
+                                + x * (d[4] + x * (d[5] + x * (d[6] + x * (d[7] + x * (d[8] + x * d[9])))))
+                            )
+                        )
+                    )
+                )
+            )
+        )
     else:
         q11 = 1.0 - ex
         q12 = 0.5 * (1.0 - ex * (1.0 + x))
@@ -277,8 +347,9 @@ class DrydenTurbulence:
     def _conditions(self, altitude: float, airspeed: float) -> tuple[float, ...]:
         """(L_uv, L_w, sigma_uv, sigma_w, mean wind, convection speed V) for these inputs."""
         if not (math.isfinite(altitude) and math.isfinite(airspeed)):
-            raise ValueError(f"altitude and airspeed must be finite, got altitude={altitude}, "
-                             f"airspeed={airspeed}")
+            raise ValueError(
+                f"altitude and airspeed must be finite, got altitude={altitude}, airspeed={airspeed}"
+            )
         L_uv, L_w, sigma_uv, sigma_w = self._scale_model.scales(altitude)
         mean = mean_wind_speed(altitude, self.params.W20, self.params.roughness_length)
         return L_uv, L_w, sigma_uv, sigma_w, mean, max(airspeed, mean, self.params.min_airspeed)
@@ -290,17 +361,21 @@ class DrydenTurbulence:
             raise ValueError(f"step size must be finite and >= 0 s, got {h}")
         L_uv, L_w, sigma_uv, sigma_w, mean, V = self._conditions(altitude, airspeed)
         if h > 0.0:
-            b = h * V / L_uv                   # u and v share L, hence b
+            b = h * V / L_uv  # u and v share L, hence b
             e, l11, l21, l22 = transverse_step(b)
             self._zu = e * self._zu + l11 * self._u_noise.one()
             n1, n2 = self._v_noise.one(), self._v_noise.one()
-            self._zv1, self._zv2 = (e * self._zv1 + l11 * n1,
-                                    e * (b * self._zv1 + self._zv2) + l21 * n1 + l22 * n2)
+            self._zv1, self._zv2 = (
+                e * self._zv1 + l11 * n1,
+                e * (b * self._zv1 + self._zv2) + l21 * n1 + l22 * n2,
+            )
             b = h * V / L_w
             e, l11, l21, l22 = transverse_step(b)
             n1, n2 = self._w_noise.one(), self._w_noise.one()
-            self._zw1, self._zw2 = (e * self._zw1 + l11 * n1,
-                                    e * (b * self._zw1 + self._zw2) + l21 * n1 + l22 * n2)
+            self._zw1, self._zw2 = (
+                e * self._zw1 + l11 * n1,
+                e * (b * self._zw1 + self._zw2) + l21 * n1 + l22 * n2,
+            )
         self.convection_speed = V
         self.u = u = sigma_uv * self._zu
         self.v = v = sigma_uv * (_C1 * self._zv1 + _C2 * self._zv2)

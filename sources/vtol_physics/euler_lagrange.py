@@ -8,6 +8,7 @@ projected by W_eta^T, so the generalized torque is W_eta^T tau_B, not tau_B. It 
 theta = +-90 deg. The Plant integrates Newton-Euler (airframe.py); this module is its independent
 check and is not on a hot path, hence numpy.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -39,8 +40,9 @@ def coriolis(eta: np.ndarray, eta_dot: np.ndarray, inertia: np.ndarray) -> np.nd
     return w.T @ inertia @ w_dot + w.T @ skew(w @ eta_dot) @ inertia @ w
 
 
-def euler_accelerations(eta: np.ndarray, eta_dot: np.ndarray, inertia: np.ndarray,
-                        torque_body: np.ndarray) -> np.ndarray:
+def euler_accelerations(
+    eta: np.ndarray, eta_dot: np.ndarray, inertia: np.ndarray, torque_body: np.ndarray
+) -> np.ndarray:
     """eta_dd from J eta_dd = W_eta^T tau_B - C eta_dot."""
     eta, eta_dot, torque_body = (np.asarray(v, dtype=float) for v in (eta, eta_dot, torque_body))
     w = np.array(w_eta(eta[0], eta[1]))

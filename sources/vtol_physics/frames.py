@@ -7,6 +7,7 @@ Quaternions are (w, x, y, z), scalar first, unit, and represent the same body-to
 
 Matrices are row-major tuples of three row tuples. Plain floats, not numpy: these run per step.
 """
+
 from __future__ import annotations
 
 import math
@@ -22,27 +23,29 @@ def rotation_matrix(phi: float, theta: float, psi: float) -> Matrix3:
     cf, sf = math.cos(phi), math.sin(phi)
     ct, st = math.cos(theta), math.sin(theta)
     cp, sp = math.cos(psi), math.sin(psi)
-    return ((ct * cp, st * cp * sf - sp * cf, st * cp * cf + sp * sf),
-            (ct * sp, st * sp * sf + cp * cf, st * sp * cf - cp * sf),
-            (-st, ct * sf, ct * cf))
+    return (
+        (ct * cp, st * cp * sf - sp * cf, st * cp * cf + sp * sf),
+        (ct * sp, st * sp * sf + cp * cf, st * sp * cf - cp * sf),
+        (-st, ct * sf, ct * cf),
+    )
 
 
 def w_eta(phi: float, theta: float) -> Matrix3:
     """Eq. 4: body rates from Euler-angle rates, nu = W_eta eta_dot (singular at theta = +-90 deg)."""
     cf, sf = math.cos(phi), math.sin(phi)
     ct, st = math.cos(theta), math.sin(theta)
-    return ((1.0, 0.0, -st),
-            (0.0, cf, ct * sf),
-            (0.0, -sf, ct * cf))
+    return ((1.0, 0.0, -st), (0.0, cf, ct * sf), (0.0, -sf, ct * cf))
 
 
 def w_eta_dot(phi: float, theta: float, phi_dot: float, theta_dot: float) -> Matrix3:
     """Time derivative of W_eta along a motion with Euler-angle rates phi_dot, theta_dot."""
     cf, sf = math.cos(phi), math.sin(phi)
     ct, st = math.cos(theta), math.sin(theta)
-    return ((0.0, 0.0, -ct * theta_dot),
-            (0.0, -sf * phi_dot, -st * sf * theta_dot + ct * cf * phi_dot),
-            (0.0, -cf * phi_dot, -st * cf * theta_dot - ct * sf * phi_dot))
+    return (
+        (0.0, 0.0, -ct * theta_dot),
+        (0.0, -sf * phi_dot, -st * sf * theta_dot + ct * cf * phi_dot),
+        (0.0, -cf * phi_dot, -st * cf * theta_dot - ct * sf * phi_dot),
+    )
 
 
 def quaternion_from_euler(phi: float, theta: float, psi: float) -> Quaternion:
@@ -50,17 +53,21 @@ def quaternion_from_euler(phi: float, theta: float, psi: float) -> Quaternion:
     cf, sf = math.cos(0.5 * phi), math.sin(0.5 * phi)
     ct, st = math.cos(0.5 * theta), math.sin(0.5 * theta)
     cp, sp = math.cos(0.5 * psi), math.sin(0.5 * psi)
-    return (cf * ct * cp + sf * st * sp,
-            sf * ct * cp - cf * st * sp,
-            cf * st * cp + sf * ct * sp,
-            cf * ct * sp - sf * st * cp)
+    return (
+        cf * ct * cp + sf * st * sp,
+        sf * ct * cp - cf * st * sp,
+        cf * st * cp + sf * ct * sp,
+        cf * ct * sp - sf * st * cp,
+    )
 
 
 def rotation_matrix_from_quaternion(w: float, x: float, y: float, z: float) -> Matrix3:
     """The body-to-inertial rotation of a unit quaternion."""
-    return ((1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)),
-            (2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)),
-            (2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)))
+    return (
+        (1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)),
+        (2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)),
+        (2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)),
+    )
 
 
 def euler_from_quaternion(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:

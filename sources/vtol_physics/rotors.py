@@ -13,6 +13,7 @@ Each rotor gives thrust k_lift * omega^2 along body +z and a reaction torque k_d
 body z opposite to its spin (Table 1: k = 1.2, h = 0.083). Plain floats, not numpy: these run
 every integration sub-step, where numpy's per-call overhead on 4-vectors would dominate.
 """
+
 from __future__ import annotations
 
 import math
@@ -26,9 +27,9 @@ SPIN_CCW = (1, -1, 1, -1)  # +1: counter-clockwise seen from above (positive abo
 class RotorLayout:
     """Geometry and constants of the four rotors (Table 1)."""
 
-    arm_length: float = 0.5   # m, rotor hub to centre of mass
-    k_lift: float = 1.2       # N s^2/rad^2, thrust = k_lift * omega^2
-    k_drag: float = 0.083     # N m s^2/rad^2, reaction torque = k_drag * omega^2
+    arm_length: float = 0.5  # m, rotor hub to centre of mass
+    k_lift: float = 1.2  # N s^2/rad^2, thrust = k_lift * omega^2
+    k_drag: float = 0.083  # N m s^2/rad^2, reaction torque = k_drag * omega^2
 
     @property
     def half_span(self) -> float:
@@ -37,8 +38,10 @@ class RotorLayout:
 
     def positions(self) -> tuple[tuple[float, float], ...]:
         """(x, y) of each rotor hub in body axes, metres."""
-        return tuple((self.arm_length * math.cos(math.radians(a)), self.arm_length * math.sin(math.radians(a)))
-                     for a in AZIMUTHS_DEG)
+        return tuple(
+            (self.arm_length * math.cos(math.radians(a)), self.arm_length * math.sin(math.radians(a)))
+            for a in AZIMUTHS_DEG
+        )
 
     def wrench(self, w1: float, w2: float, w3: float, w4: float) -> tuple[float, float, float, float]:
         """Total thrust [N] and body torques tau_x, tau_y, tau_z [N m] for rotor speeds [rad/s]."""
@@ -50,8 +53,9 @@ class RotorLayout:
         tau_z = self.k_drag * (-w1 * w1 + w2 * w2 - w3 * w3 + w4 * w4)
         return thrust, tau_x, tau_y, tau_z
 
-    def speeds_squared(self, thrust: float, tau_x: float, tau_y: float,
-                       tau_z: float) -> tuple[float, float, float, float]:
+    def speeds_squared(
+        self, thrust: float, tau_x: float, tau_y: float, tau_z: float
+    ) -> tuple[float, float, float, float]:
         """omega_i^2 that give exactly this thrust and torque (the inverse of `wrench`).
 
         Values may come out negative where the demand is infeasible; the caller saturates them.
@@ -61,5 +65,4 @@ class RotorLayout:
         b = tau_x / (k * d)
         c = -tau_y / (k * d)
         e = tau_z / self.k_drag
-        return ((a - b + c - e) / 4.0, (a + b + c + e) / 4.0,
-                (a + b - c - e) / 4.0, (a - b - c + e) / 4.0)
+        return ((a - b + c - e) / 4.0, (a + b + c + e) / 4.0, (a + b - c - e) / 4.0, (a - b - c + e) / 4.0)

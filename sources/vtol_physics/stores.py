@@ -20,6 +20,7 @@ Two modes (`from_geometry`):
 A store is released at the first communication point at or after its release time: `at(t)`
 reports it gone when t_release <= t, to a relative 1e-9 (for t computed as n*h).
 """
+
 from __future__ import annotations
 
 import math
@@ -61,20 +62,20 @@ class PayloadReleaseParameters:
     store's own moments of inertia about its CoM, body axes. Defaults: docs/stores.md (the fit).
     """
 
-    t_release_right: float = 200.0   # s, right store leaves (past the stop time: never)
-    t_release_left: float = 200.0    # s, left store leaves
-    m_uav: float = 32.47             # kg, aircraft without stores (Table 1)
-    m_missile_left: float = 4.0      # kg (Table 1)
-    m_missile_right: float = 4.0     # kg (Table 1)
-    from_geometry: bool = False      # False: the paper's model (Eq. 21, CoM offset 0); True: computed
-    bare_Ixx: float = 8.4257         # kg m^2, bare airframe about its CoM
+    t_release_right: float = 200.0  # s, right store leaves (past the stop time: never)
+    t_release_left: float = 200.0  # s, left store leaves
+    m_uav: float = 32.47  # kg, aircraft without stores (Table 1)
+    m_missile_left: float = 4.0  # kg (Table 1)
+    m_missile_right: float = 4.0  # kg (Table 1)
+    from_geometry: bool = False  # False: the paper's model (Eq. 21, CoM offset 0); True: computed
+    bare_Ixx: float = 8.4257  # kg m^2, bare airframe about its CoM
     bare_Iyy: float = 1.2035
     bare_Izz: float = 9.6176
-    bare_Ixz: float = 0.0831         # matrix entry (-product of inertia); Ixy = Iyz = 0 by symmetry
-    store_x: float = -0.1325         # m, left store CoM: aft of the bare CoM
-    store_y: float = 0.7166          # m, outboard (left)
-    store_z: float = -0.0609         # m, below
-    store_Ixx: float = 0.0306        # kg m^2, each store about its own CoM (a body of revolution along x)
+    bare_Ixz: float = 0.0831  # matrix entry (-product of inertia); Ixy = Iyz = 0 by symmetry
+    store_x: float = -0.1325  # m, left store CoM: aft of the bare CoM
+    store_y: float = 0.7166  # m, outboard (left)
+    store_z: float = -0.0609  # m, below
+    store_Ixx: float = 0.0306  # kg m^2, each store about its own CoM (a body of revolution along x)
     store_Iyy: float = 0.1634
     store_Izz: float = 0.1634
 
@@ -90,12 +91,16 @@ class PayloadReleaseParameters:
             raise ValueError(f"PayloadRelease parameter m_uav must be > 0 kg, got {self.m_uav!r}")
         for name in ("m_missile_left", "m_missile_right"):
             if getattr(self, name) < 0.0:
-                raise ValueError(f"PayloadRelease parameter {name} must be >= 0 kg, got {getattr(self, name)!r}")
+                raise ValueError(
+                    f"PayloadRelease parameter {name} must be >= 0 kg, got {getattr(self, name)!r}"
+                )
         _check_named_inertia("bare", (self.bare_Ixx, self.bare_Iyy, self.bare_Izz, 0.0, self.bare_Ixz, 0.0))
         own = (self.store_Ixx, self.store_Iyy, self.store_Izz)
         if min(own) < 0.0 or 2.0 * max(own) > sum(own) * (1.0 + 1e-9):
-            raise ValueError(f"PayloadRelease store inertia (store_Ixx, store_Iyy, store_Izz) = {own!r} is not "
-                             "physical: moments must be >= 0 and none may exceed the sum of the other two")
+            raise ValueError(
+                f"PayloadRelease store inertia (store_Ixx, store_Iyy, store_Izz) = {own!r} is not "
+                "physical: moments must be >= 0 and none may exceed the sum of the other two"
+            )
 
 
 def _check_named_inertia(prefix: str, inertia: InertiaEntries) -> None:
@@ -134,12 +139,19 @@ _Part = tuple[float, Vector3, InertiaEntries]  # mass, CoM position, own inertia
 
 def _parts(params: PayloadReleaseParameters, left_attached: bool, right_attached: bool) -> list[_Part]:
     own = (params.store_Ixx, params.store_Iyy, params.store_Izz, 0.0, 0.0, 0.0)
-    parts: list[_Part] = [(params.m_uav, (0.0, 0.0, 0.0),
-                           (params.bare_Ixx, params.bare_Iyy, params.bare_Izz, 0.0, params.bare_Ixz, 0.0))]
+    parts: list[_Part] = [
+        (
+            params.m_uav,
+            (0.0, 0.0, 0.0),
+            (params.bare_Ixx, params.bare_Iyy, params.bare_Izz, 0.0, params.bare_Ixz, 0.0),
+        )
+    ]
     if left_attached:
         parts.append((params.m_missile_left, (params.store_x, params.store_y, params.store_z), own))
     if right_attached:
-        parts.append((params.m_missile_right, (params.store_x, -params.store_y, params.store_z), mirrored(own)))
+        parts.append(
+            (params.m_missile_right, (params.store_x, -params.store_y, params.store_z), mirrored(own))
+        )
     return parts
 
 
@@ -169,12 +181,26 @@ def store_phase(params: PayloadReleaseParameters, left_attached: bool, right_att
     parts = _parts(params, left_attached, right_attached)
     mass = sum(m for m, _, _ in parts)
     if not params.from_geometry:
-        return StorePhase(left_attached, right_attached, mass, *tabulated_inertia(left_attached, right_attached),
-                          0.0, 0.0, 0.0)
+        return StorePhase(
+            left_attached,
+            right_attached,
+            mass,
+            *tabulated_inertia(left_attached, right_attached),
+            0.0,
+            0.0,
+            0.0,
+        )
     com = centre_of_mass(parts)
     reference = centre_of_mass(_parts(params, True, True))
-    return StorePhase(left_attached, right_attached, mass, *parallel_axis_inertia(parts, com),
-                      com[0] - reference[0], com[1] - reference[1], com[2] - reference[2])
+    return StorePhase(
+        left_attached,
+        right_attached,
+        mass,
+        *parallel_axis_inertia(parts, com),
+        com[0] - reference[0],
+        com[1] - reference[1],
+        com[2] - reference[2],
+    )
 
 
 class Stores:
@@ -182,8 +208,11 @@ class Stores:
 
     def __init__(self, params: PayloadReleaseParameters = PayloadReleaseParameters()) -> None:
         self.params = params
-        self._phases = {(left, right): store_phase(params, left, right)
-                        for left in (True, False) for right in (True, False)}
+        self._phases = {
+            (left, right): store_phase(params, left, right)
+            for left in (True, False)
+            for right in (True, False)
+        }
 
     def attached(self, t: float) -> tuple[bool, bool]:
         """(left, right) attached at time t: a store is gone once t >= its release time."""

@@ -12,6 +12,7 @@ in) to the circle's tangent during the climb; otherwise it stays 0.
 
 Inertial frame, z up. Plain floats: evaluated once per communication step.
 """
+
 from __future__ import annotations
 
 import math
@@ -24,13 +25,13 @@ HALF_PI = 0.5 * math.pi
 class TrajectoryParameters:
     """Shape and timing of the mission; the defaults are the FMU's (docs/trajectory.md)."""
 
-    takeoff_altitude: float = 10.0     # m, end of the vertical take-off
-    takeoff_duration: float = 20.0     # s, from lift-off at t = 0
-    altitude: float = 30.0             # m, of the circle
-    radius: float = 30.0               # m, of the circle about the take-off point
-    circle_start_time: float = 180.0   # s, on the circle from then on
-    circle_period: float = 120.0       # s, one lap of the circle
-    heading_along_path: bool = True    # False: psi_ref = 0 throughout
+    takeoff_altitude: float = 10.0  # m, end of the vertical take-off
+    takeoff_duration: float = 20.0  # s, from lift-off at t = 0
+    altitude: float = 30.0  # m, of the circle
+    radius: float = 30.0  # m, of the circle about the take-off point
+    circle_start_time: float = 180.0  # s, on the circle from then on
+    circle_period: float = 120.0  # s, one lap of the circle
+    heading_along_path: bool = True  # False: psi_ref = 0 throughout
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -44,8 +45,10 @@ class TrajectoryParameters:
             if getattr(self, name) < 0.0:
                 raise ValueError(f"Trajectory parameter {name} must be >= 0 m, got {getattr(self, name)!r}")
         if self.circle_start_time <= self.takeoff_duration:
-            raise ValueError(f"Trajectory parameter circle_start_time ({self.circle_start_time!r} s) must come "
-                             f"after the take-off ends (takeoff_duration = {self.takeoff_duration!r} s)")
+            raise ValueError(
+                f"Trajectory parameter circle_start_time ({self.circle_start_time!r} s) must come "
+                f"after the take-off ends (takeoff_duration = {self.takeoff_duration!r} s)"
+            )
 
 
 @dataclass(frozen=True, slots=True)
@@ -89,14 +92,25 @@ class Trajectory:
             return Reference(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         if t < p.takeoff_duration:
             s, ds = smoothstep(t / p.takeoff_duration)
-            return Reference(0.0, 0.0, p.takeoff_altitude * s, 0.0,
-                             0.0, 0.0, p.takeoff_altitude * ds / p.takeoff_duration, 0.0)
+            return Reference(
+                0.0,
+                0.0,
+                p.takeoff_altitude * s,
+                0.0,
+                0.0,
+                0.0,
+                p.takeoff_altitude * ds / p.takeoff_duration,
+                0.0,
+            )
         if t < p.circle_start_time:
             u = (t - p.takeoff_duration) / self._climb_duration
             s, ds = smoothstep(u)
             ds /= self._climb_duration
             radius, radius_rate = p.radius * s, p.radius * ds
-            z, vz = p.takeoff_altitude + (p.altitude - p.takeoff_altitude) * s, (p.altitude - p.takeoff_altitude) * ds
+            z, vz = (
+                p.takeoff_altitude + (p.altitude - p.takeoff_altitude) * s,
+                (p.altitude - p.takeoff_altitude) * ds,
+            )
             angle = self._omega * self._climb_duration * smoothstep_integral(u)
             angle_rate = self._omega * s
             turn, turn_rate = HALF_PI * s, HALF_PI * ds
@@ -111,6 +125,13 @@ class Trajectory:
         else:
             psi = psi_rate = 0.0
         tangential = radius * angle_rate
-        return Reference(radius * cos_a, radius * sin_a, z, psi,
-                         radius_rate * cos_a - tangential * sin_a, radius_rate * sin_a + tangential * cos_a, vz,
-                         psi_rate)
+        return Reference(
+            radius * cos_a,
+            radius * sin_a,
+            z,
+            psi,
+            radius_rate * cos_a - tangential * sin_a,
+            radius_rate * sin_a + tangential * cos_a,
+            vz,
+            psi_rate,
+        )

@@ -1,4 +1,5 @@
 """Shared helpers of the interoperability tests (import them into a test module to use them)."""
+
 from __future__ import annotations
 
 import subprocess
@@ -26,5 +27,6 @@ def toys(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
 
 def run_python(code: str, timeout: float = 60.0, **kwargs) -> subprocess.CompletedProcess:
     """Run `code` in a fresh interpreter of this venv (its own module cache and embedded FMUs)."""
-    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout,
-                          check=False, **kwargs)
+    return subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout, check=False, **kwargs
+    )

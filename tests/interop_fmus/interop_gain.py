@@ -3,6 +3,7 @@
 Its parameters cover the three SSP parameter types (Real `k`, Boolean `negate`, Integer `bias`)
 and its outputs a Real and a Boolean connector.
 """
+
 from __future__ import annotations
 
 from vtol_fmi import Var, VtolSlave, real

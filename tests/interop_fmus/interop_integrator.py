@@ -2,6 +2,7 @@
 
 Exact for an input held constant over the step (zero-order hold), as every master here does.
 """
+
 from __future__ import annotations
 
 from vtol_fmi import Var, VtolSlave, real

@@ -3,6 +3,7 @@
 x'' = -omega^2 x, advanced with its exact discrete solution, so every master that calls it at
 t0 + n*h must reproduce x0*cos(omega*t) to rounding, whatever its step.
 """
+
 from __future__ import annotations
 
 import math

@@ -2,8 +2,10 @@
 
 The chain, with its closed-form Jacobi result in `chain_reference`:
 
-    Oscillator.x --(x*FACTOR + OFFSET)--> Gain.u ;  Gain.y --> Integrator.u ;  Gain.positive --> Integrator.enable
+    Oscillator.x --(x*FACTOR + OFFSET)--> Gain.u ;  Gain.y --> Integrator.u ;
+    Gain.positive --> Integrator.enable
 """
+
 from __future__ import annotations
 
 import math
@@ -15,10 +17,12 @@ FACTOR, OFFSET = 2.0, 1.0
 OMEGA, X0_OSC = 2.0, 3.0
 K, BIAS, X0_INT = 0.5, 1, 0.25
 
-NAMESPACES = ('xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
-              'xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
-              'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" '
-              'xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations"')
+NAMESPACES = (
+    'xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
+    'xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
+    'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" '
+    'xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations"'
+)
 
 OSP_STEP = """<ssd:Annotations>
       <ssc:Annotation type="com.opensimulationplatform">
@@ -86,23 +90,34 @@ SSD = f"""<?xml version="1.0" encoding="UTF-8"?>
 
 def ssv(name: str, **reals: float) -> str:
     """A parameter-values file holding the given Real parameters."""
-    parameters = "".join(f'\n    <ssv:Parameter name="{key}"><ssv:Real value="{value!r}"/></ssv:Parameter>'
-                         for key, value in reals.items())
-    return (f'<?xml version="1.0" encoding="UTF-8"?>\n<ssv:ParameterSet {NAMESPACES} version="1.0" '
-            f'name="{name}">\n  <ssv:Parameters>{parameters}\n  </ssv:Parameters>\n</ssv:ParameterSet>\n')
+    parameters = "".join(
+        f'\n    <ssv:Parameter name="{key}"><ssv:Real value="{value!r}"/></ssv:Parameter>'
+        for key, value in reals.items()
+    )
+    return (
+        f'<?xml version="1.0" encoding="UTF-8"?>\n<ssv:ParameterSet {NAMESPACES} version="1.0" '
+        f'name="{name}">\n  <ssv:Parameters>{parameters}\n  </ssv:Parameters>\n</ssv:ParameterSet>\n'
+    )
 
 
 SSV_FILES = {
     "resources/oscillator.ssv": ssv("oscillator", omega=OMEGA, x0=X0_OSC),
     "resources/integrator.ssv": ssv("integrator", x0=X0_INT),
 }
-FMUS = {"resources/InteropOscillator.fmu": "InteropOscillator",
-        "resources/InteropGain.fmu": "InteropGain",
-        "resources/InteropIntegrator.fmu": "InteropIntegrator"}
+FMUS = {
+    "resources/InteropOscillator.fmu": "InteropOscillator",
+    "resources/InteropGain.fmu": "InteropGain",
+    "resources/InteropIntegrator.fmu": "InteropIntegrator",
+}
 
 
-def write_ssp(dest: Path, toys: dict[str, Path], ssd: str = SSD,
-              extra_files: dict[str, str] | None = None, folder: bool = False) -> Path:
+def write_ssp(
+    dest: Path,
+    toys: dict[str, Path],
+    ssd: str = SSD,
+    extra_files: dict[str, str] | None = None,
+    folder: bool = False,
+) -> Path:
     """Pack `ssd` with the toy FMUs and the .ssv files into `dest` (a .ssp zip, or a folder)."""
     files = {**SSV_FILES, **(extra_files or {})}
     if folder:

@@ -3,6 +3,7 @@
 Run as a script (`python toys.py DEST`) so that the builder's imports and `sys.path` edits stay out
 of the test process, whose module cache the tests inspect: `build_in_subprocess(dest)` does that.
 """
+
 from __future__ import annotations
 
 import subprocess
@@ -20,8 +21,14 @@ TOYS: dict[str, tuple[Path, tuple[Path, ...]]] = {
     "InteropIntegrator": (HERE / "interop_integrator.py", ()),
     "TwinA": (HERE / "twins" / "module_a" / "interop_twin.py", ()),
     "TwinB": (HERE / "twins" / "module_b" / "interop_twin.py", ()),
-    "CoreUserA": (HERE / "twins" / "core_a" / "interop_core_user_a.py", (HERE / "twins" / "core_a" / "twin_core.py",)),
-    "CoreUserB": (HERE / "twins" / "core_b" / "interop_core_user_b.py", (HERE / "twins" / "core_b" / "twin_core.py",)),
+    "CoreUserA": (
+        HERE / "twins" / "core_a" / "interop_core_user_a.py",
+        (HERE / "twins" / "core_a" / "twin_core.py",),
+    ),
+    "CoreUserB": (
+        HERE / "twins" / "core_b" / "interop_core_user_b.py",
+        (HERE / "twins" / "core_b" / "twin_core.py",),
+    ),
 }
 
 
@@ -39,8 +46,11 @@ def build_toys(dest: Path) -> dict[str, Path]:
     built = {}
     for name, (script, extras) in TOYS.items():
         before_path = list(sys.path)
-        built[name] = Path(FmuBuilder.build_FMU(script, dest=dest / f"{name}.fmu",
-                                                project_files=[VTOL_FMI, requirements, *extras]))
+        built[name] = Path(
+            FmuBuilder.build_FMU(
+                script, dest=dest / f"{name}.fmu", project_files=[VTOL_FMI, requirements, *extras]
+            )
+        )
         for module in (script, *extras):
             sys.modules.pop(module.stem, None)
         sys.path[:] = before_path
@@ -50,8 +60,9 @@ def build_toys(dest: Path) -> dict[str, Path]:
 
 def build_in_subprocess(dest: Path) -> dict[str, Path]:
     """`build_toys(dest)` in a fresh interpreter; raises with the builder's output on failure."""
-    done = subprocess.run([sys.executable, str(Path(__file__)), str(dest)], capture_output=True, text=True,
-                          check=False)
+    done = subprocess.run(
+        [sys.executable, str(Path(__file__)), str(dest)], capture_output=True, text=True, check=False
+    )
     if done.returncode != 0:
         raise RuntimeError(f"building the toy FMUs failed:\n{done.stdout}\n{done.stderr}")
     return {name: dest / f"{name}.fmu" for name in TOYS}

@@ -9,6 +9,7 @@ process shares one interpreter between every pythonfmu and pythonfmu3 FMU it loa
 The FMU bundles `vtol_fmi3`, `vtol_fmus` (the wrapper it imports), `vtol_fmi`, `vtol_physics` and
 pythonfmu's Python files (the wrapper also defines the FMI 2.0 class); pythonfmu3 adds its own.
 """
+
 from __future__ import annotations
 
 import importlib
@@ -35,8 +36,11 @@ class {name}(Vtol3Slave, {name}Model, Fmi3Slave):
     """{name}, FMI 3.0 (pythonfmu3 finds this class by `Fmi3Slave` among its bases)."""
 '''
 # As the FMI 2.0 FMUs (pythonfmu3 0.3.4 would write canHandleVariableCommunicationStepSize="false").
-OPTIONS = {"canHandleVariableCommunicationStepSize": True, "canGetAndSetFMUState": True,
-           "canSerializeFMUState": True}
+OPTIONS = {
+    "canHandleVariableCommunicationStepSize": True,
+    "canGetAndSetFMUState": True,
+    "canSerializeFMUState": True,
+}
 
 
 def script_module(source: FmuSource) -> str:
@@ -51,8 +55,9 @@ def check_model(source: FmuSource) -> None:
     module = importlib.import_module(f"vtol_fmus.{source.script.stem}")
     cls = getattr(module, f"{source.model_identifier}Model", None)
     if not (inspect.isclass(cls) and issubclass(cls, FmuModel)):
-        raise RuntimeError(f"{source.script}: must define class {source.model_identifier}Model(FmuModel) "
-                           "for the FMI 3.0 FMU")
+        raise RuntimeError(
+            f"{source.script}: must define class {source.model_identifier}Model(FmuModel) for the FMI 3.0 FMU"
+        )
 
 
 def build_fmu3(source: FmuSource, dest_dir: Path) -> Path:

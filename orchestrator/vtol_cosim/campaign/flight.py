@@ -11,9 +11,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from vtol_cosim.api import Outputs, ScenarioSpec, run_scenario
+from vtol_cosim.campaign.spec import Flight
 from vtol_cosim.errors import VtolCosimError
 from vtol_cosim.study.summary import FlightSummary
-from vtol_cosim.campaign.spec import Flight
 
 OK = "ok"
 FAILED = "failed"

@@ -20,11 +20,11 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from vtol_cosim.outputs.files import save_figure
 from vtol_cosim.campaign.flight import OK
 from vtol_cosim.campaign.rows import release_column
 from vtol_cosim.campaign.run import PreparedCampaign
 from vtol_cosim.campaign.spec import Variation
+from vtol_cosim.outputs.files import save_figure
 
 W20_LEVELS = ((7.72, "light"), (15.4, "moderate"), (23.2, "severe"))
 W20_MATCH = 0.01

@@ -23,9 +23,9 @@ from typing import Any
 
 import pyarrow as pa
 
-from vtol_cosim.study.summary import FlightSummary, Release
 from vtol_cosim.campaign.flight import Outcome
 from vtol_cosim.campaign.spec import Campaign, Flight
+from vtol_cosim.study.summary import FlightSummary, Release
 
 _F64, _STR, _I64, _BOOL = pa.float64(), pa.string(), pa.int64(), pa.bool_()
 

@@ -22,17 +22,17 @@ import pyarrow.compute as pc
 
 from vtol_cosim.api import ScenarioSpec, resolve_source, seed_overrides, time_grid
 from vtol_cosim.build.fmus import scenario_names
-from vtol_cosim.errors import ConfigurationError
-from vtol_cosim.plan.model_description import read_fmu_info
-from vtol_cosim.outputs.files import check_encodable, refuse_link, write_atomic
-from vtol_cosim.ssp.reader import open_system
-from vtol_cosim.plan.checks import check_range, coerce
 from vtol_cosim.campaign.flight import CRASHED, FAILED, OK, TIMEOUT
 from vtol_cosim.campaign.folder import CAMPAIGN_FILE, check_same_scenario, locked_folder, previous_definition
 from vtol_cosim.campaign.rows import flight_row, row_schema
 from vtol_cosim.campaign.runner import Backend
 from vtol_cosim.campaign.spec import Campaign, Variation
 from vtol_cosim.campaign.store import PARTS_DIR, RunStore
+from vtol_cosim.errors import ConfigurationError
+from vtol_cosim.outputs.files import check_encodable, refuse_link, write_atomic
+from vtol_cosim.plan.checks import check_range, coerce
+from vtol_cosim.plan.model_description import read_fmu_info
+from vtol_cosim.ssp.reader import open_system
 
 COMPACT_EVERY = 60.0
 REQUIRED_COMPONENTS = ("Plant", "Trajectory")

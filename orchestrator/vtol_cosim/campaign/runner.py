@@ -30,10 +30,10 @@ from pathlib import Path
 from typing import Protocol
 from urllib.parse import urlsplit
 
-from vtol_cosim.errors import ConfigurationError
 from vtol_cosim.campaign.flight import CRASHED, TIMEOUT, Outcome, fly
 from vtol_cosim.campaign.host import RECYCLE_AFTER, FlightHost, HostDied, HostError, HostTimedOut
 from vtol_cosim.campaign.spec import Flight
+from vtol_cosim.errors import ConfigurationError
 
 CONNECT_TIMEOUT = 10.0
 PROBE_TIMEOUT = 2.0
@@ -151,7 +151,8 @@ def check_scheduler_address(address: str) -> None:
         port = None
     if parts.scheme not in backends or not parts.hostname or port is None:
         raise ConfigurationError(
-            f"expected PROTOCOL://HOST:PORT, e.g. tcp://127.0.0.1:8786 (protocols: {', '.join(sorted(backends))})",
+            "expected PROTOCOL://HOST:PORT, e.g. tcp://127.0.0.1:8786 "
+            f"(protocols: {', '.join(sorted(backends))})",
             **place,
         )
 
@@ -184,8 +185,9 @@ def probe_scheduler(address: str, timeout: float = PROBE_TIMEOUT) -> None:
         reason = str(error) if root is error else f"{error} ({type(root).__name__}: {root})"
         raise ConfigurationError(f"cannot connect: {one_line(reason)}", **place) from None
     except Exception:  # noqa: BLE001 - anything else: what listens there is not a scheduler
-        raise ConfigurationError("something listens there, but it does not answer as a Dask scheduler",
-                                 **place) from None
+        raise ConfigurationError(
+            "something listens there, but it does not answer as a Dask scheduler", **place
+        ) from None
 
 
 class DaskCluster:

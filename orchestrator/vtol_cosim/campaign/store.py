@@ -23,9 +23,9 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
+from vtol_cosim.campaign.flight import FLY_AGAIN
 from vtol_cosim.errors import ConfigurationError
 from vtol_cosim.outputs.files import atomic_file
-from vtol_cosim.campaign.flight import FLY_AGAIN
 
 RUNS_FILE = "runs.parquet"
 PARTS_DIR = "runs.parts"

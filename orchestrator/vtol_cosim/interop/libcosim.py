@@ -9,6 +9,7 @@ libcosimpy's own sample reader drops samples whenever step 0 is among them (it c
 of the step-number array as empty slots), so the samples are read through the C function itself,
 which returns how many it wrote.
 """
+
 from __future__ import annotations
 
 import ctypes
@@ -23,11 +24,13 @@ from vtol_cosim.errors import VtolCosimError
 from vtol_cosim.ssp.xmlsafe import parse_xml_bytes
 
 NANOSECONDS = 1_000_000_000
-_REAL, _INTEGER = 0, 1          # libcosimc's cosim_variable_type
-_OUTPUT = 2                     # libcosimc's cosim_variable_causality
-_NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
-       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
-       "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations"}
+_REAL, _INTEGER = 0, 1  # libcosimc's cosim_variable_type
+_OUTPUT = 2  # libcosimc's cosim_variable_causality
+_NS = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+}
 
 
 class LibcosimError(VtolCosimError):
@@ -64,13 +67,22 @@ def _sample_readers():
 
     lib = libcosimc()
     readers = {}
-    for type_code, name, c_type in ((_REAL, "cosim_observer_slave_get_real_samples", ctypes.c_double),
-                                    (_INTEGER, "cosim_observer_slave_get_integer_samples", ctypes.c_int)):
+    for type_code, name, c_type in (
+        (_REAL, "cosim_observer_slave_get_real_samples", ctypes.c_double),
+        (_INTEGER, "cosim_observer_slave_get_integer_samples", ctypes.c_int),
+    ):
         function = getattr(lib, name)
         function.restype = ctypes.c_int64
-        function.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_uint32, ctypes.c_int64, ctypes.c_size_t,
-                             ctypes.POINTER(c_type), ctypes.POINTER(ctypes.c_int64),
-                             ctypes.POINTER(ctypes.c_int64)]
+        function.argtypes = [
+            ctypes.c_void_p,
+            ctypes.c_int,
+            ctypes.c_uint32,
+            ctypes.c_int64,
+            ctypes.c_size_t,
+            ctypes.POINTER(c_type),
+            ctypes.POINTER(ctypes.c_int64),
+            ctypes.POINTER(ctypes.c_int64),
+        ]
         readers[type_code] = (function, c_type)
     return readers
 
@@ -89,7 +101,9 @@ def load_execution(ssp_path: Path, step: float | None):
         raise LibcosimError(f"{ssp_path}: no such file or folder")
     if step is None and not has_osp_step(ssp_path):
         # libcosim would build an execution without an algorithm and crash on the first step
-        raise LibcosimError(f"{ssp_path}: no step given and no osp:FixedStepAlgorithm in its DefaultExperiment")
+        raise LibcosimError(
+            f"{ssp_path}: no step given and no osp:FixedStepAlgorithm in its DefaultExperiment"
+        )
     try:
         if step is None:
             return CosimExecution.from_ssp_file(str(ssp_path))
@@ -108,8 +122,13 @@ def has_osp_step(ssp_path: Path) -> bool:
     else:
         text = ssp_path.read_bytes()
     root = parse_xml_bytes(text, ssp_path)
-    return bool(root.xpath("ssd:DefaultExperiment/ssd:Annotations/ssc:Annotation[@type='com.opensimulationplatform']"
-                           "/osp:Algorithm/osp:FixedStepAlgorithm/@baseStepSize", namespaces=_NS))
+    return bool(
+        root.xpath(
+            "ssd:DefaultExperiment/ssd:Annotations/ssc:Annotation[@type='com.opensimulationplatform']"
+            "/osp:Algorithm/osp:FixedStepAlgorithm/@baseStepSize",
+            namespaces=_NS,
+        )
+    )
 
 
 def output_variables(execution, names: list[str] | None = None) -> list[RecordedVariable]:
@@ -119,8 +138,11 @@ def output_variables(execution, names: list[str] | None = None) -> list[Recorded
         component = info.name.decode()
         for variable in execution.slave_variables(info.index):
             if variable.causality == _OUTPUT and variable.type in (_REAL, _INTEGER):
-                found.append(RecordedVariable(f"{component}.{variable.name.decode()}", info.index,
-                                              variable.reference, variable.type))
+                found.append(
+                    RecordedVariable(
+                        f"{component}.{variable.name.decode()}", info.index, variable.reference, variable.type
+                    )
+                )
     found.sort(key=lambda v: (v.slave, v.reference))
     if names is None:
         return found
@@ -131,8 +153,14 @@ def output_variables(execution, names: list[str] | None = None) -> list[Recorded
     return [by_column[n] for n in names]
 
 
-def run_with_libcosim(ssp_path: str | Path, step: float | None, stop: float, *,
-                      variables: list[str] | None = None, chunk_steps: int = 1000) -> pd.DataFrame:
+def run_with_libcosim(
+    ssp_path: str | Path,
+    step: float | None,
+    stop: float,
+    *,
+    variables: list[str] | None = None,
+    chunk_steps: int = 1000,
+) -> pd.DataFrame:
     """Simulate `ssp_path` (an .ssp archive or its folder) with libcosim from its start to `stop` [s].
 
     `step` [s] overrides the step of the SSD's OSP annotation (which then must exist when `step` is
@@ -152,12 +180,14 @@ def run_with_libcosim(ssp_path: str | Path, step: float | None, stop: float, *,
     read_chunk = _ChunkReader(observer, recorded)
 
     start_ns = execution.status().current_time
-    _advance(execution, 1, ssp_path)            # initialises, and shows the step libcosim takes
+    _advance(execution, 1, ssp_path)  # initialises, and shows the step libcosim takes
     step_ns = execution.status().current_time - start_ns
     total_steps, remainder = divmod(to_nanoseconds(stop, "stop") - start_ns, step_ns)
     if total_steps < 1 or remainder:
-        raise LibcosimError(f"stop = {stop!r} s is not a step of {step_ns / NANOSECONDS!r} s after "
-                            f"the start {start_ns / NANOSECONDS!r} s")
+        raise LibcosimError(
+            f"stop = {stop!r} s is not a step of {step_ns / NANOSECONDS!r} s after "
+            f"the start {start_ns / NANOSECONDS!r} s"
+        )
     read_chunk(0, 1)
     done = 1
     while done < total_steps:
@@ -171,8 +201,9 @@ def run_with_libcosim(ssp_path: str | Path, step: float | None, stop: float, *,
 def _advance(execution, steps: int, ssp_path: str | Path) -> None:
     before = execution.status().current_time
     if not execution.step(steps):
-        raise LibcosimError(f"{ssp_path}: libcosim failed stepping from t = {before / NANOSECONDS:g} s: "
-                            f"{_last_error()}")
+        raise LibcosimError(
+            f"{ssp_path}: libcosim failed stepping from t = {before / NANOSECONDS:g} s: {_last_error()}"
+        )
 
 
 class _ChunkReader:
@@ -192,11 +223,14 @@ class _ChunkReader:
         for variable in self._recorded:
             function, c_type = self._readers[variable.type_code]
             values = (c_type * samples)()
-            got = function(self._observer, variable.slave, variable.reference, first, samples,
-                           values, steps, times)
+            got = function(
+                self._observer, variable.slave, variable.reference, first, samples, values, steps, times
+            )
             if got != samples or steps[0] != first:
-                raise LibcosimError(f"{variable.column}: libcosim returned {got} of {samples} samples "
-                                    f"from step {first} (an osp:StepSizeHint makes a component skip steps)")
+                raise LibcosimError(
+                    f"{variable.column}: libcosim returned {got} of {samples} samples "
+                    f"from step {first} (an osp:StepSizeHint makes a component skip steps)"
+                )
             self._chunks[variable.column].append(np.ctypeslib.as_array(values).copy())
         self._steps.append(np.arange(first, last + 1))
 

@@ -19,16 +19,22 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from vtol_cosim.master.algorithms import CouplingAlgorithm, GaussSeidel, Jacobi, StepTimings, gauss_seidel_order
 from vtol_cosim.errors import ConfigurationError, InitializationError, SimulationEnded, StepFailure
+from vtol_cosim.master.algorithms import (
+    CouplingAlgorithm,
+    GaussSeidel,
+    Jacobi,
+    StepTimings,
+    gauss_seidel_order,
+)
 from vtol_cosim.master.interrupts import pending_signals, raise_if_interrupted
-from vtol_cosim.outputs.recorders import Recorder, Sink
 from vtol_cosim.master.parallel.jacobi import ParallelJacobi, RemoteSlave, WorkerProcess
 from vtol_cosim.master.parallel.partition import resolve_processes, worker_share
-from vtol_cosim.plan.resolve import SIGNAL_TYPES, Plan
-from vtol_cosim.master.routing import Router, SignalBuffers, buffer_bytes
 from vtol_cosim.master.parallel.shared_block import CONTROL_BYTES, SharedBlock
+from vtol_cosim.master.routing import Router, SignalBuffers, buffer_bytes
 from vtol_cosim.master.slave import Slave
+from vtol_cosim.outputs.recorders import Recorder, Sink
+from vtol_cosim.plan.resolve import SIGNAL_TYPES, Plan
 
 MAX_INITIALIZATION_ITERATIONS = 20
 
@@ -193,7 +199,7 @@ class Execution:
         for slave in slaves:
             slave.enter_initialization_mode(t0)
         previous: list[np.ndarray] | None = None
-        for iteration in range(1, MAX_INITIALIZATION_ITERATIONS + 1):
+        for iteration in range(1, MAX_INITIALIZATION_ITERATIONS + 1):  # noqa: B007 - read after the loop
             for slave in slaves:
                 slave.get_all_outputs(t0)
             current = [self.buffers.outputs[t].copy() for t in SIGNAL_TYPES]

@@ -32,8 +32,8 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
-from vtol_cosim.ssp.archive import remove_live_folders
 from vtol_cosim.errors import Interrupted
+from vtol_cosim.ssp.archive import remove_live_folders
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
 GRACE = 0.5  # [s] from a signal to the emergency stop, if the master has not reached a safe point

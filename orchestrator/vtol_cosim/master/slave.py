@@ -26,11 +26,11 @@ from pathlib import Path
 
 import numpy as np
 
-from vtol_cosim.ssp.archive import acquire_unpacked, release_unpacked
 from vtol_cosim.errors import ConfigurationError, FmuError, SimulationEnded, StepFailure
 from vtol_cosim.master.fmi_api import ENDED, FmiApi
-from vtol_cosim.plan.resolve import ComponentPlan
 from vtol_cosim.master.routing import DTYPES, SignalBuffers
+from vtol_cosim.plan.resolve import ComponentPlan
+from vtol_cosim.ssp.archive import acquire_unpacked, release_unpacked
 
 STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending", ENDED: "ended"}
 KEPT_MESSAGES = 20

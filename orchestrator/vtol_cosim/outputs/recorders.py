@@ -26,9 +26,9 @@ except ImportError:  # not on Windows: the pipe keeps its default size there
     fcntl_module = None
 
 from vtol_cosim.errors import OutputError
+from vtol_cosim.master.routing import SignalBuffers
 from vtol_cosim.outputs.files import atomic_file, create_exclusive, reason
 from vtol_cosim.plan.resolve import SIGNAL_TYPES, Plan
-from vtol_cosim.master.routing import SignalBuffers
 
 BLOCK_ROWS = 1024
 _CSV_OPTIONS = pa_csv.WriteOptions(include_header=False, quoting_style="none")

@@ -14,8 +14,17 @@ from dataclasses import dataclass
 
 from vtol_cosim.errors import ConfigurationError, Problem, ValidationError
 from vtol_cosim.plan.model_description import INTEGER_RANGES, FmuInfo, read_fmu_info
-from vtol_cosim.ssp.reader import INT32, Component, Connection, Connector, ParameterBinding, ParameterValue, System, Unit
 from vtol_cosim.plan.units import IDENTITY, Affine, UnitMismatch, conversion
+from vtol_cosim.ssp.reader import (
+    INT32,
+    Component,
+    Connection,
+    Connector,
+    ParameterBinding,
+    ParameterValue,
+    System,
+    Unit,
+)
 
 __all__ = ["Override", "Problem", "check_system", "parameter_values", "require_valid"]
 
@@ -416,7 +425,8 @@ def _check_connection_end(
     if variable.causality != causality:
         problems.append(
             Problem(
-                f"{variable_name} is {_a(variable.causality)}: the {end} of a connection must be {_a(causality)}",
+                f"{variable_name} is {_a(variable.causality)}: "
+                f"the {end} of a connection must be {_a(causality)}",
                 file,
                 element,
                 variable_name,

@@ -29,11 +29,11 @@ from pathlib import Path, PurePosixPath
 
 from fmpy import platform, platform_tuple, sharedLibraryExtension
 
-from vtol_cosim.ssp.archive import open_zip, read_entry
 from vtol_cosim.errors import Problem, ValidationError
 from vtol_cosim.master.execution import TimeGrid, event_points
 from vtol_cosim.plan.model_description import FmuInfo
 from vtol_cosim.plan.resolve import Plan
+from vtol_cosim.ssp.archive import open_zip, read_entry
 from vtol_cosim.ssp.xmlsafe import MAX_XML_BYTES, parse_xml_bytes
 
 _GUID = re.compile(rb"[0-9a-fA-F]{8}-[0-9a-fA-F]{4}-[0-9a-fA-F]{4}-[0-9a-fA-F]{4}-[0-9a-fA-F]{12}")

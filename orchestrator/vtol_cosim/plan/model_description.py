@@ -20,10 +20,10 @@ from pathlib import Path
 from fmpy import platform, platform_tuple, read_model_description, sharedLibraryExtension
 from fmpy.model_description import ModelDescription, ModelVariable
 
-from vtol_cosim.ssp.archive import open_zip, read_entry
 from vtol_cosim.errors import ConfigurationError
-from vtol_cosim.ssp.schema import model_description_errors
+from vtol_cosim.ssp.archive import open_zip, read_entry
 from vtol_cosim.ssp.reader import BASE_UNITS, Unit, is_file
+from vtol_cosim.ssp.schema import model_description_errors
 from vtol_cosim.ssp.xmlsafe import MAX_XML_BYTES, parse_xml_bytes
 
 _C_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")

@@ -12,9 +12,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vtol_cosim.plan.checks import (
+    Override,
+    Problem,
+    connection_map,
+    parameter_values,
+    require_valid,
+    start_value,
+)
 from vtol_cosim.plan.model_description import FmuInfo
 from vtol_cosim.ssp.reader import System
-from vtol_cosim.plan.checks import Override, Problem, connection_map, parameter_values, require_valid, start_value
 
 SIGNAL_TYPES = ("Real", "Integer", "Boolean")
 

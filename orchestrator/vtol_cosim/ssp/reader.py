@@ -22,8 +22,8 @@ from urllib.parse import unquote, urlparse
 
 from lxml import etree
 
-from vtol_cosim.ssp.archive import extract_archive, private_folder
 from vtol_cosim.errors import ConfigurationError
+from vtol_cosim.ssp.archive import extract_archive, private_folder
 from vtol_cosim.ssp.xmlsafe import parse_xml
 
 __all__ = ["element_name", "extract_archive", "open_system", "parse_xml", "read_ssd", "read_ssv"]

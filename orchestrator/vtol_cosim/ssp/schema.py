@@ -21,11 +21,11 @@ from typing import TYPE_CHECKING
 import fmpy
 from lxml import etree
 
-from vtol_cosim.ssp.archive import extract_archive, private_folder
 from vtol_cosim.errors import ConfigurationError, Problem, ValidationError
 from vtol_cosim.paths import SCHEMA_DIR
-from vtol_cosim.ssp.schema_cache import cached_verdict, compiled_schema, store_verdict, verdict_key
+from vtol_cosim.ssp.archive import extract_archive, private_folder
 from vtol_cosim.ssp.reader import SSD_NAME, System, element_name
+from vtol_cosim.ssp.schema_cache import cached_verdict, compiled_schema, store_verdict, verdict_key
 from vtol_cosim.ssp.xmlsafe import parse_xml, parse_xml_bytes
 
 if TYPE_CHECKING:
@@ -66,8 +66,10 @@ def _ssp_violations(schema_name: str, data: bytes) -> tuple[tuple[int | None, st
     if found is None:
         root = parse_xml_bytes(data, "document")
         found = tuple(
-            (getattr(e, "sourceline", None),
-             f"{_label(e.elem)}: {e.reason}" if _label(e.elem) else str(e.reason))
+            (
+                getattr(e, "sourceline", None),
+                f"{_label(e.elem)}: {e.reason}" if _label(e.elem) else str(e.reason),
+            )
             for e in _schema(schema_name).iter_errors(etree.ElementTree(root))
         )
         store_verdict(key, found)
@@ -103,6 +105,7 @@ def archive_errors(path: Path) -> list[str]:
         extract_archive(path, root)
         if not (root / SSD_NAME).is_file():
             raise ConfigurationError(f"archive has no {SSD_NAME} at its root", file=path)
+
         def shown(file: Path) -> str:  # also for a malformed file, which raises before any replace
             return f"{path}!{file.relative_to(root).as_posix()}"
 

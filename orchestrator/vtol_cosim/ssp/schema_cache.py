@@ -122,7 +122,9 @@ def store_verdict(key: str, violations: tuple[tuple[int | None, str], ...]) -> N
     folder = cache_dir() / "verdicts"
     try:
         folder.mkdir(parents=True, exist_ok=True, mode=0o700)
-        temporary = tempfile.NamedTemporaryFile("w", dir=folder, prefix=".tmp-", delete=False, encoding="utf-8")
+        temporary = tempfile.NamedTemporaryFile(
+            "w", dir=folder, prefix=".tmp-", delete=False, encoding="utf-8"
+        )
         with temporary as file:
             json.dump([list(v) for v in violations], file)
         os.replace(file.name, folder / f"{key}.json")

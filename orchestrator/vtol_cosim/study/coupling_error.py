@@ -9,6 +9,7 @@ on the reference's 1 ms grid (every step studied is a multiple of it):
 - excursion: max over the releases of |excursion - excursion_ref| [m], both by summary.py's
   definition (the figure the paper reports).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
@@ -17,9 +18,9 @@ import numpy as np
 from vtol_physics.stores import Stores
 from vtol_physics.trajectory import Trajectory
 
-from vtol_cosim.study.monolithic import FlightCores, ReferenceFlight, fly_reference
 from vtol_cosim.outputs.recorders import Result
 from vtol_cosim.plan.resolve import EventTime
+from vtol_cosim.study.monolithic import FlightCores, ReferenceFlight, fly_reference
 from vtol_cosim.study.summary import summarize
 
 REFERENCE_GRID = 0.001  # s
@@ -37,16 +38,22 @@ class StudyCase:
 
     def cores(self) -> FlightCores:
         base = FlightCores()
-        return replace(base, stores=replace(base.stores, t_release_right=self.t_release_right,
-                                            t_release_left=self.t_release_left))
+        return replace(
+            base,
+            stores=replace(
+                base.stores, t_release_right=self.t_release_right, t_release_left=self.t_release_left
+            ),
+        )
 
     def overrides(self) -> dict[str, float]:
         """PayloadRelease parameters for the co-simulation of the `calm` scenario."""
         return {"t_release_right": self.t_release_right, "t_release_left": self.t_release_left}
 
     def events(self) -> tuple[EventTime, ...]:
-        return (EventTime(self.t_release_right, "PayloadRelease", "t_release_right"),
-                EventTime(self.t_release_left, "PayloadRelease", "t_release_left"))
+        return (
+            EventTime(self.t_release_right, "PayloadRelease", "t_release_right"),
+            EventTime(self.t_release_left, "PayloadRelease", "t_release_left"),
+        )
 
     def reference(self) -> ReferenceFlight:
         steps = round(self.stop_time / REFERENCE_GRID)
@@ -90,8 +97,15 @@ def coupling_error(case: StudyCase, result: Result, reference: ReferenceFlight) 
     attitude = max(float(np.max(np.abs(result[f"Plant.{a}"] - out[a][index]))) for a in ANGLES)
 
     def excursions(flight: Result) -> list[float]:
-        summary = summarize(flight, case.events(), scenario=case.name, algorithm="", step_size=0.0,
-                            stop_time=case.stop_time, wall_time=0.0)
+        summary = summarize(
+            flight,
+            case.events(),
+            scenario=case.name,
+            algorithm="",
+            step_size=0.0,
+            stop_time=case.stop_time,
+            wall_time=0.0,
+        )
         return [release.excursion for release in summary.releases]
 
     ours, theirs = excursions(result), excursions(reference_result(case, reference))

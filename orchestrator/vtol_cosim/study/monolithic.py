@@ -19,6 +19,7 @@ Where the reference differs from the co-simulation's limit h -> 0, and why:
 - The CoM stays at the rotor-cross centre (the paper's mode): a CoM shift is refused.
 - Ground contact as in the Plant: held at rest while the net vertical force presses it down.
 """
+
 from __future__ import annotations
 
 import math
@@ -87,8 +88,9 @@ class _ClosedLoop:
         x, y, z, vx, vy, vz, a, b, c, d, p, q, r = s[:13]
         phi_f, theta_f = s[19], s[20]
         phi, theta, psi = euler_from_quaternion(*_unit(a, b, c, d))
-        vehicle = SimpleNamespace(x=x, y=y, z=z, vx=vx, vy=vy, vz=vz, phi=phi, theta=theta, psi=psi,
-                                  p=p, q=q, r=r)
+        vehicle = SimpleNamespace(
+            x=x, y=y, z=z, vx=vx, vy=vy, vz=vz, phi=phi, theta=theta, psi=psi, p=p, q=q, r=r
+        )
         integrals = [float(v) for v in s[13:19]]
         since = t - self.tau
         self.controller.set_history(integrals, (phi_f, theta_f), since)
@@ -98,8 +100,12 @@ class _ClosedLoop:
         interval = t - since
         filtered = [(out.phi_setpoint - phi_f) / interval, (out.theta_setpoint - theta_f) / interval]
         phase = self.phase
-        motion = self.airframe.equations_of_motion(omega=(out.omega1, out.omega2, out.omega3, out.omega4),
-                                                   mass=phase.mass, inertia=phase.inertia, wind=self.wind(t))
+        motion = self.airframe.equations_of_motion(
+            omega=(out.omega1, out.omega2, out.omega3, out.omega4),
+            mass=phase.mass,
+            inertia=phase.inertia,
+            wind=self.wind(t),
+        )
         ax, ay, az, da, db, dc, dd, dp, dq, dr = motion(vx, vy, vz, a, b, c, d, p, q, r)
         if z <= 0.0 and vz <= 0.0 and motion(0.0, 0.0, 0.0, a, b, c, d, 0.0, 0.0, 0.0)[2] <= 0.0:
             body = [0.0] * 13  # resting on the ground, pressed down: held still
@@ -116,11 +122,38 @@ def _unit(a: float, b: float, c: float, d: float) -> tuple[float, float, float, 
 def _initial_state(cores: FlightCores, loop: _ClosedLoop) -> np.ndarray:
     af = cores.airframe
     quaternion = quaternion_from_euler(af.phi0, af.theta0, af.psi0)
-    vehicle = SimpleNamespace(x=af.x0, y=af.y0, z=af.z0, vx=af.vx0, vy=af.vy0, vz=af.vz0, phi=af.phi0,
-                              theta=af.theta0, psi=af.psi0, p=af.p0, q=af.q0, r=af.r0)
+    vehicle = SimpleNamespace(
+        x=af.x0,
+        y=af.y0,
+        z=af.z0,
+        vx=af.vx0,
+        vy=af.vy0,
+        vz=af.vz0,
+        phi=af.phi0,
+        theta=af.theta0,
+        psi=af.psi0,
+        p=af.p0,
+        q=af.q0,
+        r=af.r0,
+    )
     start = loop.controller.reset(0.0, vehicle, loop.trajectory.at(0.0))
-    return np.array([af.x0, af.y0, af.z0, af.vx0, af.vy0, af.vz0, *quaternion, af.p0, af.q0, af.r0,
-                     *([0.0] * 6), start.phi_setpoint, start.theta_setpoint])
+    return np.array(
+        [
+            af.x0,
+            af.y0,
+            af.z0,
+            af.vx0,
+            af.vy0,
+            af.vz0,
+            *quaternion,
+            af.p0,
+            af.q0,
+            af.r0,
+            *([0.0] * 6),
+            start.phi_setpoint,
+            start.theta_setpoint,
+        ]
+    )
 
 
 def release_times(stores: PayloadReleaseParameters, stop_time: float) -> list[float]:
@@ -128,8 +161,12 @@ def release_times(stores: PayloadReleaseParameters, stop_time: float) -> list[fl
     return sorted({t for t in (stores.t_release_left, stores.t_release_right) if 0.0 < t < stop_time})
 
 
-def fly_reference(times: np.ndarray, cores: FlightCores = FlightCores(), wind: Wind = calm,
-                  settings: MonolithicSettings = MonolithicSettings()) -> ReferenceFlight:
+def fly_reference(
+    times: np.ndarray,
+    cores: FlightCores = FlightCores(),
+    wind: Wind = calm,
+    settings: MonolithicSettings = MonolithicSettings(),
+) -> ReferenceFlight:
     """The reference flight from t = 0, sampled at `times` (sorted, within [0, stop])."""
     if cores.stores.from_geometry:
         raise ValueError("the monolithic reference keeps the CoM at the rotor-cross centre (paper mode)")
@@ -145,11 +182,14 @@ def fly_reference(times: np.ndarray, cores: FlightCores = FlightCores(), wind: W
         inside = (times >= start) & ((times < end) | (end == stop))
         wanted = times[inside]
         t_eval = wanted if wanted.size and wanted[-1] == end else np.append(wanted, end)
-        solution = solve_ivp(loop, (start, end), state, method="Radau", t_eval=t_eval,
-                             rtol=settings.rtol, atol=settings.atol)
+        solution = solve_ivp(
+            loop, (start, end), state, method="Radau", t_eval=t_eval, rtol=settings.rtol, atol=settings.atol
+        )
         if not solution.success:
-            raise RuntimeError(f"the monolithic reference failed between {start} and {end} s: {solution.message}")
-        samples[inside] = solution.y[:, :wanted.size].T
+            raise RuntimeError(
+                f"the monolithic reference failed between {start} and {end} s: {solution.message}"
+            )
+        samples[inside] = solution.y[:, : wanted.size].T
         state = solution.y[:, -1]
     return ReferenceFlight(times, _plant_outputs(samples), loop.evaluations)
 
@@ -161,7 +201,8 @@ def _plant_outputs(samples: np.ndarray) -> dict[str, np.ndarray]:
     for i in range(1, len(psi)):
         psi[i] = unwrap_angle(psi[i], psi[i - 1])
     columns = {name: samples[:, i] for i, name in enumerate(("x", "y", "z", "vx", "vy", "vz"))}
-    columns.update(phi=angles[:, 0], theta=angles[:, 1], psi=psi,
-                   p=samples[:, 10], q=samples[:, 11], r=samples[:, 12])
+    columns.update(
+        phi=angles[:, 0], theta=angles[:, 1], psi=psi, p=samples[:, 10], q=samples[:, 11], r=samples[:, 12]
+    )
     columns["z"] = np.maximum(columns["z"], 0.0)
     return columns

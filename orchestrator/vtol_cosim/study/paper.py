@@ -28,15 +28,27 @@ class PaperFigure:
 
 PAPER_FIGURES = (
     PaperFigure(
-        "simultaneous", "altitude excursion after releasing both stores at 200 s", 1.6, "m", "Fig. 6, text",
+        "simultaneous",
+        "altitude excursion after releasing both stores at 200 s",
+        1.6,
+        "m",
+        "Fig. 6, text",
         200.0,
     ),
     PaperFigure(
-        "staggered", "altitude excursion after releasing the right store at 100 s", 0.8, "m", "Fig. 7, text",
+        "staggered",
+        "altitude excursion after releasing the right store at 100 s",
+        0.8,
+        "m",
+        "Fig. 7, text",
         100.0,
     ),
     PaperFigure(
-        "staggered", "altitude excursion after releasing the left store at 200 s", 0.8, "m", "Fig. 7, text",
+        "staggered",
+        "altitude excursion after releasing the left store at 200 s",
+        0.8,
+        "m",
+        "Fig. 7, text",
         200.0,
     ),
     PaperFigure(

@@ -74,6 +74,7 @@ class FlightData:
 
 def flight_data(result: Result, summary: FlightSummary) -> FlightData:
     columns = {name: np.ascontiguousarray(result[name]) for name in PLOTTED if name in result}
+
     def stores(r) -> str:
         return ", ".join(s.removeprefix("t_release_") for s in r.stores)
 
@@ -140,8 +141,16 @@ def trajectory_3d(data: FlightData, path: Path, title: str) -> Path:
 def altitude(data: FlightData, path: Path, title: str) -> Path:
     """Figs. 6-7: altitude and its reference, with a zoom at each release."""
     releases = data.releases
-    fig = _figure(10, 7 if releases else 4, left=0.08, right=0.98, bottom=0.08 if releases else 0.13,
-                  top=0.93 if releases else 0.9, hspace=0.35, wspace=0.25)
+    fig = _figure(
+        10,
+        7 if releases else 4,
+        left=0.08,
+        right=0.98,
+        bottom=0.08 if releases else 0.13,
+        top=0.93 if releases else 0.9,
+        hspace=0.35,
+        wspace=0.25,
+    )
     grid = fig.add_gridspec(2 if releases else 1, max(1, len(releases)))
     ax = fig.add_subplot(grid[0, :])
     t, z_ref, z = data.time, data["Trajectory.z_ref"], data["Plant.z"]

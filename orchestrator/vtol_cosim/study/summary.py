@@ -25,8 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-from vtol_cosim.outputs.recorders import Result
 from vtol_cosim.outputs.files import write_atomic
+from vtol_cosim.outputs.recorders import Result
 from vtol_cosim.plan.resolve import EventTime
 
 PRE_WINDOW = 5.0
@@ -127,8 +127,19 @@ def _release(result: Result, t_r: float, window_end: float, stores: tuple[str, .
     roll = np.abs(result["Plant.phi"][inside])
     peak_roll = int(np.argmax(roll))
     return Release(
-        t_r, stores, before, after, excursion, float(times[peak] - t_r), recovery, recovered, e_pre, noise,
-        float(roll[peak_roll]), float(times[peak_roll] - t_r), float(np.min(result["Plant.z"][inside])),
+        t_r,
+        stores,
+        before,
+        after,
+        excursion,
+        float(times[peak] - t_r),
+        recovery,
+        recovered,
+        e_pre,
+        noise,
+        float(roll[peak_roll]),
+        float(times[peak_roll] - t_r),
+        float(np.min(result["Plant.z"][inside])),
     )
 
 

@@ -61,15 +61,26 @@ import time
 from dataclasses import dataclass, replace
 from multiprocessing.connection import Connection
 
-from vtol_cosim.master.algorithms import FlatStep, StepTimings, raise_if_ended
-from vtol_cosim.ssp.archive import new_private_folder, remove_private_folder
 from vtol_cosim.errors import StepFailure
-from vtol_cosim.plan.resolve import Plan
-from vtol_cosim.master.routing import Router
-from vtol_cosim.master.parallel.shared_block import DONE, FAILED, GO, MAIN_ROUTED, ROUTED, STOP, H, SharedBlock, T, word
-from vtol_cosim.master.slave import Slave
+from vtol_cosim.master.algorithms import FlatStep, StepTimings, raise_if_ended
+from vtol_cosim.master.parallel.shared_block import (
+    DONE,
+    FAILED,
+    GO,
+    MAIN_ROUTED,
+    ROUTED,
+    STOP,
+    H,
+    SharedBlock,
+    T,
+    word,
+)
 from vtol_cosim.master.parallel.spin import spin_until
 from vtol_cosim.master.parallel.worker_errors import rebuilt
+from vtol_cosim.master.routing import Router
+from vtol_cosim.master.slave import Slave
+from vtol_cosim.plan.resolve import Plan
+from vtol_cosim.ssp.archive import new_private_folder, remove_private_folder
 
 CLOSE_WAIT = 30.0  # s for the worker to free its instances and exit before it is killed
 _GO, _T, _H, _MAIN_ROUTED, _ROUTED, _DONE = (word(slot) for slot in (GO, T, H, MAIN_ROUTED, ROUTED, DONE))
@@ -95,7 +106,13 @@ class WorkerProcess:
         self._socket = ours
         self._connection = Connection(os.dup(ours.fileno()))
         self.process = subprocess.Popen(
-            [sys.executable, "-m", "vtol_cosim.master.parallel.worker", str(theirs.fileno()), str(os.getpid())],
+            [
+                sys.executable,
+                "-m",
+                "vtol_cosim.master.parallel.worker",
+                str(theirs.fileno()),
+                str(os.getpid()),
+            ],
             pass_fds=(theirs.fileno(),),
             env={**os.environ, "TMPDIR": str(self._folder)},
             start_new_session=True,

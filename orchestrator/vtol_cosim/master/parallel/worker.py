@@ -1,4 +1,6 @@
-"""The worker process of the two-process Jacobi: `python -m vtol_cosim.master.parallel.worker SOCKET_FD PARENT_PID`.
+"""The worker process of the two-process Jacobi.
+
+Run as `python -m vtol_cosim.master.parallel.worker SOCKET_FD PARENT_PID`.
 
 Started fresh by the master (never forked: pythonfmu's embedded interpreter state must not be
 copied). It ignores SIGINT and SIGTERM: the master handles them and tells it to stop. It gets
@@ -26,7 +28,9 @@ def main(argv: list[str]) -> int:
     fd, parent = int(argv[1]), int(argv[2])
     raw = socket.socket(fileno=fd)
     connection = Connection(os.dup(fd))
-    from vtol_cosim.master.parallel.worker_loop import serve  # the heavy imports (numpy, fmpy) after the signals are ignored
+    from vtol_cosim.master.parallel.worker_loop import (
+        serve,
+    )  # the heavy imports (numpy, fmpy) after the signals are ignored
 
     try:
         message = connection.recv()

@@ -16,12 +16,24 @@ from multiprocessing.connection import Connection
 import numpy as np
 
 from vtol_cosim.master.algorithms import FlatStep, raise_if_ended
-from vtol_cosim.plan.resolve import Plan
-from vtol_cosim.master.routing import Router, SignalBuffers
-from vtol_cosim.master.parallel.shared_block import CONTROL_BYTES, DONE, FAILED, GO, MAIN_ROUTED, ROUTED, STOP, H, SharedBlock, T, word
-from vtol_cosim.master.slave import Slave
+from vtol_cosim.master.parallel.shared_block import (
+    CONTROL_BYTES,
+    DONE,
+    FAILED,
+    GO,
+    MAIN_ROUTED,
+    ROUTED,
+    STOP,
+    H,
+    SharedBlock,
+    T,
+    word,
+)
 from vtol_cosim.master.parallel.spin import spin_until
 from vtol_cosim.master.parallel.worker_errors import portable
+from vtol_cosim.master.routing import Router, SignalBuffers
+from vtol_cosim.master.slave import Slave
+from vtol_cosim.plan.resolve import Plan
 
 INITIALIZATION = -1  # FAILED word: a failure before the first step
 

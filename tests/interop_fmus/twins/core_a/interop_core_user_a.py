@@ -1,4 +1,5 @@
 """Collision toy: a unique module name, but a bundled helper `twin_core` that its twin also bundles."""
+
 import twin_core
 from vtol_fmi import VtolSlave, real
 

@@ -1,4 +1,5 @@
 """Collision toy: same module name as twins/module_b/interop_twin.py, different class."""
+
 from vtol_fmi import VtolSlave, real
 
 
