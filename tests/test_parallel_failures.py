@@ -165,5 +165,5 @@ def test_a_killed_worker_ends_the_run_in_one_line(workspace, private_tmp, monkey
     del error
     started.clear()  # the spy's reference would keep the shared block mapped
     assert message.startswith("F: fmi2DoStep at t = ") and "\n" not in message
-    assert message.endswith("the worker process stepping them was killed by SIGKILL")
+    assert message.endswith("the worker process stepping them died (killed by SIGKILL)")
     assert_nothing_left(private_tmp)

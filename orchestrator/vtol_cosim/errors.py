@@ -2,7 +2,9 @@
 
 Every message is one line that names the offending thing (file, element, variable, component,
 FMI call, time), so the command line can print it as it is, without a traceback. Each class
-carries the exit code the command line ends with (docs/errors.md lists them).
+carries the exit code the command line ends with (docs/errors.md lists them). Every class
+pickles (`__reduce__` gives its constructor's arguments), so an error raised in another process
+(the two-process Jacobi's worker) arrives as it was, with the same message and attributes.
 """
 
 from __future__ import annotations
@@ -10,6 +12,7 @@ from __future__ import annotations
 import re
 import signal
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 EXIT_RUN_FAILED = 1
@@ -53,6 +56,10 @@ class ConfigurationError(VtolCosimError):
         self.detail = message
         super().__init__(one_line(f"{place(self.file, element, variable)}{message}"))
 
+    def __reduce__(self) -> tuple:
+        places = {"file": self.file, "element": self.element, "variable": self.variable}
+        return partial(type(self), **places), (self.detail,)
+
 
 def place(file: str | None, element: str | None, variable: str | None) -> str:
     """`file: element: 'variable': ` (the parts that are given), the prefix of a configuration message."""
@@ -92,6 +99,9 @@ class ValidationError(ConfigurationError):
             f"{first.message}{more}", file=first.file, element=first.element, variable=first.variable
         )
 
+    def __reduce__(self) -> tuple:
+        return type(self), (self.problems,)
+
 
 class FmuError(VtolCosimError):
     """An FMI call of one component failed: names the component, the call and the simulation time."""
@@ -103,6 +113,9 @@ class FmuError(VtolCosimError):
         self.detail = detail
         at = "" if time is None else f" at t = {time:.9g} s"
         super().__init__(one_line(f"{component}: {call}{at}: {detail}"))
+
+    def __reduce__(self) -> tuple:
+        return type(self), (self.component, self.call, self.time, self.detail)
 
 
 class StepFailure(FmuError):
@@ -127,6 +140,9 @@ class OutputError(VtolCosimError):
         self.detail = detail
         super().__init__(one_line(f"{self.file}: {detail}"))
 
+    def __reduce__(self) -> tuple:
+        return type(self), (self.file, self.detail)
+
 
 class InitializationError(VtolCosimError):
     """The coupled outputs did not settle during initialisation within the allowed iterations."""
@@ -143,6 +159,21 @@ class Interrupted(KeyboardInterrupt):
         self.signal_number = int(signal_number)
         self.time = time
         self.exit_code = 128 + self.signal_number
-        name = signal.Signals(self.signal_number).name
         at = "" if time is None else f" at t = {time:.9g} s"
-        super().__init__(f"interrupted by {name}{at}")
+        super().__init__(f"interrupted by {signal_name(self.signal_number)}{at}")
+
+    def __reduce__(self) -> tuple:
+        return type(self), (self.signal_number, self.time)
+
+
+def signal_name(number: int) -> str:
+    """`SIGKILL` for 9; real-time signals, which `signal.Signals` does not list, as `signal 35`."""
+    try:
+        return signal.Signals(number).name
+    except ValueError:
+        return f"signal {number}"
+
+
+def describe_exit(code: int) -> str:
+    """How a child process ended, from its return code (negative: the signal that killed it)."""
+    return f"killed by {signal_name(-code)}" if code < 0 else f"exit code {code}"

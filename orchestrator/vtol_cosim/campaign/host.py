@@ -41,6 +41,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, BinaryIO
 
+from vtol_cosim.errors import describe_exit
+
 RECYCLE_AFTER = 50
 CLOSE_TIMEOUT = 10.0
 
@@ -55,15 +57,6 @@ class HostTimedOut(HostDied):
 
 class HostError(Exception):
     """The call raised in the flight process; the message is the exception's type and text."""
-
-
-def describe_exit(code: int) -> str:
-    if code < 0:
-        try:
-            return f"killed by {signal.Signals(-code).name}"
-        except ValueError:
-            return f"killed by signal {-code}"
-    return f"exit code {code}"
 
 
 class FlightHost:

@@ -54,8 +54,9 @@ def default_workers() -> int:
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
 
 
-def one_line(text: str) -> str:
-    """A message as one line of runs.parquet's error column."""
+def single_spaced(text: str) -> str:
+    """`text` with every run of whitespace (line breaks too) as one space: a readable cell of
+    runs.parquet's error column (errors.one_line escapes control characters instead)."""
     return " ".join(text.split())
 
 
@@ -66,9 +67,9 @@ def fly_in_host(host: FlightHost, flight: Flight, archive: str, timeout: float |
     try:
         return host.call(fly, flight, archive, timeout=timeout)
     except HostTimedOut as error:
-        return Outcome(flight.run_id, TIMEOUT, None, one_line(str(error)), time.perf_counter() - started)
+        return Outcome(flight.run_id, TIMEOUT, None, single_spaced(str(error)), time.perf_counter() - started)
     except (HostDied, HostError) as error:
-        return Outcome(flight.run_id, CRASHED, None, one_line(str(error)), time.perf_counter() - started)
+        return Outcome(flight.run_id, CRASHED, None, single_spaced(str(error)), time.perf_counter() - started)
 
 
 class LocalPool:
@@ -183,7 +184,7 @@ def probe_scheduler(address: str, timeout: float = PROBE_TIMEOUT) -> None:
         while root.__cause__ is not None:
             root = root.__cause__
         reason = str(error) if root is error else f"{error} ({type(root).__name__}: {root})"
-        raise ConfigurationError(f"cannot connect: {one_line(reason)}", **place) from None
+        raise ConfigurationError(f"cannot connect: {single_spaced(reason)}", **place) from None
     except Exception:  # noqa: BLE001 - anything else: what listens there is not a scheduler
         raise ConfigurationError(
             "something listens there, but it does not answer as a Dask scheduler", **place
@@ -252,7 +253,7 @@ class DaskCluster:
                 if future.status == "finished":
                     yield future.result()
                 else:
-                    message = one_line(f"Dask: {future.exception()}")
+                    message = single_spaced(f"Dask: {future.exception()}")
                     yield Outcome(flight.run_id, CRASHED, None, message, 0.0)
                 future.release()
         finally:

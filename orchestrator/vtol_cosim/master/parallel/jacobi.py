@@ -53,7 +53,6 @@ from __future__ import annotations
 
 import os
 import pickle
-import signal
 import socket
 import subprocess
 import sys
@@ -61,7 +60,7 @@ import time
 from dataclasses import dataclass, replace
 from multiprocessing.connection import Connection
 
-from vtol_cosim.errors import StepFailure
+from vtol_cosim.errors import StepFailure, describe_exit
 from vtol_cosim.master.algorithms import FlatStep, StepTimings, raise_if_ended
 from vtol_cosim.master.parallel.shared_block import (
     DONE,
@@ -76,7 +75,6 @@ from vtol_cosim.master.parallel.shared_block import (
     word,
 )
 from vtol_cosim.master.parallel.spin import spin_until
-from vtol_cosim.master.parallel.worker_errors import rebuilt
 from vtol_cosim.master.routing import Router
 from vtol_cosim.master.slave import Slave
 from vtol_cosim.plan.resolve import Plan
@@ -162,7 +160,7 @@ class WorkerProcess:
                 self._died(call, time)
             self._pending -= 1
             if answer[0] == "error" and self._error is None:
-                self._error = rebuilt(answer[1])
+                self._error = answer[1]
         if self._error is not None:
             raise self._error
 
@@ -191,20 +189,14 @@ class WorkerProcess:
             self._died(call, time)
         if answer[0] != "error":
             self._died(call, time)
-        raise rebuilt(answer[1])
+        raise answer[1]
 
     def _died(self, call: str, time: float | None) -> None:
         try:
             code = self.process.wait(timeout=1.0)
         except subprocess.TimeoutExpired:
             code = None
-        how = (
-            "stopped answering"
-            if code is None
-            else f"was killed by {signal.Signals(-code).name}"
-            if code < 0
-            else f"exited with code {code}"
-        )
+        how = "stopped answering" if code is None else f"died ({describe_exit(code)})"
         raise StepFailure(
             ", ".join(self.names) or "worker", call, time, f"the worker process stepping them {how}"
         )

@@ -1,7 +1,7 @@
 """The worker's side of the two-process Jacobi: initialisation calls, then the stepping loop.
 
 See parallel.py for the protocol and why it is safe. A failure of one of the worker's FMUs (or
-anything else) is sent to the master as the error it is (worker_errors.py) and marked in the
+anything else) is sent to the master as the error it is (pickled: errors.py) and marked in the
 shared block's FAILED word; the worker then frees its instances (as `Slave.close` does: none
 after fmi2Fatal, no fmi2Terminate after fmi2Error) and exits.
 """
@@ -30,7 +30,6 @@ from vtol_cosim.master.parallel.shared_block import (
     word,
 )
 from vtol_cosim.master.parallel.spin import spin_until
-from vtol_cosim.master.parallel.worker_errors import portable
 from vtol_cosim.master.routing import Router, SignalBuffers
 from vtol_cosim.master.slave import Slave
 from vtol_cosim.plan.resolve import Plan
@@ -53,7 +52,7 @@ def serve(
             k: stack.enter_context(Slave(plan.components[k], k, buffers, setup["read_all"])) for k in share
         }
     except Exception as error:  # noqa: BLE001 - sent to the master, which raises it
-        connection.send(("error", portable(error)))
+        _send_error(connection, error)
         return
     connection.send(("ok",))
     with np.errstate(invalid="ignore", over="ignore"):
@@ -71,7 +70,7 @@ def serve(
                     getattr(slaves[k], method)(*args)
                 except Exception as error:  # noqa: BLE001 - sent to the master, which raises it
                     failed = True
-                    connection.send(("error", portable(error)))
+                    _send_error(connection, error)
                     block.words[word(FAILED)] = INITIALIZATION
                     continue
                 connection.send(("ok",))
@@ -79,7 +78,7 @@ def serve(
                 try:
                     _loop(block, Router(plan, buffers, into=share), [slaves[k] for k in share], parent, stats)
                 except Exception as error:  # noqa: BLE001 - sent to the master, which raises it
-                    connection.send(("error", portable(error)))
+                    _send_error(connection, error)
                     block.words[word(FAILED)] = max(1, int(block.words[word(GO)]))
                 break
             else:
@@ -89,6 +88,15 @@ def serve(
         connection.send(("closed", stats))
     except OSError:
         pass
+
+
+def _send_error(connection: Connection, error: Exception) -> None:
+    """Send `error` to the master, which raises it; one that does not pickle (not one of ours: a
+    bug) goes as a RuntimeError with its type and text."""
+    try:
+        connection.send(("error", error))
+    except Exception:  # noqa: BLE001 - pickling fails before anything is sent
+        connection.send(("error", RuntimeError(f"in the worker process: {type(error).__name__}: {error}")))
 
 
 def _loop(block: SharedBlock, router: Router, slaves: list[Slave], parent: int, stats: dict) -> None:
