@@ -22,6 +22,7 @@ from vtol_cosim.outputs.recorders import MemorySink
 from vtol_cosim.plan.resolve import make_plan
 from vtol_cosim.ssp.reader import Component, Connection, System, open_system
 
+ROOT = Path(__file__).resolve().parents[1]
 K, X0, H, STOP = -2.0, 1.5, 0.1, 2.0
 LOOP = [Link("I.x", "G.u"), Link("G.y", "I.u")]
 
@@ -164,3 +165,36 @@ def test_gauss_seidel_order_is_topological_with_loops_in_declaration_order():
     assert names == ["Trajectory", "PayloadRelease", "Plant", "Wind", "Controller"]
     chain = _system(["C", "B", "A"], [("A", "B"), ("B", "C")])
     assert [chain.components[k].name for k in gauss_seidel_order(chain)] == ["A", "B", "C"]
+
+
+def _reference_order(n: int, edges: set[tuple[int, int]]) -> list[int]:
+    """The module docstring's order computed the slow, obvious way: groups from reachability both
+    ways; repeatedly the group that nothing left points into, the one with the smallest member first."""
+    reach = [[v == w or (v, w) in edges for w in range(n)] for v in range(n)]
+    for m in range(n):  # Warshall's transitive closure
+        for v in range(n):
+            for w in range(n):
+                reach[v][w] = reach[v][w] or (reach[v][m] and reach[m][w])
+    groups = {tuple(w for w in range(n) if reach[v][w] and reach[w][v]) for v in range(n)}
+    order: list[int] = []
+    while groups:
+        left = {v for g in groups for v in g}
+        sources = [g for g in groups if not any((v, w) in edges for v in left - set(g) for w in g)]
+        first = min(sources)
+        order.extend(first)
+        groups.remove(first)
+    return order
+
+
+def test_gauss_seidel_order_of_the_ssd_and_of_random_cyclic_graphs():
+    """The SSD's own graph gives the order the hand-written Tarjan gave; random graphs with cycles
+    (seeded) the order of an independent, obvious implementation."""
+    with open_system(ROOT / "ssp" / "SystemStructure.ssd") as system:
+        names = [system.components[k].name for k in gauss_seidel_order(system)]
+    assert names == ["Trajectory", "PayloadRelease", "Controller", "Wind", "Plant"]
+    rng = np.random.default_rng(15)
+    for _ in range(200):
+        n = int(rng.integers(1, 9))
+        edges = {(int(a), int(b)) for a, b in rng.integers(0, n, (int(rng.integers(0, 2 * n)), 2)) if a != b}
+        graph = _system([f"C{k}" for k in range(n)], [(f"C{a}", f"C{b}") for a, b in sorted(edges)])
+        assert gauss_seidel_order(graph) == _reference_order(n, edges), sorted(edges)

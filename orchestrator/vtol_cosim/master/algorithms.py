@@ -5,7 +5,7 @@ then steps every FMU from the same values. Gauss-Seidel steps the FMUs one after
 order from the connection graph, routing into each just before its step, so downstream FMUs
 see the outputs their upstream FMUs reached at t + h.
 
-Gauss-Seidel order: the strongly connected groups of the connection graph (Tarjan) in
+Gauss-Seidel order: the strongly connected groups of the connection graph (scipy.sparse.csgraph) in
 topological order, sources first; ties between groups, and the order inside a group (a feedback
 loop), follow the order of the components in the SSD. Our FMUs have no direct feedthrough, so
 no group is an algebraic loop; the SSD lists the flight computer before the plant so that the
@@ -173,73 +173,44 @@ def gauss_seidel_order(system: System) -> list[int]:
     """Indices of `system.components` in Gauss-Seidel order (see the module docstring)."""
     names = [c.name for c in system.components]
     index = {n: i for i, n in enumerate(names)}
-    successors: list[set[int]] = [set() for _ in names]
-    for c in system.connections:
-        if c.start_element in index and c.end_element in index and c.start_element != c.end_element:
-            successors[index[c.start_element]].add(index[c.end_element])
-    groups = _strongly_connected(successors)
-    group_of = {v: g for g, members in enumerate(groups) for v in members}
-    indegree = [0] * len(groups)
-    group_successors: list[set[int]] = [set() for _ in groups]
-    for v, targets in enumerate(successors):
-        for w in targets:
-            if group_of[v] != group_of[w] and group_of[w] not in group_successors[group_of[v]]:
-                group_successors[group_of[v]].add(group_of[w])
-                indegree[group_of[w]] += 1
-    ready = [(min(groups[g]), g) for g in range(len(groups)) if indegree[g] == 0]
+    edges = {
+        (index[c.start_element], index[c.end_element])
+        for c in system.connections
+        if c.start_element in index and c.end_element in index and c.start_element != c.end_element
+    }
+    group_of = _strongly_connected(len(names), edges)
+    groups: dict[int, list[int]] = {}
+    for v, g in enumerate(group_of):
+        groups.setdefault(g, []).append(v)
+    group_edges = {(group_of[v], group_of[w]) for v, w in edges if group_of[v] != group_of[w]}
+    indegree = dict.fromkeys(groups, 0)
+    group_successors: dict[int, list[int]] = {g: [] for g in groups}
+    for g, h in group_edges:
+        group_successors[g].append(h)
+        indegree[h] += 1
+    ready = [(members[0], g) for g, members in groups.items() if indegree[g] == 0]
     heapq.heapify(ready)
     order: list[int] = []
     while ready:
         _, g = heapq.heappop(ready)
-        order.extend(sorted(groups[g]))
-        for s in group_successors[g]:
-            indegree[s] -= 1
-            if indegree[s] == 0:
-                heapq.heappush(ready, (min(groups[s]), s))
+        order.extend(groups[g])
+        for h in group_successors[g]:
+            indegree[h] -= 1
+            if indegree[h] == 0:
+                heapq.heappush(ready, (groups[h][0], h))
     return order
 
 
-def _strongly_connected(successors: list[set[int]]) -> list[list[int]]:
-    """Tarjan's strongly connected components (iterative), each a list of vertex indices."""
-    index_of: dict[int, int] = {}
-    low: dict[int, int] = {}
-    stack: list[int] = []
-    on_stack: set[int] = set()
-    groups: list[list[int]] = []
-    counter = 0
-    for root in range(len(successors)):
-        if root in index_of:
-            continue
-        work = [(root, iter(sorted(successors[root])))]
-        index_of[root] = low[root] = counter
-        counter += 1
-        stack.append(root)
-        on_stack.add(root)
-        while work:
-            v, children = work[-1]
-            child = next(children, None)
-            if child is None:
-                work.pop()
-                if work:
-                    low[work[-1][0]] = min(low[work[-1][0]], low[v])
-                if low[v] == index_of[v]:
-                    group = []
-                    while True:
-                        w = stack.pop()
-                        on_stack.discard(w)
-                        group.append(w)
-                        if w == v:
-                            break
-                    groups.append(group)
-            elif child not in index_of:
-                index_of[child] = low[child] = counter
-                counter += 1
-                stack.append(child)
-                on_stack.add(child)
-                work.append((child, iter(sorted(successors[child]))))
-            elif child in on_stack:
-                low[v] = min(low[v], index_of[child])
-    return groups
+def _strongly_connected(n: int, edges: set[tuple[int, int]]) -> list[int]:
+    """The strongly connected group of each of `n` vertices (scipy's labels: any numbering)."""
+    import numpy as np  # here: the command line imports this module for the algorithms' names
+    from scipy.sparse import coo_array
+    from scipy.sparse.csgraph import connected_components
+
+    rows, columns = (np.array(side, dtype=np.intp) for side in zip(*edges)) if edges else ([], [])
+    graph = coo_array((np.ones(len(rows)), (rows, columns)), shape=(n, n)).tocsr()
+    _, labels = connected_components(graph, directed=True, connection="strong")
+    return [int(label) for label in labels]
 
 
 ALGORITHMS = ("jacobi", "gauss-seidel")
