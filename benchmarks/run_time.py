@@ -100,25 +100,18 @@ def _run(
         report = run_scenario(spec).report
         return report.communication_points, report.wall_time
     if kind in ("ours-off", "ours-stream"):
+        from vtol_cosim.master.algorithms import make_algorithm
         from vtol_cosim.master.execution import Execution, TimeGrid
-        from vtol_cosim.master.parallel.jacobi import WorkerProcess
         from vtol_cosim.outputs.recorders import CsvSink
         from vtol_cosim.plan.resolve import make_plan
         from vtol_cosim.ssp.reader import open_system
 
-        worker = WorkerProcess() if processes == 2 else None
-        with open_system(archive) as system:
+        algorithm = make_algorithm("jacobi", round(stop / step), processes, share)
+        algorithm.start_early()  # before the archive is read, as run_scenario does
+        with algorithm, open_system(archive) as system:
             grid = TimeGrid(system.default_experiment.start_time, stop, step)
             sinks = [CsvSink(out_dir / "results.csv")] if kind == "ours-stream" else []
-            report = Execution(
-                make_plan(system),
-                grid,
-                "jacobi",
-                sinks,
-                processes=processes,
-                worker_components=share,
-                worker=worker,
-            ).run()
+            report = Execution(make_plan(system), grid, algorithm, sinks).run()
             return report.communication_points, report.wall_time
     if kind.startswith("libcosim-"):
         from vtol_cosim.interop import run_with_libcosim
@@ -197,16 +190,16 @@ def profile_master(archive: Path, stop: float, step: float) -> dict:
     spent: dict[str, float] = defaultdict(float)
 
     class TimedJacobi(Jacobi):
-        def __init__(self, slaves, router, timings) -> None:
-            super().__init__(slaves, router, timings)
-            self._timed = [(s.name, s, s.input_calls, s.step_call, s.output_calls) for s in slaves]
+        def start(self, run) -> None:
+            super().start(run)
+            self._timed = [(s.name, s, s.set_calls, s.step_call, s.get_calls) for s in run.slaves]
 
         def step(self, t: float, h: float) -> None:
             t0 = clock()
             self._router.route_all()
             spent["routing"] += clock() - t0
             for name, slave, sets, _, _ in self._timed:
-                for function, call in sets:
+                for function, call, _ in sets:
                     t0 = clock()
                     status = function()
                     spent[f"{name} set"] += clock() - t0
@@ -219,7 +212,7 @@ def profile_master(archive: Path, stop: float, step: float) -> dict:
                 if status > 1:
                     slave.check(status, "fmi2DoStep", t, StepFailure)
             for name, slave, _, _, gets in self._timed:
-                for function, call in gets:
+                for function, call, _ in gets:
                     t0 = clock()
                     status = function()
                     spent[f"{name} get"] += clock() - t0
@@ -228,9 +221,6 @@ def profile_master(archive: Path, stop: float, step: float) -> dict:
 
     class TimedExecution(Execution):
         loop_time = 0.0
-
-        def _algorithm(self, slaves, router, worker=None):
-            return TimedJacobi(slaves, router, self.report.timings)
 
         def _loop(self, algorithm) -> None:
             started = clock()
@@ -244,7 +234,7 @@ def profile_master(archive: Path, stop: float, step: float) -> dict:
     with open_system(archive) as system, tempfile.TemporaryDirectory(prefix="vtol_bench_") as tmp:
         grid = TimeGrid(system.default_experiment.start_time, stop, step)
         execution = TimedExecution(
-            make_plan(system), grid, "jacobi", [MemorySink(), CsvSink(Path(tmp) / "results.csv")]
+            make_plan(system), grid, TimedJacobi(), [MemorySink(), CsvSink(Path(tmp) / "results.csv")]
         )
         report = execution.run()
     steps = report.communication_points - 1

@@ -20,10 +20,9 @@ from pathlib import Path
 
 from vtol_cosim.build.fmus import ensure_scenario, scenario_names
 from vtol_cosim.errors import ConfigurationError, Interrupted, OutputError, VtolCosimError, one_line
+from vtol_cosim.master.algorithms import CouplingAlgorithm, make_algorithm
 from vtol_cosim.master.execution import Execution, ExecutionReport, TimeGrid
 from vtol_cosim.master.interrupts import deferred_interrupts, exit_now, raise_if_interrupted
-from vtol_cosim.master.parallel.jacobi import WorkerProcess
-from vtol_cosim.master.parallel.partition import resolve_processes
 from vtol_cosim.outputs.files import claim_folder, write_atomic
 from vtol_cosim.outputs.recorders import CsvSink, MemorySink, Result, Sink, write_mat
 from vtol_cosim.plan.checks import Override, Problem
@@ -60,8 +59,8 @@ class ScenarioSpec:
     folder or an .ssd. `stop_time`/`step_size` default to the SSD's DefaultExperiment (step 10 ms
     if it gives none). `seed` sets every component's Integer parameter `seed`.
     `processes`: 1 (the default, as a campaign keeps every core busy with flights), 2 (Jacobi on
-    x86-64 only: a worker process steps `worker_components`, or the best split of the SSD's
-    step costs) or "auto" (2 where that pays, see partition.py). Results are the same either way.
+    x86-64 only: a second process steps `worker_components`, or the best split of the SSD's
+    step costs) or "auto" (2 where that pays, see master/parallel/). Results are the same either way.
     """
 
     source: str | Path
@@ -194,7 +193,7 @@ def run_scenario(spec: ScenarioSpec, progress: Callable[[float], None] | None = 
     """
     path = resolve_source(spec.source)
     with unpack_budget(), open_system(path) as system, ExitStack() as stack:
-        worker = _early_worker(system, spec, stack)
+        algorithm = _early_algorithm(system, spec, stack)
         require_schema_valid(system)
         grid = time_grid(system, spec)
         overrides = spec.overrides + (seed_overrides(system, spec.seed) if spec.seed is not None else ())
@@ -203,20 +202,26 @@ def run_scenario(spec: ScenarioSpec, progress: Callable[[float], None] | None = 
         check_memory(plan, grid)
         if spec.out_dir is not None:
             claim_folder(Path(os.path.abspath(spec.out_dir)), RUN_FILES)
-        return _execute(spec, plan, grid, system.name, progress, worker)
+        if algorithm is None:  # what could not be made before the checks fails here, in their order
+            algorithm = _algorithm(spec, grid)
+        return _execute(spec, plan, grid, system.name, progress, algorithm)
 
 
-def _early_worker(system: System, spec: ScenarioSpec, stack: ExitStack) -> WorkerProcess | None:
-    """The worker process, started before the checks so that its start-up overlaps them, if the run
-    will use two processes; closed with `stack` (the run closes it first when it gets that far).
-    Whatever cannot be decided yet is left to the checks in their order (then no early worker)."""
-    if str(spec.processes) == "1":
-        return None
+def _algorithm(spec: ScenarioSpec, grid: TimeGrid) -> CouplingAlgorithm:
+    return make_algorithm(spec.algorithm, grid.steps, spec.processes, spec.worker_components)
+
+
+def _early_algorithm(system: System, spec: ScenarioSpec, stack: ExitStack) -> CouplingAlgorithm | None:
+    """The run's algorithm, made before the checks and started early (a second process starts
+    then, so that its start-up overlaps them); freed with `stack` (the run frees it first when it
+    gets that far). None if it cannot be made yet: the checks then fail first, in their order."""
     try:
-        processes = resolve_processes(spec.processes, spec.algorithm, time_grid(system, spec).steps)
+        algorithm = _algorithm(spec, time_grid(system, spec))
     except ConfigurationError:
         return None
-    return stack.enter_context(WorkerProcess()) if processes == 2 else None
+    stack.enter_context(algorithm)
+    algorithm.start_early()
+    return algorithm
 
 
 def _execute(
@@ -225,7 +230,7 @@ def _execute(
     grid: TimeGrid,
     scenario: str,
     progress: Callable[[float], None] | None,
-    worker: WorkerProcess | None = None,
+    algorithm: CouplingAlgorithm,
 ) -> RunResult:
     out_dir = None if spec.out_dir is None else Path(os.path.abspath(spec.out_dir))  # whatever an FMU's cwd
     memory = MemorySink()
@@ -240,9 +245,7 @@ def _execute(
         if progress is not None:
             progress(t)
 
-    execution = Execution(
-        plan, grid, spec.algorithm, sinks, tick, spec.processes, spec.worker_components, worker
-    )
+    execution = Execution(plan, grid, algorithm, sinks, tick)
     failure: BaseException | None = None
     started = time.perf_counter()
 

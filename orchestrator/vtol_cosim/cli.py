@@ -17,6 +17,7 @@ from vtol_cosim import __version__
 from vtol_cosim.campaign.cli import register as register_campaign
 from vtol_cosim.cli_types import ascii_float, ascii_int
 from vtol_cosim.errors import EXIT_BAD_INPUT, EXIT_INTERNAL_ERROR, EXIT_RUN_FAILED, Interrupted, one_line
+from vtol_cosim.master.algorithms import ALGORITHMS
 
 EPILOG = """\
 examples:
@@ -218,9 +219,9 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--algorithm",
-        choices=("jacobi", "gauss-seidel"),
+        choices=tuple(ALGORITHMS),
         default="jacobi",
-        help="coupling: jacobi (all FMUs from the same inputs) or gauss-seidel (in graph order)",
+        help="coupling: " + " or ".join(f"{name} ({a.summary})" for name, a in ALGORITHMS.items()),
     )
     parser.add_argument(
         "--set",

@@ -1,15 +1,33 @@
-"""Coupling algorithms: how one communication step moves data and steps the FMUs.
+"""Coupling algorithms: how one communication step moves data and steps the FMUs; their registry.
 
 Both keep zero-order hold on the inputs. Jacobi routes every connection from the outputs at t,
 then steps every FMU from the same values. Gauss-Seidel steps the FMUs one after another in an
 order from the connection graph, routing into each just before its step, so downstream FMUs
 see the outputs their upstream FMUs reached at t + h.
 
-Gauss-Seidel order: the strongly connected groups of the connection graph (scipy.sparse.csgraph) in
-topological order, sources first; ties between groups, and the order inside a group (a feedback
+Gauss-Seidel order: the strongly connected groups of the connection graph (scipy.sparse.csgraph)
+in topological order, sources first; ties between groups, and the order inside a group (a feedback
 loop), follow the order of the components in the SSD. Our FMUs have no direct feedthrough, so
 no group is an algebraic loop; the SSD lists the flight computer before the plant so that the
 plant steps with the rotor speeds computed from its state at t.
+
+The algorithm interface (`CouplingAlgorithm`). `make_algorithm(name, steps, processes,
+worker_components)` makes one from the registry `ALGORITHMS` (name -> `Registered`: a summary
+for the command line's help and a factory); `Execution` uses it, knowing nothing else of it:
+
+    with algorithm:                                    # frees what it owns, on every path
+        algorithm.start_early()                        # optional: slow set-up, before the plan exists
+        buffers = algorithm.buffers(plan)              # the run's signal buffers (routing.py)
+        slaves = algorithm.open_slaves(plan, buffers, stack, read_all)   # one per component
+        ... the execution initialises the slaves (instantiate ... exitInitializationMode) ...
+        algorithm.start(CoupledRun(plan, buffers, slaves, router, timings))
+        algorithm.step(t, h)                           # each step: then outputs hold t + h
+
+`SerialAlgorithm` does the first three for an algorithm stepping every FMU in this process
+(plain buffers, one `Slave` each); a new algorithm subclasses it and writes `start` and `step`,
+then registers a factory here. The two-process Jacobi (master/parallel/) does all of them itself.
+An algorithm's `step` runs the slaves' bound calls (`Slave.set_calls`, `step_call`, `get_calls`)
+with their status checks (`call_checked`, `step_failed`), adding its times to `timings`.
 """
 
 from __future__ import annotations
@@ -17,39 +35,87 @@ from __future__ import annotations
 import heapq
 import time
 from collections.abc import Callable
+from contextlib import ExitStack
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
-from vtol_cosim.errors import SimulationEnded
-from vtol_cosim.master.routing import Router
-from vtol_cosim.master.slave import Slave
-from vtol_cosim.ssp.reader import System
+from vtol_cosim.errors import ConfigurationError, SimulationEnded
+
+if TYPE_CHECKING:  # the command line imports this module for the registry's names: nothing heavy
+    from vtol_cosim.master.routing import Router, SignalBuffers
+    from vtol_cosim.master.slave import Slave
+    from vtol_cosim.plan.resolve import Plan
+    from vtol_cosim.ssp.reader import System
 
 
 @dataclass
 class StepTimings:
-    """Wall time [s] spent in FMI calls, in routing and (two processes) waiting for the worker,
-    summed over the steps done so far."""
+    """Wall time [s] spent in FMI calls, in routing and (two processes) waiting for the other
+    process, summed over the steps done so far."""
 
     fmi: float = 0.0
     routing: float = 0.0
     waiting: float = 0.0
 
 
+@dataclass(frozen=True)
+class CoupledRun:
+    """What an algorithm steps, handed over once the slaves are initialised: the plan, its buffers,
+    the slaves (as `open_slaves` gave them), the router over all connections, the run's timings."""
+
+    plan: Plan
+    buffers: SignalBuffers
+    slaves: list
+    router: Router
+    timings: StepTimings
+
+
 class CouplingAlgorithm(Protocol):
-    """One communication step from t to t + h; afterwards the output buffers hold the values at t + h."""
+    """One run's coupling: the life cycle in the module docstring; `step` goes from t to t + h."""
 
     name: str
+
+    def __enter__(self) -> CouplingAlgorithm: ...
+
+    def __exit__(self, *exc: object) -> None: ...
+
+    def start_early(self) -> None: ...
+
+    def buffers(self, plan: Plan) -> SignalBuffers: ...
+
+    def open_slaves(self, plan: Plan, buffers: SignalBuffers, stack: ExitStack, read_all: bool) -> list: ...
+
+    def start(self, run: CoupledRun) -> None: ...
 
     def step(self, t: float, h: float) -> None: ...
 
 
-Call = tuple[Callable[[], int], str, Slave]  # a bound FMI get or set, its name, its slave
+class SerialAlgorithm:
+    """The life cycle of an algorithm that steps every FMU in this process: nothing to start early
+    or free, plain numpy buffers, one `Slave` per component (freed by `stack`)."""
 
+    name = ""
 
-def _calls(slaves: list[Slave], kind: str) -> list[Call]:
-    """The slaves' `input_calls` or `output_calls`, in slave order, each with its slave."""
-    return [(function, name, slave) for slave in slaves for function, name in getattr(slave, kind)]
+    def __enter__(self) -> SerialAlgorithm:  # noqa: PYI034 - Python 3.10 has no typing.Self
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        pass
+
+    def start_early(self) -> None:
+        pass
+
+    def buffers(self, plan: Plan) -> SignalBuffers:
+        from vtol_cosim.master.routing import SignalBuffers
+
+        return SignalBuffers(plan)
+
+    def open_slaves(
+        self, plan: Plan, buffers: SignalBuffers, stack: ExitStack, read_all: bool
+    ) -> list[Slave]:
+        from vtol_cosim.master.slave import Slave
+
+        return [stack.enter_context(Slave(c, k, buffers, read_all)) for k, c in enumerate(plan.components)]
 
 
 def step_failed(slave: Slave, status: int, t: float, h: float, ended: list[SimulationEnded]) -> None:
@@ -76,17 +142,17 @@ class FlatStep:
     `ended`: the FMUs that ended the simulation in the step (see `step_failed`)."""
 
     def __init__(self, slaves: list[Slave]) -> None:
-        self.sets = _calls(slaves, "input_calls")
+        from vtol_cosim.master.slave import call_checked
+
+        self.sets = [call for slave in slaves for call in slave.set_calls]
         self.steps = [(slave.step_call, slave) for slave in slaves]
-        self.gets = _calls(slaves, "output_calls")
+        self.gets = [call for slave in slaves for call in slave.get_calls]
         self.ended: list[SimulationEnded] = []
+        self._call_checked = call_checked
 
     def set_and_step(self, t: float, h: float) -> None:
         """Set every slave's inputs (routed beforehand), then step each from t by h."""
-        for function, call, slave in self.sets:
-            status = function()
-            if status > 1:
-                slave.check(status, call, t)
+        self._call_checked(self.sets, t)
         for do_step, slave in self.steps:
             status = do_step(t, h, 1)
             if status > 1:
@@ -94,13 +160,10 @@ class FlatStep:
 
     def get(self, t_end: float) -> None:
         """Read every slave's outputs (at t_end) into the buffers."""
-        for function, call, slave in self.gets:
-            status = function()
-            if status > 1:
-                slave.check(status, call, t_end)
+        self._call_checked(self.gets, t_end)
 
 
-class Jacobi:
+class Jacobi(SerialAlgorithm):
     """All FMUs step from the same inputs (the outputs at t): parallel in principle, one step of lag.
 
     A step is three flat loops over bound FMI calls (all sets, all doSteps, all gets), built once
@@ -109,10 +172,10 @@ class Jacobi:
 
     name = "jacobi"
 
-    def __init__(self, slaves: list[Slave], router: Router, timings: StepTimings) -> None:
-        self._router = router
-        self._timings = timings
-        self._calls = FlatStep(slaves)
+    def start(self, run: CoupledRun) -> None:
+        self._router = run.router
+        self._timings = run.timings
+        self._calls = FlatStep(run.slaves)
 
     def step(self, t: float, h: float) -> None:
         clock, calls = time.perf_counter, self._calls
@@ -128,21 +191,26 @@ class Jacobi:
             raise_if_ended(calls.ended)
 
 
-class GaussSeidel:
-    """FMUs step in `order`; each gets its inputs routed from the freshest outputs just before stepping."""
+class GaussSeidel(SerialAlgorithm):
+    """FMUs step in graph order, each with its inputs routed from the freshest outputs just before."""
 
     name = "gauss-seidel"
 
-    def __init__(self, slaves: list[Slave], router: Router, timings: StepTimings, order: list[int]) -> None:
+    def start(self, run: CoupledRun) -> None:
+        from vtol_cosim.master.slave import call_checked
+
+        slaves = run.slaves
         self._sequence = [
-            (k, slaves[k].input_calls, slaves[k].step_call, slaves[k], slaves[k].output_calls) for k in order
+            (k, slaves[k].set_calls, slaves[k].step_call, slaves[k], slaves[k].get_calls)
+            for k in gauss_seidel_order(run.plan.system)
         ]
-        self._router = router
-        self._timings = timings
+        self._router = run.router
+        self._timings = run.timings
         self._ended: list[SimulationEnded] = []
+        self._call_checked = call_checked
 
     def step(self, t: float, h: float) -> None:
-        clock = time.perf_counter
+        clock, call_checked = time.perf_counter, self._call_checked
         route_into = self._router.route_into
         routing = fmi = 0.0
         t_end = t + h
@@ -150,17 +218,11 @@ class GaussSeidel:
             t0 = clock()
             route_into(k)
             t1 = clock()
-            for function, call in sets:
-                status = function()
-                if status > 1:
-                    slave.check(status, call, t)
+            call_checked(sets, t)
             status = do_step(t, h, 1)
             if status > 1:
                 step_failed(slave, status, t, h, self._ended)
-            for function, call in gets:
-                status = function()
-                if status > 1:
-                    slave.check(status, call, t_end)
+            call_checked(gets, t_end)
             routing += t1 - t0
             fmi += clock() - t1
         self._timings.routing += routing
@@ -213,4 +275,52 @@ def _strongly_connected(n: int, edges: set[tuple[int, int]]) -> list[int]:
     return [int(label) for label in labels]
 
 
-ALGORITHMS = ("jacobi", "gauss-seidel")
+# -- the registry ------------------------------------------------------------------------------
+Factory = Callable[[int, "int | str", "tuple[str, ...] | None"], CouplingAlgorithm]
+
+
+@dataclass(frozen=True)
+class Registered:
+    """An algorithm of the registry: what the command line's help says of it, and its factory
+    (grid steps, processes: 1, 2 or "auto", worker components or None) -> a new algorithm."""
+
+    summary: str
+    make: Factory
+
+
+def _jacobi(steps: int, processes: int | str, worker_components: tuple[str, ...] | None) -> CouplingAlgorithm:
+    """Jacobi in this process, or over two (`processes`: see master/parallel/partition.py)."""
+    from vtol_cosim.master.parallel.jacobi import ParallelJacobi
+    from vtol_cosim.master.parallel.partition import resolve_processes
+
+    if resolve_processes(processes, "jacobi", steps) == 2:
+        return ParallelJacobi(worker_components)
+    return Jacobi()
+
+
+def _gauss_seidel(
+    steps: int, processes: int | str, worker_components: tuple[str, ...] | None
+) -> CouplingAlgorithm:
+    """Gauss-Seidel, always in one process (its FMUs step one after another: 2 is refused)."""
+    from vtol_cosim.master.parallel.partition import resolve_processes
+
+    resolve_processes(processes, "gauss-seidel", steps)
+    return GaussSeidel()
+
+
+ALGORITHMS: dict[str, Registered] = {
+    "jacobi": Registered("all FMUs from the same inputs", _jacobi),
+    "gauss-seidel": Registered("in graph order", _gauss_seidel),
+}
+
+
+def make_algorithm(
+    name: str, steps: int, processes: int | str = 1, worker_components: tuple[str, ...] | None = None
+) -> CouplingAlgorithm:
+    """A new algorithm `name` for a run of `steps` grid steps; a ConfigurationError for an unknown
+    name or options it cannot honour."""
+    registered = ALGORITHMS.get(name)
+    if registered is None:
+        known = " or ".join(ALGORITHMS)
+        raise ConfigurationError(f"unknown algorithm {name!r} ({known})", element="--algorithm")
+    return registered.make(steps, processes, worker_components)

@@ -5,8 +5,8 @@ would cross an event time (a release, from the parameters the SSD marks as event
 there, so a communication point lands exactly on it; the grid after it is unchanged.
 One step reads top to bottom in `_loop` and the algorithm's `step`: route the outputs at t through
 the connections, set inputs, step each FMU, read the outputs at t + h, check them, record at t + h.
-With `processes=2` (Jacobi only) a worker process steps part of the components, over buffers in
-shared memory (parallel.py); everything else here is the same, and so are the results.
+The algorithm (master/algorithms.py: its interface and registry) provides the buffers and the
+slaves and does the steps; whatever it owns besides (another process) is its own business.
 """
 
 from __future__ import annotations
@@ -20,18 +20,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from vtol_cosim.errors import ConfigurationError, InitializationError, SimulationEnded, StepFailure
-from vtol_cosim.master.algorithms import (
-    CouplingAlgorithm,
-    GaussSeidel,
-    Jacobi,
-    StepTimings,
-    gauss_seidel_order,
-)
+from vtol_cosim.master.algorithms import CoupledRun, CouplingAlgorithm, StepTimings, make_algorithm
 from vtol_cosim.master.interrupts import pending_signals, raise_if_interrupted
-from vtol_cosim.master.parallel.jacobi import ParallelJacobi, RemoteSlave, WorkerProcess
-from vtol_cosim.master.parallel.partition import resolve_processes, worker_share
-from vtol_cosim.master.parallel.shared_block import CONTROL_BYTES, SharedBlock
-from vtol_cosim.master.routing import Router, SignalBuffers, buffer_bytes
+from vtol_cosim.master.routing import Router
 from vtol_cosim.master.slave import Slave
 from vtol_cosim.outputs.recorders import Recorder, Sink
 from vtol_cosim.plan.resolve import SIGNAL_TYPES, Plan
@@ -107,38 +98,26 @@ def _elementwise_same(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 class Execution:
-    """One run of a plan: use `run()`; every FMU instance (and a worker process) is freed on every path.
+    """One run of a plan: use `run()`; every FMU instance (and whatever the algorithm owns) is freed
+    on every path.
 
-    `processes`: 1, 2 or "auto" (partition.py); with 2 the worker steps `worker_components`
-    (names), or a share chosen by partition.worker_share. `worker`: a WorkerProcess started
-    earlier (its start-up then overlaps the caller's reading of the system); this run owns it.
+    `algorithm`: a name of the registry (one process) or an algorithm `make_algorithm` made (e.g.
+    with two processes, maybe started early so that its start-up overlapped the caller's reading
+    of the system); this run owns it.
     """
 
     def __init__(
         self,
         plan: Plan,
         grid: TimeGrid,
-        algorithm: str = "jacobi",
+        algorithm: str | CouplingAlgorithm = "jacobi",
         sinks: list[Sink] | None = None,
         progress: Callable[[float], None] | None = None,
-        processes: int | str = 1,
-        worker_components: tuple[str, ...] | None = None,
-        worker: WorkerProcess | None = None,
     ) -> None:
-        if algorithm not in ("jacobi", "gauss-seidel"):
-            raise ConfigurationError(
-                f"unknown algorithm {algorithm!r} (jacobi or gauss-seidel)", element="--algorithm"
-            )
         self.plan = plan
         self.grid = grid
-        self.algorithm_name = algorithm
-        self.processes = resolve_processes(processes, algorithm, grid.steps)
-        self.worker_share = worker_share(plan, worker_components) if self.processes == 2 else ()
-        self.worker_stats = None
-        self._early_worker = worker
-        self._block = SharedBlock(CONTROL_BYTES + buffer_bytes(plan)) if self.processes == 2 else None
-        memory = None if self._block is None else self._block.memory
-        self.buffers = SignalBuffers(plan, memory, CONTROL_BYTES)
+        self.algorithm = make_algorithm(algorithm, grid.steps) if isinstance(algorithm, str) else algorithm
+        self.buffers = self.algorithm.buffers(plan)
         self.recorder = Recorder(plan, self.buffers, sinks or [])
         self.report = ExecutionReport()
         self._progress = progress
@@ -147,45 +126,20 @@ class Execution:
 
     def run(self) -> ExecutionReport:
         started = wall.perf_counter()
+        algorithm = self.algorithm
         with ExitStack() as stack:
-            worker = None
-            if self._block is not None:  # first, so that its start-up overlaps ours
-                worker = self._early_worker or WorkerProcess()
-                stack.callback(self._keep_worker_stats, worker)  # after it has closed
-                stack.enter_context(worker)
-                worker.setup(self.plan, self.worker_share, self._block, self.recorder.active)
-            slaves = [
-                worker.proxy(self.plan, k)
-                if k in self.worker_share
-                else stack.enter_context(Slave(c, k, self.buffers, read_all=self.recorder.active))
-                for k, c in enumerate(self.plan.components)
-            ]
-            if worker is not None:
-                stack.callback(worker.stop)  # before our slaves are freed: it frees its own meanwhile
+            stack.enter_context(algorithm)  # first in, last out: after every slave is freed
+            algorithm.start_early()
+            slaves = algorithm.open_slaves(self.plan, self.buffers, stack, self.recorder.active)
             router = Router(self.plan, self.buffers)
             self.recorder.open()
             stack.callback(self.recorder.close)
             with np.errstate(invalid="ignore", over="ignore"):  # non-finite outputs are ours to report
                 self._initialize(slaves, router)
-                self._loop(self._algorithm(slaves, router, worker))
+                algorithm.start(CoupledRun(self.plan, self.buffers, slaves, router, self.report.timings))
+                self._loop(algorithm)
         self.report.wall_time = wall.perf_counter() - started
         return self.report
-
-    def _keep_worker_stats(self, worker: WorkerProcess) -> None:
-        self.worker_stats = worker.stats
-
-    def _algorithm(
-        self, slaves: list[Slave | RemoteSlave], router: Router, worker: WorkerProcess | None
-    ) -> CouplingAlgorithm:
-        if worker is not None:
-            local = tuple(k for k in range(len(slaves)) if k not in self.worker_share)
-            own = [slaves[k] for k in local]
-            return ParallelJacobi(
-                own, Router(self.plan, self.buffers, into=local), worker, self.report.timings
-            )
-        if self.algorithm_name == "jacobi":
-            return Jacobi(slaves, router, self.report.timings)
-        return GaussSeidel(slaves, router, self.report.timings, gauss_seidel_order(self.plan.system))
 
     def _initialize(self, slaves: list[Slave], router: Router) -> None:
         """Instantiate, setupExperiment, parameters and start values, initialisation mode with outputs

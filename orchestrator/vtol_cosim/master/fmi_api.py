@@ -11,8 +11,10 @@
 - Ending the simulation: FMI 2.0 fmi2DoStep returns fmi2Discard and fmi2GetBooleanStatus(
   fmi2Terminated) is true; FMI 3.0 fmi3DoStep sets terminateSimulation; FMI 1.0 has no such thing.
 
-Every call here goes through a function pointer of our own (`dll[name]`, argument types set here):
-fmpy's own pointers for FMI 1.0 declare some statuses as strings and would not report them.
+The per-step calls here go through function pointers of our own (`dll[name]`, argument types set
+here, or none: every argument is a prebuilt ctypes object), as does FMI 1.0's initializeSlave:
+fmpy's pointers for FMI 1.0 declare its status (and doStep's) as a string and would not report
+them. The one-off calls of FMI 2.0 and 3.0 go through fmpy's methods (slave.py).
 """
 
 from __future__ import annotations
@@ -118,35 +120,11 @@ class FmiApi:
             fmu.instantiate(callbacks=callbacks, loggingOn=True)
         return callbacks
 
-    def setup_experiment(self, dll, component, start: float, stop: float) -> tuple[str, int] | None:
-        """FMI 2.0's fmi2SetupExperiment (the call's name and status); FMI 1.0 and 3.0 have none."""
-        if self.version != "2.0":
-            return None
-        setup = self.function(dll, "SetupExperiment", _VOID, _INT, _DOUBLE, _DOUBLE, _INT, _DOUBLE)
-        return self.name("SetupExperiment"), setup(component, 0, 0.0, start, 1, stop)
-
-    def enter_initialization(self, dll, component, start: float, stop: float) -> tuple[str, int]:
-        if self.version == "1.0":
-            initialize = self.function(dll, "InitializeSlave", _VOID, _DOUBLE, ctypes.c_char, _DOUBLE)
-            return self.name("InitializeSlave"), initialize(component, start, b"\x01", stop)
-        if self.version == "2.0":
-            return self.name("EnterInitializationMode"), self.function(dll, "EnterInitializationMode", _VOID)(
-                component
-            )
-        flag = ctypes.c_bool
-        enter = self.function(dll, "EnterInitializationMode", _VOID, flag, _DOUBLE, _DOUBLE, flag, _DOUBLE)
-        return self.name("EnterInitializationMode"), enter(component, False, 0.0, start, True, stop)
-
-    def exit_initialization(self, dll, component) -> tuple[str, int] | None:
-        if self.version == "1.0":
-            return None
-        return self.name("ExitInitializationMode"), self.function(dll, "ExitInitializationMode", _VOID)(
-            component
-        )
-
-    def terminate(self, dll, component) -> int:
-        base = "TerminateSlave" if self.version == "1.0" else "Terminate"
-        return self.function(dll, base, _VOID)(component)
+    def initialize_slave(self, dll, component, start: float, stop: float) -> int:
+        """FMI 1.0's initializeSlave(start, stop) and its status (fmpy's declares a string and never
+        checks it)."""
+        initialize = self.function(dll, "InitializeSlave", _VOID, _DOUBLE, ctypes.c_char, _DOUBLE)
+        return initialize(component, start, b"\x01", stop)
 
     def step_call(self, dll, component) -> tuple[Callable[[float, float, int], int], StepEnd]:
         """doStep bound to the instance (call it with t, h, 1) and what it knows of a simulation's end."""

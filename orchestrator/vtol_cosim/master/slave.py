@@ -12,9 +12,15 @@ after each get and before each set. What differs between the FMI versions is in 
 
 Every status worse than a warning, and every message the FMU logs with status error or fatal
 during a call (how our pythonfmu FMUs report a failure in a call that has no status of its own),
-becomes our `FmuError` naming the component, the call and the time. After a fatal status FMI
-allows no further call on the instance, so it is then not freed; after an error only freeing it,
-so it is freed without terminating. An FMU that ends the simulation raises `SimulationEnded`.
+becomes our `FmuError` naming the component, the call and the time, in one place: `check`.
+The per-step calls are `BoundCall`s (`set_calls`, `get_calls`, run by `call_checked`; `step_call`
+for doStep); the one-off calls (start values, setupExperiment, entering and leaving
+initialisation, terminate) go through fmpy's methods, which raise `FMICallException` for a
+status worse than a warning and log through fmpy's call logger; but FMI 1.0's initializeSlave,
+whose status fmpy declares as a string and never checks, is our own call (fmi_api.py).
+After a fatal status FMI allows no further call on the instance, so it is then not freed; after
+an error only freeing it, so it is freed without terminating. An FMU that ends the simulation
+raises `SimulationEnded`.
 """
 
 from __future__ import annotations
@@ -23,8 +29,10 @@ import ctypes
 from collections import deque
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from fmpy.fmi1 import FMICallException
 
 from vtol_cosim.errors import ConfigurationError, FmuError, SimulationEnded, StepFailure
 from vtol_cosim.master.fmi_api import ENDED, FmiApi
@@ -32,6 +40,9 @@ from vtol_cosim.master.routing import DTYPES, SignalBuffers
 from vtol_cosim.plan.resolve import ComponentPlan
 from vtol_cosim.ssp.archive import acquire_unpacked, release_unpacked
 
+BoundCall = tuple[
+    Callable[[], int], str, "Slave"
+]  # an FMI get or set bound to its arguments, its name, its slave
 STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending", ENDED: "ended"}
 KEPT_MESSAGES = 20
 _INT32 = np.iinfo(np.int32)
@@ -94,6 +105,14 @@ class _Batch:
             return raw()
 
         return put, call
+
+
+def call_checked(calls: list[BoundCall], time: float | None) -> None:
+    """Make each call; a status worse than a warning goes to its slave's `check` (which raises)."""
+    for function, call, slave in calls:
+        status = function()
+        if status > 1:
+            slave.check(status, call, time)
 
 
 def _native_groups(plan: ComponentPlan, names: tuple[str, ...]) -> dict[str, list[int]]:
@@ -180,13 +199,16 @@ class Slave:
         self._dll = self._fmu.dll
         self._component = self._fmu.component
         component = ctypes.c_void_p(self._component)
-        self._all_output_calls = [
-            b.call(self.api, dll, "Get", component, self.name) for b in self._all_outputs
-        ]
-        self.output_calls = [b.call(self.api, dll, "Get", component, self.name) for b in self._step_outputs]
-        self.input_calls = [b.call(self.api, dll, "Set", component, self.name) for b in self._inputs]
+        self._all_output_calls = self._bound(self._all_outputs, dll, "Get", component)
+        self.get_calls = self._bound(self._step_outputs, dll, "Get", component)
+        self.set_calls = self._bound(self._inputs, dll, "Set", component)
         self.step_call, self._step_end = self.api.step_call(dll, self._component)
         self.step_name = self.api.name("DoStep")
+
+    def _bound(
+        self, batches: list[_Batch], dll: ctypes.CDLL, direction: str, component: ctypes.c_void_p
+    ) -> list[BoundCall]:
+        return [(*b.call(self.api, dll, direction, component, self.name), self) for b in batches]
 
     def _hot_path_library(self, dll: ctypes.CDLL) -> ctypes.CDLL:
         """The FMU's library for the per-step calls: as a `PyDLL` (the GIL stays held) for FMUs made
@@ -206,7 +228,7 @@ class Slave:
         if fmu is not None and not self._fatal:
             try:
                 if self._initialized and not self._errored:
-                    self.api.terminate(self._dll, fmu.component)
+                    fmu.terminate()
             except Exception:  # noqa: BLE001, S110 - freeing must go on whatever terminate says
                 pass
             try:
@@ -242,9 +264,14 @@ class Slave:
                 raise SimulationEnded(self.name, self.step_name, t + h if completed else t, how)
         self.check(status, self.step_name, t, StepFailure)
 
-    def _checked(self, result: tuple[str, int] | None, time: float | None) -> None:
-        if result is not None:
-            self.check(result[1], result[0], time)
+    def _through_fmpy(self, call: str, time: float | None, method: Callable[..., Any], *args: Any) -> None:
+        """A one-off call through fmpy's `method` (it raises for a status worse than a warning),
+        checked as every call is (an error the FMU logged fails it too)."""
+        try:
+            method(*args)
+        except FMICallException as failure:
+            self.check(failure.status, call, time)
+        self.check(0, call, time)
 
     # -- initialisation ---------------------------------------------------------------------
     def set_parameters(self) -> None:
@@ -262,54 +289,50 @@ class Slave:
             raise ConfigurationError(f"{self.name}.{name} {refused}{at}", variable=f"{self.name}.{name}")
         variable = self.plan.info.variables[name]
         native = self.plan.info.native_type(variable)
-        references = (ctypes.c_uint * 1)(variable.valueReference)
-        if native == "String":
-            values = (ctypes.c_char_p * 1)(str(value).encode())
-        else:
-            values = (self.api.c_type(native)[0] * 1)(value)
-        component, size = ctypes.c_void_p(self._component), ctypes.c_size_t(1)
-        function = self.api.transfer(self._dll, "Set", native, component, references, size, values)
-        self.check(function(), f"{self.api.name('Set' + native)}({name})", time)
+        setter = getattr(self._fmu, f"set{native}")  # fmpy's setReal, setFloat64, setBoolean, ...
+        value = str(value) if native == "String" else value
+        self._through_fmpy(
+            f"{self.api.name('Set' + native)}({name})", time, setter, [variable.valueReference], [value]
+        )
 
     def setup_experiment(self, start_time: float, stop_time: float) -> None:
+        """FMI 2.0's setupExperiment (FMI 1.0 and 3.0 take the times when initialisation starts)."""
         self._times = (start_time, stop_time)
-        self._checked(
-            self.api.setup_experiment(self._dll, self._component, start_time, stop_time), start_time
-        )
+        if self.api.version == "2.0":
+            setup = self._fmu.setupExperiment
+            self._through_fmpy(
+                self.api.name("SetupExperiment"), start_time, setup, None, start_time, stop_time
+            )
 
     def enter_initialization_mode(self, time: float) -> None:
         start, stop = self._times
-        self._checked(self.api.enter_initialization(self._dll, self._component, start, stop), time)
+        if self.api.version == "1.0":
+            call = self.api.name("InitializeSlave")
+            self.check(self.api.initialize_slave(self._dll, self._component, start, stop), call, time)
+        else:
+            enter = self._fmu.enterInitializationMode
+            times = (None, start, stop) if self.api.version == "3.0" else ()
+            self._through_fmpy(self.api.name("EnterInitializationMode"), time, enter, *times)
         self._initialized = True
 
     def exit_initialization_mode(self, time: float) -> None:
-        self._checked(self.api.exit_initialization(self._dll, self._component), time)
+        if self.api.version != "1.0":
+            exit_mode = self._fmu.exitInitializationMode
+            self._through_fmpy(self.api.name("ExitInitializationMode"), time, exit_mode)
         self._stepping = True
 
     # -- the hot path -----------------------------------------------------------------------
-    # `input_calls`, `output_calls` (each a list of (bound FMI call, its name)) and `step_call`
-    # (doStep bound to the instance: call it with time, step, 1) let an algorithm run a whole
-    # step as flat loops; a status above 1 is handed to `check` (`check_step` for doStep).
+    # `set_calls` (the connected inputs), `get_calls` (the outputs a step reads: the connected
+    # ones, all when recording), both run by `call_checked`, and `step_call` (doStep bound to the
+    # instance: call it with time, step, 1; a status above 1 goes to `check_step`) let an
+    # algorithm run a whole step as flat loops over bound calls.
     def get_all_outputs(self, time: float) -> None:
         """Read every output into this component's slots of the output buffers."""
-        for function, call in self._all_output_calls:
-            status = function()
-            if status > 1:
-                self.check(status, call, time)
-
-    def get_outputs(self, time: float) -> None:
-        """Read the outputs the run needs after a step (connected ones, and all when recording)."""
-        for function, call in self.output_calls:
-            status = function()
-            if status > 1:
-                self.check(status, call, time)
+        call_checked(self._all_output_calls, time)
 
     def set_inputs(self, time: float) -> None:
         """Write this component's slots of the input buffers to its connected inputs."""
-        for function, call in self.input_calls:
-            status = function()
-            if status > 1:
-                self.check(status, call, time)
+        call_checked(self.set_calls, time)
 
     def do_step(self, time: float, step: float) -> None:
         status = self.step_call(time, step, 1)

@@ -1,11 +1,14 @@
 """The two-process Jacobi: a Jacobi step's FMUs are independent, so a worker process steps some.
 
 pythonfmu runs every FMU in its process's one interpreter, under one GIL, so threads cannot
-step two FMUs at once; two processes can. The master (this process) starts the worker fresh
-(`python -m vtol_cosim.master.parallel.worker`, never fork) first thing, so that its start-up overlaps the
-master's own setup. Both map one shared block (shared_block.py) and build the same plan-derived
-`SignalBuffers` over it; every `Slave`, in either process, reads and writes its slots of those
-buffers through its ctypes pointers exactly as in one process.
+step two FMUs at once; two processes can. `ParallelJacobi` is the algorithm (the interface of
+master/algorithms.py, made by its registry for `processes` 2): it owns the worker process and the
+shared block, and nothing outside master/parallel/ knows of them. It starts the worker fresh
+(`python -m vtol_cosim.master.parallel.worker`, never fork) in `start_early`, which the caller
+calls before it reads the system, so that the worker's start-up overlaps that. Both processes
+map one shared block (shared_block.py) and build the same plan-derived `SignalBuffers` over it;
+every `Slave`, in either process, reads and writes its slots of those buffers through its ctypes
+pointers exactly as in one process.
 
 Initialisation (instantiate, parameters, setupExperiment, the init-mode iterations, exit) goes
 over the socket: each `RemoteSlave` call is sent at once and answered in order; the master
@@ -57,12 +60,15 @@ import socket
 import subprocess
 import sys
 import time
-from dataclasses import dataclass, replace
+from contextlib import ExitStack
+from dataclasses import replace
 from multiprocessing.connection import Connection
 
 from vtol_cosim.errors import StepFailure, describe_exit
-from vtol_cosim.master.algorithms import FlatStep, StepTimings, raise_if_ended
+from vtol_cosim.master.algorithms import CoupledRun, FlatStep, raise_if_ended
+from vtol_cosim.master.parallel.partition import worker_share
 from vtol_cosim.master.parallel.shared_block import (
+    CONTROL_BYTES,
     DONE,
     FAILED,
     GO,
@@ -75,21 +81,13 @@ from vtol_cosim.master.parallel.shared_block import (
     word,
 )
 from vtol_cosim.master.parallel.spin import spin_until
-from vtol_cosim.master.routing import Router
+from vtol_cosim.master.routing import Router, SignalBuffers, buffer_bytes
 from vtol_cosim.master.slave import Slave
 from vtol_cosim.plan.resolve import Plan
 from vtol_cosim.ssp.archive import new_private_folder, remove_private_folder
 
 CLOSE_WAIT = 30.0  # s for the worker to free its instances and exit before it is killed
 _GO, _T, _H, _MAIN_ROUTED, _ROUTED, _DONE = (word(slot) for slot in (GO, T, H, MAIN_ROUTED, ROUTED, DONE))
-
-
-@dataclass
-class WorkerStats:
-    """What the worker reports when it ends: seconds busy stepping (not waiting), steps done."""
-
-    busy: float = 0.0
-    steps: int = 0
 
 
 class WorkerProcess:
@@ -120,7 +118,6 @@ class WorkerProcess:
         self._error: Exception | None = None
         self.block: SharedBlock | None = None
         self.names: tuple[str, ...] = ()
-        self.stats = WorkerStats()
         self._closed = False
 
     def __enter__(self) -> WorkerProcess:  # noqa: PYI034 - Python 3.10 has no typing.Self
@@ -212,7 +209,7 @@ class WorkerProcess:
             pass
 
     def close(self) -> None:
-        """Stop the worker, wait for it (kill it after CLOSE_WAIT), read its stats, remove its folder."""
+        """Stop the worker, wait for it (kill it after CLOSE_WAIT), remove its folder."""
         if self._closed:
             return
         self._closed = True
@@ -222,9 +219,7 @@ class WorkerProcess:
             while time.monotonic() < deadline and self._connection.poll(
                 max(0.0, deadline - time.monotonic())
             ):
-                answer = self._connection.recv()
-                if answer[0] == "closed":
-                    self.stats = WorkerStats(**answer[1])
+                if self._connection.recv()[0] == "closed":
                     break
         except (EOFError, OSError):
             pass
@@ -273,20 +268,62 @@ class RemoteSlave:
 
 
 class ParallelJacobi:
-    """Jacobi over two processes: this one steps `slaves`, the worker the rest (protocol above)."""
+    """Jacobi over two processes: this one steps its share, the worker the rest (protocol above).
+
+    `worker_components`: the names the worker steps, or None for partition.worker_share's split."""
 
     name = "jacobi"
 
-    def __init__(
-        self, slaves: list[Slave], router: Router, worker: WorkerProcess, timings: StepTimings
-    ) -> None:
-        self._route = router.route_all
-        self._worker = worker
-        self._timings = timings
-        self._calls = FlatStep(slaves)
-        self._words, self._floats = worker.block.words, worker.block.floats
+    def __init__(self, worker_components: tuple[str, ...] | None = None) -> None:
+        self._names = worker_components
+        self._worker: WorkerProcess | None = None
+        self._block: SharedBlock | None = None
+        self._share: tuple[int, ...] = ()
+
+    def __enter__(self) -> ParallelJacobi:  # noqa: PYI034 - Python 3.10 has no typing.Self
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        """Stop and reap the worker (if started); closing twice is harmless."""
+        if self._worker is not None:
+            self._worker.close()
+
+    def start_early(self) -> None:
+        """Start the worker process now (if not yet): its start-up overlaps what the caller does next."""
+        if self._worker is None:
+            self._worker = WorkerProcess()
+
+    def buffers(self, plan: Plan) -> SignalBuffers:
+        """The worker's share of `plan` (a ConfigurationError for bad `worker_components`) and the
+        buffers, in a shared block that both processes map."""
+        self._share = worker_share(plan, self._names)
+        self._block = SharedBlock(CONTROL_BYTES + buffer_bytes(plan))
+        return SignalBuffers(plan, self._block.memory, CONTROL_BYTES)
+
+    def open_slaves(
+        self, plan: Plan, buffers: SignalBuffers, stack: ExitStack, read_all: bool
+    ) -> list[Slave | RemoteSlave]:
+        """Our share as `Slave`s, the worker's as `RemoteSlave`s (the worker builds the real ones)."""
+        self.start_early()
+        worker = self._worker
+        worker.setup(plan, self._share, self._block, read_all)
+        slaves = [
+            worker.proxy(plan, k)
+            if k in self._share
+            else stack.enter_context(Slave(c, k, buffers, read_all=read_all))
+            for k, c in enumerate(plan.components)
+        ]
+        stack.callback(worker.stop)  # before our slaves are freed: it frees its own meanwhile
+        return slaves
+
+    def start(self, run: CoupledRun) -> None:
+        local = tuple(k for k in range(len(run.slaves)) if k not in self._share)
+        self._route = Router(run.plan, run.buffers, into=local).route_all
+        self._timings = run.timings
+        self._calls = FlatStep([run.slaves[k] for k in local])
+        self._words, self._floats = self._block.words, self._block.floats
         self._n = 0
-        worker.start_loop()
+        self._worker.start_loop()
 
     def _wait(self, index: int, n: int, t: float) -> None:
         spin_until(self._words, index, n, lambda: self._worker.idle_check("fmi2DoStep", t))

@@ -9,7 +9,6 @@ after fmi2Fatal, no fmi2Terminate after fmi2Error) and exits.
 from __future__ import annotations
 
 import os
-import time
 from contextlib import ExitStack
 from multiprocessing.connection import Connection
 
@@ -45,7 +44,6 @@ def serve(
     block.release_fd()
     buffers = SignalBuffers(plan, block.memory, CONTROL_BYTES)
     share: tuple[int, ...] = setup["share"]
-    stats = {"busy": 0.0, "steps": 0}
     failed = False
     try:
         slaves = {
@@ -76,7 +74,7 @@ def serve(
                 connection.send(("ok",))
             elif message[0] == "run" and not failed:
                 try:
-                    _loop(block, Router(plan, buffers, into=share), [slaves[k] for k in share], parent, stats)
+                    _loop(block, Router(plan, buffers, into=share), [slaves[k] for k in share], parent)
                 except Exception as error:  # noqa: BLE001 - sent to the master, which raises it
                     _send_error(connection, error)
                     block.words[word(FAILED)] = max(1, int(block.words[word(GO)]))
@@ -85,7 +83,7 @@ def serve(
                 break
     stack.close()
     try:
-        connection.send(("closed", stats))
+        connection.send(("closed",))
     except OSError:
         pass
 
@@ -99,35 +97,29 @@ def _send_error(connection: Connection, error: Exception) -> None:
         connection.send(("error", RuntimeError(f"in the worker process: {type(error).__name__}: {error}")))
 
 
-def _loop(block: SharedBlock, router: Router, slaves: list[Slave], parent: int, stats: dict) -> None:
+def _loop(block: SharedBlock, router: Router, slaves: list[Slave], parent: int) -> None:
     """Step the worker's share each time GO moves on, until STOP (or the parent is gone)."""
     words, floats = block.words, block.floats
     go, stop, routed, done, main_routed = word(GO), word(STOP), word(ROUTED), word(DONE), word(MAIN_ROUTED)
     t_word, h_word = word(T), word(H)
     calls = FlatStep(slaves)
     route = router.route_all
-    clock = time.perf_counter
-    busy, n = 0.0, 0
+    n = 0
 
     def idle() -> bool:
         return not words[stop] and os.getppid() == parent
 
-    try:
-        while True:
-            n += 1
-            if words[go] < n and not spin_until(words, go, n, idle):
-                return
-            started = clock()
-            t, h = floats[t_word], floats[h_word]
-            route()
-            words[routed] = n
-            calls.set_and_step(t, h)
-            if words[main_routed] < n and not spin_until(words, main_routed, n, idle):
-                return
-            calls.get(t + h)
-            words[done] = n
-            busy += clock() - started
-            if calls.ended:  # the master records t + h, then meets the end at its next step
-                raise_if_ended(calls.ended)
-    finally:
-        stats["busy"], stats["steps"] = busy, n - 1
+    while True:
+        n += 1
+        if words[go] < n and not spin_until(words, go, n, idle):
+            return
+        t, h = floats[t_word], floats[h_word]
+        route()
+        words[routed] = n
+        calls.set_and_step(t, h)
+        if words[main_routed] < n and not spin_until(words, main_routed, n, idle):
+            return
+        calls.get(t + h)
+        words[done] = n
+        if calls.ended:  # the master records t + h, then meets the end at its next step
+            raise_if_ended(calls.ended)
