@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -198,3 +199,27 @@ def test_gauss_seidel_order_of_the_ssd_and_of_random_cyclic_graphs():
         edges = {(int(a), int(b)) for a, b in rng.integers(0, n, (int(rng.integers(0, 2 * n)), 2)) if a != b}
         graph = _system([f"C{k}" for k in range(n)], [(f"C{a}", f"C{b}") for a, b in sorted(edges)])
         assert gauss_seidel_order(graph) == _reference_order(n, edges), sorted(edges)
+
+
+def test_one_registry_names_the_algorithms_for_the_execution_and_the_command_line(tmp_path, capsys):
+    """The command line offers exactly the registry's names, with their summaries; a name the
+    registry lacks is refused in one line (exit 2) there and by make_algorithm."""
+    from vtol_cosim.cli import main
+    from vtol_cosim.errors import ConfigurationError
+    from vtol_cosim.master.algorithms import ALGORITHMS, make_algorithm
+
+    assert tuple(ALGORITHMS) == ("jacobi", "gauss-seidel")
+    with pytest.raises(SystemExit):
+        main(["run", "--help"])
+    help_text = " ".join(capsys.readouterr().out.split())
+    for name, registered in ALGORITHMS.items():
+        assert f"{name} ({registered.summary})" in help_text
+        assert make_algorithm(name, 20).name == name
+    with pytest.raises(SystemExit) as exit_code:
+        main(["run", "calm", "--out", str(tmp_path), "--algorithm", "newton"])
+    assert exit_code.value.code == 2
+    assert re.search(r"\(choose from '?jacobi'?, '?gauss-seidel'?\)", capsys.readouterr().err)
+    with pytest.raises(
+        ConfigurationError, match=r"^--algorithm: unknown algorithm 'newton' \(jacobi or gauss-seidel\)$"
+    ):
+        make_algorithm("newton", 10)

@@ -81,3 +81,19 @@ def test_the_free_cpus_are_sampled_once_per_process(monkeypatch):
     first = partition.cpus_free()
     assert partition.cpus_free() == first == partition._cpus() - 0.1  # the early worker and the run agree
     partition.cpus_free.cache_clear()
+
+
+def test_elsewhere_than_x86_64_two_processes_are_refused_and_auto_keeps_one(monkeypatch):
+    """The shared block's memory-ordering argument holds on x86-64 only (master/parallel/jacobi.py):
+    on an ARM machine `2` is refused in one line and `auto` runs Jacobi in this process."""
+    from vtol_cosim.errors import ConfigurationError
+    from vtol_cosim.master.algorithms import Jacobi, make_algorithm
+
+    monkeypatch.setattr(partition.platform, "machine", lambda: "aarch64")
+    monkeypatch.setattr(partition, "cpus_free", lambda: 2.0)
+    assert not partition.parallel_supported()
+    with pytest.raises(
+        ConfigurationError, match=r"^--processes: 2 processes need an x86-64 machine, not aarch64$"
+    ):
+        make_algorithm("jacobi", 30_000, processes=2)
+    assert type(make_algorithm("jacobi", 30_000, processes="auto")) is Jacobi
