@@ -8,9 +8,9 @@ Within a component's slots of an output buffer its connected outputs come first 
 order), then the others: the outputs a step must read when nothing is recorded are then one
 contiguous run, read by one call. `output_position` maps the plan's slots to the buffer's.
 
-The buffers are plain numpy arrays, or views into a block of shared memory (`memory`, from byte
-`start` on, `buffer_bytes` long) that the master and its worker process both map: the two-process
-Jacobi (parallel.py) builds the same layout from the same plan on both sides.
+The buffers are plain numpy arrays, or views into a block of memory (`memory`, from byte `start`
+on, `buffer_bytes` long) that an algorithm may share with another process: the same plan gives
+the same layout there.
 """
 
 from __future__ import annotations

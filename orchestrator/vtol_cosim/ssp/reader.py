@@ -101,7 +101,7 @@ class Component:
     `event_parameters` (a vtol-cosim annotation) names the parameters whose values are time events of
     the component: the master places a communication point exactly on each. `step_cost` (another)
     is what one communication step of the component costs, in microseconds on the machine it was
-    measured on: only the ratios matter, to share the components between two processes.
+    measured on: only the ratios matter, for an algorithm that shares the components between cores.
     """
 
     name: str

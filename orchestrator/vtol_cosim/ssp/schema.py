@@ -6,10 +6,10 @@ Documents are parsed by the hardened parser first (`xmlsafe`); the validators se
 tree only, never the file, so they cannot load a DTD, an entity or a schema location hint.
 Results are cached by the document's bytes: a campaign running one scenario many times pays once.
 xmlschema (0.12 s to import) is imported when an SSP schema is first needed, not with this module:
-the two-process worker imports the plan's modules and never validates. The built SSP schemas are
-kept once per installation in the user's cache folder (`schema_cache`): building them costs
-0.4-1.4 s, loading them 0.05 s; so are the verdicts on the documents seen, so that running the
-same archive again does not even import xmlschema.
+a process that only runs a plan it is given imports the plan's modules and never validates.
+The built SSP schemas are kept once per installation in the user's cache folder (`schema_cache`):
+building them costs 0.4-1.4 s, loading them 0.05 s; so are the verdicts on the documents seen, so
+that running the same archive again does not even import xmlschema.
 """
 
 from __future__ import annotations
