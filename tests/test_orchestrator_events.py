@@ -7,10 +7,13 @@ h = 0.03 s, t_event = 0.1 s: without alignment the switch happens at 0.12 s and 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from fmus.fixtures import toy_fmu_dir  # noqa: F401 (fixture)
 from fmus.systems import Link, Toy, integrator, write_system
+from vtol_cosim.errors import ConfigurationError
 from vtol_cosim.master.execution import Execution, TimeGrid, event_points
 from vtol_cosim.outputs.recorders import MemorySink
 from vtol_cosim.plan.resolve import make_plan
@@ -76,3 +79,23 @@ def test_last_step_is_shortened_to_end_on_the_stop_time():
     grid = TimeGrid(0.0, 1.0, 0.3)
     assert grid.steps == 4 and [grid.point(n) for n in range(5)] == [0.0, 0.3, 0.6, 0.8999999999999999, 1.0]
     assert np.isclose(TimeGrid(0.0, 300.0, 0.01).point(20000), 200.0, rtol=0, atol=0)
+
+
+@pytest.mark.parametrize(
+    ("times", "what", "message"),
+    [
+        ((0.0, math.inf, 0.1), "stop", "must be finite, not inf"),
+        ((0.0, -1.0, 0.1), "stop", "stop time -1 s must be after the start time 0 s"),
+        ((0.0, 1.0, 0.0), "step", "step must be positive, not 0 s"),
+        ((0.0, 1.0, 2.0), "step", r"step 2 s is longer than the run \(0 s to 1 s\)"),
+        ((0.0, 1e12, 0.1), "steps", r"0 s to 1e\+12 s at a step of 0.1 s is 1e\+13 steps, more than 1e\+08"),
+    ],
+)
+def test_the_one_time_grid_check_refuses_bad_grids_naming_their_place(times, what, message):
+    """TimeGrid checks every grid it is made with (run_scenario only tells it where each time came
+    from): by default blaming --stop or --step (too many steps: the step), else the place given."""
+    default = "--stop" if what == "stop" else "--step"
+    with pytest.raises(ConfigurationError, match=f"^{default}: {message}$"):
+        TimeGrid(*times)
+    with pytest.raises(ConfigurationError, match=f"^x.ssd: E: {message}$"):
+        TimeGrid(*times, places={what: {"file": "x.ssd", "element": "E"}})

@@ -8,7 +8,6 @@ FMUs' defaults, the SSD's .ssv bindings and the spec's overrides.
 from __future__ import annotations
 
 import json
-import math
 import os
 import signal
 import stat
@@ -36,7 +35,6 @@ from vtol_cosim.ssp.schema import require_schema_valid
 from vtol_cosim.study.summary import FlightSummary, is_flight, summarize
 
 DEFAULT_STEP = 0.01
-MAX_STEPS = 1e8
 PLOT_FILES = ("trajectory_3d.png", "altitude.png", "attitude.png", "wind.png", "mass_inertia.png")
 RUN_FILES = ("results.csv", "results.mat", "summary.json", *PLOT_FILES)  # what a run may write
 
@@ -125,59 +123,41 @@ def seed_overrides(system: System, seed: int) -> tuple[Override, ...]:
     return tuple(overrides)
 
 
-def _time(value: object, element: str, file: str | None = None) -> float:
-    """A finite time in seconds, or a ConfigurationError naming where it came from."""
+def _time(value: object, element: str) -> float:
+    """A time in seconds given to the spec, or a ConfigurationError naming where it came from."""
     try:
-        number = float(value)  # type: ignore[arg-type]
+        return float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
-        raise ConfigurationError(f"not a number: {value!r}", file=file, element=element) from None
-    if not math.isfinite(number):
-        raise ConfigurationError(f"must be finite, not {value!r}", file=file, element=element)
-    return number
+        raise ConfigurationError(f"not a number: {value!r}", element=element) from None
 
 
 def time_grid(system: System, spec: ScenarioSpec) -> TimeGrid:
-    """Start, stop and step from the spec or the SSD, each checked with the place it came from."""
+    """Start, stop and step from the spec or the SSD, checked by TimeGrid with the place each came from."""
     experiment = system.default_experiment
     ssd = system.display(system.ssd_path)
-    start = experiment.start_time
+    places = {"start": {"file": ssd, "element": "ssd:DefaultExperiment startTime"}}
     if spec.stop_time is not None:
-        stop, stop_place = _time(spec.stop_time, "--stop"), {"element": "--stop"}
+        stop, places["stop"] = _time(spec.stop_time, "--stop"), {"element": "--stop"}
     elif experiment.stop_time is not None:
-        stop_place = {"file": ssd, "element": "ssd:DefaultExperiment stopTime"}
-        stop = experiment.stop_time
+        stop, places["stop"] = (
+            experiment.stop_time,
+            {"file": ssd, "element": "ssd:DefaultExperiment stopTime"},
+        )
     else:
         raise ConfigurationError("no stop time: give --stop or a DefaultExperiment stopTime", file=ssd)
     if spec.step_size is not None:
-        step, step_place = _time(spec.step_size, "--step"), {"element": "--step"}
+        step, places["step"] = _time(spec.step_size, "--step"), {"element": "--step"}
     elif experiment.step_size is not None:
-        step, step_place = (
+        step, places["step"] = (
             experiment.step_size,
             {"file": ssd, "element": "osp:FixedStepAlgorithm baseStepSize"},
         )
     else:
-        step, step_place = DEFAULT_STEP, {"element": "--step"}
-    if stop <= start:
-        raise ConfigurationError(
-            f"stop time {stop:g} s must be after the start time {start:g} s", **stop_place
-        )
-    if step <= 0:
-        raise ConfigurationError(f"step must be positive, not {step:g} s", **step_place)
-    if step > stop - start:
-        raise ConfigurationError(
-            f"step {step:g} s is longer than the run ({start:g} s to {stop:g} s)", **step_place
-        )
-    steps = (stop - start) / step
-    if steps > MAX_STEPS:
-        # blame what the user gave: a --stop with the SSD's step is too long, not the SSD's step too short
-        given_stop = spec.stop_time is not None and spec.step_size is None
-        place = stop_place if given_stop else step_place
-        raise ConfigurationError(
-            f"{start:g} s to {stop:g} s at a step of {step:g} s is {steps:.3g} steps, "
-            f"more than {MAX_STEPS:.0e}",
-            **place,
-        )
-    return TimeGrid(start, stop, step)
+        step, places["step"] = DEFAULT_STEP, {"element": "--step"}
+    # too many steps: blame what the user gave (a --stop with the SSD's step is too long, not the step)
+    given_stop = spec.stop_time is not None and spec.step_size is None
+    places["steps"] = places["stop"] if given_stop else places["step"]
+    return TimeGrid(experiment.start_time, stop, step, places)
 
 
 def run_scenario(spec: ScenarioSpec, progress: Callable[[float], None] | None = None) -> RunResult:

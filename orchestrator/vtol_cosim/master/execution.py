@@ -28,28 +28,45 @@ from vtol_cosim.outputs.recorders import Recorder, Sink
 from vtol_cosim.plan.resolve import SIGNAL_TYPES, Plan
 
 MAX_INITIALIZATION_ITERATIONS = 20
+MAX_STEPS = 1e8
+Place = dict[str, str]  # ConfigurationError's file and element: where a time came from
 
 
 @dataclass(frozen=True)
 class TimeGrid:
-    """Start, stop and communication step [s]."""
+    """Start, stop and communication step [s], checked when made (the one check of a run's times):
+    finite, stop after start, step positive and not longer than the run, at most `MAX_STEPS` steps.
+
+    `places` says where each came from, for the messages: "start", "stop", "step" and "steps"
+    (what to blame for too many steps) -> ConfigurationError's `file`, `element` (default:
+    `--stop`, `--step`; the steps blame the step's place)."""
 
     start: float
     stop: float
     step: float
+    places: dict[str, Place] = field(default_factory=dict, compare=False, repr=False)
+
+    def _refuse(self, what: str, message: str) -> ConfigurationError:
+        default = (
+            self.places.get("step", {"element": "--step"}) if what == "steps" else {"element": f"--{what}"}
+        )
+        return ConfigurationError(message, **self.places.get(what, default))
 
     def __post_init__(self) -> None:
+        start, stop, step = self.start, self.stop, self.step
         for name in ("start", "stop", "step"):
             if not math.isfinite(getattr(self, name)):
-                raise ConfigurationError(f"{name} time must be finite", element=f"--{name}")
-        if self.step <= 0:
-            raise ConfigurationError(f"step must be positive, not {self.step:g}", element="--step")
-        if self.stop <= self.start:
-            raise ConfigurationError(
-                f"stop time {self.stop:g} must be after the start time {self.start:g}", element="--stop"
-            )
-        if (self.stop - self.start) / self.step > 1e8:
-            raise ConfigurationError(f"step {self.step:g} s gives more than 1e8 steps", element="--step")
+                raise self._refuse(name, f"must be finite, not {getattr(self, name)!r}")
+        if stop <= start:
+            raise self._refuse("stop", f"stop time {stop:g} s must be after the start time {start:g} s")
+        if step <= 0:
+            raise self._refuse("step", f"step must be positive, not {step:g} s")
+        if step > stop - start:
+            raise self._refuse("step", f"step {step:g} s is longer than the run ({start:g} s to {stop:g} s)")
+        steps = (stop - start) / step
+        if steps > MAX_STEPS:
+            run = f"{start:g} s to {stop:g} s at a step of {step:g} s"
+            raise self._refuse("steps", f"{run} is {steps:.3g} steps, more than {MAX_STEPS:.0e}")
 
     @property
     def steps(self) -> int:
