@@ -1,7 +1,7 @@
 """How many processes a run uses, and which components the worker process steps.
 
 Two processes pay only for Jacobi (Gauss-Seidel steps one FMU after another by nature), on
-x86-64 (the spin barriers of parallel.py rely on its total store order) with two CPUs for this
+x86-64 (the spin barriers of jacobi.py rely on its total store order) with two CPUs for this
 process, and only for runs long enough to earn back the worker's start-up (`MIN_STEPS`); "auto"
 takes two only while other work leaves them free (the load average), as two processes waiting on
 each other at every step on a busy machine run several times slower than one.

@@ -6,7 +6,7 @@ Started fresh by the master (never forked: pythonfmu's embedded interpreter stat
 copied). It ignores SIGINT and SIGTERM: the master handles them and tells it to stop. It gets
 the plan, its share of the components and the shared block over its socket; builds the same
 buffers over the block and real `Slave`s for its components; serves the initialisation calls;
-then steps its share each time the master lets it (protocol in parallel.py). It stops when told,
+then steps its share each time the master lets it (protocol in jacobi.py). It stops when told,
 when its socket reaches EOF or when its parent is gone (checked every millisecond while waiting),
 and frees its instances on every path.
 """

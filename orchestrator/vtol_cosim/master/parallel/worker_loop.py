@@ -1,6 +1,6 @@
 """The worker's side of the two-process Jacobi: initialisation calls, then the stepping loop.
 
-See parallel.py for the protocol and why it is safe. A failure of one of the worker's FMUs (or
+See jacobi.py for the protocol and why it is safe. A failure of one of the worker's FMUs (or
 anything else) is sent to the master as the error it is (pickled: errors.py) and marked in the
 shared block's FAILED word; the worker then frees its instances (as `Slave.close` does: none
 after fmi2Fatal, no fmi2Terminate after fmi2Error) and exits.
