@@ -40,9 +40,8 @@ from vtol_cosim.master.routing import DTYPES, SignalBuffers
 from vtol_cosim.plan.resolve import ComponentPlan
 from vtol_cosim.ssp.archive import acquire_unpacked, release_unpacked
 
-BoundCall = tuple[
-    Callable[[], int], str, "Slave"
-]  # an FMI get or set bound to its arguments, its name, its slave
+# an FMI get or set bound to all its arguments, the FMI function's name, the slave it belongs to
+BoundCall = tuple[Callable[[], int], str, "Slave"]
 STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending", ENDED: "ended"}
 KEPT_MESSAGES = 20
 _INT32 = np.iinfo(np.int32)
