@@ -11,7 +11,7 @@ import pandas as pd
 from fmus.fixtures import toy_fmu_dir  # noqa: F401 (fixture)
 from fmus.systems import Link, gain, integrator, write_system
 from vtol_cosim.api import Outputs, ScenarioSpec, run_scenario
-from vtol_cosim.outputs.recorders import BLOCK_ROWS, read_mat
+from vtol_cosim.outputs.recorders import BLOCK_ROWS, CsvSink, read_mat
 
 
 def test_csv_mat_and_memory_agree_and_are_stamped_after_the_step(tmp_path, toy_fmu_dir):  # noqa: F811
@@ -36,3 +36,28 @@ def test_csv_mat_and_memory_agree_and_are_stamped_after_the_step(tmp_path, toy_f
         assert np.array_equal(csv[column].to_numpy(), memory[column])
         assert np.array_equal(mat[column], memory[column])
     assert memory.to_pandas().index.name == "time"
+
+
+def test_results_csv_has_the_same_bytes_from_the_writer_process_and_from_the_run(tmp_path, toy_fmu_dir):  # noqa: F811
+    """One flight (x' = -x, 2501 rows): its results.csv, streamed by the writer process in full
+    blocks, byte for byte what the run writes itself from the same rows handed in short blocks."""
+    folder = write_system(
+        tmp_path / "sys",
+        [gain(k=-1.0), integrator(x0=1.0)],
+        [Link("I.x", "G.u"), Link("G.y", "I.u")],
+        stop=25.0,
+        step=0.01,
+        fmu_dir=toy_fmu_dir,
+    )
+    run = run_scenario(
+        ScenarioSpec(folder, out_dir=tmp_path / "out", outputs=Outputs(plots=False, mat=False))
+    )
+    rows = np.column_stack([run.result.time, run.result.values])
+    assert len(rows) == 2501 and np.allclose(rows[:, 2], np.exp(-rows[:, 0]), rtol=0, atol=0.01)
+    here = CsvSink(tmp_path / "here.csv")
+    here.open(run.result.columns)
+    for start in range(0, len(rows), BLOCK_ROWS - 1):  # shorter than a block: no writer process
+        here.write(rows[start : start + BLOCK_ROWS - 1])
+    assert here._writer is None
+    here.close()
+    assert (tmp_path / "out" / "results.csv").read_bytes() == (tmp_path / "here.csv").read_bytes()

@@ -7,7 +7,6 @@ that fails keeps every step up to the failure. Observers only read.
 
 from __future__ import annotations
 
-import contextlib
 import os
 import subprocess
 import sys
@@ -17,8 +16,6 @@ from pathlib import Path
 from typing import Protocol
 
 import numpy as np
-import pyarrow as pa
-import pyarrow.csv as pa_csv
 
 try:
     import fcntl as fcntl_module
@@ -27,12 +24,11 @@ except ImportError:  # not on Windows: the pipe keeps its default size there
 
 from vtol_cosim.errors import OutputError
 from vtol_cosim.master.routing import SignalBuffers
-from vtol_cosim.outputs.files import atomic_file, create_exclusive, reason
+from vtol_cosim.outputs import csv_writer
+from vtol_cosim.outputs.files import atomic_file, create_exclusive
 from vtol_cosim.plan.resolve import SIGNAL_TYPES, Plan
 
 BLOCK_ROWS = 1024
-_CSV_OPTIONS = pa_csv.WriteOptions(include_header=False, quoting_style="none")
-_FLOAT64 = pa.float64()
 
 
 @dataclass(frozen=True)
@@ -78,42 +74,6 @@ class Sink(Protocol):
     def close(self) -> None: ...
 
 
-# The CSV writer process: reads blocks (row count, then the block's columns as little-endian doubles)
-# from stdin until EOF and appends them, through Arrow's CSV writer, to the file it inherits as a
-# descriptor (so neither a link planted in the folder nor an FMU changing the working directory can
-# redirect it). Only pyarrow is imported, so it starts in a fraction of a second; terminal signals
-# are ignored (it stops at EOF, when the run closes the pipe or dies), so an interrupted run's file
-# stays complete. A block it cannot write whole (a full disk) is cut off again, so that the file
-# ends on a complete row, and the error is its last line on stderr.
-_CSV_WRITER = """
-import os, signal, sys
-signal.signal(signal.SIGINT, signal.SIG_IGN)
-import pyarrow as pa, pyarrow.csv as csv
-fd, width, rows_written = int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3])
-schema = pa.schema([(str(k), pa.float64()) for k in range(width)])
-options = csv.WriteOptions(include_header=False, quoting_style="none")
-source = sys.stdin.buffer
-while head := source.read(8):
-    rows = int.from_bytes(head, "little")
-    data = pa.py_buffer(source.read(8 * rows * width))
-    columns = [pa.Array.from_buffers(pa.float64(), rows, [None, data.slice(8 * rows * k, 8 * rows)])
-               for k in range(width)]
-    text = pa.BufferOutputStream()
-    csv.write_csv(pa.Table.from_arrays(columns, schema=schema), text, write_options=options)
-    view, good = memoryview(text.getvalue()), os.lseek(fd, 0, os.SEEK_END)
-    try:
-        while view:
-            view = view[os.write(fd, view):]
-    except OSError as error:
-        try:
-            os.ftruncate(fd, good)
-        except OSError:
-            pass  # not a regular file: nothing to cut
-        kept = f"the {rows_written} complete rows before it are kept"
-        sys.stderr.write(f"cannot write: {error.strerror or error}; {kept}\\n")
-        sys.exit(1)
-    rows_written += rows
-"""
 _PIPE_BYTES = 1 << 20  # room for two blocks: a writer still starting never stalls the run
 _WRITER_WAIT = 60.0  # s, for the writer to finish its last blocks at close
 
@@ -121,13 +81,14 @@ _WRITER_WAIT = 60.0  # s, for the writer to finish its last blocks at close
 class CsvSink:
     """`results.csv`: header `time,Component.variable,...`, values as shortest round-trip decimals.
 
-    Values are formatted by Arrow's CSV writer: about 5 us a row, against 21 us for Python's
-    `repr` (integral values are written without `.0`, as `0` or `1`). It takes the GIL while it
-    works, so a thread would stall the run; instead full blocks go through a pipe to a writer
-    process on another core, started with the first full block. A run shorter than one block
-    writes its rows here at `close`. `close` waits until every row is on disk. The file is
-    created anew (outfiles.create_exclusive) and written through its descriptor only; a write
-    that fails (a full disk) is cut back to the last complete row and raises `OutputError`.
+    Values are formatted by Arrow's CSV writer (csv_writer.py): about 5 us a row, against 21 us
+    for Python's `repr` (integral values are written without `.0`, as `0` or `1`). It takes the
+    GIL while it works, so a thread would stall the run; instead full blocks go through a pipe to
+    csv_writer.py run as a process on another core, started with the first full block. A run
+    shorter than one block writes its rows here at `close`. `close` waits until every row is on
+    disk. The file is created anew (files.create_exclusive) and written through its descriptor
+    only; a write that fails (a full disk) is cut back to the last complete row and raises
+    `OutputError`, the same message from either path.
     """
 
     def __init__(self, path: Path) -> None:
@@ -135,11 +96,13 @@ class CsvSink:
         self._width = 0
         self._rows = 0
         self._fd: int | None = None
+        self._text: csv_writer.BlockText | None = None
         self._writer: subprocess.Popen | None = None
 
     def open(self, columns: tuple[str, ...]) -> None:
         self._fd = create_exclusive(self.path)
         self._width = len(columns) + 1
+        self._text = csv_writer.BlockText(self._width)
         self._append((",".join(("time",) + columns) + "\n").encode("utf-8"), 0)
 
     def write(self, rows: np.ndarray) -> None:
@@ -159,25 +122,15 @@ class CsvSink:
         self._rows += len(rows)
 
     def _write_here(self, columns: np.ndarray) -> None:
-        arrays = [pa.Array.from_buffers(_FLOAT64, len(c), [None, pa.py_buffer(c)]) for c in columns]
-        schema = pa.schema([(str(k), pa.float64()) for k in range(self._width)])
-        text = pa.BufferOutputStream()
-        pa_csv.write_csv(pa.Table.from_arrays(arrays, schema=schema), text, write_options=_CSV_OPTIONS)
-        self._append(text.getvalue(), len(columns[0]))
+        self._append(self._text(columns, columns.shape[1]), columns.shape[1])
 
     def _append(self, data, rows: int) -> None:
-        """`data` appended whole; if it cannot be (a full disk) the file is cut back to where it was."""
-        view, good = memoryview(data), os.lseek(self._fd, 0, os.SEEK_END)
+        """`data` appended whole (see csv_writer.append_whole), else an OutputError."""
         try:
-            while view:
-                view = view[os.write(self._fd, view) :]
+            csv_writer.append_whole(self._fd, data)
         except OSError as error:
-            with contextlib.suppress(OSError):  # not a regular file: nothing to cut back
-                os.ftruncate(self._fd, good)
             self._close_file()
-            raise OutputError(
-                self.path, f"cannot write: {reason(error)}; the {self._rows} complete rows before it are kept"
-            ) from None
+            raise OutputError(self.path, csv_writer.write_failure(error, self._rows)) from None
         self._rows += rows
 
     def _close_file(self) -> None:
@@ -188,7 +141,7 @@ class CsvSink:
     def _start_writer(self) -> subprocess.Popen:
         fd = self._fd
         writer = subprocess.Popen(
-            [sys.executable, "-c", _CSV_WRITER, str(fd), str(self._width), str(self._rows)],
+            [sys.executable, csv_writer.__file__, str(fd), str(self._width), str(self._rows)],
             stdin=subprocess.PIPE,
             stderr=subprocess.PIPE,
             start_new_session=True,
