@@ -1,4 +1,9 @@
-"""Shared fixtures: FMUs built from the current sources, once per test session and on demand."""
+"""Shared fixtures: FMUs built from the current sources, once per test session and on demand.
+
+A module that tests one FMU through fmpy names it (`FMU_NAME = "Plant"`) and gets it as the
+fixtures `fmu` (the built FMI 2.0 FMU) and `unzipped` (the folder it is extracted into);
+`unzipped_fmu(name, fmi_version)` gives any FMU's pair, extracted once a session.
+"""
 
 from __future__ import annotations
 
@@ -6,6 +11,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+from fmpy import extract
 from interop_fmus.fixtures import toys  # noqa: F401 - the toy FMUs, for every interop test
 from vtol_cosim.build.fmus import archive_path, build_all, discover_fmu_sources, pack_scenario
 
@@ -55,3 +61,36 @@ def scenario_archive(
         return candidate
 
     return path
+
+
+@pytest.fixture(scope="session")
+def unzipped_fmu(
+    fmu_path: Callable[[str], Path],
+    fmu3_path: Callable[[str], Path],
+    tmp_path_factory: pytest.TempPathFactory,
+) -> Callable[..., tuple[Path, Path]]:
+    """`unzipped_fmu("Plant", 3)` -> (the FMI 3.0 Plant.fmu, the folder it is extracted into); FMI 2.0
+    without the version. Extracted once a session: tests read the folder, none writes into it."""
+    extracted: dict[tuple[str, int], tuple[Path, Path]] = {}
+
+    def pair(model_identifier: str, fmi_version: int = 2) -> tuple[Path, Path]:
+        key = (model_identifier, fmi_version)
+        if key not in extracted:
+            fmu = (fmu_path if fmi_version == 2 else fmu3_path)(model_identifier)
+            folder = tmp_path_factory.mktemp(f"{model_identifier}-fmi{fmi_version}")
+            extracted[key] = (fmu, Path(extract(str(fmu), unzipdir=str(folder))))
+        return extracted[key]
+
+    return pair
+
+
+@pytest.fixture(scope="module")
+def fmu(request: pytest.FixtureRequest, unzipped_fmu: Callable[..., tuple[Path, Path]]) -> Path:
+    """The FMI 2.0 FMU named by the test module's `FMU_NAME`."""
+    return unzipped_fmu(request.module.FMU_NAME)[0]
+
+
+@pytest.fixture(scope="module")
+def unzipped(request: pytest.FixtureRequest, unzipped_fmu: Callable[..., tuple[Path, Path]]) -> Path:
+    """The folder the module's FMU (`FMU_NAME`) is extracted into."""
+    return unzipped_fmu(request.module.FMU_NAME)[1]

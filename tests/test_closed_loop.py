@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
 from scipy import signal
 from vtol_physics.airframe import Airframe, AirframeParameters
@@ -244,13 +244,13 @@ def test_release_aware_trim_flies_the_physical_staggered_flight(
 class Slave:
     """One built FMU over FMU2Slave, variables by name."""
 
-    def __init__(self, fmu: Path, unzip_dir: Path, parameters: dict[str, float]) -> None:
+    def __init__(self, fmu: Path, unzipped: Path, parameters: dict[str, float]) -> None:
         md = read_model_description(str(fmu))
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
         identifier = md.coSimulation.modelIdentifier
         self.fmu = FMU2Slave(
             guid=md.guid,
-            unzipDirectory=extract(str(fmu), unzipdir=str(unzip_dir / identifier)),
+            unzipDirectory=str(unzipped),
             modelIdentifier=identifier,
             instanceName=identifier,
         )
@@ -271,15 +271,15 @@ class Slave:
         self.fmu.freeInstance()
 
 
-def test_the_built_fmus_fly_the_core_harness_flight(fmu_path, tmp_path: Path) -> None:
+def test_the_built_fmus_fly_the_core_harness_flight(unzipped_fmu) -> None:
     """Trajectory, PayloadRelease, Controller and Plant FMUs in a hand-written Jacobi loop with 10 ms
     steps for 40 s, the right store at 25 s and the left at 32 s: every Plant output equals the core
     harness's (same arithmetic, same coupling: 1e-12)."""
     schedule = {"t_release_right": 25.0, "t_release_left": 32.0}
-    trajectory = Slave(fmu_path("Trajectory"), tmp_path, {})
-    stores = Slave(fmu_path("PayloadRelease"), tmp_path, schedule)
-    controller = Slave(fmu_path("Controller"), tmp_path, {})
-    plant = Slave(fmu_path("Plant"), tmp_path, {})
+    trajectory = Slave(*unzipped_fmu("Trajectory"), {})
+    stores = Slave(*unzipped_fmu("PayloadRelease"), schedule)
+    controller = Slave(*unzipped_fmu("Controller"), {})
+    plant = Slave(*unzipped_fmu("Plant"), {})
     slaves = (trajectory, stores, controller, plant)
 
     def exchange() -> None:

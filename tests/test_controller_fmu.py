@@ -6,13 +6,14 @@ import zipfile
 from pathlib import Path
 
 import numpy as np
-import pytest
 import xmlschema
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 from vtol_cosim.paths import SCHEMA_DIR
 from vtol_physics.controller import Controller, ControllerParameters
+
+FMU_NAME = "Controller"  # the FMU of the fixtures `fmu` and `unzipped` (conftest.py)
 
 STATE = ["x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r"]
 REFERENCE = ["x_ref", "y_ref", "z_ref", "psi_ref", "vx_ref", "vy_ref", "vz_ref", "r_ref"]
@@ -39,16 +40,6 @@ PARAMETER_UNITS = {
     "omega_min": "rad/s",
     "omega_max": "rad/s",
 }
-
-
-@pytest.fixture(scope="module")
-def fmu(fmu_path) -> Path:
-    return fmu_path("Controller")
-
-
-@pytest.fixture(scope="module")
-def unzipped(fmu: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return Path(extract(str(fmu), unzipdir=str(tmp_path_factory.mktemp("controller"))))
 
 
 class Inputs:

@@ -19,7 +19,7 @@ from xml.etree import ElementTree
 import fmpy
 import pytest
 import xmlschema
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
@@ -120,21 +120,6 @@ CASES: dict[str, tuple[dict[str, object], dict[str, Callable[[float], float]], f
 }
 
 
-@pytest.fixture(scope="module")
-def unzipped(fmu_path, fmu3_path, tmp_path_factory) -> Callable[[str, int], tuple[Path, Path]]:
-    """`unzipped("Plant", 3)` -> (the FMU, its folder), extracted once."""
-    cache: dict[tuple[str, int], tuple[Path, Path]] = {}
-
-    def get(name: str, version: int) -> tuple[Path, Path]:
-        if (name, version) not in cache:
-            fmu = (fmu3_path if version == 3 else fmu_path)(name)
-            folder = tmp_path_factory.mktemp(f"{name}{version}")
-            cache[name, version] = (fmu, Path(extract(str(fmu), unzipdir=str(folder))))
-        return cache[name, version]
-
-    return get
-
-
 @pytest.mark.parametrize("name", PROJECT_FMUS)
 def test_validates_with_fmpy_and_the_fmi3_schema(fmu3_path, name):
     fmu = fmu3_path(name)
@@ -220,12 +205,12 @@ def _value(start: str | None) -> object:
 
 
 @pytest.mark.parametrize("name", PROJECT_FMUS)
-def test_same_inputs_give_the_fmi2_outputs_bit_for_bit(unzipped, name):
+def test_same_inputs_give_the_fmi2_outputs_bit_for_bit(unzipped_fmu, name):
     """FMU3Slave and FMU2Slave side by side, the same parameters and, at every communication point,
     the same inputs: every output equal at every point, including the start; and the outputs move
     (the comparison is not of constants)."""
     parameters, waves, h, steps = CASES[name]
-    fmu2, fmu3 = (Instance(*unzipped(name, version), parameters) for version in (2, 3))
+    fmu2, fmu3 = (Instance(*unzipped_fmu(name, version), parameters) for version in (2, 3))
     outputs = fmu2.outputs
     first = fmu2.get(outputs)
     assert fmu3.get(outputs) == first
@@ -243,10 +228,10 @@ def test_same_inputs_give_the_fmi2_outputs_bit_for_bit(unzipped, name):
     fmu3.close()
 
 
-def test_fmu_state_restores_and_deserialises_to_the_same_flight(unzipped):
+def test_fmu_state_restores_and_deserialises_to_the_same_flight(unzipped_fmu):
     """FMI 3.0 GetFMUState/SetFMUState and the serialised bytes: turbulence stepped from a saved
     state repeats itself bit for bit (the state holds the random generators and filters)."""
-    wind = Instance(*unzipped("Wind", 3), {"seed": 3})
+    wind = Instance(*unzipped_fmu("Wind", 3), {"seed": 3})
     outputs = wind.outputs
 
     def fly(start: int) -> list[list[object]]:
@@ -269,17 +254,17 @@ def test_fmu_state_restores_and_deserialises_to_the_same_flight(unzipped):
     wind.close()
 
 
-def test_a_core_built_for_t0_refuses_a_later_start_and_says_why(unzipped):
+def test_a_core_built_for_t0_refuses_a_later_start_and_says_why(unzipped_fmu):
     """pythonfmu3 0.3.4 does not pass the start time to Python: Trajectory (whose initial outputs
     depend on it) refuses a first step at 1 s with a logged error; Plant, which does not depend on
     it, steps from 1 s like its FMI 2.0 twin."""
     log: list[str] = []
-    trajectory = Instance(*unzipped("Trajectory", 3), {}, start_time=1.0, log=log)
+    trajectory = Instance(*unzipped_fmu("Trajectory", 3), {}, start_time=1.0, log=log)
     with pytest.raises(FMICallException):
         trajectory.slave.doStep(1.0, 0.01)
     assert any("starts at t = 0 s only" in line and "not at 1 s" in line for line in log), log
     trajectory.close()
-    fmu2, fmu3 = (Instance(*unzipped("Plant", version), {}, start_time=1.0) for version in (2, 3))
+    fmu2, fmu3 = (Instance(*unzipped_fmu("Plant", version), {}, start_time=1.0) for version in (2, 3))
     for instance in (fmu2, fmu3):
         instance.set({f"omega{i}": 9.5 for i in range(1, 5)})
         instance.slave.doStep(1.0, 0.01)

@@ -9,10 +9,9 @@ place where the FMU accepts more than it declares."""
 from __future__ import annotations
 
 import math
-import shutil
 from collections.abc import Iterator
 
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
 from vtol_fmi.variables import POSITIVE
 
@@ -70,8 +69,8 @@ def accepted(fmu: str, unzipped: str, md, variable: str, value: float) -> bool:
         slave.freeInstance()
 
 
-def test_every_declared_bound_is_what_the_fmu_accepts(fmu_path, tmp_path):
-    unzipped = {name: extract(str(fmu_path(name)), unzipdir=str(tmp_path / name)) for name in FMUS}
+def test_every_declared_bound_is_what_the_fmu_accepts(fmu_path, unzipped_fmu):
+    unzipped = {name: str(unzipped_fmu(name)[1]) for name in FMUS}
     descriptions = {name: read_model_description(str(fmu_path(name))) for name in FMUS}
     wrong = []
     checked = 0
@@ -84,5 +83,3 @@ def test_every_declared_bound_is_what_the_fmu_accepts(fmu_path, tmp_path):
             wrong.append(f"{fmu}.{variable}: accepts {beyond!r}, beyond its declared bound {bound!r}")
     assert checked > 40
     assert wrong == [], "\n".join(wrong)
-    for folder in unzipped.values():
-        shutil.rmtree(folder, ignore_errors=True)

@@ -10,7 +10,7 @@ import math
 from pathlib import Path
 
 import pytest
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 from vtol_physics.airframe import AirframeParameters
@@ -19,15 +19,9 @@ DEFAULTS = AirframeParameters()
 M_LOADED = 40.47
 
 
-@pytest.fixture(scope="module")
-def plant(fmu_path, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
-    fmu = fmu_path("Plant")
-    return fmu, extract(str(fmu), unzipdir=str(tmp_path_factory.mktemp("plant_getters")))
-
-
-def started(fmu: Path, unzipped: str) -> tuple[FMU2Slave, dict[str, int]]:
+def started(fmu: Path, folder: Path) -> tuple[FMU2Slave, dict[str, int]]:
     md = read_model_description(str(fmu))
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier="Plant", instanceName="plant")
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=str(folder), modelIdentifier="Plant", instanceName="plant")
     slave.instantiate(loggingOn=True)
     slave.setupExperiment(startTime=0.0)
     slave.enterInitializationMode()
@@ -35,8 +29,8 @@ def started(fmu: Path, unzipped: str) -> tuple[FMU2Slave, dict[str, int]]:
     return slave, {v.name: v.valueReference for v in md.modelVariables}
 
 
-def test_get_real_of_a_boolean_is_an_error_of_that_call_only(plant, capfd):
-    slave, vr = started(*plant)
+def test_get_real_of_a_boolean_is_an_error_of_that_call_only(unzipped_fmu, capfd):
+    slave, vr = started(*unzipped_fmu("Plant"))
     [value] = slave.getReal([vr["on_ground"]])
     log = capfd.readouterr().out
     assert math.isnan(value)
@@ -54,8 +48,8 @@ def test_get_real_of_a_boolean_is_an_error_of_that_call_only(plant, capfd):
     slave.freeInstance()
 
 
-def test_a_set_of_the_wrong_type_still_discards_the_next_step(plant, capfd):
-    slave, vr = started(*plant)
+def test_a_set_of_the_wrong_type_still_discards_the_next_step(unzipped_fmu, capfd):
+    slave, vr = started(*unzipped_fmu("Plant"))
     slave.setReal([vr["on_ground"]], [0.0])
     assert "[ERROR] a set of Real values: value references" in capfd.readouterr().out
     with pytest.raises(FMICallException, match="discard"):

@@ -8,7 +8,7 @@ from typing import Any
 
 import pytest
 import xmlschema
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
@@ -22,19 +22,11 @@ from vtol_physics.stores import (
     mirrored,
 )
 
+FMU_NAME = "PayloadRelease"  # the FMU of the fixtures `fmu` and `unzipped` (conftest.py)
+
 INERTIA = ["Ixx", "Iyy", "Izz", "Ixy", "Ixz", "Iyz"]
 REALS = ["mass", *INERTIA, "com_x", "com_y", "com_z"]
 BOOLEANS = ["left_attached", "right_attached"]
-
-
-@pytest.fixture(scope="module")
-def fmu(fmu_path) -> Path:
-    return fmu_path("PayloadRelease")
-
-
-@pytest.fixture(scope="module")
-def unzipped(fmu: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return Path(extract(str(fmu), unzipdir=str(tmp_path_factory.mktemp("payload_release"))))
 
 
 class Instance:

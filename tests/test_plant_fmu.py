@@ -19,12 +19,14 @@ from pathlib import Path
 
 import pytest
 import xmlschema
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 from vtol_cosim.paths import CHECKOUT, SCHEMA_DIR
 from vtol_physics.airframe import AirframeParameters
+
+FMU_NAME = "Plant"  # the FMU of the fixtures `fmu` and `unzipped` (conftest.py)
 
 DEFAULTS = AirframeParameters()
 M_LOADED, M_EMPTY = 40.47, 32.47
@@ -71,13 +73,8 @@ ISSUE_PARAMETERS = {
 
 
 @pytest.fixture(scope="module")
-def plant(fmu_path) -> Path:
-    return fmu_path("Plant")
-
-
-@pytest.fixture(scope="module")
-def description(plant: Path):
-    return read_model_description(str(plant))
+def description(fmu: Path):
+    return read_model_description(str(fmu))
 
 
 class PlantRun:
@@ -112,20 +109,15 @@ class PlantRun:
         self.slave.freeInstance()
 
 
-@pytest.fixture(scope="module")
-def unzipped(plant: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return Path(extract(str(plant), unzipdir=str(tmp_path_factory.mktemp("plant"))))
-
-
 def hover_omega(mass: float) -> float:
     return math.sqrt(mass * DEFAULTS.g / (4.0 * DEFAULTS.k_lift))
 
 
 # -- the modelDescription ------------------------------------------------------------------------
-def test_validates_with_fmpy_and_the_fmi2_schema(plant: Path) -> None:
-    assert validate_fmu(str(plant)) == []
+def test_validates_with_fmpy_and_the_fmi2_schema(fmu: Path) -> None:
+    assert validate_fmu(str(fmu)) == []
     schema = xmlschema.XMLSchema(str(SCHEMA_DIR / "fmi-2.0" / "fmi2ModelDescription.xsd"))
-    with zipfile.ZipFile(plant) as archive:
+    with zipfile.ZipFile(fmu) as archive:
         schema.validate(archive.read("modelDescription.xml").decode())
 
 
@@ -178,9 +170,9 @@ def test_parameter_defaults_are_the_core_defaults(description) -> None:
 
 
 # -- physics through FMI --------------------------------------------------------------------------
-def test_hover_through_fmi(plant: Path, unzipped: Path) -> None:
+def test_hover_through_fmi(fmu: Path, unzipped: Path) -> None:
     """60 s at hover speeds from z0 = 10 m: within 1e-8 m, outputs visible during initialisation."""
-    run = PlantRun(plant, unzipped, {"z0": 10.0, "x0": 1.0})
+    run = PlantRun(fmu, unzipped, {"z0": 10.0, "x0": 1.0})
     w = hover_omega(M_LOADED)
     run.set(omega1=w, omega2=w, omega3=w, omega4=w)
     for _ in range(6000):
@@ -191,8 +183,8 @@ def test_hover_through_fmi(plant: Path, unzipped: Path) -> None:
     assert max(abs(phi), abs(theta)) < 1e-12
 
 
-def test_outputs_show_the_initial_state_during_initialisation(plant: Path, unzipped: Path) -> None:
-    md = read_model_description(str(plant))
+def test_outputs_show_the_initial_state_during_initialisation(fmu: Path, unzipped: Path) -> None:
+    md = read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
     slave = FMU2Slave(
         guid=md.guid, unzipDirectory=str(unzipped), modelIdentifier="Plant", instanceName="init"
@@ -209,10 +201,10 @@ def test_outputs_show_the_initial_state_during_initialisation(plant: Path, unzip
 
 
 @pytest.mark.parametrize("mass", [M_LOADED, M_EMPTY])
-def test_vertical_acceleration_through_fmi(plant: Path, unzipped: Path, mass: float) -> None:
+def test_vertical_acceleration_through_fmi(fmu: Path, unzipped: Path, mass: float) -> None:
     w = 1.15 * hover_omega(M_LOADED)
     expected = 4 * DEFAULTS.k_lift * w * w / mass - DEFAULTS.g
-    run = PlantRun(plant, unzipped, {})
+    run = PlantRun(fmu, unzipped, {})
     run.set(omega1=w, omega2=w, omega3=w, omega4=w, mass=mass)
     for _ in range(200):
         run.step(0.01)
@@ -222,10 +214,10 @@ def test_vertical_acceleration_through_fmi(plant: Path, unzipped: Path, mass: fl
     assert vz == pytest.approx(expected * 2.0, rel=1e-9)
 
 
-def test_mass_step_through_fmi(plant: Path, unzipped: Path) -> None:
+def test_mass_step_through_fmi(fmu: Path, unzipped: Path) -> None:
     """Hovering loaded, both stores go at t = 1 s: vz continuous, then a = T/m_new - g."""
     w = hover_omega(M_LOADED)
-    run = PlantRun(plant, unzipped, {"z0": 20.0})
+    run = PlantRun(fmu, unzipped, {"z0": 20.0})
     run.set(omega1=w, omega2=w, omega3=w, omega4=w)
     for _ in range(100):
         run.step(0.01)
@@ -239,8 +231,8 @@ def test_mass_step_through_fmi(plant: Path, unzipped: Path) -> None:
     assert vz_after == pytest.approx(expected * 0.01, rel=1e-9)
 
 
-def test_two_instances_in_one_process_are_independent(plant: Path, unzipped: Path) -> None:
-    low, high = PlantRun(plant, unzipped, {}, "low"), PlantRun(plant, unzipped, {"z0": 5.0}, "high")
+def test_two_instances_in_one_process_are_independent(fmu: Path, unzipped: Path) -> None:
+    low, high = PlantRun(fmu, unzipped, {}, "low"), PlantRun(fmu, unzipped, {"z0": 5.0}, "high")
     for _ in range(50):
         low.step(0.01)
         high.step(0.01)
@@ -249,16 +241,16 @@ def test_two_instances_in_one_process_are_independent(plant: Path, unzipped: Pat
     high.close()
 
 
-def test_bad_input_stops_the_step(plant: Path, unzipped: Path) -> None:
-    run = PlantRun(plant, unzipped, {})
+def test_bad_input_stops_the_step(fmu: Path, unzipped: Path) -> None:
+    run = PlantRun(fmu, unzipped, {})
     run.set(mass=-1.0)
     with pytest.raises(FMICallException):
         run.step(0.01)
 
 
 # -- self-contained ------------------------------------------------------------------------------
-def test_archive_holds_everything_it_imports_beyond_numpy(plant: Path) -> None:
-    with zipfile.ZipFile(plant) as archive:
+def test_archive_holds_everything_it_imports_beyond_numpy(fmu: Path) -> None:
+    with zipfile.ZipFile(fmu) as archive:
         names = set(archive.namelist())
     for module in (
         "vtol_plant.py",
@@ -273,7 +265,7 @@ def test_archive_holds_everything_it_imports_beyond_numpy(plant: Path) -> None:
         "slavemodule.txt",
     ):
         assert f"resources/{module}" in names, module
-    with zipfile.ZipFile(plant) as archive:
+    with zipfile.ZipFile(fmu) as archive:
         assert archive.read("resources/requirements.txt").decode().split() == ["numpy>=1.24"]
         sources = {n: archive.read(n).decode() for n in names if n.endswith(".py")}
     bundled = {n.split("/")[1].removesuffix(".py") for n in names if n.startswith("resources/")}
@@ -314,7 +306,7 @@ def _link_closure(folder: Path, roots: tuple[str, ...]) -> list[str]:
     return sorted(closure)
 
 
-def test_loads_and_steps_where_only_fmpy_and_numpy_are_installed(plant: Path, tmp_path: Path) -> None:
+def test_loads_and_steps_where_only_fmpy_and_numpy_are_installed(fmu: Path, tmp_path: Path) -> None:
     """A `python -S` process whose path is the stdlib plus links to fmpy, numpy and fmpy's own
     dependencies: scipy, pythonfmu and our packages are not importable there, yet the FMU runs
     (its physics imported from its own resources) and climbs at 4 k w^2 / m - g."""
@@ -331,7 +323,7 @@ def test_loads_and_steps_where_only_fmpy_and_numpy_are_installed(plant: Path, tm
                    if importlib.util.find_spec(n) is None]
         from fmpy import read_model_description, extract
         from fmpy.fmi2 import FMU2Slave
-        fmu = {str(plant)!r}
+        fmu = {str(fmu)!r}
         md = read_model_description(fmu)
         vr = {{v.name: v.valueReference for v in md.modelVariables}}
         unzipped = extract(fmu)

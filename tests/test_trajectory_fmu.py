@@ -6,13 +6,14 @@ import zipfile
 from pathlib import Path
 
 import numpy as np
-import pytest
 import xmlschema
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 from vtol_cosim.paths import SCHEMA_DIR
 from vtol_physics.trajectory import Trajectory, TrajectoryParameters
+
+FMU_NAME = "Trajectory"  # the FMU of the fixtures `fmu` and `unzipped` (conftest.py)
 
 OUTPUTS = ["x_ref", "y_ref", "z_ref", "psi_ref", "vx_ref", "vy_ref", "vz_ref", "r_ref"]
 UNITS = {
@@ -25,16 +26,6 @@ UNITS = {
     "vz_ref": "m/s",
     "r_ref": "rad/s",
 }
-
-
-@pytest.fixture(scope="module")
-def fmu(fmu_path) -> Path:
-    return fmu_path("Trajectory")
-
-
-@pytest.fixture(scope="module")
-def unzipped(fmu: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return Path(extract(str(fmu), unzipdir=str(tmp_path_factory.mktemp("trajectory"))))
 
 
 def run(fmu: Path, unzipped: Path, parameters: dict, start: float, h: float, steps: int) -> np.ndarray:

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import xmlschema
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
@@ -26,6 +26,8 @@ from vtol_physics.dryden import (
     transverse_autocorrelation,
     turbulence_scales,
 )
+
+FMU_NAME = "Wind"  # the FMU of the fixtures `fmu` and `unzipped` (conftest.py)
 
 OUTPUTS = ("wind_x", "wind_y", "wind_z")
 CONTRACT = {
@@ -46,16 +48,6 @@ DEFAULT_STARTS = {
     "min_airspeed": "1",
     "roughness_length": "0.04572",
 }
-
-
-@pytest.fixture(scope="module")
-def wind_fmu(fmu_path) -> Path:
-    return fmu_path("Wind")
-
-
-@pytest.fixture(scope="module")
-def unzipped(wind_fmu: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return Path(extract(str(wind_fmu), unzipdir=str(tmp_path_factory.mktemp("wind"))))
 
 
 class WindRun:
@@ -124,20 +116,20 @@ def varying_inputs(n: int, seed: int = 5) -> tuple[np.ndarray, np.ndarray, np.nd
     return rng.uniform(1e-3, 0.1, n), 450.0 - 450.0 * np.cos(2.0 * math.pi * t), rng.uniform(0.0, 30.0, n)
 
 
-def test_validate_fmu_reports_nothing(wind_fmu: Path):
-    assert validate_fmu(str(wind_fmu)) == []
+def test_validate_fmu_reports_nothing(fmu: Path):
+    assert validate_fmu(str(fmu)) == []
 
 
-def test_model_description_passes_fmi2_xsd(wind_fmu: Path):
+def test_model_description_passes_fmi2_xsd(fmu: Path):
     schema = xmlschema.XMLSchema(str(SCHEMA_DIR / "fmi-2.0" / "fmi2ModelDescription.xsd"))
-    with zipfile.ZipFile(wind_fmu) as archive:
+    with zipfile.ZipFile(fmu) as archive:
         schema.validate(archive.read("modelDescription.xml").decode("utf-8"))
 
 
-def test_interface_follows_the_contract(wind_fmu: Path):
+def test_interface_follows_the_contract(fmu: Path):
     """Contract names, causalities and units; every variable described (with its frame); the defaults
     are the study's (W20 = 15 kt, no mean wind)."""
-    variables = {v.name: v for v in read_model_description(str(wind_fmu)).modelVariables}
+    variables = {v.name: v for v in read_model_description(str(fmu)).modelVariables}
     for name, (causality, unit) in CONTRACT.items():
         assert variables[name].causality == causality, name
         if unit is not None:
@@ -152,7 +144,7 @@ def test_interface_follows_the_contract(wind_fmu: Path):
         assert variables[name].start == start, name
 
 
-def test_fmu_reproduces_the_core_bit_for_bit(wind_fmu: Path, unzipped: Path):
+def test_fmu_reproduces_the_core_bit_for_bit(fmu: Path, unzipped: Path):
     """Non-default parameters of every type, variable steps, inputs across all altitude bands: the FMU's
     outputs (t = 0 included) are the core's, byte for byte."""
     parameters = {
@@ -164,28 +156,26 @@ def test_fmu_reproduces_the_core_bit_for_bit(wind_fmu: Path, unzipped: Path):
         "roughness_length": 0.6096,
     }
     steps, altitudes, airspeeds = varying_inputs(3000)
-    fmu = WindRun(wind_fmu, unzipped, parameters, altitudes[0], airspeeds[0]).run(steps, altitudes, airspeeds)
+    outputs = WindRun(fmu, unzipped, parameters, altitudes[0], airspeeds[0]).run(steps, altitudes, airspeeds)
     core = run_core(DrydenParameters(**parameters), steps, altitudes, airspeeds)
-    assert fmu.tobytes() == core.tobytes()
+    assert outputs.tobytes() == core.tobytes()
 
 
-def test_fmu_same_seed_same_bytes(wind_fmu: Path, unzipped: Path):
+def test_fmu_same_seed_same_bytes(fmu: Path, unzipped: Path):
     steps, altitudes, airspeeds = varying_inputs(2000)
     runs = [
-        WindRun(wind_fmu, unzipped, {"seed": seed}, altitudes[0], airspeeds[0]).run(
-            steps, altitudes, airspeeds
-        )
+        WindRun(fmu, unzipped, {"seed": seed}, altitudes[0], airspeeds[0]).run(steps, altitudes, airspeeds)
         for seed in (3, 3, 4)
     ]
     assert runs[0].tobytes() == runs[1].tobytes()
     assert not np.any(runs[0] == runs[2])
 
 
-def test_short_fmu_run_has_the_eq19_variance(wind_fmu: Path, unzipped: Path):
+def test_short_fmu_run_has_the_eq19_variance(fmu: Path, unzipped: Path):
     """Default parameters, h = 1 m (clipped to 10 ft), airspeed 50 m/s (tau_u = 0.46 s), 10 ms steps for
     1200 s: mean squares = sigma^2 within 4 SE, SE^2 = 2 sum_k (1 - |k|/N) rho_k^2 / N (N samples)."""
     dt, n, altitude, airspeed = 0.01, 120_000, 1.0, 50.0
-    wind = WindRun(wind_fmu, unzipped, {}, altitude, airspeed).run(
+    wind = WindRun(fmu, unzipped, {}, altitude, airspeed).run(
         np.full(n, dt), np.full(n, altitude), np.full(n, airspeed)
     )
     s = turbulence_scales(altitude, 7.72)
@@ -204,24 +194,24 @@ def test_short_fmu_run_has_the_eq19_variance(wind_fmu: Path, unzipped: Path):
         assert abs(error) < 4.0 * se, f"{OUTPUTS[i]}: variance off by {error:+.4f} (SE {se:.4f})"
 
 
-def test_default_run_has_the_character_of_fig3(wind_fmu: Path, unzipped: Path):
+def test_default_run_has_the_character_of_fig3(fmu: Path, unzipped: Path):
     """Defaults, a hover climb 0 -> 30 m at 0.1 m/s (V = the mean wind): gusts of order 1 m/s as in Fig. 3.
     300 s hold only some 20-80 correlation times of u, so only the order is checked: each RMS within a
     factor 2 of sigma from Eq. 19 at mid-height (sigma_u = 1.42, sigma_w = 0.77 m/s)."""
     n, dt = 30_000, 0.01
     altitudes = np.linspace(0.0, 30.0, n)
-    wind = WindRun(wind_fmu, unzipped, {}, 0.0, 0.1).run(np.full(n, dt), altitudes, np.full(n, 0.1))
+    wind = WindRun(fmu, unzipped, {}, 0.0, 0.1).run(np.full(n, dt), altitudes, np.full(n, 0.1))
     s = turbulence_scales(15.0, 7.72)
     rms = np.sqrt(np.mean(wind**2, axis=0))
     for value, sigma in zip(rms, (s.sigma_u, s.sigma_v, s.sigma_w)):
         assert 0.5 * sigma < value < 2.0 * sigma
 
 
-def test_bad_parameter_is_reported_by_name(wind_fmu: Path, unzipped: Path, capfd):
+def test_bad_parameter_is_reported_by_name(fmu: Path, unzipped: Path, capfd):
     """W20 < 0: exitInitializationMode logs an error naming the parameter (VtolSlave keeps Python
     exceptions from reaching pythonfmu, which would answer fmi2Fatal and corrupt the process), the
     first step is discarded, and the instance can still be terminated and freed."""
-    run = WindRun(wind_fmu, unzipped, {"W20": -1.0}, 10.0, 0.0, logging=True)
+    run = WindRun(fmu, unzipped, {"W20": -1.0}, 10.0, 0.0, logging=True)
     captured = capfd.readouterr()
     assert "W20 must be" in captured.out + captured.err
     with pytest.raises(FMICallException, match="discard"):
