@@ -4,6 +4,7 @@ is used only while its schema files, xmlschema and Python are the same, and only
 from __future__ import annotations
 
 import os
+import pickle
 import shutil
 from pathlib import Path
 
@@ -71,14 +72,26 @@ def test_a_changed_schema_file_is_a_new_build(cache, tmp_path):
     )
 
 
-def test_a_damaged_cache_file_is_rebuilt(cache):
+@pytest.mark.parametrize("damage", ["not a pickle", "another schema's build", "a pickle of no schema"])
+def test_a_damaged_or_foreign_cache_file_is_rebuilt_and_finds_the_violations(cache, damage):
+    """Whatever is in the cache file under the SSD schema's name, the schema used finds what a fresh
+    build finds in a broken SSD (a pickle of the SSV schema would find other violations), and the
+    file then holds that schema again."""
     xsd = SSP_SCHEMAS / SSD_SCHEMA
+    expected = violations(xmlschema.XMLSchema11(str(xsd)), broken_ssd())
     schema_cache.compiled_schema(xsd)
     (path,) = cache.glob("*.pickle")
-    path.write_bytes(b"not a pickle")
-    schema = schema_cache.compiled_schema(xsd)
-    assert violations(schema, broken_ssd())
-    assert path.read_bytes().startswith(b"\x80")  # written again
+    other = xmlschema.XMLSchema11(str(SSP_SCHEMAS / "SystemStructureParameterValues.xsd"))
+    assert violations(other, broken_ssd()) != expected  # the foreign schema would give another verdict
+    contents = {
+        "not a pickle": b"not a pickle",
+        "another schema's build": pickle.dumps(other),
+        "a pickle of no schema": pickle.dumps({"name": xsd.name}),
+    }
+    path.write_bytes(contents[damage])
+    assert violations(schema_cache.compiled_schema(xsd), broken_ssd()) == expected
+    with path.open("rb") as file:
+        assert violations(pickle.load(file), broken_ssd()) == expected  # written again, as built
 
 
 @pytest.mark.skipif(not hasattr(os, "getuid"), reason="POSIX file modes")

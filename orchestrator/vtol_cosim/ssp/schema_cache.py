@@ -10,7 +10,8 @@ none for a valid one) is named by the document's bytes, its schema's name and th
 xmlschema and elementpath themselves, so it is what validating again would give; the newest
 MAX_VERDICTS are kept. A cache that cannot be read or written only costs the validation.
 A pickle can run code when loaded, so only our own files are loaded: a regular file owned by
-this user and writable by no one else, in a folder made private to this user.
+this user and writable by no one else, in a folder made private to this user; a loaded schema
+that is not of its name's kind and file (another schema's pickle copied there) is built again.
 """
 
 from __future__ import annotations
@@ -142,7 +143,7 @@ def compiled_schema(xsd: Path, xsd_version: str = "1.1") -> xmlschema.XMLSchemaB
     kind = {"1.0": xmlschema.XMLSchema10, "1.1": xmlschema.XMLSchema11}[xsd_version]
     path = cache_dir() / f"{xsd.stem}-{schema_key(xsd, kind.__name__, xmlschema.__version__)}.pickle"
     schema = _load(path, kind)
-    if schema is None:
+    if schema is None or schema.name != xsd.name:  # none, damaged, foreign, or another schema's build
         schema = kind(str(xsd))
         _store(path, schema)
     return schema
