@@ -25,10 +25,19 @@ def run(script: str, *args: str) -> str:
     return done.stdout
 
 
-def test_fmu_steps_prints_every_wrapper():
-    text = run("fmu_steps.py", "--steps", "200", "--repeat", "1")
+def table_rows(text: str) -> dict[str, list[str]]:
+    """The cells of each markdown table row after the first column, by that first cell."""
+    rows = [line.strip("|").split("|") for line in text.splitlines() if line.startswith("| ")]
+    return {cells[0].strip(): [c.strip() for c in cells[1:]] for cells in rows}
+
+
+def test_fmu_steps_times_every_wrapper_against_its_target():
+    """A row per wrapper with a positive cost, and `met` saying whether that cost is within the target."""
+    rows = table_rows(run("fmu_steps.py", "--steps", "200", "--repeat", "1"))
     for name in ("Plant", "Controller", "Wind", "Trajectory", "PayloadRelease"):
-        assert f"| {name} |" in text, name
+        cost, target, met = rows[name]
+        assert float(cost) > 0, name
+        assert met == ("yes" if float(cost) <= float(target) else "no"), name
 
 
 def test_bad_input_times_the_whole_corpus():
@@ -59,7 +68,11 @@ def test_coupling_error_prints_a_row_per_run(tmp_path):
 
 
 def test_command_time_times_every_command_beside_libcosim():
+    """Every command timed (a positive median within its range), each ratio the quotient of the
+    medians it relates, and the campaign's rate that of its median."""
     text = run("command_time.py", "--repeat", "1", "--stop", "2", "--flights", "2", "--campaign-stop", "2")
+    rows = table_rows(text)
+    medians = {}
     for label in (
         "vtol-cosim run simultaneous --out D (2 s flight)",
         "libcosim, python -c, 2 s flight",
@@ -70,5 +83,16 @@ def test_command_time_times_every_command_beside_libcosim():
         "vtol-cosim --help",
         "vtol-cosim campaign simultaneous --runs 2 --stop 2",
     ):
-        assert f"| {label} |" in text, label
-    assert "campaign: " in text and "flights/s of 2 s" in text
+        median, low, high = (
+            float(x) for x in rows[label][0].replace("[", " ").replace("-", " ").strip("]").split()
+        )
+        assert 0 < low <= median <= high, label
+        medians[label] = median
+    ours = medians["vtol-cosim run simultaneous --out D (2 s flight)"]
+    libcosim = medians["libcosim, python -c, 2 s flight"]
+    printed = 0.005  # the medians, the ratio and the rate are printed to 2 decimals
+    ratio = float(rows["vtol-cosim run simultaneous --out D (2 s flight)"][2])
+    assert abs(ratio - ours / libcosim) <= printed + ours / libcosim * (printed / ours + printed / libcosim)
+    campaign = medians["vtol-cosim campaign simultaneous --runs 2 --stop 2"]
+    rate = float(text.split("campaign: ", 1)[1].split()[0])
+    assert abs(rate - 2 / campaign) <= printed + 2 * printed / campaign**2
