@@ -19,13 +19,24 @@ def readme_commands() -> list[str]:
 def test_readme_has_exactly_the_two_set_up_commands() -> None:
     main_job, tests = readme_commands()
     assert main_job.endswith("vtol-cosim paper --out results/")
-    assert tests.endswith("python -m pytest")
+    assert tests.endswith('python -m pytest -m ""')  # every test: -m "" lifts the default -m "not slow"
 
 
-def test_ci_runs_the_readmes_test_command() -> None:
+def steps(command: str) -> list[str]:
+    return [step.strip() for step in command.split("&&")]
+
+
+def test_ci_lints_then_runs_the_readmes_test_command() -> None:
+    """.ci/run's commands, in order, are the README's test command with the linter and the
+    formatter's check before its pytest (set -e: either failing fails the run)."""
     _, tests = readme_commands()
-    ci_lines = [line.strip() for line in (ROOT / ".ci" / "run").read_text().splitlines()]
-    assert tests in ci_lines
+    script = (ROOT / ".ci" / "run").read_text()
+    assert "set -euo pipefail" in script
+    ci = [step for line in script.splitlines() if line and not line.startswith("#") for step in steps(line)]
+    ci = ci[ci.index(steps(tests)[0]) :]
+    assert [step for step in ci if not step.startswith("ruff ")] == steps(tests)
+    assert ci.index("ruff check .") < ci.index(steps(tests)[-1])
+    assert ci.index("ruff format --check .") < ci.index(steps(tests)[-1])
 
 
 def test_the_main_job_is_a_valid_command_line() -> None:
