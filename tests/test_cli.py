@@ -8,20 +8,13 @@ import sys
 import pandas as pd
 import pytest
 from fmus.fixtures import toy_fmu_dir  # noqa: F401 (fixture)
-from fmus.systems import Link, gain, integrator, write_system
+from fmus.systems import Link, gain, integrator, write_decay, write_system
 from vtol_cosim.cli import EXIT_BAD_INPUT, main
 
 
 @pytest.fixture()
 def toy_system(tmp_path, toy_fmu_dir):  # noqa: F811
-    return write_system(
-        tmp_path / "sys",
-        [gain(k=-1.0), integrator(x0=1.0)],
-        [Link("I.x", "G.u"), Link("G.y", "I.u")],
-        stop=2.0,
-        step=0.1,
-        fmu_dir=toy_fmu_dir,
-    )
+    return write_decay(tmp_path / "sys", toy_fmu_dir, stop=2.0, step=0.1)
 
 
 def test_help_shows_commands_and_examples(capsys):

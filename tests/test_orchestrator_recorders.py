@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 from fmus.fixtures import toy_fmu_dir  # noqa: F401 (fixture)
-from fmus.systems import Link, gain, integrator, write_system
+from fmus.systems import Link, gain, integrator, write_decay, write_system
 from vtol_cosim.api import Outputs, ScenarioSpec, run_scenario
 from vtol_cosim.outputs.recorders import BLOCK_ROWS, CsvSink, read_mat
 
@@ -41,14 +41,7 @@ def test_csv_mat_and_memory_agree_and_are_stamped_after_the_step(tmp_path, toy_f
 def test_results_csv_has_the_same_bytes_from_the_writer_process_and_from_the_run(tmp_path, toy_fmu_dir):  # noqa: F811
     """One flight (x' = -x, 2501 rows): its results.csv, streamed by the writer process in full
     blocks, byte for byte what the run writes itself from the same rows handed in short blocks."""
-    folder = write_system(
-        tmp_path / "sys",
-        [gain(k=-1.0), integrator(x0=1.0)],
-        [Link("I.x", "G.u"), Link("G.y", "I.u")],
-        stop=25.0,
-        step=0.01,
-        fmu_dir=toy_fmu_dir,
-    )
+    folder = write_decay(tmp_path / "sys", toy_fmu_dir, stop=25.0, step=0.01)
     run = run_scenario(
         ScenarioSpec(folder, out_dir=tmp_path / "out", outputs=Outputs(plots=False, mat=False))
     )

@@ -125,3 +125,11 @@ def gain(name: str = "G", **parameters: float) -> Toy:
 
 def integrator(name: str = "I", **parameters: float) -> Toy:
     return Toy(name, "Integrator", (("u", "input", "m/s"), ("x", "output", "m")), parameters)
+
+
+def write_decay(folder: Path, fmu_dir: Path, *, stop: float = 1.0, step: float = 0.1) -> Path:
+    """The loop x' = -x from x0 = 1 (Integrator I fed back through Gain G, k = -1), as `write_system`."""
+    toys = [gain(k=-1.0), integrator(x0=1.0)]
+    return write_system(
+        folder, toys, [Link("I.x", "G.u"), Link("G.y", "I.u")], stop=stop, step=step, fmu_dir=fmu_dir
+    )
