@@ -10,6 +10,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 
 
@@ -67,6 +69,7 @@ def test_coupling_error_prints_a_row_per_run(tmp_path):
     assert figure.stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_command_time_times_every_command_beside_libcosim():
     """Every command timed (a positive median within its range), each ratio the quotient of the
     medians it relates, and the campaign's rate that of its median."""

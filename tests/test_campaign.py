@@ -64,6 +64,7 @@ def local_run(archives, tmp_path_factory):
     return out, pd.read_parquet(out / "runs.parquet")
 
 
+@pytest.mark.slow
 def test_local_campaign_rows_seeds_and_the_studys_release(local_run):
     _, runs = local_run
     assert len(runs) == 4 and set(runs["status"]) == {"ok"} and runs["error"].isna().all()
@@ -80,6 +81,7 @@ def test_local_campaign_rows_seeds_and_the_studys_release(local_run):
     assert light["release1_excursion"].tolist() == pytest.approx([1.6, 1.6], rel=EXCURSION_TOLERANCE)
 
 
+@pytest.mark.slow
 def test_severe_turbulence_shakes_the_same_seed_harder(local_run):
     """Common random numbers: a seed flies the same white noise at every W20, and the Dryden
     gusts scale with sigma = 0.1 W20, so at 3x the W20 each seed must roll and stray more."""
@@ -89,6 +91,7 @@ def test_severe_turbulence_shakes_the_same_seed_harder(local_run):
         assert (by_seed[figure][23.2] > by_seed[figure][7.72]).all(), figure
 
 
+@pytest.mark.slow
 def test_a_campaign_flight_is_the_single_run_with_that_seed(local_run, archives):
     """Exactly (bit for bit) what `vtol-cosim run --seed s --set Wind.W20=...` computes."""
     _, runs = local_run
@@ -113,6 +116,7 @@ def test_a_campaign_flight_is_the_single_run_with_that_seed(local_run, archives)
     )
 
 
+@pytest.mark.slow
 def test_campaign_plots_and_files(local_run):
     out, _ = local_run
     for name in ("excursion_by_release.png", "excursion_vs_Wind.W20.png"):
@@ -121,6 +125,7 @@ def test_campaign_plots_and_files(local_run):
     assert pq.read_schema(out / "runs.parquet").field("Wind.W20").metadata[b"unit"] == b"m/s"
 
 
+@pytest.mark.slow
 def test_dask_cluster_gives_identical_figures(local_run, archives, tmp_path):
     """A real cluster on loopback: two worker processes of one thread; same rows, exactly."""
     from distributed import LocalCluster
@@ -134,6 +139,7 @@ def test_dask_cluster_gives_identical_figures(local_run, archives, tmp_path):
     pd.testing.assert_frame_equal(figures(pd.read_parquet(out / "runs.parquet")), figures(local_run[1]))
 
 
+@pytest.mark.slow
 def test_a_failing_flight_is_a_row_and_release_timing_is_swept(archives, tmp_path, capsys):
     """Trajectory.circle_start_time = 1 s, before the take-off ends (a condition between parameters,
     which the FMU's bounds cannot state), makes the Trajectory refuse to initialise: two failed
@@ -160,6 +166,7 @@ def test_a_failing_flight_is_a_row_and_release_timing_is_swept(archives, tmp_pat
     assert "4 of 4 flights already done" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_a_killed_campaign_resumes_with_only_the_missing_flights(archives, tmp_path, capsys):
     """SIGKILL the whole command mid-way: the flights finished before are kept, the rest flown."""
     out = tmp_path / "killed"
@@ -239,6 +246,7 @@ def test_an_unreachable_scheduler_or_an_empty_cluster_is_one_line():
         DaskCluster(cluster.scheduler_address)
 
 
+@pytest.mark.slow
 def test_another_campaign_in_the_same_folder_is_refused(local_run, archives):
     out, _ = local_run
     with pytest.raises(

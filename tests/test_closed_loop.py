@@ -122,6 +122,7 @@ def test_hover_holds_at_the_nominal_mass() -> None:
         assert np.abs(run[name]).max() < 1e-12
 
 
+@pytest.mark.slow
 def test_the_mission_is_tracked_without_wind() -> None:
     """No release, 300 s: position RMSE (3-D) below 0.1 m over the flight, below 3 cm from 30 s on (the
     take-off's 1 m/s climb from rest leads the altitude by up to 0.22 m); heading within 0.5 mrad."""
@@ -136,6 +137,7 @@ def test_the_mission_is_tracked_without_wind() -> None:
     assert run["z"][run["time"] >= 180.0].min() > 29.9  # on the circle at its altitude
 
 
+@pytest.mark.slow
 def test_simultaneous_release_altitude_excursion_and_recovery(simultaneous: dict[str, np.ndarray]) -> None:
     """Both stores at 200 s: the aircraft rises 1.6 m within 15 % (the paper's Fig. 6), as the linear
     analysis predicts within 1 %, and needs at least the paper's 25 s to recover (5 % band)."""
@@ -148,6 +150,7 @@ def test_simultaneous_release_altitude_excursion_and_recovery(simultaneous: dict
 
 
 @pytest.mark.parametrize("release, mass_after", [(100.0, 36.47), (200.0, 32.47)])
+@pytest.mark.slow
 def test_staggered_releases_each_give_the_papers_0_8_m(
     staggered: dict[str, np.ndarray], release: float, mass_after: float
 ) -> None:
@@ -183,6 +186,7 @@ def test_left_and_right_single_releases_are_mirror_images() -> None:
     assert np.abs(right["phi"] - moving["phi"]).max() > 1e-5
 
 
+@pytest.mark.slow
 def test_with_the_com_shift_the_published_gains_would_lose_the_aircraft() -> None:
     """docs/stores.md: one store's 7.9 cm lateral CoM shift puts m g b = 28 N m on a roll loop of
     Ixx_nom Kp_r = 25 N m/rad stiffness; quasi-statically 1.1 rad. Connected, the roll passes 0.5 rad
@@ -204,6 +208,7 @@ def test_the_uncompensated_physical_release_is_lost_as_the_review_measured() -> 
     assert speeds.min() == 0.0 and speeds.max() == ControllerParameters().omega_max
 
 
+@pytest.mark.slow
 def test_in_the_papers_model_a_release_hardly_moves_the_attitude(staggered: dict[str, np.ndarray]) -> None:
     """Rotor forces about the CoM, only the tensor changes: against the flight that keeps its stores, roll
     and pitch change by less than 3e-5 rad in the 10 s after each release (the review: <= 1e-5 rad)."""
@@ -223,6 +228,7 @@ def physical() -> dict[str, np.ndarray]:
 
 
 @pytest.mark.parametrize("release", [100.0, 200.0])
+@pytest.mark.slow
 def test_release_aware_trim_flies_the_physical_staggered_flight(
     physical: dict[str, np.ndarray], staggered: dict[str, np.ndarray], release: float
 ) -> None:

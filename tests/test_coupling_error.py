@@ -17,6 +17,8 @@ from vtol_cosim.plan.checks import Override
 from vtol_cosim.study.coupling_error import StudyCase, coupling_error
 from vtol_cosim.study.monolithic import FlightCores, MonolithicSettings, fly_reference
 
+pytestmark = pytest.mark.slow  # every test here: not in the default run (pyproject.toml)
+
 # a short flight with both releases: take-off, right store at 8 s, left at 14 s
 CASE = StudyCase("staggered, short", t_release_right=8.0, t_release_left=14.0, stop_time=20.0)
 

@@ -220,6 +220,7 @@ def test_transverse_step_is_exact(b):
 # -- long runs: variance, PSD, correlations -----------------------------------------------------------
 @pytest.mark.parametrize("dt", STEPS)
 @pytest.mark.parametrize("index, component", list(enumerate(COMPONENTS)))
+@pytest.mark.slow
 def test_variance_matches_eq19(long_runs, dt, index, component):
     """Mean square of each component = sigma^2 of Eq. 19, at both steps; the mean is 0.
 
@@ -273,6 +274,7 @@ def welch_standard_error_factor(window: np.ndarray, n_segments: int) -> tuple[fl
 
 @pytest.mark.parametrize("dt", STEPS)
 @pytest.mark.parametrize("index, component", list(enumerate(COMPONENTS)))
+@pytest.mark.slow
 def test_welch_psd_matches_dryden_spectrum(long_runs, dt, index, component):
     """Welch PSD over log-spaced bands from 4 bins to Nyquist against the folded analytic spectrum.
 
@@ -309,6 +311,7 @@ def test_welch_psd_matches_dryden_spectrum(long_runs, dt, index, component):
 
 @pytest.mark.parametrize("dt", STEPS)
 @pytest.mark.parametrize("pair", [(0, 1), (0, 2), (1, 2)])
+@pytest.mark.slow
 def test_components_uncorrelated(long_runs, dt, pair):
     """u, v, w mutually uncorrelated: zero-lag correlation within 4 SE, Var(r) = sum_k rho_x rho_y / N."""
     i, j = pair
@@ -321,6 +324,7 @@ def test_components_uncorrelated(long_runs, dt, pair):
 
 
 @pytest.mark.parametrize("index, component", list(enumerate(COMPONENTS)))
+@pytest.mark.slow
 def test_different_seeds_uncorrelated(long_runs, index, component):
     """Each pair of seeds gives uncorrelated streams: |r| < 4 SE per pair, Var(r) = sum_k rho_k^2 / N."""
     x = long_runs[0.05][:, :, index]
@@ -366,6 +370,7 @@ def batch_se(values: np.ndarray, batches: int = 40) -> float:
     return float(means.std(ddof=1) / math.sqrt(batches))
 
 
+@pytest.mark.slow
 def test_variable_steps_keep_the_statistics():
     """Steps drawn uniformly in [1, 100] ms while altitude (0..20 m) and airspeed (20..40 m/s) vary, so
     that L, sigma and V change between steps. The outputs divided by sigma(h) have unit mean square, and
@@ -405,6 +410,7 @@ def test_variable_steps_keep_the_statistics():
 
 
 # -- frames and the mean wind ---------------------------------------------------------------------
+@pytest.mark.slow
 def test_axes_follow_wind_direction_and_mean_wind_profile():
     """wind_direction = 2 rad, mean wind on, at 20 ft: the mean of (wind_x, wind_y) is W20 (cos 2, sin 2);
     the along-wind fluctuation has the longitudinal correlation e^-1 at lag tau_u, the cross-wind one the

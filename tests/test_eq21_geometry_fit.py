@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import pytest
 from scipy.optimize import least_squares
 from vtol_physics.stores import EQ21_BOTH, EQ21_LEFT_ONLY, EQ21_NONE, centre_of_mass, parallel_axis_inertia
 
@@ -199,6 +200,7 @@ def markdown_rows(fits: list[Fit]) -> list[str]:
     return rows
 
 
+@pytest.mark.slow
 def test_no_geometry_reproduces_eq21_and_docs_stores_shows_the_fits() -> None:
     """Every family misses Eq. 21 by at least 1000 times its printing precision (the best, with the
     most freedom, by 0.05 kg m^2); more freedom never fits worse (a check that the optimiser found

@@ -138,6 +138,7 @@ def assert_kept_whole(out, step: float) -> int:
     return len(rows)
 
 
+@pytest.mark.slow
 def test_a_full_disk_names_the_file_and_keeps_every_complete_row(workspace):  # noqa: F811
     """RLIMIT_FSIZE makes every write past 1 MB fail (EFBIG), as a full disk makes them fail
     (ENOSPC): the run ends with exit 1 naming results.csv, and what it wrote ends on a whole row."""

@@ -11,11 +11,13 @@ import json
 
 import numpy as np
 import pandas as pd
+import pytest
 from corpus.cases import run_command
 from test_interop_fmpy import PROJECT_FMUS
 from vtol_cosim.build.fmus import pack_scenario
 
 
+@pytest.mark.slow
 def test_the_simultaneous_flight_with_fmi3_fmus_is_the_fmi2_flight(fmu3_path, scenario_archive, tmp_path):
     fmu3_dir = [fmu3_path(name) for name in PROJECT_FMUS][0].parent
     archives = {

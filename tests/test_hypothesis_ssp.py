@@ -166,6 +166,7 @@ def test_the_unmutated_system_is_valid(folder):
         make_plan(system)
 
 
+@pytest.mark.slow
 @settings(max_examples=250, **SETTINGS)
 @given(system=systems)
 def test_a_mutated_system_is_read_or_refused_with_our_error(folder, system):
@@ -178,6 +179,7 @@ def test_a_mutated_system_is_read_or_refused_with_our_error(folder, system):
         assert str(error) and "\n" not in str(error)
 
 
+@pytest.mark.slow
 @settings(max_examples=60, **SETTINGS)
 @given(system=systems)
 def test_validate_answers_a_mutated_system_with_an_exit_code_of_ours(folder, system):
@@ -187,6 +189,7 @@ def test_validate_answers_a_mutated_system_with_an_exit_code_of_ours(folder, sys
     assert len(err.strip().splitlines()) <= 1 and "Traceback" not in err and "internal error" not in err, err
 
 
+@pytest.mark.slow
 @settings(max_examples=60, **SETTINGS)
 @given(system=systems)
 def test_run_answers_a_mutated_system_with_one_line_or_runs(folder, system, tmp_path_factory):

@@ -37,6 +37,7 @@ def test_libcosim_runs_the_whole_system_from_the_archive_unchanged(simultaneous)
     assert frame["Plant.z"].iloc[-1] > 0.0
 
 
+@pytest.mark.slow
 def test_our_jacobi_and_libcosim_fly_the_same_300_s(simultaneous):
     from vtol_cosim.interop import run_with_libcosim
     from vtol_cosim.master.execution import Execution, TimeGrid

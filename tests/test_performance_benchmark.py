@@ -15,6 +15,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow  # every test here: not in the default run (pyproject.toml)
+
 SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "run_time.py"
 
 

@@ -109,6 +109,7 @@ def _traced_peak(folder: Path, steps: int, tmp_path: Path) -> int:
             tracemalloc.stop()
 
 
+@pytest.mark.slow
 def test_memory_does_not_grow_with_the_flight(tmp_path, toy_fmu_dir):  # noqa: F811
     """Streaming to results.csv, 10x the steps must not raise the traced peak (within 64 kB, the
     noise of one-off caches): nothing in the loop keeps per-step state."""

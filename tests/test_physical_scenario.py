@@ -35,6 +35,7 @@ def test_vtol_cosim_list_shows_the_physical_scenario(capsys) -> None:
     assert "geometry" in line and "CoM" in line
 
 
+@pytest.mark.slow
 def test_with_the_trim_the_physical_release_is_flown_like_the_papers(trimmed) -> None:
     """Peak roll in the 30 s after the release below 0.05 rad (turbulence gives 0.02), the altitude
     excursion the paper's 0.8 m within 20 %, rotor commands well inside [0, 13] rad/s."""
@@ -48,6 +49,7 @@ def test_with_the_trim_the_physical_release_is_flown_like_the_papers(trimmed) ->
     assert 7.0 < speeds.min() and speeds.max() < 10.5
 
 
+@pytest.mark.slow
 def test_per_release_figures_are_those_of_the_recorded_columns(trimmed) -> None:
     (release,) = trimmed.summary.releases
     t, result = trimmed.result.time, trimmed.result

@@ -49,6 +49,7 @@ def staggered(archives):
     return run_scenario(ScenarioSpec(archives["staggered"]))
 
 
+@pytest.mark.slow
 def test_simultaneous_release_reproduces_the_study(simultaneous):
     summary = simultaneous.summary
     (release,) = summary.releases
@@ -61,6 +62,7 @@ def test_simultaneous_release_reproduces_the_study(simultaneous):
     assert release.recovered and release.recovery_time >= 20.0
 
 
+@pytest.mark.slow
 def test_staggered_releases_reproduce_the_study(staggered):
     right, left = staggered.summary.releases
     assert (right.time, right.stores, left.time, left.stores) == (
@@ -77,6 +79,7 @@ def test_staggered_releases_reproduce_the_study(staggered):
         assert release.recovered and release.recovery_time >= 20.0
 
 
+@pytest.mark.slow
 def test_release_points_lie_exactly_on_the_release_times(simultaneous, staggered):
     """100 s and 200 s are grid points at h = 10 ms; the masses change at exactly those points, and every
     point is n * h from the step counter, bit for bit."""
@@ -88,6 +91,7 @@ def test_release_points_lie_exactly_on_the_release_times(simultaneous, staggered
         assert tuple(changes) == times
 
 
+@pytest.mark.slow
 def test_jacobi_and_gauss_seidel_agree(simultaneous, simultaneous_gauss_seidel):
     jacobi, gauss_seidel = simultaneous.result, simultaneous_gauss_seidel.result
     assert np.array_equal(jacobi.time, gauss_seidel.time)
@@ -97,6 +101,7 @@ def test_jacobi_and_gauss_seidel_agree(simultaneous, simultaneous_gauss_seidel):
     )
 
 
+@pytest.mark.slow
 def test_the_run_writes_every_output_and_the_plots(simultaneous):
     out = simultaneous.files[0].parent
     csv = pd.read_csv(out / "results.csv")
@@ -129,6 +134,7 @@ def test_the_command_line_runs_an_archive(archives, tmp_path, capsys):
     assert pd.read_csv(tmp_path / "results.csv")["time"].iloc[-1] == 5.0
 
 
+@pytest.mark.slow
 def test_excursion_converges_at_first_order(archives):
     """Calm hover, both stores released at 30 s, 60 s flights at h = 20, 10, 5 ms: successive differences of
     the excursion halve with h (zero-order-hold coupling, docs/step-convergence.md); order 1 within 0.2."""

@@ -86,6 +86,7 @@ def installed(wheel: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     return venv / "bin" / "vtol-cosim"
 
 
+@pytest.mark.slow
 def test_the_wheel_carries_the_ssd_the_scenarios_and_the_fmu_sources(wheel: Path) -> None:
     names = set(zipfile.ZipFile(wheel).namelist())
     assert "vtol_cosim/ssp_data/SystemStructure.ssd" in names
@@ -115,6 +116,7 @@ def _run(script: Path, cwd: Path, cache: Path, *args: str) -> subprocess.Complet
     )
 
 
+@pytest.mark.slow
 def test_the_installed_command_works_in_an_empty_folder(installed: Path, tmp_path: Path) -> None:
     work, cache = tmp_path / "anywhere", tmp_path / "cache"
     work.mkdir()
@@ -145,6 +147,7 @@ def test_the_installed_command_works_in_an_empty_folder(installed: Path, tmp_pat
     assert not [p for p in site.rglob("*") if p.suffix in (".fmu", ".ssp")]
 
 
+@pytest.mark.slow
 def test_export_writes_the_fmus_and_archives_for_another_tool(installed: Path, tmp_path: Path) -> None:
     exported = _run(installed, tmp_path, tmp_path / "cache", "export", "for-my-tool")
     assert exported.returncode == 0, exported.stderr
