@@ -11,10 +11,11 @@ run shorter than one block and otherwise hands the blocks to this module run as 
 It reads blocks (the row count as 8 little-endian bytes, then the block) from stdin until EOF and
 appends them to the file it inherits as descriptor FD (so neither a link planted in the folder nor
 an FMU changing the working directory can redirect it). It imports pyarrow and the standard
-library only, so it starts in a fraction of a second and can be run by its path as well. It
-ignores SIGINT (it stops at EOF, when the run closes the pipe or dies), so an interrupted run's
-file stays complete; a block it cannot write (or receive whole) is its last line on stderr and
-exit status 1.
+library only, so it starts in a fraction of a second; `CsvSink` runs it by its path, so that
+neither the working directory nor the package's install need be on its sys.path. It ignores
+SIGINT (it stops at EOF, when the run closes the pipe or dies), so an interrupted run's file
+stays complete; a block it cannot write (or receive whole) is its last line on stderr and exit
+status 1.
 """
 
 from __future__ import annotations
