@@ -10,12 +10,18 @@ repeats interleaved (command 1, 2, ..., then again) so that the machine's load m
 alike; the table gives the median and the range. Timed is the whole process, from exec to exit:
 the interpreter's start, imports, checks, the flight, results.csv, results.mat, summary.json and
 the plots. One untimed `run --stop 1` first builds whatever is stale and the per-installation
-caches (the compiled XSD schemas), as a user's first command does.
+caches (the compiled XSD schemas), as a user's first command does. Beside the wall time, the CPU
+time of the command and every process it started (plot, CSV writer, worker): on a busy machine the
+wall time follows it, and it shows what a change saved where the wall time cannot.
 
 libcosim (libcosimpy) runs in a process of its own at its best on the same archive: `python -c`
 loading the .ssp with the SSD's own algorithm (numWorkerThreads="0", no explicit step size: an
 explicit one makes libcosim use its thread pool, 4-5 times slower with our FMUs) and stepping it
 to the stop time, recording nothing and writing nothing.
+
+The processes get this environment as a user's shell has it: PYTHONDONTWRITEBYTECODE, if set
+(some sandboxes and CI do), is left out, so that Python keeps the bytecode of our modules as it
+does after a pip install; the untimed first run writes it.
 
 `--baseline DIR` times the same commands also with the code of another checkout or `git archive`
 export (its orchestrator/ and sources/ first on PYTHONPATH, its own fmus/ and ssp/, which must be
@@ -27,6 +33,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import shutil
 import statistics
 import subprocess
@@ -61,6 +68,13 @@ class Command:
     env: dict[str, str] | None = None
 
 
+def user_environment(**extra: str) -> dict[str, str]:
+    """This environment as a user's shell has it: without PYTHONDONTWRITEBYTECODE, which some
+    sandboxes and CI set (and which would make every process compile our modules from source
+    again, 0.1-0.2 s; a pip install writes their bytecode once), plus `extra`."""
+    return {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"} | extra
+
+
 def vtol_cosim() -> list[str]:
     """The installed console script next to this interpreter (what a user runs), else the module."""
     script = Path(sys.executable).with_name("vtol-cosim")
@@ -83,7 +97,7 @@ def baseline(command: Command, checkout: Path) -> Command:
         argv,
         None,
         command.key,
-        {**os.environ, "PYTHONPATH": path},
+        user_environment(PYTHONPATH=path),
     )
 
 
@@ -139,19 +153,32 @@ def commands(stop: float, flights: int, campaign_stop: float) -> list[Command]:
     ]
 
 
-def time_once(command: Command, scratch: Path) -> float:
-    """Wall time [s] of one fresh process of `command`, its outputs into a new folder (removed after)."""
+def children_cpu() -> float:
+    """CPU seconds (user and system) of every ended and waited-for child so far, theirs included."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def time_once(command: Command, scratch: Path) -> tuple[float, float]:
+    """Wall time and CPU time [s] of one fresh process of `command` and the processes it started
+    (plot, CSV writer, worker), its outputs into a new folder (removed after)."""
     out = Path(tempfile.mkdtemp(prefix=f"{command.key}_", dir=scratch))
     argv = [a.replace("{out}", str(out / "o")) for a in command.argv]
+    cpu = children_cpu()
     started = time.perf_counter()
     done = subprocess.run(
-        argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, check=False, env=command.env
+        argv,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        check=False,
+        env=command.env or user_environment(),
     )
-    wall = time.perf_counter() - started
+    wall, cpu = time.perf_counter() - started, children_cpu() - cpu
     if done.returncode != 0:
         raise SystemExit(f"{' '.join(argv)}: exit {done.returncode}: {done.stderr.strip()[-2000:]}")
     shutil.rmtree(out)
-    return wall
+    return wall, cpu
 
 
 def spread(values: list[float]) -> str:
@@ -190,12 +217,15 @@ def main() -> None:
         ]
     load_before = os.getloadavg()
     times: dict[str, list[float]] = {c.key: [] for c in chosen}
+    cpus: dict[str, list[float]] = {c.key: [] for c in chosen}
     with tempfile.TemporaryDirectory(prefix="vtol_command_time_") as scratch:
         warm = Command("warm", "", (*vtol_cosim(), "run", "simultaneous", "--stop", "1", "--out", "{out}"))
         time_once(warm, Path(scratch))
         for _ in range(args.repeat):
             for command in chosen:
-                times[command.key].append(time_once(command, Path(scratch)))
+                wall, cpu = time_once(command, Path(scratch))
+                times[command.key].append(wall)
+                cpus[command.key].append(cpu)
     load_after = os.getloadavg()
 
     def loads(values: tuple[float, ...]) -> str:
@@ -206,18 +236,26 @@ def main() -> None:
         f"{loads(load_after)}; {args.repeat} fresh processes each, interleaved"
     )
     print()
-    print("| command | wall [s], median [min-max] | target [s] | / libcosim's process (before: / now) |")
-    print("|---|---|---|---|")
+    print(
+        "| command | wall [s], median [min-max] | target [s] | / libcosim's process (before: / now) "
+        "| CPU [s], all its processes |"
+    )
+    print("|---|---|---|---|---|")
     medians = {key: statistics.median(values) for key, values in times.items()}
     for command in chosen:
         target = "-" if command.target is None else f"<= {command.target:g}"
         ratio = f"{medians[command.key] / medians[command.beside]:.2f}" if command.beside in medians else "-"
-        print(f"| {command.label} | {spread(times[command.key])} | {target} | {ratio} |")
+        print(
+            f"| {command.label} | {spread(times[command.key])} | {target} | {ratio} | "
+            f"{spread(cpus[command.key])} |"
+        )
     if "campaign" in medians:
         print(f"\ncampaign: {args.flights / medians['campaign']:.2f} flights/s of {args.campaign_stop:g} s")
     if args.json:
         args.json.write_text(
-            json.dumps({"load_before": load_before, "load_after": load_after, "times": times}, indent=2)
+            json.dumps(
+                {"load_before": load_before, "load_after": load_after, "times": times, "cpu": cpus}, indent=2
+            )
             + "\n"
         )
 

@@ -3,6 +3,8 @@ nothing, and that the plot process draws the very pixels the plain in-process dr
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 from PIL import Image
@@ -166,3 +168,20 @@ def test_a_failing_plot_process_is_one_clear_error(tmp_path):
             process.wait()
     finally:
         process.close()
+
+
+def test_a_plot_failing_in_the_fork_is_named_and_the_others_are_written(tmp_path):
+    """The fork draws FORKED (wind.png among them) while the plot process draws the rest: a folder in
+    the place of wind.png fails there alone, is the reason given, and the other files are written."""
+    assert "wind.png" in plots.FORKED and "attitude.png" not in plots.FORKED
+    (tmp_path / "wind.png").mkdir()
+    process = PlotProcess()
+    try:
+        process.submit(synthetic_flight(), tmp_path)
+        with pytest.raises(OSError, match="plots not written: .*wind.png"):
+            process.wait()
+    finally:
+        process.close()
+    drawn_before = {"trajectory_3d.png", "altitude.png", "attitude.png"}  # in the order of _plots
+    drawn_beside = {"mass_inertia.png"} if len(os.sched_getaffinity(0)) > 1 else set()  # by the parent
+    assert {p.name for p in tmp_path.glob("*.png") if p.is_file()} == drawn_before | drawn_beside

@@ -10,14 +10,13 @@ from __future__ import annotations
 import json
 import os
 import signal
-import stat
 import time
 from collections.abc import Callable, Iterator
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from vtol_cosim.build.fmus import ensure_scenario, scenario_names
+from vtol_cosim.build.source import resolve_source
 from vtol_cosim.errors import ConfigurationError, Interrupted, OutputError, VtolCosimError, one_line
 from vtol_cosim.master.algorithms import CouplingAlgorithm, make_algorithm
 from vtol_cosim.master.execution import Execution, ExecutionReport, TimeGrid
@@ -86,27 +85,6 @@ class RunResult:
     result: Result | None
     files: tuple[Path, ...]
     warnings: tuple[Problem, ...]
-
-
-def resolve_source(source: str | Path) -> Path:
-    """A scenario name becomes its (fresh) archive; anything else must be an existing path."""
-    text = str(source)
-    if text in scenario_names():
-        return ensure_scenario(text)
-    path = Path(source)
-    try:
-        mode = path.stat().st_mode
-    except (OSError, ValueError):
-        mode = None
-    if mode is not None and not (stat.S_ISDIR(mode) or stat.S_ISREG(mode)):
-        raise ConfigurationError("neither a file nor a folder (a device, FIFO or socket)", file=text)
-    if mode is not None:
-        return path
-    where = "" if path.is_absolute() else f" (relative: looked up from the current folder {os.getcwd()})"
-    raise ConfigurationError(
-        f"unknown scenario, and no such file or folder{where}; scenarios: {', '.join(scenario_names())}",
-        file=text,
-    )
 
 
 def seed_overrides(system: System, seed: int) -> tuple[Override, ...]:

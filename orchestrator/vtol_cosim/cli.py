@@ -182,7 +182,7 @@ def _paper(args: argparse.Namespace) -> int:
 
 
 def _validate(args: argparse.Namespace) -> int:
-    from vtol_cosim.api import resolve_source
+    from vtol_cosim.build.source import resolve_source
     from vtol_cosim.plan.checks import check_system, read_fmu_infos
     from vtol_cosim.plan.fmu_contents import content_problems
     from vtol_cosim.ssp.reader import open_system

@@ -14,8 +14,6 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from pythonfmu.builder import FmuBuilder
-
 from vtol_cosim.paths import BUNDLED_PACKAGES, SCENARIO_DIR, SYSTEM_SSD, WRAPPER_DIR, build_dirs
 
 HOST_REQUIREMENTS = "numpy>=1.24\n"
@@ -50,7 +48,10 @@ def check_wrapper(source: FmuSource) -> None:
 
 
 def build_fmu(source: FmuSource, dest_dir: Path | None = None) -> Path:
-    """Build one FMU into `dest_dir` and return its path."""
+    """Build one FMU into `dest_dir` and return its path (pythonfmu's builder is imported here: every
+    `run` and `validate` imports this module, and only a build needs it)."""
+    from pythonfmu.builder import FmuBuilder
+
     check_wrapper(source)
     dest_dir = build_dirs().fmus if dest_dir is None else dest_dir
     dest_dir.mkdir(parents=True, exist_ok=True)

@@ -26,15 +26,18 @@ from collections.abc import Callable
 from dataclasses import replace
 from functools import lru_cache
 from pathlib import Path, PurePosixPath
+from typing import TYPE_CHECKING
 
 from fmpy import platform, platform_tuple, sharedLibraryExtension
 
 from vtol_cosim.errors import Problem, ValidationError
-from vtol_cosim.master.execution import TimeGrid, event_points
 from vtol_cosim.plan.model_description import FmuInfo
 from vtol_cosim.plan.resolve import Plan
 from vtol_cosim.ssp.archive import open_zip, read_entry
 from vtol_cosim.ssp.xmlsafe import MAX_XML_BYTES, parse_xml_bytes
+
+if TYPE_CHECKING:
+    from vtol_cosim.master.execution import TimeGrid
 
 _GUID = re.compile(rb"[0-9a-fA-F]{8}-[0-9a-fA-F]{4}-[0-9a-fA-F]{4}-[0-9a-fA-F]{4}-[0-9a-fA-F]{12}")
 _MODULE_SUFFIXES = (".py", ".pyc", ".so", ".pyd")
@@ -141,7 +144,10 @@ def guid_problems(infos: dict[str, FmuInfo]) -> list[Problem]:
 
 def variable_step_problems(plan: Plan, grid: TimeGrid) -> list[Problem]:
     """Components that cannot take a shortened step, if this grid would send them one (steps that
-    differ from the step size by float rounding only, 1e-6 of it, are the same step)."""
+    differ from the step size by float rounding only, 1e-6 of it, are the same step). The master is
+    imported here, not with the module: `validate` needs none of it."""
+    from vtol_cosim.master.execution import event_points
+
     last = grid.stop - (grid.start + (grid.steps - 1) * grid.step)
     shortened = []
     if abs(last - grid.step) > 1e-6 * grid.step:

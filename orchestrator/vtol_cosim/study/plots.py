@@ -5,7 +5,8 @@ Fast without dropping a sample (docs/performance.md): figures are made with
 places instead of "best", which scans every point of every line); Agg's own path simplification
 already skips what a pixel cannot show, so every sample is handed to it. `PlotProcess` renders
 in a process of its own, started early so that matplotlib's import overlaps the flight, and
-draws while the caller writes results.mat.
+draws while the caller writes results.mat; with a second CPU it forks when a flight arrives, and
+the fork draws half of the figures (`_drawn_in_two`).
 
 Angles are plotted in degrees (the axis labels say so); summary.json gives them in radians.
 Every PNG is written by `save_png`.
@@ -15,11 +16,13 @@ from __future__ import annotations
 
 import atexit
 import json
+import os
 import pickle
 import subprocess
 import sys
 import tempfile
-from collections.abc import Iterator
+import traceback
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -246,7 +249,7 @@ def flight_plots(data: FlightData, out_dir: Path) -> list[Path]:
     return [draw(data, path, title) for draw, path, title in _plots(data, Path(out_dir))]
 
 
-def _plots(data: FlightData, out_dir: Path):
+def _plots(data: FlightData, out_dir: Path) -> list[tuple[Callable[..., Path], Path, str]]:
     name = data.scenario
     plots = [
         (trajectory_3d, out_dir / "trajectory_3d.png", f"{name}: desired and actual trajectory"),
@@ -258,6 +261,71 @@ def _plots(data: FlightData, out_dir: Path):
     if "PayloadRelease.mass" in data:
         plots.append((mass_inertia, out_dir / "mass_inertia.png", f"{name}: mass and inertia"))
     return plots
+
+
+# -- two processes ------------------------------------------------------------------------------------
+FORKED = ("trajectory_3d.png", "altitude.png", "wind.png")  # about half the drawing time of a flight
+
+
+def _can_fork() -> bool:
+    """Whether `_drawn_in_two` may fork: Linux (where fork is what multiprocessing long defaulted to),
+    a second CPU to draw on, and this process single-threaded (a fork copies only the calling thread;
+    the plot process runs with one BLAS thread so that numpy starts none)."""
+    if not sys.platform.startswith("linux") or len(os.sched_getaffinity(0)) < 2:
+        return False
+    try:
+        return len(os.listdir("/proc/self/task")) == 1
+    except OSError:
+        return False
+
+
+def _drawn_in_two(data: FlightData, out_dir: Path) -> list[Path]:
+    """Every plot of a flight, `FORKED` drawn by a fork of this process and the rest here at the same
+    time: matplotlib is already imported and the data are in memory, so the fork starts at once.
+    The same functions draw the same pixels either way. If plots fail, this process ends with the
+    error of the first of them (in the order of `_plots`) as its last line on stderr, wherever it
+    was drawn."""
+    plots = list(enumerate(_plots(data, out_dir)))
+    forked = [(k, plot) for k, plot in plots if plot[1].name in FORKED]
+    if not forked or not _can_fork():
+        return [draw(data, path, title) for _, (draw, path, title) in plots]
+    read_end, write_end = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the fork: draw its share, hand a failure to the parent through the pipe, never return
+        status = 1
+        try:
+            os.close(read_end)
+            failure = _first_failure(data, forked)
+            os.write(write_end, b"" if failure is None else f"{failure[0]} {failure[1]}".encode())
+            status = 0
+        finally:
+            os._exit(status)
+    os.close(write_end)
+    try:
+        failures = [_first_failure(data, [plot for plot in plots if plot not in forked])]
+    finally:
+        with os.fdopen(read_end, "rb") as pipe:
+            reported = pipe.read().decode("utf-8", "replace")
+        _, status = os.waitpid(pid, 0)
+    if reported:
+        index, message = reported.split(" ", 1)
+        failures.append((int(index), message))
+    elif status != 0:
+        failures.append((-1, f"the process drawing {', '.join(FORKED)} ended with status {status}"))
+    failures = [f for f in failures if f is not None]
+    if failures:
+        sys.exit(min(failures)[1])  # one line on stderr, exit 1: PlotProcess reads it as the reason
+    return [path for _, (_, path, _) in plots]
+
+
+def _first_failure(data: FlightData, share: list) -> tuple[int, str] | None:
+    """Draw the (index, plot) pairs of `share` in turn; the first that fails as (index, its error)."""
+    for index, (draw, path, title) in share:
+        try:
+            draw(data, path, title)
+        except Exception as error:  # noqa: BLE001 - reported by _drawn_in_two as the process's last line
+            return index, traceback.format_exception_only(error)[-1].strip()
+    return None
 
 
 # -- a process of its own -----------------------------------------------------------------------------
@@ -276,6 +344,7 @@ class PlotProcess:
             stdout=subprocess.PIPE,
             stderr=self._stderr,
             start_new_session=True,
+            env={**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"},  # see _can_fork
         )
         self._pending = 0
 
@@ -343,7 +412,7 @@ def serve() -> None:
             data, out_dir = pickle.load(source)
         except EOFError:
             return
-        paths = flight_plots(data, Path(out_dir))
+        paths = _drawn_in_two(data, Path(out_dir))
         sys.stdout.write(json.dumps([str(p) for p in paths]) + "\n")
         sys.stdout.flush()
 
