@@ -212,7 +212,10 @@ def write_mat(result: Result, path: Path) -> Path:
     """A MATLAB file: `time` and one struct per component (`Plant.z` in MATLAB as in the CSV);
     written under a temporary name and renamed, so that a failed write leaves no partial file.
 
-    scipy.io is imported here, not with the module: it takes 0.25 s, which every command would pay."""
+    scipy.io is imported here, not with the module: it takes 0.25 s, which every command would pay.
+    Not compressed: zlib took 0.6-0.8 s of CPU for the 12 MB of a 300 s flight, at the end of every
+    run, to make the file 1.6 times smaller (flight data compress badly); MATLAB and `read_mat` read
+    the same values either way."""
     import scipy.io
 
     components: dict[str, dict[str, np.ndarray]] = {}
@@ -224,7 +227,7 @@ def write_mat(result: Result, path: Path) -> Path:
             stream,
             {"time": result.time.reshape(-1, 1), **components},
             long_field_names=True,
-            do_compression=True,
+            do_compression=False,
         )
     return path
 

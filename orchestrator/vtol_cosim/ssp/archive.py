@@ -27,7 +27,7 @@ import tempfile
 import threading
 import zipfile
 import zlib
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from contextvars import ContextVar
 from dataclasses import dataclass
@@ -156,8 +156,12 @@ def read_entry(zf: zipfile.ZipFile, name: str, archive: str | Path, limit: int) 
         raise ConfigurationError(f"{name}: corrupt archive entry: {error}", file=archive) from None
 
 
-def extract_archive(archive: Path, dest: Path, what: str = "SSP archive (zip)") -> None:
-    """Unpack `archive` into `dest` after checking every entry; nothing lands outside `dest`."""
+def extract_archive(
+    archive: Path, dest: Path, what: str = "SSP archive (zip)", wanted: Callable[[str], bool] | None = None
+) -> None:
+    """Unpack `archive` into `dest` after checking every entry; nothing lands outside `dest`. With
+    `wanted`, only the files whose entry name it accepts are written (every folder is still made and
+    every entry checked), e.g. the XML files of an .ssp without its FMUs."""
     root = dest.resolve()
     with open_zip(archive, what) as zf:
         budget = _budget.get()
@@ -174,6 +178,8 @@ def extract_archive(archive: Path, dest: Path, what: str = "SSP archive (zip)") 
                     target.mkdir(parents=True, exist_ok=True)
                     continue
                 target.parent.mkdir(parents=True, exist_ok=True)
+                if wanted is not None and not wanted(info.filename):
+                    continue
                 with zf.open(info) as source, open(target, "wb") as sink:
                     shutil.copyfileobj(source, sink)
             except ZIP_ERRORS as error:

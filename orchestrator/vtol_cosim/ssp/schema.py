@@ -100,9 +100,10 @@ def ssv_errors(path: Path) -> list[str]:
 
 
 def archive_errors(path: Path) -> list[str]:
-    """XSD violations of the SSD at the root of an .ssp and of every .ssv in it."""
+    """XSD violations of the SSD at the root of an .ssp and of every .ssv in it (only those files are
+    unpacked: the FMUs, most of an archive's bytes, are not needed here)."""
     with private_folder("vtol_xsd_") as root:
-        extract_archive(path, root)
+        extract_archive(path, root, wanted=lambda name: name == SSD_NAME or name.endswith(".ssv"))
         if not (root / SSD_NAME).is_file():
             raise ConfigurationError(f"archive has no {SSD_NAME} at its root", file=path)
 
