@@ -144,7 +144,7 @@ def test_the_plot_process_draws_the_same_pixels(tmp_path):
     here = plots.flight_plots(data, tmp_path / "here")
     process = PlotProcess()
     try:
-        process.submit(data, tmp_path / "there")
+        process.submit(data, tmp_path / "there", fork=True)  # half of them by a fork, where there is one
         there = process.wait()
     finally:
         process.close()
@@ -177,7 +177,7 @@ def test_a_plot_failing_in_the_fork_is_named_and_the_others_are_written(tmp_path
     (tmp_path / "wind.png").mkdir()
     process = PlotProcess()
     try:
-        process.submit(synthetic_flight(), tmp_path)
+        process.submit(synthetic_flight(), tmp_path, fork=True)
         with pytest.raises(OSError, match="plots not written: .*wind.png"):
             process.wait()
     finally:

@@ -6,7 +6,7 @@ places instead of "best", which scans every point of every line); Agg's own path
 already skips what a pixel cannot show, so every sample is handed to it. `PlotProcess` renders
 in a process of its own, started early so that matplotlib's import overlaps the flight, and
 draws while the caller writes results.mat; with a second CPU it forks when a flight arrives, and
-the fork draws half of the figures (`_drawn_in_two`).
+the fork draws half of the figures (`_drawn_in_two`), while the load leaves a CPU free.
 
 Angles are plotted in degrees (the axis labels say so); summary.json gives them in radians.
 Every PNG is written by `save_png`.
@@ -267,6 +267,16 @@ def _plots(data: FlightData, out_dir: Path) -> list[tuple[Callable[..., Path], P
 FORKED = ("trajectory_3d.png", "altitude.png", "wind.png")  # about half the drawing time of a flight
 
 
+def fork_pays() -> bool:
+    """Whether the plots of a flight are worth drawing on two processes: while the 1-minute load
+    average leaves some of the CPUs free. The fork costs 0.3-0.4 s of CPU a flight of its own
+    (measured on the busy project machine), which only a CPU that would otherwise idle repays."""
+    try:
+        return os.getloadavg()[0] < len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # no load average or no affinity (Windows, macOS)
+        return False
+
+
 def _can_fork() -> bool:
     """Whether `_drawn_in_two` may fork: Linux (where fork is what multiprocessing long defaulted to),
     a second CPU to draw on, and this process single-threaded (a fork copies only the calling thread;
@@ -279,15 +289,15 @@ def _can_fork() -> bool:
         return False
 
 
-def _drawn_in_two(data: FlightData, out_dir: Path) -> list[Path]:
-    """Every plot of a flight, `FORKED` drawn by a fork of this process and the rest here at the same
-    time: matplotlib is already imported and the data are in memory, so the fork starts at once.
-    The same functions draw the same pixels either way. If plots fail, this process ends with the
-    error of the first of them (in the order of `_plots`) as its last line on stderr, wherever it
-    was drawn."""
+def _drawn_in_two(data: FlightData, out_dir: Path, fork: bool) -> list[Path]:
+    """Every plot of a flight; with `fork` (and `_can_fork`), `FORKED` drawn by a fork of this process
+    and the rest here at the same time: matplotlib is already imported and the data are in memory, so
+    the fork starts at once. The same functions draw the same pixels either way. If plots fail, this
+    process ends with the error of the first of them (in the order of `_plots`) as its last line on
+    stderr, wherever it was drawn."""
     plots = list(enumerate(_plots(data, out_dir)))
     forked = [(k, plot) for k, plot in plots if plot[1].name in FORKED]
-    if not forked or not _can_fork():
+    if not (fork and forked and _can_fork()):
         return [draw(data, path, title) for _, (draw, path, title) in plots]
     read_end, write_end = os.pipe()
     pid = os.fork()
@@ -352,9 +362,12 @@ class PlotProcess:
     def alive(self) -> bool:
         return self._process.poll() is None and not self._process.stdin.closed
 
-    def submit(self, data: FlightData, out_dir: Path) -> None:
+    def submit(self, data: FlightData, out_dir: Path, fork: bool | None = None) -> None:
+        """Draw a flight's plots into `out_dir`; `fork`: on two processes where it can (default: where
+        it pays, `fork_pays`)."""
+        job = (data, str(out_dir), fork_pays() if fork is None else fork)
         try:
-            pickle.dump((data, str(out_dir)), self._process.stdin, protocol=pickle.HIGHEST_PROTOCOL)
+            pickle.dump(job, self._process.stdin, protocol=pickle.HIGHEST_PROTOCOL)
             self._process.stdin.flush()
         except BrokenPipeError:
             self._fail()
@@ -409,10 +422,10 @@ def serve() -> None:
     source = sys.stdin.buffer
     while True:
         try:
-            data, out_dir = pickle.load(source)
+            data, out_dir, fork = pickle.load(source)
         except EOFError:
             return
-        paths = _drawn_in_two(data, Path(out_dir))
+        paths = _drawn_in_two(data, Path(out_dir), fork)
         sys.stdout.write(json.dumps([str(p) for p in paths]) + "\n")
         sys.stdout.flush()
 
