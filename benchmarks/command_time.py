@@ -26,6 +26,9 @@ does after a pip install; the untimed first run writes it.
 `--baseline DIR` times the same commands also with the code of another checkout or `git archive`
 export (its orchestrator/ and sources/ first on PYTHONPATH, its own fmus/ and ssp/, which must be
 built and fresh), interleaved with the rest: what a change bought, measured under the same load.
+Run that way, through `python -m` with sources/ on the path, the same code took less CPU than
+through the installed script (a 300 s run 9.0 s against 10.1 s on the busy project machine), so
+`--same-way` runs this checkout's commands that way too when comparing.
 """
 
 from __future__ import annotations
@@ -40,7 +43,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -199,6 +202,13 @@ def main() -> None:
     parser.add_argument(
         "--baseline-only", nargs="*", metavar="KEY", help="with --baseline: only these commands"
     )
+    parser.add_argument(
+        "--same-way",
+        action="store_true",
+        help="with --baseline: run this checkout's commands as the baseline's are run (python -m, its "
+        "orchestrator/ and sources/ on PYTHONPATH) instead of through the installed script, so that the "
+        "two differ only in their code",
+    )
     args = parser.parse_args()
 
     chosen = [
@@ -212,8 +222,16 @@ def main() -> None:
             for c in chosen
             if not c.key.startswith("libcosim") and (not args.baseline_only or c.key in args.baseline_only)
         }
+
+        def now(c: Command) -> Command:
+            if not args.same_way:
+                return c
+            return replace(baseline(c, ROOT), key=c.key, label=c.label, target=c.target, beside=c.beside)
+
         chosen = [
-            d for c in chosen for d in ([c, baseline(c, args.baseline.resolve())] if c.key in twins else [c])
+            d
+            for c in chosen
+            for d in ([now(c), baseline(c, args.baseline.resolve())] if c.key in twins else [c])
         ]
     load_before = os.getloadavg()
     times: dict[str, list[float]] = {c.key: [] for c in chosen}
