@@ -24,6 +24,7 @@ leaves the state in its stationary distribution. The derivation is in docs/wind.
 
 from __future__ import annotations
 
+import copy
 import math
 from bisect import bisect_right
 from dataclasses import dataclass
@@ -309,6 +310,16 @@ class _NormalStream:
         self._generator = np.random.Generator(np.random.PCG64(seed_sequence))
         self._buffer: list[float] = []
         self._next = 0
+
+    def __deepcopy__(self, memo: dict) -> _NormalStream:
+        """A copy for an FMU state: the generator copied, the drawn block shared, as it is replaced
+        by a new list when used up and never changed in place (copying its floats one by one took
+        most of the time of saving the Wind FMU's state)."""
+        copied = object.__new__(_NormalStream)
+        copied._generator = copy.deepcopy(self._generator, memo)
+        copied._buffer = self._buffer
+        copied._next = self._next
+        return copied
 
     def one(self) -> float:
         if self._next >= len(self._buffer):
