@@ -18,6 +18,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from vtol_cosim.api import ScenarioSpec, run_scenario
+from vtol_cosim.master.coupling_settings import CouplingSettings
 from vtol_cosim.plan.checks import Override
 from vtol_cosim.study.coupling_error import STUDY_CASES, CouplingError, StudyCase, coupling_error
 
@@ -25,7 +26,7 @@ STEPS = (0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1)
 ALGORITHMS = ("jacobi", "gauss-seidel")
 
 
-def cosimulate(case: StudyCase, step: float, algorithm: str):
+def cosimulate(case: StudyCase, step: float, algorithm: str, coupling: CouplingSettings | None = None):
     overrides = tuple(Override("PayloadRelease", k, v) for k, v in case.overrides().items())
     spec = ScenarioSpec(
         "calm",
@@ -35,6 +36,7 @@ def cosimulate(case: StudyCase, step: float, algorithm: str):
         overrides=overrides,
         processes=1,
         keep_result=True,
+        coupling=coupling or CouplingSettings(),
     )
     return run_scenario(spec)
 
@@ -79,6 +81,11 @@ def print_table(rows) -> None:
         )
 
 
+def curve(label: str) -> str:
+    """The curve a row belongs to: its label less a parenthesised detail ('adaptive (tol 1e-3)')."""
+    return label.split(" (")[0]
+
+
 def draw(rows, path: Path) -> None:
     import matplotlib
 
@@ -87,8 +94,8 @@ def draw(rows, path: Path) -> None:
 
     fig, (by_step, by_wall) = plt.subplots(1, 2, figsize=(10, 4), layout="constrained")
     for name in dict.fromkeys(r[0] for r in rows):
-        for algorithm in dict.fromkeys(r[1] for r in rows):
-            mine = [r for r in rows if r[0] == name and r[1] == algorithm]
+        for algorithm in dict.fromkeys(curve(r[1]) for r in rows):
+            mine = [r for r in rows if r[0] == name and curve(r[1]) == algorithm]
             label = f"{algorithm}, {name}"
             by_step.loglog([r[2] * 1e3 for r in mine], [r[4].altitude for r in mine], "o-", label=label)
             by_wall.loglog([r[3] for r in mine], [r[4].altitude for r in mine], "o-", label=label)

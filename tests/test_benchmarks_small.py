@@ -99,3 +99,17 @@ def test_command_time_times_every_command_beside_libcosim():
     campaign = medians["vtol-cosim campaign simultaneous --runs 2 --stop 2"]
     rate = float(text.split("campaign: ", 1)[1].split()[0])
     assert abs(rate - 2 / campaign) <= printed + 2 * printed / campaign**2
+
+
+def test_adaptive_step_prints_every_flight_and_the_verdict():
+    text = run(
+        "adaptive_step.py", "--stop", "4", "--jacobi-steps", "", "--steps", "0.02", "--tolerances", "1e-3"
+    )
+    for label in (
+        "| jacobi |",
+        "| jacobi, order 1 |",
+        "| jacobi, order 2 |",
+        "| adaptive, order 1 (tol 0.001) |",
+    ):
+        assert label in text, label
+    assert "of the baseline's wall time" in text or "no flight reached" in text

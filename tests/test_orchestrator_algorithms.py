@@ -208,7 +208,7 @@ def test_one_registry_names_the_algorithms_for_the_execution_and_the_command_lin
     from vtol_cosim.errors import ConfigurationError
     from vtol_cosim.master.algorithms import ALGORITHMS, make_algorithm
 
-    assert tuple(ALGORITHMS) == ("jacobi", "gauss-seidel")
+    assert tuple(ALGORITHMS) == ("jacobi", "gauss-seidel", "adaptive")
     with pytest.raises(SystemExit):
         main(["run", "--help"])
     help_text = " ".join(capsys.readouterr().out.split())
@@ -218,8 +218,9 @@ def test_one_registry_names_the_algorithms_for_the_execution_and_the_command_lin
     with pytest.raises(SystemExit) as exit_code:
         main(["run", "calm", "--out", str(tmp_path), "--algorithm", "newton"])
     assert exit_code.value.code == 2
-    assert re.search(r"\(choose from '?jacobi'?, '?gauss-seidel'?\)", capsys.readouterr().err)
+    assert re.search(r"\(choose from '?jacobi'?, '?gauss-seidel'?, '?adaptive'?\)", capsys.readouterr().err)
     with pytest.raises(
-        ConfigurationError, match=r"^--algorithm: unknown algorithm 'newton' \(jacobi or gauss-seidel\)$"
+        ConfigurationError,
+        match=r"^--algorithm: unknown algorithm 'newton' \(jacobi or gauss-seidel or adaptive\)$",
     ):
         make_algorithm("newton", 10)

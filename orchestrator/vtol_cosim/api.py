@@ -19,6 +19,7 @@ from pathlib import Path
 from vtol_cosim.build.source import resolve_source
 from vtol_cosim.errors import ConfigurationError, Interrupted, OutputError, VtolCosimError, one_line
 from vtol_cosim.master.algorithms import CouplingAlgorithm, make_algorithm
+from vtol_cosim.master.coupling_settings import CouplingSettings
 from vtol_cosim.master.execution import Execution, ExecutionReport, TimeGrid
 from vtol_cosim.master.interrupts import deferred_interrupts, exit_now, raise_if_interrupted
 from vtol_cosim.outputs.files import claim_folder, write_atomic
@@ -71,6 +72,7 @@ class ScenarioSpec:
     keep_result: bool = True
     processes: int | str = 1
     worker_components: tuple[str, ...] | None = None
+    coupling: CouplingSettings = field(default_factory=CouplingSettings)
 
 
 @dataclass(frozen=True)
@@ -166,7 +168,8 @@ def run_scenario(spec: ScenarioSpec, progress: Callable[[float], None] | None = 
 
 
 def _algorithm(spec: ScenarioSpec, grid: TimeGrid) -> CouplingAlgorithm:
-    return make_algorithm(spec.algorithm, grid.steps, spec.processes, spec.worker_components)
+    coupling = spec.coupling.for_step(grid.step)
+    return make_algorithm(spec.algorithm, grid.steps, spec.processes, spec.worker_components, coupling)
 
 
 def _early_algorithm(system: System, spec: ScenarioSpec, stack: ExitStack) -> CouplingAlgorithm | None:

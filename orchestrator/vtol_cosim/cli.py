@@ -15,6 +15,7 @@ from pathlib import Path
 
 from vtol_cosim import __version__
 from vtol_cosim.campaign.cli import register as register_campaign
+from vtol_cosim.cli_coupling import add_coupling_options, coupling_settings
 from vtol_cosim.cli_types import ascii_float, ascii_int
 from vtol_cosim.errors import EXIT_BAD_INPUT, EXIT_INTERNAL_ERROR, EXIT_RUN_FAILED, Interrupted, one_line
 from vtol_cosim.master.algorithms import ALGORITHMS
@@ -94,6 +95,7 @@ def _spec(args: argparse.Namespace, source: str, out_dir: Path):
         seed=args.seed,
         processes=args.processes,
         worker_components=_names(args.worker_components),
+        coupling=coupling_settings(args),
     )
 
 
@@ -223,6 +225,7 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
         default="jacobi",
         help="coupling: " + " or ".join(f"{name} ({a.summary})" for name, a in ALGORITHMS.items()),
     )
+    add_coupling_options(parser)
     parser.add_argument(
         "--set",
         action="append",

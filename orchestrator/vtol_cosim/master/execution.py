@@ -225,7 +225,8 @@ class Execution:
         signals = pending_signals  # Ctrl-C and SIGTERM are honoured at the next point (interrupts.py)
         t, points, recording = report.end_time, 0, 0.0
         try:
-            for t_next, n in self._points():
+            own_points = getattr(algorithm, "points", None)  # an adaptive step chooses them (adaptive.py)
+            for t_next, n in own_points(self.grid) if own_points else self._points():
                 try:
                     step(t, t_next - t)
                 except SimulationEnded as ended:

@@ -337,3 +337,25 @@ class Slave:
         status = self.step_call(time, step, 1)
         if status > 1:
             self.check_step(status, time, step)
+
+    # -- FMU state, for rolling a step back (adaptive.py) -------------------------------------
+    def _state_call(self, what: str, time: float, *args: Any) -> Any:
+        """fmpy's getFMUstate, setFMUstate or freeFMUstate (FMI 3.0: ...FMUState), checked as
+        `_through_fmpy` checks; returns what fmpy returns."""
+        suffix = "FMUState" if self.api.version == "3.0" else "FMUstate"
+        method = getattr(self._fmu, f"{what.lower()}{suffix}")
+        returned: list[Any] = []
+        self._through_fmpy(self.api.name(f"{what}{suffix}"), time, lambda: returned.append(method(*args)))
+        return returned[0]
+
+    def get_state(self, time: float) -> Any:
+        """A new FMU state; free it with `free_state`."""
+        return self._state_call("Get", time)
+
+    def set_state(self, state: Any, time: float) -> None:
+        self._state_call("Set", time, state)
+
+    def free_state(self, state: Any, time: float) -> None:
+        """Free a state; nothing after a fatal status or once the instance is freed (FMI allows no call)."""
+        if self._fmu is not None and not self._fatal:
+            self._state_call("Free", time, state)

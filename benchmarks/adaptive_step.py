@@ -1,0 +1,116 @@
+"""Input extrapolation and the adaptive step against today's 10 ms Jacobi, side by side in one run.
+
+The 300 s calm flight with both stores at 200 s (the coupling-error study's "simultaneous" case) is
+flown with zero-order-hold Jacobi at 10 ms (the baseline), with extrapolated Jacobi (order 1 and 2,
+lead 0.75 steps, docs/adaptive-step.md) at longer steps, and with the adaptive algorithm; each
+flight's errors against the monolithic reference and its wall time are printed, then the cheapest
+flight at least as accurate in altitude as the baseline, with its share of the baseline's wall time.
+An adaptive row's step is its mean step. `--repeat N` flies every flight N times, round after round,
+and keeps its least wall time (the machine's load moves single runs by a factor of 2).
+
+    python benchmarks/adaptive_step.py --reference-cache /tmp/reference.pkl   # reference kept
+    python benchmarks/adaptive_step.py --stop 20 --steps 0.02                 # a quick look
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import pickle
+import time
+from dataclasses import replace
+from pathlib import Path
+
+from coupling_error import cosimulate, draw, print_table
+from vtol_cosim.master.coupling_settings import CouplingSettings, StepControl
+from vtol_cosim.master.extrapolation import ExtrapolationSettings
+from vtol_cosim.study.coupling_error import STUDY_CASES, coupling_error
+
+BASELINE = ("jacobi", 0.01, CouplingSettings())
+LEAD = 0.75  # steps: half of the loop's 1.5-step delay on each of its two connections' sides
+
+
+def variants(
+    jacobi_steps: list[float], steps: list[float], tolerances: list[float], orders: list[int]
+) -> list[tuple[str, str, float, CouplingSettings]]:
+    """(label, algorithm, step, settings) of every flight, the baseline first."""
+    rows = [("jacobi", *BASELINE)]
+    rows += [("jacobi", "jacobi", step, CouplingSettings()) for step in jacobi_steps if step != BASELINE[1]]
+    for order in orders:
+        settings = CouplingSettings(ExtrapolationSettings(order=order, lead=LEAD))
+        rows += [(f"jacobi, order {order}", "jacobi", step, settings) for step in steps]
+    for tolerance in tolerances:
+        settings = CouplingSettings(
+            ExtrapolationSettings(order=1, lead=LEAD), StepControl(tolerance, max_step=0.05, min_step=0.001)
+        )
+        rows.append((f"adaptive, order 1 (tol {tolerance:g})", "adaptive", 0.01, settings))
+    return rows
+
+
+def reference(case, cache: Path | None):
+    if cache is not None and cache.is_file():
+        with cache.open("rb") as file:
+            return pickle.load(file)  # noqa: S301 - our own file, written below
+    started = time.perf_counter()
+    flight = case.reference()
+    print(f"reference {case.name}: {time.perf_counter() - started:.1f} s", flush=True)
+    if cache is not None:
+        with cache.open("wb") as file:
+            pickle.dump(flight, file)
+    return flight
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--stop", type=float, default=300.0, help="flight length [s] (default 300)")
+    parser.add_argument(
+        "--jacobi-steps", default="0.02,0.05", help="zero-order-hold Jacobi's other steps [s]"
+    )
+    parser.add_argument("--steps", default="0.01,0.02,0.03,0.05", help="extrapolated Jacobi's steps [s]")
+    parser.add_argument(
+        "--tolerances", default="1e-2,1e-3,1e-4", help="the adaptive runs' tolerances ('' for none)"
+    )
+    parser.add_argument("--orders", default="1,2", help="extrapolated Jacobi's orders")
+    parser.add_argument(
+        "--repeat", type=int, default=1, help="fly each N times, in rounds; keep the least wall"
+    )
+    parser.add_argument("--reference-cache", type=Path, help="keep the reference in this pickle")
+    parser.add_argument("--figure", type=Path, help="draw error against step and wall time here (PNG)")
+    args = parser.parse_args()
+    case = replace(STUDY_CASES[0], stop_time=args.stop)
+    flight = reference(case, args.reference_cache)
+    steps = [[float(s) for s in text.split(",") if s] for text in (args.jacobi_steps, args.steps)]
+    tolerances = [float(s) for s in args.tolerances.split(",") if s]
+    flights = variants(*steps, tolerances, [int(k) for k in args.orders.split(",") if k])
+    walls: dict[int, float] = {}
+    rows = []
+    for round_ in range(args.repeat):
+        for k, (label, algorithm, step, settings) in enumerate(flights):
+            run = cosimulate(case, step, algorithm, settings)
+            walls[k] = min(walls.get(k, math.inf), run.report.wall_time)
+            points = run.report.communication_points
+            print(f"{label} at {step * 1e3:g} ms: {points} points, {run.report.wall_time:.2f} s", flush=True)
+            if round_ == 0:
+                error = coupling_error(case, run.result, flight)
+                if algorithm == "adaptive":  # its mean step
+                    step = (run.report.end_time - run.grid.start) / (points - 1)
+                rows.append((case.name, label, step, 0.0, error))
+    rows = [(*row[:3], walls[k], row[4]) for k, row in enumerate(rows)]
+    print_table(rows)
+    base = rows[0]
+    good = [r for r in rows[1:] if r[4].altitude <= base[4].altitude]
+    if good:
+        best = min(good, key=lambda r: r[3])
+        print(
+            f"best at the baseline's accuracy: {best[1]} at {best[2] * 1e3:g} ms, altitude error "
+            f"{best[4].altitude:.3g} m against {base[4].altitude:.3g} m, wall {best[3]:.2f} s against "
+            f"{base[3]:.2f} s: {best[3] / base[3]:.2f} of the baseline's wall time"
+        )
+    else:
+        print("no flight reached the baseline's altitude accuracy")
+    if args.figure:
+        draw(rows, args.figure)
+
+
+if __name__ == "__main__":
+    main()
