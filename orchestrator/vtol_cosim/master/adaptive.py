@@ -9,10 +9,9 @@ value routed from the outputs the FMUs reached at t + h:
 
     err = max over inputs |u(t+h) - p(t+h)| / (tolerance + tolerance * |u(t+h)|)
 
-the error the prediction makes over one step, O(h^(k+1)) for order k: the coupling error the step
-commits (Busch 2016, "Continuous approximation techniques for co-simulation methods", whose error
-estimate compares the extrapolation with the values reached; OMSimulator and Maestro likewise
-compare the coupling signals' extrapolation with their values at the step's end). err <= 1
+the error the prediction makes over one step, O(h^(k+1)) for order k: a measure of the coupling
+error the step commits (at order 0 it is OMSimulator's estimate: each input held over the step
+against the output it is connected to at the step's end, scaled alike). err <= 1
 accepts the step; otherwise every FMU is set back to its saved state, the buffers and the
 extrapolation history are restored, and the step is tried again, shorter. Either way the next
 step is h * clip(0.9 * err^(-1/(k+1)), 0.2, 2) within [min step, max step]. A step at the min
