@@ -19,7 +19,7 @@ import pytest
 from fmus.build import HERE as TOY_SOURCES
 from fmus.build import TOYS
 from fmus.fixtures import toy_fmu_dir  # noqa: F401 (fixture)
-from fmus.systems import Link, gain, integrator, write_system
+from fmus.systems import write_decay
 from pythonfmu.builder import FmuBuilder
 from vtol_cosim.api import ScenarioSpec, run_scenario
 from vtol_cosim.build.fmus import BUNDLED_PACKAGES
@@ -50,14 +50,8 @@ def stateful_toys(tmp_path_factory) -> Path:
 
 
 def loop(folder: Path, fmu_dir: Path) -> Path:
-    return write_system(
-        folder,
-        [gain(k=K), integrator(x0=1.0)],
-        [Link("I.x", "G.u"), Link("G.y", "I.u")],
-        stop=2.0,
-        step=0.1,
-        fmu_dir=fmu_dir,
-    )
+    """x' = K x from x0 = 1 (K = -1), 2 s at a first step of 0.1 s from its DefaultExperiment."""
+    return write_decay(folder, fmu_dir, stop=2.0, step=0.1)
 
 
 def error_against_exp(run) -> float:
