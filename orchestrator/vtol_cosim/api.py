@@ -13,12 +13,13 @@ import signal
 import time
 from collections.abc import Callable, Iterator
 from contextlib import ExitStack, contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from vtol_cosim.build.source import resolve_source
 from vtol_cosim.errors import ConfigurationError, Interrupted, OutputError, VtolCosimError, one_line
 from vtol_cosim.master.algorithms import CouplingAlgorithm, make_algorithm
+from vtol_cosim.master.checkpoint import CheckpointSession, open_session
 from vtol_cosim.master.execution import Execution, ExecutionReport, TimeGrid
 from vtol_cosim.master.interrupts import deferred_interrupts, exit_now, raise_if_interrupted
 from vtol_cosim.outputs.files import claim_folder, write_atomic
@@ -71,6 +72,8 @@ class ScenarioSpec:
     keep_result: bool = True
     processes: int | str = 1
     worker_components: tuple[str, ...] | None = None
+    checkpoints: tuple[tuple[float, Path], ...] = ()  # (time, file) of each checkpoint to write
+    resume_from: Path | None = None  # a checkpoint file this run continues (docs/checkpoints.md)
 
 
 @dataclass(frozen=True)
@@ -150,6 +153,7 @@ def run_scenario(spec: ScenarioSpec, progress: Callable[[float], None] | None = 
     writes what it has and exits (interrupts.py).
     """
     path = resolve_source(spec.source)
+    spec = one_process_for_checkpoints(spec)
     with unpack_budget(), open_system(path) as system, ExitStack() as stack:
         algorithm = _early_algorithm(system, spec, stack)
         require_schema_valid(system)
@@ -158,11 +162,23 @@ def run_scenario(spec: ScenarioSpec, progress: Callable[[float], None] | None = 
         plan = make_plan(system, overrides)
         check_fmu_contents(plan, grid)
         check_memory(plan, grid)
+        session = open_session(plan, grid, spec.algorithm, spec.checkpoints, spec.resume_from)
         if spec.out_dir is not None:
             claim_folder(Path(os.path.abspath(spec.out_dir)), RUN_FILES)
         if algorithm is None:  # what could not be made before the checks fails here, in their order
             algorithm = _algorithm(spec, grid)
-        return _execute(spec, plan, grid, system.name, progress, algorithm)
+        return _execute(spec, plan, grid, system.name, progress, algorithm, session)
+
+
+def one_process_for_checkpoints(spec: ScenarioSpec) -> ScenarioSpec:
+    """A run with checkpoints steps every FMU in this process ("auto" becomes 1, 2 is refused)."""
+    if not (spec.checkpoints or spec.resume_from is not None) or str(spec.processes) == "1":
+        return spec
+    if str(spec.processes) == "2":
+        raise ConfigurationError(
+            "checkpoints need the FMUs in one process (--processes 1)", element="--processes"
+        )
+    return replace(spec, processes=1)
 
 
 def _algorithm(spec: ScenarioSpec, grid: TimeGrid) -> CouplingAlgorithm:
@@ -189,9 +205,10 @@ def _execute(
     scenario: str,
     progress: Callable[[float], None] | None,
     algorithm: CouplingAlgorithm,
+    session: CheckpointSession | None = None,
 ) -> RunResult:
     out_dir = None if spec.out_dir is None else Path(os.path.abspath(spec.out_dir))  # whatever an FMU's cwd
-    memory = MemorySink()
+    memory = MemorySink() if session is None else session.memory
     sinks: list[Sink] = [memory]
     files: list[Path] = []
     if out_dir is not None and spec.outputs.csv:
@@ -203,7 +220,7 @@ def _execute(
         if progress is not None:
             progress(t)
 
-    execution = Execution(plan, grid, algorithm, sinks, tick)
+    execution = Execution(plan, grid, algorithm, sinks, tick, session)
     failure: BaseException | None = None
     started = time.perf_counter()
 

@@ -94,7 +94,24 @@ def _spec(args: argparse.Namespace, source: str, out_dir: Path):
         seed=args.seed,
         processes=args.processes,
         worker_components=_names(args.worker_components),
+        **_checkpoint_options(args),
     )
+
+
+def _checkpoint_options(args: argparse.Namespace) -> dict:
+    """`run`'s --checkpoint-at/--checkpoint-out and --from as ScenarioSpec fields (docs/checkpoints.md)."""
+    at, out = getattr(args, "checkpoint_at", None), getattr(args, "checkpoint_out", None)
+    if (at is None) != (out is None):
+        from vtol_cosim.errors import ConfigurationError
+
+        raise ConfigurationError(
+            "give --checkpoint-at and --checkpoint-out together", element="--checkpoint-at"
+        )
+    resume = getattr(args, "resume_from", None)
+    return {
+        "checkpoints": () if at is None else ((at, Path(out)),),
+        "resume_from": None if resume is None else Path(resume),
+    }
 
 
 def _names(text: str | None) -> tuple[str, ...] | None:
@@ -282,6 +299,19 @@ def make_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("scenario", metavar="SCENARIO|PATH")
     _add_run_options(run)
+    run.add_argument(
+        "--checkpoint-at",
+        type=ascii_float,
+        metavar="T",
+        help="save the whole system at communication point T [s]",
+    )
+    run.add_argument("--checkpoint-out", metavar="FILE", help="the checkpoint file --checkpoint-at writes")
+    run.add_argument(
+        "--from",
+        dest="resume_from",
+        metavar="FILE",
+        help="continue the flight saved in a checkpoint file (parameters that act after it may differ)",
+    )
     run.set_defaults(handler=_run)
 
     paper = commands.add_parser(

@@ -21,6 +21,7 @@ import numpy as np
 
 from vtol_cosim.errors import ConfigurationError, InitializationError, SimulationEnded, StepFailure
 from vtol_cosim.master.algorithms import CoupledRun, CouplingAlgorithm, StepTimings, make_algorithm
+from vtol_cosim.master.checkpoint import CheckpointSession
 from vtol_cosim.master.interrupts import pending_signals, raise_if_interrupted
 from vtol_cosim.master.routing import Router
 from vtol_cosim.master.slave import Slave
@@ -130,6 +131,7 @@ class Execution:
         algorithm: str | CouplingAlgorithm = "jacobi",
         sinks: list[Sink] | None = None,
         progress: Callable[[float], None] | None = None,
+        checkpoints: CheckpointSession | None = None,
     ) -> None:
         self.plan = plan
         self.grid = grid
@@ -138,6 +140,7 @@ class Execution:
         self.recorder = Recorder(plan, self.buffers, sinks or [])
         self.report = ExecutionReport()
         self._progress = progress
+        self._checkpoints = checkpoints
         self._real_outputs = self.buffers.outputs["Real"]
         self._zeros = np.zeros_like(self._real_outputs)
 
@@ -154,7 +157,7 @@ class Execution:
             with np.errstate(invalid="ignore", over="ignore"):  # non-finite outputs are ours to report
                 self._initialize(slaves, router)
                 algorithm.start(CoupledRun(self.plan, self.buffers, slaves, router, self.report.timings))
-                self._loop(algorithm)
+                self._fly(algorithm, slaves)
         self.report.wall_time = wall.perf_counter() - started
         return self.report
 
@@ -200,21 +203,44 @@ class Execution:
         self._check_finite(t0)
         self._record(t0)
 
-    def _points(self) -> Iterator[tuple[float, int]]:
-        """Each communication point after the start with the grid steps done once it is reached:
-        t0 + n*h from the counter (the last one on the stop time), event times in between (0)."""
+    def _fly(self, algorithm: CouplingAlgorithm, slaves: list[Slave]) -> None:
+        """Fly to the stop; with checkpoints, continue one first and stop at each save (checkpoint.py)."""
+        session = self._checkpoints
+        if session is None:
+            self._loop(algorithm)
+            return
+        if session.resume is not None:
+            session.restore(self, slaves)
+        for t in session.times:
+            self._loop(algorithm, until=t)
+            if self.report.ended or self.report.end_time != t:
+                return
+            session.save(self, slaves, t)
+        self._loop(algorithm)
+
+    def points_between(self, after: float, until: float = math.inf) -> Iterator[tuple[float, int]]:
+        """Each communication point t with after < t <= until, and the grid steps done once it is
+        reached: t0 + n*h from the counter (the last one on the stop time), event times in between (0)."""
         start, h, stop = self.grid.start, self.grid.step, self.grid.stop
-        events = event_points(self.plan, self.grid)
+        events = [e for e in event_points(self.plan, self.grid) if e > after]
         next_event = 0
-        for n in range(1, self.grid.steps + 1):
+        first = max(1, math.floor((after - start) / h))
+        while self.grid.point(first) <= after:
+            first += 1
+        for n in range(first, self.grid.steps + 1):
             t_grid = min(start + n * h, stop)
             while next_event < len(events) and events[next_event] < t_grid:
+                if events[next_event] > until:
+                    return
                 yield events[next_event], 0
                 next_event += 1
+            if t_grid > until:
+                return
             yield t_grid, n
 
-    def _loop(self, algorithm: CouplingAlgorithm) -> None:
-        """Step to each point, check the outputs, record; the report is brought up to date on any exit."""
+    def _loop(self, algorithm: CouplingAlgorithm, until: float = math.inf) -> None:
+        """Step to each point (up to `until`), check the outputs, record; the report is brought up to
+        date on any exit."""
         report, step, sample = (
             self.report,
             algorithm.step,
@@ -225,7 +251,7 @@ class Execution:
         signals = pending_signals  # Ctrl-C and SIGTERM are honoured at the next point (interrupts.py)
         t, points, recording = report.end_time, 0, 0.0
         try:
-            for t_next, n in self._points():
+            for t_next, n in self.points_between(t, until):
                 try:
                     step(t, t_next - t)
                 except SimulationEnded as ended:

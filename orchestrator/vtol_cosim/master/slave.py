@@ -263,14 +263,16 @@ class Slave:
                 raise SimulationEnded(self.name, self.step_name, t + h if completed else t, how)
         self.check(status, self.step_name, t, StepFailure)
 
-    def _through_fmpy(self, call: str, time: float | None, method: Callable[..., Any], *args: Any) -> None:
+    def _through_fmpy(self, call: str, time: float | None, method: Callable[..., Any], *args: Any) -> Any:
         """A one-off call through fmpy's `method` (it raises for a status worse than a warning),
-        checked as every call is (an error the FMU logged fails it too)."""
+        checked as every call is (an error the FMU logged fails it too); what it returns."""
+        result = None
         try:
-            method(*args)
+            result = method(*args)
         except FMICallException as failure:
             self.check(failure.status, call, time)
         self.check(0, call, time)
+        return result
 
     # -- initialisation ---------------------------------------------------------------------
     def set_parameters(self) -> None:
@@ -337,3 +339,27 @@ class Slave:
         status = self.step_call(time, step, 1)
         if status > 1:
             self.check_step(status, time, step)
+
+    # -- FMU state (checkpoints) ------------------------------------------------------------
+    def serialize_state(self, time: float) -> bytes:
+        """The FMU's whole state, as fmi2GetFMUstate then fmi2SerializeFMUstate give it (FMI 3.0 alike)."""
+        state = self._through_fmpy(self.api.name(self._state_call("Get")), time, self._fmu.getFMUState)
+        try:
+            call = self.api.name(self._state_call("Serialize"))
+            return bytes(self._through_fmpy(call, time, self._fmu.serializeFMUState, state))
+        finally:
+            self._fmu.freeFMUState(state)
+
+    def restore_state(self, data: bytes, time: float) -> None:
+        """Deserialise `data` and set it as the FMU's state; an FMU that cannot use it logs an error
+        (docs/fmu-state.md), which is raised here."""
+        call = self.api.name(self._state_call("DeSerialize" if self.api.version == "2.0" else "Deserialize"))
+        state = self._through_fmpy(call, time, self._fmu.deserializeFMUState, data)
+        try:
+            self._through_fmpy(self.api.name(self._state_call("Set")), time, self._fmu.setFMUState, state)
+        finally:
+            self._fmu.freeFMUState(state)
+
+    def _state_call(self, verb: str) -> str:
+        """`GetFMUstate` (FMI 2.0), `GetFMUState` (FMI 3.0), ... for `verb` Get, Set, Serialize."""
+        return f"{verb}FMU{'state' if self.api.version == '2.0' else 'State'}"

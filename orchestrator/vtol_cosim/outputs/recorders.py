@@ -290,6 +290,16 @@ class Recorder:
             if self._row == BLOCK_ROWS:
                 self.flush()
 
+    def replay(self, rows: np.ndarray) -> None:
+        """Hand rows recorded earlier (a checkpoint's, column 0 the time) to the sinks, after those
+        sampled so far."""
+        with self._lock:
+            self.flush()
+            if len(rows):
+                for sink in self._sinks:
+                    sink.write(rows)
+                self.last_time = float(rows[-1, 0])
+
     def flush(self) -> None:
         count = self._row
         if count:
