@@ -9,17 +9,29 @@ processes started, flights, runs.parquet written; plots off), flights per second
 over one worker, and the mean wall time of a flight inside its process (it grows once W exceeds
 the cores: the flights then share them). With --dask the same on a `distributed.LocalCluster` of
 W single-threaded worker processes on loopback (its start-up not counted).
+
+    python benchmarks/campaign_throughput.py --branching            # 25 flights of 300 s
+    python benchmarks/campaign_throughput.py --branching --stop 60  # the same sweep in 60 s flights
+
+--branching flies one sweep of release times and orders twice, side by side: every flight from 0
+(LocalPool), then shared prefixes flown once and continued from checkpoints (BranchingPool,
+campaign/branching.py), and prints both throughputs, their ratio and whether the rows are equal
+(all but wall_time). The sweep: both release times over 6/12 .. 10/12 of the stop time (150, 175,
+200, 225, 250 s of a 300 s flight), 5 x 5 flights, one seed, on --workers (default 1) workers.
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 import tempfile
 import time
 from pathlib import Path
 
+from vtol_cosim.campaign.branching import BranchingPool
 from vtol_cosim.campaign.run import prepare_campaign, run_campaign
 from vtol_cosim.campaign.runner import Backend, DaskCluster, LocalPool
+from vtol_cosim.campaign.spec import Variation
 
 
 def measure(scenario: str, flights: int, stop: float, backend: Backend) -> tuple[float, float]:
@@ -32,6 +44,35 @@ def measure(scenario: str, flights: int, stop: float, backend: Backend) -> tuple
     if result.counts["ok"] != flights:
         raise RuntimeError(f"{flights - result.counts['ok']} flights did not end ok")
     return wall, float(result.table["wall_time"].to_numpy().mean())
+
+
+def release_sweep(stop: float) -> tuple[Variation, ...]:
+    """Both release times over 6/12 .. 10/12 of the stop time: 5 x 5 times and orders."""
+    times = ",".join(f"{stop * k / 12:g}" for k in range(6, 11))
+    return tuple(
+        Variation.parse(f"PayloadRelease.{p}={times}") for p in ("t_release_left", "t_release_right")
+    )
+
+
+def compare_branching(scenario: str, stop: float, workers: int) -> None:
+    """The sweep flown from 0 and branched, side by side; the rows must be equal."""
+    prepared = prepare_campaign(scenario, 1, variations=release_sweep(stop), stop_time=stop)
+    flights = prepared.campaign.combinations
+    print(f"{scenario}, {flights} flights of {stop:g} s (release sweep), {workers} worker(s)")
+    print(f"{'mode':10s} {'wall [s]':>9s} {'flights/s':>10s} {'continued':>10s}")
+    tables, rates = [], []
+    for mode, backend in (("from 0", LocalPool(workers)), ("branching", BranchingPool(workers))):
+        with tempfile.TemporaryDirectory(prefix="vtol_bench_") as out:
+            started = time.perf_counter()
+            result = run_campaign(prepared, Path(out), backend, say=lambda _: None, plots=False)
+            wall = time.perf_counter() - started
+        if result.counts["ok"] != flights:
+            raise RuntimeError(f"{mode}: {flights - result.counts['ok']} flights did not end ok")
+        tables.append(result.table.drop(["wall_time"]).sort_by("run_id"))
+        rates.append(flights / wall)
+        continued = getattr(backend, "resumed", 0)
+        print(f"{mode:10s} {wall:9.2f} {rates[-1]:10.3f} {continued:10d}")
+    print(f"branching / from 0: {rates[1] / rates[0]:.2f}x; rows equal: {tables[0].equals(tables[1])}")
 
 
 def dask_backend(workers: int):
@@ -50,7 +91,12 @@ def main() -> None:
     parser.add_argument("--per-worker", type=int, default=8, help="flights per worker (default 8)")
     parser.add_argument("--workers", default="1,2,4", help="worker counts, comma-separated")
     parser.add_argument("--dask", action="store_true", help="also on a loopback Dask cluster")
+    parser.add_argument("--branching", action="store_true", help="a release sweep, branched and not")
     args = parser.parse_args()
+    if args.branching:
+        stop = 300.0 if "--stop" not in sys.argv else args.stop
+        compare_branching(args.scenario, stop, int(args.workers) if "--workers" in sys.argv else 1)
+        return
     counts = [int(w) for w in args.workers.split(",")]
     print(f"{args.scenario}, flights of {args.stop:g} s, {args.per_worker} per worker")
     print(f"{'backend':8s} {'workers':>7s} {'flights':>7s} {'wall [s]':>9s} {'flights/s':>10s} "

@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 from vtol_cosim.cli_types import ascii_float, ascii_int
+from vtol_cosim.errors import ConfigurationError
 
 EXIT_INCOMPLETE = 1
 
@@ -83,24 +84,39 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
         help="wall-clock limit of one flight [s]: a flight still flying then is killed and its row says so "
         "(flown again by the next command)",
     )
+    parser.add_argument(
+        "--branch",
+        action="store_true",
+        help="fly each prefix that flights share (same seed and values until a release) once, and "
+        "continue the others from its checkpoints: the same rows, faster (local workers only)",
+    )
     parser.set_defaults(handler=campaign_command)
     return parser
 
 
 def campaign_command(args: argparse.Namespace) -> int:
     from vtol_cosim.campaign.run import prepare_campaign, run_campaign
-    from vtol_cosim.campaign.runner import DaskCluster, LocalPool
+    from vtol_cosim.campaign.runner import DaskCluster, LocalPool, default_workers
     from vtol_cosim.campaign.spec import Variation
 
     variations = tuple(Variation.parse(text) for text in args.vary)
     prepared = prepare_campaign(
         args.scenario, args.runs, seed=args.seed, variations=variations, stop_time=args.stop
     )
-    backend = (
-        DaskCluster(args.scheduler, flight_timeout=args.timeout)
-        if args.scheduler
-        else LocalPool(args.workers, timeout=args.timeout)
-    )
+    if args.branch and args.scheduler:
+        raise ConfigurationError(
+            "--branch flies on local workers only, not with --scheduler", element="--branch"
+        )
+    if args.branch:
+        from vtol_cosim.campaign.branching import BranchingPool
+
+        backend = BranchingPool(args.workers or default_workers(), timeout=args.timeout)
+    else:
+        backend = (
+            DaskCluster(args.scheduler, flight_timeout=args.timeout)
+            if args.scheduler
+            else LocalPool(args.workers, timeout=args.timeout)
+        )
     out = Path(args.out)
     try:
         result = run_campaign(prepared, out, backend)

@@ -60,12 +60,14 @@ def single_spaced(text: str) -> str:
     return " ".join(text.split())
 
 
-def fly_in_host(host: FlightHost, flight: Flight, archive: str, timeout: float | None = None) -> Outcome:
-    """One flight in the host's process; a process that dies makes a `crashed` outcome, one killed
-    after `timeout` seconds a `timeout` outcome."""
+def fly_in_host(
+    host: FlightHost, flight: Flight, archive: str, timeout: float | None = None, via=fly, *extra
+) -> Outcome:
+    """One flight in the host's process, `via(flight, archive, *extra)` (`fly` by default); a process
+    that dies makes a `crashed` outcome, one killed after `timeout` seconds a `timeout` outcome."""
     started = time.perf_counter()
     try:
-        return host.call(fly, flight, archive, timeout=timeout)
+        return host.call(via, flight, archive, *extra, timeout=timeout)
     except HostTimedOut as error:
         return Outcome(flight.run_id, TIMEOUT, None, single_spaced(str(error)), time.perf_counter() - started)
     except (HostDied, HostError) as error:

@@ -145,6 +145,9 @@ def decode(data: bytes, source: str) -> Checkpoint:
             "FMU states are only valid for the version that wrote them",
             **place,
         )
+    identity = header.get("identity")
+    if not isinstance(identity, dict) or header.get("system") != identity_hash(identity):
+        raise ConfigurationError("damaged checkpoint: its system hash does not match its header", **place)
     payload = data[end + 1 :]
     if len(payload) != fields[2]:
         what = "truncated" if len(payload) < fields[2] else "damaged"
@@ -162,8 +165,6 @@ def decode(data: bytes, source: str) -> Checkpoint:
 def _from_payload(header: dict, payload: bytes) -> Checkpoint:
     with np.load(io.BytesIO(payload), allow_pickle=False) as npz:
         arrays = {name: npz[name] for name in npz.files}
-    if header["system"] != identity_hash(header["identity"]):
-        raise ValueError("identity and hash disagree")
     kinds = {
         kind: {name.split("/", 1)[1]: a for name, a in arrays.items() if name.startswith(f"{kind}/")}
         for kind in ("outputs", "inputs")

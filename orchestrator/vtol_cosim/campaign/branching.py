@@ -1,0 +1,228 @@
+"""Flights that share a prefix fly it once: a campaign as a tree of flights continued from checkpoints.
+
+Two flights of a campaign fly the same prefix when they have the same seed and the same values
+of every parameter that is not an event time, up to the first event time at which they differ:
+until then no release they differ in has happened. So flight B can continue a checkpoint that
+flight A writes at the last grid point before that time (master/checkpoint.py), and the result
+is bit-identical to flying B from 0 (the checkpoint checks it, flying again the components whose
+parameters differ). The flights are placed one by one, latest events first; each continues the
+flight placed before it with which it shares the longest prefix (or flies from 0 if it shares
+none), and every flight writes the checkpoints its children continue.
+
+`BranchingPool` flies such a tree on local worker processes: a flight waits until the flight
+it continues has ended; one whose checkpoint cannot be continued (its parent failed, say) flies
+from 0, so every flight gives the outcome it gives alone.
+"""
+
+from __future__ import annotations
+
+import math
+import queue
+import tempfile
+import threading
+import time
+from collections.abc import Iterator, Sequence
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+from vtol_cosim.api import ScenarioSpec, run_scenario, time_grid
+from vtol_cosim.campaign.flight import FAILED, NOTHING_WRITTEN, OK, Outcome
+from vtol_cosim.campaign.host import RECYCLE_AFTER, FlightHost
+from vtol_cosim.campaign.runner import _snapshot, check_timeout, fly_in_host
+from vtol_cosim.campaign.spec import Flight
+from vtol_cosim.errors import ConfigurationError, VtolCosimError
+from vtol_cosim.plan.resolve import make_plan
+from vtol_cosim.ssp.reader import open_system
+
+
+@dataclass(frozen=True)
+class Branch:
+    """A flight, the flight whose checkpoint it continues (None: from 0) at `resume_at`, and the
+    times of the checkpoints it writes for the flights continuing it."""
+
+    flight: Flight
+    parent: str | None = None
+    resume_at: float | None = None
+    saves: tuple[float, ...] = ()
+
+
+@dataclass(frozen=True)
+class BranchOutcome(Outcome):
+    """An outcome, and the checkpoint time the flight continued from (None: it flew from 0)."""
+
+    resumed_at: float | None = None
+
+
+@dataclass(frozen=True)
+class _Prefix:
+    """What decides a flight's prefix: seed and non-event values (`key`) and its event times."""
+
+    key: tuple
+    events: dict[str, float]
+
+
+def _prefixes(flights: Sequence[Flight], archive: Path) -> tuple[dict[str, _Prefix], float, float]:
+    """Each flight's prefix, and the grid's start and step."""
+    with open_system(archive) as system:
+        grid = time_grid(system, ScenarioSpec(archive, stop_time=flights[0].stop_time))
+        base = {f"{e.component}.{e.parameter}": e.time for e in make_plan(system).events}
+        event_names = {f"{c.name}.{p}" for c in system.components for p in c.event_parameters}
+    prefixes = {}
+    for flight in flights:
+        events = dict(base)
+        others = []
+        for name, value in flight.values:
+            if name in event_names:
+                events[name] = float(value)
+            else:
+                others.append((name, value))
+        prefixes[flight.run_id] = _Prefix((flight.seed, tuple(sorted(others))), events)
+    return prefixes, grid.start, grid.step
+
+
+def _shared_until(a: _Prefix, b: _Prefix, start: float, step: float) -> float | None:
+    """The last grid point before the first event time at which a and b differ (None: no prefix)."""
+    if a.key != b.key:
+        return None
+    differing = [
+        min(a.events.get(n, math.inf), b.events.get(n, math.inf))
+        for n in a.events.keys() | b.events.keys()
+        if a.events.get(n) != b.events.get(n)
+    ]
+    if not differing:
+        return None  # the same flight twice: nothing to share that a checkpoint would save
+    first = min(differing)
+    n = math.ceil((first - start) / step - 1e-9) - 1
+    return start + n * step if n >= 1 else None
+
+
+def plan_branches(flights: Sequence[Flight], archive: Path) -> list[Branch]:
+    """The flights as a tree, each parent before its children (see the module docstring)."""
+    if not flights:
+        return []
+    prefixes, start, step = _prefixes(flights, archive)
+
+    def lateness(flight: Flight) -> list[float]:
+        return sorted(prefixes[flight.run_id].events.values(), reverse=True)
+
+    placed: list[Flight] = []
+    parents: dict[str, tuple[str | None, float | None]] = {}
+    for flight in sorted(flights, key=lateness, reverse=True):
+        best: tuple[float, str] | None = None
+        for other in placed:
+            shared = _shared_until(prefixes[other.run_id], prefixes[flight.run_id], start, step)
+            if shared is not None and (best is None or shared > best[0]):
+                best = (shared, other.run_id)
+        parents[flight.run_id] = (None, None) if best is None else (best[1], best[0])
+        placed.append(flight)
+    saves: dict[str, set[float]] = {}
+    for parent, at in parents.values():
+        if parent is not None:
+            saves.setdefault(parent, set()).add(at)
+    return [Branch(f, *parents[f.run_id], tuple(sorted(saves.get(f.run_id, ())))) for f in placed]
+
+
+def checkpoint_file(folder: Path, run_id: str, at: float) -> Path:
+    return folder / f"{run_id}-{at!r}.vck"
+
+
+def fly_branch(flight: Flight, archive: str, branch: Branch, folder: str) -> Outcome:
+    """One flight of the tree in the current process: continued from its parent's checkpoint if it
+    can be, else from 0; either way it writes its children's checkpoints."""
+    started = time.perf_counter()
+    spec = ScenarioSpec(
+        Path(archive),
+        stop_time=flight.stop_time,
+        overrides=flight.overrides(),
+        seed=flight.seed,
+        outputs=NOTHING_WRITTEN,
+        keep_result=False,
+        checkpoints=tuple((t, checkpoint_file(Path(folder), flight.run_id, t)) for t in branch.saves),
+    )
+    attempts = [spec]
+    if branch.parent is not None:
+        resume = checkpoint_file(Path(folder), branch.parent, branch.resume_at)
+        attempts.insert(0, replace(spec, resume_from=resume))
+    error: Exception | None = None
+    for attempt in attempts:
+        resumed_at = branch.resume_at if attempt.resume_from is not None else None
+        try:
+            run = run_scenario(attempt)
+        except VtolCosimError as failure:
+            error = failure
+            continue
+        except Exception as failure:  # noqa: BLE001 - whatever stops a flight is recorded
+            error = failure
+            continue
+        if run.summary is None:
+            message = "not a flight: the system has no Plant and Trajectory outputs to summarise"
+            return Outcome(flight.run_id, FAILED, None, message, time.perf_counter() - started)
+        wall = time.perf_counter() - started
+        return BranchOutcome(flight.run_id, OK, run.summary, None, wall, resumed_at)
+    message = str(error) if isinstance(error, VtolCosimError) else f"{type(error).__name__}: {error}"
+    return Outcome(flight.run_id, FAILED, None, message, time.perf_counter() - started)
+
+
+class BranchingPool:
+    """`workers` local flight processes flying a campaign as a tree of checkpoints (`plan_branches`)."""
+
+    def __init__(
+        self, workers: int = 1, recycle_after: int = RECYCLE_AFTER, timeout: float | None = None
+    ) -> None:
+        if workers < 1:
+            raise ConfigurationError(f"--workers {workers}: must be at least 1")
+        self.workers = workers
+        self.recycle_after = recycle_after
+        self.timeout = check_timeout(timeout)
+        plural = "es" if workers > 1 else ""
+        self.description = f"{workers} local worker process{plural}, shared prefixes flown once"
+        self.resumed = 0  # flights that continued a checkpoint, over every `outcomes` call
+
+    def outcomes(self, flights: Sequence[Flight], archive: Path) -> Iterator[Outcome]:
+        if not flights:
+            return
+        with tempfile.TemporaryDirectory(prefix="vtol_branches_") as folder:
+            snapshot = _snapshot(archive, Path(folder))
+            yield from self._fly(plan_branches(flights, snapshot), snapshot, folder)
+
+    def _fly(self, branches: list[Branch], archive: Path, folder: str) -> Iterator[Outcome]:
+        hosts = [FlightHost(self.recycle_after) for _ in range(min(self.workers, len(branches)))]
+        idle: queue.SimpleQueue[FlightHost] = queue.SimpleQueue()
+        for host in hosts:
+            idle.put(host)
+        ended = {b.flight.run_id: threading.Event() for b in branches}
+
+        def one(branch: Branch) -> Outcome:
+            if branch.parent is not None:
+                ended[branch.parent].wait()
+            host = idle.get()
+            try:
+                return fly_in_host(
+                    host, branch.flight, str(archive), self.timeout, fly_branch, branch, folder
+                )
+            finally:
+                idle.put(host)
+                ended[branch.flight.run_id].set()
+
+        pool = ThreadPoolExecutor(len(hosts), thread_name_prefix="vtol-branch")
+        finished = False
+        try:  # submitted parents first: a waiting flight's parent is running or done
+            for future in as_completed([pool.submit(one, b) for b in branches]):
+                outcome = future.result()
+                self.resumed += getattr(outcome, "resumed_at", None) is not None
+                yield outcome
+            finished = True
+        finally:
+            pool.shutdown(wait=False, cancel_futures=True)
+            for event in ended.values():
+                event.set()
+            if not finished:
+                for host in hosts:
+                    host.interrupt()
+            for host in hosts:
+                host.close()
+            pool.shutdown(wait=True)
+
+    def close(self) -> None:
+        """Nothing outlives `outcomes`."""
