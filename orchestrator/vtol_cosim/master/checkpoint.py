@@ -163,14 +163,23 @@ class _RowLayout:
                     first + offsets[k] : first + offsets[k + 1]
                 ]
 
+    def of(self, k: int) -> list[tuple[np.ndarray, np.ndarray, slice]]:
+        """Component k's outputs per type: the buffer, their positions in it, their recorded columns."""
+        return [
+            (buffer, position[offsets[k] : offsets[k + 1]], slice(first + offsets[k], first + offsets[k + 1]))
+            for buffer, position, first, offsets in self._segments
+            if offsets[k + 1] > offsets[k]
+        ]
+
     def same(self, row: np.ndarray, k: int) -> bool:
         """Whether component k's outputs in the buffers are the row's, bit for bit."""
-        for buffer, position, first, offsets in self._segments:
-            now = np.asarray(buffer[position[offsets[k] : offsets[k + 1]]], np.float64)
-            recorded = np.ascontiguousarray(row[first + offsets[k] : first + offsets[k + 1]])
-            if not np.array_equal(now.view(np.uint64), recorded.view(np.uint64)):
-                return False
-        return True
+        return all(_same_bits(buffer[slots], row[columns]) for buffer, slots, columns in self.of(k))
+
+
+def _same_bits(a: np.ndarray, b: np.ndarray) -> np.ndarray | bool:
+    """Bit for bit (so -0.0 is not 0.0), values of any type compared as the float64 a recording holds."""
+    a, b = np.ascontiguousarray(a, np.float64), np.ascontiguousarray(b, np.float64)
+    return np.array_equal(a.view(np.uint64), b.view(np.uint64))
 
 
 @dataclass
@@ -269,7 +278,8 @@ class CheckpointSession:
         route = (lambda: router.route_into(k)) if gauss_seidel else router.route_all
         order = gauss_seidel_order(plan.system) if gauss_seidel else []
         earlier = tuple(order[: order.index(k)]) if gauss_seidel else ()
-        names = ", ".join(self._changed(plan)[k])
+        outputs = layout.of(k)
+        flown = [np.zeros((len(rows), slots.size)) for _, slots, _ in outputs]  # what k gives, per type
         for i in range(len(rows) - 1):
             t, t_next = float(rows[i, 0]), float(rows[i + 1, 0])
             layout.write(rows[i, 1:])
@@ -279,11 +289,17 @@ class CheckpointSession:
             slave.set_inputs(t)
             slave.do_step(t, t_next - t)
             slave.get_all_outputs(t_next)
-            if not layout.same(rows[i + 1, 1:], k):
+            for values, (buffer, slots, _) in zip(flown, outputs):
+                values[i + 1] = buffer[slots]
+        for values, (_, _, columns) in zip(flown, outputs):
+            recorded = np.ascontiguousarray(rows[1:, 1:][:, columns])
+            differ = np.flatnonzero((values[1:].view(np.uint64) != recorded.view(np.uint64)).any(axis=1))
+            if len(differ):
+                at = rows[differ[0] + 1, 0]
                 raise ConfigurationError(
-                    f"{slave.name}'s outputs differ from the checkpoint's at t = {t_next:.9g} s: its changed "
-                    f"parameters ({names}) take effect before the checkpoint at {self.resume.time:g} s; "
-                    "only what takes effect after it may change",
+                    f"{slave.name}'s outputs differ from the checkpoint's at t = {at:.9g} s: "
+                    f"its changed parameters ({', '.join(self._changed(plan)[k])}) take effect before the "
+                    f"checkpoint at {self.resume.time:g} s; only what takes effect after it may change",
                     file=self.source,
                 )
 
