@@ -29,21 +29,27 @@ import time
 from pathlib import Path
 
 from vtol_cosim.campaign.branching import BranchingPool
-from vtol_cosim.campaign.run import prepare_campaign, run_campaign
+from vtol_cosim.campaign.run import CampaignResult, PreparedCampaign, prepare_campaign, run_campaign
 from vtol_cosim.campaign.runner import Backend, DaskCluster, LocalPool
 from vtol_cosim.campaign.spec import Variation
 
 
 def measure(scenario: str, flights: int, stop: float, backend: Backend) -> tuple[float, float]:
     """(campaign wall time, mean in-process flight wall time) of one fresh campaign [s]."""
-    prepared = prepare_campaign(scenario, flights, stop_time=stop)
+    wall, result = timed_campaign(prepare_campaign(scenario, flights, stop_time=stop), backend)
+    return wall, float(result.table["wall_time"].to_numpy().mean())
+
+
+def timed_campaign(prepared: PreparedCampaign, backend: Backend) -> tuple[float, CampaignResult]:
+    """One fresh campaign in a temporary folder, and its wall time [s]; every flight must end ok."""
     with tempfile.TemporaryDirectory(prefix="vtol_bench_") as out:
         started = time.perf_counter()
         result = run_campaign(prepared, Path(out), backend, say=lambda _: None, plots=False)
         wall = time.perf_counter() - started
+    flights = prepared.campaign.runs * prepared.campaign.combinations
     if result.counts["ok"] != flights:
-        raise RuntimeError(f"{flights - result.counts['ok']} flights did not end ok")
-    return wall, float(result.table["wall_time"].to_numpy().mean())
+        raise RuntimeError(f"{backend.description}: {flights - result.counts['ok']} flights did not end ok")
+    return wall, result
 
 
 def release_sweep(stop: float) -> tuple[Variation, ...]:
@@ -62,12 +68,7 @@ def compare_branching(scenario: str, stop: float, workers: int) -> None:
     print(f"{'mode':10s} {'wall [s]':>9s} {'flights/s':>10s} {'continued':>10s}")
     tables, rates = [], []
     for mode, backend in (("from 0", LocalPool(workers)), ("branching", BranchingPool(workers))):
-        with tempfile.TemporaryDirectory(prefix="vtol_bench_") as out:
-            started = time.perf_counter()
-            result = run_campaign(prepared, Path(out), backend, say=lambda _: None, plots=False)
-            wall = time.perf_counter() - started
-        if result.counts["ok"] != flights:
-            raise RuntimeError(f"{mode}: {flights - result.counts['ok']} flights did not end ok")
+        wall, result = timed_campaign(prepared, backend)
         tables.append(result.table.drop(["wall_time"]).sort_by("run_id"))
         rates.append(flights / wall)
         continued = getattr(backend, "resumed", 0)

@@ -17,19 +17,17 @@ from 0, so every flight gives the outcome it gives alone.
 from __future__ import annotations
 
 import math
-import queue
 import tempfile
 import threading
 import time
 from collections.abc import Iterator, Sequence
-from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 from vtol_cosim.api import ScenarioSpec, run_scenario, time_grid
 from vtol_cosim.campaign.flight import FAILED, NOTHING_WRITTEN, OK, Outcome
 from vtol_cosim.campaign.host import RECYCLE_AFTER, FlightHost
-from vtol_cosim.campaign.runner import _snapshot, check_timeout, fly_in_host
+from vtol_cosim.campaign.runner import _snapshot, check_timeout, fly_in_host, on_hosts
 from vtol_cosim.campaign.spec import Flight
 from vtol_cosim.errors import ConfigurationError, VtolCosimError
 from vtol_cosim.plan.resolve import make_plan
@@ -188,41 +186,27 @@ class BranchingPool:
 
     def _fly(self, branches: list[Branch], archive: Path, folder: str) -> Iterator[Outcome]:
         hosts = [FlightHost(self.recycle_after) for _ in range(min(self.workers, len(branches)))]
-        idle: queue.SimpleQueue[FlightHost] = queue.SimpleQueue()
-        for host in hosts:
-            idle.put(host)
         ended = {b.flight.run_id: threading.Event() for b in branches}
 
-        def one(branch: Branch) -> Outcome:
+        def wait(branch: Branch) -> None:  # the branches come parents first: a parent is flying or done
             if branch.parent is not None:
                 ended[branch.parent].wait()
-            host = idle.get()
+
+        def fly_one(host: FlightHost, branch: Branch) -> Outcome:
             try:
                 return fly_in_host(
                     host, branch.flight, str(archive), self.timeout, fly_branch, branch, folder
                 )
             finally:
-                idle.put(host)
                 ended[branch.flight.run_id].set()
 
-        pool = ThreadPoolExecutor(len(hosts), thread_name_prefix="vtol-branch")
-        finished = False
-        try:  # submitted parents first: a waiting flight's parent is running or done
-            for future in as_completed([pool.submit(one, b) for b in branches]):
-                outcome = future.result()
-                self.resumed += getattr(outcome, "resumed_at", None) is not None
-                yield outcome
-            finished = True
-        finally:
-            pool.shutdown(wait=False, cancel_futures=True)
+        def stopping() -> None:
             for event in ended.values():
                 event.set()
-            if not finished:
-                for host in hosts:
-                    host.interrupt()
-            for host in hosts:
-                host.close()
-            pool.shutdown(wait=True)
+
+        for outcome in on_hosts(branches, hosts, fly_one, wait, stopping):
+            self.resumed += getattr(outcome, "resumed_at", None) is not None
+            yield outcome
 
     def close(self) -> None:
         """Nothing outlives `outcomes`."""

@@ -24,10 +24,10 @@ import tempfile
 import threading
 import time
 import uuid
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
-from typing import Protocol
+from typing import Protocol, TypeVar
 from urllib.parse import urlsplit
 
 from vtol_cosim.campaign.flight import CRASHED, TIMEOUT, Outcome, fly
@@ -35,6 +35,7 @@ from vtol_cosim.campaign.host import RECYCLE_AFTER, FlightHost, HostDied, HostEr
 from vtol_cosim.campaign.spec import Flight
 from vtol_cosim.errors import ConfigurationError
 
+T = TypeVar("T")
 CONNECT_TIMEOUT = 10.0
 PROBE_TIMEOUT = 2.0
 
@@ -95,34 +96,49 @@ class LocalPool:
 
     def _fly(self, flights: Sequence[Flight], archive: Path) -> Iterator[Outcome]:
         hosts = [FlightHost(self.recycle_after) for _ in range(min(self.workers, len(flights)))]
-        idle: queue.SimpleQueue[FlightHost] = queue.SimpleQueue()
-        for host in hosts:
-            idle.put(host)
-
-        def one(flight: Flight) -> Outcome:
-            host = idle.get()
-            try:
-                return fly_in_host(host, flight, str(archive), self.timeout)
-            finally:
-                idle.put(host)
-
-        pool = ThreadPoolExecutor(len(hosts), thread_name_prefix="vtol-flight")
-        finished = False
-        try:
-            for future in as_completed([pool.submit(one, f) for f in flights]):
-                yield future.result()
-            finished = True
-        finally:
-            pool.shutdown(wait=False, cancel_futures=True)
-            if not finished:
-                for host in hosts:
-                    host.interrupt()
-            for host in hosts:
-                host.close()
-            pool.shutdown(wait=True)
+        yield from on_hosts(flights, hosts, lambda host, f: fly_in_host(host, f, str(archive), self.timeout))
 
     def close(self) -> None:
         """Nothing outlives `outcomes`."""
+
+
+def on_hosts(
+    items: Sequence[T],
+    hosts: list[FlightHost],
+    fly_one: Callable[[FlightHost, T], Outcome],
+    wait: Callable[[T], None] = lambda item: None,
+    stopping: Callable[[], None] = lambda: None,
+) -> Iterator[Outcome]:
+    """Each item flown by `fly_one` on whichever host is idle (one thread per host, fed in order,
+    each first calling `wait(item)`), outcomes yielded as they finish; every host is closed at
+    the end, interrupted first if the iterator is closed early (after `stopping()`)."""
+    idle: queue.SimpleQueue[FlightHost] = queue.SimpleQueue()
+    for host in hosts:
+        idle.put(host)
+
+    def one(item: T) -> Outcome:
+        wait(item)
+        host = idle.get()
+        try:
+            return fly_one(host, item)
+        finally:
+            idle.put(host)
+
+    pool = ThreadPoolExecutor(len(hosts), thread_name_prefix="vtol-flight")
+    finished = False
+    try:
+        for future in as_completed([pool.submit(one, item) for item in items]):
+            yield future.result()
+        finished = True
+    finally:
+        pool.shutdown(wait=False, cancel_futures=True)
+        stopping()
+        if not finished:
+            for host in hosts:
+                host.interrupt()
+        for host in hosts:
+            host.close()
+        pool.shutdown(wait=True)
 
 
 def _snapshot(archive: Path, folder: Path) -> Path:
