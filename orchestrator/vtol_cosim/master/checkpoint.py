@@ -278,15 +278,17 @@ class CheckpointSession:
         route = (lambda: router.route_into(k)) if gauss_seidel else router.route_all
         order = gauss_seidel_order(plan.system) if gauss_seidel else []
         earlier = tuple(order[: order.index(k)]) if gauss_seidel else ()
+        has_inputs = any(len(names) for names in plan.components[k].inputs.values())
         outputs = layout.of(k)
         flown = [np.zeros((len(rows), slots.size)) for _, slots, _ in outputs]  # what k gives, per type
         for i in range(len(rows) - 1):
             t, t_next = float(rows[i, 0]), float(rows[i + 1, 0])
-            layout.write(rows[i, 1:])
-            if earlier:
-                layout.write(rows[i + 1, 1:], earlier)
-            route()
-            slave.set_inputs(t)
+            if has_inputs:
+                layout.write(rows[i, 1:])
+                if earlier:
+                    layout.write(rows[i + 1, 1:], earlier)
+                route()
+                slave.set_inputs(t)
             slave.do_step(t, t_next - t)
             slave.get_all_outputs(t_next)
             for values, (buffer, slots, _) in zip(flown, outputs):
