@@ -129,6 +129,8 @@ def test_what_takes_effect_before_the_checkpoint_is_refused(archive, flown, tmp_
         run_scenario(_spec(archive, None, processes=2, resume_from=saved))
     with pytest.raises(ConfigurationError, match=r"12.005 s is not a communication point"):
         run_scenario(_spec(archive, None, checkpoints=((12.005, tmp_path / "x.vck"),)))
+    with pytest.raises(ConfigurationError, match=r"--checkpoint-out: its folder does not exist"):
+        run_scenario(_spec(archive, None, checkpoints=((AT, tmp_path / "nowhere" / "x.vck"),)))
     assert not (tmp_path / "b").exists()  # what the checkpoint's header shows: refused before anything runs
 
 

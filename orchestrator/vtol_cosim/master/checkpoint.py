@@ -337,6 +337,8 @@ def open_session(
                 f"{t:g} s is not after the checkpoint this run continues ({resume.time:g} s)",
                 element="--checkpoint-at",
             )
+        if not Path(path).absolute().parent.is_dir():
+            raise ConfigurationError("its folder does not exist", file=str(path), element="--checkpoint-out")
         saves.append((t, lambda checkpoint, path=path: write_checkpoint(path, checkpoint)))
     saves.sort(key=lambda save: save[0])
     source = "--from" if resume_from is None else str(resume_from)
