@@ -39,6 +39,8 @@ from vtol_cosim.master.slave import Slave
 from vtol_cosim.outputs.recorders import MemorySink
 from vtol_cosim.plan.resolve import SIGNAL_TYPES, Plan
 
+STATELESS_ALGORITHMS = ("jacobi", "gauss-seidel")  # nothing kept between steps but the buffers
+
 if TYPE_CHECKING:
     from vtol_cosim.master.execution import Execution, TimeGrid
 
@@ -322,6 +324,11 @@ def open_session(
     from vtol_cosim.master.checkpoint_file import read_checkpoint, write_checkpoint
     from vtol_cosim.master.execution import event_points
 
+    if algorithm not in STATELESS_ALGORITHMS:
+        raise ConfigurationError(
+            f"checkpoints work with {' and '.join(STATELESS_ALGORITHMS)}, not {algorithm}",
+            element="--algorithm",
+        )
     require_state_support(plan)
     identity = system_identity(plan, grid, algorithm)
     resume = None
