@@ -10,8 +10,8 @@ flight placed before it with which it shares the longest prefix (or flies from 0
 none), and every flight writes the checkpoints its children continue.
 
 `BranchingPool` flies such a tree on local worker processes: a flight waits until the flight
-it continues has ended; one whose checkpoint cannot be continued (its parent failed, say) flies
-from 0, so every flight gives the outcome it gives alone.
+it continues has written its checkpoint (or ended); one whose checkpoint cannot be continued
+(its parent failed, say) flies from 0, so every flight gives the outcome it gives alone.
 """
 
 from __future__ import annotations
@@ -32,6 +32,8 @@ from vtol_cosim.campaign.spec import Flight
 from vtol_cosim.errors import ConfigurationError, VtolCosimError
 from vtol_cosim.plan.resolve import make_plan
 from vtol_cosim.ssp.reader import open_system
+
+POLL = 0.1  # s between looks for a parent's checkpoint
 
 
 @dataclass(frozen=True)
@@ -188,9 +190,14 @@ class BranchingPool:
         hosts = [FlightHost(self.recycle_after) for _ in range(min(self.workers, len(branches)))]
         ended = {b.flight.run_id: threading.Event() for b in branches}
 
-        def wait(branch: Branch) -> None:  # the branches come parents first: a parent is flying or done
-            if branch.parent is not None:
-                ended[branch.parent].wait()
+        def wait(branch: Branch) -> None:
+            """Until the parent has written this flight's checkpoint (renamed into place whole) or ended;
+            the branches come parents first, so a parent is flying or done."""
+            if branch.parent is None:
+                return
+            ready = checkpoint_file(Path(folder), branch.parent, branch.resume_at)
+            while not ended[branch.parent].wait(POLL) and not ready.exists():
+                pass
 
         def fly_one(host: FlightHost, branch: Branch) -> Outcome:
             try:
