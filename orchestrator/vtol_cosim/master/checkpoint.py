@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import hashlib
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -33,7 +33,7 @@ import numpy as np
 
 from vtol_cosim.errors import ConfigurationError
 from vtol_cosim.master.algorithms import gauss_seidel_order
-from vtol_cosim.master.checkpoint_file import Checkpoint, identity_hash
+from vtol_cosim.master.checkpoint_file import COUNTERS, Checkpoint, identity_hash
 from vtol_cosim.master.routing import Router, SignalBuffers
 from vtol_cosim.master.slave import Slave
 from vtol_cosim.outputs.recorders import MemorySink
@@ -178,10 +178,10 @@ class _RowLayout:
         return all(_same_bits(buffer[slots], row[columns]) for buffer, slots, columns in self.of(k))
 
 
-def _same_bits(a: np.ndarray, b: np.ndarray) -> np.ndarray | bool:
+def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
     """Bit for bit (so -0.0 is not 0.0), values of any type compared as the float64 a recording holds."""
     a, b = np.ascontiguousarray(a, np.float64), np.ascontiguousarray(b, np.float64)
-    return np.array_equal(a.view(np.uint64), b.view(np.uint64))
+    return bool(np.array_equal(a.view(np.uint64), b.view(np.uint64)))
 
 
 @dataclass
@@ -194,7 +194,6 @@ class CheckpointSession:
     saves: tuple[tuple[float, Callable[[Checkpoint], object]], ...] = ()
     resume: Checkpoint | None = None
     source: str = "--from"
-    saved: list[float] = field(default_factory=list)
 
     @property
     def times(self) -> tuple[float, ...]:
@@ -208,27 +207,25 @@ class CheckpointSession:
         checkpoint = Checkpoint(
             self.identity,
             t,
-            {
-                "grid_steps": report.grid_steps,
-                "communication_points": report.communication_points,
-                "initialization_iterations": report.initialization_iterations,
-            },
+            {name: getattr(report, name) for name in COUNTERS},
             {slave.name: slave.serialize_state(t) for slave in slaves},
             {k: v.copy() for k, v in execution.buffers.outputs.items()},
             {k: v.copy() for k, v in execution.buffers.inputs.items()},
             np.column_stack([recorded.time, recorded.values]),
         )
         dict(self.saves)[t](checkpoint)
-        self.saved.append(t)
 
     def restore(self, execution: Execution, slaves: list[Slave]) -> None:
         """After the FMUs are initialised: continue from `resume` (see the module docstring)."""
         checkpoint, plan = self.resume, execution.plan
-        rows = checkpoint.rows
-        if rows.shape != (checkpoint.counters["communication_points"], len(plan.columns) + 1):
-            raise ConfigurationError(
-                "damaged checkpoint: its recording does not fit the system", file=self.source
-            )
+        rows, buffers = checkpoint.rows, execution.buffers
+        fits = rows.shape == (checkpoint.counters["communication_points"], len(plan.columns) + 1) and all(
+            getattr(checkpoint, kind).get(t, np.zeros(0)).shape == getattr(buffers, kind)[t].shape
+            for kind in ("outputs", "inputs")
+            for t in SIGNAL_TYPES
+        )
+        if not fits or sorted(checkpoint.states) != sorted(c.name for c in plan.components):
+            raise ConfigurationError("damaged checkpoint: it does not fit the system", file=self.source)
         layout = _RowLayout(plan, execution.buffers)
         points = [t for t, _ in execution.points_between(execution.grid.start, checkpoint.time)]
         if points != rows[1:, 0].tolist():

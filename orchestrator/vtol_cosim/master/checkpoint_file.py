@@ -14,6 +14,7 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import math
 import os
 import stat
 import zipfile
@@ -27,6 +28,7 @@ from vtol_cosim.errors import ConfigurationError
 from vtol_cosim.outputs.files import write_atomic
 
 MAGIC = b"VTOL-COSIM CHECKPOINT\n"
+COUNTERS = ("grid_steps", "communication_points", "initialization_iterations")
 FORMAT = 1
 MAX_BYTES = 2**31  # a 300 s flight's checkpoint is about 30 MB; anything this large is not one of ours
 _MAX_HEADER = 1 << 20
@@ -169,11 +171,14 @@ def _from_payload(header: dict, payload: bytes) -> Checkpoint:
         kind: {name.split("/", 1)[1]: a for name, a in arrays.items() if name.startswith(f"{kind}/")}
         for kind in ("outputs", "inputs")
     }
-    states = {name: arrays[f"state/{k}"].tobytes() for k, name in enumerate(header["states"])}
+    states = {str(name): arrays[f"state/{k}"].tobytes() for k, name in enumerate(header["states"])}
+    counters = {k: int(header["counters"][k]) for k in COUNTERS}
+    if not (math.isfinite(float(header["time"])) and arrays["rows"].ndim == 2):
+        raise ValueError("not a time or not a recording")
     return Checkpoint(
         header["identity"],
         float(header["time"]),
-        {k: int(v) for k, v in header["counters"].items()},
+        counters,
         states,
         kinds["outputs"],
         kinds["inputs"],
