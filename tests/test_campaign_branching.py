@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pyarrow.parquet as pq
 import pytest
 from vtol_cosim.campaign.branching import BranchingPool, plan_branches
 from vtol_cosim.campaign.run import prepare_campaign, run_campaign
@@ -79,3 +80,16 @@ def test_a_branching_campaign_gives_the_rows_of_flying_every_flight_from_0(archi
     assert tables[0].equals(tables[1])
     excursions = tables[1]["release1_excursion"].to_pylist()
     assert len(set(excursions)) > 1  # the flights differ: the rows compare something
+
+
+def test_the_campaign_command_branches(archive, tmp_path, capsys):
+    from vtol_cosim.cli import main
+
+    vary = ["--vary", "PayloadRelease.t_release_left=4,6", "--vary", "PayloadRelease.t_release_right=6"]
+    argv = ["campaign", str(archive), "--runs", "1", "--stop", "7", "--out", str(tmp_path / "c"), *vary]
+    assert main([*argv, "--branch", "--workers", "1"]) == 0
+    assert "shared prefixes flown once" in capsys.readouterr().out
+    table = pq.read_table(tmp_path / "c" / "runs.parquet")
+    assert table.num_rows == 2 and set(table["status"].to_pylist()) == {"ok"}
+    assert main([*argv, "--branch", "--scheduler", "tcp://127.0.0.1:9"]) == 2
+    assert "--branch flies on local workers only" in capsys.readouterr().err
