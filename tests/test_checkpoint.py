@@ -34,9 +34,8 @@ VARYING = ("wall_time", "real_time_factor")  # the only summary fields that may 
 
 def _spec(archive: Path, out: Path | None, *extra: Override, **options) -> ScenarioSpec:
     releases = {(o.component, o.parameter): o for o in (*RELEASES, *extra)}
-    return ScenarioSpec(
-        archive, out_dir=out, stop_time=STOP, seed=7, overrides=tuple(releases.values()), **options
-    )
+    options.setdefault("seed", 7)
+    return ScenarioSpec(archive, out_dir=out, stop_time=STOP, overrides=tuple(releases.values()), **options)
 
 
 def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
@@ -235,3 +234,21 @@ def test_the_300_s_flight_continued_from_99_s_is_bit_identical(archive, tmp_path
         tmp_path / "whole" / "results.csv"
     ).read_bytes()
     assert _summary(tmp_path / "continued") == _summary(tmp_path / "whole")
+
+
+def test_fmi3_fmus_checkpoint_and_continue_too(fmu3_path, flown, tmp_path):
+    from test_interop_fmpy import PROJECT_FMUS
+    from vtol_cosim.build.fmus import pack_scenario
+
+    fmu3_dir = [fmu3_path(name) for name in PROJECT_FMUS][0].parent
+    archive = pack_scenario("simultaneous", fmu_dir=fmu3_dir, ssp_dir=tmp_path / "ssp")
+    saved, seed = tmp_path / "fmi3.vck", Override("Wind", "seed", 7)  # --seed sets FMI 2.0 Integers only
+    whole = run_scenario(_spec(archive, None, seed, seed=None, checkpoints=((AT, saved),)))
+    later = Override("PayloadRelease", "t_release_left", 24.0)
+    continued = run_scenario(_spec(archive, None, seed, seed=None, resume_from=saved))
+    branch = run_scenario(_spec(archive, None, seed, later, seed=None, resume_from=saved))
+    alone = run_scenario(_spec(archive, None, seed, later, seed=None))
+    assert _same_bits(continued.result.values, whole.result.values)
+    assert _same_bits(branch.result.values, alone.result.values)
+    with pytest.raises(ConfigurationError, match="another system"):  # the FMI 2.0 flight's checkpoint
+        run_scenario(_spec(archive, None, seed, seed=None, resume_from=flown[3]))
