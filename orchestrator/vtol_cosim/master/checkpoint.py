@@ -272,7 +272,7 @@ class CheckpointSession:
     def _fly_again(self, execution: Execution, slave: Slave, k: int, layout: _RowLayout) -> None:
         """Fly component k alone over the recorded prefix, checking every output against the recording."""
         plan, buffers, rows = execution.plan, execution.buffers, self.resume.rows
-        gauss_seidel = execution.algorithm_name == "gauss-seidel"
+        gauss_seidel = execution.algorithm.name == "gauss-seidel"
         router = Router(plan, buffers, into=(k,))
         route = (lambda: router.route_into(k)) if gauss_seidel else router.route_all
         order = gauss_seidel_order(plan.system) if gauss_seidel else []
