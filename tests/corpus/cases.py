@@ -1062,3 +1062,20 @@ def _(ws):
 @case("out-name-not-utf8", "out-\\udcff", "not valid UTF-8")
 def _(ws):
     return ["run", str(ws.system()), "--out", str(ws.root / "out-\udcff")]
+
+
+# -- checkpoints (docs/checkpoints.md; the bad checkpoint files themselves: tests/test_checkpoint.py) ----
+@case("checkpoint-of-fmus-without-state", "G (Gain.fmu) cannot serialise its FMU state")
+def _(ws):
+    return ws.run(ws.system(), "--checkpoint-at", "0.5", "--checkpoint-out", str(ws.root / "at.vck"))
+
+
+@case("from-into-fmus-without-state", "G (Gain.fmu) cannot serialise its FMU state")
+def _(ws):
+    ws.write(ws.root / "at.vck", b"VTOL-COSIM CHECKPOINT\n{}\n")
+    return ws.run(ws.system(), "--from", str(ws.root / "at.vck"))
+
+
+@case("checkpoint-at-without-a-file", "--checkpoint-at", "give --checkpoint-at and --checkpoint-out together")
+def _(ws):
+    return ws.run(ws.system(), "--checkpoint-at", "0.5")

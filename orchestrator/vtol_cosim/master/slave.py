@@ -263,14 +263,16 @@ class Slave:
                 raise SimulationEnded(self.name, self.step_name, t + h if completed else t, how)
         self.check(status, self.step_name, t, StepFailure)
 
-    def _through_fmpy(self, call: str, time: float | None, method: Callable[..., Any], *args: Any) -> None:
+    def _through_fmpy(self, call: str, time: float | None, method: Callable[..., Any], *args: Any) -> Any:
         """A one-off call through fmpy's `method` (it raises for a status worse than a warning),
-        checked as every call is (an error the FMU logged fails it too)."""
+        checked as every call is (an error the FMU logged fails it too); what it returns."""
+        result = None
         try:
-            method(*args)
+            result = method(*args)
         except FMICallException as failure:
             self.check(failure.status, call, time)
         self.check(0, call, time)
+        return result
 
     # -- initialisation ---------------------------------------------------------------------
     def set_parameters(self) -> None:
@@ -338,24 +340,38 @@ class Slave:
         if status > 1:
             self.check_step(status, time, step)
 
-    # -- FMU state, for rolling a step back (adaptive.py) -------------------------------------
-    def _state_call(self, what: str, time: float, *args: Any) -> Any:
-        """fmpy's getFMUstate, setFMUstate or freeFMUstate (FMI 3.0: ...FMUState), checked as
-        `_through_fmpy` checks; returns what fmpy returns."""
-        suffix = "FMUState" if self.api.version == "3.0" else "FMUstate"
-        method = getattr(self._fmu, f"{what.lower()}{suffix}")
-        returned: list[Any] = []
-        self._through_fmpy(self.api.name(f"{what}{suffix}"), time, lambda: returned.append(method(*args)))
-        return returned[0]
+    # -- FMU state: a step rolled back (adaptive.py), a checkpoint (checkpoint.py) -------------
+    def _state_name(self, verb: str) -> str:
+        """`GetFMUstate` (FMI 2.0), `GetFMUState` (FMI 3.0), ... for `verb` Get, Set, Free, Serialize."""
+        return f"{verb}FMU{'state' if self.api.version == '2.0' else 'State'}"
 
     def get_state(self, time: float) -> Any:
         """A new FMU state; free it with `free_state`."""
-        return self._state_call("Get", time)
+        return self._through_fmpy(self.api.name(self._state_name("Get")), time, self._fmu.getFMUState)
 
     def set_state(self, state: Any, time: float) -> None:
-        self._state_call("Set", time, state)
+        self._through_fmpy(self.api.name(self._state_name("Set")), time, self._fmu.setFMUState, state)
 
     def free_state(self, state: Any, time: float) -> None:
         """Free a state; nothing after a fatal status or once the instance is freed (FMI allows no call)."""
         if self._fmu is not None and not self._fatal:
-            self._state_call("Free", time, state)
+            self._through_fmpy(self.api.name(self._state_name("Free")), time, self._fmu.freeFMUState, state)
+
+    def serialize_state(self, time: float) -> bytes:
+        """The FMU's whole state, as fmi2GetFMUstate then fmi2SerializeFMUstate give it (FMI 3.0 alike)."""
+        state = self.get_state(time)
+        try:
+            call = self.api.name(self._state_name("Serialize"))
+            return bytes(self._through_fmpy(call, time, self._fmu.serializeFMUState, state))
+        finally:
+            self._fmu.freeFMUState(state)
+
+    def restore_state(self, data: bytes, time: float) -> None:
+        """Deserialise `data` and set it as the FMU's state; an FMU that cannot use it logs an error
+        (docs/fmu-state.md), which is raised here."""
+        call = self.api.name(self._state_name("DeSerialize" if self.api.version == "2.0" else "Deserialize"))
+        state = self._through_fmpy(call, time, self._fmu.deserializeFMUState, data)
+        try:
+            self.set_state(state, time)
+        finally:
+            self._fmu.freeFMUState(state)
