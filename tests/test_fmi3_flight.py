@@ -40,3 +40,18 @@ def test_the_simultaneous_flight_with_fmi3_fmus_is_the_fmi2_flight(fmu3_path, sc
     (release,) = summary["releases"]
     assert release["time"] == 200.0 and (release["mass_before"], release["mass_after"]) == (40.47, 32.47)
     assert 1.4 < release["excursion"] < 1.9 and summary["failure"] is None
+
+
+def test_seed_reaches_the_fmi3_wind_fmu(fmu3_path, tmp_path):
+    """`--seed` sets the Wind FMU's seed whatever its FMI 3.0 integer type: the gusts of two seeds
+    differ, the same seed twice gives the same bytes."""
+    fmu3_dir = [fmu3_path(name) for name in PROJECT_FMUS][0].parent
+    archive = pack_scenario("simultaneous", fmu_dir=fmu3_dir, ssp_dir=tmp_path / "ssp" / "fmi3")
+    csv = {}
+    for label, seed in (("a", 1), ("b", 2), ("c", 1)):
+        out = tmp_path / label
+        command = ["run", str(archive), "--seed", str(seed), "--stop", "0.5", "--out", str(out)]
+        done = run_command(command, timeout=300)
+        assert done.returncode == 0, done.stderr
+        csv[label] = (out / "results.csv").read_bytes()
+    assert csv["a"] == csv["c"] and csv["a"] != csv["b"]

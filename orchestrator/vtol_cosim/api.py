@@ -98,8 +98,13 @@ def seed_overrides(system: System, seed: int) -> tuple[Override, ...]:
         raise ConfigurationError(f"seed must be an integer, not {seed!r}", element="--seed")
     overrides = []
     for component in system.components:
-        variable = read_fmu_info(component.fmu_path).variables.get("seed")
-        if variable is not None and variable.causality == "parameter" and variable.type == "Integer":
+        info = read_fmu_info(component.fmu_path)
+        variable = info.variables.get("seed")  # FMI 3.0: any of its integer types, SSP's Integer
+        if (
+            variable is not None
+            and variable.causality == "parameter"
+            and info.variable_type(variable) == "Integer"
+        ):
             overrides.append(Override(component.name, "seed", seed, given_as=f"--seed {seed}"))
     if not overrides:
         raise ConfigurationError("no component has an Integer parameter 'seed'", element="--seed")
