@@ -6,8 +6,8 @@ import math
 from dataclasses import fields
 
 from vtol_fmi import POSITIVE, CoreModel, Var, VtolSlave, real
+from vtol_physics.controller import STRICTLY_POSITIVE, ControllerParameters, ControlOutput
 from vtol_physics.controller import Controller as ControllerCore
-from vtol_physics.controller import ControllerParameters, ControlOutput
 
 _DEFAULTS = ControllerParameters()
 _HOVER_OMEGA = math.sqrt(_DEFAULTS.mass_nominal * _DEFAULTS.g / (4.0 * _DEFAULTS.k_lift))
@@ -144,17 +144,6 @@ _OUTPUT_START = {
 }
 
 
-_POSITIVE = {
-    "mass_nominal",
-    "Ixx_nominal",
-    "Iyy_nominal",
-    "Izz_nominal",
-    "k_lift",
-    "k_drag",
-    "arm_length",
-    "omega_max",
-    "tilt_max",
-}
 _MAXIMUM = {"tilt_max": math.nextafter(0.5 * math.pi, 0.0)}  # below pi/2
 
 
@@ -169,7 +158,7 @@ def _parameter(name: str) -> Var:
         "parameter",
         *_PARAMETER_TEXT[name],
         default,
-        min=POSITIVE if name in _POSITIVE else 0.0,
+        min=POSITIVE if name in STRICTLY_POSITIVE else 0.0,
         max=_MAXIMUM.get(name),
     )
 

@@ -42,6 +42,20 @@ STANDARD_GRAVITY = 9.80665
 SETPOINT_RATE_MIN_INTERVAL = 1e-9  # s: shorter intervals keep the previous set-point rate
 
 
+# The parameters that must be above zero (the rest only not below it); the FMU declares them so.
+STRICTLY_POSITIVE = (
+    "mass_nominal",
+    "Ixx_nominal",
+    "Iyy_nominal",
+    "Izz_nominal",
+    "k_lift",
+    "k_drag",
+    "arm_length",
+    "omega_max",
+    "tilt_max",
+)
+
+
 @dataclass(frozen=True)
 class ControllerParameters:
     """Gains (Eqs. 22-23, in the units of the reading above), nominal plant, rotors and limits."""
@@ -72,17 +86,7 @@ class ControllerParameters:
                 raise ValueError(f"Controller parameter {f.name} must be finite, got {value!r}")
             if value < 0.0:
                 raise ValueError(f"Controller parameter {f.name} must be >= 0, got {value!r}")
-        for name in (
-            "mass_nominal",
-            "Ixx_nominal",
-            "Iyy_nominal",
-            "Izz_nominal",
-            "k_lift",
-            "k_drag",
-            "arm_length",
-            "omega_max",
-            "tilt_max",
-        ):
+        for name in STRICTLY_POSITIVE:
             if getattr(self, name) <= 0.0:
                 raise ValueError(f"Controller parameter {name} must be > 0, got {getattr(self, name)!r}")
         if self.omega_min >= self.omega_max:
