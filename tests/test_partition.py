@@ -76,8 +76,8 @@ def test_auto_takes_two_processes_only_while_the_cpus_are_free(monkeypatch, free
 
 def test_the_free_cpus_are_sampled_once_per_process(monkeypatch):
     partition.cpus_free.cache_clear()
-    loads = iter([(0.1, 0, 0), (9.0, 0, 0)])
-    monkeypatch.setattr(partition.os, "getloadavg", lambda: next(loads))
+    busy = iter([0.1, 9.0])
+    monkeypatch.setattr(partition, "others_busy", lambda: next(busy))
     first = partition.cpus_free()
     assert partition.cpus_free() == first == partition._cpus() - 0.1  # the early worker and the run agree
     partition.cpus_free.cache_clear()

@@ -3,7 +3,7 @@
 Two processes pay only for Jacobi (Gauss-Seidel steps one FMU after another by nature), on
 x86-64 (the spin barriers of jacobi.py rely on its total store order) with two CPUs for this
 process, and only for runs long enough to earn back the worker's start-up (`MIN_STEPS`); "auto"
-takes two only while other work leaves them free (the load average), as two processes waiting on
+takes two only while other work leaves them free (cpu_load.py), as two processes waiting on
 each other at every step on a busy machine run several times slower than one.
 """
 
@@ -13,6 +13,7 @@ import os
 import platform
 from functools import cache
 
+from vtol_cosim.cpu_load import others_busy
 from vtol_cosim.errors import ConfigurationError
 from vtol_cosim.plan.resolve import SIGNAL_TYPES, Plan
 
@@ -38,12 +39,9 @@ def parallel_supported() -> bool:
 
 @cache
 def cpus_free() -> float:
-    """The CPUs this process may run on less the 1-minute load average (others' work), sampled once
-    per process so that every decision of a run agrees; without a load average, every CPU."""
-    try:
-        return _cpus() - os.getloadavg()[0]
-    except (AttributeError, OSError):  # no load average (Windows)
-        return float(_cpus())
+    """The CPUs this process may run on less those busy with other work (`cpu_load.others_busy`),
+    sampled once per process so that every decision of a run agrees."""
+    return _cpus() - others_busy()
 
 
 def resolve_processes(processes: int | str, algorithm: str, steps: int) -> int:
