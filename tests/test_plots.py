@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 from PIL import Image
 from vtol_cosim.study import plots
-from vtol_cosim.study.plots import FlightData, PlotProcess, ReleaseMark
+from vtol_cosim.study.plot_process import PlotProcess
+from vtol_cosim.study.plots import FlightData, ReleaseMark
 
 STEP, STOP = 0.01, 300.0
 

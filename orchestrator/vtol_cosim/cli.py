@@ -168,7 +168,7 @@ def _report(run) -> None:
 
 def _start_plots() -> None:
     """Start the plot process now: its imports then run on the other core while this one works."""
-    from vtol_cosim.study.plots import start_plot_process
+    from vtol_cosim.study.plot_process import start_plot_process
 
     start_plot_process()
 
@@ -182,7 +182,7 @@ def _run(args: argparse.Namespace) -> int:
 def _paper(args: argparse.Namespace) -> int:
     from vtol_cosim.outputs.files import check_encodable, refuse_link
     from vtol_cosim.study.paper import write_comparison
-    from vtol_cosim.study.plots import drawn_at_end
+    from vtol_cosim.study.plot_process import drawn_at_end
 
     _start_plots()
     out = Path(args.out)
@@ -378,6 +378,9 @@ def make_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command; every error becomes one line on stderr and an exit code (see the module docstring)."""
+    from vtol_cosim import cpu_load
+
+    cpu_load.start()  # what other work keeps busy is measured from here (--processes auto, plots)
     from vtol_cosim.errors import VtolCosimError
     from vtol_cosim.master.interrupts import terminate_like_interrupt
 

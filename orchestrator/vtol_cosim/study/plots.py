@@ -3,10 +3,10 @@
 Fast without dropping a sample (docs/performance.md): figures are made with
 `matplotlib.figure.Figure` and a fixed layout (no pyplot, no `tight_layout`, legends at fixed
 places instead of "best", which scans every point of every line); Agg's own path simplification
-already skips what a pixel cannot show, so every sample is handed to it. `PlotProcess` renders
-in a process of its own, started early so that matplotlib's import overlaps the flight, and
-draws while the caller writes results.mat; with a second CPU it forks when a flight arrives, and
-the fork draws half of the figures (`_drawn_in_two`), while the load leaves a CPU free.
+already skips what a pixel cannot show, so every sample is handed to it. They are drawn by the
+plot process (plot_process.py, its loop `serve` here): with a second CPU it forks when a flight
+arrives, and the fork draws half of the figures (`_drawn_in_two`), while other work leaves a CPU
+free.
 
 Angles are plotted in degrees (the axis labels say so); summary.json gives them in radians.
 Every PNG is written by `save_png`.
@@ -14,16 +14,12 @@ Every PNG is written by `save_png`.
 
 from __future__ import annotations
 
-import atexit
 import json
 import os
 import pickle
-import subprocess
 import sys
-import tempfile
 import traceback
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -31,6 +27,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from vtol_cosim.outputs.files import atomic_file
+from vtol_cosim.study.plot_process import Drawing, submit_flight
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -267,16 +264,6 @@ def _plots(data: FlightData, out_dir: Path) -> list[tuple[Callable[..., Path], P
 FORKED = ("trajectory_3d.png", "altitude.png", "wind.png")  # about half the drawing time of a flight
 
 
-def fork_pays() -> bool:
-    """Whether the plots of a flight are worth drawing on two processes: while the 1-minute load
-    average leaves some of the CPUs free. The fork costs 0.3-0.4 s of CPU a flight of its own
-    (measured on the busy project machine), which only a CPU that would otherwise idle repays."""
-    try:
-        return os.getloadavg()[0] < len(os.sched_getaffinity(0))
-    except (AttributeError, OSError):  # no load average or no affinity (Windows, macOS)
-        return False
-
-
 def _can_fork() -> bool:
     """Whether `_drawn_in_two` may fork: Linux (where fork is what multiprocessing long defaulted to),
     a second CPU to draw on, and this process single-threaded (a fork copies only the calling thread;
@@ -338,78 +325,7 @@ def _first_failure(data: FlightData, share: list) -> tuple[int, str] | None:
     return None
 
 
-# -- a process of its own -----------------------------------------------------------------------------
-class PlotProcess:
-    """Renders flights' plots in a process of its own: started before the flight so that matplotlib's
-    import (0.3-0.6 s) runs on the other core meanwhile, then given a flight with `submit` and
-    waited for with `wait`. Jobs and answers go through its stdin and stdout (a pickle in, one JSON
-    line out), its stderr into a file (read for the reason when it fails: a pipe could fill and stall
-    it); it ignores Ctrl-C (the run in front decides) and ends when its stdin closes."""
-
-    def __init__(self) -> None:
-        self._stderr = tempfile.TemporaryFile()
-        self._process = subprocess.Popen(
-            [sys.executable, "-c", "from vtol_cosim.study.plots import serve; serve()"],
-            stdin=subprocess.PIPE,
-            stdout=subprocess.PIPE,
-            stderr=self._stderr,
-            start_new_session=True,
-            env={**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"},  # see _can_fork
-        )
-        self._pending = 0
-
-    @property
-    def alive(self) -> bool:
-        return self._process.poll() is None and not self._process.stdin.closed
-
-    def submit(self, data: FlightData, out_dir: Path, fork: bool | None = None) -> None:
-        """Draw a flight's plots into `out_dir`; `fork`: on two processes where it can (default: where
-        it pays, `fork_pays`)."""
-        job = (data, str(out_dir), fork_pays() if fork is None else fork)
-        try:
-            pickle.dump(job, self._process.stdin, protocol=pickle.HIGHEST_PROTOCOL)
-            self._process.stdin.flush()
-        except BrokenPipeError:
-            self._fail()
-        self._pending += 1
-
-    def wait(self) -> list[Path]:
-        """The files of every flight submitted since the last wait, once they are written."""
-        files: list[Path] = []
-        while self._pending:
-            line = self._process.stdout.readline()
-            self._pending -= 1
-            if not line:
-                self._fail()
-            files += [Path(p) for p in json.loads(line)]
-        return files
-
-    def close(self) -> None:
-        """End the process: at once if it has nothing to draw, else once it has drawn it."""
-        try:
-            self._process.stdin.close()
-        except BrokenPipeError:
-            pass
-        if not self._pending:
-            self._process.terminate()
-        self._process.wait()
-        self._process.stdout.close()
-        self._stderr.close()
-
-    def _fail(self) -> None:
-        self._pending = 0
-        try:
-            self._process.stdin.close()
-        except BrokenPipeError:
-            pass
-        self._process.wait()
-        self._stderr.seek(0)
-        message = self._stderr.read().decode("utf-8", "replace").strip().splitlines()
-        self._process.stdout.close()
-        self._stderr.close()
-        raise OSError(f"plots not written: {message[-1] if message else f'exit {self._process.returncode}'}")
-
-
+# -- the plot process's loop -------------------------------------------------------------------------
 def serve() -> None:
     """The loop of `PlotProcess`: import matplotlib first, then draw each flight that arrives."""
     import signal
@@ -430,61 +346,7 @@ def serve() -> None:
         sys.stdout.flush()
 
 
-_process: PlotProcess | None = None
-
-
-def start_plot_process() -> PlotProcess:
-    """The process-wide `PlotProcess`, started now if none is running (closed at exit)."""
-    global _process
-    if _process is None or not _process.alive:
-        if _process is None:
-            atexit.register(_close_plot_process)
-        _process = PlotProcess()
-    return _process
-
-
-def _close_plot_process() -> None:
-    if _process is not None and _process.alive:
-        _process.close()
-
-
-@dataclass(frozen=True)
-class Drawing:
-    """The plots of one flight being drawn by the plot process."""
-
-    process: PlotProcess
-    paths: tuple[Path, ...]
-    deferred: bool
-
-    def wait(self) -> list[Path]:
-        """The files once written (inside `drawn_at_end`, at once: the block's end waits for them)."""
-        return list(self.paths) if self.deferred else self.process.wait()
-
-
-_deferred = False
-
-
-@contextmanager
-def drawn_at_end() -> Iterator[None]:
-    """Within the block, each flight's plots are waited for when the block ends instead of when its run
-    ends, so that the next flight starts while they are drawn (`vtol-cosim paper`)."""
-    global _deferred
-    _deferred = True
-    try:
-        yield
-    except BaseException:
-        _deferred = False
-        if _process is not None and _process.alive:
-            _process.close()  # lets what was submitted finish, reports nothing over the error in flight
-        raise
-    _deferred = False
-    if _process is not None and _process.alive:
-        _process.wait()
-
-
 def write_flight_plots(result: Result, summary: FlightSummary, out_dir: Path) -> Drawing:
-    """Hand a flight's plots to the plot process (started now if none was); `.wait()` gives the files."""
+    """Hand a flight's plots to the plot process (plot_process.py); `.wait()` gives the files."""
     data = flight_data(result, summary)
-    process = start_plot_process()
-    process.submit(data, out_dir)
-    return Drawing(process, tuple(path for _, path, _ in _plots(data, Path(out_dir))), _deferred)
+    return submit_flight(data, out_dir, tuple(path for _, path, _ in _plots(data, Path(out_dir))))
