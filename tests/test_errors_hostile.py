@@ -25,7 +25,8 @@ from corpus.fixtures import error_fmu_dir, toy_fmu_dir, workspace  # noqa: F401 
 from corpus.toys import CFAULT_DESCRIPTION, HAVE_GCC
 from vtol_cosim.cli import main
 from vtol_cosim.errors import EXIT_BAD_INPUT, EXIT_RUN_FAILED, OutputError
-from vtol_cosim.outputs.recorders import CsvSink, read_mat
+from vtol_cosim.outputs.mat_file import read_mat
+from vtol_cosim.outputs.recorders import CsvSink
 from vtol_cosim.plan import fmu_contents, memory
 from vtol_cosim.ssp import archive
 

@@ -11,7 +11,8 @@ import pandas as pd
 from fmus.fixtures import toy_fmu_dir  # noqa: F401 (fixture)
 from fmus.systems import Link, gain, integrator, write_decay, write_system
 from vtol_cosim.api import Outputs, ScenarioSpec, run_scenario
-from vtol_cosim.outputs.recorders import BLOCK_ROWS, CsvSink, read_mat
+from vtol_cosim.outputs.mat_file import read_mat
+from vtol_cosim.outputs.recorders import BLOCK_ROWS, CsvSink
 
 
 def test_csv_mat_and_memory_agree_and_are_stamped_after_the_step(tmp_path, toy_fmu_dir):  # noqa: F811

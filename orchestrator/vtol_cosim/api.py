@@ -24,7 +24,8 @@ from vtol_cosim.master.coupling_settings import CouplingSettings
 from vtol_cosim.master.execution import Execution, ExecutionReport, TimeGrid
 from vtol_cosim.master.interrupts import deferred_interrupts, exit_now, raise_if_interrupted
 from vtol_cosim.outputs.files import claim_folder, write_atomic
-from vtol_cosim.outputs.recorders import CsvSink, MemorySink, Result, Sink, write_mat
+from vtol_cosim.outputs.mat_file import write_mat
+from vtol_cosim.outputs.recorders import CsvSink, MemorySink, Result, Sink
 from vtol_cosim.plan.checks import Override, Problem
 from vtol_cosim.plan.fmu_contents import check_fmu_contents
 from vtol_cosim.plan.memory import check_memory

@@ -25,7 +25,7 @@ except ImportError:  # not on Windows: the pipe keeps its default size there
 from vtol_cosim.errors import OutputError
 from vtol_cosim.master.routing import SignalBuffers
 from vtol_cosim.outputs import csv_writer
-from vtol_cosim.outputs.files import atomic_file, create_exclusive
+from vtol_cosim.outputs.files import create_exclusive
 from vtol_cosim.plan.resolve import SIGNAL_TYPES, Plan
 
 BLOCK_ROWS = 1024
@@ -206,44 +206,6 @@ class MemorySink:
     def result(self) -> Result:
         rows = np.vstack(self._blocks) if self._blocks else np.zeros((0, len(self._columns) + 1))
         return Result(rows[:, 0].copy(), self._columns, rows[:, 1:].copy())
-
-
-def write_mat(result: Result, path: Path) -> Path:
-    """A MATLAB file: `time` and one struct per component (`Plant.z` in MATLAB as in the CSV);
-    written under a temporary name and renamed, so that a failed write leaves no partial file.
-
-    scipy.io is imported here, not with the module: it takes 0.25 s, which every command would pay.
-    Not compressed: zlib took 0.6-0.8 s of CPU for the 12 MB of a 300 s flight, at the end of every
-    run, to make the file 1.6 times smaller (flight data compress badly); MATLAB and `read_mat` read
-    the same values either way."""
-    import scipy.io
-
-    components: dict[str, dict[str, np.ndarray]] = {}
-    for k, name in enumerate(result.columns):
-        component, _, variable = name.partition(".")
-        components.setdefault(component, {})[variable] = result.values[:, k].reshape(-1, 1)
-    with atomic_file(path) as stream:
-        scipy.io.savemat(
-            stream,
-            {"time": result.time.reshape(-1, 1), **components},
-            long_field_names=True,
-            do_compression=False,
-        )
-    return path
-
-
-def read_mat(path: Path) -> Result:
-    """Read back a file written by `write_mat` (for tests and users in Python)."""
-    import scipy.io
-
-    data = scipy.io.loadmat(path, squeeze_me=True, struct_as_record=False)
-    columns, values = [], []
-    for component in sorted(k for k in data if not k.startswith("__") and k != "time"):
-        struct = data[component]
-        for variable in struct._fieldnames:
-            columns.append(f"{component}.{variable}")
-            values.append(np.atleast_1d(getattr(struct, variable)))
-    return Result(np.atleast_1d(data["time"]), tuple(columns), np.column_stack(values))
 
 
 class Recorder:
