@@ -25,29 +25,33 @@ import os
 import signal
 import sys
 
-import pyarrow as pa
-import pyarrow.csv as pa_csv
-
-_OPTIONS = pa_csv.WriteOptions(include_header=False, quoting_style="none")
-_FLOAT64 = pa.float64()
-
 
 class BlockText:
-    """Formats blocks of `width` columns as CSV rows."""
+    """Formats blocks of `width` columns as CSV rows.
+
+    pyarrow is imported here rather than with the module (0.04 s of CPU): a run whose blocks the
+    writer process formats never needs it in the run's own process."""
 
     def __init__(self, width: int) -> None:
-        self.width = width
-        self._schema = pa.schema([(str(k), _FLOAT64) for k in range(width)])
+        import pyarrow as pa
+        import pyarrow.csv as pa_csv
 
-    def __call__(self, block, rows: int) -> pa.Buffer:
-        """The CSV text of `rows` rows; `block` is any buffer holding the columns one after the other."""
+        self.width = width
+        self._pa, self._write_csv = pa, pa_csv.write_csv
+        self._options = pa_csv.WriteOptions(include_header=False, quoting_style="none")
+        self._schema = pa.schema([(str(k), pa.float64()) for k in range(width)])
+
+    def __call__(self, block, rows: int):
+        """The CSV text (a pyarrow Buffer) of `rows` rows; `block` is any buffer holding the columns
+        one after the other."""
+        pa = self._pa
         data, size = pa.py_buffer(block), 8 * rows
         columns = [
-            pa.Array.from_buffers(_FLOAT64, rows, [None, data.slice(size * k, size)])
+            pa.Array.from_buffers(pa.float64(), rows, [None, data.slice(size * k, size)])
             for k in range(self.width)
         ]
         text = pa.BufferOutputStream()
-        pa_csv.write_csv(pa.Table.from_arrays(columns, schema=self._schema), text, write_options=_OPTIONS)
+        self._write_csv(pa.Table.from_arrays(columns, schema=self._schema), text, write_options=self._options)
         return text.getvalue()
 
 

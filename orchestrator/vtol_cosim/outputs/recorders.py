@@ -102,7 +102,6 @@ class CsvSink:
     def open(self, columns: tuple[str, ...]) -> None:
         self._fd = create_exclusive(self.path)
         self._width = len(columns) + 1
-        self._text = csv_writer.BlockText(self._width)
         self._append((",".join(("time",) + columns) + "\n").encode("utf-8"), 0)
 
     def write(self, rows: np.ndarray) -> None:
@@ -122,6 +121,8 @@ class CsvSink:
         self._rows += len(rows)
 
     def _write_here(self, columns: np.ndarray) -> None:
+        if self._text is None:  # made when first needed: a run whose writer process formats needs no pyarrow
+            self._text = csv_writer.BlockText(self._width)
         self._append(self._text(columns, columns.shape[1]), columns.shape[1])
 
     def _append(self, data, rows: int) -> None:
