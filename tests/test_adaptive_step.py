@@ -11,6 +11,7 @@ a step back so completely that a step taken, rolled back and taken again gives t
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import replace
 from pathlib import Path
 
@@ -109,6 +110,10 @@ def test_the_adaptive_step_converges_as_the_tolerance_falls(tmp_path, stateful_t
     assert points[0] < points[1] < points[2], points
     steps = np.diff(runs[1].result.time)
     assert steps.max() > 2 * steps.min()  # it does adapt: x decays, the steps grow
+    counts = [int(n) for n in re.findall(r"(\d+) accepted", runs[1].report.note)[:1]]
+    assert counts == [points[1] - 1]  # its note counts what it flew (every point after the start)
+    low, high = map(float, re.search(r"steps ([\d.e-]+) to ([\d.e-]+) ms", runs[1].report.note).groups())
+    assert (low, high) == pytest.approx((1e3 * steps.min(), 1e3 * steps.max()), rel=1e-5)
 
 
 def test_an_adaptive_run_refuses_fmus_without_state(tmp_path, toy_fmu_dir):  # noqa: F811
@@ -186,6 +191,7 @@ def test_the_cli_runs_the_adaptive_algorithm(tmp_path, stateful_toys, capsys):
         main(["run", str(system), "--out", str(out), "--algorithm", "adaptive", "--extrapolation", "1"]) == 0
     )
     assert math.isclose(float((out / "results.csv").read_text().splitlines()[-1].split(",")[0]), 2.0)
+    assert re.search(r"^  adaptive steps: \d+ accepted, \d+ rejected", capsys.readouterr().out, re.MULTILINE)
 
 
 @pytest.mark.parametrize(("order", "ratio"), [(0, 2.0), (1, 4.0)])

@@ -150,6 +150,8 @@ def _report(run) -> None:
         f"{run.scenario}: {report.communication_points} points to t = {report.end_time:g} s in "
         f"{report.wall_time:.1f} s ({simulated / max(report.wall_time, 1e-9):.0f}x real time)"
     )
+    if report.note:
+        print(f"  {report.note}")
     if run.summary is not None:
         for r in run.summary.releases:
             print(

@@ -118,9 +118,9 @@ class AdaptiveJacobi(SerialAlgorithm):
         if self._ended is not None:
             raise self._ended
 
-    def points(self, grid: TimeGrid) -> Iterator[tuple[float, int]]:
-        """Each accepted communication point after the start, with the min steps done: the run's
-        step is the first one tried."""
+    def points(self, planned: Iterator[tuple[float, int]], grid: TimeGrid) -> Iterator[tuple[float, int]]:
+        """Each accepted communication point after the start, with the min steps done (instead of
+        those `planned`): the run's step is the first one tried."""
         start, stop, delta = grid.start, grid.stop, self._min
         ticks_to_stop = math.ceil((stop - start) / delta - 1e-9)
         n, t = 0, start
@@ -149,6 +149,16 @@ class AdaptiveJacobi(SerialAlgorithm):
             yield t, n
             if self._ended is not None:
                 return
+
+    def note(self) -> str:
+        stats = self.stats
+        if not stats.accepted:
+            return ""
+        return (
+            f"adaptive steps: {stats.accepted} accepted, {stats.rejected} rejected and tried again shorter, "
+            f"{stats.forced} accepted at the min step over the tolerance; steps "
+            f"{stats.smallest * 1e3:g} to {stats.largest * 1e3:g} ms"
+        )
 
     def _factor(self, error: float) -> float:
         if error == 0.0:

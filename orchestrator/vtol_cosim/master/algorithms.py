@@ -21,7 +21,9 @@ for the command line's help and a factory); `Execution` uses it, knowing nothing
         slaves = algorithm.open_slaves(plan, buffers, stack, read_all)   # one per component
         ... the execution initialises the slaves (instantiate ... exitInitializationMode) ...
         algorithm.start(CoupledRun(plan, buffers, slaves, router, timings))
-        algorithm.step(t, h)                           # each step: then outputs hold t + h
+        for t_next, n in algorithm.points(planned, grid):   # the grid's points, or its own
+            algorithm.step(t, t_next - t)                # each step: then outputs hold t + h
+        report.note = algorithm.note()                 # what it says of its steps ("" if nothing)
 
 `SerialAlgorithm` does the first three for an algorithm stepping every FMU in this process
 (plain buffers, one `Slave` each); a new algorithm subclasses it and writes `start` and `step`,
@@ -34,7 +36,7 @@ from __future__ import annotations
 
 import heapq
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from contextlib import ExitStack
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol
@@ -43,6 +45,7 @@ from vtol_cosim.errors import ConfigurationError, SimulationEnded
 
 if TYPE_CHECKING:  # the command line imports this module for the registry's names: nothing heavy
     from vtol_cosim.master.coupling_settings import CouplingSettings
+    from vtol_cosim.master.execution import TimeGrid
     from vtol_cosim.master.routing import Router, SignalBuffers
     from vtol_cosim.master.slave import Slave
     from vtol_cosim.plan.resolve import Plan
@@ -88,10 +91,25 @@ class CouplingAlgorithm(Protocol):
 
     def start(self, run: CoupledRun) -> None: ...
 
+    def points(self, planned: Iterator[tuple[float, int]], grid: TimeGrid) -> Iterator[tuple[float, int]]: ...
+
     def step(self, t: float, h: float) -> None: ...
 
+    def note(self) -> str: ...
 
-class SerialAlgorithm:
+
+class FixedPoints:
+    """The communication points of a fixed-step algorithm: those planned (the grid's and the events'),
+    and nothing to say of them."""
+
+    def points(self, planned: Iterator[tuple[float, int]], grid: TimeGrid) -> Iterator[tuple[float, int]]:
+        return planned
+
+    def note(self) -> str:
+        return ""
+
+
+class SerialAlgorithm(FixedPoints):
     """The life cycle of an algorithm that steps every FMU in this process: nothing to start early
     or free, plain numpy buffers, one `Slave` per component (freed by `stack`)."""
 

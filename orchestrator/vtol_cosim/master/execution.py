@@ -90,6 +90,7 @@ class ExecutionReport:
     wall_time: float = 0.0
     initialization_iterations: int = 0
     ended: str | None = None  # the note of an FMU that ended the simulation, if one did
+    note: str = ""  # what the algorithm says of its steps (an adaptive step's counts), if anything
 
 
 def event_points(plan: Plan, grid: TimeGrid) -> list[float]:
@@ -251,8 +252,7 @@ class Execution:
         signals = pending_signals  # Ctrl-C and SIGTERM are honoured at the next point (interrupts.py)
         t, points, recording = report.end_time, 0, 0.0
         try:
-            own_points = getattr(algorithm, "points", None)  # an adaptive step chooses them (adaptive.py)
-            for t_next, n in own_points(self.grid) if own_points else self.points_between(t, until):
+            for t_next, n in algorithm.points(self.points_between(t, until), self.grid):
                 try:
                     step(t, t_next - t)
                 except SimulationEnded as ended:
@@ -279,6 +279,7 @@ class Execution:
             report.communication_points += points
             report.end_time = t
             report.recording += recording
+            report.note = algorithm.note()
 
     def _end(self, ended: SimulationEnded, t: float, t_next: float, n: int) -> None:
         """An FMU ended the simulation in the step from t to t_next: record t_next if that step was

@@ -65,7 +65,7 @@ from dataclasses import replace
 from multiprocessing.connection import Connection
 
 from vtol_cosim.errors import StepFailure, describe_exit
-from vtol_cosim.master.algorithms import CoupledRun, FlatStep, raise_if_ended
+from vtol_cosim.master.algorithms import CoupledRun, FixedPoints, FlatStep, raise_if_ended
 from vtol_cosim.master.parallel.partition import worker_share
 from vtol_cosim.master.parallel.shared_block import (
     CONTROL_BYTES,
@@ -267,7 +267,7 @@ class RemoteSlave:
         self._worker.sync("fmi2GetReal", time)
 
 
-class ParallelJacobi:
+class ParallelJacobi(FixedPoints):
     """Jacobi over two processes: this one steps its share, the worker the rest (protocol above).
 
     `worker_components`: the names the worker steps, or None for partition.worker_share's split."""
