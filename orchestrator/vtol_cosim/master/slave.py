@@ -36,6 +36,7 @@ from fmpy.fmi1 import FMICallException
 
 from vtol_cosim.errors import ConfigurationError, FmuError, SimulationEnded, StepFailure
 from vtol_cosim.master.fmi_api import ENDED, FmiApi
+from vtol_cosim.master.pythonfmu_binary import made_by_pythonfmu, reset_interpreter_state
 from vtol_cosim.master.routing import DTYPES, SignalBuffers
 from vtol_cosim.plan.resolve import ComponentPlan
 from vtol_cosim.ssp.archive import acquire_unpacked, release_unpacked
@@ -194,6 +195,9 @@ class Slave:
         except Exception as error:  # noqa: BLE001 - fmpy raises plain Exceptions when loading or instantiating
             said = next((f": {m}" for m in reversed(self.messages) if not m.startswith("[ok]")), "")
             raise FmuError(self.name, call, None, f"{error}{said}") from None
+        finally:
+            if self._fmu is not None and self._by_pythonfmu:  # or the process may abort at exit
+                reset_interpreter_state(self._fmu.dll)  # (pythonfmu_binary.py)
         dll = self._hot_path_library(self._fmu.dll)
         self._dll = self._fmu.dll
         self._component = self._fmu.component
@@ -214,10 +218,13 @@ class Slave:
         by pythonfmu, whose every call takes the GIL anyway and logs from the calling thread; so
         ctypes need not release the GIL for pythonfmu to take it back at once. Other FMUs may run
         long or call back from threads of their own: they keep the releasing `CDLL`."""
-        tool = self.plan.info.description.generationTool or ""
-        if tool.startswith("PythonFMU"):
+        if self._by_pythonfmu:
             return ctypes.PyDLL(dll._name, handle=dll._handle)
         return dll
+
+    @property
+    def _by_pythonfmu(self) -> bool:
+        return made_by_pythonfmu(self.plan.info.description.generationTool)
 
     def close(self) -> None:
         """Terminate (if initialised) and free the instance, then remove its unpacked files; never raises.
