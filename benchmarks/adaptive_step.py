@@ -18,7 +18,7 @@ import argparse
 import math
 import pickle
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from coupling_error import cosimulate, draw, print_table
@@ -30,20 +30,38 @@ BASELINE = ("jacobi", 0.01, CouplingSettings())
 LEAD = 0.75  # steps: half of the loop's 1.5-step delay on each of its two connections' sides
 
 
+@dataclass(frozen=True)
+class Flight:
+    label: str
+    algorithm: str
+    step: float
+    settings: CouplingSettings
+    plant_substep: float | None = None  # the Plant's longest RK4 sub-step; None: its own (10 ms)
+
+
 def variants(
     jacobi_steps: list[float], steps: list[float], tolerances: list[float], orders: list[int]
-) -> list[tuple[str, str, float, CouplingSettings]]:
-    """(label, algorithm, step, settings) of every flight, the baseline first."""
-    rows = [("jacobi", *BASELINE)]
-    rows += [("jacobi", "jacobi", step, CouplingSettings()) for step in jacobi_steps if step != BASELINE[1]]
+) -> list[Flight]:
+    """Every flight, the baseline first. Each extrapolated step is flown twice: with the Plant's own
+    10 ms RK4 sub-steps (five inside a 50 ms step) and with one sub-step a communication step, as
+    the 10 ms baseline takes (its integration error stays far below the coupling error: the same
+    errors to four digits, docs/coupling-error.md)."""
+    rows = [Flight("jacobi", *BASELINE)]
+    others = [step for step in jacobi_steps if step != BASELINE[1]]
+    rows += [Flight("jacobi", "jacobi", step, CouplingSettings()) for step in others]
     for order in orders:
         settings = CouplingSettings(ExtrapolationSettings(order=order, lead=LEAD))
-        rows += [(f"jacobi, order {order}", "jacobi", step, settings) for step in steps]
+        rows += [Flight(f"jacobi, order {order}", "jacobi", step, settings) for step in steps]
+        rows += [
+            Flight(f"jacobi, order {order}, one Plant sub-step", "jacobi", step, settings, step)
+            for step in steps
+            if step > BASELINE[1]
+        ]
     for tolerance in tolerances:
         settings = CouplingSettings(
             ExtrapolationSettings(order=1, lead=LEAD), StepControl(tolerance, max_step=0.05, min_step=0.001)
         )
-        rows.append((f"adaptive, order 1 (tol {tolerance:g})", "adaptive", 0.01, settings))
+        rows.append(Flight(f"adaptive, order 1 (tol {tolerance:g})", "adaptive", 0.01, settings))
     return rows
 
 
@@ -85,16 +103,17 @@ def main() -> None:
     walls: dict[int, float] = {}
     rows = []
     for round_ in range(args.repeat):
-        for k, (label, algorithm, step, settings) in enumerate(flights):
-            run = cosimulate(case, step, algorithm, settings)
+        for k, planned in enumerate(flights):
+            run = cosimulate(case, planned.step, planned.algorithm, planned.settings, planned.plant_substep)
             walls[k] = min(walls.get(k, math.inf), run.report.wall_time)
-            points = run.report.communication_points
-            print(f"{label} at {step * 1e3:g} ms: {points} points, {run.report.wall_time:.2f} s", flush=True)
+            points, step = run.report.communication_points, planned.step
+            wall = run.report.wall_time
+            print(f"{planned.label} at {step * 1e3:g} ms: {points} points, {wall:.2f} s", flush=True)
             if round_ == 0:
                 error = coupling_error(case, run.result, flight)
-                if algorithm == "adaptive":  # its mean step
+                if planned.algorithm == "adaptive":  # its mean step
                     step = (run.report.end_time - run.grid.start) / (points - 1)
-                rows.append((case.name, label, step, 0.0, error))
+                rows.append((case.name, planned.label, step, 0.0, error))
     rows = [(*row[:3], walls[k], row[4]) for k, row in enumerate(rows)]
     print_table(rows)
     base = rows[0]

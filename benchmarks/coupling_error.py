@@ -26,8 +26,17 @@ STEPS = (0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1)
 ALGORITHMS = ("jacobi", "gauss-seidel")
 
 
-def cosimulate(case: StudyCase, step: float, algorithm: str, coupling: CouplingSettings | None = None):
+def cosimulate(
+    case: StudyCase,
+    step: float,
+    algorithm: str,
+    coupling: CouplingSettings | None = None,
+    plant_substep: float | None = None,
+):
+    """The case's flight; `plant_substep`: the Plant's longest RK4 sub-step (default its own 10 ms)."""
     overrides = tuple(Override("PayloadRelease", k, v) for k, v in case.overrides().items())
+    if plant_substep is not None:
+        overrides += (Override("Plant", "max_substep", plant_substep),)
     spec = ScenarioSpec(
         "calm",
         stop_time=case.stop_time,

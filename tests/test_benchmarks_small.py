@@ -108,6 +108,7 @@ def test_adaptive_step_prints_every_flight_and_the_verdict():
     for label in (
         "| jacobi |",
         "| jacobi, order 1 |",
+        "| jacobi, order 1, one Plant sub-step |",
         "| jacobi, order 2 |",
         "| adaptive, order 1 (tol 0.001) |",
     ):
