@@ -20,7 +20,7 @@ from fmus.systems import Link, gain, integrator, write_system
 from vtol_cosim import __version__
 from vtol_cosim.api import ScenarioSpec, run_scenario
 from vtol_cosim.errors import EXIT_BAD_INPUT, ConfigurationError
-from vtol_cosim.master import checkpoint_file
+from vtol_cosim.master import checkpoint, checkpoint_file
 from vtol_cosim.master.checkpoint_file import MAGIC, read_checkpoint
 from vtol_cosim.plan.checks import Override
 
@@ -109,6 +109,35 @@ def test_a_branch_changes_a_release_after_the_checkpoint(archive, flown, tmp_pat
         tmp_path / "alone" / "results.csv"
     ).read_bytes()
     assert [r.time for r in branch.summary.releases] == [8.0, 25.005]
+
+
+def test_a_later_release_is_set_after_the_state_not_flown_again(archive, flown, tmp_path, monkeypatch):
+    """t_release_left is tunable and an event time after 12 s before and after the change: the branch
+    restores every saved state and sets the new time, flying nothing again, bit-identical to the
+    flight from 0. The right release (8 s, before the checkpoint) moved after it is no such change:
+    flown again, and refused, as a release at 8 s is in the recorded prefix."""
+    _, _, _, saved = flown
+    later = Override("PayloadRelease", "t_release_left", 23.0)
+    alone = run_scenario(_spec(archive, None, later))
+    flown_again = []
+    original = checkpoint.CheckpointSession._fly_again
+    monkeypatch.setattr(
+        checkpoint.CheckpointSession,
+        "_fly_again",
+        lambda self, execution, slave, *rest: (
+            flown_again.append(slave.name) or original(self, execution, slave, *rest)
+        ),
+    )
+    branch = run_scenario(_spec(archive, None, later, resume_from=saved))
+    assert flown_again == []
+    assert _same_bits(branch.result.values, alone.result.values)
+    assert [r.time for r in branch.summary.releases] == [8.0, 23.0]
+    moved = Override("PayloadRelease", "t_release_right", 25.0)
+    with pytest.raises(
+        ConfigurationError, match=r"PayloadRelease's outputs differ .* at t = 8 s.*t_release_right"
+    ):
+        run_scenario(_spec(archive, None, moved, resume_from=saved))
+    assert flown_again == ["PayloadRelease"]
 
 
 def test_what_takes_effect_before_the_checkpoint_is_refused(archive, flown, tmp_path):

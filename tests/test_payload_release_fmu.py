@@ -173,3 +173,59 @@ def test_bad_parameter_fails_initialisation(fmu: Path, unzipped: Path, capfd) ->
     with pytest.raises(FMICallException, match="discard"):
         run.slave.doStep(0.0, 0.01)
     run.free()
+
+
+def test_release_times_are_tunable_and_the_rest_fixed(fmu: Path) -> None:
+    variables = {v.name: v for v in read_model_description(str(fmu)).modelVariables}
+    parameters = {n: v.variability for n, v in variables.items() if v.causality == "parameter"}
+    assert {n for n, v in parameters.items() if v == "tunable"} == {"t_release_left", "t_release_right"}
+    assert set(parameters.values()) == {"tunable", "fixed"}
+
+
+def _history(run: Instance, steps: int, set_at: int | None = None, value: float = 0.0) -> list:
+    """Outputs after initialisation and after each of `steps` steps of 0.5 s; t_release_left = `value`
+    set between steps once `set_at` steps are done."""
+    h, seen = 0.5, [run.outputs()]
+    for n in range(steps):
+        if n == set_at:
+            run.slave.setReal([run.vr["t_release_left"]], [value])
+        run.slave.doStep(n * h, h)
+        seen.append(run.outputs())
+    return seen
+
+
+def test_a_release_time_set_between_steps_acts_as_if_set_from_the_start(fmu: Path, unzipped: Path) -> None:
+    """Left release moved from 3 s to 4.5 s at t = 2 s (store attached, new time ahead): every
+    output equals the flight with 4.5 s from the start, which differs from the 3 s one."""
+    runs = {}
+    for name, start_value, set_at in (("tuned", 3.0, 4), ("alone", 4.5, None), ("untouched", 3.0, None)):
+        run = Instance(fmu, unzipped, {"t_release_left": start_value, "t_release_right": 100.0})
+        run.slave.exitInitializationMode()
+        runs[name] = _history(run, 12, set_at, 4.5)
+        run.free()
+    assert runs["tuned"] == runs["alone"] != runs["untouched"]
+    assert [booleans[0] for _, booleans in runs["tuned"]] == [True] * 9 + [False] * 4  # gone at 4.5 s
+
+
+@pytest.mark.parametrize(
+    "start_value, value, words",
+    [(1.0, 5.0, "t_release_left = 5 s set at t = 2 s"), (3.0, 2.0, "t_release_left = 2 s set at t = 2 s")],
+)
+def test_a_release_time_change_that_rewrites_the_past_is_refused(
+    fmu: Path, unzipped: Path, capfd, start_value: float, value: float, words: str
+) -> None:
+    """A store released at 1 s cannot come back; one still attached cannot leave at a time already
+    past: the set logs an error and the next step is discarded."""
+    run = Instance(fmu, unzipped, {"t_release_left": start_value}, logging=True)
+    run.slave.exitInitializationMode()
+    for n in range(4):
+        run.slave.doStep(n * 0.5, 0.5)
+    run.slave.setReal([run.vr["t_release_left"]], [value])
+    captured = capfd.readouterr()
+    assert (
+        words in captured.out + captured.err
+        and "would change the flight so far" in captured.out + captured.err
+    )
+    with pytest.raises(FMICallException, match="discard"):
+        run.slave.doStep(2.0, 0.5)
+    run.free()

@@ -24,8 +24,16 @@ DESCRIPTION = (
 )
 
 _PARAMETER_TEXT = {
-    "t_release_right": ("s", "Release time of the right store (body -y); past the stop time: never"),
-    "t_release_left": ("s", "Release time of the left store (body +y); past the stop time: never"),
+    "t_release_right": (
+        "s",
+        "Release time of the right store (body -y); past the stop time: never. Tunable while the store is "
+        "attached, to a time after the current one",
+    ),
+    "t_release_left": (
+        "s",
+        "Release time of the left store (body +y); past the stop time: never. Tunable while the store is "
+        "attached, to a time after the current one",
+    ),
     "m_uav": ("kg", "Mass of the aircraft without stores (Table 1)"),
     "m_missile_left": ("kg", "Mass of the left store (Table 1, m_lm)"),
     "m_missile_right": ("kg", "Mass of the right store (Table 1, m_rm)"),
@@ -62,6 +70,7 @@ _PARAMETER_TEXT = {
 }
 # The bare moments must also make a positive definite matrix with bare_Ixz, and no store moment may
 # exceed the sum of the other two: conditions between parameters, which no bound can say.
+_TUNABLE = ("t_release_left", "t_release_right")  # in Stores.attached's order
 _MINIMUM = {
     "m_uav": POSITIVE,
     "m_missile_left": 0.0,
@@ -92,7 +101,10 @@ def _variables() -> tuple[Var, ...]:
         if isinstance(default, bool):
             parameters.append(Var(f.name, "parameter", unit, text, default))
         else:
-            parameters.append(real(f.name, "parameter", unit, text, default, min=_MINIMUM.get(f.name)))
+            tunable = f.name in _TUNABLE
+            parameters.append(
+                real(f.name, "parameter", unit, text, default, min=_MINIMUM.get(f.name), tunable=tunable)
+            )
     outputs = [
         real(
             "mass",
@@ -131,7 +143,15 @@ def _variables() -> tuple[Var, ...]:
 
 
 class PayloadReleaseModel(CoreModel):
-    """The stores' release schedule as an FMU: the phase at each communication point."""
+    """The stores' release schedule as an FMU: the phase at each communication point.
+
+    The release times are tunable: set between steps, a release time takes effect from the next
+    step, as if it had been set from the start. That holds while the store is attached and the
+    new time is after the current one (the phases so far depend on no release time still ahead),
+    so any other change is refused: an error is logged and the next step is discarded. This is
+    what lets a checkpointed flight continue with other release times without flying again
+    (docs/checkpoints.md).
+    """
 
     VARIABLES = _variables()
     DESCRIPTION = DESCRIPTION
@@ -139,6 +159,7 @@ class PayloadReleaseModel(CoreModel):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self._published: StorePhase | None = None
+        self._now = 0.0  # the last communication point (FMU state)
 
     def make_core(self) -> Stores:
         return Stores(PayloadReleaseParameters(**self.parameter_values()))
@@ -146,8 +167,48 @@ class PayloadReleaseModel(CoreModel):
     def publish_start(self, core: Stores) -> None:
         self._publish(core.at(self._start_time))
 
+    def exit_initialization_mode(self) -> None:
+        super().exit_initialization_mode()
+        self._now = self._start_time
+        self._refresh_on_set = True  # every later set is a release time's: `refresh_after_set` checks it
+
+    def refresh_after_set(self) -> None:
+        if self._core is None:
+            super().refresh_after_set()
+        else:
+            self._retune()
+
+    def _retune(self) -> None:
+        """The schedule for the release times set between steps, or an error if it rewrites the past."""
+        before = self._core.params
+        try:
+            core = self.make_core()
+        except ValueError as error:
+            self._fail(f"PayloadRelease at t = {self._now:.9g} s: {error}")
+            return
+        now_before, now_after = self._core.attached(self._now), core.attached(self._now)
+        for i, name in enumerate(_TUNABLE):
+            value = getattr(core.params, name)
+            if value != getattr(before, name) and not (now_before[i] and now_after[i]):
+                self._fail(
+                    f"PayloadRelease: {name} = {value:.9g} s set at t = {self._now:.9g} s would change "
+                    "the flight so far: only the release time of an attached store, to a time after "
+                    "the current one, can change between steps"
+                )
+                return
+        fixed = [
+            n
+            for n in self.parameter_values()
+            if n not in _TUNABLE and getattr(core.params, n) != getattr(before, n)
+        ]
+        if fixed:
+            self._fail(f"PayloadRelease: {', '.join(fixed)} cannot change after initialisation")
+            return
+        self._core = core
+
     def do_step(self, current_time: float, step_size: float) -> bool:
-        phase = self._core.at(current_time + step_size)
+        self._now = current_time + step_size
+        phase = self._core.at(self._now)
         if phase is not self._published:
             self._publish(phase)
         return True

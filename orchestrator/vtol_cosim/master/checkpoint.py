@@ -11,9 +11,11 @@ checkpoint's and that its communication points up to T are the checkpoint's, the
 state and the buffers, hands the recorded rows to the recorders and flies on from T.
 
 What may change (branching): any parameter whose component's outputs up to T stay the same bit
-for bit, such as a release time after T, and the stop time (after T). Such a component is not
-given its saved state: it is flown alone again from the start to T with the parameters of this
-run, its inputs routed from the recorded outputs exactly as the master routed them, and every
+for bit, such as a release time after T, and the stop time (after T). A tunable parameter that the
+SSD marks as an event time, after T both in the checkpoint and in this run, is set after the
+component's saved state (the prefix does not depend on an event still ahead). A component with any
+other change is not given its saved state: it is flown alone again from the start to T with the
+parameters of this run, its inputs routed from the recorded outputs exactly as the master routed them, and every
 output it gives is compared, bit for bit, with the recording. So its state at T is the state an
 uninterrupted flight with these parameters has, and the others' inputs were the same; an output
 that differs refuses the run with one line naming the component, its changed parameters and the
@@ -37,7 +39,8 @@ from vtol_cosim.master.checkpoint_file import COUNTERS, Checkpoint, identity_has
 from vtol_cosim.master.routing import Router, SignalBuffers
 from vtol_cosim.master.slave import Slave
 from vtol_cosim.outputs.recorders import MemorySink
-from vtol_cosim.plan.resolve import SIGNAL_TYPES, Plan
+from vtol_cosim.plan.checks import start_value
+from vtol_cosim.plan.resolve import SIGNAL_TYPES, ComponentPlan, Plan
 
 STATELESS_ALGORITHMS = ("jacobi", "gauss-seidel")  # nothing kept between steps but the buffers
 
@@ -178,6 +181,11 @@ class _RowLayout:
         return all(_same_bits(buffer[slots], row[columns]) for buffer, slots, columns in self.of(k))
 
 
+def _value(component: ComponentPlan, values: dict, name: str) -> float | int | bool | str | None:
+    """A parameter's value in `values` (bound ones), else the FMU's start value."""
+    return values[name] if name in values else start_value(component.info, name)
+
+
 def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
     """Bit for bit (so -0.0 is not 0.0), values of any type compared as the float64 a recording holds."""
     a, b = np.ascontiguousarray(a, np.float64), np.ascontiguousarray(b, np.float64)
@@ -243,11 +251,16 @@ class CheckpointSession:
                     f"take effect before the checkpoint at {checkpoint.time:g} s",
                     file=self.source,
                 )
-        for k in changed:
+        tuned = {k for k, names in changed.items() if self._later_events(plan, k, names, execution.grid)}
+        for k in changed.keys() - tuned:
             self._fly_again(execution, slaves[k], k, layout)
         for k, slave in enumerate(slaves):
-            if k not in changed:
+            if k not in changed or k in tuned:
                 slave.restore_state(checkpoint.states[slave.name], checkpoint.time)
+        for k in sorted(tuned):
+            values = dict(plan.components[k].parameters)
+            for name in changed[k]:
+                slaves[k].set_value(name, _value(plan.components[k], values, name), checkpoint.time)
         for kind in ("outputs", "inputs"):
             for t, values in getattr(checkpoint, kind).items():
                 getattr(execution.buffers, kind)[t][:] = values
@@ -268,6 +281,28 @@ class CheckpointSession:
             if names:
                 changed[k] = names
         return changed
+
+    def _later_events(self, plan: Plan, k: int, names: list[str], grid: TimeGrid) -> bool:
+        """Whether component k's changed parameters can be set after its saved state instead of
+        flying it again: each is a tunable parameter that the SSD marks as an event time, and its
+        value in the checkpoint and in this run both lie after the checkpoint (so its event is
+        after it: the prefix does not depend on it, and the FMU takes the new value for the rest)."""
+        component, after = plan.components[k], self.resume.time + 1e-9 * grid.step
+        events = plan.system.components[k].event_parameters
+        before, now = (
+            dict(self.resume.identity["parameters"].get(component.name, [])),
+            dict(component.parameters),
+        )
+        for name in names:
+            variable = component.info.variables.get(name)
+            if variable is None or name not in events:
+                return False
+            if (variable.causality, variable.variability) != ("parameter", "tunable"):
+                return False
+            for value in (_value(component, before, name), _value(component, now, name)):
+                if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > after:
+                    return False
+        return True
 
     def _fly_again(self, execution: Execution, slave: Slave, k: int, layout: _RowLayout) -> None:
         """Fly component k alone over the recorded prefix, checking every output against the recording."""
