@@ -76,6 +76,7 @@ class ScenarioSpec:
     coupling: CouplingSettings = field(default_factory=CouplingSettings)
     checkpoints: tuple[tuple[float, Path], ...] = ()  # (time, file) of each checkpoint to write
     resume_from: Path | None = None  # a checkpoint file this run continues (docs/checkpoints.md)
+    keep_instances: bool = False  # with checkpoints: leave the FMU instances to the next run (kept.py)
 
 
 @dataclass(frozen=True)
@@ -169,7 +170,9 @@ def run_scenario(spec: ScenarioSpec, progress: Callable[[float], None] | None = 
         plan = make_plan(system, overrides)
         check_fmu_contents(plan, grid)
         check_memory(plan, grid)
-        session = open_session(plan, grid, spec.algorithm, spec.checkpoints, spec.resume_from)
+        session = open_session(
+            plan, grid, spec.algorithm, spec.checkpoints, spec.resume_from, spec.keep_instances
+        )
         if spec.out_dir is not None:
             claim_folder(Path(os.path.abspath(spec.out_dir)), RUN_FILES)
         if algorithm is None:  # what could not be made before the checks fails here, in their order

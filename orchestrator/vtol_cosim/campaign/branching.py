@@ -129,7 +129,8 @@ def checkpoint_file(folder: Path, run_id: str, at: float) -> Path:
 
 def fly_branch(flight: Flight, archive: str, branch: Branch, folder: str) -> Outcome:
     """One flight of the tree in the current process: continued from its parent's checkpoint if it
-    can be, else from 0; either way it writes its children's checkpoints."""
+    can be, else from 0; either way it writes its children's checkpoints. Its FMU instances stay
+    alive for the next flight in the process, which continues a checkpoint in them (master/kept.py)."""
     started = time.perf_counter()
     spec = ScenarioSpec(
         Path(archive),
@@ -139,6 +140,7 @@ def fly_branch(flight: Flight, archive: str, branch: Branch, folder: str) -> Out
         outputs=NOTHING_WRITTEN,
         keep_result=False,
         checkpoints=tuple((t, checkpoint_file(Path(folder), flight.run_id, t)) for t in branch.saves),
+        keep_instances=True,
     )
     attempts = [spec]
     if branch.parent is not None:

@@ -15,17 +15,22 @@ for bit, such as a release time after T, and the stop time (after T). A tunable 
 SSD marks as an event time, after T both in the checkpoint and in this run, is set after the
 component's saved state (the prefix does not depend on an event still ahead). A component with any
 other change is not given its saved state: it is flown alone again from the start to T with the
-parameters of this run, its inputs routed from the recorded outputs exactly as the master routed them, and every
-output it gives is compared, bit for bit, with the recording. So its state at T is the state an
-uninterrupted flight with these parameters has, and the others' inputs were the same; an output
-that differs refuses the run with one line naming the component, its changed parameters and the
-time. Everything else (SSD, FMU files, start, step, algorithm) is the checkpoint's or the run is
-refused. Two processes (`--processes 2`) are refused with checkpoints.
+parameters of this run, its inputs routed from the recorded outputs exactly as the master routed
+them, and every output it gives is compared, bit for bit, with the recording. So its state at T
+is the state an uninterrupted flight with these parameters has, and the others' inputs were the
+same; an output that differs refuses the run with one line naming the component, its changed
+parameters and the time. Everything else (SSD, FMU files, start, step, algorithm) is the
+checkpoint's or the run is refused. Two processes (`--processes 2`) are refused with checkpoints.
+
+A run may instead take the FMU instances an earlier run in the process kept (kept.py): then
+nothing is instantiated or initialised, the instances' outputs at the start must be the
+checkpoint's, and every FMU gets its saved state.
 """
 
 from __future__ import annotations
 
 import hashlib
+import json
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,6 +39,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from vtol_cosim.errors import ConfigurationError
+from vtol_cosim.master import kept
 from vtol_cosim.master.algorithms import gauss_seidel_order
 from vtol_cosim.master.checkpoint_file import COUNTERS, Checkpoint, identity_hash
 from vtol_cosim.master.routing import Router, SignalBuffers
@@ -168,6 +174,12 @@ class _RowLayout:
                     first + offsets[k] : first + offsets[k + 1]
                 ]
 
+    def read(self) -> np.ndarray:
+        """The outputs in the buffers as a recorded row (no time): what `write` puts there."""
+        return np.concatenate(
+            [buffer[position].astype(np.float64) for buffer, position, _, _ in self._segments]
+        )
+
     def of(self, k: int) -> list[tuple[np.ndarray, np.ndarray, slice]]:
         """Component k's outputs per type: the buffer, their positions in it, their recorded columns."""
         return [
@@ -186,6 +198,16 @@ def _value(component: ComponentPlan, values: dict, name: str) -> float | int | b
     return values[name] if name in values else start_value(component.info, name)
 
 
+def _tunable_event(plan: Plan, k: int, name: str) -> bool:
+    """Whether parameter `name` of component k is tunable and an event time of the SSD."""
+    variable = plan.components[k].info.variables.get(name)
+    return (
+        variable is not None
+        and (variable.causality, variable.variability) == ("parameter", "tunable")
+        and name in plan.system.components[k].event_parameters
+    )
+
+
 def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
     """Bit for bit (so -0.0 is not 0.0), values of any type compared as the float64 a recording holds."""
     a, b = np.ascontiguousarray(a, np.float64), np.ascontiguousarray(b, np.float64)
@@ -195,13 +217,15 @@ def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
 @dataclass
 class CheckpointSession:
     """What one run does with checkpoints: `saves` (time, where the checkpoint goes) in time order,
-    and `resume`, the checkpoint it continues. `memory` is the run's in-memory recording."""
+    and `resume`, the checkpoint it continues. `memory` is the run's in-memory recording. `keep`:
+    leave the FMU instances to the next run in this process when this one ends well (kept.py)."""
 
     identity: dict
     memory: MemorySink
     saves: tuple[tuple[float, Callable[[Checkpoint], object]], ...] = ()
     resume: Checkpoint | None = None
     source: str = "--from"
+    keep: bool = False
 
     @property
     def times(self) -> tuple[float, ...]:
@@ -223,8 +247,46 @@ class CheckpointSession:
         )
         dict(self.saves)[t](checkpoint)
 
-    def restore(self, execution: Execution, slaves: list[Slave]) -> None:
-        """After the FMUs are initialised: continue from `resume` (see the module docstring)."""
+    # -- FMU instances kept from the run before (kept.py) ----------------------------------------
+    def instance_key(self, plan: Plan, grid: TimeGrid) -> str:
+        """What instances must have been made for to serve this run: the system (its hash), the stop
+        time and every parameter value but the tunable event times."""
+        fixed = [
+            [c.name, [[n, v] for n, v in c.parameters if not _tunable_event(plan, k, n)]]
+            for k, c in enumerate(plan.components)
+        ]
+        return json.dumps([identity_hash(self.identity), grid.stop, fixed])
+
+    def adopt(self, plan: Plan, grid: TimeGrid) -> kept.KeptInstances | None:
+        """The kept instances, if this run continues a checkpoint with them: made for this system
+        (`instance_key`), their outputs at the start the checkpoint's, and no component to fly
+        again (that needs an instance at the start). Else None: the run makes its own. Only a run
+        that keeps its instances takes kept ones."""
+        if self.resume is None or not self.keep:
+            return None
+        changed = self._changed(plan)
+        if changed.keys() - self._tuned(plan, changed, grid):
+            return None
+        instances = kept.take(self.instance_key(plan, grid))
+        if instances is not None and not _same_bits(instances.start_row, self.resume.rows[0, 1:]):
+            instances.owner.close()
+            return None
+        return instances
+
+    def keep_instances(self, execution: Execution, slaves: list[Slave], start_row, owner) -> None:
+        """Leave the run's instances (freed by `owner`) to the next run in this process."""
+        key = self.instance_key(execution.plan, execution.grid)
+        kept.keep(kept.KeptInstances(key, execution.buffers, slaves, start_row, owner))
+
+    @staticmethod
+    def start_row(execution: Execution) -> np.ndarray:
+        """The outputs in the buffers as a recorded row (no time): after initialisation, row 0's."""
+        return _RowLayout(execution.plan, execution.buffers).read()
+
+    # -- continuing ------------------------------------------------------------------------------
+    def restore(self, execution: Execution, slaves: list[Slave], adopted: bool = False) -> None:
+        """Continue from `resume` (see the module docstring): after the FMUs are initialised, or
+        with instances `adopt` gave (`adopted`: not initialised by this run, their start checked)."""
         checkpoint, plan = self.resume, execution.plan
         rows, buffers = checkpoint.rows, execution.buffers
         fits = rows.shape == (checkpoint.counters["communication_points"], len(plan.columns) + 1) and all(
@@ -244,14 +306,14 @@ class CheckpointSession:
             )
         changed = self._changed(plan)
         for k, slave in enumerate(slaves):
-            if not layout.same(rows[0, 1:], k):
+            if not adopted and not layout.same(rows[0, 1:], k):
                 why = f"its changed parameters ({', '.join(changed[k])})" if k in changed else "a change"
                 raise ConfigurationError(
                     f"{slave.name}'s outputs at the start differ from the checkpoint's: {why} "
                     f"take effect before the checkpoint at {checkpoint.time:g} s",
                     file=self.source,
                 )
-        tuned = {k for k, names in changed.items() if self._later_events(plan, k, names, execution.grid)}
+        tuned = self._tuned(plan, changed, execution.grid)
         for k in changed.keys() - tuned:
             self._fly_again(execution, slaves[k], k, layout)
         for k, slave in enumerate(slaves):
@@ -264,11 +326,13 @@ class CheckpointSession:
         for kind in ("outputs", "inputs"):
             for t, values in getattr(checkpoint, kind).items():
                 getattr(execution.buffers, kind)[t][:] = values
-        execution.recorder.replay(rows[1:])
+        execution.recorder.replay(rows if adopted else rows[1:])  # row 0: recorded when initialised
         report = execution.report
         report.grid_steps = checkpoint.counters["grid_steps"]
         report.communication_points = checkpoint.counters["communication_points"]
         report.end_time = checkpoint.time
+        if adopted:
+            report.initialization_iterations = checkpoint.counters["initialization_iterations"]
 
     def _changed(self, plan: Plan) -> dict[int, list[str]]:
         """Components whose parameters differ from the checkpoint's, with the names that differ."""
@@ -282,27 +346,23 @@ class CheckpointSession:
                 changed[k] = names
         return changed
 
-    def _later_events(self, plan: Plan, k: int, names: list[str], grid: TimeGrid) -> bool:
-        """Whether component k's changed parameters can be set after its saved state instead of
-        flying it again: each is a tunable parameter that the SSD marks as an event time, and its
-        value in the checkpoint and in this run both lie after the checkpoint (so its event is
-        after it: the prefix does not depend on it, and the FMU takes the new value for the rest)."""
-        component, after = plan.components[k], self.resume.time + 1e-9 * grid.step
-        events = plan.system.components[k].event_parameters
-        before, now = (
-            dict(self.resume.identity["parameters"].get(component.name, [])),
-            dict(component.parameters),
-        )
-        for name in names:
-            variable = component.info.variables.get(name)
-            if variable is None or name not in events:
-                return False
-            if (variable.causality, variable.variability) != ("parameter", "tunable"):
-                return False
-            for value in (_value(component, before, name), _value(component, now, name)):
-                if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > after:
-                    return False
-        return True
+    def _tuned(self, plan: Plan, changed: dict[int, list[str]], grid: TimeGrid) -> set[int]:
+        """The changed components whose changes can be set after their saved states instead of flying
+        them again: each changed parameter is a tunable event time (`_tunable_event`) whose value in
+        the checkpoint and in this run both lie after the checkpoint (so its event is after it: the
+        prefix does not depend on it, and the FMU takes the new value for the rest)."""
+        after = self.resume.time + 1e-9 * grid.step
+        saved = self.resume.identity["parameters"]
+        tuned = set()
+        for k, names in changed.items():
+            component = plan.components[k]
+            before, now = dict(saved.get(component.name, [])), dict(component.parameters)
+            values = [_value(component, v, n) for n in names for v in (before, now)]
+            if all(_tunable_event(plan, k, n) for n in names) and all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and v > after for v in values
+            ):
+                tuned.add(k)
+        return tuned
 
     def _fly_again(self, execution: Execution, slave: Slave, k: int, layout: _RowLayout) -> None:
         """Fly component k alone over the recorded prefix, checking every output against the recording."""
@@ -346,10 +406,12 @@ def open_session(
     algorithm: str,
     save_at: tuple[tuple[float, Path], ...],
     resume_from: Path | None,
+    keep: bool = False,
 ) -> CheckpointSession | None:
     """The run's checkpoints, all checked before anything runs: None when it has none.
 
-    `save_at`: (time, file) of each checkpoint to write; `resume_from`: a checkpoint file to continue.
+    `save_at`: (time, file) of each checkpoint to write; `resume_from`: a checkpoint file to continue;
+    `keep`: leave the FMU instances to the next run in this process (kept.py).
     """
     if not save_at and resume_from is None:
         return None
@@ -381,4 +443,4 @@ def open_session(
         saves.append((t, lambda checkpoint, path=path: write_checkpoint(path, checkpoint)))
     saves.sort(key=lambda save: save[0])
     source = "--from" if resume_from is None else str(resume_from)
-    return CheckpointSession(identity, MemorySink(), tuple(saves), resume, source)
+    return CheckpointSession(identity, MemorySink(), tuple(saves), resume, source, keep)

@@ -136,7 +136,8 @@ class Execution:
         self.plan = plan
         self.grid = grid
         self.algorithm = make_algorithm(algorithm, grid.steps) if isinstance(algorithm, str) else algorithm
-        self.buffers = self.algorithm.buffers(plan)
+        self._adopted = None if checkpoints is None else checkpoints.adopt(plan, grid)  # kept.py
+        self.buffers = self.algorithm.buffers(plan) if self._adopted is None else self._adopted.buffers
         self.recorder = Recorder(plan, self.buffers, sinks or [])
         self.report = ExecutionReport()
         self._progress = progress
@@ -147,17 +148,29 @@ class Execution:
     def run(self) -> ExecutionReport:
         started = wall.perf_counter()
         algorithm = self.algorithm
+        session, adopted, self._adopted = self._checkpoints, self._adopted, None
         with ExitStack() as stack:
             stack.enter_context(algorithm)  # first in, last out: after every slave is freed
             algorithm.start_early()
-            slaves = algorithm.open_slaves(self.plan, self.buffers, stack, self.recorder.active)
+            owner = stack.enter_context(ExitStack())  # frees the slaves, unless they are kept
+            if adopted is None:
+                slaves = algorithm.open_slaves(self.plan, self.buffers, owner, self.recorder.active)
+            else:
+                owner.enter_context(adopted.owner)
+                slaves = adopted.slaves
             router = Router(self.plan, self.buffers)
             self.recorder.open()
             stack.callback(self.recorder.close)
             with np.errstate(invalid="ignore", over="ignore"):  # non-finite outputs are ours to report
-                self._initialize(slaves, router)
+                if adopted is None:
+                    self._initialize(slaves, router)
+                keep = session is not None and session.keep
+                if keep:  # the outputs at the start, as the next run that takes these instances checks them
+                    start_row = session.start_row(self) if adopted is None else adopted.start_row
                 algorithm.start(CoupledRun(self.plan, self.buffers, slaves, router, self.report.timings))
-                self._fly(algorithm, slaves)
+                self._fly(algorithm, slaves, adopted is not None)
+            if keep and self.report.ended is None:
+                session.keep_instances(self, slaves, start_row, owner.pop_all())
         self.report.wall_time = wall.perf_counter() - started
         return self.report
 
@@ -203,14 +216,15 @@ class Execution:
         self._check_finite(t0)
         self._record(t0)
 
-    def _fly(self, algorithm: CouplingAlgorithm, slaves: list[Slave]) -> None:
-        """Fly to the stop; with checkpoints, continue one first and stop at each save (checkpoint.py)."""
+    def _fly(self, algorithm: CouplingAlgorithm, slaves: list[Slave], adopted: bool = False) -> None:
+        """Fly to the stop; with checkpoints, continue one first and stop at each save (checkpoint.py).
+        `adopted`: the slaves are instances kept from an earlier run, not initialised by this one."""
         session = self._checkpoints
         if session is None:
             self._loop(algorithm)
             return
         if session.resume is not None:
-            session.restore(self, slaves)
+            session.restore(self, slaves, adopted)
         for t in session.times:
             self._loop(algorithm, until=t)
             if self.report.ended or self.report.end_time != t:

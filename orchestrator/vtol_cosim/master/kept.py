@@ -1,0 +1,73 @@
+"""FMU instances kept alive in a process from one run to the next run that continues a checkpoint.
+
+A branching campaign flies many runs of one system in each worker process, nearly all of them
+continuing a checkpoint (campaign/branching.py). Unpacking, instantiating and initialising the
+FMUs, then terminating and freeing them, is a fixed cost of every run (about 45 ms of the 70 ms a
+run of five FMUs costs besides its steps): as much as 8 s of flight. A run that asks to keep its
+instances (`ScenarioSpec.keep_instances`) leaves them here, stepped to its end, when it ends
+well; the next run in the process that continues a checkpoint of the same system takes them
+instead of making new ones, and sets every FMU's saved state into them (an FMU state is the
+FMU's whole state, FMI 2.0 section 2.1.8, FMI 3.0 section 2.2.6.5). "The same system" is the key
+`checkpoint.instance_key` makes: the same SSD and FMU files, start, stop, step and algorithm, and
+the same values of every parameter but the tunable event times, which the restore sets.
+
+One set is kept per process (the last one); it is freed when another is kept, when a run cannot
+use it, and at exit.
+"""
+
+from __future__ import annotations
+
+import atexit
+from contextlib import ExitStack
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from vtol_cosim.master.routing import SignalBuffers
+    from vtol_cosim.master.slave import Slave
+
+
+@dataclass
+class KeptInstances:
+    """Initialised FMU instances, the buffers their calls are bound to, their outputs at the start
+    (a recorded row, no time) and the stack that frees them."""
+
+    key: str
+    buffers: SignalBuffers
+    slaves: list[Slave]
+    start_row: np.ndarray
+    owner: ExitStack
+
+
+_kept: KeptInstances | None = None
+
+
+def keep(instances: KeptInstances) -> None:
+    """Keep `instances` for the next run (freeing those kept before)."""
+    global _kept
+    release()
+    _kept = instances
+
+
+def take(key: str) -> KeptInstances | None:
+    """The kept instances if they were made for `key` (the caller then owns them); else None, and
+    whatever was kept is freed."""
+    global _kept
+    kept, _kept = _kept, None
+    if kept is not None and kept.key != key:
+        kept.owner.close()
+        kept = None
+    return kept
+
+
+def release() -> None:
+    """Free the kept instances, if any."""
+    global _kept
+    kept, _kept = _kept, None
+    if kept is not None:
+        kept.owner.close()
+
+
+atexit.register(release)
