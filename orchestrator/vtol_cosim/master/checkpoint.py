@@ -234,7 +234,6 @@ class CheckpointSession:
     def save(self, execution: Execution, slaves: list[Slave], t: float) -> None:
         """The system at communication point t, handed to the save's destination."""
         execution.recorder.flush()
-        recorded = self.memory.result()
         report = execution.report
         checkpoint = Checkpoint(
             self.identity,
@@ -243,7 +242,7 @@ class CheckpointSession:
             {slave.name: slave.serialize_state(t) for slave in slaves},
             {k: v.copy() for k, v in execution.buffers.outputs.items()},
             {k: v.copy() for k, v in execution.buffers.inputs.items()},
-            np.column_stack([recorded.time, recorded.values]),
+            self.memory.rows(),
         )
         dict(self.saves)[t](checkpoint)
 

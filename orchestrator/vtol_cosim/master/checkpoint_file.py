@@ -70,9 +70,7 @@ def encode(checkpoint: Checkpoint) -> bytes:
         arrays.update({f"{kind}/{t}": a for t, a in getattr(checkpoint, kind).items()})
     names = sorted(checkpoint.states)
     arrays.update({f"state/{k}": np.frombuffer(checkpoint.states[n], np.uint8) for k, n in enumerate(names)})
-    buffer = io.BytesIO()
-    np.savez(buffer, **arrays)
-    payload = _fixed_zip_times(buffer.getvalue())
+    payload = _npz(arrays)
     header = {
         "format": FORMAT,
         "vtol_cosim": __version__,
@@ -87,12 +85,15 @@ def encode(checkpoint: Checkpoint) -> bytes:
     return MAGIC + json.dumps(header, sort_keys=True).encode("utf-8") + b"\n" + payload
 
 
-def _fixed_zip_times(data: bytes) -> bytes:
-    """The .npz with every member's time stamp set to 1980-01-01: same arrays, same bytes."""
-    source, out = zipfile.ZipFile(io.BytesIO(data)), io.BytesIO()
+def _npz(arrays: dict[str, np.ndarray]) -> bytes:
+    """The arrays as an uncompressed .npz (what `np.savez` writes) whose every member is time-stamped
+    1980-01-01: same arrays, same bytes."""
+    out = io.BytesIO()
     with zipfile.ZipFile(out, "w", zipfile.ZIP_STORED) as target:
-        for info in source.infolist():
-            target.writestr(zipfile.ZipInfo(info.filename, (1980, 1, 1, 0, 0, 0)), source.read(info))
+        for name, array in arrays.items():
+            info = zipfile.ZipInfo(f"{name}.npy", (1980, 1, 1, 0, 0, 0))
+            with target.open(info, "w", force_zip64=True) as member:
+                np.lib.format.write_array(member, np.asanyarray(array), allow_pickle=False)
     return out.getvalue()
 
 

@@ -203,8 +203,12 @@ class MemorySink:
     def close(self) -> None:
         pass
 
+    def rows(self) -> np.ndarray:
+        """Every row so far, column 0 the time."""
+        return np.vstack(self._blocks) if self._blocks else np.zeros((0, len(self._columns) + 1))
+
     def result(self) -> Result:
-        rows = np.vstack(self._blocks) if self._blocks else np.zeros((0, len(self._columns) + 1))
+        rows = self.rows()
         return Result(rows[:, 0].copy(), self._columns, rows[:, 1:].copy())
 
 
