@@ -16,7 +16,8 @@ W single-threaded worker processes on loopback (its start-up not counted).
 --branching flies one sweep of release times and orders twice, side by side: every flight from 0
 (LocalPool), then shared prefixes flown once and continued from checkpoints (BranchingPool,
 campaign/branching.py), and prints both throughputs, their ratio and whether the rows are equal
-(all but wall_time). The sweep: both release times over 6/12 .. 10/12 of the stop time (150, 175,
+(all but wall_time); --repeat N flies both N times, alternating, and gives the ratio of the total
+wall times. The sweep: both release times over 6/12 .. 10/12 of the stop time (150, 175,
 200, 225, 250 s of a 300 s flight), 5 x 5 flights, one seed, on --workers (default 1) workers.
 """
 
@@ -60,20 +61,26 @@ def release_sweep(stop: float) -> tuple[Variation, ...]:
     )
 
 
-def compare_branching(scenario: str, stop: float, workers: int) -> None:
-    """The sweep flown from 0 and branched, side by side; the rows must be equal."""
+def compare_branching(scenario: str, stop: float, workers: int, repeat: int = 1) -> None:
+    """The sweep flown from 0 and branched, side by side (`repeat` times, alternating, so that a
+    change of the machine's load shows as a spread); the rows must be equal."""
     prepared = prepare_campaign(scenario, 1, variations=release_sweep(stop), stop_time=stop)
     flights = prepared.campaign.combinations
     print(f"{scenario}, {flights} flights of {stop:g} s (release sweep), {workers} worker(s)")
-    print(f"{'mode':10s} {'wall [s]':>9s} {'flights/s':>10s} {'continued':>10s}")
-    tables, rates = [], []
-    for mode, backend in (("from 0", LocalPool(workers)), ("branching", BranchingPool(workers))):
-        wall, result = timed_campaign(prepared, backend)
-        tables.append(result.table.drop(["wall_time"]).sort_by("run_id"))
-        rates.append(flights / wall)
-        continued = getattr(backend, "resumed", 0)
-        print(f"{mode:10s} {wall:9.2f} {rates[-1]:10.3f} {continued:10d}")
-    print(f"branching / from 0: {rates[1] / rates[0]:.2f}x; rows equal: {tables[0].equals(tables[1])}")
+    print(f"{'mode':10s} {'wall [s]':>9s} {'flights/s':>10s} {'continued':>10s} {'ratio':>6s}")
+    tables, walls = [], {"from 0": 0.0, "branching": 0.0}
+    for _ in range(repeat):
+        rates = []
+        for mode, backend in (("from 0", LocalPool(workers)), ("branching", BranchingPool(workers))):
+            wall, result = timed_campaign(prepared, backend)
+            tables.append(result.table.drop(["wall_time"]).sort_by("run_id"))
+            walls[mode] += wall
+            rates.append(flights / wall)
+            continued = getattr(backend, "resumed", 0)
+            ratio = f"{rates[1] / rates[0]:5.2f}x" if len(rates) == 2 else ""
+            print(f"{mode:10s} {wall:9.2f} {rates[-1]:10.3f} {continued:10d} {ratio:>6s}")
+    equal = all(table.equals(tables[0]) for table in tables)
+    print(f"branching / from 0: {walls['from 0'] / walls['branching']:.2f}x; rows equal: {equal}")
 
 
 def dask_backend(workers: int):
@@ -93,10 +100,12 @@ def main() -> None:
     parser.add_argument("--workers", default="1,2,4", help="worker counts, comma-separated")
     parser.add_argument("--dask", action="store_true", help="also on a loopback Dask cluster")
     parser.add_argument("--branching", action="store_true", help="a release sweep, branched and not")
+    parser.add_argument("--repeat", type=int, default=1, help="--branching: both modes this many times")
     args = parser.parse_args()
     if args.branching:
         stop = 300.0 if "--stop" not in sys.argv else args.stop
-        compare_branching(args.scenario, stop, int(args.workers) if "--workers" in sys.argv else 1)
+        workers = int(args.workers) if "--workers" in sys.argv else 1
+        compare_branching(args.scenario, stop, workers, args.repeat)
         return
     counts = [int(w) for w in args.workers.split(",")]
     print(f"{args.scenario}, flights of {args.stop:g} s, {args.per_worker} per worker")

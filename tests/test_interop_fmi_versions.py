@@ -331,13 +331,15 @@ def test_each_model_description_is_checked_against_its_own_fmi_xsd(tmp_path, fmu
     source = fmus / f"CToy{version}.fmu"
     assert read_fmu_info(source).fmi_version == f"{version}.0"
     broken = tmp_path / f"CToy{version}.fmu"
+    shutil.copy2(source, broken)
+    assert read_fmu_info(broken).fmi_version == f"{version}.0"  # read once, remembered
     with zipfile.ZipFile(source) as zin, zipfile.ZipFile(broken, "w") as zout:
         for item in zin.infolist():
             data = zin.read(item)
             if item.filename == "modelDescription.xml":
                 data = data.replace(b'name="u"', b'name="u" bogus="1"', 1)
             zout.writestr(item, data)
-    with pytest.raises(ConfigurationError, match=rf"bogus.*\(FMI {version}\.0 XSD\)"):
+    with pytest.raises(ConfigurationError, match=rf"bogus.*\(FMI {version}\.0 XSD\)"):  # changed: read again
         read_fmu_info(broken)
 
 

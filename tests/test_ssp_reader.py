@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import zipfile
 from dataclasses import replace
 from pathlib import Path
@@ -95,6 +96,31 @@ def test_archive_is_read_and_its_folder_removed(tmp_path, toy_fmu_dir):  # noqa:
         assert extracted.is_dir() and extracted != folder
     assert not extracted.exists()
     assert final_x(archive) == pytest.approx(3.0, abs=1e-12)
+
+
+def test_a_kept_archive_is_unpacked_once_until_it_changes(tmp_path, toy_fmu_dir):  # noqa: F811
+    """keep=True: the next keeping open of the same unchanged archive reads the same folder; a
+    rewritten archive (or another) is unpacked anew and the old folder removed."""
+    folder = write_system(tmp_path / "unpacked", *feed(x0=2.0), fmu_dir=toy_fmu_dir)
+    archive = tmp_path / "toy.ssp"
+
+    def pack(stamp: int) -> None:
+        with zipfile.ZipFile(archive, "w") as zf:
+            for f in folder.iterdir():
+                zf.write(f, f.name)
+        os.utime(archive, ns=(stamp, stamp))  # each packing a modification time of its own
+
+    pack(2_000_000_000)
+    with open_system(archive, keep=True) as system:
+        first = system.ssd_path.parent
+    with open_system(archive, keep=True) as system:
+        assert system.ssd_path.parent == first and first.is_dir()
+    with open_system(archive) as system:  # not keeping: a folder of its own, removed
+        assert system.ssd_path.parent != first
+    pack(3_000_000_000)
+    with open_system(archive, keep=True) as system:
+        assert system.ssd_path.parent != first
+    assert not first.exists()
 
 
 def test_bad_parameter_values_are_all_reported(tmp_path, toy_fmu_dir):  # noqa: F811

@@ -162,7 +162,7 @@ def run_scenario(spec: ScenarioSpec, progress: Callable[[float], None] | None = 
     """
     path = resolve_source(spec.source)
     spec = one_process_for_checkpoints(spec)
-    with unpack_budget(), open_system(path) as system, ExitStack() as stack:
+    with unpack_budget(), open_system(path, spec.keep_instances) as system, ExitStack() as stack:
         algorithm = _early_algorithm(system, spec, stack)
         require_schema_valid(system)
         grid = time_grid(system, spec)

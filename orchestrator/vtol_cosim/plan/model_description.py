@@ -13,8 +13,10 @@ not signals: they cannot be connected or bound.
 
 from __future__ import annotations
 
+import os
 import re
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 from fmpy import platform, platform_tuple, read_model_description, sharedLibraryExtension
@@ -181,9 +183,24 @@ def read_fmu_info(path: Path) -> FmuInfo:
 
     Checked, in this order: the zip and its entries (as for archives), the hardened parse (no
     DTD), the XSD of its FMI version, a C-name modelIdentifier with a binary for this platform, unique
-    variable names. Any failure is a ConfigurationError naming the FMU.
+    variable names. Any failure is a ConfigurationError naming the FMU. A file read before and not
+    changed since (path, device, inode, size, modification time) is not read again: a run reads
+    each FMU twice (seed, plan), a branching campaign's flights fly one kept copy (master/kept.py).
     """
     path = Path(path)
+    try:
+        info = os.stat(path)
+    except (OSError, ValueError):
+        return _read_fmu_info(path)  # whatever is wrong with it, said as always
+    return _read_fmu_info_once(path, (info.st_dev, info.st_ino, info.st_size, info.st_mtime_ns))
+
+
+@lru_cache(maxsize=64)
+def _read_fmu_info_once(path: Path, identity: tuple[int, int, int, int]) -> FmuInfo:
+    return _read_fmu_info(path)
+
+
+def _read_fmu_info(path: Path) -> FmuInfo:
     _model_description(path)
     try:
         description = read_model_description(str(path), validate=False)

@@ -23,7 +23,7 @@ from urllib.parse import unquote, urlparse
 from lxml import etree
 
 from vtol_cosim.errors import ConfigurationError
-from vtol_cosim.ssp.archive import extract_archive, private_folder
+from vtol_cosim.ssp.archive import extract_archive, new_private_folder, private_folder, remove_private_folder
 from vtol_cosim.ssp.xmlsafe import parse_xml
 
 __all__ = ["element_name", "extract_archive", "open_system", "parse_xml", "read_ssd", "read_ssv"]
@@ -560,12 +560,36 @@ def read_ssd(path: Path, archive: Path | None = None) -> System:
 
 
 # -- archives and folders ------------------------------------------------------------------------
+_kept_archive: list[tuple[tuple, Path]] = []  # (the archive file's identity, where it is unpacked)
+
+
+def _kept_unpacked(path: Path) -> Path:
+    """The private folder `path` is unpacked in, kept from the last `open_system(..., keep=True)` of
+    the same unchanged file (path, device, inode, size, modification time); any other is removed."""
+    info = path.stat()
+    identity = (str(path.resolve()), info.st_dev, info.st_ino, info.st_size, info.st_mtime_ns)
+    if _kept_archive and _kept_archive[0][0] == identity:
+        return _kept_archive[0][1]
+    while _kept_archive:
+        remove_private_folder(_kept_archive.pop()[1])
+    folder = new_private_folder("vtol_ssp_")
+    try:
+        extract_archive(path, folder)
+    except BaseException:
+        remove_private_folder(folder)
+        raise
+    _kept_archive.append((identity, folder))
+    return folder
+
+
 @contextmanager
-def open_system(path: str | Path) -> Iterator[System]:
+def open_system(path: str | Path, keep: bool = False) -> Iterator[System]:
     """The `System` of an .ssp archive, an unpacked folder or an .ssd, while the context lasts.
 
     An archive is unpacked into a private temporary folder, removed when the context ends
-    (on errors and Ctrl-C too).
+    (on errors and Ctrl-C too). `keep`: the folder stays for the next `keep` open of the same
+    unchanged archive in this process (a branching campaign's flights, which fly one private copy
+    of the archive, master/kept.py); it goes when another archive is kept, and at exit.
     """
     path = Path(path)
     try:
@@ -581,6 +605,11 @@ def open_system(path: str | Path) -> Iterator[System]:
         if not ssd.is_file():
             raise ConfigurationError(f"folder has no {SSD_NAME}", file=path)
         yield read_ssd(ssd)
+    elif keep and (path.suffix.lower() == ".ssp" or zipfile.is_zipfile(path)):
+        folder = _kept_unpacked(path)
+        if not (folder / SSD_NAME).is_file():
+            raise ConfigurationError(f"archive has no {SSD_NAME} at its root", file=path)
+        yield read_ssd(folder / SSD_NAME, archive=path)
     elif path.suffix.lower() == ".ssp" or zipfile.is_zipfile(path):
         with private_folder("vtol_ssp_") as folder:
             extract_archive(path, folder)
