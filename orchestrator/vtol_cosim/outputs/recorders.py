@@ -208,8 +208,10 @@ class MemorySink:
         return np.vstack(self._blocks) if self._blocks else np.zeros((0, len(self._columns) + 1))
 
     def result(self) -> Result:
-        rows = self.rows()
-        return Result(rows[:, 0].copy(), self._columns, rows[:, 1:].copy())
+        if not self._blocks:
+            return Result(np.zeros(0), self._columns, np.zeros((0, len(self._columns))))
+        time = np.concatenate([block[:, 0] for block in self._blocks])
+        return Result(time, self._columns, np.concatenate([block[:, 1:] for block in self._blocks]))
 
 
 def write_mat(result: Result, path: Path) -> Path:
