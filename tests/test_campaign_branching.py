@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
-from vtol_cosim.campaign.branching import BranchingPool, plan_branches
+from vtol_cosim.campaign.branching import BranchingPool, by_readiness, plan_branches
 from vtol_cosim.campaign.run import prepare_campaign, run_campaign
 from vtol_cosim.campaign.runner import LocalPool
 from vtol_cosim.campaign.spec import Variation
@@ -55,6 +55,22 @@ def test_each_flight_continues_the_placed_one_it_shares_the_longest_prefix_with(
             assert branch.resume_at < first <= branch.resume_at + 0.01 + 1e-9
         placed[branch.flight.run_id] = branch
     assert sum(b.parent is None for b in branches) == 2
+
+
+def test_flights_are_handed_out_as_soon_as_they_can_start_parents_first(archive):
+    """Placed latest releases first, flown soonest first: with equal paces a child can start when its
+    parent reaches the checkpoint, so the flights from 0 come first, then by checkpoint time."""
+    branches = plan_branches(_sweep(archive, runs=2).campaign.flights(), _sweep(archive).archive)
+    ordered = by_readiness(branches)
+    assert sorted(b.flight.run_id for b in ordered) == sorted(b.flight.run_id for b in branches)
+    seen = set()
+    for branch in ordered:
+        assert branch.parent is None or branch.parent in seen
+        seen.add(branch.flight.run_id)
+    starts = [0.0 if b.resume_at is None else b.resume_at for b in ordered]
+    assert starts == sorted(starts) and starts[:2] == [0.0, 0.0]
+    assert ordered[2].resume_at == min(b.resume_at for b in branches if b.parent is not None)
+    assert starts != [0.0 if b.resume_at is None else b.resume_at for b in branches]  # not the placing order
 
 
 def test_flights_that_differ_in_more_than_event_times_share_nothing(archive):

@@ -166,6 +166,16 @@ def fly_branch(flight: Flight, archive: str, branch: Branch, folder: str) -> Out
     return Outcome(flight.run_id, FAILED, None, message, time.perf_counter() - started)
 
 
+def by_readiness(branches: list[Branch]) -> list[Branch]:
+    """The branches in the order they can start: flights from 0 first, then by the checkpoint time
+    they continue. At equal paces every flight reaches a time T of the flight at the same moment,
+    so a child can start when T is reached whichever parent writes it; a free worker then takes
+    the flight that can start soonest (in the placing order, latest releases first, it would wait
+    for the root's latest checkpoint). A child's checkpoint is after the one its parent continued
+    (master/checkpoint.py refuses any other), so parents still come first."""
+    return sorted(branches, key=lambda branch: -math.inf if branch.resume_at is None else branch.resume_at)
+
+
 class BranchingPool:
     """`workers` local flight processes flying a campaign as a tree of checkpoints (`plan_branches`)."""
 
@@ -189,6 +199,7 @@ class BranchingPool:
             yield from self._fly(plan_branches(flights, snapshot), snapshot, folder)
 
     def _fly(self, branches: list[Branch], archive: Path, folder: str) -> Iterator[Outcome]:
+        branches = by_readiness(branches)
         hosts = [FlightHost(self.recycle_after) for _ in range(min(self.workers, len(branches)))]
         ended = {b.flight.run_id: threading.Event() for b in branches}
 
