@@ -18,6 +18,7 @@ use it, and at exit.
 from __future__ import annotations
 
 import atexit
+import threading
 from contextlib import ExitStack
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -42,20 +43,27 @@ class KeptInstances:
 
 
 _kept: KeptInstances | None = None
+_lock = threading.Lock()  # runs in threads of one process hand the one set over whole
+
+
+def _swap(instances: KeptInstances | None) -> KeptInstances | None:
+    global _kept
+    with _lock:
+        kept, _kept = _kept, instances
+    return kept
 
 
 def keep(instances: KeptInstances) -> None:
     """Keep `instances` for the next run (freeing those kept before)."""
-    global _kept
-    release()
-    _kept = instances
+    before = _swap(instances)
+    if before is not None:
+        before.owner.close()
 
 
 def take(key: str) -> KeptInstances | None:
     """The kept instances if they were made for `key` (the caller then owns them); else None, and
     whatever was kept is freed."""
-    global _kept
-    kept, _kept = _kept, None
+    kept = _swap(None)
     if kept is not None and kept.key != key:
         kept.owner.close()
         kept = None
@@ -64,8 +72,7 @@ def take(key: str) -> KeptInstances | None:
 
 def release() -> None:
     """Free the kept instances, if any."""
-    global _kept
-    kept, _kept = _kept, None
+    kept = _swap(None)
     if kept is not None:
         kept.owner.close()
 
