@@ -229,3 +229,17 @@ def test_a_release_time_change_that_rewrites_the_past_is_refused(
     with pytest.raises(FMICallException, match="discard"):
         run.slave.doStep(2.0, 0.5)
     run.free()
+
+
+def test_a_fixed_parameter_set_between_steps_is_refused(fmu: Path, unzipped: Path, capfd) -> None:
+    """Our master never sets a fixed parameter between steps (Slave.set_value refuses it); another
+    master that did gets an error logged and the next step discarded, not a silent change."""
+    run = Instance(fmu, unzipped, {}, logging=True)
+    run.slave.exitInitializationMode()
+    run.slave.doStep(0.0, 0.5)
+    run.slave.setReal([run.vr["m_uav"]], [30.0])
+    captured = capfd.readouterr()
+    assert "m_uav cannot change after initialisation" in captured.out + captured.err
+    with pytest.raises(FMICallException, match="discard"):
+        run.slave.doStep(0.5, 0.5)
+    run.free()
