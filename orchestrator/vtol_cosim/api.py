@@ -77,6 +77,7 @@ class ScenarioSpec:
     coupling: CouplingSettings = field(default_factory=CouplingSettings)
     checkpoints: tuple[tuple[float, Path], ...] = ()  # (time, file) of each checkpoint to write
     resume_from: Path | None = None  # a checkpoint file this run continues (docs/checkpoints.md)
+    keep_instances: bool = False  # with checkpoints: leave the FMU instances to the next run (kept.py)
 
 
 @dataclass(frozen=True)
@@ -162,7 +163,7 @@ def run_scenario(spec: ScenarioSpec, progress: Callable[[float], None] | None = 
     """
     path = resolve_source(spec.source)
     spec = one_process_for_checkpoints(spec)
-    with unpack_budget(), open_system(path) as system, ExitStack() as stack:
+    with unpack_budget(), open_system(path, spec.keep_instances) as system, ExitStack() as stack:
         algorithm = _early_algorithm(system, spec, stack)
         require_schema_valid(system)
         grid = time_grid(system, spec)
@@ -170,7 +171,9 @@ def run_scenario(spec: ScenarioSpec, progress: Callable[[float], None] | None = 
         plan = make_plan(system, overrides)
         check_fmu_contents(plan, grid)
         check_memory(plan, grid)
-        session = open_session(plan, grid, spec.algorithm, spec.checkpoints, spec.resume_from)
+        session = open_session(
+            plan, grid, spec.algorithm, spec.checkpoints, spec.resume_from, spec.keep_instances
+        )
         if spec.out_dir is not None:
             claim_folder(Path(os.path.abspath(spec.out_dir)), RUN_FILES)
         if algorithm is None:  # what could not be made before the checks fails here, in their order
