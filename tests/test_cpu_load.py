@@ -51,19 +51,19 @@ def test_without_a_window_the_load_average_stands_in(monkeypatch):
     monkeypatch.setattr(cpu_load.os, "getloadavg", lambda: (3.25, 0.0, 0.0))
     monkeypatch.setattr(cpu_load, "_start", None)
     assert cpu_load.others_busy() == 3.25
-    monkeypatch.setattr(cpu_load, "_start", cpu_load.sample())  # too short a window to tell
-    assert cpu_load.others_busy() == 3.25
     old = cpu_load.CpuSample(time.monotonic() - 2 * cpu_load.MAX_WINDOW_S, 0.0, 0.0)
     monkeypatch.setattr(cpu_load, "_start", old)  # too old to be current
     assert cpu_load.others_busy() == 3.25
 
 
 def test_with_a_window_the_load_average_is_not_asked(monkeypatch):
-    """The load average still holds the command before this one; the window does not."""
+    """The load average still holds the command before this one; the window does not. Asked at
+    once after the start, the window is first made long enough to tell (the clock's ticks)."""
     monkeypatch.setattr(cpu_load.os, "getloadavg", lambda: pytest.fail("load average asked"))
     monkeypatch.setattr(cpu_load, "_start", cpu_load.sample())
-    time.sleep(cpu_load.MIN_WINDOW_S + 0.05)
-    assert 0.0 <= cpu_load.others_busy() <= len(os.sched_getaffinity(0))
+    busy = cpu_load.others_busy()
+    assert time.monotonic() - cpu_load._start.at >= cpu_load.MIN_WINDOW_S
+    assert 0.0 <= busy <= len(os.sched_getaffinity(0))
 
 
 def _wait_gone(pid: int) -> None:

@@ -55,9 +55,10 @@ def start() -> None:
 
 
 def others_busy() -> float:
-    """The CPUs busy with other work than ours: over the window since `start()`, else the load average
-    (0 where neither is known)."""
-    if _start is not None and MIN_WINDOW_S <= time.monotonic() - _start.at <= MAX_WINDOW_S:
+    """The CPUs busy with other work than ours: over the window since `start()` (asked sooner than
+    `MIN_WINDOW_S` after it, this waits until then), else the load average (0 where neither is known)."""
+    if _start is not None and time.monotonic() - _start.at <= MAX_WINDOW_S:
+        time.sleep(max(0.0, _start.at + MIN_WINDOW_S - time.monotonic()))
         now = sample()
         if now is not None:
             return window(_start, now).others

@@ -51,8 +51,8 @@ def resolve_processes(processes: int | str, algorithm: str, steps: int) -> int:
         raise ConfigurationError(f"must be 1, 2 or auto, not {processes!r}", element="--processes")
     if text == "auto":
         # two busy processes on a machine already busy wait on each other at every step (5 times slower)
-        parallel = parallel_supported() and cpus_free() >= MIN_FREE_CPUS
-        return 2 if algorithm == "jacobi" and steps >= MIN_STEPS and parallel else 1
+        worth_it = algorithm == "jacobi" and steps >= MIN_STEPS and parallel_supported()
+        return 2 if worth_it and cpus_free() >= MIN_FREE_CPUS else 1  # the CPUs asked only then
     if text == "2" and algorithm != "jacobi":
         raise ConfigurationError(
             f"2 processes need the jacobi algorithm ({algorithm} steps one FMU after another)",
