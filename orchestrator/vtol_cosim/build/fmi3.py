@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pythonfmu
 
-from vtol_cosim.build.fmus import BUNDLED_PACKAGES, HOST_REQUIREMENTS, WRAPPER_DIR, FmuSource
+from vtol_cosim.build.fmus import BUNDLED_PACKAGES, HOST_REQUIREMENTS, WRAPPER_DIR, FmuSource, install_file
 from vtol_cosim.paths import FMI3_PACKAGE
 
 SCRIPT = '''"""{name} as an FMI 3.0 co-simulation FMU, written by `vtol-cosim build --fmi-version 3`.
@@ -78,4 +78,4 @@ def build_fmu3(source: FmuSource, dest_dir: Path) -> Path:
             shutil.copy2(module, fmi2_library)
         bundled = [*BUNDLED_PACKAGES, FMI3_PACKAGE, WRAPPER_DIR, fmi2_library, requirements]
         built = FmuBuilder.build_FMU(script, dest=work / "out", project_files=bundled, **OPTIONS)
-        return Path(shutil.move(built, dest_dir / f"{source.model_identifier}.fmu"))
+        return install_file(Path(built), dest_dir / f"{source.model_identifier}.fmu")

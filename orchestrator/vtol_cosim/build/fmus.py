@@ -4,19 +4,30 @@ Each FMU bundles its wrapper module, the shared `vtol_fmi` plumbing and the `vto
 (identical in every FMU, so that the interpreter pythonfmu shares per process may cache them once),
 plus `resources/requirements.txt` naming what the host Python must provide. Where the sources are
 read and the products written: paths.py (`dest_dir`/`fmu_dir`/`ssp_dir` None means its default).
+
+Every product is written whole (under a temporary name beside it, then renamed: `install_file`,
+outputs/files.atomic_file), and `ensure_scenario` builds under a lock on the FMU folder: two
+commands started at once in a fresh installation both found the FMUs stale, and one packed into
+its archive the FMU the other was still writing (a truncated Wind.fmu, which every later command
+then refused).
 """
 
 from __future__ import annotations
 
 import importlib
 import inspect
+import shutil
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
+from vtol_cosim.outputs.files import atomic_file
 from vtol_cosim.paths import BUNDLED_PACKAGES, SCENARIO_DIR, SYSTEM_SSD, WRAPPER_DIR, build_dirs
 
 HOST_REQUIREMENTS = "numpy>=1.24\n"
+LOCK_NAME = ".build.lock"
 
 
 @dataclass(frozen=True)
@@ -58,15 +69,22 @@ def build_fmu(source: FmuSource, dest_dir: Path | None = None) -> Path:
     with tempfile.TemporaryDirectory(prefix="vtol_build_") as tmp:
         requirements = Path(tmp) / "requirements.txt"
         requirements.write_text(HOST_REQUIREMENTS)
-        return Path(
-            FmuBuilder.build_FMU(
-                source.script,
-                dest=dest_dir / f"{source.model_identifier}.fmu",
-                project_files=[*BUNDLED_PACKAGES, requirements],
-                canGetAndSetFMUstate=True,
-                canSerializeFMUstate=True,
-            )
+        built = FmuBuilder.build_FMU(
+            source.script,
+            dest=Path(tmp) / f"{source.model_identifier}.fmu",
+            project_files=[*BUNDLED_PACKAGES, requirements],
+            canGetAndSetFMUstate=True,
+            canSerializeFMUstate=True,
         )
+        return install_file(Path(built), dest_dir / f"{source.model_identifier}.fmu")
+
+
+def install_file(built: Path, target: Path) -> Path:
+    """Put `built` at `target` whole: a process reading `target` meanwhile (another command packing
+    an archive from it) sees the old file or the new one, never a part of it."""
+    with built.open("rb") as source, atomic_file(target) as stream:
+        shutil.copyfileobj(source, stream)
+    return target
 
 
 def output_dirs(fmi_version: int, root: Path | None = None) -> tuple[Path, Path]:
@@ -163,8 +181,7 @@ def pack_scenario(name: str, fmu_dir: Path | None = None, ssp_dir: Path | None =
         )
     target = archive_path(name, ssp_dir)
     target.parent.mkdir(parents=True, exist_ok=True)
-    partial = target.with_suffix(".ssp.partial")
-    with zipfile.ZipFile(partial, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+    with atomic_file(target) as stream, zipfile.ZipFile(stream, "w", compression=zipfile.ZIP_DEFLATED) as zf:
         entries = [("SystemStructure.ssd", ssd)]
         entries += [(f"resources/{f.name}", f.read_bytes()) for f in fmus]
         entries += [(f"resources/{s.name}", s.read_bytes()) for s in ssvs]
@@ -173,7 +190,6 @@ def pack_scenario(name: str, fmu_dir: Path | None = None, ssp_dir: Path | None =
             info.compress_type = zipfile.ZIP_DEFLATED
             info.external_attr = 0o644 << 16
             zf.writestr(info, data)
-    partial.replace(target)
     return target
 
 
@@ -205,11 +221,42 @@ def ensure_scenario(name: str, fmu_dir: Path | None = None, ssp_dir: Path | None
     defaults = build_dirs()
     fmu_dir = defaults.fmus if fmu_dir is None else fmu_dir
     ssp_dir = defaults.ssp if ssp_dir is None else ssp_dir
-    stale = stale_fmus(fmu_dir)
-    if stale:
-        build_all(fmu_dir, stale)
-    target = archive_path(name, ssp_dir)
-    inputs = [SYSTEM_SSD, *(SCENARIO_DIR / name).glob("*.ssv"), *fmu_dir.glob("*.fmu")]
-    if not target.exists() or target.stat().st_mtime < _newest(inputs):
-        pack_scenario(name, fmu_dir, ssp_dir)
+    with build_lock(fmu_dir):
+        stale = stale_fmus(fmu_dir)
+        if stale:
+            build_all(fmu_dir, stale)
+        target = archive_path(name, ssp_dir)
+        inputs = [SYSTEM_SSD, *(SCENARIO_DIR / name).glob("*.ssv"), *fmu_dir.glob("*.fmu")]
+        if not target.exists() or target.stat().st_mtime < _newest(inputs) or not _holds(target, fmu_dir):
+            pack_scenario(name, fmu_dir, ssp_dir)
     return target
+
+
+@contextmanager
+def build_lock(folder: Path) -> Iterator[None]:
+    """One build at a time in `folder`, across processes (an advisory lock on `folder/.build.lock`);
+    where there is no fcntl (Windows) none is taken: every file is still written whole."""
+    try:
+        import fcntl
+    except ImportError:
+        yield
+        return
+    folder.mkdir(parents=True, exist_ok=True)
+    with open(folder / LOCK_NAME, "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file is closed
+        yield
+
+
+def _holds(archive: Path, fmu_dir: Path) -> bool:
+    """Whether every FMU in `archive` has the size of the FMU of that name in `fmu_dir`: an archive
+    packed from an FMU still being written (before every file was written whole) is packed again."""
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(archive) as zf:
+            sizes = {Path(i.filename).name: i.file_size for i in zf.infolist() if i.filename.endswith(".fmu")}
+    except (OSError, zipfile.BadZipFile):
+        return False
+    return all(
+        (fmu_dir / name).is_file() and (fmu_dir / name).stat().st_size == size for name, size in sizes.items()
+    )
