@@ -421,6 +421,54 @@ def test_the_memory_estimate_is_what_the_result_holds(workspace):  # noqa: F811
     assert memory.results_bytes(plan, grid) == memory.PEAK_COPIES * one_copy
 
 
+def test_a_run_folder_another_run_writes_is_refused_and_its_files_are_kept(workspace, capsys):  # noqa: F811
+    """Two runs into one folder at once each removed and replaced the other's files, leaving a mix
+    (results.csv of one, plots of the other). The second is refused in one line, before it
+    touches anything: the first one's files stay as they are."""
+    import fcntl
+
+    assert main(workspace.run(workspace.system())) == 0, capsys.readouterr().err
+    before = {p.name: p.read_bytes() for p in workspace.out.iterdir() if p.name != ".run.lock"}
+    with open(workspace.out / ".run.lock", "w") as held:
+        held.write(f"{os.getpid()}\n")
+        held.flush()
+        fcntl.flock(held, fcntl.LOCK_EX)
+        assert main(workspace.run(workspace.system())) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("vtol-cosim: error: ") and "\n" not in err
+    assert (
+        f"another run (pid {os.getpid()}) is writing this folder: wait for it to end or use another --out"
+        in err
+    )
+    assert {p.name: p.read_bytes() for p in workspace.out.iterdir() if p.name != ".run.lock"} == before
+    assert main(workspace.run(workspace.system())) == 0  # the lock went with the file's closing
+
+
+@pytest.mark.slow
+def test_two_runs_started_together_into_one_folder_leave_one_whole_run(tmp_path):
+    """The same through the command line, as a shell's `&` does, with two flights that differ from
+    the start (calm air, turbulence): one run writes the folder, the other is refused (exit 2)
+    unless it starts after the first has ended; either way summary.json and results.csv are of one
+    flight (its peak roll as summary.json gives it is the CSV's)."""
+    out = tmp_path / "same"
+    commands = [
+        [sys.executable, "-m", "vtol_cosim.cli", "run", scenario, "--stop", "20", "--out", str(out)]
+        for scenario in ("calm", "simultaneous")
+    ]
+    processes = [
+        subprocess.Popen(c, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for c in commands
+    ]
+    results = [(p.returncode, err) for p in processes for _, err in [p.communicate(timeout=300)]]
+    assert all(code in (0, EXIT_BAD_INPUT) for code, _ in results), results
+    assert any(code == 0 for code, _ in results)
+    refused = [err for code, err in results if code == EXIT_BAD_INPUT]
+    assert all("is writing this folder" in err for err in refused), refused
+    summary = json.loads((out / "summary.json").read_text())
+    csv = pd.read_csv(out / "results.csv")
+    assert len(csv) == 2001
+    assert summary["peak_roll"] == pytest.approx(float(np.abs(csv["Plant.phi"]).max()), rel=1e-12)
+
+
 # -- campaigns ------------------------------------------------------------------------------------
 def campaign(out, *options: str) -> list[str]:
     return ["campaign", "calm", "--runs", "1", "--stop", "1", "--workers", "1", "--out", str(out), *options]

@@ -23,7 +23,7 @@ from vtol_cosim.master.checkpoint import CheckpointSession, open_session
 from vtol_cosim.master.coupling_settings import CouplingSettings
 from vtol_cosim.master.execution import Execution, ExecutionReport, TimeGrid
 from vtol_cosim.master.interrupts import deferred_interrupts, exit_now, raise_if_interrupted
-from vtol_cosim.outputs.files import claim_folder, write_atomic
+from vtol_cosim.outputs.files import claimed_folder, write_atomic
 from vtol_cosim.outputs.mat_file import write_mat
 from vtol_cosim.outputs.recorders import CsvSink, MemorySink, Result, Sink
 from vtol_cosim.plan.checks import Override, Problem
@@ -175,7 +175,7 @@ def run_scenario(spec: ScenarioSpec, progress: Callable[[float], None] | None = 
             plan, grid, spec.algorithm, spec.checkpoints, spec.resume_from, spec.keep_instances
         )
         if spec.out_dir is not None:
-            claim_folder(Path(os.path.abspath(spec.out_dir)), RUN_FILES)
+            stack.enter_context(claimed_folder(Path(os.path.abspath(spec.out_dir)), RUN_FILES))
         if algorithm is None:  # what could not be made before the checks fails here, in their order
             algorithm = _algorithm(spec, grid)
         return _execute(spec, plan, grid, system.name, progress, algorithm, session)

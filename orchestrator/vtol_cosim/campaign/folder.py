@@ -9,44 +9,19 @@ campaign.json or runs.parquet say) is refused: its rows would mix with the new o
 
 from __future__ import annotations
 
-import fcntl
 import json
-import os
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 
 from vtol_cosim.errors import ConfigurationError
-from vtol_cosim.outputs.files import reason
+from vtol_cosim.outputs import files
 
 LOCK_FILE = ".campaign.lock"
 CAMPAIGN_FILE = "campaign.json"
 
 
-@contextmanager
-def locked_folder(out_dir: Path) -> Iterator[None]:
+def locked_folder(out_dir: Path):
     """Hold the folder's lock while the block runs; a ConfigurationError if another command has it."""
-    path = out_dir / LOCK_FILE
-    flags = os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
-    try:
-        fd = os.open(path, flags, 0o644)
-    except OSError as error:
-        raise ConfigurationError(f"cannot open the lock file: {reason(error)}", file=path) from None
-    try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            holder = os.pread(fd, 32, 0).decode("ascii", "replace").strip()
-            raise ConfigurationError(
-                f"another campaign command{f' (pid {holder})' if holder else ''} is writing this folder: "
-                "wait for it to end or use another --out",
-                file=out_dir,
-            ) from None
-        os.ftruncate(fd, 0)
-        os.pwrite(fd, f"{os.getpid()}\n".encode("ascii"), 0)
-        yield
-    finally:
-        os.close(fd)
+    return files.locked_folder(out_dir, LOCK_FILE, "campaign command")
 
 
 def previous_definition(out_dir: Path) -> dict:

@@ -8,13 +8,16 @@
 - `create_exclusive(path)`: a new file for streaming (results.csv), after removing whatever is
   at `path` (unlink removes a link, not what it points to); O_EXCL | O_NOFOLLOW refuse a link
   planted in between.
-- `claim_folder(folder, names)`: the folder created and checked (its name must encode in the
-  file system's encoding, UTF-8 here, so that the results are not lost after the run); the
-  files of an earlier run (`names`) removed, so nothing stale is left beside the new results.
+- `claimed_folder(folder, names)`: the folder created and checked (its name must encode in the
+  file system's encoding, UTF-8 here, so that the results are not lost after the run), locked
+  against another run writing it at the same time (`locked_folder`, as a campaign's folder is),
+  and the files of an earlier run (`names`) removed, so nothing stale is left beside the new
+  results.
 """
 
 from __future__ import annotations
 
+import errno
 import os
 import sys
 import tempfile
@@ -26,6 +29,7 @@ from typing import BinaryIO
 from vtol_cosim.errors import ConfigurationError, OutputError
 
 FILE_MODE = 0o644
+RUN_LOCK = ".run.lock"  # held by the run writing the folder (`claimed_folder`)
 
 
 def reason(error: OSError) -> str:
@@ -97,8 +101,11 @@ def create_exclusive(path: Path) -> int:
         raise OutputError(path, f"cannot create: {reason(error)}") from None
 
 
-def claim_folder(folder: Path, names: Iterable[str]) -> None:
-    """Create `folder` if needed and remove the files `names` an earlier run left there."""
+@contextmanager
+def claimed_folder(folder: Path, names: Iterable[str]) -> Iterator[None]:
+    """`folder` created if needed and locked for the block (`locked_folder`, against another run
+    writing it at the same time: each would remove and replace the other's files, leaving a mix),
+    then the files `names` an earlier run left there removed."""
     check_encodable(folder)
     try:
         folder.mkdir(parents=True, exist_ok=True)
@@ -107,8 +114,48 @@ def claim_folder(folder: Path, names: Iterable[str]) -> None:
         raise ConfigurationError(f"cannot create the output folder: {text}", file=folder) from None
     if not os.access(folder, os.W_OK | os.X_OK):
         raise ConfigurationError("the output folder is not writable", file=folder)
-    for name in names:
-        _unlink(folder / name)
+    with locked_folder(folder, RUN_LOCK, "run"):
+        for name in names:
+            _unlink(folder / name)
+        yield
+
+
+@contextmanager
+def locked_folder(folder: Path, lock_name: str, holder: str) -> Iterator[None]:
+    """Hold an exclusive `fcntl` lock on `folder/lock_name` while the block runs (released by the
+    system when the process ends, however it ends: no stale lock to clear by hand); a
+    ConfigurationError naming the other command's pid if another `holder` has it. Where the system
+    has no such locks (Windows, some network file systems) none is taken."""
+    try:
+        import fcntl
+    except ImportError:
+        yield
+        return
+    path = folder / lock_name
+    flags = os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
+    try:
+        fd = os.open(path, flags, FILE_MODE)
+    except OSError as error:
+        raise ConfigurationError(f"cannot open the lock file: {reason(error)}", file=path) from None
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            other = os.pread(fd, 32, 0).decode("ascii", "replace").strip()
+            raise ConfigurationError(
+                f"another {holder}{f' (pid {other})' if other else ''} is writing this folder: "
+                "wait for it to end or use another --out",
+                file=folder,
+            ) from None
+        except OSError as error:
+            if error.errno not in (errno.ENOLCK, errno.EOPNOTSUPP, errno.ENOTSUP):
+                raise ConfigurationError(f"cannot lock: {reason(error)}", file=path) from None
+        else:
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, f"{os.getpid()}\n".encode("ascii"), 0)
+        yield
+    finally:
+        os.close(fd)
 
 
 def refuse_link(path: Path) -> None:
