@@ -258,7 +258,7 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
         choices=("1", "2", "auto"),
         default="auto",
         help="processes stepping the FMUs (jacobi, x86-64): auto = 2 for runs of 5000 steps or more "
-        "while 1.5 CPUs are free of other work (CPUs less the 1-minute load average), else 1; "
+        "while other work leaves 1.5 CPUs free (measured while this command runs), else 1; "
         "the results are the same",
     )
     parser.add_argument(
