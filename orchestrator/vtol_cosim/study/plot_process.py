@@ -20,6 +20,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from vtol_cosim.cpu_load import others_busy
+
 if TYPE_CHECKING:
     from vtol_cosim.study.plots import FlightData
 
@@ -28,8 +30,6 @@ def fork_pays() -> bool:
     """Whether the plots of a flight are worth drawing on two processes: while other work leaves a
     CPU free (`cpu_load.others_busy`). The fork costs 0.3-0.4 s of CPU a flight of its own
     (measured on the busy project machine), which only a CPU that would otherwise idle repays."""
-    from vtol_cosim.cpu_load import others_busy
-
     try:
         return others_busy() < len(os.sched_getaffinity(0)) - 1
     except AttributeError:  # no affinity (Windows, macOS): no fork either
