@@ -200,6 +200,22 @@ def test_what_takes_effect_before_the_checkpoint_is_refused(archive, flown, tmp_
     assert not (tmp_path / "b").exists()  # what the checkpoint's header shows: refused before anything runs
 
 
+def test_a_refused_continuation_leaves_the_earlier_run_in_its_folder(archive, flown, tmp_path):
+    """Refused once its FMUs are up (its changed parameters act before the checkpoint), a run
+    writes nothing into the folder and puts the earlier run's files back as they were: bad input
+    loses nothing."""
+    _, _, _, saved = flown
+    folder = tmp_path / "kept"
+    run_scenario(_spec(archive, folder, processes=1))
+    before = {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()}
+    earlier = Override("PayloadRelease", "t_release_left", 10.0)
+    with pytest.raises(ConfigurationError, match=r"PayloadRelease's outputs differ"):
+        run_scenario(_spec(archive, folder, earlier, resume_from=saved))
+    assert {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()} == before
+    assert sorted(p.name for p in folder.iterdir() if not p.is_file()) == []  # nothing set aside is left
+    assert len(before) == 9  # results.csv, .mat, summary.json, five plots, and the run's lock file
+
+
 def test_gauss_seidel_branches_too(archive, tmp_path):
     saved = tmp_path / "gs.vck"
     run_scenario(_spec(archive, None, algorithm="gauss-seidel", checkpoints=((AT, saved),)))

@@ -421,6 +421,21 @@ def test_the_memory_estimate_is_what_the_result_holds(workspace):  # noqa: F811
     assert memory.results_bytes(plan, grid) == memory.PEAK_COPIES * one_copy
 
 
+def test_a_link_planted_where_the_earlier_run_is_set_aside_is_not_followed(workspace, capsys):  # noqa: F811
+    """The earlier run's files wait in DIR/.earlier-run while a run starts: a link planted there
+    (to a folder of someone else's) is removed, never written through or emptied."""
+    assert main(workspace.run(workspace.system())) == 0, capsys.readouterr().err
+    victim = workspace.root / "victim-folder"
+    victim.mkdir()
+    (victim / "results.csv").write_text("not ours\n")
+    (workspace.out / ".earlier-run").symlink_to(victim, target_is_directory=True)
+    assert main(workspace.run(workspace.system())) == 0, capsys.readouterr().err
+    assert sorted(p.name for p in victim.iterdir()) == ["results.csv"]
+    assert (victim / "results.csv").read_text() == "not ours\n"
+    assert not (workspace.out / ".earlier-run").exists()
+    assert len(data_rows(workspace.out / "results.csv")) == ROWS
+
+
 def test_a_run_folder_another_run_writes_is_refused_and_its_files_are_kept(workspace, capsys):  # noqa: F811
     """Two runs into one folder at once each removed and replaced the other's files, leaving a mix
     (results.csv of one, plots of the other). The second is refused in one line, before it

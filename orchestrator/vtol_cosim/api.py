@@ -23,7 +23,7 @@ from vtol_cosim.master.checkpoint import CheckpointSession, open_session
 from vtol_cosim.master.coupling_settings import CouplingSettings
 from vtol_cosim.master.execution import Execution, ExecutionReport, TimeGrid
 from vtol_cosim.master.interrupts import deferred_interrupts, exit_now, raise_if_interrupted
-from vtol_cosim.outputs.files import claimed_folder, write_atomic
+from vtol_cosim.outputs.files import EarlierRun, claimed_folder, write_atomic
 from vtol_cosim.outputs.mat_file import write_mat
 from vtol_cosim.outputs.recorders import CsvSink, MemorySink, Result, Sink
 from vtol_cosim.plan.checks import Override, Problem
@@ -156,7 +156,8 @@ def run_scenario(spec: ScenarioSpec, progress: Callable[[float], None] | None = 
     Checked before anything runs, each error naming its place: the source, the SSD and .ssv files
     against the SSP XSD, the FMUs, the whole configuration with the overrides and seed, the times,
     what the FMU files hold (fmu_contents.py), the memory the results need, the output folder
-    (the files of an earlier run in it are removed: a run owns its folder). Ctrl-C during the run
+    (locked for the run; the files of an earlier run in it are removed: a run owns its folder,
+    unless the run is refused before it flies, which puts them back). Ctrl-C during the run
     stops it at the next communication point: results are written up to there and `Interrupted`
     (a KeyboardInterrupt) is raised; if an FMU's step does not return within a second, the process
     writes what it has and exits (interrupts.py).
@@ -174,11 +175,12 @@ def run_scenario(spec: ScenarioSpec, progress: Callable[[float], None] | None = 
         session = open_session(
             plan, grid, spec.algorithm, spec.checkpoints, spec.resume_from, spec.keep_instances
         )
-        if spec.out_dir is not None:
-            stack.enter_context(claimed_folder(Path(os.path.abspath(spec.out_dir)), RUN_FILES))
         if algorithm is None:  # what could not be made before the checks fails here, in their order
             algorithm = _algorithm(spec, grid)
-        return _execute(spec, plan, grid, system.name, progress, algorithm, session)
+        earlier = None
+        if spec.out_dir is not None:
+            earlier = stack.enter_context(claimed_folder(Path(os.path.abspath(spec.out_dir)), RUN_FILES))
+        return _execute(spec, plan, grid, system.name, progress, algorithm, session, earlier)
 
 
 def one_process_for_checkpoints(spec: ScenarioSpec) -> ScenarioSpec:
@@ -218,7 +220,11 @@ def _execute(
     progress: Callable[[float], None] | None,
     algorithm: CouplingAlgorithm,
     session: CheckpointSession | None = None,
+    earlier: EarlierRun | None = None,
 ) -> RunResult:
+    """Fly and write the outputs. Refused before it flew (bad input met once the FMUs are up: a
+    checkpoint whose changed parameters act before it), a run writes nothing and `earlier` puts the
+    earlier run's files back: bad input loses nothing."""
     out_dir = None if spec.out_dir is None else Path(os.path.abspath(spec.out_dir))  # whatever an FMU's cwd
     memory = MemorySink() if session is None else session.memory
     sinks: list[Sink] = [memory]
@@ -232,7 +238,12 @@ def _execute(
         if progress is not None:
             progress(t)
 
-    execution = Execution(plan, grid, algorithm, sinks, tick, session)
+    try:
+        execution = Execution(plan, grid, algorithm, sinks, tick, session)
+    except ConfigurationError:  # the algorithm's own checks against the plan (an --extrapolate name)
+        if earlier is not None:
+            earlier.restore()
+        raise
     failure: BaseException | None = None
     started = time.perf_counter()
 
@@ -275,7 +286,12 @@ def _execute(
             failure=None if failure is None else failure_text(failure),
             warnings=tuple(str(w) for w in plan.warnings),
         )
-    if out_dir is not None:
+    refused = (
+        isinstance(failure, ConfigurationError) and report.end_time == grid.start and not report.grid_steps
+    )
+    if refused and earlier is not None:
+        earlier.restore()
+    elif out_dir is not None:
         written, output_error = _write_outputs(spec.outputs, out_dir, result, summary, failure, report)
         files += written
         failure = failure or output_error

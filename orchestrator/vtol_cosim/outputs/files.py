@@ -11,8 +11,8 @@
 - `claimed_folder(folder, names)`: the folder created and checked (its name must encode in the
   file system's encoding, UTF-8 here, so that the results are not lost after the run), locked
   against another run writing it at the same time (`locked_folder`, as a campaign's folder is),
-  and the files of an earlier run (`names`) removed, so nothing stale is left beside the new
-  results.
+  and the files of an earlier run (`names`) set aside, so nothing stale is left beside the new
+  results: removed when the run ends, put back if it was refused before it flew.
 """
 
 from __future__ import annotations
@@ -30,6 +30,7 @@ from vtol_cosim.errors import ConfigurationError, OutputError
 
 FILE_MODE = 0o644
 RUN_LOCK = ".run.lock"  # held by the run writing the folder (`claimed_folder`)
+EARLIER_RUN = ".earlier-run"  # where the earlier run's files wait while a run starts (`EarlierRun`)
 
 
 def reason(error: OSError) -> str:
@@ -102,10 +103,11 @@ def create_exclusive(path: Path) -> int:
 
 
 @contextmanager
-def claimed_folder(folder: Path, names: Iterable[str]) -> Iterator[None]:
+def claimed_folder(folder: Path, names: Iterable[str]) -> Iterator[EarlierRun]:
     """`folder` created if needed and locked for the block (`locked_folder`, against another run
     writing it at the same time: each would remove and replace the other's files, leaving a mix),
-    then the files `names` an earlier run left there removed."""
+    and the files `names` an earlier run left there set aside (`EarlierRun`): removed when the
+    block ends, or put back by `EarlierRun.restore` for a run refused before it flew."""
     check_encodable(folder)
     try:
         folder.mkdir(parents=True, exist_ok=True)
@@ -115,9 +117,61 @@ def claimed_folder(folder: Path, names: Iterable[str]) -> Iterator[None]:
     if not os.access(folder, os.W_OK | os.X_OK):
         raise ConfigurationError("the output folder is not writable", file=folder)
     with locked_folder(folder, RUN_LOCK, "run"):
+        earlier = EarlierRun(folder, tuple(names))
+        try:
+            yield earlier
+        finally:
+            earlier.discard()
+
+
+class EarlierRun:
+    """The files `names` of an earlier run in `folder`, moved into `folder/.earlier-run/` (a rename:
+    a link is moved, never followed), so that nothing stale is left beside the new results and
+    nothing is lost if the new run is refused before it flies (a checkpoint that does not fit)."""
+
+    def __init__(self, folder: Path, names: tuple[str, ...]) -> None:
+        self.folder, self.names, self.aside = folder, names, folder / EARLIER_RUN
+        _remove_tree(self.aside)  # left by a process killed mid-run: older than what is in the folder
+        made = False
         for name in names:
-            _unlink(folder / name)
-        yield
+            path = folder / name
+            if path.is_dir() and not path.is_symlink():
+                raise ConfigurationError("is a folder where the run writes a file: remove it", file=path)
+            if not os.path.lexists(path):
+                continue
+            try:
+                if not made:  # a new folder of ours (never one planted meanwhile: mkdir would fail)
+                    os.mkdir(self.aside, 0o700)
+                    made = True
+                os.replace(path, self.aside / name)
+            except OSError as error:
+                raise OutputError(path, f"cannot replace: {reason(error)}") from None
+
+    def restore(self) -> None:
+        """Put the earlier run's files back, removing what this run wrote under their names."""
+        for name in self.names:
+            kept = self.aside / name
+            try:
+                if os.path.lexists(kept):
+                    os.replace(kept, self.folder / name)
+                else:
+                    (self.folder / name).unlink(missing_ok=True)
+            except OSError:
+                continue  # what cannot be put back stays aside, in .earlier-run/
+        self.discard()
+
+    def discard(self) -> None:
+        _remove_tree(self.aside)
+
+
+def _remove_tree(folder: Path) -> None:
+    """Remove `folder` and what it holds (links removed, not followed); nothing if it is absent."""
+    import shutil
+
+    if folder.is_symlink():
+        folder.unlink()
+    elif folder.is_dir():
+        shutil.rmtree(folder, ignore_errors=True)
 
 
 @contextmanager
