@@ -76,3 +76,9 @@ def _wait_gone(pid: int) -> None:
         except FileNotFoundError:
             return
         time.sleep(0.05)
+
+
+def test_each_command_measures_from_its_own_start(monkeypatch):
+    monkeypatch.setattr(cpu_load, "_start", cpu_load.CpuSample(time.monotonic() - 3600, 0.0, 0.0))
+    cpu_load.start()
+    assert time.monotonic() - cpu_load._start.at < 1.0  # not the hour-old window of an earlier command

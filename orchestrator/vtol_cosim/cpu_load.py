@@ -48,10 +48,10 @@ _start: CpuSample | None = None
 
 
 def start() -> None:
-    """Begin the window that `others_busy` measures (once per process; later calls keep the first)."""
+    """Begin the window that `others_busy` measures: each command its own (a process that runs
+    several, as a test session does, measures each from its own start)."""
     global _start
-    if _start is None:
-        _start = sample()
+    _start = sample()
 
 
 def others_busy() -> float:
