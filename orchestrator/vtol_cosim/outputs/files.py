@@ -136,7 +136,7 @@ class EarlierRun:
         for name in names:
             path = folder / name
             if path.is_dir() and not path.is_symlink():
-                raise ConfigurationError("is a folder where the run writes a file: remove it", file=path)
+                raise _folder_in_the_way(path)
             if not os.path.lexists(path):
                 continue
             try:
@@ -224,9 +224,13 @@ def _unlink(path: Path) -> None:
     except FileNotFoundError:
         pass
     except IsADirectoryError:
-        raise ConfigurationError("is a folder where the run writes a file: remove it", file=path) from None
+        raise _folder_in_the_way(path) from None
     except OSError as error:
         raise OutputError(path, f"cannot replace: {reason(error)}") from None
+
+
+def _folder_in_the_way(path: Path) -> ConfigurationError:
+    return ConfigurationError("is a folder where the run writes a file: remove it", file=path)
 
 
 def _remove_temporary(name: str) -> None:

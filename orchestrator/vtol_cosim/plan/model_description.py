@@ -13,7 +13,6 @@ not signals: they cannot be connected or bound.
 
 from __future__ import annotations
 
-import os
 import re
 from dataclasses import dataclass
 from functools import lru_cache
@@ -23,7 +22,7 @@ from fmpy import platform, platform_tuple, read_model_description, sharedLibrary
 from fmpy.model_description import ModelDescription, ModelVariable
 
 from vtol_cosim.errors import ConfigurationError
-from vtol_cosim.ssp.archive import open_zip, read_entry
+from vtol_cosim.ssp.archive import file_identity, open_zip, read_entry
 from vtol_cosim.ssp.reader import BASE_UNITS, Unit, is_file
 from vtol_cosim.ssp.schema import model_description_errors
 from vtol_cosim.ssp.xmlsafe import MAX_XML_BYTES, parse_xml_bytes
@@ -189,10 +188,10 @@ def read_fmu_info(path: Path) -> FmuInfo:
     """
     path = Path(path)
     try:
-        info = os.stat(path)
+        identity = file_identity(path)
     except (OSError, ValueError):
         return _read_fmu_info(path)  # whatever is wrong with it, said as always
-    return _read_fmu_info_once(path, (info.st_dev, info.st_ino, info.st_size, info.st_mtime_ns))
+    return _read_fmu_info_once(path, identity)
 
 
 @lru_cache(maxsize=64)

@@ -221,16 +221,17 @@ _unpacked: dict[tuple, _Unpacked] = {}
 _unpacked_lock = threading.Lock()
 
 
-def _identity(fmu: Path) -> tuple:
-    """The file behind `fmu` (device, inode, size, mtime): one folder per distinct FMU file."""
-    info = os.stat(fmu)
+def file_identity(path: Path) -> tuple[int, int, int, int]:
+    """The file behind `path` as it is now (device, inode, size, mtime): equal for the same
+    unchanged file, whatever the path it is reached by."""
+    info = os.stat(path)
     return (info.st_dev, info.st_ino, info.st_size, info.st_mtime_ns)
 
 
 def acquire_unpacked(fmu: Path) -> tuple[Path, tuple]:
     """The folder `fmu` is unpacked in (unpacked now unless an instance alive already has it) and
     the key to hand back to `release_unpacked`."""
-    key = _identity(fmu)
+    key = file_identity(fmu)  # one folder per distinct FMU file
     with _unpacked_lock:
         entry = _unpacked.get(key)
         if entry is None:

@@ -23,7 +23,13 @@ from urllib.parse import unquote, urlparse
 from lxml import etree
 
 from vtol_cosim.errors import ConfigurationError
-from vtol_cosim.ssp.archive import extract_archive, new_private_folder, private_folder, remove_private_folder
+from vtol_cosim.ssp.archive import (
+    extract_archive,
+    file_identity,
+    new_private_folder,
+    private_folder,
+    remove_private_folder,
+)
 from vtol_cosim.ssp.xmlsafe import parse_xml
 
 __all__ = ["element_name", "extract_archive", "open_system", "parse_xml", "read_ssd", "read_ssv"]
@@ -565,9 +571,8 @@ _kept_archive: list[tuple[tuple, Path]] = []  # (the archive file's identity, wh
 
 def _kept_unpacked(path: Path) -> Path:
     """The private folder `path` is unpacked in, kept from the last `open_system(..., keep=True)` of
-    the same unchanged file (path, device, inode, size, modification time); any other is removed."""
-    info = path.stat()
-    identity = (str(path.resolve()), info.st_dev, info.st_ino, info.st_size, info.st_mtime_ns)
+    the same unchanged file (`file_identity`); any other is removed."""
+    identity = file_identity(path)
     if _kept_archive and _kept_archive[0][0] == identity:
         return _kept_archive[0][1]
     while _kept_archive:
@@ -580,6 +585,17 @@ def _kept_unpacked(path: Path) -> Path:
         raise
     _kept_archive.append((identity, folder))
     return folder
+
+
+@contextmanager
+def _unpacked(path: Path, keep: bool) -> Iterator[Path]:
+    """The folder archive `path` is unpacked in: kept (`_kept_unpacked`) or private to the block."""
+    if keep:
+        yield _kept_unpacked(path)
+        return
+    with private_folder("vtol_ssp_") as folder:
+        extract_archive(path, folder)
+        yield folder
 
 
 @contextmanager
@@ -605,14 +621,8 @@ def open_system(path: str | Path, keep: bool = False) -> Iterator[System]:
         if not ssd.is_file():
             raise ConfigurationError(f"folder has no {SSD_NAME}", file=path)
         yield read_ssd(ssd)
-    elif keep and (path.suffix.lower() == ".ssp" or zipfile.is_zipfile(path)):
-        folder = _kept_unpacked(path)
-        if not (folder / SSD_NAME).is_file():
-            raise ConfigurationError(f"archive has no {SSD_NAME} at its root", file=path)
-        yield read_ssd(folder / SSD_NAME, archive=path)
     elif path.suffix.lower() == ".ssp" or zipfile.is_zipfile(path):
-        with private_folder("vtol_ssp_") as folder:
-            extract_archive(path, folder)
+        with _unpacked(path, keep) as folder:
             if not (folder / SSD_NAME).is_file():
                 raise ConfigurationError(f"archive has no {SSD_NAME} at its root", file=path)
             yield read_ssd(folder / SSD_NAME, archive=path)
