@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+import subprocess
 from collections.abc import Callable
 from pathlib import Path
 
@@ -122,3 +123,12 @@ def pytest_unconfigure(config: pytest.Config) -> None:
             continue
         if hasattr(library, "fmi2Instantiate") or hasattr(library, "fmi3InstantiateCoSimulation"):
             reset_interpreter_state(library)
+
+
+@pytest.fixture(scope="session")
+def c_host(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """tests/interop_fmus/c_host.c compiled (needs gcc): a minimal FMI 2.0 host in C."""
+    binary = tmp_path_factory.mktemp("c_host") / "c_host"
+    source = Path(__file__).parent / "interop_fmus" / "c_host.c"
+    subprocess.run(["gcc", "-O1", "-Wall", "-Werror", "-o", str(binary), str(source), "-ldl"], check=True)
+    return binary

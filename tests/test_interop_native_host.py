@@ -1,7 +1,7 @@
 """A host with no Python in it (issue 6): what Simulink, Dymola, OMSimulator or the cosim CLI meet.
 
-tests/interop_fmus/c_host.c is a minimal FMI 2.0 host in C, compiled here. It shows the three
-things such a host needs on Linux (docs/interop.md, "Hosts that are not Python"): libpython
+tests/interop_fmus/c_host.c is a minimal FMI 2.0 host in C (compiled by the `c_host` fixture). It
+shows the three things such a host needs on Linux (docs/interop.md, "Hosts that are not Python"): libpython
 preloaded (the pythonfmu binary leaves every Py* symbol to the process), PYTHONHOME when the
 interpreter cannot find its own library from the host's executable, and the FMU's requirements
 (numpy) on the path of that interpreter.
@@ -20,19 +20,12 @@ from pathlib import Path
 from xml.etree import ElementTree
 
 import pytest
+from test_interop_fmpy import PROJECT_FMUS
 
 pytestmark = pytest.mark.skipif(
     sys.platform != "linux" or shutil.which("gcc") is None, reason="needs Linux and gcc"
 )
 LIBPYTHON = Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var("INSTSONAME")
-C_HOST = Path(__file__).parent / "interop_fmus" / "c_host.c"
-
-
-@pytest.fixture(scope="module")
-def c_host(tmp_path_factory) -> Path:
-    binary = tmp_path_factory.mktemp("c_host") / "c_host"
-    subprocess.run(["gcc", "-O1", "-Wall", "-Werror", "-o", str(binary), str(C_HOST), "-ldl"], check=True)
-    return binary
 
 
 def unpack(fmu: Path, dest: Path) -> tuple[Path, str, str, dict[str, int]]:
@@ -59,9 +52,12 @@ def run_host(
     inputs: dict[str, float],
     outputs: list[str],
     env: dict[str, str],
+    wrapper: tuple[str, ...] = (),
 ) -> subprocess.CompletedProcess:
+    """The C host (under `wrapper`, e.g. valgrind, if given) stepping `fmu` unpacked into `dest`."""
     binary, resources, guid, refs = unpack(fmu, dest)
     args = [
+        *wrapper,
         str(c_host),
         str(binary),
         resources,
@@ -73,7 +69,7 @@ def run_host(
         *[str(refs[o]) for o in outputs],
     ]
     return subprocess.run(
-        args, capture_output=True, text=True, timeout=120, check=False, env={"PATH": "/usr/bin:/bin", **env}
+        args, capture_output=True, text=True, timeout=600, check=False, env={"PATH": "/usr/bin:/bin", **env}
     )
 
 
@@ -124,3 +120,24 @@ def test_the_plant_needs_numpy_on_the_embedded_interpreters_path(c_host, fmu_pat
     if not base_has_numpy:
         without = run_host(c_host, fmu, tmp_path / "without", 1, 0.01, {}, ["z"], env)
         assert without.returncode != 0 and "numpy" in without.stderr
+
+
+@pytest.mark.parametrize("name", PROJECT_FMUS)
+def test_a_c_host_runs_each_project_fmu_and_exits_normally(c_host, fmu_path, name, tmp_path):
+    """Ten steps with the start values, then the host's `return 0` from main: exit status 0 and the
+    ten step end times. (Whether pythonfmu's exit-time defect aborts a process depends on the
+    heap's layout; test_pythonfmu_exit.py watches for it with memcheck.)"""
+    done = run_host(c_host, fmu_path(name), tmp_path, 10, 0.01, {}, [], embedded_python_env())
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert [float(line) for line in done.stdout.splitlines()] == [(n + 1) * 0.01 for n in range(10)]
+
+
+def embedded_python_env() -> dict[str, str]:
+    """What the C host needs to run our FMUs with this venv's Python and numpy."""
+    import numpy
+
+    return {
+        "LD_PRELOAD": str(LIBPYTHON),
+        "PYTHONHOME": sys.base_prefix,
+        "PYTHONPATH": str(Path(numpy.__file__).parents[1]),
+    }

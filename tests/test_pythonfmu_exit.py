@@ -1,4 +1,5 @@
-"""A process that flew our pythonfmu FMUs exits without touching freed memory (pythonfmu_binary.py).
+"""A process that ran our pythonfmu FMUs exits without touching freed memory: our master's flight
+(master/pythonfmu_binary.py), `fmpy simulate` alone and a C host (the FMUs' own vtol_fmi/host_exit.py).
 
 pythonfmu's binary, left to itself, resets its static interpreter state at exit after the C++
 static destructors have freed it, and so writes into a block on glibc's free lists: the
@@ -14,8 +15,10 @@ import re
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
+from test_interop_native_host import embedded_python_env, run_host
 
 pytestmark = [
     pytest.mark.skipif(
@@ -36,23 +39,67 @@ print("flown")
 def memcheck_errors(log: str) -> list[str]:
     """The error reports of a memcheck log (each a block of lines after a blank `==pid==` line)."""
     blocks = re.split(r"^==\d+== *\n", log, flags=re.MULTILINE)
-    return [b for b in blocks if re.match(r"==\d+== (Invalid|Mismatched|Source and destination)", b)]
+    report = r"(==\d+== Thread \d+:\n)?==\d+== (Invalid|Mismatched|Source and destination)"
+    return [b for b in blocks if re.match(report, b)]
+
+
+def memcheck(command: list[str], log) -> tuple[str, ...]:
+    """`command` prefixed to run under memcheck, logging to `log`."""
+    return ("valgrind", "--tool=memcheck", f"--log-file={log}", "--num-callers=12", *command)
+
+
+def errors_in_fmu_binaries(log) -> list[str]:
+    """Memcheck's error reports (of a log that ran to the end) whose stack passes an FMU binary."""
+    text = log.read_text()
+    assert "ERROR SUMMARY" in text  # memcheck ran to the end of the process
+    return [e for e in memcheck_errors(text) if "/binaries/" in e]
+
+
+MALLOC_ONLY = {**os.environ, "PYTHONMALLOC": "malloc"}  # every Python object a block memcheck follows
 
 
 def test_a_flight_exits_without_touching_freed_memory_in_an_fmu_binary(scenario_archive, tmp_path):
     log = tmp_path / "memcheck.txt"
-    command = ["valgrind", "--tool=memcheck", f"--log-file={log}", "--num-callers=12"]
-    env = {**os.environ, "PYTHONMALLOC": "malloc"}  # every Python object a malloc block memcheck follows
     done = subprocess.run(
-        [*command, sys.executable, "-c", FLIGHT, str(scenario_archive("calm"))],
+        memcheck([sys.executable, "-c", FLIGHT, str(scenario_archive("calm"))], log),
         capture_output=True,
         text=True,
-        env=env,
+        env=MALLOC_ONLY,
         timeout=600,
         check=False,
     )
     assert done.returncode == 0 and "flown" in done.stdout, done.stderr[-2000:]
-    text = log.read_text()
-    assert "ERROR SUMMARY" in text  # memcheck ran to the end of the process
-    in_fmu = [e for e in memcheck_errors(text) if "/binaries/" in e]
+    in_fmu = errors_in_fmu_binaries(log)
+    assert not in_fmu, in_fmu[0]
+
+
+@pytest.mark.parametrize("fmi_version", [2, 3])
+def test_fmpy_simulate_alone_exits_without_touching_freed_memory(fmu_path, fmu3_path, fmi_version, tmp_path):
+    """The fmpy command line, with nothing of our master in the process: the FMU itself keeps its
+    binary's exit sequence from writing into freed memory (it did, every time, before)."""
+    fmu = (fmu_path if fmi_version == 2 else fmu3_path)("Wind")
+    log = tmp_path / "memcheck.txt"
+    fmpy = [str(Path(sys.executable).with_name("fmpy")), "simulate", str(fmu), "--stop-time", "0.1"]
+    done = subprocess.run(
+        memcheck([*fmpy, "--output-file", str(tmp_path / "out.csv")], log),
+        capture_output=True,
+        text=True,
+        env=MALLOC_ONLY,
+        timeout=600,
+        check=False,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    in_fmu = errors_in_fmu_binaries(log)
+    assert not in_fmu, in_fmu[0]
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc for the C host")
+def test_a_c_host_exits_without_touching_freed_memory(c_host, fmu_path, tmp_path):
+    """A host with no Python of its own, whose interpreter the binary starts and, at exit, finalises:
+    the Wind aborted this host every time before (outside valgrind too, with a full environment)."""
+    log = tmp_path / "memcheck.txt"
+    env = {**embedded_python_env(), "PYTHONMALLOC": "malloc"}
+    done = run_host(c_host, fmu_path("Wind"), tmp_path / "wind", 10, 0.01, {}, [], env, memcheck([], log))
+    assert done.returncode == 0, done.stderr[-2000:]
+    in_fmu = errors_in_fmu_binaries(log)
     assert not in_fmu, in_fmu[0]
