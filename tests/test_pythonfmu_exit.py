@@ -20,13 +20,8 @@ from pathlib import Path
 import pytest
 from test_interop_native_host import embedded_python_env, run_host
 
-pytestmark = [
-    pytest.mark.skipif(
-        not sys.platform.startswith("linux") or shutil.which("valgrind") is None,
-        reason="needs Linux and valgrind",
-    ),
-    pytest.mark.slow,
-]
+pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="pythonfmu's Linux binary")
+needs_valgrind = pytest.mark.skipif(shutil.which("valgrind") is None, reason="needs valgrind")
 
 FLIGHT = """
 import sys
@@ -58,6 +53,8 @@ def errors_in_fmu_binaries(log) -> list[str]:
 MALLOC_ONLY = {**os.environ, "PYTHONMALLOC": "malloc"}  # every Python object a block memcheck follows
 
 
+@needs_valgrind
+@pytest.mark.slow
 def test_a_flight_exits_without_touching_freed_memory_in_an_fmu_binary(scenario_archive, tmp_path):
     log = tmp_path / "memcheck.txt"
     done = subprocess.run(
@@ -73,6 +70,8 @@ def test_a_flight_exits_without_touching_freed_memory_in_an_fmu_binary(scenario_
     assert not in_fmu, in_fmu[0]
 
 
+@needs_valgrind
+@pytest.mark.slow
 @pytest.mark.parametrize("fmi_version", [2, 3])
 def test_fmpy_simulate_alone_exits_without_touching_freed_memory(fmu_path, fmu3_path, fmi_version, tmp_path):
     """The fmpy command line, with nothing of our master in the process: the FMU itself keeps its
@@ -94,6 +93,8 @@ def test_fmpy_simulate_alone_exits_without_touching_freed_memory(fmu_path, fmu3_
 
 
 @pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc for the C host")
+@needs_valgrind
+@pytest.mark.slow
 def test_a_c_host_exits_without_touching_freed_memory(c_host, fmu_path, tmp_path):
     """A host with no Python of its own, whose interpreter the binary starts and, at exit, finalises:
     the Wind aborted this host every time before (outside valgrind too, with a full environment)."""
@@ -103,3 +104,34 @@ def test_a_c_host_exits_without_touching_freed_memory(c_host, fmu_path, tmp_path
     assert done.returncode == 0, done.stderr[-2000:]
     in_fmu = errors_in_fmu_binaries(log)
     assert not in_fmu, in_fmu[0]
+
+
+REPEATED_FLIGHTS = """
+import sys
+from vtol_cosim.api import ScenarioSpec, run_scenario
+
+
+def mapped_fmu_binaries():
+    lines = open("/proc/self/maps").read().splitlines()
+    return len({line.split()[4] for line in lines if "/binaries/" in line or line.endswith("(deleted)")})
+
+
+for _ in range(3):
+    run_scenario(ScenarioSpec(sys.argv[1], stop_time=0.05))
+    print(mapped_fmu_binaries())
+"""
+
+
+def test_a_process_flying_again_and_again_keeps_no_earlier_flights_binaries(scenario_archive):
+    """Each flight unpacks its FMUs afresh: in a Python host the way around pins no library, so the
+    binaries mapped after the third flight are those after the first (it kept five more a flight when
+    it pinned them all)."""
+    done = subprocess.run(
+        [sys.executable, "-c", REPEATED_FLIGHTS, str(scenario_archive("calm"))],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=True,
+    )
+    first, second, third = (int(line) for line in done.stdout.split())
+    assert first >= 1 and first == second == third

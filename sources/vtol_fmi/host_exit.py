@@ -5,15 +5,19 @@ pyState`. At `exit` the C++ static destructor frees the PyState block, and then 
 destructor `onLibraryUnload` resets `pyState` again, writing into the freed block: glibc aborts
 the host after its work is done ("corrupted double-linked list", "free(): corrupted unsorted
 chunks") now and then in Python hosts, every time in a small C host (docs/interop.md, section 4).
+The way around, from inside the FMU so that every host gets it, uses the library's exported
+reset, `finalizePythonInterpreter`, in one of two ways:
 
-The way around, from inside the FMU so that every host gets it: the first instantiation in a
-library registers the library's own exported reset, `finalizePythonInterpreter`, as an exit
-handler. `exit` runs handlers in the reverse order of registration, and the static destructor was
-registered when the library was loaded, so the reset runs first, with everything alive: it
-destroys the PyState the way unloading the library would (in a C host, finalising the interpreter
-the binary started), and leaves an empty `pyState` for the two destructors after it. The library is
-pinned in memory (RTLD_NODELETE) so that the handler cannot outlive its code; the first pythonfmu
-library of a process is pinned anyway (its STB_GNU_UNIQUE symbols make it NODELETE).
+- In a host that is a Python program (fmpy, libcosimpy, PyFMI, our master), the PyState only
+  exists to be destroyed: the binary found an interpreter and made none. Each instantiation resets
+  it at once, while everything is alive, so the exit finds nothing to destroy twice.
+- In a host whose interpreter the binary started (a C or C++ tool), the PyState owns that
+  interpreter and must live until the end. The first instantiation registers the reset as an exit
+  handler: `exit` runs handlers in the reverse order of registration, and the static destructor
+  was registered when the library was loaded, so the reset runs first, finalising the interpreter
+  as unloading the library would, and the two destructors after it find an empty `pyState`. The
+  library is pinned (RTLD_NODELETE) so that the handler cannot outlive its code; such a host
+  cannot unload it and load it again anyway (numpy does not survive a second interpreter).
 """
 
 from __future__ import annotations
@@ -22,37 +26,56 @@ import _ctypes
 import ctypes
 import os
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 RESET = "finalizePythonInterpreter"
-_guarded: set[str] = set()  # libraries whose reset is registered, in this process
+_registered: set[str] = set()  # libraries whose reset is an exit handler already
 
 
-def reset_binary_state_at_exit(resources: str | None, model_identifier: str) -> None:
-    """Register the reset of this FMU's loaded Linux binary (`binaries/<platform>/<id>.so` next to
-    `resources`) as an exit handler, once per library; nothing on other systems, when the binary
-    is elsewhere or exports no reset (a Windows DLL destroys its statics in the right order)."""
+def keep_exit_from_freed_memory(resources: str | None, model_identifier: str) -> None:
+    """Apply the way around (module docstring) to this FMU's loaded Linux binary,
+    `binaries/<platform>/<model_identifier>.so` next to `resources`; nothing on other systems,
+    when the binary is elsewhere or exports no reset (a Windows DLL destroys its statics in the
+    right order)."""
     if not sys.platform.startswith("linux") or resources is None:
         return
-    for library in sorted(Path(resources).parent.glob(f"binaries/*/{model_identifier}.so")):
-        path = str(library)
-        if path in _guarded or not _exports_reset(path):
+    for path in _loaded_binaries(Path(resources).parent, model_identifier):
+        if host_is_a_python_program():
+            _reset_now(path)
+        elif path not in _registered:
+            _reset_at_exit(path)
+            _registered.add(path)
+
+
+def host_is_a_python_program() -> bool:
+    """Whether this interpreter runs as a program (python, fmpy ...), not embedded: pythonfmu's
+    `Py_Initialize()` leaves `sys.orig_argv` empty."""
+    return bool(getattr(sys, "orig_argv", None))
+
+
+def _loaded_binaries(fmu_folder: Path, model_identifier: str) -> Iterator[str]:
+    """The FMU's binaries that this process has loaded and that export the reset."""
+    for library in sorted(fmu_folder.glob(f"binaries/*/{model_identifier}.so")):
+        try:  # RTLD_NOLOAD: only a library already loaded; nothing new is opened
+            binary = ctypes.CDLL(str(library), mode=os.RTLD_NOLOAD | os.RTLD_NOW)
+        except OSError:
             continue
-        pinned = ctypes.CDLL(path, mode=os.RTLD_NOLOAD | os.RTLD_NODELETE | os.RTLD_NOW)
-        reset = ctypes.cast(getattr(pinned, RESET), ctypes.c_void_p)
-        ctypes.CDLL(None).__cxa_atexit(reset, None, None)
-        _ctypes.dlclose(pinned._handle)  # the library stays: NODELETE outlasts the reference
-        _guarded.add(path)
+        exports = hasattr(binary, RESET)
+        _ctypes.dlclose(binary._handle)  # give back the reference the look took
+        if exports:
+            yield str(library)
 
 
-def _exports_reset(path: str) -> bool:
-    """Whether the library at `path` is loaded in this process (RTLD_NOLOAD opens nothing new) and
-    exports the reset."""
-    try:
-        binary = ctypes.CDLL(path, mode=os.RTLD_NOLOAD | os.RTLD_NOW)
-    except OSError:
-        return False
-    try:
-        return hasattr(binary, RESET)
-    finally:
-        _ctypes.dlclose(binary._handle)
+def _reset_now(path: str) -> None:
+    binary = ctypes.CDLL(path, mode=os.RTLD_NOLOAD | os.RTLD_NOW)
+    reset = getattr(binary, RESET)
+    reset.argtypes, reset.restype = (), None
+    reset()
+    _ctypes.dlclose(binary._handle)
+
+
+def _reset_at_exit(path: str) -> None:
+    pinned = ctypes.CDLL(path, mode=os.RTLD_NOLOAD | os.RTLD_NODELETE | os.RTLD_NOW)
+    ctypes.CDLL(None).__cxa_atexit(ctypes.cast(getattr(pinned, RESET), ctypes.c_void_p), None, None)
+    _ctypes.dlclose(pinned._handle)  # the library stays: RTLD_NODELETE outlasts the reference

@@ -23,7 +23,7 @@ from operator import attrgetter
 from typing import Any, ClassVar
 
 from . import fmu_state
-from .host_exit import reset_binary_state_at_exit
+from .host_exit import keep_exit_from_freed_memory
 from .variables import TYPE_NAMES, Var
 
 VERSION = "0.1.0"
@@ -70,7 +70,7 @@ class FmuModel:
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        reset_binary_state_at_exit(getattr(self, "resources", None), type(self).__name__)
+        keep_exit_from_freed_memory(getattr(self, "resources", None), type(self).__name__)
         self.description = self.DESCRIPTION
         self.author = "vtol-cosim developers"
         self.version = VERSION
