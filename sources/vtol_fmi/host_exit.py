@@ -67,11 +67,18 @@ def _loaded_binaries(fmu_folder: Path, model_identifier: str) -> Iterator[str]:
             yield str(library)
 
 
+def reset_interpreter_state(binary: ctypes.CDLL) -> None:
+    """Empty a loaded pythonfmu library's static PyState now; nothing if it exports no reset. Safe
+    in a Python program only (module docstring); our master does it for every pythonfmu FMU."""
+    reset = getattr(binary, RESET, None)
+    if reset is not None:
+        reset.argtypes, reset.restype = (), None
+        reset()
+
+
 def _reset_now(path: str) -> None:
     binary = ctypes.CDLL(path, mode=os.RTLD_NOLOAD | os.RTLD_NOW)
-    reset = getattr(binary, RESET)
-    reset.argtypes, reset.restype = (), None
-    reset()
+    reset_interpreter_state(binary)
     _ctypes.dlclose(binary._handle)
 
 

@@ -16,27 +16,18 @@ library whose instance is never freed (after a fatal status).
 The way around: `finalizePythonInterpreter` is exported, and resetting `pyState` while the
 library is loaded and the process alive is harmless (the PyState of a Python host only exists
 to be destroyed; the next instantiation makes a new one). Calling it after every instantiation
-leaves nothing for the exit sequence to destroy twice.
+leaves nothing for the exit sequence to destroy twice. Our own FMUs do it themselves, in any host
+(vtol_fmi/host_exit.py, whose `reset_interpreter_state` this uses); the master does it for every
+FMU made by pythonfmu, other people's too.
 """
 
 from __future__ import annotations
 
-import ctypes
+from vtol_fmi.host_exit import reset_interpreter_state
 
-RESET = "finalizePythonInterpreter"
+__all__ = ["made_by_pythonfmu", "reset_interpreter_state"]
 
 
 def made_by_pythonfmu(generation_tool: str | None) -> bool:
     """Whether a modelDescription's generationTool is pythonfmu or pythonfmu3."""
     return (generation_tool or "").startswith("PythonFMU")
-
-
-def reset_interpreter_state(dll: ctypes.CDLL) -> None:
-    """Empty the library's static `pyState` (see the module docstring); nothing if it has none (a
-    Windows DLL exports no such function and destroys its statics in the right order)."""
-    try:
-        reset = getattr(dll, RESET)
-    except AttributeError:
-        return
-    reset.argtypes, reset.restype = (), None
-    reset()
