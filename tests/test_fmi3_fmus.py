@@ -62,10 +62,16 @@ class Instance:
                 if log is None
                 else (lambda _env, _status, _category, message: log.append(message.decode()))
             )
+        else:
+            self.slave.instantiate()
+        self.initialise(parameters, start_time)
+
+    def initialise(self, parameters: dict[str, object], start_time: float = 0.0) -> None:
+        """From the state after instantiation (or a reset): set `parameters`, initialise at `start_time`."""
+        if self.fmi3:
             self.set(parameters)
             self.slave.enterInitializationMode(startTime=start_time)
         else:
-            self.slave.instantiate()
             self.slave.setupExperiment(startTime=start_time)
             self.set(parameters)
             self.slave.enterInitializationMode()
@@ -226,6 +232,36 @@ def test_same_inputs_give_the_fmi2_outputs_bit_for_bit(unzipped_fmu, name):
     assert fmu3.get(["time"]) == [steps * h]
     fmu2.close()
     fmu3.close()
+
+
+def fly(instance: Instance, name: str) -> list[list[object]]:
+    """The outputs after each step of `CASES[name]`'s inputs, from t = 0."""
+    _, waves, h, steps = CASES[name]
+    trace = []
+    for n in range(steps):
+        instance.set({input_name: wave(n * h) for input_name, wave in waves.items()})
+        instance.slave.doStep(n * h, h)
+        trace.append(instance.get(instance.outputs))
+    return trace
+
+
+@pytest.mark.parametrize("fmi_version", [2, 3])
+@pytest.mark.parametrize("name", PROJECT_FMUS)
+def test_reset_returns_the_instance_to_the_state_after_instantiation(unzipped_fmu, name, fmi_version):
+    """fmi2Reset / fmi3Reset (FMI 2.0 4.2.1, FMI 3.0 2.3.4: the FMU is reset to the state after
+    instantiation, every variable at its start value): an instance flown with the case's
+    parameters, reset, then initialised with nothing set, flies the defaults' flight of a fresh
+    instance bit for bit."""
+    parameters = CASES[name][0]
+    fresh = Instance(*unzipped_fmu(name, fmi_version), {})
+    defaults = fly(fresh, name)
+    fresh.close()
+    used = Instance(*unzipped_fmu(name, fmi_version), parameters)
+    assert fly(used, name) != defaults  # the parameters change the flight
+    used.slave.reset()
+    used.initialise({})
+    assert fly(used, name) == defaults
+    used.close()
 
 
 def test_fmu_state_restores_and_deserialises_to_the_same_flight(unzipped_fmu):
