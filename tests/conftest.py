@@ -5,7 +5,7 @@ fixtures `fmu` (the built FMI 2.0 FMU) and `unzipped` (the folder it is extracte
 `unzipped_fmu(name, fmi_version)` gives any FMU's pair, extracted once a session.
 At the end of the session, the pythonfmu libraries that tests loaded through fmpy itself have their
 static interpreter state emptied, as our master does after each instantiation, so that the
-process does not corrupt its heap at exit (vtol_cosim/master/pythonfmu_binary.py).
+process does not corrupt its heap at exit (vtol_fmi/host_exit.py).
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import pytest
 from fmpy import extract
 from interop_fmus.fixtures import toys  # noqa: F401 - the toy FMUs, for every interop test
 from vtol_cosim.build.fmus import archive_path, build_all, discover_fmu_sources, pack_scenario
-from vtol_cosim.master.pythonfmu_binary import reset_interpreter_state
+from vtol_fmi.host_exit import reset_interpreter_state
 
 
 @pytest.fixture(scope="session")

@@ -1,5 +1,5 @@
-"""A process that ran our pythonfmu FMUs exits without touching freed memory: our master's flight
-(master/pythonfmu_binary.py), `fmpy simulate` alone and a C host (the FMUs' own vtol_fmi/host_exit.py).
+"""A process that ran our pythonfmu FMUs exits without touching freed memory (vtol_fmi/host_exit.py):
+our master's flight, `fmpy simulate` alone and a C host.
 
 pythonfmu's binary, left to itself, resets its static interpreter state at exit after the C++
 static destructors have freed it, and so writes into a block on glibc's free lists: the

@@ -33,10 +33,10 @@ from typing import Any
 
 import numpy as np
 from fmpy.fmi1 import FMICallException
+from vtol_fmi.host_exit import reset_interpreter_state
 
 from vtol_cosim.errors import ConfigurationError, FmuError, SimulationEnded, StepFailure
 from vtol_cosim.master.fmi_api import ENDED, FmiApi
-from vtol_cosim.master.pythonfmu_binary import made_by_pythonfmu, reset_interpreter_state
 from vtol_cosim.master.routing import DTYPES, SignalBuffers
 from vtol_cosim.plan.resolve import ComponentPlan
 from vtol_cosim.ssp.archive import acquire_unpacked, release_unpacked
@@ -197,7 +197,7 @@ class Slave:
             raise FmuError(self.name, call, None, f"{error}{said}") from None
         finally:
             if self._fmu is not None and self._by_pythonfmu:  # or the process may abort at exit
-                reset_interpreter_state(self._fmu.dll)  # (pythonfmu_binary.py)
+                reset_interpreter_state(self._fmu.dll)  # (vtol_fmi/host_exit.py)
         dll = self._hot_path_library(self._fmu.dll)
         self._dll = self._fmu.dll
         self._component = self._fmu.component
@@ -224,7 +224,8 @@ class Slave:
 
     @property
     def _by_pythonfmu(self) -> bool:
-        return made_by_pythonfmu(self.plan.info.description.generationTool)
+        """Whether its modelDescription's generationTool is pythonfmu or pythonfmu3."""
+        return (self.plan.info.description.generationTool or "").startswith("PythonFMU")
 
     def close(self) -> None:
         """Terminate (if initialised) and free the instance, then remove its unpacked files; never raises.
