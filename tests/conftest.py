@@ -125,10 +125,21 @@ def pytest_unconfigure(config: pytest.Config) -> None:
             reset_interpreter_state(library)
 
 
+def _compiled(tmp_path_factory: pytest.TempPathFactory, name: str) -> Path:
+    """tests/interop_fmus/<name>.c compiled with gcc, once a session."""
+    binary = tmp_path_factory.mktemp(name) / name
+    source = Path(__file__).parent / "interop_fmus" / f"{name}.c"
+    subprocess.run(["gcc", "-O1", "-Wall", "-Werror", "-o", str(binary), str(source), "-ldl"], check=True)
+    return binary
+
+
 @pytest.fixture(scope="session")
 def c_host(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """tests/interop_fmus/c_host.c compiled (needs gcc): a minimal FMI 2.0 host in C."""
-    binary = tmp_path_factory.mktemp("c_host") / "c_host"
-    source = Path(__file__).parent / "interop_fmus" / "c_host.c"
-    subprocess.run(["gcc", "-O1", "-Wall", "-Werror", "-o", str(binary), str(source), "-ldl"], check=True)
-    return binary
+    return _compiled(tmp_path_factory, "c_host")
+
+
+@pytest.fixture(scope="session")
+def c_host3(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """tests/interop_fmus/c_host3.c compiled (needs gcc): a minimal FMI 3.0 host in C."""
+    return _compiled(tmp_path_factory, "c_host3")

@@ -132,6 +132,63 @@ def test_a_c_host_runs_each_project_fmu_and_exits_normally(c_host, fmu_path, nam
     assert [float(line) for line in done.stdout.splitlines()] == [(n + 1) * 0.01 for n in range(10)]
 
 
+def run_host3(
+    c_host3: Path,
+    fmu: Path,
+    dest: Path,
+    steps: int,
+    h: float,
+    env: dict[str, str],
+    wrapper: tuple[str, ...] = (),
+) -> subprocess.CompletedProcess:
+    """The FMI 3.0 C host (under `wrapper`, if given) stepping `fmu` unpacked into `dest` from its
+    start values and printing every Float64 output (but `time`) after each step, in value reference
+    order."""
+    with zipfile.ZipFile(fmu) as archive:
+        archive.extractall(dest)
+    root = ElementTree.parse(dest / "modelDescription.xml").getroot()
+    identifier = root.find("CoSimulation").get("modelIdentifier")
+    outputs = [
+        v.get("valueReference")
+        for v in root.find("ModelVariables")
+        if v.tag == "Float64" and v.get("causality") == "output"
+    ]
+    binary = dest / "binaries" / "x86_64-linux" / f"{identifier}.so"
+    args = [*wrapper, str(c_host3), str(binary), f"{dest / 'resources'}/", root.get("instantiationToken")]
+    return subprocess.run(
+        [*args, str(steps), repr(h), *outputs],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+        env={"PATH": "/usr/bin:/bin", **env},
+    )
+
+
+@pytest.mark.parametrize("name", PROJECT_FMUS)
+def test_the_fmi3_fmus_in_a_c_host_give_the_fmi2_fmus_outputs(
+    c_host, c_host3, fmu_path, fmu3_path, name, tmp_path
+):
+    """The FMI 3.0 C host steps each FMI 3.0 FMU from its start values and exits with status 0;
+    every output after every step is the FMI 2.0 FMU's in the FMI 2.0 C host, to the last digit
+    (the value references are the same, so both print the outputs in the same order)."""
+    fmi3 = run_host3(c_host3, fmu3_path(name), tmp_path / "fmi3", 20, 0.01, embedded_python_env())
+    assert fmi3.returncode == 0, fmi3.stderr[-2000:]
+    fmu2 = fmu_path(name)
+    with zipfile.ZipFile(fmu2) as archive:
+        root = ElementTree.fromstring(archive.read("modelDescription.xml"))
+    outputs = [
+        v.get("name")
+        for v in sorted(root.iter("ScalarVariable"), key=lambda v: int(v.get("valueReference")))
+        if v.get("causality") == "output" and v.find("Real") is not None
+    ]
+    fmi2 = run_host(c_host, fmu2, tmp_path / "fmi2", 20, 0.01, {}, outputs, embedded_python_env())
+    assert fmi2.returncode == 0, fmi2.stderr[-2000:]
+    rows = fmi3.stdout.splitlines()
+    assert len(rows) == 20 and len(rows[0].split(",")) == 1 + len(outputs) >= 2
+    assert fmi3.stdout == fmi2.stdout
+
+
 def embedded_python_env() -> dict[str, str]:
     """What the C host needs to run our FMUs with this venv's Python and numpy."""
     import numpy

@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from test_interop_native_host import embedded_python_env, run_host
+from test_interop_native_host import embedded_python_env, run_host, run_host3
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="pythonfmu's Linux binary")
 needs_valgrind = pytest.mark.skipif(shutil.which("valgrind") is None, reason="needs valgrind")
@@ -95,12 +95,19 @@ def test_fmpy_simulate_alone_exits_without_touching_freed_memory(fmu_path, fmu3_
 @pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc for the C host")
 @needs_valgrind
 @pytest.mark.slow
-def test_a_c_host_exits_without_touching_freed_memory(c_host, fmu_path, tmp_path):
+@pytest.mark.parametrize("fmi_version", [2, 3])
+def test_a_c_host_exits_without_touching_freed_memory(
+    c_host, c_host3, fmu_path, fmu3_path, fmi_version, tmp_path
+):
     """A host with no Python of its own, whose interpreter the binary starts and, at exit, finalises:
-    the Wind aborted this host every time before (outside valgrind too, with a full environment)."""
-    log = tmp_path / "memcheck.txt"
+    before, memcheck found the invalid access with both versions, and the FMI 2.0 Wind aborted this
+    host every time outside valgrind too, with a full environment."""
+    log, wind = tmp_path / "memcheck.txt", tmp_path / "wind"
     env = {**embedded_python_env(), "PYTHONMALLOC": "malloc"}
-    done = run_host(c_host, fmu_path("Wind"), tmp_path / "wind", 10, 0.01, {}, [], env, memcheck([], log))
+    if fmi_version == 2:
+        done = run_host(c_host, fmu_path("Wind"), wind, 10, 0.01, {}, [], env, memcheck([], log))
+    else:
+        done = run_host3(c_host3, fmu3_path("Wind"), wind, 10, 0.01, env, memcheck([], log))
     assert done.returncode == 0, done.stderr[-2000:]
     in_fmu = errors_in_fmu_binaries(log)
     assert not in_fmu, in_fmu[0]
