@@ -3,15 +3,10 @@
 A module that tests one FMU through fmpy names it (`FMU_NAME = "Plant"`) and gets it as the
 fixtures `fmu` (the built FMI 2.0 FMU) and `unzipped` (the folder it is extracted into);
 `unzipped_fmu(name, fmi_version)` gives any FMU's pair, extracted once a session.
-At the end of the session, the pythonfmu libraries that tests loaded through fmpy itself have their
-static interpreter state emptied, as our master does after each instantiation, so that the
-process does not corrupt its heap at exit (vtol_fmi/host_exit.py).
 """
 
 from __future__ import annotations
 
-import ctypes
-import os
 import subprocess
 from collections.abc import Callable
 from pathlib import Path
@@ -20,7 +15,6 @@ import pytest
 from fmpy import extract
 from interop_fmus.fixtures import toys  # noqa: F401 - the toy FMUs, for every interop test
 from vtol_cosim.build.fmus import archive_path, build_all, discover_fmu_sources, pack_scenario
-from vtol_fmi.host_exit import reset_interpreter_state
 
 
 @pytest.fixture(scope="session")
@@ -101,28 +95,6 @@ def fmu(request: pytest.FixtureRequest, unzipped_fmu: Callable[..., tuple[Path, 
 def unzipped(request: pytest.FixtureRequest, unzipped_fmu: Callable[..., tuple[Path, Path]]) -> Path:
     """The folder the module's FMU (`FMU_NAME`) is extracted into."""
     return unzipped_fmu(request.module.FMU_NAME)[1]
-
-
-def loaded_fmu_libraries() -> list[str]:
-    """The FMU binaries (`.../binaries/<platform>/<id>.so`) mapped into this process, loaded by
-    whoever loaded them (fmpy's `simulate_fmu`, `FMU2Slave`, our master)."""
-    try:
-        with open("/proc/self/maps") as maps:
-            fields = [line.split(None, 5) for line in maps]
-    except OSError:  # not Linux
-        return []
-    paths = {f[5].strip().removesuffix(" (deleted)") for f in fields if len(f) == 6}
-    return sorted(p for p in paths if p.endswith(".so") and Path(p).parent.parent.name == "binaries")
-
-
-def pytest_unconfigure(config: pytest.Config) -> None:
-    for path in loaded_fmu_libraries():
-        try:  # the loaded library by its name, never a new load (the file may be gone already)
-            library = ctypes.CDLL(path, mode=os.RTLD_NOLOAD | os.RTLD_NOW)
-        except OSError:
-            continue
-        if hasattr(library, "fmi2Instantiate") or hasattr(library, "fmi3InstantiateCoSimulation"):
-            reset_interpreter_state(library)
 
 
 def _compiled(tmp_path_factory: pytest.TempPathFactory, name: str) -> Path:

@@ -70,6 +70,45 @@ def test_a_flight_exits_without_touching_freed_memory_in_an_fmu_binary(scenario_
     assert not in_fmu, in_fmu[0]
 
 
+PLAIN_SSD = """<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
+    xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" name="plain" version="1.0">
+  <ssd:System name="plain">
+    <ssd:Elements>
+      <ssd:Component name="Counter" source="resources/PlainCounter.fmu"
+          type="application/x-fmu-sharedlibrary">
+        <ssd:Connectors><ssd:Connector name="count" kind="output"><ssc:Real/></ssd:Connector></ssd:Connectors>
+      </ssd:Component>
+    </ssd:Elements>
+  </ssd:System>
+  <ssd:DefaultExperiment startTime="0" stopTime="0.05"/>
+</ssd:SystemStructureDescription>
+"""
+
+
+@needs_valgrind
+@pytest.mark.slow
+def test_our_master_keeps_other_peoples_pythonfmu_fmus_from_touching_freed_memory(toys, tmp_path):
+    """An FMU made with pythonfmu alone (interop_fmus/plain_counter.py) carries no way around the
+    exit-time defect: our master resets its binary's state after instantiating it (slave.py)."""
+    system = tmp_path / "plain"
+    (system / "resources").mkdir(parents=True)
+    (system / "SystemStructure.ssd").write_text(PLAIN_SSD)
+    shutil.copy(toys["PlainCounter"], system / "resources")
+    log = tmp_path / "memcheck.txt"
+    done = subprocess.run(
+        memcheck([sys.executable, "-c", FLIGHT, str(system)], log),
+        capture_output=True,
+        text=True,
+        env=MALLOC_ONLY,
+        timeout=600,
+        check=False,
+    )
+    assert done.returncode == 0 and "flown" in done.stdout, done.stderr[-2000:]
+    in_fmu = errors_in_fmu_binaries(log)
+    assert not in_fmu, in_fmu[0]
+
+
 @needs_valgrind
 @pytest.mark.slow
 @pytest.mark.parametrize("fmi_version", [2, 3])

@@ -19,6 +19,7 @@ TOYS: dict[str, tuple[Path, tuple[Path, ...]]] = {
     "InteropOscillator": (HERE / "interop_oscillator.py", ()),
     "InteropGain": (HERE / "interop_gain.py", ()),
     "InteropIntegrator": (HERE / "interop_integrator.py", ()),
+    "PlainCounter": (HERE / "plain_counter.py", ()),
     "TwinA": (HERE / "twins" / "module_a" / "interop_twin.py", ()),
     "TwinB": (HERE / "twins" / "module_b" / "interop_twin.py", ()),
     "CoreUserA": (
