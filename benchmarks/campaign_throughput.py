@@ -24,7 +24,6 @@ wall times. The sweep: both release times over 6/12 .. 10/12 of the stop time (1
 from __future__ import annotations
 
 import argparse
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -92,22 +91,35 @@ def dask_backend(workers: int):
     return cluster, DaskCluster(cluster.scheduler_address)
 
 
+def worker_counts(text: str) -> list[int]:
+    """`--workers`: positive integers, comma-separated (argparse says what is wrong in one line)."""
+    try:
+        counts = [int(word) for word in text.split(",")]
+    except ValueError:
+        counts = []
+    if not counts or min(counts) < 1:
+        raise argparse.ArgumentTypeError(f"expected worker counts like 1,2,4, not {text!r}")
+    return counts
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="simultaneous")
-    parser.add_argument("--stop", type=float, default=30.0, help="flight length [s] (default 30)")
+    parser.add_argument("--stop", type=float, help="flight length [s] (default 30; --branching: 300)")
     parser.add_argument("--per-worker", type=int, default=8, help="flights per worker (default 8)")
-    parser.add_argument("--workers", default="1,2,4", help="worker counts, comma-separated")
+    parser.add_argument(
+        "--workers", type=worker_counts, help="worker counts, comma-separated (default 1,2,4; --branching: 1)"
+    )
     parser.add_argument("--dask", action="store_true", help="also on a loopback Dask cluster")
     parser.add_argument("--branching", action="store_true", help="a release sweep, branched and not")
     parser.add_argument("--repeat", type=int, default=1, help="--branching: both modes this many times")
     args = parser.parse_args()
     if args.branching:
-        stop = 300.0 if "--stop" not in sys.argv else args.stop
-        workers = int(args.workers) if "--workers" in sys.argv else 1
-        compare_branching(args.scenario, stop, workers, args.repeat)
+        for workers in args.workers or [1]:
+            compare_branching(args.scenario, 300.0 if args.stop is None else args.stop, workers, args.repeat)
         return
-    counts = [int(w) for w in args.workers.split(",")]
+    args.stop = 30.0 if args.stop is None else args.stop
+    counts = args.workers or [1, 2, 4]
     print(f"{args.scenario}, flights of {args.stop:g} s, {args.per_worker} per worker")
     print(f"{'backend':8s} {'workers':>7s} {'flights':>7s} {'wall [s]':>9s} {'flights/s':>10s} "
           f"{'speed-up':>9s} {'s/flight in process':>20s}")  # fmt: skip
