@@ -43,11 +43,19 @@ def memcheck(command: list[str], log) -> tuple[str, ...]:
     return ("valgrind", "--tool=memcheck", f"--log-file={log}", "--num-callers=12", *command)
 
 
-def errors_in_fmu_binaries(log) -> list[str]:
-    """Memcheck's error reports (of a log that ran to the end) whose stack passes an FMU binary."""
+def assert_no_error_in_an_fmu_binary(log: Path) -> None:
+    """No memcheck report (of a log that ran to the end) whose stack passes an FMU binary."""
     text = log.read_text()
     assert "ERROR SUMMARY" in text  # memcheck ran to the end of the process
-    return [e for e in memcheck_errors(text) if "/binaries/" in e]
+    in_fmu = [e for e in memcheck_errors(text) if "/binaries/" in e]
+    assert not in_fmu, in_fmu[0]
+
+
+def under_memcheck(command: list[str], log: Path) -> subprocess.CompletedProcess:
+    """`command` run to its end under memcheck, every Python object a malloc block it follows."""
+    return subprocess.run(
+        memcheck(command, log), capture_output=True, text=True, env=MALLOC_ONLY, timeout=600, check=False
+    )
 
 
 MALLOC_ONLY = {**os.environ, "PYTHONMALLOC": "malloc"}  # every Python object a block memcheck follows
@@ -57,17 +65,9 @@ MALLOC_ONLY = {**os.environ, "PYTHONMALLOC": "malloc"}  # every Python object a 
 @pytest.mark.slow
 def test_a_flight_exits_without_touching_freed_memory_in_an_fmu_binary(scenario_archive, tmp_path):
     log = tmp_path / "memcheck.txt"
-    done = subprocess.run(
-        memcheck([sys.executable, "-c", FLIGHT, str(scenario_archive("calm"))], log),
-        capture_output=True,
-        text=True,
-        env=MALLOC_ONLY,
-        timeout=600,
-        check=False,
-    )
+    done = under_memcheck([sys.executable, "-c", FLIGHT, str(scenario_archive("calm"))], log)
     assert done.returncode == 0 and "flown" in done.stdout, done.stderr[-2000:]
-    in_fmu = errors_in_fmu_binaries(log)
-    assert not in_fmu, in_fmu[0]
+    assert_no_error_in_an_fmu_binary(log)
 
 
 PLAIN_SSD = """<?xml version="1.0" encoding="UTF-8"?>
@@ -96,17 +96,9 @@ def test_our_master_keeps_other_peoples_pythonfmu_fmus_from_touching_freed_memor
     (system / "SystemStructure.ssd").write_text(PLAIN_SSD)
     shutil.copy(toys["PlainCounter"], system / "resources")
     log = tmp_path / "memcheck.txt"
-    done = subprocess.run(
-        memcheck([sys.executable, "-c", FLIGHT, str(system)], log),
-        capture_output=True,
-        text=True,
-        env=MALLOC_ONLY,
-        timeout=600,
-        check=False,
-    )
+    done = under_memcheck([sys.executable, "-c", FLIGHT, str(system)], log)
     assert done.returncode == 0 and "flown" in done.stdout, done.stderr[-2000:]
-    in_fmu = errors_in_fmu_binaries(log)
-    assert not in_fmu, in_fmu[0]
+    assert_no_error_in_an_fmu_binary(log)
 
 
 @needs_valgrind
@@ -118,17 +110,9 @@ def test_fmpy_simulate_alone_exits_without_touching_freed_memory(fmu_path, fmu3_
     fmu = (fmu_path if fmi_version == 2 else fmu3_path)("Wind")
     log = tmp_path / "memcheck.txt"
     fmpy = [str(Path(sys.executable).with_name("fmpy")), "simulate", str(fmu), "--stop-time", "0.1"]
-    done = subprocess.run(
-        memcheck([*fmpy, "--output-file", str(tmp_path / "out.csv")], log),
-        capture_output=True,
-        text=True,
-        env=MALLOC_ONLY,
-        timeout=600,
-        check=False,
-    )
+    done = under_memcheck([*fmpy, "--output-file", str(tmp_path / "out.csv")], log)
     assert done.returncode == 0, done.stderr[-2000:]
-    in_fmu = errors_in_fmu_binaries(log)
-    assert not in_fmu, in_fmu[0]
+    assert_no_error_in_an_fmu_binary(log)
 
 
 @pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc for the C host")
@@ -148,8 +132,7 @@ def test_a_c_host_exits_without_touching_freed_memory(
     else:
         done = run_host3(c_host3, fmu3_path("Wind"), wind, 10, 0.01, env, memcheck([], log))
     assert done.returncode == 0, done.stderr[-2000:]
-    in_fmu = errors_in_fmu_binaries(log)
-    assert not in_fmu, in_fmu[0]
+    assert_no_error_in_an_fmu_binary(log)
 
 
 REPEATED_FLIGHTS = """
