@@ -26,7 +26,6 @@ import _ctypes
 import ctypes
 import os
 import sys
-from collections.abc import Iterator
 from pathlib import Path
 
 RESET = "finalizePythonInterpreter"
@@ -40,31 +39,34 @@ def keep_exit_from_freed_memory(resources: str | None, model_identifier: str) ->
     right order)."""
     if not sys.platform.startswith("linux") or resources is None:
         return
-    for path in _loaded_binaries(Path(resources).parent, model_identifier):
-        if host_is_a_python_program():
-            _reset_now(path)
-        elif path not in _registered:
-            _reset_at_exit(path)
-            _registered.add(path)
+    in_python_program = host_is_a_python_program()
+    for library in sorted(Path(resources).parent.glob(f"binaries/*/{model_identifier}.so")):
+        path = str(library)
+        if not in_python_program and path in _registered:
+            continue
+        try:  # RTLD_NOLOAD: only a library this process has loaded; nothing new is opened
+            binary = ctypes.CDLL(path, mode=os.RTLD_NOLOAD | os.RTLD_NOW)
+        except OSError:
+            continue
+        if in_python_program:
+            reset_interpreter_state(binary)
+        elif hasattr(binary, RESET):
+            _reset_at_exit(path, binary)
+        _ctypes.dlclose(binary._handle)  # give back the reference the look took
+
+
+def _reset_at_exit(path: str, binary: ctypes.CDLL) -> None:
+    """Pin the library (RTLD_NODELETE outlasts the reference) and register its reset at exit."""
+    pinned = ctypes.CDLL(path, mode=os.RTLD_NOLOAD | os.RTLD_NODELETE | os.RTLD_NOW)
+    _ctypes.dlclose(pinned._handle)
+    ctypes.CDLL(None).__cxa_atexit(ctypes.cast(getattr(binary, RESET), ctypes.c_void_p), None, None)
+    _registered.add(path)
 
 
 def host_is_a_python_program() -> bool:
     """Whether this interpreter runs as a program (python, fmpy ...), not embedded: pythonfmu's
     `Py_Initialize()` leaves `sys.orig_argv` empty."""
     return bool(getattr(sys, "orig_argv", None))
-
-
-def _loaded_binaries(fmu_folder: Path, model_identifier: str) -> Iterator[str]:
-    """The FMU's binaries that this process has loaded and that export the reset."""
-    for library in sorted(fmu_folder.glob(f"binaries/*/{model_identifier}.so")):
-        try:  # RTLD_NOLOAD: only a library already loaded; nothing new is opened
-            binary = ctypes.CDLL(str(library), mode=os.RTLD_NOLOAD | os.RTLD_NOW)
-        except OSError:
-            continue
-        exports = hasattr(binary, RESET)
-        _ctypes.dlclose(binary._handle)  # give back the reference the look took
-        if exports:
-            yield str(library)
 
 
 def reset_interpreter_state(binary: ctypes.CDLL) -> None:
@@ -74,15 +76,3 @@ def reset_interpreter_state(binary: ctypes.CDLL) -> None:
     if reset is not None:
         reset.argtypes, reset.restype = (), None
         reset()
-
-
-def _reset_now(path: str) -> None:
-    binary = ctypes.CDLL(path, mode=os.RTLD_NOLOAD | os.RTLD_NOW)
-    reset_interpreter_state(binary)
-    _ctypes.dlclose(binary._handle)
-
-
-def _reset_at_exit(path: str) -> None:
-    pinned = ctypes.CDLL(path, mode=os.RTLD_NOLOAD | os.RTLD_NODELETE | os.RTLD_NOW)
-    ctypes.CDLL(None).__cxa_atexit(ctypes.cast(getattr(pinned, RESET), ctypes.c_void_p), None, None)
-    _ctypes.dlclose(pinned._handle)  # the library stays: RTLD_NODELETE outlasts the reference
