@@ -11,12 +11,13 @@ import json
 import os
 import signal
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from vtol_cosim.build.source import resolve_source
+from vtol_cosim.components.swap import Replacement, replace_components
 from vtol_cosim.errors import ConfigurationError, Interrupted, OutputError, VtolCosimError, one_line
 from vtol_cosim.master.algorithms import CouplingAlgorithm, make_algorithm
 from vtol_cosim.master.checkpoint import CheckpointSession, open_session
@@ -78,6 +79,9 @@ class ScenarioSpec:
     checkpoints: tuple[tuple[float, Path], ...] = ()  # (time, file) of each checkpoint to write
     resume_from: Path | None = None  # a checkpoint file this run continues (docs/checkpoints.md)
     keep_instances: bool = False  # with checkpoints: leave the FMU instances to the next run (kept.py)
+    # {"Controller": "my.fmu"} (or components.swap.Replacement values): fly these FMUs in those
+    # components' places, each checked against its component's contract first (docs/components.md)
+    replace: Mapping[str, str | Path | Replacement] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -164,7 +168,8 @@ def run_scenario(spec: ScenarioSpec, progress: Callable[[float], None] | None = 
     """
     path = resolve_source(spec.source)
     spec = one_process_for_checkpoints(spec)
-    with unpack_budget(), open_system(path, spec.keep_instances) as system, ExitStack() as stack:
+    with unpack_budget(), open_system(path, spec.keep_instances) as opened, ExitStack() as stack:
+        system = replace_components(opened, spec.replace)
         algorithm = _early_algorithm(system, spec, stack)
         require_schema_valid(system)
         grid = time_grid(system, spec)

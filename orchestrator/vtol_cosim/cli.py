@@ -17,6 +17,8 @@ from vtol_cosim import __version__
 from vtol_cosim.campaign.cli import register as register_campaign
 from vtol_cosim.cli_coupling import add_coupling_options, coupling_settings
 from vtol_cosim.cli_types import ascii_float, ascii_int
+from vtol_cosim.components.cli import register as register_components
+from vtol_cosim.components.options import add_replace_options
 from vtol_cosim.errors import EXIT_BAD_INPUT, EXIT_INTERNAL_ERROR, EXIT_RUN_FAILED, Interrupted, one_line
 from vtol_cosim.master.algorithms import ALGORITHMS
 
@@ -83,6 +85,7 @@ def _progress_bar(stop: float, label: str):
 
 def _spec(args: argparse.Namespace, source: str, out_dir: Path):
     from vtol_cosim.api import ScenarioSpec
+    from vtol_cosim.components.options import replacements_from_args
     from vtol_cosim.plan.checks import Override
 
     return ScenarioSpec(
@@ -96,6 +99,7 @@ def _spec(args: argparse.Namespace, source: str, out_dir: Path):
         processes=args.processes,
         worker_components=_names(args.worker_components),
         coupling=coupling_settings(args),
+        replace={r.component: r for r in replacements_from_args(args)},
         **_checkpoint_options(args),
     )
 
@@ -245,6 +249,7 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
         help="coupling: " + " or ".join(f"{name} ({a.summary})" for name, a in ALGORITHMS.items()),
     )
     add_coupling_options(parser)
+    add_replace_options(parser)
     parser.add_argument(
         "--set",
         action="append",
@@ -375,6 +380,7 @@ def make_parser() -> argparse.ArgumentParser:
     )
     export.set_defaults(handler=_build, fmus=[])
     register_campaign(commands)
+    register_components(commands)
     return parser
 
 

@@ -1,0 +1,105 @@
+"""A swapped system as a self-contained .ssp archive, for a campaign's workers and for other tools.
+
+The archive is the source system's own files with the replaced components' entries rewritten
+in its SSD: `source` pointing at `resources/<Component>.fmu` (the replacement, whose bytes take the
+place of the original FMU), connectors and connections under the replacement's names (connectors
+the system does not wire and the replacement lacks are left out), parameter names in its
+inline sets and .ssv files renamed likewise, and our step-cost figure left out. Units and
+everything else stay as they were, so libcosim runs it as it runs ours.
+"""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+from lxml import etree
+
+from vtol_cosim.components.swap import Replacement, replace_components
+from vtol_cosim.outputs.files import atomic_file
+from vtol_cosim.ssp.reader import NAMESPACES, SSD_NAME, System, open_system, parse_xml
+
+_ZIP_TIME = (1980, 1, 1, 0, 0, 0)
+_VC = f"{{{NAMESPACES['vc']}}}"
+
+
+def _rename_parameters(root: etree._Element, replacement: Replacement, prefix: str) -> None:
+    for parameter in root.iter(f"{{{NAMESPACES['ssv']}}}Parameter"):
+        name = parameter.get("name", "")
+        if name.startswith(prefix):
+            parameter.set("name", prefix + replacement.fmu_name(name[len(prefix) :]))
+
+
+def _rewrite_component(
+    element: etree._Element, replacement: Replacement, swapped: System, ssd_dir: Path, files: dict[str, bytes]
+) -> None:
+    """Point one ssd:Component at its replacement, under the replacement's names."""
+    name = replacement.component
+    element.set("source", f"resources/{name}.fmu")
+    component = swapped.component(name)
+    kept = {c.name for c in component.connectors} if component is not None else set()
+    for connector in element.iterfind("ssd:Connectors/ssd:Connector", NAMESPACES):
+        own = replacement.fmu_name(connector.get("name", ""))
+        if own in kept:
+            connector.set("name", own)
+        else:
+            connector.getparent().remove(connector)
+    for binding in element.iterfind("ssd:ParameterBindings/ssd:ParameterBinding", NAMESPACES):
+        prefix = binding.get("prefix", "")
+        source = binding.get("source")
+        if source is None:
+            _rename_parameters(binding, replacement, prefix)
+            continue
+        ssv = parse_xml(ssd_dir / source)
+        _rename_parameters(ssv, replacement, prefix)
+        files[source] = etree.tostring(ssv, xml_declaration=True, encoding="UTF-8")
+    for events in element.iter(f"{_VC}EventTimes"):
+        names = (events.get("parameters") or "").split()
+        events.set("parameters", " ".join(replacement.fmu_name(n) for n in names))
+    for cost in list(element.iter(f"{_VC}StepCost")):
+        node = cost  # it goes with the parents it leaves empty (an empty ssd:Annotations is invalid)
+        while node.getparent() is not element and len(node.getparent()) == 1:
+            node = node.getparent()
+        node.getparent().remove(node)
+
+
+def write_swapped_archive(source: Path, replacements: tuple[Replacement, ...], target: Path) -> Path:
+    """Write `target` (.ssp): the system at `source` (an archive, folder or .ssd) with `replacements`
+    flying, each checked against its contract first (ContractMismatch: nothing written)."""
+    with open_system(source) as system:
+        swapped = replace_components(system, replacements)
+        ssd_dir = system.ssd_path.parent
+        root = parse_xml(system.ssd_path)
+        by_name = {r.component: r for r in replacements}
+        files: dict[str, bytes] = {}
+        dropped = set()
+        for element in root.iterfind("ssd:System/ssd:Elements/ssd:Component", NAMESPACES):
+            replacement = by_name.get(element.get("name", ""))
+            if replacement is not None:
+                dropped.add(element.get("source", ""))
+                _rewrite_component(element, replacement, swapped, ssd_dir, files)
+                files[f"resources/{replacement.component}.fmu"] = replacement.fmu.read_bytes()
+        for connection in root.iterfind("ssd:System/ssd:Connections/ssd:Connection", NAMESPACES):
+            for end in ("start", "end"):
+                replacement = by_name.get(connection.get(f"{end}Element", ""))
+                if replacement is not None:
+                    attribute = f"{end}Connector"
+                    connection.set(attribute, replacement.fmu_name(connection.get(attribute, "")))
+        still_used = {
+            e.get("source") for e in root.iterfind("ssd:System/ssd:Elements/ssd:Component", NAMESPACES)
+        }
+        entries = {SSD_NAME: etree.tostring(root, xml_declaration=True, encoding="UTF-8")}
+        for path in sorted(p for p in ssd_dir.rglob("*") if p.is_file()):
+            entry = path.relative_to(ssd_dir).as_posix()
+            if entry == SSD_NAME or (entry in dropped and entry not in still_used):
+                continue
+            entries[entry] = files.pop(entry, None) or path.read_bytes()
+        entries.update(files)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_file(target) as stream, zipfile.ZipFile(stream, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        for entry, data in entries.items():
+            info = zipfile.ZipInfo(entry, _ZIP_TIME)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            zf.writestr(info, data)
+    return target

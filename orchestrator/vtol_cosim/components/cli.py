@@ -1,0 +1,74 @@
+"""`vtol-cosim contract`, `vtol-cosim check-fmu` and `vtol-cosim swap`: bring your own FMU.
+
+`register(subparsers)` adds them to the main parser (nothing heavy imported until one runs);
+their handlers raise the project's errors, which the main command prints as one line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from vtol_cosim.components.options import add_replace_options, replacements_from_args
+
+ROLES = ("Trajectory", "PayloadRelease", "Controller", "Wind", "Plant")
+
+
+def _contract(args: argparse.Namespace) -> int:
+    from vtol_cosim.components.contract import contracts
+    from vtol_cosim.components.docs import component_section, render
+    from vtol_cosim.errors import ConfigurationError
+
+    found = contracts()
+    if args.component is not None and args.component not in found:
+        raise ConfigurationError(
+            f"no component {args.component!r} (components: {', '.join(found)})", element="contract"
+        )
+    chosen = found if args.component is None else {args.component: found[args.component]}
+    if args.json:
+        data = {name: c.to_json() for name, c in chosen.items()}
+        print(json.dumps(data if args.component is None else data[args.component], indent=2))
+    else:
+        sys.stdout.write(
+            render(chosen) if args.component is None else component_section(chosen[args.component])
+        )
+    return 0
+
+
+def _swap(args: argparse.Namespace) -> int:
+    from vtol_cosim.build.source import resolve_source
+    from vtol_cosim.components.archive import write_swapped_archive
+    from vtol_cosim.errors import ConfigurationError
+
+    replacements = replacements_from_args(args)
+    if not replacements:
+        raise ConfigurationError("give at least one --replace COMPONENT=FILE.fmu", element="--replace")
+    target = write_swapped_archive(resolve_source(args.scenario), replacements, Path(args.out))
+    print(f"wrote {target}: {', '.join(f'{r.component} = {r.fmu.name}' for r in replacements)}")
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add `contract`, `check-fmu` and `swap` to the main command's subparsers."""
+    contract = subparsers.add_parser(
+        "contract",
+        help="what an FMU in a component's place must offer (docs/components.md)",
+        description="The contract of one component (or all): inputs, outputs, parameters, units, frames, "
+        "sign conventions, timing; from the SSD and our FMUs' modelDescriptions.",
+    )
+    contract.add_argument("component", nargs="?", metavar="COMPONENT", help=f"one of {', '.join(ROLES)}")
+    contract.add_argument("--json", action="store_true", help="machine-readable")
+    contract.set_defaults(handler=_contract)
+
+    swap = subparsers.add_parser(
+        "swap",
+        help="write a scenario with your FMU in a component's place as an .ssp archive (libcosim runs it)",
+        description="Check each --replace against its component's contract and write the swapped system "
+        "as a self-contained .ssp archive.",
+    )
+    swap.add_argument("scenario", metavar="SCENARIO|PATH")
+    add_replace_options(swap)
+    swap.add_argument("--out", required=True, metavar="FILE.ssp", help="the archive to write")
+    swap.set_defaults(handler=_swap)

@@ -1,0 +1,86 @@
+"""The command-line options `--replace NAME=FILE.fmu` and `--replace-map` (run, paper, campaign, swap)."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from vtol_cosim.errors import ConfigurationError
+
+if TYPE_CHECKING:  # the command line imports this module for its options: nothing heavy
+    from vtol_cosim.components.swap import Replacement
+
+
+def add_replace_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--replace",
+        action="append",
+        default=[],
+        metavar="COMPONENT=FILE.fmu",
+        help="fly your own FMU in a component's place (repeatable), checked against the component's "
+        "contract first (`vtol-cosim contract COMPONENT`)",
+    )
+    parser.add_argument(
+        "--replace-map",
+        action="append",
+        default=[],
+        metavar="[COMPONENT.]NAME=YOURS|FILE",
+        help="the replacement calls the contract's NAME YOURS (repeatable; COMPONENT may be left out "
+        "with one --replace); or a FILE of such lines (# comments)",
+    )
+
+
+def _pairs(text: str) -> list[str]:
+    """`text` itself if it is a NAME=YOURS pair, else the pairs in the file it names."""
+    if "=" in text:
+        return [text]
+    path = Path(text)
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError) as error:
+        raise ConfigurationError(
+            f"neither NAME=YOURS nor a readable mapping file ({error})", element=f"--replace-map {text}"
+        ) from None
+    return [line.split("#", 1)[0].strip() for line in lines if line.split("#", 1)[0].strip()]
+
+
+def replacements_of(replace: list[str], replace_map: list[str]) -> tuple[Replacement, ...]:
+    """The Replacements `--replace` and `--replace-map` give."""
+    from vtol_cosim.components.swap import Replacement, as_replacements
+
+    replacements: dict[str, Replacement] = {}
+    for text in replace:
+        component, sep, fmu = text.partition("=")
+        if not sep or not component.strip() or not fmu.strip():
+            raise ConfigurationError(f"expected COMPONENT=FILE.fmu, not {text!r}", element="--replace")
+        name = component.strip()
+        if name in replacements:
+            raise ConfigurationError(f"{name} is replaced twice", element=f"--replace {name}")
+        replacements[name] = Replacement(name, Path(fmu.strip()))
+    for text in replace_map:
+        for pair in _pairs(text):
+            left, sep, own = pair.partition("=")
+            component, dot, name = left.strip().rpartition(".")
+            if not dot:
+                if len(replacements) != 1:
+                    raise ConfigurationError(
+                        f"{pair!r}: say which component (COMPONENT.NAME=YOURS) with "
+                        f"{len(replacements)} --replace",
+                        element="--replace-map",
+                    )
+                component = next(iter(replacements))
+            if not sep or not name or not own.strip() or component not in replacements:
+                raise ConfigurationError(
+                    f"{pair!r}: expected [COMPONENT.]NAME=YOURS for a component given with --replace",
+                    element="--replace-map",
+                )
+            replacement = replacements[component]
+            names = (*replacement.names, (name, own.strip()))
+            replacements[component] = dataclasses.replace(replacement, names=names)
+    return as_replacements(list(replacements.values()))
+
+
+def replacements_from_args(args: argparse.Namespace) -> tuple[Replacement, ...]:
+    return replacements_of(getattr(args, "replace", []), getattr(args, "replace_map", []))

@@ -1,0 +1,247 @@
+"""Swap a component's FMU for another: checked against the component's contract, then a new System.
+
+`replace_components(system, replacements)` is a function from a read System to a new one: the
+replaced component flies the given FMU (any co-simulation FMU of FMI 1.0, 2.0 or 3.0), its
+connectors, connections, parameter bindings and event-time parameters renamed where the
+replacement's names differ (`Replacement.names`). Before anything else it checks the replacement
+against what the system asks of that component (`contract_problems`): every connector the system
+wires to it, by name, causality, type and unit (converted as SSP converts them, from the
+connector's unit to the FMU's: an error where they cannot convert), and every parameter the
+system's bindings give it. Each mismatch is one Problem; any of them refuses the swap
+(ValidationError, exit 2), so nothing flies.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+from vtol_cosim.errors import ConfigurationError, Problem, ValidationError
+from vtol_cosim.plan.checks import _named_conversion
+from vtol_cosim.plan.model_description import FmuInfo, read_fmu_info
+from vtol_cosim.plan.units import UnitMismatch
+from vtol_cosim.ssp.reader import Component, Connection, ParameterBinding, System, Unit
+
+
+@dataclass(frozen=True)
+class Replacement:
+    """Component `component` flies `fmu`; `names` maps the contract's names to the FMU's own."""
+
+    component: str
+    fmu: Path
+    names: tuple[tuple[str, str], ...] = ()
+
+    def fmu_name(self, name: str) -> str:
+        """The replacement's name for the contract's variable `name`."""
+        return dict(self.names).get(name, name)
+
+    @property
+    def element(self) -> str:
+        return f"--replace {self.component}"
+
+
+ReplaceSpec = Mapping[str, "str | Path | Replacement"]
+
+
+def as_replacements(replace: ReplaceSpec | Iterable[Replacement]) -> tuple[Replacement, ...]:
+    """`{"Controller": path}` (or Replacements) as Replacements, each FMU path made absolute."""
+    if isinstance(replace, Mapping):
+        items = [
+            value if isinstance(value, Replacement) else Replacement(str(name), Path(value))
+            for name, value in replace.items()
+        ]
+    else:
+        items = list(replace)
+    out = [dataclasses.replace(item, fmu=Path(item.fmu).expanduser().absolute()) for item in items]
+    names = [r.component for r in out]
+    twice = next((n for k, n in enumerate(names) if n in names[:k]), None)
+    if twice is not None:
+        raise ConfigurationError(f"{twice} is replaced twice", element=f"--replace {twice}")
+    return tuple(out)
+
+
+_MISSING = re.compile(r" has no (input|output|parameter|Real parameter) ")
+
+
+class ContractMismatch(ValidationError):
+    """A replacement does not fit its component's contract: one line naming every mismatch."""
+
+    def __init__(self, problems: list[Problem]) -> None:
+        self.problems = list(problems)
+        count = len(self.problems)
+        missing = any(_MISSING.search(p.message) for p in self.problems)
+        hint = " (--replace-map NAME=YOURS where your FMU calls a variable otherwise)" if missing else ""
+        ConfigurationError.__init__(
+            self,
+            f"does not fit the contract ({count} mismatch{'es' if count > 1 else ''}): "
+            + "; ".join(p.message for p in self.problems)
+            + hint,
+            element=self.problems[0].element,
+        )
+
+
+def _a(word: str) -> str:
+    return f"an {word}" if word[:1].lower() in "aeiou" else f"a {word}"
+
+
+def _wired(system: System, component: str, connector: str) -> list[str]:
+    """The other ends of the connections of `component.connector`."""
+    full = f"{component}.{connector}"
+    return [c.start for c in system.connections if c.end == full] + [
+        c.end for c in system.connections if c.start == full
+    ]
+
+
+def bound_parameters(component: Component) -> list[tuple[str, str, ParameterBinding]]:
+    """(name, SSP type, binding) of every value the component's parameter bindings give it."""
+    bound = []
+    for binding in component.parameter_bindings:
+        for value in binding.values:
+            if binding.prefix and not value.name.startswith(binding.prefix):
+                continue
+            bound.append((value.name[len(binding.prefix) :], value.type_name, binding))
+    return bound
+
+
+def contract_problems(system: System, replacement: Replacement, info: FmuInfo) -> list[Problem]:
+    """Every way the FMU `info` describes fails what `system` asks of `replacement.component`."""
+    component = system.component(replacement.component)
+    assert component is not None
+    problems: list[Problem] = []
+    fmu = info.path.name
+
+    def problem(message: str, variable: str) -> None:
+        problems.append(Problem(message, None, replacement.element, f"{replacement.component}.{variable}"))
+
+    for connector in component.connectors:
+        peers = _wired(system, component.name, connector.name)
+        if not peers:
+            continue
+        name = replacement.fmu_name(connector.name)
+        shown = name if name == connector.name else f"{name} (for {connector.name})"
+        role = f"{connector.kind} {shown}" + (f" [{connector.unit}]" if connector.unit else "")
+        wired = f"wired {'from' if connector.kind == 'input' else 'to'} {', '.join(peers)}"
+        variable = info.variables.get(name)
+        if variable is None:
+            problem(f"{fmu} has no {role}, {wired}", name)
+            continue
+        if variable.causality != connector.kind:
+            problem(
+                f"{name} is {_a(variable.causality)} in {fmu}; the contract needs {_a(connector.kind)}", name
+            )
+        type_name = info.variable_type(variable)
+        if type_name != connector.type_name:
+            problem(f"{name} is {type_name} in {fmu}; the contract needs {connector.type_name}", name)
+            continue
+        if type_name == "Real" and connector.unit is not None:
+            try:
+                _named_conversion(system.unit(connector.unit) or Unit(connector.unit), info.unit_of(variable))
+            except UnitMismatch as error:
+                problem(f"{name}: {error} (contract unit to {fmu}'s)", name)
+    for name, type_name, binding in bound_parameters(component):
+        own = replacement.fmu_name(name)
+        variable = info.variables.get(own)
+        place = Path(binding.place).name if binding.source is not None else "an inline parameter set"
+        if variable is None:
+            problem(f"{fmu} has no parameter {own}, which {place} binds", own)
+        elif info.why_not_settable(own) is not None:
+            problem(f"{own} {info.why_not_settable(own)} in {fmu}, but {place} binds it", own)
+        elif info.variable_type(variable) != type_name:
+            problem(f"{own} is {info.variable_type(variable)} in {fmu}; {place} binds {_a(type_name)}", own)
+    known = {c.name for c in component.connectors} | {n for n, _, _ in bound_parameters(component)}
+    for name, own in replacement.names:
+        if name not in known | set(component.event_parameters):
+            problem(
+                f"--replace-map {name}={own}: {component.name} has no connector or bound parameter {name}",
+                own,
+            )
+    for name in component.event_parameters:
+        own = replacement.fmu_name(name)
+        variable = info.variables.get(own)
+        if variable is None or variable.causality != "parameter" or info.variable_type(variable) != "Real":
+            problem(f"{fmu} has no Real parameter {own}: it is an event time of {component.name}", own)
+    return problems
+
+
+def _renamed_component(component: Component, replacement: Replacement, info: FmuInfo) -> Component:
+    """The component flying the replacement, under the replacement's names; connectors the system
+    does not wire and the FMU does not have (or has otherwise) are left out."""
+    connectors = []
+    for connector in component.connectors:
+        name = replacement.fmu_name(connector.name)
+        variable = info.variables.get(name)
+        if (
+            variable is None
+            or variable.causality != connector.kind
+            or info.variable_type(variable) != connector.type_name
+        ):
+            continue
+        connectors.append(dataclasses.replace(connector, name=name))
+    bindings = tuple(
+        dataclasses.replace(
+            binding,
+            values=tuple(
+                dataclasses.replace(
+                    value, name=binding.prefix + replacement.fmu_name(value.name[len(binding.prefix) :])
+                )
+                if value.name.startswith(binding.prefix)
+                else value
+                for value in binding.values
+            ),
+        )
+        for binding in component.parameter_bindings
+    )
+    return dataclasses.replace(
+        component,
+        source=str(replacement.fmu),
+        fmu_path=replacement.fmu,
+        connectors=tuple(connectors),
+        parameter_bindings=bindings,
+        event_parameters=tuple(replacement.fmu_name(n) for n in component.event_parameters),
+        step_cost=None,  # the SSD's figure is our FMU's
+    )
+
+
+def _renamed_connection(connection: Connection, replacements: dict[str, Replacement]) -> Connection:
+    start, end = replacements.get(connection.start_element), replacements.get(connection.end_element)
+    return dataclasses.replace(
+        connection,
+        start_connector=start.fmu_name(connection.start_connector) if start else connection.start_connector,
+        end_connector=end.fmu_name(connection.end_connector) if end else connection.end_connector,
+    )
+
+
+def replace_components(system: System, replace: ReplaceSpec | Iterable[Replacement]) -> System:
+    """`system` with each replaced component flying its replacement; ValidationError listing every
+    mismatch with a contract (or an unknown component, an FMU that cannot be read) if any."""
+    replacements = as_replacements(replace)
+    if not replacements:
+        return system
+    problems: list[Problem] = []
+    infos: dict[str, FmuInfo] = {}
+    known = ", ".join(c.name for c in system.components)
+    for replacement in replacements:
+        if system.component(replacement.component) is None:
+            message = f"no component {replacement.component} to replace (components: {known})"
+            problems.append(Problem(message, element=replacement.element))
+            continue
+        try:
+            infos[replacement.component] = read_fmu_info(replacement.fmu)
+        except ConfigurationError as error:
+            problems.append(Problem(str(error), element=replacement.element))
+            continue
+        problems += contract_problems(system, replacement, infos[replacement.component])
+    if problems:
+        raise ContractMismatch(problems)
+    by_name = {r.component: r for r in replacements}
+    return dataclasses.replace(
+        system,
+        components=tuple(
+            _renamed_component(c, by_name[c.name], infos[c.name]) if c.name in by_name else c
+            for c in system.components
+        ),
+        connections=tuple(_renamed_connection(c, by_name) for c in system.connections),
+    )

@@ -1,0 +1,161 @@
+"""The swap: a replacement checked against its contract, then flown under its own names."""
+
+from __future__ import annotations
+
+import zipfile
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pytest
+from swap_fmus.edited import edited_fmu
+from vtol_cosim.api import ScenarioSpec, run_scenario
+from vtol_cosim.cli import main
+from vtol_cosim.components.archive import write_swapped_archive
+from vtol_cosim.components.options import replacements_of
+from vtol_cosim.components.swap import ContractMismatch, Replacement, replace_components
+from vtol_cosim.plan.checks import connection_map, read_fmu_infos
+from vtol_cosim.ssp.reader import open_system
+
+DEG = '<Unit name="deg"><BaseUnit rad="1" factor="0.017453292519943295"/></Unit>'
+
+
+def _fly(archive: Path, **spec) -> dict:
+    run = run_scenario(ScenarioSpec(archive, stop_time=3.0, processes=1, **spec))
+    return {name: run.result[name] for name in run.result.columns}
+
+
+def test_our_own_controller_swapped_in_flies_bit_identically(
+    scenario_archive: Callable[[str], Path], fmu_path: Callable[[str], Path], tmp_path: Path
+) -> None:
+    copy = tmp_path / "MyController.fmu"
+    copy.write_bytes(fmu_path("Controller").read_bytes())
+    ours, swapped = (
+        _fly(scenario_archive("calm")),
+        _fly(scenario_archive("calm"), replace={"Controller": copy}),
+    )
+    assert ours.keys() == swapped.keys()
+    for name in ours:
+        np.testing.assert_array_equal(ours[name], swapped[name], err_msg=name)
+
+
+def test_renamed_variables_fly_through_replace_map(
+    scenario_archive: Callable[[str], Path], fmu_path: Callable[[str], Path], tmp_path: Path
+) -> None:
+    renamed = edited_fmu(
+        fmu_path("Controller"), tmp_path / "Renamed.fmu", renames={"theta": "pitch", "omega1": "rotor1"}
+    )
+    with pytest.raises(ContractMismatch) as refused:
+        _fly(scenario_archive("calm"), replace={"Controller": renamed})
+    assert "Renamed.fmu has no input theta [rad], wired from Plant.theta" in str(refused.value)
+    assert "has no output omega1 [rad/s], wired to Plant.omega1" in str(refused.value)
+    mapped = replacements_of([f"Controller={renamed}"], ["theta=pitch", "Controller.omega1=rotor1"])
+    swapped = _fly(scenario_archive("calm"), replace={"Controller": mapped[0]})
+    ours = _fly(scenario_archive("calm"))
+    np.testing.assert_array_equal(swapped["Plant.z"], ours["Plant.z"])
+    np.testing.assert_array_equal(swapped["Controller.rotor1"], ours["Controller.omega1"])
+
+
+def test_units_convert_as_ssp_converts_them(
+    scenario_archive: Callable[[str], Path], fmu_path: Callable[[str], Path], tmp_path: Path
+) -> None:
+    in_degrees = edited_fmu(
+        fmu_path("Controller"), tmp_path / "Deg.fmu", units={"theta": "deg"}, unit_definitions=DEG
+    )
+    with open_system(scenario_archive("calm")) as system:
+        swapped = replace_components(system, {"Controller": in_degrees})
+        infos, problems = read_fmu_infos(swapped)
+        theta = next(c for c in swapped.connections if c.end == "Controller.theta")
+        assert connection_map(swapped, theta, infos).factor == pytest.approx(180 / np.pi, rel=1e-15)
+
+
+@pytest.mark.parametrize(
+    ("edit", "expected"),
+    [
+        ({"units": {"theta": "deg"}}, "unit 'deg' has no definition, so 'rad' cannot convert to 'deg'"),
+        ({"units": {"theta": "m"}}, "theta: unit 'rad' (rad) cannot convert to 'm' (m)"),
+        ({"causality": {"theta": "local"}}, "theta is a local in Bad.fmu; the contract needs an input"),
+    ],
+)
+def test_mismatches_are_named_and_nothing_flies(
+    edit: dict,
+    expected: str,
+    scenario_archive: Callable[[str], Path],
+    fmu_path: Callable[[str], Path],
+    tmp_path: Path,
+) -> None:
+    if edit.get("causality"):
+        edit["units"] = {}
+    bad = edited_fmu(fmu_path("Controller"), tmp_path / "Bad.fmu", **edit)
+    out = tmp_path / "out"
+    with pytest.raises(ContractMismatch, match="does not fit the contract") as refused:
+        run_scenario(
+            ScenarioSpec(scenario_archive("calm"), out_dir=out, stop_time=1.0, replace={"Controller": bad})
+        )
+    assert expected in str(refused.value)
+    assert not (out / "results.csv").exists()
+
+
+def test_parameters_the_scenario_binds_must_be_there(
+    scenario_archive: Callable[[str], Path], fmu_path: Callable[[str], Path], tmp_path: Path
+) -> None:
+    renamed = edited_fmu(fmu_path("Controller"), tmp_path / "Ff.fmu", renames={"com_feedforward": "trim"})
+    with open_system(scenario_archive("physical")) as system:
+        with pytest.raises(
+            ContractMismatch, match="Ff.fmu has no parameter com_feedforward, which Controller.ssv binds"
+        ):
+            replace_components(system, {"Controller": renamed})
+        swapped = replace_components(
+            system, [Replacement("Controller", renamed, (("com_feedforward", "trim"),))]
+        )
+        binding = swapped.component("Controller").parameter_bindings[0]
+        assert ("trim", True) in [(v.name, v.value) for v in binding.values]
+
+
+def test_cli_refuses_with_exit_2_in_one_line(
+    scenario_archive: Callable[[str], Path], fmu_path: Callable[[str], Path], tmp_path: Path, capsys
+) -> None:
+    code = main(
+        [
+            "run",
+            str(scenario_archive("calm")),
+            "--out",
+            str(tmp_path / "o"),
+            "--stop",
+            "1",
+            "--replace",
+            f"Controller={fmu_path('Plant')}",
+            "--replace",
+            f"Autopilot={fmu_path('Plant')}",
+        ]
+    )
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.splitlines()) == 1
+    assert "no component Autopilot to replace" in err
+    assert not (tmp_path / "o" / "results.csv").exists()
+    assert main(["run", "calm", "--out", str(tmp_path / "o"), "--replace", "Controller"]) == 2
+    assert "expected COMPONENT=FILE.fmu" in capsys.readouterr().err
+
+
+def test_replace_map_file_and_errors(tmp_path: Path) -> None:
+    mapping = tmp_path / "names.txt"
+    mapping.write_text("# contract = mine\ntheta=pitch\nphi = roll  # roll angle\n", encoding="utf-8")
+    (only,) = replacements_of(["Controller=c.fmu"], [str(mapping)])
+    assert only.names == (("theta", "pitch"), ("phi", "roll")) and only.fmu.is_absolute()
+    with pytest.raises(Exception, match="say which component"):
+        replacements_of(["Controller=c.fmu", "Plant=p.fmu"], ["theta=pitch"])
+    with pytest.raises(Exception, match="neither NAME=YOURS nor a readable mapping file"):
+        replacements_of(["Controller=c.fmu"], [str(tmp_path / "missing.txt")])
+
+
+def test_swapped_archive_holds_the_replacement_under_its_names(
+    scenario_archive: Callable[[str], Path], fmu_path: Callable[[str], Path], tmp_path: Path
+) -> None:
+    renamed = edited_fmu(fmu_path("Controller"), tmp_path / "R.fmu", renames={"theta": "pitch"})
+    (replacement,) = replacements_of([f"Controller={renamed}"], ["theta=pitch"])
+    archive = write_swapped_archive(scenario_archive("calm"), (replacement,), tmp_path / "swapped.ssp")
+    with zipfile.ZipFile(archive) as zf:
+        assert zf.read("resources/Controller.fmu") == renamed.read_bytes()
+        ssd = zf.read("SystemStructure.ssd").decode()
+    assert 'endConnector="pitch"' in ssd and 'endConnector="theta"' not in ssd
+    np.testing.assert_array_equal(_fly(archive)["Plant.z"], _fly(scenario_archive("calm"))["Plant.z"])
