@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 from vtol_cosim.cli_types import ascii_float, ascii_int
+from vtol_cosim.components.options import add_replace_options, swapped_source
 from vtol_cosim.errors import ConfigurationError
 
 EXIT_INCOMPLETE = 1
@@ -90,6 +91,7 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
         help="fly each prefix that flights share (same seed and values until a release) once, and "
         "continue the others from its checkpoints: the same rows, faster (local workers only)",
     )
+    add_replace_options(parser)
     parser.set_defaults(handler=campaign_command)
     return parser
 
@@ -100,8 +102,9 @@ def campaign_command(args: argparse.Namespace) -> int:
     from vtol_cosim.campaign.spec import Variation
 
     variations = tuple(Variation.parse(text) for text in args.vary)
+    scenario = swapped_source(args, Path(args.out))  # the scenario itself without --replace
     prepared = prepare_campaign(
-        args.scenario, args.runs, seed=args.seed, variations=variations, stop_time=args.stop
+        scenario, args.runs, seed=args.seed, variations=variations, stop_time=args.stop
     )
     if args.branch and args.scheduler:
         raise ConfigurationError(

@@ -84,3 +84,28 @@ def replacements_of(replace: list[str], replace_map: list[str]) -> tuple[Replace
 
 def replacements_from_args(args: argparse.Namespace) -> tuple[Replacement, ...]:
     return replacements_of(getattr(args, "replace", []), getattr(args, "replace_map", []))
+
+
+def swapped_source(args: argparse.Namespace, folder: Path) -> str | Path:
+    """`args.scenario`, or with --replace the swapped system packed as `folder/swapped-<hash>.ssp`
+    (a campaign's workers read one archive; its name changes with what it holds, so a folder of
+    flights with one replacement is never resumed with another)."""
+    replacements = replacements_from_args(args)
+    if not replacements:
+        return args.scenario
+    import hashlib
+    import tempfile
+
+    from vtol_cosim.build.source import resolve_source
+    from vtol_cosim.components.archive import write_swapped_archive
+
+    with tempfile.TemporaryDirectory(prefix="vtol_swap_") as tmp:
+        packed = write_swapped_archive(resolve_source(args.scenario), replacements, Path(tmp) / "swapped.ssp")
+        data = packed.read_bytes()
+    target = folder / f"swapped-{hashlib.sha256(data).hexdigest()[:12]}.ssp"
+    if not target.exists():
+        from vtol_cosim.outputs.files import write_atomic
+
+        folder.mkdir(parents=True, exist_ok=True)
+        write_atomic(target, data)
+    return target
