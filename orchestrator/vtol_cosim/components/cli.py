@@ -50,6 +50,15 @@ def _swap(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_fmu(args: argparse.Namespace) -> int:
+    from vtol_cosim.components.options import replacements_of
+    from vtol_cosim.kit.report import run_kit
+
+    report = run_kit(replacements_of([f"{args.role}={args.fmu}"], args.replace_map)[0])
+    print(json.dumps(report.to_json(), indent=2) if args.json else report.text())
+    return 0 if report.passed else 1
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add `contract`, `check-fmu` and `swap` to the main command's subparsers."""
     contract = subparsers.add_parser(
@@ -61,6 +70,24 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     contract.add_argument("component", nargs="?", metavar="COMPONENT", help=f"one of {', '.join(ROLES)}")
     contract.add_argument("--json", action="store_true", help="machine-readable")
     contract.set_defaults(handler=_contract)
+
+    check = subparsers.add_parser(
+        "check-fmu",
+        help="check your FMU against a component's contract and fly the tests our own FMU passes",
+        description="Contract check, then behavioural tests against independent references, each with "
+        "its measured value and bound. Exit 0 only when all pass.",
+    )
+    check.add_argument("fmu", metavar="FILE.fmu")
+    check.add_argument("--as", dest="role", required=True, choices=ROLES, help="the component it replaces")
+    check.add_argument(
+        "--replace-map",
+        action="append",
+        default=[],
+        metavar="NAME=YOURS|FILE",
+        help="your FMU calls the contract's NAME YOURS (repeatable), or a FILE of such lines",
+    )
+    check.add_argument("--json", action="store_true", help="the report as JSON")
+    check.set_defaults(handler=_check_fmu, replace=None)
 
     swap = subparsers.add_parser(
         "swap",
