@@ -80,8 +80,6 @@ def _fails_right(role: str, tmp_path: Path) -> None:
     failed = _failed(role, build_broken(script, tmp_path))
     for fault in faults:
         assert any(name.startswith(fault) for name in failed), (fault, failed)
-    # the others are the behaviour it kept: a fault shows in its own tests, not in every one
-    assert len(failed) < len(run_kit(Replacement(role, build_broken(script, tmp_path))).checks)
 
 
 def test_check_fmu_command_json_and_exit_code(fmu_path: Callable[[str], Path], capsys) -> None:

@@ -1,0 +1,86 @@
+"""Build CController (ccontroller.c), the cascaded PID in C, as an FMI 2.0 co-simulation FMU with gcc.
+
+Its variables are the Controller's contract (docs/components.md), in the order of the value
+references ccontroller.c uses; the modelDescription is written here, as another tool would.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from corpus.toys import build_c_fmu
+
+HERE = Path(__file__).resolve().parent
+
+INPUTS = (
+    ("x", "m"), ("y", "m"), ("z", "m"), ("vx", "m/s"), ("vy", "m/s"), ("vz", "m/s"),
+    ("phi", "rad"), ("theta", "rad"), ("psi", "rad"), ("p", "rad/s"), ("q", "rad/s"), ("r", "rad/s"),
+    ("x_ref", "m"), ("y_ref", "m"), ("z_ref", "m"), ("psi_ref", "rad"),
+    ("vx_ref", "m/s"), ("vy_ref", "m/s"), ("vz_ref", "m/s"), ("r_ref", "rad/s"),
+    ("com_x", "m"), ("com_y", "m"),
+)  # fmt: skip
+PARAMETERS = (
+    ("Kp_t", "N/m", 25.0), ("Ki_t", "N/(m.s)", 8.0), ("Kd_t", "N.s/m", 110.0),
+    ("Kp_r", "1/s2", 2.0), ("Ki_r", "1/s3", 0.1), ("Kd_r", "1/s", 5.0),
+    ("mass_nominal", "kg", 40.47), ("Ixx_nominal", "kg.m2", 12.5298), ("Iyy_nominal", "kg.m2", 1.6518),
+    ("Izz_nominal", "kg.m2", 14.0937), ("g", "m/s2", 9.80665), ("k_lift", "N.s2/rad2", 1.2),
+    ("k_drag", "N.m.s2/rad2", 0.083), ("arm_length", "m", 0.5), ("omega_min", "rad/s", 0.0),
+    ("omega_max", "rad/s", 13.0), ("tilt_max", "rad", 0.52359877559829882),
+)  # fmt: skip
+OUTPUTS = (
+    ("omega1", "rad/s"), ("omega2", "rad/s"), ("omega3", "rad/s"), ("omega4", "rad/s"), ("thrust", "N"),
+    ("torque_x", "N.m"), ("torque_y", "N.m"), ("torque_z", "N.m"), ("phi_setpoint", "rad"),
+    ("theta_setpoint", "rad"),
+)  # fmt: skip
+UNITS = {  # name: SI exponents
+    "m": 'm="1"', "m/s": 'm="1" s="-1"', "m/s2": 'm="1" s="-2"', "rad": 'rad="1"', "rad/s": 'rad="1" s="-1"',
+    "kg": 'kg="1"', "kg.m2": 'kg="1" m="2"', "N": 'kg="1" m="1" s="-2"', "N.m": 'kg="1" m="2" s="-2"',
+    "N/m": 'kg="1" s="-2"', "N/(m.s)": 'kg="1" s="-3"', "N.s/m": 'kg="1" s="-1"', "1/s": 's="-1"',
+    "1/s2": 's="-2"', "1/s3": 's="-3"', "N.s2/rad2": 'kg="1" m="1" rad="-2"',
+    "N.m.s2/rad2": 'kg="1" m="2" rad="-2"',
+}  # fmt: skip
+
+
+def _description() -> str:
+    rows = []
+    for vr, (name, unit) in enumerate(INPUTS):
+        rows.append(
+            f'<ScalarVariable name="{name}" valueReference="{vr}" causality="input" '
+            f'variability="continuous"><Real unit="{unit}" start="0"/></ScalarVariable>'
+        )
+    for k, (name, unit, start) in enumerate(PARAMETERS):
+        rows.append(
+            f'<ScalarVariable name="{name}" valueReference="{len(INPUTS) + k}" causality="parameter" '
+            f'variability="fixed"><Real unit="{unit}" start="{start!r}"/></ScalarVariable>'
+        )
+    first_output = len(INPUTS) + len(PARAMETERS)
+    for k, (name, unit) in enumerate(OUTPUTS):
+        rows.append(
+            f'<ScalarVariable name="{name}" valueReference="{first_output + k}" causality="output" '
+            f'variability="continuous" initial="calculated"><Real unit="{unit}"/></ScalarVariable>'
+        )
+    rows.append(
+        '<ScalarVariable name="com_feedforward" valueReference="0" causality="parameter" '
+        'variability="fixed"><Boolean start="false"/></ScalarVariable>'
+    )
+    indices = range(len(INPUTS) + len(PARAMETERS) + 1, first_output + len(OUTPUTS) + 1)
+    outputs = "".join(f'<Unknown index="{i}" dependencies=""/>' for i in indices)
+    initial = "".join(f'<Unknown index="{i}"/>' for i in indices)
+    units = "".join(f'<Unit name="{n}"><BaseUnit {e}/></Unit>' for n, e in UNITS.items())
+    return (
+        '<?xml version="1.0" encoding="UTF-8"?>\n'
+        '<fmiModelDescription fmiVersion="2.0" modelName="CController" '
+        'guid="{5c0d9a1e-cfa0-4000-8000-000000000030}" generationTool="gcc (vtol-cosim tests)" '
+        'description="The cascaded PID of Fig. 4 (Eqs. 22-23) in C" variableNamingConvention="flat">'
+        '<CoSimulation modelIdentifier="CController" canHandleVariableCommunicationStepSize="true"/>'
+        f"<UnitDefinitions>{units}</UnitDefinitions><ModelVariables>{''.join(rows)}</ModelVariables>"
+        f"<ModelStructure><Outputs>{outputs}</Outputs><InitialUnknowns>{initial}</InitialUnknowns>"
+        "</ModelStructure></fmiModelDescription>\n"
+    )
+
+
+def build_ccontroller(dest_dir: Path) -> Path:
+    """`dest_dir/CController.fmu`: ccontroller.c compiled by gcc."""
+    return build_c_fmu(
+        HERE / "ccontroller.c", _description(), dest_dir / "CController.fmu", flags=("-fvisibility=hidden",)
+    )

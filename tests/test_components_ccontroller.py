@@ -1,0 +1,78 @@
+"""End to end with a controller that is not ours: the cascaded PID in C (swap_fmus/ccontroller.c),
+built by gcc as an FMI 2.0 FMU, passes the Controller's kit, flies the paper's flights and a
+campaign in our Controller's place within 1 mm of ours, and its swapped .ssp runs on libcosim."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+from corpus.toys import HAVE_GCC
+from swap_fmus.ccontroller import build_ccontroller
+from vtol_cosim.api import ScenarioSpec, run_scenario
+from vtol_cosim.cli import main
+from vtol_cosim.components.archive import write_swapped_archive
+from vtol_cosim.components.swap import Replacement
+from vtol_cosim.kit.report import run_kit
+
+pytestmark = pytest.mark.skipif(not HAVE_GCC, reason="needs gcc")
+TOLERANCE = 1e-3  # m: the paper's excursions and altitudes, C controller against ours
+
+
+@pytest.fixture(scope="module")
+def ccontroller(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return build_ccontroller(tmp_path_factory.mktemp("ccontroller"))
+
+
+def test_the_c_controller_passes_the_controllers_kit(ccontroller: Path) -> None:
+    report = run_kit(Replacement("Controller", ccontroller))
+    assert report.passed, report.text()
+    assert report.fmi_version == "2.0" and len(report.checks) >= 10
+
+
+@pytest.mark.slow
+def test_paper_with_the_c_controller_flies_within_a_millimetre_of_ours(
+    ccontroller: Path, tmp_path: Path
+) -> None:
+    assert main(["paper", "--out", str(tmp_path / "ours"), "--processes", "1"]) == 0
+    replaced = ["--replace", f"Controller={ccontroller}"]
+    assert main(["paper", "--out", str(tmp_path / "c"), "--processes", "1", *replaced]) == 0
+    for scenario in ("simultaneous", "staggered"):
+        ours = json.loads((tmp_path / "ours" / scenario / "summary.json").read_text())
+        theirs = json.loads((tmp_path / "c" / scenario / "summary.json").read_text())
+        for mine, other in zip(ours["releases"], theirs["releases"]):
+            assert abs(mine["excursion"] - other["excursion"]) <= TOLERANCE
+        assert abs(ours["tracking_rmse"] - theirs["tracking_rmse"]) <= TOLERANCE
+
+
+@pytest.mark.slow
+def test_a_campaign_with_the_c_controller(ccontroller: Path, tmp_path: Path) -> None:
+    common = ["campaign", "simultaneous", "--runs", "2", "--stop", "215", "--workers", "1"]
+    assert main([*common, "--out", str(tmp_path / "ours")]) == 0
+    assert main([*common, "--out", str(tmp_path / "c"), "--replace", f"Controller={ccontroller}"]) == 0
+    ours, theirs = (pq.read_table(tmp_path / d / "runs.parquet").to_pandas() for d in ("ours", "c"))
+    column = next(c for c in ours.columns if "excursion" in c)
+    assert (theirs["status"] == "ok").all() and len(theirs) == 2
+    np.testing.assert_allclose(
+        np.sort(theirs[column].to_numpy()), np.sort(ours[column].to_numpy()), atol=TOLERANCE
+    )
+
+
+@pytest.mark.slow
+def test_the_swapped_archive_runs_on_libcosim_unchanged(
+    ccontroller: Path, scenario_archive: Callable[[str], Path], tmp_path: Path
+) -> None:
+    from vtol_cosim.interop import run_with_libcosim
+
+    archive = write_swapped_archive(
+        scenario_archive("staggered"), (Replacement("Controller", ccontroller),), tmp_path / "c.ssp"
+    )
+    frame = run_with_libcosim(archive, None, 20.0, variables=["Plant.z", "Controller.omega1"])
+    ours = run_scenario(ScenarioSpec(archive, stop_time=20.0, processes=1)).result
+    assert ours is not None and len(frame) == len(ours.time)
+    np.testing.assert_allclose(frame["Plant.z"].to_numpy(), ours["Plant.z"], atol=1e-9)
+    assert frame["Plant.z"].iloc[-1] == pytest.approx(10.0, abs=0.2)  # took off (wind on)
