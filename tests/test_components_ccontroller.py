@@ -1,5 +1,5 @@
 """End to end with a controller that is not ours: the cascaded PID in C (swap_fmus/ccontroller.c),
-built by gcc as an FMI 2.0 FMU, passes the Controller's kit, flies the paper's flights and a
+built by gcc as an FMI 2.0 FMU (and as FMI 1.0), passes the Controller's kit, flies the paper's flights and a
 campaign in our Controller's place within 1 mm of ours, and its swapped .ssp runs on libcosim."""
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from vtol_cosim.components.swap import Replacement
 from vtol_cosim.kit.report import run_kit
 
 pytestmark = pytest.mark.skipif(not HAVE_GCC, reason="needs gcc")
-TOLERANCE = 1e-3  # m: the paper's excursions and altitudes, C controller against ours
+TOLERANCE = 1e-6  # m: the paper's excursions, C controller against ours (measured: identical)
 
 
 @pytest.fixture(scope="module")
@@ -28,10 +28,35 @@ def ccontroller(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return build_ccontroller(tmp_path_factory.mktemp("ccontroller"))
 
 
-def test_the_c_controller_passes_the_controllers_kit(ccontroller: Path) -> None:
-    report = run_kit(Replacement("Controller", ccontroller))
-    assert report.passed, report.text()
-    assert report.fmi_version == "2.0" and len(report.checks) >= 10
+@pytest.fixture(scope="module")
+def ccontroller1(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return build_ccontroller(tmp_path_factory.mktemp("ccontroller1"), version=1)
+
+
+def test_the_c_controller_passes_the_controllers_kit(ccontroller: Path, ccontroller1: Path) -> None:
+    for fmu, version in ((ccontroller, "2.0"), (ccontroller1, "1.0")):
+        report = run_kit(Replacement("Controller", fmu))
+        assert report.passed, report.text()
+        assert report.fmi_version == version and len(report.checks) >= 10
+
+
+def test_the_c_controller_of_fmi_1_and_2_flies_as_ours(
+    ccontroller: Path, ccontroller1: Path, scenario_archive: Callable[[str], Path]
+) -> None:
+    """The same law in C, the same libm: the first 30 s of the staggered flight are ours to the bit."""
+
+    def fly(**replace) -> dict:
+        run = run_scenario(
+            ScenarioSpec(scenario_archive("staggered"), stop_time=30.0, processes=1, **replace)
+        )
+        assert run.result is not None
+        return {name: run.result[name] for name in ("Plant.z", "Plant.x", "Plant.phi")}
+
+    ours = fly()
+    for fmu in (ccontroller, ccontroller1):
+        theirs = fly(replace={"Controller": fmu})
+        for name, values in ours.items():
+            np.testing.assert_array_equal(theirs[name], values, err_msg=f"{fmu.name} {name}")
 
 
 @pytest.mark.slow

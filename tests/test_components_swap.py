@@ -159,3 +159,12 @@ def test_swapped_archive_holds_the_replacement_under_its_names(
         ssd = zf.read("SystemStructure.ssd").decode()
     assert 'endConnector="pitch"' in ssd and 'endConnector="theta"' not in ssd
     np.testing.assert_array_equal(_fly(archive)["Plant.z"], _fly(scenario_archive("calm"))["Plant.z"])
+
+
+def test_an_fmi3_controller_flies_in_the_fmi2_system(
+    scenario_archive: Callable[[str], Path], fmu3_path: Callable[[str], Path]
+) -> None:
+    swapped = _fly(scenario_archive("calm"), replace={"Controller": fmu3_path("Controller")})
+    ours = _fly(scenario_archive("calm"))
+    for name in ("Plant.z", "Plant.theta", "Controller.omega1"):
+        np.testing.assert_array_equal(swapped[name], ours[name], err_msg=name)

@@ -1,5 +1,5 @@
-/* CController: the cascaded PID of Fig. 4 (Eqs. 22-23) written again in C, an FMI 2.0
- * co-simulation FMU built by gcc (ccontroller.py writes its modelDescription). Not our Python
+/* CController: the cascaded PID of Fig. 4 (Eqs. 22-23) written again in C, an FMI 2.0 (or, with
+ * -DFMI_VERSION=1, FMI 1.0) co-simulation FMU built by gcc (ccontroller.py writes its modelDescription). Not our Python
  * core: the same law from its description (docs/controller-gains.md), to fly in the Controller's
  * place. Real variables by value reference: inputs 0-21, parameters 22-38, outputs 39-48;
  * com_feedforward is Boolean 0. The output for the inputs at t is held over the step to t + h.
@@ -23,6 +23,8 @@ typedef struct {
     int feedforward;
     double integral[6];
     double sp[2], sp_rate[2], sp_time;
+    double start;
+    int initialized, stepped;
 } Ctl;
 
 static double wrap(double a) {
@@ -130,61 +132,132 @@ static void reset(Ctl* c, double t) {
     update(c, t, 0.0);
 }
 
-EXPORT const char* fmi2GetTypesPlatform(void) { return "default"; }
-EXPORT const char* fmi2GetVersion(void) { return "2.0"; }
-EXPORT void* fmi2Instantiate(const char* name, int type, const char* guid, const char* resources,
-                             const void* callbacks, int visible, int logging) {
+#if FMI_VERSION == 1
+#define F(name) CController1_fmi##name
+#else
+#define F(name) fmi2##name
+#endif
+
+static int get_reals(Ctl* c, const unsigned int vr[], size_t n, double value[]) {
+    for (size_t k = 0; k < n; k++) {
+        if (vr[k] >= N_REAL) return ERROR;
+        value[k] = c->v[vr[k]];
+    }
+    return OK;
+}
+
+static int set_reals(Ctl* c, const unsigned int vr[], size_t n, const double value[]) {
+    for (size_t k = 0; k < n; k++) {
+        if (vr[k] >= W1) return ERROR; /* outputs are not set */
+        c->v[vr[k]] = value[k];
+    }
+    /* FMI 1.0 has no initialisation mode: inputs set after initializeSlave and before the first step
+     * are those at the start time, and the outputs there follow them (as they follow the inputs
+     * an FMI 2.0 host sets in initialisation mode) */
+    if (c->initialized && !c->stepped) reset(c, c->start);
+    return OK;
+}
+
+static Ctl* create(void) {
     Ctl* c = calloc(1, sizeof(Ctl));
     if (c != NULL) memcpy(c->v + N_IN, DEFAULTS, sizeof DEFAULTS);
     return c;
 }
-EXPORT void fmi2FreeInstance(void* c) { free(c); }
-EXPORT int fmi2SetupExperiment(void* c, int tol_defined, double tol, double start, int stop_defined, double stop) {
-    ((Ctl*)c)->sp_time = start;
-    return OK;
-}
-EXPORT int fmi2EnterInitializationMode(void* c) { return OK; }
-EXPORT int fmi2ExitInitializationMode(void* c) {
-    reset(c, ((Ctl*)c)->sp_time);
-    return OK;
-}
-EXPORT int fmi2Terminate(void* c) { return OK; }
-EXPORT int fmi2Reset(void* c) { return ERROR; }
-EXPORT int fmi2SetDebugLogging(void* c, int on, size_t n, const char* const categories[]) { return OK; }
-EXPORT int fmi2GetReal(void* c, const unsigned int vr[], size_t n, double value[]) {
-    for (size_t k = 0; k < n; k++) {
-        if (vr[k] >= N_REAL) return ERROR;
-        value[k] = ((Ctl*)c)->v[vr[k]];
+
+/* The getters and setters FMI 1.0 and 2.0 share; `boolean` is their Boolean's C type. */
+#define SCALAR_IO(boolean)                                                                         \
+    EXPORT int F(GetReal)(void* c, const unsigned int vr[], size_t n, double value[]) {            \
+        return get_reals(c, vr, n, value);                                                         \
+    }                                                                                              \
+    EXPORT int F(SetReal)(void* c, const unsigned int vr[], size_t n, const double value[]) {      \
+        return set_reals(c, vr, n, value);                                                         \
+    }                                                                                              \
+    EXPORT int F(GetBoolean)(void* c, const unsigned int vr[], size_t n, boolean value[]) {        \
+        for (size_t k = 0; k < n; k++) {                                                           \
+            if (vr[k] != 0) return ERROR;                                                          \
+            value[k] = (boolean)((Ctl*)c)->feedforward;                                            \
+        }                                                                                          \
+        return OK;                                                                                 \
+    }                                                                                              \
+    EXPORT int F(SetBoolean)(void* c, const unsigned int vr[], size_t n, const boolean value[]) {  \
+        for (size_t k = 0; k < n; k++) {                                                           \
+            if (vr[k] != 0) return ERROR;                                                          \
+            ((Ctl*)c)->feedforward = value[k] != 0;                                                \
+        }                                                                                          \
+        return OK;                                                                                 \
     }
+#define STUB(name) \
+    EXPORT int F(name)(void) { return ERROR; }
+
+#if FMI_VERSION == 1
+/* ---------------------------------------------------------------- FMI 1.0 co-simulation */
+typedef struct {
+    void *logger, *allocate, *free, *step_finished;
+} Callbacks1;
+
+EXPORT const char* F(GetTypesPlatform)(void) { return "standard32"; }
+EXPORT const char* F(GetVersion)(void) { return "1.0"; }
+EXPORT int F(SetDebugLogging)(void* c, char on) { return OK; }
+EXPORT void* F(InstantiateSlave)(const char* name, const char* guid, const char* location, const char* mime,
+                                double timeout, char visible, char interactive, Callbacks1 functions,
+                                char logging) {
+    return create();
+}
+EXPORT int F(InitializeSlave)(void* c, double start, char stop_defined, double stop) {
+    Ctl* ctl = c;
+    ctl->start = start;
+    ctl->initialized = 1;
+    reset(ctl, start);
     return OK;
 }
-EXPORT int fmi2SetReal(void* c, const unsigned int vr[], size_t n, const double value[]) {
-    for (size_t k = 0; k < n; k++) {
-        if (vr[k] >= W1) return ERROR;
-        ((Ctl*)c)->v[vr[k]] = value[k];
-    }
-    return OK;
-}
-EXPORT int fmi2GetBoolean(void* c, const unsigned int vr[], size_t n, int value[]) {
-    for (size_t k = 0; k < n; k++) {
-        if (vr[k] != 0) return ERROR;
-        value[k] = ((Ctl*)c)->feedforward;
-    }
-    return OK;
-}
-EXPORT int fmi2SetBoolean(void* c, const unsigned int vr[], size_t n, const int value[]) {
-    for (size_t k = 0; k < n; k++) {
-        if (vr[k] != 0) return ERROR;
-        ((Ctl*)c)->feedforward = value[k] != 0;
-    }
-    return OK;
-}
-EXPORT int fmi2DoStep(void* c, double t, double h, int no_prior_state) {
+EXPORT int F(TerminateSlave)(void* c) { return OK; }
+EXPORT int F(ResetSlave)(void* c) { return ERROR; }
+EXPORT void F(FreeSlaveInstance)(void* c) { free(c); }
+SCALAR_IO(char)
+EXPORT int F(DoStep)(void* c, double t, double h, char new_step) {
+    ((Ctl*)c)->stepped = 1;
     update(c, t, h); /* the output for the inputs at t, the integrators advanced over [t, t + h] */
     return OK;
 }
-#define STUB(name) \
-    EXPORT int fmi2##name(void) { return ERROR; }
+STUB(GetInteger)
+STUB(SetInteger)
+STUB(GetString)
+STUB(SetString)
+STUB(SetRealInputDerivatives)
+STUB(GetRealOutputDerivatives)
+STUB(CancelStep)
+STUB(GetStatus)
+STUB(GetRealStatus)
+STUB(GetIntegerStatus)
+STUB(GetBooleanStatus)
+STUB(GetStringStatus)
+
+#else
+/* ---------------------------------------------------------------- FMI 2.0 co-simulation */
+EXPORT const char* F(GetTypesPlatform)(void) { return "default"; }
+EXPORT const char* F(GetVersion)(void) { return "2.0"; }
+EXPORT void* F(Instantiate)(const char* name, int type, const char* guid, const char* resources,
+                            const void* callbacks, int visible, int logging) {
+    return create();
+}
+EXPORT void F(FreeInstance)(void* c) { free(c); }
+EXPORT int F(SetupExperiment)(void* c, int tol_defined, double tol, double start, int stop_defined, double stop) {
+    ((Ctl*)c)->sp_time = start;
+    return OK;
+}
+EXPORT int F(EnterInitializationMode)(void* c) { return OK; }
+EXPORT int F(ExitInitializationMode)(void* c) {
+    reset(c, ((Ctl*)c)->sp_time);
+    return OK;
+}
+EXPORT int F(Terminate)(void* c) { return OK; }
+EXPORT int F(Reset)(void* c) { return ERROR; }
+EXPORT int F(SetDebugLogging)(void* c, int on, size_t n, const char* const categories[]) { return OK; }
+SCALAR_IO(int)
+EXPORT int F(DoStep)(void* c, double t, double h, int no_prior_state) {
+    update(c, t, h); /* the output for the inputs at t, the integrators advanced over [t, t + h] */
+    return OK;
+}
 STUB(GetInteger)
 STUB(SetInteger)
 STUB(GetString)
@@ -204,3 +277,4 @@ STUB(GetRealStatus)
 STUB(GetIntegerStatus)
 STUB(GetBooleanStatus)
 STUB(GetStringStatus)
+#endif

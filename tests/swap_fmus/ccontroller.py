@@ -41,29 +41,48 @@ UNITS = {  # name: SI exponents
 }  # fmt: skip
 
 
-def _description() -> str:
-    rows = []
-    for vr, (name, unit) in enumerate(INPUTS):
-        rows.append(
-            f'<ScalarVariable name="{name}" valueReference="{vr}" causality="input" '
-            f'variability="continuous"><Real unit="{unit}" start="0"/></ScalarVariable>'
-        )
-    for k, (name, unit, start) in enumerate(PARAMETERS):
-        rows.append(
-            f'<ScalarVariable name="{name}" valueReference="{len(INPUTS) + k}" causality="parameter" '
-            f'variability="fixed"><Real unit="{unit}" start="{start!r}"/></ScalarVariable>'
+def _variables(version: int) -> str:
+    """The ScalarVariables, value references as ccontroller.c numbers them (FMI 1.0: parameters
+    are variability="parameter", no initial)."""
+    parameter = 'variability="parameter"' if version == 1 else 'causality="parameter" variability="fixed"'
+    calculated = "" if version == 1 else ' initial="calculated"'
+    rows = [
+        f'<ScalarVariable name="{name}" valueReference="{vr}" causality="input" variability="continuous">'
+        f'<Real unit="{unit}" start="0"/></ScalarVariable>'
+        for vr, (name, unit) in enumerate(INPUTS)
+    ]
+    rows += [
+        f'<ScalarVariable name="{name}" valueReference="{len(INPUTS) + k}" {parameter}>'
+        f'<Real unit="{unit}" start="{start!r}"/></ScalarVariable>'
+        for k, (name, unit, start) in enumerate(PARAMETERS)
+    ]
+    first_output = len(INPUTS) + len(PARAMETERS)
+    rows += [
+        f'<ScalarVariable name="{name}" valueReference="{first_output + k}" causality="output" '
+        f'variability="continuous"{calculated}><Real unit="{unit}"/></ScalarVariable>'
+        for k, (name, unit) in enumerate(OUTPUTS)
+    ]
+    rows.append(
+        f'<ScalarVariable name="com_feedforward" valueReference="0" {parameter}><Boolean start="false"/>'
+        "</ScalarVariable>"
+    )
+    return "".join(rows)
+
+
+def _description(version: int) -> str:
+    if version == 1:
+        return (
+            '<?xml version="1.0" encoding="UTF-8"?>\n'
+            '<fmiModelDescription fmiVersion="1.0" modelName="CController1" modelIdentifier="CController1" '
+            'guid="{5c0d9a1e-cfa0-4000-8000-000000000031}" generationTool="gcc (vtol-cosim tests)" '
+            'numberOfContinuousStates="0" numberOfEventIndicators="0">'
+            f"<ModelVariables>{_variables(1)}</ModelVariables>"
+            "<Implementation><CoSimulation_StandAlone><Capabilities "
+            'canHandleVariableCommunicationStepSize="true"/></CoSimulation_StandAlone></Implementation>'
+            "</fmiModelDescription>\n"
         )
     first_output = len(INPUTS) + len(PARAMETERS)
-    for k, (name, unit) in enumerate(OUTPUTS):
-        rows.append(
-            f'<ScalarVariable name="{name}" valueReference="{first_output + k}" causality="output" '
-            f'variability="continuous" initial="calculated"><Real unit="{unit}"/></ScalarVariable>'
-        )
-    rows.append(
-        '<ScalarVariable name="com_feedforward" valueReference="0" causality="parameter" '
-        'variability="fixed"><Boolean start="false"/></ScalarVariable>'
-    )
-    indices = range(len(INPUTS) + len(PARAMETERS) + 1, first_output + len(OUTPUTS) + 1)
+    indices = range(first_output + 1, first_output + len(OUTPUTS) + 1)
     outputs = "".join(f'<Unknown index="{i}" dependencies=""/>' for i in indices)
     initial = "".join(f'<Unknown index="{i}"/>' for i in indices)
     units = "".join(f'<Unit name="{n}"><BaseUnit {e}/></Unit>' for n, e in UNITS.items())
@@ -73,14 +92,18 @@ def _description() -> str:
         'guid="{5c0d9a1e-cfa0-4000-8000-000000000030}" generationTool="gcc (vtol-cosim tests)" '
         'description="The cascaded PID of Fig. 4 (Eqs. 22-23) in C" variableNamingConvention="flat">'
         '<CoSimulation modelIdentifier="CController" canHandleVariableCommunicationStepSize="true"/>'
-        f"<UnitDefinitions>{units}</UnitDefinitions><ModelVariables>{''.join(rows)}</ModelVariables>"
+        f"<UnitDefinitions>{units}</UnitDefinitions><ModelVariables>{_variables(2)}</ModelVariables>"
         f"<ModelStructure><Outputs>{outputs}</Outputs><InitialUnknowns>{initial}</InitialUnknowns>"
         "</ModelStructure></fmiModelDescription>\n"
     )
 
 
-def build_ccontroller(dest_dir: Path) -> Path:
-    """`dest_dir/CController.fmu`: ccontroller.c compiled by gcc."""
+def build_ccontroller(dest_dir: Path, version: int = 2) -> Path:
+    """`dest_dir/CController.fmu` (FMI 2.0) or `CController1.fmu` (FMI 1.0): ccontroller.c by gcc."""
+    name = "CController" if version == 2 else "CController1"
     return build_c_fmu(
-        HERE / "ccontroller.c", _description(), dest_dir / "CController.fmu", flags=("-fvisibility=hidden",)
+        HERE / "ccontroller.c",
+        _description(version),
+        dest_dir / f"{name}.fmu",
+        flags=(f"-DFMI_VERSION={version}", "-fvisibility=hidden"),
     )

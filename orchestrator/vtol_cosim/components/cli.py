@@ -13,8 +13,6 @@ from pathlib import Path
 
 from vtol_cosim.components.options import add_replace_options, replacements_from_args
 
-ROLES = ("Trajectory", "PayloadRelease", "Controller", "Wind", "Plant")
-
 
 def _contract(args: argparse.Namespace) -> int:
     from vtol_cosim.components.contract import contracts
@@ -67,7 +65,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="The contract of one component (or all): inputs, outputs, parameters, units, frames, "
         "sign conventions, timing; from the SSD and our FMUs' modelDescriptions.",
     )
-    contract.add_argument("component", nargs="?", metavar="COMPONENT", help=f"one of {', '.join(ROLES)}")
+    contract.add_argument(
+        "component", nargs="?", metavar="COMPONENT", help="a component of the SSD (default: all of them)"
+    )
     contract.add_argument("--json", action="store_true", help="machine-readable")
     contract.set_defaults(handler=_contract)
 
@@ -78,7 +78,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "its measured value and bound. Exit 0 only when all pass.",
     )
     check.add_argument("fmu", metavar="FILE.fmu")
-    check.add_argument("--as", dest="role", required=True, choices=ROLES, help="the component it replaces")
+    check.add_argument(
+        "--as",
+        dest="role",
+        required=True,
+        metavar="COMPONENT",
+        help="the component it would replace: Plant, Wind, Controller, Trajectory or PayloadRelease",
+    )
     check.add_argument(
         "--replace-map",
         action="append",

@@ -16,7 +16,7 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from vtol_cosim.components.contract import Contract
+from vtol_cosim.components.contract import Contract, Parameter, Port
 from vtol_cosim.components.swap import Replacement
 from vtol_cosim.plan.model_description import FmuInfo, read_fmu_info
 from vtol_cosim.plan.units import conversion
@@ -45,7 +45,12 @@ class Candidate:
         return self.replacement.fmu_name(contract_name)
 
     def unit(self, contract_name: str) -> str | None:
-        ports = (*self.contract.inputs, *self.contract.outputs, *self.contract.parameters)
+        """The contract's unit of a connector or parameter (None: none, or no such name)."""
+        ports: list[Port | Parameter] = [
+            *self.contract.inputs,
+            *self.contract.outputs,
+            *self.contract.parameters,
+        ]
         return next((p.unit for p in ports if p.name == contract_name), None)
 
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vtol_cosim.kit.harness import Candidate, Member, fly
+from vtol_cosim.kit.harness import Candidate, Flown, Member, fly
 from vtol_cosim.kit.report import Check
 
 G, K_LIFT = 9.80665, 1.2
@@ -33,7 +33,7 @@ def hover_speed(mass: float) -> float:
     return math.sqrt(mass * G / (4.0 * K_LIFT))
 
 
-def _plant(candidate: Candidate, values: dict, stop: float) -> dict:
+def _plant(candidate: Candidate, values: dict, stop: float) -> Flown:
     member = Member("Plant", candidate.replacement.fmu, {**STILL_AIR, **BOTH, **values})
     return fly([member], [], stop, STEP, candidate)
 

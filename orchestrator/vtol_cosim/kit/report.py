@@ -8,13 +8,14 @@ each a `Check`: what was measured, against which bound, from which independent r
 from __future__ import annotations
 
 import math
+import re
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 
 from vtol_cosim.components.contract import contracts, our_fmus
 from vtol_cosim.components.swap import Replacement, contract_problems
-from vtol_cosim.errors import VtolCosimError
+from vtol_cosim.errors import ConfigurationError, VtolCosimError
 from vtol_cosim.kit.harness import Candidate
 from vtol_cosim.plan.model_description import read_fmu_info
 
@@ -90,20 +91,12 @@ class Report:
         }
 
 
-_MODULES = {
-    "Plant": "plant",
-    "Wind": "wind",
-    "Controller": "controller",
-    "Trajectory": "trajectory",
-    "PayloadRelease": "payload_release",
-}
-
-
 def suite(role: str) -> Callable[[Candidate, dict], list[Check]]:
-    """The `checks` function of the role's module (kit/<role>.py)."""
+    """The `checks` function of the role's module (kit/plant.py, kit/payload_release.py, ...)."""
     import importlib
 
-    return importlib.import_module(f"vtol_cosim.kit.{_MODULES[role]}").checks
+    module = re.sub(r"(?<!^)(?=[A-Z])", "_", role).lower()
+    return importlib.import_module(f"vtol_cosim.kit.{module}").checks
 
 
 def run_kit(replacement: Replacement) -> Report:
@@ -117,6 +110,10 @@ def run_kit(replacement: Replacement) -> Report:
     report.fmi_version = info.fmi_version
     ours = our_fmus()
     all_contracts = contracts(ours)
+    if replacement.component not in all_contracts:
+        raise ConfigurationError(
+            f"no component {replacement.component!r} (components: {', '.join(all_contracts)})", element="--as"
+        )
     contract = all_contracts[replacement.component]
     system = read_ssd(SYSTEM_SSD)
     report.contract = [p.message for p in contract_problems(system, replacement, info)]
