@@ -101,3 +101,29 @@ def test_the_swapped_archive_runs_on_libcosim_unchanged(
     assert ours is not None and len(frame) == len(ours.time)
     np.testing.assert_allclose(frame["Plant.z"].to_numpy(), ours["Plant.z"], atol=1e-9)
     assert frame["Plant.z"].iloc[-1] == pytest.approx(10.0, abs=0.2)  # took off (wind on)
+
+
+def test_a_controller_in_degrees_flies_through_ssp_unit_conversion(
+    tmp_path: Path, scenario_archive: Callable[[str], Path]
+) -> None:
+    """Its attitude angles in deg (BaseUnit rad, factor pi/180): the master converts rad to deg on the
+    way in; the kit binds psi_ref in rad; both give our flight (to rounding) and a passing kit."""
+    in_degrees = build_ccontroller(tmp_path, degrees=True)
+    assert run_kit(Replacement("Controller", in_degrees)).passed
+
+    def fly(**replace):
+        run = run_scenario(
+            ScenarioSpec(scenario_archive("staggered"), stop_time=30.0, processes=1, **replace)
+        )
+        assert run.result is not None
+        return run.result
+
+    ours, theirs = fly(), fly(replace={"Controller": in_degrees})
+    np.testing.assert_allclose(theirs["Plant.z"], ours["Plant.z"], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(theirs["Plant.phi"], ours["Plant.phi"], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(  # recorded in the FMU's own unit
+        theirs["Controller.theta_setpoint"],
+        np.degrees(ours["Controller.theta_setpoint"]),
+        rtol=1e-12,
+        atol=1e-12,
+    )

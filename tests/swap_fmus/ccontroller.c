@@ -1,5 +1,6 @@
 /* CController: the cascaded PID of Fig. 4 (Eqs. 22-23) written again in C, an FMI 2.0 (or, with
- * -DFMI_VERSION=1, FMI 1.0) co-simulation FMU built by gcc (ccontroller.py writes its modelDescription). Not our Python
+ * -DFMI_VERSION=1, FMI 1.0) co-simulation FMU built by gcc (ccontroller.py writes its modelDescription);
+ * -DDEGREES takes phi, theta, psi, psi_ref and gives the set-points in degrees, to test unit conversion. Not our Python
  * core: the same law from its description (docs/controller-gains.md), to fly in the Controller's
  * place. Real variables by value reference: inputs 0-21, parameters 22-38, outputs 39-48;
  * com_feedforward is Boolean 0. The output for the inputs at t is held over the step to t + h.
@@ -9,6 +10,11 @@
 #include <string.h>
 
 #define EXPORT __attribute__((visibility("default")))
+#ifdef DEGREES /* the attitude angles in and the set-points out in degrees: its modelDescription says so */
+#define ANGLE (M_PI / 180.0)
+#else
+#define ANGLE 1.0
+#endif
 enum { OK = 0, ERROR = 3 };
 enum { N_IN = 22, N_PAR = 17, N_OUT = 10, N_REAL = N_IN + N_PAR + N_OUT };
 enum { X, Y, Z, VX, VY, VZ, PHI, THETA, PSI, P, Q, R, XR, YR, ZR, PSIR, VXR, VYR, VZR, RR, CX, CY };
@@ -59,7 +65,7 @@ static void update(Ctl* c, double t, double h) {
         ax *= scale;
         ay *= scale;
     }
-    double phi = v[PHI], theta = v[THETA], psi = v[PSI];
+    double phi = v[PHI] * ANGLE, theta = v[THETA] * ANGLE, psi = v[PSI] * ANGLE;
     double forward = ax * cos(psi) + ay * sin(psi), left = -ax * sin(psi) + ay * cos(psi);
     double theta_sp = atan2(forward, vertical);
     double phi_sp = atan2(-left, sqrt(forward * forward + vertical * vertical));
@@ -78,7 +84,7 @@ static void update(Ctl* c, double t, double h) {
     double thrust = m * fz / tilt;
     double qr = v[Q] * sphi + v[R] * cphi;
     double phi_rate = v[P] + qr * tan(theta), theta_rate = v[Q] * cphi - v[R] * sphi, psi_rate = qr / ctheta;
-    double ephi = phi_sp - phi, etheta = theta_sp - theta, epsi = wrap(v[PSIR] - psi);
+    double ephi = phi_sp - phi, etheta = theta_sp - theta, epsi = wrap(v[PSIR] * ANGLE - psi);
     double tau_x = v[IXX] * (v[KPR] * ephi + v[KIR] * in[3] + v[KDR] * (c->sp_rate[0] - phi_rate));
     double tau_y = v[IYY] * (v[KPR] * etheta + v[KIR] * in[4] + v[KDR] * (c->sp_rate[1] - theta_rate));
     double tau_z = v[IZZ] * (v[KPR] * epsi + v[KIR] * in[5] + v[KDR] * (v[RR] - psi_rate));
@@ -121,8 +127,8 @@ static void update(Ctl* c, double t, double h) {
     v[TX] = att * rx;
     v[TY] = att * ry;
     v[TZ] = yaw * tau_z;
-    v[PHISP] = phi_sp;
-    v[THETASP] = theta_sp;
+    v[PHISP] = phi_sp / ANGLE;
+    v[THETASP] = theta_sp / ANGLE;
 }
 
 static void reset(Ctl* c, double t) {

@@ -41,14 +41,22 @@ UNITS = {  # name: SI exponents
 }  # fmt: skip
 
 
-def _variables(version: int) -> str:
+DEGREES = ("phi", "theta", "psi", "psi_ref", "phi_setpoint", "theta_setpoint")  # with degrees=True
+DEG = '<Unit name="deg"><BaseUnit rad="1" factor="0.017453292519943295"/></Unit>'
+
+
+def _variables(version: int, degrees: bool = False) -> str:
     """The ScalarVariables, value references as ccontroller.c numbers them (FMI 1.0: parameters
     are variability="parameter", no initial)."""
     parameter = 'variability="parameter"' if version == 1 else 'causality="parameter" variability="fixed"'
     calculated = "" if version == 1 else ' initial="calculated"'
+
+    def unit_of(name: str, unit: str) -> str:
+        return "deg" if degrees and name in DEGREES else unit
+
     rows = [
         f'<ScalarVariable name="{name}" valueReference="{vr}" causality="input" variability="continuous">'
-        f'<Real unit="{unit}" start="0"/></ScalarVariable>'
+        f'<Real unit="{unit_of(name, unit)}" start="0"/></ScalarVariable>'
         for vr, (name, unit) in enumerate(INPUTS)
     ]
     rows += [
@@ -59,7 +67,7 @@ def _variables(version: int) -> str:
     first_output = len(INPUTS) + len(PARAMETERS)
     rows += [
         f'<ScalarVariable name="{name}" valueReference="{first_output + k}" causality="output" '
-        f'variability="continuous"{calculated}><Real unit="{unit}"/></ScalarVariable>'
+        f'variability="continuous"{calculated}><Real unit="{unit_of(name, unit)}"/></ScalarVariable>'
         for k, (name, unit) in enumerate(OUTPUTS)
     ]
     rows.append(
@@ -69,7 +77,7 @@ def _variables(version: int) -> str:
     return "".join(rows)
 
 
-def _description(version: int) -> str:
+def _description(version: int, degrees: bool = False) -> str:
     if version == 1:
         return (
             '<?xml version="1.0" encoding="UTF-8"?>\n'
@@ -85,25 +93,26 @@ def _description(version: int) -> str:
     indices = range(first_output + 1, first_output + len(OUTPUTS) + 1)
     outputs = "".join(f'<Unknown index="{i}" dependencies=""/>' for i in indices)
     initial = "".join(f'<Unknown index="{i}"/>' for i in indices)
-    units = "".join(f'<Unit name="{n}"><BaseUnit {e}/></Unit>' for n, e in UNITS.items())
+    units = "".join(f'<Unit name="{n}"><BaseUnit {e}/></Unit>' for n, e in UNITS.items()) + DEG * degrees
     return (
         '<?xml version="1.0" encoding="UTF-8"?>\n'
         '<fmiModelDescription fmiVersion="2.0" modelName="CController" '
         'guid="{5c0d9a1e-cfa0-4000-8000-000000000030}" generationTool="gcc (vtol-cosim tests)" '
         'description="The cascaded PID of Fig. 4 (Eqs. 22-23) in C" variableNamingConvention="flat">'
         '<CoSimulation modelIdentifier="CController" canHandleVariableCommunicationStepSize="true"/>'
-        f"<UnitDefinitions>{units}</UnitDefinitions><ModelVariables>{_variables(2)}</ModelVariables>"
+        f"<UnitDefinitions>{units}</UnitDefinitions><ModelVariables>{_variables(2, degrees)}</ModelVariables>"
         f"<ModelStructure><Outputs>{outputs}</Outputs><InitialUnknowns>{initial}</InitialUnknowns>"
         "</ModelStructure></fmiModelDescription>\n"
     )
 
 
-def build_ccontroller(dest_dir: Path, version: int = 2) -> Path:
-    """`dest_dir/CController.fmu` (FMI 2.0) or `CController1.fmu` (FMI 1.0): ccontroller.c by gcc."""
+def build_ccontroller(dest_dir: Path, version: int = 2, degrees: bool = False) -> Path:
+    """`dest_dir/CController.fmu` (FMI 2.0) or `CController1.fmu` (FMI 1.0): ccontroller.c by gcc;
+    `degrees` (FMI 2.0): its attitude angles in degrees, in `CControllerDeg/CController.fmu`."""
     name = "CController" if version == 2 else "CController1"
+    folder = dest_dir / "CControllerDeg" if degrees else dest_dir
+    folder.mkdir(parents=True, exist_ok=True)
+    flags = (f"-DFMI_VERSION={version}", "-fvisibility=hidden", *(("-DDEGREES",) if degrees else ()))
     return build_c_fmu(
-        HERE / "ccontroller.c",
-        _description(version),
-        dest_dir / f"{name}.fmu",
-        flags=(f"-DFMI_VERSION={version}", "-fvisibility=hidden"),
+        HERE / "ccontroller.c", _description(version, degrees), folder / f"{name}.fmu", flags=flags
     )
