@@ -54,6 +54,18 @@ def test_renamed_variables_fly_through_replace_map(
     ours = _fly(scenario_archive("calm"))
     np.testing.assert_array_equal(swapped["Plant.z"], ours["Plant.z"])
     np.testing.assert_array_equal(swapped["Controller.rotor1"], ours["Controller.omega1"])
+    python_form = {"Controller": (renamed, {"theta": "pitch", "omega1": "rotor1"})}  # the API's own form
+    np.testing.assert_array_equal(
+        _fly(scenario_archive("calm"), replace=python_form)["Plant.z"], ours["Plant.z"]
+    )
+    with pytest.raises(
+        ContractMismatch,
+        match="--replace-map thetaa=x: Controller has no connector or bound parameter thetaa",
+    ):
+        _fly(
+            scenario_archive("calm"),
+            replace={"Controller": (renamed, {"theta": "pitch", "omega1": "rotor1", "thetaa": "x"})},
+        )
 
 
 def test_units_convert_as_ssp_converts_them(
@@ -146,6 +158,16 @@ def test_replace_map_file_and_errors(tmp_path: Path) -> None:
         replacements_of(["Controller=c.fmu", "Plant=p.fmu"], ["theta=pitch"])
     with pytest.raises(Exception, match="neither NAME=YOURS nor a readable mapping file"):
         replacements_of(["Controller=c.fmu"], [str(tmp_path / "missing.txt")])
+    nested = tmp_path / "names.json"
+    nested.write_text('{"Controller": {"theta": "pitch"}, "Plant": {"z": "h"}}', encoding="utf-8")
+    controller, plant = replacements_of(["Controller=c.fmu", "Plant=p.fmu"], [str(nested)])
+    assert controller.names == (("theta", "pitch"),) and plant.names == (("z", "h"),)
+    flat = tmp_path / "flat.json"
+    flat.write_text('{"theta": "pitch"}', encoding="utf-8")
+    assert replacements_of(["Controller=c.fmu"], [str(flat)])[0].names == (("theta", "pitch"),)
+    flat.write_text("[1, 2]", encoding="utf-8")
+    with pytest.raises(Exception, match='expected {"NAME": "YOURS"}'):
+        replacements_of(["Controller=c.fmu"], [str(flat)])
 
 
 def test_swapped_archive_holds_the_replacement_under_its_names(

@@ -79,9 +79,12 @@ class ScenarioSpec:
     checkpoints: tuple[tuple[float, Path], ...] = ()  # (time, file) of each checkpoint to write
     resume_from: Path | None = None  # a checkpoint file this run continues (docs/checkpoints.md)
     keep_instances: bool = False  # with checkpoints: leave the FMU instances to the next run (kept.py)
-    # {"Controller": "my.fmu"} (or components.swap.Replacement values): fly these FMUs in those
-    # components' places, each checked against its component's contract first (docs/components.md)
-    replace: Mapping[str, str | Path | Replacement] = field(default_factory=dict)
+    # {"Controller": "my.fmu"} or {"Controller": ("my.fmu", {"theta": "pitch"})} (contract name:
+    # the FMU's): fly these FMUs in those components' places, each checked against its component's
+    # contract first (docs/components.md)
+    replace: Mapping[str, str | Path | Replacement | tuple[str | Path, Mapping[str, str]]] = field(
+        default_factory=dict
+    )
 
 
 @dataclass(frozen=True)

@@ -36,6 +36,8 @@ examples:
   vtol-cosim export fmus-for-my-tool/        the five FMUs and the .ssp archives, to take elsewhere
   vtol-cosim campaign simultaneous --runs 10 --vary Wind.W20=7.72,15.4,23.2 --out camp/w20
                                              10 seeds x 3 turbulence levels, flown in parallel
+  vtol-cosim check-fmu mine.fmu --as Controller   your FMU against the contract and our FMU's tests
+  vtol-cosim paper --out mine/ --replace Controller=mine.fmu   the study flown with your FMU
 
 `run` and `paper` build whatever FMU or archive is missing or older than its sources first:
 inside the clone vtol-cosim is installed from into its fmus/ and ssp/, anywhere else into a

@@ -33,17 +33,43 @@ def add_replace_options(parser: argparse.ArgumentParser) -> None:
 
 
 def _pairs(text: str) -> list[str]:
-    """`text` itself if it is a NAME=YOURS pair, else the pairs in the file it names."""
+    """`text` itself if it is a NAME=YOURS pair, else the pairs in the file it names: lines of
+    [COMPONENT.]NAME=YOURS (# comments), or a .json object {"NAME": "YOURS"} or
+    {"COMPONENT": {"NAME": "YOURS"}}."""
     if "=" in text:
         return [text]
     path = Path(text)
     try:
-        lines = path.read_text(encoding="utf-8").splitlines()
+        content = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as error:
         raise ConfigurationError(
             f"neither NAME=YOURS nor a readable mapping file ({error})", element=f"--replace-map {text}"
         ) from None
-    return [line.split("#", 1)[0].strip() for line in lines if line.split("#", 1)[0].strip()]
+    if path.suffix.lower() == ".json":
+        return _json_pairs(content, text)
+    lines = (line.split("#", 1)[0].strip() for line in content.splitlines())
+    return [line for line in lines if line]
+
+
+def _json_pairs(content: str, text: str) -> list[str]:
+    import json
+
+    try:
+        data = json.loads(content)
+    except ValueError as error:
+        raise ConfigurationError(f"not JSON: {error}", element=f"--replace-map {text}") from None
+    pairs = []
+    for key, value in data.items() if isinstance(data, dict) else [(None, data)]:
+        if isinstance(value, dict) and all(isinstance(v, str) for v in value.values()):
+            pairs += [f"{key}.{name}={own}" for name, own in value.items()]
+        elif isinstance(key, str) and isinstance(value, str):
+            pairs.append(f"{key}={value}")
+        else:
+            raise ConfigurationError(
+                'expected {"NAME": "YOURS"} or {"COMPONENT": {"NAME": "YOURS"}}',
+                element=f"--replace-map {text}",
+            )
+    return pairs
 
 
 def replacements_of(replace: list[str], replace_map: list[str]) -> tuple[Replacement, ...]:

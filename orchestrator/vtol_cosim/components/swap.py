@@ -43,16 +43,28 @@ class Replacement:
         return f"--replace {self.component}"
 
 
-ReplaceSpec = Mapping[str, "str | Path | Replacement"]
+ReplaceValue = "str | Path | Replacement | tuple[str | Path, Mapping[str, str]]"
+ReplaceSpec = Mapping[str, ReplaceValue]
+
+
+def _replacement(component: str, value: object) -> Replacement:
+    """One value of `replace={...}`: a path, (path, {contract name: the FMU's}), or a Replacement."""
+    if isinstance(value, Replacement):
+        return value
+    if isinstance(value, tuple) and len(value) == 2 and isinstance(value[1], Mapping):
+        return Replacement(component, Path(value[0]), tuple((str(k), str(v)) for k, v in value[1].items()))
+    if isinstance(value, (str, Path)):
+        return Replacement(component, Path(value))
+    raise ConfigurationError(
+        f"expected a path to an FMU or (path, {{name: yours}}), not {value!r}", element=f"replace {component}"
+    )
 
 
 def as_replacements(replace: ReplaceSpec | Iterable[Replacement]) -> tuple[Replacement, ...]:
-    """`{"Controller": path}` (or Replacements) as Replacements, each FMU path made absolute."""
+    """`{"Controller": path}`, `{"Controller": (path, {"theta": "pitch"})}` or Replacements as
+    Replacements, each FMU path made absolute."""
     if isinstance(replace, Mapping):
-        items = [
-            value if isinstance(value, Replacement) else Replacement(str(name), Path(value))
-            for name, value in replace.items()
-        ]
+        items = [_replacement(str(name), value) for name, value in replace.items()]
     else:
         items = list(replace)
     out = [dataclasses.replace(item, fmu=Path(item.fmu).expanduser().absolute()) for item in items]
