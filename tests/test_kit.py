@@ -96,3 +96,32 @@ def test_check_fmu_command_json_and_exit_code(fmu_path: Callable[[str], Path], c
 
 def test_the_wind_step_test_says_what_it_waits_for() -> None:
     assert "engineer `wind`" in STEP_NOTE
+
+
+def test_the_kit_names_what_its_bench_needs_and_takes_a_names_map(
+    fmu_path: Callable[[str], Path], tmp_path: Path, capsys
+) -> None:
+    from swap_fmus.edited import edited_fmu
+
+    renamed = edited_fmu(fmu_path("Plant"), tmp_path / "H0.fmu", renames={"z0": "h0", "z": "height"})
+    refused = run_kit(Replacement("Plant", renamed))
+    assert not refused.passed and refused.contract == [
+        "H0.fmu has no output z [m], wired to Controller.z, Wind.altitude"
+    ]
+    assert main(["check-fmu", str(renamed), "--as", "Plant", "--replace-map", "z=height"]) == 1
+    assert "the kit's bench sets z0 of Plant, which H0.fmu does not have" in capsys.readouterr().out
+    assert (
+        main(
+            [
+                "check-fmu",
+                str(renamed),
+                "--as",
+                "Plant",
+                "--replace-map",
+                "z=height",
+                "--replace-map",
+                "z0=h0",
+            ]
+        )
+        == 0
+    )

@@ -118,8 +118,11 @@ def bound_parameters(component: Component) -> list[tuple[str, str, ParameterBind
     return bound
 
 
-def contract_problems(system: System, replacement: Replacement, info: FmuInfo) -> list[Problem]:
-    """Every way the FMU `info` describes fails what `system` asks of `replacement.component`."""
+def contract_problems(
+    system: System, replacement: Replacement, info: FmuInfo, parameters: Iterable[str] = ()
+) -> list[Problem]:
+    """Every way the FMU `info` describes fails what `system` asks of `replacement.component`;
+    `parameters`: other names the names map may hold (the contract's parameters, for the kit)."""
     component = system.component(replacement.component)
     assert component is not None
     problems: list[Problem] = []
@@ -164,6 +167,7 @@ def contract_problems(system: System, replacement: Replacement, info: FmuInfo) -
         elif info.variable_type(variable) != type_name:
             problem(f"{own} is {info.variable_type(variable)} in {fmu}; {place} binds {_a(type_name)}", own)
     known = {c.name for c in component.connectors} | {n for n, _, _ in bound_parameters(component)}
+    known |= set(parameters)
     for name, own in replacement.names:
         if name not in known | set(component.event_parameters):
             problem(

@@ -18,6 +18,7 @@ import numpy as np
 
 from vtol_cosim.components.contract import Contract, Parameter, Port
 from vtol_cosim.components.swap import Replacement
+from vtol_cosim.errors import ConfigurationError
 from vtol_cosim.plan.model_description import FmuInfo, read_fmu_info
 from vtol_cosim.plan.units import conversion
 from vtol_cosim.ssp.reader import BASE_UNITS, Unit
@@ -181,6 +182,17 @@ def fly(
         renamed.append(member)
     wires = [(own(s), own(e)) for s, e in connections]
     infos = {m.name: read_fmu_info(m.fmu) for m in renamed}
+    if candidate is not None:
+        info = infos[candidate.role]
+        lacking = [
+            n for m in renamed if m.name == candidate.role for n in m.values if n not in info.variables
+        ]
+        if lacking:
+            raise ConfigurationError(
+                f"the kit's bench sets {', '.join(lacking)} of {candidate.role}, which {info.path.name} "
+                "does not have (--replace-map NAME=YOURS where it calls them otherwise)",
+                element=f"--as {candidate.role}",
+            )
     with tempfile.TemporaryDirectory(prefix="vtol_kit_") as tmp:
         folder = Path(tmp)
         (folder / "resources").mkdir()

@@ -116,7 +116,8 @@ def run_kit(replacement: Replacement) -> Report:
         )
     contract = all_contracts[replacement.component]
     system = read_ssd(SYSTEM_SSD)
-    report.contract = [p.message for p in contract_problems(system, replacement, info)]
+    names = [p.name for p in contract.parameters]
+    report.contract = [p.message for p in contract_problems(system, replacement, info, names)]
     for parameter in contract.parameters:
         if parameter.bound_by and replacement.fmu_name(parameter.name) not in info.variables:
             report.warnings.append(
