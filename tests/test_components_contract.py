@@ -51,7 +51,10 @@ def test_timing_says_what_each_algorithm_feeds(ours: dict) -> None:
     theta = next(p for p in ours["Controller"].inputs if p.name == "theta")
     # the Controller steps before the Plant in the feedback loop: under Jacobi and Gauss-Seidel
     # alike it reads the Plant's theta of the same communication point
-    assert theta.timing.startswith("jacobi: Plant.theta at t; gauss-seidel: at t (it steps after)")
+    assert theta.timing.startswith(
+        "the step from t to t + h reads Plant.theta: jacobi: of the same communication point t; "
+        "gauss-seidel: of the same point t (it steps after)"
+    )
     x_ref = next(p for p in ours["Controller"].inputs if p.name == "x_ref")
     assert "gauss-seidel: at t + h (it steps first)" in x_ref.timing
     assert any("t_release_right" in note for note in ours["PayloadRelease"].timing)

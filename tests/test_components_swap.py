@@ -190,3 +190,27 @@ def test_an_fmi3_controller_flies_in_the_fmi2_system(
     ours = _fly(scenario_archive("calm"))
     for name in ("Plant.z", "Plant.theta", "Controller.omega1"):
         np.testing.assert_array_equal(swapped[name], ours[name], err_msg=name)
+
+
+def test_campaign_replace_packs_the_swapped_system_once(
+    fmu_path: Callable[[str], Path], tmp_path: Path
+) -> None:
+    mine = tmp_path / "Mine.fmu"
+    mine.write_bytes(fmu_path("Controller").read_bytes())
+    common = [
+        "campaign",
+        "calm",
+        "--runs",
+        "1",
+        "--stop",
+        "1",
+        "--workers",
+        "1",
+        "--out",
+        str(tmp_path / "c"),
+    ]
+    assert main([*common, "--replace", f"Controller={mine}"]) == 0
+    [packed] = (tmp_path / "c").glob("swapped-*.ssp")
+    assert main([*common, "--replace", f"Controller={mine}"]) == 0  # resumes: nothing to fly
+    assert list((tmp_path / "c").glob("swapped-*.ssp")) == [packed]
+    assert main([*common, "--replace", f"Controller={fmu_path('Plant')}"]) == 2  # refused before any flight

@@ -100,8 +100,11 @@ def _input_timing(system: System, component: str, sources: list[str]) -> str:
     order = [system.components[k].name for k in gauss_seidel_order(system)]
     source = sources[0].split(".")[0]
     later = order.index(source) < order.index(component)
-    seidel = "t + h (it steps first)" if later else "t (it steps after)"
-    return f"jacobi: {sources[0]} at t; gauss-seidel: at {seidel}; held over the step"
+    seidel = "at t + h (it steps first)" if later else "of the same point t (it steps after)"
+    return (
+        f"the step from t to t + h reads {sources[0]}: jacobi: of the same communication point t; "
+        f"gauss-seidel: {seidel}; held over the step"
+    )
 
 
 def _ports(system: System, component: Component, info: FmuInfo, kind: str) -> tuple[Port, ...]:
