@@ -214,3 +214,43 @@ def test_campaign_replace_packs_the_swapped_system_once(
     assert main([*common, "--replace", f"Controller={mine}"]) == 0  # resumes: nothing to fly
     assert list((tmp_path / "c").glob("swapped-*.ssp")) == [packed]
     assert main([*common, "--replace", f"Controller={fmu_path('Plant')}"]) == 2  # refused before any flight
+
+
+def test_validate_and_swap_commands(
+    scenario_archive: Callable[[str], Path], fmu_path: Callable[[str], Path], tmp_path: Path, capsys
+) -> None:
+    archive = str(scenario_archive("staggered"))
+    assert main(["validate", archive, "--replace", f"Controller={fmu_path('Wind')}"]) == 2
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == "--replace Controller: 'Controller.x': Wind.fmu has no input x [m], wired from Plant.x"
+    assert lines[-1].endswith(": 26 errors (--replace against the contract)") and len(lines) == 27
+    mine = tmp_path / "Mine.fmu"
+    mine.write_bytes(fmu_path("Controller").read_bytes())
+    assert main(["validate", archive, "--replace", f"Controller={mine}"]) == 0
+    assert main(["swap", archive, "--replace", f"Controller={mine}", "--out", str(tmp_path / "s.ssp")]) == 0
+    assert "wrote" in capsys.readouterr().out and (tmp_path / "s.ssp").is_file()
+    assert main(["swap", archive, "--out", str(tmp_path / "t.ssp")]) == 2
+    assert (
+        main(
+            ["swap", archive, "--replace", f"Controller={fmu_path('Wind')}", "--out", str(tmp_path / "u.ssp")]
+        )
+        == 2
+    )
+    assert not (tmp_path / "t.ssp").exists() and not (tmp_path / "u.ssp").exists()
+    assert main(["validate", str(tmp_path / "s.ssp")]) == 0  # the archive swap wrote is a valid system
+
+
+def test_an_ssd_folder_reaching_outside_itself_is_packed_whole(
+    scenario_archive: Callable[[str], Path], fmu_path: Callable[[str], Path], tmp_path: Path
+) -> None:
+    folder = tmp_path / "mine"
+    with zipfile.ZipFile(scenario_archive("calm")) as zf:
+        zf.extractall(folder)
+    (tmp_path / "fmus").mkdir()
+    (folder / "resources" / "Plant.fmu").rename(tmp_path / "fmus" / "Plant.fmu")
+    ssd = folder / "SystemStructure.ssd"
+    ssd.write_text(ssd.read_text().replace('source="resources/Plant.fmu"', 'source="../fmus/Plant.fmu"'))
+    mine = tmp_path / "Mine.fmu"
+    mine.write_bytes(fmu_path("Controller").read_bytes())
+    packed = write_swapped_archive(folder, (Replacement("Controller", mine),), tmp_path / "p.ssp")
+    np.testing.assert_array_equal(_fly(packed)["Plant.z"], _fly(scenario_archive("calm"))["Plant.z"])

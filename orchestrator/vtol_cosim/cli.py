@@ -210,6 +210,8 @@ def _paper(args: argparse.Namespace) -> int:
 
 def _validate(args: argparse.Namespace) -> int:
     from vtol_cosim.build.source import resolve_source
+    from vtol_cosim.components.options import replacements_from_args
+    from vtol_cosim.components.swap import ContractMismatch, replace_components
     from vtol_cosim.plan.checks import check_system, read_fmu_infos
     from vtol_cosim.plan.fmu_contents import content_problems
     from vtol_cosim.ssp.reader import open_system
@@ -217,7 +219,14 @@ def _validate(args: argparse.Namespace) -> int:
 
     path = resolve_source(args.path)
     problems = [f"{e} (XSD)" for e in xsd_errors(path)]
-    with open_system(path) as system:
+    with open_system(path) as opened:
+        try:
+            system = replace_components(opened, replacements_from_args(args))
+        except ContractMismatch as mismatch:  # one line per mismatch with the contract
+            for problem in mismatch.problems:
+                print(one_line(str(problem)))
+            print(one_line(f"{path}: {len(mismatch.problems)} errors (--replace against the contract)"))
+            return EXIT_BAD_INPUT
         infos, read_problems = read_fmu_infos(system)
         found = read_problems + check_system(system, infos) + content_problems(infos, system.display)
     problems += [str(p) for p in found]
@@ -342,6 +351,7 @@ def make_parser() -> argparse.ArgumentParser:
         "connections, parameters), each with its place.",
     )
     validate.add_argument("path", metavar="SCENARIO|PATH")
+    add_replace_options(validate)
     validate.set_defaults(handler=_validate)
 
     listing = commands.add_parser("list", help="list the scenarios")

@@ -1,6 +1,7 @@
 """A swapped system as a self-contained .ssp archive, for a campaign's workers and for other tools.
 
-The archive is the source system's own files with the replaced components' entries rewritten
+The archive is the source system's own files (and the FMUs an SSD folder reaches outside itself,
+as resources/<Component>.fmu) with the replaced components' entries rewritten
 in its SSD: `source` pointing at `resources/<Component>.fmu` (the replacement, whose bytes take the
 place of the original FMU), connectors and connections under the replacement's names (connectors
 the system does not wire and the replacement lacks are left out), parameter names in its
@@ -74,11 +75,17 @@ def write_swapped_archive(source: Path, replacements: tuple[Replacement, ...], t
         files: dict[str, bytes] = {}
         dropped = set()
         for element in root.iterfind("ssd:System/ssd:Elements/ssd:Component", NAMESPACES):
-            replacement = by_name.get(element.get("name", ""))
+            name = element.get("name", "")
+            replacement = by_name.get(name)
             if replacement is not None:
                 dropped.add(element.get("source", ""))
                 _rewrite_component(element, replacement, swapped, ssd_dir, files)
-                files[f"resources/{replacement.component}.fmu"] = replacement.fmu.read_bytes()
+                files[f"resources/{name}.fmu"] = replacement.fmu.read_bytes()
+                continue
+            component = system.component(name)
+            if component is not None and ssd_dir.resolve() not in component.fmu_path.resolve().parents:
+                element.set("source", f"resources/{name}.fmu")  # an FMU beside an SSD folder goes in too
+                files[f"resources/{name}.fmu"] = component.fmu_path.read_bytes()
         for connection in root.iterfind("ssd:System/ssd:Connections/ssd:Connection", NAMESPACES):
             for end in ("start", "end"):
                 replacement = by_name.get(connection.get(f"{end}Element", ""))

@@ -9,6 +9,7 @@ addressed by the contract's names (`Candidate`): its names map and its units con
 
 from __future__ import annotations
 
+import shutil
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -197,7 +198,11 @@ def fly(
         folder = Path(tmp)
         (folder / "resources").mkdir()
         for member in renamed:
-            (folder / "resources" / f"{member.name}.fmu").symlink_to(member.fmu.resolve())
+            link = folder / "resources" / f"{member.name}.fmu"
+            try:
+                link.symlink_to(member.fmu.resolve())
+            except OSError:  # no symbolic links here (Windows without the right): a copy
+                shutil.copyfile(member.fmu, link)
         (folder / "SystemStructure.ssd").write_text(_ssd(renamed, infos, wires), encoding="utf-8")
         spec = ScenarioSpec(
             folder, stop_time=stop, step_size=step, processes=1, outputs=Outputs(False, False, False, False)
