@@ -194,6 +194,19 @@ static Ctl* create(void) {
     }
 #define STUB(name) \
     EXPORT int F(name)(void) { return ERROR; }
+/* what neither version of the controller supports (an error if a host calls it) */
+STUB(GetInteger)
+STUB(SetInteger)
+STUB(GetString)
+STUB(SetString)
+STUB(SetRealInputDerivatives)
+STUB(GetRealOutputDerivatives)
+STUB(CancelStep)
+STUB(GetStatus)
+STUB(GetRealStatus)
+STUB(GetIntegerStatus)
+STUB(GetBooleanStatus)
+STUB(GetStringStatus)
 
 #if FMI_VERSION == 1
 /* ---------------------------------------------------------------- FMI 1.0 co-simulation */
@@ -225,18 +238,6 @@ EXPORT int F(DoStep)(void* c, double t, double h, char new_step) {
     update(c, t, h); /* the output for the inputs at t, the integrators advanced over [t, t + h] */
     return OK;
 }
-STUB(GetInteger)
-STUB(SetInteger)
-STUB(GetString)
-STUB(SetString)
-STUB(SetRealInputDerivatives)
-STUB(GetRealOutputDerivatives)
-STUB(CancelStep)
-STUB(GetStatus)
-STUB(GetRealStatus)
-STUB(GetIntegerStatus)
-STUB(GetBooleanStatus)
-STUB(GetStringStatus)
 
 #else
 /* ---------------------------------------------------------------- FMI 2.0 co-simulation */
@@ -264,10 +265,6 @@ EXPORT int F(DoStep)(void* c, double t, double h, int no_prior_state) {
     update(c, t, h); /* the output for the inputs at t, the integrators advanced over [t, t + h] */
     return OK;
 }
-STUB(GetInteger)
-STUB(SetInteger)
-STUB(GetString)
-STUB(SetString)
 STUB(GetFMUstate)
 STUB(SetFMUstate)
 STUB(FreeFMUstate)
@@ -275,12 +272,4 @@ STUB(SerializedFMUstateSize)
 STUB(SerializeFMUstate)
 STUB(DeSerializeFMUstate)
 STUB(GetDirectionalDerivative)
-STUB(SetRealInputDerivatives)
-STUB(GetRealOutputDerivatives)
-STUB(CancelStep)
-STUB(GetStatus)
-STUB(GetRealStatus)
-STUB(GetIntegerStatus)
-STUB(GetBooleanStatus)
-STUB(GetStringStatus)
 #endif
