@@ -8,7 +8,7 @@ against what the system asks of that component (`contract_problems`): every conn
 wires to it, by name, causality, type and unit (converted as SSP converts them, from the
 connector's unit to the FMU's: an error where they cannot convert), and every parameter the
 system's bindings give it. Each mismatch is one Problem; any of them refuses the swap
-(ValidationError, exit 2), so nothing flies.
+(ContractMismatch, a ValidationError: exit 2), so nothing flies.
 """
 
 from __future__ import annotations
