@@ -40,6 +40,13 @@ def test_the_c_controller_passes_the_controllers_kit(ccontroller: Path, ccontrol
         assert report.fmi_version == version and len(report.checks) >= 10
 
 
+def test_without_anti_windup_it_fails_the_anti_windup_test_alone(tmp_path: Path) -> None:
+    report = run_kit(Replacement("Controller", build_ccontroller(tmp_path, anti_windup=False)))
+    failed = [c for c in report.checks if not c.passed]
+    assert [c.name for c in failed] == ["anti-windup: overshoot of the 50 m climb"], report.text()
+    assert failed[0].measured > failed[0].bound + 1.0  # m: wound up, it overshoots by more than a metre more
+
+
 def test_the_c_controller_of_fmi_1_and_2_flies_as_ours(
     ccontroller: Path, ccontroller1: Path, scenario_archive: Callable[[str], Path]
 ) -> None:

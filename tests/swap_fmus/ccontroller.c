@@ -115,6 +115,11 @@ static void update(Ctl* c, double t, double h) {
     yaw = fmax(yaw, 0.0);
     for (int i = 0; i < 4; i++) v[W1 + i] = sqrt(fmax(delivered + b[i] + yaw * y[i], 0.0));
     double given = delivered == col[0] ? thrust : 4.0 * v[KL] * delivered;
+#ifdef NO_ANTI_WINDUP /* a broken build for the kit's tests: every integrator integrates, limited or not */
+    tilt_limited = 0;
+    att = yaw = 1.0;
+    given = thrust;
+#endif
     if (h > 0.0) { /* anti-windup: an integrator stops while its channel is limited and pushed further */
         if (!(tilt_limited && ex * ax > 0.0)) in[0] += ex * h;
         if (!(tilt_limited && ey * ay > 0.0)) in[1] += ey * h;
