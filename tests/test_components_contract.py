@@ -51,12 +51,9 @@ def test_timing_says_what_each_algorithm_feeds(ours: dict) -> None:
     theta = next(p for p in ours["Controller"].inputs if p.name == "theta")
     # the Controller steps before the Plant in the feedback loop: under Jacobi and Gauss-Seidel
     # alike it reads the Plant's theta of the same communication point
-    assert theta.timing.startswith(
-        "the step from t to t + h reads Plant.theta: jacobi: of the same communication point t; "
-        "gauss-seidel: of the same point t (it steps after)"
-    )
+    assert theta.timing == "jacobi and gauss-seidel: at t, the same communication point (Plant steps after)"
     x_ref = next(p for p in ours["Controller"].inputs if p.name == "x_ref")
-    assert "gauss-seidel: at t + h (it steps first)" in x_ref.timing
+    assert x_ref.timing == "jacobi: at t; gauss-seidel: at t + h (Trajectory steps first)"
     assert any("t_release_right" in note for note in ours["PayloadRelease"].timing)
     assert all("no direct feedthrough" in " ".join(c.timing) for c in ours.values())
 

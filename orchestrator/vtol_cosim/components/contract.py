@@ -94,17 +94,14 @@ def sign_of(text: str) -> str:
 
 
 def _input_timing(system: System, component: str, sources: list[str]) -> str:
-    """Which value of its source an input reads at the step from t to t + h, under each algorithm."""
+    """Which value of its source an input reads for the step from t to t + h, under each algorithm."""
     if not sources:
         return ""
     order = [system.components[k].name for k in gauss_seidel_order(system)]
     source = sources[0].split(".")[0]
-    later = order.index(source) < order.index(component)
-    seidel = "at t + h (it steps first)" if later else "of the same point t (it steps after)"
-    return (
-        f"the step from t to t + h reads {sources[0]}: jacobi: of the same communication point t; "
-        f"gauss-seidel: {seidel}; held over the step"
-    )
+    if order.index(source) < order.index(component):
+        return f"jacobi: at t; gauss-seidel: at t + h ({source} steps first)"
+    return f"jacobi and gauss-seidel: at t, the same communication point ({source} steps after)"
 
 
 def _ports(system: System, component: Component, info: FmuInfo, kind: str) -> tuple[Port, ...]:

@@ -36,7 +36,7 @@ def _ports(title: str, ports: tuple[Port, ...]) -> list[str]:
     lines = [
         f"**{title}**",
         "",
-        "| name | type | unit | wired to | frame | sign | timing | description |",
+        "| name | type | unit | connected to | frame | sign | read for the step t to t + h | description |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for p in ports:
