@@ -56,10 +56,11 @@ def _linear(t: np.ndarray, m: float, kp: float, ki: float, kd: float) -> np.ndar
     return lsim(([kp, ki], [m, kd, kp, ki]), np.ones_like(t), t)[1]
 
 
-def checks(candidate: Candidate, ours: dict[str, Path]) -> list[Check]:
+def hover_trim(candidate: Candidate, ours: dict[str, Path]) -> list[Check]:
+    """References held at the Plant's start: nothing moves, the rotors at hover speed."""
     hover = _fly(candidate, ours, {}, 20.0)
     speeds = np.stack([hover[f"Controller.{n}"] for n in ROTORS])
-    found = [
+    return [
         Check(
             "hover trim: altitude drift over 20 s",
             float(np.max(np.abs(hover["Plant.z"] - 10.0))),
@@ -75,9 +76,13 @@ def checks(candidate: Candidate, ours: dict[str, Path]) -> list[Check]:
             f"sqrt(m g / 4 k) = {hover_speed(40.47):.4f} rad/s",
         ),
     ]
+
+
+def altitude_step(candidate: Candidate, ours: dict[str, Path]) -> list[Check]:
+    """A 1 m climb against Eq. 22's linear closed loop."""
     climb = _fly(candidate, ours, {"z_ref": 11.0}, 40.0)
     z_lin = 10.0 + _linear(climb.time, 40.47, KP_T, KI_T, KD_T)
-    found.append(
+    return [
         Check(
             "altitude step 10 -> 11 m: deviation from Eq. 22's closed loop over 40 s",
             float(np.max(np.abs(climb["Plant.z"] - z_lin))),
@@ -85,10 +90,14 @@ def checks(candidate: Candidate, ours: dict[str, Path]) -> list[Check]:
             "m",
             "m z'' = Kp e + Ki int(e) - Kd z'",
         )
-    )
+    ]
+
+
+def yaw_step(candidate: Candidate, ours: dict[str, Path]) -> list[Check]:
+    """A 0.3 rad turn against Eq. 23's linear closed loop."""
     yaw = _fly(candidate, ours, {"psi_ref": 0.3}, 40.0)
     psi_lin = 0.3 * _linear(yaw.time, 1.0, KP_R, KI_R, KD_R)
-    found.append(
+    return [
         Check(
             "yaw step 0 -> 0.3 rad: deviation from Eq. 23's closed loop over 40 s",
             float(np.max(np.abs(yaw["Plant.psi"] - psi_lin))),
@@ -96,9 +105,13 @@ def checks(candidate: Candidate, ours: dict[str, Path]) -> list[Check]:
             "rad",
             "psi'' = Kp e + Ki int(e) - Kd psi'",
         )
-    )
+    ]
+
+
+def x_step(candidate: Candidate, ours: dict[str, Path]) -> list[Check]:
+    """A 1 m step along inertial x: through the attitude loop, in the contract's frames."""
     aside = _fly(candidate, ours, {"x_ref": 1.0}, 40.0)
-    found += [
+    return [
         Check(
             "x step 0 -> 1 m: error after 40 s",
             float(abs(aside["Plant.x"][-1] - 1.0)),
@@ -114,10 +127,14 @@ def checks(candidate: Candidate, ours: dict[str, Path]) -> list[Check]:
             "tilt_max = 30 deg",
         ),
     ]
+
+
+def saturated_climb(candidate: Candidate, ours: dict[str, Path]) -> list[Check]:
+    """A 50 m climb: the rotors saturate; the limits hold and the integrators do not wind up."""
     saturated = _fly(candidate, ours, {"z_ref": 60.0}, 60.0)
     speeds = np.stack([saturated[f"Controller.{n}"] for n in ROTORS])
     linear_overshoot = float(50.0 * (np.max(_linear(saturated.time, 40.47, KP_T, KI_T, KD_T)) - 1.0))
-    found += [
+    return [
         Check(
             "50 m climb: highest rotor speed",
             float(np.max(speeds)),
@@ -150,4 +167,6 @@ def checks(candidate: Candidate, ours: dict[str, Path]) -> list[Check]:
             "while the rotors saturate adds to it",
         ),
     ]
-    return found
+
+
+BENCHES = (hover_trim, altitude_step, yaw_step, x_step, saturated_climb)

@@ -9,6 +9,7 @@ paper's model.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -44,9 +45,12 @@ def expected(t: np.ndarray, right: float, left: float) -> tuple[np.ndarray, np.n
     return mass, phases
 
 
-def checks(candidate: Candidate, ours: dict[str, Path]) -> list[Check]:
-    found = []
-    for name, right, left in CASES:
+def _phases(case: tuple[str, float, float]) -> Callable[[Candidate, dict[str, Path]], list[Check]]:
+    """The bench of one release sequence."""
+    name, right, left = case
+
+    def bench(candidate: Candidate, ours: dict[str, Path]) -> list[Check]:
+        """Mass, tensor and CoM at every point of 250 s, 1 s apart, the release times among them."""
         member = Member(
             "PayloadRelease",
             candidate.replacement.fmu,
@@ -57,7 +61,7 @@ def checks(candidate: Candidate, ours: dict[str, Path]) -> list[Check]:
         mass, tensor = expected(flown.time, right, left)
         measured = np.stack([flown[f"PayloadRelease.{e}"] for e in ENTRIES], -1)
         com = np.stack([flown[f"PayloadRelease.com_{a}"] for a in "xyz"], -1)
-        found += [
+        return [
             Check(
                 f"{name}: mass",
                 float(np.max(np.abs(flown["PayloadRelease.mass"] - mass))),
@@ -74,4 +78,9 @@ def checks(candidate: Candidate, ours: dict[str, Path]) -> list[Check]:
             ),
             Check(f"{name}: CoM offset", float(np.max(np.abs(com))), 1e-9, "m", "0 in the paper's model"),
         ]
-    return found
+
+    bench.__name__ = name
+    return bench
+
+
+BENCHES = tuple(_phases(case) for case in CASES)

@@ -1,4 +1,4 @@
-"""The Plant's kit: hover, free fall, torque-free rotation with the full tensor, a mass step.
+"""The Plant's kit (`BENCHES`): hover, free fall, torque-free rotation with the full tensor, a mass step.
 
 References are closed forms written here, from the contract alone (Table 1: k = 1.2 N s^2/rad^2,
 g = 9.80665 m/s^2; Eq. 21's tensors; frames and ZYX Euler angles as the contract states): the
@@ -73,7 +73,8 @@ def tensor(entries: dict[str, float]) -> np.ndarray:
     )
 
 
-def checks(candidate: Candidate, ours: dict[str, Path]) -> list[Check]:
+def hover(candidate: Candidate, ours: dict[str, Path]) -> list[Check]:
+    """Hover equilibrium: the hover speed holds the aircraft still."""
     found = []
     hover = _plant(candidate, {**_rotors(hover_speed(BOTH["mass"])), "z0": 10.0}, 10.0)
     found.append(
@@ -89,7 +90,12 @@ def checks(candidate: Candidate, ours: dict[str, Path]) -> list[Check]:
     found.append(
         Check("hover equilibrium: attitude drift", float(attitude), 1e-9, "rad", "equal speeds: no torque")
     )
+    return found
 
+
+def free_fall(candidate: Candidate, ours: dict[str, Path]) -> list[Check]:
+    """Free fall from 100 m, rotors stopped, still air."""
+    found = []
     fall = _plant(candidate, {**_rotors(0.0), "z0": 100.0}, 3.0)
     t = fall.time
     found.append(
@@ -110,7 +116,12 @@ def checks(candidate: Candidate, ours: dict[str, Path]) -> list[Check]:
             "-g t",
         )
     )
+    return found
 
+
+def torque_free(candidate: Candidate, ours: dict[str, Path]) -> list[Check]:
+    """Torque-free rotation with Eq. 21's one-store tensor (every product of inertia non-zero)."""
+    found = []
     w0 = (0.4, 0.3, -0.2)
     spin = _plant(
         candidate, {**_rotors(0.0), **LEFT_ONLY, "z0": 1000.0, "p0": w0[0], "q0": w0[1], "r0": w0[2]}, 5.0
@@ -148,7 +159,12 @@ def checks(candidate: Candidate, ours: dict[str, Path]) -> list[Check]:
             relation=">=",
         )
     )
+    return found
 
+
+def mass_step(candidate: Candidate, ours: dict[str, Path]) -> list[Check]:
+    """Both stores released at 1 s (our PayloadRelease feeds mass and tensor) under hover thrust."""
+    found = []
     members = [
         Member(
             "PayloadRelease",
@@ -173,3 +189,6 @@ def checks(candidate: Candidate, ours: dict[str, Path]) -> list[Check]:
         )
     )
     return found
+
+
+BENCHES = (hover, free_fall, torque_free, mass_step)

@@ -1,8 +1,10 @@
 """The kit's report: the contract check, then each behavioural test's measured value and bound.
 
 `run_kit(replacement)` checks the FMU against its role's contract (the SSD's wired connectors,
-the parameters our scenarios bind), and only if it fits flies the role's tests (kit/<role>.py),
-each a `Check`: what was measured, against which bound, from which independent reference.
+the parameters our scenarios bind), and only if it fits flies the role's benches (`BENCHES` of
+kit/<role>.py), each giving `Check`s: what was measured, against which bound, from which
+independent reference. A bench that cannot fly (a value it sets that the FMU lacks, an FMU
+error) is one failure naming why; the other benches still fly.
 """
 
 from __future__ import annotations
@@ -91,12 +93,15 @@ class Report:
         }
 
 
-def suite(role: str) -> Callable[[Candidate, dict], list[Check]]:
-    """The `checks` function of the role's module (kit/plant.py, kit/payload_release.py, ...)."""
+Bench = Callable[[Candidate, dict], list[Check]]
+
+
+def benches(role: str) -> tuple[Bench, ...]:
+    """The role's benches, in order (`BENCHES` of kit/plant.py, kit/payload_release.py, ...)."""
     import importlib
 
     module = re.sub(r"(?<!^)(?=[A-Z])", "_", role).lower()
-    return importlib.import_module(f"vtol_cosim.kit.{module}").checks
+    return importlib.import_module(f"vtol_cosim.kit.{module}").BENCHES
 
 
 def run_kit(replacement: Replacement) -> Report:
@@ -126,9 +131,10 @@ def run_kit(replacement: Replacement) -> Report:
             )
     if not report.contract:
         candidate = Candidate(replacement, contract)
-        try:
-            report.checks = suite(replacement.component)(candidate, ours)
-        except VtolCosimError as error:
-            report.failed_to_fly.append(f"the bench did not fly: {error}")
+        for bench in benches(replacement.component):
+            try:  # a bench that cannot fly is one failure; the others still report
+                report.checks += bench(candidate, ours)
+            except VtolCosimError as error:
+                report.failed_to_fly.append(f"{bench.__name__.replace('_', ' ')}: did not fly: {error}")
     report.wall_time = time.perf_counter() - started
     return report

@@ -19,7 +19,8 @@ from vtol_cosim.kit.report import Check
 STEP, STOP = 0.1, 300.0
 
 
-def checks(candidate: Candidate, ours: dict[str, Path]) -> list[Check]:
+def published_path(candidate: Candidate, ours: dict[str, Path]) -> list[Check]:
+    """The reference from 0 to 300 s against the path's stated geometry."""
     path = fly([Member("Trajectory", candidate.replacement.fmu)], [], STOP, STEP, candidate)
     t = path.time
     x, y, z = path["Trajectory.x_ref"], path["Trajectory.y_ref"], path["Trajectory.z_ref"]
@@ -87,3 +88,6 @@ def checks(candidate: Candidate, ours: dict[str, Path]) -> list[Check]:
         )
     )
     return found
+
+
+BENCHES = (published_path,)

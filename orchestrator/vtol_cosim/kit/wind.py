@@ -55,7 +55,8 @@ def _wind(candidate: Candidate, stop: float, step: float) -> dict[str, np.ndarra
     return {"t": flown.time, **{a: flown[f"Wind.wind_{c}"] for a, c in zip("uvw", "xyz")}}
 
 
-def checks(candidate: Candidate, ours: dict[str, Path]) -> list[Check]:
+def statistics(candidate: Candidate, ours: dict[str, Path]) -> list[Check]:
+    """Intensities and spectra of 900 s at a fixed altitude and airspeed."""
     long = _wind(candidate, DURATION, STEP)
     found = []
     for axis in "uvw":
@@ -83,10 +84,15 @@ def checks(candidate: Candidate, ours: dict[str, Path]) -> list[Check]:
                 "Dryden spectrum of MIL-F-8785C",
             )
         )
+    return found
+
+
+def step_independence(candidate: Candidate, ours: dict[str, Path]) -> list[Check]:
+    """60 s of the same seed at 10 ms and at 20 ms steps."""
     fine, coarse = _wind(candidate, 60.0, 0.01), _wind(candidate, 60.0, 0.02)
     shared = np.searchsorted(fine["t"], coarse["t"])
     differences = [np.max(np.abs(fine[a][shared] - coarse[a])) for a in "uvw"]
-    found.append(
+    return [
         Check(
             "the same history at 10 ms and 20 ms steps (same seed)",
             float(max(differences)),
@@ -95,5 +101,7 @@ def checks(candidate: Candidate, ours: dict[str, Path]) -> list[Check]:
             "a frozen field sampled at the points",
             note=STEP_NOTE,
         )
-    )
-    return found
+    ]
+
+
+BENCHES = (statistics, step_independence)
