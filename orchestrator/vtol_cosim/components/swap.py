@@ -43,8 +43,7 @@ class Replacement:
         return f"--replace {self.component}"
 
 
-ReplaceValue = "str | Path | Replacement | tuple[str | Path, Mapping[str, str]]"
-ReplaceSpec = Mapping[str, ReplaceValue]
+ReplaceSpec = Mapping[str, "str | Path | Replacement | tuple[str | Path, Mapping[str, str]]"]
 
 
 def _replacement(component: str, value: object) -> Replacement:
