@@ -1,6 +1,6 @@
 """End to end with a controller that is not ours: the cascaded PID in C (swap_fmus/ccontroller.c),
 built by gcc as an FMI 2.0 FMU (and as FMI 1.0), passes the Controller's kit, flies the paper's flights and a
-campaign in our Controller's place within 1 mm of ours, and its swapped .ssp runs on libcosim."""
+campaign in our Controller's place within 1 µm of ours (measured: identical), and its swapped .ssp runs on libcosim."""
 
 from __future__ import annotations
 
@@ -67,7 +67,7 @@ def test_the_c_controller_of_fmi_1_and_2_flies_as_ours(
 
 
 @pytest.mark.slow
-def test_paper_with_the_c_controller_flies_within_a_millimetre_of_ours(
+def test_paper_with_the_c_controller_flies_within_a_micrometre_of_ours(
     ccontroller: Path, tmp_path: Path
 ) -> None:
     assert main(["paper", "--out", str(tmp_path / "ours"), "--processes", "1"]) == 0
