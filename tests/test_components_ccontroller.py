@@ -1,6 +1,7 @@
 """End to end with a controller that is not ours: the cascaded PID in C (swap_fmus/ccontroller.c),
-built by gcc as an FMI 2.0 FMU (and as FMI 1.0), passes the Controller's kit, flies the paper's flights and a
-campaign in our Controller's place within 1 µm of ours (measured: identical), and its swapped .ssp runs on libcosim."""
+built by gcc as an FMI 2.0 FMU (and as FMI 1.0), passes the Controller's kit, flies the paper's
+flights and a campaign in our Controller's place within 1 um of ours (measured: identical), and
+its swapped .ssp runs on libcosim."""
 
 from __future__ import annotations
 
