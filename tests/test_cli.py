@@ -108,7 +108,7 @@ def test_validate_lists_every_problem_with_its_place(tmp_path, toy_fmu_dir, caps
     assert "'bogus'" in out and "unknown component 'Z'" in out
     assert "B.u" in out and "not connected" in out and "(warning)" in out
     assert "no such variable 'bogus': the value is ignored (warning)" in out  # SSP 1.0 ignores it
-    assert "1 errors, 2 warnings" in out
+    assert "1 error, 2 warnings" in out
 
 
 def test_the_installed_command_shows_no_traceback_unless_debug(tmp_path):

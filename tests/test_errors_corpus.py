@@ -90,7 +90,7 @@ def test_validate_lists_every_problem_of_a_system(workspace, capsys):  # noqa: F
     assert any("ssv:Parameter 'mode' (line 24)" in line and "above the maximum 4" in line for line in out)
     assert any("ssd:Connection G.y -> F.nothing" in line and "no connector 'nothing'" in line for line in out)
     assert any("'F.u': input is not connected" in line and line.endswith("(warning)") for line in out)
-    assert out[-1].endswith("4 errors, 1 warnings")  # the 4th: Faulty.fmu has no variable 'nothing' either
+    assert out[-1].endswith("4 errors, 1 warning")  # the 4th: Faulty.fmu has no variable 'nothing' either
 
 
 def test_an_unconnected_input_is_a_warning_and_the_run_goes_on(workspace, capsys):  # noqa: F811
@@ -99,4 +99,4 @@ def test_an_unconnected_input_is_a_warning_and_the_run_goes_on(workspace, capsys
     )
     assert main(workspace.run(workspace.system(text))) == 0
     err = capsys.readouterr().err
-    assert "1 inputs not connected" in err and "F.u" in err
+    assert "1 input not connected" in err and "F.u" in err

@@ -55,7 +55,7 @@ def synthetic_flight(releases=(100.0, 200.0)) -> FlightData:
             r,
             {
                 "altitude": f"release of store {k} at {r:g} s: 0.80 m, recovery 22 s",
-                "attitude": f"store {k} at {r:g} s; max |roll| in its window 0.57 deg",
+                "attitude": f"store {k} at {r:g} s",
             },
         )
         for k, r in enumerate(releases)
@@ -81,6 +81,7 @@ def test_the_products_of_inertia_have_their_own_axis(figures, tmp_path):
     plots.flight_plots(synthetic_flight(), tmp_path)
     mass, moments, products = figures["mass_inertia.png"].axes
     assert [line.get_label() for line in products.get_lines()] == ["Ixy", "Ixz", "Iyz"]
+    assert "minus product of inertia" in products.get_ylabel()  # what the FMU outputs as Ixy, Ixz, Iyz
     low, high = products.get_ylim()
     assert -0.05 < low < 0 and 0.34 < high < 0.4  # scaled to 0..0.34 kg m^2, not to the moments' 0..14
     assert moments.get_ylim()[1] > 14
@@ -93,6 +94,41 @@ def test_every_altitude_zoom_has_a_legend(figures, tmp_path):
     for zoom in [main, *zooms]:
         names = [t.get_text() for t in zoom.get_legend().get_texts()]
         assert names[:2] == ["desired z_ref", "actual z"]
+
+
+def test_no_altitude_zoom_legend_lies_over_a_curve(figures, tmp_path):
+    """The issue saw legends over the curves: each zoom keeps its top free for the legend."""
+    plots.flight_plots(synthetic_flight(), tmp_path)
+    _, *zooms = figures["altitude.png"].axes
+    for zoom in zooms:
+        legend = zoom.get_legend().get_window_extent()
+        for line in zoom.get_lines()[
+            :2
+        ]:  # z_ref and z (the release line is vertical, under the legend's gap)
+            points = zoom.transData.transform(np.column_stack(line.get_data()))
+            assert not any(legend.contains(x, y) for x, y in points)
+
+
+def test_an_attitude_zoom_quotes_the_peak_roll_it_shows(figures, tmp_path):
+    """Not the peak of the release's 100 s window: a peak 30 s after the release is not in a 10 s zoom."""
+    data = synthetic_flight()
+    data.columns["Plant.phi"] = np.where(np.abs(data.time - 130.0) < 0.5, 0.5, data["Plant.phi"])
+    plots.flight_plots(data, tmp_path)
+    *_, first, second = figures["attitude.png"].axes
+    near = (data.time >= 100.0) & (data.time <= 110.0)
+    shown = np.degrees(np.abs(data["Plant.phi"][near])).max()
+    assert f"max |roll| in this zoom {shown:.2f} deg" in first.get_title()
+    assert "28.65" not in first.get_title()
+
+
+def test_a_lost_flight_is_marked_where_it_was_lost(figures, tmp_path):
+    from dataclasses import replace
+
+    plots.flight_plots(replace(synthetic_flight(), loss_time=150.0), tmp_path)
+    main = figures["altitude.png"].axes[0]
+    assert "aircraft lost" in [t.get_text() for t in main.get_legend().get_texts()]
+    lost = [line for line in main.get_lines() if line.get_label() == "aircraft lost"]
+    assert list(lost[0].get_xdata()) == [150.0, 150.0]
 
 
 def test_angles_are_plotted_in_degrees_and_labelled_so(figures, tmp_path):

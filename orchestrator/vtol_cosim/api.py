@@ -34,6 +34,7 @@ from vtol_cosim.plan.resolve import Plan, make_plan
 from vtol_cosim.ssp.archive import unpack_budget
 from vtol_cosim.ssp.reader import System, open_system
 from vtol_cosim.ssp.schema import require_schema_valid
+from vtol_cosim.study.envelope import Envelope, flight_limits
 from vtol_cosim.study.summary import FlightSummary, is_flight, summarize
 
 DEFAULT_STEP = 0.01
@@ -78,6 +79,7 @@ class ScenarioSpec:
     checkpoints: tuple[tuple[float, Path], ...] = ()  # (time, file) of each checkpoint to write
     resume_from: Path | None = None  # a checkpoint file this run continues (docs/checkpoints.md)
     keep_instances: bool = False  # with checkpoints: leave the FMU instances to the next run (kept.py)
+    envelope: Envelope = field(default_factory=Envelope)  # a flight leaving it is lost (study/envelope.py)
 
 
 @dataclass(frozen=True)
@@ -285,6 +287,7 @@ def _execute(
             wall_time=report.wall_time,
             failure=None if failure is None else failure_text(failure),
             warnings=tuple(str(w) for w in plan.warnings),
+            limits=flight_limits(plan, spec.envelope),
         )
     refused = (
         isinstance(failure, ConfigurationError) and report.end_time == grid.start and not report.grid_steps

@@ -17,8 +17,16 @@ from vtol_cosim import __version__
 from vtol_cosim.campaign.cli import register as register_campaign
 from vtol_cosim.cli_coupling import add_coupling_options, coupling_settings
 from vtol_cosim.cli_types import ascii_float, ascii_int
-from vtol_cosim.errors import EXIT_BAD_INPUT, EXIT_INTERNAL_ERROR, EXIT_RUN_FAILED, Interrupted, one_line
+from vtol_cosim.errors import (
+    EXIT_BAD_INPUT,
+    EXIT_FLIGHT_LOST,
+    EXIT_INTERNAL_ERROR,
+    EXIT_RUN_FAILED,
+    Interrupted,
+    one_line,
+)
 from vtol_cosim.master.algorithms import ALGORITHMS
+from vtol_cosim.wording import counted
 
 EPILOG = """\
 examples:
@@ -42,7 +50,14 @@ An output folder gets results.csv (time, then Component.variable), results.mat, 
 and PNG plots.
 """
 
-__all__ = ["EXIT_BAD_INPUT", "EXIT_INTERNAL_ERROR", "EXIT_RUN_FAILED", "main", "make_parser"]
+__all__ = [
+    "EXIT_BAD_INPUT",
+    "EXIT_FLIGHT_LOST",
+    "EXIT_INTERNAL_ERROR",
+    "EXIT_RUN_FAILED",
+    "main",
+    "make_parser",
+]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -84,6 +99,7 @@ def _progress_bar(stop: float, label: str):
 def _spec(args: argparse.Namespace, source: str, out_dir: Path):
     from vtol_cosim.api import ScenarioSpec
     from vtol_cosim.plan.checks import Override
+    from vtol_cosim.study.envelope import Envelope
 
     return ScenarioSpec(
         source=source,
@@ -96,6 +112,7 @@ def _spec(args: argparse.Namespace, source: str, out_dir: Path):
         processes=args.processes,
         worker_components=_names(args.worker_components),
         coupling=coupling_settings(args),
+        envelope=Envelope.parse(args.envelope),
         **_checkpoint_options(args),
     )
 
@@ -139,33 +156,50 @@ def _report(run) -> None:
     if unconnected:
         names = ", ".join(w.variable for w in unconnected)
         print(
-            f"note: {len(unconnected)} inputs not connected, they keep their start values: {names}",
+            f"note: {counted(len(unconnected), 'input')} not connected, keeping the start values: {names}",
             file=sys.stderr,
         )
     report = run.report
     if report.ended:
         print(f"note: {report.ended}", file=sys.stderr)
     simulated = report.end_time - run.grid.start
+    summary = run.summary
+    lost = (
+        ""
+        if summary is None or summary.loss_time is None
+        else f"aircraft LOST at t = {summary.loss_time:g} s ({summary.loss_cause}); "
+    )
     print(
-        f"{run.scenario}: {report.communication_points} points to t = {report.end_time:g} s in "
+        f"{run.scenario}: {lost}{report.communication_points} points to t = {report.end_time:g} s in "
         f"{report.wall_time:.1f} s ({simulated / max(report.wall_time, 1e-9):.0f}x real time)"
     )
     if report.note:
         print(f"  {report.note}")
     if run.summary is not None:
         for r in run.summary.releases:
-            print(
-                f"  release of {', '.join(r.stores)} at {r.time:g} s: mass {r.mass_before:.2f} -> "
-                f"{r.mass_after:.2f} kg, altitude excursion {r.excursion:.3f} m, "
-                f"recovery {r.recovery_time:.1f} s"
-            )
+            print(f"  release of {', '.join(r.stores)} at {r.time:g} s: {_release_figures(r)}")
         roll, pitch = run.summary.peak_roll, run.summary.peak_pitch
         print(
             f"  tracking RMSE {run.summary.tracking_rmse:.3f} m, peak roll {roll:.4f} rad "
             f"({math.degrees(roll):.2f} deg), peak pitch {pitch:.4f} rad ({math.degrees(pitch):.2f} deg)"
         )
     if run.files:
-        print(f"  wrote {len(run.files)} files to {run.files[0].parent}")
+        print(f"  wrote {counted(len(run.files), 'file')} to {run.files[0].parent}")
+
+
+def _release_figures(r) -> str:  # noqa: ANN001 - a study.summary.Release
+    """What the summary line says of one release: its figures, or why there are none or few."""
+    mass = f"mass {r.mass_before:.2f} -> {r.mass_after:.2f} kg"
+    if r.excursion is None:
+        return f"{mass}, after the loss of the aircraft: not measured"
+    recovery = "lost before recovering" if r.recovery_time is None else f"recovery {r.recovery_time:.1f} s"
+    return f"{mass}, altitude excursion {r.excursion:.3f} m, {recovery}"
+
+
+def _exit_code(*runs) -> int:  # noqa: ANN002 - api.RunResult
+    """EXIT_FLIGHT_LOST when a flight lost its aircraft (docs/errors.md), else 0."""
+    lost = any(run.summary is not None and run.summary.loss_time is not None for run in runs)
+    return EXIT_FLIGHT_LOST if lost else 0
 
 
 def _start_plots() -> None:
@@ -177,8 +211,9 @@ def _start_plots() -> None:
 
 def _run(args: argparse.Namespace) -> int:
     _start_plots()
-    _report(_run_one(_spec(args, args.scenario, Path(args.out)), str(args.scenario)))
-    return 0
+    run = _run_one(_spec(args, args.scenario, Path(args.out)), str(args.scenario))
+    _report(run)
+    return _exit_code(run)
 
 
 def _paper(args: argparse.Namespace) -> int:
@@ -189,17 +224,18 @@ def _paper(args: argparse.Namespace) -> int:
     _start_plots()
     out = Path(args.out)
     check_encodable(out)
-    summaries = {}
+    summaries, runs = {}, []
     with drawn_at_end():  # the second flight flies while the first one's plots are drawn
         for scenario in ("simultaneous", "staggered"):
             refuse_link(out / scenario)
             run = _run_one(_spec(args, scenario, out / scenario), scenario)
             _report(run)
             summaries[scenario] = run.summary
+            runs.append(run)
     path = write_comparison(summaries, out)
     print(path.read_text(encoding="utf-8"))
     print(f"comparison written to {path}")
-    return 0
+    return _exit_code(*runs)
 
 
 def _validate(args: argparse.Namespace) -> int:
@@ -218,7 +254,7 @@ def _validate(args: argparse.Namespace) -> int:
     errors = sum(1 for p in found if p.severity == "error") + sum(1 for p in problems if p.endswith("(XSD)"))
     for problem in problems:
         print(one_line(problem))
-    print(one_line(f"{path}: {errors} errors, {len(problems) - errors} warnings"))
+    print(one_line(f"{path}: {counted(errors, 'error')}, {counted(len(problems) - errors, 'warning')}"))
     return EXIT_BAD_INPUT if errors else 0
 
 
@@ -253,6 +289,15 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
         help="override a parameter (repeatable), e.g. --set Wind.W20=15.4",
     )
     parser.add_argument("--seed", type=ascii_int, metavar="N", help="seed of every random stream (Wind.seed)")
+    parser.add_argument(
+        "--envelope",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a limit of the flight envelope (repeatable; SI units): attitude_limit [rad, default the "
+        "Controller's tilt_max], altitude_band [m, 10], saturation_time [s, 2], takeoff_height [m, 1], "
+        "omega_max, omega_min [rad/s, the Controller's]; a flight leaving it is lost (exit 4)",
+    )
     parser.add_argument(
         "--processes",
         choices=("1", "2", "auto"),

@@ -18,6 +18,7 @@ from pathlib import Path
 EXIT_RUN_FAILED = 1
 EXIT_BAD_INPUT = 2
 EXIT_INTERNAL_ERROR = 3
+EXIT_FLIGHT_LOST = 4  # the run completed, but the aircraft left its flight envelope (study/envelope.py)
 
 _CONTROL = re.compile(r"[\x00-\x1f\x7f]")
 

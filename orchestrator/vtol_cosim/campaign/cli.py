@@ -14,6 +14,7 @@ from pathlib import Path
 
 from vtol_cosim.cli_types import ascii_float, ascii_int
 from vtol_cosim.errors import ConfigurationError
+from vtol_cosim.wording import counted
 
 EXIT_INCOMPLETE = 1
 
@@ -129,29 +130,39 @@ def campaign_command(args: argparse.Namespace) -> int:
     rate = result.flown / result.wall_time if result.wall_time > 0 else 0.0
     if result.flown:
         print(
-            f"flew {result.flown} flights in {result.wall_time:.1f} s ({rate:.2f} flights/s): "
+            f"flew {counted(result.flown, 'flight')} in {result.wall_time:.1f} s ({rate:.2f} flights/s): "
             f"{counts['ok']} ok, {counts['failed']} failed, {counts['crashed']} crashed"
             + (f", {counts['timeout']} timed out" if counts["timeout"] else "")
         )
     _print_excursions(result.table, prepared.release_slots)
-    plots = f"{len(result.files)} plots" if result.files else "no plots (no flight ended ok with a release)"
-    print(f"wrote {out / 'runs.parquet'} ({result.table.num_rows} flights) and {plots}")
+    plots = (
+        counted(len(result.files), "plot") if result.files else "no plots (no flight ended ok with a release)"
+    )
+    print(f"wrote {out / 'runs.parquet'} ({counted(result.table.num_rows, 'flight')}) and {plots}")
     again = counts["crashed"] + counts["timeout"]
     if again:
-        print(f"{again} flights crashed or timed out: the same command flies them again", file=sys.stderr)
+        print(
+            f"{counted(again, 'flight')} crashed or timed out: the same command flies them again",
+            file=sys.stderr,
+        )
         return EXIT_INCOMPLETE
     return 0
 
 
 def _print_excursions(table, release_slots: int) -> None:
+    from vtol_cosim.campaign.plots import flown_and_kept
     from vtol_cosim.campaign.rows import release_column
 
-    frame = table.to_pandas()
-    frame = frame[frame["status"] == "ok"]
+    frame, lost = flown_and_kept(table.to_pandas())
+    if lost:
+        print(
+            f"  {counted(lost, 'lost flight')} (outcome lost in runs.parquet) left out of the figures below"
+        )
     for slot in range(1, release_slots + 1):
         excursion = frame[release_column(slot, "excursion")].dropna()
         if len(excursion):
             print(
                 f"  release {slot}: altitude excursion mean {excursion.mean():.3f} m, "
-                f"min {excursion.min():.3f}, max {excursion.max():.3f} over {len(excursion)} flights"
+                f"min {excursion.min():.3f}, max {excursion.max():.3f} "
+                f"over {counted(len(excursion), 'flight')}"
             )

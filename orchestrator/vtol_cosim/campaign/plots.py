@@ -1,7 +1,8 @@
 """The campaign's PNG plots (matplotlib, Agg): how the altitude excursion at each release spreads.
 
 - `excursion_by_release.png`: the distribution of the excursion at each release slot over every
-  flight that ended ok (a violin where there are enough flights, every flight as a point, the mean as a bar).
+  flight that ended ok and kept its aircraft (a violin where there are enough flights, every flight
+  as a point, the mean as a bar); lost flights are left out, and counted in the title.
 - `excursion_vs_<Component.parameter>.png` for each varied parameter: the same, one group per
   value, one panel per release. Wind.W20 values at the MIL-F-8785C levels are labelled light /
   moderate / severe (15 / 30 / 45 kt = 7.72 / 15.4 / 23.2 m/s); release-time parameters
@@ -25,6 +26,7 @@ from vtol_cosim.campaign.rows import release_column
 from vtol_cosim.campaign.run import PreparedCampaign
 from vtol_cosim.campaign.spec import Variation
 from vtol_cosim.outputs.files import save_figure
+from vtol_cosim.study.summary import LOST
 
 W20_LEVELS = ((7.72, "light"), (15.4, "moderate"), (23.2, "severe"))
 W20_MATCH = 0.01
@@ -41,6 +43,21 @@ def _save(fig, path: Path) -> Path:
 
 def _slots(frame: pd.DataFrame, release_slots: int) -> list[int]:
     return [k for k in range(1, release_slots + 1) if frame[release_column(k, "excursion")].notna().any()]
+
+
+def flown_and_kept(frame: pd.DataFrame) -> tuple[pd.DataFrame, int]:
+    """The rows of flights that ended ok with their aircraft, and how many ended ok but lost it."""
+    ok = frame[frame["status"] == OK]
+    lost = ok["outcome"] == LOST
+    return ok[~lost], int(lost.sum())
+
+
+def _counted(flights: int, lost: int) -> str:
+    """`12 flights` or `12 flights; 3 lost ones left out` (a title's count)."""
+    plural = "flight" if flights == 1 else "flights"
+    return f"{flights} {plural}" + (
+        f"; {lost} lost {'one' if lost == 1 else 'ones'} left out" if lost else ""
+    )
 
 
 def _slot_label(frame: pd.DataFrame, slot: int) -> str:
@@ -67,14 +84,14 @@ def _draw_groups(ax, groups: list[np.ndarray], positions: list[float], width: fl
         ax.plot([position - 0.3 * width, position + 0.3 * width], [values.mean()] * 2, color="black", lw=2)
 
 
-def excursion_by_release(frame: pd.DataFrame, release_slots: int, out_dir: Path) -> Path:
+def excursion_by_release(frame: pd.DataFrame, release_slots: int, out_dir: Path, lost: int = 0) -> Path:
     slots = _slots(frame, release_slots)
     fig, ax = plt.subplots(figsize=(max(5, 2.5 * len(slots) + 2), 4.5))
     groups = [frame[release_column(k, "excursion")].dropna().to_numpy() for k in slots]
     _draw_groups(ax, groups, list(range(len(slots))), 0.6)
     ax.set_xticks(range(len(slots)), [_slot_label(frame, k).replace(" (", "\n(") for k in slots])
     ax.set_ylabel("altitude excursion [m]")
-    ax.set_title(f"Altitude excursion at each release ({len(frame)} flights)")
+    ax.set_title(f"Altitude excursion at each release ({_counted(len(frame), lost)})")
     ax.grid(axis="y", alpha=0.3)
     return _save(fig, out_dir / "excursion_by_release.png")
 
@@ -88,7 +105,7 @@ def _value_label(variation: Variation, value) -> str:
 
 
 def excursion_against(
-    frame: pd.DataFrame, variation: Variation, unit: str, release_slots: int, out_dir: Path
+    frame: pd.DataFrame, variation: Variation, unit: str, release_slots: int, out_dir: Path, lost: int = 0
 ) -> Path:
     slots = _slots(frame, release_slots)
     values = sorted(frame[variation.name].dropna().unique())
@@ -111,17 +128,17 @@ def excursion_against(
         ax.set_title(_slot_label(frame, slot))
         ax.grid(axis="y", alpha=0.3)
     axes[0][0].set_ylabel("altitude excursion [m]")
-    fig.suptitle(f"Altitude excursion against {variation.name}")
+    fig.suptitle(f"Altitude excursion against {variation.name} ({_counted(len(frame), lost)})")
     return _save(fig, out_dir / f"excursion_vs_{variation.name}.png")
 
 
 def campaign_plots(frame: pd.DataFrame, prepared: PreparedCampaign, out_dir: Path) -> list[Path]:
-    """Every plot of the campaign from its rows; none if no flight ended ok with a release."""
-    ok = frame[frame["status"] == OK]
+    """Every plot of the campaign from its rows; none if no flight ended ok, aircraft kept, with a release."""
+    ok, lost = flown_and_kept(frame)
     if ok.empty or not _slots(ok, prepared.release_slots):
         return []
-    files = [excursion_by_release(ok, prepared.release_slots, out_dir)]
+    files = [excursion_by_release(ok, prepared.release_slots, out_dir, lost)]
     for variation in prepared.campaign.variations:
         unit = prepared.units.get(variation.name, "")
-        files.append(excursion_against(ok, variation, unit, prepared.release_slots, out_dir))
+        files.append(excursion_against(ok, variation, unit, prepared.release_slots, out_dir, lost))
     return files

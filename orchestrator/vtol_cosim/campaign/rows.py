@@ -5,7 +5,8 @@ Columns, in order (units in each field's metadata, SI):
 - one column per varied parameter, named `Component.parameter` (float64, or string when a value
   is not a number);
 - stop_time [s]; status (`ok`, `failed`, `crashed`, `timeout`) and error (the message, null when ok);
-- the flight summary (summary.py): end_time, mass_initial, mass_final, tracking_rmse,
+- the flight summary (summary.py): outcome (`ok`, or `lost`: the aircraft left its envelope,
+  study/envelope.py), loss_time, loss_cause, end_time, mass_initial, mass_final, tracking_rmse,
   altitude_rmse, peak_roll, peak_pitch, peak_yaw_error;
 - per release slot k = 1 .. K (K = the system's number of release-time parameters, releases in
   time order; stores released together are one release, so later slots may be null):
@@ -14,7 +15,7 @@ Columns, in order (units in each field's metadata, SI):
   _lowest_altitude;
 - wall_time [s]: the flight's wall clock in its process (the only column that differs between two
   runs of the same flight).
-A failed or crashed flight has null figures.
+A failed or crashed flight has null figures; a lost flight has none for the releases after the loss.
 """
 
 from __future__ import annotations
@@ -46,6 +47,14 @@ STATUS_FIELDS = (
     ("error", _STR, "", "why the flight failed or crashed; null when ok"),
 )
 SUMMARY_FIELDS = (
+    (
+        "outcome",
+        _STR,
+        "",
+        "ok, or lost (the aircraft left its flight envelope); null when the flight failed or crashed",
+    ),
+    ("loss_time", _F64, "s", "when the aircraft was lost; null when it was not"),
+    ("loss_cause", _STR, "", "which limit of the envelope it crossed first; null when it was not lost"),
     ("end_time", _F64, "s", "last communication point reached"),
     ("mass_initial", _F64, "kg", "PayloadRelease.mass at the start"),
     ("mass_final", _F64, "kg", "PayloadRelease.mass at the end"),

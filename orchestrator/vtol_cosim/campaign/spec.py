@@ -26,6 +26,7 @@ import numpy as np
 
 from vtol_cosim.errors import ConfigurationError
 from vtol_cosim.plan.checks import Override
+from vtol_cosim.wording import counted
 
 SEED_BITS = 31
 RUN_ID_DIGITS = 16
@@ -176,7 +177,8 @@ class Campaign:
     def describe(self) -> str:
         varied = " x ".join(f"{len(v.values)} {v.name}" for v in self.variations)
         return (
-            f"{self.scenario}: {self.runs * self.combinations} flights ({self.runs} seeds"
+            f"{self.scenario}: {counted(self.runs * self.combinations, 'flight')} "
+            f"({counted(self.runs, 'seed')}"
             + (f" x {varied}" if varied else "")
             + f"), stop {self.stop_time:g} s, seed {self.seed}"
         )

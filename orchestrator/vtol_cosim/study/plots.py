@@ -36,6 +36,7 @@ if TYPE_CHECKING:
     from vtol_cosim.study.summary import FlightSummary
 
 DPI = 110
+LEGEND_ROOM = 0.3  # the top part of an altitude zoom kept free of curves for its legend
 ZOOM_BEFORE, ZOOM_AFTER = 10.0, 50.0
 ATTITUDE_ZOOM_BEFORE, ATTITUDE_ZOOM_AFTER = 2.0, 10.0
 DIAGONAL, OFF_DIAGONAL = ("Ixx", "Iyy", "Izz"), ("Ixy", "Ixz", "Iyz")
@@ -50,7 +51,7 @@ PLOTTED = (
 @dataclass(frozen=True)
 class ReleaseMark:
     """A release as the plots show it: when, and the captions of its zooms by plot ("altitude",
-    "attitude")."""
+    "attitude"; the attitude zoom adds the peak roll of the seconds it shows)."""
 
     time: float
     captions: dict[str, str]
@@ -58,18 +59,27 @@ class ReleaseMark:
 
 @dataclass(frozen=True)
 class FlightData:
-    """The columns the plots draw and the releases they mark (small enough to send to `PlotProcess`)."""
+    """The columns the plots draw, the releases they mark and when the aircraft was lost (None: it
+    was not), small enough to send to `PlotProcess`."""
 
     scenario: str
     time: np.ndarray
     columns: dict[str, np.ndarray]
     releases: tuple[ReleaseMark, ...]
+    loss_time: float | None = None
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.columns[name]
 
     def __contains__(self, name: str) -> bool:
         return name in self.columns
+
+
+def _altitude_caption(r, which: str) -> str:  # noqa: ANN001 - a study.summary.Release
+    if r.excursion is None:
+        return f"release of {which} at {r.time:g} s: after the loss"
+    recovery = "lost before recovering" if r.recovery_time is None else f"recovery {r.recovery_time:.0f} s"
+    return f"release of {which} at {r.time:g} s: {r.excursion:.2f} m, {recovery}"
 
 
 def flight_data(result: Result, summary: FlightSummary) -> FlightData:
@@ -81,16 +91,29 @@ def flight_data(result: Result, summary: FlightSummary) -> FlightData:
     releases = tuple(
         ReleaseMark(
             r.time,
-            {
-                "altitude": f"release of {stores(r)} at {r.time:g} s: {r.excursion:.2f} m, "
-                f"recovery {r.recovery_time:.0f} s",
-                "attitude": f"{stores(r)} store at {r.time:g} s; max |roll| in its window "
-                f"{np.degrees(r.peak_roll):.2f} deg",
-            },
+            {"altitude": _altitude_caption(r, stores(r)), "attitude": f"{stores(r)} store at {r.time:g} s"},
         )
         for r in summary.releases
     )
-    return FlightData(summary.scenario, np.ascontiguousarray(result.time), columns, releases)
+    return FlightData(
+        summary.scenario, np.ascontiguousarray(result.time), columns, releases, summary.loss_time
+    )
+
+
+def _mark_loss(ax, data: FlightData, label: str | None = None) -> None:  # noqa: ANN001 - an Axes
+    """A red line where the aircraft was lost (nothing if it was not, or if `ax` does not show it)."""
+    if data.loss_time is not None and ax.get_xlim()[0] <= data.loss_time <= ax.get_xlim()[1]:
+        ax.axvline(data.loss_time, color="tab:red", lw=1.2, label=label)
+
+
+def _peak_roll_caption(t: np.ndarray, roll: np.ndarray, at: float) -> str:
+    """The peak |roll| over what a zoom shows after the release at `at`, and when it occurs."""
+    after = t >= at
+    if not after.any():
+        return "no point after it"
+    peak = int(np.argmax(np.abs(roll[after])))
+    value, delay = float(np.degrees(np.abs(roll[after][peak]))), float(t[after][peak] - at)
+    return f"max |roll| in this zoom {value:.2f} deg, {delay:.1f} s after"
 
 
 # -- the plots ----------------------------------------------------------------------------------------
@@ -158,6 +181,7 @@ def altitude(data: FlightData, path: Path, title: str) -> Path:
     ax.plot(t, z, color="tab:blue", label="actual z")
     for r in releases:
         ax.axvline(r.time, color="grey", lw=0.8, ls=":")
+    _mark_loss(ax, data, "aircraft lost")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("altitude [m]")
     ax.set_title(title)
@@ -168,11 +192,21 @@ def altitude(data: FlightData, path: Path, title: str) -> Path:
         zoom.plot(t[near], z_ref[near], "--", color="tab:red", label="desired z_ref")
         zoom.plot(t[near], z[near], color="tab:blue", label="actual z")
         zoom.axvline(r.time, color="grey", lw=0.8, ls=":", label="release")
+        _mark_loss(zoom, data)
+        _headroom(zoom, np.concatenate((z_ref[near], z[near])))
         zoom.set_title(r.captions["altitude"], fontsize=9)
         zoom.set_xlabel("time [s]")
         zoom.set_ylabel("altitude [m]")
-        zoom.legend(loc="upper right", fontsize=8)
+        zoom.legend(loc="upper right", fontsize=8, ncol=2)
     return save_png(fig, path)
+
+
+def _headroom(ax, values: np.ndarray) -> None:  # noqa: ANN001 - an Axes
+    """Y limits with the top LEGEND_ROOM of the axes above every curve: the legend goes there,
+    never over a curve."""
+    low, high = (float(values.min()), float(values.max())) if len(values) else (0.0, 1.0)
+    span = max(high - low, 1e-3)
+    ax.set_ylim(low - 0.05 * span, high + span * LEGEND_ROOM / (1.0 - LEGEND_ROOM))
 
 
 def attitude(data: FlightData, path: Path, title: str) -> Path:
@@ -193,7 +227,9 @@ def attitude(data: FlightData, path: Path, title: str) -> Path:
             for name, label in (("phi", "roll"), ("theta", "pitch")):
                 zoom.plot(t[near], np.degrees(data[f"Plant.{name}"][near]), label=label)
             zoom.axvline(r.time, color="grey", lw=0.8, ls=":")
-            zoom.set_title(r.captions["attitude"], fontsize=9)
+            _mark_loss(zoom, data)
+            peak = _peak_roll_caption(t[near], data["Plant.phi"][near], r.time)
+            zoom.set_title(f"{r.captions['attitude']}\n{peak}", fontsize=9)
             zoom.set_xlabel("time [s]")
             zoom.set_ylabel("angle [deg]")
             zoom.legend(fontsize=8, loc="upper left")
@@ -203,6 +239,7 @@ def attitude(data: FlightData, path: Path, title: str) -> Path:
             reference = np.degrees(data["Trajectory.psi_ref"])
             ax.plot(data.time, reference, "--", color="tab:red", label="psi_ref")
         ax.set_ylabel(f"{label} [deg]")
+        _mark_loss(ax, data, "aircraft lost")
         ax.legend(loc="upper left")
     axes[0].set_title(title)
     axes[-1].set_xlabel("time [s]")
@@ -223,8 +260,9 @@ def wind(data: FlightData, path: Path, title: str) -> Path:
 
 
 def mass_inertia(data: FlightData, path: Path, title: str) -> Path:
-    """Mass and the inertia-matrix entries of Eq. 21 over time; the products of inertia, two orders
-    of magnitude below the moments, on an axis of their own."""
+    """Mass and the inertia-matrix entries of Eq. 21 over time; the off-diagonal entries (what the
+    PayloadRelease FMU outputs as Ixy, Ixz, Iyz: minus the products of inertia), two orders of
+    magnitude below the moments, on an axis of their own."""
     fig = _figure(9, 8, left=0.1, right=0.98, bottom=0.07, top=0.95, hspace=0.1)
     mass, moments, products = fig.subplots(3, 1, sharex=True)
     mass.plot(data.time, data["PayloadRelease.mass"], color="tab:blue")
@@ -236,7 +274,7 @@ def mass_inertia(data: FlightData, path: Path, title: str) -> Path:
             ax.plot(data.time, data[f"PayloadRelease.{name}"], color=color, label=name)
         ax.legend(loc="center left", ncol=3)
     moments.set_ylabel("moment of inertia [kg m$^2$]")
-    products.set_ylabel("product of inertia [kg m$^2$]")
+    products.set_ylabel("off-diagonal entry\n(minus product of inertia) [kg m$^2$]")
     products.set_xlabel("time [s]")
     return save_png(fig, path)
 

@@ -14,6 +14,10 @@ Definitions (docs/orchestrator.md gives them with the reasons):
 - per release: peak roll = max |phi| over its window [rad], peak_roll_delay = when it occurs after t_r,
   lowest altitude = min Plant.z over the window [m] (0: ground contact). What the aircraft's attitude
   does at an asymmetric release, and whether it was lost (docs/stores.md, stability map).
+- outcome: `ok`, `lost` (the aircraft left its envelope, study/envelope.py: `loss_time`, `loss_cause`)
+  or `failed` (the run stopped early: `failure`). What follows a loss means nothing: a release at or
+  after it has no figures (null), and a release window that the loss cuts ends at the loss, with
+  `recovered` false and no recovery time.
 """
 
 from __future__ import annotations
@@ -28,11 +32,13 @@ import numpy as np
 from vtol_cosim.outputs.files import write_atomic
 from vtol_cosim.outputs.recorders import Result
 from vtol_cosim.plan.resolve import EventTime
+from vtol_cosim.study.envelope import DEFAULT_LIMITS, Limits, find_loss
 
 PRE_WINDOW = 5.0
 MAX_WINDOW = 100.0
 RECOVERY_FRACTION = 0.1
 UNITS_NOTE = "SI: lengths m, times s, masses kg; angles rad (peak_roll, peak_pitch, peak_yaw_error)"
+OK, LOST, FAILED = "ok", "lost", "failed"  # the outcomes of a flight
 FLIGHT_COLUMNS = ("Plant.x", "Plant.y", "Plant.z", "Trajectory.x_ref", "Trajectory.y_ref", "Trajectory.z_ref")
 
 
@@ -44,15 +50,15 @@ class Release:
     stores: tuple[str, ...]
     mass_before: float
     mass_after: float
-    excursion: float
-    peak_delay: float
-    recovery_time: float
-    recovered: bool
-    error_before: float
-    noise_before: float
-    peak_roll: float
-    peak_roll_delay: float
-    lowest_altitude: float
+    excursion: float | None
+    peak_delay: float | None
+    recovery_time: float | None
+    recovered: bool | None
+    error_before: float | None
+    noise_before: float | None
+    peak_roll: float | None
+    peak_roll_delay: float | None
+    lowest_altitude: float | None
 
 
 @dataclass(frozen=True)
@@ -76,6 +82,9 @@ class FlightSummary:
     real_time_factor: float
     failure: str | None = None
     warnings: tuple[str, ...] = field(default=())
+    outcome: str = OK
+    loss_time: float | None = None
+    loss_cause: str | None = None
 
     def to_json(self) -> str:
         record = {**asdict(self), "units": UNITS_NOTE}
@@ -107,7 +116,18 @@ def release_groups(
     return [(t, tuple(names)) for t, names in sorted(groups.items())]
 
 
-def _release(result: Result, t_r: float, window_end: float, stores: tuple[str, ...]) -> Release:
+def _unmeasured(result: Result, t_r: float, stores: tuple[str, ...]) -> Release:
+    """A release at or after the loss: when and what, no figures."""
+    t, mass = result.time, result.get("PayloadRelease.mass")
+    before = float(mass[t < t_r][-1]) if mass is not None and (t < t_r).any() else math.nan
+    after = float(mass[t >= t_r][0]) if mass is not None and (t >= t_r).any() else math.nan
+    return Release(t_r, stores, before, after, *([None] * 9))
+
+
+def _release(
+    result: Result, t_r: float, window_end: float, stores: tuple[str, ...], cut: bool = False
+) -> Release:
+    """The figures of one release over its window; `cut`: the loss ends the window (not recovered)."""
     t = result.time
     error = result["Plant.z"] - result["Trajectory.z_ref"]
     pre = (t >= t_r - PRE_WINDOW) & (t < t_r)
@@ -119,7 +139,7 @@ def _release(result: Result, t_r: float, window_end: float, stores: tuple[str, .
     excursion = float(deviation[peak])
     band = RECOVERY_FRACTION * excursion + 2.0 * noise
     outside = np.nonzero(deviation > band)[0]
-    recovered = bool(len(outside) == 0 or outside[-1] < len(times) - 1)
+    recovered = not cut and bool(len(outside) == 0 or outside[-1] < len(times) - 1)
     recovery = 0.0 if len(outside) == 0 else float(times[min(outside[-1] + 1, len(times) - 1)] - t_r)
     mass = result.get("PayloadRelease.mass")
     before = float(mass[t < t_r][-1]) if mass is not None and (t < t_r).any() else math.nan
@@ -133,7 +153,7 @@ def _release(result: Result, t_r: float, window_end: float, stores: tuple[str, .
         after,
         excursion,
         float(times[peak] - t_r),
-        recovery,
+        None if cut else recovery,
         recovered,
         e_pre,
         noise,
@@ -154,15 +174,24 @@ def summarize(
     wall_time: float,
     failure: str | None = None,
     warnings: tuple[str, ...] = (),
+    limits: Limits = DEFAULT_LIMITS,
 ) -> FlightSummary:
-    """The flight figures of a recorded run (the result must hold the Plant and Trajectory columns)."""
+    """The flight figures of a recorded run (the result must hold the Plant and Trajectory columns),
+    with its outcome against the envelope `limits` (study/envelope.py)."""
     t = result.time
     end = float(t[-1]) if len(t) else 0.0
+    loss = find_loss(result, limits)
     groups = release_groups(events, float(t[0]) if len(t) else 0.0, end)
     releases = []
     for k, (t_r, stores) in enumerate(groups):
         next_time = groups[k + 1][0] if k + 1 < len(groups) else end
-        releases.append(_release(result, t_r, min(next_time, end, t_r + MAX_WINDOW), stores))
+        window_end = min(next_time, end, t_r + MAX_WINDOW)
+        if loss is not None and t_r >= loss.time:
+            releases.append(_unmeasured(result, t_r, stores))
+        elif loss is not None and loss.time < window_end:
+            releases.append(_release(result, t_r, loss.time, stores, cut=True))
+        else:
+            releases.append(_release(result, t_r, window_end, stores))
     dx = result["Plant.x"] - result["Trajectory.x_ref"]
     dy = result["Plant.y"] - result["Trajectory.y_ref"]
     dz = result["Plant.z"] - result["Trajectory.z_ref"]
@@ -188,4 +217,7 @@ def summarize(
         real_time_factor=(end - float(t[0])) / wall_time if wall_time > 0 and len(t) else 0.0,
         failure=failure,
         warnings=warnings,
+        outcome=LOST if loss is not None else OK if failure is None else FAILED,
+        loss_time=None if loss is None else loss.time,
+        loss_cause=None if loss is None else loss.cause,
     )
