@@ -149,3 +149,20 @@ def test_the_reported_flight_is_lost_and_the_command_says_so(tmp_path, capsys):
     record = json.loads((out / "summary.json").read_text())
     assert record["outcome"] == "lost" and 100.0 < record["loss_time"] < 108.0
     assert record["releases"][0]["recovered"] is False and record["releases"][1]["recovery_time"] is None
+
+
+def test_a_campaign_row_carries_the_outcome_and_its_figures_leave_the_lost_flight_out(tmp_path, capsys):
+    import pandas as pd
+
+    out = tmp_path / "camp"
+    argv = ["campaign", "physical", "--runs", "1", "--vary", "Controller.com_feedforward=true,false"]
+    assert main([*argv, "--stop", "110", "--workers", "1", "--out", str(out)]) == 0
+    rows = pd.read_parquet(out / "runs.parquet").set_index("Controller.com_feedforward")
+    assert list(rows["status"]) == ["ok", "ok"]
+    assert rows.loc["false", "outcome"] == "lost" and rows.loc["true", "outcome"] == "ok"
+    assert 100.0 < rows.loc["false", "loss_time"] < 108.0 and "pitch" in rows.loc["false", "loss_cause"]
+    assert pd.isna(rows.loc["true", "loss_time"])
+    printed = capsys.readouterr().out
+    assert "1 lost flight (outcome lost in runs.parquet) left out" in printed
+    kept = rows.loc["true", "release1_excursion"]
+    assert f"mean {kept:.3f} m, min {kept:.3f}, max {kept:.3f} over 1 flight" in printed
