@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -12,26 +13,33 @@ import pytest
 from vtol_cosim.build import fmus as build
 
 
-def test_missing_or_outdated_fmus_are_stale_and_fresh_ones_are_not(tmp_path):
+def test_missing_or_foreign_fmus_are_stale_and_fresh_ones_are_not_whatever_their_times(tmp_path):
     names = [s.model_identifier for s in build.discover_fmu_sources()]
     assert build.stale_fmus(tmp_path) == names  # nothing built yet
     built = build.build_all(tmp_path, names)
     assert build.stale_fmus(tmp_path) == []
-    os.utime(
-        built[0], (1.0, 1.0)
-    )  # an FMU older than its wrapper and the bundled packages, however old they are
-    assert build.stale_fmus(tmp_path) == [built[0].stem]
+    os.utime(built[0], (1.0, 1.0))  # older than every source: still their FMU (keyed by content)
+    assert build.stale_fmus(tmp_path) == []
+    shutil.copyfile(built[1], built[0])  # another FMU's bytes under this name
+    (tmp_path / "Wind.fmu").write_bytes(b"PK\x03\x04 truncated")
+    assert build.stale_fmus(tmp_path) == [built[0].stem, "Wind"]
+    assert build.build_all(tmp_path, names) == [built[0], tmp_path / "Wind.fmu"]  # only those two
 
 
-def test_ensure_scenario_repacks_only_when_an_input_is_newer(tmp_path):
+def test_ensure_scenario_repacks_only_when_the_content_differs(tmp_path):
     fmu_dir, ssp_dir = tmp_path / "fmus", tmp_path / "ssp"
     archive = build.ensure_scenario("staggered", fmu_dir, ssp_dir)
     first = archive.stat().st_mtime_ns
     assert build.ensure_scenario("staggered", fmu_dir, ssp_dir).stat().st_mtime_ns == first
     old = time.time() - 3600
-    os.utime(archive, (old, old))  # the archive is now older than the FMUs it holds
+    os.utime(archive, (old, old))  # older than the FMUs it holds, but holding them: left alone
     build.ensure_scenario("staggered", fmu_dir, ssp_dir)
-    assert archive.stat().st_mtime > old + 3000  # repacked
+    assert archive.stat().st_mtime < old + 1
+    whole = archive.read_bytes()
+    with zipfile.ZipFile(archive, "a") as zf:
+        zf.writestr("resources/extra.txt", "not packed by vtol-cosim")
+    build.ensure_scenario("staggered", fmu_dir, ssp_dir)
+    assert archive.read_bytes() == whole  # repacked
 
 
 def test_an_archive_packed_from_a_truncated_fmu_is_packed_again(tmp_path):

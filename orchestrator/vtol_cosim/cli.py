@@ -71,14 +71,21 @@ def _build(args: argparse.Namespace) -> int:
     from vtol_cosim.build.fmus import build_all, output_dirs, pack_all, stale_fmus
 
     fmu_dir, ssp_dir = output_dirs(args.fmi_version, None if args.out is None else Path(args.out))
-    for path in build_all(fmu_dir, names=args.fmus or None, fmi_version=args.fmi_version):
+    built = build_all(fmu_dir, names=args.fmus or None, fmi_version=args.fmi_version)
+    for path in built:
         print(f"built {path}")
-    if not args.fmus or not stale_fmus(fmu_dir):
+    if not built:
+        print(f"the FMUs in {fmu_dir} are those of the sources: nothing to build")
+    if not args.fmus or not stale_fmus(fmu_dir, args.fmi_version):
         try:
-            for path in pack_all(fmu_dir, ssp_dir):
-                print(f"packed {path}")
+            packed = pack_all(fmu_dir, ssp_dir)
         except FileNotFoundError as error:
             print(f"not packed: {error}", file=sys.stderr)
+            return 0
+        for path in packed:
+            print(f"packed {path}")
+        if not packed:
+            print(f"the archives in {ssp_dir} hold what they would be packed from: nothing to pack")
     return 0
 
 

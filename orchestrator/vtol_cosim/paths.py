@@ -1,9 +1,11 @@
 """Where vtol-cosim reads its inputs and writes what it builds, in a clone or installed from a wheel.
 
 Inputs, read only:
-- the FMU sources are the packages `vtol_fmus`, `vtol_physics`, `vtol_fmi` and `vtol_fmi3`
-  wherever Python imports them from (a clone's `sources/` under `pip install -e .`, site-packages
-  from a wheel);
+- the FMU sources are the packages `vtol_fmus`, `vtol_physics`, `vtol_fmi` and `vtol_fmi3` this
+  installation holds: the clone's `sources/` (pip install -e .), else the folders beside
+  `vtol_cosim` (a wheel's site-packages). Never where the import path finds them: a `vtol_physics`
+  on PYTHONPATH or in the current folder would otherwise be built into the installation's FMUs
+  (issue 27's poisoned cache; build/fmus.py builds in an isolated interpreter if imports would);
 - the SSD and the scenarios' parameter sets are the clone's `ssp/`, or the copy a wheel carries
   as `vtol_cosim/ssp_data/`.
 
@@ -16,7 +18,6 @@ per installation, so that nothing is ever written into site-packages or into som
 from __future__ import annotations
 
 import hashlib
-import importlib.util
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -34,11 +35,12 @@ def _find_checkout() -> Path | None:
 
 
 def _package_dir(name: str) -> Path:
-    """The folder of a top-level package, found without importing it."""
-    spec = importlib.util.find_spec(name)
-    if spec is None or not spec.submodule_search_locations:
-        raise RuntimeError(f"package {name} is not installed with vtol-cosim")
-    return Path(next(iter(spec.submodule_search_locations))).resolve()
+    """The folder of one of the FMU source packages of this installation (not found on the import
+    path: see the module docstring)."""
+    folder = (CHECKOUT / "sources" / name) if CHECKOUT is not None else PACKAGE_DIR.parent / name
+    if not (folder / "__init__.py").is_file():
+        raise RuntimeError(f"package {name} is not installed with vtol-cosim (looked for {folder})")
+    return folder
 
 
 CHECKOUT = _find_checkout()

@@ -20,7 +20,16 @@ from pathlib import Path
 
 import pythonfmu
 
-from vtol_cosim.build.fmus import BUNDLED_PACKAGES, HOST_REQUIREMENTS, WRAPPER_DIR, FmuSource, install_file
+from vtol_cosim.build.fmus import (
+    BUILD_FORMAT,
+    BUNDLED_PACKAGES,
+    HOST_REQUIREMENTS,
+    WRAPPER_DIR,
+    FmuSource,
+    install_fmu,
+    package_dir,
+)
+from vtol_cosim.build.reproducible import content_key, folder_parts
 from vtol_cosim.paths import FMI3_PACKAGE
 
 SCRIPT = '''"""{name} as an FMI 3.0 co-simulation FMU, written by `vtol-cosim build --fmi-version 3`.
@@ -60,6 +69,23 @@ def check_model(source: FmuSource) -> None:
         )
 
 
+def fmu3_key(source: FmuSource) -> str:
+    """The content key of the FMI 3.0 FMU of `source` (build/reproducible.py): its script, options
+    and every file bundled, pythonfmu3's own included."""
+    script = SCRIPT.format(name=source.model_identifier, module=source.script.stem)
+    folders = [*BUNDLED_PACKAGES, FMI3_PACKAGE, WRAPPER_DIR]
+    return content_key(
+        [
+            ("format", f"{BUILD_FORMAT} 3 {source.model_identifier} {sorted(OPTIONS.items())}".encode()),
+            ("script", script.encode()),
+            ("requirements.txt", HOST_REQUIREMENTS.encode()),
+            *(part for folder in folders for part in folder_parts(folder.name, folder)),
+            *folder_parts("pythonfmu", package_dir("pythonfmu")),
+            *folder_parts("pythonfmu3", package_dir("pythonfmu3")),
+        ]
+    )
+
+
 def build_fmu3(source: FmuSource, dest_dir: Path) -> Path:
     """Build one FMI 3.0 FMU into `dest_dir/<Id>.fmu` and return its path."""
     from pythonfmu3 import FmuBuilder
@@ -78,4 +104,4 @@ def build_fmu3(source: FmuSource, dest_dir: Path) -> Path:
             shutil.copy2(module, fmi2_library)
         bundled = [*BUNDLED_PACKAGES, FMI3_PACKAGE, WRAPPER_DIR, fmi2_library, requirements]
         built = FmuBuilder.build_FMU(script, dest=work / "out", project_files=bundled, **OPTIONS)
-        return install_file(Path(built), dest_dir / f"{source.model_identifier}.fmu")
+        return install_fmu(Path(built), dest_dir / f"{source.model_identifier}.fmu", fmu3_key(source))

@@ -5,29 +5,56 @@ Each FMU bundles its wrapper module, the shared `vtol_fmi` plumbing and the `vto
 plus `resources/requirements.txt` naming what the host Python must provide. Where the sources are
 read and the products written: paths.py (`dest_dir`/`fmu_dir`/`ssp_dir` None means its default).
 
-Every product is written whole (under a temporary name beside it, then renamed: `install_file`,
-outputs/files.atomic_file), and `ensure_scenario` builds under a lock on the FMU folder: two
-commands started at once in a fresh installation both found the FMUs stale, and one packed into
-its archive the FMU the other was still writing (a truncated Wind.fmu, which every later command
-then refused).
+Every product is written whole (under a temporary name beside it, then renamed:
+reproducible.write_if_changed, outputs/files.atomic_file), and `ensure_scenario` builds under a
+lock on the FMU folder: two commands started at once in a fresh installation both found the
+FMUs stale, and one packed into its archive the FMU the other was still writing (a truncated
+Wind.fmu, which every later command then refused).
+
+Builds are reproducible and keyed by content (build/reproducible.py): an FMU's GUID is derived
+from the content of everything it is made of, so an FMU is stale exactly when its GUID is not
+the one its sources give now, and an archive when its entries are not the bytes it would hold;
+what is current is never rewritten. The sources are the installation's own files (paths.py), and
+the builder imports them, to make the modelDescription, in an isolated interpreter whenever this
+one's import path would find other files first (a PYTHONPATH shadow, issue 27).
 """
 
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import inspect
-import shutil
+import subprocess
+import sys
 import tempfile
+import zlib
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-from vtol_cosim.outputs.files import atomic_file
-from vtol_cosim.paths import BUNDLED_PACKAGES, SCENARIO_DIR, SYSTEM_SSD, WRAPPER_DIR, build_dirs
+from vtol_cosim.build.reproducible import (
+    content_key,
+    fmu_guid,
+    folder_parts,
+    guid_of_key,
+    reproducible_fmu,
+    write_if_changed,
+    zip_bytes,
+)
+from vtol_cosim.paths import (
+    BUNDLED_PACKAGES,
+    FMI3_PACKAGE,
+    SCENARIO_DIR,
+    SYSTEM_SSD,
+    WRAPPER_DIR,
+    build_dirs,
+)
 
 HOST_REQUIREMENTS = "numpy>=1.24\n"
 LOCK_NAME = ".build.lock"
+BUILD_FORMAT = "vtol-cosim FMU build 1"  # part of every content key: change it when the way of building does
+FMI2_OPTIONS = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True}
 
 
 @dataclass(frozen=True)
@@ -58,6 +85,30 @@ def check_wrapper(source: FmuSource) -> None:
         raise RuntimeError(f"{source.script}: must define class {source.model_identifier}(VtolSlave)")
 
 
+def package_dir(name: str) -> Path:
+    """Where an installed library (pythonfmu, pythonfmu3) is, found without importing it."""
+    spec = importlib.util.find_spec(name)
+    if spec is None or not spec.submodule_search_locations:
+        raise RuntimeError(f"package {name} is not installed")
+    return Path(next(iter(spec.submodule_search_locations))).resolve()
+
+
+def fmu2_key(source: FmuSource) -> str:
+    """The content key of the FMI 2.0 FMU of `source`: every file pythonfmu puts into it, and how."""
+    return content_key(
+        [
+            (
+                "format",
+                f"{BUILD_FORMAT} fmi 2 {source.model_identifier} {sorted(FMI2_OPTIONS.items())}".encode(),
+            ),
+            ("requirements.txt", HOST_REQUIREMENTS.encode()),
+            (source.script.name, source.script.read_bytes()),
+            *(part for folder in BUNDLED_PACKAGES for part in folder_parts(folder.name, folder)),
+            *folder_parts("pythonfmu", package_dir("pythonfmu")),
+        ]
+    )
+
+
 def build_fmu(source: FmuSource, dest_dir: Path | None = None) -> Path:
     """Build one FMU into `dest_dir` and return its path (pythonfmu's builder is imported here: every
     `run` and `validate` imports this module, and only a build needs it)."""
@@ -73,17 +124,15 @@ def build_fmu(source: FmuSource, dest_dir: Path | None = None) -> Path:
             source.script,
             dest=Path(tmp) / f"{source.model_identifier}.fmu",
             project_files=[*BUNDLED_PACKAGES, requirements],
-            canGetAndSetFMUstate=True,
-            canSerializeFMUstate=True,
+            **FMI2_OPTIONS,
         )
-        return install_file(Path(built), dest_dir / f"{source.model_identifier}.fmu")
+        return install_fmu(Path(built), dest_dir / f"{source.model_identifier}.fmu", fmu2_key(source))
 
 
-def install_file(built: Path, target: Path) -> Path:
-    """Put `built` at `target` whole: a process reading `target` meanwhile (another command packing
-    an archive from it) sees the old file or the new one, never a part of it."""
-    with built.open("rb") as source, atomic_file(target) as stream:
-        shutil.copyfileobj(source, stream)
+def install_fmu(built: Path, target: Path, key: str) -> Path:
+    """Put the FMU pythonfmu wrote at `built` at `target`, reproducibly, its GUID from `key`
+    (build/reproducible.py); a `target` with those bytes already is left alone."""
+    write_if_changed(target, reproducible_fmu(built, guid_of_key(key)))
     return target
 
 
@@ -94,14 +143,17 @@ def output_dirs(fmi_version: int, root: Path | None = None) -> tuple[Path, Path]
     return (dirs.fmus, dirs.ssp) if fmi_version == 2 else (dirs.fmus / "fmi3", dirs.ssp / "fmi3")
 
 
-def build_all(
-    dest_dir: Path | None = None, names: list[str] | None = None, fmi_version: int = 2
-) -> list[Path]:
-    """Build the named FMUs (all when `names` is None) for FMI 2.0 or 3.0 and return their paths."""
-    from vtol_cosim.build.fmi3 import build_fmu3
+def fmu_key(source: FmuSource, fmi_version: int) -> str:
+    """The content key of the FMU of `source` for FMI 2.0 or 3.0."""
+    if fmi_version == 2:
+        return fmu2_key(source)
+    from vtol_cosim.build.fmi3 import fmu3_key
 
-    build = build_fmu if fmi_version == 2 else build_fmu3
-    dest_dir = output_dirs(fmi_version)[0] if dest_dir is None else dest_dir
+    return fmu3_key(source)
+
+
+def _sources(names: list[str] | None) -> list[FmuSource]:
+    """The named FMU sources (all when `names` is None or empty); unknown names are a ValueError."""
     sources = discover_fmu_sources()
     if names:
         unknown = sorted(set(names) - {s.model_identifier for s in sources})
@@ -110,11 +162,63 @@ def build_all(
                 f"unknown FMU {', '.join(unknown)}; known: " + ", ".join(s.model_identifier for s in sources)
             )
         sources = [s for s in sources if s.model_identifier in names]
-    return [build(source, dest_dir) for source in sources]
+    return sources
+
+
+def build_all(
+    dest_dir: Path | None = None, names: list[str] | None = None, fmi_version: int = 2
+) -> list[Path]:
+    """Build the named FMUs (all when `names` is None) for FMI 2.0 or 3.0 that are missing or not
+    of their current sources (`stale_fmus`), and return the paths of those built; the others are
+    left as they are."""
+    dest_dir = output_dirs(fmi_version)[0] if dest_dir is None else dest_dir
+    wanted = {s.model_identifier for s in _sources(names)}
+    stale = [name for name in stale_fmus(dest_dir, fmi_version) if name in wanted]
+    if not stale:
+        return []
+    if not imports_own_sources():
+        return _build_isolated(dest_dir, stale, fmi_version)
+    from vtol_cosim.build.fmi3 import build_fmu3
+
+    build = build_fmu if fmi_version == 2 else build_fmu3
+    return [build(source, dest_dir) for source in _sources(stale)]
+
+
+OWN_PACKAGES = {"vtol_fmus": WRAPPER_DIR, "vtol_fmi3": FMI3_PACKAGE} | {p.name: p for p in BUNDLED_PACKAGES}
+
+
+def imports_own_sources() -> bool:
+    """Whether this interpreter imports the FMU source packages from the installation's own folders
+    (a PYTHONPATH entry or the current folder may hold others of the same names, found first)."""
+    for name, folder in OWN_PACKAGES.items():
+        loaded = sys.modules.get(name)
+        spec = loaded.__spec__ if loaded is not None else importlib.util.find_spec(name)
+        locations = [] if spec is None else list(spec.submodule_search_locations or [])
+        if [Path(p).resolve() for p in locations] != [folder.resolve()]:
+            return False
+    return True
+
+
+def _build_isolated(dest_dir: Path, names: list[str], fmi_version: int) -> list[Path]:
+    """Build in a fresh interpreter that reads no PYTHONPATH and not the current folder (`python -I`),
+    so that it imports the installation's own files; it refuses to build if even it does not."""
+    command = [
+        sys.executable,
+        "-I",
+        "-m",
+        "vtol_cosim.build.isolated",
+        str(dest_dir),
+        str(fmi_version),
+        *names,
+    ]
+    done = subprocess.run(command, capture_output=True, text=True, check=False)
+    if done.returncode != 0:
+        lines = (done.stderr or done.stdout or f"exit code {done.returncode}").strip().splitlines()
+        raise RuntimeError(f"building {', '.join(names)} in an isolated interpreter failed: {lines[-1]}")
+    return [Path(line) for line in done.stdout.splitlines() if line]
 
 
 # -- SSP archives, one per scenario ------------------------------------------------------------
-_ZIP_TIME = (1980, 1, 1, 0, 0, 0)
 
 
 def scenario_names() -> list[str]:
@@ -162,13 +266,8 @@ def _scenario_ssd(name: str) -> tuple[bytes, list[Path], list[str]]:
     return text, ssvs, [c.get("source") for c in components.values()]
 
 
-def pack_scenario(name: str, fmu_dir: Path | None = None, ssp_dir: Path | None = None) -> Path:
-    """Write the self-contained `ssp_dir/<name>.ssp`: the SSD at the root, FMUs and .ssv under resources/.
-
-    The archive's bytes depend only on its contents (fixed entry times and order).
-    """
-    import zipfile
-
+def scenario_entries(name: str, fmu_dir: Path | None = None) -> list[tuple[str, bytes]]:
+    """The entries of the scenario archive in order: the SSD at the root, FMUs and .ssv under resources/."""
     if name not in scenario_names():
         raise ValueError(f"unknown scenario {name!r}; known: {', '.join(scenario_names())}")
     ssd, ssvs, sources = _scenario_ssd(name)
@@ -179,56 +278,54 @@ def pack_scenario(name: str, fmu_dir: Path | None = None, ssp_dir: Path | None =
         raise FileNotFoundError(
             f"cannot pack scenario {name!r}: missing {', '.join(missing)} (vtol-cosim build)"
         )
+    entries = [("SystemStructure.ssd", ssd)]
+    entries += [(f"resources/{f.name}", f.read_bytes()) for f in fmus]
+    entries += [(f"resources/{s.name}", s.read_bytes()) for s in ssvs]
+    return entries
+
+
+def pack_scenario(name: str, fmu_dir: Path | None = None, ssp_dir: Path | None = None) -> Path:
+    """Write the self-contained `ssp_dir/<name>.ssp` (`scenario_entries`), unless it holds those bytes.
+
+    The archive's bytes depend only on its contents (fixed entry times and order).
+    """
+    return _pack(name, fmu_dir, ssp_dir)[0]
+
+
+def _pack(name: str, fmu_dir: Path | None, ssp_dir: Path | None) -> tuple[Path, bool]:
     target = archive_path(name, ssp_dir)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_file(target) as stream, zipfile.ZipFile(stream, "w", compression=zipfile.ZIP_DEFLATED) as zf:
-        entries = [("SystemStructure.ssd", ssd)]
-        entries += [(f"resources/{f.name}", f.read_bytes()) for f in fmus]
-        entries += [(f"resources/{s.name}", s.read_bytes()) for s in ssvs]
-        for entry, data in entries:
-            info = zipfile.ZipInfo(entry, _ZIP_TIME)
-            info.compress_type = zipfile.ZIP_DEFLATED
-            info.external_attr = 0o644 << 16
-            zf.writestr(info, data)
-    return target
+    return target, write_if_changed(target, zip_bytes(scenario_entries(name, fmu_dir)))
 
 
 def pack_all(fmu_dir: Path | None = None, ssp_dir: Path | None = None) -> list[Path]:
-    return [pack_scenario(name, fmu_dir, ssp_dir) for name in scenario_names()]
+    """Pack every scenario's archive; returns those written (the others held their bytes already)."""
+    packed = [_pack(name, fmu_dir, ssp_dir) for name in scenario_names()]
+    return [path for path, written in packed if written]
 
 
-def _newest(paths: list[Path]) -> float:
-    return max((p.stat().st_mtime for p in paths if p.exists()), default=0.0)
-
-
-def _fmu_inputs(source: FmuSource) -> list[Path]:
-    return [source.script, *(f for d in BUNDLED_PACKAGES for f in d.rglob("*.py"))]
-
-
-def stale_fmus(fmu_dir: Path | None = None) -> list[str]:
-    """Model identifiers whose FMU is missing or older than its wrapper or the bundled packages."""
+def stale_fmus(fmu_dir: Path | None = None, fmi_version: int = 2) -> list[str]:
+    """Model identifiers whose FMU is missing or not built from the current sources: its GUID is not
+    the one their content gives (build/reproducible.py), whatever the files' times."""
     fmu_dir = build_dirs().fmus if fmu_dir is None else fmu_dir
-    stale = []
-    for source in discover_fmu_sources():
-        fmu = fmu_dir / f"{source.model_identifier}.fmu"
-        if not fmu.exists() or fmu.stat().st_mtime < _newest(_fmu_inputs(source)):
-            stale.append(source.model_identifier)
-    return stale
+    return [
+        source.model_identifier
+        for source in discover_fmu_sources()
+        if fmu_guid(fmu_dir / f"{source.model_identifier}.fmu") != guid_of_key(fmu_key(source, fmi_version))
+    ]
 
 
 def ensure_scenario(name: str, fmu_dir: Path | None = None, ssp_dir: Path | None = None) -> Path:
-    """The scenario's archive, building stale FMUs and repacking first if anything it holds is newer."""
+    """The scenario's archive, building stale FMUs first and repacking it if it does not hold exactly
+    what it would be packed from now."""
     defaults = build_dirs()
     fmu_dir = defaults.fmus if fmu_dir is None else fmu_dir
     ssp_dir = defaults.ssp if ssp_dir is None else ssp_dir
     with build_lock(fmu_dir):
-        stale = stale_fmus(fmu_dir)
-        if stale:
-            build_all(fmu_dir, stale)
+        build_all(fmu_dir)
         target = archive_path(name, ssp_dir)
-        inputs = [SYSTEM_SSD, *(SCENARIO_DIR / name).glob("*.ssv"), *fmu_dir.glob("*.fmu")]
-        if not target.exists() or target.stat().st_mtime < _newest(inputs) or not _holds(target, fmu_dir):
-            pack_scenario(name, fmu_dir, ssp_dir)
+        entries = scenario_entries(name, fmu_dir)
+        if not _holds(target, entries):
+            write_if_changed(target, zip_bytes(entries))
     return target
 
 
@@ -247,16 +344,15 @@ def build_lock(folder: Path) -> Iterator[None]:
         yield
 
 
-def _holds(archive: Path, fmu_dir: Path) -> bool:
-    """Whether every FMU in `archive` has the size of the FMU of that name in `fmu_dir`: an archive
-    packed from an FMU still being written (before every file was written whole) is packed again."""
+def _holds(archive: Path, entries: list[tuple[str, bytes]]) -> bool:
+    """Whether `archive` holds exactly these entries, in this order (names, sizes and CRC-32 of the
+    content, from its central directory: no entry is unpacked). An archive packed from an FMU still
+    being written, or from an older build, is packed again."""
     import zipfile
 
     try:
         with zipfile.ZipFile(archive) as zf:
-            sizes = {Path(i.filename).name: i.file_size for i in zf.infolist() if i.filename.endswith(".fmu")}
+            held = [(i.filename, i.file_size, i.CRC) for i in zf.infolist()]
     except (OSError, zipfile.BadZipFile):
         return False
-    return all(
-        (fmu_dir / name).is_file() and (fmu_dir / name).stat().st_size == size for name, size in sizes.items()
-    )
+    return held == [(name, len(data), zlib.crc32(data)) for name, data in entries]
