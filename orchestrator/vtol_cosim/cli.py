@@ -37,13 +37,13 @@ examples:
   vtol-cosim run calm --out runs/calm --set Controller.Kp_t=30 --stop 250
   vtol-cosim run ssp/simultaneous.ssp --out runs/seed7 --seed 7
   vtol-cosim validate ssp/staggered.ssp      check an archive, folder or .ssd without running it
-  vtol-cosim build                           rebuild fmus/*.fmu and ssp/*.ssp from the sources
+  vtol-cosim build                           fmus/*.fmu and ssp/*.ssp from the sources (what changed)
   vtol-cosim build --fmi-version 3           the same as FMI 3.0, in fmus/fmi3/ and ssp/fmi3/
   vtol-cosim export fmus-for-my-tool/        the five FMUs and the .ssp archives, to take elsewhere
   vtol-cosim campaign simultaneous --runs 10 --vary Wind.W20=7.72,15.4,23.2 --out camp/w20
                                              10 seeds x 3 turbulence levels, flown in parallel
 
-`run` and `paper` build whatever FMU or archive is missing or older than its sources first:
+`run` and `paper` build whatever FMU or archive is missing or not of its current sources first:
 inside the clone vtol-cosim is installed from into its fmus/ and ssp/, anywhere else into a
 cache folder of this installation (`vtol-cosim build --help` names it).
 An output folder gets results.csv (time, then Component.variable), results.mat, summary.json
