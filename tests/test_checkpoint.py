@@ -185,6 +185,7 @@ def test_what_takes_effect_before_the_checkpoint_is_refused(archive, flown, tmp_
         ConfigurationError, match=r"PayloadRelease's outputs differ .* at t = 10 s.*t_release_left"
     ):
         run_scenario(_spec(archive, tmp_path / "a", earlier, resume_from=saved))
+    assert not (tmp_path / "a").exists()  # the folder the refused run made is gone, lock file and all
     with pytest.raises(ConfigurationError, match=r"Wind's outputs .* differ .*\(seed\)"):
         run_scenario(ScenarioSpec(archive, stop_time=STOP, seed=8, overrides=RELEASES, resume_from=saved))
     with pytest.raises(ConfigurationError, match=r"taken with --step 0.01, this run has 0.005"):
@@ -302,7 +303,7 @@ def test_a_checkpoint_of_another_system_is_refused(flown, tmp_path, toy_fmu_dir)
 
 def test_a_checkpoint_from_another_scenario_is_refused(scenario_archive, flown):
     _, _, _, saved = flown
-    with pytest.raises(ConfigurationError, match=r"another system"):
+    with pytest.raises(ConfigurationError, match=r"another system: its SSD differs .*\(parameter Wind.W20: "):
         run_scenario(_spec(scenario_archive("calm"), None, resume_from=saved))
 
 

@@ -32,14 +32,16 @@ EPILOG = """\
 examples:
   vtol-cosim paper --out results/            both flights of the study, plots, comparison with the paper
   vtol-cosim list                            the scenarios you can run
-  vtol-cosim run simultaneous --out runs/sim both stores released at 200 s, wind on
+  vtol-cosim run simultaneous --out runs/s1  both stores released at 200 s, wind on
   vtol-cosim run staggered --out runs/stag --algorithm gauss-seidel --step 0.005
   vtol-cosim run calm --out runs/calm --set Controller.Kp_t=30 --stop 250
-  vtol-cosim run ssp/simultaneous.ssp --out runs/seed7 --seed 7
-  vtol-cosim validate ssp/staggered.ssp      check an archive, folder or .ssd without running it
+  vtol-cosim run simultaneous --out runs/seed7 --seed 7 --outputs summary,plots
+  vtol-cosim validate staggered              check a scenario, archive, folder or .ssd without running it
   vtol-cosim build                           fmus/*.fmu and ssp/*.ssp from the sources (what changed)
   vtol-cosim build --fmi-version 3           the same as FMI 3.0, in fmus/fmi3/ and ssp/fmi3/
-  vtol-cosim export fmus-for-my-tool/        the five FMUs and the .ssp archives, to take elsewhere
+  vtol-cosim export my-tool/                 the five FMUs and the .ssp archives, to take elsewhere
+  vtol-cosim run my-tool/ssp/staggered.ssp --out runs/s
+                                             a system by its path: an .ssp, an unpacked folder, an .ssd
   vtol-cosim campaign simultaneous --runs 10 --vary Wind.W20=7.72,15.4,23.2 --out camp/w20
                                              10 seeds x 3 turbulence levels, flown in parallel
 
@@ -47,7 +49,9 @@ examples:
 inside the clone vtol-cosim is installed from into its fmus/ and ssp/, anywhere else into a
 cache folder of this installation (`vtol-cosim build --help` names it).
 An output folder gets results.csv (time, then Component.variable), results.mat, summary.json
-and PNG plots.
+and PNG plots (--outputs chooses). A flight whose aircraft leaves its envelope (ground contact,
+attitude, altitude band, rotor saturation: --envelope) is lost: the summary line says when and why,
+and the command exits with 4.
 """
 
 __all__ = [
@@ -66,10 +70,28 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message: str):
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {one_line(message)} (see {self.prog} --help)\n")
 
+    def parse_args(self, args=None, namespace=None):  # noqa: ANN001, ANN201 - argparse's signature
+        """As argparse, but arguments no parser knows are the chosen command's error, which points at
+        its own help (`vtol-cosim campaign --help`), not the top level's."""
+        namespace, extras = self.parse_known_args(args, namespace)
+        if extras:
+            command = self._command_parser(getattr(namespace, "command", None))
+            command.error(f"unrecognized arguments: {' '.join(extras)}")
+        return namespace
+
+    def _command_parser(self, command: str | None) -> argparse.ArgumentParser:
+        """The subcommand's parser (this one when there is none)."""
+        for action in self._actions:
+            if isinstance(action, argparse._SubParsersAction) and command in action.choices:
+                return action.choices[command]
+        return self
+
 
 def _build(args: argparse.Namespace) -> int:
     from vtol_cosim.build.fmus import build_all, output_dirs, pack_all, stale_fmus
 
+    if args.out is not None:
+        _require_folder(Path(args.out), "--out" if args.command == "build" else "DIR")
     fmu_dir, ssp_dir = output_dirs(args.fmi_version, None if args.out is None else Path(args.out))
     built = build_all(fmu_dir, names=args.fmus or None, fmi_version=args.fmi_version)
     for path in built:
@@ -87,6 +109,16 @@ def _build(args: argparse.Namespace) -> int:
         if not packed:
             print(f"the archives in {ssp_dir} hold what they would be packed from: nothing to pack")
     return 0
+
+
+def _require_folder(path: Path, element: str) -> None:
+    """A ConfigurationError unless `path` and what is above it are folders (or not there yet)."""
+    from vtol_cosim.errors import ConfigurationError
+
+    for part in (path, *path.parents):
+        if part.exists() and not part.is_dir():
+            why = "give a folder" if part == path else f"{path} cannot be a folder"
+            raise ConfigurationError(f"{part} is a file: {why}", element=element)
 
 
 def _progress_bar(stop: float, label: str):
@@ -120,8 +152,30 @@ def _spec(args: argparse.Namespace, source: str, out_dir: Path):
         worker_components=_names(args.worker_components),
         coupling=coupling_settings(args),
         envelope=Envelope.parse(args.envelope),
+        outputs=_outputs(args.outputs),
         **_checkpoint_options(args),
     )
+
+
+OUTPUT_NAMES = ("csv", "mat", "summary", "plots")
+
+
+def _outputs(text: str | None):
+    """`--outputs csv,summary` as api.Outputs (None: every output)."""
+    from vtol_cosim.api import Outputs
+    from vtol_cosim.errors import ConfigurationError
+
+    if text is None:
+        return Outputs()
+    names = [n.strip() for n in text.split(",")]
+    unknown = [n for n in names if n not in OUTPUT_NAMES]
+    if unknown or not any(names):
+        raise ConfigurationError(
+            f"{', '.join(repr(n) for n in unknown) or 'nothing'}: give a comma-separated list of "
+            f"{', '.join(OUTPUT_NAMES)}",
+            element="--outputs",
+        )
+    return Outputs(**{name: name in names for name in OUTPUT_NAMES})
 
 
 def _checkpoint_options(args: argparse.Namespace) -> dict:
@@ -190,6 +244,10 @@ def _report(run) -> None:
             f"  tracking RMSE {run.summary.tracking_rmse:.3f} m, peak roll {roll:.4f} rad "
             f"({math.degrees(roll):.2f} deg), peak pitch {pitch:.4f} rad ({math.degrees(pitch):.2f} deg)"
         )
+    if run.spec.resume_from is not None:
+        print(f"  continued the flight saved in {run.spec.resume_from}")
+    for at, path in run.spec.checkpoints:
+        print(f"  checkpoint at t = {at:g} s written to {path}")
     if run.files:
         print(f"  wrote {counted(len(run.files), 'file')} to {run.files[0].parent}")
 
@@ -269,12 +327,22 @@ def _list(args: argparse.Namespace) -> int:
     from vtol_cosim.build.fmus import scenario_description, scenario_names
 
     for name in scenario_names():
-        print(f"{name:14s} {scenario_description(name)}")
+        sets = scenario_description(name)
+        first, *others = sets or [("", "")]
+        print(f"{name:14s} {': '.join(p for p in first if p)}")
+        for component, text in others:
+            print(f"{'':14s} {component}: {text}")
     return 0
 
 
 def _add_run_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, metavar="DIR", help="output folder (created if needed)")
+    parser.add_argument(
+        "--outputs",
+        metavar="LIST",
+        help="the files to write, comma-separated: csv (results.csv), mat (results.mat), summary "
+        "(summary.json), plots (the PNGs); default all",
+    )
     parser.add_argument(
         "--stop", type=ascii_float, metavar="S", help="stop time [s] (default: the SSD's, 300 s)"
     )
@@ -430,6 +498,14 @@ def make_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _os_error_text(error: Exception) -> str:
+    """`notes.txt/fmus: Not a directory` for an OSError naming its file (not "[Errno 20] ...")."""
+    if isinstance(error, OSError) and error.filename is not None and error.strerror:
+        other = f" -> {error.filename2}" if error.filename2 is not None else ""
+        return f"{error.filename}{other}: {error.strerror}"
+    return str(error)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command; every error becomes one line on stderr and an exit code (see the module docstring)."""
     from vtol_cosim import cpu_load
@@ -456,7 +532,7 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, OSError) as error:  # bad input met outside our checks (build, file system)
         if args.debug:
             raise
-        print(f"vtol-cosim: error: {one_line(str(error))}", file=sys.stderr)
+        print(f"vtol-cosim: error: {one_line(_os_error_text(error))}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except Exception as error:  # a bug: one line, the traceback under --debug
         if args.debug:

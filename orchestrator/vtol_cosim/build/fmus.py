@@ -226,12 +226,14 @@ def scenario_names() -> list[str]:
     return sorted(p.name for p in SCENARIO_DIR.iterdir() if p.is_dir()) if SCENARIO_DIR.is_dir() else []
 
 
-def scenario_description(name: str) -> str:
-    """The descriptions of a scenario's parameter sets, joined (for `vtol-cosim list`)."""
+def scenario_description(name: str) -> list[tuple[str, str]]:
+    """What a scenario's parameter sets say they do, as (component, description), the set of
+    PayloadRelease (what a scenario is about: its releases) first, for `vtol-cosim list`."""
     from vtol_cosim.ssp.reader import parse_xml
 
-    texts = [parse_xml(p).get("description", "") for p in sorted((SCENARIO_DIR / name).glob("*.ssv"))]
-    return "; ".join(t for t in texts if t)
+    ssvs = sorted((SCENARIO_DIR / name).glob("*.ssv"), key=lambda p: (p.stem != "PayloadRelease", p.stem))
+    described = [(p.stem, parse_xml(p).get("description", "")) for p in ssvs]
+    return [(component, text) for component, text in described if text]
 
 
 def archive_path(name: str, ssp_dir: Path | None = None) -> Path:

@@ -142,8 +142,9 @@ def check_resumable(checkpoint: Checkpoint, identity: dict, grid: TimeGrid, sour
                 **place,
             )
     if saved["ssd_sha256"] != identity["ssd_sha256"]:
+        what = _ssd_difference(saved, identity)
         raise ConfigurationError(
-            "the checkpoint is of another system: its SSD differs from this one", **place
+            f"the checkpoint is of another system: its SSD differs from this one ({what})", **place
         )
     for key, option in (("start", "start time"), ("step", "--step"), ("algorithm", "--algorithm")):
         if saved[key] != identity[key]:
@@ -151,6 +152,25 @@ def check_resumable(checkpoint: Checkpoint, identity: dict, grid: TimeGrid, sour
                 f"the checkpoint was taken with {option} {saved[key]}, this run has {identity[key]}", **place
             )
     raise ConfigurationError("the checkpoint is of another system", **place)
+
+
+def _ssd_difference(saved: dict, identity: dict) -> str:
+    """What differs between two systems of the same components and FMUs: the first parameter value
+    (a scenario's parameter set), else what the SSD holds besides (connections, units, names)."""
+    for component, now in identity["parameters"].items():
+        before = {name: value for name, value in saved["parameters"].get(component, [])}
+        here = {name: value for name, value in now}
+        for name in sorted(before.keys() | here.keys()):
+            if before.get(name) != here.get(name):
+                return (
+                    f"parameter {component}.{name}: {_bound(before, name)} in the checkpoint, "
+                    f"{_bound(here, name)} here"
+                )
+    return "same components, FMUs and parameter values: its connections, units or names differ"
+
+
+def _bound(values: dict, name: str) -> str:
+    return repr(values[name]) if name in values else "not set"
 
 
 class _RowLayout:

@@ -107,8 +107,10 @@ def claimed_folder(folder: Path, names: Iterable[str]) -> Iterator[EarlierRun]:
     """`folder` created if needed and locked for the block (`locked_folder`, against another run
     writing it at the same time: each would remove and replace the other's files, leaving a mix),
     and the files `names` an earlier run left there set aside (`EarlierRun`): removed when the
-    block ends, or put back by `EarlierRun.restore` for a run refused before it flew."""
+    block ends, or put back by `EarlierRun.restore` for a run refused before it flew (which leaves
+    no trace: a folder this call created is removed again, with its lock file)."""
     check_encodable(folder)
+    created = not os.path.lexists(folder)
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except (OSError, ValueError) as error:
@@ -122,6 +124,18 @@ def claimed_folder(folder: Path, names: Iterable[str]) -> Iterator[EarlierRun]:
             yield earlier
         finally:
             earlier.discard()
+            if created and earlier.restored:
+                _remove_if_only_lock(folder)
+
+
+def _remove_if_only_lock(folder: Path) -> None:
+    """Remove `folder` if nothing but its run lock is in it (a refused run's new folder)."""
+    try:
+        if [p.name for p in folder.iterdir()] == [RUN_LOCK]:
+            (folder / RUN_LOCK).unlink()
+            folder.rmdir()
+    except OSError:
+        pass  # something appeared meanwhile: the folder stays
 
 
 class EarlierRun:
@@ -131,6 +145,7 @@ class EarlierRun:
 
     def __init__(self, folder: Path, names: tuple[str, ...]) -> None:
         self.folder, self.names, self.aside = folder, names, folder / EARLIER_RUN
+        self.restored = False
         _remove_tree(self.aside)  # left by a process killed mid-run: older than what is in the folder
         made = False
         for name in names:
@@ -158,6 +173,7 @@ class EarlierRun:
                     (self.folder / name).unlink(missing_ok=True)
             except OSError:
                 continue  # what cannot be put back stays aside, in .earlier-run/
+        self.restored = True
         self.discard()
 
     def discard(self) -> None:

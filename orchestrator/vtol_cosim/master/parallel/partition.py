@@ -44,6 +44,14 @@ def cpus_free() -> float:
     return _cpus() - others_busy()
 
 
+# Why an algorithm other than plain Jacobi steps its FMUs in one process (the refusal says it).
+ONE_PROCESS_ONLY = {
+    "gauss-seidel": "steps one FMU after another",
+    "adaptive": "saves and restores every FMU's state around each step, in one process",
+    "jacobi with extrapolation": "keeps the inputs' history in one process",
+}
+
+
 def resolve_processes(processes: int | str, algorithm: str, steps: int) -> int:
     """1 or 2 from `processes` (1, 2 or "auto"); a ConfigurationError for what cannot be done."""
     text = str(processes)
@@ -54,9 +62,9 @@ def resolve_processes(processes: int | str, algorithm: str, steps: int) -> int:
         worth_it = algorithm == "jacobi" and steps >= MIN_STEPS and parallel_supported()
         return 2 if worth_it and cpus_free() >= MIN_FREE_CPUS else 1  # the CPUs asked only then
     if text == "2" and algorithm != "jacobi":
+        why = ONE_PROCESS_ONLY.get(algorithm, "runs in one process")
         raise ConfigurationError(
-            f"2 processes need the jacobi algorithm ({algorithm} steps one FMU after another)",
-            element="--processes",
+            f"2 processes need the jacobi algorithm ({algorithm} {why})", element="--processes"
         )
     if text == "2" and platform.machine().lower() not in ("x86_64", "amd64"):
         raise ConfigurationError(
