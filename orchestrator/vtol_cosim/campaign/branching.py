@@ -65,8 +65,10 @@ class _Prefix:
 def _prefixes(flights: Sequence[Flight], archive: Path) -> tuple[dict[str, _Prefix], float, float]:
     """Each flight's prefix, and the grid's start and step."""
     with open_system(archive) as system:
-        grid = time_grid(system, ScenarioSpec(archive, stop_time=flights[0].stop_time))
-        base = {f"{e.component}.{e.parameter}": e.time for e in make_plan(system).events}
+        step = flights[0].settings.step_size
+        grid = time_grid(system, ScenarioSpec(archive, stop_time=flights[0].stop_time, step_size=step))
+        plan = make_plan(system, flights[0].settings.overrides)  # the campaign's --set values
+        base = {f"{e.component}.{e.parameter}": e.time for e in plan.events}
         event_names = {f"{c.name}.{p}" for c in system.components for p in c.event_parameters}
     prefixes = {}
     for flight in flights:
@@ -139,6 +141,7 @@ def fly_branch(flight: Flight, archive: str, branch: Branch, folder: str) -> Out
         seed=flight.seed,
         outputs=NOTHING_WRITTEN,
         keep_result=False,
+        **flight.settings.spec_fields(),
         checkpoints=tuple((t, checkpoint_file(Path(folder), flight.run_id, t)) for t in branch.saves),
         keep_instances=True,
     )

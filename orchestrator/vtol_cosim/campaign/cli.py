@@ -12,8 +12,10 @@ import argparse
 import sys
 from pathlib import Path
 
+from vtol_cosim.cli_coupling import add_coupling_options, coupling_settings
 from vtol_cosim.cli_types import ascii_float, ascii_int
 from vtol_cosim.errors import ConfigurationError
+from vtol_cosim.master.algorithms import ALGORITHMS
 from vtol_cosim.wording import counted
 
 EXIT_INCOMPLETE = 1
@@ -79,6 +81,31 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
         "--stop", type=ascii_float, metavar="S", help="stop time [s] (default: the SSD's, 300 s)"
     )
     parser.add_argument(
+        "--step", type=ascii_float, metavar="H", help="communication step [s] (default: the SSD's, 0.01)"
+    )
+    parser.add_argument(
+        "--algorithm",
+        choices=tuple(ALGORITHMS),
+        default="jacobi",
+        help="coupling of every flight, as `run --algorithm` (default jacobi)",
+    )
+    add_coupling_options(parser)
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="Component.parameter=value",
+        help="a parameter value of every flight (repeatable), as `run --set`; not one that --vary sweeps",
+    )
+    parser.add_argument(
+        "--envelope",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a limit of the flight envelope, as `run --envelope`: a flight leaving it is lost "
+        "(its row's outcome; left out of the figures)",
+    )
+    parser.add_argument(
         "--timeout",
         type=ascii_float,
         metavar="S",
@@ -95,19 +122,51 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     return parser
 
 
+BRANCHING_ALGORITHMS = ("jacobi", "gauss-seidel")
+
+
+def flight_settings(args: argparse.Namespace):
+    """The FlightSettings of `--set`, `--step`, `--algorithm`, the coupling options and `--envelope`."""
+    from vtol_cosim.campaign.spec import FlightSettings
+    from vtol_cosim.plan.checks import Override
+    from vtol_cosim.study.envelope import Envelope
+
+    return FlightSettings(
+        overrides=tuple(Override.parse(text) for text in args.set),
+        step_size=args.step,
+        algorithm=args.algorithm,
+        coupling=coupling_settings(args),
+        envelope=Envelope.parse(args.envelope),
+    )
+
+
 def campaign_command(args: argparse.Namespace) -> int:
     from vtol_cosim.campaign.run import prepare_campaign, run_campaign
     from vtol_cosim.campaign.runner import DaskCluster, LocalPool, default_workers
     from vtol_cosim.campaign.spec import Variation
 
     variations = tuple(Variation.parse(text) for text in args.vary)
-    prepared = prepare_campaign(
-        args.scenario, args.runs, seed=args.seed, variations=variations, stop_time=args.stop
-    )
+    settings = flight_settings(args)
     if args.branch and args.scheduler:
         raise ConfigurationError(
             "--branch flies on local workers only, not with --scheduler", element="--branch"
         )
+    if args.branch and (
+        settings.algorithm not in BRANCHING_ALGORITHMS or settings.coupling.extrapolation.active
+    ):
+        raise ConfigurationError(
+            f"--branch continues checkpoints, which need --algorithm {' or '.join(BRANCHING_ALGORITHMS)} "
+            "without extrapolation",
+            element="--branch",
+        )
+    prepared = prepare_campaign(
+        args.scenario,
+        args.runs,
+        seed=args.seed,
+        variations=variations,
+        stop_time=args.stop,
+        settings=settings,
+    )
     if args.branch:
         from vtol_cosim.campaign.branching import BranchingPool
 

@@ -48,6 +48,7 @@ def fly(flight: Flight, archive: str) -> Outcome:
         seed=flight.seed,
         outputs=NOTHING_WRITTEN,
         keep_result=False,
+        **flight.settings.spec_fields(),
     )
     try:
         run = run_scenario(spec)

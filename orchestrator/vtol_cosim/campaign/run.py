@@ -26,12 +26,13 @@ from vtol_cosim.campaign.flight import CRASHED, FAILED, OK, TIMEOUT
 from vtol_cosim.campaign.folder import CAMPAIGN_FILE, check_same_scenario, locked_folder, previous_definition
 from vtol_cosim.campaign.rows import flight_row, row_schema
 from vtol_cosim.campaign.runner import Backend
-from vtol_cosim.campaign.spec import Campaign, Variation
+from vtol_cosim.campaign.spec import Campaign, FlightSettings, Variation
 from vtol_cosim.campaign.store import PARTS_DIR, RunStore
 from vtol_cosim.errors import ConfigurationError
 from vtol_cosim.outputs.files import check_encodable, refuse_link, write_atomic
 from vtol_cosim.plan.checks import check_range, coerce
 from vtol_cosim.plan.model_description import read_fmu_info
+from vtol_cosim.plan.resolve import make_plan
 from vtol_cosim.ssp.reader import open_system
 
 COMPACT_EVERY = 60.0
@@ -89,8 +90,11 @@ def prepare_campaign(
     seed: int = 0,
     variations: tuple[Variation, ...] = (),
     stop_time: float | None = None,
+    settings: FlightSettings | None = None,
 ) -> PreparedCampaign:
-    """Resolve the scenario once, check the variations and the stop time, and fix the campaign."""
+    """Resolve the scenario once, check the variations, the stop time and the settings every
+    flight shares (`--set`, `--step`: the rest is checked by the first flight), and fix the campaign."""
+    settings = FlightSettings() if settings is None else settings
     archive = resolve_source(source).resolve()
     label = str(source) if str(source) in scenario_names() else str(archive)
     with open_system(archive) as system:
@@ -100,10 +104,12 @@ def prepare_campaign(
                 f"not a flight: no component {', '.join(missing)} to summarise", file=str(source)
             )
         seed_overrides(system, 0)
-        stop = time_grid(system, ScenarioSpec(archive, stop_time=stop_time)).stop
+        spec = ScenarioSpec(archive, stop_time=stop_time, step_size=settings.step_size)
+        stop = time_grid(system, spec).stop
+        make_plan(system, settings.overrides)  # a --set that no flight could fly: one line now
         units = {v.name: _check_variation(system, v) for v in variations}
         slots = sum(len(c.event_parameters) for c in system.components)
-    campaign = Campaign(label, runs, stop, seed, tuple(variations))
+    campaign = Campaign(label, runs, stop, seed, tuple(variations), settings)
     return PreparedCampaign(campaign, archive, slots, units)
 
 
@@ -137,6 +143,7 @@ def _write_definition(prepared: PreparedCampaign, out_dir: Path, digest: str | N
         "seed": campaign.seed,
         "stop_time": campaign.stop_time,
         "vary": {v.name: list(v.values) for v in campaign.variations},
+        "settings": campaign.settings.identity(),
         "flights": campaign.runs * campaign.combinations,
     }
     write_atomic(out_dir / CAMPAIGN_FILE, (json.dumps(definition, indent=2) + "\n").encode("utf-8"))
@@ -177,7 +184,14 @@ def _run_locked(
     by_id = {f.run_id: f for f in flights}
     done = store.done() & by_id.keys()
     todo = [f for f in flights if f.run_id not in done]
-    digest, previous = archive_digest(prepared.archive), previous_definition(out_dir).get("archive_sha256")
+    earlier = previous_definition(out_dir)
+    if store.table().num_rows and earlier.get("settings", {}) != campaign.settings.identity():
+        raise ConfigurationError(
+            f"holds flights flown with other settings ({earlier.get('settings') or 'the defaults'}, not "
+            f"{campaign.settings.identity() or 'the defaults'}): use another --out",
+            file=out_dir,
+        )
+    digest, previous = archive_digest(prepared.archive), earlier.get("archive_sha256")
     _write_definition(prepared, out_dir, digest)
     if done:
         say(f"{len(done)} of {len(flights)} flights already done")

@@ -11,7 +11,9 @@
 - Identity: a flight is (scenario, seed, varied values, stop time); its run id is the first 16 hex
   digits of the SHA-256 of that tuple as canonical JSON (values by parameter name, numbers as
   Python's shortest repr), so `15.4` and `15.40` are the same flight and the order of `--vary`
-  options does not matter.
+  options does not matter. Settings every flight shares (`FlightSettings`: `--set`, `--step`,
+  `--algorithm`, the coupling options, `--envelope`) enter the tuple when they are not the
+  defaults, so the flights of a campaign without them keep their run ids.
 """
 
 from __future__ import annotations
@@ -20,12 +22,14 @@ import hashlib
 import itertools
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from vtol_cosim.errors import ConfigurationError
+from vtol_cosim.master.coupling_settings import CouplingSettings
 from vtol_cosim.plan.checks import Override
+from vtol_cosim.study.envelope import Envelope
 from vtol_cosim.wording import counted
 
 SEED_BITS = 31
@@ -55,18 +59,58 @@ def is_number(value: str) -> bool:
     return True
 
 
-def run_id(scenario: str, seed: int, values: dict[str, str], stop_time: float) -> str:
+@dataclass(frozen=True)
+class FlightSettings:
+    """What every flight of a campaign is flown with besides its seed and varied values: `--set`,
+    `--step` (None: the SSD's), `--algorithm`, the coupling options and the envelope (as `run`'s)."""
+
+    overrides: tuple[Override, ...] = ()
+    step_size: float | None = None
+    algorithm: str = "jacobi"
+    coupling: CouplingSettings = field(default_factory=CouplingSettings)
+    envelope: Envelope = field(default_factory=Envelope)
+
+    def identity(self) -> dict[str, object]:
+        """The settings that differ from the defaults, as they enter a run id (JSON values)."""
+        defaults, shown = FlightSettings(), {}
+        if self.overrides:
+            shown["set"] = sorted(
+                [f"{o.component}.{o.parameter}", canonical(str(o.value))] for o in self.overrides
+            )
+        for name in ("step_size", "algorithm", "coupling", "envelope"):
+            value = getattr(self, name)
+            if value != getattr(defaults, name):
+                shown[name] = repr(float(value)) if name == "step_size" else repr(value)
+        return shown
+
+    def spec_fields(self) -> dict[str, object]:
+        """The ScenarioSpec fields these settings give (the overrides go with the flight's own)."""
+        return {
+            "step_size": self.step_size,
+            "algorithm": self.algorithm,
+            "coupling": self.coupling,
+            "envelope": self.envelope,
+        }
+
+
+def run_id(
+    scenario: str,
+    seed: int,
+    values: dict[str, str],
+    stop_time: float,
+    settings: FlightSettings | None = None,
+) -> str:
     """The stable identity of a flight (see the module docstring)."""
-    identity = json.dumps(
-        {
-            "scenario": scenario,
-            "seed": int(seed),
-            "values": {name: canonical(value) for name, value in sorted(values.items())},
-            "stop_time": repr(float(stop_time)),
-        },
-        sort_keys=True,
-        separators=(",", ":"),
-    )
+    record = {
+        "scenario": scenario,
+        "seed": int(seed),
+        "values": {name: canonical(value) for name, value in sorted(values.items())},
+        "stop_time": repr(float(stop_time)),
+    }
+    shown = {} if settings is None else settings.identity()
+    if shown:
+        record["settings"] = shown
+    identity = json.dumps(record, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(identity.encode("utf-8")).hexdigest()[:RUN_ID_DIGITS]
 
 
@@ -117,9 +161,11 @@ class Flight:
     seed: int
     values: tuple[tuple[str, str], ...]
     stop_time: float
+    settings: FlightSettings = field(default_factory=FlightSettings)
 
     def overrides(self) -> tuple[Override, ...]:
-        out = []
+        """The campaign's --set values, then this flight's varied values."""
+        out = list(self.settings.overrides)
         for name, value in self.values:
             component, _, parameter = name.partition(".")
             out.append(Override(component, parameter, value))
@@ -139,6 +185,7 @@ class Campaign:
     stop_time: float
     seed: int = 0
     variations: tuple[Variation, ...] = ()
+    settings: FlightSettings = field(default_factory=FlightSettings)
 
     def __post_init__(self) -> None:
         if self.runs < 1:
@@ -157,6 +204,9 @@ class Campaign:
         twice = sorted({n for n in names if names.count(n) > 1})
         if twice:
             raise ConfigurationError(f"{twice[0]} is varied twice; give all its values in one --vary")
+        both = sorted(set(names) & {f"{o.component}.{o.parameter}" for o in self.settings.overrides})
+        if both:
+            raise ConfigurationError(f"{both[0]} is both set and varied; give it once", element="--set")
 
     @property
     def combinations(self) -> int:
@@ -170,8 +220,10 @@ class Campaign:
         for combination in itertools.product(*(v.values for v in self.variations)):
             values = tuple(zip(names, combination))
             for index, seed in enumerate(seeds):
-                identity = run_id(self.scenario, seed, dict(values), self.stop_time)
-                flights.append(Flight(identity, self.scenario, index, seed, values, self.stop_time))
+                identity = run_id(self.scenario, seed, dict(values), self.stop_time, self.settings)
+                flights.append(
+                    Flight(identity, self.scenario, index, seed, values, self.stop_time, self.settings)
+                )
         return flights
 
     def describe(self) -> str:
