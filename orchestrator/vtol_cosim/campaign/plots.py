@@ -1,12 +1,15 @@
 """The campaign's PNG plots (matplotlib, Agg): how the altitude excursion at each release spreads.
 
-- `excursion_by_release.png`: the distribution of the excursion at each release slot over every
-  flight that ended ok and kept its aircraft (a violin where there are enough flights, every flight
-  as a point, the mean as a bar); lost flights are left out, and counted in the title.
+- `excursion_by_release.png`: the distribution of the excursion at each kind of release (the
+  stores it drops: left, right, or both together) over every flight that ended ok and kept its
+  aircraft (a violin where there are enough flights, every flight as a point, the mean as a bar);
+  lost flights are left out, and counted in the title.
 - `excursion_vs_<Component.parameter>.png` for each varied parameter: the same, one group per
-  value, one panel per release. Wind.W20 values at the MIL-F-8785C levels are labelled light /
-  moderate / severe (15 / 30 / 45 kt = 7.72 / 15.4 / 23.2 m/s); release-time parameters
+  value, one panel per kind of release. Wind.W20 values at the MIL-F-8785C levels are labelled
+  light / moderate / severe (15 / 30 / 45 kt = 7.72 / 15.4 / 23.2 m/s); release-time parameters
   (PayloadRelease.t_release_*) get their times on the axis like any number.
+A release is known by the stores it drops, never by its slot number: in a sweep of the release
+times, slot 1 is the left store in one flight, the right in another and both in a third.
 Points are spread sideways by a fixed-seed jitter, so the same rows give the same picture.
 """
 
@@ -41,10 +44,6 @@ def _save(fig, path: Path) -> Path:
         plt.close(fig)
 
 
-def _slots(frame: pd.DataFrame, release_slots: int) -> list[int]:
-    return [k for k in range(1, release_slots + 1) if frame[release_column(k, "excursion")].notna().any()]
-
-
 def flown_and_kept(frame: pd.DataFrame) -> tuple[pd.DataFrame, int]:
     """The rows of flights that ended ok with their aircraft, and how many ended ok but lost it."""
     ok = frame[frame["status"] == OK]
@@ -60,12 +59,35 @@ def _counted(flights: int, lost: int) -> str:
     )
 
 
-def _slot_label(frame: pd.DataFrame, slot: int) -> str:
-    times = frame[release_column(slot, "time")].dropna()
-    stores = frame[release_column(slot, "stores")].dropna()
-    which = stores.mode().iloc[0].replace("t_release_", "") if len(stores) else ""
+def releases_by_stores(frame: pd.DataFrame, release_slots: int) -> pd.DataFrame:
+    """One row per release measured: its flight's row (index `flight`), `stores` (the stores released
+    together, as runs.parquet joins them), `time` and `excursion`, with the flight's varied values.
+    A release is known by what it drops, not by its slot: in a release-time sweep slot 1 is the
+    left store in one flight, the right in another and both in a third."""
+    parts = []
+    for slot in range(1, release_slots + 1):
+        columns = {release_column(slot, name): name for name in ("stores", "time", "excursion")}
+        part = frame[list(columns)].rename(columns=columns)
+        part = part.assign(flight=frame.index).join(
+            frame.drop(columns=[c for c in frame if c.startswith("release")])
+        )
+        parts.append(part[part["excursion"].notna()])
+    if not parts:
+        return pd.DataFrame(columns=["flight", "stores", "time", "excursion"])
+    return pd.concat(parts, ignore_index=True)
+
+
+def _kinds(releases: pd.DataFrame) -> list[str]:
+    """The store sets released, single stores first, then by name."""
+    return sorted(releases["stores"].unique(), key=lambda s: (s.count("+"), s))
+
+
+def _kind_label(releases: pd.DataFrame, kind: str) -> str:
+    times = releases.loc[releases["stores"] == kind, "time"]
+    which = " + ".join(s.removeprefix("t_release_") for s in kind.split("+"))
     when = f"{times.iloc[0]:g} s" if times.nunique() == 1 else f"{times.min():g}-{times.max():g} s"
-    return f"release {slot} ({which.replace('+', ' + ')}, {when})"
+    together = "both " if "+" in kind else ""
+    return f"{together}{which} ({when})"
 
 
 def _draw_groups(ax, groups: list[np.ndarray], positions: list[float], width: float) -> None:
@@ -85,11 +107,12 @@ def _draw_groups(ax, groups: list[np.ndarray], positions: list[float], width: fl
 
 
 def excursion_by_release(frame: pd.DataFrame, release_slots: int, out_dir: Path, lost: int = 0) -> Path:
-    slots = _slots(frame, release_slots)
-    fig, ax = plt.subplots(figsize=(max(5, 2.5 * len(slots) + 2), 4.5))
-    groups = [frame[release_column(k, "excursion")].dropna().to_numpy() for k in slots]
-    _draw_groups(ax, groups, list(range(len(slots))), 0.6)
-    ax.set_xticks(range(len(slots)), [_slot_label(frame, k).replace(" (", "\n(") for k in slots])
+    releases = releases_by_stores(frame, release_slots)
+    kinds = _kinds(releases)
+    fig, ax = plt.subplots(figsize=(max(5, 2.5 * len(kinds) + 2), 4.5))
+    groups = [releases.loc[releases["stores"] == k, "excursion"].to_numpy() for k in kinds]
+    _draw_groups(ax, groups, list(range(len(kinds))), 0.6)
+    ax.set_xticks(range(len(kinds)), [_kind_label(releases, k).replace(" (", "\n(") for k in kinds])
     ax.set_ylabel("altitude excursion [m]")
     ax.set_title(f"Altitude excursion at each release ({_counted(len(frame), lost)})")
     ax.grid(axis="y", alpha=0.3)
@@ -107,7 +130,8 @@ def _value_label(variation: Variation, value) -> str:
 def excursion_against(
     frame: pd.DataFrame, variation: Variation, unit: str, release_slots: int, out_dir: Path, lost: int = 0
 ) -> Path:
-    slots = _slots(frame, release_slots)
+    releases = releases_by_stores(frame, release_slots)
+    kinds = _kinds(releases)
     values = sorted(frame[variation.name].dropna().unique())
     if variation.numeric:
         positions = [float(v) for v in values]
@@ -116,16 +140,16 @@ def excursion_against(
     else:
         positions, width = [float(i) for i in range(len(values))], 0.6
     fig, axes = plt.subplots(
-        1, len(slots), figsize=(max(5, 4.5 * len(slots)), 4.5), sharey=True, squeeze=False
+        1, len(kinds), figsize=(max(5, 4.5 * len(kinds)), 4.5), sharey=True, squeeze=False
     )
-    for ax, slot in zip(axes[0], slots):
-        column = release_column(slot, "excursion")
-        groups = [frame.loc[frame[variation.name] == v, column].dropna().to_numpy() for v in values]
+    for ax, kind in zip(axes[0], kinds):
+        of_kind = releases[releases["stores"] == kind]
+        groups = [of_kind.loc[of_kind[variation.name] == v, "excursion"].to_numpy() for v in values]
         kept = [(g, p) for g, p in zip(groups, positions) if len(g)]
         _draw_groups(ax, [g for g, _ in kept], [p for _, p in kept], width)
         ax.set_xticks(positions, [_value_label(variation, v) for v in values])
         ax.set_xlabel(f"{variation.name}" + (f" [{unit}]" if unit else ""))
-        ax.set_title(_slot_label(frame, slot))
+        ax.set_title(_kind_label(releases, kind))
         ax.grid(axis="y", alpha=0.3)
     axes[0][0].set_ylabel("altitude excursion [m]")
     fig.suptitle(f"Altitude excursion against {variation.name} ({_counted(len(frame), lost)})")
@@ -135,7 +159,7 @@ def excursion_against(
 def campaign_plots(frame: pd.DataFrame, prepared: PreparedCampaign, out_dir: Path) -> list[Path]:
     """Every plot of the campaign from its rows; none if no flight ended ok, aircraft kept, with a release."""
     ok, lost = flown_and_kept(frame)
-    if ok.empty or not _slots(ok, prepared.release_slots):
+    if ok.empty or releases_by_stores(ok, prepared.release_slots).empty:
         return []
     files = [excursion_by_release(ok, prepared.release_slots, out_dir, lost)]
     for variation in prepared.campaign.variations:
