@@ -8,9 +8,10 @@ default W20 and seed), one flight per combination of: the right store's lateral 
 `PayloadRelease.store_y`, set so that the CoM moves by the given lateral offset when it goes
 (`store_x = 0`: a purely lateral shift); its release time `PayloadRelease.t_release_right` (the left
 store stays on: its release is past the stop time); `Controller.com_feedforward` true (release-aware
-trim) and false (the paper's controller). A flight is **lost** when, after the release, |roll| exceeds
-LOST_ROLL or the aircraft touches the ground (`release1_peak_roll`, `release1_lowest_altitude` of
-runs.parquet); the table says **ground** for a lost flight that hit the ground within the flight.
+trim) and false (the paper's controller). A flight is **lost** when it leaves its flight envelope
+(runs.parquet's `outcome`: |roll| or |pitch| past the Controller's tilt_max, 0.524 rad, ground
+contact, ...: docs/orchestrator.md); the table says **ground** for a lost flight that hit the
+ground within the flight (`ground_contact_time`).
 Flights stop STOP_AFTER seconds after the last release time: short flights, to keep
 the campaign small on a shared 2-core machine. Prints the markdown table; writes the figure.
 """
@@ -31,8 +32,7 @@ from vtol_cosim.campaign.runner import LocalPool
 from vtol_cosim.campaign.spec import Variation
 from vtol_physics.stores import PayloadReleaseParameters, Stores
 
-LOST_ROLL = 0.5  # rad
-GROUND = 1e-6  # m: the Plant rests at z = 0 (to rounding, with the CoM offset) once it has touched down
+LOST_ROLL = 0.5  # rad: the top of the figure's colour scale (a lost flight's cell says "lost")
 STOP_AFTER = 30.0  # s after the last release time
 OFFSET, TIME, TRIM = "PayloadRelease.store_y", "PayloadRelease.t_release_right", "Controller.com_feedforward"
 
@@ -61,8 +61,8 @@ def fly(offsets_cm: list[float], times: list[float], out: Path, workers: int) ->
     result = run_campaign(prepared, out, LocalPool(workers), say=print, plots=False)
     table = result.table.to_pandas()
     table["offset_cm"] = [round(100 * lateral_shift(y), 3) for y in table[OFFSET]]
-    table["ground"] = table["release1_lowest_altitude"] < GROUND
-    table["lost"] = (table["release1_peak_roll"] > LOST_ROLL) | table["ground"]
+    table["ground"] = table["ground_contact_time"].notna()
+    table["lost"] = table["outcome"] == "lost"
     return table
 
 

@@ -148,6 +148,7 @@ def test_the_reported_flight_is_lost_and_the_command_says_so(tmp_path, capsys):
     assert "after the loss of the aircraft: not measured" in lines[2]
     record = json.loads((out / "summary.json").read_text())
     assert record["outcome"] == "lost" and 100.0 < record["loss_time"] < 108.0
+    assert record["loss_time"] < record["ground_contact_time"] < 110.0  # the issue: on the ground at ~107 s
     assert record["releases"][0]["recovered"] is False and record["releases"][1]["recovery_time"] is None
 
 

@@ -6,8 +6,8 @@ Columns, in order (units in each field's metadata, SI):
   is not a number);
 - stop_time [s]; status (`ok`, `failed`, `crashed`, `timeout`) and error (the message, null when ok);
 - the flight summary (summary.py): outcome (`ok`, or `lost`: the aircraft left its envelope,
-  study/envelope.py), loss_time, loss_cause, end_time, mass_initial, mass_final, tracking_rmse,
-  altitude_rmse, peak_roll, peak_pitch, peak_yaw_error;
+  study/envelope.py), loss_time, loss_cause, ground_contact_time, end_time, mass_initial,
+  mass_final, tracking_rmse, altitude_rmse, peak_roll, peak_pitch, peak_yaw_error;
 - per release slot k = 1 .. K (K = the system's number of release-time parameters, releases in
   time order; stores released together are one release, so later slots may be null):
   release{k}_time, _stores, _mass_before, _mass_after, _excursion, _peak_delay,
@@ -55,6 +55,12 @@ SUMMARY_FIELDS = (
     ),
     ("loss_time", _F64, "s", "when the aircraft was lost; null when it was not"),
     ("loss_cause", _STR, "", "which limit of the envelope it crossed first; null when it was not lost"),
+    (
+        "ground_contact_time",
+        _F64,
+        "s",
+        "when the lost aircraft hit the ground; null if not within the flight",
+    ),
     ("end_time", _F64, "s", "last communication point reached"),
     ("mass_initial", _F64, "kg", "PayloadRelease.mass at the start"),
     ("mass_final", _F64, "kg", "PayloadRelease.mass at the end"),

@@ -80,10 +80,11 @@ DEFAULT_LIMITS = Limits(math.radians(30.0), 10.0, 2.0, 1.0, 13.0, 0.0)
 
 @dataclass(frozen=True)
 class Loss:
-    """When and why the aircraft was lost."""
+    """When and why the aircraft was lost, and when it hit the ground (None: not within the flight)."""
 
     time: float
     cause: str
+    ground_time: float | None = None
 
 
 def _controller_value(plan: Plan, name: str, default: float) -> float:
@@ -136,13 +137,14 @@ def find_loss(result: Result, limits: Limits) -> Loss | None:
         return None
     z, z_ref = result["Plant.z"], result["Trajectory.z_ref"]
     candidates: list[tuple[int, str]] = []
+    ground: int | None = None
     airborne = _first(z > limits.takeoff_height)
     if airborne is not None:
         grounded = result["Plant.on_ground"] > 0.5 if "Plant.on_ground" in result else z <= 0.0
         after = np.arange(len(t)) > airborne
-        hit = _first(grounded & after & (z_ref > limits.takeoff_height))
-        if hit is not None:
-            candidates.append((hit, "ground contact"))
+        ground = _first(grounded & after & (z_ref > limits.takeoff_height))
+        if ground is not None:
+            candidates.append((ground, "ground contact"))
     for column, name in (("Plant.phi", "roll"), ("Plant.theta", "pitch")):
         hit = _first(np.abs(result[column]) > limits.attitude_limit)
         if hit is not None:
@@ -173,4 +175,4 @@ def find_loss(result: Result, limits: Limits) -> Loss | None:
     if not candidates:
         return None
     index, cause = min(candidates, key=lambda c: c[0])
-    return Loss(float(t[index]), cause)
+    return Loss(float(t[index]), cause, None if ground is None else float(t[ground]))

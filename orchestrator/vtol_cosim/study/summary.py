@@ -85,6 +85,7 @@ class FlightSummary:
     outcome: str = OK
     loss_time: float | None = None
     loss_cause: str | None = None
+    ground_contact_time: float | None = None  # a lost aircraft's first ground contact, if within the flight
 
     def to_json(self) -> str:
         record = {**asdict(self), "units": UNITS_NOTE}
@@ -220,4 +221,5 @@ def summarize(
         outcome=LOST if loss is not None else OK if failure is None else FAILED,
         loss_time=None if loss is None else loss.time,
         loss_cause=None if loss is None else loss.cause,
+        ground_contact_time=None if loss is None else loss.ground_time,
     )
