@@ -72,7 +72,8 @@ class FlightSettings:
 
     def identity(self) -> dict[str, object]:
         """The settings that differ from the defaults, as they enter a run id (JSON values)."""
-        defaults, shown = FlightSettings(), {}
+        defaults = FlightSettings()
+        shown: dict[str, object] = {}
         if self.overrides:
             shown["set"] = sorted(
                 [f"{o.component}.{o.parameter}", canonical(str(o.value))] for o in self.overrides

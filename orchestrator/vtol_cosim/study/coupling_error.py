@@ -12,6 +12,7 @@ on the reference's 1 ms grid (every step studied is a multiple of it):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -106,7 +107,7 @@ def coupling_error(case: StudyCase, result: Result, reference: ReferenceFlight) 
             stop_time=case.stop_time,
             wall_time=0.0,
         )
-        return [release.excursion for release in summary.releases]
+        return [math.nan if r.excursion is None else r.excursion for r in summary.releases]
 
     ours, theirs = excursions(result), excursions(reference_result(case, reference))
     return CouplingError(

@@ -126,7 +126,7 @@ def _held(t: np.ndarray, mask: np.ndarray, duration: float) -> int | None:
     for start, end in zip(starts, ends):
         reached = start + int(np.searchsorted(t[start:end], t[start] + duration))
         if reached < end:
-            return reached
+            return int(reached)
     return None
 
 

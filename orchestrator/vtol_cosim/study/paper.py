@@ -76,7 +76,9 @@ def our_value(figure: PaperFigure, summaries: dict[str, FlightSummary]) -> float
         release = next((r for r in releases if abs(r.time - figure.reached_at) < 1e-6), None)
         return None if release is None else release.excursion
     if figure.quantity.startswith("recovery time"):
-        return min((r.recovery_time for r in releases if r.recovered), default=None)
+        return min(
+            (r.recovery_time for r in releases if r.recovery_time is not None and r.recovered), default=None
+        )
     if figure.quantity == "mass before the releases":
         return summary.mass_initial
     if figure.quantity == "mass after the releases":
