@@ -15,7 +15,7 @@ from pathlib import Path
 
 from vtol_cosim import __version__
 from vtol_cosim.campaign.cli import register as register_campaign
-from vtol_cosim.cli_coupling import add_coupling_options, coupling_settings
+from vtol_cosim.cli_coupling import add_flight_options, coupling_settings
 from vtol_cosim.cli_types import ascii_float, ascii_int
 from vtol_cosim.errors import (
     EXIT_BAD_INPUT,
@@ -25,7 +25,6 @@ from vtol_cosim.errors import (
     Interrupted,
     one_line,
 )
-from vtol_cosim.master.algorithms import ALGORITHMS
 from vtol_cosim.wording import counted
 
 EPILOG = """\
@@ -343,36 +342,8 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
         help="the files to write, comma-separated: csv (results.csv), mat (results.mat), summary "
         "(summary.json), plots (the PNGs); default all",
     )
-    parser.add_argument(
-        "--stop", type=ascii_float, metavar="S", help="stop time [s] (default: the SSD's, 300 s)"
-    )
-    parser.add_argument(
-        "--step", type=ascii_float, metavar="H", help="communication step [s] (default: the SSD's, 0.01)"
-    )
-    parser.add_argument(
-        "--algorithm",
-        choices=tuple(ALGORITHMS),
-        default="jacobi",
-        help="coupling: " + " or ".join(f"{name} ({a.summary})" for name, a in ALGORITHMS.items()),
-    )
-    add_coupling_options(parser)
-    parser.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="Component.parameter=value",
-        help="override a parameter (repeatable), e.g. --set Wind.W20=15.4",
-    )
+    add_flight_options(parser)
     parser.add_argument("--seed", type=ascii_int, metavar="N", help="seed of every random stream (Wind.seed)")
-    parser.add_argument(
-        "--envelope",
-        action="append",
-        default=[],
-        metavar="NAME=VALUE",
-        help="a limit of the flight envelope (repeatable; SI units): attitude_limit [rad, default the "
-        "Controller's tilt_max], altitude_band [m, 10], saturation_time [s, 2], takeoff_height [m, 1], "
-        "omega_max, omega_min [rad/s, the Controller's]; a flight leaving it is lost (exit 4)",
-    )
     parser.add_argument(
         "--processes",
         choices=("1", "2", "auto"),

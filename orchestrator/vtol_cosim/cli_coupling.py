@@ -1,4 +1,5 @@
-"""The run options that choose input extrapolation and the adaptive step, and their parsing.
+"""The options every flight takes (`run`, `paper`, `campaign`: stop, step, algorithm, coupling,
+--set, --envelope), those that choose input extrapolation and the adaptive step, and their parsing.
 
 The master's modules (numpy) are imported only when a run is parsed, so that `--help` stays quick.
 """
@@ -9,6 +10,43 @@ import argparse
 
 from vtol_cosim.cli_types import ascii_float, ascii_int
 from vtol_cosim.errors import ConfigurationError
+
+
+def add_flight_options(parser: argparse.ArgumentParser, every: str = "") -> None:
+    """--stop, --step, --algorithm, the coupling options, --set and --envelope (`every`: "every
+    flight" where they apply to many)."""
+    from vtol_cosim.master.algorithms import ALGORITHMS
+
+    of = f" of {every}" if every else ""
+    parser.add_argument(
+        "--stop", type=ascii_float, metavar="S", help="stop time [s] (default: the SSD's, 300 s)"
+    )
+    parser.add_argument(
+        "--step", type=ascii_float, metavar="H", help="communication step [s] (default: the SSD's, 0.01)"
+    )
+    parser.add_argument(
+        "--algorithm",
+        choices=tuple(ALGORITHMS),
+        default="jacobi",
+        help=f"coupling{of}: " + " or ".join(f"{name} ({a.summary})" for name, a in ALGORITHMS.items()),
+    )
+    add_coupling_options(parser)
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="Component.parameter=value",
+        help=f"override a parameter{of} (repeatable), e.g. --set Wind.W20=15.4",
+    )
+    parser.add_argument(
+        "--envelope",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a limit of the flight envelope (repeatable; SI units): attitude_limit [rad, default the "
+        "Controller's tilt_max], altitude_band [m, 10], saturation_time [s, 2], takeoff_height [m, 1], "
+        "omega_max, omega_min [rad/s, the Controller's]; a flight leaving it is lost",
+    )
 
 
 def add_coupling_options(parser: argparse.ArgumentParser) -> None:

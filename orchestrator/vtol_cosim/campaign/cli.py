@@ -12,10 +12,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from vtol_cosim.cli_coupling import add_coupling_options, coupling_settings
+from vtol_cosim.cli_coupling import add_flight_options, coupling_settings
 from vtol_cosim.cli_types import ascii_float, ascii_int
 from vtol_cosim.errors import ConfigurationError
-from vtol_cosim.master.algorithms import ALGORITHMS
 from vtol_cosim.wording import counted
 
 EXIT_INCOMPLETE = 1
@@ -77,34 +76,7 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
         "--scheduler", metavar="tcp://HOST:PORT", help="run on the Dask cluster of this scheduler instead"
     )
     parser.add_argument("--out", required=True, metavar="DIR", help="output folder (created if needed)")
-    parser.add_argument(
-        "--stop", type=ascii_float, metavar="S", help="stop time [s] (default: the SSD's, 300 s)"
-    )
-    parser.add_argument(
-        "--step", type=ascii_float, metavar="H", help="communication step [s] (default: the SSD's, 0.01)"
-    )
-    parser.add_argument(
-        "--algorithm",
-        choices=tuple(ALGORITHMS),
-        default="jacobi",
-        help="coupling of every flight, as `run --algorithm` (default jacobi)",
-    )
-    add_coupling_options(parser)
-    parser.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="Component.parameter=value",
-        help="a parameter value of every flight (repeatable), as `run --set`; not one that --vary sweeps",
-    )
-    parser.add_argument(
-        "--envelope",
-        action="append",
-        default=[],
-        metavar="NAME=VALUE",
-        help="a limit of the flight envelope, as `run --envelope`: a flight leaving it is lost "
-        "(its row's outcome; left out of the figures)",
-    )
+    add_flight_options(parser, "every flight")
     parser.add_argument(
         "--timeout",
         type=ascii_float,

@@ -47,20 +47,10 @@ STATUS_FIELDS = (
     ("error", _STR, "", "why the flight failed or crashed; null when ok"),
 )
 SUMMARY_FIELDS = (
-    (
-        "outcome",
-        _STR,
-        "",
-        "ok, or lost (the aircraft left its flight envelope); null when the flight failed or crashed",
-    ),
+    ("outcome", _STR, "", "ok, or lost (it left its flight envelope); null when failed or crashed"),
     ("loss_time", _F64, "s", "when the aircraft was lost; null when it was not"),
     ("loss_cause", _STR, "", "which limit of the envelope it crossed first; null when it was not lost"),
-    (
-        "ground_contact_time",
-        _F64,
-        "s",
-        "when the lost aircraft hit the ground; null if not within the flight",
-    ),
+    ("ground_contact_time", _F64, "s", "when the lost aircraft hit the ground; null if it did not"),
     ("end_time", _F64, "s", "last communication point reached"),
     ("mass_initial", _F64, "kg", "PayloadRelease.mass at the start"),
     ("mass_final", _F64, "kg", "PayloadRelease.mass at the end"),
