@@ -75,8 +75,10 @@ def test_an_attitude_past_the_controllers_tilt_limit_is_a_loss(column, word):
     found = loss(**{column: lambda t: -0.02 * np.maximum(t - 20.0, 0.0)})  # -0.02 rad/s from 20 s
     assert word in found.cause
     crossing = 20.0 + limit / 0.02
-    assert crossing <= found.time < crossing + STEP + 1e-9
+    assert crossing + 1.0 <= found.time < crossing + 1.0 + STEP + 1e-9  # held for attitude_time, 1 s
     assert loss(**{column: lambda t: np.full_like(t, 0.99 * limit)}) is None
+    gust = {column: lambda t: np.where((t > 30.0) & (t < 30.9), 1.2 * limit, 0.0)}  # past it for 0.9 s
+    assert loss(**gust) is None
 
 
 def test_leaving_the_altitude_band_is_a_loss():

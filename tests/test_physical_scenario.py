@@ -71,7 +71,7 @@ def test_without_the_trim_the_physical_release_is_lost(archive) -> None:
     (release,) = run.summary.releases
     assert run.summary.outcome == "lost" and release.recovered is False  # its window ends at the loss
     assert release.peak_roll > 0.5
-    assert RELEASE + 2.8 < run.summary.loss_time < RELEASE + 3.4  # tilted past the 30 deg tilt_max
+    assert RELEASE + 3.8 < run.summary.loss_time < RELEASE + 4.4  # past the 30 deg tilt_max for 1 s
     assert run.result["Plant.z"].min() < 1e-6
     t, roll = run.result.time, np.abs(run.result["Plant.phi"])
     assert t[np.nonzero((t > RELEASE) & (roll > 0.5))[0][0]] - RELEASE == pytest.approx(3.1, abs=0.3)

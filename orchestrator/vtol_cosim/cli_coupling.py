@@ -44,8 +44,8 @@ def add_flight_options(parser: argparse.ArgumentParser, every: str = "") -> None
         default=[],
         metavar="NAME=VALUE",
         help="a limit of the flight envelope (repeatable; SI units): attitude_limit [rad, default the "
-        "Controller's tilt_max], altitude_band [m, 10], saturation_time [s, 2], takeoff_height [m, 1], "
-        "omega_max, omega_min [rad/s, the Controller's]; a flight leaving it is lost",
+        "Controller's tilt_max], attitude_time [s, 1], altitude_band [m, 10], saturation_time [s, 2], "
+        "takeoff_height [m, 1], omega_max, omega_min [rad/s, the Controller's]; a flight leaving it is lost",
     )
 
 

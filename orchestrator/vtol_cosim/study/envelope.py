@@ -4,10 +4,12 @@ A flight is **lost** at the first communication point where, after take-off, it 
 - ground contact: `Plant.on_ground` (or Plant.z <= 0) once the aircraft has climbed above
   `takeoff_height` while the reference is still above it (a landing the trajectory asks for is none);
 - attitude: |roll| or |pitch| above `attitude_limit` (default: the run's `Controller.tilt_max`, the
-  largest tilt the flight computer ever commands, 30 degrees: past it the aircraft is out of control);
+  largest tilt the flight computer ever commands, 30 degrees) for `attitude_time` seconds in a row
+  (a gust may tip a controlled aircraft past it for a moment; a lost one stays there);
 - altitude band: |Plant.z - Trajectory.z_ref| above `altitude_band`;
 - rotor saturation: a rotor held at the run's `Controller.omega_max` or `omega_min` for
-  `saturation_time` seconds in a row (lost at the end of that time).
+  `saturation_time` seconds in a row.
+A rule that holds for a time is met, and the aircraft lost, at the end of that time.
 The flight itself is flown to its stop time; what is measured after the loss means nothing, so the
 summary leaves it out (summary.py). Every limit is a parameter (`Envelope`, `--envelope NAME=VALUE`).
 """
@@ -34,6 +36,7 @@ class Envelope:
     """The limits a flight must stay within [SI: m, rad, s, rad/s]; None: the run's Controller value."""
 
     attitude_limit: float | None = None
+    attitude_time: float = 1.0
     altitude_band: float = 10.0
     saturation_time: float = 2.0
     takeoff_height: float = 1.0
@@ -68,6 +71,7 @@ class Limits:
     """The envelope with every limit known (the Controller's values filled in)."""
 
     attitude_limit: float
+    attitude_time: float
     altitude_band: float
     saturation_time: float
     takeoff_height: float
@@ -75,7 +79,7 @@ class Limits:
     omega_min: float
 
 
-DEFAULT_LIMITS = Limits(math.radians(30.0), 10.0, 2.0, 1.0, 13.0, 0.0)
+DEFAULT_LIMITS = Limits(math.radians(30.0), 1.0, 10.0, 2.0, 1.0, 13.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -104,6 +108,7 @@ def flight_limits(plan: Plan, envelope: Envelope) -> Limits:
 
     return Limits(
         attitude_limit=own(envelope.attitude_limit, "tilt_max", DEFAULT_LIMITS.attitude_limit),
+        attitude_time=envelope.attitude_time,
         altitude_band=envelope.altitude_band,
         saturation_time=envelope.saturation_time,
         takeoff_height=envelope.takeoff_height,
@@ -146,12 +151,11 @@ def find_loss(result: Result, limits: Limits) -> Loss | None:
         if ground is not None:
             candidates.append((ground, "ground contact"))
     for column, name in (("Plant.phi", "roll"), ("Plant.theta", "pitch")):
-        hit = _first(np.abs(result[column]) > limits.attitude_limit)
+        hit = _held(t, np.abs(result[column]) > limits.attitude_limit, limits.attitude_time)
         if hit is not None:
+            limit, held = limits.attitude_limit, limits.attitude_time
             value = abs(float(result[column][hit]))
-            candidates.append(
-                (hit, f"|{name}| {value:.4f} rad past the limit {limits.attitude_limit:.4f} rad")
-            )
+            candidates.append((hit, f"|{name}| past {limit:.4f} rad for {held:g} s (now {value:.4f} rad)"))
     deviation = np.abs(z - z_ref)
     hit = _first(deviation > limits.altitude_band)
     if hit is not None:
