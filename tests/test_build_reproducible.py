@@ -127,3 +127,21 @@ def test_a_shadow_on_pythonpath_does_not_poison_the_cache(first_build, tmp_path)
         with zipfile.ZipFile(fmu) as zf:
             assert MARKER.encode() not in zf.read("resources/vtol_physics/dryden.py"), fmu.name
         assert fmu.read_bytes() == (first_build / "fmus" / fmu.name).read_bytes(), fmu.name
+
+
+@pytest.mark.parametrize("shadowed", ["vtol_fmi", "vtol_fmus", "pythonfmu"])
+def test_any_shadowed_package_of_the_fmus_sends_the_build_to_an_isolated_interpreter(tmp_path, shadowed):
+    (tmp_path / shadowed).mkdir()
+    (tmp_path / shadowed / "__init__.py").write_text(MARKER)
+    probe = "from vtol_cosim.build.fmus import imports_own_sources; print(imports_own_sources())"
+    env = {**os.environ, "PYTHONPATH": str(tmp_path)}
+    for extra, expected in (({}, "True"), (env, "False")):
+        seen = subprocess.run(
+            [sys.executable, "-c", probe],
+            env=extra or None,
+            cwd="/",
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+        assert seen.stdout.strip() == expected

@@ -26,6 +26,7 @@ import importlib.util
 import inspect
 import subprocess
 import sys
+import sysconfig
 import tempfile
 import zlib
 from collections.abc import Iterator
@@ -187,16 +188,24 @@ def build_all(
 OWN_PACKAGES = {"vtol_fmus": WRAPPER_DIR, "vtol_fmi3": FMI3_PACKAGE} | {p.name: p for p in BUNDLED_PACKAGES}
 
 
+BUILDERS = ("pythonfmu", "pythonfmu3")  # their files go into the FMUs too
+
+
+def _locations(name: str) -> list[Path]:
+    """Where this interpreter imports package `name` from (already imported: from there)."""
+    loaded = sys.modules.get(name)
+    spec = loaded.__spec__ if loaded is not None else importlib.util.find_spec(name)
+    return [] if spec is None else [Path(p).resolve() for p in spec.submodule_search_locations or []]
+
+
 def imports_own_sources() -> bool:
     """Whether this interpreter imports the FMU source packages from the installation's own folders
-    (a PYTHONPATH entry or the current folder may hold others of the same names, found first)."""
-    for name, folder in OWN_PACKAGES.items():
-        loaded = sys.modules.get(name)
-        spec = loaded.__spec__ if loaded is not None else importlib.util.find_spec(name)
-        locations = [] if spec is None else list(spec.submodule_search_locations or [])
-        if [Path(p).resolve() for p in locations] != [folder.resolve()]:
-            return False
-    return True
+    and the builders from the environment's site-packages (a PYTHONPATH entry or the current folder
+    may hold others of the same names, found first)."""
+    if any(_locations(name) != [folder.resolve()] for name, folder in OWN_PACKAGES.items()):
+        return False
+    site = {Path(p).resolve() for p in (sysconfig.get_path("purelib"), sysconfig.get_path("platlib"))}
+    return all(len(found) == 1 and found[0].parent in site for found in map(_locations, BUILDERS))
 
 
 def _build_isolated(dest_dir: Path, names: list[str], fmi_version: int) -> list[Path]:
