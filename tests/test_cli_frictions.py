@@ -115,3 +115,9 @@ def test_the_examples_work_from_anywhere():
                 assert any(word.startswith(folder) for folder in exported), example
         args = make_parser().parse_args(words)
         assert args.command
+
+
+def test_an_unknown_option_before_the_command_is_the_top_levels(capsys):
+    with pytest.raises(SystemExit):
+        main(["--bogus", "list"])
+    assert capsys.readouterr().err.strip().endswith("(see vtol-cosim --help)")

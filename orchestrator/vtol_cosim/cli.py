@@ -74,8 +74,11 @@ class _Parser(argparse.ArgumentParser):
         its own help (`vtol-cosim campaign --help`), not the top level's."""
         namespace, extras = self.parse_known_args(args, namespace)
         if extras:
-            command = self._command_parser(getattr(namespace, "command", None))
-            command.error(f"unrecognized arguments: {' '.join(extras)}")
+            words = list(sys.argv[1:] if args is None else args)
+            command = getattr(namespace, "command", None)
+            before = command in words and extras[0] in words[: words.index(command)]
+            owner = self if before else self._command_parser(command)
+            owner.error(f"unrecognized arguments: {' '.join(extras)}")
         return namespace
 
     def _command_parser(self, command: str | None) -> argparse.ArgumentParser:
