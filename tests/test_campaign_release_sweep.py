@@ -54,3 +54,17 @@ def test_each_kind_of_release_is_its_own_group_with_its_own_label(tmp_path, monk
     points = [line.get_ydata() for line in ax.get_lines()[::2]]  # every flight's point, then the mean bar
     assert [sorted(np.floor(p).astype(int).tolist()) for p in points] == [[1, 1], [2, 2], [3, 3]]
     assert [a.get_title() for a in against] == labels
+
+
+def test_the_printed_figures_group_the_releases_alike(capsys):
+    import pyarrow as pa
+    from vtol_cosim.campaign.cli import _print_excursions
+
+    _print_excursions(pa.Table.from_pandas(sweep()), 2)
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split(":")[0].strip() for line in lines] == [
+        "release of left (150-200 s)",
+        "release of right (150-200 s)",
+        "release of both left + right (150-200 s)",
+    ]
+    assert lines[2].endswith("mean 3.175 m, min 3.150, max 3.200 over 2 flights")

@@ -181,19 +181,18 @@ def campaign_command(args: argparse.Namespace) -> int:
 
 
 def _print_excursions(table, release_slots: int) -> None:
-    from vtol_cosim.campaign.plots import flown_and_kept
-    from vtol_cosim.campaign.rows import release_column
+    """The excursion's spread for each kind of release (the stores it drops), as the plots group them."""
+    from vtol_cosim.campaign.plots import flown_and_kept, release_kinds, releases_by_stores
 
     frame, lost = flown_and_kept(table.to_pandas())
     if lost:
         print(
             f"  {counted(lost, 'lost flight')} (outcome lost in runs.parquet) left out of the figures below"
         )
-    for slot in range(1, release_slots + 1):
-        excursion = frame[release_column(slot, "excursion")].dropna()
-        if len(excursion):
-            print(
-                f"  release {slot}: altitude excursion mean {excursion.mean():.3f} m, "
-                f"min {excursion.min():.3f}, max {excursion.max():.3f} "
-                f"over {counted(len(excursion), 'flight')}"
-            )
+    releases = releases_by_stores(frame, release_slots)
+    for kind, label in release_kinds(releases):
+        excursion = releases.loc[releases["stores"] == kind, "excursion"]
+        print(
+            f"  release of {label}: altitude excursion mean {excursion.mean():.3f} m, "
+            f"min {excursion.min():.3f}, max {excursion.max():.3f} over {counted(len(excursion), 'flight')}"
+        )

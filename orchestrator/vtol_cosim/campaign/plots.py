@@ -82,6 +82,11 @@ def _kinds(releases: pd.DataFrame) -> list[str]:
     return sorted(releases["stores"].unique(), key=lambda s: (s.count("+"), s))
 
 
+def release_kinds(releases: pd.DataFrame) -> list[tuple[str, str]]:
+    """Each kind of release (`releases_by_stores`' `stores`) with its label: `left (150-200 s)`."""
+    return [(kind, _kind_label(releases, kind)) for kind in _kinds(releases)]
+
+
 def _kind_label(releases: pd.DataFrame, kind: str) -> str:
     times = releases.loc[releases["stores"] == kind, "time"]
     which = " + ".join(s.removeprefix("t_release_") for s in kind.split("+"))
