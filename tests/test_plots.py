@@ -96,11 +96,11 @@ def test_every_altitude_zoom_has_a_legend(figures, tmp_path):
         assert names[:2] == ["desired z_ref", "actual z"]
 
 
-def test_no_altitude_zoom_legend_lies_over_a_curve(figures, tmp_path):
+def test_no_zoom_legend_lies_over_a_curve(figures, tmp_path):
     """The issue saw legends over the curves: each zoom keeps its top free for the legend."""
     plots.flight_plots(synthetic_flight(), tmp_path)
     _, *zooms = figures["altitude.png"].axes
-    for zoom in zooms:
+    for zoom in zooms + figures["attitude.png"].axes[3:]:
         legend = zoom.get_legend().get_window_extent()
         for line in zoom.get_lines()[
             :2

@@ -36,7 +36,7 @@ if TYPE_CHECKING:
     from vtol_cosim.study.summary import FlightSummary
 
 DPI = 110
-LEGEND_ROOM = 0.3  # the top part of an altitude zoom kept free of curves for its legend
+LEGEND_ROOM = 0.3  # the top part of a zoom kept free of curves for its legend
 ZOOM_BEFORE, ZOOM_AFTER = 10.0, 50.0
 ATTITUDE_ZOOM_BEFORE, ATTITUDE_ZOOM_AFTER = 2.0, 10.0
 DIAGONAL, OFF_DIAGONAL = ("Ixx", "Iyy", "Izz"), ("Ixy", "Ixz", "Iyz")
@@ -202,8 +202,8 @@ def altitude(data: FlightData, path: Path, title: str) -> Path:
 
 
 def _headroom(ax, values: np.ndarray) -> None:  # noqa: ANN001 - an Axes
-    """Y limits with the top LEGEND_ROOM of the axes above every curve: the legend goes there,
-    never over a curve."""
+    """Y limits with the top LEGEND_ROOM of a zoom above every curve: the legend goes there, never
+    over a curve."""
     low, high = (float(values.min()), float(values.max())) if len(values) else (0.0, 1.0)
     span = max(high - low, 1e-3)
     ax.set_ylim(low - 0.05 * span, high + span * LEGEND_ROOM / (1.0 - LEGEND_ROOM))
@@ -224,15 +224,17 @@ def attitude(data: FlightData, path: Path, title: str) -> Path:
         t = data.time
         for zoom, r in zip(zooms, releases):
             near = (t >= r.time - ATTITUDE_ZOOM_BEFORE) & (t <= r.time + ATTITUDE_ZOOM_AFTER)
-            for name, label in (("phi", "roll"), ("theta", "pitch")):
-                zoom.plot(t[near], np.degrees(data[f"Plant.{name}"][near]), label=label)
+            angles = [np.degrees(data[f"Plant.{name}"][near]) for name in ("phi", "theta")]
+            for angle, label in zip(angles, ("roll", "pitch")):
+                zoom.plot(t[near], angle, label=label)
             zoom.axvline(r.time, color="grey", lw=0.8, ls=":")
             _mark_loss(zoom, data)
+            _headroom(zoom, np.concatenate(angles))
             peak = _peak_roll_caption(t[near], data["Plant.phi"][near], r.time)
             zoom.set_title(f"{r.captions['attitude']}\n{peak}", fontsize=9)
             zoom.set_xlabel("time [s]")
             zoom.set_ylabel("angle [deg]")
-            zoom.legend(fontsize=8, loc="upper left")
+            zoom.legend(fontsize=8, loc="upper left", ncol=2)
     for ax, name, label in zip(axes, ("phi", "theta", "psi"), ("roll phi", "pitch theta", "yaw psi")):
         ax.plot(data.time, np.degrees(data[f"Plant.{name}"]), color="tab:blue", label=label)
         if name == "psi" and "Trajectory.psi_ref" in data:
