@@ -122,7 +122,8 @@ def test_the_installed_command_works_in_an_empty_folder(installed: Path, tmp_pat
     work.mkdir()
     listing = _run(installed, work, cache, "list")
     assert listing.returncode == 0, listing.stderr
-    assert [line.split()[0] for line in listing.stdout.splitlines()] == scenario_names()
+    names = [line.split()[0] for line in listing.stdout.splitlines() if not line.startswith(" ")]
+    assert names == scenario_names()  # each with its parameter sets' descriptions, one a line
 
     run = _run(installed, work, cache, "run", "staggered", "--out", "s", "--stop", "5")
     assert run.returncode == 0, run.stderr

@@ -24,13 +24,13 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import inspect
+import os
 import subprocess
 import sys
-import sysconfig
 import tempfile
 import zlib
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -198,14 +198,23 @@ def _locations(name: str) -> list[Path]:
     return [] if spec is None else [Path(p).resolve() for p in spec.submodule_search_locations or []]
 
 
+def _shadowing_folders() -> set[Path]:
+    """Folders a shadow comes from: the PYTHONPATH entries and the current folder (what `python -I`
+    leaves off the import path)."""
+    entries = [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]
+    with suppress(OSError):  # a removed current folder shadows nothing
+        entries.append(os.getcwd())
+    return {Path(p).resolve() for p in entries}
+
+
 def imports_own_sources() -> bool:
     """Whether this interpreter imports the FMU source packages from the installation's own folders
-    and the builders from the environment's site-packages (a PYTHONPATH entry or the current folder
-    may hold others of the same names, found first)."""
+    and the builders (pythonfmu, pythonfmu3) from elsewhere than PYTHONPATH or the current folder,
+    where others of the same names would be found first."""
     if any(_locations(name) != [folder.resolve()] for name, folder in OWN_PACKAGES.items()):
         return False
-    site = {Path(p).resolve() for p in (sysconfig.get_path("purelib"), sysconfig.get_path("platlib"))}
-    return all(len(found) == 1 and found[0].parent in site for found in map(_locations, BUILDERS))
+    shadows = _shadowing_folders()
+    return all(len(found) == 1 and found[0].parent not in shadows for found in map(_locations, BUILDERS))
 
 
 def _build_isolated(dest_dir: Path, names: list[str], fmi_version: int) -> list[Path]:
