@@ -121,3 +121,17 @@ def test_an_unknown_option_before_the_command_is_the_top_levels(capsys):
     with pytest.raises(SystemExit):
         main(["--bogus", "list"])
     assert capsys.readouterr().err.strip().endswith("(see vtol-cosim --help)")
+
+
+def test_a_release_not_recovered_in_its_window_is_not_reported_with_a_recovery_time():
+    """The issue read "recovery 100.0 s" for a release that never came back into its band."""
+    from vtol_cosim.cli import _release_figures
+    from vtol_cosim.study.summary import Release
+
+    figures = dict(
+        error_before=0.0, noise_before=0.0, peak_roll=0.1, peak_roll_delay=1.0, lowest_altitude=20.0
+    )
+    stuck = Release(200.0, ("t_release_left",), 40.0, 36.0, 1.5, 3.0, 100.0, False, **figures)
+    back = Release(200.0, ("t_release_left",), 40.0, 36.0, 1.5, 3.0, 22.0, True, **figures)
+    assert _release_figures(stuck).endswith("not recovered within its 100.0 s window")
+    assert _release_figures(back).endswith("recovery 22.0 s")

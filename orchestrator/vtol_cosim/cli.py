@@ -259,7 +259,12 @@ def _release_figures(r) -> str:  # noqa: ANN001 - a study.summary.Release
     mass = f"mass {r.mass_before:.2f} -> {r.mass_after:.2f} kg"
     if r.excursion is None:
         return f"{mass}, after the loss of the aircraft: not measured"
-    recovery = "lost before recovering" if r.recovery_time is None else f"recovery {r.recovery_time:.1f} s"
+    if r.recovery_time is None:
+        recovery = "lost before recovering"
+    elif not r.recovered:
+        recovery = f"not recovered within its {r.recovery_time:.1f} s window"
+    else:
+        recovery = f"recovery {r.recovery_time:.1f} s"
     return f"{mass}, altitude excursion {r.excursion:.3f} m, {recovery}"
 
 
