@@ -3,7 +3,8 @@
 Every error ends in one line on stderr, `vtol-cosim: error: ...`, naming the file, element or
 variable, and no traceback (`--debug` shows it): exit code 2 for bad input (command-line values
 included), 1 for a run that fails, 3 for an internal error (a bug), 130 after Ctrl-C and 143
-after SIGTERM (docs/errors.md).
+after SIGTERM (docs/errors.md). A flight that completes but loses its aircraft (study/envelope.py)
+ends with 4, the loss in its summary line.
 """
 
 from __future__ import annotations
