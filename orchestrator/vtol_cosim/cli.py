@@ -3,7 +3,8 @@
 Every error ends in one line on stderr, `vtol-cosim: error: ...`, naming the file, element or
 variable, and no traceback (`--debug` shows it): exit code 2 for bad input (command-line values
 included), 1 for a run that fails, 3 for an internal error (a bug), 130 after Ctrl-C and 143
-after SIGTERM (docs/errors.md).
+after SIGTERM (docs/errors.md). A flight that completes but loses its aircraft (study/envelope.py)
+ends with 4, the loss in its summary line.
 """
 
 from __future__ import annotations
@@ -15,38 +16,56 @@ from pathlib import Path
 
 from vtol_cosim import __version__
 from vtol_cosim.campaign.cli import register as register_campaign
-from vtol_cosim.cli_coupling import add_coupling_options, coupling_settings
+from vtol_cosim.cli_coupling import add_flight_options, coupling_settings
 from vtol_cosim.cli_types import ascii_float, ascii_int
 from vtol_cosim.components.cli import register as register_components
 from vtol_cosim.components.options import add_replace_options
-from vtol_cosim.errors import EXIT_BAD_INPUT, EXIT_INTERNAL_ERROR, EXIT_RUN_FAILED, Interrupted, one_line
-from vtol_cosim.master.algorithms import ALGORITHMS
+from vtol_cosim.errors import (
+    EXIT_BAD_INPUT,
+    EXIT_FLIGHT_LOST,
+    EXIT_INTERNAL_ERROR,
+    EXIT_RUN_FAILED,
+    Interrupted,
+    one_line,
+)
+from vtol_cosim.wording import counted
 
 EPILOG = """\
 examples:
   vtol-cosim paper --out results/            both flights of the study, plots, comparison with the paper
   vtol-cosim list                            the scenarios you can run
-  vtol-cosim run simultaneous --out runs/sim both stores released at 200 s, wind on
+  vtol-cosim run simultaneous --out runs/s1  both stores released at 200 s, wind on
   vtol-cosim run staggered --out runs/stag --algorithm gauss-seidel --step 0.005
   vtol-cosim run calm --out runs/calm --set Controller.Kp_t=30 --stop 250
-  vtol-cosim run ssp/simultaneous.ssp --out runs/seed7 --seed 7
-  vtol-cosim validate ssp/staggered.ssp      check an archive, folder or .ssd without running it
-  vtol-cosim build                           rebuild fmus/*.fmu and ssp/*.ssp from the sources
+  vtol-cosim run simultaneous --out runs/seed7 --seed 7 --outputs summary,plots
+  vtol-cosim validate staggered              check a scenario, archive, folder or .ssd without running it
+  vtol-cosim build                           fmus/*.fmu and ssp/*.ssp from the sources (what changed)
   vtol-cosim build --fmi-version 3           the same as FMI 3.0, in fmus/fmi3/ and ssp/fmi3/
-  vtol-cosim export fmus-for-my-tool/        the five FMUs and the .ssp archives, to take elsewhere
+  vtol-cosim export my-tool/                 the five FMUs and the .ssp archives, to take elsewhere
+  vtol-cosim run my-tool/ssp/staggered.ssp --out runs/s
+                                             a system by its path: an .ssp, an unpacked folder, an .ssd
   vtol-cosim campaign simultaneous --runs 10 --vary Wind.W20=7.72,15.4,23.2 --out camp/w20
                                              10 seeds x 3 turbulence levels, flown in parallel
   vtol-cosim check-fmu mine.fmu --as Controller   your FMU against the contract and our FMU's tests
   vtol-cosim paper --out mine/ --replace Controller=mine.fmu   the study flown with your FMU
 
-`run` and `paper` build whatever FMU or archive is missing or older than its sources first:
+`run` and `paper` build whatever FMU or archive is missing or not of its current sources first:
 inside the clone vtol-cosim is installed from into its fmus/ and ssp/, anywhere else into a
 cache folder of this installation (`vtol-cosim build --help` names it).
 An output folder gets results.csv (time, then Component.variable), results.mat, summary.json
-and PNG plots.
+and PNG plots (--outputs chooses). A flight whose aircraft leaves its envelope (ground contact,
+attitude, altitude band, rotor saturation: --envelope) is lost: the summary line says when and why,
+and the command exits with 4.
 """
 
-__all__ = ["EXIT_BAD_INPUT", "EXIT_INTERNAL_ERROR", "EXIT_RUN_FAILED", "main", "make_parser"]
+__all__ = [
+    "EXIT_BAD_INPUT",
+    "EXIT_FLIGHT_LOST",
+    "EXIT_INTERNAL_ERROR",
+    "EXIT_RUN_FAILED",
+    "main",
+    "make_parser",
+]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -55,20 +74,58 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message: str):
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {one_line(message)} (see {self.prog} --help)\n")
 
+    def parse_args(self, args=None, namespace=None):  # noqa: ANN001, ANN201 - argparse's signature
+        """As argparse, but arguments no parser knows are the chosen command's error, which points at
+        its own help (`vtol-cosim campaign --help`), not the top level's."""
+        namespace, extras = self.parse_known_args(args, namespace)
+        if extras:
+            words = list(sys.argv[1:] if args is None else args)
+            command = getattr(namespace, "command", None)
+            before = command in words and extras[0] in words[: words.index(command)]
+            owner = self if before else self._command_parser(command)
+            owner.error(f"unrecognized arguments: {' '.join(extras)}")
+        return namespace
+
+    def _command_parser(self, command: str | None) -> argparse.ArgumentParser:
+        """The subcommand's parser (this one when there is none)."""
+        for action in self._actions:
+            if isinstance(action, argparse._SubParsersAction) and command in action.choices:
+                return action.choices[command]
+        return self
+
 
 def _build(args: argparse.Namespace) -> int:
     from vtol_cosim.build.fmus import build_all, output_dirs, pack_all, stale_fmus
 
+    if args.out is not None:
+        _require_folder(Path(args.out), "--out" if args.command == "build" else "DIR")
     fmu_dir, ssp_dir = output_dirs(args.fmi_version, None if args.out is None else Path(args.out))
-    for path in build_all(fmu_dir, names=args.fmus or None, fmi_version=args.fmi_version):
+    built = build_all(fmu_dir, names=args.fmus or None, fmi_version=args.fmi_version)
+    for path in built:
         print(f"built {path}")
-    if not args.fmus or not stale_fmus(fmu_dir):
+    if not built:
+        print(f"the FMUs in {fmu_dir} are those of the sources: nothing to build")
+    if not args.fmus or not stale_fmus(fmu_dir, args.fmi_version):
         try:
-            for path in pack_all(fmu_dir, ssp_dir):
-                print(f"packed {path}")
+            packed = pack_all(fmu_dir, ssp_dir)
         except FileNotFoundError as error:
             print(f"not packed: {error}", file=sys.stderr)
+            return 0
+        for path in packed:
+            print(f"packed {path}")
+        if not packed:
+            print(f"the archives in {ssp_dir} hold what they would be packed from: nothing to pack")
     return 0
+
+
+def _require_folder(path: Path, element: str) -> None:
+    """A ConfigurationError unless `path` and what is above it are folders (or not there yet)."""
+    from vtol_cosim.errors import ConfigurationError
+
+    for part in (path, *path.parents):
+        if part.exists() and not part.is_dir():
+            why = "give a folder" if part == path else f"{path} cannot be a folder"
+            raise ConfigurationError(f"{part} is a file: {why}", element=element)
 
 
 def _progress_bar(stop: float, label: str):
@@ -89,6 +146,7 @@ def _spec(args: argparse.Namespace, source: str, out_dir: Path):
     from vtol_cosim.api import ScenarioSpec
     from vtol_cosim.components.options import replacements_from_args
     from vtol_cosim.plan.checks import Override
+    from vtol_cosim.study.envelope import Envelope
 
     return ScenarioSpec(
         source=source,
@@ -102,8 +160,31 @@ def _spec(args: argparse.Namespace, source: str, out_dir: Path):
         worker_components=_names(args.worker_components),
         coupling=coupling_settings(args),
         replace={r.component: r for r in replacements_from_args(args)},
+        envelope=Envelope.parse(args.envelope),
+        outputs=_outputs(args.outputs),
         **_checkpoint_options(args),
     )
+
+
+OUTPUT_NAMES = ("csv", "mat", "summary", "plots")
+
+
+def _outputs(text: str | None):
+    """`--outputs csv,summary` as api.Outputs (None: every output)."""
+    from vtol_cosim.api import Outputs
+    from vtol_cosim.errors import ConfigurationError
+
+    if text is None:
+        return Outputs()
+    names = [n.strip() for n in text.split(",")]
+    unknown = [n for n in names if n not in OUTPUT_NAMES]
+    if unknown or not any(names):
+        raise ConfigurationError(
+            f"{', '.join(repr(n) for n in unknown) or 'nothing'}: give a comma-separated list of "
+            f"{', '.join(OUTPUT_NAMES)}",
+            element="--outputs",
+        )
+    return Outputs(**{name: name in names for name in OUTPUT_NAMES})
 
 
 def _checkpoint_options(args: argparse.Namespace) -> dict:
@@ -145,33 +226,59 @@ def _report(run) -> None:
     if unconnected:
         names = ", ".join(w.variable for w in unconnected)
         print(
-            f"note: {len(unconnected)} inputs not connected, they keep their start values: {names}",
+            f"note: {counted(len(unconnected), 'input')} not connected, keeping the start values: {names}",
             file=sys.stderr,
         )
     report = run.report
     if report.ended:
         print(f"note: {report.ended}", file=sys.stderr)
     simulated = report.end_time - run.grid.start
+    summary = run.summary
+    lost = (
+        ""
+        if summary is None or summary.loss_time is None
+        else f"aircraft LOST at t = {summary.loss_time:g} s ({summary.loss_cause}); "
+    )
     print(
-        f"{run.scenario}: {report.communication_points} points to t = {report.end_time:g} s in "
+        f"{run.scenario}: {lost}{report.communication_points} points to t = {report.end_time:g} s in "
         f"{report.wall_time:.1f} s ({simulated / max(report.wall_time, 1e-9):.0f}x real time)"
     )
     if report.note:
         print(f"  {report.note}")
     if run.summary is not None:
         for r in run.summary.releases:
-            print(
-                f"  release of {', '.join(r.stores)} at {r.time:g} s: mass {r.mass_before:.2f} -> "
-                f"{r.mass_after:.2f} kg, altitude excursion {r.excursion:.3f} m, "
-                f"recovery {r.recovery_time:.1f} s"
-            )
+            print(f"  release of {', '.join(r.stores)} at {r.time:g} s: {_release_figures(r)}")
         roll, pitch = run.summary.peak_roll, run.summary.peak_pitch
         print(
             f"  tracking RMSE {run.summary.tracking_rmse:.3f} m, peak roll {roll:.4f} rad "
             f"({math.degrees(roll):.2f} deg), peak pitch {pitch:.4f} rad ({math.degrees(pitch):.2f} deg)"
         )
+    if run.spec.resume_from is not None:
+        print(f"  continued the flight saved in {run.spec.resume_from}")
+    for at, path in run.spec.checkpoints:
+        print(f"  checkpoint at t = {at:g} s written to {path}")
     if run.files:
-        print(f"  wrote {len(run.files)} files to {run.files[0].parent}")
+        print(f"  wrote {counted(len(run.files), 'file')} to {run.files[0].parent}")
+
+
+def _release_figures(r) -> str:  # noqa: ANN001 - a study.summary.Release
+    """What the summary line says of one release: its figures, or why there are none or few."""
+    mass = f"mass {r.mass_before:.2f} -> {r.mass_after:.2f} kg"
+    if r.excursion is None:
+        return f"{mass}, after the loss of the aircraft: not measured"
+    if r.recovery_time is None:
+        recovery = "lost before recovering"
+    elif not r.recovered:
+        recovery = f"not recovered within its {r.recovery_time:.1f} s window"
+    else:
+        recovery = f"recovery {r.recovery_time:.1f} s"
+    return f"{mass}, altitude excursion {r.excursion:.3f} m, {recovery}"
+
+
+def _exit_code(*runs) -> int:  # noqa: ANN002 - api.RunResult
+    """EXIT_FLIGHT_LOST when a flight lost its aircraft (docs/errors.md), else 0."""
+    lost = any(run.summary is not None and run.summary.loss_time is not None for run in runs)
+    return EXIT_FLIGHT_LOST if lost else 0
 
 
 def _start_plots() -> None:
@@ -183,8 +290,9 @@ def _start_plots() -> None:
 
 def _run(args: argparse.Namespace) -> int:
     _start_plots()
-    _report(_run_one(_spec(args, args.scenario, Path(args.out)), str(args.scenario)))
-    return 0
+    run = _run_one(_spec(args, args.scenario, Path(args.out)), str(args.scenario))
+    _report(run)
+    return _exit_code(run)
 
 
 def _paper(args: argparse.Namespace) -> int:
@@ -195,17 +303,18 @@ def _paper(args: argparse.Namespace) -> int:
     _start_plots()
     out = Path(args.out)
     check_encodable(out)
-    summaries = {}
+    summaries, runs = {}, []
     with drawn_at_end():  # the second flight flies while the first one's plots are drawn
         for scenario in ("simultaneous", "staggered"):
             refuse_link(out / scenario)
             run = _run_one(_spec(args, scenario, out / scenario), scenario)
             _report(run)
             summaries[scenario] = run.summary
+            runs.append(run)
     path = write_comparison(summaries, out)
     print(path.read_text(encoding="utf-8"))
     print(f"comparison written to {path}")
-    return 0
+    return _exit_code(*runs)
 
 
 def _validate(args: argparse.Namespace) -> int:
@@ -233,7 +342,7 @@ def _validate(args: argparse.Namespace) -> int:
     errors = sum(1 for p in found if p.severity == "error") + sum(1 for p in problems if p.endswith("(XSD)"))
     for problem in problems:
         print(one_line(problem))
-    print(one_line(f"{path}: {errors} errors, {len(problems) - errors} warnings"))
+    print(one_line(f"{path}: {counted(errors, 'error')}, {counted(len(problems) - errors, 'warning')}"))
     return EXIT_BAD_INPUT if errors else 0
 
 
@@ -241,33 +350,24 @@ def _list(args: argparse.Namespace) -> int:
     from vtol_cosim.build.fmus import scenario_description, scenario_names
 
     for name in scenario_names():
-        print(f"{name:14s} {scenario_description(name)}")
+        sets = scenario_description(name)
+        first, *others = sets or [("", "")]
+        print(f"{name:14s} {': '.join(p for p in first if p)}")
+        for component, text in others:
+            print(f"{'':14s} {component}: {text}")
     return 0
 
 
 def _add_run_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, metavar="DIR", help="output folder (created if needed)")
     parser.add_argument(
-        "--stop", type=ascii_float, metavar="S", help="stop time [s] (default: the SSD's, 300 s)"
+        "--outputs",
+        metavar="LIST",
+        help="the files to write, comma-separated: csv (results.csv), mat (results.mat), summary "
+        "(summary.json), plots (the PNGs); default all",
     )
-    parser.add_argument(
-        "--step", type=ascii_float, metavar="H", help="communication step [s] (default: the SSD's, 0.01)"
-    )
-    parser.add_argument(
-        "--algorithm",
-        choices=tuple(ALGORITHMS),
-        default="jacobi",
-        help="coupling: " + " or ".join(f"{name} ({a.summary})" for name, a in ALGORITHMS.items()),
-    )
-    add_coupling_options(parser)
+    add_flight_options(parser)
     add_replace_options(parser)
-    parser.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="Component.parameter=value",
-        help="override a parameter (repeatable), e.g. --set Wind.W20=15.4",
-    )
     parser.add_argument("--seed", type=ascii_int, metavar="N", help="seed of every random stream (Wind.seed)")
     parser.add_argument(
         "--processes",
@@ -396,6 +496,14 @@ def make_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _os_error_text(error: Exception) -> str:
+    """`notes.txt/fmus: Not a directory` for an OSError naming its file (not "[Errno 20] ...")."""
+    if isinstance(error, OSError) and error.filename is not None and error.strerror:
+        other = f" -> {error.filename2}" if error.filename2 is not None else ""
+        return f"{error.filename}{other}: {error.strerror}"
+    return str(error)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command; every error becomes one line on stderr and an exit code (see the module docstring)."""
     from vtol_cosim import cpu_load
@@ -422,7 +530,7 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, OSError) as error:  # bad input met outside our checks (build, file system)
         if args.debug:
             raise
-        print(f"vtol-cosim: error: {one_line(str(error))}", file=sys.stderr)
+        print(f"vtol-cosim: error: {one_line(_os_error_text(error))}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except Exception as error:  # a bug: one line, the traceback under --debug
         if args.debug:

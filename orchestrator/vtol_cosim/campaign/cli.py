@@ -12,9 +12,11 @@ import argparse
 import sys
 from pathlib import Path
 
+from vtol_cosim.cli_coupling import add_flight_options, coupling_settings
 from vtol_cosim.cli_types import ascii_float, ascii_int
 from vtol_cosim.components.options import add_replace_options, swapped_source
 from vtol_cosim.errors import ConfigurationError
+from vtol_cosim.wording import counted
 
 EXIT_INCOMPLETE = 1
 
@@ -75,9 +77,7 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
         "--scheduler", metavar="tcp://HOST:PORT", help="run on the Dask cluster of this scheduler instead"
     )
     parser.add_argument("--out", required=True, metavar="DIR", help="output folder (created if needed)")
-    parser.add_argument(
-        "--stop", type=ascii_float, metavar="S", help="stop time [s] (default: the SSD's, 300 s)"
-    )
+    add_flight_options(parser, "every flight")
     parser.add_argument(
         "--timeout",
         type=ascii_float,
@@ -96,6 +96,24 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     return parser
 
 
+BRANCHING_ALGORITHMS = ("jacobi", "gauss-seidel")
+
+
+def flight_settings(args: argparse.Namespace):
+    """The FlightSettings of `--set`, `--step`, `--algorithm`, the coupling options and `--envelope`."""
+    from vtol_cosim.campaign.spec import FlightSettings
+    from vtol_cosim.plan.checks import Override
+    from vtol_cosim.study.envelope import Envelope
+
+    return FlightSettings(
+        overrides=tuple(Override.parse(text) for text in args.set),
+        step_size=args.step,
+        algorithm=args.algorithm,
+        coupling=coupling_settings(args),
+        envelope=Envelope.parse(args.envelope),
+    )
+
+
 def campaign_command(args: argparse.Namespace) -> int:
     from vtol_cosim.campaign.run import prepare_campaign, run_campaign
     from vtol_cosim.campaign.runner import DaskCluster, LocalPool, default_workers
@@ -103,13 +121,27 @@ def campaign_command(args: argparse.Namespace) -> int:
 
     variations = tuple(Variation.parse(text) for text in args.vary)
     scenario = swapped_source(args, Path(args.out))  # the scenario itself without --replace
-    prepared = prepare_campaign(
-        scenario, args.runs, seed=args.seed, variations=variations, stop_time=args.stop
-    )
+    settings = flight_settings(args)
     if args.branch and args.scheduler:
         raise ConfigurationError(
             "--branch flies on local workers only, not with --scheduler", element="--branch"
         )
+    if args.branch and (
+        settings.algorithm not in BRANCHING_ALGORITHMS or settings.coupling.extrapolation.active
+    ):
+        raise ConfigurationError(
+            f"--branch continues checkpoints, which need --algorithm {' or '.join(BRANCHING_ALGORITHMS)} "
+            "without extrapolation",
+            element="--branch",
+        )
+    prepared = prepare_campaign(
+        scenario,
+        args.runs,
+        seed=args.seed,
+        variations=variations,
+        stop_time=args.stop,
+        settings=settings,
+    )
     if args.branch:
         from vtol_cosim.campaign.branching import BranchingPool
 
@@ -132,29 +164,38 @@ def campaign_command(args: argparse.Namespace) -> int:
     rate = result.flown / result.wall_time if result.wall_time > 0 else 0.0
     if result.flown:
         print(
-            f"flew {result.flown} flights in {result.wall_time:.1f} s ({rate:.2f} flights/s): "
+            f"flew {counted(result.flown, 'flight')} in {result.wall_time:.1f} s ({rate:.2f} flights/s): "
             f"{counts['ok']} ok, {counts['failed']} failed, {counts['crashed']} crashed"
             + (f", {counts['timeout']} timed out" if counts["timeout"] else "")
         )
     _print_excursions(result.table, prepared.release_slots)
-    plots = f"{len(result.files)} plots" if result.files else "no plots (no flight ended ok with a release)"
-    print(f"wrote {out / 'runs.parquet'} ({result.table.num_rows} flights) and {plots}")
+    plots = (
+        counted(len(result.files), "plot") if result.files else "no plots (no flight ended ok with a release)"
+    )
+    print(f"wrote {out / 'runs.parquet'} ({counted(result.table.num_rows, 'flight')}) and {plots}")
     again = counts["crashed"] + counts["timeout"]
     if again:
-        print(f"{again} flights crashed or timed out: the same command flies them again", file=sys.stderr)
+        print(
+            f"{counted(again, 'flight')} crashed or timed out: the same command flies them again",
+            file=sys.stderr,
+        )
         return EXIT_INCOMPLETE
     return 0
 
 
 def _print_excursions(table, release_slots: int) -> None:
-    from vtol_cosim.campaign.rows import release_column
+    """The excursion's spread for each kind of release (the stores it drops), as the plots group them."""
+    from vtol_cosim.campaign.plots import flown_and_kept, release_kinds, releases_by_stores
 
-    frame = table.to_pandas()
-    frame = frame[frame["status"] == "ok"]
-    for slot in range(1, release_slots + 1):
-        excursion = frame[release_column(slot, "excursion")].dropna()
-        if len(excursion):
-            print(
-                f"  release {slot}: altitude excursion mean {excursion.mean():.3f} m, "
-                f"min {excursion.min():.3f}, max {excursion.max():.3f} over {len(excursion)} flights"
-            )
+    frame, lost = flown_and_kept(table.to_pandas())
+    if lost:
+        print(
+            f"  {counted(lost, 'lost flight')} (outcome lost in runs.parquet) left out of the figures below"
+        )
+    releases = releases_by_stores(frame, release_slots)
+    for kind, label in release_kinds(releases):
+        excursion = releases.loc[releases["stores"] == kind, "excursion"]
+        print(
+            f"  release of {label}: altitude excursion mean {excursion.mean():.3f} m, "
+            f"min {excursion.min():.3f}, max {excursion.max():.3f} over {counted(len(excursion), 'flight')}"
+        )
