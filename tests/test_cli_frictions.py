@@ -110,8 +110,8 @@ def test_the_examples_work_from_anywhere():
     exported = [e.split()[2] for e in examples if e.startswith("vtol-cosim export ")]
     for example in examples:
         words = example.split()[1:]
-        for word in words:
-            if word.endswith((".ssp", ".ssd")):
+        for before, word in zip(["", *words], words):
+            if word.endswith((".ssp", ".ssd")) and before != "--out":  # what --out names is written
                 assert any(word.startswith(folder) for folder in exported), example
         args = make_parser().parse_args(words)
         assert args.command
