@@ -76,24 +76,17 @@ def _inline(values: dict[str, float]) -> str:
     )
 
 
-def _ssv_binding(prefix: str) -> str:
-    return (
-        f'<ssd:ParameterBindings><ssd:ParameterBinding source="shared.ssv" prefix="{prefix}"/>'
-        "</ssd:ParameterBindings>"
-    )
-
-
 def ssd(extra: dict[str, dict[str, float]] | None = None, in_cm: bool = False) -> str:
-    """The ring; `extra` adds inline values per component (after the others); `in_cm`: A's connector
-    y in cm (A's FMU gives y in m: the master converts, then the transformation applies)."""
+    """The ring; `extra` adds inline values per component (after the others: on A's own bindings,
+    for B and C at the system's level after shared.ssv, by hierarchical names, SSP 1.0 §5.3.3);
+    `in_cm`: A's connector y in cm (A's FMU gives y in m: the master converts, then the
+    transformation applies)."""
     extra = extra or {}
     components = []
     for name, version in VERSION.items():
-        bindings = _inline(VALUES[name]) if name == "A" else _ssv_binding(f"{name}.")
-        if name in extra:
-            bindings = bindings.replace(
-                "</ssd:ParameterBindings>", _inline(extra[name])[len("<ssd:ParameterBindings>") :]
-            )
+        bindings = ""
+        if name == "A":
+            bindings = _inline(VALUES[name] | extra.get(name, {}))
         connectors = _connectors()
         if in_cm and name == "A":
             connectors = connectors.replace(
@@ -103,6 +96,10 @@ def ssd(extra: dict[str, dict[str, float]] | None = None, in_cm: bool = False) -
             f'<ssd:Component name="{name}" source="../fmus/CToy{version}.fmu">'
             f"<ssd:Connectors>{connectors}</ssd:Connectors>{bindings}</ssd:Component>"
         )
+    later = {f"{c}.{n}": v for c in ("B", "C") for n, v in extra.get(c, {}).items()}
+    system_bindings = '<ssd:ParameterBindings><ssd:ParameterBinding source="shared.ssv"/>' + (
+        _inline(later).removeprefix("<ssd:ParameterBindings>") if later else "</ssd:ParameterBindings>"
+    )
     connections = []
     for end, start in FEED.items():
         for output, input_ in (("y", "u"), ("j", "i"), ("c", "b")):
@@ -118,14 +115,14 @@ def ssd(extra: dict[str, dict[str, float]] | None = None, in_cm: bool = False) -
     return (
         '<?xml version="1.0" encoding="UTF-8"?>'
         f'<ssd:SystemStructureDescription {NS} version="1.0" name="ring">'
-        f'<ssd:System name="ring"><ssd:Elements>{"".join(components)}</ssd:Elements>'
+        f'<ssd:System name="ring">{system_bindings}<ssd:Elements>{"".join(components)}</ssd:Elements>'
         f"<ssd:Connections>{''.join(connections)}</ssd:Connections></ssd:System>{units if in_cm else ''}"
         f'<ssd:DefaultExperiment startTime="0" stopTime="{STOP}"/></ssd:SystemStructureDescription>'
     )
 
 
 def ssv() -> str:
-    """One set for B and C (names prefixed), and a name matching no variable."""
+    """One set for B and C, bound at the system (hierarchical names), and a name no variable has."""
     values = {f"{c}.{n}": v for c in ("B", "C") for n, v in VALUES[c].items()} | {"B.nonsense": 1.0}
     parameters = "".join(
         f'<ssv:Parameter name="{n}"><ssv:Real value="{v!r}"/></ssv:Parameter>' for n, v in values.items()

@@ -62,11 +62,11 @@ def test_inline_binding_sets_the_parameter(tmp_path, toy_fmu_dir):  # noqa: F811
 
 
 @pytest.mark.parametrize("value, unit, expected", [(2.5, "m", 3.5), (0.002, "km", 3.0)])
-def test_ssv_file_binding_with_prefix_and_unit_conversion(tmp_path, toy_fmu_dir, value, unit, expected):  # noqa: F811
-    """x0 from a .ssv file, names prefixed `I.`; 0.002 km arrives as 2 m."""
-    (tmp_path / "start.ssv").write_text(SSV.format(prefix="I.", value=value, unit=unit))
+def test_ssv_file_binding_with_unit_conversion(tmp_path, toy_fmu_dir, value, unit, expected):  # noqa: F811
+    """x0 from a .ssv file; 0.002 km arrives as 2 m."""
+    (tmp_path / "start.ssv").write_text(SSV.format(prefix="", value=value, unit=unit))
     toys, links = feed()
-    toys[1] = replace(toys[1], ssv="start.ssv", prefix="I.")
+    toys[1] = replace(toys[1], ssv="start.ssv")
     assert final_x(write_system(tmp_path, toys, links, fmu_dir=toy_fmu_dir)) == pytest.approx(
         expected, abs=1e-12
     )

@@ -207,13 +207,17 @@ def _validate(args: argparse.Namespace) -> int:
     from vtol_cosim.plan.checks import check_system, read_fmu_infos
     from vtol_cosim.plan.fmu_contents import content_problems
     from vtol_cosim.ssp.reader import open_system
-    from vtol_cosim.ssp.schema import xsd_errors
+    from vtol_cosim.ssp.schema import system_problems, xsd_errors
 
     path = resolve_source(args.path)
-    problems = [f"{e} (XSD)" for e in xsd_errors(path)]
-    with open_system(path) as system:
-        infos, read_problems = read_fmu_infos(system)
-        found = read_problems + check_system(system, infos) + content_problems(infos, system.display)
+    if path.suffix.lower() == ".ssv":
+        problems = [f"{e} (XSD)" for e in xsd_errors(path)]
+        found = []
+    else:  # the files `run` checks: the SSD and the .ssv and .ssm files it binds
+        with open_system(path) as system:
+            problems = [str(p) for p in system_problems(system)]
+            infos, read_problems = read_fmu_infos(system)
+            found = read_problems + check_system(system, infos) + content_problems(infos, system.display)
     problems += [str(p) for p in found]
     errors = sum(1 for p in found if p.severity == "error") + sum(1 for p in problems if p.endswith("(XSD)"))
     for problem in problems:

@@ -585,9 +585,7 @@ def _(ws):
     return _ssd(ws, 'source="I.ssv"', 'source="nothing.ssv"')
 
 
-@case(
-    "ssd-parameter-mapping", "ssd:ParameterBinding (line 17)", "ssd:ParameterMapping (.ssm) is not supported"
-)
+@case("ssd-parameter-mapping-missing", "ssd:ParameterMapping (line 17)", "parameter mapping 'I.ssm' not found")
 def _(ws):
     mapping = (
         '<ssd:ParameterBinding source="I.ssv"><ssd:ParameterMapping source="I.ssm"/></ssd:ParameterBinding>'

@@ -26,7 +26,7 @@ class Toy:
     connectors: tuple[tuple[str, str, str | None], ...]  # (name, kind, unit)
     parameters: dict[str, float] = field(default_factory=dict)
     ssv: str | None = None  # source URI of a parameter set file instead of inline values
-    prefix: str = ""
+    prefix: str = ""  # SSP 1.0 §5.3.3: prepended to the names of the set
     events: str | None = None  # vtol-cosim annotation: names of event-time parameters
 
 
@@ -55,8 +55,7 @@ def _component(toy: Toy) -> str:
             lines.append(f'            <ssv:ParameterSet version="1.0" name="{toy.name}"><ssv:Parameters>')
             for key, value in toy.parameters.items():
                 lines.append(
-                    f'              <ssv:Parameter name="{toy.prefix}{key}"><ssv:Real value="{value!r}"/>'
-                    "</ssv:Parameter>"
+                    f'              <ssv:Parameter name="{key}"><ssv:Real value="{value!r}"/></ssv:Parameter>'
                 )
             lines.append("            </ssv:Parameters></ssv:ParameterSet>")
             lines.append("          </ssd:ParameterValues></ssd:ParameterBinding>")

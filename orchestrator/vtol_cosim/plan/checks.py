@@ -12,14 +12,18 @@ import difflib
 import math
 from dataclasses import dataclass
 
+from fmpy.model_description import ModelVariable
+
 from vtol_cosim.errors import ConfigurationError, Problem, ValidationError
 from vtol_cosim.plan.model_description import INTEGER_RANGES, FmuInfo, read_fmu_info
 from vtol_cosim.plan.units import IDENTITY, Affine, UnitMismatch, conversion
 from vtol_cosim.ssp.reader import (
     INT32,
+    BoundValue,
     Component,
     Connection,
     Connector,
+    LinearTransformation,
     ParameterBinding,
     ParameterValue,
     System,
@@ -197,6 +201,71 @@ def _no_such_parameter(component: str, info: FmuInfo, name: str) -> str:
     return f"{component} has no parameter '{name}' ({listed})"
 
 
+def _element_variable(component: Component, binding: ParameterBinding, name: str) -> str | None:
+    """The FMU variable of `component` a bound value's name reaches, or None if it names another.
+
+    SSP 1.0 §5.3.3: "For systems parameter values are applied using the hierarchical names of
+    parameters or other variables in the system": the value's name in the whole system is the
+    binding holder's hierarchical name and a dot (`binding.scope`) followed by its own."""
+    full = binding.scope + name
+    head = f"{component.name}."
+    return full[len(head) :] if full.startswith(head) else None
+
+
+def _bound_value(
+    binding: ParameterBinding,
+    bound: BoundValue,
+    system: System,
+    info: FmuInfo,
+    variable: ModelVariable,
+) -> float | int | bool | str:
+    """A bound value in the FMU variable's type and unit, the mapping's transformation applied.
+
+    A Real with a unit goes to the variable's unit first, then through the entry's linear
+    transformation ("the specified transformation will be done after any unit conversions", SSP 1.0
+    §7.1.1), unless the entry has suppressUnitConversion. Raises UnitMismatch or ValueError.
+    """
+    parameter, entry = bound.parameter, bound.entry
+    type_name = info.variable_type(variable)
+    transformation = None if entry is None else entry.transformation
+    if parameter.type_name != type_name:
+        raise ValueError(f"ssv:{parameter.type_name} given for {_a(type_name)} variable")
+    value = parameter.value
+    suppressed = entry is not None and entry.suppress_unit_conversion
+    if type_name == "Real" and parameter.unit is not None and not suppressed:
+        value = _value_conversion(_binding_unit(binding, system, parameter.unit), info.unit_of(variable))(
+            float(value)
+        )
+    if isinstance(transformation, LinearTransformation):
+        if type_name != "Real":
+            raise ValueError(f"ssc:LinearTransformation on {_a(type_name)} value (Real only)")
+        value = transformation.factor * float(value) + transformation.offset
+    elif transformation is not None:
+        if transformation.type_name != type_name:
+            raise ValueError(f"ssc:{transformation.type_name}MappingTransformation on {_a(type_name)} value")
+        value = transformation(value)
+    if type_name == "Real" and not math.isfinite(float(value)):
+        raise ValueError(f"value is not finite in {variable.unit}")
+    return value
+
+
+def _value_conversion(source: Unit | None, target: Unit | None) -> Affine:
+    """The conversion of a bound value in unit `source` to a variable's unit `target`.
+
+    A value in a unit bound to a variable without one: SSP 1.0 gives the value "in the unit"; the
+    FMU variable, without a unit, takes it as it is only when the unit is a plain number (no SI
+    exponents, factor 1, offset 0); otherwise the binding is refused (UnitMismatch)."""
+    if source is not None and target is None:
+        plain = source.exponents == (0,) * 8 and source.factor == 1.0 and source.offset == 0.0
+        defined = source.name in ("1", "") or not plain
+        if not (plain and defined):
+            raise UnitMismatch(
+                f"value in '{source.name}' for a variable without a unit (the value cannot be converted)"
+            )
+        return IDENTITY
+    return _named_conversion(source, target)
+
+
 def parameter_values(
     component: Component,
     info: FmuInfo,
@@ -204,27 +273,29 @@ def parameter_values(
     overrides: tuple[Override, ...],
     problems: list[Problem],
 ) -> dict[str, float | int | bool | str]:
-    """The values to set on one component: its bindings in order, then the overrides.
+    """The values to set on one component: its bindings in order (its own, then those of the systems
+    around it: a later one wins), then the overrides.
 
     Values are converted to the FMU's types and units and checked against its min/max; problems
-    are appended for anything that does not fit. A binding's name that matches no variable is
-    ignored, as SSP 1.0 says, with a warning (a set may serve several components; a typo stays
-    visible); an override (`--set`) must name a parameter. Variables given nowhere keep the FMU's
-    own start values (not set, not copied here).
+    are appended for anything that does not fit. A binding's name that reaches the component but
+    matches no variable is ignored, as SSP 1.0 says ("Otherwise that parameter value is ignored"),
+    with a warning (a typo stays visible); an override (`--set`) must name a parameter. Variables
+    given nowhere keep the FMU's own start values (not set, not copied here).
     """
     values: dict[str, float | int | bool | str] = {}
     for binding in component.parameter_bindings:
-        for parameter in binding.values:
-            name = parameter.name
-            if binding.prefix:
-                if not name.startswith(binding.prefix):
-                    continue
-                name = name[len(binding.prefix) :]
+        for bound in binding.applied():
+            name = _element_variable(component, binding, bound.name)
+            if name is None:
+                continue
+            parameter = bound.parameter
             place = {
                 "file": system.display(binding.place),
                 "element": parameter_element(parameter),
                 "variable": f"{component.name}.{name}",
             }
+            if bound.entry is not None:
+                place["element"] += f" mapped to '{bound.name}' (line {bound.entry.line})"
             variable = info.variables.get(name)
             if variable is None:
                 problems.append(
@@ -239,24 +310,11 @@ def parameter_values(
             if refused:
                 problems.append(Problem(refused, **place))
                 continue
-            type_name = info.variable_type(variable)
-            if parameter.type_name != type_name:
-                problems.append(
-                    Problem(f"ssv:{parameter.type_name} given for {_a(type_name)} variable", **place)
-                )
+            try:
+                value = _bound_value(binding, bound, system, info, variable)
+            except (UnitMismatch, ValueError) as error:
+                problems.append(Problem(str(error), **place))
                 continue
-            value = parameter.value
-            if type_name == "Real" and parameter.unit is not None:
-                try:
-                    value = _named_conversion(
-                        _binding_unit(binding, system, parameter.unit), info.unit_of(variable)
-                    )(value)
-                except UnitMismatch as error:
-                    problems.append(Problem(str(error), **place))
-                    continue
-                if not math.isfinite(value):
-                    problems.append(Problem(f"value is not finite in {variable.unit}", **place))
-                    continue
             out_of_range = check_range(info, name, value)
             if out_of_range:
                 problems.append(Problem(out_of_range, **place))
@@ -300,10 +358,14 @@ def start_value(info: FmuInfo, name: str) -> float | int | bool | str | None:
 
 
 def connection_map(system: System, connection: Connection, infos: dict[str, FmuInfo]) -> Affine:
-    """The affine map from the start FMU variable to the end FMU variable, units and transformation included.
+    """The affine map from the start FMU variable to the end FMU variable, units and transformations included.
 
-    FMU output unit -> start connector unit -> (linear transformation, or unit conversion unless
-    suppressed) -> end connector unit -> FMU input unit. Raises UnitMismatch.
+    FMU output unit -> start connector unit -> for each connection on the way (one, or one per
+    system connector passed, `Connection.via`): the unit conversion to the connector it enters
+    unless suppressed, then its linear transformation -> end connector unit -> FMU input unit.
+    SSP 1.0 §5.3.5: "otherwise the linear transformation is performed in addition to any unit
+    conversions", after them (§4.5.2.1: "the value of source is already converted to the target
+    unit"). Raises UnitMismatch.
     """
     start_info, end_info = infos[connection.start_element], infos[connection.end_element]
     start_var = start_info.variables[connection.start_connector]
@@ -314,22 +376,29 @@ def connection_map(system: System, connection: Connection, infos: dict[str, FmuI
     start_connector = system.component(connection.start_element).connector(connection.start_connector)
     end_connector = system.component(connection.end_element).connector(connection.end_connector)
 
-    def connector_unit(connector, fallback: Unit | None) -> Unit | None:
-        if connector is None or connector.unit is None:
+    def connector_unit(unit: str | None, fallback: Unit | None) -> Unit | None:
+        if unit is None:
             return fallback
-        if fallback is not None and connector.unit == fallback.name:
+        if fallback is not None and unit == fallback.name:
             return fallback
-        return system.unit(connector.unit) or Unit(connector.unit)
+        return system.unit(unit) or Unit(unit)
 
-    start_unit = connector_unit(start_connector, start_fmu)
-    end_unit = connector_unit(end_connector, end_fmu)
-    if connection.transformation is not None:
-        middle = Affine(connection.transformation.factor, connection.transformation.offset)
-    elif connection.suppress_unit_conversion:
-        middle = IDENTITY
-    else:
-        middle = _named_conversion(start_unit, end_unit)
-    return _named_conversion(start_fmu, start_unit).then(middle).then(_named_conversion(end_unit, end_fmu))
+    start_unit = connector_unit(None if start_connector is None else start_connector.unit, start_fmu)
+    end_unit = connector_unit(None if end_connector is None else end_connector.unit, end_fmu)
+    hops = [(connection.transformation, connection.suppress_unit_conversion)]
+    units = [start_unit]
+    for passage in connection.via:
+        units.append(connector_unit(passage.unit, units[-1]))
+        hops.append((passage.transformation, passage.suppress_unit_conversion))
+    units.append(end_unit)
+    chain = _named_conversion(start_fmu, start_unit)
+    for (transformation, suppressed), (before, after) in zip(hops, zip(units, units[1:])):
+        middle = IDENTITY if suppressed else _named_conversion(before, after)
+        if transformation is not None:
+            linear = Affine(transformation.factor, transformation.offset)
+            middle = linear if middle == IDENTITY else middle.then(linear)
+        chain = chain.then(middle)
+    return chain.then(_named_conversion(end_unit, end_fmu))
 
 
 def _named_conversion(source: Unit | None, target: Unit | None) -> Affine:
@@ -372,7 +441,7 @@ def _check_connectors(system: System, component: Component, info: FmuInfo, probl
             problems.append(
                 Problem(f"kind '{connector.kind}' but the FMU variable is {_a(variable.causality)}", **place)
             )
-        if info.variable_type(variable) != connector.type_name:
+        if connector.type_name is not None and info.variable_type(variable) != connector.type_name:
             problems.append(
                 Problem(
                     f"type ssc:{connector.type_name} but the FMU variable is {info.variable_type(variable)}",
@@ -491,6 +560,45 @@ def _check_connections(system: System, infos: dict[str, FmuInfo], problems: list
                 )
 
 
+def _check_binding_names(system: System, problems: list[Problem]) -> None:
+    """What a binding names beyond the components' variables (those are checked per component).
+
+    A system's value that reaches no component is ignored (SSP 1.0 §5.3.3: "Otherwise that
+    parameter value is ignored"), with a warning; one naming a system's connector is refused: the
+    value would go through the system's connections, which the master does not follow for values.
+    A mapping entry whose source the set does not hold maps nothing: a warning too.
+    """
+    connectors = set(system.system_connectors)
+    for binding in system.bindings_everywhere:
+        names = {binding.prefix + v.name for v in binding.values}
+        for entry in binding.mapping or ():
+            if entry.source not in names:
+                problems.append(
+                    Problem(
+                        f"source '{entry.source}' is not in the parameter set: the entry maps nothing",
+                        system.display(binding.mapping_source or binding.place),
+                        f"ssm:MappingEntry (line {entry.line})",
+                        severity="warning",
+                    )
+                )
+    for binding in system.bindings:
+        file = system.display(binding.place)
+        for bound in binding.applied():
+            full = binding.scope + bound.name
+            place = (file, parameter_element(bound.parameter), full)
+            if full in connectors:
+                problems.append(
+                    Problem(
+                        "names a system's connector: values for system connectors are not supported",
+                        *place,
+                    )
+                )
+            elif not any(full.startswith(f"{c.name}.") for c in system.components):
+                problems.append(
+                    Problem("reaches no component: the value is ignored", *place, severity="warning")
+                )
+
+
 def check_system(
     system: System, infos: dict[str, FmuInfo], overrides: tuple[Override, ...] = ()
 ) -> list[Problem]:
@@ -523,6 +631,7 @@ def check_system(
                     element=override.element,
                 )
             )
+    _check_binding_names(system, problems)
     _check_connections(system, infos, problems)
     experiment = system.default_experiment
     if experiment.stop_time is not None and experiment.stop_time <= experiment.start_time:

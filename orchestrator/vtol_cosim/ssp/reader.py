@@ -16,7 +16,7 @@ import stat
 import zipfile
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path, PurePosixPath
 from urllib.parse import unquote, urlparse
 
@@ -27,24 +27,31 @@ from vtol_cosim.ssp.archive import (
     extract_archive,
     file_identity,
     new_private_folder,
+    open_zip,
     private_folder,
+    read_entry,
     remove_private_folder,
 )
-from vtol_cosim.ssp.xmlsafe import parse_xml
+from vtol_cosim.ssp.xmlsafe import parse_xml, parse_xml_bytes
 
 __all__ = ["element_name", "extract_archive", "open_system", "parse_xml", "read_ssd", "read_ssv"]
 
 SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+SSM_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterMapping"
 OSP_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 VC_NS = "https://github.com/vtol-cosim/ssp-annotations"
 OSP_ANNOTATION = "com.opensimulationplatform"
 VC_ANNOTATION = "org.vtol-cosim"
-NAMESPACES = {"ssd": SSD_NS, "ssc": SSC_NS, "ssv": SSV_NS, "osp": OSP_NS, "vc": VC_NS}
+NAMESPACES = {"ssd": SSD_NS, "ssc": SSC_NS, "ssv": SSV_NS, "ssm": SSM_NS, "osp": OSP_NS, "vc": VC_NS}
 SSD_NAME = "SystemStructure.ssd"
 BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 TYPE_NAMES = ("Real", "Integer", "Boolean", "String")
+PARAMETER_SET_TYPE = "application/x-ssp-parameter-set"
+PARAMETER_MAPPING_TYPE = "application/x-ssp-parameter-mapping"
+
+MAX_SOURCE_BYTES = 64 * 2**20  # a parameter set or mapping read from inside an FMU
 
 Value = float | int | bool | str
 
@@ -64,11 +71,14 @@ class Unit:
 
 @dataclass(frozen=True)
 class Connector:
-    """A component's connector: `kind` input/output/parameter/calculatedParameter, its type and unit."""
+    """A component's connector: `kind` input/output/parameter/calculatedParameter, its type and unit.
+
+    `type_name` is None when the connector has no type element (SSP 1.0 §5.1.1: one "CAN be
+    present"): the type is then the FMU variable's."""
 
     name: str
     kind: str
-    type_name: str
+    type_name: str | None
     unit: str | None = None
     line: int | None = field(default=None, compare=False)
 
@@ -85,11 +95,62 @@ class ParameterValue:
 
 
 @dataclass(frozen=True)
-class ParameterBinding:
-    """A parameter set bound to a component; `prefix` is stripped from the names it holds.
+class LinearTransformation:
+    """target = factor * source + offset, in the target's unit: SSP 1.0 §4.5.2.1 applies it after the
+    unit conversion ("the value of source is already converted to the target unit"), unless the
+    connection or mapping entry suppresses that conversion."""
 
-    `place` names where the values come from (the .ssv file, or the SSD for an inline set), for errors;
-    `source` is the .ssv file (None for an inline set).
+    factor: float = 1.0
+    offset: float = 0.0
+
+
+@dataclass(frozen=True)
+class MappingTransformation:
+    """A Boolean, Integer or Enumeration mapping table (SSP 1.0 §4.5.2.2-4): source values found in
+    `pairs` become their targets, all others are kept unchanged."""
+
+    type_name: str
+    pairs: tuple[tuple[Value, Value], ...]
+
+    def __call__(self, value: Value) -> Value:
+        return next((target for source, target in self.pairs if source == value), value)
+
+
+Transformation = LinearTransformation | MappingTransformation
+
+
+@dataclass(frozen=True)
+class MappingEntry:
+    """One ssm:MappingEntry: the source parameter `source` is applied as `target`, transformed."""
+
+    source: str
+    target: str
+    transformation: Transformation | None = None
+    suppress_unit_conversion: bool = False
+    line: int | None = field(default=None, compare=False)
+
+
+@dataclass(frozen=True)
+class BoundValue:
+    """A value as a binding applies it: its hierarchical name (relative to the binding's holder, the
+    prefix prepended, mapped), the value, and the mapping entry that renamed it (None: unmapped)."""
+
+    name: str
+    parameter: ParameterValue
+    entry: MappingEntry | None = None
+
+
+@dataclass(frozen=True)
+class ParameterBinding:
+    """A parameter set bound to a component or a system.
+
+    `scope` is the hierarchical name of the element that holds the binding, with a dot ("" for the
+    root system): a value's hierarchical name in the whole system is `scope` + its name. `prefix`
+    (SSP 1.0 §5.3.3) "is prepended to all names in the parameter source prior to processing the
+    normal name resolution or name mapping rules"; `mapping` (an ssd:ParameterMapping) then names
+    the values applied: "only the mapped parameter values are applied, using their mapped-to names".
+    `place` names where the values come from (the .ssv file, or the SSD for an inline set), for
+    errors; `source` is the .ssv file (None for an inline set).
     """
 
     name: str
@@ -98,11 +159,26 @@ class ParameterBinding:
     place: str = ""
     units: tuple[Unit, ...] = ()
     source: Path | None = None
+    scope: str = ""
+    mapping: tuple[MappingEntry, ...] | None = None
+    mapping_source: Path | None = None
+
+    def applied(self) -> list[BoundValue]:
+        """The values as SSP applies them: prefix prepended, then the mapping (when there is one)."""
+        named = {self.prefix + v.name: v for v in self.values}
+        if self.mapping is None:
+            return [BoundValue(name, value) for name, value in named.items()]
+        return [BoundValue(e.target, named[e.source], e) for e in self.mapping if e.source in named]
 
 
 @dataclass(frozen=True)
 class Component:
     """An FMU component: its name, FMU file, connectors, parameter bindings and event-time parameters.
+
+    `name` is hierarchical (`Sub.Engine` inside system `Sub`); `parameter_bindings` are those that
+    reach it, in the order they apply (a later value wins): its own, then those of the systems
+    around it from the innermost out, as SSP 1.0 §5.3.3 has "bindings at a system level take
+    precedence over bindings at a sub-system or component level".
 
     `event_parameters` (a vtol-cosim annotation) names the parameters whose values are time events of
     the component: the master places a communication point exactly on each. `step_cost` (another)
@@ -119,21 +195,36 @@ class Component:
     step_cost: float | None = None
     line: int | None = field(default=None, compare=False)
 
+    @property
+    def own_bindings(self) -> tuple[ParameterBinding, ...]:
+        """The bindings written on the component itself (the others come from enclosing systems)."""
+        return tuple(b for b in self.parameter_bindings if b.scope == f"{self.name}.")
+
     def connector(self, name: str) -> Connector | None:
         return next((c for c in self.connectors if c.name == name), None)
 
 
 @dataclass(frozen=True)
-class LinearTransformation:
-    """end = factor * start + offset, in the connectors' units (it replaces unit conversion)."""
+class Passage:
+    """A system connector a flattened connection passes through (its hierarchical name and unit),
+    with the transformation of the connection that leaves it."""
 
-    factor: float = 1.0
-    offset: float = 0.0
+    connector: str
+    unit: str | None = None
+    transformation: LinearTransformation | None = None
+    suppress_unit_conversion: bool = False
+    line: int | None = field(default=None, compare=False)
 
 
 @dataclass(frozen=True)
 class Connection:
-    """A signal from an output connector to an input connector."""
+    """A signal from an output connector of a component to an input connector of another.
+
+    Read from the SSD in the direction of the data flow (SSP 1.0 §5.3.5: "the terms start and end
+    ... do not denote directionality of the data flow": the connectors' kinds give it), and, across
+    nested systems, flattened: `via` lists the system connectors passed on the way, each with the
+    connection that leaves it; `transformation` belongs to the first connection.
+    """
 
     start_element: str
     start_connector: str
@@ -142,6 +233,7 @@ class Connection:
     transformation: LinearTransformation | None = None
     suppress_unit_conversion: bool = False
     line: int | None = field(default=None, compare=False)
+    via: tuple[Passage, ...] = ()
 
     @property
     def start(self) -> str:
@@ -172,6 +264,13 @@ class System:
     units: tuple[Unit, ...] = ()
     default_experiment: DefaultExperiment = field(default_factory=DefaultExperiment)
     archive: Path | None = None
+    bindings: tuple[ParameterBinding, ...] = ()
+    system_connectors: tuple[str, ...] = ()
+
+    @property
+    def bindings_everywhere(self) -> tuple[ParameterBinding, ...]:
+        """Every binding of the system, its sub-systems and its components, each once."""
+        return self.bindings + tuple(b for c in self.components for b in c.own_bindings)
 
     def display(self, text: str | Path) -> str:
         """A path (or a message) with the private extraction folder shown as `archive.ssp!`."""
@@ -363,37 +462,177 @@ def _resolve_uri(uri: str, base_dir: Path, file: Path, element: etree._Element, 
     return base_dir.joinpath(*relative.parts)
 
 
-def _read_bindings(
-    component: etree._Element, base_dir: Path, file: Path, shown: System
-) -> tuple[ParameterBinding, ...]:
-    bindings = []
-    container = component.find("ssd:ParameterBindings", NAMESPACES)
-    for binding in [] if container is None else container.findall("ssd:ParameterBinding", NAMESPACES):
-        if binding.find("ssd:ParameterMapping", NAMESPACES) is not None:
+def _read_transformation(element: etree._Element, file: Path) -> Transformation | None:
+    """The ssc transformation child of a connection or mapping entry (SSP 1.0 §4.5.2), if any."""
+    linear = element.find("ssc:LinearTransformation", NAMESPACES)
+    if linear is not None:
+        return LinearTransformation(_float(linear, "factor", file, 1.0), _float(linear, "offset", file, 0.0))
+    for type_name in ("Boolean", "Integer", "Enumeration"):
+        table = element.find(f"ssc:{type_name}MappingTransformation", NAMESPACES)
+        if table is None:
+            continue
+        pairs: list[tuple[Value, Value]] = []
+        for entry in table.findall("ssc:MapEntry", NAMESPACES):
+            if type_name == "Boolean":
+                pair: tuple[Value, Value] = (
+                    _boolean(entry, "source", file, False),
+                    _boolean(entry, "target", file, False),
+                )
+            elif type_name == "Integer":
+                pair = (_int(entry, "source", file, 0), _int(entry, "target", file, 0))
+            else:
+                pair = (_required(entry, "source", file), _required(entry, "target", file))
+            if any(pair[0] == known for known, _ in pairs):
+                raise ConfigurationError(
+                    "two ssc:MapEntry elements map the same source value (SSP 1.0 §4.5.2: unambiguous)",
+                    file=file,
+                    element=element_name(entry),
+                )
+            pairs.append(pair)
+        return MappingTransformation(type_name, tuple(pairs))
+    return None
+
+
+def _read_mapping(root: etree._Element, file: Path) -> tuple[MappingEntry, ...]:
+    """The entries of an ssm:ParameterMapping; two mapped to one name are refused (SSP 1.0 §7.1)."""
+    if root.tag != _q("ssm", "ParameterMapping"):
+        raise ConfigurationError(f"expected ssm:ParameterMapping, found {element_name(root)}", file=file)
+    entries: list[MappingEntry] = []
+    for entry in root.findall("ssm:MappingEntry", NAMESPACES):
+        mapped = MappingEntry(
+            _required(entry, "source", file),
+            _required(entry, "target", file),
+            _read_transformation(entry, file),
+            _boolean(entry, "suppressUnitConversion", file, False),
+            entry.sourceline,
+        )
+        if any(e.target == mapped.target for e in entries):
             raise ConfigurationError(
-                "ssd:ParameterMapping (.ssm) is not supported: give the values under their FMU names",
+                "a second parameter mapped to this target (SSP 1.0 §7.1: implementations MUST NOT map "
+                "multiple parameters to the same name)",
+                file=file,
+                element=element_name(entry),
+            )
+        entries.append(mapped)
+    return tuple(entries)
+
+
+@dataclass(frozen=True)
+class _Place:
+    """Where an SSD element's sources resolve: the SSD's folder, or inside the component's FMU."""
+
+    base_dir: Path
+    file: Path
+    shown: System
+    fmu: Path | None = None
+
+
+def _source_xml(
+    element: etree._Element, what: str, place: _Place
+) -> tuple[etree._Element, Path, Path | None] | None:
+    """(root, shown path, file) of the document an element's `source` names (None without one),
+    resolved against the SSD or, with sourceBase="component", inside the component's FMU."""
+    source = element.get("source")
+    if source is None:
+        return None
+    base = element.get("sourceBase", "SSD")
+    sealed = place.shown.archive is not None
+    if base == "component":
+        if place.fmu is None:
+            raise ConfigurationError(
+                'sourceBase="component" outside a component (SSP 1.0: it resolves against the component)',
+                file=place.file,
+                element=element_name(element),
+            )
+        entry = _resolve_uri(source, Path("."), place.file, element, True).as_posix()
+        shown_path = Path(f"{place.shown.display(place.fmu)}!{entry}")
+        if not is_file(place.fmu):
+            raise ConfigurationError(
+                f"FMU {place.fmu.name} not found", file=place.file, element=element_name(element)
+            )
+        with open_zip(place.fmu, "FMU (zip)") as zf:
+            if entry not in zf.namelist():
+                raise ConfigurationError(
+                    f'{what} {source!r} not found in the FMU {place.fmu.name} (sourceBase="component")',
+                    file=place.file,
+                    element=element_name(element),
+                )
+            data = read_entry(zf, entry, place.fmu, MAX_SOURCE_BYTES)
+        return parse_xml_bytes(data, shown_path), shown_path, None
+    if base != "SSD":
+        raise ConfigurationError(
+            f"sourceBase {base!r} is neither SSD nor component",
+            file=place.file,
+            element=element_name(element),
+        )
+    path = _resolve_uri(source, place.base_dir, place.file, element, sealed)
+    if not is_file(path):
+        raise ConfigurationError(
+            f"{what} {source!r} not found", file=place.file, element=element_name(element)
+        )
+    shown_path = Path(place.shown.display(path))
+    return parse_xml(path, shown_path), shown_path, path
+
+
+def _read_binding_mapping(
+    binding: etree._Element, place: _Place
+) -> tuple[tuple[MappingEntry, ...] | None, Path | None]:
+    mapping = binding.find("ssd:ParameterMapping", NAMESPACES)
+    if mapping is None:
+        return None, None
+    kind = mapping.get("type", PARAMETER_MAPPING_TYPE)
+    if kind != PARAMETER_MAPPING_TYPE:
+        raise ConfigurationError(
+            f"parameter mapping type {kind!r} is not supported (only {PARAMETER_MAPPING_TYPE})",
+            file=place.file,
+            element=element_name(mapping),
+        )
+    found = _source_xml(mapping, "parameter mapping", place)
+    if found is not None:
+        root, shown_path, path = found
+        return _read_mapping(root, shown_path), path
+    inline = mapping.find("ssm:ParameterMapping", NAMESPACES)
+    if inline is None:
+        raise ConfigurationError(
+            "neither a source nor an inline ssm:ParameterMapping",
+            file=place.file,
+            element=element_name(mapping),
+        )
+    return _read_mapping(inline, place.file), None
+
+
+def _read_bindings(holder: etree._Element, scope: str, place: _Place) -> tuple[ParameterBinding, ...]:
+    """The parameter bindings an element (component or system) holds; `scope` is its hierarchical
+    name with a dot ("" for the root system)."""
+    bindings = []
+    container = holder.find("ssd:ParameterBindings", NAMESPACES)
+    file = place.file
+    for binding in [] if container is None else container.findall("ssd:ParameterBinding", NAMESPACES):
+        kind = binding.get("type", PARAMETER_SET_TYPE)
+        if kind != PARAMETER_SET_TYPE:
+            raise ConfigurationError(
+                f"parameter binding type {kind!r} is not supported (only {PARAMETER_SET_TYPE})",
                 file=file,
                 element=element_name(binding),
             )
         prefix = binding.get("prefix", "")
-        source = binding.get("source")
         inline = binding.find("ssd:ParameterValues", NAMESPACES)
-        if source is not None:
-            path = _resolve_uri(source, base_dir, file, binding, shown.archive is not None)
-            if not is_file(path):
-                raise ConfigurationError(
-                    f"parameter set {source!r} not found", file=file, element=element_name(binding)
-                )
-            shown_path = Path(shown.display(path))
-            name, values, units = read_parameter_set(parse_xml(path, shown_path), shown_path)
-            bindings.append(ParameterBinding(name, values, prefix, str(path), units, path))
+        mapping, mapping_source = _read_binding_mapping(binding, place)
+        found = _source_xml(binding, "parameter set", place)
+        if found is not None:
+            root, shown_path, path = found
+            name, values, units = read_parameter_set(root, shown_path)
+            where = str(path) if path is not None else str(shown_path)
         elif inline is not None and len(inline):
             name, values, units = read_parameter_set(inline[0], file)
-            bindings.append(ParameterBinding(name, values, prefix, f"{file}: {element_name(binding)}", units))
+            where, path = f"{file}: {element_name(binding)}", None
         else:
             raise ConfigurationError(
                 "neither a source nor inline ssd:ParameterValues", file=file, element=element_name(binding)
             )
+        bindings.append(
+            ParameterBinding(name, values, prefix, where, units, path, scope, mapping, mapping_source)
+        )
     return tuple(bindings)
 
 
@@ -405,11 +644,24 @@ def _read_connector(connector: etree._Element, file: Path) -> Connector:
         if typed is not None:
             unit = typed.get("unit") if type_name == "Real" else None
             return Connector(name, kind, type_name, unit, connector.sourceline)
-    raise ConfigurationError(
-        "connector has no type (ssc:Real, ssc:Integer, ssc:Boolean or ssc:String)",
-        file=file,
-        element=element_name(connector),
-    )
+    for other in ("Enumeration", "Binary"):
+        if connector.find(f"ssc:{other}", NAMESPACES) is not None:
+            raise ConfigurationError(
+                f"ssc:{other} connectors are not supported", file=file, element=element_name(connector)
+            )
+    return Connector(name, kind, None, None, connector.sourceline)
+
+
+def _read_connectors(element: etree._Element, file: Path, owner: str) -> tuple[Connector, ...]:
+    container = element.find("ssd:Connectors", NAMESPACES)
+    elements = [] if container is None else container.findall("ssd:Connector", NAMESPACES)
+    connectors = tuple(_read_connector(c, file) for c in elements)
+    duplicate = _second_of_a_name(elements, [c.name for c in connectors])
+    if duplicate is not None:
+        raise ConfigurationError(
+            f"two connectors of the {owner} have this name", file=file, element=element_name(duplicate)
+        )
+    return connectors
 
 
 def _vc_annotation(element: etree._Element, tag: str) -> etree._Element | None:
@@ -438,14 +690,22 @@ def _step_cost(component: etree._Element, file: Path) -> float | None:
     return value
 
 
-def _read_component(component: etree._Element, base_dir: Path, file: Path, shown: System) -> Component:
-    name = _required(component, "name", file)
+def _checked_name(element: etree._Element, file: Path) -> str:
+    name = _required(element, "name", file)
     if _UNSAFE_NAME.search(name) or name.strip() in (".", ".."):
         raise ConfigurationError(
-            "a component name may not hold '/', '\\', control characters or be '.' or '..'",
+            "an element name may not hold '/', '\\', control characters or be '.' or '..'",
             file=file,
-            element=element_name(component),
+            element=element_name(element),
         )
+    return name
+
+
+def _read_component(
+    component: etree._Element, scope: str, enclosing: tuple[ParameterBinding, ...], place: _Place
+) -> Component:
+    file = place.file
+    name = scope + _checked_name(component, file)
     source = _required(component, "source", file)
     kind = component.get("type", "application/x-fmu-sharedlibrary")
     if kind != "application/x-fmu-sharedlibrary":
@@ -454,60 +714,162 @@ def _read_component(component: etree._Element, base_dir: Path, file: Path, shown
             file=file,
             element=element_name(component),
         )
-    container = component.find("ssd:Connectors", NAMESPACES)
-    elements = [] if container is None else container.findall("ssd:Connector", NAMESPACES)
-    connectors = tuple(_read_connector(c, file) for c in elements)
-    duplicate = _second_of_a_name(elements, [c.name for c in connectors])
-    if duplicate is not None:
-        raise ConfigurationError(
-            "two connectors of the component have this name", file=file, element=element_name(duplicate)
-        )
+    fmu_path = _resolve_uri(source, place.base_dir, file, component, place.shown.archive is not None)
     events = _vc_annotation(component, "EventTimes")
     event_parameters = () if events is None else tuple((events.get("parameters") or "").split())
+    own = _read_bindings(component, f"{name}.", replace(place, fmu=fmu_path))
     return Component(
         name=name,
         source=source,
-        fmu_path=_resolve_uri(source, base_dir, file, component, shown.archive is not None),
-        connectors=connectors,
-        parameter_bindings=_read_bindings(component, base_dir, file, shown),
+        fmu_path=fmu_path,
+        connectors=_read_connectors(component, file, "component"),
+        parameter_bindings=own + enclosing,
         event_parameters=event_parameters,
         step_cost=_step_cost(component, file),
         line=component.sourceline,
     )
 
 
-def _read_connection(connection: etree._Element, file: Path) -> Connection:
-    for end in ("startElement", "endElement"):
-        if connection.get(end) is None:
+# -- the hierarchy, flattened ------------------------------------------------------------------
+_EMITS = {"output": True, "calculatedParameter": True, "input": False, "parameter": False}
+_Node = tuple[str, str, bool]  # (hierarchical element name, connector, is a system's connector)
+
+
+@dataclass(frozen=True)
+class _Edge:
+    """One ssd:Connection, from the end the data leaves to the end it enters."""
+
+    source: _Node
+    target: _Node
+    transformation: LinearTransformation | None
+    suppress: bool
+    line: int | None
+
+
+@dataclass
+class _Tree:
+    """What reading the systems collects: components, connections, bindings, system connectors."""
+
+    components: list[Component] = field(default_factory=list)
+    edges: list[_Edge] = field(default_factory=list)
+    bindings: list[ParameterBinding] = field(default_factory=list)
+    connectors: dict[_Node, Connector] = field(default_factory=dict)
+
+
+def _read_connection(
+    connection: etree._Element,
+    scope: str,
+    kinds: dict[tuple[str | None, str], tuple[_Node, str | None]],
+    file: Path,
+) -> _Edge:
+    """An ssd:Connection of the system at `scope` as an edge in the direction of its data flow.
+
+    `kinds` maps (element or None for the system itself, connector) to the node and connector kind.
+    SSP 1.0 §5.3.5: start and end "do not denote directionality of the data flow. That is determined
+    by ... their kind attributes": an element's output or calculatedParameter and the system's own
+    input or parameter are where data leaves; written the other way round, the ends are swapped.
+    """
+    ends = []
+    for end in ("start", "end"):
+        element = connection.get(f"{end}Element")
+        connector = _required(connection, f"{end}Connector", file)
+        node, kind = kinds.get((element, connector), ((f"{scope}{element}", connector, False), None))
+        if element is None and (None, connector) not in kinds:
             raise ConfigurationError(
-                f"no {end}: connections to the system's own connectors are not supported",
+                f"the system has no connector '{connector}'", file=file, element=element_name(connection)
+            )
+        emits = _EMITS.get(kind or "")
+        ends.append((node, emits if element is not None or emits is None else not emits))
+    transformation = _read_transformation(connection, file)
+    if transformation is not None and not isinstance(transformation, LinearTransformation):
+        raise ConfigurationError(
+            f"ssc:{transformation.type_name}MappingTransformation on a connection is not supported",
+            file=file,
+            element=element_name(connection),
+        )
+    (start, start_emits), (end_node, end_emits) = ends
+    if start_emits is False and end_emits is True:
+        start, end_node = end_node, start
+    suppress = _boolean(connection, "suppressUnitConversion", file, False)
+    return _Edge(start, end_node, transformation, suppress, connection.sourceline)
+
+
+def _read_system(
+    system: etree._Element, scope: str, enclosing: tuple[ParameterBinding, ...], place: _Place, tree: _Tree
+) -> None:
+    """Read one ssd:System at hierarchical `scope` (its name and a dot; "" for the root) into `tree`."""
+    file = place.file
+    own = _read_bindings(system, scope, place)
+    tree.bindings.extend(own)
+    around = own + enclosing  # the innermost first: a later binding wins, the root's last
+    kinds: dict[tuple[str | None, str], tuple[_Node, str | None]] = {}
+    owner = scope[:-1]
+    for connector in _read_connectors(system, file, "system"):
+        node = (owner, connector.name, True)
+        tree.connectors[node] = connector
+        kinds[(None, connector.name)] = (node, connector.kind)
+    names: list[str] = []
+    for element in system.findall("ssd:Elements/*", NAMESPACES):
+        tag = etree.QName(element).localname
+        if tag not in ("Component", "System"):
+            raise ConfigurationError(f"ssd:{tag} is not supported", file=file, element=element_name(element))
+        name = _checked_name(element, file)
+        if name in names:
+            raise ConfigurationError(
+                f"two {'components' if tag == 'Component' else 'elements'} have this name",
                 file=file,
-                element=element_name(connection),
+                element=element_name(element),
             )
-    linear = connection.find("ssc:LinearTransformation", NAMESPACES)
-    transformation = (
-        None
-        if linear is None
-        else LinearTransformation(_float(linear, "factor", file, 1.0), _float(linear, "offset", file, 0.0))
-    )
-    for other in (
-        "BooleanMappingTransformation",
-        "IntegerMappingTransformation",
-        "EnumerationMappingTransformation",
-    ):
-        if connection.find(f"ssc:{other}", NAMESPACES) is not None:
-            raise ConfigurationError(
-                f"ssc:{other} is not supported", file=file, element=element_name(connection)
+        names.append(name)
+        if tag == "Component":
+            component = _read_component(element, scope, around, place)
+            tree.components.append(component)
+            for connector in component.connectors:
+                kinds[(name, connector.name)] = ((component.name, connector.name, False), connector.kind)
+        else:
+            _read_system(element, f"{scope}{name}.", around, place, tree)
+            for connector in _read_connectors(element, file, "system"):
+                kinds[(name, connector.name)] = ((f"{scope}{name}", connector.name, True), connector.kind)
+    for connection in system.findall("ssd:Connections/ssd:Connection", NAMESPACES):
+        tree.edges.append(_read_connection(connection, scope, kinds, file))
+
+
+def _flattened(tree: _Tree) -> tuple[Connection, ...]:
+    """Component-to-component connections: each edge leaving a component, followed through the
+    system connectors it reaches to every component connector at the end of the way."""
+    leaving: dict[_Node, list[_Edge]] = {}
+    for edge in tree.edges:
+        leaving.setdefault(edge.source, []).append(edge)
+    connections: list[Connection] = []
+
+    def follow(first: _Edge, edge: _Edge, via: tuple[Passage, ...]) -> None:
+        if not edge.target[2]:
+            connections.append(
+                Connection(
+                    first.source[0],
+                    first.source[1],
+                    edge.target[0],
+                    edge.target[1],
+                    first.transformation,
+                    first.suppress,
+                    first.line,
+                    via,
+                )
             )
-    return Connection(
-        _required(connection, "startElement", file),
-        _required(connection, "startConnector", file),
-        _required(connection, "endElement", file),
-        _required(connection, "endConnector", file),
-        transformation,
-        _boolean(connection, "suppressUnitConversion", file, False),
-        connection.sourceline,
-    )
+            return
+        name = f"{edge.target[0]}.{edge.target[1]}" if edge.target[0] else edge.target[1]
+        if any(p.connector == name for p in via):
+            return  # a loop of system connectors carries nothing further
+        unit = tree.connectors[edge.target].unit if edge.target in tree.connectors else None
+        for after in leaving.get(edge.target, []):
+            follow(
+                first, after, (*via, Passage(name, unit, after.transformation, after.suppress, after.line))
+            )
+
+    for edge in tree.edges:
+        if not edge.source[2]:
+            follow(edge, edge, ())
+    return tuple(connections)
 
 
 def _read_default_experiment(root: etree._Element, file: Path) -> DefaultExperiment:
@@ -527,6 +889,9 @@ def _read_default_experiment(root: etree._Element, file: Path) -> DefaultExperim
 def read_ssd(path: Path, archive: Path | None = None) -> System:
     """Read one SystemStructure.ssd; URIs resolve against its folder.
 
+    Nested systems are flattened: their components get hierarchical names (`Sub.Engine`), their
+    connections are followed through the systems' connectors (`Connection.via`), and bindings on
+    systems reach the components below them (`Component.parameter_bindings`).
     `archive` is the .ssp the folder was unpacked from: messages then name `archive.ssp!entry`.
     """
     path = Path(path)
@@ -540,28 +905,26 @@ def read_ssd(path: Path, archive: Path | None = None) -> System:
     system = root.find("ssd:System", NAMESPACES)
     if system is None:
         raise ConfigurationError("ssd:System is missing", file=file)
-    if system.find("ssd:Elements/ssd:System", NAMESPACES) is not None:
-        raise ConfigurationError("nested systems are not supported", file=file)
-    elements = system.findall("ssd:Elements/ssd:Component", NAMESPACES)
-    components = tuple(_read_component(c, path.parent, file, shown) for c in elements)
-    names = [c.name for c in components]
-    duplicate = next((c for k, c in enumerate(components) if c.name in names[:k]), None)
+    tree = _Tree()
+    _read_system(system, "", (), _Place(path.parent, file, shown), tree)
+    names = [c.name for c in tree.components]
+    duplicate = next((c for k, c in enumerate(tree.components) if c.name in names[:k]), None)
     if duplicate is not None:
         raise ConfigurationError(
-            "two components have this name",
+            "two components have this hierarchical name",
             file=file,
             element=f"ssd:Component '{duplicate.name}' (line {duplicate.line})",
         )
     return System(
         name=root.get("name", path.stem),
         ssd_path=path,
-        components=components,
-        connections=tuple(
-            _read_connection(c, file) for c in system.findall("ssd:Connections/ssd:Connection", NAMESPACES)
-        ),
+        components=tuple(tree.components),
+        connections=_flattened(tree),
         units=_read_units(root.find("ssd:Units", NAMESPACES), file),
         default_experiment=_read_default_experiment(root, file),
         archive=archive,
+        bindings=tuple(tree.bindings),
+        system_connectors=tuple(f"{n[0]}.{n[1]}" if n[0] else n[1] for n in tree.connectors),
     )
 
 

@@ -41,6 +41,7 @@ FMI_SCHEMAS = {
 }
 SSD_SCHEMA = "SystemStructureDescription11.xsd"
 SSV_SCHEMA = "SystemStructureParameterValues.xsd"
+SSM_SCHEMA = "SystemStructureParameterMapping.xsd"
 
 
 @cache
@@ -129,11 +130,16 @@ def xsd_errors(path: Path) -> list[str]:
 
 
 def system_problems(system: System) -> list[Problem]:
-    """XSD violations of a read system: its SSD and every .ssv file its bindings use."""
+    """XSD violations of a read system: its SSD and every .ssv and .ssm file its bindings use (only
+    those: `validate` and `run` check the same files)."""
     problems = schema_problems(system.ssd_path, SSD_SCHEMA, system.display(system.ssd_path))
-    files = {b.source for c in system.components for b in c.parameter_bindings if b.source is not None}
-    for ssv in sorted(files):
-        problems += schema_problems(ssv, SSV_SCHEMA, system.display(ssv))
+    bindings = system.bindings_everywhere
+    for schema, files in (
+        (SSV_SCHEMA, {b.source for b in bindings if b.source is not None}),
+        (SSM_SCHEMA, {b.mapping_source for b in bindings if b.mapping_source is not None}),
+    ):
+        for file in sorted(files):
+            problems += schema_problems(file, schema, system.display(file))
     return problems
 
 
