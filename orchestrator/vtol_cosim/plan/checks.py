@@ -599,6 +599,32 @@ def _check_binding_names(system: System, problems: list[Problem]) -> None:
                 )
 
 
+def _check_declared_twice(
+    system: System,
+    component: Component,
+    info: FmuInfo,
+    overrides: tuple[Override, ...],
+    problems: list[Problem],
+) -> None:
+    """An FMI 1.0 variable declared twice (`FmuInfo.twice`) is refused where the system uses it."""
+    if not info.twice:
+        return
+    used = {c.name for c in component.connectors} | set(component.event_parameters)
+    used |= {o.parameter for o in overrides if o.component == component.name}
+    for binding in component.parameter_bindings:
+        reached = (_element_variable(component, binding, b.name) for b in binding.applied())
+        used |= {name for name in reached if name is not None}
+    for name in sorted(used & set(info.twice)):
+        problems.append(
+            Problem(
+                f"{info.path.name} declares the variable '{name}' twice: it cannot be used",
+                system.display(system.ssd_path),
+                component_element(component),
+                f"{component.name}.{name}",
+            )
+        )
+
+
 def check_system(
     system: System, infos: dict[str, FmuInfo], overrides: tuple[Override, ...] = ()
 ) -> list[Problem]:
@@ -610,6 +636,7 @@ def check_system(
         if info is None:
             continue
         _check_connectors(system, component, info, problems)
+        _check_declared_twice(system, component, info, overrides, problems)
         values = parameter_values(component, info, system, overrides, problems)
         for name in component.event_parameters:
             variable = info.variables.get(name)

@@ -14,6 +14,7 @@ not signals: they cannot be connected or bound.
 from __future__ import annotations
 
 import re
+from collections import Counter
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -49,12 +50,17 @@ INTEGER_RANGES = {  # FMI 3.0's integer types: (min, max)
 
 @dataclass(frozen=True)
 class FmuInfo:
-    """An FMU's description: variables by name and units by name."""
+    """An FMU's description: variables by name and units by name.
+
+    An FMI 1.0 FMU may declare an internal variable twice (some exporters do; Ecos runs them): such a
+    name is left out of `variables` and listed in `twice`, and the checks refuse it where it is used.
+    """
 
     path: Path
     description: ModelDescription
     variables: dict[str, ModelVariable]
     units: dict[str, Unit]
+    twice: tuple[str, ...] = ()  # FMI 1.0 internal variables declared twice: unusable, left out
 
     @property
     def model_identifier(self) -> str:
@@ -207,11 +213,14 @@ def _read_fmu_info(path: Path) -> FmuInfo:
         raise ConfigurationError(f"modelDescription.xml: {error}", file=path) from None
     if description.coSimulation is None:
         raise ConfigurationError("not a co-simulation FMU (no co-simulation interface)", file=path)
-    names = [v.name for v in description.modelVariables]
-    duplicate = next((n for n in names if names.count(n) > 1), None)
-    if duplicate is not None:
+    counts = Counter(v.name for v in description.modelVariables)
+    twice = {n for n, count in counts.items() if count > 1}
+    tolerated = fmi_version(description.fmiVersion) == "1.0" and all(
+        v.causality in ("internal", "local") for v in description.modelVariables if v.name in twice
+    )
+    if twice and not tolerated:
         raise ConfigurationError(
-            f"two variables are called {duplicate!r}", file=f"{path}!modelDescription.xml"
+            f"two variables are called {min(twice)!r}", file=f"{path}!modelDescription.xml"
         )
     units = {}
     for unit in description.unitDefinitions:
@@ -226,4 +235,5 @@ def _read_fmu_info(path: Path) -> FmuInfo:
                 float(base.offset),
             )
         )
-    return FmuInfo(path, description, {v.name: v for v in description.modelVariables}, units)
+    variables = {v.name: v for v in description.modelVariables if v.name not in twice}
+    return FmuInfo(path, description, variables, units, tuple(sorted(twice)))

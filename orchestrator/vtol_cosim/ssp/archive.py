@@ -1,7 +1,8 @@
 """Safe reading of zip archives (.ssp and .fmu) and the lifetime of private temporary folders.
 
 Every entry name is checked before anything is written: no absolute paths, drive letters,
-backslashes, `..` parts or NUL characters, no symbolic links, no duplicates, no encrypted
+backslashes, `..` parts or NUL characters, no symbolic links, no duplicates (a folder entry
+listed twice, as the Modelica Reference FMUs' CMake build zips them, is one folder), no encrypted
 entries, and a bound on the number of entries and on their declared total size (zipfile stops
 reading an entry at its declared size, so the bound holds for the bytes written: no zip bombs).
 Corrupt or truncated archives, whichever of zipfile's many exceptions they raise, become one
@@ -112,6 +113,7 @@ def check_entries(zf: zipfile.ZipFile, archive: str | Path) -> list[zipfile.ZipI
     if len(infos) > MAX_ENTRIES:
         raise ConfigurationError(f"more than {MAX_ENTRIES} entries in the archive", file=archive)
     seen: set[str] = set()
+    folders: set[str] = set()
     total = 0
     for info in infos:
         problem = _entry_problem(info)
@@ -119,8 +121,12 @@ def check_entries(zf: zipfile.ZipFile, archive: str | Path) -> list[zipfile.ZipI
             raise ConfigurationError(f"archive entry {info.filename!r} {problem}", file=archive)
         key = info.filename.rstrip("/")
         if key in seen:
+            if info.is_dir() and info.filename in folders:
+                continue  # a folder listed twice, as some zip tools write it: the same folder
             raise ConfigurationError(f"archive entry {info.filename!r} appears twice", file=archive)
         seen.add(key)
+        if info.is_dir():
+            folders.add(info.filename)
         total += info.file_size
     if total > MAX_TOTAL_BYTES:
         raise ConfigurationError(
