@@ -6,6 +6,9 @@ from __future__ import annotations
 import pytest
 from fmus.fixtures import toy_fmu_dir  # noqa: F401 (fixture)
 from vtol_cosim.errors import ConfigurationError, ValidationError
+from vtol_cosim.plan.checks import Override
+from vtol_cosim.plan.resolve import make_plan
+from vtol_cosim.ssp.reader import open_system
 
 from .ssp10 import KM, bindings, component, connection, final, inline, parameters, routes, system, write
 
@@ -117,3 +120,12 @@ def test_a_type_mismatch_through_a_system_is_found(tmp_path, toy_fmu_dir):  # no
     root = system("root", component("G", "Gain") + inner, connection("G.y", "S.in"))
     with pytest.raises(ValidationError, match="cannot convert"):
         parameters(write(tmp_path, root, toy_fmu_dir, units=KM))
+
+
+def test_an_override_names_a_nested_component_by_its_hierarchical_name(tmp_path, toy_fmu_dir):  # noqa: F811
+    inner = system("S", component("G", "Gain"), before=bindings(inline({"G.k": 2.0})))
+    folder = write(tmp_path, system("root", inner), toy_fmu_dir)
+    with open_system(folder) as read:
+        plan = make_plan(read, (Override.parse("S.G.k=4"),))
+    assert plan.components[0].name == "S.G" and dict(plan.components[0].parameters) == {"k": 4.0}
+    assert plan.columns == ("S.G.y",)

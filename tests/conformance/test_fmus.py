@@ -88,3 +88,22 @@ def test_an_fmi1_duplicate_internal_variable_used_is_refused(tmp_path, toy_fmu_d
     with pytest.raises(ValidationError, match="CToy1.fmu declares the variable 'dup' twice"):
         parameters(folder)
     assert exit_codes(folder, tmp_path / "out") == (2, 2)
+
+
+def test_an_fmu_instantiable_once_per_process_used_twice_is_refused(tmp_path, toy_fmu_dir, capsys):  # noqa: F811
+    """FMI 2.0 canBeInstantiatedOnlyOncePerProcess="true": the master runs all FMUs in its process,
+    so a second instance is refused, by `validate` and `run` alike, with the reason."""
+    folder = write(tmp_path, system("root", component("A", "Adder") + component("B", "Adder")), toy_fmu_dir)
+    with zipfile.ZipFile(folder / "Adder.fmu") as zf:
+        contents = {i.filename: zf.read(i) for i in zf.infolist()}
+    text = contents["modelDescription.xml"].decode()
+    once = 'canBeInstantiatedOnlyOncePerProcess="true"'
+    assert once.replace("true", "false") in text  # pythonfmu writes it
+    contents["modelDescription.xml"] = text.replace(once.replace("true", "false"), once).encode()
+    with zipfile.ZipFile(folder / "Adder.fmu", "w") as zf:
+        for name, data in contents.items():
+            zf.writestr(name, data)
+    assert exit_codes(folder, tmp_path / "out") == (2, 2)
+    assert 'B: Adder.fmu has canBeInstantiatedOnlyOncePerProcess="true" and A instantiates it' in (
+        capsys.readouterr().out
+    )

@@ -56,6 +56,12 @@ class Override:
     def name(self) -> str:
         return f"{self.component}.{self.parameter}"
 
+    def variable_of(self, component: str) -> str | None:
+        """The variable of `component` this override names, or None: `Sub.G.k` is k of the nested
+        component `Sub.G` (hierarchical names, SSP 1.0 §5.3.3), `G.k` is k of G."""
+        head = f"{component}."
+        return self.name[len(head) :] if self.name.startswith(head) else None
+
     @property
     def element(self) -> str:
         return self.given_as or f"--set {self.name}"
@@ -321,28 +327,29 @@ def parameter_values(
                 continue
             values[name] = value
     for override in overrides:
-        if override.component != component.name:
+        parameter = override.variable_of(component.name)
+        if parameter is None:
             continue
         place = {"element": override.element, "variable": override.name}
-        if override.parameter not in info.variables:
-            problems.append(Problem(_no_such_parameter(component.name, info, override.parameter), **place))
+        if parameter not in info.variables:
+            problems.append(Problem(_no_such_parameter(component.name, info, parameter), **place))
             continue
-        refused = _not_a_parameter(component, info, override.parameter)
+        refused = _not_a_parameter(component, info, parameter)
         if refused:
             problems.append(Problem(refused, **place))
             continue
-        variable = info.variables[override.parameter]
+        variable = info.variables[parameter]
         type_name = info.variable_type(variable)
         try:
             value = coerce(override.value, type_name)
         except ValueError as error:
             problems.append(Problem(f"bad value for {_a(type_name)} parameter: {error}", **place))
             continue
-        out_of_range = check_range(info, override.parameter, value)
+        out_of_range = check_range(info, parameter, value)
         if out_of_range:
             problems.append(Problem(out_of_range, **place))
             continue
-        values[override.parameter] = value
+        values[parameter] = value
     return values
 
 
@@ -610,7 +617,8 @@ def _check_declared_twice(
     if not info.twice:
         return
     used = {c.name for c in component.connectors} | set(component.event_parameters)
-    used |= {o.parameter for o in overrides if o.component == component.name}
+    overridden = (o.variable_of(component.name) for o in overrides)
+    used |= {name for name in overridden if name is not None}
     for binding in component.parameter_bindings:
         reached = (_element_variable(component, binding, b.name) for b in binding.applied())
         used |= {name for name in reached if name is not None}
@@ -651,7 +659,7 @@ def check_system(
                 problems.append(Problem("event-time parameter has no value", *place))
     names = {c.name for c in system.components}
     for override in overrides:
-        if override.component not in names:
+        if not any(override.variable_of(name) is not None for name in names):
             problems.append(
                 Problem(
                     f"unknown component '{override.component}' (components: {', '.join(sorted(names))})",

@@ -15,6 +15,8 @@
   must get the same step every time (FMI 2.0, 4.3.1); a shortened last step (a stop time that is
   not a whole number of steps) or a step split at an event time would break that: refused,
   naming the component and the shortened step (fmpy's simulate_fmu would send it silently).
+- Once per process: a second instance of an FMU with canBeInstantiatedOnlyOncePerProcess="true"
+  would share the master's process with the first: refused in `validate` and `run` alike.
 """
 
 from __future__ import annotations
@@ -142,6 +144,28 @@ def guid_problems(infos: dict[str, FmuInfo]) -> list[Problem]:
     return problems
 
 
+def once_per_process_problems(infos: dict[str, FmuInfo]) -> list[Problem]:
+    """Components instantiating an FMU (by model identifier) that canBeInstantiatedOnlyOncePerProcess
+    a second time: the master's process would hold two instances of it (FMI 2.0 §4.3.1), refused."""
+    problems = []
+    first: dict[str, str] = {}
+    for name, info in infos.items():
+        once = bool(getattr(info.description.coSimulation, "canBeInstantiatedOnlyOncePerProcess", False))
+        if not once:
+            continue
+        if info.model_identifier in first:
+            problems.append(
+                Problem(
+                    f'{name}: {info.path.name} has canBeInstantiatedOnlyOncePerProcess="true" and '
+                    f"{first[info.model_identifier]} instantiates it already (the FMUs share one process)",
+                    f"{info.path}!modelDescription.xml",
+                )
+            )
+        else:
+            first[info.model_identifier] = name
+    return problems
+
+
 def variable_step_problems(plan: Plan, grid: TimeGrid) -> list[Problem]:
     """Components that cannot take a shortened step, if this grid would send them one (steps that
     differ from the step size by float rounding only, 1e-6 of it, are the same step). The master is
@@ -193,7 +217,7 @@ def content_problems(
 ) -> list[Problem]:
     """Everything above that needs no time grid (what `validate` reports); `display` shows the
     files of an unpacked archive under the archive's name (System.display)."""
-    found = python_module_problems(infos, earlier) + guid_problems(infos)
+    found = python_module_problems(infos, earlier) + guid_problems(infos) + once_per_process_problems(infos)
     return [replace(p, file=display(p.file)) for p in found]
 
 
