@@ -27,6 +27,7 @@ from vtol_cosim.outputs.files import EarlierRun, claimed_folder, write_atomic
 from vtol_cosim.outputs.mat_file import write_mat
 from vtol_cosim.outputs.recorders import CsvSink, MemorySink, Result, Sink
 from vtol_cosim.plan.checks import Override, Problem
+from vtol_cosim.plan.experiment import agreed_fmu_step
 from vtol_cosim.plan.fmu_contents import check_fmu_contents
 from vtol_cosim.plan.memory import check_memory
 from vtol_cosim.plan.model_description import read_fmu_info
@@ -142,6 +143,8 @@ def time_grid(system: System, spec: ScenarioSpec) -> TimeGrid:
             experiment.step_size,
             {"file": ssd, "element": "osp:FixedStepAlgorithm baseStepSize"},
         )
+    elif (agreed := agreed_fmu_step(system)) is not None:  # no SSD step: the FMUs' own, if they agree
+        step, places["step"] = agreed, {"file": ssd, "element": "the FMUs' DefaultExperiment stepSize"}
     else:
         step, places["step"] = DEFAULT_STEP, {"element": "--step"}
     # too many steps: blame what the user gave (a --stop with the SSD's step is too long, not the step)

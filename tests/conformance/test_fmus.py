@@ -11,7 +11,9 @@ import pytest
 from corpus.cversions import DESCRIPTIONS, HERE
 from corpus.toys import HAVE_GCC, build_c_fmu
 from fmus.fixtures import toy_fmu_dir  # noqa: F401 (fixture)
+from vtol_cosim.api import ScenarioSpec, time_grid
 from vtol_cosim.errors import ConfigurationError, ValidationError
+from vtol_cosim.ssp.reader import open_system
 
 from .ssp10 import bindings, component, connection, exit_codes, final, inline, parameters, system, write
 
@@ -107,3 +109,28 @@ def test_an_fmu_instantiable_once_per_process_used_twice_is_refused(tmp_path, to
     assert 'B: Adder.fmu has canBeInstantiatedOnlyOncePerProcess="true" and A instantiates it' in (
         capsys.readouterr().out
     )
+
+
+def with_step(fmu: Path, step: str) -> None:
+    """Rewrite the FMU's DefaultExperiment stepSize (pythonfmu writes 0.01 for our toys)."""
+    with zipfile.ZipFile(fmu) as zf:
+        contents = {i.filename: zf.read(i) for i in zf.infolist()}
+    text = contents["modelDescription.xml"].decode()
+    assert 'stepSize="0.01"' in text
+    contents["modelDescription.xml"] = text.replace('stepSize="0.01"', f'stepSize="{step}"').encode()
+    with zipfile.ZipFile(fmu, "w") as zf:
+        for name, data in contents.items():
+            zf.writestr(name, data)
+
+
+@pytest.mark.parametrize("steps, expected", [(("0.05", "0.05"), 0.05), (("0.05", "0.02"), 0.01)])
+def test_without_an_ssd_step_the_fmus_agreed_step_is_used(tmp_path, toy_fmu_dir, steps, expected):  # noqa: F811
+    """SSP 1.0's DefaultExperiment has no step: the FMUs' DefaultExperiment stepSize where they agree
+    (else the master's default, 10 ms)."""
+    root = system("root", component("A", "Adder") + component("I", "Integrator"))
+    folder = write(tmp_path, root, toy_fmu_dir)
+    for toy, step in zip(("Adder", "Integrator"), steps):
+        with_step(folder / f"{toy}.fmu", step)
+    with open_system(folder) as read:
+        grid = time_grid(read, ScenarioSpec(folder))
+    assert grid.step == expected
