@@ -4,7 +4,6 @@ case by case, with the values the standard's text gives."""
 from __future__ import annotations
 
 import pytest
-from fmus.fixtures import toy_fmu_dir  # noqa: F401 (fixture)
 from vtol_cosim.errors import ConfigurationError, ValidationError
 from vtol_cosim.plan.checks import Override
 from vtol_cosim.plan.resolve import make_plan
@@ -19,7 +18,7 @@ KILOMETRES = component("K", "KilometreIntegrator", bindings(inline({"x0": 20000.
 
 
 @pytest.mark.parametrize("suppress, expected", [("", 40001.0), (' suppressUnitConversion="true"', 41.0)])
-def test_the_linear_transformation_follows_the_unit_conversion(tmp_path, toy_fmu_dir, suppress, expected):  # noqa: F811
+def test_the_linear_transformation_follows_the_unit_conversion(tmp_path, toy_fmu_dir, suppress, expected):
     """K.x is 20 km; A.u is in m. §4.5.2.1: "conversions based on different units are performed,
     unless prevented by suppressUnitConversion, prior to the application of the linear
     transformation": 2 * 20000 m + 1 = 40001 m; suppressed, "the linear transformation is performed
@@ -29,7 +28,7 @@ def test_the_linear_transformation_follows_the_unit_conversion(tmp_path, toy_fmu
     assert final(folder, "A.y") == expected + 1.0  # the adder gives u + 1
 
 
-def test_a_connection_written_from_its_input_end(tmp_path, toy_fmu_dir):  # noqa: F811
+def test_a_connection_written_from_its_input_end(tmp_path, toy_fmu_dir):
     """§5.3.5: "the terms start and end ... do not denote directionality of the data flow. That is
     determined by ... their kind attributes": A.u <- K.x written as start A.u, end K.x."""
     root = system("root", KILOMETRES, connection("A.u", "K.x", LINEAR))
@@ -38,7 +37,7 @@ def test_a_connection_written_from_its_input_end(tmp_path, toy_fmu_dir):  # noqa
     assert final(folder, "A.y") == 40002.0
 
 
-def test_connectors_without_a_type_take_the_fmus(tmp_path, toy_fmu_dir):  # noqa: F811
+def test_connectors_without_a_type_take_the_fmus(tmp_path, toy_fmu_dir):
     """§5.1.1: of the type elements "Exactly one ... CAN be present": without one, the FMU's type."""
     bare = '<ssd:Connector name="u" kind="input"/><ssd:Connector name="y" kind="output"/>'
     source = component("K", "KilometreIntegrator", bindings(inline({"x0": 3000.0})))
@@ -71,7 +70,7 @@ def nested(inner_link: str = "") -> str:
     )
 
 
-def test_a_nested_system_is_flattened_by_hierarchical_names(tmp_path, toy_fmu_dir):  # noqa: F811
+def test_a_nested_system_is_flattened_by_hierarchical_names(tmp_path, toy_fmu_dir):
     """§5.3.3: "the hierarchical names of the variables of those elements are formed by prepending the
     element name and a dot": S's adder is S.A; its results are S.A.y."""
     folder = write(tmp_path, nested(), toy_fmu_dir, units=KM)
@@ -80,7 +79,7 @@ def test_a_nested_system_is_flattened_by_hierarchical_names(tmp_path, toy_fmu_di
     assert final(folder, "B.y") == 20002.0
 
 
-def test_a_transformation_inside_a_nested_system_is_in_its_connectors_units(tmp_path, toy_fmu_dir):  # noqa: F811
+def test_a_transformation_inside_a_nested_system_is_in_its_connectors_units(tmp_path, toy_fmu_dir):
     """Inside S the value arrives in km (S.in's unit) and goes to A.u in m: 20 km -> 20000 m, then
     2 x + 1 (after the conversion, §4.5.2.1) = 40001 m."""
     folder = write(tmp_path, nested(LINEAR), toy_fmu_dir, units=KM)
@@ -88,13 +87,13 @@ def test_a_transformation_inside_a_nested_system_is_in_its_connectors_units(tmp_
     assert final(folder, "S.A.y") == 40002.0
 
 
-def test_a_binding_on_a_nested_system_reaches_its_components(tmp_path, toy_fmu_dir):  # noqa: F811
+def test_a_binding_on_a_nested_system_reaches_its_components(tmp_path, toy_fmu_dir):
     inner = system("S", component("G", "Gain"), before=bindings(inline({"G.k": 2.0})))
     root = system("root", inner + component("I", "Integrator"), before=bindings(inline({"I.x0": 1.5})))
     assert parameters(write(tmp_path, root, toy_fmu_dir)) == {"S.G.k": 2.0, "I.x0": 1.5}
 
 
-def test_two_components_of_one_hierarchical_name_are_refused(tmp_path, toy_fmu_dir):  # noqa: F811
+def test_two_components_of_one_hierarchical_name_are_refused(tmp_path, toy_fmu_dir):
     """§5.3.3 allows punning of variable names; two FMU instances of one name would give one column
     for two FMUs, so the master refuses them by name."""
     root = system("root", system("S", component("G", "Gain")) + component("S.G", "Gain"))
@@ -102,27 +101,27 @@ def test_two_components_of_one_hierarchical_name_are_refused(tmp_path, toy_fmu_d
         parameters(write(tmp_path, root, toy_fmu_dir))
 
 
-def test_a_connection_to_a_system_connector_that_does_not_exist_is_refused(tmp_path, toy_fmu_dir):  # noqa: F811
+def test_a_connection_to_a_system_connector_that_does_not_exist_is_refused(tmp_path, toy_fmu_dir):
     root = system("root", component("G", "Gain"), connection("G.y", "nowhere"))
     with pytest.raises(ConfigurationError, match="the system has no connector 'nowhere'"):
         parameters(write(tmp_path, root, toy_fmu_dir))
 
 
-def test_an_unconnected_system_input_leaves_the_input_unconnected(tmp_path, toy_fmu_dir):  # noqa: F811
+def test_an_unconnected_system_input_leaves_the_input_unconnected(tmp_path, toy_fmu_dir):
     inner = system("S", component("A", "Adder"), connection("in", "A.u"), before=INNER_CONNECTORS)
     folder = write(tmp_path, system("root", inner), toy_fmu_dir, units=KM)
     assert routes(folder) == {}
     assert final(folder, "S.A.y") == 0.0  # u is never set: the adder never updates y from 0
 
 
-def test_a_type_mismatch_through_a_system_is_found(tmp_path, toy_fmu_dir):  # noqa: F811
+def test_a_type_mismatch_through_a_system_is_found(tmp_path, toy_fmu_dir):
     inner = system("S", component("A", "Adder"), connection("in", "A.u"), before=INNER_CONNECTORS)
     root = system("root", component("G", "Gain") + inner, connection("G.y", "S.in"))
     with pytest.raises(ValidationError, match="cannot convert"):
         parameters(write(tmp_path, root, toy_fmu_dir, units=KM))
 
 
-def test_an_override_names_a_nested_component_by_its_hierarchical_name(tmp_path, toy_fmu_dir):  # noqa: F811
+def test_an_override_names_a_nested_component_by_its_hierarchical_name(tmp_path, toy_fmu_dir):
     inner = system("S", component("G", "Gain"), before=bindings(inline({"G.k": 2.0})))
     folder = write(tmp_path, system("root", inner), toy_fmu_dir)
     with open_system(folder) as read:

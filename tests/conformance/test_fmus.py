@@ -10,7 +10,6 @@ import fmpy
 import pytest
 from corpus.cversions import DESCRIPTIONS, HERE
 from corpus.toys import HAVE_GCC, build_c_fmu
-from fmus.fixtures import toy_fmu_dir  # noqa: F401 (fixture)
 from vtol_cosim.api import ScenarioSpec, time_grid
 from vtol_cosim.errors import ConfigurationError, ValidationError
 from vtol_cosim.ssp.reader import open_system
@@ -39,7 +38,7 @@ def rezipped(fmu: Path, extra: list[tuple[str, bytes]]) -> None:
 
 
 @pytest.mark.filterwarnings("ignore:Duplicate name")
-def test_a_folder_entry_listed_twice_is_one_folder(tmp_path, toy_fmu_dir):  # noqa: F811
+def test_a_folder_entry_listed_twice_is_one_folder(tmp_path, toy_fmu_dir):
     folder = write(tmp_path, system("root", component("A", "Adder")), toy_fmu_dir)
     rezipped(folder / "Adder.fmu", [("resources/", b"")])
     assert final(folder, "A.y") == 0.0
@@ -47,7 +46,7 @@ def test_a_folder_entry_listed_twice_is_one_folder(tmp_path, toy_fmu_dir):  # no
 
 
 @pytest.mark.filterwarnings("ignore:Duplicate name")
-def test_a_file_entry_listed_twice_is_refused_by_name(tmp_path, toy_fmu_dir):  # noqa: F811
+def test_a_file_entry_listed_twice_is_refused_by_name(tmp_path, toy_fmu_dir):
     folder = write(tmp_path, system("root", component("A", "Adder")), toy_fmu_dir)
     rezipped(folder / "Adder.fmu", [("modelDescription.xml", b"<other/>")])
     with pytest.raises(ConfigurationError, match="'modelDescription.xml' appears twice"):
@@ -80,19 +79,19 @@ def ctoy_system(tmp_path: Path, fmu_dir: Path, fmu: Path, inner: str = "") -> Pa
     return folder
 
 
-def test_an_fmi1_duplicate_internal_variable_unused_runs(tmp_path, toy_fmu_dir, ctoy_with_a_duplicate):  # noqa: F811
+def test_an_fmi1_duplicate_internal_variable_unused_runs(tmp_path, toy_fmu_dir, ctoy_with_a_duplicate):
     folder = ctoy_system(tmp_path, toy_fmu_dir, ctoy_with_a_duplicate)
     assert exit_codes(folder, tmp_path / "out") == (0, 0)
 
 
-def test_an_fmi1_duplicate_internal_variable_used_is_refused(tmp_path, toy_fmu_dir, ctoy_with_a_duplicate):  # noqa: F811
+def test_an_fmi1_duplicate_internal_variable_used_is_refused(tmp_path, toy_fmu_dir, ctoy_with_a_duplicate):
     folder = ctoy_system(tmp_path, toy_fmu_dir, ctoy_with_a_duplicate, bindings(inline({"dup": 1.0})))
     with pytest.raises(ValidationError, match="CToy1.fmu declares the variable 'dup' twice"):
         parameters(folder)
     assert exit_codes(folder, tmp_path / "out") == (2, 2)
 
 
-def test_an_fmu_instantiable_once_per_process_used_twice_is_refused(tmp_path, toy_fmu_dir, capsys):  # noqa: F811
+def test_an_fmu_instantiable_once_per_process_used_twice_is_refused(tmp_path, toy_fmu_dir, capsys):
     """FMI 2.0 canBeInstantiatedOnlyOncePerProcess="true": the master runs all FMUs in its process,
     so a second instance is refused, by `validate` and `run` alike, with the reason."""
     folder = write(tmp_path, system("root", component("A", "Adder") + component("B", "Adder")), toy_fmu_dir)
@@ -124,7 +123,7 @@ def with_step(fmu: Path, step: str) -> None:
 
 
 @pytest.mark.parametrize("steps, expected", [(("0.05", "0.05"), 0.05), (("0.05", "0.02"), 0.01)])
-def test_without_an_ssd_step_the_fmus_agreed_step_is_used(tmp_path, toy_fmu_dir, steps, expected):  # noqa: F811
+def test_without_an_ssd_step_the_fmus_agreed_step_is_used(tmp_path, toy_fmu_dir, steps, expected):
     """SSP 1.0's DefaultExperiment has no step: the FMUs' DefaultExperiment stepSize where they agree
     (else the master's default, 10 ms)."""
     root = system("root", component("A", "Adder") + component("I", "Integrator"))

@@ -6,7 +6,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from fmus.fixtures import toy_fmu_dir  # noqa: F401 (fixture)
 from vtol_cosim.cli import main
 from vtol_cosim.errors import ConfigurationError, ValidationError
 
@@ -27,34 +26,34 @@ from .ssp10 import (
 GI = component("G", "Gain") + component("I", "Integrator")
 
 
-def test_a_root_system_binding_applies_by_hierarchical_name(tmp_path, toy_fmu_dir):  # noqa: F811
+def test_a_root_system_binding_applies_by_hierarchical_name(tmp_path, toy_fmu_dir):
     """ "For systems parameter values are applied using the hierarchical names of parameters or other
     variables in the system": `G.k` on the root system is G's k, `I.x0` is I's x0."""
     root = system("root", GI, before=bindings(inline({"G.k": 3.0, "I.x0": 5.0})))
     assert parameters(write(tmp_path, root, toy_fmu_dir)) == {"G.k": 3.0, "I.x0": 5.0}
 
 
-def test_a_root_system_binding_from_an_ssv_file(tmp_path, toy_fmu_dir):  # noqa: F811
+def test_a_root_system_binding_from_an_ssv_file(tmp_path, toy_fmu_dir):
     root = system("root", GI, before=bindings('<ssd:ParameterBinding source="root.ssv"/>'))
     folder = write(tmp_path, root, toy_fmu_dir, files={"root.ssv": ssv_file({"G.k": 2.5})})
     assert parameters(folder) == {"G.k": 2.5}
 
 
-def test_a_higher_level_wins_over_the_component(tmp_path, toy_fmu_dir):  # noqa: F811
+def test_a_higher_level_wins_over_the_component(tmp_path, toy_fmu_dir):
     """ "bindings at a system level take precedence over bindings at a sub-system or component level"."""
     gain = component("G", "Gain", bindings(inline({"k": 1.0})))
     root = system("root", gain, before=bindings(inline({"G.k": 3.0})))
     assert parameters(write(tmp_path, root, toy_fmu_dir)) == {"G.k": 3.0}
 
 
-def test_a_later_binding_wins_at_the_same_level(tmp_path, toy_fmu_dir):  # noqa: F811
+def test_a_later_binding_wins_at_the_same_level(tmp_path, toy_fmu_dir):
     """ "parameter values in ParameterBinding sources appearing at a succeeding position in the element
     order taking priority over prior sources at the same hierarchy level"."""
     root = system("root", GI, before=bindings(inline({"G.k": 3.0, "I.x0": 1.0}), inline({"G.k": 5.0})))
     assert parameters(write(tmp_path, root, toy_fmu_dir)) == {"G.k": 5.0, "I.x0": 1.0}
 
 
-def test_nested_levels_apply_outermost_last(tmp_path, toy_fmu_dir):  # noqa: F811
+def test_nested_levels_apply_outermost_last(tmp_path, toy_fmu_dir):
     """The example of §5.3.3: inside B, C's parameter is `C.P2`; in A it is `B.C.P2`. A's value wins
     over B's, B's over C's own."""
     inner = system(
@@ -66,14 +65,14 @@ def test_nested_levels_apply_outermost_last(tmp_path, toy_fmu_dir):  # noqa: F81
     assert parameters(write(tmp_path, root, toy_fmu_dir)) == {"B.C.k": 7.0, "B.D.x0": 4.0}
 
 
-def test_the_prefix_is_prepended(tmp_path, toy_fmu_dir):  # noqa: F811
+def test_the_prefix_is_prepended(tmp_path, toy_fmu_dir):
     """prefix: "the specified prefix is prepended to all names in the parameter source ... by supplying
     the name of the element plus a dot as a prefix on the binding": bare names applied to G."""
     root = system("root", GI, before=bindings(inline({"k": 4.0}, ' prefix="G."')))
     assert parameters(write(tmp_path, root, toy_fmu_dir)) == {"G.k": 4.0}
 
 
-def test_a_prefixed_name_no_variable_has_is_ignored_with_a_warning(tmp_path, toy_fmu_dir, capsys):  # noqa: F811
+def test_a_prefixed_name_no_variable_has_is_ignored_with_a_warning(tmp_path, toy_fmu_dir, capsys):
     """On a component, prefix `G.` makes `k` into `G.k`, which G has not: "Otherwise that parameter
     value is ignored" (and the warning says so)."""
     gain = component("G", "Gain", bindings(inline({"k": 4.0}, ' prefix="G."')))
@@ -83,7 +82,7 @@ def test_a_prefixed_name_no_variable_has_is_ignored_with_a_warning(tmp_path, toy
     assert "G has no such variable 'G.k': the value is ignored (warning)" in capsys.readouterr().out
 
 
-def test_a_system_value_reaching_no_component_is_ignored_with_a_warning(tmp_path, toy_fmu_dir, capsys):  # noqa: F811
+def test_a_system_value_reaching_no_component_is_ignored_with_a_warning(tmp_path, toy_fmu_dir, capsys):
     root = system("root", GI, before=bindings(inline({"H.k": 4.0})))
     folder = write(tmp_path, root, toy_fmu_dir)
     assert parameters(folder) == {}
@@ -91,7 +90,7 @@ def test_a_system_value_reaching_no_component_is_ignored_with_a_warning(tmp_path
     assert "'H.k' (line 1): reaches no component: the value is ignored (warning)" in capsys.readouterr().out
 
 
-def test_a_mapping_applies_only_the_mapped_values_under_their_new_names(tmp_path, toy_fmu_dir):  # noqa: F811
+def test_a_mapping_applies_only_the_mapped_values_under_their_new_names(tmp_path, toy_fmu_dir):
     """§5.3.3: "only the mapped parameter values are applied, using their mapped-to names"; §4.5.2.1:
     target = factor * source + offset."""
     mapping = (
@@ -104,7 +103,7 @@ def test_a_mapping_applies_only_the_mapped_values_under_their_new_names(tmp_path
 
 
 @pytest.mark.parametrize("suppress, expected", [("false", 2 * 2000.0 + 1), ("true", 2 * 2.0 + 1)])
-def test_a_mapping_transforms_after_the_unit_conversion(tmp_path, toy_fmu_dir, suppress, expected):  # noqa: F811
+def test_a_mapping_transforms_after_the_unit_conversion(tmp_path, toy_fmu_dir, suppress, expected):
     """§7.1.1: "the specified transformation will be done after any unit conversions have been
     performed on the value" (2 km is 2000 m, then 2 x + 1), unless suppressUnitConversion."""
     ssm = (
@@ -123,7 +122,7 @@ def test_a_mapping_transforms_after_the_unit_conversion(tmp_path, toy_fmu_dir, s
     assert parameters(folder) == {"I.x0": expected}
 
 
-def test_a_mapping_on_a_component_names_its_variables(tmp_path, toy_fmu_dir):  # noqa: F811
+def test_a_mapping_on_a_component_names_its_variables(tmp_path, toy_fmu_dir):
     mapping = (
         '<ssd:ParameterMapping><ssm:ParameterMapping version="1.0">'
         '<ssm:MappingEntry source="initial" target="x0"/></ssm:ParameterMapping></ssd:ParameterMapping>'
@@ -132,7 +131,7 @@ def test_a_mapping_on_a_component_names_its_variables(tmp_path, toy_fmu_dir):  #
     assert parameters(write(tmp_path, system("root", integrator), toy_fmu_dir)) == {"I.x0": 6.0}
 
 
-def test_two_entries_mapped_to_one_name_are_refused(tmp_path, toy_fmu_dir):  # noqa: F811
+def test_two_entries_mapped_to_one_name_are_refused(tmp_path, toy_fmu_dir):
     """§7.1: "Implementations MUST NOT map multiple parameters to the same name"."""
     mapping = (
         '<ssd:ParameterMapping><ssm:ParameterMapping version="1.0">'
@@ -144,7 +143,7 @@ def test_two_entries_mapped_to_one_name_are_refused(tmp_path, toy_fmu_dir):  # n
         parameters(write(tmp_path, root, toy_fmu_dir))
 
 
-def test_a_binding_of_another_type_is_refused_by_name(tmp_path, toy_fmu_dir):  # noqa: F811
+def test_a_binding_of_another_type_is_refused_by_name(tmp_path, toy_fmu_dir):
     """type: "defaults to application/x-ssp-parameter-set ... No further types are currently defined"."""
     root = system("root", GI, before=bindings(inline({"G.k": 1.0}, ' type="application/x-cdf"')))
     with pytest.raises(
@@ -153,7 +152,7 @@ def test_a_binding_of_another_type_is_refused_by_name(tmp_path, toy_fmu_dir):  #
         parameters(write(tmp_path, root, toy_fmu_dir))
 
 
-def test_source_base_component_reads_the_set_inside_the_fmu(tmp_path, toy_fmu_dir):  # noqa: F811
+def test_source_base_component_reads_the_set_inside_the_fmu(tmp_path, toy_fmu_dir):
     """sourceBase="component": "the URI is resolved against the (resolved) URI of the component source
     ... This allows the specification of parameter sources that reside inside the component"."""
     binding = bindings('<ssd:ParameterBinding source="resources/gain.ssv" sourceBase="component"/>')
@@ -168,7 +167,7 @@ def test_source_base_component_reads_the_set_inside_the_fmu(tmp_path, toy_fmu_di
     "unit, units, accepted",
     [("km", KM, False), ("1", '<ssc:Unit name="1"><ssc:BaseUnit/></ssc:Unit>', True)],
 )
-def test_a_value_with_a_unit_for_a_variable_without_one(tmp_path, toy_fmu_dir, unit, units, accepted):  # noqa: F811
+def test_a_value_with_a_unit_for_a_variable_without_one(tmp_path, toy_fmu_dir, unit, units, accepted):
     """A value in km cannot be given to a variable without a unit (it has no meaning there): refused.
     A value in a plain-number unit (no SI exponents, factor 1, offset 0) is the number itself."""
     gain = component("G", "Gain", bindings(inline({"k": 2.0}, units=units, unit=unit)))
@@ -181,7 +180,7 @@ def test_a_value_with_a_unit_for_a_variable_without_one(tmp_path, toy_fmu_dir, u
             parameters(folder)
 
 
-def test_a_value_for_a_system_connector_is_refused_by_name(tmp_path, toy_fmu_dir):  # noqa: F811
+def test_a_value_for_a_system_connector_is_refused_by_name(tmp_path, toy_fmu_dir):
     inner = system(
         "S",
         component("G", "Gain"),
@@ -194,7 +193,7 @@ def test_a_value_for_a_system_connector_is_refused_by_name(tmp_path, toy_fmu_dir
         parameters(write(tmp_path, root, toy_fmu_dir))
 
 
-def test_validate_checks_only_the_bound_ssv_files_as_run_does(tmp_path, toy_fmu_dir):  # noqa: F811
+def test_validate_checks_only_the_bound_ssv_files_as_run_does(tmp_path, toy_fmu_dir):
     root = system("root", GI, before=bindings('<ssd:ParameterBinding source="root.ssv"/>'))
     files = {"root.ssv": ssv_file({"G.k": 2.5}), "old/unused.ssv": "<ssv:ParameterSet/>"}
     folder = write(tmp_path, root, toy_fmu_dir, files=files)
@@ -202,7 +201,7 @@ def test_validate_checks_only_the_bound_ssv_files_as_run_does(tmp_path, toy_fmu_
     assert main(["run", str(folder), "--out", str(tmp_path / "out")]) == 0
 
 
-def test_a_bound_ssv_file_breaking_the_schema_fails_validate_and_run(tmp_path, toy_fmu_dir):  # noqa: F811
+def test_a_bound_ssv_file_breaking_the_schema_fails_validate_and_run(tmp_path, toy_fmu_dir):
     root = system("root", GI, before=bindings('<ssd:ParameterBinding source="root.ssv"/>'))
     bad = ssv_file({"G.k": 2.5}).replace('version="1.0"', 'version="7.0"')
     folder = write(tmp_path, root, toy_fmu_dir, files={"root.ssv": bad})

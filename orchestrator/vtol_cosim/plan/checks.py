@@ -24,10 +24,13 @@ from vtol_cosim.ssp.reader import (
     Connection,
     Connector,
     LinearTransformation,
+    MappingTransformation,
     ParameterBinding,
     ParameterValue,
     System,
+    Transformation,
     Unit,
+    Value,
 )
 
 __all__ = ["Override", "Problem", "check_system", "parameter_values", "require_valid"]
@@ -234,6 +237,8 @@ def _bound_value(
     parameter, entry = bound.parameter, bound.entry
     type_name = info.variable_type(variable)
     transformation = None if entry is None else entry.transformation
+    if parameter.type_name == "Enumeration":
+        return _enumeration_value(parameter.value, variable, transformation)
     if parameter.type_name != type_name:
         raise ValueError(f"ssv:{parameter.type_name} given for {_a(type_name)} variable")
     value = parameter.value
@@ -252,6 +257,36 @@ def _bound_value(
         value = transformation(value)
     if type_name == "Real" and not math.isfinite(float(value)):
         raise ValueError(f"value is not finite in {variable.unit}")
+    return value
+
+
+def _items(variable: ModelVariable) -> dict[str, int]:
+    """Item name -> value of an FMU Enumeration variable's type (FMI 2.0 and 3.0)."""
+    items = getattr(variable.declaredType, "items", None) or []
+    return {item.name: int(item.value) for item in items}
+
+
+def _enumeration_value(name: Value, variable: ModelVariable, transformation: Transformation | None) -> int:
+    """The value of item `name` of an Enumeration variable's type: SSP 1.0 §6.2.1, "the actual numeric
+    value this value is mapped to at run time will depend on the item mapping of the enumeration
+    type of the variables being parameterized". An EnumerationMappingTransformation maps the name
+    first, an IntegerMappingTransformation the value then (§4.5.2.3-4). Raises ValueError."""
+    if variable.type != "Enumeration":
+        raise ValueError(f"ssv:Enumeration given for {_a(variable.type)} variable")
+    if isinstance(transformation, MappingTransformation) and transformation.type_name == "Enumeration":
+        name = transformation(name)
+    items = _items(variable)
+    if name not in items:
+        raise ValueError(
+            f"'{name}' is not an item of the FMU's enumeration ({', '.join(items) or 'no items'})"
+        )
+    value = items[str(name)]
+    if isinstance(transformation, MappingTransformation) and transformation.type_name == "Integer":
+        value = int(transformation(value))
+    elif transformation is not None and not (
+        isinstance(transformation, MappingTransformation) and transformation.type_name == "Enumeration"
+    ):
+        raise ValueError("a linear or Boolean transformation on an ssv:Enumeration value")
     return value
 
 
@@ -448,10 +483,17 @@ def _check_connectors(system: System, component: Component, info: FmuInfo, probl
             problems.append(
                 Problem(f"kind '{connector.kind}' but the FMU variable is {_a(variable.causality)}", **place)
             )
-        if connector.type_name is not None and info.variable_type(variable) != connector.type_name:
+        fmu_type = "Enumeration" if variable.type == "Enumeration" else info.variable_type(variable)
+        if connector.type_name is not None and fmu_type != connector.type_name:
+            problems.append(
+                Problem(f"type ssc:{connector.type_name} but the FMU variable is {fmu_type}", **place)
+            )
+        elif connector.enumeration is not None and not any(
+            e.name == connector.enumeration for e in system.enumerations
+        ):
             problems.append(
                 Problem(
-                    f"type ssc:{connector.type_name} but the FMU variable is {info.variable_type(variable)}",
+                    f"ssc:Enumeration '{connector.enumeration}' is not one of the SSD's ssd:Enumerations",
                     **place,
                 )
             )
@@ -512,6 +554,24 @@ def _check_connection_end(
     return ok
 
 
+def _enumeration_numbering(start_info: FmuInfo, end_info: FmuInfo, connection: Connection) -> str | None:
+    """Why the master cannot carry an Enumeration connection as its integer value, or None.
+
+    An enumeration value is an item (SSP 1.0 §4.5.1.5); the FMUs move it as the number their own
+    enumeration type gives the item. Where every item of the start's type has the same number in
+    the end's, the number is the item: copied. Otherwise a translation would be needed: refused."""
+    start = start_info.variables[connection.start_connector]
+    end = end_info.variables[connection.end_connector]
+    if start.type != "Enumeration" and end.type != "Enumeration":
+        return None
+    if start.type != end.type:
+        return f"type mismatch: {start.type} into {end.type}"
+    start_items, end_items = _items(start), _items(end)
+    if all(end_items.get(name) == value for name, value in start_items.items()):
+        return None
+    return "the two FMUs number the enumeration's items differently (translating items is not supported)"
+
+
 def _check_connections(system: System, infos: dict[str, FmuInfo], problems: list[Problem]) -> None:
     file = system.display(system.ssd_path)
     sources: dict[str, str] = {}
@@ -536,6 +596,10 @@ def _check_connections(system: System, infos: dict[str, FmuInfo], problems: list
             problems.append(
                 Problem(f"ssc:LinearTransformation on a {start_type} connection (Real only)", file, element)
             )
+            continue
+        numbering = _enumeration_numbering(start_info, end_info, connection)
+        if numbering:
+            problems.append(Problem(numbering, file, element))
             continue
         if connection.end in sources:
             problems.append(

@@ -48,6 +48,7 @@ NAMESPACES = {"ssd": SSD_NS, "ssc": SSC_NS, "ssv": SSV_NS, "ssm": SSM_NS, "osp":
 SSD_NAME = "SystemStructure.ssd"
 BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 TYPE_NAMES = ("Real", "Integer", "Boolean", "String")
+VALUE_TYPES = (*TYPE_NAMES, "Enumeration")  # an ssv:Enumeration value is an item's name
 PARAMETER_SET_TYPE = "application/x-ssp-parameter-set"
 PARAMETER_MAPPING_TYPE = "application/x-ssp-parameter-mapping"
 
@@ -74,13 +75,23 @@ class Connector:
     """A component's connector: `kind` input/output/parameter/calculatedParameter, its type and unit.
 
     `type_name` is None when the connector has no type element (SSP 1.0 §5.1.1: one "CAN be
-    present"): the type is then the FMU variable's."""
+    present"): the type is then the FMU variable's. An Enumeration connector names its
+    ssc:Enumeration (`enumeration`)."""
 
     name: str
     kind: str
     type_name: str | None
     unit: str | None = None
     line: int | None = field(default=None, compare=False)
+    enumeration: str | None = None  # the ssc:Enumeration of an Enumeration connector
+
+
+@dataclass(frozen=True)
+class Enumeration:
+    """An ssc:Enumeration of the SSD: its name and (item name, value) pairs."""
+
+    name: str
+    items: tuple[tuple[str, int], ...]
 
 
 @dataclass(frozen=True)
@@ -266,6 +277,7 @@ class System:
     archive: Path | None = None
     bindings: tuple[ParameterBinding, ...] = ()
     system_connectors: tuple[str, ...] = ()
+    enumerations: tuple[Enumeration, ...] = ()
 
     @property
     def bindings_everywhere(self) -> tuple[ParameterBinding, ...]:
@@ -382,14 +394,33 @@ def _read_units(units_element: etree._Element | None, file: Path) -> tuple[Unit,
     return tuple(units)
 
 
+def _read_enumerations(element: etree._Element | None, file: Path) -> tuple[Enumeration, ...]:
+    if element is None:
+        return ()
+    return tuple(
+        Enumeration(
+            _required(e, "name", file),
+            tuple(
+                (_required(i, "name", file), _int(i, "value", file, 0))
+                for i in e.findall("ssc:Item", NAMESPACES)
+            ),
+        )
+        for e in element.findall("ssc:Enumeration", NAMESPACES)
+    )
+
+
 def _parameter_value(parameter: etree._Element, file: Path) -> ParameterValue:
     name = _required(parameter, "name", file)
     line = parameter.sourceline
-    typed_values = [parameter.find(f"ssv:{t}", NAMESPACES) for t in TYPE_NAMES]
-    given = [(t, v) for t, v in zip(TYPE_NAMES, typed_values) if v is not None]
+    if parameter.find("ssv:Binary", NAMESPACES) is not None:
+        raise ConfigurationError(
+            "ssv:Binary values are not supported", file=file, element=element_name(parameter)
+        )
+    typed_values = [parameter.find(f"ssv:{t}", NAMESPACES) for t in VALUE_TYPES]
+    given = [(t, v) for t, v in zip(VALUE_TYPES, typed_values) if v is not None]
     if len(given) != 1:
         raise ConfigurationError(
-            "needs exactly one ssv:Real, ssv:Integer, ssv:Boolean or ssv:String value",
+            "needs exactly one ssv:Real, ssv:Integer, ssv:Boolean, ssv:String or ssv:Enumeration value",
             file=file,
             element=element_name(parameter),
         )
@@ -644,11 +675,15 @@ def _read_connector(connector: etree._Element, file: Path) -> Connector:
         if typed is not None:
             unit = typed.get("unit") if type_name == "Real" else None
             return Connector(name, kind, type_name, unit, connector.sourceline)
-    for other in ("Enumeration", "Binary"):
-        if connector.find(f"ssc:{other}", NAMESPACES) is not None:
-            raise ConfigurationError(
-                f"ssc:{other} connectors are not supported", file=file, element=element_name(connector)
-            )
+    enumeration = connector.find("ssc:Enumeration", NAMESPACES)
+    if enumeration is not None:
+        return Connector(
+            name, kind, "Enumeration", None, connector.sourceline, _required(enumeration, "name", file)
+        )
+    if connector.find("ssc:Binary", NAMESPACES) is not None:
+        raise ConfigurationError(
+            "ssc:Binary connectors are not supported", file=file, element=element_name(connector)
+        )
     return Connector(name, kind, None, None, connector.sourceline)
 
 
@@ -924,6 +959,7 @@ def read_ssd(path: Path, archive: Path | None = None) -> System:
         default_experiment=_read_default_experiment(root, file),
         archive=archive,
         bindings=tuple(tree.bindings),
+        enumerations=_read_enumerations(root.find("ssd:Enumerations", NAMESPACES), file),
         system_connectors=tuple(f"{n[0]}.{n[1]}" if n[0] else n[1] for n in tree.connectors),
     )
 
