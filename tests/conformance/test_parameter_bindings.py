@@ -14,6 +14,7 @@ from .ssp10 import (
     bindings,
     component,
     connection,
+    exit_codes,
     inline,
     parameters,
     ssv_file,
@@ -120,6 +121,7 @@ def test_a_mapping_transforms_after_the_unit_conversion(tmp_path, toy_fmu_dir, s
     files = {"values.ssv": ssv_file({"start": 2.0}, units=KM, unit="km"), "map.ssm": ssm}
     folder = write(tmp_path, system("root", GI, before=bindings(binding)), toy_fmu_dir, files=files)
     assert parameters(folder) == {"I.x0": expected}
+    assert exit_codes(folder, tmp_path / "out") == (0, 0)  # map.ssm valid against the SSM schema
 
 
 def test_a_mapping_on_a_component_names_its_variables(tmp_path, toy_fmu_dir):

@@ -40,17 +40,27 @@ SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
 SSM_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterMapping"
+SSB_NS = "http://ssp-standard.org/SSP1/SystemStructureSignalDictionary"
 OSP_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 VC_NS = "https://github.com/vtol-cosim/ssp-annotations"
 OSP_ANNOTATION = "com.opensimulationplatform"
 VC_ANNOTATION = "org.vtol-cosim"
-NAMESPACES = {"ssd": SSD_NS, "ssc": SSC_NS, "ssv": SSV_NS, "ssm": SSM_NS, "osp": OSP_NS, "vc": VC_NS}
+NAMESPACES = {
+    "ssd": SSD_NS,
+    "ssc": SSC_NS,
+    "ssv": SSV_NS,
+    "ssm": SSM_NS,
+    "ssb": SSB_NS,
+    "osp": OSP_NS,
+    "vc": VC_NS,
+}
 SSD_NAME = "SystemStructure.ssd"
 BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 TYPE_NAMES = ("Real", "Integer", "Boolean", "String")
 VALUE_TYPES = (*TYPE_NAMES, "Enumeration")  # an ssv:Enumeration value is an item's name
 PARAMETER_SET_TYPE = "application/x-ssp-parameter-set"
 PARAMETER_MAPPING_TYPE = "application/x-ssp-parameter-mapping"
+SIGNAL_DICTIONARY_TYPE = "application/x-ssp-signal-dictionary"
 
 MAX_SOURCE_BYTES = 64 * 2**20  # a parameter set or mapping read from inside an FMU
 
@@ -278,6 +288,7 @@ class System:
     bindings: tuple[ParameterBinding, ...] = ()
     system_connectors: tuple[str, ...] = ()
     enumerations: tuple[Enumeration, ...] = ()
+    dictionary_files: tuple[Path, ...] = ()  # the .ssb files of its signal dictionaries
 
     @property
     def bindings_everywhere(self) -> tuple[ParameterBinding, ...]:
@@ -789,6 +800,53 @@ class _Tree:
     edges: list[_Edge] = field(default_factory=list)
     bindings: list[ParameterBinding] = field(default_factory=list)
     connectors: dict[_Node, Connector] = field(default_factory=dict)
+    entries: dict[_Node, Connector] = field(default_factory=dict)
+    units: list[Unit] = field(default_factory=list)
+    dictionary_files: list[Path] = field(default_factory=list)
+
+
+def _read_dictionaries(system: etree._Element, scope: str, place: _Place, tree: _Tree) -> dict[str, str]:
+    """The signal dictionaries a system defines (SSP 1.0 §5.4.4): name -> the node name their entries
+    have (`Sys.Bus/`), the entries (typed as connectors) and their units put into `tree`."""
+    found: dict[str, str] = {}
+    for dictionary in system.findall("ssd:SignalDictionaries/ssd:SignalDictionary", NAMESPACES):
+        name = _required(dictionary, "name", place.file)
+        kind = dictionary.get("type", SIGNAL_DICTIONARY_TYPE)
+        if kind != SIGNAL_DICTIONARY_TYPE:
+            raise ConfigurationError(
+                f"signal dictionary type {kind!r} is not supported (only {SIGNAL_DICTIONARY_TYPE})",
+                file=place.file,
+                element=element_name(dictionary),
+            )
+        source = _source_xml(dictionary, "signal dictionary", replace(place, fmu=None))
+        if source is not None:
+            root, file = source[0], source[1]
+            if source[2] is not None:
+                tree.dictionary_files.append(source[2])
+        else:
+            root, file = dictionary.find("ssb:SignalDictionary", NAMESPACES), place.file
+            if root is None:
+                raise ConfigurationError(
+                    "neither a source nor an inline ssb:SignalDictionary",
+                    file=place.file,
+                    element=element_name(dictionary),
+                )
+        if root.tag != _q("ssb", "SignalDictionary"):
+            raise ConfigurationError(f"expected ssb:SignalDictionary, found {element_name(root)}", file=file)
+        node = f"{scope}{name}/"
+        for entry in root.findall("ssb:DictionaryEntry", NAMESPACES):
+            typed = _read_connector(_with_kind(entry), file)
+            tree.entries[(node, typed.name, True)] = typed
+        tree.units.extend(_read_units(root.find("ssb:Units", NAMESPACES), file))
+        found[name] = node
+    return found
+
+
+def _with_kind(entry: etree._Element) -> etree._Element:
+    """A dictionary entry as a connector element of kind inout (the kind its references give)."""
+    copy = etree.fromstring(etree.tostring(entry))
+    copy.set("kind", "inout")
+    return copy
 
 
 def _read_connection(
@@ -830,10 +888,21 @@ def _read_connection(
 
 
 def _read_system(
-    system: etree._Element, scope: str, enclosing: tuple[ParameterBinding, ...], place: _Place, tree: _Tree
+    system: etree._Element,
+    scope: str,
+    enclosing: tuple[ParameterBinding, ...],
+    place: _Place,
+    tree: _Tree,
+    visible: dict[str, str] | None = None,
 ) -> None:
-    """Read one ssd:System at hierarchical `scope` (its name and a dot; "" for the root) into `tree`."""
+    """Read one ssd:System at hierarchical `scope` (its name and a dot; "" for the root) into `tree`.
+
+    `visible`: the signal dictionaries of the enclosing systems (a reference looks its dictionary up
+    in its own system first, then outwards, SSP 1.0 §5.4.4). A SignalDictionaryReference's connectors
+    are the dictionary's entries: every connection to one entry, through any reference, meets there.
+    """
     file = place.file
+    dictionaries = {**(visible or {}), **_read_dictionaries(system, scope, place, tree)}
     own = _read_bindings(system, scope, place)
     tree.bindings.extend(own)
     around = own + enclosing  # the innermost first: a later binding wins, the root's last
@@ -846,7 +915,7 @@ def _read_system(
     names: list[str] = []
     for element in system.findall("ssd:Elements/*", NAMESPACES):
         tag = etree.QName(element).localname
-        if tag not in ("Component", "System"):
+        if tag not in ("Component", "System", "SignalDictionaryReference"):
             raise ConfigurationError(f"ssd:{tag} is not supported", file=file, element=element_name(element))
         name = _checked_name(element, file)
         if name in names:
@@ -861,8 +930,25 @@ def _read_system(
             tree.components.append(component)
             for connector in component.connectors:
                 kinds[(name, connector.name)] = ((component.name, connector.name, False), connector.kind)
+        elif tag == "SignalDictionaryReference":
+            wanted = _required(element, "dictionary", file)
+            if wanted not in dictionaries:
+                raise ConfigurationError(
+                    f"no signal dictionary '{wanted}' in this system or around it",
+                    file=file,
+                    element=element_name(element),
+                )
+            for connector in _read_connectors(element, file, "signal dictionary reference"):
+                node = (dictionaries[wanted], connector.name, True)
+                if node not in tree.entries:
+                    raise ConfigurationError(
+                        f"signal dictionary '{wanted}' has no entry '{connector.name}'",
+                        file=file,
+                        element=element_name(element),
+                    )
+                kinds[(name, connector.name)] = (node, connector.kind)
         else:
-            _read_system(element, f"{scope}{name}.", around, place, tree)
+            _read_system(element, f"{scope}{name}.", around, place, tree, dictionaries)
             for connector in _read_connectors(element, file, "system"):
                 kinds[(name, connector.name)] = ((f"{scope}{name}", connector.name, True), connector.kind)
     for connection in system.findall("ssd:Connections/ssd:Connection", NAMESPACES):
@@ -895,7 +981,8 @@ def _flattened(tree: _Tree) -> tuple[Connection, ...]:
         name = f"{edge.target[0]}.{edge.target[1]}" if edge.target[0] else edge.target[1]
         if any(p.connector == name for p in via):
             return  # a loop of system connectors carries nothing further
-        unit = tree.connectors[edge.target].unit if edge.target in tree.connectors else None
+        typed = tree.connectors.get(edge.target) or tree.entries.get(edge.target)
+        unit = None if typed is None else typed.unit
         for after in leaving.get(edge.target, []):
             follow(
                 first, after, (*via, Passage(name, unit, after.transformation, after.suppress, after.line))
@@ -919,6 +1006,17 @@ def _read_default_experiment(root: etree._Element, file: Path) -> DefaultExperim
     return DefaultExperiment(
         _float(experiment, "startTime", file, 0.0), _float(experiment, "stopTime", file), step
     )
+
+
+def _merged_units(ssd: tuple[Unit, ...], dictionaries: list[Unit], file: Path) -> tuple[Unit, ...]:
+    """The SSD's units and those its signal dictionaries define (one name, one definition)."""
+    units = {u.name: u for u in ssd}
+    for unit in dictionaries:
+        if units.setdefault(unit.name, unit) != unit:
+            raise ConfigurationError(
+                f"unit '{unit.name}' is defined twice, differently (SSD and signal dictionary)", file=file
+            )
+    return tuple(units.values())
 
 
 def read_ssd(path: Path, archive: Path | None = None) -> System:
@@ -955,10 +1053,11 @@ def read_ssd(path: Path, archive: Path | None = None) -> System:
         ssd_path=path,
         components=tuple(tree.components),
         connections=_flattened(tree),
-        units=_read_units(root.find("ssd:Units", NAMESPACES), file),
+        units=_merged_units(_read_units(root.find("ssd:Units", NAMESPACES), file), tree.units, file),
         default_experiment=_read_default_experiment(root, file),
         archive=archive,
         bindings=tuple(tree.bindings),
+        dictionary_files=tuple(tree.dictionary_files),
         enumerations=_read_enumerations(root.find("ssd:Enumerations", NAMESPACES), file),
         system_connectors=tuple(f"{n[0]}.{n[1]}" if n[0] else n[1] for n in tree.connectors),
     )

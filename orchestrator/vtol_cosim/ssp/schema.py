@@ -42,6 +42,7 @@ FMI_SCHEMAS = {
 SSD_SCHEMA = "SystemStructureDescription11.xsd"
 SSV_SCHEMA = "SystemStructureParameterValues.xsd"
 SSM_SCHEMA = "SystemStructureParameterMapping.xsd"
+SSB_SCHEMA = "SystemStructureSignalDictionary.xsd"
 
 
 @cache
@@ -130,13 +131,14 @@ def xsd_errors(path: Path) -> list[str]:
 
 
 def system_problems(system: System) -> list[Problem]:
-    """XSD violations of a read system: its SSD and every .ssv and .ssm file its bindings use (only
-    those: `validate` and `run` check the same files)."""
+    """XSD violations of a read system: its SSD, every .ssv and .ssm file its bindings use and every
+    .ssb file its signal dictionaries are (only those: `validate` and `run` check the same files)."""
     problems = schema_problems(system.ssd_path, SSD_SCHEMA, system.display(system.ssd_path))
     bindings = system.bindings_everywhere
     for schema, files in (
         (SSV_SCHEMA, {b.source for b in bindings if b.source is not None}),
         (SSM_SCHEMA, {b.mapping_source for b in bindings if b.mapping_source is not None}),
+        (SSB_SCHEMA, set(system.dictionary_files)),
     ):
         for file in sorted(files):
             problems += schema_problems(file, schema, system.display(file))
