@@ -1,4 +1,4 @@
-"""SSP 1.0 §5.3.5 (Connections) and §4.5.2.1 (LinearTransformation), and nested systems (§5.4),
+"""SSP 1.0 §5.3.2 (Connections) and §4.5.2.1 (LinearTransformation), and nested systems (§5.3),
 case by case, with the values the standard's text gives."""
 
 from __future__ import annotations
@@ -22,14 +22,14 @@ def test_the_linear_transformation_follows_the_unit_conversion(tmp_path, toy_fmu
     """K.x is 20 km; A.u is in m. §4.5.2.1: "conversions based on different units are performed,
     unless prevented by suppressUnitConversion, prior to the application of the linear
     transformation": 2 * 20000 m + 1 = 40001 m; suppressed, "the linear transformation is performed
-    instead of any unit conversions" (§5.3.5): 2 * 20 + 1 = 41."""
+    instead of any unit conversions" (§5.3.2): 2 * 20 + 1 = 41."""
     root = system("root", KILOMETRES, connection("K.x", "A.u", LINEAR, suppress))
     folder = write(tmp_path, root, toy_fmu_dir, units=KM)
     assert final(folder, "A.y") == expected + 1.0  # the adder gives u + 1
 
 
 def test_a_connection_written_from_its_input_end(tmp_path, toy_fmu_dir):
-    """§5.3.5: "the terms start and end ... do not denote directionality of the data flow. That is
+    """§5.3.2: "the terms start and end ... do not denote directionality of the data flow. That is
     determined by ... their kind attributes": A.u <- K.x written as start A.u, end K.x."""
     root = system("root", KILOMETRES, connection("A.u", "K.x", LINEAR))
     folder = write(tmp_path, root, toy_fmu_dir, units=KM)
@@ -38,7 +38,7 @@ def test_a_connection_written_from_its_input_end(tmp_path, toy_fmu_dir):
 
 
 def test_connectors_without_a_type_take_the_fmus(tmp_path, toy_fmu_dir):
-    """§5.1.1: of the type elements "Exactly one ... CAN be present": without one, the FMU's type."""
+    """§5.2.1: of the type elements "Exactly one ... CAN be present": without one, the FMU's type."""
     bare = '<ssd:Connector name="u" kind="input"/><ssd:Connector name="y" kind="output"/>'
     source = component("K", "KilometreIntegrator", bindings(inline({"x0": 3000.0})))
     root = system("root", source + component("A", "Adder", connectors=bare), connection("K.x", "A.u"))
@@ -71,7 +71,7 @@ def nested(inner_link: str = "") -> str:
 
 
 def test_a_nested_system_is_flattened_by_hierarchical_names(tmp_path, toy_fmu_dir):
-    """§5.3.3: "the hierarchical names of the variables of those elements are formed by prepending the
+    """§5.2.3: "the hierarchical names of the variables of those elements are formed by prepending the
     element name and a dot": S's adder is S.A; its results are S.A.y."""
     folder = write(tmp_path, nested(), toy_fmu_dir, units=KM)
     assert routes(folder) == {"K.x -> S.A.u": (1000.0, 0.0), "S.A.y -> B.u": (1.0, 0.0)}
@@ -94,7 +94,7 @@ def test_a_binding_on_a_nested_system_reaches_its_components(tmp_path, toy_fmu_d
 
 
 def test_two_components_of_one_hierarchical_name_are_refused(tmp_path, toy_fmu_dir):
-    """§5.3.3 allows punning of variable names; two FMU instances of one name would give one column
+    """§5.2.3 allows punning of variable names; two FMU instances of one name would give one column
     for two FMUs, so the master refuses them by name."""
     root = system("root", system("S", component("G", "Gain")) + component("S.G", "Gain"))
     with pytest.raises(ConfigurationError, match="two components have this hierarchical name"):

@@ -1,5 +1,5 @@
 """SSP 1.0 enumerations: ssc:Enumeration connectors (§4.5.1.5, through the SSD's ssc:Enumerations,
-§4.4.1) and ssv:Enumeration values (§6.2.1: "the actual numeric value this value is mapped to at
+§4.4.1) and ssv:Enumeration values (§6.2.5: "the actual numeric value this value is mapped to at
 run time will depend on the item mapping of the enumeration type of the variables")."""
 
 from __future__ import annotations

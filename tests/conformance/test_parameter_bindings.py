@@ -1,4 +1,4 @@
-"""SSP 1.0 §5.3.3 (ParameterBindings) and §7 (parameter mappings), case by case, with the values the
+"""SSP 1.0 §5.2.3 (ParameterBindings) and §7 (parameter mappings), case by case, with the values the
 standard's text gives. Each test quotes the sentence it checks."""
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ def test_a_later_binding_wins_at_the_same_level(tmp_path, toy_fmu_dir):
 
 
 def test_nested_levels_apply_outermost_last(tmp_path, toy_fmu_dir):
-    """The example of §5.3.3: inside B, C's parameter is `C.P2`; in A it is `B.C.P2`. A's value wins
+    """The example of §5.2.3: inside B, C's parameter is `C.P2`; in A it is `B.C.P2`. A's value wins
     over B's, B's over C's own."""
     inner = system(
         "B",
@@ -92,7 +92,7 @@ def test_a_system_value_reaching_no_component_is_ignored_with_a_warning(tmp_path
 
 
 def test_a_mapping_applies_only_the_mapped_values_under_their_new_names(tmp_path, toy_fmu_dir):
-    """§5.3.3: "only the mapped parameter values are applied, using their mapped-to names"; §4.5.2.1:
+    """§5.2.3: "only the mapped parameter values are applied, using their mapped-to names"; §4.5.2.1:
     target = factor * source + offset."""
     mapping = (
         '<ssd:ParameterMapping><ssm:ParameterMapping version="1.0">'

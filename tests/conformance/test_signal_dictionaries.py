@@ -1,4 +1,4 @@
-"""SSP 1.0 signal dictionaries (§5.4.4, §5.6, §8): a dictionary's entries are signals that every
+"""SSP 1.0 signal dictionaries (§5.3.3, §5.5, §8): a dictionary's entries are signals that every
 SignalDictionaryReference to it, in its system or any system inside, reaches through connectors
 named as the entries."""
 

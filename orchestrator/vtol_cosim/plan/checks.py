@@ -61,7 +61,7 @@ class Override:
 
     def variable_of(self, component: str) -> str | None:
         """The variable of `component` this override names, or None: `Sub.G.k` is k of the nested
-        component `Sub.G` (hierarchical names, SSP 1.0 §5.3.3), `G.k` is k of G."""
+        component `Sub.G` (hierarchical names, SSP 1.0 §5.2.3), `G.k` is k of G."""
         head = f"{component}."
         return self.name[len(head) :] if self.name.startswith(head) else None
 
@@ -213,7 +213,7 @@ def _no_such_parameter(component: str, info: FmuInfo, name: str) -> str:
 def _element_variable(component: Component, binding: ParameterBinding, name: str) -> str | None:
     """The FMU variable of `component` a bound value's name reaches, or None if it names another.
 
-    SSP 1.0 §5.3.3: "For systems parameter values are applied using the hierarchical names of
+    SSP 1.0 §5.2.3: "For systems parameter values are applied using the hierarchical names of
     parameters or other variables in the system": the value's name in the whole system is the
     binding holder's hierarchical name and a dot (`binding.scope`) followed by its own."""
     full = binding.scope + name
@@ -267,7 +267,7 @@ def _items(variable: ModelVariable) -> dict[str, int]:
 
 
 def _enumeration_value(name: Value, variable: ModelVariable, transformation: Transformation | None) -> int:
-    """The value of item `name` of an Enumeration variable's type: SSP 1.0 §6.2.1, "the actual numeric
+    """The value of item `name` of an Enumeration variable's type: SSP 1.0 §6.2.5, "the actual numeric
     value this value is mapped to at run time will depend on the item mapping of the enumeration
     type of the variables being parameterized". An EnumerationMappingTransformation maps the name
     first, an IntegerMappingTransformation the value then (§4.5.2.3-4). Raises ValueError."""
@@ -405,7 +405,7 @@ def connection_map(system: System, connection: Connection, infos: dict[str, FmuI
     FMU output unit -> start connector unit -> for each connection on the way (one, or one per
     system connector passed, `Connection.via`): the unit conversion to the connector it enters
     unless suppressed, then its linear transformation -> end connector unit -> FMU input unit.
-    SSP 1.0 §5.3.5: "otherwise the linear transformation is performed in addition to any unit
+    SSP 1.0 §5.3.2: "otherwise the linear transformation is performed in addition to any unit
     conversions", after them (§4.5.2.1: "the value of source is already converted to the target
     unit"). Raises UnitMismatch.
     """
@@ -634,7 +634,7 @@ def _check_connections(system: System, infos: dict[str, FmuInfo], problems: list
 def _check_binding_names(system: System, problems: list[Problem]) -> None:
     """What a binding names beyond the components' variables (those are checked per component).
 
-    A system's value that reaches no component is ignored (SSP 1.0 §5.3.3: "Otherwise that
+    A system's value that reaches no component is ignored (SSP 1.0 §5.2.3: "Otherwise that
     parameter value is ignored"), with a warning; one naming a system's connector is refused: the
     value would go through the system's connections, which the master does not follow for values.
     A mapping entry whose source the set does not hold maps nothing: a warning too.

@@ -84,7 +84,7 @@ class Unit:
 class Connector:
     """A component's connector: `kind` input/output/parameter/calculatedParameter, its type and unit.
 
-    `type_name` is None when the connector has no type element (SSP 1.0 §5.1.1: one "CAN be
+    `type_name` is None when the connector has no type element (SSP 1.0 §5.2.1: one "CAN be
     present"): the type is then the FMU variable's. An Enumeration connector names its
     ssc:Enumeration (`enumeration`)."""
 
@@ -167,7 +167,7 @@ class ParameterBinding:
 
     `scope` is the hierarchical name of the element that holds the binding, with a dot ("" for the
     root system): a value's hierarchical name in the whole system is `scope` + its name. `prefix`
-    (SSP 1.0 §5.3.3) "is prepended to all names in the parameter source prior to processing the
+    (SSP 1.0 §5.2.3) "is prepended to all names in the parameter source prior to processing the
     normal name resolution or name mapping rules"; `mapping` (an ssd:ParameterMapping) then names
     the values applied: "only the mapped parameter values are applied, using their mapped-to names".
     `place` names where the values come from (the .ssv file, or the SSD for an inline set), for
@@ -198,7 +198,7 @@ class Component:
 
     `name` is hierarchical (`Sub.Engine` inside system `Sub`); `parameter_bindings` are those that
     reach it, in the order they apply (a later value wins): its own, then those of the systems
-    around it from the innermost out, as SSP 1.0 §5.3.3 has "bindings at a system level take
+    around it from the innermost out, as SSP 1.0 §5.2.3 has "bindings at a system level take
     precedence over bindings at a sub-system or component level".
 
     `event_parameters` (a vtol-cosim annotation) names the parameters whose values are time events of
@@ -241,7 +241,7 @@ class Passage:
 class Connection:
     """A signal from an output connector of a component to an input connector of another.
 
-    Read from the SSD in the direction of the data flow (SSP 1.0 §5.3.5: "the terms start and end
+    Read from the SSD in the direction of the data flow (SSP 1.0 §5.3.2: "the terms start and end
     ... do not denote directionality of the data flow": the connectors' kinds give it), and, across
     nested systems, flattened: `via` lists the system connectors passed on the way, each with the
     connection that leaves it; `transformation` belongs to the first connection.
@@ -806,7 +806,7 @@ class _Tree:
 
 
 def _read_dictionaries(system: etree._Element, scope: str, place: _Place, tree: _Tree) -> dict[str, str]:
-    """The signal dictionaries a system defines (SSP 1.0 §5.4.4): name -> the node name their entries
+    """The signal dictionaries a system defines (SSP 1.0 §5.3.3): name -> the node name their entries
     have (`Sys.Bus/`), the entries (typed as connectors) and their units put into `tree`."""
     found: dict[str, str] = {}
     for dictionary in system.findall("ssd:SignalDictionaries/ssd:SignalDictionary", NAMESPACES):
@@ -858,7 +858,7 @@ def _read_connection(
     """An ssd:Connection of the system at `scope` as an edge in the direction of its data flow.
 
     `kinds` maps (element or None for the system itself, connector) to the node and connector kind.
-    SSP 1.0 §5.3.5: start and end "do not denote directionality of the data flow. That is determined
+    SSP 1.0 §5.3.2: start and end "do not denote directionality of the data flow. That is determined
     by ... their kind attributes": an element's output or calculatedParameter and the system's own
     input or parameter are where data leaves; written the other way round, the ends are swapped.
     """
@@ -898,7 +898,7 @@ def _read_system(
     """Read one ssd:System at hierarchical `scope` (its name and a dot; "" for the root) into `tree`.
 
     `visible`: the signal dictionaries of the enclosing systems (a reference looks its dictionary up
-    in its own system first, then outwards, SSP 1.0 §5.4.4). A SignalDictionaryReference's connectors
+    in its own system first, then outwards, SSP 1.0 §5.3.3). A SignalDictionaryReference's connectors
     are the dictionary's entries: every connection to one entry, through any reference, meets there.
     """
     file = place.file
