@@ -182,17 +182,60 @@ def test_a_value_with_a_unit_for_a_variable_without_one(tmp_path, toy_fmu_dir, u
             parameters(folder)
 
 
-def test_a_value_for_a_system_connector_is_refused_by_name(tmp_path, toy_fmu_dir):
+def connector_system(kind: str = "parameter", unit: str = "", link: str = "", own: str = "") -> str:
+    """System S with connector `k` (of `kind`, in `unit`) wired to its integrator's x0 (or from its
+    output x, for an output connector); `own`: S's own bindings."""
+    typed = f'<ssc:Real unit="{unit}"/>' if unit else "<ssc:Real/>"
+    wire = connection("I.x", "k") if kind == "output" else connection("k", "I.x0", link)
+    extra = '<ssd:Connector name="x0" kind="parameter"><ssc:Real unit="m"/></ssd:Connector>'
+    integrator = component("I", "Integrator", connectors=None).replace(
+        "</ssd:Connectors>", extra + "</ssd:Connectors>"
+    )
+    before = (
+        f'<ssd:Connectors><ssd:Connector name="k" kind="{kind}">{typed}</ssd:Connector></ssd:Connectors>{own}'
+    )
+    return system("S", integrator, wire, before=before)
+
+
+def test_a_value_for_a_system_connector_goes_where_it_is_connected(tmp_path, toy_fmu_dir):
+    """§5.2.3: "All kinds of system connectors can be parameterized. In case the system level connectors
+    are connected to FMU components, the parameterization MUST be compatible with the variable in the
+    connected FMU": S.k feeds S.I.x0."""
+    root = system("root", connector_system(), before=bindings(inline({"S.k": 2.0})))
+    assert parameters(write(tmp_path, root, toy_fmu_dir)) == {"S.I.x0": 2.0}
+
+
+def test_a_value_for_a_system_connector_is_converted_on_its_way(tmp_path, toy_fmu_dir):
+    """3 km for S.k (in km) -> I.x0 in m through a connection with factor 2: 3000 m, then x 2."""
+    inner = connector_system(unit="km", link='<ssc:LinearTransformation factor="2"/>')
+    root = system("root", inner, before=bindings(inline({"S.k": 3.0}, units=KM, unit="km")))
+    assert parameters(write(tmp_path, root, toy_fmu_dir, units=KM)) == {"S.I.x0": 6000.0}
+
+
+def test_the_outer_value_for_a_system_connector_wins(tmp_path, toy_fmu_dir):
+    inner = connector_system(own=bindings(inline({"k": 5.0})))
+    root = system("root", inner, before=bindings(inline({"S.k": 2.0})))
+    assert parameters(write(tmp_path, root, toy_fmu_dir)) == {"S.I.x0": 2.0}
+    assert parameters(write(tmp_path / "inner", system("root", inner), toy_fmu_dir)) == {"S.I.x0": 5.0}
+
+
+def test_a_value_for_a_system_output_connector_is_refused_by_name(tmp_path, toy_fmu_dir):
+    root = system("root", connector_system("output"), before=bindings(inline({"S.k": 2.0})))
+    with pytest.raises(ValidationError, match="names a system's output connector"):
+        parameters(write(tmp_path, root, toy_fmu_dir))
+
+
+def test_a_value_for_an_unconnected_system_connector_is_ignored_with_a_warning(tmp_path, toy_fmu_dir, capsys):
     inner = system(
         "S",
         component("G", "Gain"),
-        connection("k", "G.k"),
         before='<ssd:Connectors><ssd:Connector name="k" kind="parameter"><ssc:Real/></ssd:Connector>'
         "</ssd:Connectors>",
     )
-    root = system("root", inner, before=bindings(inline({"S.k": 2.0})))
-    with pytest.raises(ValidationError, match="names a system's connector"):
-        parameters(write(tmp_path, root, toy_fmu_dir))
+    folder = write(tmp_path, system("root", inner, before=bindings(inline({"S.k": 2.0}))), toy_fmu_dir)
+    assert parameters(folder) == {}
+    assert main(["validate", str(folder)]) == 0
+    assert "the system connector feeds no FMU: the value is ignored (warning)" in capsys.readouterr().out
 
 
 def test_validate_checks_only_the_bound_ssv_files_as_run_does(tmp_path, toy_fmu_dir):

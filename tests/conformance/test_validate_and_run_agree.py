@@ -23,7 +23,18 @@ def _case(root: str, units: str = "", files: dict[str, str] | None = None) -> Ca
     return lambda folder, fmu_dir: write(folder, root, fmu_dir, units=units, files=files)
 
 
+OUT = (
+    '<ssd:Connectors><ssd:Connector name="out" kind="output"><ssc:Real unit="m/s"/></ssd:Connector>'
+    "</ssd:Connectors>"
+)
 HONOURED = {
+    "a value for a system's input connector": _case(
+        system(
+            "root",
+            system("S", component("G", "Gain"), connection("in", "G.u"), before=SUB),
+            before=bindings(inline({"S.in": 2.0})),
+        )
+    ),
     "root-system binding": _case(system("root", GI, before=bindings(inline({"G.k": 2.0})))),
     "binding with prefix": _case(system("root", GI, before=bindings(inline({"k": 2.0}, ' prefix="G."')))),
     "binding from an .ssv": _case(
@@ -88,11 +99,11 @@ REFUSED = {
             ),
         )
     ),
-    "a value for a system connector": _case(
+    "a value for a system's output connector": _case(
         system(
             "root",
-            system("S", component("G", "Gain"), connection("in", "G.u"), before=SUB),
-            before=bindings(inline({"S.in": 2.0})),
+            system("S", component("G", "Gain"), connection("G.y", "out"), before=OUT),
+            before=bindings(inline({"S.out": 2.0})),
         )
     ),
     "mapping transformation on a connection": _case(

@@ -227,12 +227,15 @@ def _bound_value(
     system: System,
     info: FmuInfo,
     variable: ModelVariable,
+    feed: Connection | None = None,
 ) -> float | int | bool | str:
     """A bound value in the FMU variable's type and unit, the mapping's transformation applied.
 
     A Real with a unit goes to the variable's unit first, then through the entry's linear
     transformation ("the specified transformation will be done after any unit conversions", SSP 1.0
-    §7.1.1), unless the entry has suppressUnitConversion. Raises UnitMismatch or ValueError.
+    §7.1.1), unless the entry has suppressUnitConversion. A value bound to a system connector
+    (`feed`: the way from it to the variable) goes to that connector's unit, through the
+    transformation, then the way's conversions and transformations. Raises UnitMismatch or ValueError.
     """
     parameter, entry = bound.parameter, bound.entry
     type_name = info.variable_type(variable)
@@ -243,10 +246,17 @@ def _bound_value(
         raise ValueError(f"ssv:{parameter.type_name} given for {_a(type_name)} variable")
     value = parameter.value
     suppressed = entry is not None and entry.suppress_unit_conversion
-    if type_name == "Real" and parameter.unit is not None and not suppressed:
-        value = _value_conversion(_binding_unit(binding, system, parameter.unit), info.unit_of(variable))(
-            float(value)
-        )
+    given = (
+        None
+        if type_name != "Real" or parameter.unit is None
+        else _binding_unit(binding, system, parameter.unit)
+    )
+    if feed is None:
+        target = info.unit_of(variable)
+    else:
+        target = _connector_unit(system, system.system_connector(feed.start).connector.unit, given)
+    if given is not None and not suppressed:
+        value = _value_conversion(given, target)(float(value))
     if isinstance(transformation, LinearTransformation):
         if type_name != "Real":
             raise ValueError(f"ssc:LinearTransformation on {_a(type_name)} value (Real only)")
@@ -255,6 +265,8 @@ def _bound_value(
         if transformation.type_name != type_name:
             raise ValueError(f"ssc:{transformation.type_name}MappingTransformation on {_a(type_name)} value")
         value = transformation(value)
+    if feed is not None and type_name == "Real":
+        value = _path_map(system, IDENTITY, target, feed, info)(float(value))
     if type_name == "Real" and not math.isfinite(float(value)):
         raise ValueError(f"value is not finite in {variable.unit}")
     return value
@@ -307,6 +319,66 @@ def _value_conversion(source: Unit | None, target: Unit | None) -> Affine:
     return _named_conversion(source, target)
 
 
+def _targets(
+    system: System, component: Component, binding: ParameterBinding, bound: BoundValue
+) -> list[tuple[str, Connection | None]]:
+    """The variables of `component` a bound value reaches: by hierarchical name (no way), and through
+    the system connector it names (the way from there)."""
+    direct = _element_variable(component, binding, bound.name)
+    targets: list[tuple[str, Connection | None]] = [] if direct is None else [(direct, None)]
+    connector = system.system_connector(binding.scope + bound.name)
+    if connector is not None:
+        targets += [(f.end_connector, f) for f in connector.feeds if f.end_element == component.name]
+    return targets
+
+
+def _target_value(
+    component: Component,
+    info: FmuInfo,
+    system: System,
+    binding: ParameterBinding,
+    bound: BoundValue,
+    name: str,
+    feed: Connection | None,
+    problems: list[Problem],
+) -> float | int | bool | str | None:
+    """The value a bound value gives variable `name` of the component, or None (a problem appended)."""
+    parameter = bound.parameter
+    place = {
+        "file": system.display(binding.place),
+        "element": parameter_element(parameter),
+        "variable": f"{component.name}.{name}",
+    }
+    if bound.entry is not None:
+        place["element"] += f" mapped to '{bound.name}' (line {bound.entry.line})"
+    if feed is not None:
+        place["element"] += f" through {feed.start}"
+    variable = info.variables.get(name)
+    if variable is None:
+        problems.append(
+            Problem(
+                f"{component.name} has no such variable '{name}': the value is ignored",
+                severity="warning",
+                **place,
+            )
+        )
+        return None
+    refused = _not_bindable(component, info, name)
+    if refused:
+        problems.append(Problem(refused, **place))
+        return None
+    try:
+        value = _bound_value(binding, bound, system, info, variable, feed)
+    except (UnitMismatch, ValueError) as error:
+        problems.append(Problem(str(error), **place))
+        return None
+    out_of_range = check_range(info, name, value)
+    if out_of_range:
+        problems.append(Problem(out_of_range, **place))
+        return None
+    return value
+
+
 def parameter_values(
     component: Component,
     info: FmuInfo,
@@ -326,41 +398,10 @@ def parameter_values(
     values: dict[str, float | int | bool | str] = {}
     for binding in component.parameter_bindings:
         for bound in binding.applied():
-            name = _element_variable(component, binding, bound.name)
-            if name is None:
-                continue
-            parameter = bound.parameter
-            place = {
-                "file": system.display(binding.place),
-                "element": parameter_element(parameter),
-                "variable": f"{component.name}.{name}",
-            }
-            if bound.entry is not None:
-                place["element"] += f" mapped to '{bound.name}' (line {bound.entry.line})"
-            variable = info.variables.get(name)
-            if variable is None:
-                problems.append(
-                    Problem(
-                        f"{component.name} has no such variable '{name}': the value is ignored",
-                        severity="warning",
-                        **place,
-                    )
-                )
-                continue
-            refused = _not_bindable(component, info, name)
-            if refused:
-                problems.append(Problem(refused, **place))
-                continue
-            try:
-                value = _bound_value(binding, bound, system, info, variable)
-            except (UnitMismatch, ValueError) as error:
-                problems.append(Problem(str(error), **place))
-                continue
-            out_of_range = check_range(info, name, value)
-            if out_of_range:
-                problems.append(Problem(out_of_range, **place))
-                continue
-            values[name] = value
+            for name, feed in _targets(system, component, binding, bound):
+                value = _target_value(component, info, system, binding, bound, name, feed, problems)
+                if value is not None:
+                    values[name] = value
     for override in overrides:
         parameter = override.variable_of(component.name)
         if parameter is None:
@@ -411,29 +452,39 @@ def connection_map(system: System, connection: Connection, infos: dict[str, FmuI
     """
     start_info, end_info = infos[connection.start_element], infos[connection.end_element]
     start_var = start_info.variables[connection.start_connector]
-    end_var = end_info.variables[connection.end_connector]
     if start_info.variable_type(start_var) != "Real":
         return IDENTITY
-    start_fmu, end_fmu = start_info.unit_of(start_var), end_info.unit_of(end_var)
+    start_fmu = start_info.unit_of(start_var)
     start_connector = system.component(connection.start_element).connector(connection.start_connector)
+    start_unit = _connector_unit(system, None if start_connector is None else start_connector.unit, start_fmu)
+    return _path_map(system, _named_conversion(start_fmu, start_unit), start_unit, connection, end_info)
+
+
+def _connector_unit(system: System, unit: str | None, fallback: Unit | None) -> Unit | None:
+    """A connector's unit by name (the SSD's definition), or `fallback` when it gives none."""
+    if unit is None:
+        return fallback
+    if fallback is not None and unit == fallback.name:
+        return fallback
+    return system.unit(unit) or Unit(unit)
+
+
+def _path_map(
+    system: System, chain: Affine, start_unit: Unit | None, connection: Connection, end_info: FmuInfo
+) -> Affine:
+    """`chain` followed by the way of `connection` from a value in `start_unit` (its start
+    connector's) to its end FMU variable: per connection on the way, the unit conversion unless
+    suppressed, then the linear transformation; then the end connector's unit to the FMU's."""
+    end_var = end_info.variables[connection.end_connector]
+    end_fmu = end_info.unit_of(end_var)
     end_connector = system.component(connection.end_element).connector(connection.end_connector)
-
-    def connector_unit(unit: str | None, fallback: Unit | None) -> Unit | None:
-        if unit is None:
-            return fallback
-        if fallback is not None and unit == fallback.name:
-            return fallback
-        return system.unit(unit) or Unit(unit)
-
-    start_unit = connector_unit(None if start_connector is None else start_connector.unit, start_fmu)
-    end_unit = connector_unit(None if end_connector is None else end_connector.unit, end_fmu)
+    end_unit = _connector_unit(system, None if end_connector is None else end_connector.unit, end_fmu)
     hops = [(connection.transformation, connection.suppress_unit_conversion)]
     units = [start_unit]
     for passage in connection.via:
-        units.append(connector_unit(passage.unit, units[-1]))
+        units.append(_connector_unit(system, passage.unit, units[-1]))
         hops.append((passage.transformation, passage.suppress_unit_conversion))
     units.append(end_unit)
-    chain = _named_conversion(start_fmu, start_unit)
     for (transformation, suppressed), (before, after) in zip(hops, zip(units, units[1:])):
         middle = IDENTITY if suppressed else _named_conversion(before, after)
         if transformation is not None:
@@ -635,11 +686,11 @@ def _check_binding_names(system: System, problems: list[Problem]) -> None:
     """What a binding names beyond the components' variables (those are checked per component).
 
     A system's value that reaches no component is ignored (SSP 1.0 §5.2.3: "Otherwise that
-    parameter value is ignored"), with a warning; one naming a system's connector is refused: the
-    value would go through the system's connections, which the master does not follow for values.
+    parameter value is ignored"), with a warning, and so is one for a system connector that feeds no
+    FMU; one for a system's output or calculatedParameter connector is refused (the value would have
+    to flow against the connections).
     A mapping entry whose source the set does not hold maps nothing: a warning too.
     """
-    connectors = set(system.system_connectors)
     for binding in system.bindings_everywhere:
         names = {binding.prefix + v.name for v in binding.values}
         for entry in binding.mapping or ():
@@ -657,14 +708,22 @@ def _check_binding_names(system: System, problems: list[Problem]) -> None:
         for bound in binding.applied():
             full = binding.scope + bound.name
             place = (file, parameter_element(bound.parameter), full)
-            if full in connectors:
+            connector = system.system_connector(full)
+            if connector is not None and connector.connector.kind in ("output", "calculatedParameter"):
                 problems.append(
                     Problem(
-                        "names a system's connector: values for system connectors are not supported",
+                        f"names a system's {connector.connector.kind} connector: only inputs and parameters "
+                        "of systems take values",
                         *place,
                     )
                 )
-            elif not any(full.startswith(f"{c.name}.") for c in system.components):
+            elif connector is not None and not connector.feeds:
+                problems.append(
+                    Problem(
+                        "the system connector feeds no FMU: the value is ignored", *place, severity="warning"
+                    )
+                )
+            elif connector is None and not any(full.startswith(f"{c.name}.") for c in system.components):
                 problems.append(
                     Problem("reaches no component: the value is ignored", *place, severity="warning")
                 )

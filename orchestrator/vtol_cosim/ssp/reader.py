@@ -258,11 +258,24 @@ class Connection:
 
     @property
     def start(self) -> str:
-        return f"{self.start_element}.{self.start_connector}"
+        """`Element.connector`; a root system connector (a value's way, `SystemConnector`) by its name."""
+        return f"{self.start_element}.{self.start_connector}" if self.start_element else self.start_connector
 
     @property
     def end(self) -> str:
         return f"{self.end_element}.{self.end_connector}"
+
+
+@dataclass(frozen=True)
+class SystemConnector:
+    """A connector of a system (the root's own or a nested system's), by hierarchical name, and the
+    flattened connections from it to the component connectors it feeds (`start_element` is the
+    system's hierarchical name, "" for the root): a value bound to it goes there (SSP 1.0 §5.2.3:
+    "All kinds of system connectors can be parameterized")."""
+
+    name: str
+    connector: Connector
+    feeds: tuple[Connection, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -286,7 +299,7 @@ class System:
     default_experiment: DefaultExperiment = field(default_factory=DefaultExperiment)
     archive: Path | None = None
     bindings: tuple[ParameterBinding, ...] = ()
-    system_connectors: tuple[str, ...] = ()
+    system_connectors: tuple[SystemConnector, ...] = ()
     enumerations: tuple[Enumeration, ...] = ()
     dictionary_files: tuple[Path, ...] = ()  # the .ssb files of its signal dictionaries
 
@@ -303,6 +316,10 @@ class System:
 
     def component(self, name: str) -> Component | None:
         return next((c for c in self.components if c.name == name), None)
+
+    def system_connector(self, name: str) -> SystemConnector | None:
+        """The system connector of hierarchical name `name` (`Sub.in`; the root's own: `in`)."""
+        return next((c for c in self.system_connectors if c.name == name), None)
 
     def unit(self, name: str) -> Unit | None:
         return next((u for u in self.units if u.name == name), None)
@@ -955,9 +972,14 @@ def _read_system(
         tree.edges.append(_read_connection(connection, scope, kinds, file))
 
 
-def _flattened(tree: _Tree) -> tuple[Connection, ...]:
-    """Component-to-component connections: each edge leaving a component, followed through the
-    system connectors it reaches to every component connector at the end of the way."""
+def _node_name(node: _Node) -> str:
+    return f"{node[0]}.{node[1]}" if node[0] else node[1]
+
+
+def _flattened(tree: _Tree, sources: list[_Node]) -> list[Connection]:
+    """The connections from each node of `sources` (component connectors, or system connectors)
+    that lead to a component connector: each edge leaving it, followed through the system
+    connectors (and dictionary entries) it reaches to every component connector at the end."""
     leaving: dict[_Node, list[_Edge]] = {}
     for edge in tree.edges:
         leaving.setdefault(edge.source, []).append(edge)
@@ -978,8 +1000,8 @@ def _flattened(tree: _Tree) -> tuple[Connection, ...]:
                 )
             )
             return
-        name = f"{edge.target[0]}.{edge.target[1]}" if edge.target[0] else edge.target[1]
-        if any(p.connector == name for p in via):
+        name = _node_name(edge.target)
+        if any(p.connector == name for p in via) or edge.target == first.source:
             return  # a loop of system connectors carries nothing further
         typed = tree.connectors.get(edge.target) or tree.entries.get(edge.target)
         unit = None if typed is None else typed.unit
@@ -988,10 +1010,11 @@ def _flattened(tree: _Tree) -> tuple[Connection, ...]:
                 first, after, (*via, Passage(name, unit, after.transformation, after.suppress, after.line))
             )
 
-    for edge in tree.edges:
-        if not edge.source[2]:
+    wanted = set(sources)
+    for edge in tree.edges:  # in the SSD's order
+        if edge.source in wanted:
             follow(edge, edge, ())
-    return tuple(connections)
+    return connections
 
 
 def _read_default_experiment(root: etree._Element, file: Path) -> DefaultExperiment:
@@ -1052,14 +1075,17 @@ def read_ssd(path: Path, archive: Path | None = None) -> System:
         name=root.get("name", path.stem),
         ssd_path=path,
         components=tuple(tree.components),
-        connections=_flattened(tree),
+        connections=tuple(_flattened(tree, [e.source for e in tree.edges if not e.source[2]])),
         units=_merged_units(_read_units(root.find("ssd:Units", NAMESPACES), file), tree.units, file),
         default_experiment=_read_default_experiment(root, file),
         archive=archive,
         bindings=tuple(tree.bindings),
         dictionary_files=tuple(tree.dictionary_files),
         enumerations=_read_enumerations(root.find("ssd:Enumerations", NAMESPACES), file),
-        system_connectors=tuple(f"{n[0]}.{n[1]}" if n[0] else n[1] for n in tree.connectors),
+        system_connectors=tuple(
+            SystemConnector(_node_name(n), c, tuple(_flattened(tree, [n])))
+            for n, c in tree.connectors.items()
+        ),
     )
 
 
