@@ -254,7 +254,8 @@ def _bound_value(
     if feed is None:
         target = info.unit_of(variable)
     else:
-        target = _connector_unit(system, system.system_connector(feed.start).connector.unit, given)
+        connector = system.system_connector(feed.start)
+        target = _connector_unit(system, None if connector is None else connector.connector.unit, given)
     if given is not None and not suppressed:
         value = _value_conversion(given, target)(float(value))
     if isinstance(transformation, LinearTransformation):
