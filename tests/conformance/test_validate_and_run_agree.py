@@ -72,6 +72,14 @@ HONOURED = {
             connection("I.x", "S.in"),
         )
     ),
+    "component implementation CoSimulation": _case(
+        system(
+            "root",
+            component("G", "Gain").replace(
+                'source="Gain.fmu"', 'source="Gain.fmu" implementation="CoSimulation"'
+            ),
+        )
+    ),
     "connector without a type": _case(
         system(
             "root",
@@ -115,6 +123,14 @@ REFUSED = {
                 "G.u",
                 '<ssc:BooleanMappingTransformation><ssc:MapEntry source="true" target="false"/>'
                 "</ssc:BooleanMappingTransformation>",
+            ),
+        )
+    ),
+    "component implementation ModelExchange": _case(
+        system(
+            "root",
+            component("G", "Gain").replace(
+                'source="Gain.fmu"', 'source="Gain.fmu" implementation="ModelExchange"'
             ),
         )
     ),

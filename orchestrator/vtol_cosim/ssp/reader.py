@@ -777,6 +777,13 @@ def _read_component(
             file=file,
             element=element_name(component),
         )
+    implementation = component.get("implementation", "any")
+    if implementation not in ("any", "CoSimulation"):
+        raise ConfigurationError(
+            f"implementation {implementation!r} is not supported (co-simulation only)",
+            file=file,
+            element=element_name(component),
+        )
     fmu_path = _resolve_uri(source, place.base_dir, file, component, place.shown.archive is not None)
     events = _vc_annotation(component, "EventTimes")
     event_parameters = () if events is None else tuple((events.get("parameters") or "").split())
