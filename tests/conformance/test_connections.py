@@ -128,3 +128,11 @@ def test_an_override_names_a_nested_component_by_its_hierarchical_name(tmp_path,
         plan = make_plan(read, (Override.parse("S.G.k=4"),))
     assert plan.components[0].name == "S.G" and dict(plan.components[0].parameters) == {"k": 4.0}
     assert plan.columns == ("S.G.y",)
+
+
+def test_a_connection_to_a_nested_systems_undeclared_connector_is_refused(tmp_path, toy_fmu_dir):
+    root = system(
+        "root", component("G", "Gain") + system("S", component("A", "Adder")), connection("G.y", "S.in")
+    )
+    with pytest.raises(ConfigurationError, match="'S' has no connector 'in'"):
+        parameters(write(tmp_path, root, toy_fmu_dir))

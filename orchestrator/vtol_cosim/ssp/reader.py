@@ -895,6 +895,10 @@ def _read_connection(
             raise ConfigurationError(
                 f"the system has no connector '{connector}'", file=file, element=element_name(connection)
             )
+        if (element, "") in kinds and (element, connector) not in kinds:  # a system or dictionary reference
+            raise ConfigurationError(
+                f"'{element}' has no connector '{connector}'", file=file, element=element_name(connection)
+            )
         emits = _EMITS.get(kind or "")
         ends.append((node, emits if element is not None or emits is None else not emits))
     transformation = _read_transformation(connection, file)
@@ -955,6 +959,7 @@ def _read_system(
             for connector in component.connectors:
                 kinds[(name, connector.name)] = ((component.name, connector.name, False), connector.kind)
         elif tag == "SignalDictionaryReference":
+            kinds[(name, "")] = ((name, "", True), None)  # its connectors are all declared
             wanted = _required(element, "dictionary", file)
             if wanted not in dictionaries:
                 raise ConfigurationError(
@@ -972,6 +977,7 @@ def _read_system(
                     )
                 kinds[(name, connector.name)] = (node, connector.kind)
         else:
+            kinds[(name, "")] = ((name, "", True), None)  # its connectors are all declared
             _read_system(element, f"{scope}{name}.", around, place, tree, dictionaries)
             for connector in _read_connectors(element, file, "system"):
                 kinds[(name, connector.name)] = ((f"{scope}{name}", connector.name, True), connector.kind)
