@@ -943,8 +943,14 @@ def _read_system(
     names: list[str] = []
     for element in system.findall("ssd:Elements/*", NAMESPACES):
         tag = etree.QName(element).localname
-        if tag not in ("Component", "System", "SignalDictionaryReference"):
-            raise ConfigurationError(f"ssd:{tag} is not supported", file=file, element=element_name(element))
+        if etree.QName(element).namespace != SSD_NS or tag not in (
+            "Component",
+            "System",
+            "SignalDictionaryReference",
+        ):
+            raise ConfigurationError(
+                "not an element SSP 1.0 allows in ssd:Elements", file=file, element=element_name(element)
+            )
         name = _checked_name(element, file)
         if name in names:
             raise ConfigurationError(
