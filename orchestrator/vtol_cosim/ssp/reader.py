@@ -675,15 +675,16 @@ def _read_bindings(holder: etree._Element, scope: str, place: _Place) -> tuple[P
                 element=element_name(binding),
             )
         prefix = binding.get("prefix", "")
-        inline = binding.find("ssd:ParameterValues", NAMESPACES)
+        values_element = binding.find("ssd:ParameterValues", NAMESPACES)
+        inline = None if values_element is None else next(values_element.iterchildren(etree.Element), None)
         mapping, mapping_source = _read_binding_mapping(binding, place)
         found = _source_xml(binding, "parameter set", place)
         if found is not None:
             root, shown_path, path = found
             name, values, units = read_parameter_set(root, shown_path)
             where = str(path) if path is not None else str(shown_path)
-        elif inline is not None and len(inline):
-            name, values, units = read_parameter_set(inline[0], file)
+        elif inline is not None:
+            name, values, units = read_parameter_set(inline, file)
             where, path = f"{file}: {element_name(binding)}", None
         else:
             raise ConfigurationError(
