@@ -38,6 +38,7 @@ from vtol_cosim.ssp.schema import require_schema_valid
 from vtol_cosim.study.summary import FlightSummary, is_flight, summarize
 
 DEFAULT_STEP = 0.01
+FMU_STEP = "the FMUs' DefaultExperiment stepSize"  # where a step without an SSD step comes from
 PLOT_FILES = ("trajectory_3d.png", "altitude.png", "attitude.png", "wind.png", "mass_inertia.png")
 RUN_FILES = ("results.csv", "results.mat", "summary.json", *PLOT_FILES)  # what a run may write
 
@@ -144,7 +145,7 @@ def time_grid(system: System, spec: ScenarioSpec) -> TimeGrid:
             {"file": ssd, "element": "osp:FixedStepAlgorithm baseStepSize"},
         )
     elif (agreed := agreed_fmu_step(system)) is not None:  # no SSD step: the FMUs' own, if they agree
-        step, places["step"] = agreed, {"file": ssd, "element": "the FMUs' DefaultExperiment stepSize"}
+        step, places["step"] = agreed, {"file": ssd, "element": FMU_STEP}
     else:
         step, places["step"] = DEFAULT_STEP, {"element": "--step"}
     # too many steps: blame what the user gave (a --stop with the SSD's step is too long, not the step)

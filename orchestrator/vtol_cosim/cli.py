@@ -142,6 +142,10 @@ def _report(run) -> None:
             f"note: {len(unconnected)} inputs not connected, they keep their start values: {names}",
             file=sys.stderr,
         )
+    from vtol_cosim.api import FMU_STEP
+
+    if run.grid.places.get("step", {}).get("element") == FMU_STEP:
+        print(f"note: step {run.grid.step:g} s: {FMU_STEP} (the SSD gives none)", file=sys.stderr)
     report = run.report
     if report.ended:
         print(f"note: {report.ended}", file=sys.stderr)

@@ -11,6 +11,7 @@ import pytest
 from corpus.cversions import DESCRIPTIONS, HERE
 from corpus.toys import HAVE_GCC, build_c_fmu
 from vtol_cosim.api import ScenarioSpec, time_grid
+from vtol_cosim.cli import main
 from vtol_cosim.errors import ConfigurationError, ValidationError
 from vtol_cosim.ssp.reader import open_system
 
@@ -133,3 +134,13 @@ def test_without_an_ssd_step_the_fmus_agreed_step_is_used(tmp_path, toy_fmu_dir,
     with open_system(folder) as read:
         grid = time_grid(read, ScenarioSpec(folder))
     assert grid.step == expected
+
+
+def test_the_run_says_where_its_step_comes_from(tmp_path, toy_fmu_dir, capsys):
+    folder = write(tmp_path, system("root", component("A", "Adder")), toy_fmu_dir)
+    with_step(folder / "Adder.fmu", "0.05")
+    assert main(["run", str(folder), "--out", str(tmp_path / "out")]) == 0
+    assert (
+        "note: step 0.05 s: the FMUs' DefaultExperiment stepSize (the SSD gives none)"
+        in capsys.readouterr().err
+    )
