@@ -256,3 +256,20 @@ def test_a_bound_ssv_file_breaking_the_schema_fails_validate_and_run(tmp_path, t
 
 def write_for(tmp_path: Path, root: str, fmu_dir: Path) -> Path:  # used by the agreement test
     return write(tmp_path, root, fmu_dir)
+
+
+def test_a_mapping_entry_with_an_empty_source_maps_nothing(tmp_path, toy_fmu_dir, capsys):
+    """OMSimulator writes entries with source="" (the XSD's xs:string allows it): no parameter of the
+    set has that name, so the entry maps nothing, with a warning; two such entries may share a target."""
+    mapping = (
+        '<ssd:ParameterMapping><ssm:ParameterMapping version="1.0">'
+        '<ssm:MappingEntry source="" target="G.k"/><ssm:MappingEntry source="" target="G.k"/>'
+        '<ssm:MappingEntry source="a" target="I.x0"/></ssm:ParameterMapping></ssd:ParameterMapping>'
+    )
+    root = system("root", GI, before=bindings(inline({"a": 2.0}, mapping=mapping)))
+    folder = write(tmp_path, root, toy_fmu_dir)
+    assert parameters(folder) == {"I.x0": 2.0}
+    assert main(["validate", str(folder)]) == 0
+    assert (
+        "source '' is not in the parameter set: the entry maps nothing (warning)" in capsys.readouterr().out
+    )

@@ -558,14 +558,17 @@ def _read_mapping(root: etree._Element, file: Path) -> tuple[MappingEntry, ...]:
         raise ConfigurationError(f"expected ssm:ParameterMapping, found {element_name(root)}", file=file)
     entries: list[MappingEntry] = []
     for entry in root.findall("ssm:MappingEntry", NAMESPACES):
+        for attribute in ("source", "target"):  # present; empty is allowed (it then maps nothing)
+            if entry.get(attribute) is None:
+                _required(entry, attribute, file)
         mapped = MappingEntry(
-            _required(entry, "source", file),
-            _required(entry, "target", file),
+            entry.get("source", ""),
+            entry.get("target", ""),
             _read_transformation(entry, file),
             _boolean(entry, "suppressUnitConversion", file, False),
             entry.sourceline,
         )
-        if any(e.target == mapped.target for e in entries):
+        if mapped.source and any(e.source and e.target == mapped.target for e in entries):
             raise ConfigurationError(
                 "a second parameter mapped to this target (SSP 1.0 §7.1: implementations MUST NOT map "
                 "multiple parameters to the same name)",
