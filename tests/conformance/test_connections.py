@@ -3,13 +3,31 @@ case by case, with the values the standard's text gives."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
+from pythonfmu.builder import FmuBuilder
+from vtol_cosim.cli import main
 from vtol_cosim.errors import ConfigurationError, ValidationError
+from vtol_cosim.master.execution import Execution, TimeGrid
+from vtol_cosim.outputs.recorders import MemorySink
 from vtol_cosim.plan.checks import Override
 from vtol_cosim.plan.resolve import make_plan
 from vtol_cosim.ssp.reader import open_system
 
-from .ssp10 import KM, bindings, component, connection, final, inline, parameters, routes, system, write
+from .ssp10 import (
+    KM,
+    bindings,
+    component,
+    connection,
+    exit_codes,
+    final,
+    inline,
+    parameters,
+    routes,
+    system,
+    write,
+)
 
 LINEAR = '<ssc:LinearTransformation factor="2" offset="1"/>'
 KILOMETRES = component("K", "KilometreIntegrator", bindings(inline({"x0": 20000.0}))) + component(
@@ -136,3 +154,72 @@ def test_a_connection_to_a_nested_systems_undeclared_connector_is_refused(tmp_pa
     )
     with pytest.raises(ConfigurationError, match="'S' has no connector 'in'"):
         parameters(write(tmp_path, root, toy_fmu_dir))
+
+
+@pytest.fixture(scope="module")
+def text_fmu(tmp_path_factory) -> Path:
+    """Text.fmu (tests/conformance/toy_text.py): text_out = prefix + text_in, Strings."""
+    dest = tmp_path_factory.mktemp("text") / "Text.fmu"
+    return Path(FmuBuilder.build_FMU(Path(__file__).parent / "toy_text.py", dest=dest))
+
+
+TEXT_CONNECTORS = (
+    '<ssd:Connector name="text_in" kind="input"><ssc:String/></ssd:Connector>'
+    '<ssd:Connector name="text_out" kind="output"><ssc:String/></ssd:Connector>'
+)
+
+
+def strings(values: dict[str, str]) -> str:
+    """ssd:ParameterBindings with one inline set of String values."""
+    parameters = "".join(
+        f'<ssv:Parameter name="{n}"><ssv:String value="{v}"/></ssv:Parameter>' for n, v in values.items()
+    )
+    return bindings(
+        '<ssd:ParameterBinding><ssd:ParameterValues><ssv:ParameterSet version="1.0" name="s">'
+        f"<ssv:Parameters>{parameters}</ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues>"
+        "</ssd:ParameterBinding>"
+    )
+
+
+def text_chain(tmp_path: Path, fmu_dir: Path, text_fmu: Path) -> Path:
+    """T1 (prefix "a", its own input "hi") feeds T2 (prefix "b"), which feeds T3 (prefix "c")."""
+    texts = "".join(
+        f'<ssd:Component name="{name}" source="Text.fmu"><ssd:Connectors>{TEXT_CONNECTORS}</ssd:Connectors>'
+        f"{strings(values)}</ssd:Component>"
+        for name, values in (
+            ("T1", {"prefix": "a", "text_in": "hi"}),
+            ("T2", {"prefix": "b"}),
+            ("T3", {"prefix": "c"}),
+        )
+    )
+    links = connection("T1.text_out", "T2.text_in") + connection("T2.text_out", "T3.text_in")
+    folder = write(tmp_path, system("root", texts, links), fmu_dir)
+    (folder / "Text.fmu").write_bytes(text_fmu.read_bytes())
+    return folder
+
+
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_a_string_connection_carries_the_text(tmp_path, toy_fmu_dir, text_fmu, algorithm):
+    """T1 gives "ahi" from the end of its initialisation on, T2 "bahi" from its first step on: after
+    two steps T2 and T3 have them as inputs, whichever the algorithm."""
+    folder = text_chain(tmp_path, toy_fmu_dir, text_fmu)
+    with open_system(folder) as read:
+        execution = Execution(make_plan(read), TimeGrid(0.0, 0.2, 0.1), algorithm, [MemorySink()])
+        execution.run()
+    assert list(execution.buffers.inputs["String"]) == ["ahi", "bahi"]
+    assert list(execution.buffers.outputs["String"]) == ["ahi", "bahi"]  # the connected outputs only
+    assert exit_codes(folder, tmp_path / "out") == (0, 0)
+
+
+def test_a_string_connection_in_two_processes_is_refused_by_name(tmp_path, toy_fmu_dir, text_fmu, capsys):
+    folder = text_chain(tmp_path, toy_fmu_dir, text_fmu)
+    code = main(["run", str(folder), "--out", str(tmp_path / "out"), "--processes", "2"])
+    assert code == 2 and "String connections need the FMUs in one process" in capsys.readouterr().err
+
+
+def test_a_string_connection_with_a_checkpoint_is_refused_by_name(tmp_path, toy_fmu_dir, text_fmu, capsys):
+    """A checkpoint holds the numeric buffers only: resuming would lose the Strings, so it is refused."""
+    folder = text_chain(tmp_path, toy_fmu_dir, text_fmu)
+    argv = ["run", str(folder), "--out", str(tmp_path / "out"), "--checkpoint-at", "0.1"]
+    code = main([*argv, "--checkpoint-out", str(tmp_path / "c.ckpt"), "--stop", "0.2", "--step", "0.1"])
+    assert code == 2 and "a checkpoint holds no String signals" in capsys.readouterr().err

@@ -12,7 +12,7 @@ from corpus.cversions import DESCRIPTIONS, HERE
 from corpus.toys import HAVE_GCC, build_c_fmu
 from vtol_cosim.errors import ValidationError
 
-from .ssp10 import bindings, connection, exit_codes, final, system, write
+from .ssp10 import bindings, component, connection, exit_codes, final, system, write
 
 ITEMS = {"Off": 0, "Low": 1, "High": 2, "Top": 3}
 SSD_ENUMERATIONS = (
@@ -141,13 +141,22 @@ def test_an_enumeration_connector_of_an_undefined_enumeration_is_refused(
         final(folder, "E.j")
 
 
-def test_an_enumeration_connector_on_an_integer_is_refused(tmp_path, toy_fmu_dir, enumeration_fmus):
+def test_an_integer_connector_on_an_enumeration_is_its_number(tmp_path, toy_fmu_dir, enumeration_fmus):
+    """An ssc:Integer connector on an FMU Enumeration carries the item's number (as the master always
+    did, and as SSP 2.0 maps FMI 3.0 enumerations)."""
+    integer = "<ssc:Integer/>"
     root = system(
         "root",
-        etoy("E", "EToy").replace(
-            'name="i" kind="input"><ssc:Enumeration name="Mode"/>', 'name="i" kind="input"><ssc:Integer/>'
-        ),
+        etoy("E1", inner=enumeration_binding("Low"), typed=integer) + etoy("E2", typed=integer),
+        connection("E1.j", "E2.i"),
     )
     folder = folder_with(tmp_path, toy_fmu_dir, enumeration_fmus, root)
-    with pytest.raises(ValidationError, match="type ssc:Integer but the FMU variable is Enumeration"):
-        final(folder, "E.j")
+    assert final(folder, "E2.j") == ITEMS["Low"] + 2
+
+
+def test_an_enumeration_connector_on_a_real_is_refused(tmp_path, toy_fmu_dir, enumeration_fmus):
+    connector = '<ssd:Connector name="u" kind="input"><ssc:Enumeration name="Mode"/></ssd:Connector>'
+    gain = component("G", "Gain", connectors=connector)
+    folder = folder_with(tmp_path, toy_fmu_dir, enumeration_fmus, system("root", gain))
+    with pytest.raises(ValidationError, match="type ssc:Enumeration but the FMU variable is Real"):
+        final(folder, "G.y")

@@ -422,6 +422,11 @@ def open_session(
             f"checkpoints work with {' and '.join(STATELESS_ALGORITHMS)}, not {algorithm}",
             element="--algorithm",
         )
+    if plan.output_offsets["String"][-1]:
+        raise ConfigurationError(
+            "a checkpoint holds no String signals: a system with String connections cannot use one",
+            element="--checkpoint-at" if save_at else "--from",
+        )
     require_state_support(plan)
     identity = system_identity(plan, grid, algorithm)
     resume = None

@@ -187,13 +187,15 @@ class Execution:
         for slave in slaves:
             slave.enter_initialization_mode(t0)
         previous: list[np.ndarray] | None = None
+        previous_strings: list[str] | None = None
         for iteration in range(1, MAX_INITIALIZATION_ITERATIONS + 1):  # noqa: B007 - read after the loop
             for slave in slaves:
                 slave.get_all_outputs(t0)
             current = [self.buffers.outputs[t].copy() for t in SIGNAL_TYPES]
-            if previous is not None and all(map(_same, previous, current)):
+            strings = list(self.buffers.outputs.get("String", ()))  # connected String outputs settle too
+            if previous is not None and all(map(_same, previous, current)) and strings == previous_strings:
                 break
-            previous = current
+            previous, previous_strings = current, strings
             router.route_all()
             for slave in slaves:
                 slave.set_inputs(t0)

@@ -17,9 +17,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from vtol_cosim.plan.resolve import SIGNAL_TYPES, Plan, Routes
+from vtol_cosim.errors import ConfigurationError
+from vtol_cosim.plan.resolve import ROUTED_TYPES, SIGNAL_TYPES, Plan, Routes
 
-DTYPES = {"Real": np.float64, "Integer": np.int32, "Boolean": np.int32}
+DTYPES = {"Real": np.float64, "Integer": np.int32, "Boolean": np.int32, "String": object}
 Layout = dict[str, tuple[tuple[str, ...], np.ndarray]]
 _ALIGN = 64  # every buffer starts on a cache line of its own
 
@@ -57,12 +58,19 @@ class SignalBuffers:
                 array = np.frombuffer(memory, DTYPES[t], length, position)
                 position += _aligned(array.nbytes)
             getattr(self, kind)[t] = array
+        if memory is not None and plan.output_offsets["String"][-1]:
+            raise ConfigurationError(
+                "String connections need the FMUs in one process (--processes 1)", element="--processes"
+            )
+        if plan.output_offsets["String"][-1]:  # only then: the buffers stay plain numbers otherwise
+            for kind, offsets in (("outputs", plan.output_offsets), ("inputs", plan.input_offsets)):
+                getattr(self, kind)["String"] = np.full(offsets["String"][-1], "", dtype=object)
         self._plan = plan
-        connected = {t: {int(s) for routes in plan.routes for s in routes[t].source} for t in SIGNAL_TYPES}
+        connected = {t: {int(s) for routes in plan.routes for s in routes[t].source} for t in ROUTED_TYPES}
         self.output_position: dict[str, np.ndarray] = {}
         self._connected_outputs: dict[str, list[tuple[str, ...]]] = {}
         self._output_names: dict[str, list[tuple[str, ...]]] = {}
-        for t in SIGNAL_TYPES:
+        for t in ROUTED_TYPES:
             offsets = plan.output_offsets[t]
             position = np.zeros(offsets[-1], dtype=np.intp)
             self._connected_outputs[t], self._output_names[t] = [], []
@@ -76,23 +84,30 @@ class SignalBuffers:
                 self._connected_outputs[t].append(tuple(names[s - offsets[k]] for s in first))
             self.output_position[t] = position
 
-    def output_layout(self, k: int, read_all: bool) -> Layout:
+    def output_layout(self, k: int, read_all: bool, types: tuple[str, ...] = SIGNAL_TYPES) -> Layout:
         """Per type: the names of component k's outputs to read (all, or only the connected ones)
         in buffer order, and the buffer view they are read into."""
         layout = {}
-        for t in SIGNAL_TYPES:
+        for t in types:
             names = self._output_names[t][k] if read_all else self._connected_outputs[t][k]
             start = self._plan.output_offsets[t][k]
             layout[t] = (names, self.outputs[t][start : start + len(names)])
         return layout
 
-    def input_layout(self, k: int) -> Layout:
+    def input_layout(self, k: int, types: tuple[str, ...] = SIGNAL_TYPES) -> Layout:
         """Per type: component k's connected inputs and the buffer view they are written from."""
         offsets = self._plan.input_offsets
         return {
             t: (self._plan.components[k].inputs[t], self.inputs[t][offsets[t][k] : offsets[t][k + 1]])
-            for t in SIGNAL_TYPES
+            for t in types
         }
+
+    def string_layout(self, k: int) -> tuple[Layout, Layout]:
+        """Component k's connected String outputs and inputs (names, buffer views), as the layouts
+        above; empty when the system has no String connection (its buffers hold no "String")."""
+        if "String" not in self.outputs:
+            return {}, {}
+        return self.output_layout(k, read_all=False, types=("String",)), self.input_layout(k, ("String",))
 
     def output_name(self, type_name: str, position: int) -> str:
         """'Component.variable' of the output in buffer slot `position`."""
@@ -110,7 +125,7 @@ class Router:
         self._per_component = [self._compile(routes, buffers) for routes in plan.routes]
         merged = self._merged(plan.routes)
         # a share routes like the whole does: affine (x * 1 + 0 turns -0.0 into 0.0) when any route is
-        affine = {t: not merged[t].is_copy for t in SIGNAL_TYPES}
+        affine = {t: not merged[t].is_copy for t in ROUTED_TYPES}
         share = merged if into is None else self._merged([plan.routes[k] for k in into])
         self._all = self._compile(share, buffers, affine)
 
@@ -123,7 +138,7 @@ class Router:
                     for f in ("source", "target", "factor", "offset")
                 )
             )
-            for t in SIGNAL_TYPES
+            for t in ROUTED_TYPES
         }
 
     @staticmethod

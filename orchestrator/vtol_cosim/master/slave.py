@@ -143,6 +143,7 @@ class Slave:
         self._all_outputs = self._batches(buffers.output_layout(k, read_all=True))
         self._step_outputs = self._batches(buffers.output_layout(k, read_all))
         self._inputs = self._batches(buffers.input_layout(k))
+        self._strings = buffers.string_layout(k)
 
     def _batches(self, layout: dict[str, tuple[tuple[str, ...], np.ndarray]]) -> list[_Batch]:
         return [
@@ -205,8 +206,33 @@ class Slave:
         self._all_output_calls = self._bound(self._all_outputs, dll, "Get", component)
         self.get_calls = self._bound(self._step_outputs, dll, "Get", component)
         self.set_calls = self._bound(self._inputs, dll, "Set", component)
+        strings_out, strings_in = self._string_calls()
+        self._all_output_calls += strings_out
+        self.get_calls += strings_out
+        self.set_calls += strings_in
         self.step_call, self._step_end = self.api.step_call(dll, self._component)
         self.step_name = self.api.name("DoStep")
+
+    def _string_calls(self) -> tuple[list[BoundCall], list[BoundCall]]:
+        """The gets of the connected String outputs and the sets of the connected String inputs, as
+        bound calls (through fmpy's getString and setString: Strings are Python objects here, in
+        buffers of their own that only this process holds)."""
+        if not self._strings[0]:
+            return [], []
+        (outputs, output_view), (inputs, input_view) = self._strings[0]["String"], self._strings[1]["String"]
+        get_name, set_name = self.api.name("GetString"), self.api.name("SetString")
+        read, written = self.plan.value_references(outputs), self.plan.value_references(inputs)
+
+        def get() -> int:
+            values = self._through_fmpy(get_name, None, self._fmu.getString, read)
+            output_view[:] = [v.decode("utf-8") if isinstance(v, bytes) else (v or "") for v in values]
+            return 0
+
+        def put() -> int:
+            self._through_fmpy(set_name, None, self._fmu.setString, written, list(input_view))
+            return 0
+
+        return ([(get, get_name, self)] if outputs else []), ([(put, set_name, self)] if inputs else [])
 
     def _bound(
         self, batches: list[_Batch], dll: ctypes.CDLL, direction: str, component: ctypes.c_void_p

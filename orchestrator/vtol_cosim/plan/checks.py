@@ -535,7 +535,11 @@ def _check_connectors(system: System, component: Component, info: FmuInfo, probl
             problems.append(
                 Problem(f"kind '{connector.kind}' but the FMU variable is {_a(variable.causality)}", **place)
             )
-        fmu_type = "Enumeration" if variable.type == "Enumeration" else info.variable_type(variable)
+        fmu_type = info.variable_type(variable)
+        if variable.type == "Enumeration" and connector.type_name == "Enumeration":
+            fmu_type = (
+                "Enumeration"  # an Enumeration variable takes ssc:Enumeration, or ssc:Integer as before
+            )
         if connector.type_name is not None and fmu_type != connector.type_name:
             problems.append(
                 Problem(f"type ssc:{connector.type_name} but the FMU variable is {fmu_type}", **place)
@@ -614,10 +618,8 @@ def _enumeration_numbering(start_info: FmuInfo, end_info: FmuInfo, connection: C
     the end's, the number is the item: copied. Otherwise a translation would be needed: refused."""
     start = start_info.variables[connection.start_connector]
     end = end_info.variables[connection.end_connector]
-    if start.type != "Enumeration" and end.type != "Enumeration":
-        return None
-    if start.type != end.type:
-        return f"type mismatch: {start.type} into {end.type}"
+    if start.type != "Enumeration" or end.type != "Enumeration":
+        return None  # an Integer on one side: the number is the value, as FMI moves it
     start_items, end_items = _items(start), _items(end)
     if all(end_items.get(name) == value for name, value in start_items.items()):
         return None
@@ -640,9 +642,6 @@ def _check_connections(system: System, infos: dict[str, FmuInfo], problems: list
         end_type = end_info.variable_type(end_info.variables[connection.end_connector])
         if start_type != end_type:
             problems.append(Problem(f"type mismatch: {start_type} into {end_type}", file, element))
-            continue
-        if start_type == "String":
-            problems.append(Problem("String connections are not supported", file, element))
             continue
         if connection.transformation is not None and start_type != "Real":
             problems.append(

@@ -1,8 +1,9 @@
 """A validated system resolved once into what the loop needs: flat indices, maps and values.
 
 Every output of every component gets a slot in one flat output buffer per type (Real, Integer,
-Boolean), every input a slot in one input buffer; a connection becomes (source slot, target slot,
-factor, offset). Nothing in the co-simulation loop looks a name up or works out a unit.
+Boolean; String for the connected ones), every input a slot in one input buffer; a connection
+becomes (source slot, target slot, factor, offset). Nothing in the co-simulation loop looks a
+name up or works out a unit.
 """
 
 from __future__ import annotations
@@ -23,14 +24,16 @@ from vtol_cosim.plan.checks import (
 from vtol_cosim.plan.model_description import FmuInfo
 from vtol_cosim.ssp.reader import System
 
-SIGNAL_TYPES = ("Real", "Integer", "Boolean")
+SIGNAL_TYPES = ("Real", "Integer", "Boolean")  # recorded, and held in (shareable) numeric buffers
+ROUTED_TYPES = (*SIGNAL_TYPES, "String")  # routed: a String output only when it is connected
 
 
 @dataclass(frozen=True)
 class ComponentPlan:
     """One component: its FMU, the parameter values to set, its outputs and its connected inputs by type.
 
-    Unconnected inputs are never set, so they keep the FMU's start values.
+    Unconnected inputs are never set, so they keep the FMU's start values. String outputs are
+    listed only where connected (they are routed, never recorded).
     """
 
     name: str
@@ -99,6 +102,7 @@ def make_plan(system: System, overrides: tuple[Override, ...] = ()) -> Plan:
     """
     infos, warnings = require_valid(system, overrides)
     connected = {(c.end_element, c.end_connector) for c in system.connections}
+    feeding = {(c.start_element, c.start_connector) for c in system.connections}
     components = []
     for component in system.components:
         info = infos[component.name]
@@ -109,32 +113,39 @@ def make_plan(system: System, overrides: tuple[Override, ...] = ()) -> Plan:
                 component.name,
                 info,
                 tuple(values.items()),
-                {t: tuple(v.name for v in info.by_causality("output", t)) for t in SIGNAL_TYPES},
+                {
+                    t: tuple(
+                        v.name
+                        for v in info.by_causality("output", t)
+                        if t != "String" or (component.name, v.name) in feeding
+                    )
+                    for t in ROUTED_TYPES
+                },
                 {
                     t: tuple(
                         v.name for v in info.by_causality("input", t) if (component.name, v.name) in connected
                     )
-                    for t in SIGNAL_TYPES
+                    for t in ROUTED_TYPES
                 },
             )
         )
-    output_offsets = {t: _offsets([len(c.outputs[t]) for c in components]) for t in SIGNAL_TYPES}
-    input_offsets = {t: _offsets([len(c.inputs[t]) for c in components]) for t in SIGNAL_TYPES}
+    output_offsets = {t: _offsets([len(c.outputs[t]) for c in components]) for t in ROUTED_TYPES}
+    input_offsets = {t: _offsets([len(c.inputs[t]) for c in components]) for t in ROUTED_TYPES}
     slot_out = {
         (c.name, n): (t, output_offsets[t][k] + i)
         for k, c in enumerate(components)
-        for t in SIGNAL_TYPES
+        for t in ROUTED_TYPES
         for i, n in enumerate(c.outputs[t])
     }
     slot_in = {
         (c.name, n): (t, input_offsets[t][k] + i)
         for k, c in enumerate(components)
-        for t in SIGNAL_TYPES
+        for t in ROUTED_TYPES
         for i, n in enumerate(c.inputs[t])
     }
     routes = []
     for component in components:
-        per_type: dict[str, list[tuple[int, int, float, float]]] = {t: [] for t in SIGNAL_TYPES}
+        per_type: dict[str, list[tuple[int, int, float, float]]] = {t: [] for t in ROUTED_TYPES}
         for connection in system.connections:
             if connection.end_element != component.name:
                 continue
