@@ -63,8 +63,8 @@ class SignalBuffers:
                 "String connections need the FMUs in one process (--processes 1)", element="--processes"
             )
         if plan.output_offsets["String"][-1]:  # only then: the buffers stay plain numbers otherwise
-            for kind, offsets in (("outputs", plan.output_offsets), ("inputs", plan.input_offsets)):
-                getattr(self, kind)["String"] = np.full(offsets["String"][-1], "", dtype=object)
+            for kind, by_type in (("outputs", plan.output_offsets), ("inputs", plan.input_offsets)):
+                getattr(self, kind)["String"] = np.full(by_type["String"][-1], "", dtype=object)
         self._plan = plan
         connected = {t: {int(s) for routes in plan.routes for s in routes[t].source} for t in ROUTED_TYPES}
         self.output_position: dict[str, np.ndarray] = {}
