@@ -28,6 +28,7 @@ from vtol_cosim.outputs.files import EarlierRun, claimed_folder, write_atomic
 from vtol_cosim.outputs.mat_file import write_mat
 from vtol_cosim.outputs.recorders import CsvSink, MemorySink, Result, Sink
 from vtol_cosim.plan.checks import Override, Problem
+from vtol_cosim.plan.experiment import agreed_fmu_step
 from vtol_cosim.plan.fmu_contents import check_fmu_contents
 from vtol_cosim.plan.memory import check_memory
 from vtol_cosim.plan.model_description import read_fmu_info
@@ -39,6 +40,7 @@ from vtol_cosim.study.envelope import Envelope, flight_limits
 from vtol_cosim.study.summary import FlightSummary, is_flight, summarize
 
 DEFAULT_STEP = 0.01
+FMU_STEP = "the FMUs' DefaultExperiment stepSize"  # where a step without an SSD step comes from
 PLOT_FILES = ("trajectory_3d.png", "altitude.png", "attitude.png", "wind.png", "mass_inertia.png")
 RUN_FILES = ("results.csv", "results.mat", "summary.json", *PLOT_FILES)  # what a run may write
 
@@ -151,6 +153,8 @@ def time_grid(system: System, spec: ScenarioSpec) -> TimeGrid:
             experiment.step_size,
             {"file": ssd, "element": "osp:FixedStepAlgorithm baseStepSize"},
         )
+    elif (agreed := agreed_fmu_step(system)) is not None:  # no SSD step: the FMUs' own, if they agree
+        step, places["step"] = agreed, {"file": ssd, "element": FMU_STEP}
     else:
         step, places["step"] = DEFAULT_STEP, {"element": "--step"}
     # too many steps: blame what the user gave (a --stop with the SSD's step is too long, not the step)

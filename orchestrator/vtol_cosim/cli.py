@@ -229,6 +229,10 @@ def _report(run) -> None:
             f"note: {counted(len(unconnected), 'input')} not connected, keeping the start values: {names}",
             file=sys.stderr,
         )
+    from vtol_cosim.api import FMU_STEP
+
+    if run.grid.places.get("step", {}).get("element") == FMU_STEP:
+        print(f"note: step {run.grid.step:g} s: {FMU_STEP} (the SSD gives none)", file=sys.stderr)
     report = run.report
     if report.ended:
         print(f"note: {report.ended}", file=sys.stderr)
@@ -324,20 +328,24 @@ def _validate(args: argparse.Namespace) -> int:
     from vtol_cosim.plan.checks import check_system, read_fmu_infos
     from vtol_cosim.plan.fmu_contents import content_problems
     from vtol_cosim.ssp.reader import open_system
-    from vtol_cosim.ssp.schema import xsd_errors
+    from vtol_cosim.ssp.schema import system_problems, xsd_errors
 
     path = resolve_source(args.path)
-    problems = [f"{e} (XSD)" for e in xsd_errors(path)]
-    with open_system(path) as opened:
-        try:
-            system = replace_components(opened, replacements_from_args(args))
-        except ContractMismatch as mismatch:  # one line per mismatch with the contract
-            for problem in mismatch.problems:
-                print(one_line(str(problem)))
-            print(one_line(f"{path}: {len(mismatch.problems)} errors (--replace against the contract)"))
-            return EXIT_BAD_INPUT
-        infos, read_problems = read_fmu_infos(system)
-        found = read_problems + check_system(system, infos) + content_problems(infos, system.display)
+    if path.suffix.lower() == ".ssv":
+        problems = [f"{e} (XSD)" for e in xsd_errors(path)]
+        found = []
+    else:  # the files `run` checks: the SSD and the .ssv and .ssm files it binds
+        with open_system(path) as opened:
+            problems = [str(p) for p in system_problems(opened)]
+            try:
+                system = replace_components(opened, replacements_from_args(args))
+            except ContractMismatch as mismatch:  # one line per mismatch with the contract
+                for problem in mismatch.problems:
+                    print(one_line(str(problem)))
+                print(one_line(f"{path}: {len(mismatch.problems)} errors (--replace against the contract)"))
+                return EXIT_BAD_INPUT
+            infos, read_problems = read_fmu_infos(system)
+            found = read_problems + check_system(system, infos) + content_problems(infos, system.display)
     problems += [str(p) for p in found]
     errors = sum(1 for p in found if p.severity == "error") + sum(1 for p in problems if p.endswith("(XSD)"))
     for problem in problems:
