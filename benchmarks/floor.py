@@ -96,7 +96,7 @@ def fly(
         h = t_next - t
         wind_at_t = (wind.wind_x, wind.wind_y, wind.wind_z)
         new_control = controller.update(t, h, state, ref)
-        wind.step(h, state.z, state.speed)
+        wind.advance_to(t + h - start, state.z, state.speed)  # as the Wind FMU's do_step
         state = airframe.step(
             h,
             omega=control[:4],

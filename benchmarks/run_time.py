@@ -279,7 +279,7 @@ def profile_floor(archive: Path, stop: float, step: float) -> dict:
         (Trajectory, "at", "Trajectory"),
         (Stores, "at", "PayloadRelease"),
         (Controller, "update", "Controller"),
-        (DrydenTurbulence, "step", "Wind"),
+        (DrydenTurbulence, "advance_to", "Wind"),
         (Airframe, "step", "Plant"),
     ):
         timed(cls, method, component)

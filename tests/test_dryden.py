@@ -25,9 +25,9 @@ from vtol_physics.dryden import (
     longitudinal_autocorrelation,
     longitudinal_psd,
     mean_wind_speed,
+    segment_coefficients,
     transverse_autocorrelation,
     transverse_psd,
-    transverse_step,
     turbulence_scales,
 )
 
@@ -175,7 +175,7 @@ def test_spectra_are_the_fourier_pairs_of_the_autocorrelations(psd, acf):
 
 
 def transverse_state_space(tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The core's unit transverse realisation: dz = A z dt + B dW, y = C z (see transverse_step)."""
+    """The core's unit transverse realisation: dz = A z dt + B dW, y = C z (see segment_coefficients)."""
     a = 1.0 / tau
     c = np.array([[math.sqrt(3.0), 1.0 - math.sqrt(3.0)]]) / math.sqrt(2.0)
     return np.array([[-a, 0.0], [a, -a]]), np.array([[math.sqrt(2.0 * a)], [0.0]]), c
@@ -193,28 +193,89 @@ def test_transverse_realisation_is_dryden(tau):
     np.testing.assert_allclose(np.abs(gain) ** 2 / math.pi, transverse_psd(omega, 1.0, tau), rtol=1e-12)
 
 
-@pytest.mark.parametrize("b", [1e-9, 1e-6, 1e-3, 0.03, 0.1249, 0.1251, 0.7, 3.0, 40.0])
-def test_transverse_step_is_exact(b):
-    """Closed-form e^{A h} and innovation covariance against scipy: expm and the quadrature
-    Q = int_0^h e^{A s} B B^T e^{A^T s} ds (both to ~1e-12 relative; tolerance 1e-10)."""
+@pytest.mark.parametrize("b", [0.0, 1e-9, 1e-6, 1e-3, 0.0099, 0.0101, 0.03, 0.7, 3.0, 40.0])
+def test_segment_coefficients_are_the_exact_hold_solution(b):
+    """Over a stretch d = b tau with the forcing held: e^{A d} against scipy's expm, and the forced
+    response int_0^d e^{A s} ds (A tau) against the quadrature of the matrix exponential (1e-12)."""
     tau = 0.8
-    h = b * tau
-    A, B, _ = transverse_state_space(tau)
-    e, l11, l21, l22 = transverse_step(b)
+    d = b * tau
+    A, _, _ = transverse_state_space(tau)
+    e, rise, ramp = segment_coefficients(b)
     np.testing.assert_allclose(
-        e * np.array([[1.0, 0.0], [b, 1.0]]), scipy.linalg.expm(A * h), rtol=1e-12, atol=1e-15
+        e * np.array([[1.0, 0.0], [b, 1.0]]), scipy.linalg.expm(A * d), rtol=1e-12, atol=1e-15
     )
 
-    def entry(i: int, j: int) -> float:
-        def integrand(s: float) -> float:
-            g = scipy.linalg.expm(A * s) @ B
-            return float(g[i, 0] * g[j, 0])
+    def response(i: int) -> float:
+        return quad(lambda s: float((scipy.linalg.expm(A * s) @ [1.0, 0.0])[i]), 0.0, d, epsrel=1e-14)[0]
 
-        return quad(integrand, 0.0, h, epsabs=0.0, epsrel=1e-13, limit=200)[0]
+    # the unit forcing q enters z1 as q / tau
+    assert rise == pytest.approx(response(0) / tau, rel=1e-12, abs=1e-300)
+    assert ramp == pytest.approx(response(1) / tau, rel=1e-12, abs=1e-300)
 
-    q = np.array([[entry(0, 0), entry(0, 1)], [entry(0, 1), entry(1, 1)]])
-    chol = np.array([[l11, 0.0], [l21, l22]])
-    np.testing.assert_allclose(chol @ chol.T, q, rtol=1e-10)
+
+def grid_points(step: float, stop: float) -> np.ndarray:
+    return np.arange(1, round(stop / step) + 1) * step
+
+
+def wind_at(points: np.ndarray, altitude=ALTITUDE, airspeed=AIRSPEED, **params) -> dict[float, np.ndarray]:
+    """(wind_x, wind_y, wind_z) at each end time of `points`, the inputs held constant, keyed by the
+    time rounded to 1 ns (the common times of different grids)."""
+    core = DrydenTurbulence(DrydenParameters(W20=W20, seed=9, **params), altitude, airspeed)
+    out = {}
+    for t in points.tolist():
+        core.advance_to(t, altitude, airspeed)
+        out[round(t, 9)] = np.array((core.wind_x, core.wind_y, core.wind_z))
+    return out
+
+
+def largest_difference(a: dict[float, np.ndarray], b: dict[float, np.ndarray]) -> tuple[int, float]:
+    common = sorted(set(a) & set(b))
+    return len(common), max(float(np.max(np.abs(a[t] - b[t]))) for t in common)
+
+
+@pytest.mark.parametrize("noise_period", [0.01, 0.004])
+def test_one_gust_history_at_any_step(noise_period):
+    """Steps of 5, 10, 20 ms, 3 ms (off the noise grid), and variable steps (1 ... 50 ms, random,
+    through the 50 ms points) see the same wind at their common times over 20 s: to rounding
+    (1e-11 m/s over thousands of pieces; a different noise draw would differ by about sigma)."""
+    stop = 20.0
+    reference = wind_at(grid_points(0.01, stop), noise_period=noise_period)
+    rng = np.random.default_rng(3)
+    variable = np.unique(np.concatenate([grid_points(0.05, stop), rng.uniform(0.0, stop, 2000)]))
+    for points in (grid_points(0.005, stop), grid_points(0.02, stop), grid_points(0.003, stop), variable):
+        count, difference = largest_difference(reference, wind_at(points, noise_period=noise_period))
+        assert count >= 200 and difference < 1e-11, (count, difference)
+    other_seed = DrydenTurbulence(DrydenParameters(W20=W20, seed=10), ALTITUDE, AIRSPEED)
+    other_seed.advance_to(stop, ALTITUDE, AIRSPEED)
+    assert abs(other_seed.wind_x - reference[stop][0]) > 1e-6
+
+
+def test_the_gust_history_is_the_held_noise_solution():
+    """An independent reference: the u filter integrated by scipy's solve_ivp with the noise of each
+    interval held (the core's own normals) matches the core to 1e-9 (the ODE solver's tolerance)."""
+    from scipy.integrate import solve_ivp
+
+    period, stop = 0.01, 2.0
+    scales = turbulence_scales(ALTITUDE, W20)  # exact, not the rounded literals
+    tau = scales.L_u / AIRSPEED
+    core = DrydenTurbulence(DrydenParameters(W20=W20, seed=9, noise_period=period), ALTITUDE, AIRSPEED)
+    z0, xi = core._zu, [core._noise.at(k)[0] for k in range(round(stop / period))]
+    points = grid_points(0.007, 1.995)  # 285 points, 1 in 10 on the noise grid
+    got = np.array([(core.advance_to(t, ALTITUDE, AIRSPEED), core.u)[1] for t in points.tolist()])
+
+    edges = np.arange(0, round(stop / period) + 1) * period
+    z, expected = np.array([z0]), []
+    for k, (lo, hi) in enumerate(itertools.pairwise(edges.tolist())):
+        q = math.sqrt(2.0 * tau / period) * xi[k]
+        inside = points[(points > lo) & (points < hi - 1e-12)]
+        sol = solve_ivp(
+            lambda t, y, q=q: (q - y) / tau, (lo, hi), z, t_eval=[*inside, hi], rtol=1e-12, atol=1e-14
+        )
+        expected.extend(sol.y[0, : len(inside)].tolist())
+        z = sol.y[:, -1]
+        if np.any(np.abs(points - hi) <= 1e-12):
+            expected.append(float(z[0]))
+    np.testing.assert_allclose(got, scales.sigma_u * np.array(expected), rtol=0, atol=1e-9)
 
 
 # -- long runs: variance, PSD, correlations -----------------------------------------------------------
@@ -373,40 +434,27 @@ def batch_se(values: np.ndarray, batches: int = 40) -> float:
 @pytest.mark.slow
 def test_variable_steps_keep_the_statistics():
     """Steps drawn uniformly in [1, 100] ms while altitude (0..20 m) and airspeed (20..40 m/s) vary, so
-    that L, sigma and V change between steps. The outputs divided by sigma(h) have unit mean square, and
-    their increment over each step has the Dryden mean square E[(z_n - z_{n-1})^2] = 2 (1 - rho(b_n)),
-    b_n = h_n V_n / L_n of that step, which tests the transition itself, unaffected by slow variance
-    fluctuations (4 SE, batch means)."""
+    that L, sigma and V change between steps: the outputs divided by sigma(h) have unit mean square
+    (4 SE, batch means). How the state moves over a step is the fixed-step history itself
+    (test_one_gust_history_at_any_step), whose statistics the long runs check."""
     rng = np.random.default_rng(2024)
     squares: dict[str, list[np.ndarray]] = {c: [] for c in COMPONENTS}
-    increments: dict[str, list[np.ndarray]] = {c: [] for c in COMPONENTS}
-    expected: dict[str, list[np.ndarray]] = {c: [] for c in COMPONENTS}
     for seed in (11, 12, 13, 14):
         steps = rng.uniform(1e-3, 0.1, 80000)
         t = np.concatenate([[0.0], np.cumsum(steps)[:-1]])
         altitudes = 10.0 + 10.0 * np.sin(2.0 * math.pi * t / 70.0)
         airspeeds = 30.0 + 10.0 * np.sin(2.0 * math.pi * t / 23.0)
-        wind, speeds = simulate(DrydenParameters(W20=W20, seed=seed), steps, altitudes, airspeeds)
+        wind, _ = simulate(DrydenParameters(W20=W20, seed=seed), steps, altitudes, airspeeds)
         scales = [turbulence_scales(a, W20) for a in altitudes]
         sigma = np.array([[s.sigma_u, s.sigma_v, s.sigma_w] for s in scales])
-        lengths = np.array([[s.L_u, s.L_v, s.L_w] for s in scales])
         z = wind[1:] / sigma  # the output after step n used sigma(h_n)
-        b = steps[:, None] * speeds[:, None] / lengths
         for i, c in enumerate(COMPONENTS):
-            acf = longitudinal_autocorrelation if c == "u" else transverse_autocorrelation
             squares[c].append(z[:, i] ** 2)
-            increments[c].append(np.diff(z[:, i]) ** 2)
-            expected[c].append(2.0 * (1.0 - acf(b[1:, i], 1.0, 1.0)))
     for c in COMPONENTS:
         square = np.concatenate(squares[c])
         se = batch_se(square)
         assert se < 0.02
         assert abs(square.mean() - 1.0) < N_SE * se, f"{c}: mean square {square.mean():.4f}, SE {se:.4f}"
-        scale = np.concatenate(expected[c]).mean()
-        residual = (np.concatenate(increments[c]) - np.concatenate(expected[c])) / scale
-        se = batch_se(residual)
-        assert se < 0.02
-        assert abs(residual.mean()) < N_SE * se, f"{c}: step increments off by {residual.mean():+.4f}"
 
 
 # -- frames and the mean wind ---------------------------------------------------------------------
@@ -469,6 +517,9 @@ def test_convection_speed_never_zero(w20, altitude, airspeed, expected):
         ("roughness_length", 1.0, "roughness_length"),
         ("seed", -3, "seed"),
         ("wind_direction", math.inf, "wind_direction"),
+        ("noise_period", 0.0, "noise_period"),
+        ("noise_period", math.nan, "noise_period"),
+        ("noise_period", 1.0, "noise_period"),
     ],
 )
 def test_bad_parameters_are_named(field, value, message):

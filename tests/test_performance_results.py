@@ -10,7 +10,8 @@ release phases, event alignment and the affine routes all take part.
 Tolerance: none. Every optimisation keeps the floating-point operations and their order, so the
 doubles must be identical; a difference of one ulp means the arithmetic changed. (The reference
 is tied to this platform's libm and numpy's PCG64 normals; regenerate it, with the reason, only
-for a deliberate change of the physics: `python tests/test_performance_results.py`.)
+for a deliberate change of the physics: `python tests/test_performance_results.py`. Regenerated
+once so far: issue 26's step-independent wind, which changed the gust realisation.)
 """
 
 from __future__ import annotations

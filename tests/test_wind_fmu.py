@@ -47,6 +47,7 @@ DEFAULT_STARTS = {
     "mean_wind": "false",
     "min_airspeed": "1",
     "roughness_length": "0.04572",
+    "noise_period": "0.002",
 }
 
 
@@ -154,6 +155,7 @@ def test_fmu_reproduces_the_core_bit_for_bit(fmu: Path, unzipped: Path):
         "mean_wind": True,
         "min_airspeed": 2.0,
         "roughness_length": 0.6096,
+        "noise_period": 0.003,
     }
     steps, altitudes, airspeeds = varying_inputs(3000)
     outputs = WindRun(fmu, unzipped, parameters, altitudes[0], airspeeds[0]).run(steps, altitudes, airspeeds)
@@ -169,6 +171,45 @@ def test_fmu_same_seed_same_bytes(fmu: Path, unzipped: Path):
     ]
     assert runs[0].tobytes() == runs[1].tobytes()
     assert not np.any(runs[0] == runs[2])
+
+
+def test_the_fmu_flies_one_gust_history_at_any_step(fmu: Path, unzipped: Path):
+    """Through fmpy, from a start time of 100 s (the noise grid starts at the first step): steps of
+    5, 10 and 20 ms, and 10 ms steps whose state is serialised and restored at 3 s and continued at
+    20 ms, give the same wind at their common times, to rounding (1e-12 m/s)."""
+    md = read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+
+    def fly(*legs: tuple[float, int]) -> dict[float, np.ndarray]:
+        """Legs of (step, count) on the master's grid start + n step; the state of the FMU is
+        serialised and restored where one leg hands over to the next."""
+        slave = FMU2Slave(
+            guid=md.guid, unzipDirectory=str(unzipped), modelIdentifier="Wind", instanceName="wind"
+        )
+        slave.instantiate()
+        slave.setupExperiment(startTime=100.0)
+        slave.enterInitializationMode()
+        slave.setReal([vr["altitude"], vr["airspeed"]], [3.0, 4.0])
+        slave.exitInitializationMode()
+        out, start = {}, 100.0
+        for step, count in legs:
+            slave.setFMUstate(slave.deSerializeFMUstate(slave.serializeFMUstate(slave.getFMUstate())))
+            for n in range(count):
+                slave.doStep(start + n * step, start + (n + 1) * step - (start + n * step))
+                out[round(start + (n + 1) * step - 100.0, 9)] = np.array(
+                    slave.getReal([vr[v] for v in OUTPUTS])
+                )
+            start += count * step
+        slave.terminate()
+        slave.freeInstance()
+        return out
+
+    reference = fly((0.01, 1000))
+    for other in (fly((0.005, 2000)), fly((0.02, 500)), fly((0.01, 300), (0.02, 350))):
+        common = set(reference) & set(other)
+        assert len(common) >= 500
+        assert max(float(np.max(np.abs(reference[t] - other[t]))) for t in common) < 1e-12
+    assert np.ptp([v[0] for v in reference.values()]) > 0.5  # gusts, not calm
 
 
 def test_short_fmu_run_has_the_eq19_variance(fmu: Path, unzipped: Path):

@@ -9,6 +9,7 @@ from vtol_physics.dryden import (
     CATEGORY_C_ROUGHNESS,
     LOWEST_MIN_AIRSPEED,
     MAX_SEED,
+    NOISE_PERIOD_RANGE,
     ROUGHNESS_RANGE,
     DrydenParameters,
     DrydenTurbulence,
@@ -20,8 +21,9 @@ DESCRIPTION = (
     "Dryden turbulence of MIL-F-8785C (Eqs. 18-19, Fig. 3): scale lengths and intensities from the "
     "altitude input (h clipped at 10 ft, the standard's interpolation between 1000 and 2000 ft to its "
     "medium/high-altitude values above), u along the mean wind, v across it, w vertical, each from its "
-    "own seeded stream, sampled exactly at any (variable) communication step so that variance and "
-    "spectrum do not depend on the step. Frozen turbulence convected at V = max(airspeed, mean wind "
+    "own seeded white noise, held over the intervals of a fixed internal grid (noise_period) and "
+    "integrated exactly over any (variable) communication step, so the gusts at a time do not depend on "
+    "the steps taken to reach it. Frozen turbulence convected at V = max(airspeed, mean wind "
     "speed of the W20 logarithmic profile at the altitude, min_airspeed), so V > 0 at hover. Optional "
     "steady mean wind (off by default, as in the study). Outputs in the inertial frame, z up."
 )
@@ -85,8 +87,8 @@ class WindModel(FmuModel):
             "seed",
             "parameter",
             "1",
-            "Seed of the random streams: u, v and w each draw from their own stream spawned from it "
-            "(numpy SeedSequence(seed).spawn(3), PCG64)",
+            "Seed of the white noise: the normals of noise interval k for u, v and w are drawn by PCG64 "
+            "from numpy SeedSequence(seed, spawn_key=(0, k // 1024)), so any interval is reached directly",
             _DEFAULTS.seed,
             min=0,
             max=MAX_SEED,
@@ -125,11 +127,22 @@ class WindModel(FmuModel):
             _DEFAULTS.min_airspeed,
             min=LOWEST_MIN_AIRSPEED,
         ),
+        real(
+            "noise_period",
+            "parameter",
+            "s",
+            "Period of the internal white-noise grid: the noise is held over [k T, (k + 1) T) from the "
+            "start, whatever the communication steps; keep it well below the shortest L / V",
+            _DEFAULTS.noise_period,
+            min=NOISE_PERIOD_RANGE[0],
+            max=NOISE_PERIOD_RANGE[1],
+        ),
     )
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self._core: DrydenTurbulence | None = None
+        self._origin: float | None = None  # time of the first step: the noise grid starts there
 
     def exit_initialization_mode(self) -> None:
         params = DrydenParameters(**self.parameter_values())
@@ -137,7 +150,9 @@ class WindModel(FmuModel):
         self._copy_outputs()
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        self._core.step(step_size, self.altitude, self.airspeed)
+        if self._origin is None:
+            self._origin = current_time
+        self._core.advance_to(current_time + step_size - self._origin, self.altitude, self.airspeed)
         self._copy_outputs()
         return True
 

@@ -1,4 +1,4 @@
-"""Dryden turbulence of MIL-F-8785C (Eqs. 18-19 of the study) with an exact, step-independent sampler.
+"""Dryden turbulence of MIL-F-8785C (Eqs. 18-19 of the study): one gust history at any step.
 
 Frames. The turbulence lives in wind axes: u along the mean wind (horizontal, towards
 `wind_direction`), v cross-wind (horizontal, 90 deg counter-clockwise from u seen from above), w vertical
@@ -16,15 +16,17 @@ Process. Each component is a frozen field convected past the vehicle at V = max(
 mean wind speed at h, min_airspeed), so it has time scale tau = L / V. The filter state is normalised
 to unit stationary variance in a realisation whose stationary covariance does not depend on tau
 (u: one unit Ornstein-Uhlenbeck state; v, w: two cascaded unit lags), and the output is sigma(h)
-times a fixed combination of it. Each step of any length advances the state exactly,
-x <- e^{A h} x + n with n ~ N(0, P - e^{A h} P e^{A^T h}), in closed form, so the samples have exactly
-the Dryden variance and autocorrelation at every step size, and a change of h, L or V between steps
-leaves the state in its stationary distribution. The derivation is in docs/wind.md.
+times a fixed combination of it. The driving white noise is one standard normal per component and
+noise interval [k T, (k + 1) T) of a fixed grid (T = noise_period, from the start), drawn by random
+access from (seed, k), held over its interval (scaled to unit intensity) and integrated exactly by
+the filters' zero-order-hold solution over any piece of an interval: the wind at a time depends on
+the seed, the parameters and the inputs, not on the communication steps taken to reach it. Held
+noise band-limits the spectrum near 1 / (2 T); for T << tau the variance and the sampled spectrum are
+Dryden's to O((T / tau)^2) (5e-4 at the shortest tau of the tests). The derivation is in docs/wind.md.
 """
 
 from __future__ import annotations
 
-import copy
 import math
 from bisect import bisect_right
 from dataclasses import dataclass
@@ -69,13 +71,14 @@ CHART_SIGMA_FT_S = {
 _SQRT3 = math.sqrt(3.0)
 _C1 = _SQRT3 / math.sqrt(2.0)  # output y = C1 z1 + C2 z2 of the transverse filter
 _C2 = (1.0 - _SQRT3) / math.sqrt(2.0)
-# Below x = 2 h / tau = _SERIES_LIMIT the innovation covariance is summed as a series,
-# P(n+1, x) = e^{-x} x^{n+1} / (n+1)! (1 + sum_{j=1..10} x^j (n+1)! / (n+1+j)!): truncation < 2e-17
-# relative there, while the closed forms above it lose at most 6 / x^3 ulps (< 5e-14) to cancellation.
-_SERIES_LIMIT = 0.25
-_P2_SERIES = tuple(math.factorial(2) / math.factorial(2 + j) for j in range(1, 11))
-_P3_SERIES = tuple(math.factorial(3) / math.factorial(3 + j) for j in range(1, 11))
-_BLOCK = 1024  # normals drawn per refill of a stream (the sequence is the same)
+# Below b = _SERIES_LIMIT the hold coefficient 1 - e^{-b} (1 + b) is summed as its series
+# e^{-b} b^2 (1/2 + b/6 + ...) to b^7 (truncation < 1e-16 relative there).
+_SERIES_LIMIT = 0.01
+_HOLD_SERIES = tuple(1.0 / math.factorial(n) for n in range(2, 8))
+_BLOCK = 1024  # noise intervals per block of the random-access noise
+_NOISE_KEY, _INITIAL_KEY = 0, 1  # spawn keys of the noise blocks and of the initial state
+_GRID_SNAP = 1e-9  # an end time this close (in noise periods) to a noise grid point is on it
+NOISE_PERIOD_RANGE = (1e-4, 0.1)  # s, allowed noise_period
 
 
 @dataclass(frozen=True)
@@ -88,6 +91,7 @@ class DrydenParameters:
     mean_wind: bool = False  # add the steady logarithmic mean wind to the turbulence
     roughness_length: float = CATEGORY_C_ROUGHNESS  # m, z0 of the mean-wind profile
     min_airspeed: float = 1.0  # m/s, lowest convection speed V
+    noise_period: float = 0.002  # s, period of the internal white-noise grid (independent of any step)
 
     def __post_init__(self) -> None:
         checks = (
@@ -108,6 +112,11 @@ class DrydenParameters:
             (
                 math.isfinite(self.min_airspeed) and self.min_airspeed >= LOWEST_MIN_AIRSPEED,
                 f"min_airspeed must be a finite speed >= {LOWEST_MIN_AIRSPEED} m/s, got {self.min_airspeed}",
+            ),
+            (
+                NOISE_PERIOD_RANGE[0] <= self.noise_period <= NOISE_PERIOD_RANGE[1],
+                f"noise_period must lie in [{NOISE_PERIOD_RANGE[0]:g}, {NOISE_PERIOD_RANGE[1]:g}] s, "
+                + f"got {self.noise_period}",
             ),
         )
         for ok, message in checks:
@@ -224,117 +233,68 @@ def transverse_autocorrelation(lag: np.ndarray, sigma: float, scale: float) -> n
     return sigma**2 * (1.0 - 0.5 * r) * np.exp(-r)
 
 
-def transverse_step(b: float) -> tuple[float, float, float, float]:
-    """Exact one-step coefficients of the unit transverse state for b = h / tau > 0.
+def segment_coefficients(b: float) -> tuple[float, float, float]:
+    """Exact zero-order-hold coefficients of the unit filters over a stretch b = d / tau >= 0 with the
+    noise held constant: (e^{-b}, 1 - e^{-b}, 1 - e^{-b} (1 + b)).
 
-    State z = (z1, z2): dz1 = -z1/tau dt + sqrt(2/tau) dW, dz2 = (z1 - z2)/tau dt, stationary covariance
-    P = [[1, 1/2], [1/2, 1/2]] for every tau. Over one step e^{A h} = e^{-b} [[1, 0], [b, 1]] and the
-    innovation covariance is Q = 2 int_0^b e^{-2s} [[1, s], [s, s^2]] ds, i.e. with x = 2b and
-    P(n, x) the regularised lower incomplete gamma function, Q = [[P(1,x), P(2,x)/2], [., P(3,x)/2]].
-    Below x = _SERIES_LIMIT the P are summed as series (the closed forms lose digits to cancellation
-    there); both ways are accurate to better than 1e-13 relative. Returns (e^{-b}, l11, l21, l22),
-    the Cholesky factor of Q; l11 = sqrt(1 - e^{-2b}) is also the innovation of the unit u state.
+    With the forcing q held, the u state goes z <- e z + (1 - e) q, the transverse state
+    (z1, z2) <- (e z1 + (1 - e) q, e (b z1 + z2) + (1 - e (1 + b)) q): the exact solution of
+    dz1 = (q - z1) / tau, dz2 = (z1 - z2) / tau. The last coefficient is a difference of nearly
+    equal numbers for small b, so below b = 0.01 it is summed as e^{-b} b^2 (1/2 + b/6 + ...)
+    (truncation < 1e-16 relative there, cancellation above it < 5e-14).
     """
-    x = 2.0 * b
     e = math.exp(-b)
-    ex = e * e
-    if x < _SERIES_LIMIT:
-        c, d = _P2_SERIES, _P3_SERIES
-        q11 = -math.expm1(-x)
-        q12 = (
-            0.25
-            * ex
-            * x
-            * x
-            * (
-                1.0
-                + x
-                * (
-                    c[0]
-                    + x
-                    * (
-                        c[1]
-                        + x
-                        * (
-                            c[2]
-                            + x
-                            * (
-                                c[3]
-                                + x * (c[4] + x * (c[5] + x * (c[6] + x * (c[7] + x * (c[8] + x * c[9])))))
-                            )
-                        )
-                    )
-                )
-            )
-        )
-        q22 = (
-            ex
-            * x
-            * x
-            * x
-            / 12.0
-            * (
-                1.0
-                + x
-                * (
-                    d[0]
-                    + x
-                    * (
-                        d[1]
-                        + x
-                        * (
-                            d[2]
-                            + x
-                            * (
-                                d[3]
-                                + x * (d[4] + x * (d[5] + x * (d[6] + x * (d[7] + x * (d[8] + x * d[9])))))
-                            )
-                        )
-                    )
-                )
-            )
-        )
+    if b < _SERIES_LIMIT:
+        c = _HOLD_SERIES
+        ramp = e * b * b * (c[0] + b * (c[1] + b * (c[2] + b * (c[3] + b * (c[4] + b * c[5])))))
     else:
-        q11 = 1.0 - ex
-        q12 = 0.5 * (1.0 - ex * (1.0 + x))
-        q22 = 0.5 * (1.0 - ex * (1.0 + x + 0.5 * x * x))
-    l11 = math.sqrt(q11)
-    l21 = q12 / l11
-    return e, l11, l21, math.sqrt(max(q22 - l21 * l21, 0.0))
+        ramp = 1.0 - e * (1.0 + b)
+    return e, -math.expm1(-b), ramp
 
 
-class _NormalStream:
-    """One seeded stream of standard normals, drawn in blocks and handed out as plain floats."""
+class _GridNoise:
+    """The standard normals (xi_u, xi_v, xi_w) of noise interval k, a pure function of (seed, k).
 
-    def __init__(self, seed_sequence: np.random.SeedSequence) -> None:
-        self._generator = np.random.Generator(np.random.PCG64(seed_sequence))
-        self._buffer: list[float] = []
-        self._next = 0
+    Interval k's normals are row k mod _BLOCK of block k // _BLOCK, drawn by PCG64 from
+    SeedSequence(seed, spawn_key=(_NOISE_KEY, k // _BLOCK)): any k is reached without drawing the
+    ones before it. The block in hand is a cache, left out of copies and pickles (an FMU state
+    is the filter state and the time; the block is drawn again when needed).
+    """
 
-    def __deepcopy__(self, memo: dict) -> _NormalStream:
-        """A copy for an FMU state: the generator copied, the drawn block shared, as it is replaced
-        by a new list when used up and never changed in place (copying its floats one by one took
-        most of the time of saving the Wind FMU's state)."""
-        copied = object.__new__(_NormalStream)
-        copied._generator = copy.deepcopy(self._generator, memo)
-        copied._buffer = self._buffer
-        copied._next = self._next
-        return copied
+    def __init__(self, seed: int) -> None:
+        self._seed = seed
+        self._block_index = -1
+        self._block: list[tuple[float, float, float]] = []
 
-    def one(self) -> float:
-        if self._next >= len(self._buffer):
-            self._buffer = self._generator.standard_normal(_BLOCK).tolist()
-            self._next = 0
-        self._next += 1
-        return self._buffer[self._next - 1]
+    def __getstate__(self) -> dict:
+        return {"_seed": self._seed, "_block_index": -1, "_block": []}
+
+    def at(self, k: int) -> tuple[float, float, float]:
+        block, row = divmod(k, _BLOCK)
+        if block != self._block_index:
+            sequence = np.random.SeedSequence(self._seed, spawn_key=(_NOISE_KEY, block))
+            normals = np.random.Generator(np.random.PCG64(sequence)).standard_normal((_BLOCK, 3))
+            self._block = [tuple(r) for r in normals.tolist()]
+            self._block_index = block
+        return self._block[row]
+
+
+def initial_normals(seed: int) -> list[float]:
+    """The five standard normals of the stationary initial state (u; v1, v2; w1, w2) for this seed."""
+    sequence = np.random.SeedSequence(seed, spawn_key=(_INITIAL_KEY,))
+    return np.random.Generator(np.random.PCG64(sequence)).standard_normal(5).tolist()
 
 
 class DrydenTurbulence:
     """The wind at the vehicle: Dryden turbulence (plus the optional mean wind), inertial frame.
 
-    Construct it with the altitude and airspeed at the start: the state is drawn from the stationary
-    distribution, so `wind_x wind_y wind_z` are a valid sample at once. `step(h, altitude, airspeed)`
-    advances by h seconds with the inputs held over the step (the co-simulation's zero-order hold).
+    Construct it with the altitude and airspeed at the start (time 0): the state is drawn from the
+    stationary distribution, so `wind_x wind_y wind_z` are a valid sample at once.
+    `advance_to(t, altitude, airspeed)` moves to time t [s since the start] with the inputs held
+    (the co-simulation's zero-order hold); `step(h, ...)` is `advance_to(time + h, ...)`. The white
+    noise is held over the intervals [k T, (k + 1) T) of its own grid (T = `noise_period`) and
+    the filters are integrated exactly over each piece of a step, so the wind at a time does not
+    depend on the steps taken to reach it (for the same inputs).
     """
 
     def __init__(self, params: DrydenParameters, altitude: float, airspeed: float) -> None:
@@ -342,18 +302,19 @@ class DrydenTurbulence:
         self._scale_model = _ScaleModel(params.W20)
         self._cos = math.cos(params.wind_direction)
         self._sin = math.sin(params.wind_direction)
-        streams = np.random.SeedSequence(params.seed).spawn(3)
-        self._u_noise, self._v_noise, self._w_noise = (_NormalStream(s) for s in streams)
-        self._zu = self._u_noise.one()
+        self._period = params.noise_period
+        self._noise = _GridNoise(params.seed)
         # stationary (z1, z2) ~ N(0, [[1, 1/2], [1/2, 1/2]]), whose Cholesky factor is [[1, 0], [1/2, 1/2]]
-        self._zv1 = self._v_noise.one()
-        self._zv2 = 0.5 * self._zv1 + 0.5 * self._v_noise.one()
-        self._zw1 = self._w_noise.one()
-        self._zw2 = 0.5 * self._zw1 + 0.5 * self._w_noise.one()
+        n = initial_normals(params.seed)
+        self._zu = n[0]
+        self._zv1, self._zv2 = n[1], 0.5 * n[1] + 0.5 * n[2]
+        self._zw1, self._zw2 = n[3], 0.5 * n[3] + 0.5 * n[4]
+        self.time = 0.0  # s since the start
+        self._interval = 0  # the noise interval k that the next advance starts in
         self.u = self.v = self.w = 0.0
         self.wind_x = self.wind_y = self.wind_z = 0.0
         self.convection_speed = 0.0
-        self.step(0.0, altitude, airspeed)
+        self.advance_to(0.0, altitude, airspeed)
 
     def _conditions(self, altitude: float, airspeed: float) -> tuple[float, ...]:
         """(L_uv, L_w, sigma_uv, sigma_w, mean wind, convection speed V) for these inputs."""
@@ -367,26 +328,19 @@ class DrydenTurbulence:
 
     def step(self, h: float, altitude: float, airspeed: float) -> None:
         """Advance by h [s] with `altitude` [m] and `airspeed` [m/s] held over the step; h = 0 only
-        re-evaluates the outputs for new inputs (state and noise streams untouched)."""
+        re-evaluates the outputs for new inputs."""
         if not (h >= 0.0 and math.isfinite(h)):
             raise ValueError(f"step size must be finite and >= 0 s, got {h}")
+        self.advance_to(self.time + h, altitude, airspeed)
+
+    def advance_to(self, t_end: float, altitude: float, airspeed: float) -> None:
+        """Advance to `t_end` [s since the start] with the inputs held; t_end = time only
+        re-evaluates the outputs for new inputs (state untouched)."""
+        if not (math.isfinite(t_end) and t_end >= self.time):
+            raise ValueError(f"step size must be finite and >= 0 s, got an end {t_end} before {self.time}")
         L_uv, L_w, sigma_uv, sigma_w, mean, V = self._conditions(altitude, airspeed)
-        if h > 0.0:
-            b = h * V / L_uv  # u and v share L, hence b
-            e, l11, l21, l22 = transverse_step(b)
-            self._zu = e * self._zu + l11 * self._u_noise.one()
-            n1, n2 = self._v_noise.one(), self._v_noise.one()
-            self._zv1, self._zv2 = (
-                e * self._zv1 + l11 * n1,
-                e * (b * self._zv1 + self._zv2) + l21 * n1 + l22 * n2,
-            )
-            b = h * V / L_w
-            e, l11, l21, l22 = transverse_step(b)
-            n1, n2 = self._w_noise.one(), self._w_noise.one()
-            self._zw1, self._zw2 = (
-                e * self._zw1 + l11 * n1,
-                e * (b * self._zw1 + self._zw2) + l21 * n1 + l22 * n2,
-            )
+        if t_end > self.time:
+            self._integrate(t_end, V / L_uv, V / L_w)
         self.convection_speed = V
         self.u = u = sigma_uv * self._zu
         self.v = v = sigma_uv * (_C1 * self._zv1 + _C2 * self._zv2)
@@ -396,3 +350,46 @@ class DrydenTurbulence:
         self.wind_x = u * self._cos - v * self._sin
         self.wind_y = u * self._sin + v * self._cos
         self.wind_z = self.w
+
+    def _integrate(self, t_end: float, rate_uv: float, rate_w: float) -> None:
+        """The filters from `time` to `t_end`, piece by piece between noise grid points, exactly.
+
+        The held noise of interval k is xi_k / sqrt(T) (unit-intensity white noise on the grid), so
+        the forcing of a unit filter with time scale tau is q = sqrt(2 tau / T) xi_k. A whole interval
+        is one piece of length T exactly (its coefficients computed once per call), so the pieces and
+        their arithmetic do not depend on where the steps began or ended.
+        """
+        period = self._period
+        snap = _GRID_SNAP * period
+        gain_uv = math.sqrt(2.0 / (rate_uv * period))
+        gain_w = math.sqrt(2.0 / (rate_w * period))
+        noise = self._noise.at
+        zu, zv1, zv2, zw1, zw2 = self._zu, self._zv1, self._zv2, self._zw1, self._zw2
+        whole: tuple[float, ...] | None = None
+        t, k = self.time, self._interval
+        while t < t_end:
+            start, boundary = k * period, (k + 1) * period
+            reaches = t_end >= boundary - snap
+            if reaches and t <= start + snap:
+                if whole is None:
+                    whole = (period * rate_uv, *segment_coefficients(period * rate_uv))
+                    whole += (period * rate_w, *segment_coefficients(period * rate_w))
+                b_uv, e_uv, rise_uv, ramp_uv, b_w, e_w, rise_w, ramp_w = whole
+            else:
+                d = (min(t_end, boundary) if reaches else t_end) - t
+                b_uv, b_w = d * rate_uv, d * rate_w
+                e_uv, rise_uv, ramp_uv = segment_coefficients(b_uv)
+                e_w, rise_w, ramp_w = segment_coefficients(b_w)
+            xu, xv, xw = noise(k)
+            zu = e_uv * zu + rise_uv * gain_uv * xu
+            q = gain_uv * xv
+            zv1, zv2 = e_uv * zv1 + rise_uv * q, e_uv * (b_uv * zv1 + zv2) + ramp_uv * q
+            q = gain_w * xw
+            zw1, zw2 = e_w * zw1 + rise_w * q, e_w * (b_w * zw1 + zw2) + ramp_w * q
+            if reaches:
+                k += 1
+                t = boundary if t_end > boundary + snap else t_end
+            else:
+                t = t_end
+        self._zu, self._zv1, self._zv2, self._zw1, self._zw2 = zu, zv1, zv2, zw1, zw2
+        self.time, self._interval = t_end, k
