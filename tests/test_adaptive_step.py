@@ -174,6 +174,10 @@ def test_a_step_rolled_back_and_taken_again_gives_the_same_bits(monkeypatch):
         (["--algorithm", "adaptive"], ["--algorithm", "canGetAndSetFMUstate"]),
         (["--algorithm", "adaptive", "--tolerance", "0"], ["--tolerance", "positive"]),
         (["--algorithm", "adaptive", "--min-step", "0.5", "--max-step", "0.1"], ["--min-step", "above"]),
+        (["--tolerance", "1e-3"], ["--tolerance", "adaptive only", "not to jacobi"]),
+        (["--algorithm", "gauss-seidel", "--max-step", "0.1"], ["--max-step", "not to gauss-seidel"]),
+        (["--min-step", "0.001", "--extrapolation", "1"], ["--min-step", "adaptive only"]),
+        (["--extrapolation-lead", "0.75"], ["--extrapolation-lead", "extrapolated inputs only"]),
     ],
 )
 def test_bad_coupling_options_are_one_line_with_exit_code_2(tmp_path, toy_fmu_dir, capsys, options, words):  # noqa: F811

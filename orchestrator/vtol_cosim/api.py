@@ -195,7 +195,7 @@ def one_process_for_checkpoints(spec: ScenarioSpec) -> ScenarioSpec:
 
 
 def _algorithm(spec: ScenarioSpec, grid: TimeGrid) -> CouplingAlgorithm:
-    coupling = spec.coupling.for_step(grid.step)
+    coupling = spec.coupling.for_run(spec.algorithm, grid.step)
     return make_algorithm(spec.algorithm, grid.steps, spec.processes, spec.worker_components, coupling)
 
 

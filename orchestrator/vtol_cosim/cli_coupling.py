@@ -38,14 +38,13 @@ def add_coupling_options(parser: argparse.ArgumentParser) -> None:
         "--tolerance",
         type=ascii_float,
         metavar="TOL",
-        help="adaptive: relative and absolute tolerance of each coupled input's one-step prediction "
-        "(default 1e-4)",
+        help="adaptive only: tolerance of each coupled input's one-step prediction (default 1e-4)",
     )
     for option, what in (
         ("--max-step", "longest step [s] (default 10 x --step)"),
         ("--min-step", "shortest step, the time quantum [s] (default --step / 10)"),
     ):
-        parser.add_argument(option, type=ascii_float, metavar="H", help=f"adaptive: {what}")
+        parser.add_argument(option, type=ascii_float, metavar="H", help=f"adaptive only: {what}")
 
 
 def parse_input_extrapolation(text: str):
@@ -74,7 +73,12 @@ def coupling_settings(args: argparse.Namespace):
     given = {"lead": args.extrapolation_lead} if args.extrapolation_lead is not None else {}
     per_input = tuple(parse_input_extrapolation(text) for text in args.extrapolate)
     extrapolation = ExtrapolationSettings(args.extrapolation, per_input=per_input, **given)
-    tolerance = {"tolerance": args.tolerance} if args.tolerance is not None else {}
+    extrapolation.check()
+    if given and not extrapolation.active:
+        raise ConfigurationError(
+            "applies to extrapolated inputs only: give --extrapolation 1 or 2 or --extrapolate",
+            element="--extrapolation-lead",
+        )
     return CouplingSettings(
-        extrapolation, StepControl(max_step=args.max_step, min_step=args.min_step, **tolerance)
+        extrapolation, StepControl(tolerance=args.tolerance, max_step=args.max_step, min_step=args.min_step)
     )

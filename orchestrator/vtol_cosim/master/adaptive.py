@@ -71,7 +71,7 @@ def refuse_without_state(components: tuple[ComponentPlan, ...]) -> None:
 class AdaptiveJacobi(SerialAlgorithm):
     """Extrapolated Jacobi with error-controlled steps; its `points` do the stepping (see the module).
 
-    `coupling`: its step control with explicit bounds (`CouplingSettings.for_step`).
+    `coupling`: its step control with explicit bounds (`CouplingSettings.for_run`).
     """
 
     name = "adaptive"

@@ -13,16 +13,25 @@ MAX_STEP_FACTOR = 10.0  # default max step: ten times the run's step
 MIN_STEP_FACTOR = 0.1  # default min step: a tenth of it
 
 
+DEFAULT_TOLERANCE = 1e-4
+STEP_CONTROL_OPTIONS = (("tolerance", "--tolerance"), ("max_step", "--max-step"), ("min_step", "--min-step"))
+
+
 @dataclass(frozen=True)
 class StepControl:
-    """The adaptive algorithm's tolerances and step bounds [s] (None: from the run's step)."""
+    """The adaptive algorithm's tolerance and step bounds [s]; None: not given (the default
+    tolerance, bounds from the run's step), so that a run of another algorithm can refuse them."""
 
-    tolerance: float = 1e-4  # relative, and absolute in the signals' units
+    tolerance: float | None = None  # of each coupled input's one-step miss, in its own scale
     max_step: float | None = None
     min_step: float | None = None
 
+    def given(self) -> list[str]:
+        """The options of the fields set, as the command line names them."""
+        return [option for name, option in STEP_CONTROL_OPTIONS if getattr(self, name) is not None]
+
     def check(self) -> None:
-        if not (math.isfinite(self.tolerance) and self.tolerance > 0):
+        if self.tolerance is not None and not (math.isfinite(self.tolerance) and self.tolerance > 0):
             raise ConfigurationError(
                 f"tolerance must be positive, not {self.tolerance:g}", element="--tolerance"
             )
@@ -46,7 +55,8 @@ class StepControl:
             raise ConfigurationError(
                 f"min step {min_step:g} s is above the max step {max_step:g} s", element="--min-step"
             )
-        return StepControl(self.tolerance, max_step, min_step)
+        tolerance = self.tolerance if self.tolerance is not None else DEFAULT_TOLERANCE
+        return StepControl(tolerance, max_step, min_step)
 
 
 @dataclass(frozen=True)
@@ -56,7 +66,14 @@ class CouplingSettings:
     extrapolation: ExtrapolationSettings = field(default_factory=ExtrapolationSettings)
     step_control: StepControl = field(default_factory=StepControl)
 
-    def for_step(self, step: float) -> CouplingSettings:
-        """These settings, checked, with the step bounds made explicit for a run whose step is `step` [s]."""
+    def for_run(self, algorithm: str, step: float) -> CouplingSettings:
+        """These settings, checked for `algorithm`, with the step bounds made explicit for a run whose
+        step is `step` [s]. Step control given to an algorithm without it is refused, not ignored."""
+        given = self.step_control.given()
+        if given and algorithm != ADAPTIVE:
+            raise ConfigurationError(
+                f"applies to --algorithm {ADAPTIVE} only, not to {algorithm} (which steps at --step)",
+                element=given[0],
+            )
         self.extrapolation.check()
         return CouplingSettings(self.extrapolation, self.step_control.bounded(step))
