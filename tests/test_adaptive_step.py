@@ -219,3 +219,27 @@ def test_without_integral_action_order_one_makes_the_flight_second_order(order, 
         index = np.round(result.time / REFERENCE_GRID).astype(int)
         errors.append(float(np.max(np.abs(result["Plant.z"] - reference.outputs["z"][index]))))
     assert errors[0] / errors[1] == pytest.approx(ratio, rel=0.05), errors
+
+
+def test_in_wind_the_gusts_are_named_and_left_out_of_the_estimate_instead_of_crawling():
+    """Issue 26: with the default settings in turbulence the gusts miss their prediction by more than
+    the tolerance at any step (white noise held over 2 ms: the miss shrinks like sqrt(h)); after
+    DISTURBANCE_STEPS forced min steps each is left out of the estimate and named, and the flight
+    goes on at longer steps (before: 1 ms every step). In calm air nothing is left out."""
+    windy = run_scenario(ScenarioSpec("staggered", stop_time=3.0, processes=1, algorithm="adaptive"))
+    note = windy.report.note
+    assert "left out of the step's error estimate" in note and "Plant.wind_z" in note, note
+    assert windy.report.communication_points < 3.0 / 0.002, note  # a mean step over 2 ms, not 1 ms
+    calm = run_scenario(ScenarioSpec("calm", stop_time=3.0, processes=1, algorithm="adaptive"))
+    assert "left out" not in calm.report.note and "warning" not in calm.report.note, calm.report.note
+
+
+def test_a_run_mostly_at_the_min_step_names_the_inputs_that_forced_it():
+    """A tolerance no step can meet (order 1, 1e-9): most steps are forced at the min step; the note
+    says so and names the inputs that forced them."""
+    coupling = CouplingSettings(step_control=StepControl(1e-9, max_step=0.05, min_step=0.01))
+    run = run_scenario(
+        ScenarioSpec("calm", stop_time=1.0, processes=1, algorithm="adaptive", coupling=coupling)
+    )
+    note = run.report.note
+    assert "warning: most steps" in note and "forced by Controller." in note, note

@@ -15,10 +15,10 @@ def add_coupling_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--extrapolation",
         type=ascii_int,
-        default=0,
         metavar="0|1|2",
         help="order of the polynomial each coupled Real input is extrapolated with from its values at "
-        "the last 1, 2 or 3 communication points (jacobi, adaptive; 0 = zero-order hold, the default)",
+        "the last 1, 2 or 3 communication points (jacobi: default 0 = zero-order hold; adaptive: 1 or 2, "
+        "default 1 with lead 0.75)",
     )
     parser.add_argument(
         "--extrapolation-lead",
@@ -67,12 +67,24 @@ def parse_input_extrapolation(text: str):
 
 def coupling_settings(args: argparse.Namespace):
     """The CouplingSettings the options give (the dataclasses' defaults where none is given)."""
-    from vtol_cosim.master.coupling_settings import CouplingSettings, StepControl
+    from vtol_cosim.master.coupling_settings import ADAPTIVE_EXTRAPOLATION, CouplingSettings, StepControl
     from vtol_cosim.master.extrapolation import ExtrapolationSettings
 
     given = {"lead": args.extrapolation_lead} if args.extrapolation_lead is not None else {}
     per_input = tuple(parse_input_extrapolation(text) for text in args.extrapolate)
-    extrapolation = ExtrapolationSettings(args.extrapolation, per_input=per_input, **given)
+    algorithm = getattr(args, "algorithm", "jacobi")
+    if args.extrapolation == 0 and algorithm == "adaptive":
+        raise ConfigurationError(
+            "adaptive needs order 1 or 2: at 0 its estimate is the hold's miss, which any ramp keeps "
+            "over the tolerance",
+            element="--extrapolation",
+        )
+    if algorithm == "adaptive":  # its defaults (master/coupling_settings.py: ADAPTIVE_EXTRAPOLATION)
+        order = args.extrapolation if args.extrapolation is not None else ADAPTIVE_EXTRAPOLATION.order
+        given = given or {"lead": ADAPTIVE_EXTRAPOLATION.lead}
+    else:
+        order = args.extrapolation if args.extrapolation is not None else 0
+    extrapolation = ExtrapolationSettings(order, per_input=per_input, **given)
     extrapolation.check()
     if given and not extrapolation.active:
         raise ConfigurationError(

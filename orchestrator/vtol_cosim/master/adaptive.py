@@ -20,6 +20,14 @@ step is accepted whatever its error (counted in `forced`).
 Time is t0 + n * min_step from an integer counter (each step a whole number of min steps), and an
 event time (a release) is always a communication point: a step that would cross it ends on it,
 and the inputs its component feeds (which may jump there) are left out of that step's estimate.
+
+Disturbances. An input whose miss is over the tolerance even at the min step is one no step the
+run allows can predict: a gust (the Wind FMU's turbulence is white noise held over 2 ms and
+shaped, so its one-step miss shrinks like sqrt(h), not h^(k+1)), or a transient faster than the
+min step. Once an input has forced DISTURBANCE_STEPS steps at the min step it is left out of the
+estimate for the rest of the run (it is still extrapolated as set), and the run's note says so and
+names it; a run that still spends most of its steps at the min step over the tolerance says so too,
+naming the inputs that forced them.
 """
 
 from __future__ import annotations
@@ -28,7 +36,7 @@ import math
 import time
 from collections.abc import Iterator
 from contextlib import ExitStack, suppress
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -42,17 +50,23 @@ from vtol_cosim.master.slave import Slave
 from vtol_cosim.plan.resolve import ComponentPlan, Plan
 
 SAFETY, SHRINK_MIN, GROW_MAX = 0.9, 0.2, 2.0
+DISTURBANCE_STEPS = 50  # min steps over the tolerance that make an input a disturbance (see the module)
 
 
 @dataclass
 class AdaptiveStats:
-    """Steps accepted and rejected, accepted at the min step though too large an error, and step range [s]."""
+    """Steps accepted and rejected, accepted at the min step though too large an error, and step range
+    [s]; per input, the steps it forced at the min step, and the inputs left out as disturbances with
+    the time [s] they were."""
 
     accepted: int = 0
     rejected: int = 0
     forced: int = 0
     smallest: float = math.inf
     largest: float = 0.0
+    forced_by: dict[str, int] = field(default_factory=dict)
+    limited_by: dict[str, int] = field(default_factory=dict)  # accepted steps whose largest miss it was
+    disturbances: dict[str, float] = field(default_factory=dict)
 
 
 def refuse_without_state(components: tuple[ComponentPlan, ...]) -> None:
@@ -94,6 +108,14 @@ class AdaptiveJacobi(SerialAlgorithm):
         self._slots = np.unique(np.concatenate([routes["Real"].target for routes in plan.routes])).astype(
             np.intp
         )
+        offsets = plan.input_offsets["Real"]
+        names = {
+            offsets[k] + i: f"{c.name}.{n}"
+            for k, c in enumerate(plan.components)
+            for i, n in enumerate(c.inputs["Real"])
+        }
+        self._names = [names[int(slot)] for slot in self._slots]
+        self._ratios = np.zeros(len(self._slots))
         return super().buffers(plan)
 
     def open_slaves(
@@ -141,7 +163,12 @@ class AdaptiveJacobi(SerialAlgorithm):
                 h_ticks = max(1, min(target - n - 1, math.floor((target - n) * self._factor(error))))
                 continue
             self.stats.accepted += 1
-            self.stats.forced += error > 1.0
+            if len(self._ratios) and error > 0.0:
+                name = self._names[int(np.argmax(self._ratios))]
+                self.stats.limited_by[name] = self.stats.limited_by.get(name, 0) + 1
+            if error > 1.0:
+                self.stats.forced += 1
+                self._count_forced(t_next)
             self.stats.smallest = min(self.stats.smallest, t_next - t)
             self.stats.largest = max(self.stats.largest, t_next - t)
             h_ticks = max(1, min(max_ticks, math.floor((target - n) * self._factor(error))))
@@ -150,15 +177,47 @@ class AdaptiveJacobi(SerialAlgorithm):
             if self._ended is not None:
                 return
 
+    def _count_forced(self, t: float) -> None:
+        """Charge a step forced at the min step to the inputs over the tolerance; leave out of the
+        estimate those that have forced DISTURBANCE_STEPS (see the module)."""
+        over = np.flatnonzero(self._ratios > 1.0)
+        for k in over.tolist():
+            name = self._names[k]
+            count = self.stats.forced_by[name] = self.stats.forced_by.get(name, 0) + 1
+            if count >= DISTURBANCE_STEPS:
+                self.stats.disturbances[name] = t
+        keep = np.array([name not in self.stats.disturbances for name in self._names], dtype=bool)
+        if not keep.all():
+            self._slots, self._ratios = self._slots[keep], self._ratios[keep]
+            self._names = [name for name, kept in zip(self._names, keep) if kept]
+
     def note(self) -> str:
+        """The step counts, and a warning line for each thing the step control could not do."""
         stats = self.stats
         if not stats.accepted:
             return ""
-        return (
+        lines = [
             f"adaptive steps: {stats.accepted} accepted, {stats.rejected} rejected and tried again shorter, "
             f"{stats.forced} accepted at the min step over the tolerance; steps "
-            f"{stats.smallest * 1e3:g} to {stats.largest * 1e3:g} ms"
-        )
+            f"{stats.smallest * 1e3:g} to {stats.largest * 1e3:g} ms",
+            "largest miss: " + _shares(stats.limited_by, stats.accepted),
+        ]
+        if stats.disturbances:
+            names = ", ".join(f"{n} (from {t:g} s)" for n, t in stats.disturbances.items())
+            lines.append(
+                f"warning: left out of the step's error estimate, over the tolerance even at the min step "
+                f"{DISTURBANCE_STEPS} times (a disturbance, such as gusts, that no allowed step predicts; "
+                f"its coupling error is not controlled): {names}"
+            )
+        if 2 * stats.forced > stats.accepted:
+            drivers = sorted(stats.forced_by.items(), key=lambda item: -item[1])[:5]
+            lines.append(
+                f"warning: most steps ({stats.forced} of {stats.accepted}) were taken at the min step over "
+                "the tolerance, forced by "
+                + ", ".join(f"{n} ({k})" for n, k in drivers)
+                + ": raise --tolerance or lower --min-step"
+            )
+        return "\n  ".join(lines)
 
     def _factor(self, error: float) -> float:
         if error == 0.0:
@@ -195,8 +254,9 @@ class AdaptiveJacobi(SerialAlgorithm):
         jumped = self.extrapolator.jumps(t, t + h)
         if len(jumped):
             error[np.isin(self._slots, jumped)] = 0.0
+        self._ratios = error / scale
         self._timings.routing += (t1 - t0) + (clock() - t2)
-        return float(np.max(error / scale, initial=0.0))
+        return float(np.max(self._ratios, initial=0.0))
 
     def _save(self, t: float):
         """Every FMU's state, the output buffers and the extrapolation history at t."""
@@ -223,3 +283,9 @@ class AdaptiveJacobi(SerialAlgorithm):
             for slave, state in zip(self._slaves, saved[0]):
                 with suppress(Exception):  # freeing goes on after a failed FMU
                     slave.free_state(state, math.nan)
+
+
+def _shares(counts: dict[str, int], total: int, most: int = 3) -> str:
+    """'A 61 %, B 30 %, C 9 %': the inputs that most often had a step's largest miss."""
+    top = sorted(counts.items(), key=lambda item: -item[1])[:most]
+    return ", ".join(f"{name} {100 * k / max(total, 1):.0f} %" for name, k in top) or "none"

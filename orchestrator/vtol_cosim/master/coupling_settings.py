@@ -9,11 +9,15 @@ from vtol_cosim.errors import ConfigurationError
 from vtol_cosim.master.extrapolation import ExtrapolationSettings
 
 ADAPTIVE = "adaptive"
-MAX_STEP_FACTOR = 10.0  # default max step: ten times the run's step
+MAX_STEP_FACTOR = 5.0  # default max step: five times the run's step (order 1 loses the flight from 60 ms)
 MIN_STEP_FACTOR = 0.1  # default min step: a tenth of it
 
 
 DEFAULT_TOLERANCE = 1e-4
+# what the adaptive algorithm extrapolates with when told nothing: at order 0 its estimate is the
+# hold's O(h) miss, which a ramp (the take-off's reference) keeps over any tolerance at every step;
+# lead 0.75 on every input halves the Controller-Plant loop's 1.5-step delay on each side
+ADAPTIVE_EXTRAPOLATION = ExtrapolationSettings(order=1, lead=0.75)
 STEP_CONTROL_OPTIONS = (("tolerance", "--tolerance"), ("max_step", "--max-step"), ("min_step", "--min-step"))
 
 
@@ -47,7 +51,7 @@ class StepControl:
             )
 
     def bounded(self, step: float) -> StepControl:
-        """Checked, with the min and max step [s] as given or from the run's step: a tenth and ten times."""
+        """Checked, with the min and max step [s] as given or from the run's step: a tenth and five times."""
         self.check()
         max_step = self.max_step if self.max_step is not None else MAX_STEP_FACTOR * step
         min_step = self.min_step if self.min_step is not None else min(MIN_STEP_FACTOR * step, max_step)
@@ -68,12 +72,16 @@ class CouplingSettings:
 
     def for_run(self, algorithm: str, step: float) -> CouplingSettings:
         """These settings, checked for `algorithm`, with the step bounds made explicit for a run whose
-        step is `step` [s]. Step control given to an algorithm without it is refused, not ignored."""
+        step is `step` [s]. Step control given to an algorithm without it is refused, not ignored;
+        adaptive with the default (no) extrapolation extrapolates with ADAPTIVE_EXTRAPOLATION."""
         given = self.step_control.given()
         if given and algorithm != ADAPTIVE:
             raise ConfigurationError(
                 f"applies to --algorithm {ADAPTIVE} only, not to {algorithm} (which steps at --step)",
                 element=given[0],
             )
-        self.extrapolation.check()
-        return CouplingSettings(self.extrapolation, self.step_control.bounded(step))
+        extrapolation = self.extrapolation
+        if algorithm == ADAPTIVE and extrapolation == ExtrapolationSettings():
+            extrapolation = ADAPTIVE_EXTRAPOLATION
+        extrapolation.check()
+        return CouplingSettings(extrapolation, self.step_control.bounded(step))
