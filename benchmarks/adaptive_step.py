@@ -10,6 +10,16 @@ and keeps its least wall time (the machine's load moves single runs by a factor 
 
     python benchmarks/adaptive_step.py --reference-cache /tmp/reference.pkl   # reference kept
     python benchmarks/adaptive_step.py --stop 20 --steps 0.02                 # a quick look
+
+`--wind` measures instead what issue 26 asks of the adaptive step: the staggered flight in the
+study's turbulence (W20 = 7.72 m/s, the Wind FMU's default seed), flown by 10 ms Jacobi (the
+baseline) and by the adaptive algorithm at its default settings (and at `--tolerances`), each
+against Jacobi at `--reference-step` (1 ms) in the same wind (the gusts do not depend on the
+step): communication points, steps tried (rolled-back ones included), each release's excursion
+error, the largest altitude error, and whether the adaptive run took at most a third of the
+baseline's steps at no worse excursion error.
+
+    python benchmarks/adaptive_step.py --wind                          # 300 s, about 2 minutes
 """
 
 from __future__ import annotations
@@ -17,14 +27,16 @@ from __future__ import annotations
 import argparse
 import math
 import pickle
+import re
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+import numpy as np
 from coupling_error import cosimulate, draw, print_table
 from vtol_cosim.master.coupling_settings import CouplingSettings, StepControl
 from vtol_cosim.master.extrapolation import ExtrapolationSettings
-from vtol_cosim.study.coupling_error import STUDY_CASES, coupling_error
+from vtol_cosim.study.coupling_error import STUDY_CASES, STUDY_W20, coupling_error
 
 BASELINE = ("jacobi", 0.01, CouplingSettings())
 LEAD = 0.75  # steps: half of the loop's 1.5-step delay on each of its two connections' sides
@@ -78,6 +90,57 @@ def reference(case, cache: Path | None):
     return flight
 
 
+def staggered_in_wind(step: float, algorithm: str, stop: float, coupling: CouplingSettings):
+    case = replace(STUDY_CASES[1], stop_time=stop, W20=STUDY_W20)
+    return cosimulate(case, step, algorithm, coupling)
+
+
+def wind_measurement(stop: float, reference_step: float, tolerances: list[float]) -> None:
+    """The adaptive step against 10 ms Jacobi in wind, both against fine Jacobi (see the module)."""
+    reference = staggered_in_wind(reference_step, "jacobi", stop, CouplingSettings())
+    grid = np.round(reference.result.time / reference_step).astype(int)
+    flights = [("jacobi", 0.01, CouplingSettings())]
+    flights += [("adaptive", 0.01, CouplingSettings())]  # its defaults
+    flights += [
+        ("adaptive", 0.01, CouplingSettings(step_control=StepControl(tolerance=t))) for t in tolerances
+    ]
+    print(f"reference: jacobi at {reference_step * 1e3:g} ms, {reference.report.communication_points} points")
+    print(
+        "| algorithm | tolerance | points | steps tried | excursion errors [mm] | altitude error [mm] "
+        "| wall [s] |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    measured = []
+    for algorithm, step, coupling in flights:
+        run = staggered_in_wind(step, algorithm, stop, coupling)
+        points = run.report.communication_points
+        rejected = re.search(r"(\d+) rejected", run.report.note)
+        tried = points - 1 + (int(rejected.group(1)) if rejected else 0)
+        excursion = [
+            1e3 * abs(a.excursion - b.excursion)
+            for a, b in zip(run.summary.releases, reference.summary.releases)
+        ]
+        index = np.searchsorted(grid, np.round(run.result.time / reference_step).astype(int))
+        altitude = 1e3 * float(np.max(np.abs(run.result["Plant.z"] - reference.result["Plant.z"][index])))
+        tolerance = coupling.step_control.tolerance if algorithm == "adaptive" else None
+        label = "default" if algorithm == "adaptive" and tolerance is None else f"{tolerance or '-'}"
+        print(
+            f"| {algorithm} | {label} | {points} | {tried} | {' / '.join(f'{e:.3f}' for e in excursion)} "
+            f"| {altitude:.3f} | {run.report.wall_time:.1f} |",
+            flush=True,
+        )
+        if run.report.note:
+            print(f"  {run.report.note}")
+        measured.append((algorithm, label, tried, max(excursion)))
+    base = measured[0]
+    for _, label, tried, excursion in measured[1:]:
+        verdict = tried <= base[2] / 3 and excursion <= base[3]
+        print(
+            f"adaptive ({label}): {tried / base[2]:.2f} of the baseline's steps, worst excursion error "
+            f"{excursion:.3f} mm against {base[3]:.3f} mm: {'meets' if verdict else 'misses'} the target"
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--stop", type=float, default=300.0, help="flight length [s] (default 300)")
@@ -94,7 +157,12 @@ def main() -> None:
     )
     parser.add_argument("--reference-cache", type=Path, help="keep the reference in this pickle")
     parser.add_argument("--figure", type=Path, help="draw error against step and wall time here (PNG)")
+    parser.add_argument("--wind", action="store_true", help="the measurement in wind (see the module)")
+    parser.add_argument("--reference-step", type=float, default=0.001, help="--wind: fine Jacobi's step [s]")
     args = parser.parse_args()
+    if args.wind:
+        wind_measurement(args.stop, args.reference_step, [float(s) for s in args.tolerances.split(",") if s])
+        return
     case = replace(STUDY_CASES[0], stop_time=args.stop)
     flight = reference(case, args.reference_cache)
     steps = [[float(s) for s in text.split(",") if s] for text in (args.jacobi_steps, args.steps)]

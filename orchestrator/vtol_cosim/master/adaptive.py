@@ -26,8 +26,11 @@ run allows can predict: a gust (the Wind FMU's turbulence is white noise held ov
 shaped, so its one-step miss shrinks like sqrt(h), not h^(k+1)), or a transient faster than the
 min step. Once an input has forced DISTURBANCE_STEPS steps at the min step it is left out of the
 estimate for the rest of the run (it is still extrapolated as set), and the run's note says so and
-names it; a run that still spends most of its steps at the min step over the tolerance says so too,
-naming the inputs that forced them.
+names it, and warns that the step cannot pay then: the inputs left in follow the disturbance too
+(in wind the rates, rotor speeds and velocities follow the gusts), so the misses that set the
+steps are the disturbance's, not the coupling error (measured in docs/adaptive-step.md). A run
+that still spends most of its steps at the min step over the tolerance says so too, naming the
+inputs that forced them; the note always names the inputs that most often had the largest miss.
 """
 
 from __future__ import annotations
@@ -208,6 +211,12 @@ class AdaptiveJacobi(SerialAlgorithm):
                 f"warning: left out of the step's error estimate, over the tolerance even at the min step "
                 f"{DISTURBANCE_STEPS} times (a disturbance, such as gusts, that no allowed step predicts; "
                 f"its coupling error is not controlled): {names}"
+            )
+            lines.append(
+                "warning: with such a disturbance the adaptive step cannot pay: the inputs left in the "
+                "estimate follow it too, so their misses, not the coupling error, set the steps, and it "
+                "takes about as many steps as fixed-step jacobi (staggered in wind: 1.13 times those of "
+                "10 ms jacobi at the default tolerance, docs/adaptive-step.md); prefer jacobi"
             )
         if 2 * stats.forced > stats.accepted:
             drivers = sorted(stats.forced_by.items(), key=lambda item: -item[1])[:5]
