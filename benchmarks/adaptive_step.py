@@ -131,7 +131,7 @@ def wind_measurement(stop: float, reference_step: float, tolerances: list[float]
         )
         if run.report.note:
             print(f"  {run.report.note}")
-        measured.append((algorithm, label, tried, max(excursion)))
+        measured.append((algorithm, label, tried, max(excursion, default=0.0)))
     base = measured[0]
     for _, label, tried, excursion in measured[1:]:
         verdict = tried <= base[2] / 3 and excursion <= base[3]

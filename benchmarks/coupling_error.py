@@ -1,13 +1,16 @@
 """Coupling error of each master algorithm against the monolithic reference, with wall time.
 
-For each study case (calm air; both stores at 200 s, or right at 100 s and left at 200 s) the
-reference is solved once (vtol_cosim.study.monolithic), then the co-simulation is flown with each
-algorithm at each step, and the errors against the reference (vtol_cosim.study.coupling_error) are
-printed as a Markdown table beside the run's wall time. `--figure PATH` also draws error against
-step and against wall time (docs/coupling-error.md shows it).
+For each study case (both stores at 200 s, or right at 100 s and left at 200 s; calm air, or with
+`--wind` the study's light turbulence) the reference is solved once (vtol_cosim.study.monolithic),
+then the co-simulation is flown with each algorithm at each step, and the errors against the
+reference (vtol_cosim.study.coupling_error) are printed as a Markdown table beside the run's wall
+time. In wind the reference flies the gusts that Jacobi at 1 ms recorded (the Wind FMU's gusts do
+not depend on the step). `--figure PATH` also draws error against step and against wall time
+(docs/coupling-error.md shows it).
 
     python benchmarks/coupling_error.py                      # the full study (about half an hour)
     python benchmarks/coupling_error.py --stop 20 --steps 0.01,0.05 --algorithms jacobi
+    python benchmarks/coupling_error.py --wind --cases staggered --algorithms jacobi
 """
 
 from __future__ import annotations
@@ -20,7 +23,8 @@ from pathlib import Path
 from vtol_cosim.api import ScenarioSpec, run_scenario
 from vtol_cosim.master.coupling_settings import CouplingSettings
 from vtol_cosim.plan.checks import Override
-from vtol_cosim.study.coupling_error import STUDY_CASES, CouplingError, StudyCase, coupling_error
+from vtol_cosim.study.coupling_error import STUDY_CASES, STUDY_W20, CouplingError, StudyCase, coupling_error
+from vtol_cosim.study.monolithic import MonolithicSettings
 
 STEPS = (0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1)
 ALGORITHMS = ("jacobi", "gauss-seidel")
@@ -34,7 +38,7 @@ def cosimulate(
     plant_substep: float | None = None,
 ):
     """The case's flight; `plant_substep`: the Plant's longest RK4 sub-step (default its own 10 ms)."""
-    overrides = tuple(Override("PayloadRelease", k, v) for k, v in case.overrides().items())
+    overrides = case.cosimulation_overrides()
     if plant_substep is not None:
         overrides += (Override("Plant", "max_substep", plant_substep),)
     spec = ScenarioSpec(
@@ -50,13 +54,25 @@ def cosimulate(
     return run_scenario(spec)
 
 
+CARRIER_STEP = 0.001  # s, Jacobi's step for the flight whose recorded wind the reference flies
+
+
+def reference_of(case: StudyCase, settings: MonolithicSettings | None = None):
+    """The case's reference; in wind, flown in the gusts of the case's Jacobi flight at 1 ms."""
+    carrier = cosimulate(case, CARRIER_STEP, "jacobi").result if case.W20 else None
+    return case.reference(carrier, settings)
+
+
 def study(
-    cases: list[StudyCase], steps: list[float], algorithms: list[str]
+    cases: list[StudyCase],
+    steps: list[float],
+    algorithms: list[str],
+    settings: MonolithicSettings | None = None,
 ) -> list[tuple[str, str, float, float, CouplingError]]:
     rows = []
     for case in cases:
         started = time.perf_counter()
-        reference = case.reference()
+        reference = reference_of(case, settings)
         print(
             f"reference {case.name}: {time.perf_counter() - started:.1f} s, "
             f"{reference.evaluations} right-hand-side evaluations",
@@ -131,9 +147,13 @@ def main() -> None:
     parser.add_argument("--algorithms", default=",".join(ALGORITHMS))
     parser.add_argument("--cases", default=",".join(c.name for c in STUDY_CASES))
     parser.add_argument("--figure", type=Path, help="write the error curves here (PNG)")
+    parser.add_argument("--wind", action="store_true", help=f"fly in turbulence (W20 = {STUDY_W20} m/s)")
+    parser.add_argument("--rtol", type=float, help="the reference's rtol = atol (default 1e-10)")
     args = parser.parse_args()
-    cases = [replace(c, stop_time=args.stop) for c in STUDY_CASES if c.name in args.cases.split(",")]
-    rows = study(cases, [float(s) for s in args.steps.split(",")], args.algorithms.split(","))
+    w20 = STUDY_W20 if args.wind else 0.0
+    cases = [replace(c, stop_time=args.stop, W20=w20) for c in STUDY_CASES if c.name in args.cases.split(",")]
+    settings = MonolithicSettings(rtol=args.rtol, atol=args.rtol) if args.rtol else None
+    rows = study(cases, [float(s) for s in args.steps.split(",")], args.algorithms.split(","), settings)
     print_table(rows)
     if args.figure:
         draw(rows, args.figure)

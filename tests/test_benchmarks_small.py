@@ -114,3 +114,14 @@ def test_adaptive_step_prints_every_flight_and_the_verdict():
     ):
         assert label in text, label
     assert "of the baseline's wall time" in text or "no flight reached" in text
+
+
+def test_the_studies_fly_in_wind():
+    """--wind: the coupling-error study against the monolithic reference flown in the 1 ms flight's
+    recorded gusts, and the adaptive step's measurement against 1 ms Jacobi, with its verdict."""
+    text = run("coupling_error.py", "--wind", "--stop", "2", "--steps", "0.01", "--algorithms", "jacobi",
+               "--cases", "staggered", "--rtol", "1e-8")  # fmt: skip
+    assert text.count("| staggered | jacobi | 10 |") == 1
+    text = run("adaptive_step.py", "--wind", "--stop", "2", "--tolerances", "")
+    assert "| jacobi | - | 201 | 200 |" in text and "| adaptive | default |" in text
+    assert "of the baseline's steps, worst excursion error" in text or "excursion" in text

@@ -1,8 +1,10 @@
 """How far a co-simulated flight is from the monolithic reference: the coupling error of an algorithm.
 
-A study case is the calm-air scenario with the releases it names; the same release times go to the
-co-simulation (as overrides of PayloadRelease) and to the reference (as its Stores parameters), so
-the two differ only by the coupling. Errors are taken at the co-simulation's communication points
+A study case is the calm-air scenario with the releases it names, and with the Wind FMU's
+turbulence at `W20` if that is not 0; the same release times go to the co-simulation (as overrides
+of PayloadRelease) and to the reference (as its Stores parameters), and in wind the reference flies
+the gusts a co-simulation recorded (the same at every step: docs/wind.md), so the two differ only
+by the coupling. Errors are taken at the co-simulation's communication points
 on the reference's 1 ms grid (every step studied is a multiple of it):
 - altitude: max |z - z_ref| [m]; position: max of the 3-D distance [m];
 - attitude: max over roll, pitch and yaw of |angle - angle_ref| [rad];
@@ -19,8 +21,16 @@ from vtol_physics.stores import Stores
 from vtol_physics.trajectory import Trajectory
 
 from vtol_cosim.outputs.recorders import Result
+from vtol_cosim.plan.checks import Override
 from vtol_cosim.plan.resolve import EventTime
-from vtol_cosim.study.monolithic import FlightCores, ReferenceFlight, fly_reference
+from vtol_cosim.study.monolithic import (
+    FlightCores,
+    MonolithicSettings,
+    ReferenceFlight,
+    calm,
+    fly_reference,
+    recorded_wind,
+)
 from vtol_cosim.study.summary import summarize
 
 REFERENCE_GRID = 0.001  # s
@@ -29,12 +39,14 @@ ANGLES = ("phi", "theta", "psi")
 
 @dataclass(frozen=True)
 class StudyCase:
-    """A calm flight with the given release times [s] and stop time [s]."""
+    """A flight with the given release times [s] and stop time [s]; calm, or in the Wind FMU's
+    turbulence (default seed) at `W20` [m/s]."""
 
     name: str
     t_release_right: float
     t_release_left: float
     stop_time: float = 300.0
+    W20: float = 0.0
 
     def cores(self) -> FlightCores:
         base = FlightCores()
@@ -49,18 +61,36 @@ class StudyCase:
         """PayloadRelease parameters for the co-simulation of the `calm` scenario."""
         return {"t_release_right": self.t_release_right, "t_release_left": self.t_release_left}
 
+    def cosimulation_overrides(self) -> tuple[Override, ...]:
+        """Every override of the `calm` scenario for this case: the releases, and the wind."""
+        releases = tuple(Override("PayloadRelease", k, v) for k, v in self.overrides().items())
+        return releases + ((Override("Wind", "W20", self.W20),) if self.W20 else ())
+
     def events(self) -> tuple[EventTime, ...]:
         return (
             EventTime(self.t_release_right, "PayloadRelease", "t_release_right"),
             EventTime(self.t_release_left, "PayloadRelease", "t_release_left"),
         )
 
-    def reference(self) -> ReferenceFlight:
+    def reference(
+        self, carrier: Result | None = None, settings: MonolithicSettings | None = None
+    ) -> ReferenceFlight:
+        """The monolithic reference on the 1 ms grid; in wind, with the gusts that `carrier` (a
+        co-simulation of this case) recorded as Wind.wind_x, wind_y, wind_z."""
         steps = round(self.stop_time / REFERENCE_GRID)
-        return fly_reference(np.arange(steps + 1) * REFERENCE_GRID, self.cores())
+        wind = calm
+        if self.W20:
+            if carrier is None:
+                raise ValueError(f"{self.name} flies in wind: its reference needs a recorded flight's wind")
+            columns = np.column_stack([carrier[f"Wind.wind_{axis}"] for axis in "xyz"])
+            wind = recorded_wind(carrier.time, columns)
+        return fly_reference(
+            np.arange(steps + 1) * REFERENCE_GRID, self.cores(), wind, settings or MonolithicSettings()
+        )
 
 
 STUDY_CASES = (StudyCase("simultaneous", 200.0, 200.0), StudyCase("staggered", 100.0, 200.0))
+STUDY_W20 = 7.72  # m/s, the study's light turbulence, for the cases flown in wind
 
 
 @dataclass(frozen=True)

@@ -13,9 +13,10 @@ Where the reference differs from the co-simulation's limit h -> 0, and why:
 - The set-point rate, a backward difference between communication points in the Controller FMU,
   is the derivative of a first-order filter with time constant `setpoint_filter`: the limit of the
   backward difference as h -> 0, to O(setpoint_filter). The filter makes the ODE stiff, hence Radau.
-- Wind is a function of time given by the caller (calm air by default). The Dryden FMU draws one
-  normal number per communication step, so runs at different steps fly different gusts; a study of
-  the coupling error compares in calm air (docs/coupling-error.md).
+- Wind is a function of time given by the caller (calm air by default). The Dryden FMU flies one
+  gust history whatever the step (docs/wind.md), so the wind a co-simulation recorded at a fine
+  step is the reference's wind too (`recorded_wind`): its dependence on the altitude and speed
+  the flights share to the coupling error is far below that error.
 - The CoM stays at the rotor-cross centre (the paper's mode): a CoM shift is refused.
 - Ground contact as in the Plant: held at rest while the net vertical force presses it down.
 """
@@ -29,6 +30,7 @@ from types import SimpleNamespace
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.interpolate import CubicSpline
 from vtol_physics.airframe import Airframe, AirframeParameters
 from vtol_physics.controller import Controller, ControllerParameters
 from vtol_physics.frames import euler_from_quaternion, quaternion_from_euler, unwrap_angle
@@ -41,6 +43,20 @@ OUTPUTS = ("x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r"
 
 def calm(t: float) -> tuple[float, float, float]:
     return (0.0, 0.0, 0.0)
+
+
+def recorded_wind(times: np.ndarray, wind: np.ndarray) -> Wind:
+    """The wind (rows of wind_x, wind_y, wind_z [m/s] at `times` [s]) as a function of time: a cubic
+    spline through the samples. It is C2, so the solver is not stopped at every sample; between
+    samples of 1 ms it is within about 1 % of the wind's change over a sample of the Dryden
+    FMU's own (which has kinks where its held noise changes, every noise_period)."""
+    spline = CubicSpline(np.asarray(times, dtype=float), np.asarray(wind, dtype=float), axis=0)
+
+    def at(t: float) -> tuple[float, float, float]:
+        x, y, z = spline(t).tolist()
+        return (x, y, z)
+
+    return at
 
 
 @dataclass(frozen=True)
