@@ -41,7 +41,7 @@ def add_coupling_options(parser: argparse.ArgumentParser) -> None:
         help="adaptive only: tolerance of each coupled input's one-step prediction (default 1e-4)",
     )
     for option, what in (
-        ("--max-step", "longest step [s] (default 10 x --step)"),
+        ("--max-step", "longest step [s] (default 5 x --step)"),
         ("--min-step", "shortest step, the time quantum [s] (default --step / 10)"),
     ):
         parser.add_argument(option, type=ascii_float, metavar="H", help=f"adaptive only: {what}")

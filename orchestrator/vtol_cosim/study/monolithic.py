@@ -47,9 +47,10 @@ def calm(t: float) -> tuple[float, float, float]:
 
 def recorded_wind(times: np.ndarray, wind: np.ndarray) -> Wind:
     """The wind (rows of wind_x, wind_y, wind_z [m/s] at `times` [s]) as a function of time: a cubic
-    spline through the samples. It is C2, so the solver is not stopped at every sample; between
-    samples of 1 ms it is within about 1 % of the wind's change over a sample of the Dryden
-    FMU's own (which has kinks where its held noise changes, every noise_period)."""
+    spline through the samples. It is C2, so the solver is not stopped at every sample (the Dryden
+    FMU's own wind has kinks where its held noise changes, every noise_period); through samples
+    1 ms apart it is within 0.011 m/s of that wind, 0.002 m/s RMS: 0.2 % of the gusts' RMS
+    (measured at 20 m and 5 m/s over 20 s)."""
     spline = CubicSpline(np.asarray(times, dtype=float), np.asarray(wind, dtype=float), axis=0)
 
     def at(t: float) -> tuple[float, float, float]:
