@@ -266,7 +266,7 @@ def test_reset_returns_the_instance_to_the_state_after_instantiation(unzipped_fm
 
 def test_fmu_state_restores_and_deserialises_to_the_same_flight(unzipped_fmu):
     """FMI 3.0 GetFMUState/SetFMUState and the serialised bytes: turbulence stepped from a saved
-    state repeats itself bit for bit (the state holds the random generators and filters)."""
+    state repeats itself bit for bit (the state holds the filters, the time and the noise interval)."""
     wind = Instance(*unzipped_fmu("Wind", 3), {"seed": 3})
     outputs = wind.outputs
 
@@ -354,3 +354,28 @@ def test_build_fmi_version_3_writes_self_contained_fmi3_archives(tmp_path, monke
         main(["build", "--fmi-version", "4"])
     assert exit_.value.code == EXIT_BAD_INPUT
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+def test_the_fmi3_wind_flies_one_gust_history_at_any_step(unzipped_fmu):
+    """As the FMI 2.0 Wind (test_wind_fmu.py): steps of 10 ms, of 20 ms, and 10 ms continued at
+    20 ms from a serialised FMI 3.0 state give the same gusts at the common times (1e-12 m/s)."""
+
+    def fly(*legs: tuple[float, int]) -> dict[float, list[object]]:
+        wind = Instance(*unzipped_fmu("Wind", 3), {"seed": 5})
+        out, start = {}, 0.0
+        for step, count in legs:
+            state = wind.slave.serializeFMUState(wind.slave.getFMUState())
+            wind.slave.setFMUState(wind.slave.deserializeFMUState(state))
+            for n in range(count):
+                wind.set({"altitude": 4.0, "airspeed": 2.0})
+                wind.slave.doStep(start + n * step, start + (n + 1) * step - (start + n * step))
+                out[round(start + (n + 1) * step, 9)] = wind.get(["wind_x", "wind_y", "wind_z"])
+            start += count * step
+        wind.close()
+        return out
+
+    reference = fly((0.01, 400))
+    for other in (fly((0.02, 200)), fly((0.01, 100), (0.02, 150))):
+        common = set(reference) & set(other)
+        assert len(common) >= 150
+        assert max(abs(a - b) for t in common for a, b in zip(reference[t], other[t])) < 1e-12
