@@ -53,10 +53,10 @@ def add_coupling_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--extrapolation",
         type=ascii_int,
-        default=0,
         metavar="0|1|2",
         help="order of the polynomial each coupled Real input is extrapolated with from its values at "
-        "the last 1, 2 or 3 communication points (jacobi, adaptive; 0 = zero-order hold, the default)",
+        "the last 1, 2 or 3 communication points (jacobi: default 0 = zero-order hold; adaptive: 1 or 2, "
+        "default 1 with lead 0.75)",
     )
     parser.add_argument(
         "--extrapolation-lead",
@@ -76,14 +76,13 @@ def add_coupling_options(parser: argparse.ArgumentParser) -> None:
         "--tolerance",
         type=ascii_float,
         metavar="TOL",
-        help="adaptive: relative and absolute tolerance of each coupled input's one-step prediction "
-        "(default 1e-4)",
+        help="adaptive only: tolerance of each coupled input's one-step prediction (default 1e-4)",
     )
     for option, what in (
-        ("--max-step", "longest step [s] (default 10 x --step)"),
+        ("--max-step", "longest step [s] (default 5 x --step)"),
         ("--min-step", "shortest step, the time quantum [s] (default --step / 10)"),
     ):
-        parser.add_argument(option, type=ascii_float, metavar="H", help=f"adaptive: {what}")
+        parser.add_argument(option, type=ascii_float, metavar="H", help=f"adaptive only: {what}")
 
 
 def parse_input_extrapolation(text: str):
@@ -106,13 +105,30 @@ def parse_input_extrapolation(text: str):
 
 def coupling_settings(args: argparse.Namespace):
     """The CouplingSettings the options give (the dataclasses' defaults where none is given)."""
-    from vtol_cosim.master.coupling_settings import CouplingSettings, StepControl
+    from vtol_cosim.master.coupling_settings import ADAPTIVE_EXTRAPOLATION, CouplingSettings, StepControl
     from vtol_cosim.master.extrapolation import ExtrapolationSettings
 
     given = {"lead": args.extrapolation_lead} if args.extrapolation_lead is not None else {}
     per_input = tuple(parse_input_extrapolation(text) for text in args.extrapolate)
-    extrapolation = ExtrapolationSettings(args.extrapolation, per_input=per_input, **given)
-    tolerance = {"tolerance": args.tolerance} if args.tolerance is not None else {}
+    algorithm = getattr(args, "algorithm", "jacobi")
+    if args.extrapolation == 0 and algorithm == "adaptive":
+        raise ConfigurationError(
+            "adaptive needs order 1 or 2: at 0 its estimate is the hold's miss, which any ramp keeps "
+            "over the tolerance",
+            element="--extrapolation",
+        )
+    if algorithm == "adaptive":  # its defaults (master/coupling_settings.py: ADAPTIVE_EXTRAPOLATION)
+        order = args.extrapolation if args.extrapolation is not None else ADAPTIVE_EXTRAPOLATION.order
+        given = given or {"lead": ADAPTIVE_EXTRAPOLATION.lead}
+    else:
+        order = args.extrapolation if args.extrapolation is not None else 0
+    extrapolation = ExtrapolationSettings(order, per_input=per_input, **given)
+    extrapolation.check()
+    if given and not extrapolation.active:
+        raise ConfigurationError(
+            "applies to extrapolated inputs only: give --extrapolation 1 or 2 or --extrapolate",
+            element="--extrapolation-lead",
+        )
     return CouplingSettings(
-        extrapolation, StepControl(max_step=args.max_step, min_step=args.min_step, **tolerance)
+        extrapolation, StepControl(tolerance=args.tolerance, max_step=args.max_step, min_step=args.min_step)
     )
