@@ -195,7 +195,7 @@ def test_what_takes_effect_before_the_checkpoint_is_refused(archive, flown, tmp_
         run_scenario(_spec(archive, None, processes=2, resume_from=saved))
     with pytest.raises(ConfigurationError, match=r"12.005 s is not a communication point"):
         run_scenario(_spec(archive, None, checkpoints=((12.005, tmp_path / "x.vck"),)))
-    with pytest.raises(ConfigurationError, match=r"--checkpoint-out: its folder does not exist"):
+    with pytest.raises(ConfigurationError, match=r"x.vck: the folder of --checkpoint-out does not exist"):
         run_scenario(_spec(archive, None, checkpoints=((AT, tmp_path / "nowhere" / "x.vck"),)))
     assert not (tmp_path / "b").exists()  # what the checkpoint's header shows: refused before anything runs
 
@@ -236,16 +236,14 @@ def _corrupted(saved: Path, folder: Path) -> dict[str, tuple[Path, str]]:
         "not one": (b"time,Plant.z\n0,0\n", "not a vtol-cosim checkpoint"),
         "empty": (b"", "not a vtol-cosim checkpoint"),
         "damaged": (data[:-100] + bytes(b ^ 0xFF for b in data[-100:]), "does not match its checksum"),
+        "edited": (data.replace(b'"time": 12.0', b'"time": 11.0', 1), "does not match its checksum"),
         "other version": (
             data.replace(f'"vtol_cosim": "{__version__}"'.encode(), b'"vtol_cosim": "0.0.1"', 1),
             f"written by vtol-cosim 0.0.1, this is {__version__}",
         ),
-        "other format": (data.replace(b'"format": 1', b'"format": 9', 1), "checkpoint format 9"),
+        "other format": (data.replace(b'"format": 2', b'"format": 9', 1), "checkpoint format 9"),
         "bad header": (MAGIC + b"{not json\n" + data[head_end:], "its header is not readable"),
-        "hash": (
-            data.replace(header["system"].encode(), b"0" * 64, 1),
-            "its system hash does not match its header",
-        ),
+        "checksum": (data.replace(header["sha256"].encode(), b"0" * 64, 1), "does not match its checksum"),
     }
     paths = {}
     for name, (content, words) in cases.items():

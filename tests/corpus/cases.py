@@ -163,7 +163,11 @@ class Workspace:
 def run_command(argv: list[str], timeout: float = 60.0) -> subprocess.CompletedProcess[str]:
     """`vtol-cosim ARGV` in a fresh process, as a user runs it; output captured as text."""
     return subprocess.run(
-        [sys.executable, "-m", "vtol_cosim.cli", *argv], capture_output=True, text=True, timeout=timeout, check=False
+        [sys.executable, "-m", "vtol_cosim.cli", *argv],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        check=False,
     )
 
 
@@ -618,7 +622,7 @@ def _(ws):
     annotation = (
         '<ssd:Annotations><ssc:Annotation type="org.vtol-cosim"><vc:StepCost xmlns:vc="https://github.com/'
         'vtol-cosim/ssp-annotations" microseconds="-3"/></ssc:Annotation></ssd:Annotations></ssd:Component>\n'
-        '    </ssd:Elements>'
+        "    </ssd:Elements>"
     )
     return _ssd(ws, "</ssd:Component>\n    </ssd:Elements>", annotation)
 
@@ -660,9 +664,7 @@ def _(ws):
     return _ssv(ws, 'value="1"', 'value="one"')
 
 
-@case(
-    "ssv-calculated-output", "I.ssv", "ssv:Parameter 'x' (line 4)", "I.x is an output the FMU calculates"
-)
+@case("ssv-calculated-output", "I.ssv", "ssv:Parameter 'x' (line 4)", "I.x is an output the FMU calculates")
 def _(ws):
     return _ssv(ws, 'name="x0"', 'name="x"')
 
@@ -852,8 +854,11 @@ def _(ws):
 
 @case("ssd-inline-parameter-twice", "SystemStructure.ssd", "ssv:Parameter 'k' (line 10)", "given twice")
 def _(ws):
-    return _ssd(ws, "</ssv:Parameter></ssv:Parameters>", '</ssv:Parameter><ssv:Parameter name="k">'
-                '<ssv:Real value="2"/></ssv:Parameter></ssv:Parameters>')
+    return _ssd(
+        ws,
+        "</ssv:Parameter></ssv:Parameters>",
+        '</ssv:Parameter><ssv:Parameter name="k"><ssv:Real value="2"/></ssv:Parameter></ssv:Parameters>',
+    )
 
 
 @case("set-arabic-indic-digits", "--set G.k", "'١٥'", "ASCII digits")
@@ -1007,7 +1012,10 @@ def _(ws):
     return ws.run(_cfault_system(ws, _cfault_description(GUID, "5c0d9a1e-cfa0-4000-8000-000000000002")))
 
 
-FIXED_STEP = ('canHandleVariableCommunicationStepSize="true"', 'canHandleVariableCommunicationStepSize="false"')
+FIXED_STEP = (
+    'canHandleVariableCommunicationStepSize="true"',
+    'canHandleVariableCommunicationStepSize="false"',
+)
 
 
 @case("fixed-step-fmu-shortened-last-step", "ssd:Component 'F'", "cannot handle variable", "10.5 steps")
@@ -1029,9 +1037,14 @@ def _(ws):
         "    </ssd:Elements>"
     )
     folder = _cfault_system(ws, _cfault_description(*FIXED_STEP))
-    ws.write(folder / "SystemStructure.ssd", changed(
-        changed(BASE_SSD, 'source="Faulty.fmu"', 'source="CFault.fmu"'), "</ssd:Component>\n    </ssd:Elements>",
-        events))
+    ws.write(
+        folder / "SystemStructure.ssd",
+        changed(
+            changed(BASE_SSD, 'source="Faulty.fmu"', 'source="CFault.fmu"'),
+            "</ssd:Component>\n    </ssd:Elements>",
+            events,
+        ),
+    )
     return ws.run(folder, "--set", "F.t_fail=0.35")
 
 
@@ -1079,3 +1092,27 @@ def _(ws):
 @case("checkpoint-at-without-a-file", "--checkpoint-at", "give --checkpoint-at and --checkpoint-out together")
 def _(ws):
     return ws.run(ws.system(), "--checkpoint-at", "0.5")
+
+
+@case("checkpoint-with-input-extrapolation", "--extrapolation/--extrapolate", "without input extrapolation")
+def _(ws):
+    return ws.run(
+        ws.system(),
+        "--extrapolation",
+        "2",
+        "--checkpoint-at",
+        "0.5",
+        "--checkpoint-out",
+        str(ws.root / "at.vck"),
+    )
+
+
+@case("out-near-path-max", "the path of the output folder is too long")
+def _(ws):
+    base = f"{ws.root}/" + "/".join("d" * 200 for _ in range(19))
+    return ["run", str(ws.system()), "--out", f"{base}/" + "e" * (4075 - len(base) - 1)]
+
+
+@case("out-name-too-long", "the name of the output folder is too long")
+def _(ws):
+    return ["run", str(ws.system()), "--out", str(ws.root / ("o" * 256))]

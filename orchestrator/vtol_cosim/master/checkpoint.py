@@ -41,9 +41,11 @@ import numpy as np
 from vtol_cosim.errors import ConfigurationError
 from vtol_cosim.master import kept
 from vtol_cosim.master.algorithms import gauss_seidel_order
-from vtol_cosim.master.checkpoint_file import COUNTERS, Checkpoint, identity_hash
+from vtol_cosim.master.checkpoint_file import Checkpoint, identity_hash
+from vtol_cosim.master.checkpoint_header import COUNTERS
 from vtol_cosim.master.routing import Router, SignalBuffers
 from vtol_cosim.master.slave import Slave
+from vtol_cosim.outputs.files import check_file_path
 from vtol_cosim.outputs.recorders import MemorySink
 from vtol_cosim.plan.checks import start_value
 from vtol_cosim.plan.resolve import SIGNAL_TYPES, ComponentPlan, Plan
@@ -287,14 +289,7 @@ class CheckpointSession:
         """Continue from `resume` (see the module docstring): after the FMUs are initialised, or
         with instances `adopt` gave (`adopted`: not initialised by this run, their start checked)."""
         checkpoint, plan = self.resume, execution.plan
-        rows, buffers = checkpoint.rows, execution.buffers
-        fits = rows.shape == (checkpoint.counters["communication_points"], len(plan.columns) + 1) and all(
-            getattr(checkpoint, kind).get(t, np.zeros(0)).shape == getattr(buffers, kind)[t].shape
-            for kind in ("outputs", "inputs")
-            for t in SIGNAL_TYPES
-        )
-        if not fits or sorted(checkpoint.states) != sorted(c.name for c in plan.components):
-            raise ConfigurationError("damaged checkpoint: it does not fit the system", file=self.source)
+        rows = checkpoint.rows
         layout = _RowLayout(plan, execution.buffers)
         points = [t for t, _ in execution.points_between(execution.grid.start, checkpoint.time)]
         if points != rows[1:, 0].tolist():
@@ -406,11 +401,15 @@ def open_session(
     save_at: tuple[tuple[float, Path], ...],
     resume_from: Path | None,
     keep: bool = False,
+    extrapolating: bool = False,
+    out: tuple[Path | None, tuple[str, ...]] = (None, ()),
 ) -> CheckpointSession | None:
     """The run's checkpoints, all checked before anything runs: None when it has none.
 
     `save_at`: (time, file) of each checkpoint to write; `resume_from`: a checkpoint file to continue;
-    `keep`: leave the FMU instances to the next run in this process (kept.py).
+    `keep`: leave the FMU instances to the next run in this process (kept.py); `extrapolating`:
+    the run extrapolates its inputs (refused: the extrapolation's history is not in a checkpoint);
+    `out`: the run's output folder and the files it writes there (a checkpoint may not be one).
     """
     if not save_at and resume_from is None:
         return None
@@ -422,12 +421,19 @@ def open_session(
             f"checkpoints work with {' and '.join(STATELESS_ALGORITHMS)}, not {algorithm}",
             element="--algorithm",
         )
+    if extrapolating:
+        raise ConfigurationError(
+            "checkpoints work without input extrapolation (its history of inputs is not in a "
+            "checkpoint, so a continued flight would differ)",
+            element="--extrapolation/--extrapolate",
+        )
     require_state_support(plan)
     identity = system_identity(plan, grid, algorithm)
     resume = None
     if resume_from is not None:
         resume = read_checkpoint(resume_from)
         check_resumable(resume, identity, grid, str(resume_from))
+        check_fits(resume, plan, str(resume_from))
     events = event_points(plan, grid)
     saves = []
     for value, path in save_at:
@@ -437,9 +443,19 @@ def open_session(
                 f"{t:g} s is not after the checkpoint this run continues ({resume.time:g} s)",
                 element="--checkpoint-at",
             )
-        if not Path(path).absolute().parent.is_dir():
-            raise ConfigurationError("its folder does not exist", file=str(path), element="--checkpoint-out")
+        check_file_path(Path(path), "--checkpoint-out", *out)
         saves.append((t, lambda checkpoint, path=path: write_checkpoint(path, checkpoint)))
     saves.sort(key=lambda save: save[0])
     source = "--from" if resume_from is None else str(resume_from)
     return CheckpointSession(identity, MemorySink(), tuple(saves), resume, source, keep)
+
+
+def check_fits(checkpoint: Checkpoint, plan: Plan, source: str) -> None:
+    """A one-line refusal unless the checkpoint's recording and buffers have this system's shapes
+    and its states are its components' (checkpoint_file.py checked that it is whole and well-formed)."""
+    sizes = {"outputs": plan.output_offsets, "inputs": plan.input_offsets}
+    fits = checkpoint.rows.shape[1] == len(plan.columns) + 1 and all(
+        getattr(checkpoint, kind)[t].shape == (sizes[kind][t][-1],) for kind in sizes for t in SIGNAL_TYPES
+    )
+    if not fits or sorted(checkpoint.states) != sorted(c.name for c in plan.components):
+        raise ConfigurationError("damaged checkpoint: it does not fit the system", file=source)

@@ -1,12 +1,15 @@
 """A checkpoint file: the whole system at one communication point, as bytes that cannot run code.
 
 Layout: the magic line `VTOL-COSIM CHECKPOINT`, one line of JSON (the header: format version,
-vtol-cosim version, the system's identity and hash, the payload's length and SHA-256), then the
-payload, an uncompressed .npz read with `allow_pickle=False`: plain arrays only, so loading a file
-from elsewhere builds nothing but numbers and bytes (the FMU states inside are bytes the FMUs
-themselves check when they deserialise them, docs/fmu-state.md). Everything is checked before the
-payload is parsed: a file that is not a regular file, too large, not a checkpoint, of another
-format or vtol-cosim version, truncated or damaged is refused with one line naming it.
+vtol-cosim version, the system's identity with every parameter value, the time, the counters,
+the payload's length and the SHA-256 of header and payload together), then the payload, an
+uncompressed .npz read without numpy's loader: plain arrays only, so loading a file from
+elsewhere builds nothing but numbers and bytes (the FMU states inside are bytes the FMUs
+themselves check when they deserialise them, docs/fmu-state.md). A checkpoint is untrusted
+input: every field and member is checked (`decode` lists the order) and the whole is bounded
+and covered by the checksum before anything else happens, so a file that is not a regular
+file, too large, not a checkpoint, of another format or vtol-cosim version, truncated, damaged,
+edited by hand or ill-formed is refused with one line naming it, never an internal error.
 """
 
 from __future__ import annotations
@@ -20,16 +23,19 @@ import stat
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from vtol_cosim import __version__
 from vtol_cosim.errors import ConfigurationError
+from vtol_cosim.master.checkpoint_header import HeaderError, check_header
+from vtol_cosim.master.routing import DTYPES
 from vtol_cosim.outputs.files import write_atomic
+from vtol_cosim.plan.resolve import SIGNAL_TYPES
 
 MAGIC = b"VTOL-COSIM CHECKPOINT\n"
-COUNTERS = ("grid_steps", "communication_points", "initialization_iterations")
-FORMAT = 1
+FORMAT = 2
 MAX_BYTES = 2**31  # a 300 s flight's checkpoint is about 30 MB; anything this large is not one of ours
 _MAX_HEADER = 1 << 20
 
@@ -74,15 +80,22 @@ def encode(checkpoint: Checkpoint) -> bytes:
     header = {
         "format": FORMAT,
         "vtol_cosim": __version__,
-        "system": checkpoint.system_hash,
         "identity": checkpoint.identity,
         "time": checkpoint.time,
         "counters": checkpoint.counters,
         "states": names,
         "payload_bytes": len(payload),
-        "payload_sha256": hashlib.sha256(payload).hexdigest(),
     }
+    header["sha256"] = _checksum(header, payload)
     return MAGIC + json.dumps(header, sort_keys=True).encode("utf-8") + b"\n" + payload
+
+
+def _checksum(header: dict, payload: bytes) -> str:
+    """SHA-256 of the header (its every field but this one, as sorted JSON) and the payload: the
+    whole file, so that no field can be changed, by hand or by a damaged disk, without a word."""
+    fields = {k: v for k, v in header.items() if k != "sha256"}
+    text = json.dumps(fields, sort_keys=True).encode("utf-8")
+    return hashlib.sha256(text + b"\n" + payload).hexdigest()
 
 
 def _npz(arrays: dict[str, np.ndarray]) -> bytes:
@@ -126,7 +139,12 @@ def read_checkpoint(path: Path) -> Checkpoint:
 
 
 def decode(data: bytes, source: str) -> Checkpoint:
-    """`read_checkpoint` on bytes already read (`source` names them in errors)."""
+    """`read_checkpoint` on bytes already read (`source` names them in errors). The checks, in
+    order, each refusing with one line naming `source`: the magic line, a header line of at most
+    1 MiB that parses as JSON, its format and vtol-cosim version, every header field's type and
+    range (checkpoint_header.py), the payload's length, the checksum over header and payload, then
+    the payload's members (names, types and sizes from their own headers before anything is
+    allocated) and their fit with the header (module docstring)."""
     place = {"file": source}
     if not data.startswith(MAGIC):
         raise ConfigurationError("not a vtol-cosim checkpoint (no checkpoint header)", **place)
@@ -134,54 +152,112 @@ def decode(data: bytes, source: str) -> Checkpoint:
     if end < 0:
         raise ConfigurationError("truncated or damaged checkpoint: its header does not end", **place)
     try:
-        header = json.loads(data[len(MAGIC) : end].decode("utf-8"))
-        fields = (header["format"], header["vtol_cosim"], header["payload_bytes"], header["payload_sha256"])
-    except (ValueError, KeyError, TypeError):
+        header = json.loads(data[len(MAGIC) : end].decode("utf-8"), object_pairs_hook=_unique_keys)
+    except (ValueError, RecursionError):
         raise ConfigurationError("damaged checkpoint: its header is not readable", **place) from None
-    if fields[0] != FORMAT:
+    if not isinstance(header, dict) or "format" not in header:
+        raise ConfigurationError("damaged checkpoint: its header is not readable", **place)
+    if header["format"] != FORMAT:
+        shown = json.dumps(header["format"])[:40]
         raise ConfigurationError(
-            f"checkpoint format {fields[0]!r}; this vtol-cosim {__version__} reads format {FORMAT}", **place
+            f"checkpoint format {shown}; this vtol-cosim {__version__} reads format {FORMAT}", **place
         )
-    if fields[1] != __version__:
+    if header.get("vtol_cosim") != __version__:
+        shown = json.dumps(header.get("vtol_cosim"))[:40].strip('"')
         raise ConfigurationError(
-            f"checkpoint written by vtol-cosim {fields[1]}, this is {__version__}: "
+            f"checkpoint written by vtol-cosim {shown}, this is {__version__}: "
             "FMU states are only valid for the version that wrote them",
             **place,
         )
-    identity = header.get("identity")
-    if not isinstance(identity, dict) or header.get("system") != identity_hash(identity):
-        raise ConfigurationError("damaged checkpoint: its system hash does not match its header", **place)
-    payload = data[end + 1 :]
-    if len(payload) != fields[2]:
-        what = "truncated" if len(payload) < fields[2] else "damaged"
+    try:
+        check_header(header)
+    except HeaderError as error:
+        raise ConfigurationError(f"damaged checkpoint: in its header, {error}", **place) from None
+    payload, expected = data[end + 1 :], header["payload_bytes"]
+    if len(payload) != expected:
+        what = "truncated" if len(payload) < expected else "damaged"
         raise ConfigurationError(
-            f"{what} checkpoint: {len(payload)} payload bytes, its header says {fields[2]}", **place
+            f"{what} checkpoint: {len(payload)} payload bytes, its header says {expected}", **place
         )
-    if hashlib.sha256(payload).hexdigest() != fields[3]:
-        raise ConfigurationError("damaged checkpoint: the payload does not match its checksum", **place)
+    if _checksum(header, payload) != header["sha256"]:
+        raise ConfigurationError("damaged checkpoint: it does not match its checksum", **place)
     try:
         return _from_payload(header, payload)
-    except (ValueError, KeyError, TypeError, OSError, zipfile.BadZipFile):
-        raise ConfigurationError("damaged checkpoint: the payload is not readable", **place) from None
+    except (PayloadError, ValueError, OSError, zipfile.BadZipFile, EOFError) as error:
+        why = str(error) if isinstance(error, PayloadError) else "its payload is not readable"
+        raise ConfigurationError(f"damaged checkpoint: {why}", **place) from None
+
+
+class PayloadError(ValueError):
+    """What is wrong with a checkpoint's payload (the caller names the file)."""
+
+
+def _unique_keys(pairs: list[tuple[str, object]]) -> dict:
+    """A JSON object, refused if it names a field twice (which one counts would be a guess)."""
+    fields = dict(pairs)
+    if len(fields) != len(pairs):
+        raise ValueError("a field twice")
+    return fields
 
 
 def _from_payload(header: dict, payload: bytes) -> Checkpoint:
-    with np.load(io.BytesIO(payload), allow_pickle=False) as npz:
-        arrays = {name: npz[name] for name in npz.files}
-    kinds = {
-        kind: {name.split("/", 1)[1]: a for name, a in arrays.items() if name.startswith(f"{kind}/")}
-        for kind in ("outputs", "inputs")
-    }
-    states = {str(name): arrays[f"state/{k}"].tobytes() for k, name in enumerate(header["states"])}
-    counters = {k: int(header["counters"][k]) for k in COUNTERS}
-    if not (math.isfinite(float(header["time"])) and arrays["rows"].ndim == 2):
-        raise ValueError("not a time or not a recording")
-    return Checkpoint(
-        header["identity"],
-        float(header["time"]),
-        counters,
-        states,
-        kinds["outputs"],
-        kinds["inputs"],
-        arrays["rows"],
+    identity, time, counters = header["identity"], float(header["time"]), header["counters"]
+    expected: dict[str, tuple[Any, int]] = {"rows": (np.float64, 2)}
+    for kind in ("outputs", "inputs"):
+        expected.update({f"{kind}/{t}": (DTYPES[t], 1) for t in SIGNAL_TYPES})
+    expected.update({f"state/{k}": (np.uint8, 1) for k in range(len(header["states"]))})
+    arrays = _members(payload, expected)
+    rows = arrays["rows"]
+    times = rows[:, 0] if rows.shape[1] else rows[:, :0]
+    names = [c["name"] for c in identity["components"]]
+    if header["states"] != sorted(names):  # sorted as `encode` writes them: state/k is the k-th
+        raise PayloadError("its FMU states are not those of its components")
+    if not (len(times) == counters["communication_points"] >= 1 and rows.shape[1] >= 1):
+        raise PayloadError("its recording does not hold its communication points")
+    if not (np.all(np.isfinite(times)) and np.all(np.diff(times) > 0)):
+        raise PayloadError("the times of its recording are not finite and increasing")
+    if times[0] != identity["start"] or times[-1] != time:
+        raise PayloadError("its recording does not run from its start time to its time")
+    kinds = {kind: {t: arrays[f"{kind}/{t}"] for t in SIGNAL_TYPES} for kind in ("outputs", "inputs")}
+    states = {name: arrays[f"state/{k}"].tobytes() for k, name in enumerate(header["states"])}
+    return Checkpoint(identity, time, dict(counters), states, kinds["outputs"], kinds["inputs"], rows)
+
+
+def _members(payload: bytes, expected: dict[str, tuple[Any, int]]) -> dict[str, np.ndarray]:
+    """The payload's arrays, each named in `expected` with its dtype and number of dimensions; every
+    member's size is checked against what its own .npy header says before anything is allocated,
+    so a forged shape cannot ask for more memory than the payload has."""
+    with zipfile.ZipFile(io.BytesIO(payload)) as archive:
+        members = archive.infolist()
+        names = [m.filename.removesuffix(".npy") for m in members]
+        if sorted(names) != sorted(expected) or len(members) != len(expected):
+            raise PayloadError("its payload does not hold the arrays a checkpoint holds")
+        if sum(m.file_size for m in members) > len(payload):
+            raise PayloadError("its payload's members are larger than the payload")
+        arrays = {}
+        for member, name in zip(members, names):
+            if member.compress_type != zipfile.ZIP_STORED or member.file_size != member.compress_size:
+                raise PayloadError(f"its payload's member {name} is compressed")
+            with archive.open(member) as stream:
+                data = stream.read(member.file_size + 1)
+            arrays[name] = _array(data, *expected[name], name)
+    return arrays
+
+
+def _array(data: bytes, dtype: Any, ndim: int, name: str) -> np.ndarray:
+    """The .npy bytes `data` as an array of `dtype` with `ndim` dimensions whose data fills the rest."""
+    stream = io.BytesIO(data)
+    version = np.lib.format.read_magic(stream)
+    if version not in ((1, 0), (2, 0)):
+        raise PayloadError(f"its payload's member {name} is not a plain array")
+    read_header = (
+        np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
     )
+    shape, fortran_order, found = read_header(stream)
+    expected = np.dtype(dtype).newbyteorder("<")
+    if found != expected or fortran_order or len(shape) != ndim:
+        raise PayloadError(f"its payload's member {name} is not a {ndim}-D array of {expected.name}")
+    count = math.prod(shape)
+    if min(shape, default=0) < 0 or count * expected.itemsize != len(data) - stream.tell():
+        raise PayloadError(f"its payload's member {name} does not hold the {shape} its header says")
+    return np.frombuffer(data, expected, count, stream.tell()).reshape(shape).astype(dtype)

@@ -9,10 +9,15 @@
   at `path` (unlink removes a link, not what it points to); O_EXCL | O_NOFOLLOW refuse a link
   planted in between.
 - `claimed_folder(folder, names)`: the folder created and checked (its name must encode in the
-  file system's encoding, UTF-8 here, so that the results are not lost after the run), locked
+  file system's encoding, UTF-8 here, and every file the run writes there, temporary names
+  included, must fit the system's limits on names and paths, so that the results are not lost
+  after the run), locked
   against another run writing it at the same time (`locked_folder`, as a campaign's folder is),
   and the files of an earlier run (`names`) set aside, so nothing stale is left beside the new
   results: removed when the run ends, put back if it was refused before it flew.
+- `check_file_path(path, what, taken)`: a file the run writes elsewhere (a checkpoint) checked
+  before the flight as `claimed_folder` checks the folder: its folder exists and is writable, it
+  is not a folder, its name fits, and it is none of the run's own files (`taken`).
 """
 
 from __future__ import annotations
@@ -36,6 +41,75 @@ EARLIER_RUN = ".earlier-run"  # where the earlier run's files wait while a run s
 def reason(error: OSError) -> str:
     """An OSError's text without the file name (our messages name the file themselves)."""
     return error.strerror or str(error)
+
+
+_TEMPORARY_EXTRA = len("..12345678.partial")  # what `atomic_file`'s temporary name adds to a name
+
+
+def check_fits(path: Path, what: str) -> None:
+    """A ConfigurationError unless `path` (absolute), and the temporary name `atomic_file` gives it,
+    fit the system's limits: each name at most NAME_MAX bytes, the whole at most PATH_MAX. A run
+    that flew would otherwise fail only when it writes (or leave some files and not others)."""
+    encoded = os.fsencode(os.path.abspath(path))
+    name_max, path_max = _limits(Path(os.fsdecode(encoded)).parent)
+    longest = max((len(part) for part in encoded.split(b"/")[:-1]), default=0)
+    name = len(os.path.basename(encoded)) + _TEMPORARY_EXTRA
+    if max(longest, name) > name_max:
+        raise ConfigurationError(
+            f"the name of {what} is too long (more than the {name_max} bytes a name may have here, "
+            f"with the {_TEMPORARY_EXTRA} a temporary name adds)",
+            file=_shown(path),
+        )
+    if len(encoded) + _TEMPORARY_EXTRA >= path_max:
+        raise ConfigurationError(
+            f"the path of {what} is too long ({len(encoded)} bytes; a path may have {path_max} "
+            f"here, less the {_TEMPORARY_EXTRA} a temporary name adds)",
+            file=_shown(path),
+        )
+
+
+def _limits(folder: Path) -> tuple[int, int]:
+    """NAME_MAX and PATH_MAX of the file system holding `folder` (its nearest existing ancestor)."""
+    for place in (folder, *folder.parents):
+        try:
+            return os.pathconf(place, "PC_NAME_MAX"), os.pathconf(place, "PC_PATH_MAX")
+        except (OSError, ValueError, AttributeError):
+            continue
+    return 255, 4096
+
+
+def _shown(path: Path) -> str:
+    """`path` for a message: at most 200 characters (its end, which names it)."""
+    text = str(path)
+    return text if len(text) <= 200 else "..." + text[-197:]
+
+
+def check_file_path(path: Path, what: str, out: Path | None = None, names: Iterable[str] = ()) -> None:
+    """A ConfigurationError unless the run can write `path` at its end (see the module docstring);
+    `out`, `names`: the run's output folder and the files it writes there, which `path` may not
+    be (nor the folder, its lock or what it sets aside there)."""
+    check_encodable(path, what)
+    check_fits(path, what)
+    absolute = Path(os.path.abspath(path))
+    folder = absolute.parent
+    if out is not None:
+        real, own = Path(os.path.realpath(folder)) / absolute.name, Path(os.path.realpath(out))
+        if own in (real, absolute) or own / EARLIER_RUN in (*real.parents, *absolute.parents):
+            raise ConfigurationError(
+                f"{what} is the run's output folder (or inside its {EARLIER_RUN})", file=_shown(path)
+            )
+        if own in (real.parent, folder) and absolute.name in {*names, RUN_LOCK}:
+            raise ConfigurationError(
+                f"{what} would replace the run's own {absolute.name}: name another file", file=_shown(path)
+            )
+        if folder == Path(os.path.abspath(out)):
+            return  # the run creates it (claimed_folder) and checks it as its output folder
+    if not folder.is_dir():
+        raise ConfigurationError(f"the folder of {what} does not exist", file=_shown(path))
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise ConfigurationError(f"the folder of {what} is not writable", file=_shown(path))
+    if absolute.is_dir():
+        raise ConfigurationError(f"{what} is a folder, not a file", file=_shown(path))
 
 
 def check_encodable(path: Path, what: str = "the output folder") -> None:
@@ -109,6 +183,8 @@ def claimed_folder(folder: Path, names: Iterable[str]) -> Iterator[EarlierRun]:
     and the files `names` an earlier run left there set aside (`EarlierRun`): removed when the
     block ends, or put back by `EarlierRun.restore` for a run refused before it flew."""
     check_encodable(folder)
+    for name in names:
+        check_fits(folder / name, "the output folder")
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except (OSError, ValueError) as error:
