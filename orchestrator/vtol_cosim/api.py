@@ -20,7 +20,7 @@ from vtol_cosim.build.source import resolve_source
 from vtol_cosim.errors import ConfigurationError, Interrupted, OutputError, VtolCosimError, one_line
 from vtol_cosim.master.algorithms import CouplingAlgorithm, make_algorithm
 from vtol_cosim.master.checkpoint import CheckpointSession, open_session
-from vtol_cosim.master.coupling_settings import CouplingSettings
+from vtol_cosim.master.coupling_settings import ADAPTIVE, CouplingSettings
 from vtol_cosim.master.execution import Execution, ExecutionReport, TimeGrid
 from vtol_cosim.master.interrupts import deferred_interrupts, exit_now, raise_if_interrupted
 from vtol_cosim.outputs.files import EarlierRun, claimed_folder, write_atomic
@@ -171,7 +171,7 @@ def run_scenario(spec: ScenarioSpec, progress: Callable[[float], None] | None = 
         overrides = spec.overrides + (seed_overrides(system, spec.seed) if spec.seed is not None else ())
         plan = make_plan(system, overrides)
         check_fmu_contents(plan, grid)
-        check_memory(plan, grid)
+        check_memory(plan, shortest_steps(spec, grid))
         out = None if spec.out_dir is None else Path(os.path.abspath(spec.out_dir))
         session = open_session(
             plan, grid, spec.algorithm, spec.checkpoints, spec.resume_from, spec.keep_instances,
@@ -183,6 +183,18 @@ def run_scenario(spec: ScenarioSpec, progress: Callable[[float], None] | None = 
         if spec.out_dir is not None:
             earlier = stack.enter_context(claimed_folder(Path(os.path.abspath(spec.out_dir)), RUN_FILES))
         return _execute(spec, plan, grid, system.name, progress, algorithm, session, earlier)
+
+
+def shortest_steps(spec: ScenarioSpec, grid: TimeGrid) -> TimeGrid:
+    """The grid of the shortest steps the run may take: its own, or for `adaptive` one of its min
+    step (made as a grid is, so at most MAX_STEPS of them: the step limit and the memory check
+    bound an adaptive run's steps too, and a `--min-step 1e-320` is refused, not an overflow)."""
+    if spec.algorithm != ADAPTIVE:
+        return grid
+    min_step = spec.coupling.for_step(grid.step).step_control.min_step
+    given = spec.coupling.step_control.min_step is not None
+    place = {"element": "--min-step"} if given else grid.places.get("step", {"element": "--step"})
+    return TimeGrid(grid.start, grid.stop, min(min_step, grid.step), {"step": place, "steps": place})
 
 
 def one_process_for_checkpoints(spec: ScenarioSpec) -> ScenarioSpec:

@@ -351,7 +351,7 @@ def make_parser() -> argparse.ArgumentParser:
     build.add_argument("fmus", nargs="*", help="model identifiers to build (default: all)")
     build.add_argument(
         "--fmi-version",
-        type=int,
+        type=ascii_int,
         choices=(2, 3),
         default=2,
         help="2 (default): fmus/*.fmu and ssp/*.ssp; 3: FMI 3.0 FMUs in fmus/fmi3/ and "
@@ -368,7 +368,7 @@ def make_parser() -> argparse.ArgumentParser:
     export.add_argument("out", metavar="DIR", help="the folder (created if needed)")
     export.add_argument(
         "--fmi-version",
-        type=int,
+        type=ascii_int,
         choices=(2, 3),
         default=2,
         help="2 (default) or 3: FMI 3.0 FMUs in DIR/fmus/fmi3/, archives in DIR/ssp/fmi3/",

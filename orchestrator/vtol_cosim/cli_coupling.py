@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import argparse
 
-from vtol_cosim.cli_types import ascii_float, ascii_int
+from vtol_cosim.cli_types import ascii_float, ascii_int, ascii_number
 from vtol_cosim.errors import ConfigurationError
 
 
@@ -57,11 +57,12 @@ def parse_input_extrapolation(text: str):
     try:
         if not equals or "." not in name:
             raise ValueError
-        order = int(order_text)
-        lead = float(lead_text) if at else None
+        order = int(ascii_number(int, order_text))
+        lead = float(ascii_number(float, lead_text)) if at else None
     except ValueError:
         raise ConfigurationError(
-            f"not Component.input=ORDER[@LEAD]: {text!r}", element="--extrapolate"
+            f"not Component.input=ORDER[@LEAD] in ASCII digits without '_': {text[:200]!r}",
+            element="--extrapolate",
         ) from None
     return InputExtrapolation(name.strip(), order, lead)
 

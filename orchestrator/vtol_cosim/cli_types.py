@@ -10,14 +10,20 @@ import argparse
 from collections.abc import Callable
 
 
+def ascii_number(kind: Callable[[str], float | int], text: str) -> float | int:
+    """`kind(text)` for a number in ASCII digits without `_`, else ValueError (saying so)."""
+    if not text.isascii() or "_" in text:
+        raise ValueError(f"{text!r} (ASCII digits only, no '_')")
+    return kind(text)
+
+
 def _ascii_number(kind: Callable[[str], float | int], name: str) -> Callable[[str], float | int]:
     def parse(text: str) -> float | int:
-        if not text.isascii() or "_" in text:
-            raise argparse.ArgumentTypeError(f"invalid {name} value: {text!r} (ASCII digits only, no '_')")
         try:
-            return kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"invalid {name} value: {text!r}") from None
+            return ascii_number(kind, text)
+        except ValueError as error:
+            shown = str(error) if "ASCII" in str(error) else repr(text[:200])
+            raise argparse.ArgumentTypeError(f"invalid {name} value: {shown}") from None
 
     parse.__name__ = name
     return parse

@@ -1116,3 +1116,24 @@ def _(ws):
 @case("out-name-too-long", "the name of the output folder is too long")
 def _(ws):
     return ["run", str(ws.system()), "--out", str(ws.root / ("o" * 256))]
+
+
+# -- adaptive and extrapolation options (issue 27) ------------------------------------------------
+@case("min-step-subnormal", "--min-step", "inf steps, more than 1e+08")
+def _(ws):
+    return ws.run(ws.system(), "--algorithm", "adaptive", "--min-step", "1e-320")
+
+
+@case("min-step-tiny-tolerance-tinier", "--min-step", "1e+11 steps, more than 1e+08")
+def _(ws):
+    return ws.run(ws.system(), "--algorithm", "adaptive", "--min-step", "1e-11", "--tolerance", "1e-300")
+
+
+@case("extrapolate-lead-arabic-indic-digits", "--extrapolate", "ASCII digits", "'G.u=1@١.٥'")
+def _(ws):
+    return ws.run(ws.system(), "--extrapolate", "G.u=1@١.٥")
+
+
+@case("extrapolate-order-with-underscore", "--extrapolate", "ASCII digits", "'G.u=1@1_0'")
+def _(ws):
+    return ws.run(ws.system(), "--extrapolate", "G.u=1@1_0")
