@@ -16,6 +16,7 @@ from pathlib import Path
 from vtol_cosim import __version__
 from vtol_cosim.campaign.cli import register as register_campaign
 from vtol_cosim.cli_coupling import add_coupling_options, coupling_settings
+from vtol_cosim.cli_streams import require_working_directory, standard_streams
 from vtol_cosim.cli_types import ascii_float, ascii_int
 from vtol_cosim.errors import EXIT_BAD_INPUT, EXIT_INTERNAL_ERROR, EXIT_RUN_FAILED, Interrupted, one_line
 from vtol_cosim.master.algorithms import ALGORITHMS
@@ -383,12 +384,20 @@ def main(argv: list[str] | None = None) -> int:
     from vtol_cosim import cpu_load
 
     cpu_load.start()  # what other work keeps busy is measured from here (--processes auto, plots)
-    from vtol_cosim.errors import VtolCosimError
     from vtol_cosim.master.interrupts import terminate_like_interrupt
 
-    args = make_parser().parse_args(argv)
-    terminate_like_interrupt()
+    with standard_streams():
+        args = make_parser().parse_args(argv)
+        terminate_like_interrupt()
+        return _handle(args)
+
+
+def _handle(args: argparse.Namespace) -> int:
+    """`args.handler(args)`, its errors as one line each (see the module docstring)."""
+    from vtol_cosim.errors import VtolCosimError
+
     try:
+        require_working_directory()
         return args.handler(args)
     except KeyboardInterrupt as error:
         if args.debug:
