@@ -8,16 +8,23 @@ and the checks of --checkpoint-out: tests/test_checkpoint_hostile.py.
 
 from __future__ import annotations
 
+import json
+import os
+import signal
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import pytest
+from corpus.cases import run_command
 from corpus.fixtures import error_fmu_dir, toy_fmu_dir, workspace  # noqa: F401 (fixtures)
 from vtol_cosim.cli import main
-from vtol_cosim.errors import EXIT_BAD_INPUT
+from vtol_cosim.errors import EXIT_BAD_INPUT, EXIT_RUN_FAILED
 
 ROWS = 11  # the base system: t = 0, 0.1, ..., 1
 COMMAND = f"{sys.executable} -m vtol_cosim.cli"
+IN_THE_WORKER = ("--processes", "2", "--worker-components", "F")
 
 
 def _shell(script: str, cwd, timeout: float = 120) -> subprocess.CompletedProcess[str]:
@@ -76,3 +83,104 @@ def test_numbers_of_the_build_command_are_ascii_too(capsys):
         main(["build", "--fmi-version", "٢"])
     assert exit_.value.code == EXIT_BAD_INPUT
     assert "invalid int value: '٢' (ASCII digits only, no '_')" in capsys.readouterr().err
+
+
+# -- FMUs that fork or end the process -----------------------------------------------------------
+def _rows(path) -> list[float]:
+    return [float(line.split(",")[0]) for line in path.read_text().splitlines()[1:]]
+
+
+@pytest.mark.parametrize("processes", ["1", "2"])
+def test_an_fmu_that_forks_in_a_step_leaves_every_row_once(workspace, processes):  # noqa: F811
+    """Faulty forks at 0.3 s; its copy of the flight (or of the worker) ends before it records or
+    answers anything: 11 rows, each time once, exit 0."""
+    options = ["--set", "F.process=1", "--set", "F.t_fail=0.3", "--processes", processes]
+    if processes == "2":
+        options += ["--worker-components", "F"]
+    done = run_command(workspace.run(workspace.system(), *options))
+    assert done.returncode == 0, done.stderr
+    assert _rows(workspace.out / "results.csv") == pytest.approx([k / 10 for k in range(ROWS)])
+
+
+def test_an_fmu_that_ends_the_process_fails_the_run_with_its_rows_kept(workspace):  # noqa: F811
+    """os._exit(0) inside do_step at 0.3 s: refused, the step fails, exit 1 with the line saying
+    so, the rows up to 0.3 s kept and summary.json saying why."""
+    done = run_command(workspace.run(workspace.system(), "--set", "F.process=2", "--set", "F.t_fail=0.3"))
+    assert done.returncode == EXIT_RUN_FAILED
+    assert done.stderr.count("\n") == 1 and "os._exit(0) called inside an FMU: refused" in done.stderr
+    assert _rows(workspace.out / "results.csv") == pytest.approx([0.0, 0.1, 0.2, 0.3])
+    assert "os._exit(0)" in json.loads((workspace.out / "summary.json").read_text())["failure"]
+
+
+def test_an_fmu_that_ends_the_worker_process_fails_the_run_with_its_rows_kept(workspace):  # noqa: F811
+    options = ["--set", "F.process=2", "--set", "F.t_fail=0.3", *IN_THE_WORKER]
+    done = run_command(workspace.run(workspace.system(), *options))
+    assert done.returncode == EXIT_RUN_FAILED and "died (exit code 0)" in done.stderr
+    assert _rows(workspace.out / "results.csv") == pytest.approx([0.0, 0.1, 0.2, 0.3])
+
+
+def _children(pid: int) -> list[int]:
+    found = []
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        found += [int(p) for p in (task / "children").read_text().split()]
+    return found
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG and /proc")
+def test_a_worker_whose_fmu_ignores_sigterm_ends_with_the_master(workspace):  # noqa: F811
+    """The worker's FMU ignores SIGTERM and sleeps 30 s in a step; SIGTERM to the master: exit 143
+    after a second, and the kernel ends the worker with it (nothing is left running)."""
+    options = ["--set", "F.process=4", "--set", "F.t_fail=0.3", *IN_THE_WORKER]
+    argv = [sys.executable, "-m", "vtol_cosim.cli", *workspace.run(workspace.system(), *options)]
+    master = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not (workspace.out / "results.csv").exists():
+        time.sleep(0.1)
+    time.sleep(2.0)  # inside the sleeping step
+    workers = _children(master.pid)
+    assert workers, "no worker process"
+    master.send_signal(signal.SIGTERM)
+    assert master.wait(timeout=30) == 143
+    time.sleep(1.0)
+    alive = [w for w in workers if Path(f"/proc/{w}").exists() and "Z" not in _state(w)]
+    assert alive == []
+    assert _rows(workspace.out / "results.csv") == pytest.approx([0.0, 0.1, 0.2, 0.3])
+
+
+def _state(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return "Z"
+
+
+@pytest.fixture
+def flight_host(monkeypatch):
+    from vtol_cosim.campaign.host import FlightHost
+
+    monkeypatch.setenv("PYTHONPATH", str(Path(__file__).parent))
+    host = FlightHost()
+    yield host
+    host.close()
+
+
+def test_a_copy_of_the_flight_process_answers_nothing(flight_host):
+    """A fork in a flight (both return): only the flight's own process answers, so the next call
+    gets its own answer, not the copy's (a campaign recorded flight 0 twice, flight 1 never)."""
+    from corpus.forking import fork_and_return
+
+    assert flight_host.call(fork_and_return) > 0  # the process's answer: the copy's pid
+    assert flight_host.call(os.getpid) == flight_host.pid
+
+
+def test_a_forked_process_holding_the_reply_pipe_does_not_stall_the_campaign(flight_host):
+    """The flight process dies, leaving a child that holds its reply pipe for 30 s: the call ends
+    within seconds (the child is killed with its process group), and the next call is answered."""
+    from corpus.forking import fork_a_holder_then_die
+    from vtol_cosim.campaign.host import HostDied
+
+    started = time.monotonic()
+    with pytest.raises(HostDied):
+        flight_host.call(fork_a_holder_then_die)
+    assert time.monotonic() - started < 10
+    assert flight_host.call(os.getpid) == flight_host.pid

@@ -23,6 +23,7 @@ from vtol_cosim.master.checkpoint import CheckpointSession, open_session
 from vtol_cosim.master.coupling_settings import ADAPTIVE, CouplingSettings
 from vtol_cosim.master.execution import Execution, ExecutionReport, TimeGrid
 from vtol_cosim.master.interrupts import deferred_interrupts, exit_now, raise_if_interrupted
+from vtol_cosim.master.process_guard import exits_refused
 from vtol_cosim.outputs.files import EarlierRun, claimed_folder, write_atomic
 from vtol_cosim.outputs.mat_file import write_mat
 from vtol_cosim.outputs.recorders import CsvSink, MemorySink, Result, Sink
@@ -275,7 +276,7 @@ def _execute(
             exit_now(signal_number, execution.recorder.last_time)
 
     try:
-        with deferred_interrupts(overdue), _working_directory_kept():
+        with deferred_interrupts(overdue), _working_directory_kept(), exits_refused():
             report = execution.run()
     except (Exception, KeyboardInterrupt) as error:  # noqa: BLE001 - recorded, then raised again below
         failure = error

@@ -8,11 +8,13 @@ from __future__ import annotations
 
 import math
 import os
+import signal
 import time
 
 from vtol_fmi import Var, VtolSlave, real
 
 NONE, RAISE, DISCARD, NAN, RAISE_AT_INIT = 0, 1, 2, 3, 4
+FORK, EXIT, GRANDCHILD, DEAF = 1, 2, 3, 4  # what `process` does to the process, once, at t_fail
 
 
 class Faulty(VtolSlave):
@@ -37,6 +39,16 @@ class Faulty(VtolSlave):
         Var("seed", "parameter", "1", "unused: a seed parameter for the --seed tests", 1, min=0),
         real("sleep", "parameter", "s", "wall-clock time of each step from t_fail on", start=0.0),
         Var("wander", "parameter", "1", "1: change the working directory to / in each step", 0, min=0, max=1),
+        Var(
+            "process",
+            "parameter",
+            "1",
+            "at t_fail: 1 os.fork() (both go on), 2 os._exit(0), 3 fork a child that sleeps 30 s "
+            "holding every descriptor, 4 ignore SIGTERM and sleep 30 s",
+            0,
+            min=0,
+            max=4,
+        ),
     )
 
     def exit_initialization_mode(self) -> None:
@@ -52,6 +64,9 @@ class Faulty(VtolSlave):
             os.chdir("/")
         if current_time < self.t_fail - 1e-12:
             return True
+        if self.process and not getattr(self, "_done_to_process", False):
+            self._done_to_process = True
+            self._do_to_process()
         if self.sleep > 0:
             time.sleep(self.sleep)
         if self.mode == RAISE:
@@ -59,3 +74,15 @@ class Faulty(VtolSlave):
         if self.mode == NAN:
             self.y = math.nan
         return self.mode != DISCARD
+
+    def _do_to_process(self) -> None:
+        if self.process == FORK:
+            os.fork()
+        elif self.process == EXIT:
+            os._exit(0)
+        elif self.process == GRANDCHILD and os.fork() == 0:
+            time.sleep(30)
+            os._exit(0)
+        elif self.process == DEAF:
+            signal.signal(signal.SIGTERM, signal.SIG_IGN)
+            time.sleep(30)

@@ -42,6 +42,7 @@ from pathlib import Path
 from typing import Any, BinaryIO
 
 from vtol_cosim.errors import describe_exit
+from vtol_cosim.master.process_guard import OwnProcess
 
 RECYCLE_AFTER = 50
 CLOSE_TIMEOUT = 10.0
@@ -93,7 +94,7 @@ class FlightHost:
         try:
             pickle.dump((function, args), process.stdin, protocol=pickle.HIGHEST_PROTOCOL)
             process.stdin.flush()
-            succeeded, value = pickle.load(process.stdout)
+            succeeded, value = _receive(process)
         except (EOFError, OSError, pickle.UnpicklingError):
             code = process.wait()
             self._process = None
@@ -127,8 +128,9 @@ class FlightHost:
         try:
             process.wait(CLOSE_TIMEOUT)
         except subprocess.TimeoutExpired:
-            _kill_group(process)
-            process.wait()
+            pass
+        _kill_group(process)  # it, if it has not ended, and whatever its FMUs forked and left
+        process.wait()
         _close(process.stdout)
         self._remove_folder()
 
@@ -157,6 +159,31 @@ class FlightHost:
         self._calls = 0
 
 
+def _receive(process: subprocess.Popen) -> Any:
+    """The child's reply. A child that ends without one gives EOF, unless a process it forked (an
+    FMU's) still holds the reply pipe: so once the child has ended, its process group (the forked
+    ones with it) is killed after a grace period, and the read ends instead of waiting for them."""
+    answered = threading.Event()
+    watcher = threading.Thread(target=_end_orphans, args=(process, answered), daemon=True)
+    watcher.start()
+    try:
+        return pickle.load(process.stdout)
+    finally:
+        answered.set()
+
+
+def _end_orphans(process: subprocess.Popen, answered: threading.Event) -> None:
+    while not answered.wait(_LOOK_EVERY):
+        if process.poll() is not None:
+            if not answered.wait(_GRACE):
+                _kill_group(process)
+            return
+
+
+_LOOK_EVERY = 0.2  # s between looks whether a child that has not answered yet has ended
+_GRACE = 1.0  # s for the rest of a dead child's reply to arrive before what holds the pipe is killed
+
+
 def _kill_group(process: subprocess.Popen, killed: threading.Event | None = None) -> None:
     """SIGKILL the child and whatever it started (its own session: the group is its pid)."""
     if killed is not None:
@@ -176,6 +203,7 @@ def _close(pipe: BinaryIO) -> None:
 
 def serve(requests: BinaryIO, replies: BinaryIO) -> None:
     """The child's loop: read (function, args), answer (True, result) or (False, "Type: message")."""
+    own = OwnProcess()
     while True:
         try:
             function, args = pickle.load(requests)
@@ -185,6 +213,7 @@ def serve(requests: BinaryIO, replies: BinaryIO) -> None:
             reply = pickle.dumps((True, function(*args)), protocol=pickle.HIGHEST_PROTOCOL)
         except Exception as error:  # noqa: BLE001 - reported to the caller, the process goes on
             reply = pickle.dumps((False, f"{type(error).__name__}: {error}"))
+        own.guard()  # a copy an FMU forked from this process answers nothing (master/process_guard.py)
         try:
             replies.write(reply)
             replies.flush()

@@ -23,6 +23,7 @@ except ImportError:  # not on Windows: the pipe keeps its default size there
     fcntl_module = None
 
 from vtol_cosim.errors import OutputError
+from vtol_cosim.master.process_guard import OwnProcess
 from vtol_cosim.master.routing import SignalBuffers
 from vtol_cosim.outputs import csv_writer
 from vtol_cosim.outputs.files import create_exclusive
@@ -241,12 +242,14 @@ class Recorder:
         self.last_time: float | None = None  # of the last row sampled
         self._lock = threading.Lock()
         self._closed = False
+        self._process = OwnProcess()  # a copy of the flight an FMU forked ends here (process_guard.py)
 
     def open(self) -> None:
         for sink in self._sinks:
             sink.open(self.columns)
 
     def sample(self, time: float) -> None:
+        self._process.guard()
         with self._lock:
             if self._closed:
                 return
@@ -288,6 +291,7 @@ class Recorder:
         with self._lock:
             if self._closed:
                 return
+            self._process.guard()
             self._closed = True
             self.flush()
             for sink in self._sinks:

@@ -8,7 +8,8 @@ the plan, its share of the components and the shared block over its socket; buil
 buffers over the block and real `Slave`s for its components; serves the initialisation calls;
 then steps its share each time the master lets it (protocol in jacobi.py). It stops when told,
 when its socket reaches EOF or when its parent is gone (checked every millisecond while waiting),
-and frees its instances on every path.
+and frees its instances on every path; on Linux the kernel kills it when its parent ends, so an
+FMU that ignores signals or never returns from a step is not left running after the master.
 """
 
 from __future__ import annotations
@@ -26,6 +27,9 @@ def main(argv: list[str]) -> int:
     for number in (signal.SIGINT, signal.SIGTERM):
         signal.signal(number, signal.SIG_IGN)
     fd, parent = int(argv[1]), int(argv[2])
+    _killed_with_parent()
+    if os.getppid() != parent:  # gone before the line above took effect
+        return 0
     raw = socket.socket(fileno=fd)
     connection = Connection(os.dup(fd))
     from vtol_cosim.master.parallel.worker_loop import (
@@ -43,6 +47,22 @@ def main(argv: list[str]) -> int:
     with ExitStack() as stack:
         serve(connection, pickle.loads(setup["plan"]), setup, fds[0], parent, stack)
     return 0
+
+
+def _killed_with_parent() -> None:
+    """Linux: SIGKILL this process when the master's process ends, however it ends, even while an
+    FMU's step here does not return (or an FMU ignores signals): nothing is left running."""
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes
+
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    except (OSError, AttributeError):
+        pass  # then the worker ends when it next sees its parent gone (worker_loop.py)
+
+
+_PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 
 
 if __name__ == "__main__":

@@ -29,6 +29,7 @@ from vtol_cosim.master.parallel.shared_block import (
     word,
 )
 from vtol_cosim.master.parallel.spin import spin_until
+from vtol_cosim.master.process_guard import OwnProcess
 from vtol_cosim.master.routing import Router, SignalBuffers
 from vtol_cosim.master.slave import Slave
 from vtol_cosim.plan.resolve import Plan
@@ -104,6 +105,7 @@ def _loop(block: SharedBlock, router: Router, slaves: list[Slave], parent: int) 
     t_word, h_word = word(T), word(H)
     calls = FlatStep(slaves)
     route = router.route_all
+    own = OwnProcess()  # a copy of this process an FMU forks ends before it touches the block
     n = 0
 
     def idle() -> bool:
@@ -117,6 +119,7 @@ def _loop(block: SharedBlock, router: Router, slaves: list[Slave], parent: int) 
         route()
         words[routed] = n
         calls.set_and_step(t, h)
+        own.guard()
         if words[main_routed] < n and not spin_until(words, main_routed, n, idle):
             return
         calls.get(t + h)
