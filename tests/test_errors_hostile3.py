@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 import pytest
-from corpus.cases import run_command
+from corpus.cases import BASE_SSD, run_command
 from corpus.fixtures import error_fmu_dir, toy_fmu_dir, workspace  # noqa: F401 (fixtures)
 from vtol_cosim.cli import main
 from vtol_cosim.errors import EXIT_BAD_INPUT, EXIT_RUN_FAILED
@@ -184,3 +184,28 @@ def test_a_forked_process_holding_the_reply_pipe_does_not_stall_the_campaign(fli
         flight_host.call(fork_a_holder_then_die)
     assert time.monotonic() - started < 10
     assert flight_host.call(os.getpid) == flight_host.pid
+
+
+# -- output names and scale ----------------------------------------------------------------------
+def test_an_output_name_with_a_comma_and_a_quote_is_quoted_in_the_csv_header(workspace):  # noqa: F811
+    """FMI 2.0 allows any name: `y,"z` goes into results.csv quoted as RFC 4180 says (the header
+    parses back to the names), and into results.mat as a valid MATLAB field (`y__z`)."""
+    import csv
+
+    from vtol_cosim.outputs.mat_file import read_mat
+
+    name = 'y,"z'
+    description = workspace.model_description("Gain").replace('name="y"', 'name="y,&quot;z"', 1)
+    folder = workspace.system(
+        BASE_SSD.replace('startElement="G" startConnector="y"', 'startElement="G" startConnector="y,&quot;z"')
+        .replace('<ssd:Connector name="y" kind="output"><ssc:Real unit="m/s"/>',
+                 '<ssd:Connector name="y,&quot;z" kind="output"><ssc:Real unit="m/s"/>', 1)
+    )  # fmt: skip
+    workspace.write(
+        folder / "Gain.fmu", workspace.fmu("Gain", {"modelDescription.xml": description.encode()})
+    )
+    assert main(workspace.run(folder)) == 0
+    with open(workspace.out / "results.csv", newline="") as stream:
+        rows = list(csv.reader(stream))
+    assert f"G.{name}" in rows[0] and len(rows[0]) == len(rows[1]) and len(rows) == 1 + ROWS
+    assert "G.y__z" in read_mat(workspace.out / "results.mat").columns

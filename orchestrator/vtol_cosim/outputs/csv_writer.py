@@ -8,14 +8,15 @@ run shorter than one block and otherwise hands the blocks to this module run as 
 
     python -m vtol_cosim.outputs.csv_writer FD WIDTH ROWS_WRITTEN
 
-It reads blocks (the row count as 8 little-endian bytes, then the block) from stdin until EOF and
-appends them to the file it inherits as descriptor FD (so neither a link planted in the folder nor
-an FMU changing the working directory can redirect it). It imports pyarrow and the standard
-library only, so it starts in a fraction of a second; `CsvSink` runs it by its path, so that
-neither the working directory nor the package's install need be on its sys.path. It ignores
-SIGINT (it stops at EOF, when the run closes the pipe or dies), so an interrupted run's file
-stays complete; a block it cannot write (or receive whole) is its last line on stderr and exit
-status 1.
+It reads blocks (the row count as 8 little-endian bytes, then the block) from stdin until a
+count of 0 (the end: not EOF, which a process an FMU forked from the run would delay for as long
+as it holds the pipe open) or EOF (the run died), and appends them to the file it inherits as
+descriptor FD (so neither a link planted in the folder nor an FMU changing the working
+directory can redirect it). It imports pyarrow and the standard library only, so it starts in
+a fraction of a second; `CsvSink` runs it by its path, so that neither the working directory
+nor the package's install need be on its sys.path. It ignores SIGINT (it stops at the end or
+EOF, when the run closes the pipe or dies), so an interrupted run's file stays complete; a
+block it cannot write (or receive whole) is its last line on stderr and exit status 1.
 """
 
 from __future__ import annotations
@@ -80,6 +81,8 @@ def main(argv: list[str] | None = None) -> int:
     text, source = BlockText(width), sys.stdin.buffer
     while head := source.read(8):
         rows = int.from_bytes(head, "little")
+        if rows == 0:
+            return 0
         block = source.read(8 * rows * width)
         if len(block) < 8 * rows * width:  # the run died while sending it
             sys.stderr.write(f"the run ended inside a block; the {rows_written} rows before it are kept\n")
@@ -92,6 +95,21 @@ def main(argv: list[str] | None = None) -> int:
             return 1
         rows_written += rows
     return 0
+
+
+END = (0).to_bytes(8, "little")  # the count that ends the blocks (module docstring)
+
+
+def header(columns: tuple[str, ...]) -> str:
+    """The CSV header line `time,Component.variable,...`, each name quoted as RFC 4180 says when it
+    holds a comma, a double quote or a line break (an FMI name may hold any of them)."""
+    return ",".join(_quoted(name) for name in ("time", *columns)) + "\n"
+
+
+def _quoted(name: str) -> str:
+    if any(c in name for c in ',"\r\n'):
+        return '"' + name.replace('"', '""') + '"'
+    return name
 
 
 if __name__ == "__main__":

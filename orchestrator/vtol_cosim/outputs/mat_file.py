@@ -17,6 +17,7 @@ are written in the small form (tag and data in 8 bytes), as savemat does.
 
 from __future__ import annotations
 
+import re
 import struct
 from pathlib import Path
 
@@ -39,7 +40,13 @@ def write_mat(result: Result, path: Path) -> Path:
     components: dict[str, dict[str, np.ndarray]] = {}
     for k, name in enumerate(result.columns):
         component, _, variable = name.partition(".")
-        components.setdefault(component, {})[variable] = result.values[:, k]
+        fields = components.setdefault(component, {})
+        field = matlab_field(variable)
+        if field in fields:
+            raise OutputError(
+                path, f"{name} and another output of {component} are both {component}.{field} in MATLAB"
+            )
+        fields[field] = result.values[:, k]
     _check_names(path, components)
     widest = max((len(fields) for fields in components.values()), default=0)
     if 8 * len(result.time) * widest + 64 * (widest + 1) > MAX_ELEMENT:
@@ -81,6 +88,16 @@ def _check_names(path: Path, components: dict[str, dict[str, np.ndarray]]) -> No
                     f"{component}.{field} cannot be a MATLAB struct field (ASCII, 1-{MAX_NAME} "
                     "characters, not starting with a digit or '_'); results.csv holds it",
                 )
+
+
+def matlab_field(variable: str) -> str:
+    """`variable` as a MATLAB struct field: every ASCII character but letters, digits and '_' (an
+    FMI name may hold any: `der(x)`, `y,"z`) becomes '_' (what else MATLAB cannot hold is refused,
+    `_check_names`); results.csv keeps the name as it is."""
+    return _NOT_IN_A_FIELD.sub("_", variable)
+
+
+_NOT_IN_A_FIELD = re.compile(r"[\x00-/:-@\[-^`{-\x7f]")  # ASCII but letters, digits and '_'
 
 
 def _latin1(text: str) -> bool:

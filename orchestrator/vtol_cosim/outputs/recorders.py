@@ -103,7 +103,7 @@ class CsvSink:
     def open(self, columns: tuple[str, ...]) -> None:
         self._fd = create_exclusive(self.path)
         self._width = len(columns) + 1
-        self._append((",".join(("time",) + columns) + "\n").encode("utf-8"), 0)
+        self._append(csv_writer.header(columns).encode("utf-8"), 0)
 
     def write(self, rows: np.ndarray) -> None:
         if self._fd is None:  # it failed (and said so): the rows of a run that goes on are not written
@@ -174,6 +174,7 @@ class CsvSink:
             self._close_file()
             return
         try:
+            self._writer.stdin.write(csv_writer.END)
             self._writer.stdin.close()
             status = self._writer.wait(timeout=_WRITER_WAIT)
         except BrokenPipeError:
