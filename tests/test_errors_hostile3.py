@@ -209,3 +209,36 @@ def test_an_output_name_with_a_comma_and_a_quote_is_quoted_in_the_csv_header(wor
         rows = list(csv.reader(stream))
     assert f"G.{name}" in rows[0] and len(rows[0]) == len(rows[1]) and len(rows) == 1 + ROWS
     assert "G.y__z" in read_mat(workspace.out / "results.mat").columns
+
+
+# -- release and branching edges -----------------------------------------------------------------
+def test_a_release_one_ulp_after_a_grid_point_is_summarised_where_it_acts(scenario_archive, tmp_path):
+    """The stores leave at the first communication point at or after their time, to the FMU's
+    tolerance: a release at 0.5 s + 1 ulp acts at 0.5 s, and the summary says 40.47 -> 32.47 kg
+    there, as for a release at 0.5 s (it said 32.47 -> 32.47)."""
+    import math
+
+    from vtol_cosim.api import ScenarioSpec, run_scenario
+    from vtol_cosim.plan.checks import Override
+
+    archive = scenario_archive("simultaneous")
+    masses = []
+    for t in (0.5, math.nextafter(0.5, 1.0)):
+        overrides = (
+            Override("PayloadRelease", "t_release_right", t),
+            Override("PayloadRelease", "t_release_left", t),
+        )
+        run = run_scenario(ScenarioSpec(archive, stop_time=1.0, overrides=overrides))
+        masses.append([(r.mass_before, r.mass_after) for r in run.summary.releases])
+    assert masses[0] == masses[1] and masses[0][0][0] > masses[0][0][1]
+
+
+def test_a_branching_campaign_with_releases_after_the_stop_flies_them_all(workspace):  # noqa: F811
+    """Release times after --stop do not happen in the run: no prefix ends there, every row ok."""
+    import pandas as pd
+
+    out = workspace.root / "camp"
+    argv = ["campaign", "simultaneous", "--runs", "1", "--branch", "--stop", "1", "--workers", "1"]
+    argv += ["--out", str(out), "--vary", "PayloadRelease.t_release_left=5,10,0.5"]
+    assert main(argv) == 0
+    assert list(pd.read_parquet(out / "runs.parquet")["status"]) == ["ok"] * 3

@@ -62,8 +62,8 @@ class _Prefix:
     events: dict[str, float]
 
 
-def _prefixes(flights: Sequence[Flight], archive: Path) -> tuple[dict[str, _Prefix], float, float]:
-    """Each flight's prefix, and the grid's start and step."""
+def _prefixes(flights: Sequence[Flight], archive: Path) -> tuple[dict[str, _Prefix], float, float, float]:
+    """Each flight's prefix, and the grid's start, step and stop."""
     with open_system(archive) as system:
         grid = time_grid(system, ScenarioSpec(archive, stop_time=flights[0].stop_time))
         base = {f"{e.component}.{e.parameter}": e.time for e in make_plan(system).events}
@@ -78,17 +78,19 @@ def _prefixes(flights: Sequence[Flight], archive: Path) -> tuple[dict[str, _Pref
             else:
                 others.append((name, value))
         prefixes[flight.run_id] = _Prefix((flight.seed, tuple(sorted(others))), events)
-    return prefixes, grid.start, grid.step
+    return prefixes, grid.start, grid.step, grid.stop
 
 
-def _shared_until(a: _Prefix, b: _Prefix, start: float, step: float) -> float | None:
-    """The last grid point before the first event time at which a and b differ (None: no prefix)."""
+def _shared_until(a: _Prefix, b: _Prefix, start: float, step: float, stop: float) -> float | None:
+    """The last grid point before the first event time at which a and b differ (None: no prefix).
+    An event at or after the stop time does not happen in the run: no difference."""
     if a.key != b.key:
         return None
     differing = [
-        min(a.events.get(n, math.inf), b.events.get(n, math.inf))
+        first
         for n in a.events.keys() | b.events.keys()
         if a.events.get(n) != b.events.get(n)
+        and (first := min(a.events.get(n, math.inf), b.events.get(n, math.inf))) < stop
     ]
     if not differing:
         return None  # the same flight twice: nothing to share that a checkpoint would save
@@ -101,7 +103,7 @@ def plan_branches(flights: Sequence[Flight], archive: Path) -> list[Branch]:
     """The flights as a tree, each parent before its children (see the module docstring)."""
     if not flights:
         return []
-    prefixes, start, step = _prefixes(flights, archive)
+    prefixes, start, step, stop = _prefixes(flights, archive)
 
     def lateness(flight: Flight) -> list[float]:
         return sorted(prefixes[flight.run_id].events.values(), reverse=True)
@@ -111,7 +113,7 @@ def plan_branches(flights: Sequence[Flight], archive: Path) -> list[Branch]:
     for flight in sorted(flights, key=lateness, reverse=True):
         best: tuple[float, str] | None = None
         for other in placed:
-            shared = _shared_until(prefixes[other.run_id], prefixes[flight.run_id], start, step)
+            shared = _shared_until(prefixes[other.run_id], prefixes[flight.run_id], start, step, stop)
             if shared is not None and (best is None or shared > best[0]):
                 best = (shared, other.run_id)
         parents[flight.run_id] = (None, None) if best is None else (best[1], best[0])

@@ -24,6 +24,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
+from vtol_physics.stores import RELEASE_TIME_TOLERANCE
 
 from vtol_cosim.outputs.files import write_atomic
 from vtol_cosim.outputs.recorders import Result
@@ -109,11 +110,15 @@ def release_groups(
 
 def _release(result: Result, t_r: float, window_end: float, stores: tuple[str, ...]) -> Release:
     t = result.time
+    # The stores leave at the first communication point at or after t_r, to the tolerance the
+    # PayloadRelease FMU applies (vtol_physics/stores.py): a point within it before t_r (a release
+    # time one ulp after a grid point) is the release's, not the time before it.
+    acted = t_r - RELEASE_TIME_TOLERANCE * max(1.0, abs(t_r))
     error = result["Plant.z"] - result["Trajectory.z_ref"]
-    pre = (t >= t_r - PRE_WINDOW) & (t < t_r)
+    pre = (t >= t_r - PRE_WINDOW) & (t < acted)
     e_pre = float(np.mean(error[pre])) if pre.any() else 0.0
     noise = float(np.std(error[pre])) if pre.any() else 0.0
-    inside = (t >= t_r) & (t <= window_end)
+    inside = (t >= acted) & (t <= window_end)
     times, deviation = t[inside], np.abs(error[inside] - e_pre)
     peak = int(np.argmax(deviation))
     excursion = float(deviation[peak])
@@ -122,7 +127,7 @@ def _release(result: Result, t_r: float, window_end: float, stores: tuple[str, .
     recovered = bool(len(outside) == 0 or outside[-1] < len(times) - 1)
     recovery = 0.0 if len(outside) == 0 else float(times[min(outside[-1] + 1, len(times) - 1)] - t_r)
     mass = result.get("PayloadRelease.mass")
-    before = float(mass[t < t_r][-1]) if mass is not None and (t < t_r).any() else math.nan
+    before = float(mass[t < acted][-1]) if mass is not None and (t < acted).any() else math.nan
     after = float(mass[inside][0]) if mass is not None else math.nan
     roll = np.abs(result["Plant.phi"][inside])
     peak_roll = int(np.argmax(roll))
