@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 import pytest
-from corpus.cases import BASE_SSD, run_command
+from corpus.cases import BASE_SSD, BASE_SSV, run_command
 from corpus.fixtures import error_fmu_dir, toy_fmu_dir, workspace  # noqa: F401 (fixtures)
 from vtol_cosim.cli import main
 from vtol_cosim.errors import EXIT_BAD_INPUT, EXIT_RUN_FAILED
@@ -242,3 +242,36 @@ def test_a_branching_campaign_with_releases_after_the_stop_flies_them_all(worksp
     argv += ["--out", str(out), "--vary", "PayloadRelease.t_release_left=5,10,0.5"]
     assert main(argv) == 0
     assert list(pd.read_parquet(out / "runs.parquet")["status"]) == ["ok"] * 3
+
+
+def test_an_ssv_of_thousands_of_unknown_names_is_summarised(workspace):  # noqa: F811
+    """Each unknown name is a warning (SSP 1.0: ignored); a run prints 20 and counts the rest,
+    and its one-line messages stay short whatever a value holds."""
+    unknown = "".join(
+        f'<ssv:Parameter name="nope{k}"><ssv:Real value="1"/></ssv:Parameter>' for k in range(20_000)
+    )
+    ssv = BASE_SSV.replace("</ssv:Parameters>", unknown + "</ssv:Parameters>")
+    done = run_command(workspace.run(workspace.system(ssv=ssv)), timeout=300)
+    assert done.returncode == 0, done.stderr[-500:]
+    lines = done.stderr.splitlines()
+    assert (
+        len(lines) == 21
+        and lines[-1] == "warning: ... and 19980 more warnings (`vtol-cosim validate` lists them all)"
+    )
+
+
+def test_a_duplicate_among_many_names_is_found_in_linear_time():
+    """The duplicate check of parameter sets and connectors: 200 000 names, the twin last."""
+    from vtol_cosim.ssp.reader import _second_of_a_name
+
+    names = [f"p{k}" for k in range(200_000)] + ["p7"]
+    assert _second_of_a_name(list(range(len(names))), names) == 200_000
+
+
+def test_a_value_of_200_000_digits_is_not_echoed_whole(workspace, capsys):  # noqa: F811
+    digits = "1" * 200_000
+    ssv = BASE_SSV.replace('<ssv:Real value="1"/>', f'<ssv:Real value="{digits}"/>')
+    assert main(workspace.run(workspace.system(ssv=ssv))) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and len(err) <= 2000 and "characters left out" in err
+    assert err.startswith("vtol-cosim: error:") and "I.ssv" in err

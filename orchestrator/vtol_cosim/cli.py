@@ -117,6 +117,17 @@ def _checkpoint_options(args: argparse.Namespace) -> dict:
     }
 
 
+MAX_WARNINGS = 20  # warnings a run prints; the rest are counted (an .ssv may bind 80 000 unknown names)
+MAX_PROBLEMS = 200  # problems `validate` prints; the rest are counted
+
+
+def _at_most(items: list, limit: int, what: str) -> list:
+    """The first `limit` items and, if there are more, a line counting the others."""
+    if len(items) <= limit:
+        return items
+    return [*items[:limit], f"... and {len(items) - limit} more {what}"]
+
+
 def _names(text: str | None) -> tuple[str, ...] | None:
     """`A,B` as ("A", "B"); None stays None."""
     return None if text is None else tuple(n.strip() for n in text.split(",") if n.strip())
@@ -134,11 +145,11 @@ def _run_one(spec, label: str):
 
 def _report(run) -> None:
     unconnected = [w for w in run.warnings if w.message.startswith("input is not connected")]
-    for warning in run.warnings:
-        if warning not in unconnected:
-            print(f"warning: {warning}", file=sys.stderr)
+    others = [w for w in run.warnings if not w.message.startswith("input is not connected")]
+    for line in _at_most(others, MAX_WARNINGS, "warnings (`vtol-cosim validate` lists them all)"):
+        print(f"warning: {one_line(str(line))}", file=sys.stderr)
     if unconnected:
-        names = ", ".join(w.variable for w in unconnected)
+        names = one_line(", ".join(w.variable for w in unconnected))
         print(
             f"note: {len(unconnected)} inputs not connected, they keep their start values: {names}",
             file=sys.stderr,
@@ -217,7 +228,7 @@ def _validate(args: argparse.Namespace) -> int:
         found = read_problems + check_system(system, infos) + content_problems(infos, system.display)
     problems += [str(p) for p in found]
     errors = sum(1 for p in found if p.severity == "error") + sum(1 for p in problems if p.endswith("(XSD)"))
-    for problem in problems:
+    for problem in _at_most(problems, MAX_PROBLEMS, "problems"):
         print(one_line(problem))
     print(one_line(f"{path}: {errors} errors, {len(problems) - errors} warnings"))
     return EXIT_BAD_INPUT if errors else 0

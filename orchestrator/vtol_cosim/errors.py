@@ -22,9 +22,18 @@ EXIT_INTERNAL_ERROR = 3
 _CONTROL = re.compile(r"[\x00-\x1f\x7f]")
 
 
+MAX_LINE = 2000  # characters of a message line: a value of 200 000 digits is not echoed whole
+
+
 def one_line(text: str) -> str:
-    """`text` with line breaks and other control characters shown as escapes (\\n, \\x07)."""
-    return _CONTROL.sub(lambda m: repr(m.group())[1:-1], text)
+    """`text` with line breaks and other control characters shown as escapes (\\n, \\x07), and
+    at most MAX_LINE characters: the middle of a longer one is left out (its start names the
+    place, its end says what is wrong)."""
+    text = _CONTROL.sub(lambda m: repr(m.group())[1:-1], text)
+    if len(text) <= MAX_LINE:
+        return text
+    head, tail = text[: MAX_LINE - 500], text[-400:]
+    return f"{head}[... {len(text) - len(head) - len(tail)} characters left out ...]{tail}"
 
 
 class VtolCosimError(Exception):

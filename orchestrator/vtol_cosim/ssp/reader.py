@@ -14,10 +14,11 @@ import math
 import re
 import stat
 import zipfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
+from typing import TypeVar
 from urllib.parse import unquote, urlparse
 
 from lxml import etree
@@ -193,6 +194,9 @@ _UNSAFE_NAME = re.compile(r"[/\\\x00-\x1f\x7f]")
 INT32 = (-(2**31), 2**31 - 1)
 
 
+_Named = TypeVar("_Named")
+
+
 def _q(prefix: str, name: str) -> str:
     return f"{{{NAMESPACES[prefix]}}}{name}"
 
@@ -260,9 +264,15 @@ def _boolean(element: etree._Element, attribute: str, file: Path, default: bool)
 
 
 # -- units and parameter sets -------------------------------------------------------------------
-def _second_of_a_name(elements: list[etree._Element], names: list[str]) -> etree._Element | None:
-    """The first element whose name an earlier one already has (None if every name is unique)."""
-    return next((e for k, (e, name) in enumerate(zip(elements, names)) if name in names[:k]), None)
+def _second_of_a_name(elements: Sequence[_Named], names: list[str]) -> _Named | None:
+    """The first element whose name an earlier one already has (None if every name is unique);
+    linear, for the 80 000 names a hostile .ssv may hold."""
+    seen: set[str] = set()
+    for element, name in zip(elements, names):
+        if name in seen:
+            return element
+        seen.add(name)
+    return None
 
 
 def _read_units(units_element: etree._Element | None, file: Path) -> tuple[Unit, ...]:
@@ -544,8 +554,7 @@ def read_ssd(path: Path, archive: Path | None = None) -> System:
         raise ConfigurationError("nested systems are not supported", file=file)
     elements = system.findall("ssd:Elements/ssd:Component", NAMESPACES)
     components = tuple(_read_component(c, path.parent, file, shown) for c in elements)
-    names = [c.name for c in components]
-    duplicate = next((c for k, c in enumerate(components) if c.name in names[:k]), None)
+    duplicate = _second_of_a_name(components, [c.name for c in components])
     if duplicate is not None:
         raise ConfigurationError(
             "two components have this name",
