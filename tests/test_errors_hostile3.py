@@ -275,3 +275,62 @@ def test_a_value_of_200_000_digits_is_not_echoed_whole(workspace, capsys):  # no
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and len(err) <= 2000 and "characters left out" in err
     assert err.startswith("vtol-cosim: error:") and "I.ssv" in err
+
+
+# -- decided: what a modelDescription may not say --------------------------------------------------
+@pytest.fixture(scope="module")
+def ctoys(tmp_path_factory):
+    from corpus.cversions import build_ctoy
+    from corpus.toys import HAVE_GCC
+
+    if not HAVE_GCC:
+        pytest.skip("CToy is compiled with gcc")
+    folder = tmp_path_factory.mktemp("ctoys")
+    return {version: build_ctoy(folder, version) for version in (2, 3)}
+
+
+def _doctored(fmu: Path, folder: Path, old: str, new: str) -> Path:
+    import zipfile
+
+    with zipfile.ZipFile(fmu) as source:
+        entries = [(i.filename, source.read(i)) for i in source.infolist()]
+    text = dict(entries)["modelDescription.xml"].decode()
+    assert old in text
+    path = folder / fmu.name
+    with zipfile.ZipFile(path, "w") as target:
+        for name, data in entries:
+            target.writestr(
+                name, text.replace(old, new, 1).encode() if name == "modelDescription.xml" else data
+            )
+    return path
+
+
+@pytest.mark.parametrize(
+    "version, old, new, words",
+    [
+        (3, 'name="v" valueReference="1"', 'name="v" valueReference="0"',
+         "variables 'u' and 'v' have one value reference 0 (FMI 3.0"),
+        (3, '<Output valueReference="4"/>', '<Output valueReference="3333"/>',
+         "value reference 3333 is referred to (in ModelStructure, a dimension or a clock) but no variable"),
+        (2, '<Real start="1"/>', '<Real start="1" min="5" max="1"/>', "'k': its min 5 is above its max 1"),
+        (3, 'name="k" valueReference="2" causality="parameter" variability="fixed" start="1"',
+         'name="k" valueReference="2" causality="parameter" variability="fixed" start="1" min="5" max="1"',
+         "variable 'k': its min 5 is above its max 1"),
+    ],
+)  # fmt: skip
+def test_what_a_model_description_may_not_say_is_refused_naming_it(ctoys, tmp_path, version, old, new, words):
+    from vtol_cosim.errors import ConfigurationError
+    from vtol_cosim.plan.model_description import read_fmu_info
+
+    fmu = _doctored(ctoys[version], tmp_path, old, new)
+    with pytest.raises(ConfigurationError) as error:
+        read_fmu_info(fmu)
+    assert words in str(error.value) and str(error.value).startswith(str(fmu))
+
+
+def test_fmi2_aliases_share_a_value_reference(ctoys, tmp_path):
+    """FMI 2.0: variables of one type may share a value reference (aliases): accepted."""
+    from vtol_cosim.plan.model_description import read_fmu_info
+
+    fmu = _doctored(ctoys[2], tmp_path, 'name="v" valueReference="1"', 'name="v" valueReference="0"')
+    assert read_fmu_info(fmu).variables["v"].valueReference == 0

@@ -181,10 +181,12 @@ def read_fmu_info(path: Path) -> FmuInfo:
     """Read and check the modelDescription of a co-simulation FMU of FMI 1.0, 2.0 or 3.0.
 
     Checked, in this order: the zip and its entries (as for archives), the hardened parse (no
-    DTD), the XSD of its FMI version, a C-name modelIdentifier with a binary for this platform, unique
-    variable names. Any failure is a ConfigurationError naming the FMU. A file read before and not
-    changed since (path, device, inode, size, modification time) is not read again: a run reads
-    each FMU twice (seed, plan), a branching campaign's flights fly one kept copy (master/kept.py).
+    DTD), the XSD of its FMI version, a C-name modelIdentifier with a binary for this platform,
+    the references fmpy resolves (one it cannot is named), unique variable names, FMI 3.0 value
+    references unique, no min above its max (`_check_variables`). Any failure is a
+    ConfigurationError naming the FMU. A file read before and not changed since (path, device,
+    inode, size, modification time) is not read again: a run reads each FMU twice (seed, plan),
+    a branching campaign's flights fly one kept copy (master/kept.py).
     """
     path = Path(path)
     try:
@@ -203,16 +205,21 @@ def _read_fmu_info(path: Path) -> FmuInfo:
     _model_description(path)
     try:
         description = read_model_description(str(path), validate=False)
+    except KeyError as error:  # fmpy's lookup of a value reference no variable has: its text is the number
+        raise ConfigurationError(
+            f"modelDescription.xml: value reference {error.args[0]!r} is referred to (in ModelStructure, "
+            "a dimension or a clock) but no variable has it",
+            file=path,
+        ) from None
+    except IndexError:  # fmpy's lookup of a ModelStructure index (FMI 2.0) beyond the variables
+        raise ConfigurationError(
+            "modelDescription.xml: a ModelStructure index refers to no variable", file=path
+        ) from None
     except Exception as error:  # noqa: BLE001 - fmpy raises plain Exceptions for malformed descriptions
         raise ConfigurationError(f"modelDescription.xml: {error}", file=path) from None
     if description.coSimulation is None:
         raise ConfigurationError("not a co-simulation FMU (no co-simulation interface)", file=path)
-    names = [v.name for v in description.modelVariables]
-    duplicate = next((n for n in names if names.count(n) > 1), None)
-    if duplicate is not None:
-        raise ConfigurationError(
-            f"two variables are called {duplicate!r}", file=f"{path}!modelDescription.xml"
-        )
+    _check_variables(description, f"{path}!modelDescription.xml")
     units = {}
     for unit in description.unitDefinitions:
         base = unit.baseUnit
@@ -227,3 +234,37 @@ def _read_fmu_info(path: Path) -> FmuInfo:
             )
         )
     return FmuInfo(path, description, {v.name: v for v in description.modelVariables}, units)
+
+
+def _check_variables(description, place: str) -> None:
+    """Unique names; FMI 3.0: unique value references (but an `Alias`'s, fmpy lists aliases as
+    variables; FMI 1.0 and 2.0 let variables share one: aliases); no min above its max. A
+    ConfigurationError naming the first that is not so."""
+    names: set[str] = set()
+    references: dict[int, str] = {}
+    unique_references = fmi_version(description.fmiVersion) == "3.0"
+    for variable in description.modelVariables:
+        if variable.name in names:
+            raise ConfigurationError(f"two variables are called {variable.name!r}", file=place)
+        names.add(variable.name)
+        if unique_references and getattr(variable, "alias", None) is None:
+            other = references.setdefault(variable.valueReference, variable.name)
+            if other != variable.name:
+                raise ConfigurationError(
+                    f"variables {other!r} and {variable.name!r} have one value reference "
+                    f"{variable.valueReference} (FMI 3.0: each its own; an alias is an Alias)",
+                    file=place,
+                )
+        low, high = _number(variable.min), _number(variable.max)
+        if low is not None and high is not None and low > high:
+            raise ConfigurationError(
+                f"variable {variable.name!r}: its min {variable.min} is above its max {variable.max}",
+                file=place,
+            )
+
+
+def _number(text) -> float | None:
+    try:
+        return None if text is None else float(text)
+    except (TypeError, ValueError):
+        return None
