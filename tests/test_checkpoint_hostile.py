@@ -470,3 +470,29 @@ def test_checkpoints_with_input_extrapolation_are_refused(archive, tmp_path, cap
     for err in (saving, continuing):
         assert "checkpoints work without input extrapolation" in err
     assert not (tmp_path / "x.vck").exists() and not (tmp_path / "out").exists()
+
+
+def test_a_saved_state_the_fmu_cannot_read_is_refused_and_the_earlier_run_kept(
+    archive, saved, tmp_path, capsys
+):
+    """A signed checkpoint whose Plant state is zeros: the FMU refuses it when the run sets it, after
+    --out was claimed; the run is refused (exit 2) naming the file, and the earlier run's files are
+    put back as they were."""
+    _, data = saved
+    header, payload = _split(data)
+    with zipfile.ZipFile(io.BytesIO(payload)) as source:
+        state = source.read(f"state/{header['states'].index('Plant')}.npy")
+    forged = tmp_path / "forged.vck"
+    zeroed = state[:128] + bytes(len(state) - 128)
+    forged.write_bytes(
+        _signed(header, _npz_with(payload, f"state/{header['states'].index('Plant')}.npy", zeroed))
+    )
+    folder = tmp_path / "earlier"
+    assert main(["run", str(archive), "--out", str(folder), "--stop", str(STOP)]) == 0
+    before = {p.name: p.read_bytes() for p in folder.iterdir()}
+    capsys.readouterr()
+    err = _refused(
+        ["run", str(archive), "--out", str(folder), "--stop", str(STOP), "--from", str(forged)], capsys
+    )
+    assert err.startswith(f"vtol-cosim: error: {forged}: Plant cannot take its saved state")
+    assert {p.name: p.read_bytes() for p in folder.iterdir()} == before

@@ -38,7 +38,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from vtol_cosim.errors import ConfigurationError
+from vtol_cosim.errors import ConfigurationError, FmuError
 from vtol_cosim.master import kept
 from vtol_cosim.master.algorithms import gauss_seidel_order
 from vtol_cosim.master.checkpoint_file import Checkpoint, identity_hash
@@ -312,7 +312,12 @@ class CheckpointSession:
             self._fly_again(execution, slaves[k], k, layout)
         for k, slave in enumerate(slaves):
             if k not in changed or k in tuned:
-                slave.restore_state(checkpoint.states[slave.name], checkpoint.time)
+                try:
+                    slave.restore_state(checkpoint.states[slave.name], checkpoint.time)
+                except FmuError as error:  # a state the FMU cannot read: the file's fault, refused
+                    raise ConfigurationError(
+                        f"{slave.name} cannot take its saved state: {error}", file=self.source
+                    ) from None
         for k in sorted(tuned):
             values = dict(plan.components[k].parameters)
             for name in changed[k]:
