@@ -334,3 +334,12 @@ def test_fmi2_aliases_share_a_value_reference(ctoys, tmp_path):
 
     fmu = _doctored(ctoys[2], tmp_path, 'name="v" valueReference="1"', 'name="v" valueReference="0"')
     assert read_fmu_info(fmu).variables["v"].valueReference == 0
+
+
+def test_a_campaign_out_near_path_max_is_refused_before_it_flies(tmp_path, capsys):
+    base = f"{tmp_path}/" + "/".join("d" * 200 for _ in range(19))
+    out = f"{base}/" + "e" * (4075 - len(base) - 1)
+    assert main(["campaign", "calm", "--runs", "1", "--stop", "0.2", "--workers", "1", "--out", out]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "the path of the output folder is too long" in err[0]
+    assert not (tmp_path / ("d" * 200)).exists()

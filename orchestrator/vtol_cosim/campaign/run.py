@@ -27,9 +27,9 @@ from vtol_cosim.campaign.folder import CAMPAIGN_FILE, check_same_scenario, locke
 from vtol_cosim.campaign.rows import flight_row, row_schema
 from vtol_cosim.campaign.runner import Backend
 from vtol_cosim.campaign.spec import Campaign, Variation
-from vtol_cosim.campaign.store import PARTS_DIR, RunStore
+from vtol_cosim.campaign.store import PARTS_DIR, RUNS_FILE, RunStore
 from vtol_cosim.errors import ConfigurationError
-from vtol_cosim.outputs.files import check_encodable, refuse_link, write_atomic
+from vtol_cosim.outputs.files import check_encodable, check_fits, refuse_link, write_atomic
 from vtol_cosim.plan.checks import check_range, coerce
 from vtol_cosim.plan.model_description import read_fmu_info
 from vtol_cosim.ssp.reader import open_system
@@ -156,6 +156,8 @@ def run_campaign(
     `out_dir/runs.parquet` when this returns or raises.
     """
     check_encodable(out_dir)
+    for name in (CAMPAIGN_FILE, RUNS_FILE, f"{PARTS_DIR}/{'0' * 16}.parquet", "excursion_by_release.png"):
+        check_fits(out_dir / name, "the output folder")  # before anything flies (outputs/files.py)
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as error:
