@@ -23,7 +23,7 @@ from vtol_cosim.master.checkpoint import CheckpointSession, open_session
 from vtol_cosim.master.coupling_settings import ADAPTIVE, CouplingSettings
 from vtol_cosim.master.execution import Execution, ExecutionReport, TimeGrid
 from vtol_cosim.master.interrupts import deferred_interrupts, exit_now, raise_if_interrupted
-from vtol_cosim.master.process_guard import exits_refused
+from vtol_cosim.master.process_guard import OwnProcess, exits_refused
 from vtol_cosim.outputs.files import EarlierRun, claimed_folder, write_atomic
 from vtol_cosim.outputs.mat_file import write_mat
 from vtol_cosim.outputs.recorders import CsvSink, MemorySink, Result, Sink
@@ -275,6 +275,7 @@ def _execute(
         finally:
             exit_now(signal_number, execution.recorder.last_time)
 
+    own = OwnProcess()
     try:
         with deferred_interrupts(overdue), _working_directory_kept(), exits_refused():
             report = execution.run()
@@ -282,6 +283,7 @@ def _execute(
         failure = error
         report = execution.report
         report.wall_time = time.perf_counter() - started
+    own.guard()  # a copy an FMU forked as it was terminated or freed writes nothing (process_guard.py)
     if isinstance(failure, KeyboardInterrupt):
         failure = Interrupted(
             getattr(failure, "signal_number", signal.SIGINT),
