@@ -87,9 +87,9 @@ def _same(a, b) -> bool:
     )
 
 
-def _refused_or_same(data: bytes, original, system) -> str:
-    """'refused' (one line naming the file) or 'same' (a checkpoint that flies the flight the one
-    written flies), by what `open_session` checks before anything is flown."""
+def _checked(data: bytes, system):
+    """The checkpoint in `data` as `open_session` takes it before anything is flown, or None if
+    it is refused (in one line naming the file: any other exception fails the test)."""
     plan, grid, identity = system
     try:
         decoded = decode(data, "mutant.vck")
@@ -99,6 +99,14 @@ def _refused_or_same(data: bytes, original, system) -> str:
         message = str(error)
         assert message.startswith("mutant.vck: ") and "\n" not in message, message
         assert len(message) < 400, message
+        return None
+    return decoded
+
+
+def _refused_or_same(data: bytes, original, system) -> str:
+    """'refused' or 'same' (a checkpoint that flies the flight the one written flies)."""
+    decoded = _checked(data, system)
+    if decoded is None:
         return "refused"
     assert _same(decoded, original)
     return "same"
@@ -160,28 +168,45 @@ def _forged(header: dict, payload: bytes, rng: random.Random) -> bytes:
     return _signed(header, payload)
 
 
+def _forged_payload(header: dict, payload: bytes, rng: random.Random, hot: list[int]) -> bytes:
+    """A few payload bytes changed, most near a zip or .npy header, and the file signed again."""
+    changed = bytearray(payload)
+    base = rng.choice(hot) if rng.random() < 0.8 else rng.randrange(len(changed))
+    for _ in range(rng.randrange(1, 4)):
+        at = min(len(changed) - 1, base + rng.randrange(64))
+        changed[at] = rng.randrange(256)
+    return _signed(header, bytes(changed))
+
+
+def _refused_or_read(data: bytes, system) -> str:
+    """'refused', or 'read': what a forger signed (other numbers, flown as they are)."""
+    return "refused" if _checked(data, system) is None else "read"
+
+
 def _fuzz(saved, system, count: int, seed: int) -> dict[str, int]:
     path, data = saved
     original = read_checkpoint(path)
     header, payload = _split(data)
     header_end = data.index(b"\n", len(MAGIC))
     rng = random.Random(seed)
-    seen = {"refused": 0, "same": 0}
+    hot = [k for k in range(len(payload)) if payload[k : k + 4] in (b"PK\x03\x04", b"PK\x01\x02", b"\x93NUM")]
+    seen = {"refused": 0, "same": 0, "read": 0}
     for _ in range(count):
         seen[_refused_or_same(_mutant(data, rng, header_end), original, system)] += 1
         seen[_refused_or_same(_forged(header, payload, rng), original, system)] += 1
+        seen[_refused_or_read(_forged_payload(header, payload, rng, hot), system)] += 1
     return seen
 
 
 def test_mutated_checkpoints_are_refused_in_one_line_or_the_same(saved, system):
     seen = _fuzz(saved, system, 1500, seed=1)
-    assert seen["refused"] > 2250 and sum(seen.values()) == 3000
+    assert seen["refused"] > 3000 and sum(seen.values()) == 4500
 
 
 @pytest.mark.slow
 def test_thousands_of_mutated_checkpoints_are_refused_in_one_line_or_the_same(saved, system):
     seen = _fuzz(saved, system, 25000, seed=2)
-    assert seen["refused"] > 37500 and sum(seen.values()) == 50000
+    assert seen["refused"] > 50000 and sum(seen.values()) == 75000
 
 
 def test_a_header_edited_by_hand_is_refused_whatever_it_changes(saved):

@@ -20,6 +20,7 @@ import json
 import math
 import os
 import stat
+import struct
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -158,12 +159,12 @@ def decode(data: bytes, source: str) -> Checkpoint:
     if not isinstance(header, dict) or "format" not in header:
         raise ConfigurationError("damaged checkpoint: its header is not readable", **place)
     if header["format"] != FORMAT:
-        shown = json.dumps(header["format"])[:40]
+        shown = _shown(header["format"])
         raise ConfigurationError(
             f"checkpoint format {shown}; this vtol-cosim {__version__} reads format {FORMAT}", **place
         )
     if header.get("vtol_cosim") != __version__:
-        shown = json.dumps(header.get("vtol_cosim"))[:40].strip('"')
+        shown = _shown(header.get("vtol_cosim")).strip('"')
         raise ConfigurationError(
             f"checkpoint written by vtol-cosim {shown}, this is {__version__}: "
             "FMU states are only valid for the version that wrote them",
@@ -183,9 +184,23 @@ def decode(data: bytes, source: str) -> Checkpoint:
         raise ConfigurationError("damaged checkpoint: it does not match its checksum", **place)
     try:
         return _from_payload(header, payload)
-    except (PayloadError, ValueError, OSError, zipfile.BadZipFile, EOFError) as error:
+    except _UNREADABLE as error:
         why = str(error) if isinstance(error, PayloadError) else "its payload is not readable"
         raise ConfigurationError(f"damaged checkpoint: {why}", **place) from None
+
+
+# What reading a payload that is no checkpoint's may raise: our checks (PayloadError), numpy's
+# .npy header parser, zipfile (a damaged zip; NotImplementedError for a method, flag or zip
+# version it has not, RuntimeError for an encrypted member).
+_UNREADABLE: tuple[type[Exception], ...] = (ValueError, OSError, EOFError, struct.error, OverflowError)
+_UNREADABLE += (zipfile.BadZipFile, NotImplementedError, RuntimeError)
+
+
+def _shown(value: object) -> str:
+    """A header value for a message: a scalar as JSON, at most 40 characters; else what it is."""
+    if value is None or isinstance(value, (str, int, float, bool)):
+        return json.dumps(value)[:40]
+    return "a list" if isinstance(value, list) else "an object"
 
 
 class PayloadError(ValueError):
