@@ -331,6 +331,7 @@ def test_a_payload_that_does_not_fit_the_header_is_refused(saved):
         (rows[::-1].copy(), "not finite and increasing"),
         (np.where(np.arange(rows.shape[1]) == 0, np.nan, rows), "not finite and increasing"),
         (rows[:, :0].copy(), "does not hold its communication points"),
+        (np.where(np.arange(rows.shape[1]) == 3, np.nan, rows), "a value that is not finite"),
     ):
         out = io.BytesIO()
         np.lib.format.write_array(out, changed)

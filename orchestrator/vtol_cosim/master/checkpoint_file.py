@@ -231,6 +231,10 @@ def _from_payload(header: dict, payload: bytes) -> Checkpoint:
         raise PayloadError("its recording does not hold its communication points")
     if not (np.all(np.isfinite(times)) and np.all(np.diff(times) > 0)):
         raise PayloadError("the times of its recording are not finite and increasing")
+    if not (
+        np.isfinite(rows).all() and all(np.isfinite(arrays[f"{k}/Real"]).all() for k in ("outputs", "inputs"))
+    ):
+        raise PayloadError("its recording or buffers hold a value that is not finite (a run records none)")
     if times[0] != identity["start"] or times[-1] != time:
         raise PayloadError("its recording does not run from its start time to its time")
     kinds = {kind: {t: arrays[f"{kind}/{t}"] for t in SIGNAL_TYPES} for kind in ("outputs", "inputs")}
