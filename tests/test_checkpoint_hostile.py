@@ -55,6 +55,11 @@ def saved(archive, tmp_path_factory) -> tuple[Path, bytes]:
     return path, path.read_bytes()
 
 
+def _run(archive: Path, out: Path, *options: str) -> list[str]:
+    """`run ARCHIVE --out OUT --stop 2 OPTIONS...`."""
+    return ["run", str(archive), "--out", str(out), "--stop", str(STOP), *options]
+
+
 def _split(data: bytes) -> tuple[dict, bytes]:
     end = data.index(b"\n", len(MAGIC))
     return json.loads(data[len(MAGIC) : end]), data[end + 1 :]
@@ -362,7 +367,7 @@ def test_a_forged_checkpoint_that_does_not_fit_is_refused_before_the_folder_is_t
     folder = tmp_path / "earlier"
     folder.mkdir()
     (folder / "results.csv").write_text("the earlier run's\n")
-    argv = ["run", str(archive), "--out", str(folder), "--stop", str(STOP), "--from", str(forged)]
+    argv = _run(archive, folder, "--from", str(forged))
     assert main(argv) == EXIT_BAD_INPUT
     assert (folder / "results.csv").read_text() == "the earlier run's\n"
     assert sorted(p.name for p in folder.iterdir()) == ["results.csv"]
@@ -378,7 +383,7 @@ def test_a_checkpoint_with_a_saved_gain_edited_out_of_its_header_is_refused(arch
     header["identity"]["parameters"]["Controller"] = [p for p in pairs if p[0] != "Kp_t"]
     path.write_bytes(MAGIC + json.dumps(header, sort_keys=True).encode() + b"\n" + payload)
     out = tmp_path / "out"
-    assert main(["run", str(archive), "--out", str(out), "--stop", str(STOP), "--from", str(path)]) == 2
+    assert main(_run(archive, out, "--from", str(path))) == 2
     err = capsys.readouterr().err.strip()
     assert err == f"vtol-cosim: error: {path}: damaged checkpoint: it does not match its checksum"
     assert not out.exists()
@@ -418,7 +423,7 @@ def test_a_checkpoint_out_naming_the_runs_own_file_is_refused_before_the_flight(
     archive, tmp_path, capsys, name
 ):
     out = tmp_path / "out"
-    argv = ["run", str(archive), "--out", str(out), "--stop", str(STOP), "--checkpoint-at", str(AT)]
+    argv = _run(archive, out, "--checkpoint-at", str(AT))
     err = _refused([*argv, "--checkpoint-out", str(out / name)], capsys)
     assert f"--checkpoint-out would replace the run's own {name}" in err
     assert not out.exists()  # refused before the folder was claimed: nothing flown, nothing replaced
@@ -429,7 +434,7 @@ def test_a_checkpoint_out_reaching_the_runs_files_through_a_link_is_refused(arch
     out.mkdir()
     (out / "results.csv").write_text("the earlier run's\n")
     (tmp_path / "link").symlink_to(out)
-    argv = ["run", str(archive), "--out", str(out), "--stop", str(STOP), "--checkpoint-at", str(AT)]
+    argv = _run(archive, out, "--checkpoint-at", str(AT))
     err = _refused([*argv, "--checkpoint-out", str(tmp_path / "link" / "results.csv")], capsys)
     assert "would replace the run's own results.csv" in err
     assert (out / "results.csv").read_text() == "the earlier run's\n"
@@ -452,16 +457,7 @@ def test_a_checkpoint_out_that_cannot_be_written_is_refused_before_the_flight(
     archive, tmp_path, capsys, make, words
 ):
     (tmp_path / "out" / ".earlier-run").mkdir(parents=True)
-    argv = [
-        "run",
-        str(archive),
-        "--out",
-        str(tmp_path / "out"),
-        "--stop",
-        str(STOP),
-        "--checkpoint-at",
-        str(AT),
-    ]
+    argv = _run(archive, tmp_path / "out", "--checkpoint-at", str(AT))
     err = _refused([*argv, "--checkpoint-out", str(make(tmp_path))], capsys)
     assert words in err
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [".earlier-run"]
@@ -472,23 +468,14 @@ def test_an_out_folder_near_path_max_is_refused_before_the_flight(archive, tmp_p
     base = f"{tmp_path}/" + "/".join("d" * 200 for _ in range(19))
     out = Path(f"{base}/" + "e" * (4075 - len(base) - 1))
     assert len(str(out)) == 4075
-    err = _refused(["run", str(archive), "--out", str(out), "--stop", str(STOP)], capsys)
+    err = _refused(_run(archive, out), capsys)
     assert "the path of the output folder is too long" in err
     assert not (tmp_path / ("d" * 200)).exists()
 
 
 def test_checkpoints_with_input_extrapolation_are_refused(archive, tmp_path, capsys, saved):
     """The extrapolation's history of inputs is not in a checkpoint: refused both ways in one line."""
-    common = [
-        "run",
-        str(archive),
-        "--out",
-        str(tmp_path / "out"),
-        "--stop",
-        str(STOP),
-        "--extrapolation",
-        "2",
-    ]
+    common = _run(archive, tmp_path / "out", "--extrapolation", "2")
     saving = _refused(
         [*common, "--checkpoint-at", str(AT), "--checkpoint-out", str(tmp_path / "x.vck")], capsys
     )
@@ -514,11 +501,9 @@ def test_a_saved_state_the_fmu_cannot_read_is_refused_and_the_earlier_run_kept(
         _signed(header, _npz_with(payload, f"state/{header['states'].index('Plant')}.npy", zeroed))
     )
     folder = tmp_path / "earlier"
-    assert main(["run", str(archive), "--out", str(folder), "--stop", str(STOP)]) == 0
+    assert main(_run(archive, folder)) == 0
     before = {p.name: p.read_bytes() for p in folder.iterdir()}
     capsys.readouterr()
-    err = _refused(
-        ["run", str(archive), "--out", str(folder), "--stop", str(STOP), "--from", str(forged)], capsys
-    )
+    err = _refused(_run(archive, folder, "--from", str(forged)), capsys)
     assert err.startswith(f"vtol-cosim: error: {forged}: Plant cannot take its saved state")
     assert {p.name: p.read_bytes() for p in folder.iterdir()} == before
