@@ -112,6 +112,13 @@ def test_an_fmu_that_ends_the_process_fails_the_run_with_its_rows_kept(workspace
     assert "os._exit(0)" in json.loads((workspace.out / "summary.json").read_text())["failure"]
 
 
+def test_an_fmu_calling_sys_exit_fails_the_run_with_its_rows_kept(workspace):  # noqa: F811
+    """sys.exit(0) inside do_step: SystemExit reaches pythonfmu, which reports fmi2Fatal: exit 1."""
+    done = run_command(workspace.run(workspace.system(), "--set", "F.process=5", "--set", "F.t_fail=0.3"))
+    assert done.returncode == EXIT_RUN_FAILED and "SystemExit(0)" in done.stderr
+    assert _rows(workspace.out / "results.csv") == pytest.approx([0.0, 0.1, 0.2, 0.3])
+
+
 def test_an_fmu_that_ends_the_worker_process_fails_the_run_with_its_rows_kept(workspace):  # noqa: F811
     options = ["--set", "F.process=2", "--set", "F.t_fail=0.3", *IN_THE_WORKER]
     done = run_command(workspace.run(workspace.system(), *options))

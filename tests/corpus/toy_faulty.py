@@ -9,12 +9,13 @@ from __future__ import annotations
 import math
 import os
 import signal
+import sys
 import time
 
 from vtol_fmi import Var, VtolSlave, real
 
 NONE, RAISE, DISCARD, NAN, RAISE_AT_INIT = 0, 1, 2, 3, 4
-FORK, EXIT, GRANDCHILD, DEAF = 1, 2, 3, 4  # what `process` does to the process, once, at t_fail
+FORK, EXIT, GRANDCHILD, DEAF, SYS_EXIT = 1, 2, 3, 4, 5  # what `process` does to the process, once, at t_fail
 
 
 class Faulty(VtolSlave):
@@ -44,10 +45,10 @@ class Faulty(VtolSlave):
             "parameter",
             "1",
             "at t_fail: 1 os.fork() (both go on), 2 os._exit(0), 3 fork a child that sleeps 30 s "
-            "holding every descriptor, 4 ignore SIGTERM and sleep 30 s",
+            "holding every descriptor, 4 ignore SIGTERM and sleep 30 s, 5 sys.exit(0)",
             0,
             min=0,
-            max=4,
+            max=5,
         ),
     )
 
@@ -83,6 +84,8 @@ class Faulty(VtolSlave):
         elif self.process == GRANDCHILD and os.fork() == 0:
             time.sleep(30)
             os._exit(0)
+        elif self.process == SYS_EXIT:
+            sys.exit(0)
         elif self.process == DEAF:
             signal.signal(signal.SIGTERM, signal.SIG_IGN)
             time.sleep(30)
