@@ -473,16 +473,39 @@ def test_an_out_folder_near_path_max_is_refused_before_the_flight(archive, tmp_p
     assert not (tmp_path / ("d" * 200)).exists()
 
 
-def test_checkpoints_with_input_extrapolation_are_refused(archive, tmp_path, capsys, saved):
-    """The extrapolation's history of inputs is not in a checkpoint: refused both ways in one line."""
-    common = _run(archive, tmp_path / "out", "--extrapolation", "2")
-    saving = _refused(
-        [*common, "--checkpoint-at", str(AT), "--checkpoint-out", str(tmp_path / "x.vck")], capsys
+@pytest.mark.parametrize("order", ["1", "2"])
+def test_a_flight_with_input_extrapolation_continues_bit_for_bit(archive, tmp_path, order):
+    """The extrapolation's history is in the checkpoint (and its settings in the identity): the
+    continued flight is the uninterrupted one, results.csv byte for byte (without the history it
+    differed by 0.30)."""
+    releases = ("--set", "PayloadRelease.t_release_right=0.5", "--set", "PayloadRelease.t_release_left=1.5")
+    common = ("--extrapolation", order, *releases)
+    saved = tmp_path / "at1.vck"
+    assert main(_run(archive, tmp_path / "whole", *common)) == 0
+    assert (
+        main(
+            _run(
+                archive,
+                tmp_path / "saving",
+                *common,
+                "--checkpoint-at",
+                str(AT),
+                "--checkpoint-out",
+                str(saved),
+            )
+        )
+        == 0
     )
-    continuing = _refused([*common, "--from", str(saved[0])], capsys)
-    for err in (saving, continuing):
-        assert "checkpoints work without input extrapolation" in err
-    assert not (tmp_path / "x.vck").exists() and not (tmp_path / "out").exists()
+    assert read_checkpoint(saved).history[0].tolist() == [0.97, 0.98, 0.99]  # the last three pushed
+    assert main(_run(archive, tmp_path / "continued", *common, "--from", str(saved))) == 0
+    whole = (tmp_path / "whole" / "results.csv").read_bytes()
+    assert (tmp_path / "continued" / "results.csv").read_bytes() == whole
+
+
+def test_a_checkpoint_continued_with_other_extrapolation_is_refused(archive, saved, tmp_path, capsys):
+    err = _refused(_run(archive, tmp_path / "out", "--extrapolation", "2", "--from", str(saved[0])), capsys)
+    assert "taken with input extrapolation (order, lead, per input) none, this run has [2, 0.5, []]" in err
+    assert not (tmp_path / "out").exists()
 
 
 def test_a_saved_state_the_fmu_cannot_read_is_refused_and_the_earlier_run_kept(

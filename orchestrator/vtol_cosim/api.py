@@ -176,7 +176,7 @@ def run_scenario(spec: ScenarioSpec, progress: Callable[[float], None] | None = 
         out = None if spec.out_dir is None else Path(os.path.abspath(spec.out_dir))
         session = open_session(
             plan, grid, spec.algorithm, spec.checkpoints, spec.resume_from, spec.keep_instances,
-            spec.coupling.extrapolation.active, (out, RUN_FILES),
+            spec.coupling.extrapolation, (out, RUN_FILES),
         )  # fmt: skip
         if algorithm is None:  # what could not be made before the checks fails here, in their order
             algorithm = _algorithm(spec, grid)

@@ -1094,19 +1094,6 @@ def _(ws):
     return ws.run(ws.system(), "--checkpoint-at", "0.5")
 
 
-@case("checkpoint-with-input-extrapolation", "--extrapolation/--extrapolate", "without input extrapolation")
-def _(ws):
-    return ws.run(
-        ws.system(),
-        "--extrapolation",
-        "2",
-        "--checkpoint-at",
-        "0.5",
-        "--checkpoint-out",
-        str(ws.root / "at.vck"),
-    )
-
-
 @case("out-near-path-max", "the path of the output folder is too long")
 def _(ws):
     base = f"{ws.root}/" + "/".join("d" * 200 for _ in range(19))

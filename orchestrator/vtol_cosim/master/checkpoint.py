@@ -43,6 +43,7 @@ from vtol_cosim.master import kept
 from vtol_cosim.master.algorithms import gauss_seidel_order
 from vtol_cosim.master.checkpoint_file import Checkpoint, identity_hash
 from vtol_cosim.master.checkpoint_header import COUNTERS
+from vtol_cosim.master.extrapolation import ExtrapolationSettings
 from vtol_cosim.master.routing import Router, SignalBuffers
 from vtol_cosim.master.slave import Slave
 from vtol_cosim.outputs.files import check_file_path
@@ -63,9 +64,13 @@ def _file_digest(path: Path) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
-def system_identity(plan: Plan, grid: TimeGrid, algorithm: str) -> dict:
-    """What fixes a run's prefix: the SSD's bytes, each FMU (GUID, file hash), start, step, algorithm;
-    and, under "parameters", every component's parameter values (a branch may change some)."""
+def system_identity(
+    plan: Plan, grid: TimeGrid, algorithm: str, extrapolation: ExtrapolationSettings | None = None
+) -> dict:
+    """What fixes a run's prefix: the SSD's bytes, each FMU (GUID, file hash), start, step, algorithm
+    and its input extrapolation (None: none); and, under "parameters", every component's parameter
+    values (a branch may change some)."""
+    extrapolating = extrapolation is not None and extrapolation.active
     return {
         "ssd_sha256": hashlib.sha256(Path(plan.system.ssd_path).read_bytes()).hexdigest(),
         "components": [
@@ -79,6 +84,13 @@ def system_identity(plan: Plan, grid: TimeGrid, algorithm: str) -> dict:
         "start": grid.start,
         "step": grid.step,
         "algorithm": algorithm,
+        "extrapolation": [
+            extrapolation.order,
+            extrapolation.lead,
+            [[given.name, given.order, given.lead] for given in extrapolation.per_input],
+        ]
+        if extrapolating
+        else None,
         "parameters": {c.name: [[n, v] for n, v in c.parameters] for c in plan.components},
     }
 
@@ -147,10 +159,17 @@ def check_resumable(checkpoint: Checkpoint, identity: dict, grid: TimeGrid, sour
         raise ConfigurationError(
             "the checkpoint is of another system: its SSD differs from this one", **place
         )
-    for key, option in (("start", "start time"), ("step", "--step"), ("algorithm", "--algorithm")):
+    options = (
+        ("start", "start time"),
+        ("step", "--step"),
+        ("algorithm", "--algorithm"),
+        ("extrapolation", "input extrapolation (order, lead, per input)"),
+    )
+    for key, option in options:
         if saved[key] != identity[key]:
+            before, now = ("none" if v is None else v for v in (saved[key], identity[key]))
             raise ConfigurationError(
-                f"the checkpoint was taken with {option} {saved[key]}, this run has {identity[key]}", **place
+                f"the checkpoint was taken with {option} {before}, this run has {now}", **place
             )
     raise ConfigurationError("the checkpoint is of another system", **place)
 
@@ -245,6 +264,7 @@ class CheckpointSession:
             {k: v.copy() for k, v in execution.buffers.outputs.items()},
             {k: v.copy() for k, v in execution.buffers.inputs.items()},
             self.memory.rows(),
+            _history(execution),
         )
         dict(self.saves)[t](checkpoint)
 
@@ -309,6 +329,7 @@ class CheckpointSession:
                 )
         tuned = self._tuned(plan, changed, execution.grid)
         for k in changed.keys() - tuned:
+            _refuse_extrapolated(execution, k, changed[k], self.source)
             self._fly_again(execution, slaves[k], k, layout)
         for k, slave in enumerate(slaves):
             if k not in changed or k in tuned:
@@ -325,6 +346,10 @@ class CheckpointSession:
         for kind in ("outputs", "inputs"):
             for t, values in getattr(checkpoint, kind).items():
                 getattr(execution.buffers, kind)[t][:] = values
+        extrapolator = getattr(execution.algorithm, "extrapolator", None)
+        if extrapolator is not None:
+            times, inputs = checkpoint.history
+            extrapolator.restore((tuple(times.tolist()), tuple(row.copy() for row in inputs)))
         execution.recorder.replay(rows if adopted else rows[1:])  # row 0: recorded when initialised
         report = execution.report
         report.grid_steps = checkpoint.counters["grid_steps"]
@@ -399,6 +424,28 @@ class CheckpointSession:
                 )
 
 
+def _history(execution: Execution) -> tuple[np.ndarray, np.ndarray]:
+    """The input extrapolation's history (extrapolated_jacobi.py), empty without one."""
+    extrapolator = getattr(execution.algorithm, "extrapolator", None)
+    if extrapolator is None:
+        return np.zeros(0), np.zeros((0, 0))
+    times, inputs = extrapolator.state()
+    return np.array(times, dtype=np.float64), np.array(inputs, dtype=np.float64)
+
+
+def _refuse_extrapolated(execution: Execution, k: int, names: list[str], source: str) -> None:
+    """A component flown again gets the recorded outputs routed as they were, not the predictions
+    of an input extrapolation: one with an extrapolated input is refused, not flown wrongly."""
+    extrapolator = getattr(execution.algorithm, "extrapolator", None)
+    offsets = execution.plan.input_offsets["Real"]
+    if extrapolator is not None and extrapolator.orders[offsets[k] : offsets[k + 1]].any():
+        raise ConfigurationError(
+            f"{execution.plan.components[k].name}'s changed parameters ({', '.join(names)}) would have "
+            "it flown again over the prefix, which cannot be done with its inputs extrapolated",
+            file=source,
+        )
+
+
 def open_session(
     plan: Plan,
     grid: TimeGrid,
@@ -406,15 +453,15 @@ def open_session(
     save_at: tuple[tuple[float, Path], ...],
     resume_from: Path | None,
     keep: bool = False,
-    extrapolating: bool = False,
+    extrapolation: ExtrapolationSettings | None = None,
     out: tuple[Path | None, tuple[str, ...]] = (None, ()),
 ) -> CheckpointSession | None:
     """The run's checkpoints, all checked before anything runs: None when it has none.
 
     `save_at`: (time, file) of each checkpoint to write; `resume_from`: a checkpoint file to continue;
-    `keep`: leave the FMU instances to the next run in this process (kept.py); `extrapolating`:
-    the run extrapolates its inputs (refused: the extrapolation's history is not in a checkpoint);
-    `out`: the run's output folder and the files it writes there (a checkpoint may not be one).
+    `keep`: leave the FMU instances to the next run in this process (kept.py); `extrapolation`:
+    the run's input extrapolation (its history is saved and restored with the rest); `out`: the
+    run's output folder and the files it writes there (a checkpoint may not be one).
     """
     if not save_at and resume_from is None:
         return None
@@ -426,14 +473,8 @@ def open_session(
             f"checkpoints work with {' and '.join(STATELESS_ALGORITHMS)}, not {algorithm}",
             element="--algorithm",
         )
-    if extrapolating:
-        raise ConfigurationError(
-            "checkpoints work without input extrapolation (its history of inputs is not in a "
-            "checkpoint, so a continued flight would differ)",
-            element="--extrapolation/--extrapolate",
-        )
     require_state_support(plan)
-    identity = system_identity(plan, grid, algorithm)
+    identity = system_identity(plan, grid, algorithm, extrapolation)
     resume = None
     if resume_from is not None:
         resume = read_checkpoint(resume_from)
@@ -462,5 +503,7 @@ def check_fits(checkpoint: Checkpoint, plan: Plan, source: str) -> None:
     fits = checkpoint.rows.shape[1] == len(plan.columns) + 1 and all(
         getattr(checkpoint, kind)[t].shape == (sizes[kind][t][-1],) for kind in sizes for t in SIGNAL_TYPES
     )
+    history = checkpoint.history[1]
+    fits = fits and (not len(history) or history.shape[1] == plan.input_offsets["Real"][-1])
     if not fits or sorted(checkpoint.states) != sorted(c.name for c in plan.components):
         raise ConfigurationError("damaged checkpoint: it does not fit the system", file=source)

@@ -31,6 +31,7 @@ import numpy as np
 from vtol_cosim import __version__
 from vtol_cosim.errors import ConfigurationError
 from vtol_cosim.master.checkpoint_header import HeaderError, check_header
+from vtol_cosim.master.extrapolation import MAX_ORDER
 from vtol_cosim.master.routing import DTYPES
 from vtol_cosim.outputs.files import write_atomic
 from vtol_cosim.plan.resolve import SIGNAL_TYPES
@@ -48,7 +49,9 @@ class Checkpoint:
     `identity`: what fixed the run (see `checkpoint.system_identity`); `states`: each component's
     serialised FMU state; `outputs`/`inputs`: the signal buffers per type; `rows`: every recorded
     row up to and including `time` (column 0 the time); `counters`: the execution report's grid
-    steps, communication points and initialisation iterations.
+    steps, communication points and initialisation iterations; `history`: with input
+    extrapolation, its history (the times and the Real inputs routed at them, one row each; none
+    without extrapolation).
     """
 
     identity: dict
@@ -58,6 +61,7 @@ class Checkpoint:
     outputs: dict[str, np.ndarray]
     inputs: dict[str, np.ndarray]
     rows: np.ndarray
+    history: tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros((0, 0)))
 
     @property
     def system_hash(self) -> str:
@@ -72,7 +76,8 @@ def identity_hash(identity: dict) -> str:
 
 def encode(checkpoint: Checkpoint) -> bytes:
     """The file's bytes: magic, header line, payload (same checkpoint, same bytes)."""
-    arrays = {"rows": checkpoint.rows}
+    times, inputs = checkpoint.history
+    arrays = {"rows": checkpoint.rows, "history/times": times, "history/inputs": inputs}
     for kind in ("outputs", "inputs"):
         arrays.update({f"{kind}/{t}": a for t, a in getattr(checkpoint, kind).items()})
     names = sorted(checkpoint.states)
@@ -217,7 +222,11 @@ def _unique_keys(pairs: list[tuple[str, object]]) -> dict:
 
 def _from_payload(header: dict, payload: bytes) -> Checkpoint:
     identity, time, counters = header["identity"], float(header["time"]), header["counters"]
-    expected: dict[str, tuple[Any, int]] = {"rows": (np.float64, 2)}
+    expected: dict[str, tuple[Any, int]] = {
+        "rows": (np.float64, 2),
+        "history/times": (np.float64, 1),
+        "history/inputs": (np.float64, 2),
+    }
     for kind in ("outputs", "inputs"):
         expected.update({f"{kind}/{t}": (DTYPES[t], 1) for t in SIGNAL_TYPES})
     expected.update({f"state/{k}": (np.uint8, 1) for k in range(len(header["states"]))})
@@ -237,9 +246,27 @@ def _from_payload(header: dict, payload: bytes) -> Checkpoint:
         raise PayloadError("its recording or buffers hold a value that is not finite (a run records none)")
     if times[0] != identity["start"] or times[-1] != time:
         raise PayloadError("its recording does not run from its start time to its time")
+    history = (arrays["history/times"], arrays["history/inputs"])
+    _check_history(history, time, identity["extrapolation"] is not None)
     kinds = {kind: {t: arrays[f"{kind}/{t}"] for t in SIGNAL_TYPES} for kind in ("outputs", "inputs")}
     states = {name: arrays[f"state/{k}"].tobytes() for k, name in enumerate(header["states"])}
-    return Checkpoint(identity, time, dict(counters), states, kinds["outputs"], kinds["inputs"], rows)
+    return Checkpoint(
+        identity, time, dict(counters), states, kinds["outputs"], kinds["inputs"], rows, history
+    )
+
+
+def _check_history(history: tuple[np.ndarray, np.ndarray], time: float, extrapolating: bool) -> None:
+    """An extrapolation's history: 1 to MAX_ORDER + 1 finite rows at increasing times up to
+    `time`, one per time; none without extrapolation."""
+    times, inputs = history
+    if not extrapolating:
+        if len(times) or inputs.size:
+            raise PayloadError("it holds an extrapolation history, but its run extrapolated nothing")
+        return
+    fits = 1 <= len(times) == inputs.shape[0] <= MAX_ORDER + 1
+    ordered = bool(np.all(np.diff(times) > 0)) and fits and times[-1] <= time
+    if not (ordered and np.isfinite(times).all() and np.isfinite(inputs).all()):
+        raise PayloadError("its extrapolation history is not one of a run's")
 
 
 def _members(payload: bytes, expected: dict[str, tuple[Any, int]]) -> dict[str, np.ndarray]:

@@ -21,7 +21,7 @@ _SHA256 = re.compile(r"[0-9a-f]{64}")
 HEADER_FIELDS = {
     "format", "vtol_cosim", "identity", "time", "counters", "states", "payload_bytes", "sha256",
 }  # fmt: skip
-IDENTITY_FIELDS = {"ssd_sha256", "components", "start", "step", "algorithm", "parameters"}
+IDENTITY_FIELDS = {"ssd_sha256", "components", "start", "step", "algorithm", "extrapolation", "parameters"}
 COMPONENT_FIELDS = {"name", "guid", "fmu_sha256"}
 
 
@@ -49,6 +49,7 @@ def check_header(header: Any) -> None:
     if not identity["step"] > 0:
         raise HeaderError("identity.step is not positive")
     _text(identity["algorithm"], "identity.algorithm")
+    _extrapolation(identity["extrapolation"])
     components = identity["components"]
     if not isinstance(components, list) or not components:
         raise HeaderError("identity.components is not a list of components")
@@ -88,7 +89,7 @@ def _count(value: object, what: str) -> None:
 
 
 def _number(value: Any, what: str) -> None:
-    if type(value) not in (int, float) or not math.isfinite(value) or abs(value) > 1e300:
+    if not _finite(value):
         raise HeaderError(f"{what} is not a finite number")
 
 
@@ -99,6 +100,27 @@ def _names(value: object, what: str) -> None:
         _text(name, what)
     if len(set(value)) != len(value):
         raise HeaderError(f"{what} has a name twice")
+
+
+def _extrapolation(value: Any) -> None:
+    """None (no input extrapolation), or [order, lead, [[input, order, lead or None], ...]]."""
+    if value is None:
+        return
+    what = "identity.extrapolation is not [order, lead, [[input, order, lead], ...]]"
+    if not (isinstance(value, list) and len(value) == 3 and isinstance(value[2], list)):
+        raise HeaderError(what)
+    given = [["the run's", value[0], value[1]], *value[2]]
+    for entry in given:
+        if not (isinstance(entry, list) and len(entry) == 3):
+            raise HeaderError(what)
+        name, order, lead = entry
+        if type(order) is not int or not 0 <= order <= 2 or not (lead is None or _finite(lead)):
+            raise HeaderError(what)
+        _text(name, "identity.extrapolation's input")
+
+
+def _finite(value: Any) -> bool:
+    return type(value) in (int, float) and math.isfinite(value) and abs(value) <= 1e300
 
 
 def _parameters(parameters: object, components: list[str]) -> None:
