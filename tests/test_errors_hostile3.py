@@ -350,3 +350,14 @@ def test_a_campaign_out_near_path_max_is_refused_before_it_flies(tmp_path, capsy
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "the path of the output folder is too long" in err[0]
     assert not (tmp_path / ("d" * 200)).exists()
+
+
+def test_a_release_at_the_start_has_no_mass_before_and_summary_json_says_null(scenario_archive, tmp_path):
+    """A release within the FMU's tolerance of the start acts at the start: no point lies before it,
+    so its mass before is NaN, written as null (it was 'Out of range float values are not JSON
+    compliant: nan', or the mass after shown as before)."""
+    out = tmp_path / "out"
+    argv = ["run", str(scenario_archive("simultaneous")), "--out", str(out), "--stop", "0.3"]
+    assert main([*argv, "--set", "PayloadRelease.t_release_left=1e-10"]) == 0
+    first = json.loads((out / "summary.json").read_text())["releases"][0]
+    assert first["mass_before"] is None and first["mass_after"] > 0

@@ -79,12 +79,23 @@ class FlightSummary:
     warnings: tuple[str, ...] = field(default=())
 
     def to_json(self) -> str:
-        record = {**asdict(self), "units": UNITS_NOTE}
+        """JSON, a figure that has no value (NaN: a release with no point before it) as null."""
+        record = _nulls_for_nan({**asdict(self), "units": UNITS_NOTE})
         return json.dumps(record, indent=2, allow_nan=False, default=_json_default)
 
     def write(self, path: Path) -> Path:
         """summary.json, written as outfiles.write_atomic writes (a link there is replaced, not followed)."""
         return write_atomic(path, (self.to_json() + "\n").encode("utf-8"))
+
+
+def _nulls_for_nan(value):
+    if isinstance(value, dict):
+        return {k: _nulls_for_nan(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_nulls_for_nan(v) for v in value]
+    if isinstance(value, (float, np.floating)) and not math.isfinite(value):
+        return None
+    return value
 
 
 def _json_default(value):
