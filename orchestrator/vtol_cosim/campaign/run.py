@@ -156,7 +156,9 @@ def run_campaign(
     `out_dir/runs.parquet` when this returns or raises.
     """
     check_encodable(out_dir)
-    for name in (CAMPAIGN_FILE, RUNS_FILE, f"{PARTS_DIR}/{'0' * 16}.parquet", "excursion_by_release.png"):
+    written = [CAMPAIGN_FILE, RUNS_FILE, f"{PARTS_DIR}/{'0' * 16}.parquet", "excursion_by_release.png"]
+    written += [f"excursion_vs_{variation.name}.png" for variation in prepared.campaign.variations]
+    for name in written:
         check_fits(out_dir / name, "the output folder")  # before anything flies (outputs/files.py)
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
