@@ -122,25 +122,42 @@ def write_checkpoint(path: Path, checkpoint: Checkpoint) -> Path:
 
 
 def read_checkpoint(path: Path) -> Checkpoint:
-    """The checkpoint in `path`, or a one-line ConfigurationError naming the file and what is wrong."""
+    """The checkpoint in `path`, or a one-line ConfigurationError naming the file and what is wrong.
+    A file that is not a regular one is never opened; the file opened is checked again, opened
+    without blocking (a FIFO swapped in after the look would block the run), and its magic line
+    is read before the rest (a large file of anything else is not read whole)."""
     place = {"file": str(path)}
+    flags = (
+        os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0) | getattr(os, "O_CLOEXEC", 0)
+    )
     try:
-        mode = os.stat(path).st_mode
+        if not stat.S_ISREG(os.stat(path).st_mode):  # a folder, FIFO or device is never opened
+            raise ConfigurationError(
+                "not a checkpoint: not a regular file (a folder, FIFO or device)", **place
+            )
+        fd = os.open(path, flags)
     except OSError as error:
         raise ConfigurationError(f"cannot read the checkpoint: {error.strerror}", **place) from None
-    if not stat.S_ISREG(mode):
-        raise ConfigurationError("not a checkpoint: not a regular file (a folder, FIFO or device)", **place)
-    try:
-        with open(path, "rb") as stream:
-            size = os.fstat(stream.fileno()).st_size
-            if size > MAX_BYTES:
-                raise ConfigurationError(
-                    f"not a checkpoint: {size} bytes, more than the {MAX_BYTES} a checkpoint may have",
-                    **place,
-                )
-            data = stream.read(MAX_BYTES + 1)
-    except OSError as error:
-        raise ConfigurationError(f"cannot read the checkpoint: {error.strerror}", **place) from None
+    info = os.fstat(fd)
+    if not stat.S_ISREG(info.st_mode) or info.st_size > MAX_BYTES:
+        os.close(fd)
+        if not stat.S_ISREG(info.st_mode):
+            raise ConfigurationError(
+                "not a checkpoint: not a regular file (a folder, FIFO or device)", **place
+            )
+        raise ConfigurationError(
+            f"not a checkpoint: {info.st_size} bytes, more than the {MAX_BYTES} a checkpoint may have",
+            **place,
+        )
+    with os.fdopen(fd, "rb") as stream:
+        try:
+            data = stream.read(len(MAGIC))
+            if data == MAGIC:
+                data += stream.read(MAX_BYTES + 1 - len(MAGIC))
+        except OSError as error:
+            raise ConfigurationError(f"cannot read the checkpoint: {error.strerror}", **place) from None
+        except MemoryError:
+            raise ConfigurationError("cannot read the checkpoint: not enough memory", **place) from None
     return decode(data, str(path))
 
 
