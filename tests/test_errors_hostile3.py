@@ -102,14 +102,17 @@ def test_an_fmu_that_forks_in_a_step_leaves_every_row_once(workspace, processes)
     assert _rows(workspace.out / "results.csv") == pytest.approx([k / 10 for k in range(ROWS)])
 
 
-def test_an_fmu_that_ends_the_process_fails_the_run_with_its_rows_kept(workspace):  # noqa: F811
-    """os._exit(0) inside do_step at 0.3 s: refused, the step fails, exit 1 with the line saying
-    so, the rows up to 0.3 s kept and summary.json saying why."""
-    done = run_command(workspace.run(workspace.system(), "--set", "F.process=2", "--set", "F.t_fail=0.3"))
+@pytest.mark.parametrize("process, call", [("2", "os._exit(0)"), ("6", "os.execv('/bin/true', ...)")])
+def test_an_fmu_that_ends_the_process_fails_the_run_with_its_rows_kept(workspace, process, call):  # noqa: F811
+    """os._exit(0) (or os.execv) inside do_step at 0.3 s: refused, the step fails, exit 1 with
+    the line saying so, the rows up to 0.3 s kept and summary.json saying why."""
+    done = run_command(
+        workspace.run(workspace.system(), "--set", f"F.process={process}", "--set", "F.t_fail=0.3")
+    )
     assert done.returncode == EXIT_RUN_FAILED
-    assert done.stderr.count("\n") == 1 and "os._exit(0) called inside an FMU: refused" in done.stderr
+    assert done.stderr.count("\n") == 1 and f"{call} called inside an FMU: refused" in done.stderr
     assert _rows(workspace.out / "results.csv") == pytest.approx([0.0, 0.1, 0.2, 0.3])
-    assert "os._exit(0)" in json.loads((workspace.out / "summary.json").read_text())["failure"]
+    assert call in json.loads((workspace.out / "summary.json").read_text())["failure"]
 
 
 def test_an_fmu_calling_sys_exit_fails_the_run_with_its_rows_kept(workspace):  # noqa: F811

@@ -15,7 +15,7 @@ import time
 from vtol_fmi import Var, VtolSlave, real
 
 NONE, RAISE, DISCARD, NAN, RAISE_AT_INIT = 0, 1, 2, 3, 4
-FORK, EXIT, GRANDCHILD, DEAF, SYS_EXIT = 1, 2, 3, 4, 5  # what `process` does to the process, once, at t_fail
+FORK, EXIT, GRANDCHILD, DEAF, SYS_EXIT, EXEC = 1, 2, 3, 4, 5, 6  # what `process` does to the process, once, at t_fail
 
 
 class Faulty(VtolSlave):
@@ -45,10 +45,11 @@ class Faulty(VtolSlave):
             "parameter",
             "1",
             "at t_fail: 1 os.fork() (both go on), 2 os._exit(0), 3 fork a child that sleeps 30 s "
-            "holding every descriptor, 4 ignore SIGTERM and sleep 30 s, 5 sys.exit(0)",
+            "holding every descriptor, 4 ignore SIGTERM and sleep 30 s, 5 sys.exit(0), "
+            "6 os.execv('/bin/true')",
             0,
             min=0,
-            max=5,
+            max=6,
         ),
     )
 
@@ -84,6 +85,8 @@ class Faulty(VtolSlave):
         elif self.process == GRANDCHILD and os.fork() == 0:
             time.sleep(30)
             os._exit(0)
+        elif self.process == EXEC:
+            os.execv("/bin/true", ["true"])
         elif self.process == SYS_EXIT:
             sys.exit(0)
         elif self.process == DEAF:

@@ -7,10 +7,11 @@ end it. Two guards, both for the time of one flight:
   point (`guard`); in a process an FMU forked from the flight (both go on from the same step)
   it ends that process at once with `os._exit`, before it records, writes or answers anything,
   so the flight's rows are written once, by the flight's own process, which goes on.
-- `exits_refused()`: while the block runs, `os._exit` called by code outside vtol_cosim in the
-  flight's own process raises `ProcessExitRefused` instead of ending it: the FMU's step fails
-  with that error (the master reports the failed step, exit 1) and every recorded row and the
-  summary are written. Forked children and our own code end as they ask.
+- `exits_refused()`: while the block runs, `os._exit` (or an `os.exec*`, which would replace
+  the program) called by code outside vtol_cosim in the flight's own process raises
+  `ProcessExitRefused` instead: the FMU's step fails with that error (the master reports the
+  failed step, exit 1) and every recorded row and the summary are written. Forked children and
+  our own code end (or exec) as they ask.
 """
 
 from __future__ import annotations
@@ -41,20 +42,32 @@ class OwnProcess:
 
 @contextmanager
 def exits_refused() -> Iterator[None]:
-    """`os._exit` from outside vtol_cosim in this process raises `ProcessExitRefused` in the block."""
-    real_exit, own = os._exit, os.getpid()
+    """`os._exit`, `os.execv` and `os.execve` (which every `os.exec*` calls) from outside vtol_cosim
+    in this process raise `ProcessExitRefused` in the block: an FMU can neither end the flight's
+    process nor replace it with another program (a process it forked may do either)."""
+    own = os.getpid()
+    real = {name: getattr(os, name) for name in _ENDING}
 
-    def refused_exit(status: int) -> None:
-        caller = sys._getframe(1).f_globals.get("__name__", "")
-        if os.getpid() != own or caller == "vtol_cosim" or caller.startswith("vtol_cosim."):
-            real_exit(status)
-        raise ProcessExitRefused(
-            f"os._exit({status}) called inside an FMU: refused (it would end the co-simulation "
-            "without its results)"
-        )
+    def refusing(name: str):
+        def call(*args):
+            caller = sys._getframe(1).f_globals.get("__name__", "")
+            if os.getpid() != own or caller == "vtol_cosim" or caller.startswith("vtol_cosim."):
+                return real[name](*args)
+            shown = f"{args[0]}" if name == "_exit" else f"{args[0]!r}, ..."
+            raise ProcessExitRefused(
+                f"os.{name}({shown}) called inside an FMU: refused (it would end the co-simulation "
+                "without its results)"
+            )
 
-    os._exit = refused_exit  # type: ignore[assignment]
+        return call
+
+    for name in _ENDING:
+        setattr(os, name, refusing(name))
     try:
         yield
     finally:
-        os._exit = real_exit
+        for name, function in real.items():
+            setattr(os, name, function)
+
+
+_ENDING = ("_exit", "execv", "execve")  # what ends or replaces the process in os
