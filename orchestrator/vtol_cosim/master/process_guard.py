@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import os
 import sys
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -42,16 +43,18 @@ class OwnProcess:
 
 @contextmanager
 def exits_refused() -> Iterator[None]:
-    """`os._exit`, `os.execv` and `os.execve` (which every `os.exec*` calls) from outside vtol_cosim
-    in this process raise `ProcessExitRefused` in the block: an FMU can neither end the flight's
-    process nor replace it with another program (a process it forked may do either)."""
-    own = os.getpid()
+    """`os._exit`, `os.execv` and `os.execve` (which every `os.exec*` calls) from outside vtol_cosim,
+    in this process and the thread that flies, raise `ProcessExitRefused` in the block: an FMU's
+    step can neither end the flight's process nor replace its program (a process it forked may,
+    and other threads: a test harness's timeout, the watchdog of interrupts.py)."""
+    own, flying = os.getpid(), threading.get_ident()
     real = {name: getattr(os, name) for name in _ENDING}
 
     def refusing(name: str):
         def call(*args):
             caller = sys._getframe(1).f_globals.get("__name__", "")
-            if os.getpid() != own or caller == "vtol_cosim" or caller.startswith("vtol_cosim."):
+            ours = caller == "vtol_cosim" or caller.startswith("vtol_cosim.")
+            if os.getpid() != own or threading.get_ident() != flying or ours:
                 return real[name](*args)
             shown = f"{args[0]}" if name == "_exit" else f"{args[0]!r}, ..."
             raise ProcessExitRefused(
