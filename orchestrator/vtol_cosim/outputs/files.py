@@ -15,9 +15,10 @@
   against another run writing it at the same time (`locked_folder`, as a campaign's folder is),
   and the files of an earlier run (`names`) set aside, so nothing stale is left beside the new
   results: removed when the run ends, put back if it was refused before it flew.
-- `check_file_path(path, what, taken)`: a file the run writes elsewhere (a checkpoint) checked
-  before the flight as `claimed_folder` checks the folder: its folder exists and is writable, it
-  is not a folder, its name fits, and it is none of the run's own files (`taken`).
+- `check_file_path(path, what, out, names)`: a file the run writes besides its results (a
+  checkpoint) checked before the flight as `claimed_folder` checks the folder: its name encodes
+  and fits, it is not a folder, its folder exists and is writable (or is the output folder), and
+  it is none of the run's own files (`names` in `out`, the lock, the output folder itself).
 """
 
 from __future__ import annotations
@@ -102,14 +103,14 @@ def check_file_path(path: Path, what: str, out: Path | None = None, names: Itera
             raise ConfigurationError(
                 f"{what} would replace the run's own {absolute.name}: name another file", file=_shown(path)
             )
-        if folder == Path(os.path.abspath(out)):
-            return  # the run creates it (claimed_folder) and checks it as its output folder
+    if absolute.is_dir():
+        raise ConfigurationError(f"{what} is a folder, not a file", file=_shown(path))
+    if out is not None and folder == Path(os.path.abspath(out)):
+        return  # the run creates it (claimed_folder) and checks it as its output folder
     if not folder.is_dir():
         raise ConfigurationError(f"the folder of {what} does not exist", file=_shown(path))
     if not os.access(folder, os.W_OK | os.X_OK):
         raise ConfigurationError(f"the folder of {what} is not writable", file=_shown(path))
-    if absolute.is_dir():
-        raise ConfigurationError(f"{what} is a folder, not a file", file=_shown(path))
 
 
 def check_encodable(path: Path, what: str = "the output folder") -> None:
