@@ -70,7 +70,7 @@ def system_identity(
     """What fixes a run's prefix: the SSD's bytes, each FMU (GUID, file hash), start, step, algorithm
     and its input extrapolation (None: none); and, under "parameters", every component's parameter
     values (a branch may change some)."""
-    extrapolating = extrapolation is not None and extrapolation.active
+    settings = extrapolation if extrapolation is not None and extrapolation.active else None
     return {
         "ssd_sha256": hashlib.sha256(Path(plan.system.ssd_path).read_bytes()).hexdigest(),
         "components": [
@@ -84,13 +84,9 @@ def system_identity(
         "start": grid.start,
         "step": grid.step,
         "algorithm": algorithm,
-        "extrapolation": [
-            extrapolation.order,
-            extrapolation.lead,
-            [[given.name, given.order, given.lead] for given in extrapolation.per_input],
-        ]
-        if extrapolating
-        else None,
+        "extrapolation": None
+        if settings is None
+        else [settings.order, settings.lead, [[i.name, i.order, i.lead] for i in settings.per_input]],
         "parameters": {c.name: [[n, v] for n, v in c.parameters] for c in plan.components},
     }
 
