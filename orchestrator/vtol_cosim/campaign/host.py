@@ -23,7 +23,11 @@ calls on its stdin and answering on its stdout. Why a process of our own:
 The child runs in a session of its own, so a Ctrl-C at the terminal reaches only the scheduling
 process, which decides what to stop and kills its hosts itself; a child whose parent is gone ends
 at the end of its input. Anything the flight prints goes to stderr, never into the replies.
-A call may have a timeout: the child's process group is then killed (`HostTimedOut`). Every child
+A call may have a timeout: the child's process group is then killed (`HostTimedOut`). A child
+that ends without answering is noticed when it ends, not when its reply pipe closes (a process
+an FMU forked may hold it open): its group is killed after a second (`_receive`); a child that
+is recycled or closed takes its group with it; a copy of the child an FMU forks answers nothing
+(master/process_guard.py). Every child
 gets a private TMPDIR, removed when it ends, so a killed flight leaves no unpacked FMU behind.
 """
 
