@@ -255,6 +255,8 @@ def _from_payload(header: dict, payload: bytes) -> Checkpoint:
         raise PayloadError("its FMU states are not those of its components")
     if not (len(times) == counters["communication_points"] >= 1 and rows.shape[1] >= 1):
         raise PayloadError("its recording does not hold its communication points")
+    if counters["grid_steps"] >= len(times):  # each grid step ends on a point after the first
+        raise PayloadError("it counts more grid steps than its recording has points after the start")
     if not (np.all(np.isfinite(times)) and np.all(np.diff(times) > 0)):
         raise PayloadError("the times of its recording are not finite and increasing")
     if not (
