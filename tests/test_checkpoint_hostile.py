@@ -530,3 +530,22 @@ def test_a_saved_state_the_fmu_cannot_read_is_refused_and_the_earlier_run_kept(
     err = _refused(_run(archive, folder, "--from", str(forged)), capsys)
     assert err.startswith(f"vtol-cosim: error: {forged}: Plant cannot take its saved state")
     assert {p.name: p.read_bytes() for p in folder.iterdir()} == before
+
+
+def test_a_forged_checkpoint_whose_parameters_are_not_its_states_is_refused(archive, tmp_path, capsys):
+    """A forger who signs again what he edits: the checksum holds, but a saved state carries the
+    parameters it was saved with. Saved with Kp_t=30, listed without it: the run (the default
+    Kp_t) reads Kp_t back from the restored Controller and refuses, the earlier run kept."""
+    path = tmp_path / "gain.vck"
+    run_scenario(ScenarioSpec(archive, stop_time=STOP, overrides=(GAIN,), checkpoints=((AT, path),)))
+    header, payload = _split(path.read_bytes())
+    pairs = header["identity"]["parameters"]["Controller"]
+    header["identity"]["parameters"]["Controller"] = [p for p in pairs if p[0] != "Kp_t"]
+    path.write_bytes(_signed(header, payload))
+    folder = tmp_path / "earlier"
+    assert main(_run(archive, folder)) == 0
+    before = {p.name: p.read_bytes() for p in folder.iterdir()}
+    capsys.readouterr()
+    err = _refused(_run(archive, folder, "--from", str(path)), capsys)
+    assert "Controller's saved state holds Kp_t = 30.0, this run" in err and str(path) in err
+    assert {p.name: p.read_bytes() for p in folder.iterdir()} == before

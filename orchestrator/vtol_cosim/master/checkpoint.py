@@ -327,6 +327,11 @@ class CheckpointSession:
         for k in changed.keys() - tuned:
             _refuse_extrapolated(execution, k, changed[k], self.source)
             self._fly_again(execution, slaves[k], k, layout)
+        restored = [k for k in range(len(slaves)) if k not in changed or k in tuned]
+        held = {
+            k: {} if adopted else _parameters_held(plan.components[k], slaves[k], checkpoint.time)
+            for k in restored
+        }
         for k, slave in enumerate(slaves):
             if k not in changed or k in tuned:
                 try:
@@ -339,6 +344,9 @@ class CheckpointSession:
             values = dict(plan.components[k].parameters)
             for name in changed[k]:
                 slaves[k].set_value(name, _value(plan.components[k], values, name), checkpoint.time)
+        for k in restored:
+            expected = {**held[k], **dict(plan.components[k].parameters)}
+            _check_parameters(plan.components[k], slaves[k], expected, checkpoint.time, self.source)
         for kind in ("outputs", "inputs"):
             for t, values in getattr(checkpoint, kind).items():
                 getattr(execution.buffers, kind)[t][:] = values
@@ -418,6 +426,42 @@ class CheckpointSession:
                     f"checkpoint at {self.resume.time:g} s; only what takes effect after it may change",
                     file=self.source,
                 )
+
+
+_COMPARED = {"Real": float, "Float64": float, "Integer": int, "Int32": int, "Boolean": bool}
+
+
+def _compared(component: ComponentPlan) -> list[tuple[str, type]]:
+    """The parameters compared after a restore: Real, Integer and Boolean ones of 64-bit or C-int type."""
+    info = component.info
+    kinds = [
+        (n, _COMPARED.get(info.native_type(v)))
+        for n, v in info.variables.items()
+        if v.causality == "parameter"
+    ]
+    return [(name, kind) for name, kind in kinds if kind is not None]
+
+
+def _parameters_held(component: ComponentPlan, slave: Slave, t: float) -> dict:
+    """What the FMU, initialised by this run, holds for each compared parameter."""
+    return {name: slave.get_value(name, t) for name, _ in _compared(component)}
+
+
+def _check_parameters(component: ComponentPlan, slave: Slave, expected: dict, t: float, source: str) -> None:
+    """A one-line refusal unless every compared parameter the restored FMU holds is `expected` (this
+    run's: bound, or what the FMU held once this run initialised it): a saved state carries the
+    parameters it was saved with, so a checkpoint whose listed parameters are not those (forged,
+    whatever its checksum says) would fly them without a word."""
+    for name, kind in _compared(component):
+        if name not in expected:
+            continue
+        held = slave.get_value(name, t)
+        if kind(held) != kind(expected[name]):
+            raise ConfigurationError(
+                f"{component.name}'s saved state holds {name} = {held!r}, this run {expected[name]!r}: "
+                "the checkpoint's parameters are not those its states were saved with",
+                file=source,
+            )
 
 
 def _history(execution: Execution) -> tuple[np.ndarray, np.ndarray]:

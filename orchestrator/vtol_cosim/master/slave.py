@@ -304,6 +304,14 @@ class Slave:
             f"{self.api.name('Set' + native)}({name})", time, setter, [variable.valueReference], [value]
         )
 
+    def get_value(self, name: str, time: float | None = None) -> float | int | bool | str:
+        """Read one variable through fmpy's getter of its native type (a check, not the hot path)."""
+        variable = self.plan.info.variables[name]
+        native = self.plan.info.native_type(variable)
+        getter = getattr(self._fmu, f"get{native}")  # fmpy's getReal, getFloat64, getBoolean, ...
+        call = f"{self.api.name('Get' + native)}({name})"
+        return self._through_fmpy(call, time, getter, [variable.valueReference])[0]
+
     def setup_experiment(self, start_time: float, stop_time: float) -> None:
         """FMI 2.0's setupExperiment (FMI 1.0 and 3.0 take the times when initialisation starts)."""
         self._times = (start_time, stop_time)
