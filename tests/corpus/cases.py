@@ -1124,3 +1124,24 @@ def _(ws):
 @case("extrapolate-order-with-underscore", "--extrapolate", "ASCII digits", "'G.u=1@1_0'")
 def _(ws):
     return ws.run(ws.system(), "--extrapolate", "G.u=1@1_0")
+
+
+# -- what a modelDescription may not say, decided (issue 27) ------------------------------------
+def _gain_description(ws: Workspace, old: str, new: str) -> list[str]:
+    text = changed(ws.model_description("Gain"), old, new)
+    return _with_fmu(ws, "Gain", ws.fmu("Gain", {"modelDescription.xml": text.encode()}))
+
+
+@case("fmu-min-above-max", "Gain.fmu!modelDescription.xml", "variable 'k': its min 5 is above its max 1")
+def _(ws):
+    return _gain_description(ws, '<Real start="-1" unit="1/s"/>', '<Real start="-1" unit="1/s" min="5" max="1"/>')
+
+
+@case("fmu-structure-index-missing", "Gain.fmu", "a ModelStructure index refers to no variable")
+def _(ws):
+    return _gain_description(ws, '<Unknown index="2" dependencies=""/>', '<Unknown index="99" dependencies=""/>')
+
+
+@case("ssv-value-of-200000-digits", "I.ssv", "characters left out")
+def _(ws):
+    return _ssv(ws, '<ssv:Real value="1"/>', f'<ssv:Real value="{"1" * 200_000}"/>')
