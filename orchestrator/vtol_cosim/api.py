@@ -181,8 +181,8 @@ def run_scenario(spec: ScenarioSpec, progress: Callable[[float], None] | None = 
         if algorithm is None:  # what could not be made before the checks fails here, in their order
             algorithm = _algorithm(spec, grid)
         earlier = None
-        if spec.out_dir is not None:
-            earlier = stack.enter_context(claimed_folder(Path(os.path.abspath(spec.out_dir)), RUN_FILES))
+        if out is not None:
+            earlier = stack.enter_context(claimed_folder(out, RUN_FILES))
         return _execute(spec, plan, grid, system.name, progress, algorithm, session, earlier)
 
 
