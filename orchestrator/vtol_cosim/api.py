@@ -21,9 +21,10 @@ from vtol_cosim.components.swap import Replacement, replace_components
 from vtol_cosim.errors import ConfigurationError, Interrupted, OutputError, VtolCosimError, one_line
 from vtol_cosim.master.algorithms import CouplingAlgorithm, make_algorithm
 from vtol_cosim.master.checkpoint import CheckpointSession, open_session
-from vtol_cosim.master.coupling_settings import CouplingSettings
+from vtol_cosim.master.coupling_settings import ADAPTIVE, CouplingSettings
 from vtol_cosim.master.execution import Execution, ExecutionReport, TimeGrid
 from vtol_cosim.master.interrupts import deferred_interrupts, exit_now, raise_if_interrupted
+from vtol_cosim.master.process_guard import OwnProcess, exits_refused
 from vtol_cosim.outputs.files import EarlierRun, claimed_folder, write_atomic
 from vtol_cosim.outputs.mat_file import write_mat
 from vtol_cosim.outputs.recorders import CsvSink, MemorySink, Result, Sink
@@ -185,16 +186,30 @@ def run_scenario(spec: ScenarioSpec, progress: Callable[[float], None] | None = 
         overrides = spec.overrides + (seed_overrides(system, spec.seed) if spec.seed is not None else ())
         plan = make_plan(system, overrides)
         check_fmu_contents(plan, grid)
-        check_memory(plan, grid)
+        check_memory(plan, shortest_steps(spec, grid))
+        out = None if spec.out_dir is None else Path(os.path.abspath(spec.out_dir))
         session = open_session(
-            plan, grid, spec.algorithm, spec.checkpoints, spec.resume_from, spec.keep_instances
-        )
+            plan, grid, spec.algorithm, spec.checkpoints, spec.resume_from, spec.keep_instances,
+            spec.coupling.extrapolation, (out, RUN_FILES),
+        )  # fmt: skip
         if algorithm is None:  # what could not be made before the checks fails here, in their order
             algorithm = _algorithm(spec, grid)
         earlier = None
-        if spec.out_dir is not None:
-            earlier = stack.enter_context(claimed_folder(Path(os.path.abspath(spec.out_dir)), RUN_FILES))
+        if out is not None:
+            earlier = stack.enter_context(claimed_folder(out, RUN_FILES))
         return _execute(spec, plan, grid, system.name, progress, algorithm, session, earlier)
+
+
+def shortest_steps(spec: ScenarioSpec, grid: TimeGrid) -> TimeGrid:
+    """The grid of the shortest steps the run may take: its own, or for `adaptive` one of its min
+    step (made as a grid is, so at most MAX_STEPS of them: the step limit and the memory check
+    bound an adaptive run's steps too, and a `--min-step 1e-320` is refused, not an overflow)."""
+    if spec.algorithm != ADAPTIVE:
+        return grid
+    min_step = spec.coupling.for_step(grid.step).step_control.min_step or grid.step  # bounded: never None
+    given = spec.coupling.step_control.min_step is not None
+    place = {"element": "--min-step"} if given else grid.places.get("step", {"element": "--step"})
+    return TimeGrid(grid.start, grid.stop, min(min_step, grid.step), {"step": place, "steps": place})
 
 
 def one_process_for_checkpoints(spec: ScenarioSpec) -> ScenarioSpec:
@@ -274,13 +289,15 @@ def _execute(
         finally:
             exit_now(signal_number, execution.recorder.last_time)
 
+    own = OwnProcess()
     try:
-        with deferred_interrupts(overdue), _working_directory_kept():
+        with deferred_interrupts(overdue), _working_directory_kept(), exits_refused():
             report = execution.run()
     except (Exception, KeyboardInterrupt) as error:  # noqa: BLE001 - recorded, then raised again below
         failure = error
         report = execution.report
         report.wall_time = time.perf_counter() - started
+    own.guard()  # a copy an FMU forked as it was terminated or freed writes nothing (process_guard.py)
     if isinstance(failure, KeyboardInterrupt):
         failure = Interrupted(
             getattr(failure, "signal_number", signal.SIGINT),

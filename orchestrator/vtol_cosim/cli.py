@@ -17,6 +17,7 @@ from pathlib import Path
 from vtol_cosim import __version__
 from vtol_cosim.campaign.cli import register as register_campaign
 from vtol_cosim.cli_coupling import add_flight_options, coupling_settings
+from vtol_cosim.cli_streams import require_working_directory, standard_streams
 from vtol_cosim.cli_types import ascii_float, ascii_int
 from vtol_cosim.components.cli import register as register_components
 from vtol_cosim.components.options import add_replace_options
@@ -203,6 +204,17 @@ def _checkpoint_options(args: argparse.Namespace) -> dict:
     }
 
 
+MAX_WARNINGS = 20  # warnings a run prints; the rest are counted (an .ssv may bind 80 000 unknown names)
+MAX_PROBLEMS = 200  # problems `validate` prints; the rest are counted
+
+
+def _at_most(items: list, limit: int, what: str) -> list:
+    """The first `limit` items and, if there are more, a line counting the others."""
+    if len(items) <= limit:
+        return items
+    return [*items[:limit], f"... and {len(items) - limit} more {what}"]
+
+
 def _names(text: str | None) -> tuple[str, ...] | None:
     """`A,B` as ("A", "B"); None stays None."""
     return None if text is None else tuple(n.strip() for n in text.split(",") if n.strip())
@@ -220,11 +232,11 @@ def _run_one(spec, label: str):
 
 def _report(run) -> None:
     unconnected = [w for w in run.warnings if w.message.startswith("input is not connected")]
-    for warning in run.warnings:
-        if warning not in unconnected:
-            print(f"warning: {warning}", file=sys.stderr)
+    others = [w for w in run.warnings if not w.message.startswith("input is not connected")]
+    for line in _at_most(others, MAX_WARNINGS, "warnings (`vtol-cosim validate` lists them all)"):
+        print(f"warning: {one_line(str(line))}", file=sys.stderr)
     if unconnected:
-        names = ", ".join(w.variable for w in unconnected)
+        names = one_line(", ".join(w.variable for w in unconnected))
         print(
             f"note: {counted(len(unconnected), 'input')} not connected, keeping the start values: {names}",
             file=sys.stderr,
@@ -348,7 +360,7 @@ def _validate(args: argparse.Namespace) -> int:
             found = read_problems + check_system(system, infos) + content_problems(infos, system.display)
     problems += [str(p) for p in found]
     errors = sum(1 for p in found if p.severity == "error") + sum(1 for p in problems if p.endswith("(XSD)"))
-    for problem in problems:
+    for problem in _at_most(problems, MAX_PROBLEMS, "problems"):
         print(one_line(problem))
     print(one_line(f"{path}: {counted(errors, 'error')}, {counted(len(problems) - errors, 'warning')}"))
     return EXIT_BAD_INPUT if errors else 0
@@ -476,7 +488,7 @@ def make_parser() -> argparse.ArgumentParser:
     build.add_argument("fmus", nargs="*", help="model identifiers to build (default: all)")
     build.add_argument(
         "--fmi-version",
-        type=int,
+        type=ascii_int,
         choices=(2, 3),
         default=2,
         help="2 (default): fmus/*.fmu and ssp/*.ssp; 3: FMI 3.0 FMUs in fmus/fmi3/ and "
@@ -493,7 +505,7 @@ def make_parser() -> argparse.ArgumentParser:
     export.add_argument("out", metavar="DIR", help="the folder (created if needed)")
     export.add_argument(
         "--fmi-version",
-        type=int,
+        type=ascii_int,
         choices=(2, 3),
         default=2,
         help="2 (default) or 3: FMI 3.0 FMUs in DIR/fmus/fmi3/, archives in DIR/ssp/fmi3/",
@@ -517,12 +529,20 @@ def main(argv: list[str] | None = None) -> int:
     from vtol_cosim import cpu_load
 
     cpu_load.start()  # what other work keeps busy is measured from here (--processes auto, plots)
-    from vtol_cosim.errors import VtolCosimError
     from vtol_cosim.master.interrupts import terminate_like_interrupt
 
-    args = make_parser().parse_args(argv)
-    terminate_like_interrupt()
+    with standard_streams():
+        args = make_parser().parse_args(argv)
+        terminate_like_interrupt()
+        return _handle(args)
+
+
+def _handle(args: argparse.Namespace) -> int:
+    """`args.handler(args)`, its errors as one line each (see the module docstring)."""
+    from vtol_cosim.errors import VtolCosimError
+
     try:
+        require_working_directory()
         return args.handler(args)
     except KeyboardInterrupt as error:
         if args.debug:

@@ -163,7 +163,11 @@ class Workspace:
 def run_command(argv: list[str], timeout: float = 60.0) -> subprocess.CompletedProcess[str]:
     """`vtol-cosim ARGV` in a fresh process, as a user runs it; output captured as text."""
     return subprocess.run(
-        [sys.executable, "-m", "vtol_cosim.cli", *argv], capture_output=True, text=True, timeout=timeout, check=False
+        [sys.executable, "-m", "vtol_cosim.cli", *argv],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        check=False,
     )
 
 
@@ -616,7 +620,7 @@ def _(ws):
     annotation = (
         '<ssd:Annotations><ssc:Annotation type="org.vtol-cosim"><vc:StepCost xmlns:vc="https://github.com/'
         'vtol-cosim/ssp-annotations" microseconds="-3"/></ssc:Annotation></ssd:Annotations></ssd:Component>\n'
-        '    </ssd:Elements>'
+        "    </ssd:Elements>"
     )
     return _ssd(ws, "</ssd:Component>\n    </ssd:Elements>", annotation)
 
@@ -658,9 +662,7 @@ def _(ws):
     return _ssv(ws, 'value="1"', 'value="one"')
 
 
-@case(
-    "ssv-calculated-output", "I.ssv", "ssv:Parameter 'x' (line 4)", "I.x is an output the FMU calculates"
-)
+@case("ssv-calculated-output", "I.ssv", "ssv:Parameter 'x' (line 4)", "I.x is an output the FMU calculates")
 def _(ws):
     return _ssv(ws, 'name="x0"', 'name="x"')
 
@@ -850,8 +852,11 @@ def _(ws):
 
 @case("ssd-inline-parameter-twice", "SystemStructure.ssd", "ssv:Parameter 'k' (line 10)", "given twice")
 def _(ws):
-    return _ssd(ws, "</ssv:Parameter></ssv:Parameters>", '</ssv:Parameter><ssv:Parameter name="k">'
-                '<ssv:Real value="2"/></ssv:Parameter></ssv:Parameters>')
+    return _ssd(
+        ws,
+        "</ssv:Parameter></ssv:Parameters>",
+        '</ssv:Parameter><ssv:Parameter name="k"><ssv:Real value="2"/></ssv:Parameter></ssv:Parameters>',
+    )
 
 
 @case("set-arabic-indic-digits", "--set G.k", "'١٥'", "ASCII digits")
@@ -1005,7 +1010,10 @@ def _(ws):
     return ws.run(_cfault_system(ws, _cfault_description(GUID, "5c0d9a1e-cfa0-4000-8000-000000000002")))
 
 
-FIXED_STEP = ('canHandleVariableCommunicationStepSize="true"', 'canHandleVariableCommunicationStepSize="false"')
+FIXED_STEP = (
+    'canHandleVariableCommunicationStepSize="true"',
+    'canHandleVariableCommunicationStepSize="false"',
+)
 
 
 @case("fixed-step-fmu-shortened-last-step", "ssd:Component 'F'", "cannot handle variable", "10.5 steps")
@@ -1027,9 +1035,14 @@ def _(ws):
         "    </ssd:Elements>"
     )
     folder = _cfault_system(ws, _cfault_description(*FIXED_STEP))
-    ws.write(folder / "SystemStructure.ssd", changed(
-        changed(BASE_SSD, 'source="Faulty.fmu"', 'source="CFault.fmu"'), "</ssd:Component>\n    </ssd:Elements>",
-        events))
+    ws.write(
+        folder / "SystemStructure.ssd",
+        changed(
+            changed(BASE_SSD, 'source="Faulty.fmu"', 'source="CFault.fmu"'),
+            "</ssd:Component>\n    </ssd:Elements>",
+            events,
+        ),
+    )
     return ws.run(folder, "--set", "F.t_fail=0.35")
 
 
@@ -1077,3 +1090,56 @@ def _(ws):
 @case("checkpoint-at-without-a-file", "--checkpoint-at", "give --checkpoint-at and --checkpoint-out together")
 def _(ws):
     return ws.run(ws.system(), "--checkpoint-at", "0.5")
+
+
+@case("out-near-path-max", "the path of the output folder is too long")
+def _(ws):
+    base = f"{ws.root}/" + "/".join("d" * 200 for _ in range(19))
+    return ["run", str(ws.system()), "--out", f"{base}/" + "e" * (4075 - len(base) - 1)]
+
+
+@case("out-name-too-long", "the name of the output folder is too long")
+def _(ws):
+    return ["run", str(ws.system()), "--out", str(ws.root / ("o" * 256))]
+
+
+# -- adaptive and extrapolation options (issue 27) ------------------------------------------------
+@case("min-step-subnormal", "--min-step", "inf steps, more than 1e+08")
+def _(ws):
+    return ws.run(ws.system(), "--algorithm", "adaptive", "--min-step", "1e-320")
+
+
+@case("min-step-tiny-tolerance-tinier", "--min-step", "1e+11 steps, more than 1e+08")
+def _(ws):
+    return ws.run(ws.system(), "--algorithm", "adaptive", "--min-step", "1e-11", "--tolerance", "1e-300")
+
+
+@case("extrapolate-lead-arabic-indic-digits", "--extrapolate", "ASCII digits", "'G.u=1@١.٥'")
+def _(ws):
+    return ws.run(ws.system(), "--extrapolate", "G.u=1@١.٥")
+
+
+@case("extrapolate-order-with-underscore", "--extrapolate", "ASCII digits", "'G.u=1@1_0'")
+def _(ws):
+    return ws.run(ws.system(), "--extrapolate", "G.u=1@1_0")
+
+
+# -- what a modelDescription may not say, decided (issue 27) ------------------------------------
+def _gain_description(ws: Workspace, old: str, new: str) -> list[str]:
+    text = changed(ws.model_description("Gain"), old, new)
+    return _with_fmu(ws, "Gain", ws.fmu("Gain", {"modelDescription.xml": text.encode()}))
+
+
+@case("fmu-min-above-max", "Gain.fmu!modelDescription.xml", "variable 'k': its min 5 is above its max 1")
+def _(ws):
+    return _gain_description(ws, '<Real start="-1" unit="1/s"/>', '<Real start="-1" unit="1/s" min="5" max="1"/>')
+
+
+@case("fmu-structure-index-missing", "Gain.fmu", "a ModelStructure index refers to no variable")
+def _(ws):
+    return _gain_description(ws, '<Unknown index="2" dependencies=""/>', '<Unknown index="99" dependencies=""/>')
+
+
+@case("ssv-value-of-200000-digits", "I.ssv", "characters left out")
+def _(ws):
+    return _ssv(ws, '<ssv:Real value="1"/>', f'<ssv:Real value="{"1" * 200_000}"/>')

@@ -27,9 +27,9 @@ from vtol_cosim.campaign.folder import CAMPAIGN_FILE, check_same_scenario, locke
 from vtol_cosim.campaign.rows import flight_row, row_schema
 from vtol_cosim.campaign.runner import Backend
 from vtol_cosim.campaign.spec import Campaign, FlightSettings, Variation
-from vtol_cosim.campaign.store import PARTS_DIR, RunStore
+from vtol_cosim.campaign.store import PARTS_DIR, RUNS_FILE, RunStore
 from vtol_cosim.errors import ConfigurationError
-from vtol_cosim.outputs.files import check_encodable, refuse_link, write_atomic
+from vtol_cosim.outputs.files import check_encodable, check_fits, refuse_link, write_atomic
 from vtol_cosim.plan.checks import check_range, coerce
 from vtol_cosim.plan.model_description import read_fmu_info
 from vtol_cosim.plan.resolve import make_plan
@@ -163,6 +163,10 @@ def run_campaign(
     `out_dir/runs.parquet` when this returns or raises.
     """
     check_encodable(out_dir)
+    written = [CAMPAIGN_FILE, RUNS_FILE, f"{PARTS_DIR}/{'0' * 16}.parquet", "excursion_by_release.png"]
+    written += [f"excursion_vs_{variation.name}.png" for variation in prepared.campaign.variations]
+    for name in written:
+        check_fits(out_dir / name, "the output folder")  # before anything flies (outputs/files.py)
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as error:

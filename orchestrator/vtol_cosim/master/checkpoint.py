@@ -38,12 +38,15 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from vtol_cosim.errors import ConfigurationError
+from vtol_cosim.errors import ConfigurationError, FmuError
 from vtol_cosim.master import kept
 from vtol_cosim.master.algorithms import gauss_seidel_order
-from vtol_cosim.master.checkpoint_file import COUNTERS, Checkpoint, identity_hash
+from vtol_cosim.master.checkpoint_file import Checkpoint, identity_hash
+from vtol_cosim.master.checkpoint_header import COUNTERS
+from vtol_cosim.master.extrapolation import ExtrapolationSettings
 from vtol_cosim.master.routing import Router, SignalBuffers
 from vtol_cosim.master.slave import Slave
+from vtol_cosim.outputs.files import check_file_path
 from vtol_cosim.outputs.recorders import MemorySink
 from vtol_cosim.plan.checks import start_value
 from vtol_cosim.plan.resolve import SIGNAL_TYPES, ComponentPlan, Plan
@@ -61,9 +64,13 @@ def _file_digest(path: Path) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
-def system_identity(plan: Plan, grid: TimeGrid, algorithm: str) -> dict:
-    """What fixes a run's prefix: the SSD's bytes, each FMU (GUID, file hash), start, step, algorithm;
-    and, under "parameters", every component's parameter values (a branch may change some)."""
+def system_identity(
+    plan: Plan, grid: TimeGrid, algorithm: str, extrapolation: ExtrapolationSettings | None = None
+) -> dict:
+    """What fixes a run's prefix: the SSD's bytes, each FMU (GUID, file hash), start, step, algorithm
+    and its input extrapolation (None: none); and, under "parameters", every component's parameter
+    values (a branch may change some)."""
+    settings = extrapolation if extrapolation is not None and extrapolation.active else None
     return {
         "ssd_sha256": hashlib.sha256(Path(plan.system.ssd_path).read_bytes()).hexdigest(),
         "components": [
@@ -77,6 +84,9 @@ def system_identity(plan: Plan, grid: TimeGrid, algorithm: str) -> dict:
         "start": grid.start,
         "step": grid.step,
         "algorithm": algorithm,
+        "extrapolation": None
+        if settings is None
+        else [settings.order, settings.lead, [[i.name, i.order, i.lead] for i in settings.per_input]],
         "parameters": {c.name: [[n, v] for n, v in c.parameters] for c in plan.components},
     }
 
@@ -146,10 +156,17 @@ def check_resumable(checkpoint: Checkpoint, identity: dict, grid: TimeGrid, sour
         raise ConfigurationError(
             f"the checkpoint is of another system: its SSD differs from this one ({what})", **place
         )
-    for key, option in (("start", "start time"), ("step", "--step"), ("algorithm", "--algorithm")):
+    options = (
+        ("start", "start time"),
+        ("step", "--step"),
+        ("algorithm", "--algorithm"),
+        ("extrapolation", "input extrapolation (order, lead, per input)"),
+    )
+    for key, option in options:
         if saved[key] != identity[key]:
+            before, now = ("none" if v is None else v for v in (saved[key], identity[key]))
             raise ConfigurationError(
-                f"the checkpoint was taken with {option} {saved[key]}, this run has {identity[key]}", **place
+                f"the checkpoint was taken with {option} {before}, this run has {now}", **place
             )
     raise ConfigurationError("the checkpoint is of another system", **place)
 
@@ -263,6 +280,7 @@ class CheckpointSession:
             {k: v.copy() for k, v in execution.buffers.outputs.items()},
             {k: v.copy() for k, v in execution.buffers.inputs.items()},
             self.memory.rows(),
+            _history(execution),
         )
         dict(self.saves)[t](checkpoint)
 
@@ -307,14 +325,7 @@ class CheckpointSession:
         """Continue from `resume` (see the module docstring): after the FMUs are initialised, or
         with instances `adopt` gave (`adopted`: not initialised by this run, their start checked)."""
         checkpoint, plan = self.resume, execution.plan
-        rows, buffers = checkpoint.rows, execution.buffers
-        fits = rows.shape == (checkpoint.counters["communication_points"], len(plan.columns) + 1) and all(
-            getattr(checkpoint, kind).get(t, np.zeros(0)).shape == getattr(buffers, kind)[t].shape
-            for kind in ("outputs", "inputs")
-            for t in SIGNAL_TYPES
-        )
-        if not fits or sorted(checkpoint.states) != sorted(c.name for c in plan.components):
-            raise ConfigurationError("damaged checkpoint: it does not fit the system", file=self.source)
+        rows = checkpoint.rows
         layout = _RowLayout(plan, execution.buffers)
         points = [t for t, _ in execution.points_between(execution.grid.start, checkpoint.time)]
         if points != rows[1:, 0].tolist():
@@ -334,17 +345,35 @@ class CheckpointSession:
                 )
         tuned = self._tuned(plan, changed, execution.grid)
         for k in changed.keys() - tuned:
+            _refuse_extrapolated(execution, k, changed[k], self.source)
             self._fly_again(execution, slaves[k], k, layout)
+        restored = [k for k in range(len(slaves)) if k not in changed or k in tuned]
+        held = {
+            k: {} if adopted else _parameters_held(plan.components[k], slaves[k], checkpoint.time)
+            for k in restored
+        }
         for k, slave in enumerate(slaves):
             if k not in changed or k in tuned:
-                slave.restore_state(checkpoint.states[slave.name], checkpoint.time)
+                try:
+                    slave.restore_state(checkpoint.states[slave.name], checkpoint.time)
+                except FmuError as error:  # a state the FMU cannot read: the file's fault, refused
+                    raise ConfigurationError(
+                        f"{slave.name} cannot take its saved state: {error}", file=self.source
+                    ) from None
         for k in sorted(tuned):
             values = dict(plan.components[k].parameters)
             for name in changed[k]:
                 slaves[k].set_value(name, _value(plan.components[k], values, name), checkpoint.time)
+        for k in restored:
+            expected = {**held[k], **dict(plan.components[k].parameters)}
+            _check_parameters(plan.components[k], slaves[k], expected, checkpoint.time, self.source)
         for kind in ("outputs", "inputs"):
             for t, values in getattr(checkpoint, kind).items():
                 getattr(execution.buffers, kind)[t][:] = values
+        extrapolator = getattr(execution.algorithm, "extrapolator", None)
+        if extrapolator is not None:
+            times, inputs = checkpoint.history
+            extrapolator.restore((tuple(times.tolist()), tuple(row.copy() for row in inputs)))
         execution.recorder.replay(rows if adopted else rows[1:])  # row 0: recorded when initialised
         report = execution.report
         report.grid_steps = checkpoint.counters["grid_steps"]
@@ -419,6 +448,64 @@ class CheckpointSession:
                 )
 
 
+_COMPARED = {"Real": float, "Float64": float, "Integer": int, "Int32": int, "Boolean": bool}
+
+
+def _compared(component: ComponentPlan) -> list[tuple[str, type]]:
+    """The parameters compared after a restore: Real, Integer and Boolean ones of 64-bit or C-int type."""
+    info = component.info
+    kinds = [
+        (n, _COMPARED.get(info.native_type(v)))
+        for n, v in info.variables.items()
+        if v.causality == "parameter"
+    ]
+    return [(name, kind) for name, kind in kinds if kind is not None]
+
+
+def _parameters_held(component: ComponentPlan, slave: Slave, t: float) -> dict:
+    """What the FMU, initialised by this run, holds for each compared parameter."""
+    return {name: slave.get_value(name, t) for name, _ in _compared(component)}
+
+
+def _check_parameters(component: ComponentPlan, slave: Slave, expected: dict, t: float, source: str) -> None:
+    """A one-line refusal unless every compared parameter the restored FMU holds is `expected` (this
+    run's: bound, or what the FMU held once this run initialised it): a saved state carries the
+    parameters it was saved with, so a checkpoint whose listed parameters are not those (forged,
+    whatever its checksum says) would fly them without a word."""
+    for name, kind in _compared(component):
+        if name not in expected:
+            continue
+        held = slave.get_value(name, t)
+        if kind(held) != kind(expected[name]):
+            raise ConfigurationError(
+                f"{component.name}'s saved state holds {name} = {held!r}, this run {expected[name]!r}: "
+                "the checkpoint's parameters are not those its states were saved with",
+                file=source,
+            )
+
+
+def _history(execution: Execution) -> tuple[np.ndarray, np.ndarray]:
+    """The input extrapolation's history (extrapolated_jacobi.py), empty without one."""
+    extrapolator = getattr(execution.algorithm, "extrapolator", None)
+    if extrapolator is None:
+        return np.zeros(0), np.zeros((0, 0))
+    times, inputs = extrapolator.state()
+    return np.array(times, dtype=np.float64), np.array(inputs, dtype=np.float64)
+
+
+def _refuse_extrapolated(execution: Execution, k: int, names: list[str], source: str) -> None:
+    """A component flown again gets the recorded outputs routed as they were, not the predictions
+    of an input extrapolation: one with an extrapolated input is refused, not flown wrongly."""
+    extrapolator = getattr(execution.algorithm, "extrapolator", None)
+    offsets = execution.plan.input_offsets["Real"]
+    if extrapolator is not None and extrapolator.orders[offsets[k] : offsets[k + 1]].any():
+        raise ConfigurationError(
+            f"{execution.plan.components[k].name}'s changed parameters ({', '.join(names)}) would have "
+            "it flown again over the prefix, which cannot be done with its inputs extrapolated",
+            file=source,
+        )
+
+
 def open_session(
     plan: Plan,
     grid: TimeGrid,
@@ -426,11 +513,15 @@ def open_session(
     save_at: tuple[tuple[float, Path], ...],
     resume_from: Path | None,
     keep: bool = False,
+    extrapolation: ExtrapolationSettings | None = None,
+    out: tuple[Path | None, tuple[str, ...]] = (None, ()),
 ) -> CheckpointSession | None:
     """The run's checkpoints, all checked before anything runs: None when it has none.
 
     `save_at`: (time, file) of each checkpoint to write; `resume_from`: a checkpoint file to continue;
-    `keep`: leave the FMU instances to the next run in this process (kept.py).
+    `keep`: leave the FMU instances to the next run in this process (kept.py); `extrapolation`:
+    the run's input extrapolation (its history is saved and restored with the rest); `out`: the
+    run's output folder and the files it writes there (a checkpoint may not be one).
     """
     if not save_at and resume_from is None:
         return None
@@ -448,11 +539,12 @@ def open_session(
             element="--checkpoint-at" if save_at else "--from",
         )
     require_state_support(plan)
-    identity = system_identity(plan, grid, algorithm)
+    identity = system_identity(plan, grid, algorithm, extrapolation)
     resume = None
     if resume_from is not None:
         resume = read_checkpoint(resume_from)
         check_resumable(resume, identity, grid, str(resume_from))
+        check_fits(resume, plan, str(resume_from))
     events = event_points(plan, grid)
     saves = []
     for value, path in save_at:
@@ -462,9 +554,21 @@ def open_session(
                 f"{t:g} s is not after the checkpoint this run continues ({resume.time:g} s)",
                 element="--checkpoint-at",
             )
-        if not Path(path).absolute().parent.is_dir():
-            raise ConfigurationError("its folder does not exist", file=str(path), element="--checkpoint-out")
+        check_file_path(Path(path), "--checkpoint-out", *out)
         saves.append((t, lambda checkpoint, path=path: write_checkpoint(path, checkpoint)))
     saves.sort(key=lambda save: save[0])
     source = "--from" if resume_from is None else str(resume_from)
     return CheckpointSession(identity, MemorySink(), tuple(saves), resume, source, keep)
+
+
+def check_fits(checkpoint: Checkpoint, plan: Plan, source: str) -> None:
+    """A one-line refusal unless the checkpoint's recording and buffers have this system's shapes
+    and its states are its components' (checkpoint_file.py checked that it is whole and well-formed)."""
+    sizes = {"outputs": plan.output_offsets, "inputs": plan.input_offsets}
+    fits = checkpoint.rows.shape[1] == len(plan.columns) + 1 and all(
+        getattr(checkpoint, kind)[t].shape == (sizes[kind][t][-1],) for kind in sizes for t in SIGNAL_TYPES
+    )
+    history = checkpoint.history[1]
+    fits = fits and (not len(history) or history.shape[1] == plan.input_offsets["Real"][-1])
+    if not fits or sorted(checkpoint.states) != sorted(c.name for c in plan.components):
+        raise ConfigurationError("damaged checkpoint: it does not fit the system", file=source)

@@ -23,6 +23,7 @@ except ImportError:  # not on Windows: the pipe keeps its default size there
     fcntl_module = None
 
 from vtol_cosim.errors import OutputError
+from vtol_cosim.master.process_guard import OwnProcess
 from vtol_cosim.master.routing import SignalBuffers
 from vtol_cosim.outputs import csv_writer
 from vtol_cosim.outputs.files import create_exclusive
@@ -102,7 +103,7 @@ class CsvSink:
     def open(self, columns: tuple[str, ...]) -> None:
         self._fd = create_exclusive(self.path)
         self._width = len(columns) + 1
-        self._append((",".join(("time",) + columns) + "\n").encode("utf-8"), 0)
+        self._append(csv_writer.header(columns).encode("utf-8"), 0)
 
     def write(self, rows: np.ndarray) -> None:
         if self._fd is None:  # it failed (and said so): the rows of a run that goes on are not written
@@ -173,6 +174,7 @@ class CsvSink:
             self._close_file()
             return
         try:
+            self._writer.stdin.write(csv_writer.END)
             self._writer.stdin.close()
             status = self._writer.wait(timeout=_WRITER_WAIT)
         except BrokenPipeError:
@@ -241,12 +243,14 @@ class Recorder:
         self.last_time: float | None = None  # of the last row sampled
         self._lock = threading.Lock()
         self._closed = False
+        self._process = OwnProcess()  # a copy of the flight an FMU forked ends here (process_guard.py)
 
     def open(self) -> None:
         for sink in self._sinks:
             sink.open(self.columns)
 
     def sample(self, time: float) -> None:
+        self._process.guard()
         with self._lock:
             if self._closed:
                 return
@@ -288,6 +292,7 @@ class Recorder:
         with self._lock:
             if self._closed:
                 return
+            self._process.guard()
             self._closed = True
             self.flush()
             for sink in self._sinks:

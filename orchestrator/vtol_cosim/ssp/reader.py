@@ -14,10 +14,11 @@ import math
 import re
 import stat
 import zipfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path, PurePosixPath
+from typing import TypeVar
 from urllib.parse import unquote, urlparse
 
 from lxml import etree
@@ -332,6 +333,9 @@ _UNSAFE_NAME = re.compile(r"[/\\\x00-\x1f\x7f]")
 INT32 = (-(2**31), 2**31 - 1)
 
 
+_Named = TypeVar("_Named")
+
+
 def _q(prefix: str, name: str) -> str:
     return f"{{{NAMESPACES[prefix]}}}{name}"
 
@@ -399,9 +403,15 @@ def _boolean(element: etree._Element, attribute: str, file: Path, default: bool)
 
 
 # -- units and parameter sets -------------------------------------------------------------------
-def _second_of_a_name(elements: list[etree._Element], names: list[str]) -> etree._Element | None:
-    """The first element whose name an earlier one already has (None if every name is unique)."""
-    return next((e for k, (e, name) in enumerate(zip(elements, names)) if name in names[:k]), None)
+def _second_of_a_name(elements: Sequence[_Named], names: list[str]) -> _Named | None:
+    """The first element whose name an earlier one already has (None if every name is unique);
+    linear, for the 80 000 names a hostile .ssv may hold."""
+    seen: set[str] = set()
+    for element, name in zip(elements, names):
+        if name in seen:
+            return element
+        seen.add(name)
+    return None
 
 
 def _read_units(units_element: etree._Element | None, file: Path) -> tuple[Unit, ...]:
@@ -1087,7 +1097,7 @@ def read_ssd(path: Path, archive: Path | None = None) -> System:
     tree = _Tree()
     _read_system(system, "", (), _Place(path.parent, file, shown), tree)
     names = [c.name for c in tree.components]
-    duplicate = next((c for k, c in enumerate(tree.components) if c.name in names[:k]), None)
+    duplicate = _second_of_a_name(tree.components, names)
     if duplicate is not None:
         raise ConfigurationError(
             "two components have this hierarchical name",

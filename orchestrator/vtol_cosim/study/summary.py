@@ -28,6 +28,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
+from vtol_physics.stores import RELEASE_TIME_TOLERANCE
 
 from vtol_cosim.outputs.files import write_atomic
 from vtol_cosim.outputs.recorders import Result
@@ -88,12 +89,23 @@ class FlightSummary:
     ground_contact_time: float | None = None  # a lost aircraft's first ground contact, if within the flight
 
     def to_json(self) -> str:
-        record = {**asdict(self), "units": UNITS_NOTE}
+        """JSON, a figure that has no value (NaN: a release with no point before it) as null."""
+        record = _nulls_for_nan({**asdict(self), "units": UNITS_NOTE})
         return json.dumps(record, indent=2, allow_nan=False, default=_json_default)
 
     def write(self, path: Path) -> Path:
         """summary.json, written as outfiles.write_atomic writes (a link there is replaced, not followed)."""
         return write_atomic(path, (self.to_json() + "\n").encode("utf-8"))
+
+
+def _nulls_for_nan(value):
+    if isinstance(value, dict):
+        return {k: _nulls_for_nan(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_nulls_for_nan(v) for v in value]
+    if isinstance(value, (float, np.floating)) and not math.isfinite(value):
+        return None
+    return value
 
 
 def _json_default(value):
@@ -130,11 +142,15 @@ def _release(
 ) -> Release:
     """The figures of one release over its window; `cut`: the loss ends the window (not recovered)."""
     t = result.time
+    # The stores leave at the first communication point at or after t_r, to the tolerance the
+    # PayloadRelease FMU applies (vtol_physics/stores.py): a point within it before t_r (a release
+    # time one ulp after a grid point) is the release's, not the time before it.
+    acted = t_r - RELEASE_TIME_TOLERANCE * max(1.0, abs(t_r))
     error = result["Plant.z"] - result["Trajectory.z_ref"]
-    pre = (t >= t_r - PRE_WINDOW) & (t < t_r)
+    pre = (t >= t_r - PRE_WINDOW) & (t < acted)
     e_pre = float(np.mean(error[pre])) if pre.any() else 0.0
     noise = float(np.std(error[pre])) if pre.any() else 0.0
-    inside = (t >= t_r) & (t <= window_end)
+    inside = (t >= acted) & (t <= window_end)
     times, deviation = t[inside], np.abs(error[inside] - e_pre)
     peak = int(np.argmax(deviation))
     excursion = float(deviation[peak])
@@ -143,7 +159,7 @@ def _release(
     recovered = not cut and bool(len(outside) == 0 or outside[-1] < len(times) - 1)
     recovery = 0.0 if len(outside) == 0 else float(times[min(outside[-1] + 1, len(times) - 1)] - t_r)
     mass = result.get("PayloadRelease.mass")
-    before = float(mass[t < t_r][-1]) if mass is not None and (t < t_r).any() else math.nan
+    before = float(mass[t < acted][-1]) if mass is not None and (t < acted).any() else math.nan
     after = float(mass[inside][0]) if mass is not None else math.nan
     roll = np.abs(result["Plant.phi"][inside])
     peak_roll = int(np.argmax(roll))
