@@ -206,7 +206,7 @@ def shortest_steps(spec: ScenarioSpec, grid: TimeGrid) -> TimeGrid:
     bound an adaptive run's steps too, and a `--min-step 1e-320` is refused, not an overflow)."""
     if spec.algorithm != ADAPTIVE:
         return grid
-    min_step = spec.coupling.for_step(grid.step).step_control.min_step or grid.step  # bounded: never None
+    min_step = spec.coupling.for_run(spec.algorithm, grid.step).step_control.min_step or grid.step
     given = spec.coupling.step_control.min_step is not None
     place = {"element": "--min-step"} if given else grid.places.get("step", {"element": "--step"})
     return TimeGrid(grid.start, grid.stop, min(min_step, grid.step), {"step": place, "steps": place})
