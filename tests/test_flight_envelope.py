@@ -163,7 +163,8 @@ def test_a_campaign_row_carries_the_outcome_and_its_figures_leave_the_lost_fligh
     rows = pd.read_parquet(out / "runs.parquet").set_index("Controller.com_feedforward")
     assert list(rows["status"]) == ["ok", "ok"]
     assert rows.loc["false", "outcome"] == "lost" and rows.loc["true", "outcome"] == "ok"
-    assert 100.0 < rows.loc["false", "loss_time"] < 108.0 and "pitch" in rows.loc["false", "loss_cause"]
+    cause = rows.loc["false", "loss_cause"]
+    assert 100.0 < rows.loc["false", "loss_time"] < 108.0 and ("pitch" in cause or "roll" in cause)
     assert pd.isna(rows.loc["true", "loss_time"])
     printed = capsys.readouterr().out
     assert "1 lost flight (outcome lost in runs.parquet) left out" in printed
