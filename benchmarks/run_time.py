@@ -222,9 +222,9 @@ def profile_master(archive: Path, stop: float, step: float) -> dict:
     class TimedExecution(Execution):
         loop_time = 0.0
 
-        def _loop(self, algorithm) -> None:
+        def _loop(self, algorithm, until: float = float("inf")) -> None:
             started = clock()
-            super()._loop(algorithm)
+            super()._loop(algorithm, until)
             self.loop_time = clock() - started
 
     from vtol_cosim.master.execution import TimeGrid

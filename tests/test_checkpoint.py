@@ -191,7 +191,7 @@ def test_what_takes_effect_before_the_checkpoint_is_refused(archive, flown, tmp_
         run_scenario(_spec(archive, tmp_path / "b", step_size=0.005, resume_from=saved))
     with pytest.raises(ConfigurationError, match=r"taken with --algorithm jacobi, this run has gauss-seidel"):
         run_scenario(_spec(archive, None, algorithm="gauss-seidel", resume_from=saved))
-    with pytest.raises(ConfigurationError, match=r"^--processes: checkpoints need the FMUs in one process"):
+    with pytest.raises(ConfigurationError, match=r"^processes: checkpoints need the FMUs in one process"):
         run_scenario(_spec(archive, None, processes=2, resume_from=saved))
     with pytest.raises(ConfigurationError, match=r"12.005 s is not a communication point"):
         run_scenario(_spec(archive, None, checkpoints=((12.005, tmp_path / "x.vck"),)))

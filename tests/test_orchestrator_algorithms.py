@@ -221,6 +221,6 @@ def test_one_registry_names_the_algorithms_for_the_execution_and_the_command_lin
     assert re.search(r"\(choose from '?jacobi'?, '?gauss-seidel'?, '?adaptive'?\)", capsys.readouterr().err)
     with pytest.raises(
         ConfigurationError,
-        match=r"^--algorithm: unknown algorithm 'newton' \(jacobi or gauss-seidel or adaptive\)$",
+        match=r"^algorithm: unknown algorithm 'newton' \(jacobi or gauss-seidel or adaptive\)$",
     ):
         make_algorithm("newton", 10)

@@ -93,8 +93,8 @@ def test_last_step_is_shortened_to_end_on_the_stop_time():
 )
 def test_the_one_time_grid_check_refuses_bad_grids_naming_their_place(times, what, message):
     """TimeGrid checks every grid it is made with (run_scenario only tells it where each time came
-    from): by default blaming --stop or --step (too many steps: the step), else the place given."""
-    default = "--stop" if what == "stop" else "--step"
+    from): by default blaming the argument stop or step (too many steps: the step), else the place given."""
+    default = "stop" if what == "stop" else "step"
     with pytest.raises(ConfigurationError, match=f"^{default}: {message}$"):
         TimeGrid(*times)
     with pytest.raises(ConfigurationError, match=f"^x.ssd: E: {message}$"):

@@ -47,5 +47,5 @@ def test_two_processes_fly_the_reference_bit_for_bit(archive, reference, share, 
 def test_gauss_seidel_with_two_processes_is_refused_in_one_line(archive):  # noqa: F811
     from vtol_cosim.errors import ConfigurationError
 
-    with pytest.raises(ConfigurationError, match=r"^--processes: 2 processes need the jacobi algorithm"):
+    with pytest.raises(ConfigurationError, match=r"^processes: 2 processes need the jacobi algorithm"):
         run_scenario(ScenarioSpec(archive, stop_time=STOP, algorithm="gauss-seidel", processes=2))

@@ -93,7 +93,7 @@ def test_elsewhere_than_x86_64_two_processes_are_refused_and_auto_keeps_one(monk
     monkeypatch.setattr(partition, "cpus_free", lambda: 2.0)
     assert not partition.parallel_supported()
     with pytest.raises(
-        ConfigurationError, match=r"^--processes: 2 processes need an x86-64 machine, not aarch64$"
+        ConfigurationError, match=r"^processes: 2 processes need an x86-64 machine, not aarch64$"
     ):
         make_algorithm("jacobi", 30_000, processes=2)
     assert type(make_algorithm("jacobi", 30_000, processes="auto")) is Jacobi

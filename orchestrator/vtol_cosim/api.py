@@ -1,40 +1,54 @@
-"""The programmatic entry point: `run_scenario(ScenarioSpec(...)) -> RunResult`.
+"""The library's entry points: `run(source, ...) -> Result` and `Simulation(source, ...)` (public,
+exported by `vtol_cosim`, docs/api.md), and `run_scenario(ScenarioSpec(...)) -> RunResult`, what
+they, the command line and a campaign's workers share.
 
-A campaign worker calls it with `out_dir=None` (nothing written, summary returned); the command
-line calls it with an output folder and a progress callback. Parameter values come only from the
-FMUs' defaults, the SSD's .ssv bindings and the spec's overrides.
+A campaign worker calls `run_scenario` with `out_dir=None` (nothing written, summary returned);
+the command line calls it with an output folder, a progress callback and its signal handling
+(`supervise`: the library itself installs no signal handler). Parameter values come only from the
+FMUs' defaults, the SSD's .ssv bindings and the overrides (`parameters`, `seed`). Errors name the
+argument they come from (`step: ...`); the command line names its flags instead (cli.py).
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import time
-from collections.abc import Callable, Iterator
-from contextlib import ExitStack, contextmanager
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import AbstractContextManager, ExitStack, contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
 
 from vtol_cosim.build.source import resolve_source
 from vtol_cosim.errors import ConfigurationError, Interrupted, OutputError, VtolCosimError, one_line
-from vtol_cosim.master.algorithms import CouplingAlgorithm, make_algorithm
-from vtol_cosim.master.checkpoint import CheckpointSession, open_session
+from vtol_cosim.master.algorithms import CouplingAlgorithm, GaussSeidel, Jacobi, make_algorithm
+from vtol_cosim.master.checkpoint import CheckpointSession, open_session, require_state_support
+from vtol_cosim.master.checkpoint_file import COUNTERS
 from vtol_cosim.master.coupling_settings import CouplingSettings
-from vtol_cosim.master.execution import Execution, ExecutionReport, TimeGrid
-from vtol_cosim.master.interrupts import deferred_interrupts, exit_now, raise_if_interrupted
+from vtol_cosim.master.execution import Execution, ExecutionReport, Observer, TimeGrid
 from vtol_cosim.outputs.files import EarlierRun, claimed_folder, write_atomic
 from vtol_cosim.outputs.mat_file import write_mat
-from vtol_cosim.outputs.recorders import CsvSink, MemorySink, Result, Sink
+from vtol_cosim.outputs.recorders import CsvSink, MemorySink, Sink
+from vtol_cosim.outputs.recorders import Result as Recording
 from vtol_cosim.plan.checks import Override, Problem
 from vtol_cosim.plan.fmu_contents import check_fmu_contents
 from vtol_cosim.plan.memory import check_memory
 from vtol_cosim.plan.model_description import read_fmu_info
-from vtol_cosim.plan.resolve import Plan, make_plan
+from vtol_cosim.plan.resolve import SIGNAL_TYPES, Plan, make_plan
 from vtol_cosim.ssp.archive import unpack_budget
 from vtol_cosim.ssp.reader import System, open_system
 from vtol_cosim.ssp.schema import require_schema_valid
 from vtol_cosim.study.summary import FlightSummary, is_flight, summarize
+
+if TYPE_CHECKING:
+    import pandas
+
+__all__ = ["Result", "Simulation", "SimulationState", "open_source", "run"]
 
 DEFAULT_STEP = 0.01
 PLOT_FILES = ("trajectory_3d.png", "altitude.png", "attitude.png", "wind.png", "mass_inertia.png")
@@ -89,7 +103,7 @@ class RunResult:
     grid: TimeGrid
     report: ExecutionReport
     summary: FlightSummary | None
-    result: Result | None
+    result: Recording | None
     files: tuple[Path, ...]
     warnings: tuple[Problem, ...]
 
@@ -97,7 +111,7 @@ class RunResult:
 def seed_overrides(system: System, seed: int) -> tuple[Override, ...]:
     """`seed` applied to every component with an Integer parameter called `seed`."""
     if isinstance(seed, bool) or not isinstance(seed, int):
-        raise ConfigurationError(f"seed must be an integer, not {seed!r}", element="--seed")
+        raise ConfigurationError(f"must be an integer, not {seed!r}", element="seed")
     overrides = []
     for component in system.components:
         info = read_fmu_info(component.fmu_path)
@@ -107,9 +121,9 @@ def seed_overrides(system: System, seed: int) -> tuple[Override, ...]:
             and variable.causality == "parameter"
             and info.variable_type(variable) == "Integer"
         ):
-            overrides.append(Override(component.name, "seed", seed, given_as=f"--seed {seed}"))
+            overrides.append(Override(component.name, "seed", seed, given_as=f"seed={seed}"))
     if not overrides:
-        raise ConfigurationError("no component has an Integer parameter 'seed'", element="--seed")
+        raise ConfigurationError("no component has an Integer parameter 'seed'", element="seed")
     return tuple(overrides)
 
 
@@ -127,44 +141,55 @@ def time_grid(system: System, spec: ScenarioSpec) -> TimeGrid:
     ssd = system.display(system.ssd_path)
     places = {"start": {"file": ssd, "element": "ssd:DefaultExperiment startTime"}}
     if spec.stop_time is not None:
-        stop, places["stop"] = _time(spec.stop_time, "--stop"), {"element": "--stop"}
+        stop, places["stop"] = _time(spec.stop_time, "stop"), {"element": "stop"}
     elif experiment.stop_time is not None:
         stop, places["stop"] = (
             experiment.stop_time,
             {"file": ssd, "element": "ssd:DefaultExperiment stopTime"},
         )
     else:
-        raise ConfigurationError("no stop time: give --stop or a DefaultExperiment stopTime", file=ssd)
+        raise ConfigurationError(
+            "no stop time: give one (stop) or a DefaultExperiment stopTime", file=ssd, element="stop"
+        )
     if spec.step_size is not None:
-        step, places["step"] = _time(spec.step_size, "--step"), {"element": "--step"}
+        step, places["step"] = _time(spec.step_size, "step"), {"element": "step"}
     elif experiment.step_size is not None:
         step, places["step"] = (
             experiment.step_size,
             {"file": ssd, "element": "osp:FixedStepAlgorithm baseStepSize"},
         )
     else:
-        step, places["step"] = DEFAULT_STEP, {"element": "--step"}
+        step, places["step"] = DEFAULT_STEP, {"element": "step"}
     # too many steps: blame what the user gave (a --stop with the SSD's step is too long, not the step)
     given_stop = spec.stop_time is not None and spec.step_size is None
     places["steps"] = places["stop"] if given_stop else places["step"]
     return TimeGrid(experiment.start_time, stop, step, places)
 
 
-def run_scenario(spec: ScenarioSpec, progress: Callable[[float], None] | None = None) -> RunResult:
+Supervisor = Callable[[Execution, Callable[[BaseException], None]], AbstractContextManager[None]]
+"""What runs around an execution (the command line's signal handling, cli_interrupts.guard_run):
+given the execution and a function that writes what it recorded (for a run stopped at once)."""
+
+
+def run_scenario(
+    spec: ScenarioSpec,
+    progress: Callable[[float], None] | None = None,
+    observers: Sequence[Observer] = (),
+    supervise: Supervisor | None = None,
+) -> RunResult:
     """Run one flight; raises a VtolCosimError (after writing what it has) if it cannot be completed.
 
     Checked before anything runs, each error naming its place: the source, the SSD and .ssv files
     against the SSP XSD, the FMUs, the whole configuration with the overrides and seed, the times,
     what the FMU files hold (fmu_contents.py), the memory the results need, the output folder
     (locked for the run; the files of an earlier run in it are removed: a run owns its folder,
-    unless the run is refused before it flies, which puts them back). Ctrl-C during the run
-    stops it at the next communication point: results are written up to there and `Interrupted`
-    (a KeyboardInterrupt) is raised; if an FMU's step does not return within a second, the process
-    writes what it has and exits (interrupts.py).
+    unless the run is refused before it flies, which puts them back). An interruption
+    (KeyboardInterrupt, or `Interrupted` from an observer) writes the results up to there and
+    raises `Interrupted`. `observers` are called with t after every communication point;
+    `supervise` wraps the flight (see `Supervisor`).
     """
-    path = resolve_source(spec.source)
     spec = one_process_for_checkpoints(spec)
-    with unpack_budget(), open_system(path, spec.keep_instances) as system, ExitStack() as stack:
+    with open_source(spec.source, spec.keep_instances) as system, ExitStack() as stack:
         algorithm = _early_algorithm(system, spec, stack)
         require_schema_valid(system)
         grid = time_grid(system, spec)
@@ -180,7 +205,19 @@ def run_scenario(spec: ScenarioSpec, progress: Callable[[float], None] | None = 
         earlier = None
         if spec.out_dir is not None:
             earlier = stack.enter_context(claimed_folder(Path(os.path.abspath(spec.out_dir)), RUN_FILES))
-        return _execute(spec, plan, grid, system.name, progress, algorithm, session, earlier)
+        return _execute(
+            spec, plan, grid, system.name, progress, algorithm, session, earlier, observers, supervise
+        )
+
+
+@contextmanager
+def open_source(source: str | Path, keep_instances: bool = False) -> Iterator[System]:
+    """The system of `source` (a scenario name, an .ssp, an SSD folder or an .ssd) while the context
+    lasts: the one step that turns what the caller names into a `System` (a scenario is built first
+    if its archive is missing or stale), its unpacking counted against one budget (archive.py)."""
+    path = resolve_source(source)
+    with unpack_budget(), open_system(path, keep_instances) as system:
+        yield system
 
 
 def one_process_for_checkpoints(spec: ScenarioSpec) -> ScenarioSpec:
@@ -188,9 +225,7 @@ def one_process_for_checkpoints(spec: ScenarioSpec) -> ScenarioSpec:
     if not (spec.checkpoints or spec.resume_from is not None) or str(spec.processes) == "1":
         return spec
     if str(spec.processes) == "2":
-        raise ConfigurationError(
-            "checkpoints need the FMUs in one process (--processes 1)", element="--processes"
-        )
+        raise ConfigurationError("checkpoints need the FMUs in one process (1)", element="processes")
     return replace(spec, processes=1)
 
 
@@ -221,6 +256,8 @@ def _execute(
     algorithm: CouplingAlgorithm,
     session: CheckpointSession | None = None,
     earlier: EarlierRun | None = None,
+    observers: Sequence[Observer] = (),
+    supervise: Supervisor | None = None,
 ) -> RunResult:
     """Fly and write the outputs. Refused before it flew (bad input met once the FMUs are up: a
     checkpoint whose changed parameters act before it), a run writes nothing and `earlier` puts the
@@ -233,35 +270,30 @@ def _execute(
         sinks.append(CsvSink(out_dir / "results.csv"))
         files.append(out_dir / "results.csv")
 
-    def tick(t: float) -> None:
-        raise_if_interrupted(t)
-        if progress is not None:
-            progress(t)
-
     try:
-        execution = Execution(plan, grid, algorithm, sinks, tick, session)
+        execution = Execution(plan, grid, algorithm, sinks, progress, session)
     except ConfigurationError:  # the algorithm's own checks against the plan (an --extrapolate name)
         if earlier is not None:
             earlier.restore()
         raise
+    execution.observers.extend(observers)
     failure: BaseException | None = None
     started = time.perf_counter()
 
-    def overdue(signal_number: int) -> None:
-        """An FMU's step does not return after a signal: keep what is recorded, then end the process."""
-        try:
-            execution.recorder.close()
-            recorded, report = memory.result(), execution.report
-            if len(recorded.time):
-                report.end_time, report.communication_points = float(recorded.time[-1]), len(recorded.time)
-            stopped = Interrupted(signal_number, execution.recorder.last_time)
-            if out_dir is not None:
-                _write_outputs(spec.outputs, out_dir, recorded, None, stopped, report)
-        finally:
-            exit_now(signal_number, execution.recorder.last_time)
+    def keep_recorded(stopped: BaseException) -> None:
+        """Close the recording and write what it holds (the run is being stopped at once)."""
+        execution.recorder.close()
+        recorded, report = memory.result(), execution.report
+        if len(recorded.time):
+            report.end_time, report.communication_points = float(recorded.time[-1]), len(recorded.time)
+        if out_dir is not None:
+            _write_outputs(spec.outputs, out_dir, recorded, None, stopped, report)
 
     try:
-        with deferred_interrupts(overdue), _working_directory_kept():
+        with ExitStack() as guard:
+            if supervise is not None:
+                guard.enter_context(supervise(execution, keep_recorded))
+            guard.enter_context(_working_directory_kept())
             report = execution.run()
     except (Exception, KeyboardInterrupt) as error:  # noqa: BLE001 - recorded, then raised again below
         failure = error
@@ -343,7 +375,7 @@ def failure_record(failure: BaseException, report: ExecutionReport) -> dict:
 def _write_outputs(
     outputs: Outputs,
     out_dir: Path,
-    result: Result,
+    result: Recording,
     summary: FlightSummary | None,
     failure: BaseException | None,
     report: ExecutionReport,
@@ -376,3 +408,385 @@ def _write_outputs(
     if plotting is not None:
         attempt(plotting.wait)
     return files, (errors[0] if errors else None)
+
+
+# -- the public API ------------------------------------------------------------------------------
+Parameters = Mapping[str, "str | float | int | bool"]
+
+
+def parameter_overrides(parameters: Parameters | None) -> tuple[Override, ...]:
+    """`{"Component.variable": value}` as overrides, each named as given (`parameters['Wind.W20']`)."""
+    if parameters is None:
+        return ()
+    if not isinstance(parameters, Mapping):
+        raise ConfigurationError(
+            f"must be a mapping of 'Component.variable' to a value, not {type(parameters).__name__}",
+            element="parameters",
+        )
+    overrides = []
+    for name, value in parameters.items():
+        component, dot, variable = str(name).partition(".")
+        if not isinstance(name, str) or not dot or not component or not variable:
+            raise ConfigurationError(f"{name!r}: expected 'Component.variable'", element="parameters")
+        if not isinstance(value, (str, float, int)):  # bool is an int
+            raise ConfigurationError(
+                f"not a number, boolean or string: {value!r}", element=f"parameters[{name!r}]"
+            )
+        overrides.append(Override(component, variable, value, given_as=f"parameters[{name!r}]"))
+    return tuple(overrides)
+
+
+@dataclass(frozen=True)
+class Result:
+    """What `run` gives back: the recording (every output at every communication point), the
+    execution's report, the flight summary (VTOL flights only, else None), the configuration's
+    warnings and the files written (with `out`)."""
+
+    scenario: str
+    recording: Recording
+    report: ExecutionReport
+    summary: FlightSummary | None
+    warnings: tuple[Problem, ...]
+    files: tuple[Path, ...]
+
+    @property
+    def time(self) -> np.ndarray:
+        """The communication points [s]."""
+        return self.recording.time
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        """`Component.variable` of each recorded output, as results.csv orders them."""
+        return self.recording.columns
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """One column by `Component.variable` (or "time")."""
+        return self.recording[name]
+
+    def to_pandas(self) -> pandas.DataFrame:
+        """A DataFrame indexed by `time`, one column per `Component.variable`: results.csv's values."""
+        return self.recording.to_pandas()
+
+
+def _spec(
+    source: str | Path,
+    stop: float | None,
+    step: float | None,
+    parameters: Parameters | None,
+    seed: int | None,
+    algorithm: str,
+    **fields: Any,
+) -> ScenarioSpec:
+    if not isinstance(algorithm, str):
+        raise ConfigurationError(f"must be a name, not {algorithm!r}", element="algorithm")
+    return ScenarioSpec(
+        source,
+        stop_time=stop,
+        step_size=step,
+        algorithm=algorithm,
+        overrides=parameter_overrides(parameters),
+        seed=seed,
+        **fields,
+    )
+
+
+def run(
+    source: str | Path,
+    *,
+    stop: float | None = None,
+    step: float | None = None,
+    parameters: Parameters | None = None,
+    seed: int | None = None,
+    algorithm: str = "jacobi",
+    out: str | Path | None = None,
+    plots: bool = True,
+    processes: int | str = 1,
+    coupling: CouplingSettings | None = None,
+    observers: Sequence[Observer] = (),
+) -> Result:
+    """Run `source` (a scenario name, an .ssp, an SSD folder or an .ssd) to its stop time.
+
+    `stop`/`step` [s] default to the SSD's DefaultExperiment (step 10 ms if it gives none);
+    `parameters` set values on top of the SSD's (`{"Wind.W20": 15.4}`); `seed` sets every
+    component's Integer parameter `seed`; `algorithm` is "jacobi", "gauss-seidel" or "adaptive"
+    (`coupling`: extrapolation and step control); `processes` 1, 2 or "auto" (the results are the
+    same). With `out`, the folder gets what `vtol-cosim run --out` writes (results.csv, results.mat,
+    summary.json and, with `plots`, the plots). `observers` are called with t after every
+    communication point. Bad input raises a ConfigurationError naming the argument (`step: ...`).
+    """
+    spec = _spec(
+        source,
+        stop,
+        step,
+        parameters,
+        seed,
+        algorithm,
+        out_dir=None if out is None else Path(out),
+        outputs=Outputs(plots=plots),
+        processes=processes,
+        coupling=CouplingSettings() if coupling is None else coupling,
+    )
+    flown = run_scenario(spec, observers=observers)
+    assert flown.result is not None  # keep_result
+    return Result(flown.scenario, flown.result, flown.report, flown.summary, flown.warnings, flown.files)
+
+
+@dataclass(frozen=True)
+class SimulationState:
+    """The whole system at communication point `time`, as `Simulation.export_state` gives it: every
+    FMU's serialised state, the signal buffers, the execution's counters and the rows recorded up
+    to `time` (what a checkpoint file holds, checkpoint_file.py)."""
+
+    time: float
+    counters: dict[str, int]
+    fmu_states: dict[str, bytes]
+    outputs: dict[str, np.ndarray]
+    inputs: dict[str, np.ndarray]
+    rows: np.ndarray
+
+
+class Simulation:
+    """A co-simulation run step by step, as libcosim's execution and fmpy's FMU loop are:
+
+        with Simulation("calm", stop=10.0) as sim:
+            sim.initialize()
+            sim.simulate_until(5.0)
+            altitude = sim.get("Plant.z")
+
+    `initialize()` loads and initialises the FMUs (the constructor only reads and checks the
+    system); `step()` goes to the next communication point, `simulate_until(t)` to t; `time` is the
+    last point reached. Stepped to T, the recording is `run(stop=T)`'s bit for bit. The arguments
+    are `run`'s (one process); the FMUs are freed by `close()` or at the end of the `with`.
+    """
+
+    def __init__(
+        self,
+        source: str | Path,
+        *,
+        stop: float | None = None,
+        step: float | None = None,
+        parameters: Parameters | None = None,
+        seed: int | None = None,
+        algorithm: str = "jacobi",
+        coupling: CouplingSettings | None = None,
+    ) -> None:
+        spec = _spec(
+            source,
+            stop,
+            step,
+            parameters,
+            seed,
+            algorithm,
+            coupling=CouplingSettings() if coupling is None else coupling,
+        )
+        self._stack = ExitStack()
+        try:
+            system = self._stack.enter_context(open_source(spec.source))
+            require_schema_valid(system)
+            grid = time_grid(system, spec)
+            overrides = spec.overrides + (seed_overrides(system, spec.seed) if spec.seed is not None else ())
+            plan = make_plan(system, overrides)
+            check_fmu_contents(plan, grid)
+            check_memory(plan, grid)
+            self._memory = MemorySink()
+            self._execution = Execution(plan, grid, _algorithm(spec, grid), [self._memory])
+            self._stack.callback(self._execution.close)  # before the system's files go
+        except BaseException:
+            self._stack.close()
+            raise
+        self.scenario = system.name
+        self._values = _value_slots(self._execution)
+        self._closed = False
+
+    def __enter__(self) -> Simulation:  # noqa: PYI034 - Python 3.10 has no typing.Self
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Free every FMU instance and the system's files; closing twice does nothing."""
+        self._closed = True
+        self._stack.close()
+
+    @property
+    def grid(self) -> TimeGrid:
+        """Start, stop and step [s] of the run."""
+        return self._execution.grid
+
+    @property
+    def time(self) -> float:
+        """The last communication point reached [s] (the start until `initialize()`)."""
+        execution = self._execution
+        return execution.report.end_time if execution.initialized else execution.grid.start
+
+    @property
+    def report(self) -> ExecutionReport:
+        """What the execution did so far: points, grid steps, where the time went, who ended it."""
+        return self._execution.report
+
+    @property
+    def result(self) -> Recording:
+        """Every output recorded so far, one row per communication point."""
+        self._execution.recorder.flush()
+        return self._memory.result()
+
+    def add_observer(self, callback: Observer) -> None:
+        """Call `callback(t)` after every communication point from now on (the start included, if
+        added before `initialize()`); an exception it raises stops the simulation there."""
+        if not callable(callback):
+            raise ConfigurationError(f"not callable: {callback!r}", element="callback")
+        self._execution.observers.append(callback)
+
+    def initialize(self) -> None:
+        """Load, instantiate and initialise every FMU; the simulation is then at the start time."""
+        if self._closed:
+            raise RuntimeError("the simulation is closed")
+        with _working_directory_kept():
+            self._execution.initialize()
+
+    def step(self) -> float:
+        """Go to the next communication point (a grid point, or an event time before it); returns it."""
+        execution = self._require_initialized()
+        following = next(iter(execution.points_between(self.time)), None)
+        if following is None:
+            raise ConfigurationError(f"the simulation is at its stop time {execution.grid.stop:g} s")
+        self._advance(following[0])
+        return self.time
+
+    def simulate_until(self, t: float) -> float:
+        """Go to the last communication point at or before `t` [s] (not after the stop); returns it."""
+        execution = self._require_initialized()
+        if isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t):
+            raise ConfigurationError(f"must be a finite number of seconds, not {t!r}", element="t")
+        if not self.time <= t <= execution.grid.stop:
+            raise ConfigurationError(
+                f"{t:g} s is not between the time {self.time:g} s and the stop {execution.grid.stop:g} s",
+                element="t",
+            )
+        self._advance(t)
+        return self.time
+
+    def _advance(self, until: float) -> None:
+        execution = self._execution
+        if execution.algorithm.name == "adaptive" and until < execution.grid.stop:
+            raise ConfigurationError(
+                "adaptive chooses its own communication points: simulate_until(stop) only",
+                element="algorithm",
+            )
+        execution.advance(until)
+
+    def get(self, name: str) -> float | int | bool:
+        """The value of output or connected input `name` ("Component.variable") at `time` (from the
+        start on: observers called during `initialize()` may read it too)."""
+        if self._closed or not self._execution.report.communication_points:
+            raise RuntimeError("call initialize() first")
+        if name not in self._values:
+            raise ConfigurationError(
+                f"no output or connected input {name!r} (Component.variable)", element="name"
+            )
+        slot = self._values[name]
+        value = slot.buffer[slot.position].item()
+        return bool(value) if slot.type_name == "Boolean" else value
+
+    def set(self, name: str, value: float | int | bool | str) -> None:
+        """Set `name` ("Component.variable": a tunable parameter or an input no connection feeds)
+        from the next step on; FMI's rules decide what may be set (a one-line error otherwise)."""
+        execution = self._require_initialized()
+        component, dot, variable = str(name).partition(".")
+        if not dot or component not in {c.name for c in execution.plan.components}:
+            raise ConfigurationError(f"no component variable {name!r} (Component.variable)", element="name")
+        slot = self._values.get(name)
+        if slot is not None and slot.connected_input:
+            raise ConfigurationError(
+                f"{name!r} is a connected input: the master sets it from its connection every step",
+                element="name",
+            )
+        execution.slaves[execution.plan.index(component)].set_value(variable, value, self.time)
+
+    def export_state(self) -> SimulationState:
+        """The whole system at `time` (see `SimulationState`); jacobi or gauss-seidel, every FMU able
+        to serialise its state (canGetAndSetFMUstate, canSerializeFMUstate)."""
+        execution = self._stateful()
+        report = execution.report
+        t = self.time
+        return SimulationState(
+            t,
+            {name: getattr(report, name) for name in COUNTERS},
+            {slave.name: slave.serialize_state(t) for slave in execution.slaves},
+            {k: v.copy() for k, v in execution.buffers.outputs.items()},
+            {k: v.copy() for k, v in execution.buffers.inputs.items()},
+            self.result_rows(),
+        )
+
+    def import_state(self, state: SimulationState) -> None:
+        """Put the whole system back to `state` (from `export_state` of this system); the recording
+        becomes the state's, and the simulation goes on from its time."""
+        execution = self._stateful()
+        names = sorted(slave.name for slave in execution.slaves)
+        fits = isinstance(state, SimulationState) and sorted(state.fmu_states) == names
+        fits = fits and all(
+            getattr(state, kind).get(t, np.zeros(0)).shape == values.shape
+            for kind in ("outputs", "inputs")
+            for t, values in getattr(execution.buffers, kind).items()
+        )
+        if not fits or state.rows.shape[1:] != (len(execution.plan.columns) + 1,):
+            raise ConfigurationError("not a state of this system", element="state")
+        for slave in execution.slaves:
+            slave.restore_state(state.fmu_states[slave.name], state.time)
+        for kind in ("outputs", "inputs"):
+            for t, values in getattr(state, kind).items():
+                getattr(execution.buffers, kind)[t][:] = values
+        execution.recorder.flush()
+        self._memory.open(execution.plan.columns)
+        self._memory.write(state.rows)
+        report = execution.report
+        for name, value in state.counters.items():
+            setattr(report, name, value)
+        report.end_time, report.ended = state.time, None
+
+    def result_rows(self) -> np.ndarray:
+        """Every row recorded so far (column 0 the time)."""
+        self._execution.recorder.flush()
+        return self._memory.rows()
+
+    def _require_initialized(self) -> Execution:
+        if not self._execution.initialized:
+            raise RuntimeError("call initialize() first")
+        return self._execution
+
+    def _stateful(self) -> Execution:
+        execution = self._require_initialized()
+        if type(execution.algorithm) not in (Jacobi, GaussSeidel):
+            raise ConfigurationError(
+                f"{execution.algorithm.name} with extrapolation or step control keeps a history besides the "
+                "FMUs' states: export and import need plain jacobi or gauss-seidel",
+                element="algorithm",
+            )
+        require_state_support(execution.plan, element=None)
+        return execution
+
+
+@dataclass(frozen=True)
+class ValueSlot:
+    """Where one output or connected input lives in a run's signal buffers."""
+
+    buffer: np.ndarray
+    position: int
+    type_name: str
+    connected_input: bool
+
+
+def _value_slots(execution: Execution) -> dict[str, ValueSlot]:
+    """Each output and connected input of the run by "Component.variable"."""
+    plan, buffers = execution.plan, execution.buffers
+    slots: dict[str, ValueSlot] = {}
+    for t in SIGNAL_TYPES:
+        for k, component in enumerate(plan.components):
+            for i, variable in enumerate(component.inputs[t]):
+                position = int(plan.input_offsets[t][k]) + i
+                slots[f"{component.name}.{variable}"] = ValueSlot(buffers.inputs[t], position, t, True)
+            for i, variable in enumerate(component.outputs[t]):
+                position = int(buffers.output_position[t][plan.output_offsets[t][k] + i])
+                slots[f"{component.name}.{variable}"] = ValueSlot(buffers.outputs[t], position, t, False)
+    return slots

@@ -17,7 +17,16 @@ from vtol_cosim import __version__
 from vtol_cosim.campaign.cli import register as register_campaign
 from vtol_cosim.cli_coupling import add_coupling_options, coupling_settings
 from vtol_cosim.cli_types import ascii_float, ascii_int
-from vtol_cosim.errors import EXIT_BAD_INPUT, EXIT_INTERNAL_ERROR, EXIT_RUN_FAILED, Interrupted, one_line
+from vtol_cosim.errors import (
+    EXIT_BAD_INPUT,
+    EXIT_INTERNAL_ERROR,
+    EXIT_RUN_FAILED,
+    ConfigurationError,
+    Interrupted,
+    VtolCosimError,
+    one_line,
+    place,
+)
 from vtol_cosim.master.algorithms import ALGORITHMS
 
 EPILOG = """\
@@ -43,6 +52,40 @@ and PNG plots.
 """
 
 __all__ = ["EXIT_BAD_INPUT", "EXIT_INTERNAL_ERROR", "EXIT_RUN_FAILED", "main", "make_parser"]
+
+# The library's errors name its arguments (vtol_cosim.run's, Simulation's); the command line names
+# the flags that give them.
+FLAGS = {
+    "stop": "--stop",
+    "step": "--step",
+    "seed": "--seed",
+    "algorithm": "--algorithm",
+    "processes": "--processes",
+    "worker_components": "--worker-components",
+    "coupling.extrapolation.order": "--extrapolation",
+    "coupling.extrapolation.lead": "--extrapolation-lead",
+    "coupling.extrapolation.per_input": "--extrapolate",
+    "coupling.step_control.tolerance": "--tolerance",
+    "coupling.step_control.max_step": "--max-step",
+    "coupling.step_control.min_step": "--min-step",
+}
+
+
+def flag_of(element: str | None) -> str | None:
+    """The command line's name for an argument an error names (`seed=7` is `--seed 7`); else as it is."""
+    if element is None:
+        return None
+    name, equals, value = element.partition("=")
+    if name in FLAGS:
+        return f"{FLAGS[name]} {value}" if equals else FLAGS[name]
+    return element
+
+
+def error_text(error: VtolCosimError) -> str:
+    """How the command line states an error: a configuration error names the flag, not the argument."""
+    if isinstance(error, ConfigurationError) and flag_of(error.element) != error.element:
+        return one_line(f"{place(error.file, flag_of(error.element), error.variable)}{error.detail}")
+    return one_line(str(error))
 
 
 class _Parser(argparse.ArgumentParser):
@@ -104,8 +147,6 @@ def _checkpoint_options(args: argparse.Namespace) -> dict:
     """`run`'s --checkpoint-at/--checkpoint-out and --from as ScenarioSpec fields (docs/checkpoints.md)."""
     at, out = getattr(args, "checkpoint_at", None), getattr(args, "checkpoint_out", None)
     if (at is None) != (out is None):
-        from vtol_cosim.errors import ConfigurationError
-
         raise ConfigurationError(
             "give --checkpoint-at and --checkpoint-out together", element="--checkpoint-at"
         )
@@ -123,10 +164,11 @@ def _names(text: str | None) -> tuple[str, ...] | None:
 
 def _run_one(spec, label: str):
     from vtol_cosim.api import run_scenario
+    from vtol_cosim.cli_interrupts import guard_run
 
     update, close = _progress_bar(spec.stop_time or 300.0, label)
     try:
-        return run_scenario(spec, update)
+        return run_scenario(spec, update, supervise=guard_run)
     finally:
         close()
 
@@ -383,8 +425,7 @@ def main(argv: list[str] | None = None) -> int:
     from vtol_cosim import cpu_load
 
     cpu_load.start()  # what other work keeps busy is measured from here (--processes auto, plots)
-    from vtol_cosim.errors import VtolCosimError
-    from vtol_cosim.master.interrupts import terminate_like_interrupt
+    from vtol_cosim.cli_interrupts import terminate_like_interrupt
 
     args = make_parser().parse_args(argv)
     terminate_like_interrupt()
@@ -399,7 +440,7 @@ def main(argv: list[str] | None = None) -> int:
     except VtolCosimError as error:
         if args.debug:
             raise
-        print(f"vtol-cosim: error: {one_line(str(error))}", file=sys.stderr)
+        print(f"vtol-cosim: error: {error_text(error)}", file=sys.stderr)
         return error.exit_code
     except (ValueError, OSError) as error:  # bad input met outside our checks (build, file system)
         if args.debug:

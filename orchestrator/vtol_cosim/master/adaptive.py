@@ -64,7 +64,7 @@ def refuse_without_state(components: tuple[ComponentPlan, ...]) -> None:
             raise ConfigurationError(
                 f"{component.name} ({component.info.path.name}) does not declare canGetAndSetFMUstate: "
                 "the adaptive algorithm needs to roll its steps back (use jacobi)",
-                element="--algorithm",
+                element="algorithm",
             )
 
 

@@ -337,7 +337,7 @@ def _gauss_seidel(
     from vtol_cosim.master.parallel.partition import resolve_processes
 
     if coupling.extrapolation.active:
-        raise ConfigurationError("input extrapolation needs jacobi or adaptive", element="--algorithm")
+        raise ConfigurationError("input extrapolation needs jacobi or adaptive", element="algorithm")
     resolve_processes(processes, "gauss-seidel", steps)
     return GaussSeidel()
 
@@ -373,7 +373,7 @@ def make_algorithm(
     registered = ALGORITHMS.get(name)
     if registered is None:
         known = " or ".join(ALGORITHMS)
-        raise ConfigurationError(f"unknown algorithm {name!r} ({known})", element="--algorithm")
+        raise ConfigurationError(f"unknown algorithm {name!r} ({known})", element="algorithm")
     if coupling is None:
         from vtol_cosim.master.coupling_settings import CouplingSettings
 

@@ -81,8 +81,8 @@ def system_identity(plan: Plan, grid: TimeGrid, algorithm: str) -> dict:
     }
 
 
-def require_state_support(plan: Plan) -> None:
-    """A one-line refusal unless every FMU can get, set and serialise its state."""
+def require_state_support(plan: Plan, element: str | None = "--checkpoint-at/--from") -> None:
+    """A one-line refusal (naming `element`) unless every FMU can get, set and serialise its state."""
     for c in plan.components:
         capabilities = c.info.description.coSimulation
         if c.info.fmi_version == "1.0" or not (
@@ -93,7 +93,7 @@ def require_state_support(plan: Plan) -> None:
             raise ConfigurationError(
                 f"{c.name} ({Path(c.info.path).name}) cannot serialise its FMU state "
                 "(canGetAndSetFMUstate and canSerializeFMUstate must be true): no checkpoint possible",
-                element="--checkpoint-at/--from",
+                element=element,
             )
 
 

@@ -24,17 +24,18 @@ class StepControl:
     def check(self) -> None:
         if not (math.isfinite(self.tolerance) and self.tolerance > 0):
             raise ConfigurationError(
-                f"tolerance must be positive, not {self.tolerance:g}", element="--tolerance"
+                f"tolerance must be positive, not {self.tolerance:g}",
+                element="coupling.step_control.tolerance",
             )
         for name in ("max_step", "min_step"):
             value = getattr(self, name)
             if value is not None and not (math.isfinite(value) and value > 0):
-                element = "--" + name.replace("_", "-")
+                element = f"coupling.step_control.{name}"
                 raise ConfigurationError(f"must be positive, not {value:g} s", element=element)
         if self.max_step is not None and self.min_step is not None and self.min_step > self.max_step:
             raise ConfigurationError(
                 f"min step {self.min_step:g} s is above the max step {self.max_step:g} s",
-                element="--min-step",
+                element="coupling.step_control.min_step",
             )
 
     def bounded(self, step: float) -> StepControl:
@@ -44,7 +45,8 @@ class StepControl:
         min_step = self.min_step if self.min_step is not None else min(MIN_STEP_FACTOR * step, max_step)
         if min_step > max_step:
             raise ConfigurationError(
-                f"min step {min_step:g} s is above the max step {max_step:g} s", element="--min-step"
+                f"min step {min_step:g} s is above the max step {max_step:g} s",
+                element="coupling.step_control.min_step",
             )
         return StepControl(self.tolerance, max_step, min_step)
 

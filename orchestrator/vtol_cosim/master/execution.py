@@ -22,7 +22,6 @@ import numpy as np
 from vtol_cosim.errors import ConfigurationError, InitializationError, SimulationEnded, StepFailure
 from vtol_cosim.master.algorithms import CoupledRun, CouplingAlgorithm, StepTimings, make_algorithm
 from vtol_cosim.master.checkpoint import CheckpointSession
-from vtol_cosim.master.interrupts import pending_signals, raise_if_interrupted
 from vtol_cosim.master.routing import Router
 from vtol_cosim.master.slave import Slave
 from vtol_cosim.outputs.recorders import Recorder, Sink
@@ -39,8 +38,8 @@ class TimeGrid:
     finite, stop after start, step positive and not longer than the run, at most `MAX_STEPS` steps.
 
     `places` says where each came from, for the messages: "start", "stop", "step" and "steps"
-    (what to blame for too many steps) -> ConfigurationError's `file`, `element` (default:
-    `--stop`, `--step`; the steps blame the step's place)."""
+    (what to blame for too many steps) -> ConfigurationError's `file`, `element` (default: the
+    argument, `stop` or `step`; the steps blame the step's place)."""
 
     start: float
     stop: float
@@ -48,9 +47,7 @@ class TimeGrid:
     places: dict[str, Place] = field(default_factory=dict, compare=False, repr=False)
 
     def _refuse(self, what: str, message: str) -> ConfigurationError:
-        default = (
-            self.places.get("step", {"element": "--step"}) if what == "steps" else {"element": f"--{what}"}
-        )
+        default = self.places.get("step", {"element": "step"}) if what == "steps" else {"element": what}
         return ConfigurationError(message, **self.places.get(what, default))
 
     def __post_init__(self) -> None:
@@ -116,13 +113,21 @@ def _elementwise_same(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return (a == b) | (np.isnan(a) & np.isnan(b))
 
 
+Observer = Callable[[float], None]  # called with t after every communication point
+
+
 class Execution:
-    """One run of a plan: use `run()`; every FMU instance (and whatever the algorithm owns) is freed
-    on every path.
+    """One run of a plan, the centre of the master: it knows the plan, the time grid, the algorithm,
+    the recorder and the observers, and nothing else (no files, no signals, no summary).
+
+    Either `run()` (initialise, fly to the stop, free) or step by step: `initialize()`, then
+    `advance(until)` as often as wanted, then `close()` (or use it as a context manager). Every
+    FMU instance (and whatever the algorithm owns) is freed on every path.
 
     `algorithm`: a name of the registry (one process) or an algorithm `make_algorithm` made (e.g.
     with two processes, maybe started early so that its start-up overlapped the caller's reading
-    of the system); this run owns it.
+    of the system); this run owns it. `observers` are called with t after every communication
+    point (the start included); one that raises stops the run there, as a failing FMU does.
     """
 
     def __init__(
@@ -141,16 +146,47 @@ class Execution:
         self.buffers = self.algorithm.buffers(plan) if self._adopted is None else self._adopted.buffers
         self.recorder = Recorder(plan, self.buffers, sinks or [])
         self.report = ExecutionReport()
+        self.observers: list[Observer] = []
         self._progress = progress
         self._checkpoints = checkpoints
         self._real_outputs = self.buffers.outputs["Real"]
         self._zeros = np.zeros_like(self._real_outputs)
+        self._stack: ExitStack | None = None
+        self._owner: ExitStack | None = None
+        self.slaves: list[Slave] = []
+        self._start_row: np.ndarray | None = None
+
+    def __enter__(self) -> Execution:  # noqa: PYI034 - Python 3.10 has no typing.Self
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    @property
+    def initialized(self) -> bool:
+        return self._stack is not None
 
     def run(self) -> ExecutionReport:
+        """Initialise, fly to the stop (saving and continuing checkpoints on the way), free."""
         started = wall.perf_counter()
+        self.initialize()
+        try:
+            self.advance()
+            self._keep_instances()
+        finally:
+            self.close()
+        self.report.wall_time = wall.perf_counter() - started
+        return self.report
+
+    def initialize(self) -> None:
+        """Load and initialise every FMU (or take the instances an earlier run kept), record the
+        start and hand the slaves to the algorithm; a run continuing a checkpoint is then at its time."""
+        if self._stack is not None:
+            raise RuntimeError("the execution is initialised already")
         algorithm = self.algorithm
         session, adopted, self._adopted = self._checkpoints, self._adopted, None
-        with ExitStack() as stack:
+        stack = ExitStack()
+        try:
             stack.enter_context(algorithm)  # first in, last out: after every slave is freed
             algorithm.start_early()
             owner = stack.enter_context(ExitStack())  # frees the slaves, unless they are kept
@@ -165,15 +201,38 @@ class Execution:
             with np.errstate(invalid="ignore", over="ignore"):  # non-finite outputs are ours to report
                 if adopted is None:
                     self._initialize(slaves, router)
-                keep = session is not None and session.keep
-                if keep:  # the outputs at the start, as the next run that takes these instances checks them
-                    start_row = session.start_row(self) if adopted is None else adopted.start_row
+                if session is not None and session.keep:  # the outputs at the start, as the next run
+                    # that takes these instances checks them
+                    self._start_row = session.start_row(self) if adopted is None else adopted.start_row
                 algorithm.start(CoupledRun(self.plan, self.buffers, slaves, router, self.report.timings))
-                self._fly(algorithm, slaves, adopted is not None)
-            if keep and self.report.ended is None:
-                session.keep_instances(self, slaves, start_row, owner.pop_all())
-        self.report.wall_time = wall.perf_counter() - started
-        return self.report
+                if session is not None and session.resume is not None:
+                    session.restore(self, slaves, adopted is not None)
+        except BaseException:
+            stack.close()
+            raise
+        self._stack, self._owner, self.slaves = stack, owner, slaves
+
+    def advance(self, until: float = math.inf) -> None:
+        """Fly to the last communication point at or before `until` (the stop by default), saving
+        the session's checkpoints on the way; nothing once an FMU has ended the simulation."""
+        if self._stack is None:
+            raise RuntimeError("initialize() the execution first")
+        if self.report.ended is not None:
+            return
+        with np.errstate(invalid="ignore", over="ignore"):  # non-finite outputs are ours to report
+            self._fly(self.algorithm, until)
+
+    def close(self) -> None:
+        """Free every FMU instance and whatever the algorithm owns; closing twice does nothing."""
+        stack, self._stack = self._stack, None
+        if stack is not None:
+            stack.close()
+
+    def _keep_instances(self) -> None:
+        """Leave the instances to the next run in this process, if the session asks and the run ended well."""
+        session = self._checkpoints
+        if session is not None and session.keep and self.report.ended is None and self._owner is not None:
+            session.keep_instances(self, self.slaves, self._start_row, self._owner.pop_all())
 
     def _initialize(self, slaves: list[Slave], router: Router) -> None:
         """Instantiate, setupExperiment, parameters and start values, initialisation mode with outputs
@@ -217,26 +276,26 @@ class Execution:
         self._check_finite(t0)
         self._record(t0)
 
-    def _fly(self, algorithm: CouplingAlgorithm, slaves: list[Slave], adopted: bool = False) -> None:
-        """Fly to the stop; with checkpoints, continue one first and stop at each save (checkpoint.py).
-        `adopted`: the slaves are instances kept from an earlier run, not initialised by this one."""
+    def _fly(self, algorithm: CouplingAlgorithm, until: float = math.inf) -> None:
+        """Fly to `until`; with checkpoints, stop at each save on the way (checkpoint.py)."""
         session = self._checkpoints
-        if session is None:
-            self._loop(algorithm)
-            return
-        if session.resume is not None:
-            session.restore(self, slaves, adopted)
-        for t in session.times:
+        for t in () if session is None else session.times:
+            if t <= self.report.end_time:
+                continue
+            if t > until:
+                break
             self._loop(algorithm, until=t)
             if self.report.ended or self.report.end_time != t:
                 return
-            session.save(self, slaves, t)
-        self._loop(algorithm)
+            session.save(self, self.slaves, t)
+        self._loop(algorithm, until)
 
     def points_between(self, after: float, until: float = math.inf) -> Iterator[tuple[float, int]]:
         """Each communication point t with after < t <= until, and the grid steps done once it is
         reached: t0 + n*h from the counter (the last one on the stop time), event times in between (0)."""
         start, h, stop = self.grid.start, self.grid.step, self.grid.stop
+        if after >= stop:
+            return
         events = [e for e in event_points(self.plan, self.grid) if e > after]
         next_event = 0
         first = max(1, math.floor((after - start) / h))
@@ -263,7 +322,7 @@ class Execution:
         )
         finite, outputs, zeros, clock = math.isfinite, self._real_outputs, self._zeros, wall.perf_counter
         progress, report_every = self._progress, max(1, self.grid.steps // 200)
-        signals = pending_signals  # Ctrl-C and SIGTERM are honoured at the next point (interrupts.py)
+        observers = self.observers
         t, points, recording = report.end_time, 0, 0.0
         try:
             for t_next, n in algorithm.points(self.points_between(t, until), self.grid):
@@ -274,6 +333,8 @@ class Execution:
                     if ended.time > t + 0.5 * (t_next - t):  # the step was completed: keep its results
                         points += 1
                         t = t_next
+                        for observer in observers:
+                            observer(t)
                     break
                 if not finite(outputs.dot(zeros)):
                     self._check_finite(t_next)
@@ -283,8 +344,9 @@ class Execution:
                     recording += clock() - started
                 t = t_next
                 points += 1
-                if signals:
-                    raise_if_interrupted(t)
+                if observers:
+                    for observer in observers:
+                        observer(t)
                 if n:
                     report.grid_steps = n
                     if progress is not None and n % report_every == 0:
@@ -316,6 +378,8 @@ class Execution:
             self.report.recording += wall.perf_counter() - clock
         self.report.communication_points += 1
         self.report.end_time = t
+        for observer in self.observers:
+            observer(t)
 
     def _check_finite(self, t: float) -> None:
         """Raise a StepFailure naming the first Real output that is inf or NaN at time t."""

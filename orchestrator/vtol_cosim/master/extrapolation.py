@@ -63,12 +63,12 @@ class ExtrapolationSettings:
 
     def check(self) -> None:
         """The orders and leads in range (the inputs' names are checked against a plan: `slot_settings`)."""
-        check_order(self.order, "--extrapolation")
-        check_lead(self.lead, "--extrapolation-lead")
+        check_order(self.order, "coupling.extrapolation.order")
+        check_lead(self.lead, "coupling.extrapolation.lead")
         for given in self.per_input:
-            check_order(given.order, "--extrapolate")
+            check_order(given.order, "coupling.extrapolation.per_input")
             if given.lead is not None:
-                check_lead(given.lead, "--extrapolate")
+                check_lead(given.lead, "coupling.extrapolation.per_input")
 
 
 def check_order(order: int, element: str) -> int:
@@ -101,8 +101,10 @@ def event_restarts(plan: Plan) -> tuple[tuple[float, np.ndarray], ...]:
 
 def slot_settings(plan: Plan, settings: ExtrapolationSettings) -> tuple[np.ndarray, np.ndarray]:
     """The order and lead of each slot of the Real input buffer: the run's or the input's own."""
-    orders = np.full(plan.input_offsets["Real"][-1], check_order(settings.order, "--extrapolation"))
-    leads = np.full(len(orders), check_lead(settings.lead, "--extrapolation-lead"))
+    orders = np.full(
+        plan.input_offsets["Real"][-1], check_order(settings.order, "coupling.extrapolation.order")
+    )
+    leads = np.full(len(orders), check_lead(settings.lead, "coupling.extrapolation.lead"))
     slots = {
         f"{c.name}.{n}": plan.input_offsets["Real"][k] + i
         for k, c in enumerate(plan.components)
@@ -111,11 +113,12 @@ def slot_settings(plan: Plan, settings: ExtrapolationSettings) -> tuple[np.ndarr
     for given in settings.per_input:
         if given.name not in slots:
             raise ConfigurationError(
-                f"{given.name!r} is not a connected Real input (Component.variable)", element="--extrapolate"
+                f"{given.name!r} is not a connected Real input (Component.variable)",
+                element="coupling.extrapolation.per_input",
             )
-        orders[slots[given.name]] = check_order(given.order, "--extrapolate")
+        orders[slots[given.name]] = check_order(given.order, "coupling.extrapolation.per_input")
         if given.lead is not None:
-            leads[slots[given.name]] = check_lead(given.lead, "--extrapolate")
+            leads[slots[given.name]] = check_lead(given.lead, "coupling.extrapolation.per_input")
     return orders, leads
 
 

@@ -284,7 +284,7 @@ class Recorder:
 
     def close(self) -> None:
         """Hand the last rows to the sinks and close them; once only, from whichever thread comes first
-        (the run's end, or the watchdog of interrupts.py when an FMU's step does not return)."""
+        (the run's end, or the watchdog of cli_interrupts.py when an FMU's step does not return)."""
         with self._lock:
             if self._closed:
                 return

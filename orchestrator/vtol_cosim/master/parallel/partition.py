@@ -48,7 +48,7 @@ def resolve_processes(processes: int | str, algorithm: str, steps: int) -> int:
     """1 or 2 from `processes` (1, 2 or "auto"); a ConfigurationError for what cannot be done."""
     text = str(processes)
     if isinstance(processes, bool) or text not in PROCESS_CHOICES:
-        raise ConfigurationError(f"must be 1, 2 or auto, not {processes!r}", element="--processes")
+        raise ConfigurationError(f"must be 1, 2 or auto, not {processes!r}", element="processes")
     if text == "auto":
         # two busy processes on a machine already busy wait on each other at every step (5 times slower)
         worth_it = algorithm == "jacobi" and steps >= MIN_STEPS and parallel_supported()
@@ -56,11 +56,11 @@ def resolve_processes(processes: int | str, algorithm: str, steps: int) -> int:
     if text == "2" and algorithm != "jacobi":
         raise ConfigurationError(
             f"2 processes need the jacobi algorithm ({algorithm} steps one FMU after another)",
-            element="--processes",
+            element="processes",
         )
     if text == "2" and platform.machine().lower() not in ("x86_64", "amd64"):
         raise ConfigurationError(
-            f"2 processes need an x86-64 machine, not {platform.machine()}", element="--processes"
+            f"2 processes need an x86-64 machine, not {platform.machine()}", element="processes"
         )
     return int(text)
 
@@ -86,16 +86,16 @@ def worker_share(plan: Plan, names: tuple[str, ...] | None = None) -> tuple[int,
         unknown = [n for n in names if n not in known]
         if unknown:
             raise ConfigurationError(
-                f"no component {unknown[0]!r} (components: {', '.join(known)})", element="--worker-components"
+                f"no component {unknown[0]!r} (components: {', '.join(known)})", element="worker_components"
             )
         share = tuple(sorted({known.index(n) for n in names}))
         if not share or len(share) == len(known):
             raise ConfigurationError(
-                "the worker must get some but not all components", element="--worker-components"
+                "the worker must get some but not all components", element="worker_components"
             )
         return share
     if len(known) < 2:
-        raise ConfigurationError("2 processes need at least two components", element="--processes")
+        raise ConfigurationError("2 processes need at least two components", element="processes")
     costs = [estimated_cost(plan, k) for k in range(len(known))]
     if len(known) <= EXHAUSTIVE_UP_TO:
         return _best_split(costs)

@@ -1,12 +1,16 @@
-"""Ctrl-C (SIGINT) and SIGTERM while FMUs run: stop at the next communication point, cleanly,
-and within a second even when an FMU's step does not return.
+"""The command line's Ctrl-C (SIGINT) and SIGTERM while FMUs run: stop at the next communication
+point, cleanly, and within a second even when an FMU's step does not return.
+
+Only the command line handles signals (`guard_run`): the library installs no handler and never
+ends the process, so a notebook that runs flights keeps its kernel.
 
 Python raises KeyboardInterrupt wherever the main thread happens to be when the signal arrives;
 during a run that is almost always inside an FMU's own Python code (pythonfmu runs it in this
 interpreter), and pythonfmu 0.7 turns an exception escaping there into fmi2Fatal and a later
 crash of the process. So while FMUs run (`deferred_interrupts`), the handlers only note the
-signal; the master raises `Interrupted` at its next safe point (`raise_if_interrupted`, called
-between communication steps), where the FMU instances can still be freed and the results closed.
+signal; the master raises `Interrupted` at its next safe point (`raise_if_interrupted`, an
+observer of the execution called after every communication point), where the FMU instances
+can still be freed and the results closed.
 
 Python runs a handler only when the main thread executes Python code again, which it does not
 while an FMU's native step runs. The C-level handler also writes the signal's number to a
@@ -31,15 +35,19 @@ import threading
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from types import FrameType
+from typing import TYPE_CHECKING
 
 from vtol_cosim.errors import Interrupted
 from vtol_cosim.ssp.archive import remove_live_folders
+
+if TYPE_CHECKING:
+    from vtol_cosim.master.execution import Execution
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
 GRACE = 0.5  # [s] from a signal to the emergency stop, if the master has not reached a safe point
 
 _pending: list[int] = []
-pending_signals = _pending  # read by the stepping loop: non-empty once a signal is noted
 _acknowledged = threading.Event()
 
 OnOverdue = Callable[[int], None]
@@ -49,7 +57,7 @@ def _in_main_thread() -> bool:
     return threading.current_thread() is threading.main_thread()
 
 
-def _note(signal_number: int, frame) -> None:
+def _note(signal_number: int, frame: FrameType | None) -> None:
     if signal_number not in _pending:
         _pending.append(signal_number)
 
@@ -136,7 +144,7 @@ def deferred_interrupts(on_overdue: OnOverdue | None = None) -> Iterator[None]:
         raise Interrupted(pending[0])
 
 
-def _raise_interrupted(signal_number: int, frame) -> None:
+def _raise_interrupted(signal_number: int, frame: FrameType | None) -> None:
     raise Interrupted(signal_number)
 
 
@@ -144,3 +152,20 @@ def terminate_like_interrupt() -> None:
     """Make SIGTERM raise `Interrupted` (main thread only), so that cleanup code runs on `kill`."""
     if _in_main_thread():
         signal.signal(signal.SIGTERM, _raise_interrupted)
+
+
+@contextmanager
+def guard_run(execution: Execution, keep_recorded: Callable[[BaseException], None]) -> Iterator[None]:
+    """While `execution` runs under the command line: a signal stops it at its next communication
+    point (an observer raising `Interrupted`); if it does not get there in time, `keep_recorded`
+    writes what was recorded and the process ends (`exit_now`)."""
+
+    def overdue(signal_number: int) -> None:
+        try:
+            keep_recorded(Interrupted(signal_number, execution.recorder.last_time))
+        finally:
+            exit_now(signal_number, execution.recorder.last_time)
+
+    execution.observers.append(raise_if_interrupted)
+    with deferred_interrupts(overdue):
+        yield
