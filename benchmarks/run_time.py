@@ -100,8 +100,8 @@ def _run(
         report = run_scenario(spec).report
         return report.communication_points, report.wall_time
     if kind in ("ours-off", "ours-stream"):
-        from vtol_cosim.master.algorithms import make_algorithm
         from vtol_cosim.master.execution import Execution, TimeGrid
+        from vtol_cosim.master.registry import make_algorithm
         from vtol_cosim.outputs.recorders import CsvSink
         from vtol_cosim.plan.resolve import make_plan
         from vtol_cosim.ssp.reader import open_system

@@ -206,7 +206,7 @@ def test_one_registry_names_the_algorithms_for_the_execution_and_the_command_lin
     registry lacks is refused in one line (exit 2) there and by make_algorithm."""
     from vtol_cosim.cli import main
     from vtol_cosim.errors import ConfigurationError
-    from vtol_cosim.master.algorithms import ALGORITHMS, make_algorithm
+    from vtol_cosim.master.registry import ALGORITHMS, make_algorithm
 
     assert tuple(ALGORITHMS) == ("jacobi", "gauss-seidel", "adaptive")
     with pytest.raises(SystemExit):

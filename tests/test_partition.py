@@ -87,7 +87,8 @@ def test_elsewhere_than_x86_64_two_processes_are_refused_and_auto_keeps_one(monk
     """The shared block's memory-ordering argument holds on x86-64 only (master/parallel/jacobi.py):
     on an ARM machine `2` is refused in one line and `auto` runs Jacobi in this process."""
     from vtol_cosim.errors import ConfigurationError
-    from vtol_cosim.master.algorithms import Jacobi, make_algorithm
+    from vtol_cosim.master.algorithms import Jacobi
+    from vtol_cosim.master.registry import make_algorithm
 
     monkeypatch.setattr(partition.platform, "machine", lambda: "aarch64")
     monkeypatch.setattr(partition, "cpus_free", lambda: 2.0)

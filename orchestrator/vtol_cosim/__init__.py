@@ -35,8 +35,9 @@ if TYPE_CHECKING:
         VtolCosimError,
     )
     from vtol_cosim.master.coupling_settings import CouplingSettings, StepControl
-    from vtol_cosim.master.execution import ExecutionReport, TimeGrid
+    from vtol_cosim.master.execution import ExecutionReport
     from vtol_cosim.master.extrapolation import ExtrapolationSettings, InputExtrapolation
+    from vtol_cosim.master.time_grid import TimeGrid
 
 _HOMES = {
     "run": "vtol_cosim.api",
@@ -45,7 +46,7 @@ _HOMES = {
     "SimulationState": "vtol_cosim.api",
     "open_source": "vtol_cosim.api",
     "ExecutionReport": "vtol_cosim.master.execution",
-    "TimeGrid": "vtol_cosim.master.execution",
+    "TimeGrid": "vtol_cosim.master.time_grid",
     "CouplingSettings": "vtol_cosim.master.coupling_settings",
     "StepControl": "vtol_cosim.master.coupling_settings",
     "ExtrapolationSettings": "vtol_cosim.master.extrapolation",

@@ -26,11 +26,13 @@ import numpy as np
 
 from vtol_cosim.build.source import resolve_source
 from vtol_cosim.errors import ConfigurationError, Interrupted, OutputError, VtolCosimError, one_line
-from vtol_cosim.master.algorithms import CouplingAlgorithm, GaussSeidel, Jacobi, make_algorithm
+from vtol_cosim.master.algorithms import CouplingAlgorithm, GaussSeidel, Jacobi
 from vtol_cosim.master.checkpoint import CheckpointSession, open_session, require_state_support
 from vtol_cosim.master.checkpoint_file import COUNTERS
 from vtol_cosim.master.coupling_settings import CouplingSettings
-from vtol_cosim.master.execution import Execution, ExecutionReport, Observer, TimeGrid
+from vtol_cosim.master.execution import Execution, ExecutionReport, Observer
+from vtol_cosim.master.registry import make_algorithm
+from vtol_cosim.master.time_grid import TimeGrid
 from vtol_cosim.outputs.files import EarlierRun, claimed_folder, write_atomic
 from vtol_cosim.outputs.mat_file import write_mat
 from vtol_cosim.outputs.recorders import CsvSink, MemorySink, Sink

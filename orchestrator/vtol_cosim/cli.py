@@ -27,7 +27,7 @@ from vtol_cosim.errors import (
     one_line,
     place,
 )
-from vtol_cosim.master.algorithms import ALGORITHMS
+from vtol_cosim.master.registry import ALGORITHMS
 
 EPILOG = """\
 examples:

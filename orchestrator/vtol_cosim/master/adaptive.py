@@ -35,10 +35,10 @@ import numpy as np
 from vtol_cosim.errors import ConfigurationError, SimulationEnded
 from vtol_cosim.master.algorithms import CoupledRun, FlatStep, SerialAlgorithm, raise_if_ended
 from vtol_cosim.master.coupling_settings import CouplingSettings
-from vtol_cosim.master.execution import TimeGrid
 from vtol_cosim.master.extrapolation import Extrapolator, event_restarts, slot_settings
 from vtol_cosim.master.routing import SignalBuffers
 from vtol_cosim.master.slave import Slave
+from vtol_cosim.master.time_grid import TimeGrid
 from vtol_cosim.plan.resolve import ComponentPlan, Plan
 
 SAFETY, SHRINK_MIN, GROW_MAX = 0.9, 0.2, 2.0

@@ -11,9 +11,8 @@ loop), follow the order of the components in the SSD. Our FMUs have no direct fe
 no group is an algebraic loop; the SSD lists the flight computer before the plant so that the
 plant steps with the rotor speeds computed from its state at t.
 
-The algorithm interface (`CouplingAlgorithm`). `make_algorithm(name, steps, processes,
-worker_components)` makes one from the registry `ALGORITHMS` (name -> `Registered`: a summary
-for the command line's help and a factory); `Execution` uses it, knowing nothing else of it:
+The algorithm interface (`CouplingAlgorithm`); registry.py names the algorithms and makes them
+(`make_algorithm`). `Execution` uses an algorithm through this interface, knowing nothing else of it:
 
     with algorithm:                                    # frees what it owns, on every path
         algorithm.start_early()                        # optional: slow set-up, before the plan exists
@@ -27,7 +26,7 @@ for the command line's help and a factory); `Execution` uses it, knowing nothing
 
 `SerialAlgorithm` does the first three for an algorithm stepping every FMU in this process
 (plain buffers, one `Slave` each); a new algorithm subclasses it and writes `start` and `step`,
-then registers a factory here. The two-process Jacobi (master/parallel/) does all of them itself.
+then registers a factory in registry.py. The two-process Jacobi (master/parallel/) does all of them itself.
 An algorithm's `step` runs the slaves' bound calls (`Slave.set_calls`, `step_call`, `get_calls`)
 with their status checks (`call_checked`, `step_failed`), adding its times to `timings`.
 """
@@ -36,18 +35,17 @@ from __future__ import annotations
 
 import heapq
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import ExitStack
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol
 
-from vtol_cosim.errors import ConfigurationError, SimulationEnded
+from vtol_cosim.errors import SimulationEnded
 
 if TYPE_CHECKING:  # the command line imports this module for the registry's names: nothing heavy
-    from vtol_cosim.master.coupling_settings import CouplingSettings
-    from vtol_cosim.master.execution import TimeGrid
     from vtol_cosim.master.routing import Router, SignalBuffers
     from vtol_cosim.master.slave import Slave
+    from vtol_cosim.master.time_grid import TimeGrid
     from vtol_cosim.plan.resolve import Plan
     from vtol_cosim.ssp.reader import System
 
@@ -296,86 +294,3 @@ def _strongly_connected(n: int, edges: set[tuple[int, int]]) -> list[int]:
     graph = coo_array((np.ones(len(rows)), (rows, columns)), shape=(n, n)).tocsr()
     _, labels = connected_components(graph, directed=True, connection="strong")
     return [int(label) for label in labels]
-
-
-# -- the registry ------------------------------------------------------------------------------
-Factory = Callable[[int, "int | str", "tuple[str, ...] | None", "CouplingSettings"], CouplingAlgorithm]
-
-
-@dataclass(frozen=True)
-class Registered:
-    """An algorithm of the registry: what the command line's help says of it, and its factory
-    (grid steps, processes: 1, 2 or "auto", worker components or None, coupling settings:
-    extrapolation and step control) -> a new algorithm."""
-
-    summary: str
-    make: Factory
-
-
-def _jacobi(
-    steps: int, processes: int | str, worker_components: tuple[str, ...] | None, coupling: CouplingSettings
-) -> CouplingAlgorithm:
-    """Jacobi in this process, or over two (`processes`: see master/parallel/partition.py); with
-    extrapolated inputs (extrapolated_jacobi.py) in one process."""
-    from vtol_cosim.master.parallel.jacobi import ParallelJacobi
-    from vtol_cosim.master.parallel.partition import resolve_processes
-
-    if coupling.extrapolation.active:
-        from vtol_cosim.master.extrapolated_jacobi import ExtrapolatedJacobi
-
-        resolve_processes(processes, "jacobi with extrapolation", steps)
-        return ExtrapolatedJacobi(coupling.extrapolation)
-    if resolve_processes(processes, "jacobi", steps) == 2:
-        return ParallelJacobi(worker_components)
-    return Jacobi()
-
-
-def _gauss_seidel(
-    steps: int, processes: int | str, worker_components: tuple[str, ...] | None, coupling: CouplingSettings
-) -> CouplingAlgorithm:
-    """Gauss-Seidel, always in one process (its FMUs step one after another: 2 is refused)."""
-    from vtol_cosim.master.parallel.partition import resolve_processes
-
-    if coupling.extrapolation.active:
-        raise ConfigurationError("input extrapolation needs jacobi or adaptive", element="algorithm")
-    resolve_processes(processes, "gauss-seidel", steps)
-    return GaussSeidel()
-
-
-def _adaptive(
-    steps: int, processes: int | str, worker_components: tuple[str, ...] | None, coupling: CouplingSettings
-) -> CouplingAlgorithm:
-    """Extrapolated Jacobi with error-controlled steps and rollback (adaptive.py), in one process."""
-    from vtol_cosim.master.adaptive import AdaptiveJacobi
-    from vtol_cosim.master.parallel.partition import resolve_processes
-
-    resolve_processes(processes, "adaptive", steps)
-    return AdaptiveJacobi(coupling)
-
-
-ALGORITHMS: dict[str, Registered] = {
-    "jacobi": Registered("all FMUs from the same inputs", _jacobi),
-    "gauss-seidel": Registered("in graph order", _gauss_seidel),
-    "adaptive": Registered("jacobi with error-controlled steps and rollback", _adaptive),
-}
-
-
-def make_algorithm(
-    name: str,
-    steps: int,
-    processes: int | str = 1,
-    worker_components: tuple[str, ...] | None = None,
-    coupling: CouplingSettings | None = None,
-) -> CouplingAlgorithm:
-    """A new algorithm `name` for a run of `steps` grid steps; a ConfigurationError for an unknown
-    name or options it cannot honour. `coupling`: extrapolation and step control (default: none,
-    zero-order hold)."""
-    registered = ALGORITHMS.get(name)
-    if registered is None:
-        known = " or ".join(ALGORITHMS)
-        raise ConfigurationError(f"unknown algorithm {name!r} ({known})", element="algorithm")
-    if coupling is None:
-        from vtol_cosim.master.coupling_settings import CouplingSettings
-
-        coupling = CouplingSettings()
-    return registered.make(steps, processes, worker_components, coupling)

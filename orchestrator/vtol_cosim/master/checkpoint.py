@@ -51,7 +51,8 @@ from vtol_cosim.plan.resolve import SIGNAL_TYPES, ComponentPlan, Plan
 STATELESS_ALGORITHMS = ("jacobi", "gauss-seidel")  # nothing kept between steps but the buffers
 
 if TYPE_CHECKING:
-    from vtol_cosim.master.execution import Execution, TimeGrid
+    from vtol_cosim.master.execution import Execution
+    from vtol_cosim.master.time_grid import TimeGrid
 
 
 def _file_digest(path: Path) -> str:
@@ -415,7 +416,7 @@ def open_session(
     if not save_at and resume_from is None:
         return None
     from vtol_cosim.master.checkpoint_file import read_checkpoint, write_checkpoint
-    from vtol_cosim.master.execution import event_points
+    from vtol_cosim.master.time_grid import event_points
 
     if algorithm not in STATELESS_ALGORITHMS:
         raise ConfigurationError(

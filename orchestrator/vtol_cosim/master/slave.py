@@ -33,7 +33,6 @@ from typing import Any
 
 import numpy as np
 from fmpy.fmi1 import FMICallException
-from vtol_fmi.host_exit import reset_interpreter_state
 
 from vtol_cosim.errors import ConfigurationError, FmuError, SimulationEnded, StepFailure
 from vtol_cosim.master.fmi_api import ENDED, FmiApi
@@ -197,6 +196,8 @@ class Slave:
             raise FmuError(self.name, call, None, f"{error}{said}") from None
         finally:
             if self._fmu is not None and self._by_pythonfmu:  # or the process may abort at exit
+                from vtol_fmi.host_exit import reset_interpreter_state  # here: only pythonfmu's FMUs need it
+
                 reset_interpreter_state(self._fmu.dll)  # (vtol_fmi/host_exit.py)
         dll = self._hot_path_library(self._fmu.dll)
         self._dll = self._fmu.dll

@@ -1,0 +1,99 @@
+"""The registry of coupling algorithms: each name, what the command line's help says of it, and the
+factory that makes it; nothing else (the algorithms are in algorithms.py, adaptive.py,
+extrapolated_jacobi.py and parallel/, imported only when one is made, so that the command line
+can list the names without importing numpy)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from vtol_cosim.errors import ConfigurationError
+
+if TYPE_CHECKING:
+    from vtol_cosim.master.algorithms import CouplingAlgorithm
+    from vtol_cosim.master.coupling_settings import CouplingSettings
+
+Factory = Callable[[int, "int | str", "tuple[str, ...] | None", "CouplingSettings"], "CouplingAlgorithm"]
+
+
+@dataclass(frozen=True)
+class Registered:
+    """An algorithm of the registry: what the command line's help says of it, and its factory
+    (grid steps, processes: 1, 2 or "auto", worker components or None, coupling settings:
+    extrapolation and step control) -> a new algorithm."""
+
+    summary: str
+    make: Factory
+
+
+def _jacobi(
+    steps: int, processes: int | str, worker_components: tuple[str, ...] | None, coupling: CouplingSettings
+) -> CouplingAlgorithm:
+    """Jacobi in this process, or over two (`processes`: see master/parallel/partition.py); with
+    extrapolated inputs (extrapolated_jacobi.py) in one process."""
+    from vtol_cosim.master.algorithms import Jacobi
+    from vtol_cosim.master.parallel.jacobi import ParallelJacobi
+    from vtol_cosim.master.parallel.partition import resolve_processes
+
+    if coupling.extrapolation.active:
+        from vtol_cosim.master.extrapolated_jacobi import ExtrapolatedJacobi
+
+        resolve_processes(processes, "jacobi with extrapolation", steps)
+        return ExtrapolatedJacobi(coupling.extrapolation)
+    if resolve_processes(processes, "jacobi", steps) == 2:
+        return ParallelJacobi(worker_components)
+    return Jacobi()
+
+
+def _gauss_seidel(
+    steps: int, processes: int | str, worker_components: tuple[str, ...] | None, coupling: CouplingSettings
+) -> CouplingAlgorithm:
+    """Gauss-Seidel, always in one process (its FMUs step one after another: 2 is refused)."""
+    from vtol_cosim.master.algorithms import GaussSeidel
+    from vtol_cosim.master.parallel.partition import resolve_processes
+
+    if coupling.extrapolation.active:
+        raise ConfigurationError("input extrapolation needs jacobi or adaptive", element="algorithm")
+    resolve_processes(processes, "gauss-seidel", steps)
+    return GaussSeidel()
+
+
+def _adaptive(
+    steps: int, processes: int | str, worker_components: tuple[str, ...] | None, coupling: CouplingSettings
+) -> CouplingAlgorithm:
+    """Extrapolated Jacobi with error-controlled steps and rollback (adaptive.py), in one process."""
+    from vtol_cosim.master.adaptive import AdaptiveJacobi
+    from vtol_cosim.master.parallel.partition import resolve_processes
+
+    resolve_processes(processes, "adaptive", steps)
+    return AdaptiveJacobi(coupling)
+
+
+ALGORITHMS: dict[str, Registered] = {
+    "jacobi": Registered("all FMUs from the same inputs", _jacobi),
+    "gauss-seidel": Registered("in graph order", _gauss_seidel),
+    "adaptive": Registered("jacobi with error-controlled steps and rollback", _adaptive),
+}
+
+
+def make_algorithm(
+    name: str,
+    steps: int,
+    processes: int | str = 1,
+    worker_components: tuple[str, ...] | None = None,
+    coupling: CouplingSettings | None = None,
+) -> CouplingAlgorithm:
+    """A new algorithm `name` for a run of `steps` grid steps; a ConfigurationError for an unknown
+    name or options it cannot honour. `coupling`: extrapolation and step control (default: none,
+    zero-order hold)."""
+    registered = ALGORITHMS.get(name)
+    if registered is None:
+        known = " or ".join(ALGORITHMS)
+        raise ConfigurationError(f"unknown algorithm {name!r} ({known})", element="algorithm")
+    if coupling is None:
+        from vtol_cosim.master.coupling_settings import CouplingSettings
+
+        coupling = CouplingSettings()
+    return registered.make(steps, processes, worker_components, coupling)
