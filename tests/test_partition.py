@@ -68,19 +68,18 @@ def test_auto_takes_two_processes_only_while_the_cpus_are_free(monkeypatch, free
     """On a machine already busy, two processes waiting on each other every step are several times
     slower than one: `auto` then keeps one (explicit `2` is still obeyed)."""
     monkeypatch.setattr(partition, "parallel_supported", lambda: True)
-    monkeypatch.setattr(partition, "cpus_free", lambda: free)
-    assert partition.resolve_processes("auto", "jacobi", 30_000) == expected
-    assert partition.resolve_processes("auto", "jacobi", 100) == 1
-    assert partition.resolve_processes("auto", "gauss-seidel", 30_000) == 1
+    cpus_free = partition.FreeCpus(busy=lambda: partition._cpus() - free)  # the load injected
+    assert partition.resolve_processes("auto", "jacobi", 30_000, cpus_free) == expected
+    assert partition.resolve_processes("auto", "jacobi", 100, cpus_free) == 1
+    assert partition.resolve_processes("auto", "gauss-seidel", 30_000, cpus_free) == 1
 
 
-def test_the_free_cpus_are_sampled_once_per_process(monkeypatch):
-    partition.cpus_free.cache_clear()
+def test_the_free_cpus_are_sampled_once_per_run_and_anew_for_the_next(monkeypatch):
     busy = iter([0.1, 9.0])
     monkeypatch.setattr(partition, "others_busy", lambda: next(busy))
-    first = partition.cpus_free()
-    assert partition.cpus_free() == first == partition._cpus() - 0.1  # the early worker and the run agree
-    partition.cpus_free.cache_clear()
+    run = partition.FreeCpus()
+    assert run() == run() == partition._cpus() - 0.1  # the early worker and the run agree
+    assert partition.FreeCpus()() == partition._cpus() - 9.0  # a notebook's next run measures anew
 
 
 def test_elsewhere_than_x86_64_two_processes_are_refused_and_auto_keeps_one(monkeypatch):
@@ -91,7 +90,7 @@ def test_elsewhere_than_x86_64_two_processes_are_refused_and_auto_keeps_one(monk
     from vtol_cosim.master.registry import make_algorithm
 
     monkeypatch.setattr(partition.platform, "machine", lambda: "aarch64")
-    monkeypatch.setattr(partition, "cpus_free", lambda: 2.0)
+    monkeypatch.setattr(partition, "others_busy", lambda: 0.0)
     assert not partition.parallel_supported()
     with pytest.raises(
         ConfigurationError, match=r"^processes: 2 processes need an x86-64 machine, not aarch64$"

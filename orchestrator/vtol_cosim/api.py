@@ -31,6 +31,7 @@ from vtol_cosim.master.checkpoint import CheckpointSession, open_session, requir
 from vtol_cosim.master.checkpoint_file import COUNTERS
 from vtol_cosim.master.coupling_settings import CouplingSettings
 from vtol_cosim.master.execution import Execution, ExecutionReport, Observer
+from vtol_cosim.master.parallel.partition import FreeCpus
 from vtol_cosim.master.registry import make_algorithm
 from vtol_cosim.master.time_grid import TimeGrid
 from vtol_cosim.outputs.files import EarlierRun, claimed_folder, write_atomic
@@ -192,7 +193,8 @@ def run_scenario(
     """
     spec = one_process_for_checkpoints(spec)
     with open_source(spec.source, spec.keep_instances) as system, ExitStack() as stack:
-        algorithm = _early_algorithm(system, spec, stack)
+        cpus_free = FreeCpus()  # measured once for the run: the early algorithm and the run's agree
+        algorithm = _early_algorithm(system, spec, stack, cpus_free)
         require_schema_valid(system)
         grid = time_grid(system, spec)
         overrides = spec.overrides + (seed_overrides(system, spec.seed) if spec.seed is not None else ())
@@ -203,7 +205,7 @@ def run_scenario(
             plan, grid, spec.algorithm, spec.checkpoints, spec.resume_from, spec.keep_instances
         )
         if algorithm is None:  # what could not be made before the checks fails here, in their order
-            algorithm = _algorithm(spec, grid)
+            algorithm = _algorithm(spec, grid, cpus_free)
         earlier = None
         if spec.out_dir is not None:
             earlier = stack.enter_context(claimed_folder(Path(os.path.abspath(spec.out_dir)), RUN_FILES))
@@ -231,17 +233,21 @@ def one_process_for_checkpoints(spec: ScenarioSpec) -> ScenarioSpec:
     return replace(spec, processes=1)
 
 
-def _algorithm(spec: ScenarioSpec, grid: TimeGrid) -> CouplingAlgorithm:
+def _algorithm(spec: ScenarioSpec, grid: TimeGrid, cpus_free: FreeCpus | None = None) -> CouplingAlgorithm:
     coupling = spec.coupling.for_step(grid.step)
-    return make_algorithm(spec.algorithm, grid.steps, spec.processes, spec.worker_components, coupling)
+    return make_algorithm(
+        spec.algorithm, grid.steps, spec.processes, spec.worker_components, coupling, cpus_free
+    )
 
 
-def _early_algorithm(system: System, spec: ScenarioSpec, stack: ExitStack) -> CouplingAlgorithm | None:
+def _early_algorithm(
+    system: System, spec: ScenarioSpec, stack: ExitStack, cpus_free: FreeCpus
+) -> CouplingAlgorithm | None:
     """The run's algorithm, made before the checks and started early (a second process starts
     then, so that its start-up overlaps them); freed with `stack` (the run frees it first when it
     gets that far). None if it cannot be made yet: the checks then fail first, in their order."""
     try:
-        algorithm = _algorithm(spec, time_grid(system, spec))
+        algorithm = _algorithm(spec, time_grid(system, spec), cpus_free)
     except ConfigurationError:
         return None
     stack.enter_context(algorithm)

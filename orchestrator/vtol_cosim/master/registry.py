@@ -14,22 +14,29 @@ from vtol_cosim.errors import ConfigurationError
 if TYPE_CHECKING:
     from vtol_cosim.master.algorithms import CouplingAlgorithm
     from vtol_cosim.master.coupling_settings import CouplingSettings
+    from vtol_cosim.master.parallel.partition import FreeCpus
 
-Factory = Callable[[int, "int | str", "tuple[str, ...] | None", "CouplingSettings"], "CouplingAlgorithm"]
+Factory = Callable[
+    [int, "int | str", "tuple[str, ...] | None", "CouplingSettings", "FreeCpus | None"], "CouplingAlgorithm"
+]
 
 
 @dataclass(frozen=True)
 class Registered:
     """An algorithm of the registry: what the command line's help says of it, and its factory
     (grid steps, processes: 1, 2 or "auto", worker components or None, coupling settings:
-    extrapolation and step control) -> a new algorithm."""
+    extrapolation and step control, the run's measure of free CPUs or None) -> a new algorithm."""
 
     summary: str
     make: Factory
 
 
 def _jacobi(
-    steps: int, processes: int | str, worker_components: tuple[str, ...] | None, coupling: CouplingSettings
+    steps: int,
+    processes: int | str,
+    worker_components: tuple[str, ...] | None,
+    coupling: CouplingSettings,
+    cpus_free: FreeCpus | None,
 ) -> CouplingAlgorithm:
     """Jacobi in this process, or over two (`processes`: see master/parallel/partition.py); with
     extrapolated inputs (extrapolated_jacobi.py) in one process."""
@@ -40,15 +47,19 @@ def _jacobi(
     if coupling.extrapolation.active:
         from vtol_cosim.master.extrapolated_jacobi import ExtrapolatedJacobi
 
-        resolve_processes(processes, "jacobi with extrapolation", steps)
+        resolve_processes(processes, "jacobi with extrapolation", steps, cpus_free)
         return ExtrapolatedJacobi(coupling.extrapolation)
-    if resolve_processes(processes, "jacobi", steps) == 2:
+    if resolve_processes(processes, "jacobi", steps, cpus_free) == 2:
         return ParallelJacobi(worker_components)
     return Jacobi()
 
 
 def _gauss_seidel(
-    steps: int, processes: int | str, worker_components: tuple[str, ...] | None, coupling: CouplingSettings
+    steps: int,
+    processes: int | str,
+    worker_components: tuple[str, ...] | None,
+    coupling: CouplingSettings,
+    cpus_free: FreeCpus | None,
 ) -> CouplingAlgorithm:
     """Gauss-Seidel, always in one process (its FMUs step one after another: 2 is refused)."""
     from vtol_cosim.master.algorithms import GaussSeidel
@@ -56,18 +67,22 @@ def _gauss_seidel(
 
     if coupling.extrapolation.active:
         raise ConfigurationError("input extrapolation needs jacobi or adaptive", element="algorithm")
-    resolve_processes(processes, "gauss-seidel", steps)
+    resolve_processes(processes, "gauss-seidel", steps, cpus_free)
     return GaussSeidel()
 
 
 def _adaptive(
-    steps: int, processes: int | str, worker_components: tuple[str, ...] | None, coupling: CouplingSettings
+    steps: int,
+    processes: int | str,
+    worker_components: tuple[str, ...] | None,
+    coupling: CouplingSettings,
+    cpus_free: FreeCpus | None,
 ) -> CouplingAlgorithm:
     """Extrapolated Jacobi with error-controlled steps and rollback (adaptive.py), in one process."""
     from vtol_cosim.master.adaptive import AdaptiveJacobi
     from vtol_cosim.master.parallel.partition import resolve_processes
 
-    resolve_processes(processes, "adaptive", steps)
+    resolve_processes(processes, "adaptive", steps, cpus_free)
     return AdaptiveJacobi(coupling)
 
 
@@ -84,10 +99,11 @@ def make_algorithm(
     processes: int | str = 1,
     worker_components: tuple[str, ...] | None = None,
     coupling: CouplingSettings | None = None,
+    cpus_free: FreeCpus | None = None,
 ) -> CouplingAlgorithm:
     """A new algorithm `name` for a run of `steps` grid steps; a ConfigurationError for an unknown
     name or options it cannot honour. `coupling`: extrapolation and step control (default: none,
-    zero-order hold)."""
+    zero-order hold); `cpus_free`: what "auto" processes go by (default: measured when asked)."""
     registered = ALGORITHMS.get(name)
     if registered is None:
         known = " or ".join(ALGORITHMS)
@@ -96,4 +112,4 @@ def make_algorithm(
         from vtol_cosim.master.coupling_settings import CouplingSettings
 
         coupling = CouplingSettings()
-    return registered.make(steps, processes, worker_components, coupling)
+    return registered.make(steps, processes, worker_components, coupling, cpus_free)

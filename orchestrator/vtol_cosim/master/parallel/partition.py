@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import os
 import platform
-from functools import cache
+from collections.abc import Callable
+from dataclasses import dataclass, field
 
 from vtol_cosim.cpu_load import others_busy
 from vtol_cosim.errors import ConfigurationError
@@ -37,22 +38,35 @@ def parallel_supported() -> bool:
     return platform.machine().lower() in ("x86_64", "amd64") and _cpus() >= 2
 
 
-@cache
-def cpus_free() -> float:
-    """The CPUs this process may run on less those busy with other work (`cpu_load.others_busy`),
-    sampled once per process so that every decision of a run agrees."""
-    return _cpus() - others_busy()
+@dataclass
+class FreeCpus:
+    """The CPUs free for one run: those this process may run on less those busy with other work,
+    measured when first asked and the same for every later question of the run (the early worker
+    and the run agree); a new run measures anew. `busy` measures the others' load (default
+    `cpu_load.others_busy`; a test gives its own)."""
+
+    busy: Callable[[], float] | None = None
+    _free: float | None = field(default=None, init=False, repr=False)
+
+    def __call__(self) -> float:
+        if self._free is None:
+            self._free = _cpus() - (self.busy or others_busy)()
+        return self._free
 
 
-def resolve_processes(processes: int | str, algorithm: str, steps: int) -> int:
-    """1 or 2 from `processes` (1, 2 or "auto"); a ConfigurationError for what cannot be done."""
+def resolve_processes(
+    processes: int | str, algorithm: str, steps: int, cpus_free: FreeCpus | None = None
+) -> int:
+    """1 or 2 from `processes` (1, 2 or "auto"); a ConfigurationError for what cannot be done.
+    `cpus_free`: the run's measure of free CPUs ("auto"; default: measured now)."""
     text = str(processes)
     if isinstance(processes, bool) or text not in PROCESS_CHOICES:
         raise ConfigurationError(f"must be 1, 2 or auto, not {processes!r}", element="processes")
     if text == "auto":
         # two busy processes on a machine already busy wait on each other at every step (5 times slower)
         worth_it = algorithm == "jacobi" and steps >= MIN_STEPS and parallel_supported()
-        return 2 if worth_it and cpus_free() >= MIN_FREE_CPUS else 1  # the CPUs asked only then
+        free = cpus_free or FreeCpus()
+        return 2 if worth_it and free() >= MIN_FREE_CPUS else 1  # the CPUs asked only then
     if text == "2" and algorithm != "jacobi":
         raise ConfigurationError(
             f"2 processes need the jacobi algorithm ({algorithm} steps one FMU after another)",
