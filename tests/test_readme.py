@@ -27,16 +27,16 @@ def steps(command: str) -> list[str]:
 
 
 def test_ci_lints_then_runs_the_readmes_test_command() -> None:
-    """.ci/run's commands, in order, are the README's test command with the linter and the
-    formatter's check before its pytest (set -e: either failing fails the run)."""
+    """.ci/run's commands, in order, are the README's test command with the linter, the formatter's
+    check and the type checker before its pytest (set -e: any failing fails the run)."""
     _, tests = readme_commands()
     script = (ROOT / ".ci" / "run").read_text()
     assert "set -euo pipefail" in script
     ci = [step for line in script.splitlines() if line and not line.startswith("#") for step in steps(line)]
     ci = ci[ci.index(steps(tests)[0]) :]
-    assert [step for step in ci if not step.startswith("ruff ")] == steps(tests)
+    assert [step for step in ci if not step.startswith(("ruff ", "mypy"))] == steps(tests)
     assert ci.index("ruff check .") < ci.index(steps(tests)[-1])
-    assert ci.index("ruff format --check .") < ci.index(steps(tests)[-1])
+    assert ci.index("ruff format --check .") < ci.index("mypy") < ci.index(steps(tests)[-1])
 
 
 def test_the_main_job_is_a_valid_command_line() -> None:

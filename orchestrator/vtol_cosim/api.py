@@ -368,9 +368,9 @@ def failure_text(failure: BaseException) -> str:
     return one_line(f"internal error: {type(failure).__name__}: {failure}")
 
 
-def failure_record(failure: BaseException, report: ExecutionReport) -> dict:
+def failure_record(failure: BaseException, report: ExecutionReport) -> dict[str, object]:
     """The failure as summary.json holds it for a run that is not a flight."""
-    record: dict = {"failure": failure_text(failure), "type": type(failure).__name__}
+    record: dict[str, object] = {"failure": failure_text(failure), "type": type(failure).__name__}
     for key in ("component", "call", "time", "file", "element", "variable"):
         value = getattr(failure, key, None)
         if value is not None:

@@ -152,7 +152,7 @@ def _checkpoint_options(args: argparse.Namespace) -> dict:
         )
     resume = getattr(args, "resume_from", None)
     return {
-        "checkpoints": () if at is None else ((at, Path(out)),),
+        "checkpoints": () if at is None or out is None else ((at, Path(out)),),
         "resume_from": None if resume is None else Path(resume),
     }
 

@@ -58,7 +58,7 @@ class ConfigurationError(VtolCosimError):
 
     def __reduce__(self) -> tuple:
         places = {"file": self.file, "element": self.element, "variable": self.variable}
-        return partial(type(self), **places), (self.detail,)
+        return partial(type(self), **places), (self.detail,)  # type: ignore[arg-type]
 
 
 def place(file: str | None, element: str | None, variable: str | None) -> str:

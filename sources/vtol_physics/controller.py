@@ -116,16 +116,32 @@ class VehicleState(Protocol):
 
 
 class ReferenceInput(Protocol):
-    """The Trajectory's outputs the controller reads (names as on the Trajectory FMU)."""
+    """The Trajectory's outputs the controller reads (names as on the Trajectory FMU); read only, so
+    that a frozen `trajectory.Reference` is one."""
 
-    x_ref: float
-    y_ref: float
-    z_ref: float
-    psi_ref: float
-    vx_ref: float
-    vy_ref: float
-    vz_ref: float
-    r_ref: float
+    @property
+    def x_ref(self) -> float: ...
+
+    @property
+    def y_ref(self) -> float: ...
+
+    @property
+    def z_ref(self) -> float: ...
+
+    @property
+    def psi_ref(self) -> float: ...
+
+    @property
+    def vx_ref(self) -> float: ...
+
+    @property
+    def vy_ref(self) -> float: ...
+
+    @property
+    def vz_ref(self) -> float: ...
+
+    @property
+    def r_ref(self) -> float: ...
 
 
 class CentreOfMass(Protocol):

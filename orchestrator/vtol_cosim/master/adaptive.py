@@ -29,6 +29,7 @@ import time
 from collections.abc import Iterator
 from contextlib import ExitStack, suppress
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -81,7 +82,7 @@ class AdaptiveJacobi(SerialAlgorithm):
         control = coupling.step_control
         self._tolerance, self._min, self._max = control.tolerance, control.min_step, control.max_step
         self._ended: SimulationEnded | None = None
-        self._saved = None
+        self._saved: tuple[list[Any], dict[str, np.ndarray], Any] | None = None
         self.stats = AdaptiveStats()
 
     def buffers(self, plan: Plan) -> SignalBuffers:
@@ -121,6 +122,7 @@ class AdaptiveJacobi(SerialAlgorithm):
     def points(self, planned: Iterator[tuple[float, int]], grid: TimeGrid) -> Iterator[tuple[float, int]]:
         """Each accepted communication point after the start, with the min steps done (instead of
         those `planned`): the run's step is the first one tried."""
+        assert self._min is not None and self._max is not None  # explicit: CouplingSettings.for_step
         start, stop, delta = grid.start, grid.stop, self._min
         ticks_to_stop = math.ceil((stop - start) / delta - 1e-9)
         n, t = 0, start
@@ -209,6 +211,7 @@ class AdaptiveJacobi(SerialAlgorithm):
         return states, outputs, self.extrapolator.state()
 
     def _roll_back(self, t: float) -> None:
+        assert self._saved is not None  # the attempt being rolled back saved it
         states, outputs, history = self._saved
         for slave, state in zip(self._slaves, states):
             slave.set_state(state, t)

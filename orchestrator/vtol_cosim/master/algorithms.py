@@ -38,7 +38,7 @@ import time
 from collections.abc import Iterator
 from contextlib import ExitStack
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 from vtol_cosim.errors import SimulationEnded
 
@@ -67,7 +67,7 @@ class CoupledRun:
 
     plan: Plan
     buffers: SignalBuffers
-    slaves: list
+    slaves: list[Any]  # Slave, or what steps like one (parallel/: RemoteSlave)
     router: Router
     timings: StepTimings
 
@@ -77,7 +77,7 @@ class CouplingAlgorithm(Protocol):
 
     name: str
 
-    def __enter__(self) -> CouplingAlgorithm: ...
+    def __enter__(self) -> object: ...
 
     def __exit__(self, *exc: object) -> None: ...
 
@@ -85,7 +85,9 @@ class CouplingAlgorithm(Protocol):
 
     def buffers(self, plan: Plan) -> SignalBuffers: ...
 
-    def open_slaves(self, plan: Plan, buffers: SignalBuffers, stack: ExitStack, read_all: bool) -> list: ...
+    def open_slaves(
+        self, plan: Plan, buffers: SignalBuffers, stack: ExitStack, read_all: bool
+    ) -> list[Any]: ...
 
     def start(self, run: CoupledRun) -> None: ...
 
@@ -142,7 +144,7 @@ def step_failed(slave: Slave, status: int, t: float, h: float, ended: list[Simul
     try:
         slave.check_step(status, t, h)
     except SimulationEnded as end:
-        if end.time <= t:
+        if end.time is None or end.time <= t:
             raise
         ended.append(end)
 
@@ -290,7 +292,7 @@ def _strongly_connected(n: int, edges: set[tuple[int, int]]) -> list[int]:
     from scipy.sparse import coo_array
     from scipy.sparse.csgraph import connected_components
 
-    rows, columns = (np.array(side, dtype=np.intp) for side in zip(*edges)) if edges else ([], [])
+    rows, columns = (np.array(side, dtype=np.intp) for side in zip(*edges)) if edges else ((), ())
     graph = coo_array((np.ones(len(rows)), (rows, columns)), shape=(n, n)).tocsr()
     _, labels = connected_components(graph, directed=True, connection="strong")
     return [int(label) for label in labels]

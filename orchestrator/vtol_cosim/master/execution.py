@@ -50,12 +50,18 @@ class ExecutionReport:
     note: str = ""  # what the algorithm says of its steps (an adaptive step's counts), if anything
 
 
+def _completed(ended: SimulationEnded, t: float, t_next: float) -> bool:
+    """Whether the FMU that ended the simulation in the step from t to t_next completed that step."""
+    return ended.time is not None and ended.time > t + 0.5 * (t_next - t)
+
+
 def _same(a: np.ndarray, b: np.ndarray) -> bool:
     return bool(np.array_equal(a, b, equal_nan=True))
 
 
 def _elementwise_same(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return (a == b) | (np.isnan(a) & np.isnan(b))
+    same: np.ndarray = (a == b) | (np.isnan(a) & np.isnan(b))
+    return same
 
 
 Observer = Callable[[float], None]  # called with t after every communication point
@@ -202,6 +208,7 @@ class Execution:
             for slave in slaves:
                 slave.set_inputs(t0)
         else:
+            assert previous is not None  # more than one iteration
             for slave in slaves:
                 slave.get_all_outputs(t0)
             changing = [
@@ -232,6 +239,7 @@ class Execution:
             self._loop(algorithm, until=t)
             if self.report.ended or self.report.end_time != t:
                 return
+            assert session is not None  # it gave the times
             session.save(self, self.slaves, t)
         self._loop(algorithm, until)
 
@@ -275,7 +283,7 @@ class Execution:
                     step(t, t_next - t)
                 except SimulationEnded as ended:
                     self._end(ended, t, t_next, n)
-                    if ended.time > t + 0.5 * (t_next - t):  # the step was completed: keep its results
+                    if _completed(ended, t, t_next):  # the step was completed: keep its results
                         points += 1
                         t = t_next
                         for observer in observers:
@@ -305,7 +313,7 @@ class Execution:
     def _end(self, ended: SimulationEnded, t: float, t_next: float, n: int) -> None:
         """An FMU ended the simulation in the step from t to t_next: record t_next if that step was
         completed, and note who ended the run and when."""
-        end_time = t_next if ended.time > t + 0.5 * (t_next - t) else t
+        end_time = t_next if _completed(ended, t, t_next) else t
         if end_time == t_next:
             self._check_finite(t_next)
             if self.recorder.active:

@@ -15,6 +15,8 @@ the same layout there.
 
 from __future__ import annotations
 
+from mmap import mmap
+
 import numpy as np
 
 from vtol_cosim.plan.resolve import SIGNAL_TYPES, Plan, Routes
@@ -45,17 +47,17 @@ def buffer_bytes(plan: Plan) -> int:
 class SignalBuffers:
     """Flat output and input buffers per type (fmi2Integer and fmi2Boolean are C ints)."""
 
-    def __init__(self, plan: Plan, memory: memoryview | None = None, start: int = 0) -> None:
+    def __init__(self, plan: Plan, memory: memoryview | mmap | None = None, start: int = 0) -> None:
         """Zeroed numpy buffers, or views into `memory` from byte `start` (see `buffer_bytes`)."""
         self.outputs: dict[str, np.ndarray] = {}
         self.inputs: dict[str, np.ndarray] = {}
-        position = start
+        offset = start
         for kind, t, length in _sizes(plan):
             if memory is None:
                 array = np.zeros(length, DTYPES[t])
             else:
-                array = np.frombuffer(memory, DTYPES[t], length, position)
-                position += _aligned(array.nbytes)
+                array = np.frombuffer(memory, DTYPES[t], length, offset)
+                offset += _aligned(array.nbytes)
             getattr(self, kind)[t] = array
         self._plan = plan
         connected = {t: {int(s) for routes in plan.routes for s in routes[t].source} for t in SIGNAL_TYPES}

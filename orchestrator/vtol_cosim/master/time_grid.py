@@ -63,7 +63,7 @@ class TimeGrid:
 def event_points(plan: Plan, grid: TimeGrid) -> list[float]:
     """Event times strictly inside the run that are not already grid points, sorted."""
     tolerance = 1e-9 * grid.step
-    points = []
+    points: list[float] = []
     for event in plan.events:
         if not grid.start + tolerance < event.time < grid.stop - tolerance:
             continue

@@ -53,19 +53,21 @@ class PlotProcess:
             start_new_session=True,
             env={**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"},  # see _can_fork
         )
+        assert self._process.stdin is not None and self._process.stdout is not None  # pipes, asked for
+        self._stdin, self._stdout = self._process.stdin, self._process.stdout
         self._pending = 0
 
     @property
     def alive(self) -> bool:
-        return self._process.poll() is None and not self._process.stdin.closed
+        return self._process.poll() is None and not self._stdin.closed
 
     def submit(self, data: FlightData, out_dir: Path, fork: bool | None = None) -> None:
         """Draw a flight's plots into `out_dir`; `fork`: on two processes where it can (default: where
         it pays, `fork_pays`)."""
         job = (data, str(out_dir), fork_pays() if fork is None else fork)
         try:
-            pickle.dump(job, self._process.stdin, protocol=pickle.HIGHEST_PROTOCOL)
-            self._process.stdin.flush()
+            pickle.dump(job, self._stdin, protocol=pickle.HIGHEST_PROTOCOL)
+            self._stdin.flush()
         except BrokenPipeError:
             self._fail()
         self._pending += 1
@@ -74,7 +76,7 @@ class PlotProcess:
         """The files of every flight submitted since the last wait, once they are written."""
         files: list[Path] = []
         while self._pending:
-            line = self._process.stdout.readline()
+            line = self._stdout.readline()
             self._pending -= 1
             if not line:
                 self._fail()
@@ -84,25 +86,25 @@ class PlotProcess:
     def close(self) -> None:
         """End the process: at once if it has nothing to draw, else once it has drawn it."""
         try:
-            self._process.stdin.close()
+            self._stdin.close()
         except BrokenPipeError:
             pass
         if not self._pending:
             self._process.terminate()
         self._process.wait()
-        self._process.stdout.close()
+        self._stdout.close()
         self._stderr.close()
 
     def _fail(self) -> None:
         self._pending = 0
         try:
-            self._process.stdin.close()
+            self._stdin.close()
         except BrokenPipeError:
             pass
         self._process.wait()
         self._stderr.seek(0)
         message = self._stderr.read().decode("utf-8", "replace").strip().splitlines()
-        self._process.stdout.close()
+        self._stdout.close()
         self._stderr.close()
         raise OSError(f"plots not written: {message[-1] if message else f'exit {self._process.returncode}'}")
 

@@ -299,7 +299,9 @@ def _drawn_in_two(data: FlightData, out_dir: Path, fork: bool) -> list[Path]:
             os._exit(status)
     os.close(write_end)
     try:
-        failures = [_first_failure(data, [plot for plot in plots if plot not in forked])]
+        failures: list[tuple[int, str] | None] = [
+            _first_failure(data, [plot for plot in plots if plot not in forked])
+        ]
     finally:
         with os.fdopen(read_end, "rb") as pipe:
             reported = pipe.read().decode("utf-8", "replace")
@@ -309,9 +311,9 @@ def _drawn_in_two(data: FlightData, out_dir: Path, fork: bool) -> list[Path]:
         failures.append((int(index), message))
     elif status != 0:
         failures.append((-1, f"the process drawing {', '.join(FORKED)} ended with status {status}"))
-    failures = [f for f in failures if f is not None]
-    if failures:
-        sys.exit(min(failures)[1])  # one line on stderr, exit 1: PlotProcess reads it as the reason
+    failed = [f for f in failures if f is not None]
+    if failed:
+        sys.exit(min(failed)[1])  # one line on stderr, exit 1: PlotProcess reads it as the reason
     return [path for _, (_, path, _) in plots]
 
 

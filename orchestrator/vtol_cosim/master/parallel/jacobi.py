@@ -131,9 +131,10 @@ class WorkerProcess:
         """Send the plan, the worker's share and the shared block; it builds its slaves from them."""
         self.block = block
         self.names = tuple(plan.components[k].name for k in share)
-        slim = replace(plan, system=None, warnings=())
+        slim = replace(plan, system=None, warnings=())  # type: ignore[arg-type] # the worker needs no SSD
         setup = {"plan": pickle.dumps(slim), "share": share, "read_all": read_all, "block_bytes": block.size}
         self._send(("setup", setup))
+        assert block.fd is not None, "the block's descriptor was released before the worker got it"
         socket.send_fds(self._socket, [b"\0"], [block.fd])
 
     def _send(self, message: tuple) -> None:
@@ -171,7 +172,7 @@ class WorkerProcess:
 
     def idle_check(self, call: str, time: float) -> bool:
         """Raise the worker's error if it failed, a StepFailure if it died; else True (go on waiting)."""
-        if self.block.words[word(FAILED)]:
+        if self.block is not None and self.block.words[word(FAILED)]:
             self._raise_failure(call, time)
         if self.process.poll() is not None:
             if self._connection.poll():
@@ -305,8 +306,9 @@ class ParallelJacobi(FixedPoints):
     ) -> list[Slave | RemoteSlave]:
         """Our share as `Slave`s, the worker's as `RemoteSlave`s (the worker builds the real ones)."""
         self.start_early()
-        worker = self._worker
-        worker.setup(plan, self._share, self._block, read_all)
+        worker, block = self._worker, self._block
+        assert worker is not None and block is not None  # started; `buffers` made the block
+        worker.setup(plan, self._share, block, read_all)
         slaves = [
             worker.proxy(plan, k)
             if k in self._share
@@ -321,12 +323,15 @@ class ParallelJacobi(FixedPoints):
         self._route = Router(run.plan, run.buffers, into=local).route_all
         self._timings = run.timings
         self._calls = FlatStep([run.slaves[k] for k in local])
-        self._words, self._floats = self._block.words, self._block.floats
+        worker, block = self._worker, self._block
+        assert worker is not None and block is not None  # `open_slaves` set them up
+        self._words, self._floats = block.words, block.floats
         self._n = 0
-        self._worker.start_loop()
+        self._started = worker
+        worker.start_loop()
 
     def _wait(self, index: int, n: int, t: float) -> None:
-        spin_until(self._words, index, n, lambda: self._worker.idle_check("fmi2DoStep", t))
+        spin_until(self._words, index, n, lambda: self._started.idle_check("fmi2DoStep", t))
 
     def step(self, t: float, h: float) -> None:
         clock, calls = time.perf_counter, self._calls
