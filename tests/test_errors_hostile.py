@@ -11,11 +11,13 @@ from __future__ import annotations
 
 import json
 import os
+import platform
 import resource
 import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -346,6 +348,23 @@ def wait_for_folders(tmp, process, count: int, timeout: float = 60.0) -> None:
 
 
 LONG = "60"  # [s] a step of this length: without the watchdog the run would not end within the test's wait
+SLEEPS = {"x86_64": (35, 230), "aarch64": (101, 115)}.get(
+    platform.machine(), ()
+)  # nanosleep, clock_nanosleep
+
+
+def wait_until_asleep(process, timeout: float = 60.0) -> None:
+    """Until the run's main thread sleeps in a (clock_)nanosleep twice 0.1 s apart: inside the step
+    that does not return, not on a guess of how long the run takes to get there (/proc/PID/syscall)."""
+    deadline, seen = time.monotonic() + timeout, 0
+    while time.monotonic() < deadline:
+        assert process.poll() is None, process.communicate()
+        number = Path(f"/proc/{process.pid}/syscall").read_text().split()[0]
+        seen = seen + 1 if number.isdigit() and int(number) in SLEEPS else 0
+        if seen == 2:
+            return
+        time.sleep(0.1)
+    raise AssertionError(f"the run did not reach the step that does not return in {timeout} s")
 
 
 @pytest.mark.parametrize(
@@ -376,7 +395,7 @@ def test_a_signal_stops_a_run_inside_a_step_that_does_not_return(
     process = start_run(workspace, tmp, *argv)
     try:
         wait_for_folders(tmp, process, 3)
-        time.sleep(1.0)  # well inside the long step at t = 0.5 s
+        wait_until_asleep(process)  # inside the long step at t = 0.5 s
         for number in signals:
             process.send_signal(number)
             time.sleep(0.05)

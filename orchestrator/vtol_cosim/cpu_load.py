@@ -41,7 +41,9 @@ class Window:
 
     @property
     def others(self) -> float:
-        return max(0.0, self.machine - self.own)
+        """CPUs busy with other work: at least none, at most all of them (a short window's clock
+        ticks can count a little more time than it had)."""
+        return min(max(0.0, self.machine - self.own), float(os.cpu_count() or 1))
 
 
 _start: CpuSample | None = None

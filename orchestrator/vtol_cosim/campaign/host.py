@@ -193,6 +193,10 @@ def serve(requests: BinaryIO, replies: BinaryIO) -> None:
 
 
 def main() -> None:
+    # `interrupt` stops the flight with SIGINT: honoured even when this process was started with
+    # SIGINT ignored (a campaign run as a background job of a shell, or under nohup), which Python
+    # would otherwise keep
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     replies = os.fdopen(os.dup(1), "wb")
     os.dup2(2, 1)
     try:
