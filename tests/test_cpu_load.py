@@ -95,6 +95,8 @@ def _wait_gone(pid: int) -> None:
 
 
 def test_each_command_measures_from_its_own_start(monkeypatch):
-    monkeypatch.setattr(cpu_load, "_start", cpu_load.CpuSample(time.monotonic() - 3600, 0.0, 0.0))
+    old = cpu_load.CpuSample(time.monotonic() - 3600, 0.0, 0.0)
+    monkeypatch.setattr(cpu_load, "_start", old)
+    before = time.monotonic()
     cpu_load.start()
-    assert time.monotonic() - cpu_load._start.at < 1.0  # not the hour-old window of an earlier command
+    assert cpu_load._start.at >= before > old.at  # not the hour-old window of an earlier command

@@ -1,4 +1,4 @@
-"""Coupling algorithms: how one communication step moves data and steps the FMUs; their registry.
+"""Coupling algorithms: how one communication step moves data and steps the FMUs (Jacobi, Gauss-Seidel).
 
 Both keep zero-order hold on the inputs. Jacobi routes every connection from the outputs at t,
 then steps every FMU from the same values. Gauss-Seidel steps the FMUs one after another in an
