@@ -27,8 +27,13 @@ import numpy as np
 from vtol_cosim.build.source import resolve_source
 from vtol_cosim.errors import ConfigurationError, Interrupted, OutputError, VtolCosimError, one_line
 from vtol_cosim.master.algorithms import CouplingAlgorithm, GaussSeidel, Jacobi
-from vtol_cosim.master.checkpoint import CheckpointSession, open_session, require_state_support
-from vtol_cosim.master.checkpoint_file import COUNTERS
+from vtol_cosim.master.checkpoint import (
+    CheckpointSession,
+    open_session,
+    require_state_support,
+    system_identity,
+)
+from vtol_cosim.master.checkpoint_file import COUNTERS, Checkpoint, identity_hash
 from vtol_cosim.master.coupling_settings import CouplingSettings
 from vtol_cosim.master.execution import Execution, ExecutionReport, Observer
 from vtol_cosim.master.parallel.partition import FreeCpus
@@ -539,18 +544,12 @@ def run(
     return Result(flown.scenario, flown.result, flown.report, flown.summary, flown.warnings, flown.files)
 
 
-@dataclass(frozen=True)
-class SimulationState:
-    """The whole system at communication point `time`, as `Simulation.export_state` gives it: every
-    FMU's serialised state, the signal buffers, the execution's counters and the rows recorded up
-    to `time` (what a checkpoint file holds, checkpoint_file.py)."""
-
-    time: float
-    counters: dict[str, int]
-    fmu_states: dict[str, bytes]
-    outputs: dict[str, np.ndarray]
-    inputs: dict[str, np.ndarray]
-    rows: np.ndarray
+SimulationState = Checkpoint
+"""The whole system at one communication point, as `Simulation.export_state` gives it: every FMU's
+serialised state, the signal buffers, the execution's counters, the rows recorded up to it and what
+fixed the run (`identity`). It is a checkpoint (checkpoint_file.py): `write_checkpoint(path, state)`
+saves it, `read_checkpoint(path)` reads it back, and `vtol-cosim run --checkpoint-at` writes one
+that `import_state` takes."""
 
 
 class Simulation:
@@ -718,7 +717,8 @@ class Simulation:
         execution = self._stateful()
         report = execution.report
         t = self.time
-        return SimulationState(
+        return Checkpoint(
+            self._identity(),
             t,
             {name: getattr(report, name) for name in COUNTERS},
             {slave.name: slave.serialize_state(t) for slave in execution.slaves},
@@ -728,11 +728,12 @@ class Simulation:
         )
 
     def import_state(self, state: SimulationState) -> None:
-        """Put the whole system back to `state` (from `export_state` of this system); the recording
-        becomes the state's, and the simulation goes on from its time."""
+        """Put the whole system back to `state`, exported from a `Simulation` of this system (the
+        same SSD, FMUs, start, step and algorithm) or written by `vtol-cosim run --checkpoint-at`;
+        the recording becomes the state's, and the simulation goes on from its time."""
         execution = self._stateful()
-        names = sorted(slave.name for slave in execution.slaves)
-        fits = isinstance(state, SimulationState) and sorted(state.fmu_states) == names
+        fits = isinstance(state, Checkpoint) and state.system_hash == identity_hash(self._identity())
+        fits = fits and sorted(state.states) == sorted(slave.name for slave in execution.slaves)
         fits = fits and all(
             getattr(state, kind).get(t, np.zeros(0)).shape == values.shape
             for kind in ("outputs", "inputs")
@@ -740,8 +741,10 @@ class Simulation:
         )
         if not fits or state.rows.shape[1:] != (len(execution.plan.columns) + 1,):
             raise ConfigurationError("not a state of this system", element="state")
+        if not execution.grid.start <= state.time <= execution.grid.stop:
+            raise ConfigurationError(f"{state.time:g} s is outside this run", element="state")
         for slave in execution.slaves:
-            slave.restore_state(state.fmu_states[slave.name], state.time)
+            slave.restore_state(state.states[slave.name], state.time)
         for kind in ("outputs", "inputs"):
             for t, values in getattr(state, kind).items():
                 getattr(execution.buffers, kind)[t][:] = values
@@ -752,6 +755,10 @@ class Simulation:
         for name, value in state.counters.items():
             setattr(report, name, value)
         report.end_time, report.ended = state.time, None
+
+    def _identity(self) -> dict[str, Any]:
+        execution = self._execution
+        return system_identity(execution.plan, execution.grid, execution.algorithm.name)
 
     def result_rows(self) -> np.ndarray:
         """Every row recorded so far (column 0 the time)."""

@@ -25,6 +25,6 @@ def test_the_public_names_are_exported_and_documented():
     assert set(vtol_cosim.__all__) == {"__version__", *vtol_cosim._HOMES}
     for name in vtol_cosim.__all__:
         assert getattr(vtol_cosim, name) is not None
-    for name in ("run", "Simulation", "Result", "SimulationState", "ExecutionReport", "CouplingSettings"):
+    for name in ("run", "Simulation", "Result", "ExecutionReport", "CouplingSettings"):
         assert f"`{name}" in DOC or f"vtol_cosim.{name}" in DOC, name
         assert getattr(vtol_cosim, name).__doc__

@@ -8,22 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import vtol_cosim
-from test_performance_results import ALGORITHMS, REFERENCE, STOP, _key
+from test_performance_results import ALGORITHMS, STOP, _key, archive, reference  # noqa: F401 (fixtures)
 from vtol_cosim.cli import main
 from vtol_cosim.errors import ConfigurationError
 
 RELEASES = {"PayloadRelease.t_release_right": 1.005, "PayloadRelease.t_release_left": 2.5}
-
-
-@pytest.fixture(scope="module")
-def archive(scenario_archive) -> Path:
-    return scenario_archive("staggered")
-
-
-@pytest.fixture(scope="module")
-def reference() -> dict[str, np.ndarray]:
-    with np.load(REFERENCE) as data:
-        return {k: data[k] for k in data.files}
 
 
 def _csv(path: Path) -> tuple[list[str], np.ndarray]:
@@ -32,7 +21,7 @@ def _csv(path: Path) -> tuple[list[str], np.ndarray]:
 
 
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
-def test_run_flies_the_reference_bit_for_bit(archive, reference, algorithm):
+def test_run_flies_the_reference_bit_for_bit(archive, reference, algorithm):  # noqa: F811
     result = vtol_cosim.run(archive, stop=STOP, parameters=RELEASES, algorithm=algorithm)
     key = _key(algorithm)
     assert isinstance(result, vtol_cosim.Result)
@@ -48,7 +37,7 @@ def test_run_flies_the_reference_bit_for_bit(archive, reference, algorithm):
     assert result.files == ()
 
 
-def test_run_equals_the_commands_results_csv_with_parameters_and_seed(archive, tmp_path):
+def test_run_equals_the_commands_results_csv_with_parameters_and_seed(archive, tmp_path):  # noqa: F811
     """The same flight as `vtol-cosim run --set ... --seed ...`: the results.csv of the command and
     of `run(out=...)` hold the doubles `run` returns, bit for bit; the summary is the flight's."""
     command = ["run", str(archive), "--stop", "2", "--seed", "7", "--out", str(tmp_path / "cli")]

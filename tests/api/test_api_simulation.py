@@ -4,23 +4,18 @@ system's state exported and imported."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 import vtol_cosim
-from test_performance_results import REFERENCE, STOP
+from test_performance_results import REFERENCE, STOP, archive  # noqa: F401 (fixture)
+from vtol_cosim.cli import main
 from vtol_cosim.errors import ConfigurationError
+from vtol_cosim.master.checkpoint_file import read_checkpoint, write_checkpoint
 
 RELEASES = {"PayloadRelease.t_release_right": 1.005, "PayloadRelease.t_release_left": 2.5}
 
 
-@pytest.fixture(scope="module")
-def archive(scenario_archive) -> Path:
-    return scenario_archive("staggered")
-
-
-def test_stepping_to_the_stop_flies_the_reference_and_equals_run(archive):
+def test_stepping_to_the_stop_flies_the_reference_and_equals_run(archive):  # noqa: F811
     with np.load(REFERENCE) as data:
         time, values = data["jacobi_time"], data["jacobi_values"]
     seen: list[float] = []
@@ -39,7 +34,7 @@ def test_stepping_to_the_stop_flies_the_reference_and_equals_run(archive):
         sim.get("Plant.z")  # the FMUs are freed
 
 
-def test_simulating_part_of_a_longer_run_equals_the_shorter_run(archive):
+def test_simulating_part_of_a_longer_run_equals_the_shorter_run(archive):  # noqa: F811
     """A Simulation set up to 3 s and stopped at 2 s is the run to 2 s (the stop time given to the
     FMUs at setup changes nothing) - also stepped past an event between grid points."""
     short = vtol_cosim.run(archive, stop=2.0, parameters=RELEASES)
@@ -77,7 +72,7 @@ def test_get_and_set_follow_the_closed_form(ring):
     np.testing.assert_allclose(x[1:], x[:-1] + h * (u[1:] + v), rtol=1e-14, atol=1e-15)
 
 
-def test_the_exported_state_takes_the_system_back_and_into_another_simulation(archive):
+def test_the_exported_state_takes_the_system_back_and_into_another_simulation(archive):  # noqa: F811
     with vtol_cosim.Simulation(archive, stop=2.0, parameters=RELEASES) as sim:
         sim.initialize()
         sim.simulate_until(0.5)
@@ -97,7 +92,7 @@ def test_the_exported_state_takes_the_system_back_and_into_another_simulation(ar
         assert np.array_equal(other.result.time, first.time)
 
 
-def test_wrong_calls_are_refused_in_one_line(ring, archive):
+def test_wrong_calls_are_refused_in_one_line(ring, archive):  # noqa: F811
     with vtol_cosim.Simulation(ring) as sim:
         with pytest.raises(RuntimeError, match=r"initialize\(\) first"):
             sim.step()
@@ -120,3 +115,32 @@ def test_wrong_calls_are_refused_in_one_line(ring, archive):
         with pytest.raises(ConfigurationError, match=r"^algorithm: adaptive chooses its own"):
             adaptive.simulate_until(0.2)
         assert adaptive.simulate_until(0.5) == 0.5
+
+
+def test_a_state_is_a_checkpoint_file_both_ways(archive, tmp_path):  # noqa: F811
+    """The command's checkpoint continues in a Simulation, and a Simulation's state written to a
+    file continues with `--from`: each the uninterrupted flight bit for bit."""
+    whole = vtol_cosim.run(archive, stop=2.0, parameters=RELEASES)
+    flags = ["--set", "PayloadRelease.t_release_right=1.005", "--set", "PayloadRelease.t_release_left=2.5"]
+    saved = tmp_path / "at_1.vck"
+    command = ["run", str(archive), "--stop", "2", "--processes", "1", *flags]
+    assert (
+        main([*command, "--out", str(tmp_path / "a"), "--checkpoint-at", "1", "--checkpoint-out", str(saved)])
+        == 0
+    )
+    with vtol_cosim.Simulation(archive, stop=2.0, parameters=RELEASES) as sim:
+        sim.initialize()
+        sim.import_state(read_checkpoint(saved))
+        assert sim.time == 1.0
+        sim.simulate_until(2.0)
+        assert np.array_equal(sim.result.values, whole.recording.values)
+        sim.import_state(read_checkpoint(saved))
+        sim.simulate_until(1.5)
+        write_checkpoint(tmp_path / "at_1.5.vck", sim.export_state())
+    assert main([*command, "--out", str(tmp_path / "b"), "--from", str(tmp_path / "at_1.5.vck")]) == 0
+    rows = np.loadtxt(tmp_path / "b" / "results.csv", delimiter=",", skiprows=1)
+    assert np.array_equal(rows[:, 1:], whole.recording.values) and np.array_equal(rows[:, 0], whole.time)
+    with vtol_cosim.Simulation(archive, stop=2.0, step=0.005, parameters=RELEASES) as other:
+        other.initialize()
+        with pytest.raises(ConfigurationError, match=r"^state: not a state of this system"):
+            other.import_state(read_checkpoint(saved))  # another step

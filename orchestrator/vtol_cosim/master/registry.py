@@ -16,74 +16,69 @@ if TYPE_CHECKING:
     from vtol_cosim.master.coupling_settings import CouplingSettings
     from vtol_cosim.master.parallel.partition import FreeCpus
 
-Factory = Callable[
-    [int, "int | str", "tuple[str, ...] | None", "CouplingSettings", "FreeCpus | None"], "CouplingAlgorithm"
-]
+
+@dataclass(frozen=True)
+class Request:
+    """What a run asks of its algorithm: its grid steps, the processes (1, 2 or "auto"), the
+    worker's components (or None), the coupling settings (extrapolation, step control) and its
+    measure of free CPUs (or None: measured when asked)."""
+
+    steps: int
+    processes: int | str
+    worker_components: tuple[str, ...] | None
+    coupling: CouplingSettings
+    cpus_free: FreeCpus | None
+
+    def processes_for(self, algorithm: str) -> int:
+        """1 or 2 for `algorithm`, or a ConfigurationError (master/parallel/partition.py)."""
+        from vtol_cosim.master.parallel.partition import resolve_processes
+
+        return resolve_processes(self.processes, algorithm, self.steps, self.cpus_free)
+
+
+Factory = Callable[[Request], "CouplingAlgorithm"]
 
 
 @dataclass(frozen=True)
 class Registered:
-    """An algorithm of the registry: what the command line's help says of it, and its factory
-    (grid steps, processes: 1, 2 or "auto", worker components or None, coupling settings:
-    extrapolation and step control, the run's measure of free CPUs or None) -> a new algorithm."""
+    """An algorithm of the registry: what the command line's help says of it, and its factory."""
 
     summary: str
     make: Factory
 
 
-def _jacobi(
-    steps: int,
-    processes: int | str,
-    worker_components: tuple[str, ...] | None,
-    coupling: CouplingSettings,
-    cpus_free: FreeCpus | None,
-) -> CouplingAlgorithm:
+def _jacobi(request: Request) -> CouplingAlgorithm:
     """Jacobi in this process, or over two (`processes`: see master/parallel/partition.py); with
     extrapolated inputs (extrapolated_jacobi.py) in one process."""
     from vtol_cosim.master.algorithms import Jacobi
     from vtol_cosim.master.parallel.jacobi import ParallelJacobi
-    from vtol_cosim.master.parallel.partition import resolve_processes
 
-    if coupling.extrapolation.active:
+    if request.coupling.extrapolation.active:
         from vtol_cosim.master.extrapolated_jacobi import ExtrapolatedJacobi
 
-        resolve_processes(processes, "jacobi with extrapolation", steps, cpus_free)
-        return ExtrapolatedJacobi(coupling.extrapolation)
-    if resolve_processes(processes, "jacobi", steps, cpus_free) == 2:
-        return ParallelJacobi(worker_components)
+        request.processes_for("jacobi with extrapolation")
+        return ExtrapolatedJacobi(request.coupling.extrapolation)
+    if request.processes_for("jacobi") == 2:
+        return ParallelJacobi(request.worker_components)
     return Jacobi()
 
 
-def _gauss_seidel(
-    steps: int,
-    processes: int | str,
-    worker_components: tuple[str, ...] | None,
-    coupling: CouplingSettings,
-    cpus_free: FreeCpus | None,
-) -> CouplingAlgorithm:
+def _gauss_seidel(request: Request) -> CouplingAlgorithm:
     """Gauss-Seidel, always in one process (its FMUs step one after another: 2 is refused)."""
     from vtol_cosim.master.algorithms import GaussSeidel
-    from vtol_cosim.master.parallel.partition import resolve_processes
 
-    if coupling.extrapolation.active:
+    if request.coupling.extrapolation.active:
         raise ConfigurationError("input extrapolation needs jacobi or adaptive", element="algorithm")
-    resolve_processes(processes, "gauss-seidel", steps, cpus_free)
+    request.processes_for("gauss-seidel")
     return GaussSeidel()
 
 
-def _adaptive(
-    steps: int,
-    processes: int | str,
-    worker_components: tuple[str, ...] | None,
-    coupling: CouplingSettings,
-    cpus_free: FreeCpus | None,
-) -> CouplingAlgorithm:
+def _adaptive(request: Request) -> CouplingAlgorithm:
     """Extrapolated Jacobi with error-controlled steps and rollback (adaptive.py), in one process."""
     from vtol_cosim.master.adaptive import AdaptiveJacobi
-    from vtol_cosim.master.parallel.partition import resolve_processes
 
-    resolve_processes(processes, "adaptive", steps, cpus_free)
-    return AdaptiveJacobi(coupling)
+    request.processes_for("adaptive")
+    return AdaptiveJacobi(request.coupling)
 
 
 ALGORITHMS: dict[str, Registered] = {
@@ -112,4 +107,4 @@ def make_algorithm(
         from vtol_cosim.master.coupling_settings import CouplingSettings
 
         coupling = CouplingSettings()
-    return registered.make(steps, processes, worker_components, coupling, cpus_free)
+    return registered.make(Request(steps, processes, worker_components, coupling, cpus_free))
