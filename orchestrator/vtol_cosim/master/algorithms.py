@@ -156,17 +156,19 @@ def raise_if_ended(ended: list[SimulationEnded]) -> None:
 
 
 class FlatStep:
-    """One step's FMI calls for a set of slaves as three flat lists (all sets, all doSteps, all
-    gets), built once the FMUs are instantiated; each status above 1 goes to its slave's check.
-    `ended`: the FMUs that ended the simulation in the step (see `step_failed`)."""
+    """The one set/step/get kernel every algorithm steps with (Jacobi, Gauss-Seidel one component at
+    a time, extrapolated, adaptive, both sides of the two-process Jacobi): one step's FMI calls for
+    a set of slaves as three flat lists (all sets, all doSteps, all gets), built once the FMUs are
+    instantiated; each status above 1 goes to its slave's check. `ended`: the FMUs that ended the
+    simulation in the step (see `step_failed`), a list of its own or one shared by several kernels."""
 
-    def __init__(self, slaves: list[Slave]) -> None:
+    def __init__(self, slaves: list[Slave], ended: list[SimulationEnded] | None = None) -> None:
         from vtol_cosim.master.slave import call_checked
 
         self.sets = [call for slave in slaves for call in slave.set_calls]
         self.steps = [(slave.step_call, slave) for slave in slaves]
         self.gets = [call for slave in slaves for call in slave.get_calls]
-        self.ended: list[SimulationEnded] = []
+        self.ended: list[SimulationEnded] = [] if ended is None else ended
         self._call_checked = call_checked
 
     def set_and_step(self, t: float, h: float) -> None:
@@ -220,32 +222,24 @@ class GaussSeidel(SerialAlgorithm):
     name = "gauss-seidel"
 
     def start(self, run: CoupledRun) -> None:
-        from vtol_cosim.master.slave import call_checked
-
-        slaves = run.slaves
+        self._ended: list[SimulationEnded] = []
         self._sequence = [
-            (k, slaves[k].set_calls, slaves[k].step_call, slaves[k], slaves[k].get_calls)
-            for k in gauss_seidel_order(run.plan.system)
+            (k, FlatStep([run.slaves[k]], self._ended)) for k in gauss_seidel_order(run.plan.system)
         ]
         self._router = run.router
         self._timings = run.timings
-        self._ended: list[SimulationEnded] = []
-        self._call_checked = call_checked
 
     def step(self, t: float, h: float) -> None:
-        clock, call_checked = time.perf_counter, self._call_checked
+        clock = time.perf_counter
         route_into = self._router.route_into
         routing = fmi = 0.0
         t_end = t + h
-        for k, sets, do_step, slave, gets in self._sequence:
+        for k, calls in self._sequence:
             t0 = clock()
             route_into(k)
             t1 = clock()
-            call_checked(sets, t)
-            status = do_step(t, h, 1)
-            if status > 1:
-                step_failed(slave, status, t, h, self._ended)
-            call_checked(gets, t_end)
+            calls.set_and_step(t, h)
+            calls.get(t_end)
             routing += t1 - t0
             fmi += clock() - t1
         self._timings.routing += routing
