@@ -56,6 +56,8 @@ from vtol_cosim.study.summary import FlightSummary, is_flight, summarize
 if TYPE_CHECKING:
     import pandas
 
+    from vtol_cosim.master.kept import KeptInstances
+
 __all__ = ["Result", "Simulation", "SimulationState", "open_source", "run"]
 
 DEFAULT_STEP = 0.01
@@ -284,7 +286,8 @@ def _execute(
         files.append(out_dir / "results.csv")
 
     try:
-        execution = Execution(plan, grid, algorithm, sinks, progress, session)
+        instances = None if session is None else session.adopt(plan, grid)  # kept.py
+        execution = Execution(plan, grid, algorithm, sinks, progress, instances)
     except ConfigurationError:  # the algorithm's own checks against the plan (an --extrapolate name)
         if earlier is not None:
             earlier.restore()
@@ -307,7 +310,7 @@ def _execute(
             if supervise is not None:
                 guard.enter_context(supervise(execution, keep_recorded))
             guard.enter_context(_working_directory_kept())
-            report = execution.run()
+            report = _fly(execution, session, instances)
     except (Exception, KeyboardInterrupt) as error:  # noqa: BLE001 - recorded, then raised again below
         failure = error
         report = execution.report
@@ -352,6 +355,41 @@ def _execute(
         tuple(files),
         plan.warnings,
     )
+
+
+def _fly(
+    execution: Execution, session: CheckpointSession | None, instances: KeptInstances | None
+) -> ExecutionReport:
+    """`execution.run()`, with the checkpoints a client of its calls (checkpoint.py): continue the
+    one the session resumes once the FMUs are up (`instances`: the kept ones the execution took, if
+    any), stop at each save on the way, and keep the instances for the next run in this process
+    if the session asks and the run ended well."""
+    if session is None:
+        return execution.run()
+    started = time.perf_counter()
+    execution.initialize()
+    try:
+        report = execution.report
+        start_row = None  # the outputs at the start, as the next run that takes these instances checks them
+        if session.keep:
+            start_row = session.start_row(execution) if instances is None else instances.start_row
+        with np.errstate(invalid="ignore", over="ignore"):  # non-finite outputs are the run's to report
+            if session.resume is not None:
+                session.restore(execution, execution.slaves, execution.adopted)
+        for t in session.times:
+            if t > report.end_time:
+                execution.advance(t)
+                if report.ended or report.end_time != t:
+                    break
+                session.save(execution, execution.slaves, t)
+        else:
+            execution.advance()
+        if session.keep and report.ended is None:
+            session.keep_instances(execution, execution.slaves, start_row, execution.release_instances())
+    finally:
+        execution.close()
+    report.wall_time = time.perf_counter() - started
+    return report
 
 
 @contextmanager

@@ -30,7 +30,7 @@ from vtol_cosim.outputs.recorders import Recorder, Sink
 from vtol_cosim.plan.resolve import SIGNAL_TYPES, Plan
 
 if TYPE_CHECKING:
-    from vtol_cosim.master.checkpoint import CheckpointSession
+    from vtol_cosim.master.kept import KeptInstances
 
 MAX_INITIALIZATION_ITERATIONS = 20
 
@@ -79,6 +79,8 @@ class Execution:
     with two processes, maybe started early so that its start-up overlapped the caller's reading
     of the system); this run owns it. `observers` are called with t after every communication
     point (the start included); one that raises stops the run there, as a failing FMU does.
+    `instances`: FMU instances an earlier run initialised and kept (kept.py), taken instead of
+    making new ones (`adopted`); `release_instances` hands this run's over to the caller.
     """
 
     def __init__(
@@ -88,24 +90,23 @@ class Execution:
         algorithm: str | CouplingAlgorithm = "jacobi",
         sinks: list[Sink] | None = None,
         progress: Callable[[float], None] | None = None,
-        checkpoints: CheckpointSession | None = None,
+        instances: KeptInstances | None = None,
     ) -> None:
         self.plan = plan
         self.grid = grid
         self.algorithm = make_algorithm(algorithm, grid.steps) if isinstance(algorithm, str) else algorithm
-        self._adopted = None if checkpoints is None else checkpoints.adopt(plan, grid)  # kept.py
-        self.buffers = self.algorithm.buffers(plan) if self._adopted is None else self._adopted.buffers
+        self._instances = instances
+        self.adopted = instances is not None
+        self.buffers = self.algorithm.buffers(plan) if instances is None else instances.buffers
         self.recorder = Recorder(plan, self.buffers, sinks or [])
         self.report = ExecutionReport()
         self.observers: list[Observer] = []
         self._progress = progress
-        self._checkpoints = checkpoints
         self._real_outputs = self.buffers.outputs["Real"]
         self._zeros = np.zeros_like(self._real_outputs)
         self._stack: ExitStack | None = None
         self._owner: ExitStack | None = None
         self.slaves: list[Slave] = []
-        self._start_row: np.ndarray | None = None
 
     def __enter__(self) -> Execution:  # noqa: PYI034 - Python 3.10 has no typing.Self
         return self
@@ -118,12 +119,11 @@ class Execution:
         return self._stack is not None
 
     def run(self) -> ExecutionReport:
-        """Initialise, fly to the stop (saving and continuing checkpoints on the way), free."""
+        """Initialise, fly to the stop, free."""
         started = wall.perf_counter()
         self.initialize()
         try:
             self.advance()
-            self._keep_instances()
         finally:
             self.close()
         self.report.wall_time = wall.perf_counter() - started
@@ -131,11 +131,11 @@ class Execution:
 
     def initialize(self) -> None:
         """Load and initialise every FMU (or take the instances an earlier run kept), record the
-        start and hand the slaves to the algorithm; a run continuing a checkpoint is then at its time."""
+        start and hand the slaves to the algorithm."""
         if self._stack is not None:
             raise RuntimeError("the execution is initialised already")
         algorithm = self.algorithm
-        session, adopted, self._adopted = self._checkpoints, self._adopted, None
+        adopted, self._instances = self._instances, None
         stack = ExitStack()
         try:
             stack.enter_context(algorithm)  # first in, last out: after every slave is freed
@@ -152,26 +152,21 @@ class Execution:
             with np.errstate(invalid="ignore", over="ignore"):  # non-finite outputs are ours to report
                 if adopted is None:
                     self._initialize(slaves, router)
-                if session is not None and session.keep:  # the outputs at the start, as the next run
-                    # that takes these instances checks them
-                    self._start_row = session.start_row(self) if adopted is None else adopted.start_row
                 algorithm.start(CoupledRun(self.plan, self.buffers, slaves, router, self.report.timings))
-                if session is not None and session.resume is not None:
-                    session.restore(self, slaves, adopted is not None)
         except BaseException:
             stack.close()
             raise
         self._stack, self._owner, self.slaves = stack, owner, slaves
 
     def advance(self, until: float = math.inf) -> None:
-        """Fly to the last communication point at or before `until` (the stop by default), saving
-        the session's checkpoints on the way; nothing once an FMU has ended the simulation."""
+        """Fly to the last communication point at or before `until` (the stop by default); nothing
+        once an FMU has ended the simulation."""
         if self._stack is None:
             raise RuntimeError("initialize() the execution first")
         if self.report.ended is not None:
             return
         with np.errstate(invalid="ignore", over="ignore"):  # non-finite outputs are ours to report
-            self._fly(self.algorithm, until)
+            self._loop(self.algorithm, until)
 
     def close(self) -> None:
         """Free every FMU instance and whatever the algorithm owns; closing twice does nothing."""
@@ -179,11 +174,12 @@ class Execution:
         if stack is not None:
             stack.close()
 
-    def _keep_instances(self) -> None:
-        """Leave the instances to the next run in this process, if the session asks and the run ended well."""
-        session = self._checkpoints
-        if session is not None and session.keep and self.report.ended is None and self._owner is not None:
-            session.keep_instances(self, self.slaves, self._start_row, self._owner.pop_all())
+    def release_instances(self) -> ExitStack:
+        """Hand the FMU instances over to the caller (to keep them for a next run, kept.py): the stack
+        returned frees them, `close` then leaves them alone."""
+        if self._owner is None:
+            raise RuntimeError("initialize() the execution first")
+        return self._owner.pop_all()
 
     def _initialize(self, slaves: list[Slave], router: Router) -> None:
         """Instantiate, setupExperiment, parameters and start values, initialisation mode with outputs
@@ -227,21 +223,6 @@ class Execution:
             slave.get_all_outputs(t0)
         self._check_finite(t0)
         self._record(t0)
-
-    def _fly(self, algorithm: CouplingAlgorithm, until: float = math.inf) -> None:
-        """Fly to `until`; with checkpoints, stop at each save on the way (checkpoint.py)."""
-        session = self._checkpoints
-        for t in () if session is None else session.times:
-            if t <= self.report.end_time:
-                continue
-            if t > until:
-                break
-            self._loop(algorithm, until=t)
-            if self.report.ended or self.report.end_time != t:
-                return
-            assert session is not None  # it gave the times
-            session.save(self, self.slaves, t)
-        self._loop(algorithm, until)
 
     def points_between(self, after: float, until: float = math.inf) -> Iterator[tuple[float, int]]:
         """Each communication point t with after < t <= until, and the grid steps done once it is
