@@ -510,6 +510,11 @@ class Result:
         """`Component.variable` of each recorded output, as results.csv orders them."""
         return self.recording.columns
 
+    @property
+    def values(self) -> np.ndarray:
+        """One row per communication point, one column per entry of `columns`."""
+        return self.recording.values
+
     def __getitem__(self, name: str) -> np.ndarray:
         """One column by `Component.variable` (or "time")."""
         return self.recording[name]
@@ -762,7 +767,7 @@ class Simulation:
             {slave.name: slave.serialize_state(t) for slave in execution.slaves},
             {k: v.copy() for k, v in execution.buffers.outputs.items()},
             {k: v.copy() for k, v in execution.buffers.inputs.items()},
-            self.result_rows(),
+            self._rows(),
         )
 
     def import_state(self, state: SimulationState) -> None:
@@ -798,7 +803,7 @@ class Simulation:
         execution = self._execution
         return system_identity(execution.plan, execution.grid, execution.algorithm.name)
 
-    def result_rows(self) -> np.ndarray:
+    def _rows(self) -> np.ndarray:
         """Every row recorded so far (column 0 the time)."""
         self._execution.recorder.flush()
         return self._memory.rows()
