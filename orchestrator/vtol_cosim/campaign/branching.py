@@ -29,6 +29,7 @@ from vtol_cosim.campaign.flight import FAILED, NOTHING_WRITTEN, OK, Outcome
 from vtol_cosim.campaign.host import RECYCLE_AFTER, FlightHost
 from vtol_cosim.campaign.runner import _snapshot, check_timeout, fly_in_host, on_hosts
 from vtol_cosim.campaign.spec import Flight
+from vtol_cosim.cli_interrupts import guard_run
 from vtol_cosim.errors import ConfigurationError, VtolCosimError
 from vtol_cosim.plan.resolve import make_plan
 from vtol_cosim.ssp.reader import open_system
@@ -150,7 +151,7 @@ def fly_branch(flight: Flight, archive: str, branch: Branch, folder: str) -> Out
     for attempt in attempts:
         resumed_at = branch.resume_at if attempt.resume_from is not None else None
         try:
-            run = run_scenario(attempt)
+            run = run_scenario(attempt, supervise=guard_run)  # SIGINT: stop at the next point
         except VtolCosimError as failure:
             error = failure
             continue

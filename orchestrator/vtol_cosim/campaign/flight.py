@@ -12,6 +12,7 @@ from pathlib import Path
 
 from vtol_cosim.api import Outputs, ScenarioSpec, run_scenario
 from vtol_cosim.campaign.spec import Flight
+from vtol_cosim.cli_interrupts import guard_run
 from vtol_cosim.errors import VtolCosimError
 from vtol_cosim.study.summary import FlightSummary
 
@@ -50,7 +51,7 @@ def fly(flight: Flight, archive: str) -> Outcome:
         keep_result=False,
     )
     try:
-        run = run_scenario(spec)
+        run = run_scenario(spec, supervise=guard_run)  # SIGINT: stop at the next point (host.py)
     except VtolCosimError as error:
         return Outcome(flight.run_id, FAILED, None, str(error), time.perf_counter() - started)
     except Exception as error:  # noqa: BLE001 - whatever stops a flight is recorded, the campaign goes on
