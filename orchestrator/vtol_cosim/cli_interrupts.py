@@ -1,8 +1,9 @@
 """The command line's Ctrl-C (SIGINT) and SIGTERM while FMUs run: stop at the next communication
 point, cleanly, and within a second even when an FMU's step does not return.
 
-Only the command line handles signals (`guard_run`): the library installs no handler and never
-ends the process, so a notebook that runs flights keeps its kernel.
+Only the command line and the processes it runs flights in (a campaign's flight processes,
+campaign/host.py) handle signals (`guard_run`): the library installs no handler and never ends
+the process, so a notebook that runs flights keeps its kernel.
 
 Python raises KeyboardInterrupt wherever the main thread happens to be when the signal arrives;
 during a run that is almost always inside an FMU's own Python code (pythonfmu runs it in this
