@@ -10,8 +10,9 @@ from test_interop_fmi_versions import fmus, system  # noqa: F401 (fixture)
 
 
 @pytest.fixture(scope="module")
-def ring(tmp_path_factory: pytest.TempPathFactory, fmus: Path) -> Path:  # noqa: F811
-    """The CToy ring of test_interop_fmi_versions.py: C FMUs of FMI 1.0, 2.0, 3.0; stop 1 s, step 0.1 s."""
+def ring(tmp_path_factory: pytest.TempPathFactory, request: pytest.FixtureRequest) -> Path:
+    """The CToy ring of test_interop_fmi_versions.py: C FMUs of FMI 1.0, 2.0, 3.0; stop 1 s, no step
+    (the default 10 ms)."""
     if not HAVE_GCC:
         pytest.skip("CToy is compiled with gcc")
-    return system(tmp_path_factory.mktemp("ring"), fmus)
+    return system(tmp_path_factory.mktemp("ring"), request.getfixturevalue("fmus"))
