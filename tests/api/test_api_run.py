@@ -93,3 +93,11 @@ def test_the_command_names_its_flags_for_the_arguments_of_the_library(ring, caps
     assert "vtol-cosim: error: --seed: no component has an Integer parameter 'seed'" in err
     assert main(["run", str(ring), "--out", out, "--extrapolate", "A.q=1"]) == 2
     assert capsys.readouterr().err.startswith("vtol-cosim: error: --extrapolate: 'A.q' is not a connected")
+
+
+def test_open_source_gives_the_system_while_it_lasts(ring, tmp_path):
+    with vtol_cosim.open_source(ring) as system:
+        assert system.name == "ring" and [c.name for c in system.components] == ["A", "B", "C"]
+    with pytest.raises(ConfigurationError, match=r"nowhere: unknown scenario, and no such file or folder"):
+        with vtol_cosim.open_source(tmp_path / "nowhere"):
+            pass
