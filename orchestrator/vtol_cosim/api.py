@@ -717,8 +717,16 @@ class Simulation:
         self._advance(t)
         return self.time
 
+    @property
+    def ended(self) -> str | None:
+        """Which FMU ended the simulation, when and how (FMI's terminate), or None: then `time` is
+        the last point and `step`/`simulate_until` refuse to go on."""
+        return self._execution.report.ended
+
     def _advance(self, until: float) -> None:
         execution = self._execution
+        if execution.report.ended is not None:
+            raise RuntimeError(f"the simulation has ended: {execution.report.ended}")
         if execution.algorithm.name == "adaptive" and until < execution.grid.stop:
             raise ConfigurationError(
                 "adaptive chooses its own communication points: simulate_until(stop) only",

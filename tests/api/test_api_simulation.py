@@ -144,3 +144,15 @@ def test_a_state_is_a_checkpoint_file_both_ways(archive, tmp_path):  # noqa: F81
         other.initialize()
         with pytest.raises(ConfigurationError, match=r"^state: not a state of this system"):
             other.import_state(read_checkpoint(saved))  # another step
+
+
+def test_an_fmu_that_ends_the_simulation_ends_it(ring):
+    """CToy B ends the simulation once a step reaches t_end = 0.35 s (FMI 2.0 fmi2Terminated): that
+    step is completed, and the simulation goes no further."""
+    with vtol_cosim.Simulation(ring, parameters={"B.t_end": 0.35}) as sim:
+        sim.initialize()
+        assert sim.simulate_until(1.0) == pytest.approx(0.35, abs=1e-12) and sim.ended is not None
+        assert sim.ended.startswith("B (CToy2.fmu) ended the simulation at t = 0.35 s")
+        assert sim.result.time[-1] == sim.time and len(sim.result.time) == 36
+        with pytest.raises(RuntimeError, match="the simulation has ended: B"):
+            sim.step()
