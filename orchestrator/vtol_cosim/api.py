@@ -159,7 +159,7 @@ def time_grid(system: System, spec: ScenarioSpec) -> TimeGrid:
         )
     else:
         raise ConfigurationError(
-            "no stop time: give one (stop) or a DefaultExperiment stopTime", file=ssd, element="stop"
+            "no stop time: give one, or a DefaultExperiment stopTime in the SSD", file=ssd, element="stop"
         )
     if spec.step_size is not None:
         step, places["step"] = _time(spec.step_size, "step"), {"element": "step"}
@@ -170,7 +170,7 @@ def time_grid(system: System, spec: ScenarioSpec) -> TimeGrid:
         )
     else:
         step, places["step"] = DEFAULT_STEP, {"element": "step"}
-    # too many steps: blame what the user gave (a --stop with the SSD's step is too long, not the step)
+    # too many steps: blame what the user gave (a stop with the SSD's step is too long, not the step)
     given_stop = spec.stop_time is not None and spec.step_size is None
     places["steps"] = places["stop"] if given_stop else places["step"]
     return TimeGrid(experiment.start_time, stop, step, places)
