@@ -202,12 +202,7 @@ def run_scenario(
     with open_source(spec.source, spec.keep_instances) as system, ExitStack() as stack:
         cpus_free = FreeCpus()  # measured once for the run: the early algorithm and the run's agree
         algorithm = _early_algorithm(system, spec, stack, cpus_free)
-        require_schema_valid(system)
-        grid = time_grid(system, spec)
-        overrides = spec.overrides + (seed_overrides(system, spec.seed) if spec.seed is not None else ())
-        plan = make_plan(system, overrides)
-        check_fmu_contents(plan, grid)
-        check_memory(plan, grid)
+        grid, plan = checked_plan(system, spec)
         session = open_session(
             plan, grid, spec.algorithm, spec.checkpoints, spec.resume_from, spec.keep_instances
         )
@@ -219,6 +214,19 @@ def run_scenario(
         return _execute(
             spec, plan, grid, system.name, progress, algorithm, session, earlier, observers, supervise
         )
+
+
+def checked_plan(system: System, spec: ScenarioSpec) -> tuple[TimeGrid, Plan]:
+    """The run's time grid and plan, every check made in its order: the SSD and .ssv files against
+    the SSP XSD, the times, the configuration with the overrides and seed, what the FMU files hold
+    and the memory the results need."""
+    require_schema_valid(system)
+    grid = time_grid(system, spec)
+    overrides = spec.overrides + (seed_overrides(system, spec.seed) if spec.seed is not None else ())
+    plan = make_plan(system, overrides)
+    check_fmu_contents(plan, grid)
+    check_memory(plan, grid)
+    return grid, plan
 
 
 @contextmanager
@@ -632,12 +640,7 @@ class Simulation:
         self._stack = ExitStack()
         try:
             system = self._stack.enter_context(open_source(spec.source))
-            require_schema_valid(system)
-            grid = time_grid(system, spec)
-            overrides = spec.overrides + (seed_overrides(system, spec.seed) if spec.seed is not None else ())
-            plan = make_plan(system, overrides)
-            check_fmu_contents(plan, grid)
-            check_memory(plan, grid)
+            grid, plan = checked_plan(system, spec)
             self._memory = MemorySink()
             self._execution = Execution(plan, grid, _algorithm(spec, grid), [self._memory])
             self._stack.callback(self._execution.close)  # before the system's files go
