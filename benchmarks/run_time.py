@@ -100,8 +100,8 @@ def _run(
         report = run_scenario(spec).report
         return report.communication_points, report.wall_time
     if kind in ("ours-off", "ours-stream"):
-        from vtol_cosim.master.algorithms import make_algorithm
         from vtol_cosim.master.execution import Execution, TimeGrid
+        from vtol_cosim.master.registry import make_algorithm
         from vtol_cosim.outputs.recorders import CsvSink
         from vtol_cosim.plan.resolve import make_plan
         from vtol_cosim.ssp.reader import open_system
@@ -222,9 +222,9 @@ def profile_master(archive: Path, stop: float, step: float) -> dict:
     class TimedExecution(Execution):
         loop_time = 0.0
 
-        def _loop(self, algorithm) -> None:
+        def _loop(self, algorithm, until: float = float("inf")) -> None:
             started = clock()
-            super()._loop(algorithm)
+            super()._loop(algorithm, until)
             self.loop_time = clock() - started
 
     from vtol_cosim.master.execution import TimeGrid

@@ -15,7 +15,7 @@ from vtol_cosim.errors import ConfigurationError
 def add_flight_options(parser: argparse.ArgumentParser, every: str = "") -> None:
     """--stop, --step, --algorithm, the coupling options, --set and --envelope (`every`: "every
     flight" where they apply to many)."""
-    from vtol_cosim.master.algorithms import ALGORITHMS
+    from vtol_cosim.master.registry import ALGORITHMS
 
     of = f" of {every}" if every else ""
     parser.add_argument(

@@ -40,16 +40,17 @@ import time
 from collections.abc import Iterator
 from contextlib import ExitStack, suppress
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from vtol_cosim.errors import ConfigurationError, SimulationEnded
 from vtol_cosim.master.algorithms import CoupledRun, FlatStep, SerialAlgorithm, raise_if_ended
 from vtol_cosim.master.coupling_settings import CouplingSettings
-from vtol_cosim.master.execution import TimeGrid
 from vtol_cosim.master.extrapolation import Extrapolator, event_restarts, slot_settings
 from vtol_cosim.master.routing import SignalBuffers
 from vtol_cosim.master.slave import Slave
+from vtol_cosim.master.time_grid import TimeGrid
 from vtol_cosim.plan.resolve import ComponentPlan, Plan
 
 SAFETY, SHRINK_MIN, GROW_MAX = 0.9, 0.2, 2.0
@@ -81,7 +82,7 @@ def refuse_without_state(components: tuple[ComponentPlan, ...]) -> None:
             raise ConfigurationError(
                 f"{component.name} ({component.info.path.name}) does not declare canGetAndSetFMUstate: "
                 "the adaptive algorithm needs to roll its steps back (use jacobi)",
-                element="--algorithm",
+                element="algorithm",
             )
 
 
@@ -98,7 +99,7 @@ class AdaptiveJacobi(SerialAlgorithm):
         control = coupling.step_control
         self._tolerance, self._min, self._max = control.tolerance, control.min_step, control.max_step
         self._ended: SimulationEnded | None = None
-        self._saved = None
+        self._saved: tuple[list[Any], dict[str, np.ndarray], Any] | None = None
         self.stats = AdaptiveStats()
 
     def buffers(self, plan: Plan) -> SignalBuffers:
@@ -146,6 +147,7 @@ class AdaptiveJacobi(SerialAlgorithm):
     def points(self, planned: Iterator[tuple[float, int]], grid: TimeGrid) -> Iterator[tuple[float, int]]:
         """Each accepted communication point after the start, with the min steps done (instead of
         those `planned`): the run's step is the first one tried."""
+        assert self._min is not None and self._max is not None  # explicit: CouplingSettings.for_step
         start, stop, delta = grid.start, grid.stop, self._min
         ticks_to_stop = math.ceil((stop - start) / delta - 1e-9)
         n, t = 0, start
@@ -278,6 +280,7 @@ class AdaptiveJacobi(SerialAlgorithm):
         return states, outputs, self.extrapolator.state()
 
     def _roll_back(self, t: float) -> None:
+        assert self._saved is not None  # the attempt being rolled back saved it
         states, outputs, history = self._saved
         for slave, state in zip(self._slaves, states):
             slave.set_state(state, t)

@@ -54,7 +54,8 @@ from vtol_cosim.plan.resolve import SIGNAL_TYPES, ComponentPlan, Plan
 STATELESS_ALGORITHMS = ("jacobi", "gauss-seidel")  # nothing kept between steps but the buffers
 
 if TYPE_CHECKING:
-    from vtol_cosim.master.execution import Execution, TimeGrid
+    from vtol_cosim.master.execution import Execution
+    from vtol_cosim.master.time_grid import TimeGrid
 
 
 def _file_digest(path: Path) -> str:
@@ -91,8 +92,8 @@ def system_identity(
     }
 
 
-def require_state_support(plan: Plan) -> None:
-    """A one-line refusal unless every FMU can get, set and serialise its state."""
+def require_state_support(plan: Plan, element: str | None = "--checkpoint-at/--from") -> None:
+    """A one-line refusal (naming `element`) unless every FMU can get, set and serialise its state."""
     for c in plan.components:
         capabilities = c.info.description.coSimulation
         if c.info.fmi_version == "1.0" or not (
@@ -103,7 +104,7 @@ def require_state_support(plan: Plan) -> None:
             raise ConfigurationError(
                 f"{c.name} ({Path(c.info.path).name}) cannot serialise its FMU state "
                 "(canGetAndSetFMUstate and canSerializeFMUstate must be true): no checkpoint possible",
-                element="--checkpoint-at/--from",
+                element=element,
             )
 
 
@@ -526,7 +527,7 @@ def open_session(
     if not save_at and resume_from is None:
         return None
     from vtol_cosim.master.checkpoint_file import read_checkpoint, write_checkpoint
-    from vtol_cosim.master.execution import event_points
+    from vtol_cosim.master.time_grid import event_points
 
     if algorithm not in STATELESS_ALGORITHMS:
         raise ConfigurationError(

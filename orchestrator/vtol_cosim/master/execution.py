@@ -16,66 +16,23 @@ import time as wall
 from collections.abc import Callable, Iterator
 from contextlib import ExitStack
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from vtol_cosim.errors import ConfigurationError, InitializationError, SimulationEnded, StepFailure
-from vtol_cosim.master.algorithms import CoupledRun, CouplingAlgorithm, StepTimings, make_algorithm
-from vtol_cosim.master.checkpoint import CheckpointSession
-from vtol_cosim.master.interrupts import pending_signals, raise_if_interrupted
+from vtol_cosim.errors import InitializationError, SimulationEnded, StepFailure
+from vtol_cosim.master.algorithms import CoupledRun, CouplingAlgorithm, StepTimings
+from vtol_cosim.master.registry import make_algorithm
 from vtol_cosim.master.routing import Router
 from vtol_cosim.master.slave import Slave
+from vtol_cosim.master.time_grid import TimeGrid, event_points
 from vtol_cosim.outputs.recorders import Recorder, Sink
 from vtol_cosim.plan.resolve import SIGNAL_TYPES, Plan
 
+if TYPE_CHECKING:
+    from vtol_cosim.master.kept import KeptInstances
+
 MAX_INITIALIZATION_ITERATIONS = 20
-MAX_STEPS = 1e8
-Place = dict[str, str]  # ConfigurationError's file and element: where a time came from
-
-
-@dataclass(frozen=True)
-class TimeGrid:
-    """Start, stop and communication step [s], checked when made (the one check of a run's times):
-    finite, stop after start, step positive and not longer than the run, at most `MAX_STEPS` steps.
-
-    `places` says where each came from, for the messages: "start", "stop", "step" and "steps"
-    (what to blame for too many steps) -> ConfigurationError's `file`, `element` (default:
-    `--stop`, `--step`; the steps blame the step's place)."""
-
-    start: float
-    stop: float
-    step: float
-    places: dict[str, Place] = field(default_factory=dict, compare=False, repr=False)
-
-    def _refuse(self, what: str, message: str) -> ConfigurationError:
-        default = (
-            self.places.get("step", {"element": "--step"}) if what == "steps" else {"element": f"--{what}"}
-        )
-        return ConfigurationError(message, **self.places.get(what, default))
-
-    def __post_init__(self) -> None:
-        start, stop, step = self.start, self.stop, self.step
-        for name in ("start", "stop", "step"):
-            if not math.isfinite(getattr(self, name)):
-                raise self._refuse(name, f"must be finite, not {getattr(self, name)!r}")
-        if stop <= start:
-            raise self._refuse("stop", f"stop time {stop:g} s must be after the start time {start:g} s")
-        if step <= 0:
-            raise self._refuse("step", f"step must be positive, not {step:g} s")
-        if step > stop - start:
-            raise self._refuse("step", f"step {step:g} s is longer than the run ({start:g} s to {stop:g} s)")
-        steps = (stop - start) / step
-        if steps > MAX_STEPS:
-            run = f"{start:g} s to {stop:g} s at a step of {step:g} s"
-            raise self._refuse("steps", f"{run} is {steps:.3g} steps, more than {MAX_STEPS:.0e}")
-
-    @property
-    def steps(self) -> int:
-        """Grid steps; the last one is shortened to end exactly on `stop`."""
-        return max(1, math.ceil((self.stop - self.start) / self.step - 1e-9))
-
-    def point(self, n: int) -> float:
-        return min(self.start + n * self.step, self.stop)
 
 
 @dataclass
@@ -93,19 +50,9 @@ class ExecutionReport:
     note: str = ""  # what the algorithm says of its steps (an adaptive step's counts), if anything
 
 
-def event_points(plan: Plan, grid: TimeGrid) -> list[float]:
-    """Event times strictly inside the run that are not already grid points, sorted."""
-    tolerance = 1e-9 * grid.step
-    points = []
-    for event in plan.events:
-        if not grid.start + tolerance < event.time < grid.stop - tolerance:
-            continue
-        n = round((event.time - grid.start) / grid.step)
-        if abs(grid.point(n) - event.time) <= tolerance:
-            continue
-        if not points or event.time - points[-1] > tolerance:
-            points.append(event.time)
-    return points
+def _completed(ended: SimulationEnded, t: float, t_next: float) -> bool:
+    """Whether the FMU that ended the simulation in the step from t to t_next completed that step."""
+    return ended.time is not None and ended.time > t + 0.5 * (t_next - t)
 
 
 def _same(a: np.ndarray, b: np.ndarray) -> bool:
@@ -113,16 +60,27 @@ def _same(a: np.ndarray, b: np.ndarray) -> bool:
 
 
 def _elementwise_same(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return (a == b) | (np.isnan(a) & np.isnan(b))
+    same: np.ndarray = (a == b) | (np.isnan(a) & np.isnan(b))
+    return same
+
+
+Observer = Callable[[float], None]  # called with t after every communication point
 
 
 class Execution:
-    """One run of a plan: use `run()`; every FMU instance (and whatever the algorithm owns) is freed
-    on every path.
+    """One run of a plan, the centre of the master: it knows the plan, the time grid, the algorithm,
+    the recorder and the observers, and nothing else (no files, no signals, no summary).
+
+    Either `run()` (initialise, fly to the stop, free) or step by step: `initialize()`, then
+    `advance(until)` as often as wanted, then `close()` (or use it as a context manager). Every
+    FMU instance (and whatever the algorithm owns) is freed on every path.
 
     `algorithm`: a name of the registry (one process) or an algorithm `make_algorithm` made (e.g.
     with two processes, maybe started early so that its start-up overlapped the caller's reading
-    of the system); this run owns it.
+    of the system); this run owns it. `observers` are called with t after every communication
+    point (the start included); one that raises stops the run there, as a failing FMU does.
+    `instances`: FMU instances an earlier run initialised and kept (kept.py), taken instead of
+    making new ones (`adopted`); `release_instances` hands this run's over to the caller.
     """
 
     def __init__(
@@ -132,25 +90,54 @@ class Execution:
         algorithm: str | CouplingAlgorithm = "jacobi",
         sinks: list[Sink] | None = None,
         progress: Callable[[float], None] | None = None,
-        checkpoints: CheckpointSession | None = None,
+        instances: KeptInstances | None = None,
     ) -> None:
         self.plan = plan
         self.grid = grid
         self.algorithm = make_algorithm(algorithm, grid.steps) if isinstance(algorithm, str) else algorithm
-        self._adopted = None if checkpoints is None else checkpoints.adopt(plan, grid)  # kept.py
-        self.buffers = self.algorithm.buffers(plan) if self._adopted is None else self._adopted.buffers
+        self._instances = instances
+        self.adopted = instances is not None
+        self.buffers = self.algorithm.buffers(plan) if instances is None else instances.buffers
         self.recorder = Recorder(plan, self.buffers, sinks or [])
         self.report = ExecutionReport()
+        self.observers: list[Observer] = []
         self._progress = progress
-        self._checkpoints = checkpoints
         self._real_outputs = self.buffers.outputs["Real"]
         self._zeros = np.zeros_like(self._real_outputs)
+        self._stack: ExitStack | None = None
+        self._owner: ExitStack | None = None
+        self.slaves: list[Slave] = []
+
+    def __enter__(self) -> Execution:  # noqa: PYI034 - Python 3.10 has no typing.Self
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    @property
+    def initialized(self) -> bool:
+        return self._stack is not None
 
     def run(self) -> ExecutionReport:
+        """Initialise, fly to the stop, free."""
         started = wall.perf_counter()
+        self.initialize()
+        try:
+            self.advance()
+        finally:
+            self.close()
+        self.report.wall_time = wall.perf_counter() - started
+        return self.report
+
+    def initialize(self) -> None:
+        """Load and initialise every FMU (or take the instances an earlier run kept), record the
+        start and hand the slaves to the algorithm."""
+        if self._stack is not None:
+            raise RuntimeError("the execution is initialised already")
         algorithm = self.algorithm
-        session, adopted, self._adopted = self._checkpoints, self._adopted, None
-        with ExitStack() as stack:
+        adopted, self._instances = self._instances, None
+        stack = ExitStack()
+        try:
             stack.enter_context(algorithm)  # first in, last out: after every slave is freed
             algorithm.start_early()
             owner = stack.enter_context(ExitStack())  # frees the slaves, unless they are kept
@@ -165,15 +152,34 @@ class Execution:
             with np.errstate(invalid="ignore", over="ignore"):  # non-finite outputs are ours to report
                 if adopted is None:
                     self._initialize(slaves, router)
-                keep = session is not None and session.keep
-                if keep:  # the outputs at the start, as the next run that takes these instances checks them
-                    start_row = session.start_row(self) if adopted is None else adopted.start_row
                 algorithm.start(CoupledRun(self.plan, self.buffers, slaves, router, self.report.timings))
-                self._fly(algorithm, slaves, adopted is not None)
-            if keep and self.report.ended is None:
-                session.keep_instances(self, slaves, start_row, owner.pop_all())
-        self.report.wall_time = wall.perf_counter() - started
-        return self.report
+        except BaseException:
+            stack.close()
+            raise
+        self._stack, self._owner, self.slaves = stack, owner, slaves
+
+    def advance(self, until: float = math.inf) -> None:
+        """Fly to the last communication point at or before `until` (the stop by default); nothing
+        once an FMU has ended the simulation."""
+        if self._stack is None:
+            raise RuntimeError("initialize() the execution first")
+        if self.report.ended is not None:
+            return
+        with np.errstate(invalid="ignore", over="ignore"):  # non-finite outputs are ours to report
+            self._loop(self.algorithm, until)
+
+    def close(self) -> None:
+        """Free every FMU instance and whatever the algorithm owns; closing twice does nothing."""
+        stack, self._stack = self._stack, None
+        if stack is not None:
+            stack.close()
+
+    def release_instances(self) -> ExitStack:
+        """Hand the FMU instances over to the caller (to keep them for a next run, kept.py): the stack
+        returned frees them, `close` then leaves them alone."""
+        if self._owner is None:
+            raise RuntimeError("initialize() the execution first")
+        return self._owner.pop_all()
 
     def _initialize(self, slaves: list[Slave], router: Router) -> None:
         """Instantiate, setupExperiment, parameters and start values, initialisation mode with outputs
@@ -200,6 +206,7 @@ class Execution:
             for slave in slaves:
                 slave.set_inputs(t0)
         else:
+            assert previous is not None  # more than one iteration
             for slave in slaves:
                 slave.get_all_outputs(t0)
             changing = [
@@ -219,26 +226,12 @@ class Execution:
         self._check_finite(t0)
         self._record(t0)
 
-    def _fly(self, algorithm: CouplingAlgorithm, slaves: list[Slave], adopted: bool = False) -> None:
-        """Fly to the stop; with checkpoints, continue one first and stop at each save (checkpoint.py).
-        `adopted`: the slaves are instances kept from an earlier run, not initialised by this one."""
-        session = self._checkpoints
-        if session is None:
-            self._loop(algorithm)
-            return
-        if session.resume is not None:
-            session.restore(self, slaves, adopted)
-        for t in session.times:
-            self._loop(algorithm, until=t)
-            if self.report.ended or self.report.end_time != t:
-                return
-            session.save(self, slaves, t)
-        self._loop(algorithm)
-
     def points_between(self, after: float, until: float = math.inf) -> Iterator[tuple[float, int]]:
         """Each communication point t with after < t <= until, and the grid steps done once it is
         reached: t0 + n*h from the counter (the last one on the stop time), event times in between (0)."""
         start, h, stop = self.grid.start, self.grid.step, self.grid.stop
+        if after >= stop:
+            return
         events = [e for e in event_points(self.plan, self.grid) if e > after]
         next_event = 0
         first = max(1, math.floor((after - start) / h))
@@ -265,7 +258,7 @@ class Execution:
         )
         finite, outputs, zeros, clock = math.isfinite, self._real_outputs, self._zeros, wall.perf_counter
         progress, report_every = self._progress, max(1, self.grid.steps // 200)
-        signals = pending_signals  # Ctrl-C and SIGTERM are honoured at the next point (interrupts.py)
+        observers = self.observers
         t, points, recording = report.end_time, 0, 0.0
         try:
             for t_next, n in algorithm.points(self.points_between(t, until), self.grid):
@@ -273,9 +266,11 @@ class Execution:
                     step(t, t_next - t)
                 except SimulationEnded as ended:
                     self._end(ended, t, t_next, n)
-                    if ended.time > t + 0.5 * (t_next - t):  # the step was completed: keep its results
+                    if _completed(ended, t, t_next):  # the step was completed: keep its results
                         points += 1
                         t = t_next
+                        for observer in observers:
+                            observer(t)
                     break
                 if not finite(outputs.dot(zeros)):
                     self._check_finite(t_next)
@@ -285,8 +280,9 @@ class Execution:
                     recording += clock() - started
                 t = t_next
                 points += 1
-                if signals:
-                    raise_if_interrupted(t)
+                if observers:
+                    for observer in observers:
+                        observer(t)
                 if n:
                     report.grid_steps = n
                     if progress is not None and n % report_every == 0:
@@ -300,7 +296,7 @@ class Execution:
     def _end(self, ended: SimulationEnded, t: float, t_next: float, n: int) -> None:
         """An FMU ended the simulation in the step from t to t_next: record t_next if that step was
         completed, and note who ended the run and when."""
-        end_time = t_next if ended.time > t + 0.5 * (t_next - t) else t
+        end_time = t_next if _completed(ended, t, t_next) else t
         if end_time == t_next:
             self._check_finite(t_next)
             if self.recorder.active:
@@ -318,6 +314,8 @@ class Execution:
             self.report.recording += wall.perf_counter() - clock
         self.report.communication_points += 1
         self.report.end_time = t
+        for observer in self.observers:
+            observer(t)
 
     def _check_finite(self, t: float) -> None:
         """Raise a StepFailure naming the first Real output that is inf or NaN at time t."""

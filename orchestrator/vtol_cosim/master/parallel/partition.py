@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import os
 import platform
-from functools import cache
+from collections.abc import Callable
+from dataclasses import dataclass, field
 
 from vtol_cosim.cpu_load import others_busy
 from vtol_cosim.errors import ConfigurationError
@@ -37,11 +38,20 @@ def parallel_supported() -> bool:
     return platform.machine().lower() in ("x86_64", "amd64") and _cpus() >= 2
 
 
-@cache
-def cpus_free() -> float:
-    """The CPUs this process may run on less those busy with other work (`cpu_load.others_busy`),
-    sampled once per process so that every decision of a run agrees."""
-    return _cpus() - others_busy()
+@dataclass
+class FreeCpus:
+    """The CPUs free for one run: those this process may run on less those busy with other work,
+    measured when first asked and the same for every later question of the run (the early worker
+    and the run agree); a new run measures anew. `busy` measures the others' load (default
+    `cpu_load.others_busy`; a test gives its own)."""
+
+    busy: Callable[[], float] | None = None
+    _free: float | None = field(default=None, init=False, repr=False)
+
+    def __call__(self) -> float:
+        if self._free is None:
+            self._free = _cpus() - (self.busy or others_busy)()
+        return self._free
 
 
 # Why an algorithm other than plain Jacobi steps its FMUs in one process (the refusal says it).
@@ -52,23 +62,27 @@ ONE_PROCESS_ONLY = {
 }
 
 
-def resolve_processes(processes: int | str, algorithm: str, steps: int) -> int:
-    """1 or 2 from `processes` (1, 2 or "auto"); a ConfigurationError for what cannot be done."""
+def resolve_processes(
+    processes: int | str, algorithm: str, steps: int, cpus_free: FreeCpus | None = None
+) -> int:
+    """1 or 2 from `processes` (1, 2 or "auto"); a ConfigurationError for what cannot be done.
+    `cpus_free`: the run's measure of free CPUs ("auto"; default: measured now)."""
     text = str(processes)
     if isinstance(processes, bool) or text not in PROCESS_CHOICES:
-        raise ConfigurationError(f"must be 1, 2 or auto, not {processes!r}", element="--processes")
+        raise ConfigurationError(f"must be 1, 2 or auto, not {processes!r}", element="processes")
     if text == "auto":
         # two busy processes on a machine already busy wait on each other at every step (5 times slower)
         worth_it = algorithm == "jacobi" and steps >= MIN_STEPS and parallel_supported()
-        return 2 if worth_it and cpus_free() >= MIN_FREE_CPUS else 1  # the CPUs asked only then
+        free = cpus_free or FreeCpus()
+        return 2 if worth_it and free() >= MIN_FREE_CPUS else 1  # the CPUs asked only then
     if text == "2" and algorithm != "jacobi":
         why = ONE_PROCESS_ONLY.get(algorithm, "runs in one process")
         raise ConfigurationError(
-            f"2 processes need the jacobi algorithm ({algorithm} {why})", element="--processes"
+            f"2 processes need the jacobi algorithm ({algorithm} {why})", element="processes"
         )
     if text == "2" and platform.machine().lower() not in ("x86_64", "amd64"):
         raise ConfigurationError(
-            f"2 processes need an x86-64 machine, not {platform.machine()}", element="--processes"
+            f"2 processes need an x86-64 machine, not {platform.machine()}", element="processes"
         )
     return int(text)
 
@@ -94,16 +108,16 @@ def worker_share(plan: Plan, names: tuple[str, ...] | None = None) -> tuple[int,
         unknown = [n for n in names if n not in known]
         if unknown:
             raise ConfigurationError(
-                f"no component {unknown[0]!r} (components: {', '.join(known)})", element="--worker-components"
+                f"no component {unknown[0]!r} (components: {', '.join(known)})", element="worker_components"
             )
         share = tuple(sorted({known.index(n) for n in names}))
         if not share or len(share) == len(known):
             raise ConfigurationError(
-                "the worker must get some but not all components", element="--worker-components"
+                "the worker must get some but not all components", element="worker_components"
             )
         return share
     if len(known) < 2:
-        raise ConfigurationError("2 processes need at least two components", element="--processes")
+        raise ConfigurationError("2 processes need at least two components", element="processes")
     costs = [estimated_cost(plan, k) for k in range(len(known))]
     if len(known) <= EXHAUSTIVE_UP_TO:
         return _best_split(costs)
