@@ -34,7 +34,8 @@ from vtol_cosim.master.checkpoint import (
     require_state_support,
     system_identity,
 )
-from vtol_cosim.master.checkpoint_file import COUNTERS, Checkpoint, identity_hash
+from vtol_cosim.master.checkpoint_file import Checkpoint, identity_hash
+from vtol_cosim.master.checkpoint_header import COUNTERS
 from vtol_cosim.master.coupling_settings import ADAPTIVE, CouplingSettings
 from vtol_cosim.master.execution import Execution, ExecutionReport, Observer
 from vtol_cosim.master.parallel.partition import FreeCpus

@@ -32,7 +32,7 @@ def standard_streams() -> Iterator[None]:
     if sys.stdout is None:
         sys.stdout = open(1, "w", encoding="utf-8", errors="backslashreplace", closefd=False)  # noqa: SIM115
     original = sys.stdout
-    sys.stdout = _PipeTolerant(original)  # type: ignore[assignment]
+    sys.stdout = _PipeTolerant(original)
     try:
         yield
     finally:

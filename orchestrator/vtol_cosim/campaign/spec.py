@@ -23,6 +23,7 @@ import itertools
 import json
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -84,7 +85,7 @@ class FlightSettings:
                 shown[name] = repr(float(value)) if name == "step_size" else repr(value)
         return shown
 
-    def spec_fields(self) -> dict[str, object]:
+    def spec_fields(self) -> dict[str, Any]:
         """The ScenarioSpec fields these settings give (the overrides go with the flight's own)."""
         return {
             "step_size": self.step_size,

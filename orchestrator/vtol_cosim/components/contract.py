@@ -120,7 +120,7 @@ def _ports(system: System, component: Component, info: FmuInfo, kind: str) -> tu
             Port(
                 name=connector.name,
                 causality=kind,
-                type=connector.type_name,
+                type=connector.type_name or (info.variable_type(variable) if variable is not None else ""),
                 unit=connector.unit or (unit.name if unit is not None else None),
                 wired=tuple(peers),
                 frame=frame_of(text),

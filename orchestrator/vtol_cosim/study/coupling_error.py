@@ -15,6 +15,7 @@ on the reference's 1 ms grid (every step studied is a multiple of it):
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -79,7 +80,7 @@ class StudyCase:
         """The monolithic reference on the 1 ms grid; in wind, with the gusts that `carrier` (a
         co-simulation of this case) recorded as Wind.wind_x, wind_y, wind_z."""
         steps = round(self.stop_time / REFERENCE_GRID)
-        wind = calm
+        wind: Callable[[float], tuple[float, float, float]] = calm
         if self.W20:
             if carrier is None:
                 raise ValueError(f"{self.name} flies in wind: its reference needs a recorded flight's wind")
