@@ -28,7 +28,6 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
-from vtol_physics.stores import RELEASE_TIME_TOLERANCE
 
 from vtol_cosim.outputs.files import write_atomic
 from vtol_cosim.outputs.recorders import Result
@@ -145,6 +144,8 @@ def _release(
     # The stores leave at the first communication point at or after t_r, to the tolerance the
     # PayloadRelease FMU applies (vtol_physics/stores.py): a point within it before t_r (a release
     # time one ulp after a grid point) is the release's, not the time before it.
+    from vtol_physics.stores import RELEASE_TIME_TOLERANCE  # here: a run of other FMUs needs none of it
+
     acted = t_r - RELEASE_TIME_TOLERANCE * max(1.0, abs(t_r))
     error = result["Plant.z"] - result["Trajectory.z_ref"]
     pre = (t >= t_r - PRE_WINDOW) & (t < acted)
