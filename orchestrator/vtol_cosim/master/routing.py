@@ -50,6 +50,10 @@ class SignalBuffers:
 
     def __init__(self, plan: Plan, memory: memoryview | mmap | None = None, start: int = 0) -> None:
         """Zeroed numpy buffers, or views into `memory` from byte `start` (see `buffer_bytes`)."""
+        if memory is not None and plan.output_offsets["String"][-1]:  # before any view holds `memory`
+            raise ConfigurationError(
+                "String connections need the FMUs in one process (--processes 1)", element="--processes"
+            )
         self.outputs: dict[str, np.ndarray] = {}
         self.inputs: dict[str, np.ndarray] = {}
         offset = start
@@ -60,10 +64,6 @@ class SignalBuffers:
                 array = np.frombuffer(memory, DTYPES[t], length, offset)
                 offset += _aligned(array.nbytes)
             getattr(self, kind)[t] = array
-        if memory is not None and plan.output_offsets["String"][-1]:
-            raise ConfigurationError(
-                "String connections need the FMUs in one process (--processes 1)", element="--processes"
-            )
         if plan.output_offsets["String"][-1]:  # only then: the buffers stay plain numbers otherwise
             for kind, by_type in (("outputs", plan.output_offsets), ("inputs", plan.input_offsets)):
                 getattr(self, kind)["String"] = np.full(by_type["String"][-1], "", dtype=object)

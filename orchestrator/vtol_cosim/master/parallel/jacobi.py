@@ -285,9 +285,12 @@ class ParallelJacobi(FixedPoints):
         return self
 
     def __exit__(self, *exc: object) -> None:
-        """Stop and reap the worker (if started); closing twice is harmless."""
+        """Stop and reap the worker (if started) and close the block's descriptor if the worker never
+        took it (a run refused once the buffers exist); closing twice is harmless."""
         if self._worker is not None:
             self._worker.close()
+        if self._block is not None:
+            self._block.release_fd()
 
     def start_early(self) -> None:
         """Start the worker process now (if not yet): its start-up overlaps what the caller does next."""
