@@ -115,7 +115,8 @@ def test_a_controller_in_degrees_flies_through_ssp_unit_conversion(
     tmp_path: Path, scenario_archive: Callable[[str], Path]
 ) -> None:
     """Its attitude angles in deg (BaseUnit rad, factor pi/180): the master converts rad to deg on the
-    way in; the kit binds psi_ref in rad; both give our flight (to rounding) and a passing kit."""
+    way in and its setpoints back to rad as they are recorded; the kit binds psi_ref in rad; both
+    give our flight (to rounding) and a passing kit."""
     in_degrees = build_ccontroller(tmp_path, degrees=True)
     assert run_kit(Replacement("Controller", in_degrees)).passed
 
@@ -129,9 +130,7 @@ def test_a_controller_in_degrees_flies_through_ssp_unit_conversion(
     ours, theirs = fly(), fly(replace={"Controller": in_degrees})
     np.testing.assert_allclose(theirs["Plant.z"], ours["Plant.z"], rtol=0, atol=1e-12)
     np.testing.assert_allclose(theirs["Plant.phi"], ours["Plant.phi"], rtol=0, atol=1e-12)
-    np.testing.assert_allclose(  # recorded in the FMU's own unit
-        theirs["Controller.theta_setpoint"],
-        np.degrees(ours["Controller.theta_setpoint"]),
-        rtol=1e-12,
-        atol=1e-12,
+    assert theirs.columns == ours.columns
+    np.testing.assert_allclose(  # recorded in the contract's unit, rad, though the FMU's is deg
+        theirs["Controller.theta_setpoint"], ours["Controller.theta_setpoint"], rtol=0, atol=1e-12
     )

@@ -52,8 +52,9 @@ def test_renamed_variables_fly_through_replace_map(
     mapped = replacements_of([f"Controller={renamed}"], ["theta=pitch", "Controller.omega1=rotor1"])
     swapped = _fly(scenario_archive("calm"), replace={"Controller": mapped[0]})
     ours = _fly(scenario_archive("calm"))
-    np.testing.assert_array_equal(swapped["Plant.z"], ours["Plant.z"])
-    np.testing.assert_array_equal(swapped["Controller.rotor1"], ours["Controller.omega1"])
+    assert swapped.keys() == ours.keys()  # recorded under the contract's names
+    for name in ours:
+        np.testing.assert_array_equal(swapped[name], ours[name], err_msg=name)
     python_form = {"Controller": (renamed, {"theta": "pitch", "omega1": "rotor1"})}  # the API's own form
     np.testing.assert_array_equal(
         _fly(scenario_archive("calm"), replace=python_form)["Plant.z"], ours["Plant.z"]

@@ -16,7 +16,11 @@ HERE = Path(__file__).resolve().parent
 
 def build_broken(role: str, dest_dir: Path) -> Path:
     """`dest_dir/<role>.fmu` from broken_<script>.py (with our wrappers bundled beside it)."""
-    script = HERE / f"broken_{role}.py"
+    return build_script(HERE / f"broken_{role}.py", dest_dir)
+
+
+def build_script(script: Path, dest_dir: Path) -> Path:
+    """`dest_dir/<script's stem>.fmu`: the pythonfmu slave `script` defines, our wrappers bundled."""
     return Path(
         FmuBuilder.build_FMU(
             script,

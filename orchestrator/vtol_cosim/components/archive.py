@@ -5,8 +5,9 @@ as resources/<Component>.fmu) with the replaced components' entries rewritten
 in its SSD: `source` pointing at `resources/<Component>.fmu` (the replacement, whose bytes take the
 place of the original FMU), connectors and connections under the replacement's names (connectors
 the system does not wire and the replacement lacks are left out), parameter names in its
-inline sets and .ssv files renamed likewise, and our step-cost figure left out. Units and
-everything else stay as they were, so libcosim runs it as it runs ours.
+inline sets and .ssv files renamed likewise, our step-cost figure left out, and a vc:RecordAs
+for each output our master records under the contract's name and unit. Units and everything
+else stay as they were, so libcosim runs it as it runs ours.
 """
 
 from __future__ import annotations
@@ -18,7 +19,15 @@ from lxml import etree
 
 from vtol_cosim.components.swap import Replacement, replace_components
 from vtol_cosim.outputs.files import atomic_file
-from vtol_cosim.ssp.reader import NAMESPACES, SSD_NAME, System, open_system, parse_xml
+from vtol_cosim.ssp.reader import (
+    NAMESPACES,
+    SSD_NAME,
+    VC_ANNOTATION,
+    Component,
+    System,
+    open_system,
+    parse_xml,
+)
 
 _ZIP_TIME = (1980, 1, 1, 0, 0, 0)
 _VC = f"{{{NAMESPACES['vc']}}}"
@@ -62,6 +71,21 @@ def _rewrite_component(
         while node.getparent() is not element and len(node.getparent()) == 1:
             node = node.getparent()
         node.getparent().remove(node)
+    if component is not None and component.recorded_as:
+        _annotate_recorded_as(element, component)
+
+
+def _annotate_recorded_as(element: etree._Element, component: Component) -> None:
+    """vc:RecordAs: the outputs our master records under the contract's names and units (other tools
+    ignore it)."""
+    annotations = element.find("ssd:Annotations", NAMESPACES)
+    if annotations is None:
+        annotations = etree.SubElement(element, f"{{{NAMESPACES['ssd']}}}Annotations")
+    annotation = etree.SubElement(annotations, f"{{{NAMESPACES['ssc']}}}Annotation", type=VC_ANNOTATION)
+    outputs = etree.SubElement(annotation, f"{_VC}RecordAs")  # an ssc:Annotation holds one element
+    for record in component.recorded_as:
+        unit = {"unit": record.unit} if record.unit else {}
+        etree.SubElement(outputs, f"{_VC}Output", {"variable": record.variable, "name": record.name} | unit)
 
 
 def write_swapped_archive(source: Path, replacements: tuple[Replacement, ...], target: Path) -> Path:

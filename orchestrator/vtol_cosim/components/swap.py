@@ -23,7 +23,7 @@ from vtol_cosim.errors import ConfigurationError, Problem, ValidationError
 from vtol_cosim.plan.checks import _named_conversion
 from vtol_cosim.plan.model_description import FmuInfo, read_fmu_info
 from vtol_cosim.plan.units import UnitMismatch
-from vtol_cosim.ssp.reader import Component, Connection, ParameterBinding, System, Unit
+from vtol_cosim.ssp.reader import Component, Connection, Connector, ParameterBinding, RecordedAs, System, Unit
 
 
 @dataclass(frozen=True)
@@ -178,23 +178,61 @@ def contract_problems(
         variable = info.variables.get(own)
         if variable is None or variable.causality != "parameter" or info.variable_type(variable) != "Real":
             problem(f"{fmu} has no Real parameter {own}: it is an event time of {component.name}", own)
+    recorded = {r.name: r.variable for r in _recorded_as(system, component, replacement, info)}
+    for variable in info.by_causality("output"):
+        yours = recorded.get(variable.name)
+        if yours is not None and yours != variable.name and variable.name not in recorded.values():
+            problem(
+                f"{fmu}'s own output {variable.name} would be recorded as {component.name}."
+                f"{variable.name}, the contract's name for your {yours}",
+                variable.name,
+            )
     return problems
 
 
-def _renamed_component(component: Component, replacement: Replacement, info: FmuInfo) -> Component:
-    """The component flying the replacement, under the replacement's names; connectors the system
-    does not wire and the FMU does not have (or has otherwise) are left out."""
-    connectors = []
+def _fits(system: System, connector: Connector, info: FmuInfo, name: str) -> bool:
+    """Whether the FMU's variable `name` can stand for `connector`: causality, type, a unit that converts."""
+    variable = info.variables.get(name)
+    if variable is None or variable.causality != connector.kind:
+        return False
+    if info.variable_type(variable) != connector.type_name:
+        return False
+    if connector.unit is None or connector.type_name != "Real":
+        return True
+    try:
+        _named_conversion(system.unit(connector.unit) or Unit(connector.unit), info.unit_of(variable))
+    except UnitMismatch:
+        return False
+    return True
+
+
+def _recorded_as(
+    system: System, component: Component, replacement: Replacement, info: FmuInfo
+) -> tuple[RecordedAs, ...]:
+    """The replacement's outputs that stand for the contract's, recorded under the contract's names
+    and units where the replacement's differ."""
+    recorded = []
     for connector in component.connectors:
         name = replacement.fmu_name(connector.name)
-        variable = info.variables.get(name)
-        if (
-            variable is None
-            or variable.causality != connector.kind
-            or info.variable_type(variable) != connector.type_name
-        ):
+        if connector.kind != "output" or not _fits(system, connector, info, name):
             continue
-        connectors.append(dataclasses.replace(connector, name=name))
+        unit = info.unit_of(info.variables[name])
+        if name != connector.name or (connector.unit and unit is not None and unit.name != connector.unit):
+            recorded.append(RecordedAs(name, connector.name, connector.unit))
+    return tuple(recorded)
+
+
+def _renamed_component(
+    system: System, component: Component, replacement: Replacement, info: FmuInfo
+) -> Component:
+    """The component flying the replacement, under the replacement's names; connectors the system
+    does not wire and the FMU does not have (or has otherwise) are left out. Its outputs are
+    recorded under the contract's names and units (`recorded_as`)."""
+    connectors = [
+        dataclasses.replace(connector, name=replacement.fmu_name(connector.name))
+        for connector in component.connectors
+        if _fits(system, connector, info, replacement.fmu_name(connector.name))
+    ]
     bindings = tuple(
         dataclasses.replace(
             binding,
@@ -217,6 +255,7 @@ def _renamed_component(component: Component, replacement: Replacement, info: Fmu
         parameter_bindings=bindings,
         event_parameters=tuple(replacement.fmu_name(n) for n in component.event_parameters),
         step_cost=None,  # the SSD's figure is our FMU's
+        recorded_as=_recorded_as(system, component, replacement, info),
     )
 
 
@@ -255,7 +294,7 @@ def replace_components(system: System, replace: ReplaceSpec | Iterable[Replaceme
     return dataclasses.replace(
         system,
         components=tuple(
-            _renamed_component(c, by_name[c.name], infos[c.name]) if c.name in by_name else c
+            _renamed_component(system, c, by_name[c.name], infos[c.name]) if c.name in by_name else c
             for c in system.components
         ),
         connections=tuple(_renamed_connection(c, by_name) for c in system.connections),

@@ -220,12 +220,14 @@ class Recorder:
 
     A sample is one row copy per type into that type's block (a gather where the buffers hold
     connected outputs first, see routing.py) and the time into a time block; full blocks are joined
-    into rows (column 0 the time) for the sinks. Without sinks there is nothing to do. A lock makes
-    each sample whole against a `close` from another thread.
+    into rows (column 0 the time) for the sinks, the columns recorded in another unit than their
+    FMU's (vc:RecordAs) converted there. Without sinks there is nothing to do. A lock makes each
+    sample whole against a `close` from another thread.
     """
 
     def __init__(self, plan: Plan, buffers: SignalBuffers, sinks: list[Sink]) -> None:
         self.columns = plan.columns
+        self._maps = [(1 + k, affine.factor, affine.offset) for k, affine in plan.column_maps]
         self._times = np.zeros(BLOCK_ROWS)
         self._copies = []
         for t in SIGNAL_TYPES:
@@ -278,6 +280,8 @@ class Recorder:
             for block, _, _ in self._copies:
                 rows[:, start : start + block.shape[1]] = block[:count]
                 start += block.shape[1]
+            for column, factor, offset in self._maps:
+                rows[:, column] = factor * rows[:, column] + offset
             self._row = 0  # first: a sink that fails must not have the block handed to the others again
             for sink in self._sinks:
                 sink.write(rows)

@@ -386,6 +386,43 @@ def _check_connectors(system: System, component: Component, info: FmuInfo, probl
                 problems.append(Problem(f"{error} (FMU unit)", **place))
 
 
+def recorded_columns(
+    system: System, component: Component, info: FmuInfo, problems: list[Problem]
+) -> dict[str, tuple[str, Affine]]:
+    """FMU output -> (the name it is recorded under, the map from its unit to the recorded unit), for
+    the outputs the component's vc:RecordAs renames; a problem for a RecordAs naming no output, a
+    unit that does not convert, or two outputs recorded under one name."""
+    file = system.display(system.ssd_path)
+    found: dict[str, tuple[str, Affine]] = {}
+    for record in component.recorded_as:
+        place = (file, component_element(component), f"{component.name}.{record.variable}")
+        variable = info.variables.get(record.variable)
+        if variable is None or variable.causality != "output":
+            problems.append(Problem(f"vc:RecordAs: {info.path.name} has no output {record.variable}", *place))
+            continue
+        affine = IDENTITY
+        if record.unit is not None and info.variable_type(variable) == "Real":
+            try:
+                affine = _named_conversion(
+                    info.unit_of(variable), system.unit(record.unit) or Unit(record.unit)
+                )
+            except UnitMismatch as error:
+                problems.append(Problem(f"vc:RecordAs: {error}", *place))
+                continue
+        found[record.variable] = (record.name, affine)
+    names = [found.get(v.name, (v.name, IDENTITY))[0] for v in info.by_causality("output")]
+    for name in sorted({n for n in names if names.count(n) > 1}):
+        problems.append(
+            Problem(
+                f"two outputs of {info.path.name} would be recorded as {component.name}.{name} (vc:RecordAs)",
+                file,
+                component_element(component),
+                f"{component.name}.{name}",
+            )
+        )
+    return found
+
+
 _ENDS = (("start", "output"), ("end", "input"))
 
 
@@ -502,6 +539,7 @@ def check_system(
         if info is None:
             continue
         _check_connectors(system, component, info, problems)
+        recorded_columns(system, component, info, problems)
         values = parameter_values(component, info, system, overrides, problems)
         for name in component.event_parameters:
             variable = info.variables.get(name)

@@ -8,7 +8,7 @@ factor, offset). Nothing in the co-simulation loop looks a name up or works out 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -17,10 +17,12 @@ from vtol_cosim.plan.checks import (
     Problem,
     connection_map,
     parameter_values,
+    recorded_columns,
     require_valid,
     start_value,
 )
 from vtol_cosim.plan.model_description import FmuInfo
+from vtol_cosim.plan.units import IDENTITY, Affine
 from vtol_cosim.ssp.reader import System
 
 SIGNAL_TYPES = ("Real", "Integer", "Boolean")
@@ -30,7 +32,8 @@ SIGNAL_TYPES = ("Real", "Integer", "Boolean")
 class ComponentPlan:
     """One component: its FMU, the parameter values to set, its outputs and its connected inputs by type.
 
-    Unconnected inputs are never set, so they keep the FMU's start values.
+    Unconnected inputs are never set, so they keep the FMU's start values. `recorded` maps the outputs
+    recorded under another name (vc:RecordAs) to that name and the map into its unit.
     """
 
     name: str
@@ -38,6 +41,7 @@ class ComponentPlan:
     parameters: tuple[tuple[str, float | int | bool | str], ...]
     outputs: dict[str, tuple[str, ...]]
     inputs: dict[str, tuple[str, ...]]
+    recorded: dict[str, tuple[str, Affine]] = field(default_factory=dict)
 
     def value_references(self, names: tuple[str, ...]) -> list[int]:
         return [self.info.variables[n].valueReference for n in names]
@@ -80,8 +84,22 @@ class Plan:
 
     @property
     def columns(self) -> tuple[str, ...]:
-        """Recorded columns after `time`: Real outputs of every component, then Integer, then Boolean."""
-        return tuple(f"{c.name}.{n}" for t in SIGNAL_TYPES for c in self.components for n in c.outputs[t])
+        """Recorded columns after `time`: Real outputs of every component, then Integer, then Boolean,
+        each under the name vc:RecordAs gives it, if any."""
+        return tuple(
+            f"{c.name}.{c.recorded[n][0] if n in c.recorded else n}"
+            for t in SIGNAL_TYPES
+            for c in self.components
+            for n in c.outputs[t]
+        )
+
+    @property
+    def column_maps(self) -> tuple[tuple[int, Affine], ...]:
+        """(column index after `time`, the map into its recorded unit) of each column recorded in
+        another unit than its FMU's."""
+        outputs = [(c, n) for t in SIGNAL_TYPES for c in self.components for n in c.outputs[t]]
+        maps = [(k, c.recorded[n][1]) for k, (c, n) in enumerate(outputs) if n in c.recorded]
+        return tuple((k, affine) for k, affine in maps if affine != IDENTITY)
 
     def index(self, name: str) -> int:
         return self.components.index(next(c for c in self.components if c.name == name))
@@ -104,6 +122,7 @@ def make_plan(system: System, overrides: tuple[Override, ...] = ()) -> Plan:
         info = infos[component.name]
         problems: list = []
         values = parameter_values(component, info, system, overrides, problems)
+        recorded = recorded_columns(system, component, info, problems)
         components.append(
             ComponentPlan(
                 component.name,
@@ -116,6 +135,7 @@ def make_plan(system: System, overrides: tuple[Override, ...] = ()) -> Plan:
                     )
                     for t in SIGNAL_TYPES
                 },
+                recorded,
             )
         )
     output_offsets = {t: _offsets([len(c.outputs[t]) for c in components]) for t in SIGNAL_TYPES}

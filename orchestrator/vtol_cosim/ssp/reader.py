@@ -101,6 +101,16 @@ class ParameterBinding:
 
 
 @dataclass(frozen=True)
+class RecordedAs:
+    """An output recorded under another name and unit than its FMU's (a vc:Output of vc:RecordAs):
+    a replacement's output under its contract's name, in its contract's unit."""
+
+    variable: str  # the FMU's output
+    name: str  # the column after "<Component>."
+    unit: str | None = None  # of the recorded values (None: the FMU's own)
+
+
+@dataclass(frozen=True)
 class Component:
     """An FMU component: its name, FMU file, connectors, parameter bindings and event-time parameters.
 
@@ -108,6 +118,7 @@ class Component:
     the component: the master places a communication point exactly on each. `step_cost` (another)
     is what one communication step of the component costs, in microseconds on the machine it was
     measured on: only the ratios matter, for an algorithm that shares the components between cores.
+    `recorded_as` (a third) records outputs under other names and units (a swapped-in FMU's).
     """
 
     name: str
@@ -117,6 +128,7 @@ class Component:
     parameter_bindings: tuple[ParameterBinding, ...] = ()
     event_parameters: tuple[str, ...] = ()
     step_cost: float | None = None
+    recorded_as: tuple[RecordedAs, ...] = ()
     line: int | None = field(default=None, compare=False)
 
     def connector(self, name: str) -> Connector | None:
@@ -422,6 +434,15 @@ def _vc_annotation(element: etree._Element, tag: str) -> etree._Element | None:
     return None
 
 
+def _recorded_as(component: etree._Element, file: Path) -> tuple[RecordedAs, ...]:
+    """The vc:Output elements of the component's vc:RecordAs annotation."""
+    found = _vc_annotation(component, "RecordAs")
+    outputs = [] if found is None else found.iterfind(f"{{{VC_NS}}}Output")
+    return tuple(
+        RecordedAs(_required(o, "variable", file), _required(o, "name", file), o.get("unit")) for o in outputs
+    )
+
+
 def _step_cost(component: etree._Element, file: Path) -> float | None:
     cost = _vc_annotation(component, "StepCost")
     if cost is None:
@@ -472,6 +493,7 @@ def _read_component(component: etree._Element, base_dir: Path, file: Path, shown
         parameter_bindings=_read_bindings(component, base_dir, file, shown),
         event_parameters=event_parameters,
         step_cost=_step_cost(component, file),
+        recorded_as=_recorded_as(component, file),
         line=component.sourceline,
     )
 

@@ -1,0 +1,113 @@
+"""A replacement's results under the contract's names and units: run, paper and campaign find them.
+
+The twin (swap_fmus/twin_trajectory.py) is our Trajectory calling z_ref `height` in cm and psi_ref
+`heading` in deg, with an extra output and an extra input: flown through --replace-map, its
+results, the summary, the plots and a campaign's rows must be ours (to rounding of the unit
+conversions), under our names.
+"""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow.parquet as pq
+import pytest
+from swap_fmus.broken import HERE, build_script
+from swap_fmus.edited import edited_fmu
+from vtol_cosim.api import ScenarioSpec, run_scenario
+from vtol_cosim.cli import main
+from vtol_cosim.components.archive import write_swapped_archive
+from vtol_cosim.components.options import replacements_of
+from vtol_cosim.components.swap import ContractMismatch
+
+MAP = ["--replace-map", "z_ref=height", "--replace-map", "psi_ref=heading"]
+ROUNDING = 1e-12  # m, rad: cm and deg converted twice (on the way in and as recorded)
+
+
+@pytest.fixture(scope="module")
+def twin(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return build_script(HERE / "twin_trajectory.py", tmp_path_factory.mktemp("twin"))
+
+
+def test_run_records_the_twin_under_the_contracts_names_and_units(twin: Path, tmp_path: Path) -> None:
+    common = ["run", "simultaneous", "--stop", "40", "--processes", "1"]
+    assert main([*common, "--out", str(tmp_path / "ours")]) == 0
+    assert main([*common, "--out", str(tmp_path / "twin"), "--replace", f"Trajectory={twin}", *MAP]) == 0
+    ours, theirs = (pd.read_csv(tmp_path / d / "results.csv") for d in ("ours", "twin"))
+    assert list(theirs.columns) == [*ours.columns[:9], "Trajectory.speed_ref", *ours.columns[9:]]
+    for name in ours.columns:
+        np.testing.assert_allclose(theirs[name], ours[name], rtol=0, atol=ROUNDING, err_msg=name)
+    assert np.ptp(theirs["Trajectory.z_ref"]) > 10.0  # m, not cm: the climb
+    summary, reference = (json.loads((tmp_path / d / "summary.json").read_text()) for d in ("twin", "ours"))
+    assert summary["tracking_rmse"] == pytest.approx(reference["tracking_rmse"], abs=ROUNDING)
+    assert {p.name for p in (tmp_path / "twin").glob("*.png")} == {
+        p.name for p in (tmp_path / "ours").glob("*.png")
+    }
+
+
+def test_a_campaign_rows_the_twin_as_ours(twin: Path, tmp_path: Path) -> None:
+    common = ["campaign", "simultaneous", "--runs", "1", "--stop", "40", "--workers", "1"]
+    assert main([*common, "--out", str(tmp_path / "ours")]) == 0
+    assert main([*common, "--out", str(tmp_path / "twin"), "--replace", f"Trajectory={twin}", *MAP]) == 0
+    ours, theirs = (pq.read_table(tmp_path / d / "runs.parquet").to_pandas() for d in ("ours", "twin"))
+    assert list(theirs["status"]) == ["ok"]
+    for column in ("tracking_rmse", "altitude_rmse", "peak_roll", "peak_yaw_error"):
+        assert theirs[column][0] == pytest.approx(ours[column][0], abs=ROUNDING), column
+
+
+def test_the_swapped_archive_keeps_the_names_for_our_master_and_validates(
+    twin: Path, scenario_archive: Callable[[str], Path], tmp_path: Path
+) -> None:
+    (replacement,) = replacements_of([f"Trajectory={twin}"], ["z_ref=height", "psi_ref=heading"])
+    archive = write_swapped_archive(scenario_archive("calm"), (replacement,), tmp_path / "twin.ssp")
+    with zipfile.ZipFile(archive) as zf:
+        ssd = zf.read("SystemStructure.ssd").decode()
+    assert '<vc:Output variable="height" name="z_ref" unit="m"/>' in ssd
+    assert main(["validate", str(archive)]) == 0
+    swapped = run_scenario(ScenarioSpec(archive, stop_time=3.0, processes=1)).result
+    ours = run_scenario(ScenarioSpec(scenario_archive("calm"), stop_time=3.0, processes=1)).result
+    assert swapped is not None and ours is not None
+    np.testing.assert_allclose(swapped["Trajectory.z_ref"], ours["Trajectory.z_ref"], rtol=0, atol=ROUNDING)
+
+
+def test_an_own_output_under_a_name_the_contract_gives_another_is_refused(
+    scenario_archive: Callable[[str], Path], fmu_path: Callable[[str], Path], tmp_path: Path
+) -> None:
+    """rotor1 stands for the contract's omega1, and the FMU calls its phi_setpoint omega1: recorded,
+    the two would be one column."""
+    clash = edited_fmu(
+        fmu_path("Controller"), tmp_path / "Clash.fmu", renames={"omega1": "rotor1", "phi_setpoint": "omega1"}
+    )
+    with pytest.raises(
+        ContractMismatch, match="Clash.fmu's own output omega1 would be recorded as Controller.omega1"
+    ):
+        run_scenario(
+            ScenarioSpec(
+                scenario_archive("calm"), stop_time=1.0, replace={"Controller": (clash, {"omega1": "rotor1"})}
+            )
+        )
+
+
+def test_a_record_as_naming_no_output_is_a_located_error(
+    scenario_archive: Callable[[str], Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    folder = tmp_path / "calm"
+    with zipfile.ZipFile(scenario_archive("calm")) as zf:
+        zf.extractall(folder)
+    ssd = folder / "SystemStructure.ssd"
+    record = (
+        '<ssc:Annotation type="org.vtol-cosim"><vc:RecordAs><vc:Output variable="nope" name="z_ref"/>'
+        "</vc:RecordAs></ssc:Annotation>"
+    )
+    text = ssd.read_text(encoding="utf-8")
+    start = text.index('<ssd:Component name="Trajectory"')
+    end = text.index("</ssd:Annotations>", start)  # the component's, beside its vc:StepCost
+    assert end < text.index("</ssd:Component>", start)
+    ssd.write_text(text[:end] + record + text[end:], encoding="utf-8")
+    assert main(["validate", str(folder)]) == 2
+    assert "vc:RecordAs: Trajectory.fmu has no output nope" in capsys.readouterr().out
