@@ -24,6 +24,7 @@ from vtol_cosim.cli import main
 from vtol_cosim.components.archive import write_swapped_archive
 from vtol_cosim.components.options import replacements_of
 from vtol_cosim.components.swap import ContractMismatch
+from vtol_cosim.kit.report import run_kit
 
 MAP = ["--replace-map", "z_ref=height", "--replace-map", "psi_ref=heading"]
 ROUNDING = 1e-12  # m, rad: cm and deg converted twice (on the way in and as recorded)
@@ -32,6 +33,13 @@ ROUNDING = 1e-12  # m, rad: cm and deg converted twice (on the way in and as rec
 @pytest.fixture(scope="module")
 def twin(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return build_script(HERE / "twin_trajectory.py", tmp_path_factory.mktemp("twin"))
+
+
+def test_the_twin_passes_the_trajectorys_kit_under_its_names_map(twin: Path) -> None:
+    (replacement,) = replacements_of([f"Trajectory={twin}"], ["z_ref=height", "psi_ref=heading"])
+    report = run_kit(replacement)
+    assert report.passed and not report.contract, report.text()
+    assert not run_kit(replacements_of([f"Trajectory={twin}"], [])[0]).passed  # without it: no z_ref
 
 
 def test_run_records_the_twin_under_the_contracts_names_and_units(twin: Path, tmp_path: Path) -> None:

@@ -255,3 +255,71 @@ def test_an_ssd_folder_reaching_outside_itself_is_packed_whole(
     mine.write_bytes(fmu_path("Controller").read_bytes())
     packed = write_swapped_archive(folder, (Replacement("Controller", mine),), tmp_path / "p.ssp")
     np.testing.assert_array_equal(_fly(packed)["Plant.z"], _fly(scenario_archive("calm"))["Plant.z"])
+
+
+def _refusals(tmp_path: Path, fmu_path: Callable[[str], Path]) -> dict[str, tuple[list[str], str]]:
+    """What a user may get wrong: the --replace arguments, and what the one-line error says."""
+    ours = fmu_path("Controller")
+    (tmp_path / "text.fmu").write_text("not a zip", encoding="utf-8")
+    exchange = edited_fmu(ours, tmp_path / "Exchange.fmu", model_exchange=True)
+    integer = edited_fmu(ours, tmp_path / "Int.fmu", types={"theta": "Integer"})
+    output = edited_fmu(ours, tmp_path / "Out.fmu", causality={"theta": "output"})
+    mine = f"Controller={ours}"
+    return {
+        "missing": ([f"Controller={tmp_path / 'none.fmu'}"], "none.fmu: FMU not found"),
+        "folder": ([f"Controller={tmp_path}"], "is a folder, not an FMU file"),
+        "not a zip": ([f"Controller={tmp_path / 'text.fmu'}"], "text.fmu: not a valid FMU (a zip archive"),
+        "model exchange": (
+            [f"Controller={exchange}"],
+            "not a co-simulation FMU (model exchange only); the master runs co-simulation FMUs",
+        ),
+        "Integer for Real": (
+            [f"Controller={integer}"],
+            "theta is Integer in Int.fmu; the contract needs Real",
+        ),
+        "causality": ([f"Controller={output}"], "theta is an output in Out.fmu; the contract needs an input"),
+        "twice": ([mine, "--replace", mine], "--replace Controller: Controller is replaced twice"),
+        "no such component": ([f"Autopilot={ours}"], "no component Autopilot to replace (components: "),
+        "map: no such contract name": (
+            [mine, "--replace-map", "thetaa=theta"],
+            "--replace-map thetaa=theta: Controller has no connector or bound parameter thetaa",
+        ),
+        "map: no such variable of yours": (
+            [mine, "--replace-map", "theta=pitch"],
+            "Controller.fmu has no input pitch (for theta) [rad], wired from Plant.theta",
+        ),
+        "map without replace": (["--replace-map", "theta=pitch"], "say which component"),
+    }
+
+
+@pytest.mark.parametrize(
+    "case",
+    [
+        "missing",
+        "folder",
+        "not a zip",
+        "model exchange",
+        "Integer for Real",
+        "causality",
+        "twice",
+        "no such component",
+        "map: no such contract name",
+        "map: no such variable of yours",
+        "map without replace",
+    ],
+)
+def test_what_a_user_may_get_wrong_is_refused_in_one_line_before_anything_flies(
+    case: str,
+    scenario_archive: Callable[[str], Path],
+    fmu_path: Callable[[str], Path],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    arguments, expected = _refusals(tmp_path, fmu_path)[case]
+    if arguments[0] != "--replace-map":
+        arguments = ["--replace", *arguments]
+    out = tmp_path / "out"
+    assert main(["run", str(scenario_archive("calm")), "--out", str(out), "--stop", "1", *arguments]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and expected in err, err
+    assert not out.exists()

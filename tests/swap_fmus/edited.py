@@ -21,14 +21,25 @@ def edited_fmu(
     causality: dict[str, str] | None = None,
     unit_definitions: str = "",
     drop: tuple[str, ...] = (),
+    types: dict[str, str] | None = None,
+    model_exchange: bool = False,
 ) -> Path:
     """`source` copied to `dest` with its FMI 2.0 modelDescription edited: variables renamed, their
-    unit changed, their causality changed, `<Unit>` elements added, variables dropped (those must
-    be unconnected parameters: ModelStructure indices are not rewritten)."""
+    unit changed, their causality changed, their type changed (`types`: a Real to Integer), `<Unit>`
+    elements added, variables dropped (those must be unconnected parameters: ModelStructure indices
+    are not rewritten); with `model_exchange`, its interface is model exchange instead."""
     with zipfile.ZipFile(source) as zin:
         root = etree.fromstring(zin.read("modelDescription.xml"))
+        if model_exchange:
+            interface = root.find("CoSimulation")
+            root.replace(
+                interface, etree.Element("ModelExchange", modelIdentifier=interface.get("modelIdentifier"))
+            )
         for variable in root.iter("ScalarVariable"):
             name = variable.get("name")
+            if name in (types or {}):
+                variable[0].tag = types[name]
+                variable[0].attrib.pop("unit", None)
             if name in (causality or {}):
                 variable.set("causality", causality[name])
             if name in (units or {}):

@@ -78,20 +78,32 @@ _MISSING = re.compile(r" has no (input|output|parameter|Real parameter) ")
 
 
 class ContractMismatch(ValidationError):
-    """A replacement does not fit its component's contract: one line naming every mismatch."""
+    """Replacements that cannot fly: one line naming every FMU that cannot be used (no such file, not
+    a co-simulation FMU, no such component) and every mismatch with a contract, by --replace."""
 
     def __init__(self, problems: list[Problem]) -> None:
         self.problems = list(problems)
-        count = len(self.problems)
+        groups: dict[str | None, list[Problem]] = {}
+        for problem in self.problems:
+            groups.setdefault(problem.element, []).append(problem)
+        (first, items), *others = groups.items()  # the error's element names the first
+        texts = [_group_text(items), *(f"{element}: {_group_text(more)}" for element, more in others)]
         missing = any(_MISSING.search(p.message) for p in self.problems)
         hint = " (--replace-map NAME=YOURS where your FMU calls a variable otherwise)" if missing else ""
-        ConfigurationError.__init__(
-            self,
+        ConfigurationError.__init__(self, "; ".join(texts) + hint, element=first)
+
+
+def _group_text(problems: list[Problem]) -> str:
+    """One replacement's problems: those that stop the check (no variable), then its mismatches."""
+    texts = [p.message for p in problems if p.variable is None]
+    mismatches = [p.message for p in problems if p.variable is not None]
+    if mismatches:
+        count = len(mismatches)
+        texts.append(
             f"does not fit the contract ({count} mismatch{'es' if count > 1 else ''}): "
-            + "; ".join(p.message for p in self.problems)
-            + hint,
-            element=self.problems[0].element,
+            + "; ".join(mismatches)
         )
+    return "; ".join(texts)
 
 
 def _a(word: str) -> str:
@@ -280,6 +292,10 @@ def replace_components(system: System, replace: ReplaceSpec | Iterable[Replaceme
     for replacement in replacements:
         if system.component(replacement.component) is None:
             message = f"no component {replacement.component} to replace (components: {known})"
+            problems.append(Problem(message, element=replacement.element))
+            continue
+        if replacement.fmu.is_dir():
+            message = f"{replacement.fmu} is a folder, not an FMU file (a zip archive, .fmu)"
             problems.append(Problem(message, element=replacement.element))
             continue
         try:

@@ -63,7 +63,8 @@ class Report:
 
     def text(self) -> str:
         lines = [f"{self.fmu} as {self.role} (FMI {self.fmi_version or '?'})"]
-        lines.append("contract: " + ("ok" if not self.contract else f"{len(self.contract)} mismatches"))
+        count = len(self.contract)
+        lines.append("contract: " + ("ok" if not count else f"{count} mismatch{'es' if count > 1 else ''}"))
         lines += [f"  mismatch: {m}" for m in self.contract]
         lines += [f"  note: {w}" for w in self.warnings]
         for check in self.checks:

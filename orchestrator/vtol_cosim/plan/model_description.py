@@ -133,6 +133,9 @@ def fmi_version(text: str | None) -> str:
     return "3.0" if text.startswith("3.") else text
 
 
+_OTHER_INTERFACES = (("ModelExchange", "model exchange"), ("ScheduledExecution", "scheduled execution"))
+
+
 def _co_simulation_identifier(root, version: str) -> str | None:
     """The co-simulation modelIdentifier (None if the FMU has no co-simulation interface)."""
     if version == "1.0":
@@ -167,7 +170,11 @@ def _model_description(path: Path) -> bytes:
     except ConfigurationError as error:
         raise ConfigurationError(error.detail, file=path) from None
     if model_identifier is None:
-        raise ConfigurationError("not a co-simulation FMU (no co-simulation interface)", file=path)
+        kinds = [text for tag, text in _OTHER_INTERFACES if root.find(tag) is not None]
+        only = " and ".join(["model exchange"] if version == "1.0" else kinds) or "no interface"
+        raise ConfigurationError(
+            f"not a co-simulation FMU ({only} only); the master runs co-simulation FMUs", file=path
+        )
     if not _C_NAME.fullmatch(model_identifier):
         raise ConfigurationError(f"modelIdentifier {model_identifier!r} is not a C name", file=path)
     folder = platform_tuple if version == "3.0" else platform
