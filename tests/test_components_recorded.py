@@ -1,4 +1,5 @@
-"""A replacement's results under the contract's names and units: run, paper and campaign find them.
+"""A replacement under the contract's names and units: run, paper and campaign find its results,
+and --set and --seed reach its parameters by the contract's names.
 
 The twin (swap_fmus/twin_trajectory.py) is our Trajectory calling z_ref `height` in cm and psi_ref
 `heading` in deg, with an extra output and an extra input: flown through --replace-map, its
@@ -23,8 +24,11 @@ from vtol_cosim.api import ScenarioSpec, run_scenario
 from vtol_cosim.cli import main
 from vtol_cosim.components.archive import write_swapped_archive
 from vtol_cosim.components.options import replacements_of
-from vtol_cosim.components.swap import ContractMismatch
+from vtol_cosim.components.swap import ContractMismatch, replace_components
 from vtol_cosim.kit.report import run_kit
+from vtol_cosim.plan.checks import Override
+from vtol_cosim.plan.resolve import make_plan
+from vtol_cosim.ssp.reader import open_system
 
 MAP = ["--replace-map", "z_ref=height", "--replace-map", "psi_ref=heading"]
 ROUNDING = 1e-12  # m, rad: cm and deg converted twice (on the way in and as recorded)
@@ -75,7 +79,7 @@ def test_the_swapped_archive_keeps_the_names_for_our_master_and_validates(
     archive = write_swapped_archive(scenario_archive("calm"), (replacement,), tmp_path / "twin.ssp")
     with zipfile.ZipFile(archive) as zf:
         ssd = zf.read("SystemStructure.ssd").decode()
-    assert '<vc:Output variable="height" name="z_ref" unit="m"/>' in ssd
+    assert '<vc:Name variable="height" name="z_ref" unit="m"/>' in ssd
     assert main(["validate", str(archive)]) == 0
     swapped = run_scenario(ScenarioSpec(archive, stop_time=3.0, processes=1)).result
     ours = run_scenario(ScenarioSpec(scenario_archive("calm"), stop_time=3.0, processes=1)).result
@@ -101,7 +105,7 @@ def test_an_own_output_under_a_name_the_contract_gives_another_is_refused(
         )
 
 
-def test_a_record_as_naming_no_output_is_a_located_error(
+def test_contract_names_naming_no_variable_are_a_located_error(
     scenario_archive: Callable[[str], Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     folder = tmp_path / "calm"
@@ -109,8 +113,8 @@ def test_a_record_as_naming_no_output_is_a_located_error(
         zf.extractall(folder)
     ssd = folder / "SystemStructure.ssd"
     record = (
-        '<ssc:Annotation type="org.vtol-cosim"><vc:RecordAs><vc:Output variable="nope" name="z_ref"/>'
-        "</vc:RecordAs></ssc:Annotation>"
+        '<ssc:Annotation type="org.vtol-cosim"><vc:ContractNames><vc:Name variable="nope" name="z_ref"/>'
+        "</vc:ContractNames></ssc:Annotation>"
     )
     text = ssd.read_text(encoding="utf-8")
     start = text.index('<ssd:Component name="Trajectory"')
@@ -118,4 +122,32 @@ def test_a_record_as_naming_no_output_is_a_located_error(
     assert end < text.index("</ssd:Component>", start)
     ssd.write_text(text[:end] + record + text[end:], encoding="utf-8")
     assert main(["validate", str(folder)]) == 2
-    assert "vc:RecordAs: Trajectory.fmu has no output nope" in capsys.readouterr().out
+    assert "vc:ContractNames: Trajectory.fmu has no variable nope" in capsys.readouterr().out
+
+
+def test_set_and_seed_reach_renamed_parameters_by_the_contracts_names(
+    scenario_archive: Callable[[str], Path], fmu_path: Callable[[str], Path], tmp_path: Path
+) -> None:
+    """Our Wind calling its seed rng_seed flies --seed as ours; our Controller declaring
+    mass_nominal in g is given --set Controller.mass_nominal in kg, the contract's unit."""
+    wind = edited_fmu(fmu_path("Wind"), tmp_path / "Wind.fmu", renames={"seed": "rng_seed"})
+    swapped = {"Wind": (wind, {"seed": "rng_seed"})}
+    theirs, ours = (
+        run_scenario(
+            ScenarioSpec(scenario_archive("calm"), stop_time=2.0, processes=1, seed=5, replace=r)
+        ).result
+        for r in (swapped, {})
+    )
+    assert theirs is not None and ours is not None
+    np.testing.assert_array_equal(theirs["Wind.wind_x"], ours["Wind.wind_x"])
+    grams = '<Unit name="g"><BaseUnit kg="1" factor="0.001"/></Unit>'
+    controller = edited_fmu(
+        fmu_path("Controller"), tmp_path / "G.fmu", units={"mass_nominal": "g"}, unit_definitions=grams
+    )
+    with open_system(scenario_archive("calm")) as system:
+        plan = make_plan(
+            replace_components(system, {"Controller": controller}),
+            (Override("Controller", "mass_nominal", 40.0),),
+        )
+    values = dict(plan.components[plan.index("Controller")].parameters)
+    assert values["mass_nominal"] == pytest.approx(40000.0, rel=1e-15)

@@ -289,6 +289,14 @@ def _refusals(tmp_path: Path, fmu_path: Callable[[str], Path]) -> dict[str, tupl
             "Controller.fmu has no input pitch (for theta) [rad], wired from Plant.theta",
         ),
         "map without replace": (["--replace-map", "theta=pitch"], "say which component"),
+        "map: a name twice": (
+            [mine, "--replace-map", "theta=pitch", "--replace-map", "theta=tilt"],
+            "--replace-map Controller: theta is mapped twice (pitch and tilt)",
+        ),
+        "map: one of yours for two": (
+            [mine, "--replace-map", "theta=pitch", "--replace-map", "phi=pitch"],
+            "--replace-map Controller: pitch stands for two of the contract's names (theta and phi)",
+        ),
     }
 
 
@@ -306,6 +314,8 @@ def _refusals(tmp_path: Path, fmu_path: Callable[[str], Path]) -> dict[str, tupl
         "map: no such contract name",
         "map: no such variable of yours",
         "map without replace",
+        "map: a name twice",
+        "map: one of yours for two",
     ],
 )
 def test_what_a_user_may_get_wrong_is_refused_in_one_line_before_anything_flies(

@@ -102,13 +102,14 @@ class RunResult:
 
 
 def seed_overrides(system: System, seed: int) -> tuple[Override, ...]:
-    """`seed` applied to every component with an Integer parameter called `seed`."""
+    """`seed` applied to every component with an Integer parameter the system calls `seed` (a
+    swapped-in FMU's by its contract's name)."""
     if isinstance(seed, bool) or not isinstance(seed, int):
         raise ConfigurationError(f"seed must be an integer, not {seed!r}", element="--seed")
     overrides = []
     for component in system.components:
         info = read_fmu_info(component.fmu_path)
-        variable = info.variables.get("seed")  # FMI 3.0: any of its integer types, SSP's Integer
+        variable = info.variables.get(component.variable_of("seed"))  # FMI 3.0: any integer type
         if (
             variable is not None
             and variable.causality == "parameter"

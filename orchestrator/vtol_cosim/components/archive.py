@@ -5,7 +5,7 @@ as resources/<Component>.fmu) with the replaced components' entries rewritten
 in its SSD: `source` pointing at `resources/<Component>.fmu` (the replacement, whose bytes take the
 place of the original FMU), connectors and connections under the replacement's names (connectors
 the system does not wire and the replacement lacks are left out), parameter names in its
-inline sets and .ssv files renamed likewise, our step-cost figure left out, and a vc:RecordAs
+inline sets and .ssv files renamed likewise, our step-cost figure left out, and a vc:ContractNames
 for each output our master records under the contract's name and unit. Units and everything
 else stay as they were, so libcosim runs it as it runs ours.
 """
@@ -71,21 +71,21 @@ def _rewrite_component(
         while node.getparent() is not element and len(node.getparent()) == 1:
             node = node.getparent()
         node.getparent().remove(node)
-    if component is not None and component.recorded_as:
-        _annotate_recorded_as(element, component)
+    if component is not None and component.contract_names:
+        _annotate_contract_names(element, component)
 
 
-def _annotate_recorded_as(element: etree._Element, component: Component) -> None:
-    """vc:RecordAs: the outputs our master records under the contract's names and units (other tools
+def _annotate_contract_names(element: etree._Element, component: Component) -> None:
+    """vc:ContractNames: the outputs our master records under the contract's names and units (other tools
     ignore it)."""
     annotations = element.find("ssd:Annotations", NAMESPACES)
     if annotations is None:
         annotations = etree.SubElement(element, f"{{{NAMESPACES['ssd']}}}Annotations")
     annotation = etree.SubElement(annotations, f"{{{NAMESPACES['ssc']}}}Annotation", type=VC_ANNOTATION)
-    outputs = etree.SubElement(annotation, f"{_VC}RecordAs")  # an ssc:Annotation holds one element
-    for record in component.recorded_as:
+    outputs = etree.SubElement(annotation, f"{_VC}ContractNames")  # an ssc:Annotation holds one element
+    for record in component.contract_names:
         unit = {"unit": record.unit} if record.unit else {}
-        etree.SubElement(outputs, f"{_VC}Output", {"variable": record.variable, "name": record.name} | unit)
+        etree.SubElement(outputs, f"{_VC}Name", {"variable": record.variable, "name": record.name} | unit)
 
 
 def write_swapped_archive(source: Path, replacements: tuple[Replacement, ...], target: Path) -> Path:

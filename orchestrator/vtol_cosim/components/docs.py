@@ -21,17 +21,16 @@ connector below with the same causality and type and a unit that converts (SSP u
 conversion), and every parameter the scenario flown binds; `vtol-cosim check-fmu FILE --as NAME`
 checks that and then flies the behavioural tests our own FMU passes.
 
-A replacement's results are recorded under the contract's names and in the contract's units,
-whatever it calls them: with `--replace Plant=mine.fmu --replace-map z=altitude`, where mine.fmu's
-`altitude` is in ft, results.csv, results.mat, the flight summary, the plots and a campaign's rows
-hold `Plant.z` in m (converted as SSP converts, from the FMU's unit to the connector's). Outputs
-the contract does not list are recorded under the FMU's own names and units; one whose own name is
-a contract name it stands for otherwise (mine.fmu's own `z` beside the `altitude` recorded as
-`Plant.z`) is refused. An archive written by `vtol-cosim swap` keeps the names in a vc:RecordAs
-annotation of the component, which other tools ignore.
-
-Frames (the study's): inertial x, y horizontal, z up; body x forward, y left, z up; attitude as
-ZYX Euler angles (Eq. 1), body to inertial. SI units throughout.
+A replacement is known by the contract's names and units, whatever it calls its variables: with
+`--replace Plant=mine.fmu --replace-map z=altitude`, where mine.fmu's `altitude` is in ft,
+results.csv, results.mat, the flight summary, the plots and a campaign's rows hold `Plant.z` in m
+(converted as SSP converts, from the FMU's unit to the connector's), and `--set`, `--vary` and
+`--seed` reach its parameters by the contract's names, the values in our FMU's units (its own
+names work too). Outputs the contract does not list are recorded under the FMU's own names and
+units; an own output under a contract name that the map gives to another of its variables (a
+`z` of its own beside the `altitude` recorded as `Plant.z`) is refused. An archive written by
+`vtol-cosim swap` keeps these names in a vc:ContractNames annotation of the component, which
+other tools ignore.
 """
 
 

@@ -22,8 +22,16 @@ from pathlib import Path
 from vtol_cosim.errors import ConfigurationError, Problem, ValidationError
 from vtol_cosim.plan.checks import _named_conversion
 from vtol_cosim.plan.model_description import FmuInfo, read_fmu_info
-from vtol_cosim.plan.units import UnitMismatch
-from vtol_cosim.ssp.reader import Component, Connection, Connector, ParameterBinding, RecordedAs, System, Unit
+from vtol_cosim.plan.units import IDENTITY, UnitMismatch, conversion
+from vtol_cosim.ssp.reader import (
+    Component,
+    Connection,
+    Connector,
+    ContractName,
+    ParameterBinding,
+    System,
+    Unit,
+)
 
 
 @dataclass(frozen=True)
@@ -71,7 +79,22 @@ def as_replacements(replace: ReplaceSpec | Iterable[Replacement]) -> tuple[Repla
     twice = next((n for k, n in enumerate(names) if n in names[:k]), None)
     if twice is not None:
         raise ConfigurationError(f"{twice} is replaced twice", element=f"--replace {twice}")
+    for replacement in out:
+        _check_names(replacement)
     return tuple(out)
+
+
+def _check_names(replacement: Replacement) -> None:
+    """A names map is one to one: no contract name mapped twice, no name of yours given for two."""
+    for side, other, what in ((0, 1, "is mapped twice"), (1, 0, "stands for two of the contract's names")):
+        seen: dict[str, str] = {}
+        for pair in replacement.names:
+            if pair[side] in seen:
+                raise ConfigurationError(
+                    f"{pair[side]} {what} ({seen[pair[side]]} and {pair[other]})",
+                    element=f"--replace-map {replacement.component}",
+                )
+            seen[pair[side]] = pair[other]
 
 
 _MISSING = re.compile(r" has no (input|output|parameter|Real parameter) ")
@@ -190,8 +213,10 @@ def contract_problems(
         variable = info.variables.get(own)
         if variable is None or variable.causality != "parameter" or info.variable_type(variable) != "Real":
             problem(f"{fmu} has no Real parameter {own}: it is an event time of {component.name}", own)
-    recorded = {r.name: r.variable for r in _recorded_as(system, component, replacement, info)}
-    for variable in info.by_causality("output"):
+    outputs = info.by_causality("output")
+    names = _contract_names(system, component, replacement, info)
+    recorded = {n.name: n.variable for n in names if n.variable in {v.name for v in outputs}}
+    for variable in outputs:
         yours = recorded.get(variable.name)
         if yours is not None and yours != variable.name and variable.name not in recorded.values():
             problem(
@@ -218,20 +243,50 @@ def _fits(system: System, connector: Connector, info: FmuInfo, name: str) -> boo
     return True
 
 
-def _recorded_as(
+def our_fmu(component: Component) -> FmuInfo | None:
+    """The modelDescription of the FMU the system had in the component's place (None: unreadable)."""
+    try:
+        return read_fmu_info(component.fmu_path)
+    except ConfigurationError:
+        return None
+
+
+def _contract_names(
     system: System, component: Component, replacement: Replacement, info: FmuInfo
-) -> tuple[RecordedAs, ...]:
-    """The replacement's outputs that stand for the contract's, recorded under the contract's names
-    and units where the replacement's differ."""
-    recorded = []
+) -> tuple[ContractName, ...]:
+    """The replacement's outputs and parameters that stand for the contract's under other names or
+    units: recorded and set under the contract's names, in its units (ours, for parameters)."""
+    named = []
     for connector in component.connectors:
         name = replacement.fmu_name(connector.name)
         if connector.kind != "output" or not _fits(system, connector, info, name):
             continue
         unit = info.unit_of(info.variables[name])
         if name != connector.name or (connector.unit and unit is not None and unit.name != connector.unit):
-            recorded.append(RecordedAs(name, connector.name, connector.unit))
-    return tuple(recorded)
+            named.append(ContractName(name, connector.name, connector.unit))
+    ours = our_fmu(component)
+    for parameter in [] if ours is None else ours.by_causality("parameter"):
+        name = replacement.fmu_name(parameter.name)
+        variable = info.variables.get(name)
+        if variable is None or variable.causality != "parameter":
+            continue
+        unit = _parameter_unit(ours.unit_of(parameter), info.unit_of(variable))
+        if info.variable_type(variable) != "Real":
+            unit = None
+        if name != parameter.name or unit is not None:
+            named.append(ContractName(name, parameter.name, unit))
+    return tuple(named)
+
+
+def _parameter_unit(ours: Unit | None, theirs: Unit | None) -> str | None:
+    """Our parameter's unit where a value in it is not the same number in theirs (a conversion, or
+    none: then a value given by the contract's name is refused), else None."""
+    if ours is None or theirs is None or ours.name == theirs.name:
+        return None
+    try:
+        return None if conversion(ours, theirs) == IDENTITY else ours.name
+    except UnitMismatch:
+        return ours.name
 
 
 def _renamed_component(
@@ -239,7 +294,7 @@ def _renamed_component(
 ) -> Component:
     """The component flying the replacement, under the replacement's names; connectors the system
     does not wire and the FMU does not have (or has otherwise) are left out. Its outputs are
-    recorded under the contract's names and units (`recorded_as`)."""
+    recorded under the contract's names and units (`contract_names`)."""
     connectors = [
         dataclasses.replace(connector, name=replacement.fmu_name(connector.name))
         for connector in component.connectors
@@ -267,7 +322,7 @@ def _renamed_component(
         parameter_bindings=bindings,
         event_parameters=tuple(replacement.fmu_name(n) for n in component.event_parameters),
         step_cost=None,  # the SSD's figure is our FMU's
-        recorded_as=_recorded_as(system, component, replacement, info),
+        contract_names=_contract_names(system, component, replacement, info),
     )
 
 
@@ -290,7 +345,8 @@ def replace_components(system: System, replace: ReplaceSpec | Iterable[Replaceme
     infos: dict[str, FmuInfo] = {}
     known = ", ".join(c.name for c in system.components)
     for replacement in replacements:
-        if system.component(replacement.component) is None:
+        component = system.component(replacement.component)
+        if component is None:
             message = f"no component {replacement.component} to replace (components: {known})"
             problems.append(Problem(message, element=replacement.element))
             continue
@@ -303,7 +359,9 @@ def replace_components(system: System, replace: ReplaceSpec | Iterable[Replaceme
         except ConfigurationError as error:
             problems.append(Problem(str(error), element=replacement.element))
             continue
-        problems += contract_problems(system, replacement, infos[replacement.component])
+        ours = our_fmu(component)
+        parameters = [] if ours is None else [v.name for v in ours.by_causality("parameter")]
+        problems += contract_problems(system, replacement, infos[replacement.component], parameters)
     if problems:
         raise ContractMismatch(problems)
     by_name = {r.component: r for r in replacements}

@@ -221,7 +221,7 @@ class Recorder:
     A sample is one row copy per type into that type's block (a gather where the buffers hold
     connected outputs first, see routing.py) and the time into a time block; full blocks are joined
     into rows (column 0 the time) for the sinks, the columns recorded in another unit than their
-    FMU's (vc:RecordAs) converted there. Without sinks there is nothing to do. A lock makes each
+    FMU's (vc:ContractNames) converted there. Without sinks there is nothing to do. A lock makes each
     sample whole against a `close` from another thread.
     """
 

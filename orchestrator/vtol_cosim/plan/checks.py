@@ -266,25 +266,29 @@ def parameter_values(
         if override.component != component.name:
             continue
         place = {"element": override.element, "variable": override.name}
-        if override.parameter not in info.variables:
-            problems.append(Problem(_no_such_parameter(component.name, info, override.parameter), **place))
+        name = component.variable_of(override.parameter)  # a swapped-in FMU's by its contract's name
+        if name not in info.variables:
+            problems.append(Problem(_no_such_parameter(component.name, info, name), **place))
             continue
-        refused = _not_a_parameter(component, info, override.parameter)
+        refused = _not_a_parameter(component, info, name)
         if refused:
             problems.append(Problem(refused, **place))
             continue
-        variable = info.variables[override.parameter]
+        variable = info.variables[name]
         type_name = info.variable_type(variable)
         try:
             value = coerce(override.value, type_name)
-        except ValueError as error:
+            named = component.contract_name(override.parameter)
+            if named is not None and type_name == "Real":  # given in the contract's unit
+                value = _to_system_unit(system, info, variable, named.unit, back=True)(float(value))
+        except (ValueError, UnitMismatch) as error:
             problems.append(Problem(f"bad value for {_a(type_name)} parameter: {error}", **place))
             continue
-        out_of_range = check_range(info, override.parameter, value)
+        out_of_range = check_range(info, name, value)
         if out_of_range:
             problems.append(Problem(out_of_range, **place))
             continue
-        values[override.parameter] = value
+        values[name] = value
     return values
 
 
@@ -390,37 +394,45 @@ def recorded_columns(
     system: System, component: Component, info: FmuInfo, problems: list[Problem]
 ) -> dict[str, tuple[str, Affine]]:
     """FMU output -> (the name it is recorded under, the map from its unit to the recorded unit), for
-    the outputs the component's vc:RecordAs renames; a problem for a RecordAs naming no output, a
-    unit that does not convert, or two outputs recorded under one name."""
+    the outputs the component's vc:ContractNames names; a problem for a name of no variable of the
+    FMU, an output's unit that does not convert, two outputs recorded under one name."""
     file = system.display(system.ssd_path)
     found: dict[str, tuple[str, Affine]] = {}
-    for record in component.recorded_as:
-        place = (file, component_element(component), f"{component.name}.{record.variable}")
-        variable = info.variables.get(record.variable)
-        if variable is None or variable.causality != "output":
-            problems.append(Problem(f"vc:RecordAs: {info.path.name} has no output {record.variable}", *place))
+    for named in component.contract_names:
+        place = (file, component_element(component), f"{component.name}.{named.variable}")
+        variable = info.variables.get(named.variable)
+        if variable is None:
+            problems.append(
+                Problem(f"vc:ContractNames: {info.path.name} has no variable {named.variable}", *place)
+            )
             continue
-        affine = IDENTITY
-        if record.unit is not None and info.variable_type(variable) == "Real":
-            try:
-                affine = _named_conversion(
-                    info.unit_of(variable), system.unit(record.unit) or Unit(record.unit)
-                )
-            except UnitMismatch as error:
-                problems.append(Problem(f"vc:RecordAs: {error}", *place))
-                continue
-        found[record.variable] = (record.name, affine)
+        if variable.causality != "output":
+            continue
+        try:
+            found[named.variable] = (named.name, _to_system_unit(system, info, variable, named.unit))
+        except UnitMismatch as error:
+            problems.append(Problem(f"vc:ContractNames: {error}", *place))
     names = [found.get(v.name, (v.name, IDENTITY))[0] for v in info.by_causality("output")]
     for name in sorted({n for n in names if names.count(n) > 1}):
         problems.append(
             Problem(
-                f"two outputs of {info.path.name} would be recorded as {component.name}.{name} (vc:RecordAs)",
+                f"two outputs of {info.path.name} would be recorded as {component.name}.{name} "
+                "(vc:ContractNames)",
                 file,
                 component_element(component),
                 f"{component.name}.{name}",
             )
         )
     return found
+
+
+def _to_system_unit(system: System, info: FmuInfo, variable, unit: str | None, back: bool = False) -> Affine:
+    """The map from a Real variable's FMU unit to the system's `unit` of it (`back`: the other way);
+    UnitMismatch where they do not convert."""
+    if unit is None or info.variable_type(variable) != "Real":
+        return IDENTITY
+    ends = (info.unit_of(variable), system.unit(unit) or info.units.get(unit) or Unit(unit))
+    return _named_conversion(*(ends[::-1] if back else ends))
 
 
 _ENDS = (("start", "output"), ("end", "input"))

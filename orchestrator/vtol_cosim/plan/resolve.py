@@ -33,7 +33,7 @@ class ComponentPlan:
     """One component: its FMU, the parameter values to set, its outputs and its connected inputs by type.
 
     Unconnected inputs are never set, so they keep the FMU's start values. `recorded` maps the outputs
-    recorded under another name (vc:RecordAs) to that name and the map into its unit.
+    recorded under another name (vc:ContractNames) to that name and the map into its unit.
     """
 
     name: str
@@ -85,7 +85,7 @@ class Plan:
     @property
     def columns(self) -> tuple[str, ...]:
         """Recorded columns after `time`: Real outputs of every component, then Integer, then Boolean,
-        each under the name vc:RecordAs gives it, if any."""
+        each under the name vc:ContractNames gives it, if any."""
         return tuple(
             f"{c.name}.{c.recorded[n][0] if n in c.recorded else n}"
             for t in SIGNAL_TYPES

@@ -101,13 +101,15 @@ class ParameterBinding:
 
 
 @dataclass(frozen=True)
-class RecordedAs:
-    """An output recorded under another name and unit than its FMU's (a vc:Output of vc:RecordAs):
-    a replacement's output under its contract's name, in its contract's unit."""
+class ContractName:
+    """A variable the system knows by another name or unit than its FMU's (a vc:Name of the
+    vc:ContractNames annotation): a swapped-in FMU's variable under its contract's name. An output
+    is recorded under `name`, in `unit`; a parameter is set by `name` (--set, --vary, --seed), the
+    value given in `unit`."""
 
-    variable: str  # the FMU's output
-    name: str  # the column after "<Component>."
-    unit: str | None = None  # of the recorded values (None: the FMU's own)
+    variable: str  # the FMU's
+    name: str  # the system's
+    unit: str | None = None  # the system's (None: the FMU's own)
 
 
 @dataclass(frozen=True)
@@ -118,7 +120,8 @@ class Component:
     the component: the master places a communication point exactly on each. `step_cost` (another)
     is what one communication step of the component costs, in microseconds on the machine it was
     measured on: only the ratios matter, for an algorithm that shares the components between cores.
-    `recorded_as` (a third) records outputs under other names and units (a swapped-in FMU's).
+    `contract_names` (a third) are the names and units the system knows some variables by (a
+    swapped-in FMU's, by its contract's).
     """
 
     name: str
@@ -128,11 +131,20 @@ class Component:
     parameter_bindings: tuple[ParameterBinding, ...] = ()
     event_parameters: tuple[str, ...] = ()
     step_cost: float | None = None
-    recorded_as: tuple[RecordedAs, ...] = ()
+    contract_names: tuple[ContractName, ...] = ()
     line: int | None = field(default=None, compare=False)
 
     def connector(self, name: str) -> Connector | None:
         return next((c for c in self.connectors if c.name == name), None)
+
+    def contract_name(self, name: str) -> ContractName | None:
+        """What the system's `name` of a variable stands for, if the FMU calls it otherwise."""
+        return next((n for n in self.contract_names if n.name == name), None)
+
+    def variable_of(self, name: str) -> str:
+        """The FMU's name of the variable the system calls `name`."""
+        named = self.contract_name(name)
+        return name if named is None else named.variable
 
 
 @dataclass(frozen=True)
@@ -434,12 +446,12 @@ def _vc_annotation(element: etree._Element, tag: str) -> etree._Element | None:
     return None
 
 
-def _recorded_as(component: etree._Element, file: Path) -> tuple[RecordedAs, ...]:
-    """The vc:Output elements of the component's vc:RecordAs annotation."""
-    found = _vc_annotation(component, "RecordAs")
-    outputs = [] if found is None else found.iterfind(f"{{{VC_NS}}}Output")
+def _contract_names(component: etree._Element, file: Path) -> tuple[ContractName, ...]:
+    """The vc:Name elements of the component's vc:ContractNames annotation."""
+    found = _vc_annotation(component, "ContractNames")
+    names = [] if found is None else found.iterfind(f"{{{VC_NS}}}Name")
     return tuple(
-        RecordedAs(_required(o, "variable", file), _required(o, "name", file), o.get("unit")) for o in outputs
+        ContractName(_required(n, "variable", file), _required(n, "name", file), n.get("unit")) for n in names
     )
 
 
@@ -493,7 +505,7 @@ def _read_component(component: etree._Element, base_dir: Path, file: Path, shown
         parameter_bindings=_read_bindings(component, base_dir, file, shown),
         event_parameters=event_parameters,
         step_cost=_step_cost(component, file),
-        recorded_as=_recorded_as(component, file),
+        contract_names=_contract_names(component, file),
         line=component.sourceline,
     )
 
