@@ -18,7 +18,9 @@ import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 import pytest
+from corpus.toys import HAVE_GCC
 from swap_fmus.broken import HERE, build_script
+from swap_fmus.ccontroller import build_ccontroller
 from swap_fmus.edited import edited_fmu
 from vtol_cosim.api import ScenarioSpec, run_scenario
 from vtol_cosim.cli import main
@@ -62,6 +64,30 @@ def test_run_records_the_twin_under_the_contracts_names_and_units(twin: Path, tm
     }
 
 
+@pytest.mark.slow
+@pytest.mark.skipif(not HAVE_GCC, reason="needs gcc")
+def test_paper_with_the_twin_and_the_controller_in_degrees_summarises_as_ours(
+    twin: Path, tmp_path: Path
+) -> None:
+    """Two replacements, neither under our names and units: the paper's summaries and comparison."""
+    degrees = build_ccontroller(tmp_path, degrees=True)
+    assert main(["paper", "--out", str(tmp_path / "ours"), "--processes", "1"]) == 0
+    replaced = ["--replace", f"Trajectory={twin}", "--replace", f"Controller={degrees}"]
+    maps = ["--replace-map", "Trajectory.z_ref=height", "--replace-map", "Trajectory.psi_ref=heading"]
+    assert main(["paper", "--out", str(tmp_path / "theirs"), "--processes", "1", *replaced, *maps]) == 0
+    for scenario in ("simultaneous", "staggered"):
+        ours, theirs = (
+            json.loads((tmp_path / d / scenario / "summary.json").read_text()) for d in ("ours", "theirs")
+        )
+        assert len(theirs["releases"]) == len(ours["releases"]) == 2 - (scenario == "simultaneous")
+        for mine, other in zip(ours["releases"], theirs["releases"]):
+            assert other["excursion"] == pytest.approx(mine["excursion"], abs=1e-9)
+        assert theirs["tracking_rmse"] == pytest.approx(ours["tracking_rmse"], abs=1e-9)
+        assert {p.name for p in (tmp_path / "theirs" / scenario).glob("*.png")} == {
+            p.name for p in (tmp_path / "ours" / scenario).glob("*.png")
+        }
+
+
 def test_a_campaign_rows_the_twin_as_ours(twin: Path, tmp_path: Path) -> None:
     common = ["campaign", "simultaneous", "--runs", "1", "--stop", "40", "--workers", "1"]
     assert main([*common, "--out", str(tmp_path / "ours")]) == 0
@@ -72,19 +98,36 @@ def test_a_campaign_rows_the_twin_as_ours(twin: Path, tmp_path: Path) -> None:
         assert theirs[column][0] == pytest.approx(ours[column][0], abs=ROUNDING), column
 
 
-def test_the_swapped_archive_keeps_the_names_for_our_master_and_validates(
+def test_the_swapped_archive_converts_on_its_connections_for_libcosim_and_keeps_the_names(
     twin: Path, scenario_archive: Callable[[str], Path], tmp_path: Path
 ) -> None:
+    """libcosim converts no units: the archive's connectors are the twin's own (cm, deg) and its
+    connections carry the conversions as ssc:LinearTransformation, which libcosim applies; our
+    master reads the same maps and records the contract's names."""
+    from vtol_cosim.interop import run_with_libcosim
+
     (replacement,) = replacements_of([f"Trajectory={twin}"], ["z_ref=height", "psi_ref=heading"])
     archive = write_swapped_archive(scenario_archive("calm"), (replacement,), tmp_path / "twin.ssp")
     with zipfile.ZipFile(archive) as zf:
         ssd = zf.read("SystemStructure.ssd").decode()
     assert '<vc:Name variable="height" name="z_ref" unit="m"/>' in ssd
+    assert '<ssc:LinearTransformation factor="0.01" offset="0.0"/>' in ssd
     assert main(["validate", str(archive)]) == 0
-    swapped = run_scenario(ScenarioSpec(archive, stop_time=3.0, processes=1)).result
-    ours = run_scenario(ScenarioSpec(scenario_archive("calm"), stop_time=3.0, processes=1)).result
-    assert swapped is not None and ours is not None
-    np.testing.assert_allclose(swapped["Trajectory.z_ref"], ours["Trajectory.z_ref"], rtol=0, atol=ROUNDING)
+    with open_system(archive) as packed, open_system(scenario_archive("calm")) as ours:
+        plans = make_plan(packed), make_plan(replace_components(ours, (replacement,)))
+        factors = [
+            [r.factor.tolist() for r in plan.routes[plan.index("Controller")].values()] for plan in plans
+        ]
+        assert factors[0] == factors[1]  # the Controller's inputs: cm and deg converted alike
+    theirs = run_scenario(ScenarioSpec(archive, stop_time=20.0, processes=1)).result
+    ours_result = run_scenario(ScenarioSpec(scenario_archive("calm"), stop_time=20.0, processes=1)).result
+    assert theirs is not None and ours_result is not None
+    np.testing.assert_allclose(
+        theirs["Trajectory.z_ref"], ours_result["Trajectory.z_ref"], rtol=0, atol=ROUNDING
+    )
+    frame = run_with_libcosim(archive, None, 20.0, variables=["Plant.z", "Plant.psi"])
+    np.testing.assert_allclose(frame["Plant.z"].to_numpy(), ours_result["Plant.z"], rtol=0, atol=1e-9)
+    assert frame["Plant.z"].iloc[-1] == pytest.approx(10.0, abs=0.2)  # m: took off to 10 m, not 10 cm
 
 
 def test_an_own_output_under_a_name_the_contract_gives_another_is_refused(

@@ -264,6 +264,7 @@ def _refusals(tmp_path: Path, fmu_path: Callable[[str], Path]) -> dict[str, tupl
     exchange = edited_fmu(ours, tmp_path / "Exchange.fmu", model_exchange=True)
     integer = edited_fmu(ours, tmp_path / "Int.fmu", types={"theta": "Integer"})
     output = edited_fmu(ours, tmp_path / "Out.fmu", causality={"theta": "output"})
+    wind = edited_fmu(fmu_path("Wind"), tmp_path / "Wind.fmu", units={"W20": "rad"})
     mine = f"Controller={ours}"
     return {
         "missing": ([f"Controller={tmp_path / 'none.fmu'}"], "none.fmu: FMU not found"),
@@ -279,6 +280,10 @@ def _refusals(tmp_path: Path, fmu_path: Callable[[str], Path]) -> dict[str, tupl
         ),
         "causality": ([f"Controller={output}"], "theta is an output in Out.fmu; the contract needs an input"),
         "twice": ([mine, "--replace", mine], "--replace Controller: Controller is replaced twice"),
+        "bound value's unit": (
+            [f"Wind={wind}"],
+            "W20: unit 'm/s' (m.s-1) cannot convert to 'rad' (rad) (Wind.ssv's unit to Wind.fmu's)",
+        ),
         "no such component": ([f"Autopilot={ours}"], "no component Autopilot to replace (components: "),
         "map: no such contract name": (
             [mine, "--replace-map", "thetaa=theta"],
@@ -310,6 +315,7 @@ def _refusals(tmp_path: Path, fmu_path: Callable[[str], Path]) -> dict[str, tupl
         "Integer for Real",
         "causality",
         "twice",
+        "bound value's unit",
         "no such component",
         "map: no such contract name",
         "map: no such variable of yours",

@@ -13,55 +13,99 @@ else stay as they were, so libcosim runs it as it runs ours.
 from __future__ import annotations
 
 import zipfile
+from collections.abc import Callable
 from pathlib import Path
 
 from lxml import etree
 
 from vtol_cosim.components.swap import Replacement, replace_components
 from vtol_cosim.outputs.files import atomic_file
+from vtol_cosim.plan.checks import _named_conversion, connection_map, connection_units, read_fmu_infos
+from vtol_cosim.plan.model_description import FmuInfo
+from vtol_cosim.plan.units import IDENTITY, Affine
 from vtol_cosim.ssp.reader import (
+    BASE_UNITS,
     NAMESPACES,
     SSD_NAME,
     VC_ANNOTATION,
     Component,
     System,
+    Unit,
     open_system,
     parse_xml,
 )
 
 _ZIP_TIME = (1980, 1, 1, 0, 0, 0)
 _VC = f"{{{NAMESPACES['vc']}}}"
+_SSV = f"{{{NAMESPACES['ssv']}}}"
+UnitLookup = Callable[[str], Unit]
 
 
-def _rename_parameters(root: etree._Element, replacement: Replacement, prefix: str) -> None:
-    for parameter in root.iter(f"{{{NAMESPACES['ssv']}}}Parameter"):
+def _rename_parameters(
+    root: etree._Element, replacement: Replacement, prefix: str, info: FmuInfo, units: UnitLookup
+) -> None:
+    """Each value for the replacement under its name, a Real one in its FMU's unit (libcosim reads
+    values as numbers in the FMU's units)."""
+    for parameter in root.iter(f"{_SSV}Parameter"):
         name = parameter.get("name", "")
-        if name.startswith(prefix):
-            parameter.set("name", prefix + replacement.fmu_name(name[len(prefix) :]))
+        if not name.startswith(prefix):
+            continue
+        own = replacement.fmu_name(name[len(prefix) :])
+        parameter.set("name", prefix + own)
+        real = parameter.find(f"{_SSV}Real")
+        variable = info.variables.get(own)
+        if real is None or variable is None or real.get("unit") is None:
+            continue
+        target = info.unit_of(variable)
+        convert = _named_conversion(units(real.get("unit", "")), target)
+        if convert != IDENTITY and target is not None:
+            real.set("value", repr(convert(float(real.get("value", "nan")))))
+            real.set("unit", target.name)
 
 
 def _rewrite_component(
-    element: etree._Element, replacement: Replacement, swapped: System, ssd_dir: Path, files: dict[str, bytes]
-) -> None:
-    """Point one ssd:Component at its replacement, under the replacement's names."""
+    element: etree._Element,
+    replacement: Replacement,
+    swapped: System,
+    info: FmuInfo,
+    ssd_dir: Path,
+    files: dict[str, bytes],
+) -> set[str]:
+    """Point one ssd:Component at its replacement, under the replacement's names, its Real
+    connectors in the FMU's own units; the names of the connectors whose unit changed."""
     name = replacement.component
     element.set("source", f"resources/{name}.fmu")
     component = swapped.component(name)
-    kept = {c.name for c in component.connectors} if component is not None else set()
+    assert component is not None
+    kept = {c.name for c in component.connectors}
+    changed = set()
     for connector in element.iterfind("ssd:Connectors/ssd:Connector", NAMESPACES):
         own = replacement.fmu_name(connector.get("name", ""))
-        if own in kept:
-            connector.set("name", own)
-        else:
+        if own not in kept:
             connector.getparent().remove(connector)
+            continue
+        connector.set("name", own)
+        real = connector.find("ssc:Real", NAMESPACES)
+        unit = info.unit_of(info.variables[own])
+        if real is not None and real.get("unit") != (None if unit is None else unit.name):
+            if unit is None:
+                del real.attrib["unit"]
+            else:
+                real.set("unit", unit.name)
+            changed.add(own)
+    defined = {u.name: u for binding in component.parameter_bindings for u in binding.units}
+
+    def units(unit: str) -> Unit:
+        return defined.get(unit) or swapped.unit(unit) or Unit(unit)
+
     for binding in element.iterfind("ssd:ParameterBindings/ssd:ParameterBinding", NAMESPACES):
         prefix = binding.get("prefix", "")
         source = binding.get("source")
         if source is None:
-            _rename_parameters(binding, replacement, prefix)
+            _rename_parameters(binding, replacement, prefix, info, units)
             continue
         ssv = parse_xml(ssd_dir / source)
-        _rename_parameters(ssv, replacement, prefix)
+        _rename_parameters(ssv, replacement, prefix, info, units)
         files[source] = etree.tostring(ssv, xml_declaration=True, encoding="UTF-8")
     for events in element.iter(f"{_VC}EventTimes"):
         names = (events.get("parameters") or "").split()
@@ -71,13 +115,45 @@ def _rewrite_component(
         while node.getparent() is not element and len(node.getparent()) == 1:
             node = node.getparent()
         node.getparent().remove(node)
-    if component is not None and component.contract_names:
+    if component.contract_names:
         _annotate_contract_names(element, component)
+    return changed
+
+
+def _inverse(affine: Affine) -> Affine:
+    return IDENTITY if affine == IDENTITY else Affine(1.0 / affine.factor, -affine.offset / affine.factor)
+
+
+def _transform(
+    connection: etree._Element, swapped: System, infos: dict[str, FmuInfo], replaced: set[str]
+) -> None:
+    """The connection's whole map as its ssc:LinearTransformation, from the start connector's unit to
+    the end connector's (a replaced end's connector is in its FMU's unit now)."""
+    ends = [connection.get(a, "") for a in ("startElement", "startConnector", "endElement", "endConnector")]
+    read = next(
+        c
+        for c in swapped.connections
+        if [c.start_element, c.start_connector, c.end_element, c.end_connector] == ends
+    )
+    units = connection_units(swapped, read, infos)
+    if units is None:
+        return
+    start_fmu, start_unit, end_unit, end_fmu = units
+    into = IDENTITY if read.start_element in replaced else _named_conversion(start_fmu, start_unit)
+    out = IDENTITY if read.end_element in replaced else _named_conversion(end_unit, end_fmu)
+    whole = _inverse(into).then(connection_map(swapped, read, infos)).then(_inverse(out))
+    for old in connection.findall("ssc:LinearTransformation", NAMESPACES):
+        connection.remove(old)
+    connection.attrib.pop("suppressUnitConversion", None)
+    linear = etree.Element(
+        f"{{{NAMESPACES['ssc']}}}LinearTransformation", factor=repr(whole.factor), offset=repr(whole.offset)
+    )
+    connection.insert(0, linear)
 
 
 def _annotate_contract_names(element: etree._Element, component: Component) -> None:
-    """vc:ContractNames: the outputs our master records under the contract's names and units (other tools
-    ignore it)."""
+    """vc:ContractNames: the contract's names and units of the replacement's variables, which our
+    master records and sets them by (other tools ignore it)."""
     annotations = element.find("ssd:Annotations", NAMESPACES)
     if annotations is None:
         annotations = etree.SubElement(element, f"{{{NAMESPACES['ssd']}}}Annotations")
@@ -88,6 +164,26 @@ def _annotate_contract_names(element: etree._Element, component: Component) -> N
         etree.SubElement(outputs, f"{_VC}Name", {"variable": record.variable, "name": record.name} | unit)
 
 
+def _define_units(root: etree._Element, units: list[Unit]) -> None:
+    """ssc:Unit definitions in the SSD's ssd:Units for the units its connectors name now."""
+    container = root.find("ssd:Units", NAMESPACES)
+    if container is None:
+        container = etree.Element(f"{{{NAMESPACES['ssd']}}}Units")
+        root.find("ssd:System", NAMESPACES).addnext(container)  # ssd:Units follows ssd:System
+    known = {u.get("name") for u in container.iterfind("ssc:Unit", NAMESPACES)}
+    for unit in units:
+        if unit.name in known:
+            continue
+        known.add(unit.name)
+        element = etree.SubElement(container, f"{{{NAMESPACES['ssc']}}}Unit", name=unit.name)
+        exponents = {b: str(e) for b, e in zip(BASE_UNITS, unit.exponents) if e}
+        etree.SubElement(
+            element,
+            f"{{{NAMESPACES['ssc']}}}BaseUnit",
+            exponents | {"factor": repr(unit.factor), "offset": repr(unit.offset)},
+        )
+
+
 def write_swapped_archive(source: Path, replacements: tuple[Replacement, ...], target: Path) -> Path:
     """Write `target` (.ssp): the system at `source` (an archive, folder or .ssd) with `replacements`
     flying, each checked against its contract first (ContractMismatch: nothing written)."""
@@ -96,14 +192,20 @@ def write_swapped_archive(source: Path, replacements: tuple[Replacement, ...], t
         ssd_dir = system.ssd_path.parent
         root = parse_xml(system.ssd_path)
         by_name = {r.component: r for r in replacements}
+        infos, _ = read_fmu_infos(swapped)  # all readable: the swap checked them
         files: dict[str, bytes] = {}
         dropped = set()
+        changed: set[tuple[str, str]] = set()
         for element in root.iterfind("ssd:System/ssd:Elements/ssd:Component", NAMESPACES):
             name = element.get("name", "")
             replacement = by_name.get(name)
             if replacement is not None:
                 dropped.add(element.get("source", ""))
-                _rewrite_component(element, replacement, swapped, ssd_dir, files)
+                own = _rewrite_component(element, replacement, swapped, infos[name], ssd_dir, files)
+                changed |= {(name, connector) for connector in own}
+                info = infos[name]
+                units = [info.unit_of(info.variables[c]) for c in sorted(own)]
+                _define_units(root, [u for u in units if u is not None and u.name in info.units])
                 files[f"resources/{name}.fmu"] = replacement.fmu.read_bytes()
                 continue
             component = system.component(name)
@@ -116,6 +218,10 @@ def write_swapped_archive(source: Path, replacements: tuple[Replacement, ...], t
                 if replacement is not None:
                     attribute = f"{end}Connector"
                     connection.set(attribute, replacement.fmu_name(connection.get(attribute, "")))
+            if {
+                (connection.get(f"{e}Element"), connection.get(f"{e}Connector")) for e in ("start", "end")
+            } & changed:
+                _transform(connection, swapped, infos, set(by_name))
         still_used = {
             e.get("source") for e in root.iterfind("ssd:System/ssd:Elements/ssd:Component", NAMESPACES)
         }

@@ -29,6 +29,7 @@ from vtol_cosim.ssp.reader import (
     Connector,
     ContractName,
     ParameterBinding,
+    ParameterValue,
     System,
     Unit,
 )
@@ -141,14 +142,14 @@ def _wired(system: System, component: str, connector: str) -> list[str]:
     ]
 
 
-def bound_parameters(component: Component) -> list[tuple[str, str, ParameterBinding]]:
-    """(name, SSP type, binding) of every value the component's parameter bindings give it."""
+def bound_parameters(component: Component) -> list[tuple[str, ParameterValue, ParameterBinding]]:
+    """(name, value, binding) of every value the component's parameter bindings give it."""
     bound = []
     for binding in component.parameter_bindings:
         for value in binding.values:
             if binding.prefix and not value.name.startswith(binding.prefix):
                 continue
-            bound.append((value.name[len(binding.prefix) :], value.type_name, binding))
+            bound.append((value.name[len(binding.prefix) :], value, binding))
     return bound
 
 
@@ -190,7 +191,7 @@ def contract_problems(
                 _named_conversion(system.unit(connector.unit) or Unit(connector.unit), info.unit_of(variable))
             except UnitMismatch as error:
                 problem(f"{name}: {error} (contract unit to {fmu}'s)", name)
-    for name, type_name, binding in bound_parameters(component):
+    for name, value, binding in bound_parameters(component):
         own = replacement.fmu_name(name)
         variable = info.variables.get(own)
         place = Path(binding.place).name if binding.source is not None else "an inline parameter set"
@@ -198,8 +199,16 @@ def contract_problems(
             problem(f"{fmu} has no parameter {own}, which {place} binds", own)
         elif info.why_not_settable(own) is not None:
             problem(f"{own} {info.why_not_settable(own)} in {fmu}, but {place} binds it", own)
-        elif info.variable_type(variable) != type_name:
-            problem(f"{own} is {info.variable_type(variable)} in {fmu}; {place} binds {_a(type_name)}", own)
+        elif info.variable_type(variable) != value.type_name:
+            problem(
+                f"{own} is {info.variable_type(variable)} in {fmu}; {place} binds {_a(value.type_name)}", own
+            )
+        elif value.type_name == "Real" and value.unit is not None:
+            given = next((u for u in binding.units if u.name == value.unit), None) or system.unit(value.unit)
+            try:
+                _named_conversion(given or Unit(value.unit), info.unit_of(variable))
+            except UnitMismatch as error:
+                problem(f"{own}: {error} ({place}'s unit to {fmu}'s)", own)
     known = {c.name for c in component.connectors} | {n for n, _, _ in bound_parameters(component)}
     known |= set(parameters)
     for name, own in replacement.names:

@@ -309,11 +309,29 @@ def connection_map(system: System, connection: Connection, infos: dict[str, FmuI
     FMU output unit -> start connector unit -> (linear transformation, or unit conversion unless
     suppressed) -> end connector unit -> FMU input unit. Raises UnitMismatch.
     """
+    units = connection_units(system, connection, infos)
+    if units is None:
+        return IDENTITY
+    start_fmu, start_unit, end_unit, end_fmu = units
+    if connection.transformation is not None:
+        middle = Affine(connection.transformation.factor, connection.transformation.offset)
+    elif connection.suppress_unit_conversion:
+        middle = IDENTITY
+    else:
+        middle = _named_conversion(start_unit, end_unit)
+    return _named_conversion(start_fmu, start_unit).then(middle).then(_named_conversion(end_unit, end_fmu))
+
+
+def connection_units(
+    system: System, connection: Connection, infos: dict[str, FmuInfo]
+) -> tuple[Unit | None, Unit | None, Unit | None, Unit | None] | None:
+    """For a Real connection, the units a value goes through: the start FMU variable's, the start
+    connector's, the end connector's, the end FMU variable's; None for other types."""
     start_info, end_info = infos[connection.start_element], infos[connection.end_element]
     start_var = start_info.variables[connection.start_connector]
     end_var = end_info.variables[connection.end_connector]
     if start_info.variable_type(start_var) != "Real":
-        return IDENTITY
+        return None
     start_fmu, end_fmu = start_info.unit_of(start_var), end_info.unit_of(end_var)
     start_connector = system.component(connection.start_element).connector(connection.start_connector)
     end_connector = system.component(connection.end_element).connector(connection.end_connector)
@@ -325,15 +343,12 @@ def connection_map(system: System, connection: Connection, infos: dict[str, FmuI
             return fallback
         return system.unit(connector.unit) or Unit(connector.unit)
 
-    start_unit = connector_unit(start_connector, start_fmu)
-    end_unit = connector_unit(end_connector, end_fmu)
-    if connection.transformation is not None:
-        middle = Affine(connection.transformation.factor, connection.transformation.offset)
-    elif connection.suppress_unit_conversion:
-        middle = IDENTITY
-    else:
-        middle = _named_conversion(start_unit, end_unit)
-    return _named_conversion(start_fmu, start_unit).then(middle).then(_named_conversion(end_unit, end_fmu))
+    return (
+        start_fmu,
+        connector_unit(start_connector, start_fmu),
+        connector_unit(end_connector, end_fmu),
+        end_fmu,
+    )
 
 
 def _named_conversion(source: Unit | None, target: Unit | None) -> Affine:
