@@ -1,13 +1,16 @@
 """A swapped system as a self-contained .ssp archive, for a campaign's workers and for other tools.
 
 The archive is the source system's own files (and the FMUs an SSD folder reaches outside itself,
-as resources/<Component>.fmu) with the replaced components' entries rewritten
-in its SSD: `source` pointing at `resources/<Component>.fmu` (the replacement, whose bytes take the
-place of the original FMU), connectors and connections under the replacement's names (connectors
-the system does not wire and the replacement lacks are left out), parameter names in its
-inline sets and .ssv files renamed likewise, our step-cost figure left out, and a vc:ContractNames
-for each output our master records under the contract's name and unit. Units and everything
-else stay as they were, so libcosim runs it as it runs ours.
+as resources/<Component>.fmu) with the replaced components' entries rewritten in its SSD:
+`source` pointing at `resources/<Component>.fmu` (the replacement, whose bytes take the place of
+the original FMU), connectors and connections under the replacement's names (connectors the
+system does not wire and the replacement lacks are left out), parameter names in its inline sets
+and .ssv files renamed likewise, our step-cost figure left out, and a vc:ContractNames
+annotation with the contract's names and units our master records and sets its variables by.
+libcosim converts no units (docs/interop.md), so where the replacement's units differ from the
+contract's its connectors declare its own units, each of its connections carries the whole
+conversion as an ssc:LinearTransformation and its bound values are written in its units: our
+master and libcosim read the same numbers. Everything else stays as it was.
 """
 
 from __future__ import annotations
