@@ -9,6 +9,7 @@ conversions), under our names.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import zipfile
 from collections.abc import Callable
@@ -194,3 +195,21 @@ def test_set_and_seed_reach_renamed_parameters_by_the_contracts_names(
         )
     values = dict(plan.components[plan.index("Controller")].parameters)
     assert values["mass_nominal"] == pytest.approx(40000.0, rel=1e-15)
+
+
+def test_a_plant_calling_z_altitude_is_summarised_as_ours(
+    scenario_archive: Callable[[str], Path], fmu_path: Callable[[str], Path], tmp_path: Path
+) -> None:
+    """The flight summary reads Plant.z: it finds it under the contract's name, the same numbers."""
+    plant = edited_fmu(fmu_path("Plant"), tmp_path / "Plant.fmu", renames={"z": "altitude", "phi": "roll"})
+    spec = ScenarioSpec(scenario_archive("staggered"), stop_time=5.0, processes=1)
+    ours = run_scenario(spec)
+    theirs = run_scenario(
+        dataclasses.replace(spec, replace={"Plant": (plant, {"z": "altitude", "phi": "roll"})})
+    )
+    assert theirs.summary is not None and ours.summary is not None
+    timings = {"wall_time": 0.0, "real_time_factor": 0.0}
+    assert dataclasses.replace(theirs.summary, **timings) == dataclasses.replace(ours.summary, **timings)
+    assert theirs.result is not None and ours.result is not None
+    assert theirs.result.columns == ours.result.columns
+    np.testing.assert_array_equal(theirs.result.values, ours.result.values)
