@@ -294,6 +294,10 @@ def _refusals(tmp_path: Path, fmu_path: Callable[[str], Path]) -> dict[str, tupl
             "Controller.fmu has no input pitch (for theta) [rad], wired from Plant.theta",
         ),
         "map without replace": (["--replace-map", "theta=pitch"], "say which component"),
+        "map: to a misfit": (  # phi_setpoint is recorded only, but mapped it must fit
+            [mine, "--replace-map", "phi_setpoint=theta"],
+            "theta is an input in Controller.fmu; the contract needs an output",
+        ),
         "map: a name twice": (
             [mine, "--replace-map", "theta=pitch", "--replace-map", "theta=tilt"],
             "--replace-map Controller: theta is mapped twice (pitch and tilt)",
@@ -320,6 +324,7 @@ def _refusals(tmp_path: Path, fmu_path: Callable[[str], Path]) -> dict[str, tupl
         "map: no such contract name",
         "map: no such variable of yours",
         "map without replace",
+        "map: to a misfit",
         "map: a name twice",
         "map: one of yours for two",
     ],

@@ -166,14 +166,17 @@ def contract_problems(
     def problem(message: str, variable: str) -> None:
         problems.append(Problem(message, None, replacement.element, f"{replacement.component}.{variable}"))
 
+    mapped = dict(replacement.names)
     for connector in component.connectors:
         peers = _wired(system, component.name, connector.name)
-        if not peers:
-            continue
+        if not peers and connector.name not in mapped:
+            continue  # recorded only: kept where the FMU has it alike
         name = replacement.fmu_name(connector.name)
         shown = name if name == connector.name else f"{name} (for {connector.name})"
         role = f"{connector.kind} {shown}" + (f" [{connector.unit}]" if connector.unit else "")
-        wired = f"wired {'from' if connector.kind == 'input' else 'to'} {', '.join(peers)}"
+        wired = (
+            f"wired {'from' if connector.kind == 'input' else 'to'} {', '.join(peers)}" if peers else "mapped"
+        )
         variable = info.variables.get(name)
         if variable is None:
             problem(f"{fmu} has no {role}, {wired}", name)
