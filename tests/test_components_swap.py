@@ -14,6 +14,7 @@ from vtol_cosim.cli import main
 from vtol_cosim.components.archive import write_swapped_archive
 from vtol_cosim.components.options import replacements_of
 from vtol_cosim.components.swap import ContractMismatch, Replacement, replace_components
+from vtol_cosim.errors import ConfigurationError
 from vtol_cosim.plan.checks import connection_map, read_fmu_infos
 from vtol_cosim.ssp.reader import open_system
 
@@ -184,12 +185,14 @@ def test_swapped_archive_holds_the_replacement_under_its_names(
     np.testing.assert_array_equal(_fly(archive)["Plant.z"], _fly(scenario_archive("calm"))["Plant.z"])
 
 
-def test_an_fmi3_controller_flies_in_the_fmi2_system(
-    scenario_archive: Callable[[str], Path], fmu3_path: Callable[[str], Path]
+@pytest.mark.parametrize("role", ["Controller", "Plant", "Wind", "Trajectory", "PayloadRelease"])
+def test_an_fmi3_component_flies_in_the_fmi2_system(
+    role: str, scenario_archive: Callable[[str], Path], fmu3_path: Callable[[str], Path]
 ) -> None:
-    swapped = _fly(scenario_archive("calm"), replace={"Controller": fmu3_path("Controller")})
+    swapped = _fly(scenario_archive("calm"), replace={role: fmu3_path(role)})
     ours = _fly(scenario_archive("calm"))
-    for name in ("Plant.z", "Plant.theta", "Controller.omega1"):
+    assert swapped.keys() == ours.keys()
+    for name in ("Plant.z", "Plant.theta", "Controller.omega1", "Wind.wind_x", "PayloadRelease.mass"):
         np.testing.assert_array_equal(swapped[name], ours[name], err_msg=name)
 
 
@@ -344,3 +347,9 @@ def test_what_a_user_may_get_wrong_is_refused_in_one_line_before_anything_flies(
     err = capsys.readouterr().err
     assert len(err.splitlines()) == 1 and expected in err, err
     assert not out.exists()
+
+
+def test_the_python_api_refuses_what_it_cannot_read(scenario_archive: Callable[[str], Path]) -> None:
+    for replace in ({"Controller": 42}, [("Controller", "c.fmu")], {"Controller": ("c.fmu", "theta")}):
+        with pytest.raises(ConfigurationError, match="expected"):
+            run_scenario(ScenarioSpec(scenario_archive("calm"), stop_time=1.0, replace=replace))  # type: ignore[arg-type]

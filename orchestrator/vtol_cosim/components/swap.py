@@ -75,6 +75,10 @@ def as_replacements(replace: ReplaceSpec | Iterable[Replacement]) -> tuple[Repla
         items = [_replacement(str(name), value) for name, value in replace.items()]
     else:
         items = list(replace)
+        if not all(isinstance(item, Replacement) for item in items):
+            raise ConfigurationError(
+                'expected {"COMPONENT": path} or {"COMPONENT": (path, {name: yours})}', element="replace"
+            )
     out = [dataclasses.replace(item, fmu=Path(item.fmu).expanduser().absolute()) for item in items]
     names = [r.component for r in out]
     twice = next((n for k, n in enumerate(names) if n in names[:k]), None)
