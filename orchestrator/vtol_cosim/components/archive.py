@@ -206,9 +206,9 @@ def write_swapped_archive(source: Path, replacements: tuple[Replacement, ...], t
                 dropped.add(element.get("source", ""))
                 own = _rewrite_component(element, replacement, swapped, infos[name], ssd_dir, files)
                 changed |= {(name, connector) for connector in own}
-                info = infos[name]
-                units = [info.unit_of(info.variables[c]) for c in sorted(own)]
-                _define_units(root, [u for u in units if u is not None and u.name in info.units])
+                fmu_info = infos[name]
+                units = [fmu_info.unit_of(fmu_info.variables[c]) for c in sorted(own)]
+                _define_units(root, [u for u in units if u is not None and u.name in fmu_info.units])
                 files[f"resources/{name}.fmu"] = replacement.fmu.read_bytes()
                 continue
             component = system.component(name)

@@ -281,16 +281,17 @@ def _contract_names(
         if name != connector.name or (connector.unit and unit is not None and unit.name != connector.unit):
             named.append(ContractName(name, connector.name, connector.unit))
     ours = our_fmu(component)
-    for parameter in [] if ours is None else ours.by_causality("parameter"):
+    if ours is None:
+        return tuple(named)
+    for parameter in ours.by_causality("parameter"):
         name = replacement.fmu_name(parameter.name)
         variable = info.variables.get(name)
         if variable is None or variable.causality != "parameter":
             continue
-        unit = _parameter_unit(ours.unit_of(parameter), info.unit_of(variable))
-        if info.variable_type(variable) != "Real":
-            unit = None
-        if name != parameter.name or unit is not None:
-            named.append(ContractName(name, parameter.name, unit))
+        real = info.variable_type(variable) == "Real"
+        given_in = _parameter_unit(ours.unit_of(parameter), info.unit_of(variable)) if real else None
+        if name != parameter.name or given_in is not None:
+            named.append(ContractName(name, parameter.name, given_in))
     return tuple(named)
 
 
