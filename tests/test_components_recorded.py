@@ -213,3 +213,20 @@ def test_a_plant_calling_z_altitude_is_summarised_as_ours(
     assert theirs.result is not None and ours.result is not None
     assert theirs.result.columns == ours.result.columns
     np.testing.assert_array_equal(theirs.result.values, ours.result.values)
+
+
+def test_a_campaign_varies_and_seeds_a_renamed_wind_by_the_contracts_names(
+    fmu_path: Callable[[str], Path], tmp_path: Path
+) -> None:
+    wind = edited_fmu(fmu_path("Wind"), tmp_path / "Wind.fmu", renames={"W20": "gust20", "seed": "rng"})
+    common = ["campaign", "calm", "--runs", "1", "--stop", "5", "--workers", "1", "--vary", "Wind.W20=0,15"]
+    renamed = ["--replace", f"Wind={wind}", "--replace-map", "W20=gust20", "--replace-map", "seed=rng"]
+    assert main([*common, "--out", str(tmp_path / "ours")]) == 0
+    assert main([*common, "--out", str(tmp_path / "theirs"), *renamed]) == 0
+    ours, theirs = (
+        pq.read_table(tmp_path / d / "runs.parquet").to_pandas().sort_values("run_id")
+        for d in ("ours", "theirs")
+    )
+    assert list(theirs["status"]) == ["ok", "ok"]
+    np.testing.assert_array_equal(theirs["tracking_rmse"], ours["tracking_rmse"])
+    assert theirs["tracking_rmse"].nunique() == 2  # the two gust levels flown apart

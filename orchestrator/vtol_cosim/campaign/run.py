@@ -68,17 +68,22 @@ def _check_variation(system, variation: Variation) -> str:
         known = ", ".join(c.name for c in system.components)
         raise ConfigurationError(f"no component '{variation.component}' (components: {known})", **place)
     info = read_fmu_info(component.fmu_path)
-    variable = info.variables.get(variation.parameter)
+    name = component.variable_of(variation.parameter)  # a swapped-in FMU's, by its contract's name
+    variable = info.variables.get(name)
     if variable is None or variable.causality != "parameter":
         raise ConfigurationError(f"{variation.component} has no parameter '{variation.parameter}'", **place)
-    for value in variation.values:
+    named = component.contract_name(variation.parameter)
+    converted = named is not None and named.unit is not None  # the flight converts and checks those
+    for value in () if converted else variation.values:
         try:
-            outside = check_range(info, variation.parameter, coerce(value, info.variable_type(variable)))
+            outside = check_range(info, name, coerce(value, info.variable_type(variable)))
         except ValueError as error:
             raise ConfigurationError(f"bad value: {error}", **place) from None
         if outside:
             raise ConfigurationError(outside, **place)
     unit = info.unit_of(variable)
+    if converted:
+        return named.unit
     return "" if unit is None else unit.name
 
 
