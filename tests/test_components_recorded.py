@@ -224,7 +224,7 @@ def test_a_campaign_varies_and_seeds_a_renamed_wind_by_the_contracts_names(
     assert main([*common, "--out", str(tmp_path / "ours")]) == 0
     assert main([*common, "--out", str(tmp_path / "theirs"), *renamed]) == 0
     ours, theirs = (
-        pq.read_table(tmp_path / d / "runs.parquet").to_pandas().sort_values("run_id")
+        pq.read_table(tmp_path / d / "runs.parquet").to_pandas().sort_values("Wind.W20")
         for d in ("ours", "theirs")
     )
     assert list(theirs["status"]) == ["ok", "ok"]

@@ -23,7 +23,7 @@ from lxml import etree
 
 from vtol_cosim.components.swap import Replacement, replace_components
 from vtol_cosim.outputs.files import atomic_file
-from vtol_cosim.plan.checks import _named_conversion, connection_map, connection_units, read_fmu_infos
+from vtol_cosim.plan.checks import connection_map, connection_units, named_conversion, read_fmu_infos
 from vtol_cosim.plan.model_description import FmuInfo
 from vtol_cosim.plan.units import IDENTITY, Affine
 from vtol_cosim.ssp.reader import (
@@ -60,7 +60,7 @@ def _rename_parameters(
         if real is None or variable is None or real.get("unit") is None:
             continue
         target = info.unit_of(variable)
-        convert = _named_conversion(units(real.get("unit", "")), target)
+        convert = named_conversion(units(real.get("unit", "")), target)
         if convert != IDENTITY and target is not None:
             real.set("value", repr(convert(float(real.get("value", "nan")))))
             real.set("unit", target.name)
@@ -142,8 +142,8 @@ def _transform(
     if units is None:
         return
     start_fmu, start_unit, end_unit, end_fmu = units
-    into = IDENTITY if read.start_element in replaced else _named_conversion(start_fmu, start_unit)
-    out = IDENTITY if read.end_element in replaced else _named_conversion(end_unit, end_fmu)
+    into = IDENTITY if read.start_element in replaced else named_conversion(start_fmu, start_unit)
+    out = IDENTITY if read.end_element in replaced else named_conversion(end_unit, end_fmu)
     whole = _inverse(into).then(connection_map(swapped, read, infos)).then(_inverse(out))
     for old in connection.findall("ssc:LinearTransformation", NAMESPACES):
         connection.remove(old)

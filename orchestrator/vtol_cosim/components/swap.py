@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from vtol_cosim.errors import ConfigurationError, Problem, ValidationError
-from vtol_cosim.plan.checks import _named_conversion
+from vtol_cosim.plan.checks import named_conversion
 from vtol_cosim.plan.model_description import FmuInfo, read_fmu_info
 from vtol_cosim.plan.units import IDENTITY, UnitMismatch, conversion
 from vtol_cosim.ssp.reader import (
@@ -195,7 +195,7 @@ def contract_problems(
             continue
         if type_name == "Real" and connector.unit is not None:
             try:
-                _named_conversion(system.unit(connector.unit) or Unit(connector.unit), info.unit_of(variable))
+                named_conversion(system.unit(connector.unit) or Unit(connector.unit), info.unit_of(variable))
             except UnitMismatch as error:
                 problem(f"{name}: {error} (contract unit to {fmu}'s)", name)
     for name, value, binding in bound_parameters(component):
@@ -213,7 +213,7 @@ def contract_problems(
         elif value.type_name == "Real" and value.unit is not None:
             given = next((u for u in binding.units if u.name == value.unit), None) or system.unit(value.unit)
             try:
-                _named_conversion(given or Unit(value.unit), info.unit_of(variable))
+                named_conversion(given or Unit(value.unit), info.unit_of(variable))
             except UnitMismatch as error:
                 problem(f"{own}: {error} ({place}'s unit to {fmu}'s)", own)
     known = {c.name for c in component.connectors} | {n for n, _, _ in bound_parameters(component)}
@@ -253,7 +253,7 @@ def _fits(system: System, connector: Connector, info: FmuInfo, name: str) -> boo
     if connector.unit is None or connector.type_name != "Real":
         return True
     try:
-        _named_conversion(system.unit(connector.unit) or Unit(connector.unit), info.unit_of(variable))
+        named_conversion(system.unit(connector.unit) or Unit(connector.unit), info.unit_of(variable))
     except UnitMismatch:
         return False
     return True

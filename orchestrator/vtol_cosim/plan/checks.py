@@ -248,7 +248,7 @@ def parameter_values(
             value = parameter.value
             if type_name == "Real" and parameter.unit is not None:
                 try:
-                    value = _named_conversion(
+                    value = named_conversion(
                         _binding_unit(binding, system, parameter.unit), info.unit_of(variable)
                     )(value)
                 except UnitMismatch as error:
@@ -318,8 +318,8 @@ def connection_map(system: System, connection: Connection, infos: dict[str, FmuI
     elif connection.suppress_unit_conversion:
         middle = IDENTITY
     else:
-        middle = _named_conversion(start_unit, end_unit)
-    return _named_conversion(start_fmu, start_unit).then(middle).then(_named_conversion(end_unit, end_fmu))
+        middle = named_conversion(start_unit, end_unit)
+    return named_conversion(start_fmu, start_unit).then(middle).then(named_conversion(end_unit, end_fmu))
 
 
 def connection_units(
@@ -351,7 +351,9 @@ def connection_units(
     )
 
 
-def _named_conversion(source: Unit | None, target: Unit | None) -> Affine:
+def named_conversion(source: Unit | None, target: Unit | None) -> Affine:
+    """The map from values in `source` to values in `target`, units known by name (the same name:
+    none); UnitMismatch for a unit with no definition or of another dimension."""
     if source is None or target is None or source.name == target.name:
         return IDENTITY
     undefined = [
@@ -400,7 +402,7 @@ def _check_connectors(system: System, component: Component, info: FmuInfo, probl
             )
         if connector.unit is not None:
             try:
-                _named_conversion(system.unit(connector.unit) or Unit(connector.unit), info.unit_of(variable))
+                named_conversion(system.unit(connector.unit) or Unit(connector.unit), info.unit_of(variable))
             except UnitMismatch as error:
                 problems.append(Problem(f"{error} (FMU unit)", **place))
 
@@ -447,7 +449,7 @@ def _to_system_unit(system: System, info: FmuInfo, variable, unit: str | None, b
     if unit is None or info.variable_type(variable) != "Real":
         return IDENTITY
     ends = (info.unit_of(variable), system.unit(unit) or info.units.get(unit) or Unit(unit))
-    return _named_conversion(*(ends[::-1] if back else ends))
+    return named_conversion(*(ends[::-1] if back else ends))
 
 
 _ENDS = (("start", "output"), ("end", "input"))
