@@ -1,4 +1,5 @@
-"""The swap: a replacement checked against its contract, then flown under its own names."""
+"""The swap: a replacement checked against its contract, flown under its own names, recorded
+under the contract's; what a user may get wrong, refused in one line."""
 
 from __future__ import annotations
 

@@ -3,12 +3,15 @@
 `replace_components(system, replacements)` is a function from a read System to a new one: the
 replaced component flies the given FMU (any co-simulation FMU of FMI 1.0, 2.0 or 3.0), its
 connectors, connections, parameter bindings and event-time parameters renamed where the
-replacement's names differ (`Replacement.names`). Before anything else it checks the replacement
-against what the system asks of that component (`contract_problems`): every connector the system
-wires to it, by name, causality, type and unit (converted as SSP converts them, from the
-connector's unit to the FMU's: an error where they cannot convert), and every parameter the
-system's bindings give it. Each mismatch is one Problem; any of them refuses the swap
-(ContractMismatch, a ValidationError: exit 2), so nothing flies.
+replacement's names differ (`Replacement.names`), and the contract's names and units of its
+outputs and parameters kept (`Component.contract_names`): its results are recorded, and its
+parameters set, by the contract's names. Before anything else it checks the replacement against
+what the system asks of that component (`contract_problems`): every connector the system wires to
+it (or the names map names), by name, causality, type and unit (converted as SSP converts them,
+from the connector's unit to the FMU's: an error where they cannot convert), and every parameter
+the system's bindings give it, with its unit. Each mismatch is one Problem; any of them, or an
+FMU that cannot be used at all, refuses the swap (ContractMismatch, a ValidationError: exit 2),
+so nothing flies.
 """
 
 from __future__ import annotations
