@@ -230,3 +230,20 @@ def test_a_campaign_varies_and_seeds_a_renamed_wind_by_the_contracts_names(
     assert list(theirs["status"]) == ["ok", "ok"]
     np.testing.assert_array_equal(theirs["tracking_rmse"], ours["tracking_rmse"])
     assert theirs["tracking_rmse"].nunique() == 2  # the two gust levels flown apart
+
+
+def test_a_branching_campaign_flies_a_replacement_without_state_from_0(twin: Path, tmp_path: Path) -> None:
+    """The twin cannot save its state (pythonfmu's default): --branch flies each flight whole, the
+    same rows as our branching campaign's."""
+    common = ["campaign", "staggered", "--runs", "1", "--stop", "50", "--workers", "1", "--branch"]
+    common += ["--vary", "PayloadRelease.t_release_left=40,45"]
+    assert main([*common, "--out", str(tmp_path / "ours")]) == 0
+    assert main([*common, "--out", str(tmp_path / "twin"), "--replace", f"Trajectory={twin}", *MAP]) == 0
+    ours, theirs = (
+        pq.read_table(tmp_path / d / "runs.parquet").to_pandas().sort_values("PayloadRelease.t_release_left")
+        for d in ("ours", "twin")
+    )
+    assert list(theirs["status"]) == ["ok", "ok"]
+    np.testing.assert_allclose(
+        theirs["release1_excursion"], ours["release1_excursion"], rtol=0, atol=ROUNDING
+    )

@@ -30,6 +30,7 @@ from vtol_cosim.campaign.host import RECYCLE_AFTER, FlightHost
 from vtol_cosim.campaign.runner import _snapshot, check_timeout, fly_in_host, on_hosts
 from vtol_cosim.campaign.spec import Flight
 from vtol_cosim.errors import ConfigurationError, VtolCosimError
+from vtol_cosim.master.checkpoint import require_state_support
 from vtol_cosim.plan.resolve import make_plan
 from vtol_cosim.ssp.reader import open_system
 
@@ -62,11 +63,16 @@ class _Prefix:
     events: dict[str, float]
 
 
-def _prefixes(flights: Sequence[Flight], archive: Path) -> tuple[dict[str, _Prefix], float, float]:
-    """Each flight's prefix, and the grid's start and step."""
+def _prefixes(flights: Sequence[Flight], archive: Path) -> tuple[dict[str, _Prefix], float, float] | None:
+    """Each flight's prefix, and the grid's start and step; None if an FMU cannot save its state."""
     with open_system(archive) as system:
         grid = time_grid(system, ScenarioSpec(archive, stop_time=flights[0].stop_time))
-        base = {f"{e.component}.{e.parameter}": e.time for e in make_plan(system).events}
+        plan = make_plan(system)
+        try:
+            require_state_support(plan)
+        except ConfigurationError:  # e.g. a swapped-in FMU without canSerializeFMUstate
+            return None
+        base = {f"{e.component}.{e.parameter}": e.time for e in plan.events}
         event_names = {f"{c.name}.{p}" for c in system.components for p in c.event_parameters}
     prefixes = {}
     for flight in flights:
@@ -101,7 +107,10 @@ def plan_branches(flights: Sequence[Flight], archive: Path) -> list[Branch]:
     """The flights as a tree, each parent before its children (see the module docstring)."""
     if not flights:
         return []
-    prefixes, start, step = _prefixes(flights, archive)
+    found = _prefixes(flights, archive)
+    if found is None:  # no checkpoints: each flight flies from 0, the same rows
+        return [Branch(f) for f in flights]
+    prefixes, start, step = found
 
     def lateness(flight: Flight) -> list[float]:
         return sorted(prefixes[flight.run_id].events.values(), reverse=True)
