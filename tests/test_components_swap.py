@@ -228,7 +228,10 @@ def test_validate_and_swap_commands(
     assert main(["validate", archive, "--replace", f"Controller={fmu_path('Wind')}"]) == 2
     lines = capsys.readouterr().out.splitlines()
     assert lines[0] == "--replace Controller: 'Controller.x': Wind.fmu has no input x [m], wired from Plant.x"
-    assert lines[-1].endswith(": 26 errors (--replace against the contract)") and len(lines) == 27
+    assert len(lines) == 27 and lines[-1].endswith(
+        ": 26 errors (--replace against the contract; --replace-map NAME=YOURS where your FMU calls a "
+        "variable otherwise)"
+    )
     mine = tmp_path / "Mine.fmu"
     mine.write_bytes(fmu_path("Controller").read_bytes())
     assert main(["validate", archive, "--replace", f"Controller={mine}"]) == 0

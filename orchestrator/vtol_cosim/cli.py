@@ -225,7 +225,8 @@ def _validate(args: argparse.Namespace) -> int:
         except ContractMismatch as mismatch:  # one line per mismatch with the contract
             for problem in mismatch.problems:
                 print(one_line(str(problem)))
-            print(one_line(f"{path}: {len(mismatch.problems)} errors (--replace against the contract)"))
+            why = "; ".join(filter(None, ("--replace against the contract", mismatch.hint)))
+            print(one_line(f"{path}: {len(mismatch.problems)} errors ({why})"))
             return EXIT_BAD_INPUT
         infos, read_problems = read_fmu_infos(system)
         found = read_problems + check_system(system, infos) + content_problems(infos, system.display)

@@ -120,8 +120,10 @@ class ContractMismatch(ValidationError):
         (first, items), *others = groups.items()  # the error's element names the first
         texts = [_group_text(items), *(f"{element}: {_group_text(more)}" for element, more in others)]
         missing = any(_MISSING.search(p.message) for p in self.problems)
-        hint = " (--replace-map NAME=YOURS where your FMU calls a variable otherwise)" if missing else ""
-        ConfigurationError.__init__(self, "; ".join(texts) + hint, element=first)
+        self.hint = "--replace-map NAME=YOURS where your FMU calls a variable otherwise" if missing else ""
+        ConfigurationError.__init__(
+            self, "; ".join(texts) + (f" ({self.hint})" if missing else ""), element=first
+        )
 
 
 def _group_text(problems: list[Problem]) -> str:
