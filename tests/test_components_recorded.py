@@ -247,3 +247,26 @@ def test_a_branching_campaign_flies_a_replacement_without_state_from_0(twin: Pat
     np.testing.assert_allclose(
         theirs["release1_excursion"], ours["release1_excursion"], rtol=0, atol=ROUNDING
     )
+
+
+def test_the_archive_defines_the_units_its_connectors_name_now() -> None:
+    """In the SSD's ssd:Units, which follows ssd:System (or ssd:Enumerations) where it had none."""
+    from lxml import etree
+    from vtol_cosim.components.archive import _define_units
+    from vtol_cosim.ssp.reader import NAMESPACES, Unit
+
+    ssd, ssc = NAMESPACES["ssd"], NAMESPACES["ssc"]
+    root = etree.fromstring(
+        f'<ssd:SystemStructureDescription xmlns:ssd="{ssd}" xmlns:ssc="{ssc}"><ssd:System name="s"/>'
+        "<ssd:Enumerations/><ssd:DefaultExperiment/></ssd:SystemStructureDescription>"
+    )
+    cm = Unit("cm", (0, 1, 0, 0, 0, 0, 0, 0), 0.01, 0.0)
+    _define_units(root, [cm, cm])
+    assert [etree.QName(e).localname for e in root] == [
+        "System",
+        "Enumerations",
+        "Units",
+        "DefaultExperiment",
+    ]
+    (unit,) = root.find("ssd:Units", NAMESPACES)
+    assert unit.get("name") == "cm" and unit[0].attrib == {"m": "1", "factor": "0.01", "offset": "0.0"}

@@ -172,7 +172,8 @@ def _define_units(root: etree._Element, units: list[Unit]) -> None:
     container = root.find("ssd:Units", NAMESPACES)
     if container is None:
         container = etree.Element(f"{{{NAMESPACES['ssd']}}}Units")
-        root.find("ssd:System", NAMESPACES).addnext(container)  # ssd:Units follows ssd:System
+        before = root.find("ssd:Enumerations", NAMESPACES)  # ssd:Units follows them, or ssd:System
+        (root.find("ssd:System", NAMESPACES) if before is None else before).addnext(container)
     known = {u.get("name") for u in container.iterfind("ssc:Unit", NAMESPACES)}
     for unit in units:
         if unit.name in known:
