@@ -1,4 +1,5 @@
-"""The swap: a replacement checked against its contract, then flown under its own names."""
+"""The swap: a replacement checked against its contract, flown under its own names, recorded
+under the contract's; what a user may get wrong, refused in one line."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from vtol_cosim.cli import main
 from vtol_cosim.components.archive import write_swapped_archive
 from vtol_cosim.components.options import replacements_of
 from vtol_cosim.components.swap import ContractMismatch, Replacement, replace_components
+from vtol_cosim.errors import ConfigurationError
 from vtol_cosim.plan.checks import connection_map, read_fmu_infos
 from vtol_cosim.ssp.reader import open_system
 
@@ -52,8 +54,9 @@ def test_renamed_variables_fly_through_replace_map(
     mapped = replacements_of([f"Controller={renamed}"], ["theta=pitch", "Controller.omega1=rotor1"])
     swapped = _fly(scenario_archive("calm"), replace={"Controller": mapped[0]})
     ours = _fly(scenario_archive("calm"))
-    np.testing.assert_array_equal(swapped["Plant.z"], ours["Plant.z"])
-    np.testing.assert_array_equal(swapped["Controller.rotor1"], ours["Controller.omega1"])
+    assert swapped.keys() == ours.keys()  # recorded under the contract's names
+    for name in ours:
+        np.testing.assert_array_equal(swapped[name], ours[name], err_msg=name)
     python_form = {"Controller": (renamed, {"theta": "pitch", "omega1": "rotor1"})}  # the API's own form
     np.testing.assert_array_equal(
         _fly(scenario_archive("calm"), replace=python_form)["Plant.z"], ours["Plant.z"]
@@ -183,12 +186,14 @@ def test_swapped_archive_holds_the_replacement_under_its_names(
     np.testing.assert_array_equal(_fly(archive)["Plant.z"], _fly(scenario_archive("calm"))["Plant.z"])
 
 
-def test_an_fmi3_controller_flies_in_the_fmi2_system(
-    scenario_archive: Callable[[str], Path], fmu3_path: Callable[[str], Path]
+@pytest.mark.parametrize("role", ["Controller", "Plant", "Wind", "Trajectory", "PayloadRelease"])
+def test_an_fmi3_component_flies_in_the_fmi2_system(
+    role: str, scenario_archive: Callable[[str], Path], fmu3_path: Callable[[str], Path]
 ) -> None:
-    swapped = _fly(scenario_archive("calm"), replace={"Controller": fmu3_path("Controller")})
+    swapped = _fly(scenario_archive("calm"), replace={role: fmu3_path(role)})
     ours = _fly(scenario_archive("calm"))
-    for name in ("Plant.z", "Plant.theta", "Controller.omega1"):
+    assert swapped.keys() == ours.keys()
+    for name in ("Plant.z", "Plant.theta", "Controller.omega1", "Wind.wind_x", "PayloadRelease.mass"):
         np.testing.assert_array_equal(swapped[name], ours[name], err_msg=name)
 
 
@@ -223,7 +228,10 @@ def test_validate_and_swap_commands(
     assert main(["validate", archive, "--replace", f"Controller={fmu_path('Wind')}"]) == 2
     lines = capsys.readouterr().out.splitlines()
     assert lines[0] == "--replace Controller: 'Controller.x': Wind.fmu has no input x [m], wired from Plant.x"
-    assert lines[-1].endswith(": 26 errors (--replace against the contract)") and len(lines) == 27
+    assert len(lines) == 27 and lines[-1].endswith(
+        ": 26 errors (--replace against the contract; --replace-map NAME=YOURS where your FMU calls a "
+        "variable otherwise)"
+    )
     mine = tmp_path / "Mine.fmu"
     mine.write_bytes(fmu_path("Controller").read_bytes())
     assert main(["validate", archive, "--replace", f"Controller={mine}"]) == 0
@@ -254,3 +262,98 @@ def test_an_ssd_folder_reaching_outside_itself_is_packed_whole(
     mine.write_bytes(fmu_path("Controller").read_bytes())
     packed = write_swapped_archive(folder, (Replacement("Controller", mine),), tmp_path / "p.ssp")
     np.testing.assert_array_equal(_fly(packed)["Plant.z"], _fly(scenario_archive("calm"))["Plant.z"])
+
+
+def _refusals(tmp_path: Path, fmu_path: Callable[[str], Path]) -> dict[str, tuple[list[str], str]]:
+    """What a user may get wrong: the --replace arguments, and what the one-line error says."""
+    ours = fmu_path("Controller")
+    (tmp_path / "text.fmu").write_text("not a zip", encoding="utf-8")
+    exchange = edited_fmu(ours, tmp_path / "Exchange.fmu", model_exchange=True)
+    integer = edited_fmu(ours, tmp_path / "Int.fmu", types={"theta": "Integer"})
+    output = edited_fmu(ours, tmp_path / "Out.fmu", causality={"theta": "output"})
+    wind = edited_fmu(fmu_path("Wind"), tmp_path / "Wind.fmu", units={"W20": "rad"})
+    mine = f"Controller={ours}"
+    return {
+        "missing": ([f"Controller={tmp_path / 'none.fmu'}"], "none.fmu: FMU not found"),
+        "folder": ([f"Controller={tmp_path}"], "is a folder, not an FMU file"),
+        "not a zip": ([f"Controller={tmp_path / 'text.fmu'}"], "text.fmu: not a valid FMU (a zip archive"),
+        "model exchange": (
+            [f"Controller={exchange}"],
+            "not a co-simulation FMU (model exchange only); the master runs co-simulation FMUs",
+        ),
+        "Integer for Real": (
+            [f"Controller={integer}"],
+            "theta is Integer in Int.fmu; the contract needs Real",
+        ),
+        "causality": ([f"Controller={output}"], "theta is an output in Out.fmu; the contract needs an input"),
+        "twice": ([mine, "--replace", mine], "--replace Controller: Controller is replaced twice"),
+        "bound value's unit": (
+            [f"Wind={wind}"],
+            "W20: unit 'm/s' (m.s-1) cannot convert to 'rad' (rad) (Wind.ssv's unit to Wind.fmu's)",
+        ),
+        "no such component": ([f"Autopilot={ours}"], "no component Autopilot to replace (components: "),
+        "map: no such contract name": (
+            [mine, "--replace-map", "thetaa=theta"],
+            "--replace-map thetaa=theta: Controller has no connector or bound parameter thetaa",
+        ),
+        "map: no such variable of yours": (
+            [mine, "--replace-map", "theta=pitch"],
+            "Controller.fmu has no input pitch (for theta) [rad], wired from Plant.theta",
+        ),
+        "map without replace": (["--replace-map", "theta=pitch"], "say which component"),
+        "map: to a misfit": (  # phi_setpoint is recorded only, but mapped it must fit
+            [mine, "--replace-map", "phi_setpoint=theta"],
+            "theta is an input in Controller.fmu; the contract needs an output",
+        ),
+        "map: a name twice": (
+            [mine, "--replace-map", "theta=pitch", "--replace-map", "theta=tilt"],
+            "--replace-map Controller: theta is mapped twice (pitch and tilt)",
+        ),
+        "map: one of yours for two": (
+            [mine, "--replace-map", "theta=pitch", "--replace-map", "phi=pitch"],
+            "--replace-map Controller: pitch stands for two of the contract's names (theta and phi)",
+        ),
+    }
+
+
+@pytest.mark.parametrize(
+    "case",
+    [
+        "missing",
+        "folder",
+        "not a zip",
+        "model exchange",
+        "Integer for Real",
+        "causality",
+        "twice",
+        "bound value's unit",
+        "no such component",
+        "map: no such contract name",
+        "map: no such variable of yours",
+        "map without replace",
+        "map: to a misfit",
+        "map: a name twice",
+        "map: one of yours for two",
+    ],
+)
+def test_what_a_user_may_get_wrong_is_refused_in_one_line_before_anything_flies(
+    case: str,
+    scenario_archive: Callable[[str], Path],
+    fmu_path: Callable[[str], Path],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    arguments, expected = _refusals(tmp_path, fmu_path)[case]
+    if arguments[0] != "--replace-map":
+        arguments = ["--replace", *arguments]
+    out = tmp_path / "out"
+    assert main(["run", str(scenario_archive("calm")), "--out", str(out), "--stop", "1", *arguments]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and expected in err, err
+    assert not out.exists()
+
+
+def test_the_python_api_refuses_what_it_cannot_read(scenario_archive: Callable[[str], Path]) -> None:
+    for replace in ({"Controller": 42}, [("Controller", "c.fmu")], {"Controller": ("c.fmu", "theta")}):
+        with pytest.raises(ConfigurationError, match="expected"):
+            run_scenario(ScenarioSpec(scenario_archive("calm"), stop_time=1.0, replace=replace))  # type: ignore[arg-type]

@@ -317,7 +317,7 @@ def _value_conversion(source: Unit | None, target: Unit | None) -> Affine:
                 f"value in '{source.name}' for a variable without a unit (the value cannot be converted)"
             )
         return IDENTITY
-    return _named_conversion(source, target)
+    return named_conversion(source, target)
 
 
 def _targets(
@@ -404,10 +404,11 @@ def parameter_values(
                 if value is not None:
                     values[name] = value
     for override in overrides:
-        parameter = override.variable_of(component.name)
-        if parameter is None:
+        given = override.variable_of(component.name)
+        if given is None:
             continue
         place = {"element": override.element, "variable": override.name}
+        parameter = component.variable_of(given)  # a swapped-in FMU's by its contract's name
         if parameter not in info.variables:
             problems.append(Problem(_no_such_parameter(component.name, info, parameter), **place))
             continue
@@ -419,7 +420,10 @@ def parameter_values(
         type_name = info.variable_type(variable)
         try:
             value = coerce(override.value, type_name)
-        except ValueError as error:
+            named = component.contract_name(given)
+            if named is not None and type_name == "Real":  # given in the contract's unit
+                value = _to_system_unit(system, info, variable, named.unit, back=True)(float(value))
+        except (ValueError, UnitMismatch) as error:
             problems.append(Problem(f"bad value for {_a(type_name)} parameter: {error}", **place))
             continue
         out_of_range = check_range(info, parameter, value)
@@ -458,7 +462,7 @@ def connection_map(system: System, connection: Connection, infos: dict[str, FmuI
     start_fmu = start_info.unit_of(start_var)
     start_connector = system.component(connection.start_element).connector(connection.start_connector)
     start_unit = _connector_unit(system, None if start_connector is None else start_connector.unit, start_fmu)
-    return _path_map(system, _named_conversion(start_fmu, start_unit), start_unit, connection, end_info)
+    return _path_map(system, named_conversion(start_fmu, start_unit), start_unit, connection, end_info)
 
 
 def _connector_unit(system: System, unit: str | None, fallback: Unit | None) -> Unit | None:
@@ -487,15 +491,39 @@ def _path_map(
         hops.append((passage.transformation, passage.suppress_unit_conversion))
     units.append(end_unit)
     for (transformation, suppressed), (before, after) in zip(hops, zip(units, units[1:])):
-        middle = IDENTITY if suppressed else _named_conversion(before, after)
+        middle = IDENTITY if suppressed else named_conversion(before, after)
         if transformation is not None:
             linear = Affine(transformation.factor, transformation.offset)
             middle = linear if middle == IDENTITY else middle.then(linear)
         chain = chain.then(middle)
-    return chain.then(_named_conversion(end_unit, end_fmu))
+    return chain.then(named_conversion(end_unit, end_fmu))
 
 
-def _named_conversion(source: Unit | None, target: Unit | None) -> Affine:
+def connection_units(
+    system: System, connection: Connection, infos: dict[str, FmuInfo]
+) -> tuple[Unit | None, Unit | None, Unit | None, Unit | None] | None:
+    """For a Real connection, the units a value goes through: the start FMU variable's, the start
+    connector's, the end connector's, the end FMU variable's; None for other types (a connection of
+    one hop: what a swapped archive rewrites, components/archive.py)."""
+    start_info, end_info = infos[connection.start_element], infos[connection.end_element]
+    start_var = start_info.variables[connection.start_connector]
+    end_var = end_info.variables[connection.end_connector]
+    if start_info.variable_type(start_var) != "Real":
+        return None
+    start_fmu, end_fmu = start_info.unit_of(start_var), end_info.unit_of(end_var)
+    start_connector = system.component(connection.start_element).connector(connection.start_connector)
+    end_connector = system.component(connection.end_element).connector(connection.end_connector)
+    return (
+        start_fmu,
+        _connector_unit(system, None if start_connector is None else start_connector.unit, start_fmu),
+        _connector_unit(system, None if end_connector is None else end_connector.unit, end_fmu),
+        end_fmu,
+    )
+
+
+def named_conversion(source: Unit | None, target: Unit | None) -> Affine:
+    """The map from values in `source` to values in `target`, units known by name (the same name:
+    none); UnitMismatch for a unit with no definition or of another dimension."""
     if source is None or target is None or source.name == target.name:
         return IDENTITY
     undefined = [
@@ -555,9 +583,54 @@ def _check_connectors(system: System, component: Component, info: FmuInfo, probl
             )
         if connector.unit is not None:
             try:
-                _named_conversion(system.unit(connector.unit) or Unit(connector.unit), info.unit_of(variable))
+                named_conversion(system.unit(connector.unit) or Unit(connector.unit), info.unit_of(variable))
             except UnitMismatch as error:
                 problems.append(Problem(f"{error} (FMU unit)", **place))
+
+
+def recorded_columns(
+    system: System, component: Component, info: FmuInfo, problems: list[Problem]
+) -> dict[str, tuple[str, Affine]]:
+    """FMU output -> (the name it is recorded under, the map from its unit to the recorded unit), for
+    the outputs the component's vc:ContractNames names; a problem for a name of no variable of the
+    FMU, an output's unit that does not convert, two outputs recorded under one name."""
+    file = system.display(system.ssd_path)
+    found: dict[str, tuple[str, Affine]] = {}
+    for named in component.contract_names:
+        place = (file, component_element(component), f"{component.name}.{named.variable}")
+        variable = info.variables.get(named.variable)
+        if variable is None:
+            problems.append(
+                Problem(f"vc:ContractNames: {info.path.name} has no variable {named.variable}", *place)
+            )
+            continue
+        if variable.causality != "output":
+            continue
+        try:
+            found[named.variable] = (named.name, _to_system_unit(system, info, variable, named.unit))
+        except UnitMismatch as error:
+            problems.append(Problem(f"vc:ContractNames: {error}", *place))
+    names = [found.get(v.name, (v.name, IDENTITY))[0] for v in info.by_causality("output")]
+    for name in sorted({n for n in names if names.count(n) > 1}):
+        problems.append(
+            Problem(
+                f"two outputs of {info.path.name} would be recorded as {component.name}.{name} "
+                "(vc:ContractNames)",
+                file,
+                component_element(component),
+                f"{component.name}.{name}",
+            )
+        )
+    return found
+
+
+def _to_system_unit(system: System, info: FmuInfo, variable, unit: str | None, back: bool = False) -> Affine:
+    """The map from a Real variable's FMU unit to the system's `unit` of it (`back`: the other way);
+    UnitMismatch where they do not convert."""
+    if unit is None or info.variable_type(variable) != "Real":
+        return IDENTITY
+    ends = (info.unit_of(variable), system.unit(unit) or info.units.get(unit) or Unit(unit))
+    return named_conversion(*(ends[::-1] if back else ends))
 
 
 _ENDS = (("start", "output"), ("end", "input"))
@@ -767,6 +840,7 @@ def check_system(
         if info is None:
             continue
         _check_connectors(system, component, info, problems)
+        recorded_columns(system, component, info, problems)
         _check_declared_twice(system, component, info, overrides, problems)
         values = parameter_values(component, info, system, overrides, problems)
         for name in component.event_parameters:
