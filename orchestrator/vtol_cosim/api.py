@@ -78,6 +78,7 @@ class ScenarioSpec:
     checkpoints: tuple[tuple[float, Path], ...] = ()  # (time, file) of each checkpoint to write
     resume_from: Path | None = None  # a checkpoint file this run continues (docs/checkpoints.md)
     keep_instances: bool = False  # with checkpoints: leave the FMU instances to the next run (kept.py)
+    record: tuple[str, ...] | None = None  # the columns recorded (None: every output; not with checkpoints)
 
 
 @dataclass(frozen=True)
@@ -239,7 +240,7 @@ def _execute(
             progress(t)
 
     try:
-        execution = Execution(plan, grid, algorithm, sinks, tick, session)
+        execution = Execution(plan, grid, algorithm, sinks, tick, session, spec.record)
     except ConfigurationError:  # the algorithm's own checks against the plan (an --extrapolate name)
         if earlier is not None:
             earlier.restore()

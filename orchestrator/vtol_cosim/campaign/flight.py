@@ -1,7 +1,10 @@
 """One flight of a campaign, run in the current process, and what it gives back.
 
 It runs in a worker's flight process (see host.py), never in the process that schedules: that
-process only sees the `Outcome`, a small picklable record.
+process only sees the `Outcome`, a small picklable record. A flight records only the columns its
+summary reads (study/summary.py: SUMMARY_COLUMNS), all of them connected outputs: its FMUs are
+asked for nothing else (about a tenth of a flight's time), the summary is the same; an output
+that no connection and no summary reads is then not checked for NaN or infinity either.
 """
 
 from __future__ import annotations
@@ -13,7 +16,7 @@ from pathlib import Path
 from vtol_cosim.api import Outputs, ScenarioSpec, run_scenario
 from vtol_cosim.campaign.spec import Flight
 from vtol_cosim.errors import VtolCosimError
-from vtol_cosim.study.summary import FlightSummary
+from vtol_cosim.study.summary import SUMMARY_COLUMNS, FlightSummary
 
 OK = "ok"
 FAILED = "failed"
@@ -48,6 +51,7 @@ def fly(flight: Flight, archive: str) -> Outcome:
         seed=flight.seed,
         outputs=NOTHING_WRITTEN,
         keep_result=False,
+        record=SUMMARY_COLUMNS,
     )
     try:
         run = run_scenario(spec)

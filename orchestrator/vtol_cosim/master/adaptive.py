@@ -97,7 +97,7 @@ class AdaptiveJacobi(SerialAlgorithm):
         return super().buffers(plan)
 
     def open_slaves(
-        self, plan: Plan, buffers: SignalBuffers, stack: ExitStack, read_all: bool
+        self, plan: Plan, buffers: SignalBuffers, stack: ExitStack, read_all: tuple[bool, ...]
     ) -> list[Slave]:
         slaves = super().open_slaves(plan, buffers, stack, read_all)
         stack.callback(self._free_saved)  # before the slaves are freed

@@ -87,7 +87,11 @@ class CouplingAlgorithm(Protocol):
 
     def buffers(self, plan: Plan) -> SignalBuffers: ...
 
-    def open_slaves(self, plan: Plan, buffers: SignalBuffers, stack: ExitStack, read_all: bool) -> list: ...
+    def open_slaves(
+        self, plan: Plan, buffers: SignalBuffers, stack: ExitStack, read_all: tuple[bool, ...]
+    ) -> list:
+        """A slave per component; `read_all[k]`: component k gives every output after each step."""
+        ...
 
     def start(self, run: CoupledRun) -> None: ...
 
@@ -130,11 +134,11 @@ class SerialAlgorithm(FixedPoints):
         return SignalBuffers(plan)
 
     def open_slaves(
-        self, plan: Plan, buffers: SignalBuffers, stack: ExitStack, read_all: bool
+        self, plan: Plan, buffers: SignalBuffers, stack: ExitStack, read_all: tuple[bool, ...]
     ) -> list[Slave]:
         from vtol_cosim.master.slave import Slave
 
-        return [stack.enter_context(Slave(c, k, buffers, read_all)) for k, c in enumerate(plan.components)]
+        return [stack.enter_context(Slave(c, k, buffers, read_all[k])) for k, c in enumerate(plan.components)]
 
 
 def step_failed(slave: Slave, status: int, t: float, h: float, ended: list[SimulationEnded]) -> None:

@@ -122,7 +122,7 @@ class Execution:
 
     `algorithm`: a name of the registry (one process) or an algorithm `make_algorithm` made (e.g.
     with two processes, maybe started early so that its start-up overlapped the caller's reading
-    of the system); this run owns it.
+    of the system); this run owns it. `recorded`: the columns the sinks get (None: every output).
     """
 
     def __init__(
@@ -133,13 +133,16 @@ class Execution:
         sinks: list[Sink] | None = None,
         progress: Callable[[float], None] | None = None,
         checkpoints: CheckpointSession | None = None,
+        recorded: tuple[str, ...] | None = None,
     ) -> None:
+        if checkpoints is not None and recorded is not None:
+            raise ValueError("a checkpoint holds every output: a run with checkpoints records them all")
         self.plan = plan
         self.grid = grid
         self.algorithm = make_algorithm(algorithm, grid.steps) if isinstance(algorithm, str) else algorithm
         self._adopted = None if checkpoints is None else checkpoints.adopt(plan, grid)  # kept.py
         self.buffers = self.algorithm.buffers(plan) if self._adopted is None else self._adopted.buffers
-        self.recorder = Recorder(plan, self.buffers, sinks or [])
+        self.recorder = Recorder(plan, self.buffers, sinks or [], recorded)
         self.report = ExecutionReport()
         self._progress = progress
         self._checkpoints = checkpoints
@@ -155,7 +158,7 @@ class Execution:
             algorithm.start_early()
             owner = stack.enter_context(ExitStack())  # frees the slaves, unless they are kept
             if adopted is None:
-                slaves = algorithm.open_slaves(self.plan, self.buffers, owner, self.recorder.active)
+                slaves = algorithm.open_slaves(self.plan, self.buffers, owner, self.recorder.reads_all)
             else:
                 owner.enter_context(adopted.owner)
                 slaves = adopted.slaves

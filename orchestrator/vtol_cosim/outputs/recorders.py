@@ -222,22 +222,41 @@ class Recorder:
     connected outputs first, see routing.py) and the time into a time block; full blocks are joined
     into rows (column 0 the time) for the sinks. Without sinks there is nothing to do. A lock makes
     each sample whole against a `close` from another thread.
+
+    `columns`: record only these of the plan's columns (those the system has, in the plan's order;
+    None: every output). `reads_all[k]`: whether component k must give every output after each
+    step, not only its connected ones (which every step reads anyway): only if one of those
+    recorded is not connected (a campaign flight records only what its summary reads, summary.py).
     """
 
-    def __init__(self, plan: Plan, buffers: SignalBuffers, sinks: list[Sink]) -> None:
-        self.columns = plan.columns
+    def __init__(
+        self, plan: Plan, buffers: SignalBuffers, sinks: list[Sink], columns: tuple[str, ...] | None = None
+    ) -> None:
+        wanted = None if columns is None else set(columns)
+        self.columns = tuple(n for n in plan.columns if wanted is None or n in wanted)
         self._times = np.zeros(BLOCK_ROWS)
         self._copies = []
+        unconnected: set[int] = set()  # components with a recorded output that no step reads
+        first = 0
         for t in SIGNAL_TYPES:
             source, position = buffers.outputs[t], buffers.output_position[t]
-            if len(source):
-                in_order = bool(np.array_equal(position, np.arange(len(source))))
-                block = np.zeros((BLOCK_ROWS, len(source)), source.dtype)
-                self._copies.append((block, source, None if in_order else position))
+            names = plan.columns[first : first + len(source)]
+            first += len(source)
+            slots = np.array([i for i, n in enumerate(names) if wanted is None or n in wanted], np.intp)
+            connected = {int(s) for routes in plan.routes for s in routes[t].source}
+            owner = np.searchsorted(plan.output_offsets[t], slots, side="right") - 1
+            unconnected.update(int(k) for s, k in zip(slots, owner) if int(s) not in connected)
+            if len(slots):
+                gather = position[slots]
+                in_order = bool(np.array_equal(gather, np.arange(len(source))))
+                block = np.zeros((BLOCK_ROWS, len(slots)), source.dtype)
+                self._copies.append((block, source, None if in_order else gather))
         self._rows = np.zeros((BLOCK_ROWS, 1 + len(self.columns)))
         self._row = 0
         self._sinks = sinks
         self.active = bool(sinks)
+        # per component: whether it must give every output after each step, not only the connected
+        self.reads_all = tuple(self.active and k in unconnected for k in range(len(plan.components)))
         self.last_time: float | None = None  # of the last row sampled
         self._lock = threading.Lock()
         self._closed = False

@@ -34,6 +34,12 @@ MAX_WINDOW = 100.0
 RECOVERY_FRACTION = 0.1
 UNITS_NOTE = "SI: lengths m, times s, masses kg; angles rad (peak_roll, peak_pitch, peak_yaw_error)"
 FLIGHT_COLUMNS = ("Plant.x", "Plant.y", "Plant.z", "Trajectory.x_ref", "Trajectory.y_ref", "Trajectory.z_ref")
+# every column `summarize` reads: a run that records only these has the same summary (a campaign
+# flight, campaign/flight.py); tests/test_campaign_flight.py checks it against a full recording
+SUMMARY_COLUMNS = (
+    *FLIGHT_COLUMNS,
+    *("Plant.phi", "Plant.theta", "Plant.psi", "Trajectory.psi_ref", "PayloadRelease.mass"),
+)
 
 
 @dataclass(frozen=True)

@@ -127,7 +127,9 @@ class WorkerProcess:
         self.close()
 
     # -- initialisation: calls over the socket -------------------------------------------------
-    def setup(self, plan: Plan, share: tuple[int, ...], block: SharedBlock, read_all: bool) -> None:
+    def setup(
+        self, plan: Plan, share: tuple[int, ...], block: SharedBlock, read_all: tuple[bool, ...]
+    ) -> None:
         """Send the plan, the worker's share and the shared block; it builds its slaves from them."""
         self.block = block
         self.names = tuple(plan.components[k].name for k in share)
@@ -301,7 +303,7 @@ class ParallelJacobi(FixedPoints):
         return SignalBuffers(plan, self._block.memory, CONTROL_BYTES)
 
     def open_slaves(
-        self, plan: Plan, buffers: SignalBuffers, stack: ExitStack, read_all: bool
+        self, plan: Plan, buffers: SignalBuffers, stack: ExitStack, read_all: tuple[bool, ...]
     ) -> list[Slave | RemoteSlave]:
         """Our share as `Slave`s, the worker's as `RemoteSlave`s (the worker builds the real ones)."""
         self.start_early()
@@ -310,7 +312,7 @@ class ParallelJacobi(FixedPoints):
         slaves = [
             worker.proxy(plan, k)
             if k in self._share
-            else stack.enter_context(Slave(c, k, buffers, read_all=read_all))
+            else stack.enter_context(Slave(c, k, buffers, read_all=read_all[k]))
             for k, c in enumerate(plan.components)
         ]
         stack.callback(worker.stop)  # before our slaves are freed: it frees its own meanwhile

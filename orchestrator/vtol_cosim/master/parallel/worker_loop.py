@@ -47,7 +47,7 @@ def serve(
     failed = False
     try:
         slaves = {
-            k: stack.enter_context(Slave(plan.components[k], k, buffers, setup["read_all"])) for k in share
+            k: stack.enter_context(Slave(plan.components[k], k, buffers, setup["read_all"][k])) for k in share
         }
     except Exception as error:  # noqa: BLE001 - sent to the master, which raises it
         _send_error(connection, error)

@@ -1,0 +1,80 @@
+"""A campaign flight records only what its summary reads, and its row is still the row of a run that
+records every output (what every campaign flew before, and what `vtol-cosim run` records).
+
+The reference is computed here, not stored: the single run of each flight's seed and values with
+every output recorded, its summary made into a row by the same `flight_row`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pyarrow as pa
+import pytest
+from vtol_cosim.api import ScenarioSpec, run_scenario
+from vtol_cosim.campaign.flight import NOTHING_WRITTEN, OK, Outcome
+from vtol_cosim.campaign.rows import flight_row
+from vtol_cosim.campaign.run import prepare_campaign, run_campaign
+from vtol_cosim.campaign.runner import LocalPool
+from vtol_cosim.campaign.spec import Variation
+from vtol_cosim.master.routing import SignalBuffers
+from vtol_cosim.outputs.recorders import MemorySink, Recorder
+from vtol_cosim.plan.resolve import make_plan
+from vtol_cosim.ssp.reader import open_system
+from vtol_cosim.study.summary import SUMMARY_COLUMNS
+
+STOP = 8.0
+
+
+@pytest.fixture(scope="module")
+def archive(scenario_archive) -> Path:
+    return scenario_archive("staggered")
+
+
+def test_the_summary_columns_are_connected_so_no_fmu_gives_more(archive):
+    with open_system(archive) as system:
+        plan = make_plan(system)
+    buffers = SignalBuffers(plan)
+    recorder = Recorder(plan, buffers, [MemorySink()], SUMMARY_COLUMNS)
+    assert recorder.columns == tuple(c for c in plan.columns if c in SUMMARY_COLUMNS)
+    assert set(recorder.columns) == set(SUMMARY_COLUMNS)
+    assert recorder.reads_all == (False,) * len(plan.components)
+    # an output no connection reads: only its component must give every output
+    plant = plan.index("Plant")
+    with_ground = Recorder(plan, buffers, [MemorySink()], (*SUMMARY_COLUMNS, "Plant.on_ground"))
+    assert with_ground.reads_all == tuple(k == plant for k in range(len(plan.components)))
+    everything = Recorder(plan, buffers, [MemorySink()])
+    assert everything.columns == plan.columns
+    # every Trajectory output feeds the Controller: reading them all is reading the connected ones
+    assert everything.reads_all[plant] and not everything.reads_all[plan.index("Trajectory")]
+    assert Recorder(plan, buffers, []).reads_all == (False,) * len(plan.components)
+
+
+def test_campaign_rows_are_those_of_single_runs_recording_every_output(archive, tmp_path):
+    """Two seeds x both stores' release times (releases inside the 8 s flight): every column of
+    runs.parquet but the wall time, bit for bit."""
+    variations = (
+        Variation.parse("PayloadRelease.t_release_left=4,6.005"),
+        Variation.parse("PayloadRelease.t_release_right=5"),
+    )
+    prepared = prepare_campaign(archive, 2, variations=variations, stop_time=STOP)
+    result = run_campaign(prepared, tmp_path / "c", LocalPool(1), say=lambda _: None, plots=False)
+    assert result.counts[OK] == 4
+    schema = result.table.schema
+    expected = []
+    for flight in prepared.campaign.flights():
+        spec = ScenarioSpec(
+            prepared.archive,
+            stop_time=flight.stop_time,
+            overrides=flight.overrides(),
+            seed=flight.seed,
+            outputs=NOTHING_WRITTEN,
+        )
+        full = run_scenario(spec)
+        assert full.result is not None and len(full.result.columns) > len(SUMMARY_COLUMNS)
+        outcome = Outcome(flight.run_id, OK, full.summary, None, 0.0)
+        expected.append(flight_row(flight, outcome, schema, prepared.release_slots))
+    reference = pa.Table.from_pylist(expected, schema=schema).drop(["wall_time"]).sort_by("run_id")
+    rows = result.table.drop(["wall_time"]).sort_by("run_id")
+    assert rows.equals(reference)
+    assert rows.column("release2_time").null_count == 0  # both releases were in every flight
