@@ -1,5 +1,6 @@
-"""A campaign flight records only what its summary reads, and its row is still the row of a run that
-records every output (what every campaign flew before, and what `vtol-cosim run` records).
+"""A campaign flight records only what its summary reads and resets the FMU instances the flight
+before it left (master/kept.py), and its row is still the row of a fresh run that records every
+output (what every campaign flew before, and what `vtol-cosim run` records).
 
 The reference is computed here, not stored: the single run of each flight's seed and values with
 every output recorded, its summary made into a row by the same `flight_row`.
@@ -7,6 +8,7 @@ every output recorded, its summary made into a row by the same `flight_row`.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import pyarrow as pa
@@ -17,11 +19,14 @@ from vtol_cosim.campaign.rows import flight_row
 from vtol_cosim.campaign.run import prepare_campaign, run_campaign
 from vtol_cosim.campaign.runner import LocalPool
 from vtol_cosim.campaign.spec import Variation
+from vtol_cosim.master import kept
 from vtol_cosim.master.routing import SignalBuffers
+from vtol_cosim.master.slave import Slave
 from vtol_cosim.outputs.recorders import MemorySink, Recorder
+from vtol_cosim.plan.checks import Override
 from vtol_cosim.plan.resolve import make_plan
 from vtol_cosim.ssp.reader import open_system
-from vtol_cosim.study.summary import SUMMARY_COLUMNS
+from vtol_cosim.study.summary import SUMMARY_COLUMNS, FlightSummary
 
 STOP = 8.0
 
@@ -51,7 +56,8 @@ def test_the_summary_columns_are_connected_so_no_fmu_gives_more(archive):
 
 
 def test_campaign_rows_are_those_of_single_runs_recording_every_output(archive, tmp_path):
-    """Two seeds x both stores' release times (releases inside the 8 s flight): every column of
+    """Two seeds x both stores' release times (releases inside the 8 s flight), one worker process
+    (so every flight after the first resets the instances of the one before): every column of
     runs.parquet but the wall time, bit for bit."""
     variations = (
         Variation.parse("PayloadRelease.t_release_left=4,6.005"),
@@ -78,3 +84,35 @@ def test_campaign_rows_are_those_of_single_runs_recording_every_output(archive, 
     rows = result.table.drop(["wall_time"]).sort_by("run_id")
     assert rows.equals(reference)
     assert rows.column("release2_time").null_count == 0  # both releases were in every flight
+
+
+def _figures(summary: FlightSummary | None) -> dict:
+    assert summary is not None
+    return {k: v for k, v in vars(summary).items() if k not in ("wall_time", "real_time_factor")}
+
+
+def test_a_run_resets_the_instances_the_run_before_kept(archive, monkeypatch):
+    """The second and third runs reset the first one's instances (none made anew), with another seed
+    and another release time: each gives the summary of a fresh run, not the run before's."""
+    calls = {"instantiate": 0, "reset": 0}
+    for name in calls:
+        original = getattr(Slave, name)
+
+        def counted(self, *args, name=name, original=original):
+            calls[name] += 1
+            return original(self, *args)
+
+        monkeypatch.setattr(Slave, name, counted)
+    base = ScenarioSpec(archive, stop_time=STOP, record=SUMMARY_COLUMNS, keep_instances=True)
+    runs = [
+        replace(base, seed=seed, overrides=(Override("PayloadRelease", "t_release_left", left),))
+        for seed, left in ((1, "4"), (2, "6"), (1, "4"))
+    ]
+    try:
+        kept_summaries = [run_scenario(spec).summary for spec in runs]
+    finally:
+        kept.release()
+    assert calls == {"instantiate": 5, "reset": 10}  # five FMUs made once, reset twice
+    fresh = [run_scenario(replace(spec, keep_instances=False, record=None)).summary for spec in runs[:2]]
+    assert [_figures(s) for s in kept_summaries] == [_figures(s) for s in fresh + fresh[:1]]
+    assert _figures(fresh[0]) != _figures(fresh[1])

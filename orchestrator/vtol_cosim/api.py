@@ -77,7 +77,7 @@ class ScenarioSpec:
     coupling: CouplingSettings = field(default_factory=CouplingSettings)
     checkpoints: tuple[tuple[float, Path], ...] = ()  # (time, file) of each checkpoint to write
     resume_from: Path | None = None  # a checkpoint file this run continues (docs/checkpoints.md)
-    keep_instances: bool = False  # with checkpoints: leave the FMU instances to the next run (kept.py)
+    keep_instances: bool = False  # leave the FMU instances to the next run in this process (kept.py)
     record: tuple[str, ...] | None = None  # the columns recorded (None: every output; not with checkpoints)
 
 
@@ -240,7 +240,7 @@ def _execute(
             progress(t)
 
     try:
-        execution = Execution(plan, grid, algorithm, sinks, tick, session, spec.record)
+        execution = Execution(plan, grid, algorithm, sinks, tick, session, spec.record, spec.keep_instances)
     except ConfigurationError:  # the algorithm's own checks against the plan (an --extrapolate name)
         if earlier is not None:
             earlier.restore()

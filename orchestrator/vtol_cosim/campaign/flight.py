@@ -4,7 +4,9 @@ It runs in a worker's flight process (see host.py), never in the process that sc
 process only sees the `Outcome`, a small picklable record. A flight records only the columns its
 summary reads (study/summary.py: SUMMARY_COLUMNS), all of them connected outputs: its FMUs are
 asked for nothing else (about a tenth of a flight's time), the summary is the same; an output
-that no connection and no summary reads is then not checked for NaN or infinity either.
+that no connection and no summary reads is then not checked for NaN or infinity either. Its FMU
+instances, unpacked and loaded, stay in the process for the next flight, which resets them
+(master/kept.py): only the first flight of a process unpacks, loads and instantiates the FMUs.
 """
 
 from __future__ import annotations
@@ -52,6 +54,7 @@ def fly(flight: Flight, archive: str) -> Outcome:
         outputs=NOTHING_WRITTEN,
         keep_result=False,
         record=SUMMARY_COLUMNS,
+        keep_instances=True,
     )
     try:
         run = run_scenario(spec)

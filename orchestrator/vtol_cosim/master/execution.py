@@ -20,12 +20,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from vtol_cosim.errors import ConfigurationError, InitializationError, SimulationEnded, StepFailure
+from vtol_cosim.master import kept
 from vtol_cosim.master.algorithms import CoupledRun, CouplingAlgorithm, StepTimings, make_algorithm
 from vtol_cosim.master.checkpoint import CheckpointSession
 from vtol_cosim.master.interrupts import pending_signals, raise_if_interrupted
 from vtol_cosim.master.routing import Router
 from vtol_cosim.master.slave import Slave
-from vtol_cosim.outputs.recorders import Recorder, Sink
+from vtol_cosim.outputs.recorders import Recorder, Sink, outputs_read
 from vtol_cosim.plan.resolve import SIGNAL_TYPES, Plan
 
 MAX_INITIALIZATION_ITERATIONS = 20
@@ -123,6 +124,8 @@ class Execution:
     `algorithm`: a name of the registry (one process) or an algorithm `make_algorithm` made (e.g.
     with two processes, maybe started early so that its start-up overlapped the caller's reading
     of the system); this run owns it. `recorded`: the columns the sinks get (None: every output).
+    `keep_instances` (no checkpoints): leave the FMU instances to the next such run in this process,
+    which resets them rather than making new ones (kept.py); the same results either way.
     """
 
     def __init__(
@@ -134,6 +137,7 @@ class Execution:
         progress: Callable[[float], None] | None = None,
         checkpoints: CheckpointSession | None = None,
         recorded: tuple[str, ...] | None = None,
+        keep_instances: bool = False,
     ) -> None:
         if checkpoints is not None and recorded is not None:
             raise ValueError("a checkpoint holds every output: a run with checkpoints records them all")
@@ -141,6 +145,11 @@ class Execution:
         self.grid = grid
         self.algorithm = make_algorithm(algorithm, grid.steps) if isinstance(algorithm, str) else algorithm
         self._adopted = None if checkpoints is None else checkpoints.adopt(plan, grid)  # kept.py
+        self._reset_key = None  # without checkpoints: the key of kept instances to reset and reuse
+        if checkpoints is None and keep_instances:
+            reads = outputs_read(plan, recorded, bool(sinks))
+            self._reset_key = kept.reset_key(plan, self.algorithm, reads)
+            self._adopted = None if self._reset_key is None else kept.take(self._reset_key)
         self.buffers = self.algorithm.buffers(plan) if self._adopted is None else self._adopted.buffers
         self.recorder = Recorder(plan, self.buffers, sinks or [], recorded)
         self.report = ExecutionReport()
@@ -153,6 +162,7 @@ class Execution:
         started = wall.perf_counter()
         algorithm = self.algorithm
         session, adopted, self._adopted = self._checkpoints, self._adopted, None
+        reset = adopted is not None and session is None  # kept instances to reset (kept.py)
         with ExitStack() as stack:
             stack.enter_context(algorithm)  # first in, last out: after every slave is freed
             algorithm.start_early()
@@ -166,25 +176,32 @@ class Execution:
             self.recorder.open()
             stack.callback(self.recorder.close)
             with np.errstate(invalid="ignore", over="ignore"):  # non-finite outputs are ours to report
-                if adopted is None:
-                    self._initialize(slaves, router)
+                if adopted is None or reset:
+                    self._initialize(slaves, router, reset)
                 keep = session is not None and session.keep
                 if keep:  # the outputs at the start, as the next run that takes these instances checks them
                     start_row = session.start_row(self) if adopted is None else adopted.start_row
                 algorithm.start(CoupledRun(self.plan, self.buffers, slaves, router, self.report.timings))
-                self._fly(algorithm, slaves, adopted is not None)
+                self._fly(algorithm, slaves, adopted is not None and not reset)
             if keep and self.report.ended is None:
                 session.keep_instances(self, slaves, start_row, owner.pop_all())
+            elif self._reset_key is not None and self.report.ended is None:
+                kept.keep(
+                    kept.KeptInstances(self._reset_key, self.buffers, slaves, np.zeros(0), owner.pop_all())
+                )
         self.report.wall_time = wall.perf_counter() - started
         return self.report
 
-    def _initialize(self, slaves: list[Slave], router: Router) -> None:
-        """Instantiate, setupExperiment, parameters and start values, initialisation mode with outputs
-        propagated until they settle (the order of fmpy and libcosim: some FMUs reset their variables
-        in setupExperiment, so values set before it would be lost)."""
+    def _initialize(self, slaves: list[Slave], router: Router, reset: bool = False) -> None:
+        """Instantiate (or `reset`: reset kept instances), setupExperiment, parameters and start values,
+        initialisation mode with outputs propagated until they settle (the order of fmpy and libcosim:
+        some FMUs reset their variables in setupExperiment, so values set before it would be lost)."""
         t0 = self.grid.start
-        for slave in slaves:
-            slave.instantiate()
+        for slave, component in zip(slaves, self.plan.components):
+            if reset:
+                slave.reset(component)
+            else:
+                slave.instantiate()
             slave.setup_experiment(t0, self.grid.stop)
             slave.set_parameters()
         for slave in slaves:

@@ -1,4 +1,5 @@
-"""FMU instances kept alive in a process from one run to the next run that continues a checkpoint.
+"""FMU instances kept alive in a process from one run to the next: one that continues a checkpoint,
+or one that flies from the start after resetting them.
 
 A branching campaign flies many runs of one system in each worker process, nearly all of them
 continuing a checkpoint (campaign/branching.py). Unpacking, instantiating and initialising the
@@ -11,6 +12,12 @@ FMU's whole state, FMI 2.0 section 2.1.8, FMI 3.0 section 2.2.6.5). "The same sy
 `checkpoint.instance_key` makes: the same SSD and FMU files, start, stop, step and algorithm, and
 the same values of every parameter but the tunable event times, which the restore sets.
 
+A run from the start without checkpoints that keeps its instances (a plain Monte Carlo flight,
+campaign/flight.py) takes kept ones of `reset_key` instead: the same SSD and FMU files under the
+same names, the same outputs read and the same algorithm. It terminates and resets each
+(fmi2Reset, fmi3Reset: the instance is as just instantiated) and initialises them as new ones,
+setting every parameter and start value again; so it saves unpacking, loading and instantiating.
+
 One set is kept per process (the last one); it is freed when another is kept, when a run cannot
 use it, and at exit.
 """
@@ -18,6 +25,7 @@ use it, and at exit.
 from __future__ import annotations
 
 import atexit
+import json
 import threading
 from contextlib import ExitStack
 from dataclasses import dataclass
@@ -25,9 +33,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from vtol_cosim.ssp.archive import file_identity
+
 if TYPE_CHECKING:
     from vtol_cosim.master.routing import SignalBuffers
     from vtol_cosim.master.slave import Slave
+    from vtol_cosim.plan.resolve import Plan
 
 
 @dataclass
@@ -68,6 +79,23 @@ def take(key: str) -> KeptInstances | None:
         kept.owner.close()
         kept = None
     return kept
+
+
+def reset_key(plan: Plan, algorithm: object, read_all: tuple[bool, ...]) -> str | None:
+    """What kept instances must have been made for to serve a run from the start after a reset
+    (see the module docstring); None if this run's cannot be: not plain Jacobi or Gauss-Seidel in
+    one process (others own more than the slaves), or an FMI 1.0 FMU (no reset to an instantiated
+    state)."""
+    from vtol_cosim.master.algorithms import GaussSeidel, Jacobi
+
+    if type(algorithm) not in (Jacobi, GaussSeidel) or any(
+        c.info.fmi_version == "1.0" for c in plan.components
+    ):
+        return None
+    files = [[c.name, str(c.info.path), list(file_identity(c.info.path))] for c in plan.components]
+    ssd = plan.system.ssd_path
+    name = type(algorithm).__name__
+    return json.dumps(["reset", str(ssd), list(file_identity(ssd)), name, list(read_all), files])
 
 
 def release() -> None:

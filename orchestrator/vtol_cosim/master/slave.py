@@ -246,6 +246,18 @@ class Slave:
         if unpacked is not None:
             release_unpacked(unpacked)
 
+    def reset(self, plan: ComponentPlan) -> None:
+        """Terminate (if initialised) and fmi2Reset / fmi3Reset: the instance is then as just
+        instantiated (FMI 2.0 section 2.1.6, FMI 3.0 section 2.3.1), ready for `setup_experiment`
+        and a run from the start of `plan` (the same FMU and variables, its own parameter values),
+        with its library, unpacked files and bound calls kept."""
+        self.plan = plan
+        if self._initialized:
+            self._through_fmpy(self.api.name("Terminate"), None, self._fmu.terminate)
+        self._through_fmpy(self.api.name("Reset"), None, self._fmu.reset)
+        self._initialized = self._stepping = False
+        self.messages.clear()
+
     def check(self, status: int, call: str, time: float | None, error: type[FmuError] = FmuError) -> None:
         """Raise `error` if `status` is worse than a warning or the FMU logged an error."""
         if status == 4:

@@ -215,6 +215,29 @@ class MemorySink:
         return Result(time, self._columns, np.concatenate([block[:, 1:] for block in self._blocks]))
 
 
+def _recorded_slots(plan: Plan, columns: tuple[str, ...] | None) -> dict[str, np.ndarray]:
+    """Per type, the plan's output slots of `columns` (None: all), in the plan's order."""
+    wanted = None if columns is None else set(columns)
+    slots, first = {}, 0
+    for t in SIGNAL_TYPES:
+        names = plan.columns[first : first + plan.output_offsets[t][-1]]
+        first += len(names)
+        slots[t] = np.array([i for i, n in enumerate(names) if wanted is None or n in wanted], np.intp)
+    return slots
+
+
+def outputs_read(plan: Plan, columns: tuple[str, ...] | None, recording: bool) -> tuple[bool, ...]:
+    """Per component: whether recording `columns` (None: all) needs every output of it after each
+    step, not only the connected ones that every step reads anyway."""
+    unconnected: set[int] = set()
+    if recording:
+        for t, slots in _recorded_slots(plan, columns).items():
+            connected = {int(s) for routes in plan.routes for s in routes[t].source}
+            owner = np.searchsorted(plan.output_offsets[t], slots, side="right") - 1
+            unconnected.update(int(k) for s, k in zip(slots, owner) if int(s) not in connected)
+    return tuple(k in unconnected for k in range(len(plan.components)))
+
+
 class Recorder:
     """Samples the output buffers at each communication point into blocks for its sinks.
 
@@ -236,16 +259,8 @@ class Recorder:
         self.columns = tuple(n for n in plan.columns if wanted is None or n in wanted)
         self._times = np.zeros(BLOCK_ROWS)
         self._copies = []
-        unconnected: set[int] = set()  # components with a recorded output that no step reads
-        first = 0
-        for t in SIGNAL_TYPES:
+        for t, slots in _recorded_slots(plan, columns).items():
             source, position = buffers.outputs[t], buffers.output_position[t]
-            names = plan.columns[first : first + len(source)]
-            first += len(source)
-            slots = np.array([i for i, n in enumerate(names) if wanted is None or n in wanted], np.intp)
-            connected = {int(s) for routes in plan.routes for s in routes[t].source}
-            owner = np.searchsorted(plan.output_offsets[t], slots, side="right") - 1
-            unconnected.update(int(k) for s, k in zip(slots, owner) if int(s) not in connected)
             if len(slots):
                 gather = position[slots]
                 in_order = bool(np.array_equal(gather, np.arange(len(source))))
@@ -255,8 +270,7 @@ class Recorder:
         self._row = 0
         self._sinks = sinks
         self.active = bool(sinks)
-        # per component: whether it must give every output after each step, not only the connected
-        self.reads_all = tuple(self.active and k in unconnected for k in range(len(plan.components)))
+        self.reads_all = outputs_read(plan, columns, self.active)
         self.last_time: float | None = None  # of the last row sampled
         self._lock = threading.Lock()
         self._closed = False
