@@ -19,19 +19,53 @@ campaign/branching.py), and prints both throughputs, their ratio and whether the
 (all but wall_time); --repeat N flies both N times, alternating, and gives the ratio of the total
 wall times. The sweep: both release times over 6/12 .. 10/12 of the stop time (150, 175,
 200, 225, 250 s of a 300 s flight), 5 x 5 flights, one seed, on --workers (default 1) workers.
+
+    python benchmarks/campaign_throughput.py --versus          # 8 flights of 300 s, 2 workers, 3 rounds
+    python benchmarks/campaign_throughput.py --versus --stop 60 --repeat 2
+
+--versus flies the same flights (seeds 0 .. N-1 of campaign seed 0, --flights N, default 8) three
+ways, interleaved (each round in another order), and prints for each the median and range of the
+wall time, flights per second and CPU seconds per flight: `vtol-cosim campaign --no-plots` on
+--workers local workers (default 2), the same command on a loopback Dask cluster of as many
+single-thread worker processes that this script starts on 127.0.0.1 (its start-up and the
+restart of its workers before each round not counted), and the libcosim pool of
+benchmarks/libcosim_pool.py (a fresh process per flight, nothing recorded). Walls are whole
+programs, from the start of the process to its end: interpreter, imports, flights, rows. CPU is
+every process's user + system time: the program and its descendants (rusage), for Dask also the
+cluster's processes and this one, where the scheduler runs.
+
+    python benchmarks/campaign_throughput.py --scale                  # 1000 flights of 30 s, 2 workers
+
+--scale flies --flights (default 1000) flights of --stop (default 30 s) on --workers (default 2)
+local workers into a temporary folder and prints, after 100 flights and at the end, the flights
+done, the flights per second so far, the peak RSS of the campaign's process (the runner) and the
+peak RSS of each flight process alive so far (VmHWM, read every 0.2 s), and at the end the
+size of runs.parquet and whether it has a row per flight.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import resource
+import statistics
+import subprocess
+import sys
 import tempfile
+import threading
 import time
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
+from vtol_cosim.build.source import resolve_source
 from vtol_cosim.campaign.branching import BranchingPool
+from vtol_cosim.campaign.flight import Outcome
 from vtol_cosim.campaign.run import CampaignResult, PreparedCampaign, prepare_campaign, run_campaign
 from vtol_cosim.campaign.runner import Backend, DaskCluster, LocalPool
-from vtol_cosim.campaign.spec import Variation
+from vtol_cosim.campaign.spec import Flight, Variation, flight_seed
+
+LIBCOSIM_POOL = Path(__file__).with_name("libcosim_pool.py")
+COMMAND = "import sys; from vtol_cosim.cli import main; sys.exit(main())"
 
 
 def measure(scenario: str, flights: int, stop: float, backend: Backend) -> tuple[float, float]:
@@ -102,6 +136,205 @@ def worker_counts(text: str) -> list[int]:
     return counts
 
 
+# -- --versus: our campaign, on Dask, and the libcosim pool, side by side ------------------------
+def run_program(argv: list[str]) -> tuple[float, float]:
+    """(wall [s], CPU [s] of the program and its reaped descendants) of one program that must succeed."""
+    before = children_cpu()
+    started = time.perf_counter()
+    process = subprocess.run(argv, capture_output=True)
+    wall = time.perf_counter() - started
+    if process.returncode != 0:
+        raise RuntimeError(f"{argv[:5]} failed ({process.returncode}): {process.stderr.decode()[-500:]}")
+    return wall, children_cpu() - before
+
+
+def children_cpu() -> float:
+    """User + system time of this process's reaped children and their reaped descendants [s]."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def tree_cpu() -> float:
+    """User + system time of this process, its live descendants and its and their reaped ones [s]."""
+    import psutil
+
+    me = psutil.Process()
+    total = 0.0
+    for process in [me, *me.children(recursive=True)]:
+        try:
+            times = process.cpu_times()
+        except psutil.NoSuchProcess:
+            continue
+        total += times.user + times.system + times.children_user + times.children_system
+    return total
+
+
+class Contender:
+    """One way of flying the flights: `fly()` -> (wall, CPU) [s]."""
+
+    def __init__(self, name: str, fly: Callable[[], tuple[float, float]]) -> None:
+        self.name, self.fly = name, fly
+        self.walls: list[float] = []
+        self.cpus: list[float] = []
+
+
+def versus(scenario: str, flights: int, stop: float, workers: int, repeat: int) -> None:
+    """The three ways side by side (see the module docstring)."""
+    import logging
+
+    from distributed import Client, LocalCluster
+
+    logging.getLogger("distributed.nanny").setLevel(logging.ERROR)  # "Restarting worker" each round
+    archive = str(resolve_source(scenario))
+    seeds = [flight_seed(0, i) for i in range(flights)]
+    base = [sys.executable, "-c", COMMAND, "campaign", scenario, "--runs", str(flights),
+            "--stop", f"{stop:g}", "--no-plots"]  # fmt: skip
+    libcosim = [sys.executable, str(LIBCOSIM_POOL), archive, "--stop", f"{stop:g}", "--workers", str(workers),
+                "--seeds", ",".join(map(str, seeds))]  # fmt: skip
+
+    def program(argv: list[str]) -> Callable[[], tuple[float, float]]:
+        def fly() -> tuple[float, float]:
+            with tempfile.TemporaryDirectory(prefix="vtol_bench_") as out:
+                return run_program([a.replace("{out}", out) for a in argv])
+
+        return fly
+
+    cluster = LocalCluster(
+        n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    )
+    client = Client(cluster, set_as_default=False)
+    dask_command = program([*base, "--out", "{out}", "--scheduler", cluster.scheduler_address])
+
+    def on_dask() -> tuple[float, float]:
+        client.restart()  # cold workers, as the local command's: not counted
+        before = tree_cpu()  # the cluster's processes are this one's children
+        wall, _ = dask_command()
+        return wall, tree_cpu() - before
+
+    contenders = [
+        Contender(
+            f"ours, {workers} local workers", program([*base, "--out", "{out}", "--workers", str(workers)])
+        ),
+        Contender(f"ours, Dask on 127.0.0.1 ({workers} x 1 thread)", on_dask),
+        Contender(f"libcosim pool ({workers} processes)", program(libcosim)),
+    ]
+    print(f"{scenario}: {flights} flights of {stop:g} s (seeds 0..{flights - 1} of campaign seed 0), "
+          f"{repeat} rounds, interleaved; load average before: {os.getloadavg()[0]:.2f}")  # fmt: skip
+    try:
+        for round_ in range(repeat):
+            order = contenders[round_ % 3 :] + contenders[: round_ % 3]
+            for contender in order:
+                wall, cpu = contender.fly()
+                contender.walls.append(wall)
+                contender.cpus.append(cpu)
+                rate, per_flight = flights / wall, cpu / flights
+                print(f"  round {round_ + 1}: {contender.name}: {wall:.2f} s, {rate:.3f} flights/s, "
+                      f"{per_flight:.3f} CPU s/flight")  # fmt: skip
+    finally:
+        client.close()
+        cluster.close()
+    print(f"load average after: {os.getloadavg()[0]:.2f}")
+    print(f"{'':44s} {'wall [s]':>18s} {'flights/s':>20s} {'CPU s/flight':>20s}")
+    for c in contenders:
+        rates = [flights / w for w in c.walls]
+        per = [cpu / flights for cpu in c.cpus]
+        print(f"{c.name:44s} {spread(c.walls):>18s} {spread(rates, 3):>20s} {spread(per, 3):>20s}")
+    local, dask, pool = (statistics.median(c.walls) for c in contenders)
+    print(f"ours local / libcosim pool, flights/s (medians): {pool / local:.3f}")
+    print(f"Dask / local, wall (medians): {dask / local:.3f}")
+
+
+def spread(values: list[float], digits: int = 2) -> str:
+    """'median [min-max]'."""
+    return f"{statistics.median(values):.{digits}f} [{min(values):.{digits}f}-{max(values):.{digits}f}]"
+
+
+# -- --scale: memory and throughput over a long campaign -------------------------------------------
+class MemoryWatch:
+    """Peak RSS of this process and of each of its descendants (VmHWM), read every `period` s."""
+
+    def __init__(self, period: float = 0.2) -> None:
+        self.period = period
+        self.peaks: dict[int, int] = {}  # pid -> peak RSS [kB] of a flight process
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._watch, daemon=True)
+
+    def __enter__(self) -> MemoryWatch:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join()
+
+    def _watch(self) -> None:
+        import psutil
+
+        me = psutil.Process()
+        while not self._stop.wait(self.period):
+            for child in me.children(recursive=True):
+                peak = vm_hwm(child.pid)
+                if peak is not None:
+                    self.peaks[child.pid] = max(peak, self.peaks.get(child.pid, 0))
+
+    @staticmethod
+    def runner_peak() -> int:
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # kB on Linux
+
+
+def vm_hwm(pid: int) -> int | None:
+    """A process's peak RSS [kB] so far (Linux), None once it is gone."""
+    try:
+        with open(f"/proc/{pid}/status") as status:
+            for line in status:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1])
+    except OSError:
+        return None
+    return None
+
+
+class Counted:
+    """A backend that calls `milestone(done)` after each outcome."""
+
+    def __init__(self, backend: Backend, milestone: Callable[[int], None]) -> None:
+        self.backend, self.milestone = backend, milestone
+        self.description = backend.description
+
+    def outcomes(self, flights: Sequence[Flight], archive: Path) -> Iterator[Outcome]:
+        for done, outcome in enumerate(self.backend.outcomes(flights, archive), start=1):
+            yield outcome
+            self.milestone(done)
+
+    def close(self) -> None:
+        self.backend.close()
+
+
+def scale(scenario: str, flights: int, stop: float, workers: int) -> None:
+    """A long campaign's throughput and memory (see the module docstring)."""
+    prepared = prepare_campaign(scenario, flights, stop_time=stop)
+    print(f"{scenario}: {flights} flights of {stop:g} s on {workers} local workers; "
+          f"load average before: {os.getloadavg()[0]:.2f}")  # fmt: skip
+    started = time.perf_counter()
+    with MemoryWatch() as watch, tempfile.TemporaryDirectory(prefix="vtol_scale_") as out:
+
+        def milestone(done: int) -> None:
+            if done not in (100, flights):
+                return
+            rate = done / (time.perf_counter() - started)
+            peaks = sorted(watch.peaks.values()) or [0]
+            runner = watch.runner_peak() / 1024
+            print(f"  {done:5d} flights, {rate:.2f} flights/s: runner peak RSS {runner:.0f} MB; "
+                  f"{len(watch.peaks)} flight processes so far, each peak RSS {peaks[0] / 1024:.0f}-"
+                  f"{peaks[-1] / 1024:.0f} MB")  # fmt: skip
+
+        backend = Counted(LocalPool(workers), milestone)
+        result = run_campaign(prepared, Path(out), backend, say=lambda _: None, plots=False)
+        runs = Path(out) / "runs.parquet"
+        print(f"runs.parquet: {runs.stat().st_size / 1024:.0f} kB, {result.table.num_rows} rows "
+              f"({result.counts['ok']} ok); load average after: {os.getloadavg()[0]:.2f}")  # fmt: skip
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="simultaneous")
@@ -112,11 +345,26 @@ def main() -> None:
     )
     parser.add_argument("--dask", action="store_true", help="also on a loopback Dask cluster")
     parser.add_argument("--branching", action="store_true", help="a release sweep, branched and not")
-    parser.add_argument("--repeat", type=int, default=1, help="--branching: both modes this many times")
+    parser.add_argument(
+        "--repeat", type=int, help="--branching: both modes this many times (1); --versus: rounds (3)"
+    )
+    parser.add_argument("--versus", action="store_true", help="ours local, on Dask and a libcosim pool")
+    parser.add_argument("--scale", action="store_true", help="a long campaign's memory and throughput")
+    parser.add_argument("--flights", type=int, help="--versus: flights (8); --scale: flights (1000)")
     args = parser.parse_args()
+    if args.versus or args.scale:
+        workers = (args.workers or [2])[0]
+        if args.versus:
+            stop = 300.0 if args.stop is None else args.stop
+            versus(args.scenario, args.flights or 8, stop, workers, args.repeat or 3)
+        else:
+            scale(args.scenario, args.flights or 1000, 30.0 if args.stop is None else args.stop, workers)
+        return
     if args.branching:
         for workers in args.workers or [1]:
-            compare_branching(args.scenario, 300.0 if args.stop is None else args.stop, workers, args.repeat)
+            compare_branching(
+                args.scenario, 300.0 if args.stop is None else args.stop, workers, args.repeat or 1
+            )
         return
     args.stop = 30.0 if args.stop is None else args.stop
     counts = args.workers or [1, 2, 4]

@@ -90,6 +90,12 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
         help="fly each prefix that flights share (same seed and values until a release) once, and "
         "continue the others from its checkpoints: the same rows, faster (local workers only)",
     )
+    parser.add_argument(
+        "--no-plots",
+        action="store_true",
+        help="write runs.parquet and campaign.json, no PNG plots (the same command without it flies nothing "
+        "again and draws them)",
+    )
     parser.set_defaults(handler=campaign_command)
     return parser
 
@@ -119,7 +125,7 @@ def campaign_command(args: argparse.Namespace) -> int:
         )
     out = Path(args.out)
     try:
-        result = run_campaign(prepared, out, backend)
+        result = run_campaign(prepared, out, backend, plots=not args.no_plots)
     except KeyboardInterrupt:
         print(f"interrupted: the finished flights are in {out / 'runs.parquet'}; the same command resumes")
         raise
@@ -135,6 +141,8 @@ def campaign_command(args: argparse.Namespace) -> int:
         )
     _print_excursions(result.table, prepared.release_slots)
     plots = f"{len(result.files)} plots" if result.files else "no plots (no flight ended ok with a release)"
+    if args.no_plots:
+        plots = "no plots (--no-plots)"
     print(f"wrote {out / 'runs.parquet'} ({result.table.num_rows} flights) and {plots}")
     again = counts["crashed"] + counts["timeout"]
     if again:
