@@ -114,3 +114,30 @@ def test_adaptive_step_prints_every_flight_and_the_verdict():
     ):
         assert label in text, label
     assert "of the baseline's wall time" in text or "no flight reached" in text
+
+
+@pytest.mark.slow
+def test_campaign_throughput_flies_ours_on_dask_and_the_libcosim_pool_side_by_side():
+    """A row per contender, each median inside its range, and the ratios those of the medians."""
+    text = run("campaign_throughput.py", "--versus", "--stop", "2", "--flights", "2", "--repeat", "2")
+    assert text.count("  round ") == 6
+    medians = {}
+    for name in ("ours, 2 local workers", "ours, Dask on 127.0.0.1", "libcosim pool"):
+        (line,) = [line for line in text.splitlines() if line.startswith(name) and "round" not in line]
+        wall = line[44:].split()[:2]
+        low, high = (float(x) for x in wall[1].strip("[]").split("-"))
+        medians[name] = float(wall[0])
+        assert 0 < low <= medians[name] <= high
+    local, dask, pool = medians.values()
+    ratio = float(text.split("ours local / libcosim pool, flights/s (medians): ")[1].split()[0])
+    assert ratio == pytest.approx(pool / local, abs=0.01 + 0.01 * ratio)
+    assert float(text.split("Dask / local, wall (medians): ")[1].split()[0]) == pytest.approx(
+        dask / local, abs=0.02
+    )
+
+
+@pytest.mark.slow
+def test_campaign_throughput_scale_reports_the_runners_and_flight_processes_memory():
+    text = run("campaign_throughput.py", "--scale", "--flights", "3", "--stop", "1")
+    assert "    3 flights" in text and "runner peak RSS" in text and "flight processes so far" in text
+    assert "3 rows (3 ok)" in text

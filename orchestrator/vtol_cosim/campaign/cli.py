@@ -102,27 +102,35 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 def campaign_command(args: argparse.Namespace) -> int:
     from vtol_cosim.campaign.run import prepare_campaign, run_campaign
-    from vtol_cosim.campaign.runner import DaskCluster, LocalPool, default_workers
+    from vtol_cosim.campaign.runner import Backend, DaskCluster, LocalPool, default_workers
     from vtol_cosim.campaign.spec import Variation
 
     variations = tuple(Variation.parse(text) for text in args.vary)
-    prepared = prepare_campaign(
-        args.scenario, args.runs, seed=args.seed, variations=variations, stop_time=args.stop
-    )
     if args.branch and args.scheduler:
         raise ConfigurationError(
             "--branch flies on local workers only, not with --scheduler", element="--branch"
         )
-    if args.branch:
+    local = None
+    if not args.branch and not args.scheduler:  # its processes start while the campaign is prepared
+        local = LocalPool(args.workers, timeout=args.timeout)
+        local.start_early()
+    try:
+        prepared = prepare_campaign(
+            args.scenario, args.runs, seed=args.seed, variations=variations, stop_time=args.stop
+        )
+    except BaseException:
+        if local is not None:
+            local.close()
+        raise
+    backend: Backend
+    if local is not None:
+        backend = local
+    elif args.branch:
         from vtol_cosim.campaign.branching import BranchingPool
 
         backend = BranchingPool(args.workers or default_workers(), timeout=args.timeout)
     else:
-        backend = (
-            DaskCluster(args.scheduler, flight_timeout=args.timeout)
-            if args.scheduler
-            else LocalPool(args.workers, timeout=args.timeout)
-        )
+        backend = DaskCluster(args.scheduler, flight_timeout=args.timeout)
     out = Path(args.out)
     try:
         result = run_campaign(prepared, out, backend, plots=not args.no_plots)

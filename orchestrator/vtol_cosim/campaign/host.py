@@ -25,6 +25,13 @@ process, which decides what to stop and kills its hosts itself; a child whose pa
 at the end of its input. Anything the flight prints goes to stderr, never into the replies.
 A call may have a timeout: the child's process group is then killed (`HostTimedOut`). Every child
 gets a private TMPDIR, removed when it ends, so a killed flight leaves no unpacked FMU behind.
+
+A host can be started before its first call (`start`): the child imports the flight's modules
+(vtol_cosim.campaign.flight: numpy, the master) at once, while the scheduling process still
+prepares the campaign. At the end of its input the child leaves with `os._exit`: the FMU
+instances it keeps for the next flight (master/kept.py) and the interpreter are not torn down
+one by one, the system frees them (its TMPDIR is the parent's to remove); closing several hosts
+ends every child's input first, then waits for them together (`close_all`).
 """
 
 from __future__ import annotations
@@ -113,10 +120,20 @@ class FlightHost:
             raise HostError(value)
         return value
 
+    def start(self) -> None:
+        """Start the child now rather than at the first call (nothing if it runs or the host is closed)."""
+        if self._process is None and not self._closed:
+            self._start()
+
     def close(self) -> None:
         """Stop the child for good: see `_end`."""
         self._closed = True
         self._end()
+
+    def end_input(self) -> None:
+        """End the child's input without waiting: it leaves at once (after its call, if it is in one)."""
+        if self._process is not None:
+            _close(self._process.stdin)
 
     def _end(self) -> None:
         """End the child's input and wait for it to exit (killed if it has not within CLOSE_TIMEOUT)."""
@@ -192,13 +209,25 @@ def serve(requests: BinaryIO, replies: BinaryIO) -> None:
             return
 
 
+def close_all(hosts: list[FlightHost]) -> None:
+    """Close every host, their children ending together."""
+    for host in hosts:
+        host.end_input()
+    for host in hosts:
+        host.close()
+
+
 def main() -> None:
     replies = os.fdopen(os.dup(1), "wb")
     os.dup2(2, 1)
+    import vtol_cosim.campaign.flight  # noqa: F401 - warm: loaded before the first call arrives
+
     try:
         serve(sys.stdin.buffer, replies)
     except KeyboardInterrupt:
         sys.exit(128 + signal.SIGINT)
+    sys.stderr.flush()
+    os._exit(0)  # nothing left to save: the system frees the kept FMU instances
 
 
 if __name__ == "__main__":

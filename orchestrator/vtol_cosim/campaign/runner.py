@@ -4,8 +4,9 @@ Both backends give every worker its own flight process (host.py) and run every f
 same function (flight.fly) on the same archive bytes, so a flight gives the same figures on
 either. A backend yields the flights' outcomes as they finish, in any order.
 
-- `LocalPool(workers)`: one scheduling thread and one flight process per worker; nothing to start.
-  Flights read a private copy of the archive taken when the campaign starts.
+- `LocalPool(workers)`: one scheduling thread and one flight process per worker, started at the
+  first flight or earlier (`start_early`). Flights read a private copy of the archive taken when
+  the campaign starts.
 - `DaskCluster(address)`: one task per flight on an existing `distributed` cluster. The archive is
   sent once to every worker (workers need vtol-cosim installed, not the client's files); each
   worker thread runs its flights in a flight process of its own, so a Dask worker with several
@@ -31,7 +32,7 @@ from typing import Protocol, TypeVar
 from urllib.parse import urlsplit
 
 from vtol_cosim.campaign.flight import CRASHED, TIMEOUT, Outcome, fly
-from vtol_cosim.campaign.host import RECYCLE_AFTER, FlightHost, HostDied, HostError, HostTimedOut
+from vtol_cosim.campaign.host import RECYCLE_AFTER, FlightHost, HostDied, HostError, HostTimedOut, close_all
 from vtol_cosim.campaign.spec import Flight
 from vtol_cosim.errors import ConfigurationError
 
@@ -87,6 +88,13 @@ class LocalPool:
         self.recycle_after = recycle_after
         self.timeout = check_timeout(timeout)
         self.description = f"{self.workers} local worker process{'es' if self.workers > 1 else ''}"
+        self._started: list[FlightHost] = []
+
+    def start_early(self) -> None:
+        """Start the flight processes now, so that they load while the campaign is being prepared."""
+        while len(self._started) < self.workers:
+            self._started.append(FlightHost(self.recycle_after))
+            self._started[-1].start()
 
     def outcomes(self, flights: Sequence[Flight], archive: Path) -> Iterator[Outcome]:
         if not flights:
@@ -95,11 +103,16 @@ class LocalPool:
             yield from self._fly(flights, _snapshot(archive, Path(folder)))
 
     def _fly(self, flights: Sequence[Flight], archive: Path) -> Iterator[Outcome]:
-        hosts = [FlightHost(self.recycle_after) for _ in range(min(self.workers, len(flights)))]
+        count = min(self.workers, len(flights))
+        started, self._started = self._started, []
+        close_all(started[count:])
+        hosts = started[:count] + [FlightHost(self.recycle_after) for _ in range(count - len(started))]
         yield from on_hosts(flights, hosts, lambda host, f: fly_in_host(host, f, str(archive), self.timeout))
 
     def close(self) -> None:
-        """Nothing outlives `outcomes`."""
+        """Stop the flight processes started early and not used; nothing else outlives `outcomes`."""
+        started, self._started = self._started, []
+        close_all(started)
 
 
 def on_hosts(
@@ -136,8 +149,7 @@ def on_hosts(
         if not finished:
             for host in hosts:
                 host.interrupt()
-        for host in hosts:
-            host.close()
+        close_all(hosts)
         pool.shutdown(wait=True)
 
 
