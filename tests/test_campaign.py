@@ -168,7 +168,8 @@ def test_a_failing_flight_is_a_row_and_release_timing_is_swept(archives, tmp_pat
 
 @pytest.mark.slow
 def test_a_killed_campaign_resumes_with_only_the_missing_flights(archives, tmp_path, capsys):
-    """SIGKILL the whole command mid-way: the flights finished before are kept, the rest flown."""
+    """SIGKILL the whole command mid-way: the flights finished before are kept, the rest flown; the
+    rows are those of the campaign flown without a kill."""
     out = tmp_path / "killed"
     argv = [
         str(archives["simultaneous"]),
@@ -205,6 +206,10 @@ def test_a_killed_campaign_resumes_with_only_the_missing_flights(archives, tmp_p
     runs = pd.read_parquet(out / "runs.parquet")
     assert len(runs) == 10 and set(runs["status"]) == {"ok"}
     assert sorted(runs["seed"]) == sorted(flight_seed(0, i) for i in range(10))
+    # exact: the rows of the same campaign flown in one go
+    whole = tmp_path / "whole"
+    assert campaign(*argv[:-1], str(whole)) == 0
+    pd.testing.assert_frame_equal(figures(runs), figures(pd.read_parquet(whole / "runs.parquet")))
 
 
 def test_bad_input_is_one_line_before_any_flight(archives, tmp_path, toy_fmu_dir):  # noqa: F811
