@@ -19,6 +19,7 @@ from vtol_cosim.campaign.rows import flight_row
 from vtol_cosim.campaign.run import prepare_campaign, run_campaign
 from vtol_cosim.campaign.runner import LocalPool
 from vtol_cosim.campaign.spec import Variation
+from vtol_cosim.errors import FmuError
 from vtol_cosim.master import kept
 from vtol_cosim.master.routing import SignalBuffers
 from vtol_cosim.master.slave import Slave
@@ -116,3 +117,28 @@ def test_a_run_resets_the_instances_the_run_before_kept(archive, monkeypatch):
     fresh = [run_scenario(replace(spec, keep_instances=False, record=None)).summary for spec in runs[:2]]
     assert [_figures(s) for s in kept_summaries] == [_figures(s) for s in fresh + fresh[:1]]
     assert _figures(fresh[0]) != _figures(fresh[1])
+
+
+def test_an_fmu_that_refuses_the_reset_gets_new_instances(archive, monkeypatch):
+    """A kept instance whose reset fails: the run makes every instance anew and flies as a fresh one."""
+    base = ScenarioSpec(archive, stop_time=STOP, record=SUMMARY_COLUMNS, keep_instances=True)
+    second = replace(base, seed=2, overrides=(Override("PayloadRelease", "t_release_left", "6"),))
+    made = []
+    original = Slave.instantiate
+
+    def counted(self):
+        made.append(self.name)
+        return original(self)
+
+    def refuse(self, plan):
+        raise FmuError(self.name, "fmi2Reset", None, "returned error")
+
+    monkeypatch.setattr(Slave, "instantiate", counted)
+    try:
+        run_scenario(replace(base, seed=1))
+        monkeypatch.setattr(Slave, "reset", refuse)
+        kept_run = run_scenario(second).summary
+    finally:
+        kept.release()
+    assert len(made) == 10  # five, then five new ones
+    assert _figures(kept_run) == _figures(run_scenario(replace(second, keep_instances=False)).summary)

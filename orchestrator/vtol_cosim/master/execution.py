@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from vtol_cosim.errors import ConfigurationError, InitializationError, SimulationEnded, StepFailure
+from vtol_cosim.errors import ConfigurationError, FmuError, InitializationError, SimulationEnded, StepFailure
 from vtol_cosim.master import kept
 from vtol_cosim.master.algorithms import CoupledRun, CouplingAlgorithm, StepTimings, make_algorithm
 from vtol_cosim.master.checkpoint import CheckpointSession
@@ -109,6 +109,16 @@ def event_points(plan: Plan, grid: TimeGrid) -> list[float]:
     return points
 
 
+def _reset_all(slaves: list[Slave], plan: Plan) -> bool:
+    """Reset kept instances for a run of `plan` from the start (kept.py); False if an FMU refused."""
+    try:
+        for slave, component in zip(slaves, plan.components):
+            slave.reset(component)
+    except FmuError:
+        return False
+    return True
+
+
 def _same(a: np.ndarray, b: np.ndarray) -> bool:
     return bool(np.array_equal(a, b, equal_nan=True))
 
@@ -167,17 +177,21 @@ class Execution:
             stack.enter_context(algorithm)  # first in, last out: after every slave is freed
             algorithm.start_early()
             owner = stack.enter_context(ExitStack())  # frees the slaves, unless they are kept
-            if adopted is None:
-                slaves = algorithm.open_slaves(self.plan, self.buffers, owner, self.recorder.reads_all)
-            else:
+            fresh = adopted is None
+            if adopted is not None:
                 owner.enter_context(adopted.owner)
                 slaves = adopted.slaves
+                if reset and not _reset_all(slaves, self.plan):  # an FMU refused: new instances then
+                    owner.close()
+                    fresh = True
+            if fresh:
+                slaves = algorithm.open_slaves(self.plan, self.buffers, owner, self.recorder.reads_all)
             router = Router(self.plan, self.buffers)
             self.recorder.open()
             stack.callback(self.recorder.close)
             with np.errstate(invalid="ignore", over="ignore"):  # non-finite outputs are ours to report
-                if adopted is None or reset:
-                    self._initialize(slaves, router, reset)
+                if fresh or reset:
+                    self._initialize(slaves, router, instantiate=fresh)
                 keep = session is not None and session.keep
                 if keep:  # the outputs at the start, as the next run that takes these instances checks them
                     start_row = session.start_row(self) if adopted is None else adopted.start_row
@@ -192,15 +206,13 @@ class Execution:
         self.report.wall_time = wall.perf_counter() - started
         return self.report
 
-    def _initialize(self, slaves: list[Slave], router: Router, reset: bool = False) -> None:
-        """Instantiate (or `reset`: reset kept instances), setupExperiment, parameters and start values,
+    def _initialize(self, slaves: list[Slave], router: Router, instantiate: bool = True) -> None:
+        """Instantiate (unless they are reset instances), setupExperiment, parameters and start values,
         initialisation mode with outputs propagated until they settle (the order of fmpy and libcosim:
         some FMUs reset their variables in setupExperiment, so values set before it would be lost)."""
         t0 = self.grid.start
-        for slave, component in zip(slaves, self.plan.components):
-            if reset:
-                slave.reset(component)
-            else:
+        for slave in slaves:
+            if instantiate:
                 slave.instantiate()
             slave.setup_experiment(t0, self.grid.stop)
             slave.set_parameters()
