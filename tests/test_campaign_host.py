@@ -6,6 +6,7 @@ import ctypes
 import os
 import threading
 import time
+from pathlib import Path
 
 import pytest
 from vtol_cosim.campaign.host import FlightHost, HostDied, HostError
@@ -51,3 +52,38 @@ def test_an_interrupted_call_ends_at_once_and_the_host_takes_no_more(host):
     assert time.monotonic() - started < 60, "the call waited for the sleep instead of the signal"
     with pytest.raises(HostDied, match="stopped"):
         host.call(os.getpid)
+
+
+def test_a_flight_process_whose_parent_is_killed_ends_mid_flight(tmp_path):
+    """SIGKILL the process that owns the host while the host is in a long call: the flight process
+    leaves within seconds instead of flying on for nobody, and removes its private TMPDIR."""
+    import signal
+    import subprocess
+    import sys
+
+    script = (
+        "import sys, threading, time\n"
+        "from vtol_cosim.campaign.host import FlightHost\n"
+        "host = FlightHost()\n"
+        "import os, tempfile\n"
+        "print(host.call(os.getpid), host.call(tempfile.gettempdir), flush=True)\n"
+        "threading.Thread(target=host.call, args=(time.sleep, 600), daemon=True).start()\n"
+        "time.sleep(600)\n"
+    )
+    owner = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    pid, folder = owner.stdout.readline().split()
+    child = int(pid)
+    assert Path(folder).is_dir()
+    time.sleep(0.5)  # the long call has started
+    os.kill(owner.pid, signal.SIGKILL)
+    owner.wait()
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline:
+        try:
+            os.kill(child, 0)
+        except ProcessLookupError:
+            assert not Path(folder).exists()
+            return
+        time.sleep(0.1)
+    os.kill(child, signal.SIGKILL)
+    pytest.fail("the flight process outlived its parent")

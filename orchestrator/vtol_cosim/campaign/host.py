@@ -21,8 +21,10 @@ calls on its stdin and answering on its stdout. Why a process of our own:
   are daemonic processes that multiprocessing forbids to have children.
 
 The child runs in a session of its own, so a Ctrl-C at the terminal reaches only the scheduling
-process, which decides what to stop and kills its hosts itself; a child whose parent is gone ends
-at the end of its input. Anything the flight prints goes to stderr, never into the replies.
+process, which decides what to stop and kills its hosts itself; a child whose parent is gone
+(killed: the command, or the Dask worker of a lost node) ends within `ORPHAN_POLL` seconds, in the
+middle of a flight too, rather than fly a flight nobody will read. Anything the flight prints
+goes to stderr, never into the replies.
 A call may have a timeout: the child's process group is then killed (`HostTimedOut`). Every child
 gets a private TMPDIR, removed when it ends, so a killed flight leaves no unpacked FMU behind.
 
@@ -44,6 +46,7 @@ import subprocess
 import sys
 import tempfile
 import threading
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, BinaryIO
@@ -52,6 +55,8 @@ from vtol_cosim.errors import describe_exit
 
 RECYCLE_AFTER = 50
 CLOSE_TIMEOUT = 10.0
+ORPHAN_POLL = 1.0  # s between the child's looks at whether its parent is still there
+HOST_FOLDER_PREFIX = "vtol_host_"  # of each child's private TMPDIR
 
 
 class HostDied(Exception):
@@ -162,7 +167,7 @@ class FlightHost:
             self._process.send_signal(signal.SIGINT)
 
     def _start(self) -> None:
-        self._folder = Path(tempfile.mkdtemp(prefix="vtol_host_"))
+        self._folder = Path(tempfile.mkdtemp(prefix=HOST_FOLDER_PREFIX))
         self._process = subprocess.Popen(
             [sys.executable, "-m", "vtol_cosim.campaign.host"],
             stdin=subprocess.PIPE,
@@ -217,7 +222,19 @@ def close_all(hosts: list[FlightHost]) -> None:
         host.close()
 
 
+def _end_when_orphaned(parent: int) -> None:
+    """In the child: leave at once when the parent is gone (the child is then re-parented), removing
+    the private TMPDIR the parent would have removed (unpacked FMUs)."""
+    while os.getppid() == parent:
+        time.sleep(ORPHAN_POLL)
+    folder = os.environ.get("TMPDIR", "")
+    if Path(folder).name.startswith(HOST_FOLDER_PREFIX):
+        shutil.rmtree(folder, ignore_errors=True)
+    os._exit(1)
+
+
 def main() -> None:
+    threading.Thread(target=_end_when_orphaned, args=(os.getppid(),), daemon=True).start()
     replies = os.fdopen(os.dup(1), "wb")
     os.dup2(2, 1)
     import vtol_cosim.campaign.flight  # noqa: F401 - warm: loaded before the first call arrives
