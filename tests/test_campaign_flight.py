@@ -142,3 +142,43 @@ def test_an_fmu_that_refuses_the_reset_gets_new_instances(archive, monkeypatch):
         kept.release()
     assert len(made) == 10  # five, then five new ones
     assert _figures(kept_run) == _figures(run_scenario(replace(second, keep_instances=False)).summary)
+
+
+def test_the_summary_reads_no_column_but_the_summary_columns(archive):
+    """Every name `summarize` asks a result for (item, get, `in`) on a full recording with releases is
+    one of SUMMARY_COLUMNS: a campaign flight, which records only those, loses nothing the summary
+    reads (a column the summary begins to read must be added there, or this fails)."""
+    from vtol_cosim.outputs.recorders import Result
+    from vtol_cosim.study.summary import summarize
+
+    asked: set[str] = set()
+
+    class Asked(Result):
+        def __getitem__(self, name):
+            asked.add(name)
+            return super().__getitem__(name)
+
+        def __contains__(self, name):
+            asked.add(name)
+            return super().__contains__(name)
+
+    overrides = (
+        Override("PayloadRelease", "t_release_left", "4"),
+        Override("PayloadRelease", "t_release_right", "6"),
+    )
+    run = run_scenario(
+        ScenarioSpec(archive, stop_time=STOP, seed=1, overrides=overrides, outputs=NOTHING_WRITTEN)
+    )
+    assert run.result is not None and run.summary is not None and len(run.summary.releases) == 2
+    full = run.result
+    tracked = Asked(full.time, full.columns, full.values)
+    summary = summarize(tracked, make_events(archive, overrides), scenario="s",
+                        algorithm="jacobi", step_size=0.01, stop_time=STOP, wall_time=1.0)  # fmt: skip
+    assert summary.releases == run.summary.releases
+    assert asked - {"time"} == set(SUMMARY_COLUMNS)
+
+
+def make_events(archive: Path, overrides: tuple[Override, ...]):
+    """The event times of the system with `overrides` (the releases summarize looks at)."""
+    with open_system(archive) as system:
+        return make_plan(system, overrides).events
