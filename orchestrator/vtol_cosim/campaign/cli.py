@@ -110,27 +110,28 @@ def campaign_command(args: argparse.Namespace) -> int:
         raise ConfigurationError(
             "--branch flies on local workers only, not with --scheduler", element="--branch"
         )
-    local = None
-    if not args.branch and not args.scheduler:  # its processes start while the campaign is prepared
+    early: Backend | None = None  # flight processes that start while the campaign is prepared
+    if args.scheduler:
+        early = DaskCluster(args.scheduler, flight_timeout=args.timeout)
+    elif not args.branch:
         local = LocalPool(args.workers, timeout=args.timeout)
         local.start_early()
+        early = local
     try:
         prepared = prepare_campaign(
             args.scenario, args.runs, seed=args.seed, variations=variations, stop_time=args.stop
         )
     except BaseException:
-        if local is not None:
-            local.close()
+        if early is not None:
+            early.close()
         raise
     backend: Backend
-    if local is not None:
-        backend = local
-    elif args.branch:
+    if early is not None:
+        backend = early
+    else:
         from vtol_cosim.campaign.branching import BranchingPool
 
         backend = BranchingPool(args.workers or default_workers(), timeout=args.timeout)
-    else:
-        backend = DaskCluster(args.scheduler, flight_timeout=args.timeout)
     out = Path(args.out)
     try:
         result = run_campaign(prepared, out, backend, plots=not args.no_plots)

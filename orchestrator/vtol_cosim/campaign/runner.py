@@ -9,8 +9,10 @@ either. A backend yields the flights' outcomes as they finish, in any order.
   the campaign starts.
 - `DaskCluster(address)`: one task per flight on an existing `distributed` cluster. The archive is
   sent once to every worker (workers need vtol-cosim installed, not the client's files); each
-  worker thread runs its flights in a flight process of its own, so a Dask worker with several
-  threads runs that many flights at once, and a flight that crashes takes only its process.
+  flight runs in a flight process of the worker's, one per thread flying at once, so a Dask worker
+  with several threads runs that many flights at once, and a flight that crashes takes only its
+  process. Connecting starts as many flight processes on every worker as it has threads, so that
+  they load while the campaign is prepared and its archive sent.
 """
 
 from __future__ import annotations
@@ -249,6 +251,7 @@ class DaskCluster:
         self.description = (
             f"the Dask cluster at {address} ({len(threads)} workers, {sum(threads.values())} threads)"
         )
+        self.client.run(start_flight_processes, recycle_after, on_error="ignore")  # a flight says why
 
     def outcomes(self, flights: Sequence[Flight], archive: Path) -> Iterator[Outcome]:
         from distributed import as_completed as dask_completed
@@ -295,9 +298,11 @@ class DaskCluster:
 
 
 # -- in the Dask worker processes -----------------------------------------------------------------
-_WORKER_STATE = threading.local()
 _ARCHIVES: dict[str, Path] = {}
 _ARCHIVES_LOCK = threading.Lock()
+_HOSTS_LOCK = threading.Lock()
+_FRESH: list[FlightHost] = []  # flight processes that have flown nothing yet
+_IDLE: dict[str, list[FlightHost]] = {}  # archive digest -> its flight processes not flying now
 
 
 def _local_archive(data: bytes, digest: str) -> Path:
@@ -313,15 +318,43 @@ def _local_archive(data: bytes, digest: str) -> Path:
         return path
 
 
+def start_flight_processes(recycle_after: int, dask_worker) -> None:
+    """Run by `Client.run` on every worker (which passes `dask_worker`): start one flight process per
+    thread of the worker, beyond those it has, so that their start-up overlaps the client's
+    preparation."""
+    wanted = dask_worker.state.nthreads
+    with _HOSTS_LOCK:
+        missing = wanted - len(_FRESH) - sum(len(hosts) for hosts in _IDLE.values())
+        for _ in range(max(0, missing)):
+            _FRESH.append(_new_host(recycle_after))
+            _FRESH[-1].start()
+
+
+def _new_host(recycle_after: int) -> FlightHost:
+    host = FlightHost(recycle_after)
+    atexit.register(host.close)
+    return host
+
+
+def _take_host(digest: str, recycle_after: int) -> FlightHost:
+    """An idle flight process that has flown this archive, else a fresh one. A flight process flies
+    one archive only (its FMUs' modules stay loaded): those of other archives are closed."""
+    with _HOSTS_LOCK:
+        for other in [d for d in _IDLE if d != digest]:
+            close_all(_IDLE.pop(other))
+        idle = _IDLE.get(digest) or _FRESH
+        if idle:
+            return idle.pop()
+    return _new_host(recycle_after)
+
+
 def fly_on_dask_worker(
     flight: Flight, data: bytes, digest: str, recycle_after: int, timeout: float | None = None
 ) -> Outcome:
-    """A Dask task: one flight in the flight process of the worker thread that runs it."""
-    host = getattr(_WORKER_STATE, "host", None)
-    if host is None or getattr(_WORKER_STATE, "digest", None) != digest:
-        if host is not None:  # a flight process runs one archive only: its FMUs' modules stay loaded
-            host.close()
-        host = _WORKER_STATE.host = FlightHost(recycle_after)
-        _WORKER_STATE.digest = digest
-        atexit.register(host.close)
-    return fly_in_host(host, flight, str(_local_archive(data, digest)), timeout)
+    """A Dask task: one flight in an idle flight process of the worker (one per thread flying)."""
+    host = _take_host(digest, recycle_after)
+    try:
+        return fly_in_host(host, flight, str(_local_archive(data, digest)), timeout)
+    finally:
+        with _HOSTS_LOCK:
+            _IDLE.setdefault(digest, []).append(host)
