@@ -92,9 +92,21 @@ def _figures(summary: FlightSummary | None) -> dict:
     return {k: v for k, v in vars(summary).items() if k not in ("wall_time", "real_time_factor")}
 
 
-def test_a_run_resets_the_instances_the_run_before_kept(archive, monkeypatch):
+@pytest.fixture(scope="module")
+def fmi3_archive(fmu3_path, tmp_path_factory) -> Path:
+    """The staggered scenario with the FMI 3.0 FMUs (pythonfmu3: fmi3Reset)."""
+    from test_interop_fmpy import PROJECT_FMUS
+    from vtol_cosim.build.fmus import pack_scenario
+
+    fmu3_dir = [fmu3_path(name) for name in PROJECT_FMUS][0].parent
+    return pack_scenario("staggered", fmu_dir=fmu3_dir, ssp_dir=tmp_path_factory.mktemp("fmi3"))
+
+
+@pytest.mark.parametrize("version", ["fmi2", "fmi3"])
+def test_a_run_resets_the_instances_the_run_before_kept(version, archive, fmi3_archive, monkeypatch):
     """The second and third runs reset the first one's instances (none made anew), with another seed
     and another release time: each gives the summary of a fresh run, not the run before's."""
+    archive = archive if version == "fmi2" else fmi3_archive
     calls = {"instantiate": 0, "reset": 0}
     for name in calls:
         original = getattr(Slave, name)
