@@ -38,9 +38,10 @@ cluster's processes and this one, where the scheduler runs.
 
 --scale flies --flights (default 1000) flights of --stop (default 30 s) on --workers (default 2)
 local workers into a temporary folder and prints, after 100 flights and at the end, the flights
-done, the flights per second so far, the peak RSS of the campaign's process (the runner) and the
-peak RSS of each flight process alive so far (VmHWM, read every 0.2 s), and at the end the
-size of runs.parquet and whether it has a row per flight.
+done, the flights per second so far, the peak RSS of the campaign's process (the runner), that
+of each worker's flight process alive then (VmHWM; a worker's process is replaced every 50
+flights) and the range of the peaks of every flight process so far (read every 0.2 s), and at
+the end the size of runs.parquet and whether it has a row per flight.
 """
 
 from __future__ import annotations
@@ -324,9 +325,10 @@ def scale(scenario: str, flights: int, stop: float, workers: int) -> None:
             rate = done / (time.perf_counter() - started)
             peaks = sorted(watch.peaks.values()) or [0]
             runner = watch.runner_peak() / 1024
-            print(f"  {done:5d} flights, {rate:.2f} flights/s: runner peak RSS {runner:.0f} MB; "
-                  f"{len(watch.peaks)} flight processes so far, each peak RSS {peaks[0] / 1024:.0f}-"
-                  f"{peaks[-1] / 1024:.0f} MB")  # fmt: skip
+            now = ", ".join(f"{(vm_hwm(pid) or 0) / 1024:.0f}" for pid in sorted(watch.peaks) if vm_hwm(pid))
+            print(f"  {done:5d} flights, {rate:.2f} flights/s: runner peak RSS {runner:.0f} MB; workers' "
+                  f"flight processes now, peak RSS: {now or '-'} MB; {len(watch.peaks)} flight processes so "
+                  f"far, each peak RSS {peaks[0] / 1024:.0f}-{peaks[-1] / 1024:.0f} MB")  # fmt: skip
 
         backend = Counted(LocalPool(workers), milestone)
         result = run_campaign(prepared, Path(out), backend, say=lambda _: None, plots=False)
