@@ -279,6 +279,14 @@ class MemoryWatch:
                     self.peaks[child.pid] = max(peak, self.peaks.get(child.pid, 0))
 
     @staticmethod
+    def alive() -> list[int]:
+        """The peak RSS [kB] of each flight process alive now (one per worker)."""
+        import psutil
+
+        peaks = (vm_hwm(child.pid) for child in psutil.Process().children(recursive=True))
+        return [peak for peak in peaks if peak is not None]
+
+    @staticmethod
     def runner_peak() -> int:
         return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # kB on Linux
 
@@ -325,7 +333,7 @@ def scale(scenario: str, flights: int, stop: float, workers: int) -> None:
             rate = done / (time.perf_counter() - started)
             peaks = sorted(watch.peaks.values()) or [0]
             runner = watch.runner_peak() / 1024
-            now = ", ".join(f"{(vm_hwm(pid) or 0) / 1024:.0f}" for pid in sorted(watch.peaks) if vm_hwm(pid))
+            now = ", ".join(f"{peak / 1024:.0f}" for peak in watch.alive())
             print(f"  {done:5d} flights, {rate:.2f} flights/s: runner peak RSS {runner:.0f} MB; workers' "
                   f"flight processes now, peak RSS: {now or '-'} MB; {len(watch.peaks)} flight processes so "
                   f"far, each peak RSS {peaks[0] / 1024:.0f}-{peaks[-1] / 1024:.0f} MB")  # fmt: skip
