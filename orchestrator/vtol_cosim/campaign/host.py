@@ -243,6 +243,7 @@ def main() -> None:
         serve(sys.stdin.buffer, replies)
     except KeyboardInterrupt:
         sys.exit(128 + signal.SIGINT)
+    sys.stdout.flush()  # what the flights printed (to stderr, see above)
     sys.stderr.flush()
     os._exit(0)  # nothing left to save: the system frees the kept FMU instances
 
