@@ -1,7 +1,13 @@
 """One flight of a campaign, run in the current process, and what it gives back.
 
 It runs in a worker's flight process (see host.py), never in the process that schedules: that
-process only sees the `Outcome`, a small picklable record.
+process only sees the `Outcome`, a small picklable record. A flight records only the columns its
+summary and outcome read (study/summary.py: SUMMARY_COLUMNS), all of them connected outputs but
+Plant.on_ground: only the Plant gives every output after each step, the other FMUs only their
+connected ones (about a tenth of a flight's time), the summary is the same; an output that no
+connection and no summary reads is then not checked for NaN or infinity either. Its FMU
+instances, unpacked and loaded, stay in the process for the next flight, which resets them
+(master/kept.py): only the first flight of a process unpacks, loads and instantiates the FMUs.
 """
 
 from __future__ import annotations
@@ -14,7 +20,7 @@ from vtol_cosim.api import Outputs, ScenarioSpec, run_scenario
 from vtol_cosim.campaign.spec import Flight
 from vtol_cosim.cli_interrupts import guard_run
 from vtol_cosim.errors import VtolCosimError
-from vtol_cosim.study.summary import FlightSummary
+from vtol_cosim.study.summary import SUMMARY_COLUMNS, FlightSummary
 
 OK = "ok"
 FAILED = "failed"
@@ -49,6 +55,8 @@ def fly(flight: Flight, archive: str) -> Outcome:
         seed=flight.seed,
         outputs=NOTHING_WRITTEN,
         keep_result=False,
+        record=SUMMARY_COLUMNS,
+        keep_instances=True,
         **flight.settings.spec_fields(),
     )
     try:

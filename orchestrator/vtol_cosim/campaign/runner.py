@@ -4,12 +4,15 @@ Both backends give every worker its own flight process (host.py) and run every f
 same function (flight.fly) on the same archive bytes, so a flight gives the same figures on
 either. A backend yields the flights' outcomes as they finish, in any order.
 
-- `LocalPool(workers)`: one scheduling thread and one flight process per worker; nothing to start.
-  Flights read a private copy of the archive taken when the campaign starts.
+- `LocalPool(workers)`: one scheduling thread and one flight process per worker, started at the
+  first flight or earlier (`start_early`). Flights read a private copy of the archive taken when
+  the campaign starts.
 - `DaskCluster(address)`: one task per flight on an existing `distributed` cluster. The archive is
   sent once to every worker (workers need vtol-cosim installed, not the client's files); each
-  worker thread runs its flights in a flight process of its own, so a Dask worker with several
-  threads runs that many flights at once, and a flight that crashes takes only its process.
+  flight runs in a flight process of the worker's, one per thread flying at once, so a Dask worker
+  with several threads runs that many flights at once, and a flight that crashes takes only its
+  process. Connecting starts as many flight processes on every worker as it has threads, so that
+  they load while the campaign is prepared and its archive sent.
 """
 
 from __future__ import annotations
@@ -31,7 +34,7 @@ from typing import Protocol, TypeVar
 from urllib.parse import urlsplit
 
 from vtol_cosim.campaign.flight import CRASHED, TIMEOUT, Outcome, fly
-from vtol_cosim.campaign.host import RECYCLE_AFTER, FlightHost, HostDied, HostError, HostTimedOut
+from vtol_cosim.campaign.host import RECYCLE_AFTER, FlightHost, HostDied, HostError, HostTimedOut, close_all
 from vtol_cosim.campaign.spec import Flight
 from vtol_cosim.errors import ConfigurationError
 
@@ -87,6 +90,13 @@ class LocalPool:
         self.recycle_after = recycle_after
         self.timeout = check_timeout(timeout)
         self.description = f"{self.workers} local worker process{'es' if self.workers > 1 else ''}"
+        self._started: list[FlightHost] = []
+
+    def start_early(self) -> None:
+        """Start the flight processes now, so that they load while the campaign is being prepared."""
+        while len(self._started) < self.workers:
+            self._started.append(FlightHost(self.recycle_after))
+            self._started[-1].start()
 
     def outcomes(self, flights: Sequence[Flight], archive: Path) -> Iterator[Outcome]:
         if not flights:
@@ -95,11 +105,16 @@ class LocalPool:
             yield from self._fly(flights, _snapshot(archive, Path(folder)))
 
     def _fly(self, flights: Sequence[Flight], archive: Path) -> Iterator[Outcome]:
-        hosts = [FlightHost(self.recycle_after) for _ in range(min(self.workers, len(flights)))]
+        count = min(self.workers, len(flights))
+        started, self._started = self._started, []
+        close_all(started[count:])
+        hosts = started[:count] + [FlightHost(self.recycle_after) for _ in range(count - len(started))]
         yield from on_hosts(flights, hosts, lambda host, f: fly_in_host(host, f, str(archive), self.timeout))
 
     def close(self) -> None:
-        """Nothing outlives `outcomes`."""
+        """Stop the flight processes started early and not used; nothing else outlives `outcomes`."""
+        started, self._started = self._started, []
+        close_all(started)
 
 
 def on_hosts(
@@ -136,8 +151,7 @@ def on_hosts(
         if not finished:
             for host in hosts:
                 host.interrupt()
-        for host in hosts:
-            host.close()
+        close_all(hosts)
         pool.shutdown(wait=True)
 
 
@@ -237,6 +251,7 @@ class DaskCluster:
         self.description = (
             f"the Dask cluster at {address} ({len(threads)} workers, {sum(threads.values())} threads)"
         )
+        self.client.run(start_flight_processes, recycle_after, on_error="ignore")  # a flight says why
 
     def outcomes(self, flights: Sequence[Flight], archive: Path) -> Iterator[Outcome]:
         from distributed import as_completed as dask_completed
@@ -283,9 +298,11 @@ class DaskCluster:
 
 
 # -- in the Dask worker processes -----------------------------------------------------------------
-_WORKER_STATE = threading.local()
 _ARCHIVES: dict[str, Path] = {}
 _ARCHIVES_LOCK = threading.Lock()
+_HOSTS_LOCK = threading.Lock()
+_FRESH: list[FlightHost] = []  # flight processes that have flown nothing yet
+_IDLE: dict[str, list[FlightHost]] = {}  # archive digest -> its flight processes not flying now
 
 
 def _local_archive(data: bytes, digest: str) -> Path:
@@ -301,15 +318,43 @@ def _local_archive(data: bytes, digest: str) -> Path:
         return path
 
 
+def start_flight_processes(recycle_after: int, dask_worker) -> None:
+    """Run by `Client.run` on every worker (which passes `dask_worker`): start one flight process per
+    thread of the worker, beyond those it has, so that their start-up overlaps the client's
+    preparation."""
+    wanted = dask_worker.state.nthreads
+    with _HOSTS_LOCK:
+        missing = wanted - len(_FRESH) - sum(len(hosts) for hosts in _IDLE.values())
+        for _ in range(max(0, missing)):
+            _FRESH.append(_new_host(recycle_after))
+            _FRESH[-1].start()
+
+
+def _new_host(recycle_after: int) -> FlightHost:
+    host = FlightHost(recycle_after)
+    atexit.register(host.close)
+    return host
+
+
+def _take_host(digest: str, recycle_after: int) -> FlightHost:
+    """An idle flight process that has flown this archive, else a fresh one. A flight process flies
+    one archive only (its FMUs' modules stay loaded): those of other archives are closed."""
+    with _HOSTS_LOCK:
+        for other in [d for d in _IDLE if d != digest]:
+            close_all(_IDLE.pop(other))
+        idle = _IDLE.get(digest) or _FRESH
+        if idle:
+            return idle.pop()
+    return _new_host(recycle_after)
+
+
 def fly_on_dask_worker(
     flight: Flight, data: bytes, digest: str, recycle_after: int, timeout: float | None = None
 ) -> Outcome:
-    """A Dask task: one flight in the flight process of the worker thread that runs it."""
-    host = getattr(_WORKER_STATE, "host", None)
-    if host is None or getattr(_WORKER_STATE, "digest", None) != digest:
-        if host is not None:  # a flight process runs one archive only: its FMUs' modules stay loaded
-            host.close()
-        host = _WORKER_STATE.host = FlightHost(recycle_after)
-        _WORKER_STATE.digest = digest
-        atexit.register(host.close)
-    return fly_in_host(host, flight, str(_local_archive(data, digest)), timeout)
+    """A Dask task: one flight in an idle flight process of the worker (one per thread flying)."""
+    host = _take_host(digest, recycle_after)
+    try:
+        return fly_in_host(host, flight, str(_local_archive(data, digest)), timeout)
+    finally:
+        with _HOSTS_LOCK:
+            _IDLE.setdefault(digest, []).append(host)

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from vtol_cosim.errors import InitializationError, SimulationEnded, StepFailure
+from vtol_cosim.errors import FmuError, InitializationError, SimulationEnded, StepFailure
 from vtol_cosim.master.algorithms import CoupledRun, CouplingAlgorithm, StepTimings
 from vtol_cosim.master.registry import make_algorithm
 from vtol_cosim.master.routing import Router
@@ -55,6 +55,16 @@ def _completed(ended: SimulationEnded, t: float, t_next: float) -> bool:
     return ended.time is not None and ended.time > t + 0.5 * (t_next - t)
 
 
+def _reset_all(slaves: list[Slave], plan: Plan) -> bool:
+    """Reset kept instances for a run of `plan` from the start (kept.py); False if an FMU refused."""
+    try:
+        for slave, component in zip(slaves, plan.components):
+            slave.reset(component)
+    except FmuError:
+        return False
+    return True
+
+
 def _same(a: np.ndarray, b: np.ndarray) -> bool:
     return bool(np.array_equal(a, b, equal_nan=True))
 
@@ -79,8 +89,12 @@ class Execution:
     with two processes, maybe started early so that its start-up overlapped the caller's reading
     of the system); this run owns it. `observers` are called with t after every communication
     point (the start included); one that raises stops the run there, as a failing FMU does.
-    `instances`: FMU instances an earlier run initialised and kept (kept.py), taken instead of
-    making new ones (`adopted`); `release_instances` hands this run's over to the caller.
+    `instances`: FMU instances an earlier run kept (kept.py), taken instead of making new ones:
+    as they are, initialised and stepped (`adopted`: a run that continues a checkpoint), or with
+    `reset` terminated, reset (fmi2Reset, fmi3Reset) and initialised as new ones for a run from
+    the start (new ones are made if an FMU refuses the reset); the same results either way.
+    `release_instances` hands this run's over to the caller. `recorded`: the columns the sinks get
+    (None: every output).
     """
 
     def __init__(
@@ -91,14 +105,17 @@ class Execution:
         sinks: list[Sink] | None = None,
         progress: Callable[[float], None] | None = None,
         instances: KeptInstances | None = None,
+        recorded: tuple[str, ...] | None = None,
+        reset: bool = False,
     ) -> None:
         self.plan = plan
         self.grid = grid
         self.algorithm = make_algorithm(algorithm, grid.steps) if isinstance(algorithm, str) else algorithm
         self._instances = instances
-        self.adopted = instances is not None
+        self._reset = reset
+        self.adopted = instances is not None and not reset
         self.buffers = self.algorithm.buffers(plan) if instances is None else instances.buffers
-        self.recorder = Recorder(plan, self.buffers, sinks or [])
+        self.recorder = Recorder(plan, self.buffers, sinks or [], recorded)
         self.report = ExecutionReport()
         self.observers: list[Observer] = []
         self._progress = progress
@@ -130,8 +147,8 @@ class Execution:
         return self.report
 
     def initialize(self) -> None:
-        """Load and initialise every FMU (or take the instances an earlier run kept), record the
-        start and hand the slaves to the algorithm."""
+        """Load and initialise every FMU (or take the instances an earlier run kept, reset and
+        initialised again if `reset`), record the start and hand the slaves to the algorithm."""
         if self._stack is not None:
             raise RuntimeError("the execution is initialised already")
         algorithm = self.algorithm
@@ -141,17 +158,21 @@ class Execution:
             stack.enter_context(algorithm)  # first in, last out: after every slave is freed
             algorithm.start_early()
             owner = stack.enter_context(ExitStack())  # frees the slaves, unless they are kept
-            if adopted is None:
-                slaves = algorithm.open_slaves(self.plan, self.buffers, owner, self.recorder.active)
-            else:
+            fresh = adopted is None
+            if adopted is not None:
                 owner.enter_context(adopted.owner)
                 slaves = adopted.slaves
+                if self._reset and not _reset_all(slaves, self.plan):  # an FMU refused: new ones then
+                    owner.close()
+                    fresh = True
+            if fresh:
+                slaves = algorithm.open_slaves(self.plan, self.buffers, owner, self.recorder.reads_all)
             router = Router(self.plan, self.buffers)
             self.recorder.open()
             stack.callback(self.recorder.close)
             with np.errstate(invalid="ignore", over="ignore"):  # non-finite outputs are ours to report
-                if adopted is None:
-                    self._initialize(slaves, router)
+                if fresh or self._reset:
+                    self._initialize(slaves, router, instantiate=fresh)
                 algorithm.start(CoupledRun(self.plan, self.buffers, slaves, router, self.report.timings))
         except BaseException:
             stack.close()
@@ -181,13 +202,14 @@ class Execution:
             raise RuntimeError("initialize() the execution first")
         return self._owner.pop_all()
 
-    def _initialize(self, slaves: list[Slave], router: Router) -> None:
-        """Instantiate, setupExperiment, parameters and start values, initialisation mode with outputs
-        propagated until they settle (the order of fmpy and libcosim: some FMUs reset their variables
-        in setupExperiment, so values set before it would be lost)."""
+    def _initialize(self, slaves: list[Slave], router: Router, instantiate: bool = True) -> None:
+        """Instantiate (unless they are reset instances), setupExperiment, parameters and start values,
+        initialisation mode with outputs propagated until they settle (the order of fmpy and libcosim:
+        some FMUs reset their variables in setupExperiment, so values set before it would be lost)."""
         t0 = self.grid.start
         for slave in slaves:
-            slave.instantiate()
+            if instantiate:
+                slave.instantiate()
             slave.setup_experiment(t0, self.grid.stop)
             slave.set_parameters()
         for slave in slaves:
