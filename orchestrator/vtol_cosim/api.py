@@ -27,6 +27,7 @@ import numpy as np
 from vtol_cosim.build.source import resolve_source
 from vtol_cosim.components.swap import Replacement, replace_components
 from vtol_cosim.errors import ConfigurationError, Interrupted, OutputError, VtolCosimError, one_line
+from vtol_cosim.master import kept
 from vtol_cosim.master.algorithms import CouplingAlgorithm, GaussSeidel, Jacobi
 from vtol_cosim.master.checkpoint import (
     CheckpointSession,
@@ -44,7 +45,7 @@ from vtol_cosim.master.registry import make_algorithm
 from vtol_cosim.master.time_grid import TimeGrid
 from vtol_cosim.outputs.files import EarlierRun, claimed_folder, write_atomic
 from vtol_cosim.outputs.mat_file import write_mat
-from vtol_cosim.outputs.recorders import CsvSink, MemorySink, Sink
+from vtol_cosim.outputs.recorders import CsvSink, MemorySink, Sink, outputs_read
 from vtol_cosim.outputs.recorders import Result as Recording
 from vtol_cosim.plan.checks import Override, Problem
 from vtol_cosim.plan.experiment import agreed_fmu_step
@@ -107,7 +108,8 @@ class ScenarioSpec:
     coupling: CouplingSettings = field(default_factory=CouplingSettings)
     checkpoints: tuple[tuple[float, Path], ...] = ()  # (time, file) of each checkpoint to write
     resume_from: Path | None = None  # a checkpoint file this run continues (docs/checkpoints.md)
-    keep_instances: bool = False  # with checkpoints: leave the FMU instances to the next run (kept.py)
+    keep_instances: bool = False  # leave the FMU instances to the next run in this process (kept.py)
+    record: tuple[str, ...] | None = None  # the columns recorded (None: every output; not with checkpoints)
     # {"Controller": "my.fmu"} or {"Controller": ("my.fmu", {"theta": "pitch"})} (contract name:
     # the FMU's): fly these FMUs in those components' places, each checked against its component's
     # contract first (docs/components.md)
@@ -214,6 +216,10 @@ def run_scenario(
     raises `Interrupted`. `observers` are called with t after every communication point;
     `supervise` wraps the flight (see `Supervisor`).
     """
+    if spec.record is not None and (spec.checkpoints or spec.resume_from is not None):
+        raise ConfigurationError(
+            "a checkpoint holds every output: record them all with checkpoints", element="record"
+        )
     spec = one_process_for_checkpoints(spec)
     with open_source(spec.source, spec.keep_instances, spec.replace) as system, ExitStack() as stack:
         cpus_free = FreeCpus()  # measured once for the run: the early algorithm and the run's agree
@@ -229,11 +235,6 @@ def run_scenario(
         earlier = None
         if out is not None:
             earlier = stack.enter_context(claimed_folder(out, RUN_FILES))
-        return _execute(
-            spec, plan, grid, system.name, progress, algorithm, session, earlier, observers, supervise
-        )
-        if spec.out_dir is not None:
-            earlier = stack.enter_context(claimed_folder(Path(os.path.abspath(spec.out_dir)), RUN_FILES))
         return _execute(
             spec, plan, grid, system.name, progress, algorithm, session, earlier, observers, supervise
         )
@@ -309,6 +310,24 @@ def _early_algorithm(
     return algorithm
 
 
+def _kept_instances(
+    spec: ScenarioSpec,
+    plan: Plan,
+    grid: TimeGrid,
+    algorithm: CouplingAlgorithm,
+    session: CheckpointSession | None,
+) -> tuple[KeptInstances | None, str | None]:
+    """The FMU instances an earlier run in this process kept that this run takes (kept.py), and,
+    for a run from the start that keeps its own (no checkpoints), the key they are kept under and
+    reset for (None: a run that cannot, kept.reset_key; or one that keeps none)."""
+    if session is not None:
+        return session.adopt(plan, grid), None
+    if not spec.keep_instances:
+        return None, None
+    key = kept.reset_key(plan, algorithm, outputs_read(plan, spec.record, recording=True))
+    return (None if key is None else kept.take(key)), key
+
+
 def _execute(
     spec: ScenarioSpec,
     plan: Plan,
@@ -333,8 +352,10 @@ def _execute(
         files.append(out_dir / "results.csv")
 
     try:
-        instances = None if session is None else session.adopt(plan, grid)  # kept.py
-        execution = Execution(plan, grid, algorithm, sinks, progress, instances)
+        instances, reset_key = _kept_instances(spec, plan, grid, algorithm, session)
+        execution = Execution(
+            plan, grid, algorithm, sinks, progress, instances, spec.record, reset=reset_key is not None
+        )
     except ConfigurationError:  # the algorithm's own checks against the plan (an --extrapolate name)
         if earlier is not None:
             earlier.restore()
@@ -359,7 +380,7 @@ def _execute(
                 guard.enter_context(supervise(execution, keep_recorded))
             guard.enter_context(_working_directory_kept())
             guard.enter_context(exits_refused())
-            report = _fly(execution, session, instances)
+            report = _fly(execution, session, instances, reset_key)
     except (Exception, KeyboardInterrupt) as error:  # noqa: BLE001 - recorded, then raised again below
         failure = error
         report = execution.report
@@ -409,38 +430,58 @@ def _execute(
 
 
 def _fly(
-    execution: Execution, session: CheckpointSession | None, instances: KeptInstances | None
+    execution: Execution,
+    session: CheckpointSession | None,
+    instances: KeptInstances | None,
+    reset_key: str | None = None,
 ) -> ExecutionReport:
-    """`execution.run()`, with the checkpoints a client of its calls (checkpoint.py): continue the
-    one the session resumes once the FMUs are up (`instances`: the kept ones the execution took, if
-    any), stop at each save on the way, and keep the instances for the next run in this process
-    if the session asks and the run ended well."""
-    if session is None:
+    """`execution.run()`, with the kept instances and the checkpoints clients of its calls: with a
+    session (checkpoint.py) see `_fly_checkpointed`; without one, a run with a `reset_key` keeps
+    its instances under it for the next run from the start in this process (kept.py) if it ended
+    well."""
+    if session is None and reset_key is None:
         return execution.run()
     started = time.perf_counter()
     execution.initialize()
     try:
-        report = execution.report
-        start_row = None  # the outputs at the start, as the next run that takes these instances checks them
-        if session.keep:
-            start_row = session.start_row(execution) if instances is None else instances.start_row
-        with np.errstate(invalid="ignore", over="ignore"):  # non-finite outputs are the run's to report
-            if session.resume is not None:
-                session.restore(execution, execution.slaves, execution.adopted)
-        for t in session.times:
-            if t > report.end_time:
-                execution.advance(t)
-                if report.ended or report.end_time != t:
-                    break
-                session.save(execution, execution.slaves, t)
+        if session is not None:
+            _fly_checkpointed(execution, session, instances)
         else:
             execution.advance()
-        if session.keep and report.ended is None:
-            session.keep_instances(execution, execution.slaves, start_row, execution.release_instances())
+            if execution.report.ended is None and reset_key is not None:
+                owner = execution.release_instances()
+                kept.keep(
+                    kept.KeptInstances(reset_key, execution.buffers, execution.slaves, np.zeros(0), owner)
+                )
     finally:
         execution.close()
-    report.wall_time = time.perf_counter() - started
-    return report
+    execution.report.wall_time = time.perf_counter() - started
+    return execution.report
+
+
+def _fly_checkpointed(
+    execution: Execution, session: CheckpointSession, instances: KeptInstances | None
+) -> None:
+    """Continue the checkpoint the session resumes once the FMUs are up (`instances`: the kept ones
+    the execution took, if any), stop at each save on the way, and keep the instances for the next
+    run in this process if the session asks and the run ended well."""
+    report = execution.report
+    start_row = None  # the outputs at the start, as the next run that takes these instances checks them
+    if session.keep:
+        start_row = session.start_row(execution) if instances is None else instances.start_row
+    with np.errstate(invalid="ignore", over="ignore"):  # non-finite outputs are the run's to report
+        if session.resume is not None:
+            session.restore(execution, execution.slaves, execution.adopted)
+    for t in session.times:
+        if t > report.end_time:
+            execution.advance(t)
+            if report.ended or report.end_time != t:
+                break
+            session.save(execution, execution.slaves, t)
+    else:
+        execution.advance()
+    if session.keep and report.ended is None:
+        session.keep_instances(execution, execution.slaves, start_row, execution.release_instances())
 
 
 @contextmanager

@@ -92,6 +92,12 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
         "continue the others from its checkpoints: the same rows, faster (local workers only)",
     )
     add_replace_options(parser)
+    parser.add_argument(
+        "--no-plots",
+        action="store_true",
+        help="write runs.parquet and campaign.json, no PNG plots (the same command without it flies nothing "
+        "again and draws them)",
+    )
     parser.set_defaults(handler=campaign_command)
     return parser
 
@@ -116,7 +122,7 @@ def flight_settings(args: argparse.Namespace):
 
 def campaign_command(args: argparse.Namespace) -> int:
     from vtol_cosim.campaign.run import prepare_campaign, run_campaign
-    from vtol_cosim.campaign.runner import DaskCluster, LocalPool, default_workers
+    from vtol_cosim.campaign.runner import Backend, DaskCluster, LocalPool, default_workers
     from vtol_cosim.campaign.spec import Variation
 
     variations = tuple(Variation.parse(text) for text in args.vary)
@@ -134,27 +140,36 @@ def campaign_command(args: argparse.Namespace) -> int:
             "without extrapolation",
             element="--branch",
         )
-    prepared = prepare_campaign(
-        scenario,
-        args.runs,
-        seed=args.seed,
-        variations=variations,
-        stop_time=args.stop,
-        settings=settings,
-    )
-    if args.branch:
+    early: Backend | None = None  # flight processes that start while the campaign is prepared
+    if args.scheduler:
+        early = DaskCluster(args.scheduler, flight_timeout=args.timeout)
+    elif not args.branch:
+        local = LocalPool(args.workers, timeout=args.timeout)
+        local.start_early()
+        early = local
+    try:
+        prepared = prepare_campaign(
+            scenario,
+            args.runs,
+            seed=args.seed,
+            variations=variations,
+            stop_time=args.stop,
+            settings=settings,
+        )
+    except BaseException:
+        if early is not None:
+            early.close()
+        raise
+    backend: Backend
+    if early is not None:
+        backend = early
+    else:
         from vtol_cosim.campaign.branching import BranchingPool
 
         backend = BranchingPool(args.workers or default_workers(), timeout=args.timeout)
-    else:
-        backend = (
-            DaskCluster(args.scheduler, flight_timeout=args.timeout)
-            if args.scheduler
-            else LocalPool(args.workers, timeout=args.timeout)
-        )
     out = Path(args.out)
     try:
-        result = run_campaign(prepared, out, backend)
+        result = run_campaign(prepared, out, backend, plots=not args.no_plots)
     except KeyboardInterrupt:
         print(f"interrupted: the finished flights are in {out / 'runs.parquet'}; the same command resumes")
         raise
@@ -172,6 +187,8 @@ def campaign_command(args: argparse.Namespace) -> int:
     plots = (
         counted(len(result.files), "plot") if result.files else "no plots (no flight ended ok with a release)"
     )
+    if args.no_plots:
+        plots = "no plots (--no-plots)"
     print(f"wrote {out / 'runs.parquet'} ({counted(result.table.num_rows, 'flight')}) and {plots}")
     again = counts["crashed"] + counts["timeout"]
     if again:

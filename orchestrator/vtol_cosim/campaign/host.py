@@ -21,14 +21,23 @@ calls on its stdin and answering on its stdout. Why a process of our own:
   are daemonic processes that multiprocessing forbids to have children.
 
 The child runs in a session of its own, so a Ctrl-C at the terminal reaches only the scheduling
-process, which decides what to stop and kills its hosts itself; a child whose parent is gone ends
-at the end of its input. Anything the flight prints goes to stderr, never into the replies.
+process, which decides what to stop and kills its hosts itself; a child whose parent is gone
+(killed: the command, or the Dask worker of a lost node) ends within `ORPHAN_POLL` seconds, in the
+middle of a flight too, rather than fly a flight nobody will read. Anything the flight prints
+goes to stderr, never into the replies.
 A call may have a timeout: the child's process group is then killed (`HostTimedOut`). A child
 that ends without answering is noticed when it ends, not when its reply pipe closes (a process
 an FMU forked may hold it open): its group is killed after a second (`_receive`); a child that
 is recycled or closed takes its group with it; a copy of the child an FMU forks answers nothing
 (master/process_guard.py). Every child
 gets a private TMPDIR, removed when it ends, so a killed flight leaves no unpacked FMU behind.
+
+A host can be started before its first call (`start`): the child imports the flight's modules
+(vtol_cosim.campaign.flight: numpy, the master) at once, while the scheduling process still
+prepares the campaign. At the end of its input the child leaves with `os._exit`: the FMU
+instances it keeps for the next flight (master/kept.py) and the interpreter are not torn down
+one by one, the system frees them (its TMPDIR is the parent's to remove); closing several hosts
+ends every child's input first, then waits for them together (`close_all`).
 """
 
 from __future__ import annotations
@@ -41,6 +50,7 @@ import subprocess
 import sys
 import tempfile
 import threading
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, BinaryIO
@@ -50,6 +60,8 @@ from vtol_cosim.master.process_guard import OwnProcess
 
 RECYCLE_AFTER = 50
 CLOSE_TIMEOUT = 10.0
+ORPHAN_POLL = 1.0  # s between the child's looks at whether its parent is still there
+HOST_FOLDER_PREFIX = "vtol_host_"  # of each child's private TMPDIR
 
 
 class HostDied(Exception):
@@ -118,10 +130,20 @@ class FlightHost:
             raise HostError(value)
         return value
 
+    def start(self) -> None:
+        """Start the child now rather than at the first call (nothing if it runs or the host is closed)."""
+        if self._process is None and not self._closed:
+            self._start()
+
     def close(self) -> None:
         """Stop the child for good: see `_end`."""
         self._closed = True
         self._end()
+
+    def end_input(self) -> None:
+        """End the child's input without waiting: it leaves at once (after its call, if it is in one)."""
+        if self._process is not None:
+            _close(self._process.stdin)
 
     def _end(self) -> None:
         """End the child's input and wait for it to exit (killed if it has not within CLOSE_TIMEOUT)."""
@@ -151,7 +173,7 @@ class FlightHost:
             self._process.send_signal(signal.SIGINT)
 
     def _start(self) -> None:
-        self._folder = Path(tempfile.mkdtemp(prefix="vtol_host_"))
+        self._folder = Path(tempfile.mkdtemp(prefix=HOST_FOLDER_PREFIX))
         self._process = subprocess.Popen(
             [sys.executable, "-m", "vtol_cosim.campaign.host"],
             stdin=subprocess.PIPE,
@@ -225,17 +247,42 @@ def serve(requests: BinaryIO, replies: BinaryIO) -> None:
             return
 
 
+def close_all(hosts: list[FlightHost]) -> None:
+    """Close every host, their children ending together."""
+    for host in hosts:
+        host.end_input()
+    for host in hosts:
+        host.close()
+
+
+def _end_when_orphaned(parent: int) -> None:
+    """In the child: leave at once when the parent is gone (the child is then re-parented), removing
+    the private TMPDIR the parent would have removed (unpacked FMUs)."""
+    while os.getppid() == parent:
+        time.sleep(ORPHAN_POLL)
+    folder = os.environ.get("TMPDIR", "")
+    if Path(folder).name.startswith(HOST_FOLDER_PREFIX):
+        shutil.rmtree(folder, ignore_errors=True)
+    os._exit(1)
+
+
 def main() -> None:
     # `interrupt` stops the flight with SIGINT: honoured even when this process was started with
     # SIGINT ignored (a campaign run as a background job of a shell, or under nohup), which Python
     # would otherwise keep
     signal.signal(signal.SIGINT, signal.default_int_handler)
+    threading.Thread(target=_end_when_orphaned, args=(os.getppid(),), daemon=True).start()
     replies = os.fdopen(os.dup(1), "wb")
     os.dup2(2, 1)
+    import vtol_cosim.campaign.flight  # noqa: F401 - warm: loaded before the first call arrives
+
     try:
         serve(sys.stdin.buffer, replies)
     except KeyboardInterrupt:
         sys.exit(128 + signal.SIGINT)
+    sys.stdout.flush()  # what the flights printed (to stderr, see above)
+    sys.stderr.flush()
+    os._exit(0)  # nothing left to save: the system frees the kept FMU instances
 
 
 if __name__ == "__main__":

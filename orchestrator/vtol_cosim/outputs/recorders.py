@@ -217,6 +217,29 @@ class MemorySink:
         return Result(time, self._columns, np.concatenate([block[:, 1:] for block in self._blocks]))
 
 
+def _recorded_slots(plan: Plan, columns: tuple[str, ...] | None) -> dict[str, np.ndarray]:
+    """Per type, the plan's output slots of `columns` (None: all), in the plan's order."""
+    wanted = None if columns is None else set(columns)
+    slots, first = {}, 0
+    for t in SIGNAL_TYPES:
+        names = plan.columns[first : first + plan.output_offsets[t][-1]]
+        first += len(names)
+        slots[t] = np.array([i for i, n in enumerate(names) if wanted is None or n in wanted], np.intp)
+    return slots
+
+
+def outputs_read(plan: Plan, columns: tuple[str, ...] | None, recording: bool) -> tuple[bool, ...]:
+    """Per component: whether recording `columns` (None: all) needs every output of it after each
+    step, not only the connected ones that every step reads anyway."""
+    unconnected: set[int] = set()
+    if recording:
+        for t, slots in _recorded_slots(plan, columns).items():
+            connected = {int(s) for routes in plan.routes for s in routes[t].source}
+            owner = np.searchsorted(plan.output_offsets[t], slots, side="right") - 1
+            unconnected.update(int(k) for s, k in zip(slots, owner) if int(s) not in connected)
+    return tuple(k in unconnected for k in range(len(plan.components)))
+
+
 class Recorder:
     """Samples the output buffers at each communication point into blocks for its sinks.
 
@@ -225,23 +248,38 @@ class Recorder:
     into rows (column 0 the time) for the sinks, the columns recorded in another unit than their
     FMU's (vc:ContractNames) converted there. Without sinks there is nothing to do. A lock makes each
     sample whole against a `close` from another thread.
+
+    `columns`: record only these of the plan's columns (those the system has, in the plan's order;
+    None: every output). `reads_all[k]`: whether component k must give every output after each
+    step, not only its connected ones (which every step reads anyway): only if one of those
+    recorded is not connected (a campaign flight records only what its summary reads, summary.py).
     """
 
-    def __init__(self, plan: Plan, buffers: SignalBuffers, sinks: list[Sink]) -> None:
-        self.columns = plan.columns
-        self._maps = [(1 + k, affine.factor, affine.offset) for k, affine in plan.column_maps]
+    def __init__(
+        self, plan: Plan, buffers: SignalBuffers, sinks: list[Sink], columns: tuple[str, ...] | None = None
+    ) -> None:
+        wanted = None if columns is None else set(columns)
+        self.columns = tuple(n for n in plan.columns if wanted is None or n in wanted)
+        index = {name: 1 + k for k, name in enumerate(self.columns)}
+        self._maps = [
+            (index[plan.columns[k]], affine.factor, affine.offset)
+            for k, affine in plan.column_maps
+            if plan.columns[k] in index
+        ]
         self._times = np.zeros(BLOCK_ROWS)
         self._copies = []
-        for t in SIGNAL_TYPES:
+        for t, slots in _recorded_slots(plan, columns).items():
             source, position = buffers.outputs[t], buffers.output_position[t]
-            if len(source):
-                in_order = bool(np.array_equal(position, np.arange(len(source))))
-                block = np.zeros((BLOCK_ROWS, len(source)), source.dtype)
-                self._copies.append((block, source, None if in_order else position))
+            if len(slots):
+                gather = position[slots]
+                in_order = bool(np.array_equal(gather, np.arange(len(source))))
+                block = np.zeros((BLOCK_ROWS, len(slots)), source.dtype)
+                self._copies.append((block, source, None if in_order else gather))
         self._rows = np.zeros((BLOCK_ROWS, 1 + len(self.columns)))
         self._row = 0
         self._sinks = sinks
         self.active = bool(sinks)
+        self.reads_all = outputs_read(plan, columns, self.active)
         self.last_time: float | None = None  # of the last row sampled
         self._lock = threading.Lock()
         self._closed = False

@@ -32,7 +32,7 @@ import numpy as np
 from vtol_cosim.outputs.files import write_atomic
 from vtol_cosim.outputs.recorders import Result
 from vtol_cosim.plan.resolve import EventTime
-from vtol_cosim.study.envelope import DEFAULT_LIMITS, Limits, find_loss
+from vtol_cosim.study.envelope import DEFAULT_LIMITS, ROTOR_COLUMNS, Limits, find_loss
 
 PRE_WINDOW = 5.0
 MAX_WINDOW = 100.0
@@ -40,6 +40,14 @@ RECOVERY_FRACTION = 0.1
 UNITS_NOTE = "SI: lengths m, times s, masses kg; angles rad (peak_roll, peak_pitch, peak_yaw_error)"
 OK, LOST, FAILED = "ok", "lost", "failed"  # the outcomes of a flight
 FLIGHT_COLUMNS = ("Plant.x", "Plant.y", "Plant.z", "Trajectory.x_ref", "Trajectory.y_ref", "Trajectory.z_ref")
+# every column `summarize` reads, its outcome (study/envelope.py: ground contact, the rotors) too: a
+# run that records only these has the same summary (a campaign flight, campaign/flight.py);
+# tests/test_campaign_flight.py checks it against a full recording
+SUMMARY_COLUMNS = (
+    *FLIGHT_COLUMNS,
+    *("Plant.phi", "Plant.theta", "Plant.psi", "Trajectory.psi_ref", "PayloadRelease.mass"),
+    *("Plant.on_ground", *ROTOR_COLUMNS),
+)
 
 
 @dataclass(frozen=True)
@@ -140,12 +148,13 @@ def _release(
     result: Result, t_r: float, window_end: float, stores: tuple[str, ...], cut: bool = False
 ) -> Release:
     """The figures of one release over its window; `cut`: the loss ends the window (not recovered)."""
-    t = result.time
     # The stores leave at the first communication point at or after t_r, to the tolerance the
     # PayloadRelease FMU applies (vtol_physics/stores.py): a point within it before t_r (a release
-    # time one ulp after a grid point) is the release's, not the time before it.
-    from vtol_physics.stores import RELEASE_TIME_TOLERANCE  # here: a run of other FMUs needs none of it
+    # time one ulp after a grid point) is the release's, not the time before it. Imported here: the
+    # flight's physics is loaded for a flight's releases only (a system of C FMUs loads none of it).
+    from vtol_physics.stores import RELEASE_TIME_TOLERANCE
 
+    t = result.time
     acted = t_r - RELEASE_TIME_TOLERANCE * max(1.0, abs(t_r))
     error = result["Plant.z"] - result["Trajectory.z_ref"]
     pre = (t >= t_r - PRE_WINDOW) & (t < acted)
