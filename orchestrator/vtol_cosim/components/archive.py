@@ -131,7 +131,8 @@ def _transform(
     connection: etree._Element, swapped: System, infos: dict[str, FmuInfo], replaced: set[str]
 ) -> None:
     """The connection's whole map as its ssc:LinearTransformation, from the start connector's unit to
-    the end connector's (a replaced end's connector is in its FMU's unit now)."""
+    the end connector's (a replaced end's connector is in its FMU's unit now), the unit conversion
+    between them suppressed."""
     ends = [connection.get(a, "") for a in ("startElement", "startConnector", "endElement", "endConnector")]
     read = next(
         c
@@ -147,7 +148,9 @@ def _transform(
     whole = _inverse(into).then(connection_map(swapped, read, infos)).then(_inverse(out))
     for old in connection.findall("ssc:LinearTransformation", NAMESPACES):
         connection.remove(old)
-    connection.attrib.pop("suppressUnitConversion", None)
+    # the transformation is the whole map between the connectors: SSP 1.0 §5.3.2 converts units first
+    # and then applies it, unless suppressUnitConversion (libcosim converts none either way)
+    connection.set("suppressUnitConversion", "true")
     linear = etree.Element(
         f"{{{NAMESPACES['ssc']}}}LinearTransformation", factor=repr(whole.factor), offset=repr(whole.offset)
     )
