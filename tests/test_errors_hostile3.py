@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -19,12 +20,14 @@ from pathlib import Path
 import pytest
 from corpus.cases import BASE_SSD, BASE_SSV, run_command
 from corpus.fixtures import error_fmu_dir, toy_fmu_dir, workspace  # noqa: F401 (fixtures)
+from corpus.toys import HAVE_GCC
 from vtol_cosim.cli import main
 from vtol_cosim.errors import EXIT_BAD_INPUT, EXIT_RUN_FAILED
 
 ROWS = 11  # the base system: t = 0, 0.1, ..., 1
 COMMAND = f"{sys.executable} -m vtol_cosim.cli"
 IN_THE_WORKER = ("--processes", "2", "--worker-components", "F")
+needs_gcc = pytest.mark.skipif(not HAVE_GCC, reason="CFault is compiled with gcc")
 
 
 def _shell(script: str, cwd, timeout: float = 120) -> subprocess.CompletedProcess[str]:
@@ -127,6 +130,31 @@ def test_an_fmu_that_ends_the_worker_process_fails_the_run_with_its_rows_kept(wo
     done = run_command(workspace.run(workspace.system(), *options))
     assert done.returncode == EXIT_RUN_FAILED and "died (exit code 0)" in done.stderr
     assert _rows(workspace.out / "results.csv") == pytest.approx([0.0, 0.1, 0.2, 0.3])
+
+
+def _cfault_system(workspace):  # noqa: F811
+    """The base system with component F the C toy (CFault, cfault.c)."""
+    folder = workspace.system(BASE_SSD.replace('source="Faulty.fmu"', 'source="CFault.fmu"'))
+    shutil.copy(workspace.fmu_dir / "CFault.fmu", folder / "CFault.fmu")
+    return folder
+
+
+@needs_gcc
+@pytest.mark.parametrize("stop", ["1", "300"], ids=["rows-in-the-run", "rows-in-the-writer-process"])
+@pytest.mark.parametrize("mode, status", [(8, 0), (9, 7)], ids=["exit(0)", "exit(7)-in-a-thread"])
+def test_a_c_fmu_calling_exit_fails_the_run_with_its_rows_kept(workspace, mode, status, stop):  # noqa: F811
+    """A C FMU calling exit() in fmi2DoStep (through fmpy, the GIL released), from the flying
+    thread or one it starts: the C-level exit handler keeps every row and summary.json, and the
+    process ends with exit 1 and the line, not with the FMU's status."""
+    t_fail = float(stop) * 0.3
+    options = ["--stop", stop, "--set", f"F.mode={mode}", "--set", f"F.t_fail={t_fail}"]
+    done = run_command(workspace.run(_cfault_system(workspace), *options))
+    assert done.returncode == EXIT_RUN_FAILED, done.stderr
+    line = f"exit({status}) called by an FMU's native code after t = {t_fail:.9g} s: refused"
+    assert done.stderr.count("\n") == 1 and line in done.stderr
+    times = _rows(workspace.out / "results.csv")
+    assert times == pytest.approx([k / 10 for k in range(round(t_fail * 10) + 1)])
+    assert line in json.loads((workspace.out / "summary.json").read_text())["failure"]
 
 
 def _children(pid: int) -> list[int]:

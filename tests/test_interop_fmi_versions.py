@@ -12,9 +12,13 @@ with fmpy's slaves, in the order of fmpy's own simulate_fmu.
 
 from __future__ import annotations
 
+import json
+import os
 import platform
 import re
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -30,7 +34,7 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 from vtol_cosim.api import Outputs, ScenarioSpec, run_scenario
 from vtol_cosim.cli import main
-from vtol_cosim.errors import ConfigurationError, SimulationEnded
+from vtol_cosim.errors import EXIT_RUN_FAILED, ConfigurationError, SimulationEnded
 from vtol_cosim.master.routing import SignalBuffers
 from vtol_cosim.master.slave import Slave
 from vtol_cosim.plan.checks import check_range
@@ -314,6 +318,25 @@ def test_an_fmu_ending_the_simulation_ends_the_run_with_its_results(tmp_path, fm
     ]
     assert main([*argv, component]) == 0
     assert (two / "results.csv").read_bytes() == (out / "results.csv").read_bytes()
+
+
+@pytest.mark.parametrize("version", [3, 2, 1])
+def test_an_fmu_of_each_version_calling_exit_fails_the_run_with_its_results(tmp_path, fmus, version):
+    """CToy of FMI `version` calls exit(version) in its step from 0.3 s (CTOY_EXIT): the run ends
+    with exit 1 and the line, the rows up to 0.3 s and summary.json written, whatever the status."""
+    folder, out = system(tmp_path, fmus), tmp_path / "out"
+    done = subprocess.run(
+        [sys.executable, "-m", "vtol_cosim.cli", "run", str(folder), "--out", str(out), "--step", str(H)],
+        env={**os.environ, "CTOY_EXIT": f"{version}:0.3"},
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    line = f"exit({version}) called by an FMU's native code after t = 0.3 s: refused"
+    assert done.returncode == EXIT_RUN_FAILED and done.stderr.count("\n") == 1 and line in done.stderr
+    assert list(pd.read_csv(out / "results.csv")["time"]) == pytest.approx([0.0, 0.1, 0.2, 0.3], abs=1e-12)
+    assert line in json.loads((out / "summary.json").read_text())["failure"]
 
 
 def test_a_parameter_bound_in_the_ssd_survives_an_fmu_resetting_it_in_setup_experiment(tmp_path, fmus):

@@ -17,13 +17,20 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from vtol_cosim.build.source import resolve_source
-from vtol_cosim.errors import ConfigurationError, Interrupted, OutputError, VtolCosimError, one_line
+from vtol_cosim.errors import (
+    ConfigurationError,
+    Interrupted,
+    NativeExit,
+    OutputError,
+    VtolCosimError,
+    one_line,
+)
 from vtol_cosim.master.algorithms import CouplingAlgorithm, make_algorithm
 from vtol_cosim.master.checkpoint import CheckpointSession, open_session
 from vtol_cosim.master.coupling_settings import ADAPTIVE, CouplingSettings
 from vtol_cosim.master.execution import Execution, ExecutionReport, TimeGrid
 from vtol_cosim.master.interrupts import deferred_interrupts, exit_now, raise_if_interrupted
-from vtol_cosim.master.process_guard import OwnProcess, exits_refused
+from vtol_cosim.master.process_guard import OwnProcess, end_process, exits_refused, native_exits_caught
 from vtol_cosim.outputs.files import EarlierRun, claimed_folder, write_atomic
 from vtol_cosim.outputs.mat_file import write_mat
 from vtol_cosim.outputs.recorders import CsvSink, MemorySink, Result, Sink
@@ -262,22 +269,38 @@ def _execute(
     failure: BaseException | None = None
     started = time.perf_counter()
 
+    def keep_recorded(failure: BaseException) -> None:
+        """The process is about to end inside an FMU's call: the results recorded so far written."""
+        execution.recorder.close()
+        recorded, report = memory.result(), execution.report
+        if len(recorded.time):
+            report.end_time, report.communication_points = float(recorded.time[-1]), len(recorded.time)
+        if out_dir is not None:
+            _write_outputs(spec.outputs, out_dir, recorded, None, failure, report)
+
     def overdue(signal_number: int) -> None:
         """An FMU's step does not return after a signal: keep what is recorded, then end the process."""
         try:
-            execution.recorder.close()
-            recorded, report = memory.result(), execution.report
-            if len(recorded.time):
-                report.end_time, report.communication_points = float(recorded.time[-1]), len(recorded.time)
-            stopped = Interrupted(signal_number, execution.recorder.last_time)
-            if out_dir is not None:
-                _write_outputs(spec.outputs, out_dir, recorded, None, stopped, report)
+            keep_recorded(Interrupted(signal_number, execution.recorder.last_time))
         finally:
             exit_now(signal_number, execution.recorder.last_time)
 
+    def exiting(status: int) -> None:
+        """An FMU's native code calls exit(status): keep what is recorded, then end the run failed."""
+        ended = NativeExit(status, execution.recorder.last_time)
+        try:
+            keep_recorded(ended)
+        finally:
+            end_process(ended)
+
     own = OwnProcess()
     try:
-        with deferred_interrupts(overdue), _working_directory_kept(), exits_refused():
+        with (
+            deferred_interrupts(overdue),
+            _working_directory_kept(),
+            exits_refused(),
+            native_exits_caught(exiting),
+        ):
             report = execution.run()
     except (Exception, KeyboardInterrupt) as error:  # noqa: BLE001 - recorded, then raised again below
         failure = error

@@ -140,6 +140,24 @@ class SimulationEnded(FmuError):
     """
 
 
+class NativeExit(VtolCosimError):
+    """An FMU's native code called the C library's `exit(status)` while the flight ran: the process
+    cannot go on, so the run fails (exit 1, whatever `status`) with the results up to `time`, the
+    last communication point recorded, kept (master/process_guard.py)."""
+
+    def __init__(self, status: int, time: float | None) -> None:
+        self.status = status
+        self.time = time
+        at = "before the first communication point" if time is None else f"after t = {time:.9g} s"
+        super().__init__(
+            f"exit({status}) called by an FMU's native code {at}: refused (the process ended with "
+            "the run failed, its results up to there kept)"
+        )
+
+    def __reduce__(self) -> tuple:
+        return type(self), (self.status, self.time)
+
+
 class OutputError(VtolCosimError):
     """A result file could not be written (a full disk, a vanished folder): names the file and,
     in `detail`, what happened and what was kept. Exit code 1: the run itself had started."""

@@ -4,17 +4,20 @@
  * `mode` picks the failure: 1 doStep returns fmi2Error (after logging why), 2 doStep returns
  * fmi2Discard, 3 doStep returns fmi2Fatal, 4 fmi2GetReal returns fmi2Error, 5 y becomes NaN,
  * 6 fmi2EnterInitializationMode returns fmi2Error, 7 doStep sleeps 30 s (a step that does not return
- * soon; a signal must still stop the run). fmi2Instantiate refuses a GUID other than its own, as
+ * soon; a signal must still stop the run), 8 doStep calls exit(0), 9 doStep starts a thread that calls
+ * exit(7) and waits for it, 10 doStep calls _exit(0) (an FMU ending the process). fmi2Instantiate refuses a GUID other than its own, as
  * C FMUs made from generated code do. If the environment variable CFAULT_LOG names
  * a file, every instantiate, terminate and free is appended to it with the instance name, so a
  * test can check that each instance is freed (and, after fmi2Fatal, that it is not).
  */
 #include <errno.h>
 #include <math.h>
+#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 
 #include "fmi2Functions.h"
 
@@ -192,6 +195,8 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
     return fmi2Error;
 }
 
+static void* exit_seven(void* unused) { exit(7); }
+
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior_state) {
     Instance* instance = c;
     instance->time = t;
@@ -207,6 +212,13 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
                 while (nanosleep(&pause, &pause) == -1 && errno == EINTR) continue; /* signals do not end it */
                 break;
             }
+            case 8: exit(0);
+            case 9: {
+                pthread_t thread;
+                if (pthread_create(&thread, NULL, exit_seven, NULL) == 0) pthread_join(thread, NULL);
+                break;
+            }
+            case 10: _exit(0);
             default: break;
         }
     }

@@ -6,7 +6,8 @@
  * completed: fmi2LastSuccessfulTime is its end), FMI 3.0 terminateSimulation; FMI 1.0 has no
  * such thing and goes on; t_end is tunable in FMI 2.0 and 3.0. Like some exporters (a 20-sim FMU
  * seen in issue 14), the FMI 2.0 build resets k to 0 in fmi2SetupExperiment: a value set before
- * that call is lost.
+ * that call is lost. An FMU ending the process: if the environment variable CTOY_EXIT is
+ * "VERSION:TIME", the build of that FMI version calls exit(VERSION) in the step starting at or after TIME.
  * FMI 3.0 declares j as Int64 and adds yf = y as Float32, so that the master's staging arrays
  * are exercised, and the independent variable time that FMI 3.0 requires; FMI 1.0's Boolean is a char.
  *
@@ -19,6 +20,7 @@
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 #if FMI_VERSION == 1
 #define F(name) CToy1_fmi##name
@@ -59,6 +61,10 @@ static void finish_initialization(Toy* toy) {
 }
 
 static int step(Toy* toy, double t, double h) {
+    const char* exit_at = getenv("CTOY_EXIT");
+    if (exit_at != NULL && atoi(exit_at) == FMI_VERSION && strchr(exit_at, ':') != NULL &&
+        t >= atof(strchr(exit_at, ':') + 1) - 1e-12)
+        exit(FMI_VERSION);
     toy->x += h * (toy->u + toy->v);
     toy->time = t + h;
     outputs(toy);

@@ -12,16 +12,27 @@ end it. Two guards, both for the time of one flight:
   `ProcessExitRefused` instead: the FMU's step fails with that error (the master reports the
   failed step, exit 1) and every recorded row and the summary are written. Forked children and
   our own code end (or exec) as they ask.
+- `native_exits_caught(on_exit)`: while the block runs, a C `exit()` (or `exit(N)`) in the
+  flight's own process, from an FMU's native code in any thread, calls `on_exit(N)` before the
+  process ends: it keeps the results and ends the process with the documented code itself. The
+  handler is a C-level exit handler (glibc `__cxa_atexit` with a handle of the block's own,
+  removed again at the block's end by `__cxa_finalize`, so that no Python code is ever called
+  after the interpreter has finalised). `_exit()`, `abort()` and signals run no handler: they
+  cannot be caught in the process (docs/errors.md says what is left then).
 """
 
 from __future__ import annotations
 
+import ctypes
 import os
 import sys
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+
+from vtol_cosim.errors import VtolCosimError, one_line
+from vtol_cosim.ssp.archive import remove_live_folders
 
 FORKED_CHILD_EXIT = 0  # the status of a forked copy of the flight ended by `OwnProcess.guard`
 
@@ -74,3 +85,43 @@ def exits_refused() -> Iterator[None]:
 
 
 _ENDING = ("_exit", "execv", "execve")  # what ends or replaces the process in os
+
+_EXIT_HANDLER = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_int)  # glibc passes (arg, status)
+
+
+@contextmanager
+def native_exits_caught(on_exit: Callable[[int], None]) -> Iterator[None]:
+    """A C `exit(status)` in this process while the block runs calls `on_exit(status)` first
+    (which should end the process with `os._exit`; if it returns, the exit goes on). A copy an
+    FMU forked that exits is left to exit. Where the C library has no `__cxa_atexit` and
+    `__cxa_finalize` (not glibc), nothing is caught."""
+    libc = ctypes.CDLL(None)
+    register, remove = getattr(libc, "__cxa_atexit", None), getattr(libc, "__cxa_finalize", None)
+    if register is None or remove is None:
+        yield
+        return
+    own, armed = os.getpid(), [True]
+
+    def handler(_argument: int | None, status: int) -> None:
+        if armed[0] and os.getpid() == own:
+            armed[0] = False
+            on_exit(status)
+
+    thunk = _EXIT_HANDLER(handler)
+    handle = ctypes.create_string_buffer(1)  # its address names this block's handler to the C library
+    register.argtypes, remove.argtypes = [_EXIT_HANDLER, ctypes.c_void_p, ctypes.c_void_p], [ctypes.c_void_p]
+    register(thunk, None, ctypes.addressof(handle))
+    try:
+        yield
+    finally:
+        armed[0] = False
+        remove(ctypes.addressof(handle))  # calls it once (disarmed: it does nothing) and removes it
+
+
+def end_process(error: VtolCosimError) -> None:
+    """The last resort once the results are kept: remove the private folders, print the error's
+    one line and end the process with its exit code (no exit handler runs again)."""
+    remove_live_folders()
+    sys.stderr.write(f"vtol-cosim: error: {one_line(str(error))}\n")
+    sys.stderr.flush()
+    os._exit(error.exit_code)
