@@ -157,6 +157,27 @@ def test_a_c_fmu_calling_exit_fails_the_run_with_its_rows_kept(workspace, mode, 
     assert line in json.loads((workspace.out / "summary.json").read_text())["failure"]
 
 
+@needs_gcc
+def test_a_c_fmu_calling_underscore_exit_leaves_a_folder_that_says_the_run_did_not_end(workspace):  # noqa: F811
+    """_exit(0) runs no handler: the exit status is the FMU's (0), but summary.json, written
+    before the flight and replaced only by a run that ended, says so; results.csv ends on a
+    complete row (what the CSV writer process had been sent: whole blocks of 1024 rows)."""
+    options = ["--stop", "300", "--set", "F.mode=10", "--set", "F.t_fail=150"]
+    done = run_command(workspace.run(_cfault_system(workspace), *options))
+    assert done.returncode == 0 and done.stderr == ""
+    summary = json.loads((workspace.out / "summary.json").read_text())
+    assert summary["type"] == "Unfinished" and "the run did not end" in summary["failure"]
+    times = _rows(workspace.out / "results.csv")
+    assert len(times) == 1024 and times == pytest.approx([k / 10 for k in range(1024)])
+
+
+def test_a_run_that_ends_leaves_no_mark_of_an_unfinished_one(workspace):  # noqa: F811
+    """The base system is no flight: a run that ends writes no summary.json (the mark is gone)."""
+    done = run_command(workspace.run(workspace.system()))
+    assert done.returncode == 0, done.stderr
+    assert not (workspace.out / "summary.json").exists() and (workspace.out / "results.csv").exists()
+
+
 def _children(pid: int) -> list[int]:
     found = []
     for task in Path(f"/proc/{pid}/task").iterdir():

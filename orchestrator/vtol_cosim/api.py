@@ -12,7 +12,7 @@ import os
 import signal
 import time
 from collections.abc import Callable, Iterator
-from contextlib import ExitStack, contextmanager
+from contextlib import ExitStack, contextmanager, suppress
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -47,6 +47,18 @@ from vtol_cosim.study.summary import FlightSummary, is_flight, summarize
 DEFAULT_STEP = 0.01
 PLOT_FILES = ("trajectory_3d.png", "altitude.png", "attitude.png", "wind.png", "mass_inertia.png")
 RUN_FILES = ("results.csv", "results.mat", "summary.json", *PLOT_FILES)  # what a run may write
+UNFINISHED = (
+    json.dumps(
+        {
+            "failure": "the run did not end: its process was ended during the flight where nothing "
+            "could keep the results (an FMU's native code calling _exit() or abort(), a crash, SIGKILL); "
+            "results.csv holds the complete rows written before that",
+            "type": "Unfinished",
+        },
+        indent=2,
+    )
+    + "\n"
+).encode("utf-8")  # summary.json while a run flies: whatever ends its process, the folder says so
 
 
 @dataclass(frozen=True)
@@ -293,6 +305,9 @@ def _execute(
         finally:
             end_process(ended)
 
+    if out_dir is not None and spec.outputs.summary:
+        with suppress(OutputError):  # a disk too full for it fails the run's own files, named then
+            write_atomic(out_dir / "summary.json", UNFINISHED)  # replaced or removed when the run ends
     own = OwnProcess()
     try:
         with (
@@ -413,6 +428,8 @@ def _write_outputs(
     elif outputs.summary and failure is not None:
         text = json.dumps(failure_record(failure, report), indent=2, allow_nan=False) + "\n"
         attempt(lambda: write_atomic(out_dir / "summary.json", text.encode("utf-8")))
+    elif outputs.summary:  # it ended and has nothing to say: the mark of an unfinished run goes
+        (out_dir / "summary.json").unlink(missing_ok=True)
     if plotting is not None:
         attempt(plotting.wait)
     return files, (errors[0] if errors else None)
