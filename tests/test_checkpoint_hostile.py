@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import os
 import random
 import zipfile
 from pathlib import Path
@@ -451,6 +452,8 @@ def test_a_checkpoint_out_reaching_the_runs_files_through_a_link_is_refused(arch
         (lambda tmp: tmp / ("c" * 250), "the name of --checkpoint-out is too long"),
         (lambda tmp: tmp / "nowhere" / "at1.vck", "the folder of --checkpoint-out does not exist"),
         (lambda tmp: tmp / "out" / ".earlier-run" / "at1.vck", "inside its .earlier-run"),
+        (lambda tmp: os.mkfifo(tmp / "fifo") or tmp / "fifo", "is a device, FIFO or socket"),
+        (lambda tmp: (tmp / "stdout").symlink_to("/dev/null") or tmp / "stdout", "(or a link to one)"),
     ],
 )
 def test_a_checkpoint_out_that_cannot_be_written_is_refused_before_the_flight(
@@ -458,8 +461,11 @@ def test_a_checkpoint_out_that_cannot_be_written_is_refused_before_the_flight(
 ):
     (tmp_path / "out" / ".earlier-run").mkdir(parents=True)
     argv = _run(archive, tmp_path / "out", "--checkpoint-at", str(AT))
-    err = _refused([*argv, "--checkpoint-out", str(make(tmp_path))], capsys)
+    target = make(tmp_path)
+    kind = os.lstat(target).st_mode if os.path.lexists(target) else None
+    err = _refused([*argv, "--checkpoint-out", str(target)], capsys)
     assert words in err
+    assert (os.lstat(target).st_mode if os.path.lexists(target) else None) == kind  # still what it was
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [".earlier-run"]
 
 

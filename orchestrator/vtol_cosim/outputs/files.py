@@ -105,6 +105,11 @@ def check_file_path(path: Path, what: str, out: Path | None = None, names: Itera
             )
     if absolute.is_dir():
         raise ConfigurationError(f"{what} is a folder, not a file", file=_shown(path))
+    if os.path.exists(absolute) and not absolute.is_file():  # renamed onto, the node itself would go
+        raise ConfigurationError(
+            f"{what} is a device, FIFO or socket (or a link to one), not a file: name a file",
+            file=_shown(path),
+        )
     if out is not None and folder == Path(os.path.abspath(out)):
         return  # the run creates it (claimed_folder) and checks it as its output folder
     if not folder.is_dir():
