@@ -157,6 +157,38 @@ def test_a_c_fmu_calling_exit_fails_the_run_with_its_rows_kept(workspace, mode, 
     assert line in json.loads((workspace.out / "summary.json").read_text())["failure"]
 
 
+_EXIT_IN_A_FLIGHT = """
+import ctypes, sys
+from pathlib import Path
+from vtol_cosim.api import ScenarioSpec, run_scenario
+
+def progress(t):
+    if t >= 1.0:
+        ctypes.CDLL(None).exit(5)  # the C library's exit, as an FMU's native code would call it
+
+run_scenario(ScenarioSpec(Path(sys.argv[1]), out_dir=Path(sys.argv[2]), stop_time=3.0), progress)
+"""
+
+
+def test_a_flight_ended_by_a_c_exit_keeps_its_figures(scenario_archive, tmp_path):
+    """exit(5) in the C library while a flight flies (here from the progress callback, in the
+    flying thread): exit 1, and summary.json is the flight's summary of the points so far with the
+    failure set, as for any failed flight."""
+    out = tmp_path / "out"
+    done = subprocess.run(
+        [sys.executable, "-c", _EXIT_IN_A_FLIGHT, str(scenario_archive("calm")), str(out)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert done.returncode == EXIT_RUN_FAILED, done.stderr
+    assert "exit(5) called by an FMU's native code after t = 1 s" in done.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert "exit(5)" in summary["failure"] and summary["scenario"] == "calm"
+    assert _rows(out / "results.csv")[-1] == pytest.approx(1.0)
+
+
 @needs_gcc
 def test_a_c_fmu_calling_underscore_exit_leaves_a_folder_that_says_the_run_did_not_end(workspace):  # noqa: F811
     """_exit(0) runs no handler: the exit status is the FMU's (0), but summary.json, written

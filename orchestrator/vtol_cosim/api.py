@@ -281,6 +281,23 @@ def _execute(
     failure: BaseException | None = None
     started = time.perf_counter()
 
+    def flight_summary(
+        result: Result, failure: BaseException | None, wall_time: float
+    ) -> FlightSummary | None:
+        if not (is_flight(result) and len(result.time)):
+            return None
+        return summarize(
+            result,
+            plan.events,
+            scenario=scenario,
+            algorithm=spec.algorithm,
+            step_size=grid.step,
+            stop_time=grid.stop,
+            wall_time=wall_time,
+            failure=None if failure is None else failure_text(failure),
+            warnings=tuple(str(w) for w in plan.warnings),
+        )
+
     def keep_recorded(failure: BaseException) -> None:
         """The process is about to end inside an FMU's call: the results recorded so far written."""
         execution.recorder.close()
@@ -288,7 +305,8 @@ def _execute(
         if len(recorded.time):
             report.end_time, report.communication_points = float(recorded.time[-1]), len(recorded.time)
         if out_dir is not None:
-            _write_outputs(spec.outputs, out_dir, recorded, None, failure, report)
+            summary = flight_summary(recorded, failure, time.perf_counter() - started)
+            _write_outputs(spec.outputs, out_dir, recorded, summary, failure, report)
 
     def overdue(signal_number: int) -> None:
         """An FMU's step does not return after a signal: keep what is recorded, then end the process."""
@@ -328,19 +346,7 @@ def _execute(
             report.end_time if report.communication_points else None,
         )
     result = memory.result()
-    summary = None
-    if is_flight(result) and len(result.time):
-        summary = summarize(
-            result,
-            plan.events,
-            scenario=scenario,
-            algorithm=spec.algorithm,
-            step_size=grid.step,
-            stop_time=grid.stop,
-            wall_time=report.wall_time,
-            failure=None if failure is None else failure_text(failure),
-            warnings=tuple(str(w) for w in plan.warnings),
-        )
+    summary = flight_summary(result, failure, report.wall_time)
     refused = (
         isinstance(failure, ConfigurationError) and report.end_time == grid.start and not report.grid_steps
     )
