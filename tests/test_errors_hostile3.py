@@ -189,6 +189,32 @@ def test_a_flight_ended_by_a_c_exit_keeps_its_figures(scenario_archive, tmp_path
     assert _rows(out / "results.csv")[-1] == pytest.approx(1.0)
 
 
+_FLIGHT_IN_A_DAEMON_THREAD = """
+import threading, time
+from vtol_cosim.master.process_guard import native_exits_caught
+
+def fly():
+    with native_exits_caught(lambda status: print("caught", status, flush=True)):
+        time.sleep(30)
+
+threading.Thread(target=fly, daemon=True).start()
+time.sleep(0.3)
+"""
+
+
+def test_the_exit_handler_is_gone_before_the_interpreter_finalises():
+    """The interpreter's own exit while a flight's handler is armed in a daemon thread: the handler
+    is removed as finalisation begins (called after it, the ctypes callback crashed: exit 139)."""
+    done = subprocess.run(
+        [sys.executable, "-c", _FLIGHT_IN_A_DAEMON_THREAD],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert done.returncode == 0 and done.stdout == "", (done.returncode, done.stderr)
+
+
 @needs_gcc
 def test_a_c_fmu_calling_underscore_exit_leaves_a_folder_that_says_the_run_did_not_end(workspace):  # noqa: F811
     """_exit(0) runs no handler: the exit status is the FMU's (0), but summary.json, written

@@ -16,13 +16,15 @@ end it. Two guards, both for the time of one flight:
   flight's own process, from an FMU's native code in any thread, calls `on_exit(N)` before the
   process ends: it keeps the results and ends the process with the documented code itself. The
   handler is a C-level exit handler (glibc `__cxa_atexit` with a handle of the block's own,
-  removed again at the block's end by `__cxa_finalize`, so that no Python code is ever called
-  after the interpreter has finalised). `_exit()`, `abort()` and signals run no handler: they
-  cannot be caught in the process (docs/errors.md says what is left then).
+  removed again at the block's end by `__cxa_finalize`, or when the interpreter begins to finalise
+  (a flight in a daemon thread), so that no Python code is ever called after it has). `_exit()`,
+  `abort()` and signals run no handler: they cannot be caught in the process (docs/errors.md
+  says what is left then).
 """
 
 from __future__ import annotations
 
+import atexit
 import ctypes
 import os
 import sys
@@ -109,13 +111,19 @@ def native_exits_caught(on_exit: Callable[[int], None]) -> Iterator[None]:
 
     thunk = _EXIT_HANDLER(handler)
     handle = ctypes.create_string_buffer(1)  # its address names this block's handler to the C library
+
+    def disarm() -> None:
+        armed[0] = False
+        remove(ctypes.addressof(handle))  # calls it once (disarmed: it does nothing) and removes it
+
     register.argtypes, remove.argtypes = [_EXIT_HANDLER, ctypes.c_void_p, ctypes.c_void_p], [ctypes.c_void_p]
     register(thunk, None, ctypes.addressof(handle))
+    atexit.register(disarm)  # a flight in a thread the interpreter's own exit outlives: gone before it
     try:
         yield
     finally:
-        armed[0] = False
-        remove(ctypes.addressof(handle))  # calls it once (disarmed: it does nothing) and removes it
+        atexit.unregister(disarm)
+        disarm()
 
 
 def end_process(error: VtolCosimError) -> None:
