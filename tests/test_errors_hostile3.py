@@ -229,6 +229,17 @@ def test_a_c_fmu_calling_underscore_exit_leaves_a_folder_that_says_the_run_did_n
     assert len(times) == 1024 and times == pytest.approx([k / 10 for k in range(1024)])
 
 
+@needs_gcc
+@pytest.mark.parametrize("program", [COMMAND.split(), ["vtol-cosim"]], ids=["python-m", "installed"])
+def test_an_exit_handler_of_a_c_fmu_cannot_change_the_exit_status(workspace, program):  # noqa: F811
+    """CFault registers a C exit handler calling _exit(0), then fails its step: the run still ends
+    with exit 1 (the command's own handlers, registered last, run first at exit)."""
+    argv = workspace.run(_cfault_system(workspace), "--set", "F.mode=11", "--set", "F.t_fail=0.3")
+    done = subprocess.run([*program, *argv], capture_output=True, text=True, timeout=60, check=False)
+    assert done.returncode == EXIT_RUN_FAILED, done.stderr
+    assert "CFault refuses the step (mode 11)" in done.stderr
+
+
 def test_a_run_that_ends_leaves_no_mark_of_an_unfinished_one(workspace):  # noqa: F811
     """The base system is no flight: a run that ends writes no summary.json (the mark is gone)."""
     done = run_command(workspace.run(workspace.system()))

@@ -437,5 +437,15 @@ def _handle(args: argparse.Namespace) -> int:
         return EXIT_INTERNAL_ERROR
 
 
+def command() -> None:
+    """The `vtol-cosim` program: `main`, its code pinned as the process's exit status (an FMU's
+    library cannot change it at exit: master/process_guard.py)."""
+    from vtol_cosim.master.process_guard import exit_status_pinned
+
+    code = main()
+    exit_status_pinned(code)
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    command()

@@ -4,12 +4,16 @@
  * `mode` picks the failure: 1 doStep returns fmi2Error (after logging why), 2 doStep returns
  * fmi2Discard, 3 doStep returns fmi2Fatal, 4 fmi2GetReal returns fmi2Error, 5 y becomes NaN,
  * 6 fmi2EnterInitializationMode returns fmi2Error, 7 doStep sleeps 30 s (a step that does not return
- * soon; a signal must still stop the run), 8 doStep calls exit(0), 9 doStep starts a thread that calls
- * exit(7) and waits for it, 10 doStep calls _exit(0) (an FMU ending the process). fmi2Instantiate refuses a GUID other than its own, as
+ * soon; a signal must still stop the run), 8 doStep calls exit(0), 9 doStep starts a thread that
+ * calls exit(7) and waits for it, 10 doStep calls _exit(0) (an FMU ending the process), 11 doStep
+ * keeps its library loaded, registers an exit handler calling _exit(0) and fails (an FMU changing
+ * the process's exit status). fmi2Instantiate refuses a GUID other than its own, as
  * C FMUs made from generated code do. If the environment variable CFAULT_LOG names
  * a file, every instantiate, terminate and free is appended to it with the instance name, so a
  * test can check that each instance is freed (and, after fmi2Fatal, that it is not).
  */
+#define _GNU_SOURCE
+#include <dlfcn.h>
 #include <errno.h>
 #include <math.h>
 #include <pthread.h>
@@ -196,6 +200,7 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
 }
 
 static void* exit_seven(void* unused) { exit(7); }
+static void exit_zero(void) { _exit(0); }
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior_state) {
     Instance* instance = c;
@@ -219,6 +224,14 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
                 break;
             }
             case 10: _exit(0);
+            case 11: { /* kept loaded (no unloading runs the handler early), then fails as mode 1 */
+                Dl_info self;
+                if (dladdr((void*)exit_zero, &self) && self.dli_fname != NULL)
+                    dlopen(self.dli_fname, RTLD_NOW | RTLD_NODELETE);
+                atexit(exit_zero);
+                say(instance, fmi2Error, "CFault refuses the step (mode 11)");
+                return fmi2Error;
+            }
             default: break;
         }
     }

@@ -30,8 +30,8 @@ CFAULT_DESCRIPTION = """<?xml version="1.0" encoding="UTF-8"?>
     <ScalarVariable name="t_fail" valueReference="2" causality="parameter" variability="fixed"
         description="the first step starting at or after it fails"><Real unit="s" start="1e300"/></ScalarVariable>
     <ScalarVariable name="mode" valueReference="3" causality="parameter" variability="fixed"
-        description="1 doStep error, 2 discard, 3 fatal, 4 GetReal error, 5 NaN, 6 init error, 7 sleep 30 s, 8 exit(0), 9 exit(7) in a thread, 10 _exit(0)">
-      <Integer start="0" min="0" max="10"/></ScalarVariable>
+        description="1 doStep error, 2 discard, 3 fatal, 4 GetReal error, 5 NaN, 6 init error, 7 sleep 30 s, 8 exit(0), 9 exit(7) in a thread, 10 _exit(0), 11 an exit handler calling _exit(0), then an error">
+      <Integer start="0" min="0" max="11"/></ScalarVariable>
   </ModelVariables>
   <ModelStructure><Outputs><Unknown index="1" dependencies=""/></Outputs>
     <InitialUnknowns><Unknown index="1"/></InitialUnknowns></ModelStructure>

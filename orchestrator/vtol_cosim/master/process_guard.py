@@ -133,3 +133,19 @@ def end_process(error: VtolCosimError) -> None:
     sys.stderr.write(f"vtol-cosim: error: {one_line(str(error))}\n")
     sys.stderr.flush()
     os._exit(error.exit_code)
+
+
+def exit_status_pinned(code: int) -> None:
+    """The process's exit status is `code`, whatever exit handler an FMU's library registered with
+    the C library (one calling `_exit(0)` would turn a failed run into a success): two C-level
+    handlers, registered last so run first (the C library runs them in reverse order), after the
+    interpreter has finalised, flush C's streams and end the process with `_exit(code)`. For the
+    command line's own process only (a program calling `cli.main` keeps its exit)."""
+    libc = ctypes.CDLL(None)
+    register = getattr(libc, "__cxa_atexit", None)
+    if register is None:
+        return
+    register.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
+    end, flush = ctypes.cast(libc._exit, ctypes.c_void_p), ctypes.cast(libc.fflush, ctypes.c_void_p)
+    register(end, code, None)  # _exit(code): the C library passes the argument first
+    register(flush, None, None)  # fflush(NULL), run before it
