@@ -240,6 +240,16 @@ def test_an_exit_handler_of_a_c_fmu_cannot_change_the_exit_status(workspace, pro
     assert "CFault refuses the step (mode 11)" in done.stderr
 
 
+@needs_gcc
+@pytest.mark.parametrize("mode", [8, 10], ids=["exit(0)", "_exit(0)"])
+def test_a_c_fmu_ending_the_worker_process_fails_the_run_with_its_rows_kept(workspace, mode):  # noqa: F811
+    """In the worker process (--processes 2) even _exit(0) is seen: the master reports it died."""
+    options = ["--set", f"F.mode={mode}", "--set", "F.t_fail=0.3", *IN_THE_WORKER]
+    done = run_command(workspace.run(_cfault_system(workspace), *options))
+    assert done.returncode == EXIT_RUN_FAILED and "died (exit code 0)" in done.stderr
+    assert _rows(workspace.out / "results.csv") == pytest.approx([0.0, 0.1, 0.2, 0.3])
+
+
 def test_a_run_that_ends_leaves_no_mark_of_an_unfinished_one(workspace):  # noqa: F811
     """The base system is no flight: a run that ends writes no summary.json (the mark is gone)."""
     done = run_command(workspace.run(workspace.system()))
