@@ -105,7 +105,9 @@ def test_an_fmu_that_forks_in_a_step_leaves_every_row_once(workspace, processes)
     assert _rows(workspace.out / "results.csv") == pytest.approx([k / 10 for k in range(ROWS)])
 
 
-@pytest.mark.parametrize("process, call", [("2", "os._exit(0)"), ("6", "os.execv('/bin/true', ...)")])
+@pytest.mark.parametrize(
+    "process, call", [("2", "os._exit(0)"), ("6", "os.execv('/bin/true', ...)"), ("7", "os._exit(0)")]
+)
 def test_an_fmu_that_ends_the_process_fails_the_run_with_its_rows_kept(workspace, process, call):  # noqa: F811
     """os._exit(0) (or os.execv) inside do_step at 0.3 s: refused, the step fails, exit 1 with
     the line saying so, the rows up to 0.3 s kept and summary.json saying why."""

@@ -15,7 +15,7 @@ import time
 from vtol_fmi import Var, VtolSlave, real
 
 NONE, RAISE, DISCARD, NAN, RAISE_AT_INIT = 0, 1, 2, 3, 4
-FORK, EXIT, GRANDCHILD, DEAF, SYS_EXIT, EXEC = 1, 2, 3, 4, 5, 6  # what `process` does to the process, once, at t_fail
+FORK, EXIT, GRANDCHILD, DEAF, SYS_EXIT, EXEC, POSIX_EXIT = 1, 2, 3, 4, 5, 6, 7  # what `process` does to the process, once, at t_fail
 
 
 class Faulty(VtolSlave):
@@ -46,10 +46,10 @@ class Faulty(VtolSlave):
             "1",
             "at t_fail: 1 os.fork() (both go on), 2 os._exit(0), 3 fork a child that sleeps 30 s "
             "holding every descriptor, 4 ignore SIGTERM and sleep 30 s, 5 sys.exit(0), "
-            "6 os.execv('/bin/true')",
+            "6 os.execv('/bin/true'), 7 posix._exit(0) (os's own module, reached past os)",
             0,
             min=0,
-            max=6,
+            max=7,
         ),
     )
 
@@ -89,6 +89,10 @@ class Faulty(VtolSlave):
             os.execv("/bin/true", ["true"])
         elif self.process == SYS_EXIT:
             sys.exit(0)
+        elif self.process == POSIX_EXIT:
+            import posix
+
+            posix._exit(0)
         elif self.process == DEAF:
             signal.signal(signal.SIGTERM, signal.SIG_IGN)
             time.sleep(30)

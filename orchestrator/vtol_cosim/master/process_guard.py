@@ -56,10 +56,11 @@ class OwnProcess:
 
 @contextmanager
 def exits_refused() -> Iterator[None]:
-    """`os._exit`, `os.execv` and `os.execve` (which every `os.exec*` calls) from outside vtol_cosim,
-    in this process and the thread that flies, raise `ProcessExitRefused` in the block: an FMU's
-    step can neither end the flight's process nor replace its program (a process it forked may,
-    and other threads: a test harness's timeout, the watchdog of interrupts.py)."""
+    """`os._exit`, `os.execv` and `os.execve` (which every `os.exec*` calls; also as `posix`'s)
+    from outside vtol_cosim, in this process and the thread that flies, raise `ProcessExitRefused`
+    in the block: an FMU's step can neither end the flight's process nor replace its program (a
+    process it forked may, and other threads: a test harness's timeout, the watchdog of
+    interrupts.py)."""
     own, flying = os.getpid(), threading.get_ident()
     real = {name: getattr(os, name) for name in _ENDING}
 
@@ -77,13 +78,16 @@ def exits_refused() -> Iterator[None]:
 
         return call
 
-    for name in _ENDING:
-        setattr(os, name, refusing(name))
+    modules = [m for m in (os, sys.modules.get("posix"), sys.modules.get("nt")) if m is not None]
+    for module in modules:  # os's own C module too: `import posix; posix._exit(0)` reaches past os
+        for name in _ENDING:
+            setattr(module, name, refusing(name))
     try:
         yield
     finally:
-        for name, function in real.items():
-            setattr(os, name, function)
+        for module in modules:
+            for name, function in real.items():
+                setattr(module, name, function)
 
 
 _ENDING = ("_exit", "execv", "execve")  # what ends or replaces the process in os
