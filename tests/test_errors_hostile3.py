@@ -232,10 +232,14 @@ def test_a_c_fmu_calling_underscore_exit_leaves_a_folder_that_says_the_run_did_n
 
 
 @needs_gcc
-@pytest.mark.parametrize("program", [COMMAND.split(), ["vtol-cosim"]], ids=["python-m", "installed"])
-def test_an_exit_handler_of_a_c_fmu_cannot_change_the_exit_status(workspace, program):  # noqa: F811
+@pytest.mark.parametrize("installed", [False, True], ids=["python-m", "console-script"])
+def test_an_exit_handler_of_a_c_fmu_cannot_change_the_exit_status(workspace, installed):  # noqa: F811
     """CFault registers a C exit handler calling _exit(0), then fails its step: the run still ends
     with exit 1 (the command's own handlers, registered last, run first at exit)."""
+    script = Path(sys.executable).parent / "vtol-cosim"
+    if installed and not script.exists():
+        pytest.skip("no vtol-cosim script beside this interpreter")
+    program = [str(script)] if installed else COMMAND.split()
     argv = workspace.run(_cfault_system(workspace), "--set", "F.mode=11", "--set", "F.t_fail=0.3")
     done = subprocess.run([*program, *argv], capture_output=True, text=True, timeout=60, check=False)
     assert done.returncode == EXIT_RUN_FAILED, done.stderr
