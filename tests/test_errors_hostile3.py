@@ -237,8 +237,8 @@ def test_an_exit_handler_of_a_c_fmu_cannot_change_the_exit_status(workspace, ins
     """CFault registers a C exit handler calling _exit(0), then fails its step: the run still ends
     with exit 1 (the command's own handlers, registered last, run first at exit)."""
     script = Path(sys.executable).parent / "vtol-cosim"
-    if installed and not script.exists():
-        pytest.skip("no vtol-cosim script beside this interpreter")
+    if installed and not (script.exists() and "import command" in script.read_text(errors="replace")):
+        pytest.skip("no vtol-cosim script of cli:command beside this interpreter (pip install -e . again)")
     program = [str(script)] if installed else COMMAND.split()
     argv = workspace.run(_cfault_system(workspace), "--set", "F.mode=11", "--set", "F.t_fail=0.3")
     done = subprocess.run([*program, *argv], capture_output=True, text=True, timeout=60, check=False)
