@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -19,12 +20,14 @@ from pathlib import Path
 import pytest
 from corpus.cases import BASE_SSD, BASE_SSV, run_command
 from corpus.fixtures import error_fmu_dir, toy_fmu_dir, workspace  # noqa: F401 (fixtures)
+from corpus.toys import HAVE_GCC
 from vtol_cosim.cli import main
 from vtol_cosim.errors import EXIT_BAD_INPUT, EXIT_RUN_FAILED
 
 ROWS = 11  # the base system: t = 0, 0.1, ..., 1
 COMMAND = f"{sys.executable} -m vtol_cosim.cli"
 IN_THE_WORKER = ("--processes", "2", "--worker-components", "F")
+needs_gcc = pytest.mark.skipif(not HAVE_GCC, reason="CFault is compiled with gcc")
 
 
 def _shell(script: str, cwd, timeout: float = 120) -> subprocess.CompletedProcess[str]:
@@ -102,7 +105,9 @@ def test_an_fmu_that_forks_in_a_step_leaves_every_row_once(workspace, processes)
     assert _rows(workspace.out / "results.csv") == pytest.approx([k / 10 for k in range(ROWS)])
 
 
-@pytest.mark.parametrize("process, call", [("2", "os._exit(0)"), ("6", "os.execv('/bin/true', ...)")])
+@pytest.mark.parametrize(
+    "process, call", [("2", "os._exit(0)"), ("6", "os.execv('/bin/true', ...)"), ("7", "os._exit(0)")]
+)
 def test_an_fmu_that_ends_the_process_fails_the_run_with_its_rows_kept(workspace, process, call):  # noqa: F811
     """os._exit(0) (or os.execv) inside do_step at 0.3 s: refused, the step fails, exit 1 with
     the line saying so, the rows up to 0.3 s kept and summary.json saying why."""
@@ -127,6 +132,135 @@ def test_an_fmu_that_ends_the_worker_process_fails_the_run_with_its_rows_kept(wo
     done = run_command(workspace.run(workspace.system(), *options))
     assert done.returncode == EXIT_RUN_FAILED and "died (exit code 0)" in done.stderr
     assert _rows(workspace.out / "results.csv") == pytest.approx([0.0, 0.1, 0.2, 0.3])
+
+
+def _cfault_system(workspace):  # noqa: F811
+    """The base system with component F the C toy (CFault, cfault.c)."""
+    folder = workspace.system(BASE_SSD.replace('source="Faulty.fmu"', 'source="CFault.fmu"'))
+    shutil.copy(workspace.fmu_dir / "CFault.fmu", folder / "CFault.fmu")
+    return folder
+
+
+@needs_gcc
+@pytest.mark.parametrize("stop", ["1", "300"], ids=["rows-in-the-run", "rows-in-the-writer-process"])
+@pytest.mark.parametrize("mode, status", [(8, 0), (9, 7)], ids=["exit(0)", "exit(7)-in-a-thread"])
+def test_a_c_fmu_calling_exit_fails_the_run_with_its_rows_kept(workspace, mode, status, stop):  # noqa: F811
+    """A C FMU calling exit() in fmi2DoStep (through fmpy, the GIL released), from the flying
+    thread or one it starts: the C-level exit handler keeps every row and summary.json, and the
+    process ends with exit 1 and the line, not with the FMU's status."""
+    t_fail = float(stop) * 0.3
+    options = ["--stop", stop, "--set", f"F.mode={mode}", "--set", f"F.t_fail={t_fail}"]
+    done = run_command(workspace.run(_cfault_system(workspace), *options))
+    assert done.returncode == EXIT_RUN_FAILED, done.stderr
+    line = f"exit({status}) called by an FMU's native code after t = {t_fail:.9g} s: refused"
+    assert done.stderr.count("\n") == 1 and line in done.stderr
+    times = _rows(workspace.out / "results.csv")
+    assert times == pytest.approx([k / 10 for k in range(round(t_fail * 10) + 1)])
+    assert line in json.loads((workspace.out / "summary.json").read_text())["failure"]
+
+
+_EXIT_IN_A_FLIGHT = """
+import ctypes, sys
+from pathlib import Path
+from vtol_cosim.api import ScenarioSpec, run_scenario
+
+def progress(t):
+    if t >= 1.0:
+        ctypes.CDLL(None).exit(5)  # the C library's exit, as an FMU's native code would call it
+
+run_scenario(ScenarioSpec(Path(sys.argv[1]), out_dir=Path(sys.argv[2]), stop_time=3.0), progress)
+"""
+
+
+def test_a_flight_ended_by_a_c_exit_keeps_its_figures(scenario_archive, tmp_path):
+    """exit(5) in the C library while a flight flies (here from the progress callback, in the
+    flying thread): exit 1, and summary.json is the flight's summary of the points so far with the
+    failure set, as for any failed flight."""
+    out = tmp_path / "out"
+    done = subprocess.run(
+        [sys.executable, "-c", _EXIT_IN_A_FLIGHT, str(scenario_archive("calm")), str(out)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert done.returncode == EXIT_RUN_FAILED, done.stderr
+    assert "exit(5) called by an FMU's native code after t = 1 s" in done.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert "exit(5)" in summary["failure"] and summary["scenario"] == "calm"
+    assert _rows(out / "results.csv")[-1] == pytest.approx(1.0)
+
+
+_FLIGHT_IN_A_DAEMON_THREAD = """
+import threading, time
+from vtol_cosim.master.process_guard import native_exits_caught
+
+def fly():
+    with native_exits_caught(lambda status: print("caught", status, flush=True)):
+        time.sleep(30)
+
+threading.Thread(target=fly, daemon=True).start()
+time.sleep(0.3)
+"""
+
+
+def test_the_exit_handler_is_gone_before_the_interpreter_finalises():
+    """The interpreter's own exit while a flight's handler is armed in a daemon thread: the handler
+    is removed as finalisation begins (called after it, the ctypes callback crashed: exit 139)."""
+    done = subprocess.run(
+        [sys.executable, "-c", _FLIGHT_IN_A_DAEMON_THREAD],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert done.returncode == 0 and done.stdout == "", (done.returncode, done.stderr)
+
+
+@needs_gcc
+def test_a_c_fmu_calling_underscore_exit_leaves_a_folder_that_says_the_run_did_not_end(workspace):  # noqa: F811
+    """_exit(0) runs no handler: the exit status is the FMU's (0), but summary.json, written
+    before the flight and replaced only by a run that ended, says so; results.csv ends on a
+    complete row (what the CSV writer process had been sent: whole blocks of 1024 rows)."""
+    options = ["--stop", "300", "--set", "F.mode=10", "--set", "F.t_fail=150"]
+    done = run_command(workspace.run(_cfault_system(workspace), *options))
+    assert done.returncode == 0 and done.stderr == ""
+    summary = json.loads((workspace.out / "summary.json").read_text())
+    assert summary["type"] == "Unfinished" and "the run did not end" in summary["failure"]
+    times = _rows(workspace.out / "results.csv")
+    assert len(times) == 1024 and times == pytest.approx([k / 10 for k in range(1024)])
+
+
+@needs_gcc
+@pytest.mark.parametrize("installed", [False, True], ids=["python-m", "console-script"])
+def test_an_exit_handler_of_a_c_fmu_cannot_change_the_exit_status(workspace, installed):  # noqa: F811
+    """CFault registers a C exit handler calling _exit(0), then fails its step: the run still ends
+    with exit 1 (the command's own handlers, registered last, run first at exit)."""
+    script = Path(sys.executable).parent / "vtol-cosim"
+    if installed and not (script.exists() and "import command" in script.read_text(errors="replace")):
+        pytest.skip("no vtol-cosim script of cli:command beside this interpreter (pip install -e . again)")
+    program = [str(script)] if installed else COMMAND.split()
+    argv = workspace.run(_cfault_system(workspace), "--set", "F.mode=11", "--set", "F.t_fail=0.3")
+    done = subprocess.run([*program, *argv], capture_output=True, text=True, timeout=60, check=False)
+    assert done.returncode == EXIT_RUN_FAILED, done.stderr
+    assert "CFault refuses the step (mode 11)" in done.stderr
+
+
+@needs_gcc
+@pytest.mark.parametrize("mode", [8, 10], ids=["exit(0)", "_exit(0)"])
+def test_a_c_fmu_ending_the_worker_process_fails_the_run_with_its_rows_kept(workspace, mode):  # noqa: F811
+    """In the worker process (--processes 2) even _exit(0) is seen: the master reports it died."""
+    options = ["--set", f"F.mode={mode}", "--set", "F.t_fail=0.3", *IN_THE_WORKER]
+    done = run_command(workspace.run(_cfault_system(workspace), *options))
+    assert done.returncode == EXIT_RUN_FAILED and "died (exit code 0)" in done.stderr
+    assert _rows(workspace.out / "results.csv") == pytest.approx([0.0, 0.1, 0.2, 0.3])
+
+
+def test_a_run_that_ends_leaves_no_mark_of_an_unfinished_one(workspace):  # noqa: F811
+    """The base system is no flight: a run that ends writes no summary.json (the mark is gone)."""
+    done = run_command(workspace.run(workspace.system()))
+    assert done.returncode == 0, done.stderr
+    assert not (workspace.out / "summary.json").exists() and (workspace.out / "results.csv").exists()
 
 
 def _children(pid: int) -> list[int]:

@@ -17,7 +17,7 @@ import os
 import signal
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from contextlib import AbstractContextManager, ExitStack, contextmanager
+from contextlib import AbstractContextManager, ExitStack, contextmanager, suppress
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -26,7 +26,14 @@ import numpy as np
 
 from vtol_cosim.build.source import resolve_source
 from vtol_cosim.components.swap import Replacement, replace_components
-from vtol_cosim.errors import ConfigurationError, Interrupted, OutputError, VtolCosimError, one_line
+from vtol_cosim.errors import (
+    ConfigurationError,
+    Interrupted,
+    NativeExit,
+    OutputError,
+    VtolCosimError,
+    one_line,
+)
 from vtol_cosim.master import kept
 from vtol_cosim.master.algorithms import CouplingAlgorithm, GaussSeidel, Jacobi
 from vtol_cosim.master.checkpoint import (
@@ -40,7 +47,7 @@ from vtol_cosim.master.checkpoint_header import COUNTERS
 from vtol_cosim.master.coupling_settings import ADAPTIVE, CouplingSettings
 from vtol_cosim.master.execution import Execution, ExecutionReport, Observer
 from vtol_cosim.master.parallel.partition import FreeCpus
-from vtol_cosim.master.process_guard import OwnProcess, exits_refused
+from vtol_cosim.master.process_guard import OwnProcess, end_process, exits_refused, native_exits_caught
 from vtol_cosim.master.registry import make_algorithm
 from vtol_cosim.master.time_grid import TimeGrid
 from vtol_cosim.outputs.files import EarlierRun, claimed_folder, write_atomic
@@ -70,6 +77,18 @@ DEFAULT_STEP = 0.01
 FMU_STEP = "the FMUs' DefaultExperiment stepSize"  # where a step without an SSD step comes from
 PLOT_FILES = ("trajectory_3d.png", "altitude.png", "attitude.png", "wind.png", "mass_inertia.png")
 RUN_FILES = ("results.csv", "results.mat", "summary.json", *PLOT_FILES)  # what a run may write
+UNFINISHED = (
+    json.dumps(
+        {
+            "failure": "the run did not end: its process was ended during the flight where nothing "
+            "could keep the results (an FMU's native code calling _exit() or abort(), a crash, SIGKILL); "
+            "results.csv holds the complete rows written before that",
+            "type": "Unfinished",
+        },
+        indent=2,
+    )
+    + "\n"
+).encode("utf-8")  # summary.json while a run flies: whatever ends its process, the folder says so
 
 
 @dataclass(frozen=True)
@@ -364,6 +383,24 @@ def _execute(
     failure: BaseException | None = None
     started = time.perf_counter()
 
+    def flight_summary(
+        result: Recording, failure: BaseException | None, wall_time: float
+    ) -> FlightSummary | None:
+        if not (is_flight(result) and len(result.time)):
+            return None
+        return summarize(
+            result,
+            plan.events,
+            scenario=scenario,
+            algorithm=spec.algorithm,
+            step_size=grid.step,
+            stop_time=grid.stop,
+            wall_time=wall_time,
+            failure=None if failure is None else failure_text(failure),
+            warnings=tuple(str(w) for w in plan.warnings),
+            limits=flight_limits(plan, spec.envelope),
+        )
+
     def keep_recorded(stopped: BaseException) -> None:
         """Close the recording and write what it holds (the run is being stopped at once)."""
         execution.recorder.close()
@@ -371,8 +408,20 @@ def _execute(
         if len(recorded.time):
             report.end_time, report.communication_points = float(recorded.time[-1]), len(recorded.time)
         if out_dir is not None:
-            _write_outputs(spec.outputs, out_dir, recorded, None, stopped, report)
+            summary = flight_summary(recorded, stopped, time.perf_counter() - started)
+            _write_outputs(spec.outputs, out_dir, recorded, summary, stopped, report)
 
+    def exiting(status: int) -> None:
+        """An FMU's native code calls exit(status): keep what is recorded, then end the run failed."""
+        ended = NativeExit(status, execution.recorder.last_time)
+        try:
+            keep_recorded(ended)
+        finally:
+            end_process(ended)
+
+    if out_dir is not None and spec.outputs.summary:
+        with suppress(OutputError):  # a disk too full for it fails the run's own files, named then
+            write_atomic(out_dir / "summary.json", UNFINISHED)  # replaced or removed when the run ends
     own = OwnProcess()
     try:
         with ExitStack() as guard:
@@ -380,6 +429,7 @@ def _execute(
                 guard.enter_context(supervise(execution, keep_recorded))
             guard.enter_context(_working_directory_kept())
             guard.enter_context(exits_refused())
+            guard.enter_context(native_exits_caught(exiting))
             report = _fly(execution, session, instances, reset_key)
     except (Exception, KeyboardInterrupt) as error:  # noqa: BLE001 - recorded, then raised again below
         failure = error
@@ -392,20 +442,7 @@ def _execute(
             report.end_time if report.communication_points else None,
         )
     result = memory.result()
-    summary = None
-    if is_flight(result) and len(result.time):
-        summary = summarize(
-            result,
-            plan.events,
-            scenario=scenario,
-            algorithm=spec.algorithm,
-            step_size=grid.step,
-            stop_time=grid.stop,
-            wall_time=report.wall_time,
-            failure=None if failure is None else failure_text(failure),
-            warnings=tuple(str(w) for w in plan.warnings),
-            limits=flight_limits(plan, spec.envelope),
-        )
+    summary = flight_summary(result, failure, report.wall_time)
     refused = (
         isinstance(failure, ConfigurationError) and report.end_time == grid.start and not report.grid_steps
     )
@@ -548,6 +585,8 @@ def _write_outputs(
     elif outputs.summary and failure is not None:
         text = json.dumps(failure_record(failure, report), indent=2, allow_nan=False) + "\n"
         attempt(lambda: write_atomic(out_dir / "summary.json", text.encode("utf-8")))
+    elif outputs.summary:  # it ended and has nothing to say: the mark of an unfinished run goes
+        (out_dir / "summary.json").unlink(missing_ok=True)
     if plotting is not None:
         attempt(plotting.wait)
     return files, (errors[0] if errors else None)
