@@ -78,6 +78,9 @@ class ScenarioSpec:
     checkpoints: tuple[tuple[float, Path], ...] = ()  # (time, file) of each checkpoint to write
     resume_from: Path | None = None  # a checkpoint file this run continues (docs/checkpoints.md)
     keep_instances: bool = False  # with checkpoints: leave the FMU instances to the next run (kept.py)
+    solver_tolerance: float | None = (
+        None  # relative tolerance of the model-exchange FMUs' solver (None: 1e-6)
+    )
 
 
 @dataclass(frozen=True)
@@ -169,7 +172,7 @@ def run_scenario(spec: ScenarioSpec, progress: Callable[[float], None] | None = 
         require_schema_valid(system)
         grid = time_grid(system, spec)
         overrides = spec.overrides + (seed_overrides(system, spec.seed) if spec.seed is not None else ())
-        plan = make_plan(system, overrides)
+        plan = make_plan(system, overrides, spec.solver_tolerance)
         check_fmu_contents(plan, grid)
         check_memory(plan, grid)
         session = open_session(

@@ -96,6 +96,7 @@ def _spec(args: argparse.Namespace, source: str, out_dir: Path):
         processes=args.processes,
         worker_components=_names(args.worker_components),
         coupling=coupling_settings(args),
+        solver_tolerance=getattr(args, "solver_tolerance", None),
         **_checkpoint_options(args),
     )
 
@@ -245,6 +246,12 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
         help="coupling: " + " or ".join(f"{name} ({a.summary})" for name, a in ALGORITHMS.items()),
     )
     add_coupling_options(parser)
+    parser.add_argument(
+        "--solver-tolerance",
+        type=ascii_float,
+        metavar="TOL",
+        help="relative tolerance of the ODE solver (CVode) of model-exchange FMUs (default 1e-6)",
+    )
     parser.add_argument(
         "--set",
         action="append",

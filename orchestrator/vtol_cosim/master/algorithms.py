@@ -132,9 +132,11 @@ class SerialAlgorithm(FixedPoints):
     def open_slaves(
         self, plan: Plan, buffers: SignalBuffers, stack: ExitStack, read_all: bool
     ) -> list[Slave]:
-        from vtol_cosim.master.slave import Slave
+        from vtol_cosim.master.slave import make_slave
 
-        return [stack.enter_context(Slave(c, k, buffers, read_all)) for k, c in enumerate(plan.components)]
+        return [
+            stack.enter_context(make_slave(c, k, buffers, read_all)) for k, c in enumerate(plan.components)
+        ]
 
 
 def step_failed(slave: Slave, status: int, t: float, h: float, ended: list[SimulationEnded]) -> None:

@@ -8,6 +8,10 @@
   -> initializeSlave(start, stop); FMI 2.0 instantiate -> setupExperiment -> start values ->
   enterInitializationMode -> exitInitializationMode; FMI 3.0 instantiateCoSimulation -> start
   values -> enterInitializationMode(tolerance, start, stop) -> exitInitializationMode.
+- Model exchange (FMI 2.0 and 3.0, master/model_exchange.py): fmi2Instantiate(fmi2ModelExchange)
+  or fmi3InstantiateModelExchange, the same start values and initialisation, then the event
+  iteration (fmi2NewDiscreteStates, fmi3UpdateDiscreteStates) and continuous-time mode; FMI 3.0
+  names the derivatives fmi3GetContinuousStateDerivatives, FMI 2.0 fmi2GetDerivatives.
 - Ending the simulation: FMI 2.0 fmi2DoStep returns fmi2Discard and fmi2GetBooleanStatus(
   fmi2Terminated) is true; FMI 3.0 fmi3DoStep sets terminateSimulation; FMI 1.0 has no such thing.
 
@@ -27,8 +31,8 @@ from functools import partial
 import numpy as np
 from fmpy import calloc, fmi1, fmi2, free
 from fmpy.fmi1 import FMU1Slave
-from fmpy.fmi2 import FMU2Slave
-from fmpy.fmi3 import FMU3Slave
+from fmpy.fmi2 import FMU2Model, FMU2Slave
+from fmpy.fmi3 import FMU3Model, FMU3Slave
 
 ENDED = 6  # not an FMI status: what a step call returns when the FMU ended the simulation (FMI 3.0)
 _TERMINATED, _LAST_SUCCESSFUL_TIME = 3, 2  # fmi2StatusKind values
@@ -55,13 +59,17 @@ C_TYPES = {
 
 @dataclass(frozen=True)
 class FmiApi:
-    """The calls of one FMI version on one FMU's library."""
+    """The calls of one FMI version on one FMU's library, through its `interface` (CoSimulation,
+    or ModelExchange: FMI 2.0 and 3.0, instantiated as fmpy's FMU2Model and FMU3Model)."""
 
     version: str
     model_identifier: str
+    interface: str = "CoSimulation"
 
     @property
     def fmpy_class(self) -> type:
+        if self.interface == "ModelExchange":
+            return {"2.0": FMU2Model, "3.0": FMU3Model}[self.version]
         return {"1.0": FMU1Slave, "2.0": FMU2Slave, "3.0": FMU3Slave}[self.version]
 
     def name(self, base: str) -> str:

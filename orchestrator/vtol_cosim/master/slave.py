@@ -115,6 +115,15 @@ def call_checked(calls: list[BoundCall], time: float | None) -> None:
             slave.check(status, call, time)
 
 
+def make_slave(plan: ComponentPlan, k: int, buffers: SignalBuffers, read_all: bool = True) -> Slave:
+    """The slave of component `plan`: a `Slave`, or for model exchange a `ModelExchangeSlave`."""
+    if plan.interface == "ModelExchange":
+        from vtol_cosim.master.model_exchange import ModelExchangeSlave
+
+        return ModelExchangeSlave(plan, k, buffers, read_all)
+    return Slave(plan, k, buffers, read_all)
+
+
 def _native_groups(plan: ComponentPlan, names: tuple[str, ...]) -> dict[str, list[int]]:
     """The positions of `names` grouped by their native FMI type, in order of first appearance."""
     groups: dict[str, list[int]] = {}
@@ -130,7 +139,8 @@ class Slave:
         """`read_all`: read every output after each step (to record them), not only the connected ones."""
         self.name = plan.name
         self.plan = plan
-        self.api = FmiApi(plan.info.fmi_version, plan.info.model_identifier)
+        self.api = FmiApi(plan.info.fmi_version, plan.info.identifier(plan.interface), plan.interface)
+        self.tolerance: float | None = None  # given to the FMU at setupExperiment or initialisation
         self._unpacked: tuple | None = None  # the key of its FMU's folder, shared by the run (archive.py)
         self._fmu = None
         self._initialized = False
@@ -188,7 +198,7 @@ class Slave:
             self._fmu = self.api.fmpy_class(
                 guid=token,
                 unzipDirectory=str(folder),
-                modelIdentifier=self.plan.info.model_identifier,
+                modelIdentifier=self.api.model_identifier,
                 instanceName=self.name,
             )
             self._callbacks = self.api.instantiate(self._fmu, self._log)
@@ -205,6 +215,10 @@ class Slave:
         self._all_output_calls = self._bound(self._all_outputs, dll, "Get", component)
         self.get_calls = self._bound(self._step_outputs, dll, "Get", component)
         self.set_calls = self._bound(self._inputs, dll, "Set", component)
+        self._bind_step(dll)
+
+    def _bind_step(self, dll: ctypes.CDLL) -> None:
+        """`step_call` (call it with t, h, 1; it returns the status), `_step_end` and `step_name`."""
         self.step_call, self._step_end = self.api.step_call(dll, self._component)
         self.step_name = self.api.name("DoStep")
 
@@ -310,7 +324,7 @@ class Slave:
         if self.api.version == "2.0":
             setup = self._fmu.setupExperiment
             self._through_fmpy(
-                self.api.name("SetupExperiment"), start_time, setup, None, start_time, stop_time
+                self.api.name("SetupExperiment"), start_time, setup, self.tolerance, start_time, stop_time
             )
 
     def enter_initialization_mode(self, time: float) -> None:
@@ -320,7 +334,7 @@ class Slave:
             self.check(self.api.initialize_slave(self._dll, self._component, start, stop), call, time)
         else:
             enter = self._fmu.enterInitializationMode
-            times = (None, start, stop) if self.api.version == "3.0" else ()
+            times = (self.tolerance, start, stop) if self.api.version == "3.0" else ()
             self._through_fmpy(self.api.name("EnterInitializationMode"), time, enter, *times)
         self._initialized = True
 

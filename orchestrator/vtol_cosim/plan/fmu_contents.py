@@ -164,7 +164,7 @@ def variable_step_problems(plan: Plan, grid: TimeGrid) -> list[Problem]:
             element=f"ssd:Component '{c.name}'",
         )
         for c in plan.components
-        if not handles_variable_steps(c.info)
+        if c.interface == "CoSimulation" and not handles_variable_steps(c.info)
     ]
 
 

@@ -1,6 +1,7 @@
 """The parts of an FMU's modelDescription the master needs, read once per FMU file.
 
-Co-simulation FMUs of FMI 1.0, 2.0 and 3.0. The FMU is checked as an archive (entries, size) and
+Co-simulation FMUs of FMI 1.0, 2.0 and 3.0, model-exchange FMUs of FMI 2.0 and 3.0 (the component's
+SSD `implementation` chooses when an FMU offers both). The FMU is checked as an archive (entries, size) and
 its XML with the same hardened parser as the SSP files (no DTD, no entities) and against the XSD
 of its own FMI version before fmpy reads it.
 
@@ -13,6 +14,7 @@ not signals: they cannot be connected or bound.
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 from functools import lru_cache
@@ -23,7 +25,7 @@ from fmpy.model_description import ModelDescription, ModelVariable
 
 from vtol_cosim.errors import ConfigurationError
 from vtol_cosim.ssp.archive import file_identity, open_zip, read_entry
-from vtol_cosim.ssp.reader import BASE_UNITS, Unit, is_file
+from vtol_cosim.ssp.reader import BASE_UNITS, Component, Unit, is_file
 from vtol_cosim.ssp.schema import model_description_errors
 from vtol_cosim.ssp.xmlsafe import MAX_XML_BYTES, parse_xml_bytes
 
@@ -40,6 +42,7 @@ FMI_TYPES = {
     **{f"{sign}Int{bits}": "Integer" for sign in ("", "U") for bits in (8, 16, 32, 64)},
 }
 FMI_VERSIONS = ("1.0", "2.0", "3.0")
+INTERFACES = ("CoSimulation", "ModelExchange")  # FMI 3.0's ScheduledExecution is not run
 INTEGER_RANGES = {  # FMI 3.0's integer types: (min, max)
     f"{sign}Int{bits}": (0, 2**bits - 1) if sign else (-(2 ** (bits - 1)), 2 ** (bits - 1) - 1)
     for sign in ("", "U")
@@ -57,8 +60,22 @@ class FmuInfo:
     units: dict[str, Unit]
 
     @property
+    def interfaces(self) -> tuple[str, ...]:
+        """The interfaces the FMU offers, of `INTERFACES`."""
+        description = self.description
+        offered = {"CoSimulation": description.coSimulation, "ModelExchange": description.modelExchange}
+        return tuple(kind for kind in INTERFACES if offered[kind] is not None)
+
+    @property
     def model_identifier(self) -> str:
-        return self.description.coSimulation.modelIdentifier
+        """The modelIdentifier of the co-simulation interface (of model exchange if it has none)."""
+        return self.identifier("CoSimulation" if "CoSimulation" in self.interfaces else "ModelExchange")
+
+    def identifier(self, interface: str) -> str:
+        """The modelIdentifier of `interface` (CoSimulation or ModelExchange)."""
+        description = self.description
+        chosen = description.coSimulation if interface == "CoSimulation" else description.modelExchange
+        return chosen.modelIdentifier
 
     @property
     def fmi_version(self) -> str:
@@ -122,6 +139,38 @@ class FmuInfo:
         ]
 
 
+def chosen_interface(component: Component, info: FmuInfo, ssd: str | Path | None = None) -> str:
+    """The interface the master runs a component's FMU through, as its SSD `implementation` says.
+
+    SSP leaves the choice to the importer for "any" (the default): co-simulation when the FMU
+    offers it (what the master has always done), else model exchange. "CoSimulation" and
+    "ModelExchange" must be offered by the FMU; SSP 2.0's "ScheduledExecution" is refused.
+    `ssd`: the file the component is read from, for the message."""
+    wanted, offered = component.implementation, info.interfaces
+    line = f" (line {component.line})" if component.line else ""
+    element = f"ssd:Component '{component.name}'{line}"
+    if wanted == "any":
+        return offered[0]
+    if wanted not in INTERFACES:
+        known = ", ".join(("any", *INTERFACES))
+        raise ConfigurationError(
+            f"implementation={wanted!r} is not supported ({known})", file=ssd, element=element
+        )
+    if wanted not in offered:
+        raise ConfigurationError(
+            f"implementation={wanted!r}, but the FMU offers only {' and '.join(offered)}",
+            file=ssd,
+            element=element,
+        )
+    return wanted
+
+
+def check_tolerance(tolerance: float | None) -> None:
+    """A relative tolerance must be a number between 0 and 1 (exclusive), if given."""
+    if tolerance is not None and not (math.isfinite(tolerance) and 0 < tolerance < 1):
+        raise ConfigurationError(f"must be between 0 and 1, not {tolerance!r}", element="--solver-tolerance")
+
+
 def _a(word: str) -> str:
     """`a parameter`, `an output`."""
     return f"an {word}" if word[:1].lower() in "aeiou" else f"a {word}"
@@ -133,15 +182,21 @@ def fmi_version(text: str | None) -> str:
     return "3.0" if text.startswith("3.") else text
 
 
-def _co_simulation_identifier(root, version: str) -> str | None:
-    """The co-simulation modelIdentifier (None if the FMU has no co-simulation interface)."""
+def _interfaces(root, version: str) -> dict[str, str]:
+    """The FMU's interfaces (`CoSimulation`, `ModelExchange`) and the modelIdentifier of each.
+
+    FMI 1.0 model exchange (no Implementation element) and co-simulation through a tool are refused."""
     if version == "1.0":
         if root.find("Implementation/CoSimulation_Tool") is not None:
             raise ConfigurationError("FMI 1.0 co-simulation through a tool is not supported")
-        standalone = root.find("Implementation/CoSimulation_StandAlone") is not None
-        return root.get("modelIdentifier", "") if standalone else None
-    co_simulation = root.find("CoSimulation")
-    return None if co_simulation is None else co_simulation.get("modelIdentifier", "")
+        if root.find("Implementation/CoSimulation_StandAlone") is None:
+            raise ConfigurationError("not a co-simulation FMU: FMI 1.0 model exchange is not supported")
+        return {"CoSimulation": root.get("modelIdentifier", "")}
+    return {
+        kind: element.get("modelIdentifier", "")
+        for kind in INTERFACES
+        if (element := root.find(kind)) is not None
+    }
 
 
 def _model_description(path: Path) -> bytes:
@@ -163,22 +218,23 @@ def _model_description(path: Path) -> bytes:
         more = f" (and {len(violations) - 1} more)" if len(violations) > 1 else ""
         raise ConfigurationError(f"{violations[0]}{more} (FMI {version} XSD)", file=shown)
     try:
-        model_identifier = _co_simulation_identifier(root, version)
+        interfaces = _interfaces(root, version)
     except ConfigurationError as error:
         raise ConfigurationError(error.detail, file=path) from None
-    if model_identifier is None:
-        raise ConfigurationError("not a co-simulation FMU (no co-simulation interface)", file=path)
-    if not _C_NAME.fullmatch(model_identifier):
-        raise ConfigurationError(f"modelIdentifier {model_identifier!r} is not a C name", file=path)
-    folder = platform_tuple if version == "3.0" else platform
-    binary = f"binaries/{folder}/{model_identifier}{sharedLibraryExtension}"
-    if binary not in names:
-        raise ConfigurationError(f"FMU has no binary for this platform ({binary})", file=path)
+    if not interfaces:
+        raise ConfigurationError("neither a co-simulation nor a model-exchange FMU", file=path)
+    for model_identifier in interfaces.values():
+        if not _C_NAME.fullmatch(model_identifier):
+            raise ConfigurationError(f"modelIdentifier {model_identifier!r} is not a C name", file=path)
+        folder = platform_tuple if version == "3.0" else platform
+        binary = f"binaries/{folder}/{model_identifier}{sharedLibraryExtension}"
+        if binary not in names:
+            raise ConfigurationError(f"FMU has no binary for this platform ({binary})", file=path)
     return xml
 
 
 def read_fmu_info(path: Path) -> FmuInfo:
-    """Read and check the modelDescription of a co-simulation FMU of FMI 1.0, 2.0 or 3.0.
+    """Read and check the modelDescription of an FMU (co-simulation FMI 1.0-3.0, model exchange 2.0, 3.0).
 
     Checked, in this order: the zip and its entries (as for archives), the hardened parse (no
     DTD), the XSD of its FMI version, a C-name modelIdentifier with a binary for this platform, unique
@@ -205,8 +261,6 @@ def _read_fmu_info(path: Path) -> FmuInfo:
         description = read_model_description(str(path), validate=False)
     except Exception as error:  # noqa: BLE001 - fmpy raises plain Exceptions for malformed descriptions
         raise ConfigurationError(f"modelDescription.xml: {error}", file=path) from None
-    if description.coSimulation is None:
-        raise ConfigurationError("not a co-simulation FMU (no co-simulation interface)", file=path)
     names = [v.name for v in description.modelVariables]
     duplicate = next((n for n in names if names.count(n) > 1), None)
     if duplicate is not None:

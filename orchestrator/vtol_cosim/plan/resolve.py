@@ -20,7 +20,7 @@ from vtol_cosim.plan.checks import (
     require_valid,
     start_value,
 )
-from vtol_cosim.plan.model_description import FmuInfo
+from vtol_cosim.plan.model_description import FmuInfo, check_tolerance, chosen_interface
 from vtol_cosim.ssp.reader import System
 
 SIGNAL_TYPES = ("Real", "Integer", "Boolean")
@@ -38,6 +38,8 @@ class ComponentPlan:
     parameters: tuple[tuple[str, float | int | bool | str], ...]
     outputs: dict[str, tuple[str, ...]]
     inputs: dict[str, tuple[str, ...]]
+    interface: str = "CoSimulation"  # or "ModelExchange": how the master runs the FMU (issue 25)
+    tolerance: float | None = None  # model exchange: the solver's relative tolerance (None: its default)
 
     def value_references(self, names: tuple[str, ...]) -> list[int]:
         return [self.info.variables[n].valueReference for n in names]
@@ -91,13 +93,15 @@ def _offsets(counts: list[int]) -> tuple[int, ...]:
     return tuple(int(x) for x in np.concatenate([[0], np.cumsum(counts, dtype=int)]))
 
 
-def make_plan(system: System, overrides: tuple[Override, ...] = ()) -> Plan:
+def make_plan(system: System, overrides: tuple[Override, ...] = (), tolerance: float | None = None) -> Plan:
     """Validate `system` with the overrides and resolve it (ValidationError lists every problem).
+    `tolerance`: the relative tolerance of the solver of model-exchange components (None: its default).
 
     Validation guarantees what the resolution relies on: every connection runs from an output to
     an input of the same type, every value fits its variable.
     """
     infos, warnings = require_valid(system, overrides)
+    check_tolerance(tolerance)
     connected = {(c.end_element, c.end_connector) for c in system.connections}
     components = []
     for component in system.components:
@@ -116,6 +120,8 @@ def make_plan(system: System, overrides: tuple[Override, ...] = ()) -> Plan:
                     )
                     for t in SIGNAL_TYPES
                 },
+                interface := chosen_interface(component, info, system.display(system.ssd_path)),
+                tolerance if interface == "ModelExchange" else None,
             )
         )
     output_offsets = {t: _offsets([len(c.outputs[t]) for c in components]) for t in SIGNAL_TYPES}

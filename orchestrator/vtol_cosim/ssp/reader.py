@@ -118,6 +118,7 @@ class Component:
     event_parameters: tuple[str, ...] = ()
     step_cost: float | None = None
     line: int | None = field(default=None, compare=False)
+    implementation: str = "any"  # ssd:Component's implementation: any, CoSimulation, ModelExchange (issue 25)
 
     def connector(self, name: str) -> Connector | None:
         return next((c for c in self.connectors if c.name == name), None)
@@ -473,6 +474,7 @@ def _read_component(component: etree._Element, base_dir: Path, file: Path, shown
         event_parameters=event_parameters,
         step_cost=_step_cost(component, file),
         line=component.sourceline,
+        implementation=component.get("implementation", "any"),  # chosen in plan/model_description.py
     )
 
 

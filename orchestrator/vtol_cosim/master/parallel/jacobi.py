@@ -82,7 +82,7 @@ from vtol_cosim.master.parallel.shared_block import (
 )
 from vtol_cosim.master.parallel.spin import spin_until
 from vtol_cosim.master.routing import Router, SignalBuffers, buffer_bytes
-from vtol_cosim.master.slave import Slave
+from vtol_cosim.master.slave import Slave, make_slave
 from vtol_cosim.plan.resolve import Plan
 from vtol_cosim.ssp.archive import new_private_folder, remove_private_folder
 
@@ -310,7 +310,7 @@ class ParallelJacobi(FixedPoints):
         slaves = [
             worker.proxy(plan, k)
             if k in self._share
-            else stack.enter_context(Slave(c, k, buffers, read_all=read_all))
+            else stack.enter_context(make_slave(c, k, buffers, read_all=read_all))
             for k, c in enumerate(plan.components)
         ]
         stack.callback(worker.stop)  # before our slaves are freed: it frees its own meanwhile

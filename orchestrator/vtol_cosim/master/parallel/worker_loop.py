@@ -30,7 +30,7 @@ from vtol_cosim.master.parallel.shared_block import (
 )
 from vtol_cosim.master.parallel.spin import spin_until
 from vtol_cosim.master.routing import Router, SignalBuffers
-from vtol_cosim.master.slave import Slave
+from vtol_cosim.master.slave import Slave, make_slave
 from vtol_cosim.plan.resolve import Plan
 
 INITIALIZATION = -1  # FAILED word: a failure before the first step
@@ -47,7 +47,8 @@ def serve(
     failed = False
     try:
         slaves = {
-            k: stack.enter_context(Slave(plan.components[k], k, buffers, setup["read_all"])) for k in share
+            k: stack.enter_context(make_slave(plan.components[k], k, buffers, setup["read_all"]))
+            for k in share
         }
     except Exception as error:  # noqa: BLE001 - sent to the master, which raises it
         _send_error(connection, error)

@@ -1,0 +1,261 @@
+"""A model-exchange FMU (FMI 2.0 or 3.0) as a slave: the master integrates it over each communication step.
+
+`ModelExchangeSlave` is a `Slave` (same batched gets and sets, same life cycle, same errors) whose
+`step_call` integrates the FMU's continuous states from t to t + h with SUNDIALS CVode (BDF, the
+one fmpy ships: `fmpy.sundials`), handling its events as FMI 2.0 (3.2.2) and 3.0 (3.1) describe:
+
+- after exitInitializationMode the FMU is in event mode: the event iteration (fmi2NewDiscreteStates
+  or fmi3UpdateDiscreteStates until no further update is needed), then continuous-time mode;
+- each communication step starts the solver afresh at t (the inputs, held over the step, may have
+  jumped there) and integrates to t + h, stopping at the FMU's next time event if it lies within,
+  and at a state event: a sign change of an event indicator, located by CVode's root finding;
+- after each solver step fmi2CompletedIntegratorStep / fmi3CompletedIntegratorStep if the FMU needs
+  it (it may ask for an event, or end the simulation);
+- at an event: enterEventMode, the event iteration, enterContinuousTimeMode, the solver restarted
+  from the states the FMU now has. An event at t + h itself is handled in the step: the outputs
+  read at t + h are those after it (right limits), as in fmpy's simulate_fmu;
+- terminateSimulation ends the run as a co-simulation FMU's end does (`SimulationEnded`).
+
+The relative tolerance is the component's (`ComponentPlan.tolerance`, else `DEFAULT_TOLERANCE`);
+the absolute one is it times each state's nominal value. It is given to the FMU too (FMI 2.0
+setupExperiment, FMI 3.0 enterInitializationMode). Connected inputs must be continuous Reals:
+FMI allows a discrete input to change only in event mode, which a step's held input never enters.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from vtol_cosim.errors import ConfigurationError, FmuError, SimulationEnded, StepFailure
+from vtol_cosim.master.fmi_api import ENDED, StepEnd
+from vtol_cosim.master.routing import SignalBuffers
+from vtol_cosim.master.slave import Slave
+from vtol_cosim.plan.resolve import ComponentPlan
+
+DEFAULT_TOLERANCE = 1e-6
+MAX_EVENT_ITERATIONS = 1000
+MAX_SOLVER_STEPS = 100_000  # CVode's internal steps within one communication step (or event interval)
+SOLVER = "CVode"
+
+
+class _Ended(Exception):
+    """The FMU asked to end the simulation at `time`."""
+
+    def __init__(self, time: float) -> None:
+        self.time = time
+
+
+class _NoInputs:
+    """fmpy's CVode wrapper applies its input signals in the root function: the master has none."""
+
+    def apply(self, time: float, *args: Any, **kwargs: Any) -> None:
+        pass
+
+
+class ModelExchangeSlave(Slave):
+    """A component run through its FMU's model-exchange interface (see the module docstring)."""
+
+    def __init__(self, plan: ComponentPlan, k: int, buffers: SignalBuffers, read_all: bool = True) -> None:
+        if plan.info.fmi_version not in ("2.0", "3.0"):
+            raise ConfigurationError(
+                f"{plan.name}: FMI {plan.info.fmi_version} model exchange is not supported (FMI 2.0, 3.0)"
+            )
+        for names in plan.inputs.values():
+            for name in names:
+                variability = plan.info.variables[name].variability
+                if variability != "continuous":
+                    raise ConfigurationError(
+                        f"input '{name}' is {variability}: a model-exchange FMU's connected inputs must be "
+                        "continuous (a discrete input may change only in event mode)",
+                        element=f"ssd:Component '{plan.name}'",
+                    )
+        super().__init__(plan, k, buffers, read_all)
+        self.tolerance = plan.tolerance if plan.tolerance is not None else DEFAULT_TOLERANCE
+        self._solver: Any = None
+        self._next_event: float | None = None
+        self._time = 0.0
+
+    def _bind_step(self, dll) -> None:
+        self.step_call = self._step
+        self._step_end = StepEnd()
+        self.step_name = SOLVER
+
+    @property
+    def _instance(self) -> Any:
+        """fmpy's FMU2Model or FMU3Model of the instance."""
+        return self._fmu
+
+    # -- the FMI calls of model exchange, each checked as every call is ------------------------
+    def _call(self, base: str, time: float | None, method: Callable[..., Any], *args: Any) -> Any:
+        return self._through_fmpy(self.api.name(base), time, method, *args)
+
+    def _event_iteration(self, time: float, enter: bool = True) -> None:
+        """Event mode (entered unless it already is), discrete updates until none is needed, then
+        continuous-time mode; the next time event is kept. `_Ended` if the FMU ends the simulation."""
+        fmu = self._instance
+        if enter:
+            self._call("EnterEventMode", time, fmu.enterEventMode)
+        update = "NewDiscreteStates" if self.api.version == "2.0" else "UpdateDiscreteStates"
+        method = fmu.newDiscreteStates if self.api.version == "2.0" else fmu.updateDiscreteStates
+        for _ in range(MAX_EVENT_ITERATIONS):
+            again, terminate, _nominals, _values, next_defined, next_time = self._call(update, time, method)
+            if terminate:
+                raise _Ended(time)
+            if not again:
+                break
+        else:
+            raise FmuError(
+                self.name, self.api.name(update), time, f"no fixed point in {MAX_EVENT_ITERATIONS} iterations"
+            )
+        self._next_event = float(next_time) if next_defined else None
+        self._call("EnterContinuousTimeMode", time, fmu.enterContinuousTimeMode)
+
+    def exit_initialization_mode(self, time: float) -> None:
+        super().exit_initialization_mode(time)
+        try:
+            self._event_iteration(time, enter=False)
+        except _Ended:
+            raise FmuError(
+                self.name,
+                self.api.name("ExitInitializationMode"),
+                time,
+                "the FMU ended the simulation at its initial event",
+            ) from None
+        self._time = time
+        self._solver = self._make_solver(time)
+
+    # -- the solver --------------------------------------------------------------------------
+    def _counts(self) -> tuple[int, int]:
+        """(continuous states, event indicators): FMI 3.0 asks the instance (structural parameters
+        may size them), FMI 2.0 reads the modelDescription."""
+        if self.api.version == "3.0":
+            fmu = self._instance
+            return (
+                self._call("GetNumberOfContinuousStates", self._time, fmu.getNumberOfContinuousStates),
+                self._call("GetNumberOfEventIndicators", self._time, fmu.getNumberOfEventIndicators),
+            )
+        description = self.plan.info.description
+        return description.numberOfContinuousStates, description.numberOfEventIndicators
+
+    def _make_solver(self, time: float) -> Any:
+        from fmpy.sundials import CVodeSolver
+
+        fmu, slave = self._instance, self
+        nx, nz = self._counts()
+        derivatives = (
+            ("GetDerivatives", fmu.getDerivatives)
+            if self.api.version == "2.0"
+            else ("GetContinuousStateDerivatives", fmu.getContinuousStateDerivatives)
+        )
+        call = self._call
+
+        class Solver(CVodeSolver):
+            """fmpy's CVode wrapper, its callbacks made safe: an exception raised in one (a failed
+            FMI call) cannot cross ctypes; it is kept, CVode is told to stop (-1) and it is raised."""
+
+            failure: BaseException | None = None
+
+            def f(self, t, y, ydot, user_data):
+                return self._guarded(super().f, t, y, ydot, user_data)
+
+            def g(self, t, y, gout, user_data):
+                return self._guarded(super().g, t, y, gout, user_data)
+
+            def _guarded(self, function, *args):
+                try:
+                    return function(*args)
+                except BaseException as error:  # noqa: BLE001 - kept and raised after CVode returns
+                    self.failure = error
+                    return -1
+
+        solver = Solver(
+            nx=nx,
+            nz=nz,
+            get_x=lambda x, n: call("GetContinuousStates", slave._time, fmu.getContinuousStates, x, n),
+            set_x=lambda x, n: call("SetContinuousStates", slave._time, fmu.setContinuousStates, x, n),
+            get_dx=lambda dx, n: call(derivatives[0], slave._time, derivatives[1], dx, n),
+            get_z=lambda z, n: call("GetEventIndicators", slave._time, fmu.getEventIndicators, z, n),
+            get_nominals=lambda x, n: call(
+                "GetNominalsOfContinuousStates", slave._time, fmu.getNominalsOfContinuousStates, x, n
+            ),
+            set_time=lambda t: call("SetTime", t, fmu.setTime, t),
+            input=_NoInputs(),
+            startTime=time,
+            relativeTolerance=self.tolerance,
+            maxNumSteps=MAX_SOLVER_STEPS,
+        )
+        return solver
+
+    def _advance(self, time: float, target: float) -> tuple[bool, float]:
+        """One solver call from `time` towards `target`: (a state event was found, the time reached)."""
+        solver = self._solver
+        try:
+            state_event, _roots, reached = solver.step(time, target)
+        except Exception as error:  # noqa: BLE001 - fmpy raises plain Exceptions when CVode fails
+            failure, solver.failure = solver.failure, None
+            if isinstance(failure, FmuError):
+                raise failure from None
+            raise StepFailure(self.name, SOLVER, time, str(failure or error)) from None
+        self._time = reached
+        self._call("SetTime", reached, self._instance.setTime, reached)
+        return state_event, reached
+
+    def _completed_step(self, time: float) -> bool:
+        """completedIntegratorStep if the FMU needs it: whether it asks for an event."""
+        if not self.plan.info.description.modelExchange.needsCompletedIntegratorStep:
+            return False
+        event, terminate = self._call(
+            "CompletedIntegratorStep", time, self._instance.completedIntegratorStep, True
+        )
+        if terminate:
+            raise _Ended(time)
+        return bool(event)
+
+    def _integrate(self, t: float, t_end: float) -> None:
+        """From t to t_end (see the module docstring); the FMU is left at t_end in continuous-time mode."""
+        eps = 1e-12 * max(1.0, abs(t_end))
+        time = t
+        self._time = t
+        self._solver.reset(t)  # the states as the FMU has them, the inputs set for this step
+        while time < t_end - eps:
+            target = t_end
+            if self._next_event is not None and self._next_event < t_end + eps:
+                target = self._next_event
+                if target <= time + eps:
+                    raise FmuError(
+                        self.name, SOLVER, time, f"next time event {target!r} is not after t = {time!r}"
+                    )
+            state_event, time = self._advance(time, target)
+            step_event = self._completed_step(time)
+            time_event = self._next_event is not None and time >= self._next_event - eps
+            if state_event or time_event or step_event:
+                self._event_iteration(time)
+                self._solver.reset(time)
+        if time != t_end:  # within eps of it: the outputs are read at t_end
+            self._time = t_end
+            self._call("SetTime", t_end, self._instance.setTime, t_end)
+
+    def _step(self, t: float, h: float, no_prior_state: int = 1) -> int:
+        """The communication step from t by h: 0, or `ENDED` if the FMU ended the simulation in it."""
+        try:
+            self._integrate(t, t + h)
+        except _Ended as ended:
+            self._step_end.ended, self._step_end.last_time = True, ended.time
+            return ENDED
+        return 0
+
+    def check_step(self, status: int, t: float, h: float) -> None:
+        if status == ENDED:
+            last = self._step_end.last_time
+            completed = last is not None and last >= t + h - 1e-9 * h
+            raise SimulationEnded(self.name, self.step_name, t + h if completed else t, "terminateSimulation")
+        super().check_step(status, t, h)
+
+    # -- FMU state ---------------------------------------------------------------------------
+    def get_state(self, time: float) -> Any:
+        """Refused: a saved state would not hold the master's own event bookkeeping."""
+        raise ConfigurationError(
+            f"{self.name} runs as model exchange: saving its FMU state (rollback, checkpoints) "
+            "is not supported"
+        )

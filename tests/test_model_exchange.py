@@ -1,0 +1,247 @@
+"""Model-exchange FMUs (issue 25): integrated by the master's CVode inside each communication step.
+
+The FMUs are our own (tests/corpus/cme.c, built with gcc as FMI 2.0 and 3.0 ME-only FMUs):
+Dahlquist x' = k x + u, BouncingBall (a state event per bounce), VanDerPol, Stair (time events).
+Each alone is checked against fmpy's own model-exchange simulation (simulate_fmu with
+fmi_type="ModelExchange") at the communication points, and against closed forms where there are
+some; a system mixes ME and CS FMUs with inputs held over the steps (exact recursions).
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+from pathlib import Path
+
+import fmpy
+import numpy as np
+import pandas as pd
+import pytest
+from corpus.cme import build_me_fmu
+from corpus.cversions import build_ctoy
+from corpus.toys import HAVE_GCC
+from vtol_cosim.api import Outputs, ScenarioSpec, run_scenario
+from vtol_cosim.cli import main
+from vtol_cosim.errors import ConfigurationError
+
+pytestmark = pytest.mark.skipif(not HAVE_GCC, reason="the ME FMUs are compiled with gcc")
+
+NS = (
+    'xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
+    'xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"'
+)
+G, E = 9.81, 0.7  # BouncingBall's gravity and restitution
+
+
+@pytest.fixture(scope="module")
+def fmus(tmp_path_factory) -> Path:
+    folder = tmp_path_factory.mktemp("me") / "fmus"
+    folder.mkdir()
+    for model in ("Dahlquist", "BouncingBall", "VanDerPol", "Stair"):
+        for version in (2, 3):
+            build_me_fmu(folder, model, version)
+    build_ctoy(folder, 2)
+    return folder
+
+
+def component(name: str, fmu: str, implementation: str | None = None, connectors: str = "") -> str:
+    attribute = f' implementation="{implementation}"' if implementation else ""
+    inner = f"<ssd:Connectors>{connectors}</ssd:Connectors>" if connectors else ""
+    return f'<ssd:Component name="{name}" source="../fmus/{fmu}.fmu"{attribute}>{inner}</ssd:Component>'
+
+
+def connector(name: str, kind: str) -> str:
+    return f'<ssd:Connector name="{name}" kind="{kind}"><ssc:Real/></ssd:Connector>'
+
+
+def system(
+    root: Path, fmus: Path, components: list[str], connections: list[tuple[str, str]], stop: float
+) -> Path:
+    """`root/sys/SystemStructure.ssd` with the FMUs in `root/fmus`; connections ("A.x", "B.u")."""
+    if not (root / "fmus").exists():
+        shutil.copytree(fmus, root / "fmus")
+    wires = "".join(
+        f'<ssd:Connection startElement="{a.split(".")[0]}" startConnector="{a.split(".")[1]}" '
+        f'endElement="{b.split(".")[0]}" endConnector="{b.split(".")[1]}"/>'
+        for a, b in connections
+    )
+    folder = root / "sys"
+    folder.mkdir(exist_ok=True)
+    (folder / "SystemStructure.ssd").write_text(
+        f'<?xml version="1.0" encoding="UTF-8"?><ssd:SystemStructureDescription {NS} version="1.0" name="me">'
+        f'<ssd:System name="me"><ssd:Elements>{"".join(components)}</ssd:Elements>'
+        f"{f'<ssd:Connections>{wires}</ssd:Connections>' if wires else ''}</ssd:System>"
+        f'<ssd:DefaultExperiment startTime="0" stopTime="{stop}"/></ssd:SystemStructureDescription>'
+    )
+    return folder
+
+
+def ours(folder: Path, h: float, **options) -> pd.DataFrame:
+    spec = ScenarioSpec(folder, step_size=h, outputs=Outputs(False, False, False, False), **options)
+    return run_scenario(spec).result.to_pandas().reset_index()
+
+
+def fmpy_at(fmu: Path, times: np.ndarray, h: float, stop: float) -> pd.DataFrame:
+    """fmpy's ME simulation (CVode, relative tolerance 1e-10) at `times`: where it records an event
+    twice, the row after it (the right limit, which the master reads at a communication point)."""
+    result = fmpy.simulate_fmu(
+        str(fmu), fmi_type="ModelExchange", stop_time=stop, output_interval=h, relative_tolerance=1e-10
+    )
+    frame = pd.DataFrame({name: result[name] for name in result.dtype.names})
+    rows = [frame[np.isclose(frame["time"], t, rtol=0, atol=1e-9)].iloc[-1] for t in times]
+    return pd.DataFrame(rows).reset_index(drop=True)
+
+
+CASES = [  # model, step, stop, outputs, tolerance of the comparison
+    ("Dahlquist", 0.1, 5.0, ("x",), 1e-6),
+    ("VanDerPol", 0.1, 10.0, ("x0", "x1"), 1e-5),
+    ("BouncingBall", 0.05, 2.0, ("h", "v"), 1e-5),
+    ("Stair", 0.3, 5.0, ("counter",), 0.0),
+]
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("model, h, stop, names, atol", CASES, ids=[c[0] for c in CASES])
+def test_an_me_only_fmu_equals_fmpys_model_exchange_simulation(
+    tmp_path, fmus, model, h, stop, names, atol, version
+):
+    folder = system(tmp_path, fmus, [component("M", f"{model}{version}")], [], stop)
+    mine = ours(folder, h, solver_tolerance=1e-10)
+    assert len(mine) == round(stop / h) + 1
+    theirs = fmpy_at(fmus / f"{model}{version}.fmu", mine["time"].to_numpy(), h, stop)
+    for name in names:
+        np.testing.assert_allclose(mine[f"M.{name}"], theirs[name], rtol=0, atol=atol, err_msg=name)
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_dahlquist_follows_its_closed_form_within_the_tolerance_it_is_given(tmp_path, fmus, version):
+    """x(t) = exp(-t): the error shrinks with the tolerance (so the tolerance reaches CVode)."""
+    folder = system(tmp_path, fmus, [component("M", f"Dahlquist{version}")], [], 5.0)
+    errors = {}
+    for tolerance in (1e-3, 1e-9):
+        mine = ours(folder, 0.5, solver_tolerance=tolerance)
+        errors[tolerance] = np.max(np.abs(mine["M.x"] - np.exp(-mine["time"])))
+    assert errors[1e-9] < 1e-7
+    assert errors[1e-3] > 10 * errors[1e-9]
+
+
+def bouncing_ball(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """h and v of the ball dropped from 1 m, before and after its first two bounces (closed form)."""
+    t1 = math.sqrt(2 / G)
+    v1 = E * G * t1  # upwards after the first impact
+    t2 = t1 + 2 * v1 / G
+    v2 = E * v1
+    h = np.where(t < t1, 1 - G * t**2 / 2, np.where(t < t2, v1 * (t - t1) - G * (t - t1) ** 2 / 2, 0.0))
+    v = np.where(t < t1, -G * t, np.where(t < t2, v1 - G * (t - t1), 0.0))
+    later = t >= t2
+    h[later] = v2 * (t[later] - t2) - G * (t[later] - t2) ** 2 / 2
+    v[later] = v2 - G * (t[later] - t2)
+    return h, v
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_the_bouncing_ball_bounces_where_the_closed_form_says(tmp_path, fmus, version):
+    """Steps of 0.1 s straddle the impacts (0.4515 s, 1.0837 s): the state event is found inside."""
+    folder = system(tmp_path, fmus, [component("M", f"BouncingBall{version}")], [], 1.5)
+    mine = ours(folder, 0.1, solver_tolerance=1e-10)
+    h, v = bouncing_ball(mine["time"].to_numpy())
+    np.testing.assert_allclose(mine["M.h"], h, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(mine["M.v"], v, rtol=0, atol=1e-6)
+    assert mine["M.v"].iloc[5] > 0  # at 0.5 s it is going up again
+
+
+@pytest.mark.parametrize("h", [0.25, 0.3], ids=["events-on-points", "events-between-points"])
+def test_stair_counts_at_each_whole_second(tmp_path, fmus, h):
+    """Time events at 1, 2, ... s: at a communication point on one, the value after it."""
+    folder = system(tmp_path, fmus, [component("M", "Stair3")], [], 4.0)
+    mine = ours(folder, h)
+    expected = np.floor(np.round(mine["time"].to_numpy(), 9)) + 1
+    np.testing.assert_array_equal(mine["M.counter"], expected)
+
+
+def test_me_and_cs_mixed_with_inputs_held_over_each_step(tmp_path, fmus):
+    """A (ME, FMI 2.0): x' = -x. B (ME, FMI 3.0): x' = -x + u, u = A.x held over each step (Jacobi:
+    A's value at the step's start): x_B(t + h) = x_B e^-h + u (1 - e^-h), exactly. T (CS, CToy2):
+    x' = u + v with u = A.x, exact for inputs held over a step: x_T(t_n) = h sum of A.x(t_i), i < n."""
+    h, stop = 0.1, 2.0
+    folder = system(
+        tmp_path,
+        fmus,
+        [
+            component("A", "Dahlquist2", "ModelExchange", connector("x", "output")),
+            component("B", "Dahlquist3", connectors=connector("u", "input") + connector("x", "output")),
+            component("T", "CToy2", connectors=connector("u", "input") + connector("x", "output")),
+        ],
+        [("A.x", "B.u"), ("A.x", "T.u")],
+        stop,
+    )
+    mine = ours(folder, h, solver_tolerance=1e-10)
+    t = mine["time"].to_numpy()
+    a = np.exp(-t)
+    np.testing.assert_allclose(mine["A.x"], a, rtol=0, atol=1e-8)
+    b = [1.0]
+    for n in range(len(t) - 1):
+        b.append(b[-1] * math.exp(-h) + a[n] * (1 - math.exp(-h)))
+    np.testing.assert_allclose(mine["B.x"], b, rtol=0, atol=1e-8)
+    routed = mine["A.x"].to_numpy()  # what T was given: its sums are exact to rounding
+    np.testing.assert_allclose(
+        mine["T.x"], np.concatenate([[0.0], h * np.cumsum(routed[:-1])]), rtol=0, atol=1e-12
+    )
+
+
+@pytest.mark.parametrize(
+    "fmu, implementation, message",
+    [
+        (
+            "Dahlquist2",
+            "CoSimulation",
+            "implementation='CoSimulation', but the FMU offers only ModelExchange",
+        ),
+        ("CToy2", "ModelExchange", "implementation='ModelExchange', but the FMU offers only CoSimulation"),
+        # SSP 1.0 knows no ScheduledExecution: its XSD refuses it
+        ("Dahlquist3", "ScheduledExecution", "implementation='ScheduledExecution': value must be one of"),
+    ],
+)
+def test_an_implementation_the_fmu_does_not_offer_is_refused_by_name(
+    tmp_path, fmus, fmu, implementation, message
+):
+    folder = system(tmp_path, fmus, [component("M", fmu, implementation)], [], 1.0)
+    with pytest.raises(ConfigurationError, match=message) as error:
+        ours(folder, 0.1)
+    assert "ssd:Component 'M'" in str(error.value)
+
+
+def test_implementation_any_and_cosimulation_run_a_cs_fmu_as_before(tmp_path, fmus):
+    runs = []
+    for implementation in (None, "any", "CoSimulation"):
+        folder = system(
+            tmp_path / str(implementation), fmus, [component("T", "CToy2", implementation)], [], 1.0
+        )
+        runs.append(ours(folder, 0.1))
+    for other in runs[1:]:
+        pd.testing.assert_frame_equal(other, runs[0], check_exact=True)
+
+
+def test_the_command_line_takes_the_tolerance_and_refuses_a_bad_one(tmp_path, fmus, capsys):
+    folder = system(tmp_path, fmus, [component("M", "Dahlquist2")], [], 1.0)
+    assert (
+        main(
+            [
+                "run",
+                str(folder),
+                "--out",
+                str(tmp_path / "out"),
+                "--step",
+                "0.5",
+                "--solver-tolerance",
+                "1e-9",
+            ]
+        )
+        == 0
+    )
+    capsys.readouterr()
+    assert (
+        main(["run", str(folder), "--out", str(tmp_path / "bad"), "--step", "0.5", "--solver-tolerance", "2"])
+        == 2
+    )
+    assert "--solver-tolerance: must be between 0 and 1, not 2.0" in capsys.readouterr().err
