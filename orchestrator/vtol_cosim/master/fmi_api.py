@@ -89,14 +89,15 @@ class FmiApi:
         return C_TYPES[self.version][native_type]
 
     def transfer(
-        self, dll: ctypes.CDLL, direction: str, native_type: str, component, references, size, pointer
+        self, dll: ctypes.CDLL, direction: str, native_type: str, component, references, size, pointer, values
     ) -> Callable[[], int]:
         """The get or set (`direction`) of a batch, bound to all its arguments (no argument types:
-        each is a ctypes object already, and their conversion would cost as much as the call)."""
+        each is a ctypes object already, and their conversion would cost as much as the call).
+        `size` counts the references, `values` the values (FMI 3.0: more when arrays are among them)."""
         function = dll[self.name(f"{direction}{native_type}")]
         function.restype = _INT
         if self.version == "3.0":
-            return partial(function, component, references, size, pointer, size)
+            return partial(function, component, references, size, pointer, values)
         return partial(function, component, references, size, pointer)
 
     # -- the life cycle -----------------------------------------------------------------------

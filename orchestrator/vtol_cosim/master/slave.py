@@ -66,12 +66,13 @@ class _Batch:
     ) -> None:
         self.native_type = native_type
         self.size = ctypes.c_size_t(len(references))
+        self.n_values = ctypes.c_size_t(len(positions))  # more than references: FMI 3.0 arrays
         self.references = (ctypes.c_uint * len(references))(*references)
         c_type, dtype = api.c_type(native_type)
         direct = np.dtype(dtype) == np.dtype(DTYPES[signal_type]) and positions == list(range(len(values)))
         self.slots = values
         self.positions = np.array(positions, dtype=np.intp)
-        self.staging = None if direct else np.zeros(len(references), dtype)
+        self.staging = None if direct else np.zeros(len(positions), dtype)
         target = values if direct else self.staging
         self.pointer = target.ctypes.data_as(ctypes.POINTER(c_type))
         self.checked = not direct and np.dtype(dtype).kind in "iu" and np.dtype(dtype).itemsize >= 4
@@ -81,7 +82,14 @@ class _Batch:
     ) -> tuple[Callable[[], int], str]:
         """The FMI call that moves this batch (`direction` Get or Set), bound to all its arguments."""
         raw = api.transfer(
-            dll, direction, self.native_type, component, self.references, self.size, self.pointer
+            dll,
+            direction,
+            self.native_type,
+            component,
+            self.references,
+            self.size,
+            self.pointer,
+            self.n_values,
         )
         call = api.name(f"{direction}{self.native_type}")
         if self.staging is None:
@@ -159,7 +167,7 @@ class Slave:
             _Batch(
                 self.api,
                 native,
-                self.plan.value_references(tuple(names[i] for i in positions)),
+                self._references(tuple(names[i] for i in positions)),
                 values,
                 positions,
                 signal_type,
@@ -167,6 +175,29 @@ class Slave:
             for signal_type, (names, values) in layout.items()
             for native, positions in _native_groups(self.plan, names).items()
         ]
+
+    def _references(self, names: tuple[str, ...]) -> list[int]:
+        """The value references of one call moving `names`: an FMI 3.0 array's elements (always
+        all of them, in order: FMI 3.0 moves an array whole) give its one reference."""
+        info, references, k = self.plan.info, [], 0
+        while k < len(names):
+            found = info.element_of(names[k])
+            if found is None:
+                references.append(info.variables[names[k]].valueReference)
+                k += 1
+                continue
+            array = found[0]
+            whole = tuple(n for n, (a, _) in info.elements.items() if a == array.name)
+            if names[k : k + len(whole)] != whole:
+                given = [n for n in names if info.elements.get(n, ("",))[0] == array.name]
+                raise ConfigurationError(
+                    f"{self.name}.{array.name} is an array: connect all its {len(whole)} elements "
+                    f"or none (connected: {', '.join(given)})",
+                    variable=f"{self.name}.{array.name}",
+                )
+            references.append(array.valueReference)
+            k += len(whole)
+        return references
 
     # -- life cycle -------------------------------------------------------------------------
     def __enter__(self) -> Slave:  # noqa: PYI034 - Python 3.10 has no typing.Self

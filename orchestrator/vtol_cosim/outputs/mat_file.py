@@ -1,5 +1,6 @@
 """results.mat: `time` and one struct per component (`Plant.z` in MATLAB as in the CSV), in MATLAB's
-Level 5 MAT-file format, uncompressed.
+Level 5 MAT-file format, uncompressed. An FMI 3.0 array's element columns (`Comp.y[1]`, ...; every
+dimension above 1) are one field `Comp.y` of rows x the array's dimensions.
 
 Written here rather than by scipy.io.savemat: importing scipy.io costs about 0.1 s of CPU (it pulls
 in scipy.sparse and scipy's array-API layer), a tenth of a one-second flight's whole command, and
@@ -17,6 +18,7 @@ are written in the small form (tag and data in 8 bytes), as savemat does.
 
 from __future__ import annotations
 
+import re
 import struct
 from pathlib import Path
 
@@ -26,6 +28,7 @@ from vtol_cosim import __version__
 from vtol_cosim.errors import OutputError
 from vtol_cosim.outputs.files import atomic_file
 from vtol_cosim.outputs.recorders import Result
+from vtol_cosim.plan.model_description import element_name
 
 MI_INT8, MI_INT32, MI_UINT32, MI_DOUBLE, MI_MATRIX = 1, 5, 6, 9, 14
 MX_STRUCT, MX_DOUBLE = 2, 6
@@ -36,10 +39,11 @@ MAX_ELEMENT = 2**32 - 1  # an element's byte count is 32 bits
 def write_mat(result: Result, path: Path) -> Path:
     """Write `result` to `path` (whole or not at all: under a temporary name, then renamed)."""
     path = Path(path)
-    components: dict[str, dict[str, np.ndarray]] = {}
+    columns: dict[str, dict[str, np.ndarray]] = {}
     for k, name in enumerate(result.columns):
         component, _, variable = name.partition(".")
-        components.setdefault(component, {})[variable] = result.values[:, k]
+        columns.setdefault(component, {})[variable] = result.values[:, k]
+    components = {component: _arrays(fields) for component, fields in columns.items()}
     _check_names(path, components)
     widest = max((len(fields) for fields in components.values()), default=0)
     if 8 * len(result.time) * widest + 64 * (widest + 1) > MAX_ELEMENT:
@@ -52,18 +56,58 @@ def write_mat(result: Result, path: Path) -> Path:
     return path
 
 
+_ELEMENT = re.compile(r"(?P<array>.+)\[(?P<index>[1-9][0-9]*(?:,[1-9][0-9]*)*)\]")
+
+
+def _arrays(fields: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The fields with the columns of each whole array (`y[1]`, `y[2]`, ... or `A[1,1]`, `A[1,2]`,
+    ... in row-major order, every dimension above 1) as one field `y` of rows x dimensions."""
+    grouped: dict[str, list[tuple[str, tuple[int, ...]]]] = {}
+    for name in fields:
+        match = _ELEMENT.fullmatch(name)
+        if match:
+            index = tuple(int(i) - 1 for i in match["index"].split(","))
+            grouped.setdefault(match["array"], []).append((name, index))
+    arrays = {}
+    for array, elements in grouped.items():
+        shape = tuple(max(index[d] for _, index in elements) + 1 for d in range(len(elements[0][1])))
+        if array in fields or min(shape) < 2 or [i for _, i in elements] != list(np.ndindex(*shape)):
+            continue
+        arrays[elements[0][0]] = (array, shape, [name for name, _ in elements])
+    out: dict[str, np.ndarray] = {}
+    skipped: set[str] = set()
+    for name, values in fields.items():
+        if name in skipped:
+            continue
+        if name in arrays:
+            array, shape, names = arrays[name]
+            out[array] = np.stack([fields[n] for n in names], axis=1).reshape((len(values), *shape))
+            skipped.update(names)
+        else:
+            out[name] = values
+    return out
+
+
 def read_mat(path: Path) -> Result:
     """Read back a file written by `write_mat` (for tests and users in Python)."""
     import scipy.io
 
     data = scipy.io.loadmat(path, squeeze_me=True, struct_as_record=False)
+    time = np.atleast_1d(data["time"])
     columns, values = [], []
     for component in sorted(k for k in data if not k.startswith("__") and k != "time"):
         fields = data[component]
         for variable in fields._fieldnames:
-            columns.append(f"{component}.{variable}")
-            values.append(np.atleast_1d(getattr(fields, variable)))
-    return Result(np.atleast_1d(data["time"]), tuple(columns), np.column_stack(values))
+            value = np.atleast_1d(getattr(fields, variable))
+            if value.ndim == 1 and len(value) == len(time):
+                columns.append(f"{component}.{variable}")
+                values.append(value)
+                continue
+            value = value.reshape((len(time), *(value.shape[1:] if len(time) > 1 else value.shape)))
+            for index in np.ndindex(*value.shape[1:]):
+                columns.append(f"{component}.{element_name(variable, index)}")
+                values.append(value[(slice(None), *index)])
+    return Result(time, tuple(columns), np.column_stack(values))
 
 
 def _check_names(path: Path, components: dict[str, dict[str, np.ndarray]]) -> None:
@@ -102,18 +146,20 @@ def _element(data_type: int, data: bytes) -> bytes:
     return struct.pack("<II", data_type, len(data)) + data + bytes(-len(data) % 8)
 
 
-def _matrix(name: bytes, mx_class: int, dims: tuple[int, int], body: bytes) -> bytes:
+def _matrix(name: bytes, mx_class: int, dims: tuple[int, ...], body: bytes) -> bytes:
     head = (
         _element(MI_UINT32, struct.pack("<II", mx_class, 0))
-        + _element(MI_INT32, struct.pack("<ii", *dims))
+        + _element(MI_INT32, struct.pack(f"<{len(dims)}i", *dims))
         + _element(MI_INT8, name)
     )
     return struct.pack("<II", MI_MATRIX, len(head) + len(body)) + head + body
 
 
 def _column(name: bytes, values: np.ndarray) -> bytes:
-    data = np.ascontiguousarray(values, dtype="<f8").tobytes()
-    return _matrix(name, MX_DOUBLE, (len(values), 1), _element(MI_DOUBLE, data))
+    """A column of doubles, or an array of them (rows x dimensions, stored column-major)."""
+    data = np.asarray(values, dtype="<f8").tobytes(order="F")
+    dims = (len(values), 1) if values.ndim == 1 else values.shape
+    return _matrix(name, MX_DOUBLE, dims, _element(MI_DOUBLE, data))
 
 
 def _struct(name: bytes, fields: dict[str, np.ndarray]) -> bytes:

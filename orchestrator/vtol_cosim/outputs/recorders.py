@@ -31,6 +31,14 @@ from vtol_cosim.plan.resolve import SIGNAL_TYPES, Plan
 BLOCK_ROWS = 1024
 
 
+def csv_field(name: str) -> str:
+    """A column name as a CSV header field: quoted (RFC 4180) if it holds a comma, a quote or a line
+    break, as an FMI 3.0 matrix element's name does (`Plant.A[1,2]`)."""
+    if any(c in name for c in ',"\r\n'):
+        return '"' + name.replace('"', '""') + '"'
+    return name
+
+
 @dataclass(frozen=True)
 class Result:
     """Recorded outputs: `time` [s] and one column per `Component.variable`."""
@@ -102,7 +110,7 @@ class CsvSink:
     def open(self, columns: tuple[str, ...]) -> None:
         self._fd = create_exclusive(self.path)
         self._width = len(columns) + 1
-        self._append((",".join(("time",) + columns) + "\n").encode("utf-8"), 0)
+        self._append((",".join(map(csv_field, ("time",) + columns)) + "\n").encode("utf-8"), 0)
 
     def write(self, rows: np.ndarray) -> None:
         if self._fd is None:  # it failed (and said so): the rows of a run that goes on are not written

@@ -8,18 +8,25 @@ of its own FMI version before fmpy reads it.
 The master's signal types are SSP 1.0's: Real, Integer, Boolean (and String, never connected).
 FMI 3.0's types map onto them as SSP 2.0 maps its connector types: Float64 and Float32 are Real,
 the integer types and Enumeration are Integer (the master moves Integers as 32-bit values and
-refuses, at the call, a value that does not fit). FMI 3.0 arrays, Binary and Clock variables are
-not signals: they cannot be connected or bound.
+refuses, at the call, a value that does not fit). Binary and Clock variables are not signals.
+
+FMI 3.0 arrays: each element of an array variable is a signal of its own, named as FMI 2.0's
+structured naming convention names array elements, 1-based and row-major as FMI 3.0 serialises
+arrays: `y[1]`, `y[2]` for a vector, `A[1,1]`, `A[1,2]`, ... for a matrix (docs/interop.md). The
+sizes are the Dimension starts, or the start values of the structural parameters they reference.
+`FmuInfo.variables` holds the array (not a signal itself) and, after it, its elements.
 """
 
 from __future__ import annotations
 
+import copy
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
+import numpy as np
 from fmpy import platform, platform_tuple, read_model_description, sharedLibraryExtension
 from fmpy.model_description import ModelDescription, ModelVariable
 
@@ -58,6 +65,12 @@ class FmuInfo:
     description: ModelDescription
     variables: dict[str, ModelVariable]
     units: dict[str, Unit]
+    elements: dict[str, tuple[str, int]] = field(default_factory=dict)  # name -> (array, flat index)
+
+    def element_of(self, name: str) -> tuple[ModelVariable, int] | None:
+        """(the array variable, the row-major index) of an array element's name, None for others."""
+        found = self.elements.get(name)
+        return None if found is None else (self.variables[found[0]], found[1])
 
     @property
     def interfaces(self) -> tuple[str, ...]:
@@ -111,6 +124,8 @@ class FmuInfo:
         """
         variable = self.variables[name]
         causality, variability = variable.causality, variable.variability
+        if name in self.elements:
+            return f"is an element of the array '{self.elements[name][0]}': an array is set whole"
         if self.variable_type(variable) not in ("Real", "Integer", "Boolean", "String"):
             return f"is {_a(self.variable_type(variable))} variable"
         if variability == "constant":
@@ -134,8 +149,10 @@ class FmuInfo:
     def by_causality(self, causality: str, type_name: str | None = None) -> list[ModelVariable]:
         return [
             v
-            for v in self.description.modelVariables
-            if v.causality == causality and (type_name is None or self.variable_type(v) == type_name)
+            for v in self.variables.values()
+            if v.causality == causality
+            and not v.dimensions
+            and (type_name is None or self.variable_type(v) == type_name)
         ]
 
 
@@ -280,4 +297,40 @@ def _read_fmu_info(path: Path) -> FmuInfo:
                 float(base.offset),
             )
         )
-    return FmuInfo(path, description, {v.name: v for v in description.modelVariables}, units)
+    variables: dict[str, ModelVariable] = {}
+    elements: dict[str, tuple[str, int]] = {}
+    for variable in description.modelVariables:
+        variables[variable.name] = variable
+        for index, element in enumerate(_elements(variable)):
+            if element.name in variables or element.name in names:
+                raise ConfigurationError(
+                    f"array element {element.name!r} has the name of another variable",
+                    file=f"{path}!modelDescription.xml",
+                )
+            variables[element.name] = element
+            elements[element.name] = (variable.name, index)
+    return FmuInfo(path, description, variables, units, elements)
+
+
+def element_name(array: str, index: tuple[int, ...]) -> str:
+    """`y[1]`, `A[2,1]`: the element of `array` at the 0-based `index`, named 1-based."""
+    return f"{array}[{','.join(str(i + 1) for i in index)}]"
+
+
+def _elements(variable: ModelVariable) -> list[ModelVariable]:
+    """The elements of an array variable, row-major, each a scalar variable of the array's type,
+    causality, variability and unit with its own start value (none for a scalar variable)."""
+    if not variable.dimensions:
+        return []
+    shape = tuple(int(d) for d in variable.shape or ())
+    starts = (variable.start or "").split()
+    size = int(np.prod(shape)) if shape else 0
+    if starts and len(starts) not in (1, size):
+        starts = []  # not one value per element: no start value to give them
+    elements = []
+    for k, index in enumerate(np.ndindex(*shape)):
+        element = copy.copy(variable)
+        element.name, element.dimensions, element.shape = element_name(variable.name, index), [], ()
+        element.start = (starts[k] if len(starts) == size else starts[0]) if starts else None
+        elements.append(element)
+    return elements
