@@ -120,12 +120,12 @@ def test_an_array_input_connected_in_part_is_refused_by_name(tmp_path, fmus):
         )
 
 
-def test_an_element_cannot_be_bound_alone(tmp_path, fmus):
+def test_an_array_bound_in_part_is_refused_by_name(tmp_path, fmus):
     folder = system(
         tmp_path, fmus, binding='<ssv:Parameter name="K[1,1]"><ssv:Real value="7"/></ssv:Parameter>'
     )
     with pytest.raises(
-        ConfigurationError, match=r"K\[1,1\].*is an element of the array 'K': an array is set whole"
+        ConfigurationError, match=r"A\.K is an array: bind all its 4 elements or none \(bound: K\[1,1\]\)"
     ):
         run_scenario(ScenarioSpec(folder, step_size=H, outputs=Outputs(False, False, False, False)))
 

@@ -125,7 +125,7 @@ def test_a_verdict_is_what_validating_again_finds(cache, tmp_path, monkeypatch):
     first = schema.ssd_errors(bad)
     assert len(first) >= 3 and len(list((cache / "verdicts").glob("*.json"))) == 1
 
-    def no_validator(name):
+    def no_validator(*schema):
         raise AssertionError("validated again although the cache holds the verdict")
 
     monkeypatch.setattr(schema, "_schema", no_validator)

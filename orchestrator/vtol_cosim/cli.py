@@ -205,6 +205,7 @@ def _paper(args: argparse.Namespace) -> int:
 
 def _validate(args: argparse.Namespace) -> int:
     from vtol_cosim.build.source import resolve_source
+    from vtol_cosim.plan.arrays import expand_arrays
     from vtol_cosim.plan.checks import check_system, read_fmu_infos
     from vtol_cosim.plan.fmu_contents import content_problems
     from vtol_cosim.ssp.reader import open_system
@@ -212,7 +213,8 @@ def _validate(args: argparse.Namespace) -> int:
 
     path = resolve_source(args.path)
     problems = [f"{e} (XSD)" for e in xsd_errors(path)]
-    with open_system(path) as system:
+    with open_system(path) as read:
+        system = expand_arrays(read)  # SSP 2.0 arrays as their elements, as a run sees them
         infos, read_problems = read_fmu_infos(system)
         found = read_problems + check_system(system, infos) + content_problems(infos, system.display)
     problems += [str(p) for p in found]

@@ -329,9 +329,35 @@ class Slave:
 
     # -- initialisation ---------------------------------------------------------------------
     def set_parameters(self) -> None:
-        """Set the bound parameters and start values (before initialisation, after setupExperiment)."""
+        """Set the bound parameters and start values (before initialisation, after setupExperiment);
+        the elements of an FMI 3.0 array (`K[1,2]`) are set together, in one call for the array."""
+        arrays: dict[str, dict[int, Any]] = {}
         for name, value in self.plan.parameters:
-            self.set_value(name, value)
+            element = self.plan.info.element_of(name)
+            if element is None:
+                self.set_value(name, value)
+            else:
+                arrays.setdefault(element[0].name, {})[element[1]] = value
+        for array, values in arrays.items():
+            self._set_array(array, values)
+
+    def _set_array(self, array: str, values: dict[int, Any]) -> None:
+        """Set every element of `array` (`values`: row-major index -> value); refused if one is missing."""
+        info = self.plan.info
+        names = [n for n, (a, _) in info.elements.items() if a == array]
+        if len(values) != len(names):
+            bound = ", ".join(names[k] for k in sorted(values))
+            raise ConfigurationError(
+                f"{self.name}.{array} is an array: bind all its {len(names)} elements or none "
+                f"(bound: {bound})",
+                variable=f"{self.name}.{array}",
+            )
+        variable = info.variables[array]
+        native = info.native_type(variable)
+        setter = getattr(self._fmu, f"set{native}")
+        ordered = [str(values[k]) if native == "String" else values[k] for k in range(len(names))]
+        call = f"{self.api.name('Set' + native)}({array})"
+        self._through_fmpy(call, None, setter, [variable.valueReference], ordered)
 
     def set_value(self, name: str, value: float | bool | str, time: float | None = None) -> None:
         """Set one variable: before initialisation whatever FMI allows then, between steps (`time`,

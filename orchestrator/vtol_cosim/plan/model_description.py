@@ -123,11 +123,16 @@ class FmuInfo:
         Between steps: only inputs and tunable parameters.
         """
         variable = self.variables[name]
-        causality, variability = variable.causality, variable.variability
-        if name in self.elements:
-            return f"is an element of the array '{self.elements[name][0]}': an array is set whole"
+        if name in self.elements:  # set with its array's other elements (Slave.set_parameters)
+            if between_steps:
+                return f"is an element of the array '{self.elements[name][0]}': an array is set whole"
+            return self._why_not_by_causality(self.variables[self.elements[name][0]], False)
         if self.variable_type(variable) not in ("Real", "Integer", "Boolean", "String"):
             return f"is {_a(self.variable_type(variable))} variable"
+        return self._why_not_by_causality(variable, between_steps)
+
+    def _why_not_by_causality(self, variable: ModelVariable, between_steps: bool) -> str | None:
+        causality, variability = variable.causality, variable.variability
         if variability == "constant":
             return "is a constant"
         if between_steps:
@@ -140,6 +145,8 @@ class FmuInfo:
             return None if variability in ("fixed", "tunable") else f"is {variability}"
         if causality == "input":
             return None
+        if causality == "structuralParameter":
+            return "is a structural parameter: array sizes are taken from its start value"
         if self.fmi_version == "1.0":
             takes_start = variable.start is not None
         else:

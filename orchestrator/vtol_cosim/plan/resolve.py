@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vtol_cosim.plan.arrays import expand_arrays
 from vtol_cosim.plan.checks import (
     Override,
     Problem,
@@ -100,6 +101,7 @@ def make_plan(system: System, overrides: tuple[Override, ...] = (), tolerance: f
     Validation guarantees what the resolution relies on: every connection runs from an output to
     an input of the same type, every value fits its variable.
     """
+    system = expand_arrays(system)  # SSP 2.0 arrays as their elements (plan/arrays.py, issue 25)
     infos, warnings = require_valid(system, overrides)
     check_tolerance(tolerance)
     connected = {(c.end_element, c.end_connector) for c in system.connections}

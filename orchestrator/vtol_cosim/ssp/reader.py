@@ -23,6 +23,7 @@ from urllib.parse import unquote, urlparse
 from lxml import etree
 
 from vtol_cosim.errors import ConfigurationError
+from vtol_cosim.ssp import ssp2
 from vtol_cosim.ssp.archive import (
     extract_archive,
     file_identity,
@@ -71,6 +72,7 @@ class Connector:
     type_name: str
     unit: str | None = None
     line: int | None = field(default=None, compare=False)
+    dimensions: tuple[int | None, ...] = ()  # SSP 2.0 array connector: sizes (None: the FMU's)
 
 
 @dataclass(frozen=True)
@@ -287,6 +289,9 @@ def _read_units(units_element: etree._Element | None, file: Path) -> tuple[Unit,
 def _parameter_value(parameter: etree._Element, file: Path) -> ParameterValue:
     name = _required(parameter, "name", file)
     line = parameter.sourceline
+    ssp2_value = ssp2.parameter_value(parameter, file)  # FMI 3.0 types, array values (SSP 2.0)
+    if ssp2_value is not None:
+        return ParameterValue(name, ssp2_value[0], ssp2_value[1], ssp2_value[2], line)
     typed_values = [parameter.find(f"ssv:{t}", NAMESPACES) for t in TYPE_NAMES]
     given = [(t, v) for t, v in zip(TYPE_NAMES, typed_values) if v is not None]
     if len(given) != 1:
@@ -401,6 +406,10 @@ def _read_bindings(
 def _read_connector(connector: etree._Element, file: Path) -> Connector:
     name = _required(connector, "name", file)
     kind = _required(connector, "kind", file)
+    ssp2_type = ssp2.connector_type(connector, file)  # FMI 3.0 types, arrays (SSP 2.0)
+    if ssp2_type is not None:
+        type_name, unit, dimensions = ssp2_type
+        return Connector(name, kind, type_name, unit, connector.sourceline, dimensions)
     for type_name in TYPE_NAMES:
         typed = connector.find(f"ssc:{type_name}", NAMESPACES)
         if typed is not None:

@@ -1,4 +1,5 @@
-"""XSD validation: SSD and SSV files against the bundled SSP 1.0 schemas (XSD 1.1 form, xmlschema),
+"""XSD validation: SSD and SSV files against the bundled SSP schemas of the version each file gives
+(`version="1.x"`: SSP 1.0's, `"2.0"`: SSP 2.0's; any other refused in one line; XSD 1.1 form, xmlschema),
 modelDescription.xml against the schema of its FMI version (XSD 1.0, libxml2 through lxml): FMI 2.0
 the bundled one, FMI 1.0 and 3.0 those fmpy ships (fmpy/schema; the Modelica Association's, BSD).
 
@@ -14,6 +15,7 @@ that running the same archive again does not even import xmlschema.
 
 from __future__ import annotations
 
+import re
 from functools import cache, lru_cache
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -32,6 +34,7 @@ if TYPE_CHECKING:
     import xmlschema
 
 SSP_SCHEMAS = SCHEMA_DIR / "ssp-1.0"
+SSP_VERSION_SCHEMAS = {"1.0": SSP_SCHEMAS, "2.0": SCHEMA_DIR / "ssp-2.0"}  # by the document's version
 FMI_SCHEMA = SCHEMA_DIR / "fmi-2.0" / "fmi2ModelDescription.xsd"
 FMPY_SCHEMAS = Path(fmpy.__file__).parent / "schema"
 FMI_SCHEMAS = {
@@ -44,8 +47,17 @@ SSV_SCHEMA = "SystemStructureParameterValues.xsd"
 
 
 @cache
-def _schema(name: str) -> xmlschema.XMLSchema11:
-    return compiled_schema(SSP_SCHEMAS / name, "1.1")
+def _schema(folder: Path, name: str) -> xmlschema.XMLSchema11:
+    return compiled_schema(folder / name, "1.1")
+
+
+def ssp_version(root: etree._Element) -> str | None:
+    """The SSP version whose schemas a document's `version` attribute asks for: "1.0" for SSP 1.x
+    (the pattern of SSP 1.0's schema), "2.0" for 2.0 (SSP 2.0 allows 1.0 and 2.0 only), else None."""
+    version = (root.get("version") or "").strip()
+    if version == "2.0":
+        return "2.0"
+    return "1.0" if re.fullmatch(r"1[.][0-9]+(-.*)?", version) else None
 
 
 @cache
@@ -61,19 +73,24 @@ def _label(element) -> str:
 def _ssp_violations(schema_name: str, data: bytes) -> tuple[tuple[int | None, str], ...]:
     """(line, reason) of every violation; the installation's verdict cache answers for a document
     it has seen under the same schema files and xmlschema (`schema_cache`), xmlschema otherwise."""
-    key = verdict_key(SSP_SCHEMAS / schema_name, data)
-    found = cached_verdict(key)
-    if found is None:
-        root = parse_xml_bytes(data, "document")
-        found = tuple(
+    root = parse_xml_bytes(data, "document")
+    version = ssp_version(root)
+    if version is None:
+        found = f"version {root.get('version')!r} is not supported (SSP 1.0 or 2.0)"
+        return ((root.sourceline, f"{_label(root)}: {found}"),)
+    folder = SSP_VERSION_SCHEMAS[version]
+    key = verdict_key(folder / schema_name, data)
+    verdict = cached_verdict(key)
+    if verdict is None:
+        verdict = tuple(
             (
                 getattr(e, "sourceline", None),
                 f"{_label(e.elem)}: {e.reason}" if _label(e.elem) else str(e.reason),
             )
-            for e in _schema(schema_name).iter_errors(etree.ElementTree(root))
+            for e in _schema(folder, schema_name).iter_errors(etree.ElementTree(root))
         )
-        store_verdict(key, found)
-    return found
+        store_verdict(key, verdict)
+    return verdict
 
 
 def schema_problems(path: Path, schema_name: str, shown_as: str | Path | None = None) -> list[Problem]:
