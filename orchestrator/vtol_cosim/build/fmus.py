@@ -163,11 +163,14 @@ def _scenario_ssd(name: str) -> tuple[bytes, list[Path], list[str]]:
 
 
 def pack_scenario(name: str, fmu_dir: Path | None = None, ssp_dir: Path | None = None) -> Path:
-    """Write the self-contained `ssp_dir/<name>.ssp`: the SSD at the root, FMUs and .ssv under resources/.
+    """Write the self-contained `ssp_dir/<name>.ssp`: the SSD at the root, FMUs and .ssv under resources/;
+    SSP 1.0 for FMI 2.0 FMUs, SSP 2.0 (with the FMUs' FMI 3.0 types) for FMI 3.0 ones.
 
     The archive's bytes depend only on its contents (fixed entry times and order).
     """
     import zipfile
+
+    from vtol_cosim.build.ssp2_archive import all_fmi3, ssp2_files
 
     if name not in scenario_names():
         raise ValueError(f"unknown scenario {name!r}; known: {', '.join(scenario_names())}")
@@ -179,12 +182,15 @@ def pack_scenario(name: str, fmu_dir: Path | None = None, ssp_dir: Path | None =
         raise FileNotFoundError(
             f"cannot pack scenario {name!r}: missing {', '.join(missing)} (vtol-cosim build)"
         )
+    sets = [s.read_bytes() for s in ssvs]
+    if all_fmi3(fmus):  # FMI 3.0 FMUs: an SSP 2.0 archive with their types (build/ssp2_archive.py)
+        ssd, sets = ssp2_files(ssd, ssvs, fmu_dir)
     target = archive_path(name, ssp_dir)
     target.parent.mkdir(parents=True, exist_ok=True)
     with atomic_file(target) as stream, zipfile.ZipFile(stream, "w", compression=zipfile.ZIP_DEFLATED) as zf:
         entries = [("SystemStructure.ssd", ssd)]
         entries += [(f"resources/{f.name}", f.read_bytes()) for f in fmus]
-        entries += [(f"resources/{s.name}", s.read_bytes()) for s in ssvs]
+        entries += [(f"resources/{s.name}", data) for s, data in zip(ssvs, sets)]
         for entry, data in entries:
             info = zipfile.ZipInfo(entry, _ZIP_TIME)
             info.compress_type = zipfile.ZIP_DEFLATED
