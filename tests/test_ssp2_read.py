@@ -160,3 +160,18 @@ def test_a_connector_without_a_type_takes_its_fmu_variables(tmp_path, fmus):
     typeless = '<ssd:Connector name="u" kind="input"/>'
     frame = run(system(tmp_path, fmus, ssd(b_connectors=typeless))).result.to_pandas()
     np.testing.assert_array_equal(frame[["B.y[1]", "B.y[2]"]].to_numpy(), np.tile(K_B @ K_A @ U, (6, 1)))
+
+
+def test_scheduled_execution_is_refused_by_name(tmp_path, fmus):
+    text = ssd().replace(
+        '<ssd:Component name="A"', '<ssd:Component implementation="ScheduledExecution" name="A"'
+    )
+    with pytest.raises(ConfigurationError, match=r"implementation='ScheduledExecution' is not supported"):
+        run(system(tmp_path, fmus, text))
+
+
+@pytest.mark.parametrize("kind", ["structuralParameter", "constant", "local"])
+def test_the_connector_kinds_ssp_2_adds_are_refused_by_name(tmp_path, fmus, kind):
+    text = ssd(a_connectors=A_CONNECTORS.replace('kind="output"', f'kind="{kind}"'))
+    with pytest.raises(ConfigurationError, match=kind):
+        run(system(tmp_path, fmus, text))
