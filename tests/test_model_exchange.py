@@ -245,3 +245,51 @@ def test_the_command_line_takes_the_tolerance_and_refuses_a_bad_one(tmp_path, fm
         == 2
     )
     assert "--solver-tolerance: must be between 0 and 1, not 2.0" in capsys.readouterr().err
+
+
+def binding(values: dict[str, float]) -> str:
+    parameters = "".join(
+        f'<ssv:Parameter name="{n}"><ssv:Real value="{v!r}"/></ssv:Parameter>' for n, v in values.items()
+    )
+    return (
+        "<ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>"
+        '<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" '
+        f'version="1.0" name="inline"><ssv:Parameters>{parameters}</ssv:Parameters>'
+        "</ssv:ParameterSet></ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>"
+    )
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_an_me_fmu_ending_the_simulation_at_an_event_ends_the_run(tmp_path, fmus, version):
+    """Stair ends the simulation at its event at t_stop = 2 s, a communication point: the run ends
+    there with that point recorded (the count after the event) and a note naming the FMU."""
+    text = component("M", f"Stair{version}").replace(
+        "</ssd:Component>", binding({"t_stop": 2.0}) + "</ssd:Component>"
+    )
+    folder = system(tmp_path, fmus, [text], [], 4.0)
+    run = run_scenario(ScenarioSpec(folder, step_size=0.5, outputs=Outputs(False, False, False, False)))
+    assert run.report.end_time == 2.0
+    assert (
+        run.report.ended
+        == f"M (Stair{version}.fmu) ended the simulation at t = 2 s (CVode: terminateSimulation)"
+    )
+    frame = run.result.to_pandas().reset_index()
+    assert frame["time"].iloc[-1] == 2.0 and frame["M.counter"].iloc[-1] == 3
+
+
+def test_a_connected_discrete_input_of_an_me_fmu_is_refused_by_name(tmp_path, fmus):
+    integer = '<ssd:Connector name="{}" kind="{}"><ssc:Integer/></ssd:Connector>'
+    folder = system(
+        tmp_path,
+        fmus,
+        [
+            component("T", "CToy2", connectors=integer.format("j", "output")),
+            component("M", "Stair2", connectors=integer.format("increment", "input")),
+        ],
+        [("T.j", "M.increment")],
+        1.0,
+    )
+    with pytest.raises(
+        ConfigurationError, match="input 'increment' is discrete: a model-exchange FMU's connected"
+    ):
+        ours(folder, 0.5)

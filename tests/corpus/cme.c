@@ -6,10 +6,11 @@
  *   2 BouncingBall   h' = v, v' = g; event indicator h; at h = 0 falling: v = -e v, and below
  *                    v_min the ball rests (v = 0, v' = 0)
  *   3 VanDerPol      x0' = x1, x1' = mu (1 - x0^2) x1 - x0
- *   4 Stair          no state; counter (an Integer) starts at 1 and counts up at each whole second
- *                    (time events)
+ *   4 Stair          no state; counter (an Integer) starts at 1 and counts up by the Integer input
+ *                    increment (default 1) at each whole second (time events); from t_stop on the
+ *                    FMU ends the simulation (terminateSimulation at the event)
  *
- * Every Real lives in r[] at its value reference, the one Integer in counter. The states take
+ * Every Real lives in r[] at its value reference, Stair's Integers in counter and increment. The states take
  * their start values (initial="exact"); derivatives and outputs are computed whenever read.
  * The types are written out instead of taking FMI's headers: only the ABI matters. Every function
  * fmpy looks up is exported; those the models do not support return an error status.
@@ -45,16 +46,18 @@ enum { V_TIME, V_X0, V_DER_X0, V_X1, V_DER_X1, V_MU, NR };
 #define NZ 0
 static const int STATES[] = {V_X0, V_X1}, DERIVATIVES[] = {V_DER_X0, V_DER_X1};
 #else
-enum { V_TIME, NR };
+enum { V_TIME, V_T_STOP, NR };
 #define NX 0
 #define NZ 0
 static const int STATES[] = {-1}, DERIVATIVES[] = {-1};
 #endif
-#define V_COUNTER NR /* the Integer's value reference */
+#define V_COUNTER NR /* the Integers' value references */
+#define V_INCREMENT (NR + 1)
 
 typedef struct {
     double r[NR];
-    int counter;
+    int counter, increment;
+    bool terminate;       /* Stair: t_stop reached */
     bool resting;         /* BouncingBall: the ball has come to rest */
     bool initializing;    /* in initialisation mode */
     double next_event;    /* Stair: the next time event */
@@ -77,6 +80,8 @@ static Model* create(void) {
     m->r[V_MU] = 1.0;
 #else
     m->counter = 1;
+    m->increment = 1;
+    m->r[V_T_STOP] = 1e300;
 #endif
     return m;
 }
@@ -116,8 +121,9 @@ static bool event(Model* m) {
     }
 #elif MODEL == 4
     double t = m->r[V_TIME];
-    if (t >= m->next_event - 1e-12 && m->next_event > 0.0) m->counter += 1;
+    if (t >= m->next_event - 1e-12 && m->next_event > 0.0) m->counter += m->increment;
     m->next_event = floor(t + 1e-12) + 1.0;
+    m->terminate = t >= m->r[V_T_STOP] - 1e-12;
     return true;
 #endif
     return false;
@@ -140,10 +146,23 @@ static int set_reals(Model* m, const unsigned int vr[], size_t n, const double v
     return OK;
 }
 
+static int* integer_slot(Model* m, unsigned int vr) {
+    return vr == V_COUNTER ? &m->counter : vr == V_INCREMENT ? &m->increment : NULL;
+}
+
 static int get_integers(Model* m, const unsigned int vr[], size_t n, int32_t value[]) {
     for (size_t k = 0; k < n; k++) {
-        if (vr[k] != V_COUNTER) return ERROR;
-        value[k] = m->counter;
+        int* slot = integer_slot(m, vr[k]);
+        if (slot == NULL) return ERROR;
+        value[k] = *slot;
+    }
+    return OK;
+}
+
+static int set_integers(Model* m, const unsigned int vr[], size_t n, const int32_t value[]) {
+    for (size_t k = 0; k < n; k++) {
+        if (vr[k] != V_INCREMENT) return ERROR;
+        m->increment = value[k];
     }
     return OK;
 }
@@ -238,7 +257,7 @@ EXPORT int F(NewDiscreteStates)(void* c, EventInfo2* info) {
     Model* m = c;
     bool timed = event(m);
     info->new_discrete_states_needed = 0;
-    info->terminate_simulation = 0;
+    info->terminate_simulation = m->terminate;
     info->nominals_changed = 0;
     info->values_changed = m->values_changed;
     info->next_event_time_defined = timed;
@@ -250,9 +269,11 @@ EXPORT int F(CompletedIntegratorStep)(void* c, int no_prior, int* enter_event_mo
     *terminate = 0;
     return OK;
 }
+EXPORT int F(SetInteger)(void* c, const unsigned int vr[], size_t n, const int value[]) {
+    return set_integers(c, vr, n, value);
+}
 EXPORT int F(GetDerivatives)(void* c, double dx[], size_t nx) { return get_derivatives(c, dx, nx); }
 STUB(Reset)
-STUB(SetInteger)
 STUB(GetBoolean)
 STUB(SetBoolean)
 STUB(GetString)
@@ -287,12 +308,15 @@ EXPORT int F(SetFloat64)(void* c, const unsigned int vr[], size_t n, const doubl
 EXPORT int F(GetInt32)(void* c, const unsigned int vr[], size_t n, int32_t value[], size_t n_values) {
     return get_integers(c, vr, n, value);
 }
+EXPORT int F(SetInt32)(void* c, const unsigned int vr[], size_t n, const int32_t value[], size_t n_values) {
+    return set_integers(c, vr, n, value);
+}
 EXPORT int F(UpdateDiscreteStates)(void* c, bool* update_again, bool* terminate, bool* nominals_changed,
                                    bool* values_changed, bool* next_defined, double* next_time) {
     Model* m = c;
     bool timed = event(m);
     *update_again = false;
-    *terminate = false;
+    *terminate = m->terminate;
     *nominals_changed = false;
     *values_changed = m->values_changed;
     *next_defined = timed;
@@ -333,7 +357,6 @@ STUB(SetInt8)
 STUB(SetUInt8)
 STUB(SetInt16)
 STUB(SetUInt16)
-STUB(SetInt32)
 STUB(SetUInt32)
 STUB(SetInt64)
 STUB(SetUInt64)

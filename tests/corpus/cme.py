@@ -66,7 +66,16 @@ MODELS: dict[str, tuple[int, tuple[Var, ...], tuple[str, ...]]] = {  # number in
         ),
         (),
     ),
-    "Stair": (4, (TIME, Var("counter", "output", "discrete", integer=True)), ()),
+    "Stair": (
+        4,
+        (
+            TIME,
+            Var("t_stop", "parameter", "fixed", "1e300"),
+            Var("counter", "output", "discrete", integer=True),
+            Var("increment", "input", "discrete", "1", integer=True),
+        ),
+        (),
+    ),
 }
 
 
