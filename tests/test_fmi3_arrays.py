@@ -17,6 +17,7 @@ import pandas as pd
 import pytest
 import scipy.io
 from corpus.carray import build_carray
+from corpus.cases import NS
 from corpus.toys import HAVE_GCC
 from vtol_cosim.api import Outputs, ScenarioSpec, run_scenario
 from vtol_cosim.errors import ConfigurationError
@@ -24,11 +25,6 @@ from vtol_cosim.outputs.mat_file import read_mat
 
 pytestmark = pytest.mark.skipif(not HAVE_GCC, reason="CArray3 is compiled with gcc")
 
-NS = (
-    'xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
-    'xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
-    'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"'
-)
 H, STOP = 0.1, 1.0
 K = np.array([[1.0, 2.0], [3.0, 4.0]])
 U = np.array([1.0, 2.0])

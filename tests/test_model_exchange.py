@@ -17,6 +17,7 @@ import fmpy
 import numpy as np
 import pandas as pd
 import pytest
+from corpus.cases import NS
 from corpus.cme import build_me_fmu
 from corpus.cversions import build_ctoy
 from corpus.toys import HAVE_GCC
@@ -26,10 +27,6 @@ from vtol_cosim.errors import ConfigurationError
 
 pytestmark = pytest.mark.skipif(not HAVE_GCC, reason="the ME FMUs are compiled with gcc")
 
-NS = (
-    'xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
-    'xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"'
-)
 G, E = 9.81, 0.7  # BouncingBall's gravity and restitution
 
 

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from corpus.carray import build_carray
+from corpus.cases import NS
 from corpus.cversions import build_ctoy
 from corpus.toys import HAVE_GCC
 from vtol_cosim.api import Outputs, ScenarioSpec, run_scenario
@@ -23,11 +24,6 @@ from vtol_cosim.errors import ConfigurationError
 
 pytestmark = pytest.mark.skipif(not HAVE_GCC, reason="the FMUs are compiled with gcc")
 
-NS = (
-    'xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
-    'xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
-    'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"'
-)
 H, STOP = 0.1, 0.5
 K_A = np.array([[1.0, 2.0], [3.0, 4.0]])  # CArray3's start value
 K_B = np.array([[2.0, 0.0], [0.0, 3.0]])

@@ -10,7 +10,7 @@
  *
  * Arrays move as FMI 3.0 says: one value reference, nValues counting the elements, row-major.
  * The types are written out instead of taking FMI's headers: only the ABI matters. Every function
- * fmpy looks up is exported; those the toy does not support return an error status.
+ * fmpy looks up is exported: those the toy does not define are fmi_stubs.c's (an error status).
  */
 #include <stdbool.h>
 #include <stddef.h>
@@ -131,67 +131,3 @@ EXPORT int F(DoStep)(void* c, double t, double h, bool no_prior_state, bool* eve
     return OK;
 }
 
-#define STUB(name) \
-    EXPORT int F(name)(void) { return ERROR; }
-STUB(InstantiateModelExchange)
-STUB(InstantiateScheduledExecution)
-STUB(EnterEventMode)
-STUB(Reset)
-STUB(GetFloat32)
-STUB(GetInt8)
-STUB(GetUInt8)
-STUB(GetInt16)
-STUB(GetUInt16)
-STUB(GetUInt32)
-STUB(GetInt64)
-STUB(GetBoolean)
-STUB(GetString)
-STUB(GetBinary)
-STUB(GetClock)
-STUB(SetFloat32)
-STUB(SetInt8)
-STUB(SetUInt8)
-STUB(SetInt16)
-STUB(SetUInt16)
-STUB(SetInt32)
-STUB(SetUInt32)
-STUB(SetInt64)
-STUB(SetBoolean)
-STUB(SetString)
-STUB(SetBinary)
-STUB(SetClock)
-STUB(GetNumberOfVariableDependencies)
-STUB(GetVariableDependencies)
-STUB(GetFMUState)
-STUB(SetFMUState)
-STUB(FreeFMUState)
-STUB(SerializedFMUStateSize)
-STUB(SerializeFMUState)
-STUB(DeserializeFMUState)
-STUB(GetDirectionalDerivative)
-STUB(GetAdjointDerivative)
-STUB(EnterConfigurationMode)
-STUB(ExitConfigurationMode)
-STUB(GetIntervalDecimal)
-STUB(GetIntervalFraction)
-STUB(GetShiftDecimal)
-STUB(GetShiftFraction)
-STUB(SetIntervalDecimal)
-STUB(SetIntervalFraction)
-STUB(SetShiftDecimal)
-STUB(SetShiftFraction)
-STUB(EvaluateDiscreteStates)
-STUB(UpdateDiscreteStates)
-STUB(EnterContinuousTimeMode)
-STUB(CompletedIntegratorStep)
-STUB(SetTime)
-STUB(SetContinuousStates)
-STUB(GetContinuousStateDerivatives)
-STUB(GetEventIndicators)
-STUB(GetContinuousStates)
-STUB(GetNominalsOfContinuousStates)
-STUB(GetNumberOfEventIndicators)
-STUB(GetNumberOfContinuousStates)
-STUB(EnterStepMode)
-STUB(GetOutputDerivatives)
-STUB(ActivateModelPartition)

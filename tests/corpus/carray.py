@@ -42,5 +42,6 @@ def build_carray(dest_dir: Path) -> Path:
         DESCRIPTION,
         dest_dir / "CArray3.fmu",
         fmpy.platform_tuple,
-        ("-fvisibility=hidden",),
+        ("-DFMI_VERSION=3", "-fvisibility=hidden"),
+        (HERE / "fmi_stubs.c",),
     )

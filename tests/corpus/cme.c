@@ -13,7 +13,7 @@
  * Every Real lives in r[] at its value reference, Stair's Integers in counter and increment. The states take
  * their start values (initial="exact"); derivatives and outputs are computed whenever read.
  * The types are written out instead of taking FMI's headers: only the ABI matters. Every function
- * fmpy looks up is exported; those the models do not support return an error status.
+ * fmpy looks up is exported: those the models do not define are fmi_stubs.c's (an error status).
  */
 #include <math.h>
 #include <stdbool.h>
@@ -203,8 +203,6 @@ static void start(Model* m, double t) {
     m->initializing = true;
 }
 
-#define STUB(name) \
-    EXPORT int F(name)(void) { return ERROR; }
 
 EXPORT void F(FreeInstance)(void* c) { free(c); }
 EXPORT int F(ExitInitializationMode)(void* c) {
@@ -273,18 +271,6 @@ EXPORT int F(SetInteger)(void* c, const unsigned int vr[], size_t n, const int v
     return set_integers(c, vr, n, value);
 }
 EXPORT int F(GetDerivatives)(void* c, double dx[], size_t nx) { return get_derivatives(c, dx, nx); }
-STUB(Reset)
-STUB(GetBoolean)
-STUB(SetBoolean)
-STUB(GetString)
-STUB(SetString)
-STUB(GetFMUstate)
-STUB(SetFMUstate)
-STUB(FreeFMUstate)
-STUB(SerializedFMUstateSize)
-STUB(SerializeFMUstate)
-STUB(DeSerializeFMUstate)
-STUB(GetDirectionalDerivative)
 
 #else
 /* ---------------------------------------------------------------- FMI 3.0 model exchange */
@@ -337,56 +323,4 @@ EXPORT int F(GetNumberOfContinuousStates)(void* c, size_t* n) {
     *n = NX;
     return OK;
 }
-STUB(InstantiateCoSimulation)
-STUB(InstantiateScheduledExecution)
-STUB(Reset)
-STUB(GetFloat32)
-STUB(GetInt8)
-STUB(GetUInt8)
-STUB(GetInt16)
-STUB(GetUInt16)
-STUB(GetUInt32)
-STUB(GetInt64)
-STUB(GetUInt64)
-STUB(GetBoolean)
-STUB(GetString)
-STUB(GetBinary)
-STUB(GetClock)
-STUB(SetFloat32)
-STUB(SetInt8)
-STUB(SetUInt8)
-STUB(SetInt16)
-STUB(SetUInt16)
-STUB(SetUInt32)
-STUB(SetInt64)
-STUB(SetUInt64)
-STUB(SetBoolean)
-STUB(SetString)
-STUB(SetBinary)
-STUB(SetClock)
-STUB(GetNumberOfVariableDependencies)
-STUB(GetVariableDependencies)
-STUB(GetFMUState)
-STUB(SetFMUState)
-STUB(FreeFMUState)
-STUB(SerializedFMUStateSize)
-STUB(SerializeFMUState)
-STUB(DeserializeFMUState)
-STUB(GetDirectionalDerivative)
-STUB(GetAdjointDerivative)
-STUB(EnterConfigurationMode)
-STUB(ExitConfigurationMode)
-STUB(GetIntervalDecimal)
-STUB(GetIntervalFraction)
-STUB(GetShiftDecimal)
-STUB(GetShiftFraction)
-STUB(SetIntervalDecimal)
-STUB(SetIntervalFraction)
-STUB(SetShiftDecimal)
-STUB(SetShiftFraction)
-STUB(EvaluateDiscreteStates)
-STUB(EnterStepMode)
-STUB(GetOutputDerivatives)
-STUB(DoStep)
-STUB(ActivateModelPartition)
 #endif

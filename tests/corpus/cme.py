@@ -165,4 +165,5 @@ def build_me_fmu(dest_dir: Path, model: str, version: int) -> Path:
         dest_dir / f"{identifier}.fmu",
         fmpy.platform_tuple if version == 3 else fmpy.platform,
         (f"-DFMI_VERSION={version}", f"-DMODEL={number}", "-fvisibility=hidden"),
+        (HERE / "fmi_stubs.c",),
     )

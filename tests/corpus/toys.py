@@ -49,10 +49,15 @@ def build_faulty(dest_dir: Path) -> Path:
 
 
 def build_c_fmu(
-    source: Path, description: str, dest: Path, platform_folder: str = fmpy.platform, flags: tuple[str, ...] = ()
+    source: Path,
+    description: str,
+    dest: Path,
+    platform_folder: str = fmpy.platform,
+    flags: tuple[str, ...] = (),
+    extra: tuple[Path, ...] = (),
 ) -> Path:
-    """`dest` (an .fmu named as the model identifier): `source` compiled with gcc (warnings are
-    errors) beside `description` as its modelDescription.xml."""
+    """`dest` (an .fmu named as the model identifier): `source` (and the `extra` sources) compiled
+    with gcc (warnings are errors) beside `description` as its modelDescription.xml."""
     headers = Path(fmpy.__file__).parent / "c-code"
     with tempfile.TemporaryDirectory() as tmp:
         library = Path(tmp) / f"{dest.stem}{fmpy.sharedLibraryExtension}"
@@ -71,6 +76,7 @@ def build_c_fmu(
                 "-o",
                 str(library),
                 str(source),
+                *map(str, extra),
                 "-lm",
             ],
             check=True,

@@ -52,7 +52,7 @@ def _connectors(system: System, component: Component, info: FmuInfo) -> tuple[Co
                 )
             connectors.append(connector)
             continue
-        shape = tuple(variable.shape or ())
+        shape = tuple(info.variables[connector.name].shape or ())
         given = connector.dimensions
         if given and (
             len(given) != len(shape) or any(g is not None and g != s for g, s in zip(given, shape))
