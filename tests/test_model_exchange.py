@@ -290,3 +290,38 @@ def test_a_connected_discrete_input_of_an_me_fmu_is_refused_by_name(tmp_path, fm
         ConfigurationError, match="input 'increment' is discrete: a model-exchange FMU's connected"
     ):
         ours(folder, 0.5)
+
+
+@pytest.fixture
+def scipy_only(monkeypatch):
+    """As where fmpy ships no SUNDIALS for the platform: scipy's BDF integrates."""
+    from vtol_cosim.master import ode_solvers
+
+    monkeypatch.setattr(ode_solvers, "cvode_available", lambda: False)
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_scipy_stands_in_for_cvode_with_the_same_events(tmp_path, fmus, scipy_only, version):
+    """The ball's bounces (state events inside steps) and exp(-t), now by scipy's BDF."""
+    folder = system(tmp_path, fmus, [component("M", f"BouncingBall{version}")], [], 1.5)
+    mine = ours(folder, 0.1, solver_tolerance=1e-10)
+    h, v = bouncing_ball(mine["time"].to_numpy())
+    np.testing.assert_allclose(mine["M.h"], h, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(mine["M.v"], v, rtol=0, atol=1e-6)
+    folder = system(tmp_path / "d", fmus, [component("M", f"Dahlquist{version}")], [], 5.0)
+    mine = ours(folder, 0.5, solver_tolerance=1e-10)
+    np.testing.assert_allclose(mine["M.x"], np.exp(-mine["time"]), rtol=0, atol=1e-7)
+
+
+def test_scipy_keeps_stairs_time_events_and_its_end(tmp_path, fmus, scipy_only):
+    text = component("M", "Stair3").replace("</ssd:Component>", binding({"t_stop": 3.0}) + "</ssd:Component>")
+    run = run_scenario(
+        ScenarioSpec(
+            system(tmp_path, fmus, [text], [], 4.0),
+            step_size=0.3,
+            outputs=Outputs(False, False, False, False),
+        )
+    )
+    frame = run.result.to_pandas().reset_index()
+    np.testing.assert_array_equal(frame["M.counter"], np.floor(np.round(frame["time"], 9)) + 1)
+    assert run.report.ended.endswith("(scipy BDF: terminateSimulation)") and run.report.end_time == 3.0

@@ -2,7 +2,8 @@
 
 `ModelExchangeSlave` is a `Slave` (same batched gets and sets, same life cycle, same errors) whose
 `step_call` integrates the FMU's continuous states from t to t + h with SUNDIALS CVode (BDF, the
-one fmpy ships: `fmpy.sundials`), handling its events as FMI 2.0 (3.2.2) and 3.0 (3.1) describe:
+one fmpy ships: `fmpy.sundials`; scipy's BDF where fmpy has none for the platform: ode_solvers.py),
+handling its events as FMI 2.0 (3.2.2) and 3.0 (3.1) describe:
 
 - after exitInitializationMode the FMU is in event mode: the event iteration (fmi2NewDiscreteStates
   or fmi3UpdateDiscreteStates until no further update is needed), then continuous-time mode;
@@ -28,6 +29,7 @@ from collections.abc import Callable
 from typing import Any
 
 from vtol_cosim.errors import ConfigurationError, FmuError, SimulationEnded, StepFailure
+from vtol_cosim.master import ode_solvers
 from vtol_cosim.master.fmi_api import ENDED, StepEnd
 from vtol_cosim.master.routing import SignalBuffers
 from vtol_cosim.master.slave import Slave
@@ -35,8 +37,6 @@ from vtol_cosim.plan.resolve import ComponentPlan
 
 DEFAULT_TOLERANCE = 1e-6
 MAX_EVENT_ITERATIONS = 1000
-MAX_SOLVER_STEPS = 100_000  # CVode's internal steps within one communication step (or event interval)
-SOLVER = "CVode"
 
 
 class _Ended(Exception):
@@ -44,13 +44,6 @@ class _Ended(Exception):
 
     def __init__(self, time: float) -> None:
         self.time = time
-
-
-class _NoInputs:
-    """fmpy's CVode wrapper applies its input signals in the root function: the master has none."""
-
-    def apply(self, time: float, *args: Any, **kwargs: Any) -> None:
-        pass
 
 
 class ModelExchangeSlave(Slave):
@@ -79,7 +72,8 @@ class ModelExchangeSlave(Slave):
     def _bind_step(self, dll) -> None:
         self.step_call = self._step
         self._step_end = StepEnd()
-        self.step_name = SOLVER
+        self._cvode = ode_solvers.cvode_available()
+        self.step_name = "CVode" if self._cvode else "scipy BDF"
 
     @property
     def _instance(self) -> Any:
@@ -139,39 +133,14 @@ class ModelExchangeSlave(Slave):
         return description.numberOfContinuousStates, description.numberOfEventIndicators
 
     def _make_solver(self, time: float) -> Any:
-        from fmpy.sundials import CVodeSolver
-
-        fmu, slave = self._instance, self
+        fmu, slave, call = self._instance, self, self._call
         nx, nz = self._counts()
         derivatives = (
             ("GetDerivatives", fmu.getDerivatives)
             if self.api.version == "2.0"
             else ("GetContinuousStateDerivatives", fmu.getContinuousStateDerivatives)
         )
-        call = self._call
-
-        class Solver(CVodeSolver):
-            """fmpy's CVode wrapper, its callbacks made safe: an exception raised in one (a failed
-            FMI call) cannot cross ctypes; it is kept, CVode is told to stop (-1) and it is raised."""
-
-            failure: BaseException | None = None
-
-            def f(self, t, y, ydot, user_data):
-                return self._guarded(super().f, t, y, ydot, user_data)
-
-            def g(self, t, y, gout, user_data):
-                return self._guarded(super().g, t, y, gout, user_data)
-
-            def _guarded(self, function, *args):
-                try:
-                    return function(*args)
-                except BaseException as error:  # noqa: BLE001 - kept and raised after CVode returns
-                    self.failure = error
-                    return -1
-
-        solver = Solver(
-            nx=nx,
-            nz=nz,
+        calls = ode_solvers.ModelCalls(
             get_x=lambda x, n: call("GetContinuousStates", slave._time, fmu.getContinuousStates, x, n),
             set_x=lambda x, n: call("SetContinuousStates", slave._time, fmu.setContinuousStates, x, n),
             get_dx=lambda dx, n: call(derivatives[0], slave._time, derivatives[1], dx, n),
@@ -180,23 +149,17 @@ class ModelExchangeSlave(Slave):
                 "GetNominalsOfContinuousStates", slave._time, fmu.getNominalsOfContinuousStates, x, n
             ),
             set_time=lambda t: call("SetTime", t, fmu.setTime, t),
-            input=_NoInputs(),
-            startTime=time,
-            relativeTolerance=self.tolerance,
-            maxNumSteps=MAX_SOLVER_STEPS,
         )
-        return solver
+        return ode_solvers.make_solver(nx, nz, calls, time, self.tolerance, self._cvode)
 
     def _advance(self, time: float, target: float) -> tuple[bool, float]:
         """One solver call from `time` towards `target`: (a state event was found, the time reached)."""
-        solver = self._solver
         try:
-            state_event, _roots, reached = solver.step(time, target)
-        except Exception as error:  # noqa: BLE001 - fmpy raises plain Exceptions when CVode fails
-            failure, solver.failure = solver.failure, None
-            if isinstance(failure, FmuError):
-                raise failure from None
-            raise StepFailure(self.name, SOLVER, time, str(failure or error)) from None
+            state_event, reached = self._solver.step(time, target)
+        except FmuError:
+            raise
+        except Exception as error:  # noqa: BLE001 - the solver's own failure, said in one line
+            raise StepFailure(self.name, self.step_name, time, str(error)) from None
         self._time = reached
         self._call("SetTime", reached, self._instance.setTime, reached)
         return state_event, reached
@@ -224,7 +187,10 @@ class ModelExchangeSlave(Slave):
                 target = self._next_event
                 if target <= time + eps:
                     raise FmuError(
-                        self.name, SOLVER, time, f"next time event {target!r} is not after t = {time!r}"
+                        self.name,
+                        self.step_name,
+                        time,
+                        f"next time event {target!r} is not after t = {time!r}",
                     )
             state_event, time = self._advance(time, target)
             step_event = self._completed_step(time)
