@@ -64,7 +64,8 @@ class ModelExchangeSlave(Slave):
                         element=f"ssd:Component '{plan.name}'",
                     )
         super().__init__(plan, k, buffers, read_all)
-        self.tolerance = plan.tolerance if plan.tolerance is not None else DEFAULT_TOLERANCE
+        self.relative_tolerance = plan.tolerance if plan.tolerance is not None else DEFAULT_TOLERANCE
+        self.tolerance = self.relative_tolerance
         self._solver: Any = None
         self._next_event: float | None = None
         self._time = 0.0
@@ -150,7 +151,7 @@ class ModelExchangeSlave(Slave):
             ),
             set_time=lambda t: call("SetTime", t, fmu.setTime, t),
         )
-        return ode_solvers.make_solver(nx, nz, calls, time, self.tolerance, self._cvode)
+        return ode_solvers.make_solver(nx, nz, calls, time, self.relative_tolerance, self._cvode)
 
     def _advance(self, time: float, target: float) -> tuple[bool, float]:
         """One solver call from `time` towards `target`: (a state event was found, the time reached)."""

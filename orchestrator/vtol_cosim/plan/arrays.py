@@ -72,21 +72,22 @@ def _values(
 ) -> ParameterBinding:
     values: list[ParameterValue] = []
     for value in binding.values:
-        if not isinstance(value.value, tuple):
-            values.append(value)
-            continue
         name = value.name.removeprefix(binding.prefix) if value.name.startswith(binding.prefix) else None
         elements = () if name is None else element_names(info, name)
-        if len(elements) != len(value.value):
+        items = value.elements or ((value.value,) if elements else ())
+        if not items:
+            values.append(value)
+            continue
+        if len(elements) != len(items):
             what = f"an array of {len(elements)} elements" if elements else "no array variable of the FMU"
             raise ConfigurationError(
-                f"parameter '{value.name}' gives {len(value.value)} values, but it is {what}",
+                f"parameter '{value.name}' gives {len(items)} values, but it is {what}",
                 file=binding.place or system.display(system.ssd_path),
                 element=f"ssv:Parameter '{value.name}'" + (f" (line {value.line})" if value.line else ""),
             )
         values += [
-            replace(value, name=f"{binding.prefix}{element}", value=item)
-            for element, item in zip(elements, value.value)
+            replace(value, name=f"{binding.prefix}{element}", value=item, elements=())
+            for element, item in zip(elements, items)
         ]
     return replace(binding, values=tuple(values))
 
@@ -121,9 +122,7 @@ def expand_arrays(system: System) -> System:
     same system, unchanged, when its FMUs have no arrays and its values none)."""
     infos = {c.name: info for c in system.components if (info := _info(c)) is not None}
     typeless = any(not c.type_name for component in system.components for c in component.connectors)
-    values = any(
-        isinstance(v.value, tuple) for c in system.components for b in c.parameter_bindings for v in b.values
-    )
+    values = any(bool(v.elements) for c in system.components for b in c.parameter_bindings for v in b.values)
     if not (typeless or values or any(info.elements for info in infos.values())):
         return system
     components = []

@@ -84,6 +84,7 @@ class ParameterValue:
     value: Value
     unit: str | None = None
     line: int | None = field(default=None, compare=False)
+    elements: tuple[Value, ...] = ()  # SSP 2.0: an array's values, row-major (plan/arrays.py expands them)
 
 
 @dataclass(frozen=True)
@@ -291,7 +292,8 @@ def _parameter_value(parameter: etree._Element, file: Path) -> ParameterValue:
     line = parameter.sourceline
     ssp2_value = ssp2.parameter_value(parameter, file)  # FMI 3.0 types, array values (SSP 2.0)
     if ssp2_value is not None:
-        return ParameterValue(name, ssp2_value[0], ssp2_value[1], ssp2_value[2], line)
+        kind, values, unit = ssp2_value
+        return ParameterValue(name, kind, values[0], unit, line, values if len(values) > 1 else ())
     typed_values = [parameter.find(f"ssv:{t}", NAMESPACES) for t in TYPE_NAMES]
     given = [(t, v) for t, v in zip(TYPE_NAMES, typed_values) if v is not None]
     if len(given) != 1:

@@ -48,7 +48,6 @@ VALUE_REFUSED = {
 _DOUBLE = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?")
 _INTEGER = re.compile(r"[+-]?\d+")
 Value = float | int | bool | str
-Values = Value | tuple[Value, ...]
 
 
 def _label(element: etree._Element) -> str:
@@ -110,9 +109,11 @@ def _number(text: str, kind: str, typed: etree._Element, file: Path) -> Value:
     return int(text)
 
 
-def parameter_value(parameter: etree._Element, file: Path) -> tuple[str, Values, str | None] | None:
-    """(signal type, value or array values, unit) of a parameter value SSP 1.0 cannot hold (an FMI
-    3.0 type or an array's values); None for an SSP 1.0 scalar value."""
+def parameter_value(
+    parameter: etree._Element, file: Path
+) -> tuple[str, tuple[Value, ...], str | None] | None:
+    """(signal type, the values (one for a scalar), unit) of a parameter value SSP 1.0 cannot hold
+    (an FMI 3.0 type or an array's values); None for an SSP 1.0 scalar value."""
     typed = _typed(parameter, SSV)
     if typed is None:
         return None
@@ -133,4 +134,4 @@ def parameter_value(parameter: etree._Element, file: Path) -> tuple[str, Values,
         return None
     unit = typed.get("unit") if SIGNAL_TYPE[kind] == "Real" else None
     values = tuple(item if kind == "String" else _number(item.strip(), kind, typed, file) for item in items)
-    return SIGNAL_TYPE[kind], values[0] if len(values) == 1 else values, unit
+    return SIGNAL_TYPE[kind], values, unit
