@@ -171,3 +171,15 @@ def test_the_connector_kinds_ssp_2_adds_are_refused_by_name(tmp_path, fmus, kind
     text = ssd(a_connectors=A_CONNECTORS.replace('kind="output"', f'kind="{kind}"'))
     with pytest.raises(ConfigurationError, match=kind):
         run(system(tmp_path, fmus, text))
+
+
+def test_a_bound_structural_parameter_sizes_its_arrays(tmp_path, fmus):
+    """B's N = 5 (an SSP 2.0 ssv:UInt64, set in configuration mode): z has 5 elements, z[i] = i t."""
+    values = B_VALUES + '<ssv:Parameter name="N"><ssv:UInt64 value="5"/></ssv:Parameter>'
+    frame = run(system(tmp_path, fmus, ssd(b_values=values))).result.to_pandas().reset_index()
+    columns = [f"B.z[{i}]" for i in range(1, 6)]
+    assert [c for c in frame.columns if c.startswith("B.z[")] == columns
+    assert [c for c in frame.columns if c.startswith("A.z[")] == ["A.z[1]", "A.z[2]", "A.z[3]"]
+    np.testing.assert_allclose(
+        frame[columns].to_numpy(), np.outer(frame["time"], np.arange(1, 6)), rtol=0, atol=1e-12
+    )

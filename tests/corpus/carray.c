@@ -1,6 +1,6 @@
 /* CArray3: an FMI 3.0 co-simulation FMU in C with array variables (issue 25), written for these tests.
  *
- *   N  structural parameter (UInt64, start 3): the size of z
+ *   N  structural parameter (UInt64, start 3, at most 8; set in configuration mode): the size of z
  *   K  parameter, Float64 [2,2] (start 1 2 3 4, row-major)
  *   u  input, Float64 [2] (start 1 2)
  *   y  output, Float64 [2] = K u (the inputs of the step's start)
@@ -28,6 +28,7 @@ typedef struct {
     double time, k[4], u[2], y[2], z[MAX_N], m[6];
     uint64_t n;
     int32_t steps[2];
+    bool configuring; /* in configuration mode: only then N may change (FMI 3.0) */
 } Toy;
 
 static void outputs(Toy* toy) {
@@ -77,6 +78,14 @@ EXPORT int F(ExitInitializationMode)(void* c) {
     return OK;
 }
 EXPORT int F(Terminate)(void* c) { return OK; }
+EXPORT int F(EnterConfigurationMode)(void* c) {
+    ((Toy*)c)->configuring = true;
+    return OK;
+}
+EXPORT int F(ExitConfigurationMode)(void* c) {
+    ((Toy*)c)->configuring = false;
+    return OK;
+}
 EXPORT int F(GetFloat64)(void* c, const unsigned int vr[], size_t nvr, double value[], size_t n_values) {
     size_t k = 0;
     outputs(c);
@@ -104,7 +113,7 @@ EXPORT int F(GetUInt64)(void* c, const unsigned int vr[], size_t nvr, uint64_t v
     return OK;
 }
 EXPORT int F(SetUInt64)(void* c, const unsigned int vr[], size_t nvr, const uint64_t value[], size_t n_values) {
-    if (nvr != 1 || vr[0] != VR_N || n_values != 1 || value[0] > MAX_N) return ERROR;
+    if (nvr != 1 || vr[0] != VR_N || n_values != 1 || value[0] > MAX_N || !((Toy*)c)->configuring) return ERROR;
     ((Toy*)c)->n = value[0];
     return OK;
 }

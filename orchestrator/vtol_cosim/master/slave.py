@@ -330,10 +330,24 @@ class Slave:
     # -- initialisation ---------------------------------------------------------------------
     def set_parameters(self) -> None:
         """Set the bound parameters and start values (before initialisation, after setupExperiment);
-        the elements of an FMI 3.0 array (`K[1,2]`) are set together, in one call for the array."""
+        FMI 3.0 structural parameters first, in configuration mode; the elements of an FMI 3.0 array
+        (`K[1,2]`) together, in one call for the array."""
+        info = self.plan.info
+        structural = [
+            (n, v) for n, v in self.plan.parameters if info.variables[n].causality == "structuralParameter"
+        ]
+        if structural:  # FMI 3.0: set in configuration mode, before everything they size
+            self._through_fmpy(
+                self.api.name("EnterConfigurationMode"), None, self._fmu.enterConfigurationMode
+            )
+            for name, value in structural:
+                self.set_value(name, value)
+            self._through_fmpy(self.api.name("ExitConfigurationMode"), None, self._fmu.exitConfigurationMode)
         arrays: dict[str, dict[int, Any]] = {}
         for name, value in self.plan.parameters:
-            element = self.plan.info.element_of(name)
+            element = info.element_of(name)
+            if info.variables[name].causality == "structuralParameter":
+                continue
             if element is None:
                 self.set_value(name, value)
             else:

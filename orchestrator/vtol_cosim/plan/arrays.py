@@ -7,7 +7,8 @@ per element (row-major, the same transformation), and a parameter value holding 
 (SSP 2.0, row-major) for one value per element. The rest of the plan sees scalars only. Sizes
 that do not match, a connection between an array and a scalar, and an array value for a scalar
 are refused naming them. An SSP 2.0 connector without a type takes its FMU variable's.
-Components whose FMU cannot be read are left to the checks to report.
+Components whose FMU cannot be read are left to the checks to report. An array sized by a
+structural parameter the component binds has the bound size (`with_structural_values`).
 """
 
 from __future__ import annotations
@@ -21,9 +22,29 @@ from vtol_cosim.ssp.reader import Component, Connection, Connector, ParameterBin
 
 def _info(component: Component) -> FmuInfo | None:
     try:
-        return read_fmu_info(component.fmu_path)
+        return with_structural_values(component, read_fmu_info(component.fmu_path))
     except ConfigurationError:
         return None
+
+
+def with_structural_values(component: Component, info: FmuInfo) -> FmuInfo:
+    """The FMU's description with the arrays sized by the structural parameters the component's
+    bindings give (the last binding of a name wins, as for every value)."""
+    sizes: dict[str, int] = {}
+    for binding in component.parameter_bindings:
+        for value in binding.values:
+            name = value.name.removeprefix(binding.prefix) if value.name.startswith(binding.prefix) else ""
+            variable = info.variables.get(name)
+            if variable is not None and variable.causality == "structuralParameter":
+                if isinstance(value.value, bool) or not isinstance(value.value, int) or value.value < 0:
+                    raise ConfigurationError(
+                        f"structural parameter '{value.name}' must be a whole number, not {value.value!r}",
+                        file=binding.place or None,
+                        element=f"ssv:Parameter '{value.name}'"
+                        + (f" (line {value.line})" if value.line else ""),
+                    )
+                sizes[name] = value.value
+    return info.with_structure(sizes)
 
 
 def element_names(info: FmuInfo, array: str) -> tuple[str, ...]:

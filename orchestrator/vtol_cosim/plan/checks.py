@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass
 
 from vtol_cosim.errors import ConfigurationError, Problem, ValidationError
+from vtol_cosim.plan.arrays import with_structural_values  # FMI 3.0 arrays sized by bindings (issue 25)
 from vtol_cosim.plan.model_description import INTEGER_RANGES, FmuInfo, read_fmu_info
 from vtol_cosim.plan.units import IDENTITY, Affine, UnitMismatch, conversion
 from vtol_cosim.ssp.reader import (
@@ -88,7 +89,7 @@ def read_fmu_infos(system: System) -> tuple[dict[str, FmuInfo], list[Problem]]:
     problems: list[Problem] = []
     for component in system.components:
         try:
-            infos[component.name] = read_fmu_info(component.fmu_path)
+            infos[component.name] = with_structural_values(component, read_fmu_info(component.fmu_path))
         except ConfigurationError as error:
             problems.append(
                 Problem(

@@ -22,7 +22,7 @@ from __future__ import annotations
 import copy
 import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
 
@@ -66,6 +66,14 @@ class FmuInfo:
     variables: dict[str, ModelVariable]
     units: dict[str, Unit]
     elements: dict[str, tuple[str, int]] = field(default_factory=dict)  # name -> (array, flat index)
+
+    def with_structure(self, sizes: dict[str, int]) -> FmuInfo:
+        """This description with structural parameters bound (`sizes`: name -> value): the arrays
+        they size have that many elements (FMI 3.0 sets them in configuration mode: Slave)."""
+        if not sizes:
+            return self
+        variables, elements = _signals(self.description, sizes, self.path)
+        return replace(self, variables=variables, elements=elements)
 
     def element_of(self, name: str) -> tuple[ModelVariable, int] | None:
         """(the array variable, the row-major index) of an array element's name, None for others."""
@@ -119,7 +127,8 @@ class FmuInfo:
 
         Before initialisation (after setupExperiment, where the master sets every bound value): a
         fixed or tunable parameter, an input, or any other variable that takes a start value (FMI
-        2.0 and 3.0: not constant, initial exact or approx; FMI 1.0: not constant, with a start).
+        2.0 and 3.0: not constant, initial exact or approx; FMI 1.0: not constant, with a start);
+        an FMI 3.0 structural parameter (in configuration mode), an array element with its array.
         Between steps: only inputs and tunable parameters.
         """
         variable = self.variables[name]
@@ -145,8 +154,8 @@ class FmuInfo:
             return None if variability in ("fixed", "tunable") else f"is {variability}"
         if causality == "input":
             return None
-        if causality == "structuralParameter":
-            return "is a structural parameter: array sizes are taken from its start value"
+        if causality == "structuralParameter":  # set in configuration mode (Slave.set_parameters)
+            return None if variability in ("fixed", "tunable") else f"is {variability}"
         if self.fmi_version == "1.0":
             takes_start = variable.start is not None
         else:
@@ -304,9 +313,28 @@ def _read_fmu_info(path: Path) -> FmuInfo:
                 float(base.offset),
             )
         )
+    variables, elements = _signals(description, {}, path)
+    return FmuInfo(path, description, variables, units, elements)
+
+
+def _signals(
+    description: ModelDescription, sizes: dict[str, int], path: Path
+) -> tuple[dict[str, ModelVariable], dict[str, tuple[str, int]]]:
+    """The variables by name, each array followed by its elements, and the elements' (array, index);
+    an array sized by a structural parameter named in `sizes` takes that size, not the start value."""
+    names = {v.name for v in description.modelVariables}
+    by_reference = {v.valueReference: v for v in description.modelVariables}
     variables: dict[str, ModelVariable] = {}
     elements: dict[str, tuple[str, int]] = {}
     for variable in description.modelVariables:
+        if variable.dimensions and sizes:
+            variable = copy.copy(variable)
+            variable.shape = tuple(
+                int(d.start)
+                if d.start is not None
+                else int(sizes.get(by_reference[d.valueReference].name, by_reference[d.valueReference].start))
+                for d in variable.dimensions
+            )
         variables[variable.name] = variable
         for index, element in enumerate(_elements(variable)):
             if element.name in variables or element.name in names:
@@ -316,7 +344,7 @@ def _read_fmu_info(path: Path) -> FmuInfo:
                 )
             variables[element.name] = element
             elements[element.name] = (variable.name, index)
-    return FmuInfo(path, description, variables, units, elements)
+    return variables, elements
 
 
 def element_name(array: str, index: tuple[int, ...]) -> str:
