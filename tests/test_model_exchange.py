@@ -325,3 +325,10 @@ def test_scipy_keeps_stairs_time_events_and_its_end(tmp_path, fmus, scipy_only):
     frame = run.result.to_pandas().reset_index()
     np.testing.assert_array_equal(frame["M.counter"], np.floor(np.round(frame["time"], 9)) + 1)
     assert run.report.ended.endswith("(scipy BDF: terminateSimulation)") and run.report.end_time == 3.0
+
+
+def test_the_adaptive_algorithm_refuses_an_me_component_before_running(tmp_path, fmus):
+    folder = system(tmp_path, fmus, [component("M", "Dahlquist2")], [], 1.0)
+    out = tmp_path / "out"
+    assert main(["run", str(folder), "--out", str(out), "--step", "0.5", "--algorithm", "adaptive"]) == 2
+    assert not (out / "results.csv").exists()
