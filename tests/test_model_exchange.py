@@ -274,22 +274,37 @@ def test_an_me_fmu_ending_the_simulation_at_an_event_ends_the_run(tmp_path, fmus
     assert frame["time"].iloc[-1] == 2.0 and frame["M.counter"].iloc[-1] == 3
 
 
-def test_a_connected_discrete_input_of_an_me_fmu_is_refused_by_name(tmp_path, fmus):
+@pytest.mark.parametrize("version", [2, 3])
+def test_a_discrete_input_of_an_me_fmu_changes_in_event_mode(tmp_path, fmus, version):
+    """Stair's Integer input increment comes from T (CS, CToy2): j = i + 1 with i = Stair.counter,
+    so the count feeds back. Jacobi holds each input over a step; a changed increment reaches the
+    ME FMU in event mode at the step's start. The reference: the same loop written out."""
+    h, stop = 0.5, 4.0
     integer = '<ssd:Connector name="{}" kind="{}"><ssc:Integer/></ssd:Connector>'
     folder = system(
         tmp_path,
         fmus,
         [
-            component("T", "CToy2", connectors=integer.format("j", "output")),
-            component("M", "Stair2", connectors=integer.format("increment", "input")),
+            component("T", "CToy2", connectors=integer.format("i", "input") + integer.format("j", "output")),
+            component(
+                "M",
+                f"Stair{version}",
+                connectors=integer.format("increment", "input") + integer.format("counter", "output"),
+            ),
         ],
-        [("T.j", "M.increment")],
-        1.0,
+        [("M.counter", "T.i"), ("T.j", "M.increment")],
+        stop,
     )
-    with pytest.raises(
-        ConfigurationError, match="input 'increment' is discrete: a model-exchange FMU's connected"
-    ):
-        ours(folder, 0.5)
+    mine = ours(folder, h)
+    counter, j = 1, 2  # after the initialisation sweeps: i = 1, j = 2, increment = 2
+    expected = [(counter, j)]
+    for n in range(round(stop / h)):
+        increment, i = j, counter  # routed from the outputs at t
+        t_end = (n + 1) * h
+        counter += increment if t_end % 1.0 == 0 else 0  # Stair's event at each whole second
+        j = i + 1
+        expected.append((counter, j))
+    np.testing.assert_array_equal(mine[["M.counter", "T.j"]].to_numpy(), np.array(expected, dtype=float))
 
 
 @pytest.fixture

@@ -8,7 +8,8 @@
  *   3 VanDerPol      x0' = x1, x1' = mu (1 - x0^2) x1 - x0
  *   4 Stair          no state; counter (an Integer) starts at 1 and counts up by the Integer input
  *                    increment (default 1) at each whole second (time events); from t_stop on the
- *                    FMU ends the simulation (terminateSimulation at the event)
+ *                    FMU ends the simulation (terminateSimulation at the event); increment, a
+ *                    discrete input, cannot be set in continuous-time mode (FMI)
  *
  * Every Real lives in r[] at its value reference, Stair's Integers in counter and increment. The states take
  * their start values (initial="exact"); derivatives and outputs are computed whenever read.
@@ -60,6 +61,7 @@ typedef struct {
     bool terminate;       /* Stair: t_stop reached */
     bool resting;         /* BouncingBall: the ball has come to rest */
     bool initializing;    /* in initialisation mode */
+    bool continuous;      /* in continuous-time mode, where a discrete input cannot be set (FMI) */
     double next_event;    /* Stair: the next time event */
     bool values_changed;  /* the last event changed the continuous states */
 } Model;
@@ -160,6 +162,7 @@ static int get_integers(Model* m, const unsigned int vr[], size_t n, int32_t val
 }
 
 static int set_integers(Model* m, const unsigned int vr[], size_t n, const int32_t value[]) {
+    if (m->continuous) return ERROR;
     for (size_t k = 0; k < n; k++) {
         if (vr[k] != V_INCREMENT) return ERROR;
         m->increment = value[k];
@@ -210,8 +213,14 @@ EXPORT int F(ExitInitializationMode)(void* c) {
     return OK;
 }
 EXPORT int F(Terminate)(void* c) { return OK; }
-EXPORT int F(EnterEventMode)(void* c) { return OK; }
-EXPORT int F(EnterContinuousTimeMode)(void* c) { return OK; }
+EXPORT int F(EnterEventMode)(void* c) {
+    ((Model*)c)->continuous = false;
+    return OK;
+}
+EXPORT int F(EnterContinuousTimeMode)(void* c) {
+    ((Model*)c)->continuous = true;
+    return OK;
+}
 EXPORT int F(SetTime)(void* c, double t) {
     ((Model*)c)->r[V_TIME] = t;
     return OK;

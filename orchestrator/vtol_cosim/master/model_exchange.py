@@ -19,8 +19,9 @@ handling its events as FMI 2.0 (3.2.2) and 3.0 (3.1) describe:
 
 The relative tolerance is the component's (`ComponentPlan.tolerance`, else `DEFAULT_TOLERANCE`);
 the absolute one is it times each state's nominal value. It is given to the FMU too (FMI 2.0
-setupExperiment, FMI 3.0 enterInitializationMode). Connected inputs must be continuous Reals:
-FMI allows a discrete input to change only in event mode, which a step's held input never enters.
+setupExperiment, FMI 3.0 enterInitializationMode). A connected discrete input (FMI lets it change
+only in event mode) that changes at a communication point is set in event mode, and the step
+starts with that event's iteration; continuous inputs are set in continuous-time mode.
 """
 
 from __future__ import annotations
@@ -28,11 +29,13 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
+
 from vtol_cosim.errors import ConfigurationError, FmuError, SimulationEnded, StepFailure
 from vtol_cosim.master import ode_solvers
 from vtol_cosim.master.fmi_api import ENDED, StepEnd
 from vtol_cosim.master.routing import SignalBuffers
-from vtol_cosim.master.slave import Slave
+from vtol_cosim.master.slave import BoundCall, Slave, native_groups
 from vtol_cosim.plan.resolve import ComponentPlan
 
 DEFAULT_TOLERANCE = 1e-6
@@ -54,16 +57,13 @@ class ModelExchangeSlave(Slave):
             raise ConfigurationError(
                 f"{plan.name}: FMI {plan.info.fmi_version} model exchange is not supported (FMI 2.0, 3.0)"
             )
-        for names in plan.inputs.values():
-            for name in names:
-                variability = plan.info.variables[name].variability
-                if variability != "continuous":
-                    raise ConfigurationError(
-                        f"input '{name}' is {variability}: a model-exchange FMU's connected inputs must be "
-                        "continuous (a discrete input may change only in event mode)",
-                        element=f"ssd:Component '{plan.name}'",
-                    )
         super().__init__(plan, k, buffers, read_all)
+        self._discrete = [  # per input batch (as Slave makes them): whether it sets a discrete input
+            any(plan.info.variables[names[i]].variability != "continuous" for i in positions)
+            for names, _ in buffers.input_layout(k).values()
+            for positions in native_groups(plan, names).values()
+        ]
+        self._input_event = False
         self.relative_tolerance = plan.tolerance if plan.tolerance is not None else DEFAULT_TOLERANCE
         self.tolerance = self.relative_tolerance
         self._solver: Any = None
@@ -75,6 +75,30 @@ class ModelExchangeSlave(Slave):
         self._step_end = StepEnd()
         self._cvode = ode_solvers.cvode_available()
         self.step_name = "CVode" if self._cvode else "scipy BDF"
+        self.set_calls = [
+            self._in_event_mode(call, batch) if discrete else call
+            for call, batch, discrete in zip(self.set_calls, self._inputs, self._discrete)
+        ]
+
+    def _in_event_mode(self, bound: BoundCall, batch: Any) -> BoundCall:
+        """The set of a batch holding discrete inputs: between steps only when a value changed, and
+        then in event mode (entered here; the step starts with the event iteration), as FMI requires."""
+        function, name, slave = bound
+        last: list[np.ndarray | None] = [None]
+
+        def set_discrete() -> int:
+            values = batch.slots[batch.positions]
+            changed = last[0] is None or not np.array_equal(values, last[0])
+            if self._stepping:
+                if not changed:
+                    return 0  # not set again: FMI sets a discrete input in event mode only
+                if not self._input_event:
+                    self._call("EnterEventMode", self._time, self._instance.enterEventMode)
+                    self._input_event = True
+            last[0] = values.copy()
+            return function()
+
+        return set_discrete, name, slave
 
     @property
     def _instance(self) -> Any:
@@ -181,6 +205,9 @@ class ModelExchangeSlave(Slave):
         eps = 1e-12 * max(1.0, abs(t_end))
         time = t
         self._time = t
+        if self._input_event:  # a discrete input changed at t: its event, in event mode already
+            self._input_event = False
+            self._event_iteration(t, enter=False)
         self._solver.reset(t)  # the states as the FMU has them, the inputs set for this step
         while time < t_end - eps:
             target = t_end

@@ -132,7 +132,7 @@ def make_slave(plan: ComponentPlan, k: int, buffers: SignalBuffers, read_all: bo
     return Slave(plan, k, buffers, read_all)
 
 
-def _native_groups(plan: ComponentPlan, names: tuple[str, ...]) -> dict[str, list[int]]:
+def native_groups(plan: ComponentPlan, names: tuple[str, ...]) -> dict[str, list[int]]:
     """The positions of `names` grouped by their native FMI type, in order of first appearance."""
     groups: dict[str, list[int]] = {}
     for position, name in enumerate(names):
@@ -173,7 +173,7 @@ class Slave:
                 signal_type,
             )
             for signal_type, (names, values) in layout.items()
-            for native, positions in _native_groups(self.plan, names).items()
+            for native, positions in native_groups(self.plan, names).items()
         ]
 
     def _references(self, names: tuple[str, ...]) -> list[int]:
