@@ -78,9 +78,7 @@ class ScenarioSpec:
     checkpoints: tuple[tuple[float, Path], ...] = ()  # (time, file) of each checkpoint to write
     resume_from: Path | None = None  # a checkpoint file this run continues (docs/checkpoints.md)
     keep_instances: bool = False  # with checkpoints: leave the FMU instances to the next run (kept.py)
-    solver_tolerance: float | None = (
-        None  # relative tolerance of the model-exchange FMUs' solver (None: 1e-6)
-    )
+    solver_tolerance: float | None = None  # model-exchange FMUs: the solver's relative tolerance
 
 
 @dataclass(frozen=True)
