@@ -347,3 +347,31 @@ def test_the_adaptive_algorithm_refuses_an_me_component_before_running(tmp_path,
     out = tmp_path / "out"
     assert main(["run", str(folder), "--out", str(out), "--step", "0.5", "--algorithm", "adaptive"]) == 2
     assert not (out / "results.csv").exists()
+
+
+def test_the_binary_of_the_chosen_interface_must_be_there(tmp_path, fmus):
+    """CToy2 doctored to declare a model-exchange interface whose binary it lacks: run as ever with
+    implementation "any" (co-simulation), refused naming the binary with "ModelExchange"."""
+    import zipfile
+
+    doctored = tmp_path / "fmus" / "CToy2.fmu"
+    doctored.parent.mkdir(parents=True)
+    with zipfile.ZipFile(fmus / "CToy2.fmu") as zin, zipfile.ZipFile(doctored, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item)
+            if item.filename == "modelDescription.xml":
+                data = data.replace(
+                    b"<CoSimulation ", b'<ModelExchange modelIdentifier="CToyME"/><CoSimulation '
+                )
+            zout.writestr(item, data)
+    runs = []
+    for implementation in ("any", "ModelExchange"):
+        folder = system(
+            tmp_path / implementation, doctored.parent, [component("T", "CToy2", implementation)], [], 1.0
+        )
+        try:
+            runs.append(ours(folder, 0.5))
+        except ConfigurationError as error:
+            runs.append(str(error))
+    assert len(runs[0]) == 3
+    assert "FMU has no binary for this platform (binaries/" in runs[1] and "CToyME" in runs[1]

@@ -66,6 +66,7 @@ class FmuInfo:
     variables: dict[str, ModelVariable]
     units: dict[str, Unit]
     elements: dict[str, tuple[str, int]] = field(default_factory=dict)  # name -> (array, flat index)
+    entries: frozenset[str] = frozenset()  # the FMU archive's entries
 
     def with_structure(self, sizes: dict[str, int]) -> FmuInfo:
         """This description with structural parameters bound (`sizes`: name -> value): the arrays
@@ -195,6 +196,9 @@ def chosen_interface(component: Component, info: FmuInfo, ssd: str | Path | None
             file=ssd,
             element=element,
         )
+    binary = _binary(info.fmi_version, info.identifier(wanted))
+    if binary not in info.entries:
+        raise ConfigurationError(f"FMU has no binary for this platform ({binary})", file=info.path)
     return wanted
 
 
@@ -232,8 +236,9 @@ def _interfaces(root, version: str) -> dict[str, str]:
     }
 
 
-def _model_description(path: Path) -> bytes:
-    """modelDescription.xml of an FMU, after checking the FMU's zip entries and its binary."""
+def _model_description(path: Path) -> tuple[bytes, frozenset[str]]:
+    """modelDescription.xml of an FMU and its entries, after checking the FMU's zip entries and the
+    binary of its first interface (co-simulation if it has it: chosen_interface checks another's)."""
     if not is_file(path):
         raise ConfigurationError("FMU not found", file=path)
     with open_zip(path, "FMU (a zip archive with modelDescription.xml)") as zf:
@@ -259,11 +264,16 @@ def _model_description(path: Path) -> bytes:
     for model_identifier in interfaces.values():
         if not _C_NAME.fullmatch(model_identifier):
             raise ConfigurationError(f"modelIdentifier {model_identifier!r} is not a C name", file=path)
-        folder = platform_tuple if version == "3.0" else platform
-        binary = f"binaries/{folder}/{model_identifier}{sharedLibraryExtension}"
-        if binary not in names:
-            raise ConfigurationError(f"FMU has no binary for this platform ({binary})", file=path)
-    return xml
+    binary = _binary(version, next(iter(interfaces.values())))  # co-simulation's, if it has one
+    if binary not in names:
+        raise ConfigurationError(f"FMU has no binary for this platform ({binary})", file=path)
+    return xml, frozenset(names)
+
+
+def _binary(version: str, model_identifier: str) -> str:
+    """The archive entry of the binary of `model_identifier` for this platform."""
+    folder = platform_tuple if version == "3.0" else platform
+    return f"binaries/{folder}/{model_identifier}{sharedLibraryExtension}"
 
 
 def read_fmu_info(path: Path) -> FmuInfo:
@@ -289,7 +299,7 @@ def _read_fmu_info_once(path: Path, identity: tuple[int, int, int, int]) -> FmuI
 
 
 def _read_fmu_info(path: Path) -> FmuInfo:
-    _model_description(path)
+    _, entries = _model_description(path)
     try:
         description = read_model_description(str(path), validate=False)
     except Exception as error:  # noqa: BLE001 - fmpy raises plain Exceptions for malformed descriptions
@@ -314,7 +324,7 @@ def _read_fmu_info(path: Path) -> FmuInfo:
             )
         )
     variables, elements = _signals(description, {}, path)
-    return FmuInfo(path, description, variables, units, elements)
+    return FmuInfo(path, description, variables, units, elements, entries)
 
 
 def _signals(
