@@ -6,8 +6,9 @@
 - C types: Boolean is a char in FMI 1.0, an int in 2.0 and a C bool in 3.0.
 - Life cycle (as fmpy's simulate_fmu and libcosim do it): FMI 1.0 instantiateSlave -> start values
   -> initializeSlave(start, stop); FMI 2.0 instantiate -> setupExperiment -> start values ->
-  enterInitializationMode -> exitInitializationMode; FMI 3.0 instantiateCoSimulation -> start
-  values -> enterInitializationMode(tolerance, start, stop) -> exitInitializationMode.
+  enterInitializationMode -> exitInitializationMode; FMI 3.0 instantiateCoSimulation -> (bound
+  structural parameters in configuration mode ->) start values -> enterInitializationMode(tolerance,
+  start, stop) -> exitInitializationMode. FMI 3.0 moves an array whole: nValues counts its elements.
 - Model exchange (FMI 2.0 and 3.0, master/model_exchange.py): fmi2Instantiate(fmi2ModelExchange)
   or fmi3InstantiateModelExchange, the same start values and initialisation, then the event
   iteration (fmi2NewDiscreteStates, fmi3UpdateDiscreteStates) and continuous-time mode; FMI 3.0
