@@ -183,3 +183,31 @@ def test_a_bound_structural_parameter_sizes_its_arrays(tmp_path, fmus):
     np.testing.assert_allclose(
         frame[columns].to_numpy(), np.outer(frame["time"], np.arange(1, 6)), rtol=0, atol=1e-12
     )
+
+
+SSM = (
+    '<?xml version="1.0" encoding="UTF-8"?>'
+    '<ssm:ParameterMapping xmlns:ssm="http://ssp-standard.org/SSP1/SystemStructureParameterMapping" '
+    'version="{version}"><ssm:MappingEntry {entry}/></ssm:ParameterMapping>'
+)
+
+
+def test_parameter_mappings_are_validated_by_their_version(tmp_path):
+    """An .ssm is checked against its version's schema (the master refuses mappings when run)."""
+    from vtol_cosim.ssp.schema import xsd_errors
+
+    files = {}
+    entry = 'source="a" target="b"'
+    for name, version, attributes in (
+        ("ok2", "2.0", entry),
+        ("ok1", "1.0", entry),
+        ("bad", "2.0", 'source="a"'),
+        ("v3", "3.0", entry),
+    ):
+        files[name] = tmp_path / f"{name}.ssm"
+        files[name].write_text(SSM.format(version=version, entry=attributes))
+    assert xsd_errors(files["ok2"]) == [] and xsd_errors(files["ok1"]) == []
+    (missing,) = xsd_errors(files["bad"])
+    assert missing.endswith("bad.ssm: line 1: MappingEntry: missing required attribute 'target'")
+    (v3,) = xsd_errors(files["v3"])
+    assert "version '3.0' is not supported (SSP 1.0 or 2.0)" in v3

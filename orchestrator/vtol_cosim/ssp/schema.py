@@ -44,6 +44,7 @@ FMI_SCHEMAS = {
 }
 SSD_SCHEMA = "SystemStructureDescription11.xsd"
 SSV_SCHEMA = "SystemStructureParameterValues.xsd"
+SSM_SCHEMA = "SystemStructureParameterMapping.xsd"
 
 
 @cache
@@ -116,11 +117,16 @@ def ssv_errors(path: Path) -> list[str]:
     return schema_errors(path, SSV_SCHEMA)
 
 
+def ssm_errors(path: Path) -> list[str]:
+    """A parameter mapping (.ssm): checked against its schema, though the master refuses mappings."""
+    return schema_errors(path, SSM_SCHEMA)
+
+
 def archive_errors(path: Path) -> list[str]:
     """XSD violations of the SSD at the root of an .ssp and of every .ssv in it (only those files are
     unpacked: the FMUs, most of an archive's bytes, are not needed here)."""
     with private_folder("vtol_xsd_") as root:
-        extract_archive(path, root, wanted=lambda name: name == SSD_NAME or name.endswith(".ssv"))
+        extract_archive(path, root, wanted=lambda name: name == SSD_NAME or name.endswith((".ssv", ".ssm")))
         if not (root / SSD_NAME).is_file():
             raise ConfigurationError(f"archive has no {SSD_NAME} at its root", file=path)
 
@@ -130,16 +136,20 @@ def archive_errors(path: Path) -> list[str]:
         errors = schema_errors(root / SSD_NAME, SSD_SCHEMA, shown(root / SSD_NAME))
         for ssv in sorted(root.rglob("*.ssv")):
             errors += schema_errors(ssv, SSV_SCHEMA, shown(ssv))
+        for ssm in sorted(root.rglob("*.ssm")):
+            errors += schema_errors(ssm, SSM_SCHEMA, shown(ssm))
         return errors
 
 
 def xsd_errors(path: Path) -> list[str]:
-    """XSD violations of an .ssp, a folder with an SSD, an .ssd or an .ssv."""
+    """XSD violations of an .ssp, a folder with an SSD, an .ssd, an .ssv or an .ssm."""
     path = Path(path)
     if path.is_dir():
         return ssd_errors(path / SSD_NAME) + [e for s in sorted(path.rglob("*.ssv")) for e in ssv_errors(s)]
     if path.suffix.lower() == ".ssv":
         return ssv_errors(path)
+    if path.suffix.lower() == ".ssm":
+        return ssm_errors(path)
     if path.suffix.lower() == ".ssd":
         return ssd_errors(path)
     return archive_errors(path)
