@@ -10,6 +10,7 @@ some; a system mixes ME and CS FMUs with inputs held over the steps (exact recur
 from __future__ import annotations
 
 import math
+import re
 import shutil
 from pathlib import Path
 
@@ -342,11 +343,48 @@ def test_scipy_keeps_stairs_time_events_and_its_end(tmp_path, fmus, scipy_only):
     assert run.report.ended.endswith("(scipy BDF: terminateSimulation)") and run.report.end_time == 3.0
 
 
-def test_the_adaptive_algorithm_refuses_an_me_component_before_running(tmp_path, fmus):
-    folder = system(tmp_path, fmus, [component("M", "Dahlquist2")], [], 1.0)
-    out = tmp_path / "out"
-    assert main(["run", str(folder), "--out", str(out), "--step", "0.5", "--algorithm", "adaptive"]) == 2
-    assert not (out / "results.csv").exists()
+def test_me_components_roll_back_under_the_adaptive_algorithm(tmp_path, fmus):
+    """A (ME) feeds B (ME): the adaptive algorithm rolls steps back (FMU state and the next time
+    event restored); A, fed by nothing, still follows exp(-t) at every point it reached."""
+    folder = system(
+        tmp_path,
+        fmus,
+        [
+            component("A", "Dahlquist2", connectors=connector("x", "output")),
+            component("B", "Dahlquist3", connectors=connector("u", "input") + connector("x", "output")),
+            component("S", "Stair2"),
+        ],
+        [("A.x", "B.u")],
+        3.0,
+    )
+    spec = ScenarioSpec(
+        folder,
+        step_size=0.5,
+        algorithm="adaptive",
+        solver_tolerance=1e-10,
+        outputs=Outputs(False, False, False, False),
+    )
+    run = run_scenario(spec)
+    frame = run.result.to_pandas().reset_index()
+    assert re.search(r"[1-9][0-9]* rejected and tried again", run.report.note), run.report.note
+    np.testing.assert_allclose(frame["A.x"], np.exp(-frame["time"]), rtol=0, atol=1e-8)
+    np.testing.assert_array_equal(frame["S.counter"], np.floor(np.round(frame["time"], 9)) + 1)
+
+
+def test_an_me_run_continued_from_a_checkpoint_is_the_uninterrupted_one(tmp_path, fmus):
+    """The ball and Stair saved at 1 s (FMU states, the next time event) and continued: results.csv
+    byte for byte the run's that was never interrupted (a bounce and a time event after 1 s)."""
+    folder = system(tmp_path, fmus, [component("B", "BouncingBall3"), component("S", "Stair2")], [], 2.0)
+    base = ["run", str(folder), "--step", "0.1"]
+    assert main([*base, "--out", str(tmp_path / "whole")]) == 0
+    saved = tmp_path / "at1.vck"
+    assert (
+        main([*base, "--out", str(tmp_path / "a"), "--checkpoint-at", "1", "--checkpoint-out", str(saved)])
+        == 0
+    )
+    assert main([*base, "--out", str(tmp_path / "b"), "--from", str(saved)]) == 0
+    whole = (tmp_path / "whole" / "results.csv").read_bytes()
+    assert (tmp_path / "b" / "results.csv").read_bytes() == whole and len(whole.splitlines()) == 22
 
 
 def test_the_binary_of_the_chosen_interface_must_be_there(tmp_path, fmus):

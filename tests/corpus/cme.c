@@ -21,6 +21,7 @@
 #include <stddef.h>
 #include <stdint.h>
 #include <stdlib.h>
+#include <string.h>
 
 #if FMI_VERSION == 2
 #define F(name) fmi2##name
@@ -201,6 +202,44 @@ static int get_nominals(Model* m, double x[], size_t nx) {
     return OK;
 }
 
+/* FMU states: a copy of the whole Model (it holds no pointers) */
+static int get_state(Model* m, void** state) {
+    if (*state == NULL) *state = malloc(sizeof(Model));
+    if (*state == NULL) return ERROR;
+    memcpy(*state, m, sizeof(Model));
+    return OK;
+}
+
+static int set_state(Model* m, const void* state) {
+    memcpy(m, state, sizeof(Model));
+    return OK;
+}
+
+static int free_state(void** state) {
+    free(*state);
+    *state = NULL;
+    return OK;
+}
+
+static int serialized_size(size_t* size) {
+    *size = sizeof(Model);
+    return OK;
+}
+
+static int serialize(const void* state, char bytes[], size_t size) {
+    if (size != sizeof(Model)) return ERROR;
+    memcpy(bytes, state, size);
+    return OK;
+}
+
+static int deserialize(const char bytes[], size_t size, void** state) {
+    if (size != sizeof(Model)) return ERROR;
+    *state = malloc(sizeof(Model));
+    if (*state == NULL) return ERROR;
+    memcpy(*state, bytes, size);
+    return OK;
+}
+
 static void start(Model* m, double t) {
     m->r[V_TIME] = t;
     m->initializing = true;
@@ -229,6 +268,23 @@ EXPORT int F(SetContinuousStates)(void* c, const double x[], size_t nx) { return
 EXPORT int F(GetContinuousStates)(void* c, double x[], size_t nx) { return get_states(c, x, nx); }
 EXPORT int F(GetEventIndicators)(void* c, double z[], size_t nz) { return get_indicators(c, z, nz); }
 EXPORT int F(GetNominalsOfContinuousStates)(void* c, double x[], size_t nx) { return get_nominals(c, x, nx); }
+#if FMI_VERSION == 2
+#define STATE(verb, tail) F(verb##FMUstate##tail)
+#define DESERIALIZE F(DeSerializeFMUstate)
+#else
+#define STATE(verb, tail) F(verb##FMUState##tail)
+#define DESERIALIZE F(DeserializeFMUState)
+#endif
+EXPORT int STATE(Get, )(void* c, void** state) { return get_state(c, state); }
+EXPORT int STATE(Set, )(void* c, void* state) { return set_state(c, state); }
+EXPORT int STATE(Free, )(void* c, void** state) { return free_state(state); }
+EXPORT int STATE(Serialized, Size)(void* c, void* state, size_t* size) { return serialized_size(size); }
+EXPORT int STATE(Serialize, )(void* c, void* state, char bytes[], size_t size) {
+    return serialize(state, bytes, size);
+}
+EXPORT int DESERIALIZE(void* c, const char bytes[], size_t size, void** state) {
+    return deserialize(bytes, size, state);
+}
 
 #if FMI_VERSION == 2
 /* ---------------------------------------------------------------- FMI 2.0 model exchange */

@@ -113,7 +113,7 @@ def _fmi2(identifier: str, variables: tuple[Var, ...], indicators: tuple[str, ..
 <fmiModelDescription fmiVersion="2.0" modelName="{identifier}" guid="{{cme-{identifier}}}"
     generationTool="vtol-cosim tests" variableNamingConvention="flat"
     numberOfEventIndicators="{len(indicators)}">
-  <ModelExchange modelIdentifier="{identifier}"/>
+  <ModelExchange modelIdentifier="{identifier}" canGetAndSetFMUstate="true" canSerializeFMUstate="true"/>
   <ModelVariables>{"".join(lines)}</ModelVariables>
   <ModelStructure>{_listed("Outputs", outputs)}{_listed("Derivatives", derivatives)}{_listed("InitialUnknowns", initial)}</ModelStructure>
 </fmiModelDescription>
@@ -147,7 +147,7 @@ def _fmi3(identifier: str, variables: tuple[Var, ...], indicators: tuple[str, ..
     return f"""<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="3.0" modelName="{identifier}" instantiationToken="{{cme-{identifier}}}"
     generationTool="vtol-cosim tests" variableNamingConvention="flat">
-  <ModelExchange modelIdentifier="{identifier}"/>
+  <ModelExchange modelIdentifier="{identifier}" canGetAndSetFMUState="true" canSerializeFMUState="true"/>
   <ModelVariables>{"".join(lines)}</ModelVariables>
   <ModelStructure>{outputs}{derivatives}{initial}{events}</ModelStructure>
 </fmiModelDescription>

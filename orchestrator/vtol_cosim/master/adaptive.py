@@ -59,13 +59,8 @@ def refuse_without_state(components: tuple[ComponentPlan, ...]) -> None:
     """One clear error, before any FMU is loaded, if one cannot have its state saved and restored
     (no rollback then): it must declare canGetAndSetFMUstate (FMI 1.0 has no FMU state)."""
     for component in components:
-        if component.interface == "ModelExchange":  # model_exchange.py keeps no FMU state
-            raise ConfigurationError(
-                f"{component.name} runs as model exchange: the adaptive algorithm cannot roll its steps "
-                "back (use jacobi)",
-                element="--algorithm",
-            )
-        declared = getattr(component.info.description.coSimulation, "canGetAndSetFMUstate", False)
+        capabilities = component.info.capabilities(component.interface)  # its interface's (issue 25)
+        declared = getattr(capabilities, "canGetAndSetFMUstate", False)
         if component.info.fmi_version == "1.0" or not declared:
             raise ConfigurationError(
                 f"{component.name} ({component.info.path.name}) does not declare canGetAndSetFMUstate: "

@@ -84,7 +84,7 @@ def system_identity(plan: Plan, grid: TimeGrid, algorithm: str) -> dict:
 def require_state_support(plan: Plan) -> None:
     """A one-line refusal unless every FMU can get, set and serialise its state."""
     for c in plan.components:
-        capabilities = c.info.description.coSimulation
+        capabilities = c.info.capabilities(c.interface)  # co-simulation's or model exchange's (issue 25)
         if c.info.fmi_version == "1.0" or not (
             capabilities is not None
             and capabilities.canGetAndSetFMUstate

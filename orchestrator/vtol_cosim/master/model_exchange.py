@@ -15,7 +15,9 @@ handling its events as FMI 2.0 (3.2.2) and 3.0 (3.1) describe:
 - at an event: enterEventMode, the event iteration, enterContinuousTimeMode, the solver restarted
   from the states the FMU now has. An event at t + h itself is handled in the step: the outputs
   read at t + h are those after it (right limits), as in fmpy's simulate_fmu;
-- terminateSimulation ends the run as a co-simulation FMU's end does (`SimulationEnded`).
+- terminateSimulation ends the run as a co-simulation FMU's end does (`SimulationEnded`);
+- an FMU state (adaptive rollback, checkpoints) is the FMU's with the next time event beside it:
+  the solver starts afresh at every step and holds nothing else.
 
 The relative tolerance is the component's (`ComponentPlan.tolerance`, else `DEFAULT_TOLERANCE`);
 the absolute one is it times each state's nominal value. It is given to the FMU too (FMI 2.0
@@ -26,7 +28,9 @@ starts with that event's iteration; continuous inputs are set in continuous-time
 
 from __future__ import annotations
 
+import struct
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -40,6 +44,17 @@ from vtol_cosim.plan.resolve import ComponentPlan
 
 DEFAULT_TOLERANCE = 1e-6
 MAX_EVENT_ITERATIONS = 1000
+
+
+_HEADER = struct.Struct("<?d")  # a serialised state's: a time event is due, its time
+
+
+@dataclass(frozen=True)
+class _State:
+    """An FMU state of a model-exchange slave: the FMU's own and the next time event it gave."""
+
+    fmu: Any
+    next_event: float | None
 
 
 class _Ended(Exception):
@@ -64,6 +79,7 @@ class ModelExchangeSlave(Slave):
             for positions in native_groups(plan, names).values()
         ]
         self._input_event = False
+        self._last_discrete: list[np.ndarray | None] = []  # what each discrete batch set last
         self.relative_tolerance = plan.tolerance if plan.tolerance is not None else DEFAULT_TOLERANCE
         self.tolerance = self.relative_tolerance
         self._solver: Any = None
@@ -84,18 +100,19 @@ class ModelExchangeSlave(Slave):
         """The set of a batch holding discrete inputs: between steps only when a value changed, and
         then in event mode (entered here; the step starts with the event iteration), as FMI requires."""
         function, name, slave = bound
-        last: list[np.ndarray | None] = [None]
+        index = len(self._last_discrete)
+        self._last_discrete.append(None)
 
         def set_discrete() -> int:
-            values = batch.slots[batch.positions]
-            changed = last[0] is None or not np.array_equal(values, last[0])
+            values, last = batch.slots[batch.positions], self._last_discrete[index]
+            changed = last is None or not np.array_equal(values, last)
             if self._stepping:
                 if not changed:
                     return 0  # not set again: FMI sets a discrete input in event mode only
                 if not self._input_event:
                     self._call("EnterEventMode", self._time, self._instance.enterEventMode)
                     self._input_event = True
-            last[0] = values.copy()
+            self._last_discrete[index] = values.copy()
             return function()
 
         return set_discrete, name, slave
@@ -246,10 +263,28 @@ class ModelExchangeSlave(Slave):
             raise SimulationEnded(self.name, self.step_name, t + h if completed else t, "terminateSimulation")
         super().check_step(status, t, h)
 
-    # -- FMU state ---------------------------------------------------------------------------
-    def get_state(self, time: float) -> Any:
-        """Refused: a saved state would not hold the master's own event bookkeeping."""
-        raise ConfigurationError(
-            f"{self.name} runs as model exchange: saving its FMU state (rollback, checkpoints) "
-            "is not supported"
-        )
+    # -- FMU state: the FMU's, and the next time event beside it ------------------------------
+    def get_state(self, time: float) -> _State:
+        return _State(super().get_state(time), self._next_event)
+
+    def set_state(self, state: _State, time: float) -> None:
+        super().set_state(state.fmu, time)
+        self._restored(state.next_event, time)
+
+    def free_state(self, state: _State, time: float) -> None:
+        super().free_state(state.fmu, time)
+
+    def serialize_state(self, time: float) -> bytes:
+        """The FMU's serialised state after our header: whether a time event is due, and when."""
+        due = self._next_event is not None
+        return _HEADER.pack(due, self._next_event if due else 0.0) + super().serialize_state(time)
+
+    def restore_state(self, data: bytes, time: float) -> None:
+        due, next_event = _HEADER.unpack_from(data)
+        super().restore_state(data[_HEADER.size :], time)
+        self._restored(next_event if due else None, time)
+
+    def _restored(self, next_event: float | None, time: float) -> None:
+        """After a state was set: its time event, its time; discrete inputs are set again (in event mode)."""
+        self._next_event, self._time = next_event, time
+        self._last_discrete = [None] * len(self._last_discrete)

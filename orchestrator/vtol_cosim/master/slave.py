@@ -452,7 +452,7 @@ class Slave:
 
     def serialize_state(self, time: float) -> bytes:
         """The FMU's whole state, as fmi2GetFMUstate then fmi2SerializeFMUstate give it (FMI 3.0 alike)."""
-        state = self.get_state(time)
+        state = Slave.get_state(self, time)  # the FMU's own, whatever a subclass keeps beside it
         try:
             call = self.api.name(self._state_name("Serialize"))
             return bytes(self._through_fmpy(call, time, self._fmu.serializeFMUState, state))
@@ -465,6 +465,6 @@ class Slave:
         call = self.api.name(self._state_name("DeSerialize" if self.api.version == "2.0" else "Deserialize"))
         state = self._through_fmpy(call, time, self._fmu.deserializeFMUState, data)
         try:
-            self.set_state(state, time)
+            Slave.set_state(self, state, time)
         finally:
             self._fmu.freeFMUState(state)

@@ -93,6 +93,13 @@ class FmuInfo:
         """The modelIdentifier of the co-simulation interface (of model exchange if it has none)."""
         return self.identifier("CoSimulation" if "CoSimulation" in self.interfaces else "ModelExchange")
 
+    def capabilities(self, interface: str):
+        """fmpy's description of `interface` (CoSimulation or ModelExchange; None if not offered): its
+        canGetAndSetFMUstate, canSerializeFMUstate, ..."""
+        return (
+            self.description.coSimulation if interface == "CoSimulation" else self.description.modelExchange
+        )
+
     def identifier(self, interface: str) -> str:
         """The modelIdentifier of `interface` (CoSimulation or ModelExchange)."""
         description = self.description
