@@ -388,7 +388,10 @@ def parameter_values(
     problems: list[Problem],
 ) -> dict[str, float | int | bool | str]:
     """The values to set on one component: its bindings in order (its own, then those of the systems
-    around it: a later one wins), then the overrides.
+    around it: a later one wins), then the overrides. A value reaching a variable through a
+    connection from a bound system connector beats one bound to the variable by its name, whatever
+    their order: the connection carries the data (SSP 1.0 §5.3.2), as in OMSimulator, whose
+    initialisation propagates parameter connections after the start values.
 
     Values are converted to the FMU's types and units and checked against its min/max; problems
     are appended for anything that does not fit. A binding's name that reaches the component but
@@ -396,13 +399,15 @@ def parameter_values(
     with a warning (a typo stays visible); an override (`--set`) must name a parameter. Variables
     given nowhere keep the FMU's own start values (not set, not copied here).
     """
-    values: dict[str, float | int | bool | str] = {}
+    direct: dict[str, float | int | bool | str] = {}
+    fed: dict[str, float | int | bool | str] = {}  # through a connected system connector
     for binding in component.parameter_bindings:
         for bound in binding.applied():
             for name, feed in _targets(system, component, binding, bound):
                 value = _target_value(component, info, system, binding, bound, name, feed, problems)
                 if value is not None:
-                    values[name] = value
+                    (direct if feed is None else fed)[name] = value
+    values = {**direct, **fed}  # a connection is the data flow (SSP 1.0 §5.3.2): it wins
     for override in overrides:
         parameter = override.variable_of(component.name)
         if parameter is None:
@@ -597,10 +602,16 @@ def _check_connection_end(
         )
         return False
     if variable.causality != causality:
+        parameters = {"start": "from an FMU's calculatedParameter", "end": "into an FMU's parameter"}
+        unsupported = {"start": "calculatedParameter", "end": "parameter"}[end] == variable.causality
+        why = (  # SSP 1.0 §5.3.2.1 allows these (values settled in the initialisation): not done
+            f"a connection {parameters[end]} is not supported"
+            if unsupported
+            else f"the {end} of a connection must be {_a(causality)}"
+        )
         problems.append(
             Problem(
-                f"{variable_name} is {_a(variable.causality)}: "
-                f"the {end} of a connection must be {_a(causality)}",
+                f"{variable_name} is {_a(variable.causality)}: {why}",
                 file,
                 element,
                 variable_name,

@@ -86,7 +86,7 @@ class FmuInfo:
     def unit_of(self, variable: ModelVariable) -> Unit | None:
         """The variable's unit: its own, else its declared type's (FMI 2.0 and 3.0 allow either)."""
         name = variable.unit or getattr(variable.declaredType, "unit", None)
-        if name is None:
+        if not name:  # unit="": none
             return None
         return self.units.get(name, Unit(name))
 

@@ -456,7 +456,8 @@ def _parameter_value(parameter: etree._Element, file: Path) -> ParameterValue:
     if typed.get("value") is None:
         raise ConfigurationError("attribute 'value' is missing", file=file, element=element_name(typed))
     if type_name == "Real":
-        return ParameterValue(name, type_name, _float(typed, "value", file), typed.get("unit"), line)
+        unit = typed.get("unit") or None  # unit="" (as tools write it): no unit
+        return ParameterValue(name, type_name, _float(typed, "value", file), unit, line)
     if type_name == "Integer":
         return ParameterValue(name, type_name, _int(typed, "value", file, 0), line=line)
     if type_name == "Boolean":
@@ -705,7 +706,7 @@ def _read_connector(connector: etree._Element, file: Path) -> Connector:
     for type_name in TYPE_NAMES:
         typed = connector.find(f"ssc:{type_name}", NAMESPACES)
         if typed is not None:
-            unit = typed.get("unit") if type_name == "Real" else None
+            unit = (typed.get("unit") or None) if type_name == "Real" else None  # unit="": none
             return Connector(name, kind, type_name, unit, connector.sourceline)
     enumeration = connector.find("ssc:Enumeration", NAMESPACES)
     if enumeration is not None:
@@ -892,7 +893,7 @@ def _read_connection(
     """
     ends = []
     for end in ("start", "end"):
-        element = connection.get(f"{end}Element")
+        element = connection.get(f"{end}Element") or None  # "" as OMSimulator writes it: the system
         connector = _required(connection, f"{end}Connector", file)
         node, kind = kinds.get((element, connector), ((f"{scope}{element}", connector, False), None))
         if element is None and (None, connector) not in kinds:
