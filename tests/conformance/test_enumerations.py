@@ -121,13 +121,63 @@ def test_an_enumeration_connection_carries_the_item(tmp_path, toy_fmu_dir, enume
     assert exit_codes(folder, tmp_path / "out") == (0, 0)
 
 
-def test_an_enumeration_connection_between_differently_numbered_fmus_is_refused(
+def test_an_enumeration_connection_between_differently_numbered_fmus_carries_the_item(
     tmp_path, toy_fmu_dir, enumeration_fmus
 ):
-    root = system("root", etoy("E1") + etoy("E2", "Shifted"), connection("E1.j", "E2.i"))
+    """E1.j = 2 is High in EToy's numbers; Shifted numbers High 7: E2.i = 7, E2.j = 8."""
+    root = system(
+        "root",
+        etoy("E1", inner=enumeration_binding("Low")) + etoy("E2", "Shifted"),
+        connection("E1.j", "E2.i"),
+    )
     folder = folder_with(tmp_path, toy_fmu_dir, enumeration_fmus, root)
-    with pytest.raises(ValidationError, match="number the enumeration's items differently"):
+    assert final(folder, "E2.j") == ITEMS["High"] + 5 + 1
+    assert exit_codes(folder, tmp_path / "out") == (0, 0)
+
+
+def enumeration_map(source: str, target: str) -> str:
+    return (
+        f'<ssc:EnumerationMappingTransformation><ssc:MapEntry source="{source}" target="{target}"/>'
+        "</ssc:EnumerationMappingTransformation>"
+    )
+
+
+@pytest.mark.parametrize("fmu, expected", [("EToy", ITEMS["Low"] + 1), ("Shifted", ITEMS["Low"] + 5 + 1)])
+def test_an_enumeration_mapping_on_a_connection_maps_the_item(
+    tmp_path, toy_fmu_dir, enumeration_fmus, fmu, expected
+):
+    """§4.5.2.4: "a transformation of enumeration values based on a mapping table of their enumeration
+    item names": E1.j is High, mapped to Low, which E2 receives by its own number."""
+    root = system(
+        "root",
+        etoy("E1", inner=enumeration_binding("Low")) + etoy("E2", fmu),
+        connection("E1.j", "E2.i", enumeration_map("High", "Low")),
+    )
+    folder = folder_with(tmp_path, toy_fmu_dir, enumeration_fmus, root)
+    assert final(folder, "E2.j") == expected
+    assert exit_codes(folder, tmp_path / "out") == (0, 0)
+
+
+@pytest.mark.parametrize(
+    "inner, refusal",
+    [
+        (enumeration_map("High", "Max"), "item 'Max' is not an item of EToy.fmu's enumeration 'Mode'"),
+        (
+            '<ssc:IntegerMappingTransformation><ssc:MapEntry source="2" target="1"/>'
+            "</ssc:IntegerMappingTransformation>",
+            "ssc:IntegerMappingTransformation on an Enumeration connection",
+        ),
+    ],
+    ids=["to an item the FMU lacks", "Integer mapping"],
+)
+def test_an_enumeration_mapping_that_does_not_fit_is_refused_by_name(
+    tmp_path, toy_fmu_dir, enumeration_fmus, inner, refusal
+):
+    root = system("root", etoy("E1") + etoy("E2"), connection("E1.j", "E2.i", inner))
+    folder = folder_with(tmp_path, toy_fmu_dir, enumeration_fmus, root)
+    with pytest.raises(ValidationError, match=refusal):
         final(folder, "E2.j")
+    assert exit_codes(folder, tmp_path / "out") == (2, 2)
 
 
 def test_an_enumeration_connector_of_an_undefined_enumeration_is_refused(

@@ -99,3 +99,17 @@ def test_a_connection_into_an_fmu_parameter_is_refused_by_name(tmp_path, toy_fmu
     assert exit_codes(write(tmp_path, root, toy_fmu_dir), tmp_path / "out") == (2, 2)
     refusal = "I.x0 is a parameter: a connection into an FMU's parameter is not supported"
     assert refusal in capsys.readouterr().out
+
+
+def test_one_source_mapped_to_several_targets(tmp_path, toy_fmu_dir):
+    """OMSimulator's setMappingSSM1 maps one parameter to three names; §7.1 forbids only "multiple
+    parameters to the same name": each target takes the value."""
+    mapping = (
+        '<ssd:ParameterMapping><ssm:ParameterMapping version="1.0">'
+        '<ssm:MappingEntry source="v" target="I.x0"/><ssm:MappingEntry source="v" target="G.k"/>'
+        "</ssm:ParameterMapping></ssd:ParameterMapping>"
+    )
+    root = system(
+        "root", component("G", "Gain") + INTEGRATOR, before=bindings(inline({"v": 4.0}, mapping=mapping))
+    )
+    assert parameters(write(tmp_path, root, toy_fmu_dir)) == {"I.x0": 4.0, "G.k": 4.0}

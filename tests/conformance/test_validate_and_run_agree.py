@@ -114,7 +114,7 @@ REFUSED = {
             before=bindings(inline({"S.out": 2.0})),
         )
     ),
-    "mapping transformation on a connection": _case(
+    "Boolean mapping transformation on a Real connection": _case(
         system(
             "root",
             GI,

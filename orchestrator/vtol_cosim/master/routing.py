@@ -128,6 +128,21 @@ class Router:
         affine = {t: not merged[t].is_copy for t in ROUTED_TYPES}
         share = merged if into is None else self._merged([plan.routes[k] for k in into])
         self._all = self._compile(share, buffers, affine)
+        self._tables_of = [self._tables(routes, buffers) for routes in plan.routes]
+        self._all_tables = self._tables(share, buffers)
+
+    @staticmethod
+    def _tables(routes: dict[str, Routes], buffers: SignalBuffers) -> tuple:
+        """(input buffer, slot, table as a dict) of every mapped connection of `routes`."""
+        return tuple(
+            (buffers.inputs[t], slot, dict(table)) for t, r in routes.items() for slot, table in r.tables
+        )
+
+    @staticmethod
+    def _map(tables: tuple) -> None:
+        """The mapping transformations, on the values just routed (values not listed stay)."""
+        for inp, slot, table in tables:
+            inp[slot] = table.get(int(inp[slot]), inp[slot])
 
     @staticmethod
     def _merged(routes: list[dict[str, Routes]] | tuple[dict[str, Routes], ...]) -> dict[str, Routes]:
@@ -136,7 +151,8 @@ class Router:
                 *(
                     np.concatenate([getattr(r[t], f) for r in routes]) if routes else np.zeros(0)
                     for f in ("source", "target", "factor", "offset")
-                )
+                ),
+                tuple(pair for r in routes for pair in r[t].tables),
             )
             for t in ROUTED_TYPES
         }
@@ -161,7 +177,9 @@ class Router:
     def route_into(self, k: int) -> None:
         for out, inp, source, target, factor, offset in self._per_component[k]:
             inp[target] = out[source] if factor is None else factor * out[source] + offset
+        self._map(self._tables_of[k])
 
     def route_all(self) -> None:
         for out, inp, source, target, factor, offset in self._all:
             inp[target] = out[source] if factor is None else factor * out[source] + offset
+        self._map(self._all_tables)

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from fmpy.model_description import ModelVariable
 
 from vtol_cosim.errors import ConfigurationError, Problem, ValidationError
+from vtol_cosim.plan.mappings import chained, connection_table, items, refusal
 from vtol_cosim.plan.model_description import INTEGER_RANGES, FmuInfo, read_fmu_info
 from vtol_cosim.plan.units import IDENTITY, Affine, UnitMismatch, conversion
 from vtol_cosim.ssp.reader import (
@@ -240,8 +241,12 @@ def _bound_value(
     parameter, entry = bound.parameter, bound.entry
     type_name = info.variable_type(variable)
     transformation = None if entry is None else entry.transformation
+    way = () if feed is None else feed.transformations
+    why = refusal(way, "Enumeration" if parameter.type_name == "Enumeration" else type_name)
+    if why:
+        raise ValueError(f"{why}, on the way from {feed.start if feed else ''}")
     if parameter.type_name == "Enumeration":
-        return _enumeration_value(parameter.value, variable, transformation)
+        return _enumeration_value(chained(way, parameter.value), variable, transformation)
     if parameter.type_name != type_name:
         raise ValueError(f"ssv:{parameter.type_name} given for {_a(type_name)} variable")
     value = parameter.value
@@ -268,15 +273,11 @@ def _bound_value(
         value = transformation(value)
     if feed is not None and type_name == "Real":
         value = _path_map(system, IDENTITY, target, feed, info)(float(value))
+    elif feed is not None:
+        value = chained(way, value)
     if type_name == "Real" and not math.isfinite(float(value)):
         raise ValueError(f"value is not finite in {variable.unit}")
     return value
-
-
-def _items(variable: ModelVariable) -> dict[str, int]:
-    """Item name -> value of an FMU Enumeration variable's type (FMI 2.0 and 3.0)."""
-    items = getattr(variable.declaredType, "items", None) or []
-    return {item.name: int(item.value) for item in items}
 
 
 def _enumeration_value(name: Value, variable: ModelVariable, transformation: Transformation | None) -> int:
@@ -288,12 +289,12 @@ def _enumeration_value(name: Value, variable: ModelVariable, transformation: Tra
         raise ValueError(f"ssv:Enumeration given for {_a(variable.type)} variable")
     if isinstance(transformation, MappingTransformation) and transformation.type_name == "Enumeration":
         name = transformation(name)
-    items = _items(variable)
-    if name not in items:
+    numbers = items(variable)
+    if name not in numbers:
         raise ValueError(
-            f"'{name}' is not an item of the FMU's enumeration ({', '.join(items) or 'no items'})"
+            f"'{name}' is not an item of the FMU's enumeration ({', '.join(numbers) or 'no items'})"
         )
-    value = items[str(name)]
+    value = numbers[str(name)]
     if isinstance(transformation, MappingTransformation) and transformation.type_name == "Integer":
         value = int(transformation(value))
     elif transformation is not None and not (
@@ -493,7 +494,7 @@ def _path_map(
     units.append(end_unit)
     for (transformation, suppressed), (before, after) in zip(hops, zip(units, units[1:])):
         middle = IDENTITY if suppressed else _named_conversion(before, after)
-        if transformation is not None:
+        if isinstance(transformation, LinearTransformation):  # a mapping is refused on a Real
             linear = Affine(transformation.factor, transformation.offset)
             middle = linear if middle == IDENTITY else middle.then(linear)
         chain = chain.then(middle)
@@ -621,22 +622,6 @@ def _check_connection_end(
     return ok
 
 
-def _enumeration_numbering(start_info: FmuInfo, end_info: FmuInfo, connection: Connection) -> str | None:
-    """Why the master cannot carry an Enumeration connection as its integer value, or None.
-
-    An enumeration value is an item (SSP 1.0 §4.5.1.5); the FMUs move it as the number their own
-    enumeration type gives the item. Where every item of the start's type has the same number in
-    the end's, the number is the item: copied. Otherwise a translation would be needed: refused."""
-    start = start_info.variables[connection.start_connector]
-    end = end_info.variables[connection.end_connector]
-    if start.type != "Enumeration" or end.type != "Enumeration":
-        return None  # an Integer on one side: the number is the value, as FMI moves it
-    start_items, end_items = _items(start), _items(end)
-    if all(end_items.get(name) == value for name, value in start_items.items()):
-        return None
-    return "the two FMUs number the enumeration's items differently (translating items is not supported)"
-
-
 def _check_connections(system: System, infos: dict[str, FmuInfo], problems: list[Problem]) -> None:
     file = system.display(system.ssd_path)
     sources: dict[str, str] = {}
@@ -654,14 +639,10 @@ def _check_connections(system: System, infos: dict[str, FmuInfo], problems: list
         if start_type != end_type:
             problems.append(Problem(f"type mismatch: {start_type} into {end_type}", file, element))
             continue
-        if connection.transformation is not None and start_type != "Real":
-            problems.append(
-                Problem(f"ssc:LinearTransformation on a {start_type} connection (Real only)", file, element)
-            )
-            continue
-        numbering = _enumeration_numbering(start_info, end_info, connection)
-        if numbering:
-            problems.append(Problem(numbering, file, element))
+        try:
+            connection_table(connection, start_info, end_info)
+        except ValueError as error:
+            problems.append(Problem(str(error), file, element))
             continue
         if connection.end in sources:
             problems.append(

@@ -21,6 +21,7 @@ from vtol_cosim.plan.checks import (
     require_valid,
     start_value,
 )
+from vtol_cosim.plan.mappings import Table, connection_table
 from vtol_cosim.plan.model_description import FmuInfo
 from vtol_cosim.ssp.reader import System
 
@@ -48,12 +49,16 @@ class ComponentPlan:
 
 @dataclass(frozen=True)
 class Routes:
-    """Connections of one signal type into one component, as index arrays into the flat buffers."""
+    """Connections of one signal type into one component, as index arrays into the flat buffers.
+
+    `tables`: (target slot, table) of the Boolean, Integer and Enumeration connections whose values
+    go through a mapping transformation (`plan.mappings`) after they are copied."""
 
     source: np.ndarray
     target: np.ndarray
     factor: np.ndarray
     offset: np.ndarray
+    tables: tuple[tuple[int, Table], ...] = ()
 
     @property
     def is_copy(self) -> bool:
@@ -146,6 +151,7 @@ def make_plan(system: System, overrides: tuple[Override, ...] = ()) -> Plan:
     routes = []
     for component in components:
         per_type: dict[str, list[tuple[int, int, float, float]]] = {t: [] for t in ROUTED_TYPES}
+        tables: dict[str, list[tuple[int, Table]]] = {t: [] for t in ROUTED_TYPES}
         for connection in system.connections:
             if connection.end_element != component.name:
                 continue
@@ -153,6 +159,9 @@ def make_plan(system: System, overrides: tuple[Override, ...] = ()) -> Plan:
             _, target = slot_in[(connection.end_element, connection.end_connector)]
             affine = connection_map(system, connection, infos)
             per_type[type_name].append((source, target, affine.factor, affine.offset))
+            table = connection_table(connection, infos[connection.start_element], infos[component.name])
+            if table is not None:
+                tables[type_name].append((target, table))
         routes.append(
             {
                 t: Routes(
@@ -160,6 +169,7 @@ def make_plan(system: System, overrides: tuple[Override, ...] = ()) -> Plan:
                     np.array([r[1] for r in rs], dtype=np.intp),
                     np.array([r[2] for r in rs], dtype=float),
                     np.array([r[3] for r in rs], dtype=float),
+                    tuple(tables[t]),
                 )
                 for t, rs in per_type.items()
             }

@@ -232,7 +232,7 @@ class Passage:
 
     connector: str
     unit: str | None = None
-    transformation: LinearTransformation | None = None
+    transformation: Transformation | None = None
     suppress_unit_conversion: bool = False
     line: int | None = field(default=None, compare=False)
 
@@ -251,10 +251,16 @@ class Connection:
     start_connector: str
     end_element: str
     end_connector: str
-    transformation: LinearTransformation | None = None
+    transformation: Transformation | None = None
     suppress_unit_conversion: bool = False
     line: int | None = field(default=None, compare=False)
     via: tuple[Passage, ...] = ()
+
+    @property
+    def transformations(self) -> tuple[Transformation, ...]:
+        """The transformations on the way, in the order they apply (the first connection's first)."""
+        hops = (self.transformation, *(p.transformation for p in self.via))
+        return tuple(t for t in hops if t is not None)
 
     @property
     def start(self) -> str:
@@ -816,7 +822,7 @@ class _Edge:
 
     source: _Node
     target: _Node
-    transformation: LinearTransformation | None
+    transformation: Transformation | None
     suppress: bool
     line: int | None
 
@@ -906,13 +912,7 @@ def _read_connection(
             )
         emits = _EMITS.get(kind or "")
         ends.append((node, emits if element is not None or emits is None else not emits))
-    transformation = _read_transformation(connection, file)
-    if transformation is not None and not isinstance(transformation, LinearTransformation):
-        raise ConfigurationError(
-            f"ssc:{transformation.type_name}MappingTransformation on a connection is not supported",
-            file=file,
-            element=element_name(connection),
-        )
+    transformation = _read_transformation(connection, file)  # its type checked against the FMUs'
     (start, start_emits), (end_node, end_emits) = ends
     if start_emits is False and end_emits is True:
         start, end_node = end_node, start
