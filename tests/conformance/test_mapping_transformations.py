@@ -179,3 +179,23 @@ def test_a_value_bound_to_a_system_connector_is_mapped_on_its_way(tmp_path, toy_
     folder = with_ctoy(tmp_path, toy_fmu_dir, ctoy, root)
     assert final(folder, "C1.j") == 8.0
     assert exit_codes(folder, tmp_path / "out") == (0, 0)
+
+
+def test_a_linear_transformation_inside_a_nested_integer_way_is_refused_by_name(tmp_path, toy_fmu_dir, ctoy):
+    """C1.j -> S.in, then S.in -> C2.i with factor 2: Real only (§4.5.2.1), wherever on the way."""
+    sub_connectors = (
+        '<ssd:Connectors><ssd:Connector name="in" kind="input"><ssc:Integer/></ssd:Connector>'
+        "</ssd:Connectors>"
+    )
+    linear = '<ssc:LinearTransformation factor="2"/>'
+    inner = system(
+        "S",
+        component("C2", "Gain", connectors=CONNECTORS),
+        connection("in", "C2.i", linear),
+        before=sub_connectors,
+    )
+    root = system("root", component("C1", "Gain", connectors=CONNECTORS) + inner, connection("C1.j", "S.in"))
+    folder = with_ctoy(tmp_path, toy_fmu_dir, ctoy, root)
+    with pytest.raises(ValidationError, match=re.escape("ssc:LinearTransformation on an Integer connection")):
+        final(folder, "S.C2.j")
+    assert exit_codes(folder, tmp_path / "out") == (2, 2)
