@@ -134,10 +134,10 @@ REFUSED = {
             ),
         )
     ),
-    "component of another type": _case(
+    "component of another type (an SSP package)": _case(
         system(
             "root",
-            '<ssd:Component name="C" source="other.ssd" type="application/x-ssp-definition"/>',
+            '<ssd:Component name="C" source="other.ssp" type="application/x-ssp-package"/>',
         )
     ),
     "linear transformation on a unit mismatch": _case(

@@ -61,6 +61,8 @@ VALUE_TYPES = (*TYPE_NAMES, "Enumeration")  # an ssv:Enumeration value is an ite
 PARAMETER_SET_TYPE = "application/x-ssp-parameter-set"
 PARAMETER_MAPPING_TYPE = "application/x-ssp-parameter-mapping"
 SIGNAL_DICTIONARY_TYPE = "application/x-ssp-signal-dictionary"
+FMU_TYPE = "application/x-fmu-sharedlibrary"
+SSD_TYPE = "application/x-ssp-definition"  # a component that is another SSD (SSP 1.0 §5.3.3)
 
 MAX_SOURCE_BYTES = 64 * 2**20  # a parameter set or mapping read from inside an FMU
 
@@ -308,6 +310,7 @@ class System:
     system_connectors: tuple[SystemConnector, ...] = ()
     enumerations: tuple[Enumeration, ...] = ()
     dictionary_files: tuple[Path, ...] = ()  # the .ssb files of its signal dictionaries
+    definition_files: tuple[Path, ...] = ()  # the SSDs its components of type SSD_TYPE are
 
     @property
     def bindings_everywhere(self) -> tuple[ParameterBinding, ...]:
@@ -594,6 +597,7 @@ class _Place:
     file: Path
     shown: System
     fmu: Path | None = None
+    definitions: tuple[Path, ...] = ()  # the SSD files being read, the outermost first
 
 
 def _source_xml(
@@ -781,10 +785,10 @@ def _read_component(
     file = place.file
     name = scope + _checked_name(component, file)
     source = _required(component, "source", file)
-    kind = component.get("type", "application/x-fmu-sharedlibrary")
-    if kind != "application/x-fmu-sharedlibrary":
+    kind = component.get("type", FMU_TYPE)
+    if kind != FMU_TYPE:
         raise ConfigurationError(
-            f"component type {kind!r} is not supported (only FMUs)",
+            f"component type {kind!r} is not supported (only FMUs and SSDs, {SSD_TYPE})",
             file=file,
             element=element_name(component),
         )
@@ -838,6 +842,8 @@ class _Tree:
     entries: dict[_Node, Connector] = field(default_factory=dict)
     units: list[Unit] = field(default_factory=list)
     dictionary_files: list[Path] = field(default_factory=list)
+    enumerations: list[Enumeration] = field(default_factory=list)
+    definition_files: list[Path] = field(default_factory=list)
 
 
 def _read_dictionaries(system: etree._Element, scope: str, place: _Place, tree: _Tree) -> dict[str, str]:
@@ -920,6 +926,52 @@ def _read_connection(
     return _Edge(start, end_node, transformation, suppress, connection.sourceline)
 
 
+def _read_definition(
+    component: etree._Element,
+    scope: str,
+    enclosing: tuple[ParameterBinding, ...],
+    place: _Place,
+    tree: _Tree,
+) -> tuple[Connector, ...]:
+    """A component whose source is another SSD (SSD_TYPE), read at `scope` (its hierarchical name and
+    a dot) as SSP 1.0 §5.2.3 says: "as if the top-level system of the SSD/SSP was present in the
+    enclosing system instead of the component", its own bindings "treated as if they were present in
+    the top-level system ... after all parameter bindings of the system". The referenced SSD's URIs
+    resolve against it, its units and enumerations join the system's; returns its connectors (the
+    component's must be among them)."""
+    file = place.file
+    source = _required(component, "source", file)
+    path = _resolve_uri(source, place.base_dir, file, component, place.shown.archive is not None)
+    if not is_file(path):
+        raise ConfigurationError(f"SSD {source!r} not found", file=file, element=element_name(component))
+    if any(path.resolve() == p.resolve() for p in place.definitions):
+        raise ConfigurationError(
+            f"SSD {source!r} contains itself (through its components)",
+            file=file,
+            element=element_name(component),
+        )
+    shown = Path(place.shown.display(path))
+    root = parse_xml(path, shown)
+    system = root.find("ssd:System", NAMESPACES)
+    if root.tag != _q("ssd", "SystemStructureDescription") or system is None:
+        raise ConfigurationError("expected ssd:SystemStructureDescription with an ssd:System", file=shown)
+    tree.definition_files.append(path)
+    tree.units.extend(_read_units(root.find("ssd:Units", NAMESPACES), shown))
+    tree.enumerations.extend(_read_enumerations(root.find("ssd:Enumerations", NAMESPACES), shown))
+    own = _read_bindings(component, scope, replace(place, fmu=None))
+    inner = _Place(path.parent, shown, place.shown, None, (*place.definitions, path))
+    _read_system(system, scope, enclosing, inner, tree, after=own)
+    connectors = _read_connectors(system, shown, "system")
+    for declared in _read_connectors(component, file, "component"):
+        if not any(c.name == declared.name for c in connectors):
+            raise ConfigurationError(
+                f"{source} has no connector '{declared.name}' (the component's are its system's)",
+                file=file,
+                element=element_name(component),
+            )
+    return connectors
+
+
 def _read_system(
     system: etree._Element,
     scope: str,
@@ -927,8 +979,11 @@ def _read_system(
     place: _Place,
     tree: _Tree,
     visible: dict[str, str] | None = None,
+    after: tuple[ParameterBinding, ...] = (),
 ) -> None:
     """Read one ssd:System at hierarchical `scope` (its name and a dot; "" for the root) into `tree`.
+
+    `after`: bindings that follow the system's own (those of the component it stands for).
 
     `visible`: the signal dictionaries of the enclosing systems (a reference looks its dictionary up
     in its own system first, then outwards, SSP 1.0 §5.3.3). A SignalDictionaryReference's connectors
@@ -936,7 +991,7 @@ def _read_system(
     """
     file = place.file
     dictionaries = {**(visible or {}), **_read_dictionaries(system, scope, place, tree)}
-    own = _read_bindings(system, scope, place)
+    own = _read_bindings(system, scope, place) + after
     tree.bindings.extend(own)
     around = own + enclosing  # the innermost first: a later binding wins, the root's last
     kinds: dict[tuple[str | None, str], tuple[_Node, str | None]] = {}
@@ -964,7 +1019,11 @@ def _read_system(
                 element=element_name(element),
             )
         names.append(name)
-        if tag == "Component":
+        if tag == "Component" and element.get("type") == SSD_TYPE:
+            kinds[(name, "")] = ((name, "", True), None)  # its connectors are all declared
+            for connector in _read_definition(element, f"{scope}{name}.", around, place, tree):
+                kinds[(name, connector.name)] = ((f"{scope}{name}", connector.name, True), connector.kind)
+        elif tag == "Component":
             component = _read_component(element, scope, around, place)
             tree.components.append(component)
             for connector in component.connectors:
@@ -1061,7 +1120,8 @@ def _merged_units(ssd: tuple[Unit, ...], dictionaries: list[Unit], file: Path) -
     for unit in dictionaries:
         if units.setdefault(unit.name, unit) != unit:
             raise ConfigurationError(
-                f"unit '{unit.name}' is defined twice, differently (SSD and signal dictionary)", file=file
+                f"unit '{unit.name}' is defined twice, differently (SSDs or signal dictionaries)",
+                file=file,
             )
     return tuple(units.values())
 
@@ -1086,7 +1146,7 @@ def read_ssd(path: Path, archive: Path | None = None) -> System:
     if system is None:
         raise ConfigurationError("ssd:System is missing", file=file)
     tree = _Tree()
-    _read_system(system, "", (), _Place(path.parent, file, shown), tree)
+    _read_system(system, "", (), _Place(path.parent, file, shown, definitions=(path,)), tree)
     names = [c.name for c in tree.components]
     duplicate = next((c for k, c in enumerate(tree.components) if c.name in names[:k]), None)
     if duplicate is not None:
@@ -1105,7 +1165,9 @@ def read_ssd(path: Path, archive: Path | None = None) -> System:
         archive=archive,
         bindings=tuple(tree.bindings),
         dictionary_files=tuple(tree.dictionary_files),
-        enumerations=_read_enumerations(root.find("ssd:Enumerations", NAMESPACES), file),
+        definition_files=tuple(tree.definition_files),
+        enumerations=_read_enumerations(root.find("ssd:Enumerations", NAMESPACES), file)
+        + tuple(tree.enumerations),
         system_connectors=tuple(
             SystemConnector(_node_name(n), c, tuple(_flattened(tree, [n])))
             for n, c in tree.connectors.items()

@@ -139,6 +139,7 @@ def system_problems(system: System) -> list[Problem]:
         (SSV_SCHEMA, {b.source for b in bindings if b.source is not None}),
         (SSM_SCHEMA, {b.mapping_source for b in bindings if b.mapping_source is not None}),
         (SSB_SCHEMA, set(system.dictionary_files)),
+        (SSD_SCHEMA, set(system.definition_files)),
     ):
         for file in sorted(files):
             problems += schema_problems(file, schema, system.display(file))
