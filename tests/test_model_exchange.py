@@ -209,6 +209,16 @@ def test_an_implementation_the_fmu_does_not_offer_is_refused_by_name(
     assert "ssd:Component 'M'" in str(error.value)
 
 
+@pytest.mark.parametrize(
+    "fmu, implementation, code",
+    [("Dahlquist2", "ModelExchange", 0), ("Dahlquist3", None, 0), ("CToy2", "ModelExchange", 2)],
+)
+def test_validate_agrees_with_run_on_the_implementation(tmp_path, fmus, capsys, fmu, implementation, code):
+    folder = system(tmp_path, fmus, [component("M", fmu, implementation)], [], 1.0)
+    assert main(["validate", str(folder)]) == code
+    assert ("offers only CoSimulation" in capsys.readouterr().out) == (code == 2)
+
+
 def test_implementation_any_and_cosimulation_run_a_cs_fmu_as_before(tmp_path, fmus):
     runs = []
     for implementation in (None, "any", "CoSimulation"):

@@ -193,7 +193,7 @@ SSM = (
 
 
 def test_parameter_mappings_are_validated_by_their_version(tmp_path):
-    """An .ssm is checked against its version's schema (the master refuses mappings when run)."""
+    """An .ssm is checked against its version's schema."""
     from vtol_cosim.ssp.schema import xsd_errors
 
     files = {}
@@ -208,6 +208,42 @@ def test_parameter_mappings_are_validated_by_their_version(tmp_path):
         files[name].write_text(SSM.format(version=version, entry=attributes))
     assert xsd_errors(files["ok2"]) == [] and xsd_errors(files["ok1"]) == []
     (missing,) = xsd_errors(files["bad"])
-    assert missing.endswith("bad.ssm: line 1: MappingEntry: missing required attribute 'target'")
+    assert missing.endswith("bad.ssm: line 1: ssm:MappingEntry: missing required attribute 'target'")
     (v3,) = xsd_errors(files["v3"])
     assert "version '3.0' is not supported (SSP 1.0 or 2.0)" in v3
+
+
+SSM_NS = 'xmlns:ssm="http://ssp-standard.org/SSP1/SystemStructureParameterMapping"'
+
+
+def test_an_ssp_2_parameter_mapping_maps_an_array_value_whole(tmp_path, fmus):
+    """SSP 2.0 defines parameter mappings as SSP 1.0 does: B's binding gives `gain` (four values), its
+    SSP 2.0 mapping applies it as K, element by element: B.y = K_B K_A u as with K given directly."""
+    mapping = (
+        f'<ssd:ParameterMapping><ssm:ParameterMapping {SSM_NS} version="2.0">'
+        '<ssm:MappingEntry source="gain" target="K"/></ssm:ParameterMapping></ssd:ParameterMapping>'
+    )
+    text = ssd(b_values=B_VALUES.replace('name="K"', 'name="gain"')).replace(
+        "</ssd:ParameterValues></ssd:ParameterBinding>",
+        f"</ssd:ParameterValues>{mapping}</ssd:ParameterBinding>",
+    )
+    folder = system(tmp_path, fmus, text)
+    assert main(["validate", str(folder)]) == 0
+    frame = run(folder).result.to_pandas()
+    np.testing.assert_array_equal(frame[["B.y[1]", "B.y[2]"]].to_numpy(), np.tile(K_B @ K_A @ U, (6, 1)))
+
+
+def test_an_array_value_bound_at_the_system_level_reaches_its_component(tmp_path, fmus):
+    """An SSP 2.0 array value bound to the root system by its hierarchical name (B.K) wins over B's
+    own binding (SSP 1.0 §5.2.3: the system level takes precedence): B.y = K_A K_A u."""
+    system_binding = (
+        "<ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>"
+        '<ssv:ParameterSet version="2.0" name="root"><ssv:Parameters>'
+        '<ssv:Parameter name="B.K"><ssv:Float64 value="1 2 3 4"/></ssv:Parameter>'
+        "</ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>"
+    )
+    text = ssd().replace(
+        '<ssd:System name="s2"><ssd:Elements>', f'<ssd:System name="s2">{system_binding}<ssd:Elements>'
+    )
+    frame = run(system(tmp_path, fmus, text)).result.to_pandas()
+    np.testing.assert_array_equal(frame[["B.y[1]", "B.y[2]"]].to_numpy(), np.tile(K_A @ K_A @ U, (6, 1)))

@@ -143,6 +143,10 @@ def _report(run) -> None:
             f"note: {len(unconnected)} inputs not connected, they keep their start values: {names}",
             file=sys.stderr,
         )
+    from vtol_cosim.api import FMU_STEP
+
+    if run.grid.places.get("step", {}).get("element") == FMU_STEP:
+        print(f"note: step {run.grid.step:g} s: {FMU_STEP} (the SSD gives none)", file=sys.stderr)
     report = run.report
     if report.ended:
         print(f"note: {report.ended}", file=sys.stderr)
@@ -209,14 +213,18 @@ def _validate(args: argparse.Namespace) -> int:
     from vtol_cosim.plan.checks import check_system, read_fmu_infos
     from vtol_cosim.plan.fmu_contents import content_problems
     from vtol_cosim.ssp.reader import open_system
-    from vtol_cosim.ssp.schema import xsd_errors
+    from vtol_cosim.ssp.schema import system_problems, xsd_errors
 
     path = resolve_source(args.path)
-    problems = [f"{e} (XSD)" for e in xsd_errors(path)]
-    with open_system(path) as read:
-        system = expand_arrays(read)  # SSP 2.0 arrays as their elements, as a run sees them
-        infos, read_problems = read_fmu_infos(system)
-        found = read_problems + check_system(system, infos) + content_problems(infos, system.display)
+    if path.suffix.lower() in (".ssv", ".ssm"):
+        problems = [f"{e} (XSD)" for e in xsd_errors(path)]
+        found = []
+    else:  # the files `run` checks: the SSD and the .ssv, .ssm and .ssb files it uses
+        with open_system(path) as read:
+            problems = [str(p) for p in system_problems(read)]
+            system = expand_arrays(read)  # SSP 2.0 arrays as their elements, as a run sees them
+            infos, read_problems = read_fmu_infos(system)
+            found = read_problems + check_system(system, infos) + content_problems(infos, system.display)
     problems += [str(p) for p in found]
     errors = sum(1 for p in found if p.severity == "error") + sum(1 for p in problems if p.endswith("(XSD)"))
     for problem in problems:

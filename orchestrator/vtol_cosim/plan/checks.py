@@ -12,19 +12,27 @@ import difflib
 import math
 from dataclasses import dataclass
 
+from fmpy.model_description import ModelVariable
+
 from vtol_cosim.errors import ConfigurationError, Problem, ValidationError
 from vtol_cosim.plan.arrays import with_structural_values  # FMI 3.0 arrays sized by bindings (issue 25)
-from vtol_cosim.plan.model_description import INTEGER_RANGES, FmuInfo, read_fmu_info
+from vtol_cosim.plan.mappings import chained, connection_table, items, refusal
+from vtol_cosim.plan.model_description import INTEGER_RANGES, FmuInfo, chosen_interface, read_fmu_info
 from vtol_cosim.plan.units import IDENTITY, Affine, UnitMismatch, conversion
 from vtol_cosim.ssp.reader import (
     INT32,
+    BoundValue,
     Component,
     Connection,
     Connector,
+    LinearTransformation,
+    MappingTransformation,
     ParameterBinding,
     ParameterValue,
     System,
+    Transformation,
     Unit,
+    Value,
 )
 
 __all__ = ["Override", "Problem", "check_system", "parameter_values", "require_valid"]
@@ -52,6 +60,12 @@ class Override:
     @property
     def name(self) -> str:
         return f"{self.component}.{self.parameter}"
+
+    def variable_of(self, component: str) -> str | None:
+        """The variable of `component` this override names, or None: `Sub.G.k` is k of the nested
+        component `Sub.G` (hierarchical names, SSP 1.0 §5.2.3), `G.k` is k of G."""
+        head = f"{component}."
+        return self.name[len(head) :] if self.name.startswith(head) else None
 
     @property
     def element(self) -> str:
@@ -198,6 +212,170 @@ def _no_such_parameter(component: str, info: FmuInfo, name: str) -> str:
     return f"{component} has no parameter '{name}' ({listed})"
 
 
+def _element_variable(component: Component, binding: ParameterBinding, name: str) -> str | None:
+    """The FMU variable of `component` a bound value's name reaches, or None if it names another."""
+    return binding.variable_of(component.name, name)
+
+
+def _bound_value(
+    binding: ParameterBinding,
+    bound: BoundValue,
+    system: System,
+    info: FmuInfo,
+    variable: ModelVariable,
+    feed: Connection | None = None,
+) -> float | int | bool | str:
+    """A bound value in the FMU variable's type and unit, the mapping's transformation applied.
+
+    A Real with a unit goes to the variable's unit first, then through the entry's linear
+    transformation ("the specified transformation will be done after any unit conversions", SSP 1.0
+    §7.1.1), unless the entry has suppressUnitConversion. A value bound to a system connector
+    (`feed`: the way from it to the variable) goes to that connector's unit, through the
+    transformation, then the way's conversions and transformations. Raises UnitMismatch or ValueError.
+    """
+    parameter, entry = bound.parameter, bound.entry
+    type_name = info.variable_type(variable)
+    transformation = None if entry is None else entry.transformation
+    way = () if feed is None else feed.transformations
+    why = refusal(way, "Enumeration" if parameter.type_name == "Enumeration" else type_name)
+    if why:
+        raise ValueError(f"{why}, on the way from {feed.start if feed else ''}")
+    if parameter.type_name == "Enumeration":
+        return _enumeration_value(chained(way, parameter.value), variable, transformation)
+    if parameter.type_name != type_name:
+        raise ValueError(f"ssv:{parameter.type_name} given for {_a(type_name)} variable")
+    value = parameter.value
+    suppressed = entry is not None and entry.suppress_unit_conversion
+    given = (
+        None
+        if type_name != "Real" or parameter.unit is None
+        else _binding_unit(binding, system, parameter.unit)
+    )
+    if feed is None:
+        target = info.unit_of(variable)
+    else:
+        connector = system.system_connector(feed.start)
+        target = _connector_unit(system, None if connector is None else connector.connector.unit, given)
+    if given is not None and not suppressed:
+        value = _value_conversion(given, target)(float(value))
+    if isinstance(transformation, LinearTransformation):
+        if type_name != "Real":
+            raise ValueError(f"ssc:LinearTransformation on {_a(type_name)} value (Real only)")
+        value = transformation.factor * float(value) + transformation.offset
+    elif transformation is not None:
+        if transformation.type_name != type_name:
+            raise ValueError(f"ssc:{transformation.type_name}MappingTransformation on {_a(type_name)} value")
+        value = transformation(value)
+    if feed is not None and type_name == "Real":
+        value = _path_map(system, IDENTITY, target, feed, info)(float(value))
+    elif feed is not None:
+        value = chained(way, value)
+    if type_name == "Real" and not math.isfinite(float(value)):
+        raise ValueError(f"value is not finite in {variable.unit}")
+    return value
+
+
+def _enumeration_value(name: Value, variable: ModelVariable, transformation: Transformation | None) -> int:
+    """The value of item `name` of an Enumeration variable's type: SSP 1.0 §6.2.5, "the actual numeric
+    value this value is mapped to at run time will depend on the item mapping of the enumeration
+    type of the variables being parameterized". An EnumerationMappingTransformation maps the name
+    first, an IntegerMappingTransformation the value then (§4.5.2.3-4). Raises ValueError."""
+    if variable.type != "Enumeration":
+        raise ValueError(f"ssv:Enumeration given for {_a(variable.type)} variable")
+    if isinstance(transformation, MappingTransformation) and transformation.type_name == "Enumeration":
+        name = transformation(name)
+    numbers = items(variable)
+    if name not in numbers:
+        raise ValueError(
+            f"'{name}' is not an item of the FMU's enumeration ({', '.join(numbers) or 'no items'})"
+        )
+    value = numbers[str(name)]
+    if isinstance(transformation, MappingTransformation) and transformation.type_name == "Integer":
+        value = int(transformation(value))
+    elif transformation is not None and not (
+        isinstance(transformation, MappingTransformation) and transformation.type_name == "Enumeration"
+    ):
+        raise ValueError("a linear or Boolean transformation on an ssv:Enumeration value")
+    return value
+
+
+def _value_conversion(source: Unit | None, target: Unit | None) -> Affine:
+    """The conversion of a bound value in unit `source` to a variable's unit `target`.
+
+    A value in a unit bound to a variable without one: SSP 1.0 gives the value "in the unit"; the
+    FMU variable, without a unit, takes it as it is only when the unit is a plain number (no SI
+    exponents, factor 1, offset 0); otherwise the binding is refused (UnitMismatch)."""
+    if source is not None and target is None:
+        plain = source.exponents == (0,) * 8 and source.factor == 1.0 and source.offset == 0.0
+        defined = source.name in ("1", "") or not plain
+        if not (plain and defined):
+            raise UnitMismatch(
+                f"value in '{source.name}' for a variable without a unit (the value cannot be converted)"
+            )
+        return IDENTITY
+    return _named_conversion(source, target)
+
+
+def _targets(
+    system: System, component: Component, binding: ParameterBinding, bound: BoundValue
+) -> list[tuple[str, Connection | None]]:
+    """The variables of `component` a bound value reaches: by hierarchical name (no way), and through
+    the system connector it names (the way from there)."""
+    direct = _element_variable(component, binding, bound.name)
+    targets: list[tuple[str, Connection | None]] = [] if direct is None else [(direct, None)]
+    connector = system.system_connector(binding.scope + bound.name)
+    if connector is not None:
+        targets += [(f.end_connector, f) for f in connector.feeds if f.end_element == component.name]
+    return targets
+
+
+def _target_value(
+    component: Component,
+    info: FmuInfo,
+    system: System,
+    binding: ParameterBinding,
+    bound: BoundValue,
+    name: str,
+    feed: Connection | None,
+    problems: list[Problem],
+) -> float | int | bool | str | None:
+    """The value a bound value gives variable `name` of the component, or None (a problem appended)."""
+    parameter = bound.parameter
+    place = {
+        "file": system.display(binding.place),
+        "element": parameter_element(parameter),
+        "variable": f"{component.name}.{name}",
+    }
+    if bound.entry is not None:
+        place["element"] += f" mapped to '{bound.name}' (line {bound.entry.line})"
+    if feed is not None:
+        place["element"] += f" through {feed.start}"
+    variable = info.variables.get(name)
+    if variable is None:
+        problems.append(
+            Problem(
+                f"{component.name} has no such variable '{name}': the value is ignored",
+                severity="warning",
+                **place,
+            )
+        )
+        return None
+    refused = _not_bindable(component, info, name)
+    if refused:
+        problems.append(Problem(refused, **place))
+        return None
+    try:
+        value = _bound_value(binding, bound, system, info, variable, feed)
+    except (UnitMismatch, ValueError) as error:
+        problems.append(Problem(str(error), **place))
+        return None
+    out_of_range = check_range(info, name, value)
+    if out_of_range:
+        problems.append(Problem(out_of_range, **place))
+        return None
+    return value
+
+
 def parameter_values(
     component: Component,
     info: FmuInfo,
@@ -205,87 +383,51 @@ def parameter_values(
     overrides: tuple[Override, ...],
     problems: list[Problem],
 ) -> dict[str, float | int | bool | str]:
-    """The values to set on one component: its bindings in order, then the overrides.
+    """The values to set on one component: its bindings in order (its own, then those of the systems
+    around it: a later one wins), then the overrides. A value reaching a variable through a
+    connection from a bound system connector beats one bound to the variable by its name, whatever
+    their order: the connection carries the data (SSP 1.0 §5.3.2), as in OMSimulator, whose
+    initialisation propagates parameter connections after the start values.
 
     Values are converted to the FMU's types and units and checked against its min/max; problems
-    are appended for anything that does not fit. A binding's name that matches no variable is
-    ignored, as SSP 1.0 says, with a warning (a set may serve several components; a typo stays
-    visible); an override (`--set`) must name a parameter. Variables given nowhere keep the FMU's
-    own start values (not set, not copied here).
+    are appended for anything that does not fit. A binding's name that reaches the component but
+    matches no variable is ignored, as SSP 1.0 says ("Otherwise that parameter value is ignored"),
+    with a warning (a typo stays visible); an override (`--set`) must name a parameter. Variables
+    given nowhere keep the FMU's own start values (not set, not copied here).
     """
-    values: dict[str, float | int | bool | str] = {}
+    direct: dict[str, float | int | bool | str] = {}
+    fed: dict[str, float | int | bool | str] = {}  # through a connected system connector
     for binding in component.parameter_bindings:
-        for parameter in binding.values:
-            name = parameter.name
-            if binding.prefix:
-                if not name.startswith(binding.prefix):
-                    continue
-                name = name[len(binding.prefix) :]
-            place = {
-                "file": system.display(binding.place),
-                "element": parameter_element(parameter),
-                "variable": f"{component.name}.{name}",
-            }
-            variable = info.variables.get(name)
-            if variable is None:
-                problems.append(
-                    Problem(
-                        f"{component.name} has no such variable '{name}': the value is ignored",
-                        severity="warning",
-                        **place,
-                    )
-                )
-                continue
-            refused = _not_bindable(component, info, name)
-            if refused:
-                problems.append(Problem(refused, **place))
-                continue
-            type_name = info.variable_type(variable)
-            if parameter.type_name != type_name:
-                problems.append(
-                    Problem(f"ssv:{parameter.type_name} given for {_a(type_name)} variable", **place)
-                )
-                continue
-            value = parameter.value
-            if type_name == "Real" and parameter.unit is not None:
-                try:
-                    value = _named_conversion(
-                        _binding_unit(binding, system, parameter.unit), info.unit_of(variable)
-                    )(value)
-                except UnitMismatch as error:
-                    problems.append(Problem(str(error), **place))
-                    continue
-                if not math.isfinite(value):
-                    problems.append(Problem(f"value is not finite in {variable.unit}", **place))
-                    continue
-            out_of_range = check_range(info, name, value)
-            if out_of_range:
-                problems.append(Problem(out_of_range, **place))
-                continue
-            values[name] = value
+        for bound in binding.applied():
+            for name, feed in _targets(system, component, binding, bound):
+                value = _target_value(component, info, system, binding, bound, name, feed, problems)
+                if value is not None:
+                    (direct if feed is None else fed)[name] = value
+    values = {**direct, **fed}  # a connection is the data flow (SSP 1.0 §5.3.2): it wins
     for override in overrides:
-        if override.component != component.name:
+        parameter = override.variable_of(component.name)
+        if parameter is None:
             continue
         place = {"element": override.element, "variable": override.name}
-        if override.parameter not in info.variables:
-            problems.append(Problem(_no_such_parameter(component.name, info, override.parameter), **place))
+        if parameter not in info.variables:
+            problems.append(Problem(_no_such_parameter(component.name, info, parameter), **place))
             continue
-        refused = _not_a_parameter(component, info, override.parameter)
+        refused = _not_a_parameter(component, info, parameter)
         if refused:
             problems.append(Problem(refused, **place))
             continue
-        variable = info.variables[override.parameter]
+        variable = info.variables[parameter]
         type_name = info.variable_type(variable)
         try:
             value = coerce(override.value, type_name)
         except ValueError as error:
             problems.append(Problem(f"bad value for {_a(type_name)} parameter: {error}", **place))
             continue
-        out_of_range = check_range(info, override.parameter, value)
+        out_of_range = check_range(info, parameter, value)
         if out_of_range:
             problems.append(Problem(out_of_range, **place))
             continue
-        values[override.parameter] = value
+        values[parameter] = value
     return values
 
 
@@ -301,36 +443,57 @@ def start_value(info: FmuInfo, name: str) -> float | int | bool | str | None:
 
 
 def connection_map(system: System, connection: Connection, infos: dict[str, FmuInfo]) -> Affine:
-    """The affine map from the start FMU variable to the end FMU variable, units and transformation included.
+    """The affine map from the start FMU variable to the end FMU variable, units and transformations included.
 
-    FMU output unit -> start connector unit -> (linear transformation, or unit conversion unless
-    suppressed) -> end connector unit -> FMU input unit. Raises UnitMismatch.
+    FMU output unit -> start connector unit -> for each connection on the way (one, or one per
+    system connector passed, `Connection.via`): the unit conversion to the connector it enters
+    unless suppressed, then its linear transformation -> end connector unit -> FMU input unit.
+    SSP 1.0 §5.3.2: "otherwise the linear transformation is performed in addition to any unit
+    conversions", after them (§4.5.2.1: "the value of source is already converted to the target
+    unit"). Raises UnitMismatch.
     """
     start_info, end_info = infos[connection.start_element], infos[connection.end_element]
     start_var = start_info.variables[connection.start_connector]
-    end_var = end_info.variables[connection.end_connector]
     if start_info.variable_type(start_var) != "Real":
         return IDENTITY
-    start_fmu, end_fmu = start_info.unit_of(start_var), end_info.unit_of(end_var)
+    start_fmu = start_info.unit_of(start_var)
     start_connector = system.component(connection.start_element).connector(connection.start_connector)
+    start_unit = _connector_unit(system, None if start_connector is None else start_connector.unit, start_fmu)
+    return _path_map(system, _named_conversion(start_fmu, start_unit), start_unit, connection, end_info)
+
+
+def _connector_unit(system: System, unit: str | None, fallback: Unit | None) -> Unit | None:
+    """A connector's unit by name (the SSD's definition), or `fallback` when it gives none."""
+    if unit is None:
+        return fallback
+    if fallback is not None and unit == fallback.name:
+        return fallback
+    return system.unit(unit) or Unit(unit)
+
+
+def _path_map(
+    system: System, chain: Affine, start_unit: Unit | None, connection: Connection, end_info: FmuInfo
+) -> Affine:
+    """`chain` followed by the way of `connection` from a value in `start_unit` (its start
+    connector's) to its end FMU variable: per connection on the way, the unit conversion unless
+    suppressed, then the linear transformation; then the end connector's unit to the FMU's."""
+    end_var = end_info.variables[connection.end_connector]
+    end_fmu = end_info.unit_of(end_var)
     end_connector = system.component(connection.end_element).connector(connection.end_connector)
-
-    def connector_unit(connector, fallback: Unit | None) -> Unit | None:
-        if connector is None or connector.unit is None:
-            return fallback
-        if fallback is not None and connector.unit == fallback.name:
-            return fallback
-        return system.unit(connector.unit) or Unit(connector.unit)
-
-    start_unit = connector_unit(start_connector, start_fmu)
-    end_unit = connector_unit(end_connector, end_fmu)
-    if connection.transformation is not None:
-        middle = Affine(connection.transformation.factor, connection.transformation.offset)
-    elif connection.suppress_unit_conversion:
-        middle = IDENTITY
-    else:
-        middle = _named_conversion(start_unit, end_unit)
-    return _named_conversion(start_fmu, start_unit).then(middle).then(_named_conversion(end_unit, end_fmu))
+    end_unit = _connector_unit(system, None if end_connector is None else end_connector.unit, end_fmu)
+    hops = [(connection.transformation, connection.suppress_unit_conversion)]
+    units = [start_unit]
+    for passage in connection.via:
+        units.append(_connector_unit(system, passage.unit, units[-1]))
+        hops.append((passage.transformation, passage.suppress_unit_conversion))
+    units.append(end_unit)
+    for (transformation, suppressed), (before, after) in zip(hops, zip(units, units[1:])):
+        middle = IDENTITY if suppressed else _named_conversion(before, after)
+        if isinstance(transformation, LinearTransformation):  # a mapping is refused on a Real
+            linear = Affine(transformation.factor, transformation.offset)
+            middle = linear if middle == IDENTITY else middle.then(linear)
+        chain = chain.then(middle)
+    return chain.then(_named_conversion(end_unit, end_fmu))
 
 
 def _named_conversion(source: Unit | None, target: Unit | None) -> Affine:
@@ -373,10 +536,21 @@ def _check_connectors(system: System, component: Component, info: FmuInfo, probl
             problems.append(
                 Problem(f"kind '{connector.kind}' but the FMU variable is {_a(variable.causality)}", **place)
             )
-        if info.variable_type(variable) != connector.type_name:
+        fmu_type = info.variable_type(variable)
+        if variable.type == "Enumeration" and connector.type_name == "Enumeration":
+            fmu_type = (
+                "Enumeration"  # an Enumeration variable takes ssc:Enumeration, or ssc:Integer as before
+            )
+        if connector.type_name is not None and fmu_type != connector.type_name:
+            problems.append(
+                Problem(f"type ssc:{connector.type_name} but the FMU variable is {fmu_type}", **place)
+            )
+        elif connector.enumeration is not None and not any(
+            e.name == connector.enumeration for e in system.enumerations
+        ):
             problems.append(
                 Problem(
-                    f"type ssc:{connector.type_name} but the FMU variable is {info.variable_type(variable)}",
+                    f"ssc:Enumeration '{connector.enumeration}' is not one of the SSD's ssd:Enumerations",
                     **place,
                 )
             )
@@ -424,10 +598,16 @@ def _check_connection_end(
         )
         return False
     if variable.causality != causality:
+        parameters = {"start": "from an FMU's calculatedParameter", "end": "into an FMU's parameter"}
+        unsupported = {"start": "calculatedParameter", "end": "parameter"}[end] == variable.causality
+        why = (  # SSP 1.0 §5.3.2.1 allows these (values settled in the initialisation): not done
+            f"a connection {parameters[end]} is not supported"
+            if unsupported
+            else f"the {end} of a connection must be {_a(causality)}"
+        )
         problems.append(
             Problem(
-                f"{variable_name} is {_a(variable.causality)}: "
-                f"the {end} of a connection must be {_a(causality)}",
+                f"{variable_name} is {_a(variable.causality)}: {why}",
                 file,
                 element,
                 variable_name,
@@ -454,13 +634,10 @@ def _check_connections(system: System, infos: dict[str, FmuInfo], problems: list
         if start_type != end_type:
             problems.append(Problem(f"type mismatch: {start_type} into {end_type}", file, element))
             continue
-        if start_type == "String":
-            problems.append(Problem("String connections are not supported", file, element))
-            continue
-        if connection.transformation is not None and start_type != "Real":
-            problems.append(
-                Problem(f"ssc:LinearTransformation on a {start_type} connection (Real only)", file, element)
-            )
+        try:
+            connection_table(connection, start_info, end_info)
+        except ValueError as error:
+            problems.append(Problem(str(error), file, element))
             continue
         if connection.end in sources:
             problems.append(
@@ -492,6 +669,80 @@ def _check_connections(system: System, infos: dict[str, FmuInfo], problems: list
                 )
 
 
+def _check_binding_names(system: System, problems: list[Problem]) -> None:
+    """What a binding names beyond the components' variables (those are checked per component).
+
+    A system's value that reaches no component is ignored (SSP 1.0 §5.2.3: "Otherwise that
+    parameter value is ignored"), with a warning, and so is one for a system connector that feeds no
+    FMU; one for a system's output or calculatedParameter connector is refused (the value would have
+    to flow against the connections).
+    A mapping entry whose source the set does not hold maps nothing: a warning too.
+    """
+    for binding in system.bindings_everywhere:
+        names = {binding.prefix + v.name for v in binding.values}
+        for entry in binding.mapping or ():
+            if entry.source not in names:
+                problems.append(
+                    Problem(
+                        f"source '{entry.source}' is not in the parameter set: the entry maps nothing",
+                        system.display(binding.mapping_source or binding.place),
+                        f"ssm:MappingEntry (line {entry.line})",
+                        severity="warning",
+                    )
+                )
+    for binding in system.bindings:
+        file = system.display(binding.place)
+        for bound in binding.applied():
+            full = binding.scope + bound.name
+            place = (file, parameter_element(bound.parameter), full)
+            connector = system.system_connector(full)
+            if connector is not None and connector.connector.kind in ("output", "calculatedParameter"):
+                problems.append(
+                    Problem(
+                        f"names a system's {connector.connector.kind} connector: only inputs and parameters "
+                        "of systems take values",
+                        *place,
+                    )
+                )
+            elif connector is not None and not connector.feeds:
+                problems.append(
+                    Problem(
+                        "the system connector feeds no FMU: the value is ignored", *place, severity="warning"
+                    )
+                )
+            elif connector is None and not any(full.startswith(f"{c.name}.") for c in system.components):
+                problems.append(
+                    Problem("reaches no component: the value is ignored", *place, severity="warning")
+                )
+
+
+def _check_declared_twice(
+    system: System,
+    component: Component,
+    info: FmuInfo,
+    overrides: tuple[Override, ...],
+    problems: list[Problem],
+) -> None:
+    """An FMI 1.0 variable declared twice (`FmuInfo.twice`) is refused where the system uses it."""
+    if not info.twice:
+        return
+    used = {c.name for c in component.connectors} | set(component.event_parameters)
+    overridden = (o.variable_of(component.name) for o in overrides)
+    used |= {name for name in overridden if name is not None}
+    for binding in component.parameter_bindings:
+        reached = (_element_variable(component, binding, b.name) for b in binding.applied())
+        used |= {name for name in reached if name is not None}
+    for name in sorted(used & set(info.twice)):
+        problems.append(
+            Problem(
+                f"{info.path.name} declares the variable '{name}' twice: it cannot be used",
+                system.display(system.ssd_path),
+                component_element(component),
+                f"{component.name}.{name}",
+            )
+        )
+
+
 def check_system(
     system: System, infos: dict[str, FmuInfo], overrides: tuple[Override, ...] = ()
 ) -> list[Problem]:
@@ -502,7 +753,12 @@ def check_system(
         info = infos.get(component.name)
         if info is None:
             continue
+        try:  # the interface `implementation` asks for (as make_plan chooses it)
+            chosen_interface(component, info, file)
+        except ConfigurationError as error:
+            problems.append(Problem(error.detail, error.file, error.element, error.variable))
         _check_connectors(system, component, info, problems)
+        _check_declared_twice(system, component, info, overrides, problems)
         values = parameter_values(component, info, system, overrides, problems)
         for name in component.event_parameters:
             variable = info.variables.get(name)
@@ -517,13 +773,14 @@ def check_system(
                 problems.append(Problem("event-time parameter has no value", *place))
     names = {c.name for c in system.components}
     for override in overrides:
-        if override.component not in names:
+        if not any(override.variable_of(name) is not None for name in names):
             problems.append(
                 Problem(
                     f"unknown component '{override.component}' (components: {', '.join(sorted(names))})",
                     element=override.element,
                 )
             )
+    _check_binding_names(system, problems)
     _check_connections(system, infos, problems)
     experiment = system.default_experiment
     if experiment.stop_time is not None and experiment.stop_time <= experiment.start_time:

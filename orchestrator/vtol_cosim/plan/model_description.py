@@ -22,6 +22,7 @@ from __future__ import annotations
 import copy
 import math
 import re
+from collections import Counter
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
@@ -59,7 +60,11 @@ INTEGER_RANGES = {  # FMI 3.0's integer types: (min, max)
 
 @dataclass(frozen=True)
 class FmuInfo:
-    """An FMU's description: variables by name and units by name."""
+    """An FMU's description: variables by name and units by name.
+
+    An FMI 1.0 FMU may declare an internal variable twice (some exporters do; Ecos runs them): such a
+    name is left out of `variables` and listed in `twice`, and the checks refuse it where it is used.
+    """
 
     path: Path
     description: ModelDescription
@@ -67,13 +72,14 @@ class FmuInfo:
     units: dict[str, Unit]
     elements: dict[str, tuple[str, int]] = field(default_factory=dict)  # name -> (array, flat index)
     entries: frozenset[str] = frozenset()  # the FMU archive's entries
+    twice: tuple[str, ...] = ()  # FMI 1.0 internal variables declared twice: unusable, left out
 
     def with_structure(self, sizes: dict[str, int]) -> FmuInfo:
         """This description with structural parameters bound (`sizes`: name -> value): the arrays
         they size have that many elements (FMI 3.0 sets them in configuration mode: Slave)."""
         if not sizes:
             return self
-        variables, elements = _signals(self.description, sizes, self.path)
+        variables, elements = _signals(self.description, sizes, self.path, self.twice)
         return replace(self, variables=variables, elements=elements)
 
     def element_of(self, name: str) -> tuple[ModelVariable, int] | None:
@@ -126,7 +132,7 @@ class FmuInfo:
     def unit_of(self, variable: ModelVariable) -> Unit | None:
         """The variable's unit: its own, else its declared type's (FMI 2.0 and 3.0 allow either)."""
         name = variable.unit or getattr(variable.declaredType, "unit", None)
-        if name is None:
+        if not name:  # unit="": none
             return None
         return self.units.get(name, Unit(name))
 
@@ -311,11 +317,14 @@ def _read_fmu_info(path: Path) -> FmuInfo:
         description = read_model_description(str(path), validate=False)
     except Exception as error:  # noqa: BLE001 - fmpy raises plain Exceptions for malformed descriptions
         raise ConfigurationError(f"modelDescription.xml: {error}", file=path) from None
-    names = [v.name for v in description.modelVariables]
-    duplicate = next((n for n in names if names.count(n) > 1), None)
-    if duplicate is not None:
+    counts = Counter(v.name for v in description.modelVariables)
+    twice = {n for n, count in counts.items() if count > 1}
+    tolerated = fmi_version(description.fmiVersion) == "1.0" and all(
+        v.causality in ("internal", "local") for v in description.modelVariables if v.name in twice
+    )
+    if twice and not tolerated:
         raise ConfigurationError(
-            f"two variables are called {duplicate!r}", file=f"{path}!modelDescription.xml"
+            f"two variables are called {min(twice)!r}", file=f"{path}!modelDescription.xml"
         )
     units = {}
     for unit in description.unitDefinitions:
@@ -330,20 +339,24 @@ def _read_fmu_info(path: Path) -> FmuInfo:
                 float(base.offset),
             )
         )
-    variables, elements = _signals(description, {}, path)
-    return FmuInfo(path, description, variables, units, elements, entries)
+    left_out = tuple(sorted(twice))
+    variables, elements = _signals(description, {}, path, left_out)
+    return FmuInfo(path, description, variables, units, elements, entries, left_out)
 
 
 def _signals(
-    description: ModelDescription, sizes: dict[str, int], path: Path
+    description: ModelDescription, sizes: dict[str, int], path: Path, left_out: tuple[str, ...] = ()
 ) -> tuple[dict[str, ModelVariable], dict[str, tuple[str, int]]]:
-    """The variables by name, each array followed by its elements, and the elements' (array, index);
-    an array sized by a structural parameter named in `sizes` takes that size, not the start value."""
+    """The variables by name (but those `left_out`), each array followed by its elements, and the
+    elements' (array, index); an array sized by a structural parameter named in `sizes` takes that
+    size, not the start value."""
     names = {v.name for v in description.modelVariables}
     by_reference = {v.valueReference: v for v in description.modelVariables}
     variables: dict[str, ModelVariable] = {}
     elements: dict[str, tuple[str, int]] = {}
     for variable in description.modelVariables:
+        if variable.name in left_out:
+            continue
         if variable.dimensions and sizes:
             variable = copy.copy(variable)
             variable.shape = tuple(

@@ -1,8 +1,9 @@
 """A validated system resolved once into what the loop needs: flat indices, maps and values.
 
 Every output of every component gets a slot in one flat output buffer per type (Real, Integer,
-Boolean), every input a slot in one input buffer; a connection becomes (source slot, target slot,
-factor, offset). Nothing in the co-simulation loop looks a name up or works out a unit.
+Boolean; String for the connected ones), every input a slot in one input buffer; a connection
+becomes (source slot, target slot, factor, offset). Nothing in the co-simulation loop looks a
+name up or works out a unit.
 """
 
 from __future__ import annotations
@@ -21,17 +22,20 @@ from vtol_cosim.plan.checks import (
     require_valid,
     start_value,
 )
+from vtol_cosim.plan.mappings import Table, connection_table
 from vtol_cosim.plan.model_description import FmuInfo, check_tolerance, chosen_interface
 from vtol_cosim.ssp.reader import System
 
-SIGNAL_TYPES = ("Real", "Integer", "Boolean")
+SIGNAL_TYPES = ("Real", "Integer", "Boolean")  # recorded, and held in (shareable) numeric buffers
+ROUTED_TYPES = (*SIGNAL_TYPES, "String")  # routed: a String output only when it is connected
 
 
 @dataclass(frozen=True)
 class ComponentPlan:
     """One component: its FMU, the parameter values to set, its outputs and its connected inputs by type.
 
-    Unconnected inputs are never set, so they keep the FMU's start values.
+    Unconnected inputs are never set, so they keep the FMU's start values. String outputs are
+    listed only where connected (they are routed, never recorded).
     """
 
     name: str
@@ -48,12 +52,16 @@ class ComponentPlan:
 
 @dataclass(frozen=True)
 class Routes:
-    """Connections of one signal type into one component, as index arrays into the flat buffers."""
+    """Connections of one signal type into one component, as index arrays into the flat buffers.
+
+    `tables`: (target slot, table) of the Boolean, Integer and Enumeration connections whose values
+    go through a mapping transformation (`plan.mappings`) after they are copied."""
 
     source: np.ndarray
     target: np.ndarray
     factor: np.ndarray
     offset: np.ndarray
+    tables: tuple[tuple[int, Table], ...] = ()
 
     @property
     def is_copy(self) -> bool:
@@ -105,6 +113,7 @@ def make_plan(system: System, overrides: tuple[Override, ...] = (), tolerance: f
     infos, warnings = require_valid(system, overrides)
     check_tolerance(tolerance)
     connected = {(c.end_element, c.end_connector) for c in system.connections}
+    feeding = {(c.start_element, c.start_connector) for c in system.connections}
     components = []
     for component in system.components:
         info = infos[component.name]
@@ -115,34 +124,42 @@ def make_plan(system: System, overrides: tuple[Override, ...] = (), tolerance: f
                 component.name,
                 info,
                 tuple(values.items()),
-                {t: tuple(v.name for v in info.by_causality("output", t)) for t in SIGNAL_TYPES},
+                {
+                    t: tuple(
+                        v.name
+                        for v in info.by_causality("output", t)
+                        if t != "String" or (component.name, v.name) in feeding
+                    )
+                    for t in ROUTED_TYPES
+                },
                 {
                     t: tuple(
                         v.name for v in info.by_causality("input", t) if (component.name, v.name) in connected
                     )
-                    for t in SIGNAL_TYPES
+                    for t in ROUTED_TYPES
                 },
                 interface := chosen_interface(component, info, system.display(system.ssd_path)),
                 tolerance if interface == "ModelExchange" else None,
             )
         )
-    output_offsets = {t: _offsets([len(c.outputs[t]) for c in components]) for t in SIGNAL_TYPES}
-    input_offsets = {t: _offsets([len(c.inputs[t]) for c in components]) for t in SIGNAL_TYPES}
+    output_offsets = {t: _offsets([len(c.outputs[t]) for c in components]) for t in ROUTED_TYPES}
+    input_offsets = {t: _offsets([len(c.inputs[t]) for c in components]) for t in ROUTED_TYPES}
     slot_out = {
         (c.name, n): (t, output_offsets[t][k] + i)
         for k, c in enumerate(components)
-        for t in SIGNAL_TYPES
+        for t in ROUTED_TYPES
         for i, n in enumerate(c.outputs[t])
     }
     slot_in = {
         (c.name, n): (t, input_offsets[t][k] + i)
         for k, c in enumerate(components)
-        for t in SIGNAL_TYPES
+        for t in ROUTED_TYPES
         for i, n in enumerate(c.inputs[t])
     }
     routes = []
     for component in components:
-        per_type: dict[str, list[tuple[int, int, float, float]]] = {t: [] for t in SIGNAL_TYPES}
+        per_type: dict[str, list[tuple[int, int, float, float]]] = {t: [] for t in ROUTED_TYPES}
+        tables: dict[str, list[tuple[int, Table]]] = {t: [] for t in ROUTED_TYPES}
         for connection in system.connections:
             if connection.end_element != component.name:
                 continue
@@ -150,6 +167,9 @@ def make_plan(system: System, overrides: tuple[Override, ...] = (), tolerance: f
             _, target = slot_in[(connection.end_element, connection.end_connector)]
             affine = connection_map(system, connection, infos)
             per_type[type_name].append((source, target, affine.factor, affine.offset))
+            table = connection_table(connection, infos[connection.start_element], infos[component.name])
+            if table is not None:
+                tables[type_name].append((target, table))
         routes.append(
             {
                 t: Routes(
@@ -157,6 +177,7 @@ def make_plan(system: System, overrides: tuple[Override, ...] = (), tolerance: f
                     np.array([r[1] for r in rs], dtype=np.intp),
                     np.array([r[2] for r in rs], dtype=float),
                     np.array([r[3] for r in rs], dtype=float),
+                    tuple(tables[t]),
                 )
                 for t, rs in per_type.items()
             }

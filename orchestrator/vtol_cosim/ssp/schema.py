@@ -45,6 +45,7 @@ FMI_SCHEMAS = {
 SSD_SCHEMA = "SystemStructureDescription11.xsd"
 SSV_SCHEMA = "SystemStructureParameterValues.xsd"
 SSM_SCHEMA = "SystemStructureParameterMapping.xsd"
+SSB_SCHEMA = "SystemStructureSignalDictionary.xsd"
 
 
 @cache
@@ -118,7 +119,7 @@ def ssv_errors(path: Path) -> list[str]:
 
 
 def ssm_errors(path: Path) -> list[str]:
-    """A parameter mapping (.ssm): checked against its schema, though the master refuses mappings."""
+    """A parameter mapping (.ssm) against the schema of its version."""
     return schema_errors(path, SSM_SCHEMA)
 
 
@@ -156,11 +157,18 @@ def xsd_errors(path: Path) -> list[str]:
 
 
 def system_problems(system: System) -> list[Problem]:
-    """XSD violations of a read system: its SSD and every .ssv file its bindings use."""
+    """XSD violations of a read system: its SSD, every .ssv and .ssm file its bindings use and every
+    .ssb file its signal dictionaries are (only those: `validate` and `run` check the same files)."""
     problems = schema_problems(system.ssd_path, SSD_SCHEMA, system.display(system.ssd_path))
-    files = {b.source for c in system.components for b in c.parameter_bindings if b.source is not None}
-    for ssv in sorted(files):
-        problems += schema_problems(ssv, SSV_SCHEMA, system.display(ssv))
+    bindings = system.bindings_everywhere
+    for schema, files in (
+        (SSV_SCHEMA, {b.source for b in bindings if b.source is not None}),
+        (SSM_SCHEMA, {b.mapping_source for b in bindings if b.mapping_source is not None}),
+        (SSB_SCHEMA, set(system.dictionary_files)),
+        (SSD_SCHEMA, set(system.definition_files)),
+    ):
+        for file in sorted(files):
+            problems += schema_problems(file, schema, system.display(file))
     return problems
 
 

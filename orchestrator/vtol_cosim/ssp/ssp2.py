@@ -5,12 +5,12 @@ parameter values (`ssv:`), the FMI 3.0 types: Float64 and Float32 (read as the m
 Int8 ... UInt64 (Integer), besides Real, Integer, Boolean, String and Enumeration; a connector may be
 an array (`ssc:Dimension` children, each with a fixed `size`, a `sizeConnector` or neither: then
 the FMU's variable gives it), and a parameter value may hold an array's values (a list in `value`,
-row-major as FMI serialises arrays; String values as `ssv:Value` children); an SSP 2.0 connector
-may give no type at all (its FMU variable's is taken). The elements of an
-array are expanded against the FMU in plan/arrays.py. `ssc:Binary` and `ssc:Clock` connectors,
-`ssv:Binary` and `ssv:Enumeration` values (item names) and clocks (`ssd:Clock`) are refused, naming
-the construct; an `ssc:Enumeration` connector is an Integer. The reader calls this module only for
-what its SSP 1.0 code does not read, so what it read before reads exactly as before.
+row-major as FMI serialises arrays; String and Enumeration values as `ssv:Value` children). The
+elements of an array are expanded against the FMU in plan/arrays.py. `ssc:Binary` and `ssc:Clock`
+connectors, `ssv:Binary` values and clocks (`ssd:Clock`) are refused, naming the construct. The
+reader calls this module only for what its SSP 1.0 code does not read (scalar Real, Integer,
+Boolean, String and Enumeration connectors and values, and connectors without a type, are its
+own), so what it read before reads exactly as before.
 """
 
 from __future__ import annotations
@@ -33,17 +33,13 @@ SIGNAL_TYPE = {  # an SSP 2.0 type element -> the master's signal type
     "Float32": "Real",
     "Integer": "Integer",
     **{name: "Integer" for name in INTEGERS},
-    "Enumeration": "Integer",
+    "Enumeration": "Enumeration",
     "Boolean": "Boolean",
     "String": "String",
 }
 REFUSED = {
     "Binary": "binary data is not supported (FMI 3.0 Binary variables are not connected or bound)",
     "Clock": "clocks are not supported (FMI 3.0 clocked partitions are not run)",
-}
-VALUE_REFUSED = {
-    **REFUSED,
-    "Enumeration": "enumeration values (item names) are not supported: give the Integer",
 }
 _DOUBLE = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?")
 _INTEGER = re.compile(r"[+-]?\d+")
@@ -68,10 +64,11 @@ def _typed(element: etree._Element, namespace: str) -> etree._Element | None:
 
 def connector_type(
     connector: etree._Element, file: Path
-) -> tuple[str, str | None, tuple[int | None, ...]] | None:
-    """(signal type, unit, dimensions) of a connector SSP 1.0 cannot describe (an FMI 3.0 type, an
-    array, or in SSP 2.0 no type: "", the FMU variable's); None for an SSP 1.0 scalar connector.
-    A dimension is its `size`, or None when a `sizeConnector` or the FMU gives it."""
+) -> tuple[str | None, str | None, tuple[int | None, ...], str | None] | None:
+    """(signal type, unit, dimensions, ssc:Enumeration name) of a connector SSP 1.0 cannot describe
+    (an FMI 3.0 type, or an array; an array without a type has None, the FMU variable's); None for
+    an SSP 1.0 scalar connector. A dimension is its `size`, or None when a `sizeConnector` or the
+    FMU gives it."""
     if connector.find(f"{{{SSD}}}Clock") is not None:
         raise ConfigurationError(f"ssd:Clock: {REFUSED['Clock']}", file=file, element=_label(connector))
     dimensions = tuple(
@@ -80,16 +77,15 @@ def connector_type(
     )
     typed = _typed(connector, SSC)
     if typed is None:
-        if connector.getroottree().getroot().get("version") == "2.0":
-            return "", None, dimensions  # SSP 2.0: the type is the FMU variable's (plan/arrays.py)
-        return None
+        return (None, None, dimensions, None) if dimensions else None  # the FMU variable's type
     kind = etree.QName(typed).localname
     if kind in REFUSED:
         raise ConfigurationError(f"ssc:{kind}: {REFUSED[kind]}", file=file, element=_label(connector))
-    if kind in ("Real", "Integer", "Boolean", "String") and not dimensions:
+    if kind in ("Real", "Integer", "Boolean", "String", "Enumeration") and not dimensions:
         return None
-    unit = typed.get("unit") if SIGNAL_TYPE[kind] == "Real" else None
-    return SIGNAL_TYPE[kind], unit, dimensions
+    unit = (typed.get("unit") or None) if SIGNAL_TYPE[kind] == "Real" else None  # unit="": none
+    enumeration = typed.get("name") if kind == "Enumeration" else None
+    return SIGNAL_TYPE[kind], unit, dimensions, enumeration
 
 
 def _number(text: str, kind: str, typed: etree._Element, file: Path) -> Value:
@@ -118,20 +114,21 @@ def parameter_value(
     if typed is None:
         return None
     kind = etree.QName(typed).localname
-    if kind in VALUE_REFUSED:
-        raise ConfigurationError(f"ssv:{kind}: {VALUE_REFUSED[kind]}", file=file, element=_label(parameter))
+    if kind in REFUSED:
+        raise ConfigurationError(f"ssv:{kind}: {REFUSED[kind]}", file=file, element=_label(parameter))
+    texts = kind in ("String", "Enumeration")  # an item name is one text, like a String
     items = [v.get("value", "") for v in typed.findall(f"{{{SSV}}}Value")]
     if not items:
         text = typed.get("value")
         if text is None:
             return None  # the reader says what is missing
-        items = [text] if kind == "String" else text.split()
+        items = [text] if texts else text.split()
     if (
-        kind in ("Real", "Integer", "Boolean", "String")
+        kind in ("Real", "Integer", "Boolean", "String", "Enumeration")
         and len(items) == 1
         and typed.get("value") is not None
     ):
         return None
-    unit = typed.get("unit") if SIGNAL_TYPE[kind] == "Real" else None
-    values = tuple(item if kind == "String" else _number(item.strip(), kind, typed, file) for item in items)
+    unit = (typed.get("unit") or None) if SIGNAL_TYPE[kind] == "Real" else None
+    values = tuple(item if texts else _number(item.strip(), kind, typed, file) for item in items)
     return SIGNAL_TYPE[kind], values, unit
