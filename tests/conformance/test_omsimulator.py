@@ -8,7 +8,11 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
+import pytest
+from pythonfmu.builder import FmuBuilder
+
 from .ssp10 import bindings, component, connection, exit_codes, final, parameters, system, write
+from .toy_blocks import BLOCKS, source
 
 DATA = Path(__file__).resolve().parent / "data" / "omsimulator"
 BINDING = bindings(
@@ -32,4 +36,31 @@ def test_linear_transformation3_as_omsimulator_gives_it(tmp_path, toy_fmu_dir):
     assert parameters(folder) == {"Gain1.k": 13.0, "Gain1.u": 14.0}
     assert final(folder, "Gain1.y") == 182.0  # OMSimulator: "default.Gain1.y: 182.0"
     assert final(folder, "Add1.y") == 182.0 + 1.0  # OMSimulator: "default.Add1.u1: 182.0"
+    assert exit_codes(folder, tmp_path / "out") == (0, 0)
+
+
+@pytest.fixture(scope="module")
+def blocks(tmp_path_factory) -> Path:
+    """AddP.fmu, AddI.fmu, P.fmu: the twins of OMSimulator's addP, addI and P (toy_blocks.py)."""
+    folder = tmp_path_factory.mktemp("blocks")
+    for name in BLOCKS:
+        script = folder / f"{name}.py"
+        script.write_text(source(name), encoding="utf-8")
+        FmuBuilder.build_FMU(script, dest=folder)
+    return folder
+
+
+@pytest.mark.parametrize("case", ["import_export_parameters1", "import_export_parameters2"])
+def test_import_export_parameters_as_the_standard_reads_them(tmp_path, blocks, case):
+    """OMSimulator's systems, its files unchanged: root parameter connectors k_cref and T_cref wired
+    (startElement="") to addP.k1 and addI.k2, Input_cref to addP.u1. In case 1 one .ssv at the root
+    also binds addP.k1 = 10 and addI.k2 = 2 by name; in case 2 the components' own .ssv files do.
+    Both: the connections carry 30, 20 and -20 (a connection is the data flow), so addP.y =
+    30 x -20 + -1 x 0 = -600 in both."""
+    folder = tmp_path / case
+    shutil.copytree(DATA / case, folder)
+    for name, fmu in (("AddP", "0001_addP"), ("P", "0002_P"), ("AddI", "0003_addI")):
+        shutil.copy(blocks / f"{name}.fmu", folder / "resources" / f"{fmu}.fmu")
+    assert parameters(folder) == {"addP.k1": 30.0, "addP.k2": -1.0, "addP.u1": -20.0, "addI.k2": 20.0}
+    assert final(folder, "addP.y") == -600.0
     assert exit_codes(folder, tmp_path / "out") == (0, 0)
