@@ -6,6 +6,8 @@ Therefore they take priority over any of the existing parameter bindings"."""
 
 from __future__ import annotations
 
+import shutil
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -68,12 +70,30 @@ def test_the_enclosing_systems_bindings_win(tmp_path, toy_fmu_dir):
     assert parameters(folder_for(tmp_path, toy_fmu_dir, root)) == {"C.G.k": 5.0}
 
 
-def test_a_package_component_is_refused_by_name(tmp_path, toy_fmu_dir):
-    root = system("root", reference(source="inner.ssp", kind="application/x-ssp-package"))
+def test_an_ssp_component_stands_in_as_its_ssd(tmp_path, toy_fmu_dir):
+    """type application/x-ssp-package: the archive's SystemStructure.ssd, its FMU inside the archive."""
+    packed = tmp_path / "packed"
+    packed.mkdir()
+    (packed / "SystemStructure.ssd").write_text(
+        INNER.replace('source="Gain.fmu"', 'source="resources/G.fmu"')
+    )
+    (packed / "resources").mkdir()
+    (packed / "resources" / "G.fmu").write_bytes((toy_fmu_dir / "Gain.fmu").read_bytes())
+    archive = shutil.make_archive(str(tmp_path / "inner"), "zip", packed)
+    root = system("root", reference(bindings(inline({"G.k": 3.0})), "inner.ssp", "application/x-ssp-package"))
+    folder = write(tmp_path / "system", root, toy_fmu_dir)
+    shutil.copy(archive, folder / "inner.ssp")
+    assert parameters(folder) == {"C.G.k": 3.0}
+    assert exit_codes(folder, tmp_path / "out") == (0, 0)
+    assert not [
+        p for p in Path(tempfile.gettempdir()).glob("vtol_ssp_*") if (p / "resources" / "G.fmu").exists()
+    ]
+
+
+def test_another_component_type_is_refused_by_name(tmp_path, toy_fmu_dir):
+    root = system("root", reference(source="inner.cdf", kind="application/x-cdf"))
     folder = folder_for(tmp_path, toy_fmu_dir, root)
-    with pytest.raises(
-        ConfigurationError, match="component type 'application/x-ssp-package' is not supported"
-    ):
+    with pytest.raises(ConfigurationError, match="component type 'application/x-cdf' is not supported"):
         parameters(folder)
     assert exit_codes(folder, tmp_path / "out") == (2, 2)
 

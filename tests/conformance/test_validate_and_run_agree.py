@@ -134,10 +134,10 @@ REFUSED = {
             ),
         )
     ),
-    "component of another type (an SSP package)": _case(
+    "component of another type": _case(
         system(
             "root",
-            '<ssd:Component name="C" source="other.ssp" type="application/x-ssp-package"/>',
+            '<ssd:Component name="C" source="other.cdf" type="application/x-cdf"/>',
         )
     ),
     "linear transformation on a unit mismatch": _case(

@@ -62,7 +62,8 @@ PARAMETER_SET_TYPE = "application/x-ssp-parameter-set"
 PARAMETER_MAPPING_TYPE = "application/x-ssp-parameter-mapping"
 SIGNAL_DICTIONARY_TYPE = "application/x-ssp-signal-dictionary"
 FMU_TYPE = "application/x-fmu-sharedlibrary"
-SSD_TYPE = "application/x-ssp-definition"  # a component that is another SSD (SSP 1.0 §5.3.3)
+SSD_TYPE = "application/x-ssp-definition"  # a component that is another SSD (SSP 1.0 §5.2.3)
+SSP_TYPE = "application/x-ssp-package"  # a component that is another SSP archive
 
 MAX_SOURCE_BYTES = 64 * 2**20  # a parameter set or mapping read from inside an FMU
 
@@ -311,6 +312,7 @@ class System:
     enumerations: tuple[Enumeration, ...] = ()
     dictionary_files: tuple[Path, ...] = ()  # the .ssb files of its signal dictionaries
     definition_files: tuple[Path, ...] = ()  # the SSDs its components of type SSD_TYPE are
+    private_folders: tuple[Path, ...] = field(default=(), compare=False)  # SSP_TYPE ones, unpacked
 
     @property
     def bindings_everywhere(self) -> tuple[ParameterBinding, ...]:
@@ -788,7 +790,7 @@ def _read_component(
     kind = component.get("type", FMU_TYPE)
     if kind != FMU_TYPE:
         raise ConfigurationError(
-            f"component type {kind!r} is not supported (only FMUs and SSDs, {SSD_TYPE})",
+            f"component type {kind!r} is not supported (FMUs, SSDs and SSPs only)",
             file=file,
             element=element_name(component),
         )
@@ -844,6 +846,7 @@ class _Tree:
     dictionary_files: list[Path] = field(default_factory=list)
     enumerations: list[Enumeration] = field(default_factory=list)
     definition_files: list[Path] = field(default_factory=list)
+    private_folders: list[Path] = field(default_factory=list)
 
 
 def _read_dictionaries(system: etree._Element, scope: str, place: _Place, tree: _Tree) -> dict[str, str]:
@@ -933,24 +936,35 @@ def _read_definition(
     place: _Place,
     tree: _Tree,
 ) -> tuple[Connector, ...]:
-    """A component whose source is another SSD (SSD_TYPE), read at `scope` (its hierarchical name and
-    a dot) as SSP 1.0 §5.2.3 says: "as if the top-level system of the SSD/SSP was present in the
-    enclosing system instead of the component", its own bindings "treated as if they were present in
-    the top-level system ... after all parameter bindings of the system". The referenced SSD's URIs
-    resolve against it, its units and enumerations join the system's; returns its connectors (the
-    component's must be among them)."""
+    """A component whose source is another SSD (SSD_TYPE) or SSP (SSP_TYPE: unpacked into a private
+    folder, `System.private_folders`), read at `scope` (its hierarchical name and a dot) as SSP 1.0
+    §5.2.3 says: "as if the top-level system of the SSD/SSP was present in the enclosing system
+    instead of the component", its own bindings "treated as if they were present in the top-level
+    system ... after all parameter bindings of the system". The referenced SSD's URIs resolve against
+    it, its units and enumerations join the system's; returns its connectors (the component's must be
+    among them)."""
     file = place.file
     source = _required(component, "source", file)
+    what = "SSP" if component.get("type") == SSP_TYPE else "SSD"
     path = _resolve_uri(source, place.base_dir, file, component, place.shown.archive is not None)
     if not is_file(path):
-        raise ConfigurationError(f"SSD {source!r} not found", file=file, element=element_name(component))
+        raise ConfigurationError(f"{what} {source!r} not found", file=file, element=element_name(component))
     if any(path.resolve() == p.resolve() for p in place.definitions):
         raise ConfigurationError(
-            f"SSD {source!r} contains itself (through its components)",
+            f"{what} {source!r} contains itself (through its components)",
             file=file,
             element=element_name(component),
         )
-    shown = Path(place.shown.display(path))
+    definitions, displayed = (*place.definitions, path), place.shown
+    if what == "SSP":
+        folder = new_private_folder("vtol_ssp_")
+        tree.private_folders.append(folder)
+        extract_archive(path, folder)
+        displayed = System("", folder / SSD_NAME, (), (), archive=Path(place.shown.display(path)))
+        path = folder / SSD_NAME
+        if not is_file(path):
+            raise ConfigurationError(f"archive has no {SSD_NAME} at its root", file=displayed.archive)
+    shown = Path(displayed.display(path))
     root = parse_xml(path, shown)
     system = root.find("ssd:System", NAMESPACES)
     if root.tag != _q("ssd", "SystemStructureDescription") or system is None:
@@ -959,7 +973,7 @@ def _read_definition(
     tree.units.extend(_read_units(root.find("ssd:Units", NAMESPACES), shown))
     tree.enumerations.extend(_read_enumerations(root.find("ssd:Enumerations", NAMESPACES), shown))
     own = _read_bindings(component, scope, replace(place, fmu=None))
-    inner = _Place(path.parent, shown, place.shown, None, (*place.definitions, path))
+    inner = _Place(path.parent, shown, displayed, None, definitions)
     _read_system(system, scope, enclosing, inner, tree, after=own)
     connectors = _read_connectors(system, shown, "system")
     for declared in _read_connectors(component, file, "component"):
@@ -1019,7 +1033,7 @@ def _read_system(
                 element=element_name(element),
             )
         names.append(name)
-        if tag == "Component" and element.get("type") == SSD_TYPE:
+        if tag == "Component" and element.get("type") in (SSD_TYPE, SSP_TYPE):
             kinds[(name, "")] = ((name, "", True), None)  # its connectors are all declared
             for connector in _read_definition(element, f"{scope}{name}.", around, place, tree):
                 kinds[(name, connector.name)] = ((f"{scope}{name}", connector.name, True), connector.kind)
@@ -1146,7 +1160,12 @@ def read_ssd(path: Path, archive: Path | None = None) -> System:
     if system is None:
         raise ConfigurationError("ssd:System is missing", file=file)
     tree = _Tree()
-    _read_system(system, "", (), _Place(path.parent, file, shown, definitions=(path,)), tree)
+    try:
+        _read_system(system, "", (), _Place(path.parent, file, shown, definitions=(path,)), tree)
+    except BaseException:
+        for folder in tree.private_folders:
+            remove_private_folder(folder)
+        raise
     names = [c.name for c in tree.components]
     duplicate = next((c for k, c in enumerate(tree.components) if c.name in names[:k]), None)
     if duplicate is not None:
@@ -1166,6 +1185,7 @@ def read_ssd(path: Path, archive: Path | None = None) -> System:
         bindings=tuple(tree.bindings),
         dictionary_files=tuple(tree.dictionary_files),
         definition_files=tuple(tree.definition_files),
+        private_folders=tuple(tree.private_folders),
         enumerations=_read_enumerations(root.find("ssd:Enumerations", NAMESPACES), file)
         + tuple(tree.enumerations),
         system_connectors=tuple(
@@ -1230,11 +1250,24 @@ def open_system(path: str | Path, keep: bool = False) -> Iterator[System]:
         ssd = path / SSD_NAME
         if not ssd.is_file():
             raise ConfigurationError(f"folder has no {SSD_NAME}", file=path)
-        yield read_ssd(ssd)
+        with _cleaned(read_ssd(ssd)) as system:
+            yield system
     elif path.suffix.lower() == ".ssp" or zipfile.is_zipfile(path):
         with _unpacked(path, keep) as folder:
             if not (folder / SSD_NAME).is_file():
                 raise ConfigurationError(f"archive has no {SSD_NAME} at its root", file=path)
-            yield read_ssd(folder / SSD_NAME, archive=path)
+            with _cleaned(read_ssd(folder / SSD_NAME, archive=path)) as system:
+                yield system
     else:
-        yield read_ssd(path)
+        with _cleaned(read_ssd(path)) as system:
+            yield system
+
+
+@contextmanager
+def _cleaned(system: System) -> Iterator[System]:
+    """`system` while the block lasts; then the folders its SSP components were unpacked in go."""
+    try:
+        yield system
+    finally:
+        for folder in system.private_folders:
+            remove_private_folder(folder)
