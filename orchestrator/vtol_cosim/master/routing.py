@@ -146,12 +146,15 @@ class Router:
 
     @staticmethod
     def _merged(routes: list[dict[str, Routes]] | tuple[dict[str, Routes], ...]) -> dict[str, Routes]:
+        def joined(t: str, f: str) -> np.ndarray:
+            return np.concatenate([getattr(r[t], f) for r in routes]) if routes else np.zeros(0)
+
         return {
             t: Routes(
-                *(
-                    np.concatenate([getattr(r[t], f) for r in routes]) if routes else np.zeros(0)
-                    for f in ("source", "target", "factor", "offset")
-                ),
+                joined(t, "source"),
+                joined(t, "target"),
+                joined(t, "factor"),
+                joined(t, "offset"),
                 tuple(pair for r in routes for pair in r[t].tables),
             )
             for t in ROUTED_TYPES
