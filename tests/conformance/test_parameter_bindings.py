@@ -273,3 +273,15 @@ def test_a_mapping_entry_with_an_empty_source_maps_nothing(tmp_path, toy_fmu_dir
     assert (
         "source '' is not in the parameter set: the entry maps nothing (warning)" in capsys.readouterr().out
     )
+
+
+def test_a_binding_with_a_source_and_inline_values_is_refused_by_name(tmp_path, toy_fmu_dir):
+    """§5.2.3: "If the source attribute is missing, the parameter set MUST be provided inline as
+    contents of a ParameterValues element, which MUST NOT be present otherwise": which one would
+    apply is not said, so neither is guessed."""
+    binding = inline({"I.x0": 3.0}).replace("<ssd:ParameterBinding>", '<ssd:ParameterBinding source="a.ssv">')
+    root = system("root", component("I", "Integrator"), before=bindings(binding))
+    folder = write(tmp_path, root, toy_fmu_dir, files={"a.ssv": ssv_file({"I.x0": 4.0})})
+    with pytest.raises(ConfigurationError, match="both a source and inline ssd:ParameterValues"):
+        parameters(folder)
+    assert exit_codes(folder, tmp_path / "out") == (2, 2)

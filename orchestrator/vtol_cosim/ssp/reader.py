@@ -693,6 +693,13 @@ def _read_bindings(holder: etree._Element, scope: str, place: _Place) -> tuple[P
         prefix = binding.get("prefix", "")
         values_element = binding.find("ssd:ParameterValues", NAMESPACES)
         inline = None if values_element is None else next(values_element.iterchildren(etree.Element), None)
+        if binding.get("source") is not None and values_element is not None:
+            raise ConfigurationError(
+                "both a source and inline ssd:ParameterValues (SSP 1.0 §5.2.3: these MUST NOT be "
+                "present with a source)",
+                file=file,
+                element=element_name(binding),
+            )
         mapping, mapping_source = _read_binding_mapping(binding, place)
         found = _source_xml(binding, "parameter set", place)
         if found is not None:
