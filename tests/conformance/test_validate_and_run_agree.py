@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from .ssp10 import KM, bindings, component, connection, exit_codes, inline, ssv_file, system, write
+from .ssp10 import KM, NS, bindings, component, connection, exit_codes, inline, ssv_file, system, write
 
 LINEAR = '<ssc:LinearTransformation factor="2" offset="1"/>'
 GI = component("G", "Gain") + component("I", "Integrator")
@@ -89,7 +89,59 @@ HONOURED = {
         )
     ),
 }
+X0 = '<ssd:Connector name="x0" kind="parameter"><ssc:Real unit="m"/></ssd:Connector>'
+ROOT_K = (
+    '<ssd:Connectors><ssd:Connector name="k" kind="parameter"><ssc:Real/></ssd:Connector></ssd:Connectors>'
+)
+INNER_SSD = (
+    f'<?xml version="1.0" encoding="UTF-8"?><ssd:SystemStructureDescription {NS} version="1.0" name="inner">'
+    + system("Inner", component("G", "Gain"), connection("in", "G.u"), before=SUB)
+    + "</ssd:SystemStructureDescription>"
+)
+HONOURED |= {
+    'startElement="" for the system\'s own connector': _case(
+        system(
+            "root",
+            component("I", "Integrator").replace("</ssd:Connectors>", X0 + "</ssd:Connectors>"),
+            '<ssd:Connection startElement="" startConnector="k" endElement="I" endConnector="x0"/>',
+            before=ROOT_K + bindings(inline({"k": 2.0, "I.x0": 7.0})),
+        )
+    ),
+    'unit=""': _case(
+        system("root", GI, connection("I.x", "G.u")).replace('<ssc:Real unit="m"/>', '<ssc:Real unit=""/>')
+    ),
+    "component that is another SSD": _case(
+        system(
+            "root",
+            component("I", "Integrator")
+            + '<ssd:Component name="C" source="inner.ssd" type="application/x-ssp-definition">'
+            + f"{SUB}</ssd:Component>",
+            connection("I.x", "C.in"),
+        ),
+        files={"inner.ssd": INNER_SSD},
+    ),
+}
 REFUSED = {
+    "binding with a source and inline values": _case(
+        system(
+            "root",
+            GI,
+            before=bindings(
+                inline({"G.k": 2.0}).replace(
+                    "<ssd:ParameterBinding>", '<ssd:ParameterBinding source="a.ssv">'
+                )
+            ),
+        ),
+        files={"a.ssv": ssv_file({"G.k": 1.0})},
+    ),
+    "connection into an FMU's parameter": _case(
+        system(
+            "root",
+            component("G", "Gain")
+            + component("I", "Integrator").replace("</ssd:Connectors>", X0 + "</ssd:Connectors>"),
+            connection("G.y", "I.x0"),
+        )
+    ),
     "binding of another type": _case(
         system("root", GI, before=bindings(inline({"G.k": 2.0}, ' type="application/x-cdf"')))
     ),
