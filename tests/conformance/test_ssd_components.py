@@ -13,7 +13,19 @@ from pathlib import Path
 import pytest
 from vtol_cosim.errors import ConfigurationError
 
-from .ssp10 import NS, bindings, component, connection, exit_codes, final, inline, parameters, system, write
+from .ssp10 import (
+    NS,
+    bindings,
+    component,
+    connection,
+    exit_codes,
+    final,
+    inline,
+    parameters,
+    ssv_file,
+    system,
+    write,
+)
 
 IN = (
     '<ssd:Connectors><ssd:Connector name="in" kind="input"><ssc:Real unit="m"/></ssd:Connector>'
@@ -119,3 +131,15 @@ def test_the_referenced_ssd_is_checked_against_the_schema(tmp_path, toy_fmu_dir,
     folder = folder_for(tmp_path, toy_fmu_dir, system("root", reference()), broken)
     assert exit_codes(folder, tmp_path / "out") == (2, 2)
     assert "inner.ssd: line 1: ssd:System 'Inner'" in capsys.readouterr().out
+
+
+def test_source_base_component_resolves_against_the_referenced_ssd(tmp_path, toy_fmu_dir):
+    """§5.2.3 sourceBase: "if the attribute is specified as component the URI is resolved against the
+    (resolved) URI of the component source": sub/values.ssv beside sub/inner.ssd."""
+    binding = '<ssd:ParameterBinding source="values.ssv" sourceBase="component"/>'
+    root = system("root", reference(bindings(binding), source="sub/inner.ssd"))
+    inner = INNER.replace('source="Gain.fmu"', 'source="../Gain.fmu"')
+    files = {"sub/inner.ssd": inner, "sub/values.ssv": ssv_file({"G.k": 4.0})}
+    folder = write(tmp_path, root, toy_fmu_dir, files=files)
+    assert parameters(folder) == {"C.G.k": 4.0}
+    assert exit_codes(folder, tmp_path / "out") == (0, 0)

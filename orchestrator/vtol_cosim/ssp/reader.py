@@ -600,6 +600,7 @@ class _Place:
     shown: System
     fmu: Path | None = None
     definitions: tuple[Path, ...] = ()  # the SSD files being read, the outermost first
+    component_dir: Path | None = None  # where sourceBase="component" resolves for an SSD component
 
 
 def _source_xml(
@@ -612,6 +613,8 @@ def _source_xml(
         return None
     base = element.get("sourceBase", "SSD")
     sealed = place.shown.archive is not None
+    if base == "component" and place.component_dir is not None:  # inside the SSD or SSP component
+        base, sealed, place = "SSD", True, replace(place, base_dir=place.component_dir)
     if base == "component":
         if place.fmu is None:
             raise ConfigurationError(
@@ -979,7 +982,7 @@ def _read_definition(
     tree.definition_files.append(path)
     tree.units.extend(_read_units(root.find("ssd:Units", NAMESPACES), shown))
     tree.enumerations.extend(_read_enumerations(root.find("ssd:Enumerations", NAMESPACES), shown))
-    own = _read_bindings(component, scope, replace(place, fmu=None))
+    own = _read_bindings(component, scope, replace(place, fmu=None, component_dir=path.parent))
     inner = _Place(path.parent, shown, displayed, None, definitions)
     _read_system(system, scope, enclosing, inner, tree, after=own)
     connectors = _read_connectors(system, shown, "system")
