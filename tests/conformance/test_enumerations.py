@@ -158,22 +158,42 @@ def test_an_enumeration_mapping_on_a_connection_maps_the_item(
     assert exit_codes(folder, tmp_path / "out") == (0, 0)
 
 
+def integer_map(source: int, target: int) -> str:
+    return (
+        f'<ssc:IntegerMappingTransformation><ssc:MapEntry source="{source}" target="{target}"/>'
+        "</ssc:IntegerMappingTransformation>"
+    )
+
+
+def test_an_integer_mapping_on_an_enumeration_connection_maps_the_numbers(
+    tmp_path, toy_fmu_dir, enumeration_fmus
+):
+    """§4.5.2.3: "valid for connectors of Integer or Enumeration type": E1.j = 2 (High) mapped to 0
+    (Off), both FMUs numbering the items alike: E2.i = 0, E2.j = 1."""
+    root = system(
+        "root",
+        etoy("E1", inner=enumeration_binding("Low")) + etoy("E2"),
+        connection("E1.j", "E2.i", integer_map(2, 0)),
+    )
+    folder = folder_with(tmp_path, toy_fmu_dir, enumeration_fmus, root)
+    assert final(folder, "E2.j") == ITEMS["Off"] + 1
+    assert exit_codes(folder, tmp_path / "out") == (0, 0)
+
+
 @pytest.mark.parametrize(
     "inner, refusal",
     [
         (enumeration_map("High", "Max"), "item 'Max' is not an item of EToy.fmu's enumeration 'Mode'"),
-        (
-            '<ssc:IntegerMappingTransformation><ssc:MapEntry source="2" target="1"/>'
-            "</ssc:IntegerMappingTransformation>",
-            "ssc:IntegerMappingTransformation on an Enumeration connection",
-        ),
+        (integer_map(2, 1), "ssc:IntegerMappingTransformation on an Enumeration connection between FMUs"),
+        (integer_map(2, 9), "9 is not the number of an item of the enumeration"),
     ],
-    ids=["to an item the FMU lacks", "Integer mapping"],
+    ids=["to an item the FMU lacks", "Integer mapping, FMUs numbering apart", "Integer mapping to no item"],
 )
 def test_an_enumeration_mapping_that_does_not_fit_is_refused_by_name(
     tmp_path, toy_fmu_dir, enumeration_fmus, inner, refusal
 ):
-    root = system("root", etoy("E1") + etoy("E2"), connection("E1.j", "E2.i", inner))
+    second = "Shifted" if "between FMUs" in refusal else "EToy"
+    root = system("root", etoy("E1") + etoy("E2", second), connection("E1.j", "E2.i", inner))
     folder = folder_with(tmp_path, toy_fmu_dir, enumeration_fmus, root)
     with pytest.raises(ValidationError, match=refusal):
         final(folder, "E2.j")

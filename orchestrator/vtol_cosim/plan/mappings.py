@@ -30,17 +30,21 @@ def items(variable: ModelVariable) -> dict[str, int]:
     return {item.name: int(item.value) for item in declared}
 
 
-def refusal(transformations: tuple[Transformation, ...], type_name: str) -> str | None:
+def refusal(
+    transformations: tuple[Transformation, ...], type_name: str, numbered: bool = False
+) -> str | None:
     """Why a transformation of `transformations` cannot apply to a `type_name` value (Real, Integer,
     Boolean, String, or Enumeration when both ends are), or None. LinearTransformation: Real only;
-    a mapping: its own type only (an IntegerMappingTransformation, which §4.5.2.3 also allows on
-    Enumerations by their numbers, is not applied to them: the numbers would be the FMUs' own)."""
+    a mapping: its own type only, and an IntegerMappingTransformation on Enumerations too (§4.5.2.3)
+    where they are `numbered` (an FMU's numbers; not an ssv:Enumeration's item names)."""
     on = f"on {'an' if type_name[0] in 'AEIOU' else 'a'} {type_name} connection"
     for transformation in transformations:
         if isinstance(transformation, LinearTransformation):
             if type_name != "Real":
                 return f"ssc:LinearTransformation {on} (Real only)"
-        elif transformation.type_name != type_name:
+        elif transformation.type_name != type_name and not (
+            numbered and (transformation.type_name, type_name) == ("Integer", "Enumeration")
+        ):
             return f"ssc:{transformation.type_name}MappingTransformation {on}"
     return None
 
@@ -66,16 +70,50 @@ def connection_table(connection: Connection, start_info: FmuInfo, end_info: FmuI
     """The table a connection's values go through (None: they pass as they are). Raises ValueError
     naming what does not fit: a transformation of another type, an item the end FMU lacks."""
     kind = connection_type(connection, start_info, end_info)
-    why = refusal(connection.transformations, kind)
+    why = refusal(connection.transformations, kind, numbered=True)
     if why:
         raise ValueError(why)
     mappings = tuple(t for t in connection.transformations if isinstance(t, MappingTransformation))
+    if kind == "Enumeration" and any(m.type_name == "Integer" for m in mappings):
+        return _number_table(connection, start_info, end_info, mappings)
     if kind == "Enumeration":
         return _item_table(connection, start_info, end_info, mappings)
     if not mappings:
         return None
+    return _value_table(mappings)
+
+
+def _value_table(mappings: tuple[MappingTransformation, ...]) -> Table:
+    """Every source value of the mappings -> its value after all of them (any other stays)."""
     sources = dict.fromkeys(source for m in mappings for source, _ in m.pairs)
     return tuple((int(s), int(chained(mappings, s))) for s in sources)
+
+
+def _number_table(
+    connection: Connection,
+    start_info: FmuInfo,
+    end_info: FmuInfo,
+    mappings: tuple[MappingTransformation, ...],
+) -> Table:
+    """IntegerMappingTransformations on an Enumeration connection (§4.5.2.3): the items' numbers,
+    which must then be the same in both FMUs (else which numbers the table means is not defined);
+    "the source value MUST be a valid enumeration value" and so must every resulting target."""
+    start = start_info.variables[connection.start_connector]
+    end = end_info.variables[connection.end_connector]
+    if any(m.type_name != "Integer" for m in mappings):
+        raise ValueError("Integer and Enumeration mapping transformations on one Enumeration connection")
+    numbers = items(start)
+    if items(end) != numbers:
+        raise ValueError(
+            "ssc:IntegerMappingTransformation on an Enumeration connection between FMUs that number "
+            "the items differently (which numbers it maps is not defined)"
+        )
+    table = _value_table(mappings)
+    valid = set(numbers.values())
+    wrong = next((v for pair in table for v in pair if v not in valid), None)
+    if wrong is not None:
+        raise ValueError(f"{wrong} is not the number of an item of the enumeration ({', '.join(numbers)})")
+    return table
 
 
 def _item_table(
