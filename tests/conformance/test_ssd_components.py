@@ -6,12 +6,26 @@ Therefore they take priority over any of the existing parameter bindings"."""
 
 from __future__ import annotations
 
+import shutil
+import tempfile
 from pathlib import Path
 
 import pytest
 from vtol_cosim.errors import ConfigurationError
 
-from .ssp10 import NS, bindings, component, connection, exit_codes, final, inline, parameters, system, write
+from .ssp10 import (
+    NS,
+    bindings,
+    component,
+    connection,
+    exit_codes,
+    final,
+    inline,
+    parameters,
+    ssv_file,
+    system,
+    write,
+)
 
 IN = (
     '<ssd:Connectors><ssd:Connector name="in" kind="input"><ssc:Real unit="m"/></ssd:Connector>'
@@ -68,12 +82,30 @@ def test_the_enclosing_systems_bindings_win(tmp_path, toy_fmu_dir):
     assert parameters(folder_for(tmp_path, toy_fmu_dir, root)) == {"C.G.k": 5.0}
 
 
-def test_a_package_component_is_refused_by_name(tmp_path, toy_fmu_dir):
-    root = system("root", reference(source="inner.ssp", kind="application/x-ssp-package"))
+def test_an_ssp_component_stands_in_as_its_ssd(tmp_path, toy_fmu_dir):
+    """type application/x-ssp-package: the archive's SystemStructure.ssd, its FMU inside the archive."""
+    packed = tmp_path / "packed"
+    packed.mkdir()
+    (packed / "SystemStructure.ssd").write_text(
+        INNER.replace('source="Gain.fmu"', 'source="resources/G.fmu"')
+    )
+    (packed / "resources").mkdir()
+    (packed / "resources" / "G.fmu").write_bytes((toy_fmu_dir / "Gain.fmu").read_bytes())
+    archive = shutil.make_archive(str(tmp_path / "inner"), "zip", packed)
+    root = system("root", reference(bindings(inline({"G.k": 3.0})), "inner.ssp", "application/x-ssp-package"))
+    folder = write(tmp_path / "system", root, toy_fmu_dir)
+    shutil.copy(archive, folder / "inner.ssp")
+    assert parameters(folder) == {"C.G.k": 3.0}
+    assert exit_codes(folder, tmp_path / "out") == (0, 0)
+    assert not [
+        p for p in Path(tempfile.gettempdir()).glob("vtol_ssp_*") if (p / "resources" / "G.fmu").exists()
+    ]
+
+
+def test_another_component_type_is_refused_by_name(tmp_path, toy_fmu_dir):
+    root = system("root", reference(source="inner.cdf", kind="application/x-cdf"))
     folder = folder_for(tmp_path, toy_fmu_dir, root)
-    with pytest.raises(
-        ConfigurationError, match="component type 'application/x-ssp-package' is not supported"
-    ):
+    with pytest.raises(ConfigurationError, match="component type 'application/x-cdf' is not supported"):
         parameters(folder)
     assert exit_codes(folder, tmp_path / "out") == (2, 2)
 
@@ -99,3 +131,15 @@ def test_the_referenced_ssd_is_checked_against_the_schema(tmp_path, toy_fmu_dir,
     folder = folder_for(tmp_path, toy_fmu_dir, system("root", reference()), broken)
     assert exit_codes(folder, tmp_path / "out") == (2, 2)
     assert "inner.ssd: line 1: ssd:System 'Inner'" in capsys.readouterr().out
+
+
+def test_source_base_component_resolves_against_the_referenced_ssd(tmp_path, toy_fmu_dir):
+    """§5.2.3 sourceBase: "if the attribute is specified as component the URI is resolved against the
+    (resolved) URI of the component source": sub/values.ssv beside sub/inner.ssd."""
+    binding = '<ssd:ParameterBinding source="values.ssv" sourceBase="component"/>'
+    root = system("root", reference(bindings(binding), source="sub/inner.ssd"))
+    inner = INNER.replace('source="Gain.fmu"', 'source="../Gain.fmu"')
+    files = {"sub/inner.ssd": inner, "sub/values.ssv": ssv_file({"G.k": 4.0})}
+    folder = write(tmp_path, root, toy_fmu_dir, files=files)
+    assert parameters(folder) == {"C.G.k": 4.0}
+    assert exit_codes(folder, tmp_path / "out") == (0, 0)

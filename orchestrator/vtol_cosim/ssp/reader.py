@@ -63,7 +63,8 @@ PARAMETER_SET_TYPE = "application/x-ssp-parameter-set"
 PARAMETER_MAPPING_TYPE = "application/x-ssp-parameter-mapping"
 SIGNAL_DICTIONARY_TYPE = "application/x-ssp-signal-dictionary"
 FMU_TYPE = "application/x-fmu-sharedlibrary"
-SSD_TYPE = "application/x-ssp-definition"  # a component that is another SSD (SSP 1.0 §5.3.3)
+SSD_TYPE = "application/x-ssp-definition"  # a component that is another SSD (SSP 1.0 §5.2.3)
+SSP_TYPE = "application/x-ssp-package"  # a component that is another SSP archive
 
 MAX_SOURCE_BYTES = 64 * 2**20  # a parameter set or mapping read from inside an FMU
 
@@ -323,6 +324,7 @@ class System:
     enumerations: tuple[Enumeration, ...] = ()
     dictionary_files: tuple[Path, ...] = ()  # the .ssb files of its signal dictionaries
     definition_files: tuple[Path, ...] = ()  # the SSDs its components of type SSD_TYPE are
+    private_folders: tuple[Path, ...] = field(default=(), compare=False)  # SSP_TYPE ones, unpacked
 
     @property
     def bindings_everywhere(self) -> tuple[ParameterBinding, ...]:
@@ -610,6 +612,7 @@ class _Place:
     shown: System
     fmu: Path | None = None
     definitions: tuple[Path, ...] = ()  # the SSD files being read, the outermost first
+    component_dir: Path | None = None  # where sourceBase="component" resolves for an SSD component
 
 
 def _source_xml(
@@ -622,6 +625,8 @@ def _source_xml(
         return None
     base = element.get("sourceBase", "SSD")
     sealed = place.shown.archive is not None
+    if base == "component" and place.component_dir is not None:  # inside the SSD or SSP component
+        base, sealed, place = "SSD", True, replace(place, base_dir=place.component_dir)
     if base == "component":
         if place.fmu is None:
             raise ConfigurationError(
@@ -703,6 +708,13 @@ def _read_bindings(holder: etree._Element, scope: str, place: _Place) -> tuple[P
         prefix = binding.get("prefix", "")
         values_element = binding.find("ssd:ParameterValues", NAMESPACES)
         inline = None if values_element is None else next(values_element.iterchildren(etree.Element), None)
+        if binding.get("source") is not None and values_element is not None:
+            raise ConfigurationError(
+                "both a source and inline ssd:ParameterValues (SSP 1.0 §5.2.3: these MUST NOT be "
+                "present with a source)",
+                file=file,
+                element=element_name(binding),
+            )
         mapping, mapping_source = _read_binding_mapping(binding, place)
         found = _source_xml(binding, "parameter set", place)
         if found is not None:
@@ -804,7 +816,7 @@ def _read_component(
     kind = component.get("type", FMU_TYPE)
     if kind != FMU_TYPE:
         raise ConfigurationError(
-            f"component type {kind!r} is not supported (only FMUs and SSDs, {SSD_TYPE})",
+            f"component type {kind!r} is not supported (FMUs, SSDs and SSPs only)",
             file=file,
             element=element_name(component),
         )
@@ -854,6 +866,7 @@ class _Tree:
     dictionary_files: list[Path] = field(default_factory=list)
     enumerations: list[Enumeration] = field(default_factory=list)
     definition_files: list[Path] = field(default_factory=list)
+    private_folders: list[Path] = field(default_factory=list)
 
 
 def _read_dictionaries(system: etree._Element, scope: str, place: _Place, tree: _Tree) -> dict[str, str]:
@@ -943,24 +956,35 @@ def _read_definition(
     place: _Place,
     tree: _Tree,
 ) -> tuple[Connector, ...]:
-    """A component whose source is another SSD (SSD_TYPE), read at `scope` (its hierarchical name and
-    a dot) as SSP 1.0 §5.2.3 says: "as if the top-level system of the SSD/SSP was present in the
-    enclosing system instead of the component", its own bindings "treated as if they were present in
-    the top-level system ... after all parameter bindings of the system". The referenced SSD's URIs
-    resolve against it, its units and enumerations join the system's; returns its connectors (the
-    component's must be among them)."""
+    """A component whose source is another SSD (SSD_TYPE) or SSP (SSP_TYPE: unpacked into a private
+    folder, `System.private_folders`), read at `scope` (its hierarchical name and a dot) as SSP 1.0
+    §5.2.3 says: "as if the top-level system of the SSD/SSP was present in the enclosing system
+    instead of the component", its own bindings "treated as if they were present in the top-level
+    system ... after all parameter bindings of the system". The referenced SSD's URIs resolve against
+    it, its units and enumerations join the system's; returns its connectors (the component's must be
+    among them)."""
     file = place.file
     source = _required(component, "source", file)
+    what = "SSP" if component.get("type") == SSP_TYPE else "SSD"
     path = _resolve_uri(source, place.base_dir, file, component, place.shown.archive is not None)
     if not is_file(path):
-        raise ConfigurationError(f"SSD {source!r} not found", file=file, element=element_name(component))
+        raise ConfigurationError(f"{what} {source!r} not found", file=file, element=element_name(component))
     if any(path.resolve() == p.resolve() for p in place.definitions):
         raise ConfigurationError(
-            f"SSD {source!r} contains itself (through its components)",
+            f"{what} {source!r} contains itself (through its components)",
             file=file,
             element=element_name(component),
         )
-    shown = Path(place.shown.display(path))
+    definitions, displayed = (*place.definitions, path), place.shown
+    if what == "SSP":
+        folder = new_private_folder("vtol_ssp_")
+        tree.private_folders.append(folder)
+        extract_archive(path, folder)
+        displayed = System("", folder / SSD_NAME, (), (), archive=Path(place.shown.display(path)))
+        path = folder / SSD_NAME
+        if not is_file(path):
+            raise ConfigurationError(f"archive has no {SSD_NAME} at its root", file=displayed.archive)
+    shown = Path(displayed.display(path))
     root = parse_xml(path, shown)
     system = root.find("ssd:System", NAMESPACES)
     if root.tag != _q("ssd", "SystemStructureDescription") or system is None:
@@ -968,8 +992,8 @@ def _read_definition(
     tree.definition_files.append(path)
     tree.units.extend(_read_units(root.find("ssd:Units", NAMESPACES), shown))
     tree.enumerations.extend(_read_enumerations(root.find("ssd:Enumerations", NAMESPACES), shown))
-    own = _read_bindings(component, scope, replace(place, fmu=None))
-    inner = _Place(path.parent, shown, place.shown, None, (*place.definitions, path))
+    own = _read_bindings(component, scope, replace(place, fmu=None, component_dir=path.parent))
+    inner = _Place(path.parent, shown, displayed, None, definitions)
     _read_system(system, scope, enclosing, inner, tree, after=own)
     connectors = _read_connectors(system, shown, "system")
     for declared in _read_connectors(component, file, "component"):
@@ -1029,7 +1053,7 @@ def _read_system(
                 element=element_name(element),
             )
         names.append(name)
-        if tag == "Component" and element.get("type") == SSD_TYPE:
+        if tag == "Component" and element.get("type") in (SSD_TYPE, SSP_TYPE):
             kinds[(name, "")] = ((name, "", True), None)  # its connectors are all declared
             for connector in _read_definition(element, f"{scope}{name}.", around, place, tree):
                 kinds[(name, connector.name)] = ((f"{scope}{name}", connector.name, True), connector.kind)
@@ -1156,7 +1180,12 @@ def read_ssd(path: Path, archive: Path | None = None) -> System:
     if system is None:
         raise ConfigurationError("ssd:System is missing", file=file)
     tree = _Tree()
-    _read_system(system, "", (), _Place(path.parent, file, shown, definitions=(path,)), tree)
+    try:
+        _read_system(system, "", (), _Place(path.parent, file, shown, definitions=(path,)), tree)
+    except BaseException:
+        for folder in tree.private_folders:
+            remove_private_folder(folder)
+        raise
     names = [c.name for c in tree.components]
     duplicate = next((c for k, c in enumerate(tree.components) if c.name in names[:k]), None)
     if duplicate is not None:
@@ -1176,6 +1205,7 @@ def read_ssd(path: Path, archive: Path | None = None) -> System:
         bindings=tuple(tree.bindings),
         dictionary_files=tuple(tree.dictionary_files),
         definition_files=tuple(tree.definition_files),
+        private_folders=tuple(tree.private_folders),
         enumerations=_read_enumerations(root.find("ssd:Enumerations", NAMESPACES), file)
         + tuple(tree.enumerations),
         system_connectors=tuple(
@@ -1240,11 +1270,24 @@ def open_system(path: str | Path, keep: bool = False) -> Iterator[System]:
         ssd = path / SSD_NAME
         if not ssd.is_file():
             raise ConfigurationError(f"folder has no {SSD_NAME}", file=path)
-        yield read_ssd(ssd)
+        with _cleaned(read_ssd(ssd)) as system:
+            yield system
     elif path.suffix.lower() == ".ssp" or zipfile.is_zipfile(path):
         with _unpacked(path, keep) as folder:
             if not (folder / SSD_NAME).is_file():
                 raise ConfigurationError(f"archive has no {SSD_NAME} at its root", file=path)
-            yield read_ssd(folder / SSD_NAME, archive=path)
+            with _cleaned(read_ssd(folder / SSD_NAME, archive=path)) as system:
+                yield system
     else:
-        yield read_ssd(path)
+        with _cleaned(read_ssd(path)) as system:
+            yield system
+
+
+@contextmanager
+def _cleaned(system: System) -> Iterator[System]:
+    """`system` while the block lasts; then the folders its SSP components were unpacked in go."""
+    try:
+        yield system
+    finally:
+        for folder in system.private_folders:
+            remove_private_folder(folder)
