@@ -14,9 +14,24 @@ testsuite/tests/resources: import_export_parameters1-3, acvs_compositeModel), re
 
 from __future__ import annotations
 
-import pytest
+import shutil
+from pathlib import Path
 
-from .ssp10 import bindings, component, exit_codes, inline, parameters, routes, system, write
+import pytest
+from pythonfmu.builder import FmuBuilder
+
+from .ssp10 import (
+    bindings,
+    component,
+    connection,
+    exit_codes,
+    final,
+    inline,
+    parameters,
+    routes,
+    system,
+    write,
+)
 
 X0 = '<ssd:Connector name="x0" kind="parameter"><ssc:Real unit="m"/></ssd:Connector>'
 INTEGRATOR = component("I", "Integrator").replace("</ssd:Connectors>", X0 + "</ssd:Connectors>")
@@ -99,6 +114,29 @@ def test_a_connection_into_an_fmu_parameter_is_refused_by_name(tmp_path, toy_fmu
     assert exit_codes(write(tmp_path, root, toy_fmu_dir), tmp_path / "out") == (2, 2)
     refusal = "I.x0 is a parameter: a connection into an FMU's parameter is not supported"
     assert refusal in capsys.readouterr().out
+
+
+@pytest.fixture(scope="module")
+def calculated(tmp_path_factory) -> Path:
+    """Calculated.fmu (toy_calculated.py): calculatedParameter c = 3 k, y = u."""
+    dest = tmp_path_factory.mktemp("calculated")
+    return Path(FmuBuilder.build_FMU(Path(__file__).parent / "toy_calculated.py", dest=dest))
+
+
+def test_a_connection_from_a_calculated_parameter_carries_its_value(tmp_path, toy_fmu_dir, calculated):
+    """§5.3.2.1: Element calculatedParameter -> Element input. C1.c = 3 x 5 (k bound to 5) -> C2.u:
+    C2.y = 15, and C1.c is recorded as the outputs are."""
+    connectors = (
+        '<ssd:Connector name="c" kind="calculatedParameter"><ssc:Real/></ssd:Connector>'
+        '<ssd:Connector name="u" kind="input"><ssc:Real/></ssd:Connector>'
+    )
+    first = component("C1", "Gain", bindings(inline({"k": 5.0})), connectors)
+    root = system("root", first + component("C2", "Gain", connectors=connectors), connection("C1.c", "C2.u"))
+    folder = write(tmp_path, root.replace('source="Gain.fmu"', 'source="Calculated.fmu"'), toy_fmu_dir)
+    shutil.copy(calculated, folder / "Calculated.fmu")
+    assert final(folder, "C2.y") == 15.0
+    assert final(folder, "C1.c") == 15.0
+    assert exit_codes(folder, tmp_path / "out") == (0, 0)
 
 
 def test_one_source_mapped_to_several_targets(tmp_path, toy_fmu_dir):

@@ -602,12 +602,11 @@ def _check_connection_end(
             Problem(f"{info.path.name} has no variable '{connector_name}'", file, element, variable_name)
         )
         return False
-    if variable.causality != causality:
-        parameters = {"start": "from an FMU's calculatedParameter", "end": "into an FMU's parameter"}
-        unsupported = {"start": "calculatedParameter", "end": "parameter"}[end] == variable.causality
-        why = (  # SSP 1.0 §5.3.2.1 allows these (values settled in the initialisation): not done
-            f"a connection {parameters[end]} is not supported"
-            if unsupported
+    routed = (causality, "calculatedParameter") if end == "start" else (causality,)  # SSP 1.0 §5.3.2.1
+    if variable.causality not in routed:
+        why = (  # §5.3.2.1 allows it from a calculatedParameter (settled in the initialisation): not done
+            "a connection into an FMU's parameter is not supported"
+            if (end, variable.causality) == ("end", "parameter")
             else f"the {end} of a connection must be {_a(causality)}"
         )
         problems.append(

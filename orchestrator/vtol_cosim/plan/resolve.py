@@ -124,6 +124,11 @@ def make_plan(system: System, overrides: tuple[Override, ...] = ()) -> Plan:
                         for v in info.by_causality("output", t)
                         if t != "String" or (component.name, v.name) in feeding
                     )
+                    + tuple(  # a connected calculatedParameter is routed (and recorded) as an output
+                        v.name
+                        for v in info.by_causality("calculatedParameter", t)
+                        if (component.name, v.name) in feeding
+                    )
                     for t in ROUTED_TYPES
                 },
                 {
