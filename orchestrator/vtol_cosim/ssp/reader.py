@@ -1170,7 +1170,7 @@ def read_ssd(path: Path, archive: Path | None = None) -> System:
     if system is None:
         raise ConfigurationError("ssd:System is missing", file=file)
     tree = _Tree()
-    try:
+    try:  # an SSP component's folder goes at once if reading fails in it (any other: at exit at the latest)
         _read_system(system, "", (), _Place(path.parent, file, shown, definitions=(path,)), tree)
     except BaseException:
         for folder in tree.private_folders:
