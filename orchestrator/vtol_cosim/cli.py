@@ -200,6 +200,7 @@ def _spec(args: argparse.Namespace, source: str, out_dir: Path):
         replace={r.component: r for r in replacements_from_args(args)},
         envelope=Envelope.parse(args.envelope),
         outputs=_outputs(args.outputs),
+        solver_tolerance=getattr(args, "solver_tolerance", None),
         **_checkpoint_options(args),
     )
 
@@ -373,20 +374,21 @@ def _validate(args: argparse.Namespace) -> int:
     from vtol_cosim.build.source import resolve_source
     from vtol_cosim.components.options import replacements_from_args
     from vtol_cosim.components.swap import ContractMismatch, replace_components
+    from vtol_cosim.plan.arrays import expand_arrays
     from vtol_cosim.plan.checks import check_system, read_fmu_infos
     from vtol_cosim.plan.fmu_contents import content_problems
     from vtol_cosim.ssp.reader import open_system
     from vtol_cosim.ssp.schema import system_problems, xsd_errors
 
     path = resolve_source(args.path)
-    if path.suffix.lower() == ".ssv":
+    if path.suffix.lower() in (".ssv", ".ssm"):
         problems = [f"{e} (XSD)" for e in xsd_errors(path)]
         found = []
-    else:  # the files `run` checks: the SSD and the .ssv and .ssm files it binds
-        with open_system(path) as opened:
-            problems = [str(p) for p in system_problems(opened)]
+    else:  # the files `run` checks: the SSD and the .ssv, .ssm and .ssb files it uses
+        with open_system(path) as read:
+            problems = [str(p) for p in system_problems(read)]
             try:
-                system = replace_components(opened, replacements_from_args(args))
+                system = expand_arrays(replace_components(read, replacements_from_args(args)))
             except ContractMismatch as mismatch:  # one line per mismatch with the contract
                 for problem in mismatch.problems:
                     print(one_line(str(problem)))
@@ -424,6 +426,12 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
         "(summary.json), plots (the PNGs); default all",
     )
     add_flight_options(parser)
+    parser.add_argument(
+        "--solver-tolerance",
+        type=ascii_float,
+        metavar="TOL",
+        help="relative tolerance of the ODE solver (CVode) of model-exchange FMUs (default 1e-6)",
+    )
     add_replace_options(parser)
     parser.add_argument("--seed", type=ascii_int, metavar="N", help="seed of every random stream (Wind.seed)")
     parser.add_argument(

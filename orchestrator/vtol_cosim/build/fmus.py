@@ -287,7 +287,10 @@ def _scenario_ssd(name: str) -> tuple[bytes, list[Path], list[str]]:
 
 
 def scenario_entries(name: str, fmu_dir: Path | None = None) -> list[tuple[str, bytes]]:
-    """The entries of the scenario archive in order: the SSD at the root, FMUs and .ssv under resources/."""
+    """The entries of the scenario archive in order: the SSD at the root, FMUs and .ssv under resources/;
+    SSP 1.0 for FMI 2.0 FMUs, SSP 2.0 (with the FMUs' FMI 3.0 types) for FMI 3.0 ones."""
+    from vtol_cosim.build.ssp2_archive import all_fmi3, ssp2_files
+
     if name not in scenario_names():
         raise ValueError(f"unknown scenario {name!r}; known: {', '.join(scenario_names())}")
     ssd, ssvs, sources = _scenario_ssd(name)
@@ -298,9 +301,12 @@ def scenario_entries(name: str, fmu_dir: Path | None = None) -> list[tuple[str, 
         raise FileNotFoundError(
             f"cannot pack scenario {name!r}: missing {', '.join(missing)} (vtol-cosim build)"
         )
+    sets = [s.read_bytes() for s in ssvs]
+    if all_fmi3(fmus):  # FMI 3.0 FMUs: an SSP 2.0 archive with their types (build/ssp2_archive.py)
+        ssd, sets = ssp2_files(ssd, ssvs, fmu_dir)
     entries = [("SystemStructure.ssd", ssd)]
     entries += [(f"resources/{f.name}", f.read_bytes()) for f in fmus]
-    entries += [(f"resources/{s.name}", s.read_bytes()) for s in ssvs]
+    entries += [(f"resources/{s.name}", data) for s, data in zip(ssvs, sets)]
     return entries
 
 

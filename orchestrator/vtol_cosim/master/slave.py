@@ -26,6 +26,7 @@ raises `SimulationEnded`.
 from __future__ import annotations
 
 import ctypes
+import re
 from collections import deque
 from collections.abc import Callable
 from pathlib import Path
@@ -65,12 +66,13 @@ class _Batch:
     ) -> None:
         self.native_type = native_type
         self.size = ctypes.c_size_t(len(references))
+        self.n_values = ctypes.c_size_t(len(positions))  # more than references: FMI 3.0 arrays
         self.references = (ctypes.c_uint * len(references))(*references)
         c_type, dtype = api.c_type(native_type)
         direct = np.dtype(dtype) == np.dtype(DTYPES[signal_type]) and positions == list(range(len(values)))
         self.slots = values
         self.positions = np.array(positions, dtype=np.intp)
-        self.staging = None if direct else np.zeros(len(references), dtype)
+        self.staging = None if direct else np.zeros(len(positions), dtype)
         target = values if direct else self.staging
         self.pointer = target.ctypes.data_as(ctypes.POINTER(c_type))
         self.checked = not direct and np.dtype(dtype).kind in "iu" and np.dtype(dtype).itemsize >= 4
@@ -80,7 +82,14 @@ class _Batch:
     ) -> tuple[Callable[[], int], str]:
         """The FMI call that moves this batch (`direction` Get or Set), bound to all its arguments."""
         raw = api.transfer(
-            dll, direction, self.native_type, component, self.references, self.size, self.pointer
+            dll,
+            direction,
+            self.native_type,
+            component,
+            self.references,
+            self.size,
+            self.pointer,
+            self.n_values,
         )
         call = api.name(f"{direction}{self.native_type}")
         if self.staging is None:
@@ -106,6 +115,9 @@ class _Batch:
         return put, call
 
 
+_MISSING_FUNCTION = re.compile(r"undefined symbol: (fmi[123]?[A-Za-z]+)\b")
+
+
 def call_checked(calls: list[BoundCall], time: float | None) -> None:
     """Make each call; a status worse than a warning goes to its slave's `check` (which raises)."""
     for function, call, slave in calls:
@@ -114,7 +126,7 @@ def call_checked(calls: list[BoundCall], time: float | None) -> None:
             slave.check(status, call, time)
 
 
-def _native_groups(plan: ComponentPlan, names: tuple[str, ...]) -> dict[str, list[int]]:
+def native_groups(plan: ComponentPlan, names: tuple[str, ...]) -> dict[str, list[int]]:
     """The positions of `names` grouped by their native FMI type, in order of first appearance."""
     groups: dict[str, list[int]] = {}
     for position, name in enumerate(names):
@@ -129,7 +141,8 @@ class Slave:
         """`read_all`: read every output after each step (to record them), not only the connected ones."""
         self.name = plan.name
         self.plan = plan
-        self.api = FmiApi(plan.info.fmi_version, plan.info.model_identifier)
+        self.api = FmiApi(plan.info.fmi_version, plan.info.identifier(plan.interface), plan.interface)
+        self.tolerance: float | None = None  # given to the FMU at setupExperiment or initialisation
         self._unpacked: tuple | None = None  # the key of its FMU's folder, shared by the run (archive.py)
         self._fmu = None
         self._initialized = False
@@ -149,14 +162,37 @@ class Slave:
             _Batch(
                 self.api,
                 native,
-                self.plan.value_references(tuple(names[i] for i in positions)),
+                self._references(tuple(names[i] for i in positions)),
                 values,
                 positions,
                 signal_type,
             )
             for signal_type, (names, values) in layout.items()
-            for native, positions in _native_groups(self.plan, names).items()
+            for native, positions in native_groups(self.plan, names).items()
         ]
+
+    def _references(self, names: tuple[str, ...]) -> list[int]:
+        """The value references of one call moving `names`: an FMI 3.0 array's elements (always
+        all of them, in order: FMI 3.0 moves an array whole) give its one reference."""
+        info, references, k = self.plan.info, [], 0
+        while k < len(names):
+            found = info.element_of(names[k])
+            if found is None:
+                references.append(info.variables[names[k]].valueReference)
+                k += 1
+                continue
+            array = found[0]
+            whole = tuple(n for n, (a, _) in info.elements.items() if a == array.name)
+            if names[k : k + len(whole)] != whole:
+                given = [n for n in names if info.elements.get(n, ("",))[0] == array.name]
+                raise ConfigurationError(
+                    f"{self.name}.{array.name} is an array: connect all its {len(whole)} elements "
+                    f"or none (connected: {', '.join(given)})",
+                    variable=f"{self.name}.{array.name}",
+                )
+            references.append(array.valueReference)
+            k += len(whole)
+        return references
 
     # -- life cycle -------------------------------------------------------------------------
     def __enter__(self) -> Slave:  # noqa: PYI034 - Python 3.10 has no typing.Self
@@ -188,10 +224,19 @@ class Slave:
             self._fmu = self.api.fmpy_class(
                 guid=token,
                 unzipDirectory=str(folder),
-                modelIdentifier=self.plan.info.model_identifier,
+                modelIdentifier=self.api.model_identifier,
                 instanceName=self.name,
             )
             self._callbacks = self.api.instantiate(self._fmu, self._log)
+        except AttributeError as error:  # fmpy binds every function of the interface when loading
+            missing = _MISSING_FUNCTION.search(str(error))
+            if missing is None:
+                raise FmuError(self.name, call, None, str(error)) from None
+            raise ConfigurationError(
+                f"the FMU's binary has no {missing[1]}, a function of its {self.api.interface} interface",
+                file=self.plan.info.path,
+                element=self.name,
+            ) from None
         except Exception as error:  # noqa: BLE001 - fmpy raises plain Exceptions when loading or instantiating
             said = next((f": {m}" for m in reversed(self.messages) if not m.startswith("[ok]")), "")
             raise FmuError(self.name, call, None, f"{error}{said}") from None
@@ -211,6 +256,10 @@ class Slave:
         self._all_output_calls += strings_out
         self.get_calls += strings_out
         self.set_calls += strings_in
+        self._bind_step(dll)
+
+    def _bind_step(self, dll: ctypes.CDLL) -> None:
+        """`step_call` (call it with t, h, 1; it returns the status), `_step_end` and `step_name`."""
         self.step_call, self._step_end = self.api.step_call(dll, self._component)
         self.step_name = self.api.name("DoStep")
 
@@ -323,9 +372,49 @@ class Slave:
 
     # -- initialisation ---------------------------------------------------------------------
     def set_parameters(self) -> None:
-        """Set the bound parameters and start values (before initialisation, after setupExperiment)."""
+        """Set the bound parameters and start values (before initialisation, after setupExperiment);
+        FMI 3.0 structural parameters first, in configuration mode; the elements of an FMI 3.0 array
+        (`K[1,2]`) together, in one call for the array."""
+        info = self.plan.info
+        structural = [
+            (n, v) for n, v in self.plan.parameters if info.variables[n].causality == "structuralParameter"
+        ]
+        if structural:  # FMI 3.0: set in configuration mode, before everything they size
+            self._through_fmpy(
+                self.api.name("EnterConfigurationMode"), None, self._fmu.enterConfigurationMode
+            )
+            for name, value in structural:
+                self.set_value(name, value)
+            self._through_fmpy(self.api.name("ExitConfigurationMode"), None, self._fmu.exitConfigurationMode)
+        arrays: dict[str, dict[int, Any]] = {}
         for name, value in self.plan.parameters:
-            self.set_value(name, value)
+            element = info.element_of(name)
+            if info.variables[name].causality == "structuralParameter":
+                continue
+            if element is None:
+                self.set_value(name, value)
+            else:
+                arrays.setdefault(element[0].name, {})[element[1]] = value
+        for array, values in arrays.items():
+            self._set_array(array, values)
+
+    def _set_array(self, array: str, values: dict[int, Any]) -> None:
+        """Set every element of `array` (`values`: row-major index -> value); refused if one is missing."""
+        info = self.plan.info
+        names = [n for n, (a, _) in info.elements.items() if a == array]
+        if len(values) != len(names):
+            bound = ", ".join(names[k] for k in sorted(values))
+            raise ConfigurationError(
+                f"{self.name}.{array} is an array: bind all its {len(names)} elements or none "
+                f"(bound: {bound})",
+                variable=f"{self.name}.{array}",
+            )
+        variable = info.variables[array]
+        native = info.native_type(variable)
+        setter = getattr(self._fmu, f"set{native}")
+        ordered = [str(values[k]) if native == "String" else values[k] for k in range(len(names))]
+        call = f"{self.api.name('Set' + native)}({array})"
+        self._through_fmpy(call, None, setter, [variable.valueReference], ordered)
 
     def set_value(self, name: str, value: float | bool | str, time: float | None = None) -> None:
         """Set one variable: before initialisation whatever FMI allows then, between steps (`time`,
@@ -357,7 +446,7 @@ class Slave:
         if self.api.version == "2.0":
             setup = self._fmu.setupExperiment
             self._through_fmpy(
-                self.api.name("SetupExperiment"), start_time, setup, None, start_time, stop_time
+                self.api.name("SetupExperiment"), start_time, setup, self.tolerance, start_time, stop_time
             )
 
     def enter_initialization_mode(self, time: float) -> None:
@@ -367,7 +456,7 @@ class Slave:
             self.check(self.api.initialize_slave(self._dll, self._component, start, stop), call, time)
         else:
             enter = self._fmu.enterInitializationMode
-            times = (None, start, stop) if self.api.version == "3.0" else ()
+            times = (self.tolerance, start, stop) if self.api.version == "3.0" else ()
             self._through_fmpy(self.api.name("EnterInitializationMode"), time, enter, *times)
         self._initialized = True
 
@@ -414,7 +503,7 @@ class Slave:
 
     def serialize_state(self, time: float) -> bytes:
         """The FMU's whole state, as fmi2GetFMUstate then fmi2SerializeFMUstate give it (FMI 3.0 alike)."""
-        state = self.get_state(time)
+        state = Slave.get_state(self, time)  # the FMU's own, whatever a subclass keeps beside it
         try:
             call = self.api.name(self._state_name("Serialize"))
             return bytes(self._through_fmpy(call, time, self._fmu.serializeFMUState, state))
@@ -427,6 +516,6 @@ class Slave:
         call = self.api.name(self._state_name("DeSerialize" if self.api.version == "2.0" else "Deserialize"))
         state = self._through_fmpy(call, time, self._fmu.deserializeFMUState, data)
         try:
-            self.set_state(state, time)
+            Slave.set_state(self, state, time)
         finally:
             self._fmu.freeFMUState(state)

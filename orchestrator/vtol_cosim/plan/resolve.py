@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from vtol_cosim.plan.arrays import expand_arrays
 from vtol_cosim.plan.checks import (
     Override,
     Problem,
@@ -22,7 +23,8 @@ from vtol_cosim.plan.checks import (
     require_valid,
     start_value,
 )
-from vtol_cosim.plan.model_description import FmuInfo
+from vtol_cosim.plan.mappings import Table, connection_table
+from vtol_cosim.plan.model_description import FmuInfo, check_tolerance, chosen_interface
 from vtol_cosim.plan.units import IDENTITY, Affine
 from vtol_cosim.ssp.reader import System
 
@@ -45,6 +47,8 @@ class ComponentPlan:
     outputs: dict[str, tuple[str, ...]]
     inputs: dict[str, tuple[str, ...]]
     recorded: dict[str, tuple[str, Affine]] = field(default_factory=dict)
+    interface: str = "CoSimulation"  # or "ModelExchange": how the master runs the FMU (issue 25)
+    tolerance: float | None = None  # model exchange: the solver's relative tolerance (None: its default)
 
     def value_references(self, names: tuple[str, ...]) -> list[int]:
         return [self.info.variables[n].valueReference for n in names]
@@ -52,12 +56,16 @@ class ComponentPlan:
 
 @dataclass(frozen=True)
 class Routes:
-    """Connections of one signal type into one component, as index arrays into the flat buffers."""
+    """Connections of one signal type into one component, as index arrays into the flat buffers.
+
+    `tables`: (target slot, table) of the Boolean, Integer and Enumeration connections whose values
+    go through a mapping transformation (`plan.mappings`) after they are copied."""
 
     source: np.ndarray
     target: np.ndarray
     factor: np.ndarray
     offset: np.ndarray
+    tables: tuple[tuple[int, Table], ...] = ()
 
     @property
     def is_copy(self) -> bool:
@@ -112,13 +120,16 @@ def _offsets(counts: list[int]) -> tuple[int, ...]:
     return tuple(int(x) for x in np.concatenate([[0], np.cumsum(counts, dtype=int)]))
 
 
-def make_plan(system: System, overrides: tuple[Override, ...] = ()) -> Plan:
+def make_plan(system: System, overrides: tuple[Override, ...] = (), tolerance: float | None = None) -> Plan:
     """Validate `system` with the overrides and resolve it (ValidationError lists every problem).
+    `tolerance`: the relative tolerance of the solver of model-exchange components (None: its default).
 
     Validation guarantees what the resolution relies on: every connection runs from an output to
     an input of the same type, every value fits its variable.
     """
+    system = expand_arrays(system)  # SSP 2.0 arrays as their elements (plan/arrays.py, issue 25)
     infos, warnings = require_valid(system, overrides)
+    check_tolerance(tolerance)
     connected = {(c.end_element, c.end_connector) for c in system.connections}
     feeding = {(c.start_element, c.start_connector) for c in system.connections}
     components = []
@@ -138,6 +149,11 @@ def make_plan(system: System, overrides: tuple[Override, ...] = ()) -> Plan:
                         for v in info.by_causality("output", t)
                         if t != "String" or (component.name, v.name) in feeding
                     )
+                    + tuple(  # a connected calculatedParameter is routed (and recorded) as an output
+                        v.name
+                        for v in info.by_causality("calculatedParameter", t)
+                        if (component.name, v.name) in feeding
+                    )
                     for t in ROUTED_TYPES
                 },
                 {
@@ -147,6 +163,8 @@ def make_plan(system: System, overrides: tuple[Override, ...] = ()) -> Plan:
                     for t in ROUTED_TYPES
                 },
                 recorded,
+                interface := chosen_interface(component, info, system.display(system.ssd_path)),
+                tolerance if interface == "ModelExchange" else None,
             )
         )
     output_offsets = {t: _offsets([len(c.outputs[t]) for c in components]) for t in ROUTED_TYPES}
@@ -166,6 +184,7 @@ def make_plan(system: System, overrides: tuple[Override, ...] = ()) -> Plan:
     routes = []
     for component in components:
         per_type: dict[str, list[tuple[int, int, float, float]]] = {t: [] for t in ROUTED_TYPES}
+        tables: dict[str, list[tuple[int, Table]]] = {t: [] for t in ROUTED_TYPES}
         for connection in system.connections:
             if connection.end_element != component.name:
                 continue
@@ -173,6 +192,9 @@ def make_plan(system: System, overrides: tuple[Override, ...] = ()) -> Plan:
             _, target = slot_in[(connection.end_element, connection.end_connector)]
             affine = connection_map(system, connection, infos)
             per_type[type_name].append((source, target, affine.factor, affine.offset))
+            table = connection_table(connection, infos[connection.start_element], infos[component.name])
+            if table is not None:
+                tables[type_name].append((target, table))
         routes.append(
             {
                 t: Routes(
@@ -180,6 +202,7 @@ def make_plan(system: System, overrides: tuple[Override, ...] = ()) -> Plan:
                     np.array([r[1] for r in rs], dtype=np.intp),
                     np.array([r[2] for r in rs], dtype=float),
                     np.array([r[3] for r in rs], dtype=float),
+                    tuple(tables[t]),
                 )
                 for t, rs in per_type.items()
             }

@@ -24,6 +24,7 @@ from urllib.parse import unquote, urlparse
 from lxml import etree
 
 from vtol_cosim.errors import ConfigurationError
+from vtol_cosim.ssp import ssp2
 from vtol_cosim.ssp.archive import (
     extract_archive,
     file_identity,
@@ -62,6 +63,9 @@ VALUE_TYPES = (*TYPE_NAMES, "Enumeration")  # an ssv:Enumeration value is an ite
 PARAMETER_SET_TYPE = "application/x-ssp-parameter-set"
 PARAMETER_MAPPING_TYPE = "application/x-ssp-parameter-mapping"
 SIGNAL_DICTIONARY_TYPE = "application/x-ssp-signal-dictionary"
+FMU_TYPE = "application/x-fmu-sharedlibrary"
+SSD_TYPE = "application/x-ssp-definition"  # a component that is another SSD (SSP 1.0 §5.2.3)
+SSP_TYPE = "application/x-ssp-package"  # a component that is another SSP archive
 
 MAX_SOURCE_BYTES = 64 * 2**20  # a parameter set or mapping read from inside an FMU
 
@@ -95,6 +99,7 @@ class Connector:
     unit: str | None = None
     line: int | None = field(default=None, compare=False)
     enumeration: str | None = None  # the ssc:Enumeration of an Enumeration connector
+    dimensions: tuple[int | None, ...] = ()  # SSP 2.0 array connector: sizes (None: the FMU's)
 
 
 @dataclass(frozen=True)
@@ -114,6 +119,7 @@ class ParameterValue:
     value: Value
     unit: str | None = None
     line: int | None = field(default=None, compare=False)
+    elements: tuple[Value, ...] = ()  # SSP 2.0: an array's values, row-major (plan/arrays.py expands them)
 
 
 @dataclass(frozen=True)
@@ -185,6 +191,14 @@ class ParameterBinding:
     mapping: tuple[MappingEntry, ...] | None = None
     mapping_source: Path | None = None
 
+    def variable_of(self, component: str, name: str) -> str | None:
+        """The variable of the component of hierarchical name `component` that a bound value's name
+        reaches, or None if it names another (SSP 1.0 §5.2.3: "For systems parameter values are
+        applied using the hierarchical names of parameters or other variables in the system": the
+        value's name in the whole system is `scope` followed by its own)."""
+        full, head = self.scope + name, f"{component}."
+        return full[len(head) :] if full.startswith(head) else None
+
     def applied(self) -> list[BoundValue]:
         """The values as SSP applies them: prefix prepended, then the mapping (when there is one)."""
         named = {self.prefix + v.name: v for v in self.values}
@@ -231,6 +245,7 @@ class Component:
     step_cost: float | None = None
     contract_names: tuple[ContractName, ...] = ()
     line: int | None = field(default=None, compare=False)
+    implementation: str = "any"  # ssd:Component's implementation: any, CoSimulation, ModelExchange (issue 25)
 
     @property
     def own_bindings(self) -> tuple[ParameterBinding, ...]:
@@ -257,7 +272,7 @@ class Passage:
 
     connector: str
     unit: str | None = None
-    transformation: LinearTransformation | None = None
+    transformation: Transformation | None = None
     suppress_unit_conversion: bool = False
     line: int | None = field(default=None, compare=False)
 
@@ -276,10 +291,16 @@ class Connection:
     start_connector: str
     end_element: str
     end_connector: str
-    transformation: LinearTransformation | None = None
+    transformation: Transformation | None = None
     suppress_unit_conversion: bool = False
     line: int | None = field(default=None, compare=False)
     via: tuple[Passage, ...] = ()
+
+    @property
+    def transformations(self) -> tuple[Transformation, ...]:
+        """The transformations on the way, in the order they apply (the first connection's first)."""
+        hops = (self.transformation, *(p.transformation for p in self.via))
+        return tuple(t for t in hops if t is not None)
 
     @property
     def start(self) -> str:
@@ -327,6 +348,8 @@ class System:
     system_connectors: tuple[SystemConnector, ...] = ()
     enumerations: tuple[Enumeration, ...] = ()
     dictionary_files: tuple[Path, ...] = ()  # the .ssb files of its signal dictionaries
+    definition_files: tuple[Path, ...] = ()  # the SSDs its components of type SSD_TYPE are
+    private_folders: tuple[Path, ...] = field(default=(), compare=False)  # SSP_TYPE ones, unpacked
 
     @property
     def bindings_everywhere(self) -> tuple[ParameterBinding, ...]:
@@ -474,10 +497,10 @@ def _read_enumerations(element: etree._Element | None, file: Path) -> tuple[Enum
 def _parameter_value(parameter: etree._Element, file: Path) -> ParameterValue:
     name = _required(parameter, "name", file)
     line = parameter.sourceline
-    if parameter.find("ssv:Binary", NAMESPACES) is not None:
-        raise ConfigurationError(
-            "ssv:Binary values are not supported", file=file, element=element_name(parameter)
-        )
+    ssp2_value = ssp2.parameter_value(parameter, file)  # FMI 3.0 types, array values (SSP 2.0)
+    if ssp2_value is not None:
+        kind, values, unit = ssp2_value
+        return ParameterValue(name, kind, values[0], unit, line, values if len(values) > 1 else ())
     typed_values = [parameter.find(f"ssv:{t}", NAMESPACES) for t in VALUE_TYPES]
     given = [(t, v) for t, v in zip(VALUE_TYPES, typed_values) if v is not None]
     if len(given) != 1:
@@ -490,7 +513,8 @@ def _parameter_value(parameter: etree._Element, file: Path) -> ParameterValue:
     if typed.get("value") is None:
         raise ConfigurationError("attribute 'value' is missing", file=file, element=element_name(typed))
     if type_name == "Real":
-        return ParameterValue(name, type_name, _float(typed, "value", file), typed.get("unit"), line)
+        unit = typed.get("unit") or None  # unit="" (as tools write it): no unit
+        return ParameterValue(name, type_name, _float(typed, "value", file), unit, line)
     if type_name == "Integer":
         return ParameterValue(name, type_name, _int(typed, "value", file, 0), line=line)
     if type_name == "Boolean":
@@ -621,6 +645,8 @@ class _Place:
     file: Path
     shown: System
     fmu: Path | None = None
+    definitions: tuple[Path, ...] = ()  # the SSD files being read, the outermost first
+    component_dir: Path | None = None  # where sourceBase="component" resolves for an SSD component
 
 
 def _source_xml(
@@ -633,6 +659,8 @@ def _source_xml(
         return None
     base = element.get("sourceBase", "SSD")
     sealed = place.shown.archive is not None
+    if base == "component" and place.component_dir is not None:  # inside the SSD or SSP component
+        base, sealed, place = "SSD", True, replace(place, base_dir=place.component_dir)
     if base == "component":
         if place.fmu is None:
             raise ConfigurationError(
@@ -714,6 +742,13 @@ def _read_bindings(holder: etree._Element, scope: str, place: _Place) -> tuple[P
         prefix = binding.get("prefix", "")
         values_element = binding.find("ssd:ParameterValues", NAMESPACES)
         inline = None if values_element is None else next(values_element.iterchildren(etree.Element), None)
+        if binding.get("source") is not None and values_element is not None:
+            raise ConfigurationError(
+                "both a source and inline ssd:ParameterValues (SSP 1.0 §5.2.3: these MUST NOT be "
+                "present with a source)",
+                file=file,
+                element=element_name(binding),
+            )
         mapping, mapping_source = _read_binding_mapping(binding, place)
         found = _source_xml(binding, "parameter set", place)
         if found is not None:
@@ -736,10 +771,14 @@ def _read_bindings(holder: etree._Element, scope: str, place: _Place) -> tuple[P
 def _read_connector(connector: etree._Element, file: Path) -> Connector:
     name = _required(connector, "name", file)
     kind = _required(connector, "kind", file)
+    ssp2_type = ssp2.connector_type(connector, file)  # FMI 3.0 types, arrays (SSP 2.0)
+    if ssp2_type is not None:
+        type_name, unit, dimensions, enumeration = ssp2_type
+        return Connector(name, kind, type_name, unit, connector.sourceline, enumeration, dimensions)
     for type_name in TYPE_NAMES:
         typed = connector.find(f"ssc:{type_name}", NAMESPACES)
         if typed is not None:
-            unit = typed.get("unit") if type_name == "Real" else None
+            unit = (typed.get("unit") or None) if type_name == "Real" else None  # unit="": none
             return Connector(name, kind, type_name, unit, connector.sourceline)
     enumeration = connector.find("ssc:Enumeration", NAMESPACES)
     if enumeration is not None:
@@ -817,17 +856,10 @@ def _read_component(
     file = place.file
     name = scope + _checked_name(component, file)
     source = _required(component, "source", file)
-    kind = component.get("type", "application/x-fmu-sharedlibrary")
-    if kind != "application/x-fmu-sharedlibrary":
+    kind = component.get("type", FMU_TYPE)
+    if kind != FMU_TYPE:
         raise ConfigurationError(
-            f"component type {kind!r} is not supported (only FMUs)",
-            file=file,
-            element=element_name(component),
-        )
-    implementation = component.get("implementation", "any")
-    if implementation not in ("any", "CoSimulation"):
-        raise ConfigurationError(
-            f"implementation {implementation!r} is not supported (co-simulation only)",
+            f"component type {kind!r} is not supported (FMUs, SSDs and SSPs only)",
             file=file,
             element=element_name(component),
         )
@@ -845,6 +877,7 @@ def _read_component(
         step_cost=_step_cost(component, file),
         contract_names=_contract_names(component, file),
         line=component.sourceline,
+        implementation=component.get("implementation", "any"),  # chosen in plan/model_description.py
     )
 
 
@@ -859,7 +892,7 @@ class _Edge:
 
     source: _Node
     target: _Node
-    transformation: LinearTransformation | None
+    transformation: Transformation | None
     suppress: bool
     line: int | None
 
@@ -875,6 +908,9 @@ class _Tree:
     entries: dict[_Node, Connector] = field(default_factory=dict)
     units: list[Unit] = field(default_factory=list)
     dictionary_files: list[Path] = field(default_factory=list)
+    enumerations: list[Enumeration] = field(default_factory=list)
+    definition_files: list[Path] = field(default_factory=list)
+    private_folders: list[Path] = field(default_factory=list)
 
 
 def _read_dictionaries(system: etree._Element, scope: str, place: _Place, tree: _Tree) -> dict[str, str]:
@@ -936,7 +972,7 @@ def _read_connection(
     """
     ends = []
     for end in ("start", "end"):
-        element = connection.get(f"{end}Element")
+        element = connection.get(f"{end}Element") or None  # "" as OMSimulator writes it: the system
         connector = _required(connection, f"{end}Connector", file)
         node, kind = kinds.get((element, connector), ((f"{scope}{element}", connector, False), None))
         if element is None and (None, connector) not in kinds:
@@ -949,18 +985,69 @@ def _read_connection(
             )
         emits = _EMITS.get(kind or "")
         ends.append((node, emits if element is not None or emits is None else not emits))
-    transformation = _read_transformation(connection, file)
-    if transformation is not None and not isinstance(transformation, LinearTransformation):
-        raise ConfigurationError(
-            f"ssc:{transformation.type_name}MappingTransformation on a connection is not supported",
-            file=file,
-            element=element_name(connection),
-        )
+    transformation = _read_transformation(connection, file)  # its type checked against the FMUs'
     (start, start_emits), (end_node, end_emits) = ends
     if start_emits is False and end_emits is True:
         start, end_node = end_node, start
     suppress = _boolean(connection, "suppressUnitConversion", file, False)
     return _Edge(start, end_node, transformation, suppress, connection.sourceline)
+
+
+def _read_definition(
+    component: etree._Element,
+    scope: str,
+    enclosing: tuple[ParameterBinding, ...],
+    place: _Place,
+    tree: _Tree,
+) -> tuple[Connector, ...]:
+    """A component whose source is another SSD (SSD_TYPE) or SSP (SSP_TYPE: unpacked into a private
+    folder, `System.private_folders`), read at `scope` (its hierarchical name and a dot) as SSP 1.0
+    §5.2.3 says: "as if the top-level system of the SSD/SSP was present in the enclosing system
+    instead of the component", its own bindings "treated as if they were present in the top-level
+    system ... after all parameter bindings of the system". The referenced SSD's URIs resolve against
+    it, its units and enumerations join the system's; returns its connectors (the component's must be
+    among them)."""
+    file = place.file
+    source = _required(component, "source", file)
+    what = "SSP" if component.get("type") == SSP_TYPE else "SSD"
+    path = _resolve_uri(source, place.base_dir, file, component, place.shown.archive is not None)
+    if not is_file(path):
+        raise ConfigurationError(f"{what} {source!r} not found", file=file, element=element_name(component))
+    if any(path.resolve() == p.resolve() for p in place.definitions):
+        raise ConfigurationError(
+            f"{what} {source!r} contains itself (through its components)",
+            file=file,
+            element=element_name(component),
+        )
+    definitions, displayed = (*place.definitions, path), place.shown
+    if what == "SSP":
+        folder = new_private_folder("vtol_ssp_")
+        tree.private_folders.append(folder)
+        extract_archive(path, folder)
+        displayed = System("", folder / SSD_NAME, (), (), archive=Path(place.shown.display(path)))
+        path = folder / SSD_NAME
+        if not is_file(path):
+            raise ConfigurationError(f"archive has no {SSD_NAME} at its root", file=displayed.archive)
+    shown = Path(displayed.display(path))
+    root = parse_xml(path, shown)
+    system = root.find("ssd:System", NAMESPACES)
+    if root.tag != _q("ssd", "SystemStructureDescription") or system is None:
+        raise ConfigurationError("expected ssd:SystemStructureDescription with an ssd:System", file=shown)
+    tree.definition_files.append(path)
+    tree.units.extend(_read_units(root.find("ssd:Units", NAMESPACES), shown))
+    tree.enumerations.extend(_read_enumerations(root.find("ssd:Enumerations", NAMESPACES), shown))
+    own = _read_bindings(component, scope, replace(place, fmu=None, component_dir=path.parent))
+    inner = _Place(path.parent, shown, displayed, None, definitions)
+    _read_system(system, scope, enclosing, inner, tree, after=own)
+    connectors = _read_connectors(system, shown, "system")
+    for declared in _read_connectors(component, file, "component"):
+        if not any(c.name == declared.name for c in connectors):
+            raise ConfigurationError(
+                f"{source} has no connector '{declared.name}' (the component's are its system's)",
+                file=file,
+                element=element_name(component),
+            )
+    return connectors
 
 
 def _read_system(
@@ -970,8 +1057,11 @@ def _read_system(
     place: _Place,
     tree: _Tree,
     visible: dict[str, str] | None = None,
+    after: tuple[ParameterBinding, ...] = (),
 ) -> None:
     """Read one ssd:System at hierarchical `scope` (its name and a dot; "" for the root) into `tree`.
+
+    `after`: bindings that follow the system's own (those of the component it stands for).
 
     `visible`: the signal dictionaries of the enclosing systems (a reference looks its dictionary up
     in its own system first, then outwards, SSP 1.0 §5.3.3). A SignalDictionaryReference's connectors
@@ -979,7 +1069,7 @@ def _read_system(
     """
     file = place.file
     dictionaries = {**(visible or {}), **_read_dictionaries(system, scope, place, tree)}
-    own = _read_bindings(system, scope, place)
+    own = _read_bindings(system, scope, place) + after
     tree.bindings.extend(own)
     around = own + enclosing  # the innermost first: a later binding wins, the root's last
     kinds: dict[tuple[str | None, str], tuple[_Node, str | None]] = {}
@@ -1007,7 +1097,11 @@ def _read_system(
                 element=element_name(element),
             )
         names.append(name)
-        if tag == "Component":
+        if tag == "Component" and element.get("type") in (SSD_TYPE, SSP_TYPE):
+            kinds[(name, "")] = ((name, "", True), None)  # its connectors are all declared
+            for connector in _read_definition(element, f"{scope}{name}.", around, place, tree):
+                kinds[(name, connector.name)] = ((f"{scope}{name}", connector.name, True), connector.kind)
+        elif tag == "Component":
             component = _read_component(element, scope, around, place)
             tree.components.append(component)
             for connector in component.connectors:
@@ -1104,7 +1198,8 @@ def _merged_units(ssd: tuple[Unit, ...], dictionaries: list[Unit], file: Path) -
     for unit in dictionaries:
         if units.setdefault(unit.name, unit) != unit:
             raise ConfigurationError(
-                f"unit '{unit.name}' is defined twice, differently (SSD and signal dictionary)", file=file
+                f"unit '{unit.name}' is defined twice, differently (SSDs or signal dictionaries)",
+                file=file,
             )
     return tuple(units.values())
 
@@ -1129,7 +1224,12 @@ def read_ssd(path: Path, archive: Path | None = None) -> System:
     if system is None:
         raise ConfigurationError("ssd:System is missing", file=file)
     tree = _Tree()
-    _read_system(system, "", (), _Place(path.parent, file, shown), tree)
+    try:  # an SSP component's folder goes at once if reading fails in it (any other: at exit at the latest)
+        _read_system(system, "", (), _Place(path.parent, file, shown, definitions=(path,)), tree)
+    except BaseException:
+        for folder in tree.private_folders:
+            remove_private_folder(folder)
+        raise
     names = [c.name for c in tree.components]
     duplicate = _second_of_a_name(tree.components, names)
     if duplicate is not None:
@@ -1148,7 +1248,10 @@ def read_ssd(path: Path, archive: Path | None = None) -> System:
         archive=archive,
         bindings=tuple(tree.bindings),
         dictionary_files=tuple(tree.dictionary_files),
-        enumerations=_read_enumerations(root.find("ssd:Enumerations", NAMESPACES), file),
+        definition_files=tuple(tree.definition_files),
+        private_folders=tuple(tree.private_folders),
+        enumerations=_read_enumerations(root.find("ssd:Enumerations", NAMESPACES), file)
+        + tuple(tree.enumerations),
         system_connectors=tuple(
             SystemConnector(_node_name(n), c, tuple(_flattened(tree, [n])))
             for n, c in tree.connectors.items()
@@ -1211,11 +1314,24 @@ def open_system(path: str | Path, keep: bool = False) -> Iterator[System]:
         ssd = path / SSD_NAME
         if not ssd.is_file():
             raise ConfigurationError(f"folder has no {SSD_NAME}", file=path)
-        yield read_ssd(ssd)
+        with _cleaned(read_ssd(ssd)) as system:
+            yield system
     elif path.suffix.lower() == ".ssp" or zipfile.is_zipfile(path):
         with _unpacked(path, keep) as folder:
             if not (folder / SSD_NAME).is_file():
                 raise ConfigurationError(f"archive has no {SSD_NAME} at its root", file=path)
-            yield read_ssd(folder / SSD_NAME, archive=path)
+            with _cleaned(read_ssd(folder / SSD_NAME, archive=path)) as system:
+                yield system
     else:
-        yield read_ssd(path)
+        with _cleaned(read_ssd(path)) as system:
+            yield system
+
+
+@contextmanager
+def _cleaned(system: System) -> Iterator[System]:
+    """`system` while the block lasts; then the folders its SSP components were unpacked in go."""
+    try:
+        yield system
+    finally:
+        for folder in system.private_folders:
+            remove_private_folder(folder)
