@@ -9,8 +9,9 @@ and .ssv files renamed likewise, our step-cost figure left out, and a vc:Contrac
 annotation with the contract's names and units our master records and sets its variables by.
 libcosim converts no units (docs/interop.md), so where the replacement's units differ from the
 contract's its connectors declare its own units, each of its connections carries the whole
-conversion as an ssc:LinearTransformation and its bound values are written in its units: our
-master and libcosim read the same numbers. Everything else stays as it was.
+conversion as an ssc:LinearTransformation with suppressUnitConversion="true" (SSP 1.0 §5.3.2:
+else a reader converts the units in addition to it) and its bound values are written in its
+units: our master and libcosim read the same numbers. Everything else stays as it was.
 """
 
 from __future__ import annotations
@@ -147,7 +148,7 @@ def _transform(
     whole = _inverse(into).then(connection_map(swapped, read, infos)).then(_inverse(out))
     for old in connection.findall("ssc:LinearTransformation", NAMESPACES):
         connection.remove(old)
-    connection.attrib.pop("suppressUnitConversion", None)
+    connection.set("suppressUnitConversion", "true")  # the whole map is the transformation (SSP 1.0 §5.3.2)
     linear = etree.Element(
         f"{{{NAMESPACES['ssc']}}}LinearTransformation", factor=repr(whole.factor), offset=repr(whole.offset)
     )
