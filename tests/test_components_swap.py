@@ -279,7 +279,7 @@ def _refusals(tmp_path: Path, fmu_path: Callable[[str], Path]) -> dict[str, tupl
         "not a zip": ([f"Controller={tmp_path / 'text.fmu'}"], "text.fmu: not a valid FMU (a zip archive"),
         "model exchange": (
             [f"Controller={exchange}"],
-            "not a co-simulation FMU (model exchange only); the master runs co-simulation FMUs",
+            "the FMU's binary has no fmi2CompletedIntegratorStep, a function of its ModelExchange interface",
         ),
         "Integer for Real": (
             [f"Controller={integer}"],

@@ -136,6 +136,7 @@ class ScenarioSpec:
         default_factory=dict
     )
     envelope: Envelope = field(default_factory=Envelope)  # a flight leaving it is lost (study/envelope.py)
+    solver_tolerance: float | None = None  # model-exchange FMUs: the solver's relative tolerance
 
 
 @dataclass(frozen=True)
@@ -266,7 +267,7 @@ def checked_plan(system: System, spec: ScenarioSpec) -> tuple[TimeGrid, Plan]:
     require_schema_valid(system)
     grid = time_grid(system, spec)
     overrides = spec.overrides + (seed_overrides(system, spec.seed) if spec.seed is not None else ())
-    plan = make_plan(system, overrides)
+    plan = make_plan(system, overrides, spec.solver_tolerance)
     check_fmu_contents(plan, grid)
     check_memory(plan, shortest_steps(spec, grid))
     return grid, plan

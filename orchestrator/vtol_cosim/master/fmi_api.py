@@ -6,8 +6,13 @@
 - C types: Boolean is a char in FMI 1.0, an int in 2.0 and a C bool in 3.0.
 - Life cycle (as fmpy's simulate_fmu and libcosim do it): FMI 1.0 instantiateSlave -> start values
   -> initializeSlave(start, stop); FMI 2.0 instantiate -> setupExperiment -> start values ->
-  enterInitializationMode -> exitInitializationMode; FMI 3.0 instantiateCoSimulation -> start
-  values -> enterInitializationMode(tolerance, start, stop) -> exitInitializationMode.
+  enterInitializationMode -> exitInitializationMode; FMI 3.0 instantiateCoSimulation -> (bound
+  structural parameters in configuration mode ->) start values -> enterInitializationMode(tolerance,
+  start, stop) -> exitInitializationMode. FMI 3.0 moves an array whole: nValues counts its elements.
+- Model exchange (FMI 2.0 and 3.0, master/model_exchange.py): fmi2Instantiate(fmi2ModelExchange)
+  or fmi3InstantiateModelExchange, the same start values and initialisation, then the event
+  iteration (fmi2NewDiscreteStates, fmi3UpdateDiscreteStates) and continuous-time mode; FMI 3.0
+  names the derivatives fmi3GetContinuousStateDerivatives, FMI 2.0 fmi2GetDerivatives.
 - Ending the simulation: FMI 2.0 fmi2DoStep returns fmi2Discard and fmi2GetBooleanStatus(
   fmi2Terminated) is true; FMI 3.0 fmi3DoStep sets terminateSimulation; FMI 1.0 has no such thing.
 
@@ -27,8 +32,8 @@ from functools import partial
 import numpy as np
 from fmpy import calloc, fmi1, fmi2, free
 from fmpy.fmi1 import FMU1Slave
-from fmpy.fmi2 import FMU2Slave
-from fmpy.fmi3 import FMU3Slave
+from fmpy.fmi2 import FMU2Model, FMU2Slave
+from fmpy.fmi3 import FMU3Model, FMU3Slave
 
 ENDED = 6  # not an FMI status: what a step call returns when the FMU ended the simulation (FMI 3.0)
 _TERMINATED, _LAST_SUCCESSFUL_TIME = 3, 2  # fmi2StatusKind values
@@ -55,13 +60,17 @@ C_TYPES = {
 
 @dataclass(frozen=True)
 class FmiApi:
-    """The calls of one FMI version on one FMU's library."""
+    """The calls of one FMI version on one FMU's library, through its `interface` (CoSimulation,
+    or ModelExchange: FMI 2.0 and 3.0, instantiated as fmpy's FMU2Model and FMU3Model)."""
 
     version: str
     model_identifier: str
+    interface: str = "CoSimulation"
 
     @property
     def fmpy_class(self) -> type:
+        if self.interface == "ModelExchange":
+            return {"2.0": FMU2Model, "3.0": FMU3Model}[self.version]
         return {"1.0": FMU1Slave, "2.0": FMU2Slave, "3.0": FMU3Slave}[self.version]
 
     def name(self, base: str) -> str:
@@ -81,14 +90,15 @@ class FmiApi:
         return C_TYPES[self.version][native_type]
 
     def transfer(
-        self, dll: ctypes.CDLL, direction: str, native_type: str, component, references, size, pointer
+        self, dll: ctypes.CDLL, direction: str, native_type: str, component, references, size, pointer, values
     ) -> Callable[[], int]:
         """The get or set (`direction`) of a batch, bound to all its arguments (no argument types:
-        each is a ctypes object already, and their conversion would cost as much as the call)."""
+        each is a ctypes object already, and their conversion would cost as much as the call).
+        `size` counts the references, `values` the values (FMI 3.0: more when arrays are among them)."""
         function = dll[self.name(f"{direction}{native_type}")]
         function.restype = _INT
         if self.version == "3.0":
-            return partial(function, component, references, size, pointer, size)
+            return partial(function, component, references, size, pointer, values)
         return partial(function, component, references, size, pointer)
 
     # -- the life cycle -----------------------------------------------------------------------

@@ -15,7 +15,9 @@ from dataclasses import dataclass
 from fmpy.model_description import ModelVariable
 
 from vtol_cosim.errors import ConfigurationError, Problem, ValidationError
-from vtol_cosim.plan.model_description import INTEGER_RANGES, FmuInfo, read_fmu_info
+from vtol_cosim.plan.arrays import with_structural_values  # FMI 3.0 arrays sized by bindings (issue 25)
+from vtol_cosim.plan.mappings import chained, connection_table, items, refusal
+from vtol_cosim.plan.model_description import INTEGER_RANGES, FmuInfo, chosen_interface, read_fmu_info
 from vtol_cosim.plan.units import IDENTITY, Affine, UnitMismatch, conversion
 from vtol_cosim.ssp.reader import (
     INT32,
@@ -101,7 +103,7 @@ def read_fmu_infos(system: System) -> tuple[dict[str, FmuInfo], list[Problem]]:
     problems: list[Problem] = []
     for component in system.components:
         try:
-            infos[component.name] = read_fmu_info(component.fmu_path)
+            infos[component.name] = with_structural_values(component, read_fmu_info(component.fmu_path))
         except ConfigurationError as error:
             problems.append(
                 Problem(
@@ -211,14 +213,8 @@ def _no_such_parameter(component: str, info: FmuInfo, name: str) -> str:
 
 
 def _element_variable(component: Component, binding: ParameterBinding, name: str) -> str | None:
-    """The FMU variable of `component` a bound value's name reaches, or None if it names another.
-
-    SSP 1.0 §5.2.3: "For systems parameter values are applied using the hierarchical names of
-    parameters or other variables in the system": the value's name in the whole system is the
-    binding holder's hierarchical name and a dot (`binding.scope`) followed by its own."""
-    full = binding.scope + name
-    head = f"{component.name}."
-    return full[len(head) :] if full.startswith(head) else None
+    """The FMU variable of `component` a bound value's name reaches, or None if it names another."""
+    return binding.variable_of(component.name, name)
 
 
 def _bound_value(
@@ -240,8 +236,12 @@ def _bound_value(
     parameter, entry = bound.parameter, bound.entry
     type_name = info.variable_type(variable)
     transformation = None if entry is None else entry.transformation
+    way = () if feed is None else feed.transformations
+    why = refusal(way, "Enumeration" if parameter.type_name == "Enumeration" else type_name)
+    if why:
+        raise ValueError(f"{why}, on the way from {feed.start if feed else ''}")
     if parameter.type_name == "Enumeration":
-        return _enumeration_value(parameter.value, variable, transformation)
+        return _enumeration_value(chained(way, parameter.value), variable, transformation)
     if parameter.type_name != type_name:
         raise ValueError(f"ssv:{parameter.type_name} given for {_a(type_name)} variable")
     value = parameter.value
@@ -268,15 +268,11 @@ def _bound_value(
         value = transformation(value)
     if feed is not None and type_name == "Real":
         value = _path_map(system, IDENTITY, target, feed, info)(float(value))
+    elif feed is not None:
+        value = chained(way, value)
     if type_name == "Real" and not math.isfinite(float(value)):
         raise ValueError(f"value is not finite in {variable.unit}")
     return value
-
-
-def _items(variable: ModelVariable) -> dict[str, int]:
-    """Item name -> value of an FMU Enumeration variable's type (FMI 2.0 and 3.0)."""
-    items = getattr(variable.declaredType, "items", None) or []
-    return {item.name: int(item.value) for item in items}
 
 
 def _enumeration_value(name: Value, variable: ModelVariable, transformation: Transformation | None) -> int:
@@ -288,12 +284,12 @@ def _enumeration_value(name: Value, variable: ModelVariable, transformation: Tra
         raise ValueError(f"ssv:Enumeration given for {_a(variable.type)} variable")
     if isinstance(transformation, MappingTransformation) and transformation.type_name == "Enumeration":
         name = transformation(name)
-    items = _items(variable)
-    if name not in items:
+    numbers = items(variable)
+    if name not in numbers:
         raise ValueError(
-            f"'{name}' is not an item of the FMU's enumeration ({', '.join(items) or 'no items'})"
+            f"'{name}' is not an item of the FMU's enumeration ({', '.join(numbers) or 'no items'})"
         )
-    value = items[str(name)]
+    value = numbers[str(name)]
     if isinstance(transformation, MappingTransformation) and transformation.type_name == "Integer":
         value = int(transformation(value))
     elif transformation is not None and not (
@@ -388,7 +384,10 @@ def parameter_values(
     problems: list[Problem],
 ) -> dict[str, float | int | bool | str]:
     """The values to set on one component: its bindings in order (its own, then those of the systems
-    around it: a later one wins), then the overrides.
+    around it: a later one wins), then the overrides. A value reaching a variable through a
+    connection from a bound system connector beats one bound to the variable by its name, whatever
+    their order: the connection carries the data (SSP 1.0 §5.3.2), as in OMSimulator, whose
+    initialisation propagates parameter connections after the start values.
 
     Values are converted to the FMU's types and units and checked against its min/max; problems
     are appended for anything that does not fit. A binding's name that reaches the component but
@@ -396,13 +395,15 @@ def parameter_values(
     with a warning (a typo stays visible); an override (`--set`) must name a parameter. Variables
     given nowhere keep the FMU's own start values (not set, not copied here).
     """
-    values: dict[str, float | int | bool | str] = {}
+    direct: dict[str, float | int | bool | str] = {}
+    fed: dict[str, float | int | bool | str] = {}  # through a connected system connector
     for binding in component.parameter_bindings:
         for bound in binding.applied():
             for name, feed in _targets(system, component, binding, bound):
                 value = _target_value(component, info, system, binding, bound, name, feed, problems)
                 if value is not None:
-                    values[name] = value
+                    (direct if feed is None else fed)[name] = value
+    values = {**direct, **fed}  # a connection is the data flow (SSP 1.0 §5.3.2): it wins
     for override in overrides:
         given = override.variable_of(component.name)
         if given is None:
@@ -492,7 +493,7 @@ def _path_map(
     units.append(end_unit)
     for (transformation, suppressed), (before, after) in zip(hops, zip(units, units[1:])):
         middle = IDENTITY if suppressed else named_conversion(before, after)
-        if transformation is not None:
+        if isinstance(transformation, LinearTransformation):  # a mapping is refused on a Real
             linear = Affine(transformation.factor, transformation.offset)
             middle = linear if middle == IDENTITY else middle.then(linear)
         chain = chain.then(middle)
@@ -669,11 +670,16 @@ def _check_connection_end(
             Problem(f"{info.path.name} has no variable '{connector_name}'", file, element, variable_name)
         )
         return False
-    if variable.causality != causality:
+    routed = (causality, "calculatedParameter") if end == "start" else (causality,)  # SSP 1.0 §5.3.2.1
+    if variable.causality not in routed:
+        why = (  # §5.3.2.1 allows it from a calculatedParameter (settled in the initialisation): not done
+            "a connection into an FMU's parameter is not supported"
+            if (end, variable.causality) == ("end", "parameter")
+            else f"the {end} of a connection must be {_a(causality)}"
+        )
         problems.append(
             Problem(
-                f"{variable_name} is {_a(variable.causality)}: "
-                f"the {end} of a connection must be {_a(causality)}",
+                f"{variable_name} is {_a(variable.causality)}: {why}",
                 file,
                 element,
                 variable_name,
@@ -681,22 +687,6 @@ def _check_connection_end(
         )
         return False
     return ok
-
-
-def _enumeration_numbering(start_info: FmuInfo, end_info: FmuInfo, connection: Connection) -> str | None:
-    """Why the master cannot carry an Enumeration connection as its integer value, or None.
-
-    An enumeration value is an item (SSP 1.0 §4.5.1.5); the FMUs move it as the number their own
-    enumeration type gives the item. Where every item of the start's type has the same number in
-    the end's, the number is the item: copied. Otherwise a translation would be needed: refused."""
-    start = start_info.variables[connection.start_connector]
-    end = end_info.variables[connection.end_connector]
-    if start.type != "Enumeration" or end.type != "Enumeration":
-        return None  # an Integer on one side: the number is the value, as FMI moves it
-    start_items, end_items = _items(start), _items(end)
-    if all(end_items.get(name) == value for name, value in start_items.items()):
-        return None
-    return "the two FMUs number the enumeration's items differently (translating items is not supported)"
 
 
 def _check_connections(system: System, infos: dict[str, FmuInfo], problems: list[Problem]) -> None:
@@ -716,14 +706,10 @@ def _check_connections(system: System, infos: dict[str, FmuInfo], problems: list
         if start_type != end_type:
             problems.append(Problem(f"type mismatch: {start_type} into {end_type}", file, element))
             continue
-        if connection.transformation is not None and start_type != "Real":
-            problems.append(
-                Problem(f"ssc:LinearTransformation on a {start_type} connection (Real only)", file, element)
-            )
-            continue
-        numbering = _enumeration_numbering(start_info, end_info, connection)
-        if numbering:
-            problems.append(Problem(numbering, file, element))
+        try:
+            connection_table(connection, start_info, end_info)
+        except ValueError as error:
+            problems.append(Problem(str(error), file, element))
             continue
         if connection.end in sources:
             problems.append(
@@ -839,6 +825,10 @@ def check_system(
         info = infos.get(component.name)
         if info is None:
             continue
+        try:  # the interface `implementation` asks for (as make_plan chooses it)
+            chosen_interface(component, info, file)
+        except ConfigurationError as error:
+            problems.append(Problem(error.detail, error.file, error.element, error.variable))
         _check_connectors(system, component, info, problems)
         recorded_columns(system, component, info, problems)
         _check_declared_twice(system, component, info, overrides, problems)
