@@ -15,6 +15,7 @@ from vtol_cosim.errors import (
     FmuError,
     InitializationError,
     Interrupted,
+    NativeExit,
     OutputError,
     Problem,
     SimulationEnded,
@@ -37,6 +38,7 @@ EXAMPLES = [
     OutputError("/tmp/out/results.csv", "No space left on device; kept 10 rows"),
     InitializationError("outputs did not settle in 20 initialisation iterations: A.y"),
     Interrupted(signal.SIGTERM, 4.25),
+    NativeExit(0, 1.5),
 ]
 
 
