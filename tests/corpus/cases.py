@@ -589,7 +589,9 @@ def _(ws):
     return _ssd(ws, 'source="I.ssv"', 'source="nothing.ssv"')
 
 
-@case("ssd-parameter-mapping-missing", "ssd:ParameterMapping (line 17)", "parameter mapping 'I.ssm' not found")
+@case(
+    "ssd-parameter-mapping-missing", "ssd:ParameterMapping (line 17)", "parameter mapping 'I.ssm' not found"
+)
 def _(ws):
     mapping = (
         '<ssd:ParameterBinding source="I.ssv"><ssd:ParameterMapping source="I.ssm"/></ssd:ParameterBinding>'
@@ -1132,14 +1134,48 @@ def _gain_description(ws: Workspace, old: str, new: str) -> list[str]:
 
 @case("fmu-min-above-max", "Gain.fmu!modelDescription.xml", "variable 'k': its min 5 is above its max 1")
 def _(ws):
-    return _gain_description(ws, '<Real start="-1" unit="1/s"/>', '<Real start="-1" unit="1/s" min="5" max="1"/>')
+    return _gain_description(
+        ws, '<Real start="-1" unit="1/s"/>', '<Real start="-1" unit="1/s" min="5" max="1"/>'
+    )
 
 
 @case("fmu-structure-index-missing", "Gain.fmu", "a ModelStructure index refers to no variable")
 def _(ws):
-    return _gain_description(ws, '<Unknown index="2" dependencies=""/>', '<Unknown index="99" dependencies=""/>')
+    return _gain_description(
+        ws, '<Unknown index="2" dependencies=""/>', '<Unknown index="99" dependencies=""/>'
+    )
 
 
 @case("ssv-value-of-200000-digits", "I.ssv", "characters left out")
 def _(ws):
     return _ssv(ws, '<ssv:Real value="1"/>', f'<ssv:Real value="{"1" * 200_000}"/>')
+
+
+# -- --replace-map FILE as untrusted input ------------------------------------------------------
+def _replace_map(ws: Workspace, path: Path | str) -> list[str]:
+    return ws.run(ws.system(), "--replace", "G=Gain.fmu", "--replace-map", str(path))
+
+
+@case("replace-map-json-nested-deep", "--replace-map", "deep.json", "not JSON: nested too deeply")
+def _(ws):
+    return _replace_map(ws, ws.write(ws.root / "deep.json", "[" * 100_000))
+
+
+@case("replace-map-json-a-list", "--replace-map", "list.json", "expected {")
+def _(ws):
+    return _replace_map(ws, ws.write(ws.root / "list.json", '[["k", "gain"]]'))
+
+
+@case("replace-map-device", "--replace-map /dev/zero", "not a regular file")
+def _(ws):
+    return _replace_map(ws, "/dev/zero")
+
+
+@case("replace-map-fifo", "--replace-map", "map.fifo", "not a regular file")
+def _(ws):
+    return _replace_map(ws, _fifo(ws, "map.fifo"))
+
+
+@case("replace-map-too-large", "--replace-map", "big.txt", "larger than 1 MiB")
+def _(ws):
+    return _replace_map(ws, ws.write(ws.root / "big.txt", "# padding\n" * 110_000))

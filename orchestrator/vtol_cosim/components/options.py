@@ -9,6 +9,8 @@ from typing import TYPE_CHECKING
 
 from vtol_cosim.errors import ConfigurationError
 
+MAX_MAP_BYTES = 1 << 20  # a mapping file names a component's variables: a megabyte is thousands of pairs
+
 if TYPE_CHECKING:  # the command line imports this module for its options: nothing heavy
     from vtol_cosim.components.swap import Replacement
 
@@ -39,16 +41,46 @@ def _pairs(text: str) -> list[str]:
     if "=" in text:
         return [text]
     path = Path(text)
-    try:
-        content = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as error:
-        raise ConfigurationError(
-            f"neither NAME=YOURS nor a readable mapping file ({error})", element=f"--replace-map {text}"
-        ) from None
+    content = _read_map(path, text)
     if path.suffix.lower() == ".json":
         return _json_pairs(content, text)
     lines = (line.split("#", 1)[0].strip() for line in content.splitlines())
     return [line for line in lines if line]
+
+
+def _read_map(path: Path, text: str) -> str:
+    """The text of mapping file `path`: a regular file of at most MAX_MAP_BYTES, opened without
+    blocking (a FIFO is never waited on, a device never read without end)."""
+    import os
+    import stat
+
+    def refused(why: str) -> ConfigurationError:
+        return ConfigurationError(
+            f"neither NAME=YOURS nor a readable mapping file ({why})", element=f"--replace-map {text}"
+        )
+
+    flags = (
+        os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0) | getattr(os, "O_CLOEXEC", 0)
+    )
+    try:
+        if not stat.S_ISREG(os.stat(path).st_mode):
+            raise refused("not a regular file: a folder, FIFO or device")
+        fd = os.open(path, flags)
+    except (OSError, ValueError) as error:
+        raise refused(getattr(error, "strerror", None) or str(error)) from None
+    with os.fdopen(fd, "rb") as stream:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):  # swapped for something else after the look
+            raise refused("not a regular file: a folder, FIFO or device")
+        try:
+            data = stream.read(MAX_MAP_BYTES + 1)
+        except OSError as error:
+            raise refused(error.strerror or str(error)) from None
+    if len(data) > MAX_MAP_BYTES:
+        raise refused(f"larger than {MAX_MAP_BYTES // 2**20} MiB")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise refused(f"not UTF-8: {error.reason} at byte {error.start}") from None
 
 
 def _json_pairs(content: str, text: str) -> list[str]:
@@ -56,9 +88,10 @@ def _json_pairs(content: str, text: str) -> list[str]:
 
     try:
         data = json.loads(content)
-    except ValueError as error:
-        raise ConfigurationError(f"not JSON: {error}", element=f"--replace-map {text}") from None
-    pairs = []
+    except (ValueError, RecursionError) as error:  # RecursionError: JSON nested thousands deep
+        why = "nested too deeply" if isinstance(error, RecursionError) else str(error)
+        raise ConfigurationError(f"not JSON: {why}", element=f"--replace-map {text}") from None
+    pairs: list[str] = []
     for key, value in data.items() if isinstance(data, dict) else [(None, data)]:
         if isinstance(value, dict) and all(isinstance(v, str) for v in value.values()):
             pairs += [f"{key}.{name}={own}" for name, own in value.items()]
