@@ -357,3 +357,34 @@ def test_the_python_api_refuses_what_it_cannot_read(scenario_archive: Callable[[
     for replace in ({"Controller": 42}, [("Controller", "c.fmu")], {"Controller": ("c.fmu", "theta")}):
         with pytest.raises(ConfigurationError, match="expected"):
             run_scenario(ScenarioSpec(scenario_archive("calm"), stop_time=1.0, replace=replace))  # type: ignore[arg-type]
+
+
+def test_swap_refuses_an_out_it_may_not_write_before_writing(
+    scenario_archive: Callable[[str], Path], fmu_path: Callable[[str], Path], tmp_path: Path, capsys
+) -> None:
+    """--out a FIFO, a link to a device, the --replace FMU itself, the system, a 300-character
+    name, a missing folder: each refused in one line naming --out, exit 2, the thing untouched."""
+    import os
+
+    archive = scenario_archive("staggered")
+    mine = tmp_path / "Mine.fmu"
+    mine.write_bytes(fmu_path("Controller").read_bytes())
+    fmu_bytes = mine.read_bytes()
+    fifo = tmp_path / "pipe.ssp"
+    os.mkfifo(fifo)
+    (tmp_path / "null.ssp").symlink_to("/dev/null")
+    cases = {
+        str(fifo): "device, FIFO or socket",
+        str(tmp_path / "null.ssp"): "device, FIFO or socket",
+        str(mine): "which this command reads",
+        str(archive): "which this command reads",
+        str(tmp_path / ("c" * 300 + ".ssp")): "too long",
+        str(tmp_path / "missing" / "s.ssp"): "does not exist",
+    }
+    for out, words in cases.items():
+        capsys.readouterr()
+        assert main(["swap", str(archive), "--replace", f"Controller={mine}", "--out", out]) == 2, out
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and words in err and "--out" in err, err
+    assert fifo.is_fifo() and (tmp_path / "null.ssp").is_symlink() and mine.read_bytes() == fmu_bytes
+    assert not (tmp_path / "missing").exists()

@@ -43,9 +43,34 @@ def _swap(args: argparse.Namespace) -> int:
     replacements = replacements_from_args(args)
     if not replacements:
         raise ConfigurationError("give at least one --replace COMPONENT=FILE.fmu", element="--replace")
-    target = write_swapped_archive(resolve_source(args.scenario), replacements, Path(args.out))
+    source = resolve_source(args.scenario)
+    system = source.parent if source.is_file() and source.suffix.lower() == ".ssd" else source
+    inputs = [system, *(r.fmu for r in replacements), *(Path(m) for m in args.replace_map if "=" not in m)]
+    _check_out(Path(args.out), inputs)
+    target = write_swapped_archive(source, replacements, Path(args.out))
     print(f"wrote {target}: {', '.join(f'{r.component} = {r.fmu.name}' for r in replacements)}")
     return 0
+
+
+def _check_out(out: Path, inputs: list[Path]) -> None:
+    """A ConfigurationError unless `out` may be written: a file name that fits, in an existing
+    writable folder, not a folder, device, FIFO or socket (nor a link to one), and none of the
+    files the command reads (the system, a file inside its folder, a --replace FMU, a mapping)."""
+    import os
+
+    from vtol_cosim.errors import ConfigurationError
+    from vtol_cosim.outputs.files import check_file_path
+
+    check_file_path(out, "--out")
+    if not out.exists():
+        return
+    for given in inputs:
+        read = [given, *(p for p in given.rglob("*") if p.is_file())] if given.is_dir() else [given]
+        for path in read:
+            if path.exists() and os.path.samefile(out, path):
+                raise ConfigurationError(
+                    f"--out is {path}, which this command reads: name another file", file=str(out)
+                )
 
 
 def _check_fmu(args: argparse.Namespace) -> int:
