@@ -103,6 +103,31 @@ def test_the_first_crossing_decides_and_the_limits_are_parameters():
     assert find_loss(result, replace(DEFAULT_LIMITS, attitude_limit=0.7)).cause == "ground contact"
 
 
+def test_a_rotor_held_beyond_a_limit_is_saturated_too():
+    """A limit below the rotors' speed (omega_max 5 while they spin at 9) is saturation from the
+    start, not never (the bound is a floor or ceiling, not a value to hit exactly)."""
+    from dataclasses import replace
+
+    above = find_loss(result_of(flight()), replace(DEFAULT_LIMITS, omega_max=5.0))
+    assert "rotor 1 at its maximum 5" in above.cause and above.time == pytest.approx(2.0, abs=STEP)
+    below = find_loss(result_of(flight()), replace(DEFAULT_LIMITS, omega_min=12.0))
+    assert "rotor 1 at its minimum 12" in below.cause and below.time == pytest.approx(2.0, abs=STEP)
+
+
+def test_inconsistent_or_repeated_limits_are_refused_naming_them(tmp_path, capsys):
+    with pytest.raises(ConfigurationError, match="--envelope omega_max: omega_max is given twice"):
+        Envelope.parse(["omega_max=5", "altitude_band=3", "omega_max=6"])
+    assert main(["run", "calm", "--stop", "0.1", "--out", str(tmp_path / "o"), "--envelope", "omega_max=5",
+                 "--envelope", "omega_min=20"]) == 2  # fmt: skip
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "omega_min 20 rad/s is not below omega_max 5 rad/s" in err, err
+    assert (
+        main(["run", "calm", "--stop", "0.1", "--out", str(tmp_path / "o"), "--envelope", "omega_min=20"])
+        == 2
+    )
+    assert "is not below omega_max" in capsys.readouterr().err and not (tmp_path / "o").exists()
+
+
 def test_envelope_items_are_checked():
     assert Envelope.parse(["attitude_limit=0.6", "altitude_band=15"]) == Envelope(
         attitude_limit=0.6, altitude_band=15.0

@@ -267,6 +267,7 @@ def checked_plan(system: System, spec: ScenarioSpec) -> tuple[TimeGrid, Plan]:
     grid = time_grid(system, spec)
     overrides = spec.overrides + (seed_overrides(system, spec.seed) if spec.seed is not None else ())
     plan = make_plan(system, overrides)
+    flight_limits(plan, spec.envelope)  # inconsistent rotor limits refused before anything flies
     check_fmu_contents(plan, grid)
     check_memory(plan, shortest_steps(spec, grid))
     return grid, plan

@@ -192,7 +192,7 @@ def _spec(args: argparse.Namespace, source: str, out_dir: Path):
         stop_time=args.stop,
         step_size=args.step,
         algorithm=args.algorithm,
-        overrides=tuple(Override.parse(s) for s in args.set),
+        overrides=Override.parse_all(args.set),
         seed=args.seed,
         processes=args.processes,
         worker_components=_names(args.worker_components),

@@ -1179,3 +1179,19 @@ def _(ws):
 @case("replace-map-too-large", "--replace-map", "big.txt", "larger than 1 MiB")
 def _(ws):
     return _replace_map(ws, ws.write(ws.root / "big.txt", "# padding\n" * 110_000))
+
+
+# -- limits and settings given twice or crossed -------------------------------------------------
+@case("envelope-given-twice", "--envelope altitude_band", "given twice")
+def _(ws):
+    return ws.run(ws.system(), "--envelope", "altitude_band=3", "--envelope", "altitude_band=4")
+
+
+@case("envelope-omega-min-above-max", "--envelope", "omega_min 20 rad/s is not below omega_max 5 rad/s")
+def _(ws):
+    return ws.run(ws.system(), "--envelope", "omega_max=5", "--envelope", "omega_min=20")
+
+
+@case("set-given-twice-differently", "--set G.k", "given twice, as '-2' and '-3'")
+def _(ws):
+    return ws.run(ws.system(), "--set", "G.k=-2", "--set", "G.k=-3")

@@ -112,7 +112,7 @@ def flight_settings(args: argparse.Namespace):
     from vtol_cosim.study.envelope import Envelope
 
     return FlightSettings(
-        overrides=tuple(Override.parse(text) for text in args.set),
+        overrides=Override.parse_all(args.set),
         step_size=args.step,
         algorithm=args.algorithm,
         coupling=coupling_settings(args),

@@ -55,6 +55,21 @@ class Override:
             raise ConfigurationError(f"--set {text!r}: expected Component.parameter=value")
         return cls(component, parameter.strip(), value.strip())
 
+    @classmethod
+    def parse_all(cls, texts: list[str] | tuple[str, ...]) -> tuple[Override, ...]:
+        """`--set` given many times: a parameter set twice to different values is refused (the
+        last would otherwise win silently); the same value twice is one setting."""
+        overrides: dict[str, Override] = {}
+        for text in texts:
+            override = cls.parse(text)
+            earlier = overrides.setdefault(override.name, override)
+            if earlier.value != override.value:
+                raise ConfigurationError(
+                    f"given twice, as {earlier.value!r} and {override.value!r}: give it once",
+                    element=f"--set {override.name}",
+                )
+        return tuple(overrides.values())
+
     @property
     def name(self) -> str:
         return f"{self.component}.{self.parameter}"

@@ -7,8 +7,8 @@ A flight is **lost** at the first communication point where, after take-off, it 
   largest tilt the flight computer ever commands, 30 degrees) for `attitude_time` seconds in a row
   (a gust may tip a controlled aircraft past it for a moment; a lost one stays there);
 - altitude band: |Plant.z - Trajectory.z_ref| above `altitude_band`;
-- rotor saturation: a rotor held at the run's `Controller.omega_max` or `omega_min` for
-  `saturation_time` seconds in a row.
+- rotor saturation: a rotor held at or beyond the run's `Controller.omega_max` or `omega_min`
+  for `saturation_time` seconds in a row (omega_min must be below omega_max).
 A rule that holds for a time is met, and the aircraft lost, at the end of that time.
 The flight itself is flown to its stop time; what is measured after the loss means nothing, so the
 summary leaves it out (summary.py). Every limit is a parameter (`Envelope`, `--envelope NAME=VALUE`).
@@ -28,7 +28,7 @@ from vtol_cosim.plan.resolve import Plan
 
 CONTROLLER = "Controller"
 ROTOR_COLUMNS = tuple(f"{CONTROLLER}.omega{i}" for i in range(1, 5))
-SATURATION_MARGIN = 1e-9  # relative: a rotor this close to a limit is at it
+SATURATION_MARGIN = 1e-9  # relative: a rotor this close to a limit (or beyond it) is at it
 
 
 @dataclass(frozen=True)
@@ -47,7 +47,7 @@ class Envelope:
     def parse(cls, items: list[str] | tuple[str, ...]) -> Envelope:
         """`["attitude_limit=0.6", "altitude_band=15"]` -> Envelope; a ConfigurationError names a bad item."""
         names = [f.name for f in fields(cls)]
-        envelope = cls()
+        envelope, given = cls(), set()
         for item in items:
             name, sep, text = item.partition("=")
             if not sep or name not in names:
@@ -62,6 +62,9 @@ class Envelope:
                 raise ConfigurationError(
                     f"{item!r}: the value must be a finite number >= 0", element="--envelope"
                 )
+            if name in given:
+                raise ConfigurationError(f"{name} is given twice: give it once", element=f"--envelope {name}")
+            given.add(name)
             envelope = replace(envelope, **{name: value})
         return envelope
 
@@ -106,7 +109,7 @@ def flight_limits(plan: Plan, envelope: Envelope) -> Limits:
     def own(value: float | None, parameter: str, default: float) -> float:
         return value if value is not None else _controller_value(plan, parameter, default)
 
-    return Limits(
+    limits = Limits(
         attitude_limit=own(envelope.attitude_limit, "tilt_max", DEFAULT_LIMITS.attitude_limit),
         attitude_time=envelope.attitude_time,
         altitude_band=envelope.altitude_band,
@@ -115,6 +118,18 @@ def flight_limits(plan: Plan, envelope: Envelope) -> Limits:
         omega_max=own(envelope.omega_max, "omega_max", DEFAULT_LIMITS.omega_max),
         omega_min=own(envelope.omega_min, "omega_min", DEFAULT_LIMITS.omega_min),
     )
+    if not limits.omega_min < limits.omega_max:
+        given = [
+            f"{n}={getattr(envelope, n):g}"
+            for n in ("omega_min", "omega_max")
+            if getattr(envelope, n) is not None
+        ]
+        raise ConfigurationError(
+            f"omega_min {limits.omega_min:g} rad/s is not below omega_max {limits.omega_max:g} rad/s "
+            f"(the rotor limits; {', '.join(given) or 'both the Controller'}'s)",
+            element="--envelope",
+        )
+    return limits
 
 
 def _first(mask: np.ndarray) -> int | None:
@@ -170,7 +185,8 @@ def find_loss(result: Result, limits: Limits) -> Loss | None:
             continue
         omega = result[column]
         for bound, word in ((limits.omega_max, "maximum"), (limits.omega_min, "minimum")):
-            at = np.abs(omega - bound) <= SATURATION_MARGIN * max(abs(bound), 1.0)
+            margin = SATURATION_MARGIN * max(abs(bound), 1.0)
+            at = omega >= bound - margin if word == "maximum" else omega <= bound + margin
             hit = _held(t, at, limits.saturation_time)
             if hit is not None:
                 candidates.append(
