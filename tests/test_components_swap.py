@@ -221,6 +221,28 @@ def test_campaign_replace_packs_the_swapped_system_once(
     assert main([*common, "--replace", f"Controller={fmu_path('Plant')}"]) == 2  # refused before any flight
 
 
+def test_a_refused_campaign_with_replace_leaves_no_swapped_archive_and_names_the_scenario(
+    fmu_path: Callable[[str], Path], tmp_path: Path, capsys
+) -> None:
+    """A folder of a plain campaign, then one with --replace into it: refused (another scenario),
+    the line names the scenario and its replacement, and the packed archive is gone again; a
+    refused first command into a new folder leaves no folder either."""
+    mine = tmp_path / "Mine.fmu"
+    mine.write_bytes(fmu_path("Controller").read_bytes())
+    out = tmp_path / "c"
+    common = ["campaign", "calm", "--runs", "1", "--stop", "1", "--workers", "1", "--out", str(out)]
+    assert main(common) == 0
+    before = sorted(p.name for p in out.iterdir())
+    capsys.readouterr()
+    assert main([*common, "--replace", f"Controller={mine}"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "not of 'calm with Controller=Mine.fmu (swapped-" in err, err
+    assert sorted(p.name for p in out.iterdir()) == before
+    fresh = tmp_path / "new" / "d"
+    assert main([*common[:-1], str(fresh), "--replace", f"Controller={mine}", "--set", "Nobody.k=1"]) == 2
+    assert not (tmp_path / "new").exists()
+
+
 def test_validate_and_swap_commands(
     scenario_archive: Callable[[str], Path], fmu_path: Callable[[str], Path], tmp_path: Path, capsys
 ) -> None:

@@ -121,12 +121,16 @@ def flight_settings(args: argparse.Namespace):
 
 
 def campaign_command(args: argparse.Namespace) -> int:
+    with swapped_source(args, Path(args.out)) as (scenario, label):  # the scenario itself without --replace
+        return _campaign(args, scenario, label)
+
+
+def _campaign(args: argparse.Namespace, scenario: str | Path, label: str | None) -> int:
     from vtol_cosim.campaign.run import prepare_campaign, run_campaign
     from vtol_cosim.campaign.runner import Backend, DaskCluster, LocalPool, default_workers
     from vtol_cosim.campaign.spec import Variation
 
     variations = tuple(Variation.parse(text) for text in args.vary)
-    scenario = swapped_source(args, Path(args.out))  # the scenario itself without --replace
     settings = flight_settings(args)
     if args.branch and args.scheduler:
         raise ConfigurationError(
@@ -155,6 +159,7 @@ def campaign_command(args: argparse.Namespace) -> int:
             variations=variations,
             stop_time=args.stop,
             settings=settings,
+            label=label,
         )
     except BaseException:
         if early is not None:

@@ -96,12 +96,16 @@ def prepare_campaign(
     variations: tuple[Variation, ...] = (),
     stop_time: float | None = None,
     settings: FlightSettings | None = None,
+    label: str | None = None,
 ) -> PreparedCampaign:
     """Resolve the scenario once, check the variations, the stop time and the settings every
-    flight shares (`--set`, `--step`: the rest is checked by the first flight), and fix the campaign."""
+    flight shares (`--set`, `--step`: the rest is checked by the first flight), and fix the campaign
+    (`label`: what names the system in run ids, rows and messages; default the scenario's name or
+    the archive's absolute path)."""
     settings = FlightSettings() if settings is None else settings
     archive = resolve_source(source).resolve()
-    label = str(source) if str(source) in scenario_names() else str(archive)
+    if label is None:
+        label = str(source) if str(source) in scenario_names() else str(archive)
     with open_system(archive) as system:
         missing = [name for name in REQUIRED_COMPONENTS if system.component(name) is None]
         if missing:

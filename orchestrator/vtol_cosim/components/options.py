@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -145,26 +148,51 @@ def replacements_from_args(args: argparse.Namespace) -> tuple[Replacement, ...]:
     return replacements_of(getattr(args, "replace", []), getattr(args, "replace_map", []))
 
 
-def swapped_source(args: argparse.Namespace, folder: Path) -> str | Path:
-    """`args.scenario`, or with --replace the swapped system packed as `folder/swapped-<hash>.ssp`
-    (a campaign's workers read one archive; its name changes with what it holds, so a folder of
-    flights with one replacement is never resumed with another)."""
+@contextmanager
+def swapped_source(args: argparse.Namespace, folder: Path) -> Iterator[tuple[str | Path, str | None]]:
+    """(`args.scenario`, None), or with --replace the swapped system packed as
+    `folder/swapped-<hash>.ssp` and the label naming it (`calm with Controller=C.fmu (swapped-<hash>)`):
+    a campaign's workers read one archive; its name changes with what it holds, so a folder of
+    flights with one replacement is never resumed with another. Refused (ConfigurationError) while
+    the block runs, the archive and the folders made for it are removed again: a refused command
+    leaves nothing behind (the same command packs the same bytes again)."""
     replacements = replacements_from_args(args)
     if not replacements:
-        return args.scenario
+        yield args.scenario, None
+        return
     import hashlib
     import tempfile
 
     from vtol_cosim.build.source import resolve_source
     from vtol_cosim.components.archive import write_swapped_archive
+    from vtol_cosim.outputs.files import check_encodable, check_fits, write_atomic
 
     with tempfile.TemporaryDirectory(prefix="vtol_swap_") as tmp:
         packed = write_swapped_archive(resolve_source(args.scenario), replacements, Path(tmp) / "swapped.ssp")
         data = packed.read_bytes()
     target = folder / f"swapped-{hashlib.sha256(data).hexdigest()[:12]}.ssp"
-    if not target.exists():
-        from vtol_cosim.outputs.files import write_atomic
-
-        folder.mkdir(parents=True, exist_ok=True)
+    swaps = ", ".join(f"{r.component}={r.fmu.name}" for r in replacements)
+    label = f"{args.scenario} with {swaps} ({target.stem})"
+    check_encodable(folder)
+    check_fits(target, "the output folder")
+    made = [p for p in (folder, *folder.parents) if not os.path.lexists(p)]
+    created = not os.path.lexists(target)
+    if created:
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as error:
+            raise ConfigurationError(
+                f"cannot create the output folder: {error.strerror}", file=folder
+            ) from None
         write_atomic(target, data)
-    return target
+    try:
+        yield target, label
+    except ConfigurationError:
+        if created:
+            target.unlink(missing_ok=True)
+            for made_folder in made:  # innermost first; one another command wrote into stays
+                try:
+                    made_folder.rmdir()
+                except OSError:
+                    break
+        raise
