@@ -163,16 +163,19 @@ def swapped_source(args: argparse.Namespace, folder: Path) -> Iterator[tuple[str
     import hashlib
     import tempfile
 
+    from vtol_cosim.build.fmus import scenario_names
     from vtol_cosim.build.source import resolve_source
     from vtol_cosim.components.archive import write_swapped_archive
     from vtol_cosim.outputs.files import check_encodable, check_fits, write_atomic
 
+    source = resolve_source(args.scenario)
     with tempfile.TemporaryDirectory(prefix="vtol_swap_") as tmp:
-        packed = write_swapped_archive(resolve_source(args.scenario), replacements, Path(tmp) / "swapped.ssp")
+        packed = write_swapped_archive(source, replacements, Path(tmp) / "swapped.ssp")
         data = packed.read_bytes()
     target = folder / f"swapped-{hashlib.sha256(data).hexdigest()[:12]}.ssp"
     swaps = ", ".join(f"{r.component}={r.fmu.name}" for r in replacements)
-    label = f"{args.scenario} with {swaps} ({target.stem})"
+    named = str(args.scenario) in scenario_names()
+    label = f"{args.scenario if named else source.resolve()} with {swaps} ({target.stem})"
     check_encodable(folder)
     check_fits(target, "the output folder")
     made = [p for p in (folder, *folder.parents) if not os.path.lexists(p)]
