@@ -134,3 +134,14 @@ def test_a_controller_in_degrees_flies_through_ssp_unit_conversion(
     np.testing.assert_allclose(  # recorded in the contract's unit, rad, though the FMU's is deg
         theirs["Controller.theta_setpoint"], ours["Controller.theta_setpoint"], rtol=0, atol=1e-12
     )
+
+
+def test_a_controller_that_ends_the_process_fails_the_kit_naming_it(tmp_path: Path, capsys) -> None:
+    """`_exit(0)` in fmi2DoStep from t = 1 s: every bench flies past 1 s, so each ends its process
+    without a verdict; check-fmu says so per bench and exits 1 (not the FMU's 0, nor silence)."""
+    fmu = build_ccontroller(tmp_path, exits=True)
+    assert main(["check-fmu", str(fmu), "--as", "Controller"]) == 1
+    out = capsys.readouterr().out
+    ended = [line for line in out.splitlines() if "no verdict: the FMU ended the process" in line]
+    assert len(ended) == 5 and all("exit code 0" in line for line in ended), out
+    assert out.splitlines()[-1].startswith("FAILED: 0 of 5 tests passed"), out

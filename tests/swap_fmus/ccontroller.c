@@ -8,6 +8,7 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #define EXPORT __attribute__((visibility("default")))
 #ifdef DEGREES /* the attitude angles in and the set-points out in degrees: its modelDescription says so */
@@ -267,6 +268,9 @@ EXPORT int F(Reset)(void* c) { return ERROR; }
 EXPORT int F(SetDebugLogging)(void* c, int on, size_t n, const char* const categories[]) { return OK; }
 SCALAR_IO(int)
 EXPORT int F(DoStep)(void* c, double t, double h, int no_prior_state) {
+#ifdef EXIT_IN_STEP /* a hostile build for the kit's tests: the process ends, no error, no verdict */
+    if (t >= 1.0) _exit(0);
+#endif
     update(c, t, h); /* the output for the inputs at t, the integrators advanced over [t, t + h] */
     return OK;
 }

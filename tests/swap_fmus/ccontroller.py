@@ -107,17 +107,20 @@ def _description(version: int, degrees: bool = False) -> str:
 
 
 def build_ccontroller(
-    dest_dir: Path, version: int = 2, degrees: bool = False, anti_windup: bool = True
+    dest_dir: Path, version: int = 2, degrees: bool = False, anti_windup: bool = True, exits: bool = False
 ) -> Path:
     """`dest_dir/CController.fmu` (FMI 2.0) or `CController1.fmu` (FMI 1.0): ccontroller.c by gcc;
     `degrees` (FMI 2.0): its attitude angles in degrees, in `CControllerDeg/CController.fmu`;
-    without `anti_windup` (broken on purpose), in `CControllerWindup/CController.fmu`."""
+    without `anti_windup` (broken on purpose), in `CControllerWindup/CController.fmu`; `exits`
+    (FMI 2.0, hostile): `_exit(0)` in fmi2DoStep from t = 1 s, in `CControllerExit/CController.fmu`."""
     name = "CController" if version == 2 else "CController1"
     folder = dest_dir / "CControllerDeg" if degrees else dest_dir
     folder = folder if anti_windup else folder / "CControllerWindup"
+    folder = folder / "CControllerExit" if exits else folder
     folder.mkdir(parents=True, exist_ok=True)
     flags = (f"-DFMI_VERSION={version}", "-fvisibility=hidden", *(("-DDEGREES",) if degrees else ()))
     flags += () if anti_windup else ("-DNO_ANTI_WINDUP",)
+    flags += ("-DEXIT_IN_STEP",) if exits else ()
     return build_c_fmu(
         HERE / "ccontroller.c", _description(version, degrees), folder / f"{name}.fmu", flags=flags
     )

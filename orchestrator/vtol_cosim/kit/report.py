@@ -105,6 +105,43 @@ def benches(role: str) -> tuple[Bench, ...]:
     return importlib.import_module(f"vtol_cosim.kit.{module}").BENCHES
 
 
+def _fly_bench(index: int, candidate: Candidate, ours: dict) -> list[Check] | str:
+    """In the benches' process: the checks of the role's bench `index` (by number: a bench may be
+    a closure, which does not pickle), or why it could not fly (the error's line)."""
+    try:
+        return benches(candidate.role)[index](candidate, ours)
+    except VtolCosimError as error:
+        return str(error)
+
+
+def _fly_benches(report: Report, candidate: Candidate, ours: dict) -> None:
+    """Fly the role's benches in a child process (campaign/host.py, as campaign flights fly): an
+    FMU that ends the process (`_exit(0)`, `abort()`, a crash) ends the child, and its bench is a
+    failure saying so rather than a missing verdict with our exit code 0. A bench that cannot fly
+    is one failure; the others still report (a new child after one ended)."""
+    from vtol_cosim.campaign.host import FlightHost, HostDied, HostError
+
+    host = FlightHost()
+    try:
+        for index, bench in enumerate(benches(candidate.role)):
+            title = bench.__name__.replace("_", " ")
+            try:
+                flown = host.call(_fly_bench, index, candidate, ours)
+            except HostDied as died:
+                how = str(died).removeprefix("the flight process died ")  # "(exit code 0)"
+                report.failed_to_fly.append(f"{title}: no verdict: the FMU ended the process {how}")
+                continue
+            except HostError as error:
+                report.failed_to_fly.append(f"{title}: did not fly: {error}")
+                continue
+            if isinstance(flown, str):
+                report.failed_to_fly.append(f"{title}: did not fly: {flown}")
+            else:
+                report.checks += flown
+    finally:
+        host.close()
+
+
 def run_kit(replacement: Replacement) -> Report:
     """Check `replacement.fmu` against its role's contract, then fly the role's tests."""
     from vtol_cosim.paths import SYSTEM_SSD
@@ -131,11 +168,6 @@ def run_kit(replacement: Replacement) -> Report:
                 f"{', '.join(parameter.bound_by)} binds it, so it cannot fly with this FMU"
             )
     if not report.contract:
-        candidate = Candidate(replacement, contract)
-        for bench in benches(replacement.component):
-            try:  # a bench that cannot fly is one failure; the others still report
-                report.checks += bench(candidate, ours)
-            except VtolCosimError as error:
-                report.failed_to_fly.append(f"{bench.__name__.replace('_', ' ')}: did not fly: {error}")
+        _fly_benches(report, Candidate(replacement, contract), ours)
     report.wall_time = time.perf_counter() - started
     return report
