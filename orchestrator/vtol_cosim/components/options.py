@@ -4,10 +4,15 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from vtol_cosim.errors import ConfigurationError
+
+MAX_MAP_BYTES = 1 << 20  # a mapping file names a component's variables: a megabyte is thousands of pairs
 
 if TYPE_CHECKING:  # the command line imports this module for its options: nothing heavy
     from vtol_cosim.components.swap import Replacement
@@ -39,16 +44,46 @@ def _pairs(text: str) -> list[str]:
     if "=" in text:
         return [text]
     path = Path(text)
-    try:
-        content = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as error:
-        raise ConfigurationError(
-            f"neither NAME=YOURS nor a readable mapping file ({error})", element=f"--replace-map {text}"
-        ) from None
+    content = _read_map(path, text)
     if path.suffix.lower() == ".json":
         return _json_pairs(content, text)
     lines = (line.split("#", 1)[0].strip() for line in content.splitlines())
     return [line for line in lines if line]
+
+
+def _read_map(path: Path, text: str) -> str:
+    """The text of mapping file `path`: a regular file of at most MAX_MAP_BYTES, opened without
+    blocking (a FIFO is never waited on, a device never read without end)."""
+    import os
+    import stat
+
+    def refused(why: str) -> ConfigurationError:
+        return ConfigurationError(
+            f"neither NAME=YOURS nor a readable mapping file ({why})", element=f"--replace-map {text}"
+        )
+
+    flags = (
+        os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0) | getattr(os, "O_CLOEXEC", 0)
+    )
+    try:
+        if not stat.S_ISREG(os.stat(path).st_mode):
+            raise refused("not a regular file: a folder, FIFO or device")
+        fd = os.open(path, flags)
+    except (OSError, ValueError) as error:
+        raise refused(getattr(error, "strerror", None) or str(error)) from None
+    with os.fdopen(fd, "rb") as stream:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):  # swapped for something else after the look
+            raise refused("not a regular file: a folder, FIFO or device")
+        try:
+            data = stream.read(MAX_MAP_BYTES + 1)
+        except OSError as error:
+            raise refused(error.strerror or str(error)) from None
+    if len(data) > MAX_MAP_BYTES:
+        raise refused(f"larger than {MAX_MAP_BYTES // 2**20} MiB")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise refused(f"not UTF-8: {error.reason} at byte {error.start}") from None
 
 
 def _json_pairs(content: str, text: str) -> list[str]:
@@ -56,9 +91,10 @@ def _json_pairs(content: str, text: str) -> list[str]:
 
     try:
         data = json.loads(content)
-    except ValueError as error:
-        raise ConfigurationError(f"not JSON: {error}", element=f"--replace-map {text}") from None
-    pairs = []
+    except (ValueError, RecursionError) as error:  # RecursionError: JSON nested thousands deep
+        why = "nested too deeply" if isinstance(error, RecursionError) else str(error)
+        raise ConfigurationError(f"not JSON: {why}", element=f"--replace-map {text}") from None
+    pairs: list[str] = []
     for key, value in data.items() if isinstance(data, dict) else [(None, data)]:
         if isinstance(value, dict) and all(isinstance(v, str) for v in value.values()):
             pairs += [f"{key}.{name}={own}" for name, own in value.items()]
@@ -112,26 +148,54 @@ def replacements_from_args(args: argparse.Namespace) -> tuple[Replacement, ...]:
     return replacements_of(getattr(args, "replace", []), getattr(args, "replace_map", []))
 
 
-def swapped_source(args: argparse.Namespace, folder: Path) -> str | Path:
-    """`args.scenario`, or with --replace the swapped system packed as `folder/swapped-<hash>.ssp`
-    (a campaign's workers read one archive; its name changes with what it holds, so a folder of
-    flights with one replacement is never resumed with another)."""
+@contextmanager
+def swapped_source(args: argparse.Namespace, folder: Path) -> Iterator[tuple[str | Path, str | None]]:
+    """(`args.scenario`, None), or with --replace the swapped system packed as
+    `folder/swapped-<hash>.ssp` and the label naming it (`calm with Controller=C.fmu (swapped-<hash>)`):
+    a campaign's workers read one archive; its name changes with what it holds, so a folder of
+    flights with one replacement is never resumed with another. Refused (ConfigurationError) while
+    the block runs, the archive and the folders made for it are removed again: a refused command
+    leaves nothing behind (the same command packs the same bytes again)."""
     replacements = replacements_from_args(args)
     if not replacements:
-        return args.scenario
+        yield args.scenario, None
+        return
     import hashlib
     import tempfile
 
+    from vtol_cosim.build.fmus import scenario_names
     from vtol_cosim.build.source import resolve_source
     from vtol_cosim.components.archive import write_swapped_archive
+    from vtol_cosim.outputs.files import check_encodable, check_fits, write_atomic
 
+    source = resolve_source(args.scenario)
     with tempfile.TemporaryDirectory(prefix="vtol_swap_") as tmp:
-        packed = write_swapped_archive(resolve_source(args.scenario), replacements, Path(tmp) / "swapped.ssp")
+        packed = write_swapped_archive(source, replacements, Path(tmp) / "swapped.ssp")
         data = packed.read_bytes()
     target = folder / f"swapped-{hashlib.sha256(data).hexdigest()[:12]}.ssp"
-    if not target.exists():
-        from vtol_cosim.outputs.files import write_atomic
-
-        folder.mkdir(parents=True, exist_ok=True)
+    swaps = ", ".join(f"{r.component}={r.fmu.name}" for r in replacements)
+    named = str(args.scenario) in scenario_names()
+    label = f"{args.scenario if named else source.resolve()} with {swaps} ({target.stem})"
+    check_encodable(folder)
+    check_fits(target, "the output folder")
+    made = [p for p in (folder, *folder.parents) if not os.path.lexists(p)]
+    created = not os.path.lexists(target)
+    if created:
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as error:
+            raise ConfigurationError(
+                f"cannot create the output folder: {error.strerror}", file=folder
+            ) from None
         write_atomic(target, data)
-    return target
+    try:
+        yield target, label
+    except ConfigurationError:
+        if created:
+            target.unlink(missing_ok=True)
+            for made_folder in made:  # innermost first; one another command wrote into stays
+                try:
+                    made_folder.rmdir()
+                except OSError:
+                    break
+        raise
