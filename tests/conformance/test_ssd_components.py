@@ -143,3 +143,46 @@ def test_source_base_component_resolves_against_the_referenced_ssd(tmp_path, toy
     folder = write(tmp_path, root, toy_fmu_dir, files=files)
     assert parameters(folder) == {"C.G.k": 4.0}
     assert exit_codes(folder, tmp_path / "out") == (0, 0)
+
+
+def _levels(depth: int, fan_out: int) -> dict[str, str]:
+    """L1.ssd ... L{depth}.ssd: each level `fan_out` references to the next, the last one Gain."""
+    files = {}
+    for level in range(1, depth + 1):
+        if level == depth:
+            elements = component("G", "Gain")
+        else:
+            elements = "".join(
+                f'<ssd:Component name="R{k}" source="L{level + 1}.ssd" type="application/x-ssp-definition"/>'
+                for k in range(fan_out)
+            )
+        files[f"L{level}.ssd"] = ssd(system(f"L{level}", elements))
+    return files
+
+
+def test_each_referenced_ssd_is_read_once_and_the_flattened_system_is_bounded(tmp_path, toy_fmu_dir, capsys):
+    """Ten references a level multiply: three levels are 100 components, read at once; six would be
+    10^5, refused in one line (MAX_COMPONENTS) once the bound is passed, not flattened whole."""
+    from vtol_cosim.cli import main
+    from vtol_cosim.ssp.reader import MAX_COMPONENTS, open_system
+
+    small = write(
+        tmp_path / "small",
+        system("Root", '<ssd:Component name="T" source="L1.ssd" type="application/x-ssp-definition"/>'),
+        toy_fmu_dir,
+        files=_levels(3, 10),
+    )
+    with open_system(small) as read:
+        assert (
+            len(read.components) == 100 and len(set(read.definition_files)) == len(read.definition_files) == 3
+        )
+    big = write(
+        tmp_path / "big",
+        system("Root", '<ssd:Component name="T" source="L1.ssd" type="application/x-ssp-definition"/>'),
+        toy_fmu_dir,
+        files=_levels(6, 10),
+    )
+    with pytest.raises(ConfigurationError, match=f"more than {MAX_COMPONENTS} components"):
+        with open_system(big):
+            pass
+    assert main(["validate", str(big)]) == 2 and "more than" in capsys.readouterr().err

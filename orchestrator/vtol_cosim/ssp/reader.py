@@ -47,6 +47,9 @@ OSP_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 VC_NS = "https://github.com/vtol-cosim/ssp-annotations"
 OSP_ANNOTATION = "com.opensimulationplatform"
 VC_ANNOTATION = "org.vtol-cosim"
+# Components of the flattened system at most: every real system is far below it, and nested SSD
+# references multiply (ten levels of ten references would be 10^10 components).
+MAX_COMPONENTS = 10_000
 NAMESPACES = {
     "ssd": SSD_NS,
     "ssc": SSC_NS,
@@ -911,6 +914,9 @@ class _Tree:
     enumerations: list[Enumeration] = field(default_factory=list)
     definition_files: list[Path] = field(default_factory=list)
     private_folders: list[Path] = field(default_factory=list)
+    # each SSD or SSP a component references, read once however often it is referenced: the
+    # parsed root and its shown name, by the referenced file's resolved path
+    definitions: dict[Path, tuple[etree._Element, Path, Path, System]] = field(default_factory=dict)
 
 
 def _read_dictionaries(system: etree._Element, scope: str, place: _Place, tree: _Tree) -> dict[str, str]:
@@ -993,6 +999,32 @@ def _read_connection(
     return _Edge(start, end_node, transformation, suppress, connection.sourceline)
 
 
+def _read_definition_file(
+    path: Path, what: str, place: _Place, tree: _Tree
+) -> tuple[etree._Element, Path, Path, System]:
+    """An SSD or SSP a component references, read (an SSP unpacked) the first time it is met: its
+    root, the SSD's path, the name it is shown by and the system that shows it; its units and
+    enumerations join the system's once."""
+    displayed = place.shown
+    if what == "SSP":
+        folder = new_private_folder("vtol_ssp_")
+        tree.private_folders.append(folder)
+        extract_archive(path, folder)
+        displayed = System("", folder / SSD_NAME, (), (), archive=Path(place.shown.display(path)))
+        path = folder / SSD_NAME
+        if not is_file(path):
+            raise ConfigurationError(f"archive has no {SSD_NAME} at its root", file=displayed.archive)
+    shown = Path(displayed.display(path))
+    root = parse_xml(path, shown)
+    system = root.find("ssd:System", NAMESPACES)
+    if root.tag != _q("ssd", "SystemStructureDescription") or system is None:
+        raise ConfigurationError("expected ssd:SystemStructureDescription with an ssd:System", file=shown)
+    tree.definition_files.append(path)
+    tree.units.extend(_read_units(root.find("ssd:Units", NAMESPACES), shown))
+    tree.enumerations.extend(_read_enumerations(root.find("ssd:Enumerations", NAMESPACES), shown))
+    return root, path, shown, displayed
+
+
 def _read_definition(
     component: etree._Element,
     scope: str,
@@ -1019,23 +1051,13 @@ def _read_definition(
             file=file,
             element=element_name(component),
         )
-    definitions, displayed = (*place.definitions, path), place.shown
-    if what == "SSP":
-        folder = new_private_folder("vtol_ssp_")
-        tree.private_folders.append(folder)
-        extract_archive(path, folder)
-        displayed = System("", folder / SSD_NAME, (), (), archive=Path(place.shown.display(path)))
-        path = folder / SSD_NAME
-        if not is_file(path):
-            raise ConfigurationError(f"archive has no {SSD_NAME} at its root", file=displayed.archive)
-    shown = Path(displayed.display(path))
-    root = parse_xml(path, shown)
+    definitions = (*place.definitions, path)
+    known = tree.definitions.get(path.resolve())
+    if known is None:
+        known = _read_definition_file(path, what, place, tree)
+        tree.definitions[path.resolve()] = known
+    root, path, shown, displayed = known
     system = root.find("ssd:System", NAMESPACES)
-    if root.tag != _q("ssd", "SystemStructureDescription") or system is None:
-        raise ConfigurationError("expected ssd:SystemStructureDescription with an ssd:System", file=shown)
-    tree.definition_files.append(path)
-    tree.units.extend(_read_units(root.find("ssd:Units", NAMESPACES), shown))
-    tree.enumerations.extend(_read_enumerations(root.find("ssd:Enumerations", NAMESPACES), shown))
     own = _read_bindings(component, scope, replace(place, fmu=None, component_dir=path.parent))
     inner = _Place(path.parent, shown, displayed, None, definitions)
     _read_system(system, scope, enclosing, inner, tree, after=own)
@@ -1104,6 +1126,13 @@ def _read_system(
         elif tag == "Component":
             component = _read_component(element, scope, around, place)
             tree.components.append(component)
+            if len(tree.components) > MAX_COMPONENTS:
+                raise ConfigurationError(
+                    f"more than {MAX_COMPONENTS} components once its nested systems and SSD or SSP "
+                    "components are flattened",
+                    file=file,
+                    element=element_name(element),
+                )
             for connector in component.connectors:
                 kinds[(name, connector.name)] = ((component.name, connector.name, False), connector.kind)
         elif tag == "SignalDictionaryReference":
