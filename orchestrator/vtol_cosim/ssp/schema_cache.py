@@ -25,13 +25,15 @@ import stat
 import sys
 import tempfile
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeVar
 
 if TYPE_CHECKING:
     import xmlschema
 
 MAX_VERDICTS = 256
 VALIDATOR_PACKAGES = ("xmlschema", "elementpath")
+
+Schema = TypeVar("Schema")
 
 
 def cache_dir() -> Path:
@@ -63,7 +65,8 @@ def _is_ours(path: Path) -> bool:
     return True
 
 
-def _load(path: Path, kind: type) -> object | None:
+def _load(path: Path, kind: type[Schema]) -> Schema | None:
+    """The pickled schema at `path` if it is ours and of exactly the class `kind`, else None."""
     if not _is_ours(path):
         return None
     try:
