@@ -218,7 +218,7 @@ def content_problems(
     """Everything above that needs no time grid (what `validate` reports); `display` shows the
     files of an unpacked archive under the archive's name (System.display)."""
     found = python_module_problems(infos, earlier) + guid_problems(infos) + once_per_process_problems(infos)
-    return [replace(p, file=display(p.file)) for p in found]
+    return [replace(p, file=None if p.file is None else display(p.file)) for p in found]
 
 
 def check_fmu_contents(plan: Plan, grid: TimeGrid) -> None:
