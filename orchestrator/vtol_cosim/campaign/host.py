@@ -52,8 +52,9 @@ import tempfile
 import threading
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import IO, Any, BinaryIO
 
 from vtol_cosim.errors import describe_exit
 from vtol_cosim.master.process_guard import OwnProcess
@@ -76,6 +77,15 @@ class HostError(Exception):
     """The call raised in the flight process; the message is the exception's type and text."""
 
 
+@dataclass(frozen=True)
+class _Child:
+    """A running child process and its two pipes: calls go in on `requests`, replies come on `replies`."""
+
+    process: subprocess.Popen[bytes]
+    requests: IO[bytes]
+    replies: IO[bytes]
+
+
 class FlightHost:
     """One child process that runs calls one after another; started on first use, replaced after
     `recycle_after` calls or when it dies. Not thread-safe: one host per worker thread."""
@@ -84,38 +94,38 @@ class FlightHost:
         if recycle_after < 1:
             raise ValueError(f"recycle_after must be at least 1, got {recycle_after}")
         self.recycle_after = recycle_after
-        self._process: subprocess.Popen | None = None
+        self._child: _Child | None = None
         self._folder: Path | None = None  # the child's TMPDIR
         self._calls = 0
         self._closed = False
 
     @property
     def pid(self) -> int | None:
-        return None if self._process is None else self._process.pid
+        return None if self._child is None else self._child.process.pid
 
     def call(self, function: Callable[..., Any], *args: Any, timeout: float | None = None) -> Any:
         """`function(*args)` in the child process; both must pickle. After `timeout` seconds the
         child is killed and HostTimedOut raised."""
         if self._closed:
             raise HostDied("the flight process was stopped")
-        if self._process is None or self._calls >= self.recycle_after:
+        child = self._child
+        if child is None or self._calls >= self.recycle_after:
             self._end()
-            self._start()
-        process = self._process
+            child = self._start()
         killed = threading.Event()
-        timer = None if timeout is None else threading.Timer(timeout, _kill_group, (process, killed))
+        timer = None if timeout is None else threading.Timer(timeout, _kill_group, (child.process, killed))
         if timer is not None:
             timer.daemon = True
             timer.start()
         try:
-            pickle.dump((function, args), process.stdin, protocol=pickle.HIGHEST_PROTOCOL)
-            process.stdin.flush()
-            succeeded, value = _receive(process)
+            pickle.dump((function, args), child.requests, protocol=pickle.HIGHEST_PROTOCOL)
+            child.requests.flush()
+            succeeded, value = _receive(child)
         except (EOFError, OSError, pickle.UnpicklingError):
-            code = process.wait()
-            self._process = None
-            _close(process.stdin)
-            _close(process.stdout)
+            code = child.process.wait()
+            self._child = None
+            _close(child.requests)
+            _close(child.replies)
             self._remove_folder()
             if killed.is_set():
                 raise HostTimedOut(f"killed after the --timeout of {timeout:g} s") from None
@@ -132,7 +142,7 @@ class FlightHost:
 
     def start(self) -> None:
         """Start the child now rather than at the first call (nothing if it runs or the host is closed)."""
-        if self._process is None and not self._closed:
+        if self._child is None and not self._closed:
             self._start()
 
     def close(self) -> None:
@@ -142,22 +152,22 @@ class FlightHost:
 
     def end_input(self) -> None:
         """End the child's input without waiting: it leaves at once (after its call, if it is in one)."""
-        if self._process is not None:
-            _close(self._process.stdin)
+        if self._child is not None:
+            _close(self._child.requests)
 
     def _end(self) -> None:
         """End the child's input and wait for it to exit (killed if it has not within CLOSE_TIMEOUT)."""
-        process, self._process = self._process, None
-        if process is None:
+        child, self._child = self._child, None
+        if child is None:
             return
-        _close(process.stdin)
+        _close(child.requests)
         try:
-            process.wait(CLOSE_TIMEOUT)
+            child.process.wait(CLOSE_TIMEOUT)
         except subprocess.TimeoutExpired:
             pass
-        _kill_group(process)  # it, if it has not ended, and whatever its FMUs forked and left
-        process.wait()
-        _close(process.stdout)
+        _kill_group(child.process)  # it, if it has not ended, and whatever its FMUs forked and left
+        child.process.wait()
+        _close(child.replies)
         self._remove_folder()
 
     def _remove_folder(self) -> None:
@@ -169,12 +179,12 @@ class FlightHost:
         """Ask the child to stop (SIGINT: its flight ends at the next communication point, cleaning
         up); the call in progress raises HostDied, no call is taken any more. `close` waits for it."""
         self._closed = True
-        if self._process is not None and self._process.poll() is None:
-            self._process.send_signal(signal.SIGINT)
+        if self._child is not None and self._child.process.poll() is None:
+            self._child.process.send_signal(signal.SIGINT)
 
-    def _start(self) -> None:
+    def _start(self) -> _Child:
         self._folder = Path(tempfile.mkdtemp(prefix=HOST_FOLDER_PREFIX))
-        self._process = subprocess.Popen(
+        process = subprocess.Popen(
             [sys.executable, "-m", "vtol_cosim.campaign.host"],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
@@ -182,23 +192,27 @@ class FlightHost:
             start_new_session=True,
             env={**os.environ, "TMPDIR": str(self._folder)},
         )
+        if process.stdin is None or process.stdout is None:  # never: both pipes were asked for above
+            raise HostDied("the flight process was started without its pipes")
+        self._child = _Child(process, process.stdin, process.stdout)
         self._calls = 0
+        return self._child
 
 
-def _receive(process: subprocess.Popen) -> Any:
+def _receive(child: _Child) -> Any:
     """The child's reply. A child that ends without one gives EOF, unless a process it forked (an
     FMU's) still holds the reply pipe: so once the child has ended, its process group (the forked
     ones with it) is killed after a grace period, and the read ends instead of waiting for them."""
     answered = threading.Event()
-    watcher = threading.Thread(target=_end_orphans, args=(process, answered), daemon=True)
+    watcher = threading.Thread(target=_end_orphans, args=(child.process, answered), daemon=True)
     watcher.start()
     try:
-        return pickle.load(process.stdout)
+        return pickle.load(child.replies)
     finally:
         answered.set()
 
 
-def _end_orphans(process: subprocess.Popen, answered: threading.Event) -> None:
+def _end_orphans(process: subprocess.Popen[bytes], answered: threading.Event) -> None:
     while not answered.wait(_LOOK_EVERY):
         if process.poll() is not None:
             if not answered.wait(_GRACE):
@@ -210,7 +224,7 @@ _LOOK_EVERY = 0.2  # s between looks whether a child that has not answered yet h
 _GRACE = 1.0  # s for the rest of a dead child's reply to arrive before what holds the pipe is killed
 
 
-def _kill_group(process: subprocess.Popen, killed: threading.Event | None = None) -> None:
+def _kill_group(process: subprocess.Popen[bytes], killed: threading.Event | None = None) -> None:
     """SIGKILL the child and whatever it started (its own session: the group is its pid)."""
     if killed is not None:
         killed.set()
@@ -220,7 +234,7 @@ def _kill_group(process: subprocess.Popen, killed: threading.Event | None = None
         pass
 
 
-def _close(pipe: BinaryIO) -> None:
+def _close(pipe: IO[bytes]) -> None:
     try:
         pipe.close()
     except OSError:
