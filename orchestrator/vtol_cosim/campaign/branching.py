@@ -20,7 +20,7 @@ import math
 import tempfile
 import threading
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Generator, Iterator, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -47,6 +47,19 @@ class Branch:
     parent: str | None = None
     resume_at: float | None = None
     saves: tuple[float, ...] = ()
+
+    def __post_init__(self) -> None:
+        if (self.parent is None) != (self.resume_at is None):
+            raise ValueError(
+                f"a branch continues a parent at a time, or neither: {self.parent!r}, {self.resume_at!r}"
+            )
+
+    @property
+    def resume(self) -> tuple[str, float] | None:
+        """(the parent, the checkpoint time) this flight continues, or None: it flies from 0."""
+        if self.parent is None or self.resume_at is None:
+            return None
+        return self.parent, self.resume_at
 
 
 @dataclass(frozen=True)
@@ -122,20 +135,24 @@ def plan_branches(flights: Sequence[Flight], archive: Path) -> list[Branch]:
         return sorted(prefixes[flight.run_id].events.values(), reverse=True)
 
     placed: list[Flight] = []
-    parents: dict[str, tuple[str | None, float | None]] = {}
+    parents: dict[str, tuple[str, float] | None] = {}
     for flight in sorted(flights, key=lateness, reverse=True):
         best: tuple[float, str] | None = None
         for other in placed:
             shared = _shared_until(prefixes[other.run_id], prefixes[flight.run_id], start, step, stop)
             if shared is not None and (best is None or shared > best[0]):
                 best = (shared, other.run_id)
-        parents[flight.run_id] = (None, None) if best is None else (best[1], best[0])
+        parents[flight.run_id] = None if best is None else (best[1], best[0])
         placed.append(flight)
     saves: dict[str, set[float]] = {}
-    for parent, at in parents.values():
-        if parent is not None:
-            saves.setdefault(parent, set()).add(at)
-    return [Branch(f, *parents[f.run_id], tuple(sorted(saves.get(f.run_id, ())))) for f in placed]
+    for resume in parents.values():
+        if resume is not None:
+            saves.setdefault(resume[0], set()).add(resume[1])
+    branches = []
+    for f in placed:
+        parent, at = parents[f.run_id] or (None, None)
+        branches.append(Branch(f, parent, at, tuple(sorted(saves.get(f.run_id, ())))))
+    return branches
 
 
 def checkpoint_file(folder: Path, run_id: str, at: float) -> Path:
@@ -159,8 +176,8 @@ def fly_branch(flight: Flight, archive: str, branch: Branch, folder: str) -> Out
         keep_instances=True,
     )
     attempts = [spec]
-    if branch.parent is not None:
-        resume = checkpoint_file(Path(folder), branch.parent, branch.resume_at)
+    if branch.resume is not None:
+        resume = checkpoint_file(Path(folder), *branch.resume)
         attempts.insert(0, replace(spec, resume_from=resume))
     error: Exception | None = None
     for attempt in attempts:
@@ -207,7 +224,7 @@ class BranchingPool:
         self.description = f"{workers} local worker process{plural}, shared prefixes flown once"
         self.resumed = 0  # flights that continued a checkpoint, over every `outcomes` call
 
-    def outcomes(self, flights: Sequence[Flight], archive: Path) -> Iterator[Outcome]:
+    def outcomes(self, flights: Sequence[Flight], archive: Path) -> Generator[Outcome, None, None]:
         if not flights:
             return
         with tempfile.TemporaryDirectory(prefix="vtol_branches_") as folder:
@@ -222,10 +239,11 @@ class BranchingPool:
         def wait(branch: Branch) -> None:
             """Until the parent has written this flight's checkpoint (renamed into place whole) or ended;
             the branches come parents first, so a parent is flying or done."""
-            if branch.parent is None:
+            if branch.resume is None:
                 return
-            ready = checkpoint_file(Path(folder), branch.parent, branch.resume_at)
-            while not ended[branch.parent].wait(POLL) and not ready.exists():
+            parent, at = branch.resume
+            ready = checkpoint_file(Path(folder), parent, at)
+            while not ended[parent].wait(POLL) and not ready.exists():
                 pass
 
         def fly_one(host: FlightHost, branch: Branch) -> Outcome:

@@ -27,7 +27,7 @@ import tempfile
 import threading
 import time
 import uuid
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Generator, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 from typing import Protocol, TypeVar
@@ -44,11 +44,11 @@ PROBE_TIMEOUT = 2.0
 
 
 class Backend(Protocol):
-    """Runs flights and yields their outcomes as they finish; closing the iterator stops them."""
+    """Runs flights and yields their outcomes as they finish; closing the generator stops them."""
 
     description: str
 
-    def outcomes(self, flights: Sequence[Flight], archive: Path) -> Iterator[Outcome]: ...
+    def outcomes(self, flights: Sequence[Flight], archive: Path) -> Generator[Outcome, None, None]: ...
 
     def close(self) -> None: ...
 
@@ -98,7 +98,7 @@ class LocalPool:
             self._started.append(FlightHost(self.recycle_after))
             self._started[-1].start()
 
-    def outcomes(self, flights: Sequence[Flight], archive: Path) -> Iterator[Outcome]:
+    def outcomes(self, flights: Sequence[Flight], archive: Path) -> Generator[Outcome, None, None]:
         if not flights:
             return
         with tempfile.TemporaryDirectory(prefix="vtol_campaign_") as folder:
@@ -253,7 +253,7 @@ class DaskCluster:
         )
         self.client.run(start_flight_processes, recycle_after, on_error="ignore")  # a flight says why
 
-    def outcomes(self, flights: Sequence[Flight], archive: Path) -> Iterator[Outcome]:
+    def outcomes(self, flights: Sequence[Flight], archive: Path) -> Generator[Outcome, None, None]:
         from distributed import as_completed as dask_completed
 
         if not flights:
