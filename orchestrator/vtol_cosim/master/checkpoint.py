@@ -300,14 +300,13 @@ class CheckpointSession:
         (`instance_key`), their outputs at the start the checkpoint's, and no component to fly
         again (that needs an instance at the start). Else None: the run makes its own. Only a run
         that keeps its instances takes kept ones."""
-        checkpoint = self.resume
-        if checkpoint is None or not self.keep:
+        if self.resume is None or not self.keep:
             return None
-        changed = _changed(checkpoint, plan)
-        if changed.keys() - _tuned(checkpoint, plan, changed, grid):
+        changed = self._changed(plan)
+        if changed.keys() - self._tuned(plan, changed, grid):
             return None
         instances = kept.take(self.instance_key(plan, grid))
-        if instances is not None and not _same_bits(instances.start_row, checkpoint.rows[0, 1:]):
+        if instances is not None and not _same_bits(instances.start_row, self._continued().rows[0, 1:]):
             instances.owner.close()
             return None
         return instances
@@ -336,7 +335,7 @@ class CheckpointSession:
                 "(an event time changed before it)",
                 file=self.source,
             )
-        changed = _changed(checkpoint, plan)
+        changed = self._changed(plan)
         for k, slave in enumerate(slaves):
             if not adopted and not layout.same(rows[0, 1:], k):
                 why = f"its changed parameters ({', '.join(changed[k])})" if k in changed else "a change"
@@ -345,7 +344,7 @@ class CheckpointSession:
                     f"take effect before the checkpoint at {checkpoint.time:g} s",
                     file=self.source,
                 )
-        tuned = _tuned(checkpoint, plan, changed, execution.grid)
+        tuned = self._tuned(plan, changed, execution.grid)
         for k in changed.keys() - tuned:
             _refuse_extrapolated(execution, k, changed[k], self.source)
             self._fly_again(execution, slaves[k], k, layout)
@@ -393,6 +392,37 @@ class CheckpointSession:
             raise ConfigurationError("there is no checkpoint to continue", file=self.source)
         return self.resume
 
+    def _changed(self, plan: Plan) -> dict[int, list[str]]:
+        """Components whose parameters differ from the checkpoint's, with the names that differ."""
+        saved = self._continued().identity["parameters"]
+        changed = {}
+        for k, c in enumerate(plan.components):
+            before = {n: v for n, v in saved.get(c.name, [])}
+            now = {n: v for n, v in c.parameters}
+            names = sorted(n for n in before.keys() | now.keys() if before.get(n) != now.get(n))
+            if names:
+                changed[k] = names
+        return changed
+
+    def _tuned(self, plan: Plan, changed: dict[int, list[str]], grid: TimeGrid) -> set[int]:
+        """The changed components whose changes can be set after their saved states instead of flying
+        them again: each changed parameter is a tunable event time (`_tunable_event`) whose value in
+        the checkpoint and in this run both lie after the checkpoint (so its event is after it: the
+        prefix does not depend on it, and the FMU takes the new value for the rest)."""
+        checkpoint = self._continued()
+        after = checkpoint.time + 1e-9 * grid.step
+        saved = checkpoint.identity["parameters"]
+        tuned = set()
+        for k, names in changed.items():
+            component = plan.components[k]
+            before, now = dict(saved.get(component.name, [])), dict(component.parameters)
+            values = [_value(component, v, n) for n in names for v in (before, now)]
+            if all(_tunable_event(plan, k, n) for n in names) and all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and v > after for v in values
+            ):
+                tuned.add(k)
+        return tuned
+
     def _fly_again(self, execution: Execution, slave: Slave, k: int, layout: _RowLayout) -> None:
         """Fly component k alone over the recorded prefix, checking every output against the recording."""
         checkpoint = self._continued()
@@ -424,43 +454,10 @@ class CheckpointSession:
                 at = rows[differ[0] + 1, 0]
                 raise ConfigurationError(
                     f"{slave.name}'s outputs differ from the checkpoint's at t = {at:.9g} s: "
-                    f"its changed parameters ({', '.join(_changed(checkpoint, plan)[k])}) take effect "
-                    f"before the checkpoint at {checkpoint.time:g} s; only what takes effect after it "
-                    "may change",
+                    f"its changed parameters ({', '.join(self._changed(plan)[k])}) take effect before the "
+                    f"checkpoint at {checkpoint.time:g} s; only what takes effect after it may change",
                     file=self.source,
                 )
-
-
-def _changed(checkpoint: Checkpoint, plan: Plan) -> dict[int, list[str]]:
-    """Components whose parameters differ from the checkpoint's, with the names that differ."""
-    saved = checkpoint.identity["parameters"]
-    changed = {}
-    for k, c in enumerate(plan.components):
-        before = {n: v for n, v in saved.get(c.name, [])}
-        now = {n: v for n, v in c.parameters}
-        names = sorted(n for n in before.keys() | now.keys() if before.get(n) != now.get(n))
-        if names:
-            changed[k] = names
-    return changed
-
-
-def _tuned(checkpoint: Checkpoint, plan: Plan, changed: dict[int, list[str]], grid: TimeGrid) -> set[int]:
-    """The changed components whose changes can be set after their saved states instead of flying
-    them again: each changed parameter is a tunable event time (`_tunable_event`) whose value in
-    the checkpoint and in this run both lie after the checkpoint (so its event is after it: the
-    prefix does not depend on it, and the FMU takes the new value for the rest)."""
-    after = checkpoint.time + 1e-9 * grid.step
-    saved = checkpoint.identity["parameters"]
-    tuned = set()
-    for k, names in changed.items():
-        component = plan.components[k]
-        before, now = dict(saved.get(component.name, [])), dict(component.parameters)
-        values = [_value(component, v, n) for n in names for v in (before, now)]
-        if all(_tunable_event(plan, k, n) for n in names) and all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) and v > after for v in values
-        ):
-            tuned.add(k)
-    return tuned
 
 
 _COMPARED = {"Real": float, "Float64": float, "Integer": int, "Int32": int, "Boolean": bool}
