@@ -306,7 +306,7 @@ class CheckpointSession:
         if changed.keys() - self._tuned(plan, changed, grid):
             return None
         instances = kept.take(self.instance_key(plan, grid))
-        if instances is not None and not _same_bits(instances.start_row, self.resume.rows[0, 1:]):
+        if instances is not None and not _same_bits(instances.start_row, self._continued().rows[0, 1:]):
             instances.owner.close()
             return None
         return instances
@@ -325,7 +325,7 @@ class CheckpointSession:
     def restore(self, execution: Execution, slaves: list[Slave], adopted: bool = False) -> None:
         """Continue from `resume` (see the module docstring): after the FMUs are initialised, or
         with instances `adopt` gave (`adopted`: not initialised by this run, their start checked)."""
-        checkpoint, plan = self.resume, execution.plan
+        checkpoint, plan = self._continued(), execution.plan
         rows = checkpoint.rows
         layout = _RowLayout(plan, execution.buffers)
         points = [t for t, _ in execution.points_between(execution.grid.start, checkpoint.time)]
@@ -364,7 +364,10 @@ class CheckpointSession:
         for k in sorted(tuned):
             values = dict(plan.components[k].parameters)
             for name in changed[k]:
-                slaves[k].set_value(name, _value(plan.components[k], values, name), checkpoint.time)
+                value = _value(plan.components[k], values, name)
+                if value is None:  # never: `_tuned` took only numbers
+                    raise ConfigurationError(f"{slaves[k].name}.{name} has no value to set", file=self.source)
+                slaves[k].set_value(name, value, checkpoint.time)
         for k in restored:
             expected = {**held[k], **dict(plan.components[k].parameters)}
             _check_parameters(plan.components[k], slaves[k], expected, checkpoint.time, self.source)
@@ -383,9 +386,15 @@ class CheckpointSession:
         if adopted:
             report.initialization_iterations = checkpoint.counters["initialization_iterations"]
 
+    def _continued(self) -> Checkpoint:
+        """The checkpoint this run continues (asked for only by a run that continues one)."""
+        if self.resume is None:
+            raise ConfigurationError("there is no checkpoint to continue", file=self.source)
+        return self.resume
+
     def _changed(self, plan: Plan) -> dict[int, list[str]]:
         """Components whose parameters differ from the checkpoint's, with the names that differ."""
-        saved = self.resume.identity["parameters"]
+        saved = self._continued().identity["parameters"]
         changed = {}
         for k, c in enumerate(plan.components):
             before = {n: v for n, v in saved.get(c.name, [])}
@@ -400,8 +409,9 @@ class CheckpointSession:
         them again: each changed parameter is a tunable event time (`_tunable_event`) whose value in
         the checkpoint and in this run both lie after the checkpoint (so its event is after it: the
         prefix does not depend on it, and the FMU takes the new value for the rest)."""
-        after = self.resume.time + 1e-9 * grid.step
-        saved = self.resume.identity["parameters"]
+        checkpoint = self._continued()
+        after = checkpoint.time + 1e-9 * grid.step
+        saved = checkpoint.identity["parameters"]
         tuned = set()
         for k, names in changed.items():
             component = plan.components[k]
@@ -415,7 +425,8 @@ class CheckpointSession:
 
     def _fly_again(self, execution: Execution, slave: Slave, k: int, layout: _RowLayout) -> None:
         """Fly component k alone over the recorded prefix, checking every output against the recording."""
-        plan, buffers, rows = execution.plan, execution.buffers, self.resume.rows
+        checkpoint = self._continued()
+        plan, buffers, rows = execution.plan, execution.buffers, checkpoint.rows
         gauss_seidel = execution.algorithm.name == "gauss-seidel"
         router = Router(plan, buffers, into=(k,))
         route = (lambda: router.route_into(k)) if gauss_seidel else router.route_all
@@ -444,7 +455,7 @@ class CheckpointSession:
                 raise ConfigurationError(
                     f"{slave.name}'s outputs differ from the checkpoint's at t = {at:.9g} s: "
                     f"its changed parameters ({', '.join(self._changed(plan)[k])}) take effect before the "
-                    f"checkpoint at {self.resume.time:g} s; only what takes effect after it may change",
+                    f"checkpoint at {checkpoint.time:g} s; only what takes effect after it may change",
                     file=self.source,
                 )
 
