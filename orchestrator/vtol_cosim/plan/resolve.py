@@ -182,17 +182,17 @@ def make_plan(system: System, overrides: tuple[Override, ...] = (), tolerance: f
         for i, n in enumerate(c.inputs[t])
     }
     routes = []
-    for component in components:
+    for component_plan in components:
         per_type: dict[str, list[tuple[int, int, float, float]]] = {t: [] for t in ROUTED_TYPES}
         tables: dict[str, list[tuple[int, Table]]] = {t: [] for t in ROUTED_TYPES}
         for connection in system.connections:
-            if connection.end_element != component.name:
+            if connection.end_element != component_plan.name:
                 continue
             type_name, source = slot_out[(connection.start_element, connection.start_connector)]
             _, target = slot_in[(connection.end_element, connection.end_connector)]
             affine = connection_map(system, connection, infos)
             per_type[type_name].append((source, target, affine.factor, affine.offset))
-            table = connection_table(connection, infos[connection.start_element], infos[component.name])
+            table = connection_table(connection, infos[connection.start_element], infos[component_plan.name])
             if table is not None:
                 tables[type_name].append((target, table))
         routes.append(
