@@ -49,7 +49,7 @@ SSB_SCHEMA = "SystemStructureSignalDictionary.xsd"
 
 
 @cache
-def _schema(folder: Path, name: str) -> xmlschema.XMLSchema11:
+def _schema(folder: Path, name: str) -> xmlschema.XMLSchemaBase:
     return compiled_schema(folder / name, "1.1")
 
 
