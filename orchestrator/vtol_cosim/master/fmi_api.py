@@ -25,6 +25,7 @@ them. The one-off calls of FMI 2.0 and 3.0 go through fmpy's methods (slave.py).
 from __future__ import annotations
 
 import ctypes
+from _ctypes import CFuncPtr
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
@@ -34,19 +35,21 @@ from fmpy import calloc, fmi1, fmi2, free
 from fmpy.fmi1 import FMU1Slave
 from fmpy.fmi2 import FMU2Model, FMU2Slave
 from fmpy.fmi3 import FMU3Model, FMU3Slave
+from numpy.typing import DTypeLike
 
 ENDED = 6  # not an FMI status: what a step call returns when the FMU ended the simulation (FMI 3.0)
 _TERMINATED, _LAST_SUCCESSFUL_TIME = 3, 2  # fmi2StatusKind values
 _DOUBLE, _INT, _VOID = ctypes.c_double, ctypes.c_int, ctypes.c_void_p
 
 # native FMI type -> (C type, numpy dtype) of the values a get or set moves
-_COMMON = {"Real": (ctypes.c_double, np.float64), "Integer": (ctypes.c_int, np.int32)}
-_FMI3_INTEGERS = {
+_CTypes = dict[str, tuple[type, DTypeLike]]
+_COMMON: _CTypes = {"Real": (ctypes.c_double, np.float64), "Integer": (ctypes.c_int, np.int32)}
+_FMI3_INTEGERS: _CTypes = {
     f"{sign}Int{bits}": (getattr(ctypes, f"c_{sign.lower()}int{bits}"), np.dtype(f"{sign.lower()}int{bits}"))
     for sign in ("", "U")
     for bits in (8, 16, 32, 64)
 }
-C_TYPES = {
+C_TYPES: dict[str, _CTypes] = {
     "1.0": {**_COMMON, "Boolean": (ctypes.c_int8, np.int8)},
     "2.0": {**_COMMON, "Boolean": (ctypes.c_int, np.int32)},
     "3.0": {
@@ -79,14 +82,14 @@ class FmiApi:
             return f"{self.model_identifier}_fmi{base}"
         return f"fmi{self.version[0]}{base}"
 
-    def function(self, dll: ctypes.CDLL, base: str, *argtypes) -> ctypes._CFuncPtr:
+    def function(self, dll: ctypes.CDLL, base: str, *argtypes) -> CFuncPtr:
         """A function pointer of our own to `base`, returning the status as an int."""
         function = dll[self.name(base)]
         function.argtypes = argtypes
         function.restype = _INT
         return function
 
-    def c_type(self, native_type: str) -> tuple[type, np.dtype]:
+    def c_type(self, native_type: str) -> tuple[type, DTypeLike]:
         return C_TYPES[self.version][native_type]
 
     def transfer(
