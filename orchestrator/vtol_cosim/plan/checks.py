@@ -476,9 +476,20 @@ def connection_map(system: System, connection: Connection, infos: dict[str, FmuI
     if start_info.variable_type(start_var) != "Real":
         return IDENTITY
     start_fmu = start_info.unit_of(start_var)
-    start_connector = system.component(connection.start_element).connector(connection.start_connector)
-    start_unit = _connector_unit(system, None if start_connector is None else start_connector.unit, start_fmu)
+    start_unit = _connector_unit(
+        system, _declared_unit(system, connection.start_element, connection.start_connector), start_fmu
+    )
     return _path_map(system, named_conversion(start_fmu, start_unit), start_unit, connection, end_info)
+
+
+def _declared_unit(system: System, element_name: str, connector_name: str) -> str | None:
+    """The unit the SSD gives connector `connector_name` of component `element_name` (None: none, or
+    no such connector); the component exists once the system is validated (ConfigurationError if not)."""
+    component = system.component(element_name)
+    if component is None:
+        raise ConfigurationError(f"unknown component '{element_name}'", file=system.display(system.ssd_path))
+    connector = component.connector(connector_name)
+    return None if connector is None else connector.unit
 
 
 def _connector_unit(system: System, unit: str | None, fallback: Unit | None) -> Unit | None:
@@ -498,8 +509,9 @@ def _path_map(
     suppressed, then the linear transformation; then the end connector's unit to the FMU's."""
     end_var = end_info.variables[connection.end_connector]
     end_fmu = end_info.unit_of(end_var)
-    end_connector = system.component(connection.end_element).connector(connection.end_connector)
-    end_unit = _connector_unit(system, None if end_connector is None else end_connector.unit, end_fmu)
+    end_unit = _connector_unit(
+        system, _declared_unit(system, connection.end_element, connection.end_connector), end_fmu
+    )
     hops = [(connection.transformation, connection.suppress_unit_conversion)]
     units = [start_unit]
     for passage in connection.via:
@@ -527,12 +539,14 @@ def connection_units(
     if start_info.variable_type(start_var) != "Real":
         return None
     start_fmu, end_fmu = start_info.unit_of(start_var), end_info.unit_of(end_var)
-    start_connector = system.component(connection.start_element).connector(connection.start_connector)
-    end_connector = system.component(connection.end_element).connector(connection.end_connector)
     return (
         start_fmu,
-        _connector_unit(system, None if start_connector is None else start_connector.unit, start_fmu),
-        _connector_unit(system, None if end_connector is None else end_connector.unit, end_fmu),
+        _connector_unit(
+            system, _declared_unit(system, connection.start_element, connection.start_connector), start_fmu
+        ),
+        _connector_unit(
+            system, _declared_unit(system, connection.end_element, connection.end_connector), end_fmu
+        ),
         end_fmu,
     )
 
