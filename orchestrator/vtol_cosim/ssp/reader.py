@@ -18,7 +18,7 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path, PurePosixPath
-from typing import TypeVar
+from typing import TypeVar, overload
 from urllib.parse import unquote, urlparse
 
 from lxml import etree
@@ -409,6 +409,10 @@ def _required(element: etree._Element, attribute: str, file: Path) -> str:
     return value
 
 
+@overload
+def _float(element: etree._Element, attribute: str, file: Path, default: float) -> float: ...
+@overload
+def _float(element: etree._Element, attribute: str, file: Path, default: None = None) -> float | None: ...
 def _float(element: etree._Element, attribute: str, file: Path, default: float | None = None) -> float | None:
     """A finite xs:double attribute (INF and NaN refused), or `default` if it is absent."""
     text = element.get(attribute)
@@ -517,7 +521,7 @@ def _parameter_value(parameter: etree._Element, file: Path) -> ParameterValue:
         raise ConfigurationError("attribute 'value' is missing", file=file, element=element_name(typed))
     if type_name == "Real":
         unit = typed.get("unit") or None  # unit="" (as tools write it): no unit
-        return ParameterValue(name, type_name, _float(typed, "value", file), unit, line)
+        return ParameterValue(name, type_name, _float(typed, "value", file, 0.0), unit, line)
     if type_name == "Integer":
         return ParameterValue(name, type_name, _int(typed, "value", file, 0), line=line)
     if type_name == "Boolean":
