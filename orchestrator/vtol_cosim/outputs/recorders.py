@@ -13,14 +13,12 @@ import sys
 import threading
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Protocol
+from typing import IO, Protocol
 
 import numpy as np
 
-try:
-    import fcntl as fcntl_module
-except ImportError:  # not on Windows: the pipe keeps its default size there
-    fcntl_module = None
+if sys.platform == "linux":  # the only system whose pipes can be resized (fcntl.F_SETPIPE_SZ)
+    import fcntl
 
 from vtol_cosim.errors import OutputError
 from vtol_cosim.master.process_guard import OwnProcess
@@ -98,38 +96,39 @@ class CsvSink:
         self._rows = 0
         self._fd: int | None = None
         self._text: csv_writer.BlockText | None = None
-        self._writer: subprocess.Popen | None = None
+        self._writer: _WriterProcess | None = None
 
     def open(self, columns: tuple[str, ...]) -> None:
-        self._fd = create_exclusive(self.path)
+        self._fd = fd = create_exclusive(self.path)
         self._width = len(columns) + 1
-        self._append(csv_writer.header(columns).encode("utf-8"), 0)
+        self._append(fd, csv_writer.header(columns).encode("utf-8"), 0)
 
     def write(self, rows: np.ndarray) -> None:
-        if self._fd is None:  # it failed (and said so): the rows of a run that goes on are not written
+        fd = self._fd
+        if fd is None:  # it failed (and said so): the rows of a run that goes on are not written
             return
         data = np.ascontiguousarray(rows.T, dtype="<f8")  # column-major; a copy, the block is reused
         if self._writer is None and len(rows) < BLOCK_ROWS:
-            self._write_here(data)
+            self._write_here(fd, data)
             return
         if self._writer is None:
-            self._writer = self._start_writer()
+            self._writer = self._start_writer(fd)
         try:
             self._writer.stdin.write(len(rows).to_bytes(8, "little"))
-            self._writer.stdin.write(memoryview(data))
+            self._writer.stdin.write(data.data)
         except BrokenPipeError:
-            self._fail()
+            self._fail(self._writer)
         self._rows += len(rows)
 
-    def _write_here(self, columns: np.ndarray) -> None:
+    def _write_here(self, fd: int, columns: np.ndarray) -> None:
         if self._text is None:  # made when first needed: a run whose writer process formats needs no pyarrow
             self._text = csv_writer.BlockText(self._width)
-        self._append(self._text(columns, columns.shape[1]), columns.shape[1])
+        self._append(fd, self._text(columns, columns.shape[1]), columns.shape[1])
 
-    def _append(self, data, rows: int) -> None:
+    def _append(self, fd: int, data, rows: int) -> None:
         """`data` appended whole (see csv_writer.append_whole), else an OutputError."""
         try:
-            csv_writer.append_whole(self._fd, data)
+            csv_writer.append_whole(fd, data)
         except OSError as error:
             self._close_file()
             raise OutputError(self.path, csv_writer.write_failure(error, self._rows)) from None
@@ -140,53 +139,66 @@ class CsvSink:
         if fd is not None:
             os.close(fd)
 
-    def _start_writer(self) -> subprocess.Popen:
-        fd = self._fd
-        writer = subprocess.Popen(
+    def _start_writer(self, fd: int) -> _WriterProcess:
+        process = subprocess.Popen(
             [sys.executable, csv_writer.__file__, str(fd), str(self._width), str(self._rows)],
             stdin=subprocess.PIPE,
             stderr=subprocess.PIPE,
             start_new_session=True,
             pass_fds=(fd,),
         )
-        if hasattr(fcntl_module, "F_SETPIPE_SZ"):
+        if process.stdin is None or process.stderr is None:  # Popen opens both (PIPE)
+            raise OutputError(self.path, "the CSV writer process has no pipes")
+        writer = _WriterProcess(process, process.stdin, process.stderr)
+        if sys.platform == "linux":
             try:
-                fcntl_module.fcntl(writer.stdin.fileno(), fcntl_module.F_SETPIPE_SZ, _PIPE_BYTES)
+                fcntl.fcntl(writer.stdin.fileno(), fcntl.F_SETPIPE_SZ, _PIPE_BYTES)
             except OSError:
                 pass  # a smaller pipe only means the run may wait for the writer now and then
         return writer
 
-    def _fail(self) -> None:
-        writer, self._writer = self._writer, None
+    def _fail(self, writer: _WriterProcess) -> None:
+        self._writer = None
         try:
             writer.stdin.close()
         except BrokenPipeError:
             pass
         message = writer.stderr.read().decode("utf-8", "replace").strip().splitlines()
-        writer.wait()
+        writer.process.wait()
         self._close_file()
         raise OutputError(
-            self.path, f"the CSV writer failed: {message[-1] if message else f'exit {writer.returncode}'}"
+            self.path,
+            f"the CSV writer failed: {message[-1] if message else f'exit {writer.process.returncode}'}",
         )
 
     def close(self) -> None:
-        if self._writer is None:
+        writer = self._writer
+        if writer is None:
             self._close_file()
             return
         try:
-            self._writer.stdin.write(csv_writer.END)
-            self._writer.stdin.close()
-            status = self._writer.wait(timeout=_WRITER_WAIT)
+            writer.stdin.write(csv_writer.END)
+            writer.stdin.close()
+            status = writer.process.wait(timeout=_WRITER_WAIT)
         except BrokenPipeError:
             status = -1
         except subprocess.TimeoutExpired:
-            self._writer.kill()
+            writer.process.kill()
             status = -1
         if status != 0:
-            self._fail()
-        self._writer.stderr.close()
+            self._fail(writer)
+        writer.stderr.close()
         self._writer = None
         self._close_file()
+
+
+@dataclass(frozen=True)
+class _WriterProcess:
+    """csv_writer.py run as a process, with the pipes Popen opened to it."""
+
+    process: subprocess.Popen[bytes]
+    stdin: IO[bytes]
+    stderr: IO[bytes]
 
 
 class MemorySink:
