@@ -117,11 +117,6 @@ class ModelExchangeSlave(Slave):
 
         return set_discrete, name, slave
 
-    @property
-    def _instance(self) -> Any:
-        """fmpy's FMU2Model or FMU3Model of the instance."""
-        return self._fmu
-
     # -- the FMI calls of model exchange, each checked as every call is ------------------------
     def _call(self, base: str, time: float | None, method: Callable[..., Any], *args: Any) -> Any:
         return self._through_fmpy(self.api.name(base), time, method, *args)

@@ -72,9 +72,9 @@ class _Batch:
         direct = np.dtype(dtype) == np.dtype(DTYPES[signal_type]) and positions == list(range(len(values)))
         self.slots = values
         self.positions = np.array(positions, dtype=np.intp)
-        self.staging = None if direct else np.zeros(len(positions), dtype)
-        target = values if direct else self.staging
-        self.pointer = target.ctypes.data_as(ctypes.POINTER(c_type))
+        self.staging = staging = None if direct else np.zeros(len(positions), dtype)
+        target = values if staging is None else staging
+        self.pointer: ctypes._Pointer[Any] = target.ctypes.data_as(ctypes.POINTER(c_type))
         self.checked = not direct and np.dtype(dtype).kind in "iu" and np.dtype(dtype).itemsize >= 4
 
     def call(
@@ -144,7 +144,7 @@ class Slave:
         self.api = FmiApi(plan.info.fmi_version, plan.info.identifier(plan.interface), plan.interface)
         self.tolerance: float | None = None  # given to the FMU at setupExperiment or initialisation
         self._unpacked: tuple | None = None  # the key of its FMU's folder, shared by the run (archive.py)
-        self._fmu = None
+        self._fmu: Any | None = None  # fmpy's FMU1Slave, FMU2Slave, ... (untyped: Any)
         self._initialized = False
         self._stepping = False
         self._times = (0.0, 0.0)
@@ -274,12 +274,12 @@ class Slave:
         read, written = self.plan.value_references(outputs), self.plan.value_references(inputs)
 
         def get() -> int:
-            values = self._through_fmpy(get_name, None, self._fmu.getString, read)
+            values = self._through_fmpy(get_name, None, self._instance.getString, read)
             output_view[:] = [v.decode("utf-8") if isinstance(v, bytes) else (v or "") for v in values]
             return 0
 
         def put() -> int:
-            self._through_fmpy(set_name, None, self._fmu.setString, written, list(input_view))
+            self._through_fmpy(set_name, None, self._instance.setString, written, list(input_view))
             return 0
 
         return ([(get, get_name, self)] if outputs else []), ([(put, set_name, self)] if inputs else [])
@@ -297,6 +297,14 @@ class Slave:
         if self._by_pythonfmu:
             return ctypes.PyDLL(dll._name, handle=dll._handle)
         return dll
+
+    @property
+    def _instance(self) -> Any:
+        """fmpy's instance (FMU1Slave, FMU2Slave, FMU2Model, ...); an FmuError before `instantiate`
+        or after `close`, when FMI allows no call."""
+        if self._fmu is None:
+            raise FmuError(self.name, "an FMI call", None, "the FMU is not instantiated (or was freed)")
+        return self._fmu
 
     @property
     def _by_pythonfmu(self) -> bool:
@@ -329,8 +337,8 @@ class Slave:
         with its library, unpacked files and bound calls kept."""
         self.plan = plan
         if self._initialized:
-            self._through_fmpy(self.api.name("Terminate"), None, self._fmu.terminate)
-        self._through_fmpy(self.api.name("Reset"), None, self._fmu.reset)
+            self._through_fmpy(self.api.name("Terminate"), None, self._instance.terminate)
+        self._through_fmpy(self.api.name("Reset"), None, self._instance.reset)
         self._initialized = self._stepping = False
         self.messages.clear()
 
@@ -381,11 +389,13 @@ class Slave:
         ]
         if structural:  # FMI 3.0: set in configuration mode, before everything they size
             self._through_fmpy(
-                self.api.name("EnterConfigurationMode"), None, self._fmu.enterConfigurationMode
+                self.api.name("EnterConfigurationMode"), None, self._instance.enterConfigurationMode
             )
             for name, value in structural:
                 self.set_value(name, value)
-            self._through_fmpy(self.api.name("ExitConfigurationMode"), None, self._fmu.exitConfigurationMode)
+            self._through_fmpy(
+                self.api.name("ExitConfigurationMode"), None, self._instance.exitConfigurationMode
+            )
         arrays: dict[str, dict[int, Any]] = {}
         for name, value in self.plan.parameters:
             element = info.element_of(name)
@@ -444,7 +454,7 @@ class Slave:
         """FMI 2.0's setupExperiment (FMI 1.0 and 3.0 take the times when initialisation starts)."""
         self._times = (start_time, stop_time)
         if self.api.version == "2.0":
-            setup = self._fmu.setupExperiment
+            setup = self._instance.setupExperiment
             self._through_fmpy(
                 self.api.name("SetupExperiment"), start_time, setup, self.tolerance, start_time, stop_time
             )
@@ -455,14 +465,14 @@ class Slave:
             call = self.api.name("InitializeSlave")
             self.check(self.api.initialize_slave(self._dll, self._component, start, stop), call, time)
         else:
-            enter = self._fmu.enterInitializationMode
+            enter = self._instance.enterInitializationMode
             times = (self.tolerance, start, stop) if self.api.version == "3.0" else ()
             self._through_fmpy(self.api.name("EnterInitializationMode"), time, enter, *times)
         self._initialized = True
 
     def exit_initialization_mode(self, time: float) -> None:
         if self.api.version != "1.0":
-            exit_mode = self._fmu.exitInitializationMode
+            exit_mode = self._instance.exitInitializationMode
             self._through_fmpy(self.api.name("ExitInitializationMode"), time, exit_mode)
         self._stepping = True
 
@@ -491,10 +501,10 @@ class Slave:
 
     def get_state(self, time: float) -> Any:
         """A new FMU state; free it with `free_state`."""
-        return self._through_fmpy(self.api.name(self._state_name("Get")), time, self._fmu.getFMUState)
+        return self._through_fmpy(self.api.name(self._state_name("Get")), time, self._instance.getFMUState)
 
     def set_state(self, state: Any, time: float) -> None:
-        self._through_fmpy(self.api.name(self._state_name("Set")), time, self._fmu.setFMUState, state)
+        self._through_fmpy(self.api.name(self._state_name("Set")), time, self._instance.setFMUState, state)
 
     def free_state(self, state: Any, time: float) -> None:
         """Free a state; nothing after a fatal status or once the instance is freed (FMI allows no call)."""
@@ -506,16 +516,16 @@ class Slave:
         state = Slave.get_state(self, time)  # the FMU's own, whatever a subclass keeps beside it
         try:
             call = self.api.name(self._state_name("Serialize"))
-            return bytes(self._through_fmpy(call, time, self._fmu.serializeFMUState, state))
+            return bytes(self._through_fmpy(call, time, self._instance.serializeFMUState, state))
         finally:
-            self._fmu.freeFMUState(state)
+            self._instance.freeFMUState(state)
 
     def restore_state(self, data: bytes, time: float) -> None:
         """Deserialise `data` and set it as the FMU's state; an FMU that cannot use it logs an error
         (docs/fmu-state.md), which is raised here."""
         call = self.api.name(self._state_name("DeSerialize" if self.api.version == "2.0" else "Deserialize"))
-        state = self._through_fmpy(call, time, self._fmu.deserializeFMUState, data)
+        state = self._through_fmpy(call, time, self._instance.deserializeFMUState, data)
         try:
             Slave.set_state(self, state, time)
         finally:
-            self._fmu.freeFMUState(state)
+            self._instance.freeFMUState(state)
