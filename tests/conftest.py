@@ -7,6 +7,8 @@ fixtures `fmu` (the built FMI 2.0 FMU) and `unzipped` (the folder it is extracte
 
 from __future__ import annotations
 
+import os
+import shutil
 import subprocess
 from collections.abc import Callable
 from pathlib import Path
@@ -15,6 +17,13 @@ import pytest
 from fmpy import extract
 from interop_fmus.fixtures import toys  # noqa: F401 - the toy FMUs, for every interop test
 from vtol_cosim.build.fmus import archive_path, build_all, discover_fmu_sources, pack_scenario
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """In CI the tests that compile C FMUs and hosts skip on no machine: without gcc the run stops
+    here, naming it, instead of passing with those tests skipped (outside CI they skip, saying why)."""
+    if os.environ.get("CI") and shutil.which("gcc") is None:
+        pytest.exit("CI needs gcc: the C FMUs and hosts of the tests are compiled with it", returncode=3)
 
 
 @pytest.fixture(scope="session")
