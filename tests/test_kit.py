@@ -25,14 +25,9 @@ def _failed(role: str, fmu: Path) -> list[str]:
     return [c.name for c in report.checks if not c.passed]
 
 
-def _expected_failures(role: str) -> list[str]:
-    """Today's Wind draws per step: its step test fails until the step-independent wind lands."""
-    return ["the same history at 10 ms and 20 ms steps (same seed)"] if role == "Wind" else []
-
-
 def _passes(role: str, fmu: Path) -> None:
     failed = _failed(role, fmu)
-    assert failed in ([], _expected_failures(role)), failed
+    assert failed == [], failed
 
 
 @pytest.mark.parametrize("role", FAST)
@@ -94,8 +89,8 @@ def test_check_fmu_command_json_and_exit_code(fmu_path: Callable[[str], Path], c
     assert "FAILED: 0 of 0 tests passed" in text
 
 
-def test_the_wind_step_test_says_what_it_waits_for() -> None:
-    assert "engineer `wind`" in STEP_NOTE
+def test_the_wind_step_test_says_what_it_asks_for() -> None:
+    assert "not on the communication step" in STEP_NOTE
 
 
 def test_the_kit_names_what_its_bench_needs_and_takes_a_names_map(

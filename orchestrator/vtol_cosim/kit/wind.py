@@ -26,8 +26,8 @@ ALTITUDE, AIRSPEED, W20 = 30.0, 30.0, 15.4
 DURATION, STEP = 900.0, 0.01
 BAND = (0.02, 1.0)  # Hz: well inside the spectrum, well below the 50 Hz Nyquist frequency
 STEP_NOTE = (
-    "holds once the step-independent Dryden FMU (engineer `wind`) lands; today's Wind draws its "
-    "random numbers per step"
+    "the gusts must depend on the seed and parameters only, not on the communication step (ours: "
+    "white noise on its own grid, noise_period, the filters integrated exactly over any step)"
 )
 
 
