@@ -6,12 +6,12 @@ from pathlib import Path
 
 import pytest
 from corpus.toys import HAVE_GCC
-from test_interop_fmi_versions import fmus, system  # noqa: F401 (fixture)
+from interop.test_fmi_versions import fmus, system  # noqa: F401 (fixture)
 
 
 @pytest.fixture(scope="module")
 def ring(tmp_path_factory: pytest.TempPathFactory, request: pytest.FixtureRequest) -> Path:
-    """The CToy ring of test_interop_fmi_versions.py: C FMUs of FMI 1.0, 2.0, 3.0; stop 1 s, no step
+    """The CToy ring of tests/interop/test_fmi_versions.py: C FMUs of FMI 1.0, 2.0, 3.0; stop 1 s, no step
     (the default 10 ms)."""
     if not HAVE_GCC:
         pytest.skip("CToy is compiled with gcc")

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import vtol_cosim
-from test_performance_results import ALGORITHMS, STOP, _key, archive, reference  # noqa: F401 (fixtures)
+from performance.test_results import ALGORITHMS, STOP, _key, archive, reference  # noqa: F401 (fixtures)
 from vtol_cosim.cli import main
 from vtol_cosim.errors import ConfigurationError
 

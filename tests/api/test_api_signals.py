@@ -19,7 +19,7 @@ def test_a_run_of_the_library_leaves_the_signal_handlers_alone(ring):
 
 def test_the_flight_process_honours_sigint_even_when_started_with_it_ignored():
     """Started while SIGINT is ignored, the child inherits SIG_IGN; before the fix it kept it, and
-    `interrupt` during a flight waited for the flight to end (test_campaign_host.py: DID NOT RAISE)."""
+    `interrupt` during a flight waited for the flight to end (tests/campaign/test_host.py: DID NOT RAISE)."""
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
     host = FlightHost()
     try:

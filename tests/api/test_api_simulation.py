@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import vtol_cosim
-from test_performance_results import REFERENCE, STOP, archive  # noqa: F401 (fixture)
+from performance.test_results import REFERENCE, STOP, archive  # noqa: F401 (fixture)
 from vtol_cosim.cli import main
 from vtol_cosim.errors import ConfigurationError
 from vtol_cosim.master.checkpoint_file import read_checkpoint, write_checkpoint

@@ -30,7 +30,7 @@ from vtol_cosim.errors import ConfigurationError
 from vtol_cosim.plan.checks import Override
 
 W20 = ("7.72", "23.2")
-# Same tolerance as tests/test_system.py: the study's "approximately 1.6 m", one realisation per seed.
+# Same tolerance as tests/study/test_system.py: the study's "approximately 1.6 m", one realisation per seed.
 EXCURSION_TOLERANCE = 0.20
 
 

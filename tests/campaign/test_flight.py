@@ -96,7 +96,7 @@ def _figures(summary: FlightSummary | None) -> dict:
 @pytest.fixture(scope="module")
 def fmi3_archive(fmu3_path, tmp_path_factory) -> Path:
     """The staggered scenario with the FMI 3.0 FMUs (pythonfmu3: fmi3Reset)."""
-    from test_interop_fmpy import PROJECT_FMUS
+    from interop.test_fmpy import PROJECT_FMUS
     from vtol_cosim.build.fmus import pack_scenario
 
     fmu3_dir = [fmu3_path(name) for name in PROJECT_FMUS][0].parent

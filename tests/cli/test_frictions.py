@@ -95,7 +95,7 @@ def _examples() -> list[str]:
 
     from vtol_cosim.cli import EPILOG
 
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
     lines = [*EPILOG.splitlines(), *readme.splitlines()]
     commands = [re.split(r"\s{2,}|#", line.strip())[0] for line in lines]  # its comment apart
     return [command for command in commands if command.startswith("vtol-cosim ")]

@@ -14,7 +14,7 @@ from vtol_cosim.components.docs import render
 from vtol_cosim.paths import SYSTEM_SSD
 from vtol_cosim.ssp.reader import read_ssd
 
-DOCS = Path(__file__).resolve().parents[1] / "docs" / "components.md"
+DOCS = Path(__file__).resolve().parents[2] / "docs" / "components.md"
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
-from test_wheel import _run, installed, wheel  # noqa: F401 - the wheel's fixtures
+from build.test_wheel import _run, installed, wheel  # noqa: F401 - the wheel's fixtures
 
 pytestmark = pytest.mark.slow
 

@@ -573,7 +573,7 @@ def _(ws):
     "outside the system's folder",
 )
 def _(ws):
-    """A folder may reach FMUs beside it (test_interop_fmi_versions.py); an archive stays sealed."""
+    """A folder may reach FMUs beside it (tests/interop/test_fmi_versions.py); an archive stays sealed."""
     folder = ws.system(changed(BASE_SSD, 'source="Gain.fmu"', 'source="../Gain.fmu"'), name="sealed")
     shutil.copy(folder / "Gain.fmu", ws.root / "Gain.fmu")
     return ws.run(ws.archive(zip_bytes(ws.archive_entries(folder))))
@@ -1077,7 +1077,7 @@ def _(ws):
     return ["run", str(ws.system()), "--out", str(ws.root / "out-\udcff")]
 
 
-# -- checkpoints (docs/checkpoints.md; the bad checkpoint files themselves: tests/test_checkpoint.py) ----
+# -- checkpoints (docs/checkpoints.md; the bad checkpoint files themselves: tests/master/test_checkpoint.py)
 @case("checkpoint-of-fmus-without-state", "G (Gain.fmu) cannot serialise its FMU state")
 def _(ws):
     return ws.run(ws.system(), "--checkpoint-at", "0.5", "--checkpoint-out", str(ws.root / "at.vck"))

@@ -6,7 +6,7 @@ from pathlib import Path
 
 from vtol_cosim.cli import make_parser
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def readme_commands() -> list[str]:

@@ -15,7 +15,7 @@ import pandas as pd
 import pytest
 from vtol_physics.airframe import AirframeParameters
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 INTEROP = (ROOT / "docs" / "interop.md").read_text()
 DEFAULTS = AirframeParameters()
 M_LOADED = 40.47
@@ -77,7 +77,7 @@ def test_the_libcosimpy_recipe(exported: Path):
 
 
 def test_the_run_with_libcosim_recipe(exported: Path):
-    """As printed, but 10 s of flight instead of 300 (the whole flight: test_interop_libcosim.py)."""
+    """As printed, but 10 s of flight instead of 300 (the whole flight: tests/interop/test_libcosim.py)."""
     code = indented_block(section("### 2.2 A whole SSP")).replace("300.0", "10.0")
     code = code.replace(" frame =", "\nframe =")
     result = subprocess.run(

@@ -3,7 +3,7 @@
 What the one-line refusals of tests/corpus cannot show: a closed stderr, a deleted working
 directory, a stdout whose reader has gone, an FMU that forks or ends the process, a release time
 one ulp off the grid, and output names that need quoting. Checkpoint files as untrusted input
-and the checks of --checkpoint-out: tests/test_checkpoint_hostile.py.
+and the checks of --checkpoint-out: tests/master/test_checkpoint_hostile.py.
 """
 
 from __future__ import annotations
@@ -302,7 +302,7 @@ def _state(pid: int) -> str:
 def flight_host(monkeypatch):
     from vtol_cosim.campaign.host import FlightHost
 
-    monkeypatch.setenv("PYTHONPATH", str(Path(__file__).parent))
+    monkeypatch.setenv("PYTHONPATH", str(Path(__file__).parents[1]))
     host = FlightHost()
     yield host
     host.close()

@@ -1,7 +1,7 @@
 """The five built FMUs coupled as the project's SSD connects them, on fmpy alone (no vtol_cosim master).
 
 Fixed-step Jacobi at 10 ms, every connection a plain copy (the SSD has no transformations). Used
-by tests/test_fmu_state.py to save, restore and serialise the FMU state of a closed-loop flight —
+by tests/fmi/test_fmu_state.py to save, restore and serialise the FMU state of a closed-loop flight —
 a closed loop amplifies any piece of state an FMU fails to capture — and run as a script to
 continue a serialised flight in a fresh process:
 

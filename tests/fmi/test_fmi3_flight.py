@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from corpus.cases import run_command
-from test_interop_fmpy import PROJECT_FMUS
+from interop.test_fmpy import PROJECT_FMUS
 from vtol_cosim.build.fmus import pack_scenario
 
 

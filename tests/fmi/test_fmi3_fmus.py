@@ -24,7 +24,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
-from test_interop_fmpy import PROJECT_FMUS, fmpy_simulate
+from interop.test_fmpy import PROJECT_FMUS, fmpy_simulate
 
 FMI3_TYPE = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
 

@@ -18,8 +18,9 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
-from fmu_state_flight import COMPONENTS, Flight, project_connections
 from vtol_fmi import VERSION, fmu_state
+
+from fmi.fmu_state_flight import COMPONENTS, Flight, project_connections
 
 SAVE_STEPS, MORE_STEPS = 50, 250  # save at 0.5 s, then fly to 3 s: both releases (1 s, 2 s) inside
 

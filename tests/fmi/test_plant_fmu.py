@@ -1,6 +1,6 @@
 """The built Plant.fmu through fmpy, as users will run it.
 
-Physics tolerances as in test_airframe.py (the FMU runs the same core): hover within 1e-8 m over
+Physics tolerances as in tests/physics/test_airframe.py (the FMU runs the same core): hover within 1e-8 m over
 60 s, vertical acceleration 1e-9 relative (RK4 is exact for constant acceleration).
 """
 

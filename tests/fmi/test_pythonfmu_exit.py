@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from test_interop_native_host import embedded_python_env, run_host, run_host3
+from interop.test_native_host import embedded_python_env, run_host, run_host3
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="pythonfmu's Linux binary")
 needs_valgrind = pytest.mark.skipif(shutil.which("valgrind") is None, reason="needs valgrind")

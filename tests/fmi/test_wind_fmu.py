@@ -1,8 +1,8 @@
 """The built Wind.fmu through fmpy, as users will run it.
 
-The FMU must reproduce the core (`vtol_physics.dryden`, whose statistics test_dryden.py checks on long
-runs) bit for bit, and a short run through fmpy must already show the Eq. 19 variance within its
-standard error (derived as in test_dryden.py).
+The FMU must reproduce the core (`vtol_physics.dryden`, whose statistics tests/physics/test_dryden.py
+checks on long runs) bit for bit, and a short run through fmpy must already show the Eq. 19 variance
+within its standard error (derived as in tests/physics/test_dryden.py).
 """
 
 from __future__ import annotations

@@ -20,7 +20,8 @@ from pathlib import Path
 from xml.etree import ElementTree
 
 import pytest
-from test_interop_fmpy import PROJECT_FMUS
+
+from interop.test_fmpy import PROJECT_FMUS
 
 pytestmark = pytest.mark.skipif(
     sys.platform != "linux" or shutil.which("gcc") is None, reason="needs Linux and gcc"
@@ -126,7 +127,7 @@ def test_the_plant_needs_numpy_on_the_embedded_interpreters_path(c_host, fmu_pat
 def test_a_c_host_runs_each_project_fmu_and_exits_normally(c_host, fmu_path, name, tmp_path):
     """Ten steps with the start values, then the host's `return 0` from main: exit status 0 and the
     ten step end times. (Whether pythonfmu's exit-time defect aborts a process depends on the
-    heap's layout; test_pythonfmu_exit.py watches for it with memcheck.)"""
+    heap's layout; tests/fmi/test_pythonfmu_exit.py watches for it with memcheck.)"""
     done = run_host(c_host, fmu_path(name), tmp_path, 10, 0.01, {}, [], embedded_python_env())
     assert done.returncode == 0, done.stderr[-2000:]
     assert [float(line) for line in done.stdout.splitlines()] == [(n + 1) * 0.01 for n in range(10)]

@@ -1,6 +1,6 @@
 """A pythonfmu FMU written as other people write theirs: straight on `Fmi2Slave`, none of our
 plumbing (`vtol_fmi`), so none of its way around pythonfmu's exit-time defect (host_exit.py). Our
-master must make up for it (tests/test_pythonfmu_exit.py)."""
+master must make up for it (tests/fmi/test_pythonfmu_exit.py)."""
 
 from __future__ import annotations
 

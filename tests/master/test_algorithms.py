@@ -23,7 +23,7 @@ from vtol_cosim.outputs.recorders import MemorySink
 from vtol_cosim.plan.resolve import make_plan
 from vtol_cosim.ssp.reader import Component, Connection, System, open_system
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 K, X0, H, STOP = -2.0, 1.5, 0.1, 2.0
 LOOP = [Link("I.x", "G.u"), Link("G.y", "I.u")]
 

@@ -319,7 +319,7 @@ def test_the_300_s_flight_continued_from_99_s_is_bit_identical(archive, tmp_path
 
 
 def test_fmi3_fmus_checkpoint_and_continue_too(fmu3_path, flown, tmp_path, instantiated):
-    from test_interop_fmpy import PROJECT_FMUS
+    from interop.test_fmpy import PROJECT_FMUS
     from vtol_cosim.build.fmus import pack_scenario
 
     fmu3_dir = [fmu3_path(name) for name in PROJECT_FMUS][0].parent

@@ -1,4 +1,4 @@
-"""Two processes never change results: the short flight of test_performance_results, with Jacobi
+"""Two processes never change results: the short flight of tests/performance/test_results.py, with Jacobi
 over two processes, is bit-identical to the reference made in one process, in memory and in
 results.csv, for the default share of the components and for another one.
 
@@ -12,7 +12,7 @@ import platform
 
 import numpy as np
 import pytest
-from test_performance_results import OVERRIDES, STOP, archive, reference  # noqa: F401 (fixtures)
+from performance.test_results import OVERRIDES, STOP, archive, reference  # noqa: F401 (fixtures)
 from vtol_cosim.api import Outputs, ScenarioSpec, run_scenario
 
 SHARES = (None, ("Controller", "Wind", "Trajectory"), ("Plant",))

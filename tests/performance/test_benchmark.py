@@ -17,7 +17,7 @@ import pytest
 
 pytestmark = pytest.mark.slow  # every test here: not in the default run (pyproject.toml)
 
-SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "run_time.py"
+SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "run_time.py"
 
 
 @pytest.fixture(scope="module")

@@ -22,7 +22,7 @@ from vtol_cosim.plan.checks import Override
 from vtol_cosim.plan.resolve import make_plan
 from vtol_cosim.ssp.reader import open_system
 
-FLOOR_PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "floor.py"
+FLOOR_PATH = Path(__file__).resolve().parents[2] / "benchmarks" / "floor.py"
 OVERRIDES = (
     Override("PayloadRelease", "t_release_right", 1.005),
     Override("PayloadRelease", "t_release_left", 2.5),

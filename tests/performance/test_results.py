@@ -10,7 +10,7 @@ release phases, event alignment and the affine routes all take part.
 Tolerance: none. Every optimisation keeps the floating-point operations and their order, so the
 doubles must be identical; a difference of one ulp means the arithmetic changed. (The reference
 is tied to this platform's libm and numpy's PCG64 normals; regenerate it, with the reason, only
-for a deliberate change of the physics: `python tests/test_performance_results.py`. Regenerated
+for a deliberate change of the physics: `python tests/performance/test_results.py`. Regenerated
 once so far: issue 26's step-independent wind, which changed the gust realisation.)
 """
 
@@ -26,7 +26,7 @@ from vtol_cosim.api import Outputs, ScenarioSpec, run_scenario
 from vtol_cosim.build import fmus as build
 from vtol_cosim.plan.checks import Override
 
-REFERENCE = Path(__file__).parent / "data" / "performance_reference.npz"
+REFERENCE = Path(__file__).parents[1] / "data" / "performance_reference.npz"
 FIVE = ("Trajectory", "PayloadRelease", "Controller", "Wind", "Plant")
 STOP = 3.0
 OVERRIDES = (

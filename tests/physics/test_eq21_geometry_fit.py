@@ -6,7 +6,7 @@ Eq. 21's no-store tensor or any body symmetric about the xz plane, by its second
 their principal axes tilted in the xz plane), on mirror-image pylons or on two independent ones. The
 tensors of the three tabulated phases (both, left only, none) follow from the parallel-axis theorem
 (`vtol_physics.stores`), and `scipy.optimize.least_squares` fits them to Eq. 21's 18 entries from
-several seeded starts. docs/stores.md prints the table `python tests/test_eq21_geometry_fit.py` makes;
+several seeded starts. docs/stores.md prints the table `python tests/physics/test_eq21_geometry_fit.py` makes;
 the test below recomputes it and checks the page against it.
 """
 
@@ -22,7 +22,7 @@ import pytest
 from scipy.optimize import least_squares
 from vtol_physics.stores import EQ21_BOTH, EQ21_LEFT_ONLY, EQ21_NONE, centre_of_mass, parallel_axis_inertia
 
-STORES_MD = Path(__file__).parents[1] / "docs" / "stores.md"
+STORES_MD = Path(__file__).parents[2] / "docs" / "stores.md"
 M_BARE, M_STORE = 32.47, 4.0
 PHASES = {"both": (True, True), "left only": (True, False), "none": (False, False)}
 TABLE = {"both": EQ21_BOTH, "left only": EQ21_LEFT_ONLY, "none": EQ21_NONE}

@@ -12,7 +12,7 @@ from vtol_cosim.build import fmus as build
 from vtol_cosim.ssp.reader import read_ssd
 from vtol_cosim.ssp.schema import archive_errors, ssd_errors, ssv_errors, xsd_errors
 
-SSP_DIR = Path(__file__).resolve().parents[1] / "ssp"
+SSP_DIR = Path(__file__).resolve().parents[2] / "ssp"
 SCENARIOS = build.scenario_names()
 FIVE = ("Trajectory", "PayloadRelease", "Controller", "Wind", "Plant")
 

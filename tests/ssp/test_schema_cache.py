@@ -14,7 +14,7 @@ from lxml import etree
 from vtol_cosim.ssp import schema_cache
 from vtol_cosim.ssp.schema import SSD_SCHEMA, SSP_SCHEMAS
 
-SSD = Path(__file__).resolve().parents[1] / "ssp" / "SystemStructure.ssd"
+SSD = Path(__file__).resolve().parents[2] / "ssp" / "SystemStructure.ssd"
 
 
 @pytest.fixture

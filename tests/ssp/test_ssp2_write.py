@@ -13,7 +13,7 @@ import zipfile
 import numpy as np
 import pandas as pd
 import pytest
-from test_interop_fmpy import PROJECT_FMUS
+from interop.test_fmpy import PROJECT_FMUS
 from vtol_cosim.api import Outputs, ScenarioSpec, run_scenario
 from vtol_cosim.build import fmus as build
 from vtol_cosim.ssp.reader import NAMESPACES
@@ -64,7 +64,7 @@ def test_the_fmi2_archive_stays_ssp_1_byte_for_byte(scenario_archive):
 
 def test_the_ssp_2_archive_flies_as_the_ssp_1_archive(fmi3_archive, scenario_archive):
     """Two seconds of the flight: every Plant output within 1e-9 of the FMI 2.0 archive's (the
-    same models behind FMI 3.0: test_fmi3_flight.py flies the whole flight, slow)."""
+    same models behind FMI 3.0: tests/fmi/test_fmi3_flight.py flies the whole flight, slow)."""
     runs = {}
     for version, archive in (("2", scenario_archive(SCENARIO)), ("3", fmi3_archive)):
         spec = ScenarioSpec(archive, stop_time=2.0, outputs=Outputs(False, False, False, False))

@@ -1,7 +1,7 @@
 """Deliberately broken FMUs, one per role: our wrapper with one thing wrong, built with pythonfmu.
 
 Each `broken_<role>.py` script beside this module defines the role's class with one fault; the
-kit must fail the test that names that fault (tests/test_kit.py).
+kit must fail the test that names that fault (tests/kit/test_kit.py).
 """
 
 from __future__ import annotations

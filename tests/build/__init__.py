@@ -1,0 +1,1 @@
+"""Tests of the builds (vtol_cosim.build, vtol_cosim.paths) and the wheel."""

@@ -1,0 +1,1 @@
+"""Tests of the campaigns (vtol_cosim.campaign)."""

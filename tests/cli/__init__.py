@@ -1,0 +1,1 @@
+"""Tests of the command line (vtol_cosim.cli*, vtol_cosim.wording)."""

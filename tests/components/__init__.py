@@ -1,0 +1,1 @@
+"""Tests of the component contracts and swaps (vtol_cosim.components)."""

@@ -1,0 +1,1 @@
+"""Tests of the test kit (vtol_cosim.kit)."""

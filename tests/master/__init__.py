@@ -1,0 +1,1 @@
+"""Tests of the co-simulation master (vtol_cosim.master)."""

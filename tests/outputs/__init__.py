@@ -1,0 +1,1 @@
+"""Tests of the recorders and result files (vtol_cosim.outputs)."""

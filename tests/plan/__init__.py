@@ -1,0 +1,1 @@
+"""Tests of the plan of a run (vtol_cosim.plan)."""

@@ -1,0 +1,1 @@
+"""Tests of reading, validating and writing SSP (vtol_cosim.ssp)."""
