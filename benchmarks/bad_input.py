@@ -4,7 +4,7 @@
     python benchmarks/bad_input.py --slowest 10
 
 Builds the corpus's toy FMUs into a temporary folder, then for each case writes its files and
-times `cli.main` on them in this process (as tests/test_errors_corpus.py runs them, which checks
+times `cli.main` on them in this process (as tests/errors/test_corpus.py runs them, which checks
 the messages and exit codes but not the time). Prints the median, the 95th percentile and the
 slowest cases against the target of one second a case.
 """

@@ -6,7 +6,7 @@ times included) and the same Jacobi coupling as our master (every component step
 outputs at t, zero-order hold), with nothing else: no FMI, no wrappers, no routing, no recording.
 Each call mirrors what its FMU wrapper does with the values the master gives it, down to
 `t + h` for the time after a step, so the floor flies the very same flight: `fly` can return the
-Plant's outputs and `tests/test_performance_floor.py` holds them bit-identical to our Jacobi run.
+Plant's outputs and `tests/performance/test_floor.py` holds them bit-identical to our Jacobi run.
 """
 
 from __future__ import annotations

@@ -23,7 +23,7 @@ from typing import Any
 
 STATE_FORMAT = 1
 _OUR_PACKAGES = ("vtol_physics", "vtol_fmi", "vtol_fmus")
-# Everything else a state of ours can need, found by pickling real states (tests/test_fmu_state.py).
+# Everything else a state of ours can need, found by pickling real states (tests/fmi/test_fmu_state.py).
 _ALLOWED_GLOBALS = frozenset(
     {
         ("builtins", "complex"),

@@ -5,7 +5,7 @@ dimension above 1) are one field `Comp.y` of rows x the array's dimensions.
 Written here rather than by scipy.io.savemat: importing scipy.io costs about 0.1 s of CPU (it pulls
 in scipy.sparse and scipy's array-API layer), a tenth of a one-second flight's whole command, and
 the part of the format a flight needs, double columns in 1x1 structs, is a page. The bytes after the
-header are savemat's for the same dict (tests/test_mat_file.py compares them); the header's text
+header are savemat's for the same dict (tests/outputs/test_mat_file.py compares them); the header's text
 names this program instead of a date, so that the same flight gives the same file. Read back with
 scipy (`read_mat`). Not compressed: zlib took 0.6-0.8 s of CPU for the 12 MB of a 300 s flight to
 make the file 1.6 times smaller (flight data compress badly).

@@ -42,7 +42,7 @@ OK, LOST, FAILED = "ok", "lost", "failed"  # the outcomes of a flight
 FLIGHT_COLUMNS = ("Plant.x", "Plant.y", "Plant.z", "Trajectory.x_ref", "Trajectory.y_ref", "Trajectory.z_ref")
 # every column `summarize` reads, its outcome (study/envelope.py: ground contact, the rotors) too: a
 # run that records only these has the same summary (a campaign flight, campaign/flight.py);
-# tests/test_campaign_flight.py checks it against a full recording
+# tests/campaign/test_flight.py checks it against a full recording
 SUMMARY_COLUMNS = (
     *FLIGHT_COLUMNS,
     *("Plant.phi", "Plant.theta", "Plant.psi", "Trajectory.psi_ref", "PayloadRelease.mass"),
