@@ -20,12 +20,12 @@ from vtol_cosim.campaign.run import prepare_campaign, run_campaign
 from vtol_cosim.campaign.runner import LocalPool
 from vtol_cosim.campaign.spec import Variation
 from vtol_cosim.errors import FmuError
-from vtol_cosim.master import kept
 from vtol_cosim.master.routing import SignalBuffers
 from vtol_cosim.master.slave import Slave
 from vtol_cosim.outputs.recorders import MemorySink, Recorder
 from vtol_cosim.plan.checks import Override
 from vtol_cosim.plan.resolve import make_plan
+from vtol_cosim.session import Session
 from vtol_cosim.ssp.reader import open_system
 from vtol_cosim.study.summary import SUMMARY_COLUMNS, FlightSummary
 
@@ -122,10 +122,8 @@ def test_a_run_resets_the_instances_the_run_before_kept(version, archive, fmi3_a
         replace(base, seed=seed, overrides=(Override("PayloadRelease", "t_release_left", left),))
         for seed, left in ((1, "4"), (2, "6"), (1, "4"))
     ]
-    try:
-        kept_summaries = [run_scenario(spec).summary for spec in runs]
-    finally:
-        kept.release()
+    with Session() as session:  # a campaign flight process's, for the flights it flies
+        kept_summaries = [run_scenario(spec, session=session).summary for spec in runs]
     assert calls == {"instantiate": 5, "reset": 10}  # five FMUs made once, reset twice
     fresh = [run_scenario(replace(spec, keep_instances=False, record=None)).summary for spec in runs[:2]]
     assert [_figures(s) for s in kept_summaries] == [_figures(s) for s in fresh + fresh[:1]]
@@ -147,12 +145,10 @@ def test_an_fmu_that_refuses_the_reset_gets_new_instances(archive, monkeypatch):
         raise FmuError(self.name, "fmi2Reset", None, "returned error")
 
     monkeypatch.setattr(Slave, "instantiate", counted)
-    try:
-        run_scenario(replace(base, seed=1))
+    with Session() as session:
+        run_scenario(replace(base, seed=1), session=session)
         monkeypatch.setattr(Slave, "reset", refuse)
-        kept_run = run_scenario(second).summary
-    finally:
-        kept.release()
+        kept_run = run_scenario(second, session=session).summary
     assert len(made) == 10  # five, then five new ones
     assert _figures(kept_run) == _figures(run_scenario(replace(second, keep_instances=False)).summary)
 

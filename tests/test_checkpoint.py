@@ -12,6 +12,7 @@ import os
 import subprocess
 import sys
 from dataclasses import replace
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -21,10 +22,11 @@ from fmus.systems import Link, gain, integrator, write_system
 from vtol_cosim import __version__
 from vtol_cosim.api import ScenarioSpec, run_scenario
 from vtol_cosim.errors import EXIT_BAD_INPUT, ConfigurationError
-from vtol_cosim.master import checkpoint, checkpoint_file, kept
+from vtol_cosim.master import checkpoint, checkpoint_file
 from vtol_cosim.master.checkpoint_file import MAGIC, read_checkpoint
 from vtol_cosim.master.slave import Slave
 from vtol_cosim.plan.checks import Override
+from vtol_cosim.session import Session
 
 STOP, AT = 30.0, 12.0
 RELEASES = (
@@ -144,38 +146,43 @@ def test_a_later_release_is_set_after_the_state_not_flown_again(archive, flown, 
 
 @pytest.fixture
 def instantiated(monkeypatch):
-    """The names of the FMU instances made, in order; whatever a test kept is freed after it."""
+    """The names of the FMU instances made, in order."""
     made = []
     original = Slave.instantiate
     monkeypatch.setattr(Slave, "instantiate", lambda slave: made.append(slave.name) or original(slave))
-    yield made
-    kept.release()
+    return made
 
 
-def test_a_branch_continues_in_the_instances_the_run_before_kept(archive, tmp_path, instantiated):
+@pytest.fixture
+def session():
+    """The session a test's runs share (the instances they keep), closed after it."""
+    with Session() as shared:
+        yield shared
+
+
+def test_a_branch_continues_in_the_instances_the_run_before_kept(archive, tmp_path, instantiated, session):
     """keep_instances: the branch makes no instance, it sets the saved states into those the flight
     that wrote the checkpoint left, and flies bit-identically to the flight from 0; a run of another
     stop time, or kept instances whose outputs at the start are not the checkpoint's, make their own."""
+    fly = partial(run_scenario, session=session)
     saved, later = tmp_path / "at12.vck", Override("PayloadRelease", "t_release_left", 23.0)
-    run_scenario(_spec(archive, None, checkpoints=((AT, saved),), keep_instances=True))
+    fly(_spec(archive, None, checkpoints=((AT, saved),), keep_instances=True))
     assert len(instantiated) == 5
-    alone = run_scenario(_spec(archive, None, later))
+    alone = fly(_spec(archive, None, later))
     assert len(instantiated) == 10  # not a keeping run: its own instances, the kept ones untouched
-    branch = run_scenario(_spec(archive, None, later, resume_from=saved, keep_instances=True))
+    branch = fly(_spec(archive, None, later, resume_from=saved, keep_instances=True))
     assert len(instantiated) == 10
     assert _same_bits(branch.result.values, alone.result.values)
     assert branch.report.initialization_iterations == alone.report.initialization_iterations
-    again = run_scenario(
-        _spec(archive, None, later, resume_from=saved, keep_instances=True)
-    )  # kept by branch
+    again = fly(_spec(archive, None, later, resume_from=saved, keep_instances=True))  # kept by branch
     assert len(instantiated) == 10 and _same_bits(again.result.values, alone.result.values)
-    kept._kept.start_row[0] += 1.0  # as if they had been initialised otherwise
-    run_scenario(_spec(archive, None, later, resume_from=saved, keep_instances=True))
+    session.kept.kept.start_row[0] += 1.0  # as if they had been initialised otherwise
+    fly(_spec(archive, None, later, resume_from=saved, keep_instances=True))
     assert len(instantiated) == 15
     shorter = ScenarioSpec(archive, stop_time=25.0, seed=7, overrides=(RELEASES[0], later), resume_from=saved)
-    short = run_scenario(replace(shorter, keep_instances=True))
+    short = fly(replace(shorter, keep_instances=True))
     assert len(instantiated) == 20
-    assert _same_bits(short.result.values, run_scenario(replace(shorter, resume_from=None)).result.values)
+    assert _same_bits(short.result.values, fly(replace(shorter, resume_from=None)).result.values)
 
 
 def test_what_takes_effect_before_the_checkpoint_is_refused(archive, flown, tmp_path):
@@ -318,25 +325,22 @@ def test_the_300_s_flight_continued_from_99_s_is_bit_identical(archive, tmp_path
     assert _summary(tmp_path / "continued") == _summary(tmp_path / "whole")
 
 
-def test_fmi3_fmus_checkpoint_and_continue_too(fmu3_path, flown, tmp_path, instantiated):
+def test_fmi3_fmus_checkpoint_and_continue_too(fmu3_path, flown, tmp_path, instantiated, session):
     from test_interop_fmpy import PROJECT_FMUS
     from vtol_cosim.build.fmus import pack_scenario
 
+    fly = partial(run_scenario, session=session)
     fmu3_dir = [fmu3_path(name) for name in PROJECT_FMUS][0].parent
     archive = pack_scenario("simultaneous", fmu_dir=fmu3_dir, ssp_dir=tmp_path / "ssp")
     saved, seed = tmp_path / "fmi3.vck", Override("Wind", "seed", 7)  # --seed sets FMI 2.0 Integers only
-    whole = run_scenario(
-        _spec(archive, None, seed, seed=None, checkpoints=((AT, saved),), keep_instances=True)
-    )
+    whole = fly(_spec(archive, None, seed, seed=None, checkpoints=((AT, saved),), keep_instances=True))
     later = Override("PayloadRelease", "t_release_left", 24.0)
-    continued = run_scenario(_spec(archive, None, seed, seed=None, resume_from=saved))
+    continued = fly(_spec(archive, None, seed, seed=None, resume_from=saved))
     made = len(instantiated)
-    branch = run_scenario(
-        _spec(archive, None, seed, later, seed=None, resume_from=saved, keep_instances=True)
-    )
-    alone = run_scenario(_spec(archive, None, seed, later, seed=None))
+    branch = fly(_spec(archive, None, seed, later, seed=None, resume_from=saved, keep_instances=True))
+    alone = fly(_spec(archive, None, seed, later, seed=None))
     assert _same_bits(continued.result.values, whole.result.values)
     assert _same_bits(branch.result.values, alone.result.values)
     assert len(instantiated) == made + 5  # the branch made none (it took the kept ones), alone five
     with pytest.raises(ConfigurationError, match="another system"):  # the FMI 2.0 flight's checkpoint
-        run_scenario(_spec(archive, None, seed, seed=None, resume_from=flown[3]))
+        fly(_spec(archive, None, seed, seed=None, resume_from=flown[3]))

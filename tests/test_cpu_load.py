@@ -56,11 +56,9 @@ def test_other_work_is_never_more_than_every_cpu():
 
 def test_without_a_window_the_load_average_stands_in(monkeypatch):
     monkeypatch.setattr(cpu_load.os, "getloadavg", lambda: (3.25, 0.0, 0.0))
-    monkeypatch.setattr(cpu_load, "_start", None)
-    assert cpu_load.others_busy() == 3.25
+    assert cpu_load.CpuWindow().others_busy() == 3.25
     old = cpu_load.CpuSample(time.monotonic() - 2 * cpu_load.MAX_WINDOW_S, 0.0, 0.0)
-    monkeypatch.setattr(cpu_load, "_start", old)  # too old to be current
-    assert cpu_load.others_busy() == 3.25
+    assert cpu_load.CpuWindow(old).others_busy() == 3.25  # too old to be current
 
 
 def test_with_a_window_the_load_average_is_not_asked(monkeypatch):
@@ -68,17 +66,15 @@ def test_with_a_window_the_load_average_is_not_asked(monkeypatch):
     once after the start, the window is first made long enough to tell (the clock's ticks)."""
     monkeypatch.setattr(cpu_load.os, "getloadavg", lambda: pytest.fail("load average asked"))
     start = cpu_load.CpuSample(time.monotonic(), 100.0, 10.0)
-    monkeypatch.setattr(cpu_load, "_start", start)
     now = cpu_load.CpuSample(start.at + 0.5, 100.9, 10.2)  # the load injected: 0.7 CPU s of others'
     monkeypatch.setattr(cpu_load, "sample", lambda: now)
-    assert cpu_load.others_busy() == pytest.approx(1.4)
+    assert cpu_load.CpuWindow(start).others_busy() == pytest.approx(1.4)
     assert time.monotonic() - start.at >= cpu_load.MIN_WINDOW_S
 
 
 def test_the_window_measured_on_this_machine_is_within_its_cpus(monkeypatch):
     monkeypatch.setattr(cpu_load.os, "getloadavg", lambda: pytest.fail("load average asked"))
-    monkeypatch.setattr(cpu_load, "_start", cpu_load.sample())
-    assert 0.0 <= cpu_load.others_busy() <= (os.cpu_count() or 1)
+    assert 0.0 <= cpu_load.CpuWindow.started().others_busy() <= (os.cpu_count() or 1)
 
 
 def _wait_gone(pid: int) -> None:
@@ -95,8 +91,12 @@ def _wait_gone(pid: int) -> None:
 
 
 def test_each_command_measures_from_its_own_start(monkeypatch):
-    old = cpu_load.CpuSample(time.monotonic() - 3600, 0.0, 0.0)
-    monkeypatch.setattr(cpu_load, "_start", old)
+    """Each command's session starts its own window (cli.main), not the hour-old one of an earlier."""
+    from vtol_cosim import cli
+
+    started = []
+    monkeypatch.setattr(cli, "_handle", lambda args: started.append(args.session.cpu.start) or 0)
     before = time.monotonic()
-    cpu_load.start()
-    assert cpu_load._start.at >= before > old.at  # not the hour-old window of an earlier command
+    for _ in range(2):
+        assert cli.main(["list"]) == 0
+    assert before <= started[0].at < started[1].at

@@ -76,7 +76,7 @@ def test_auto_takes_two_processes_only_while_the_cpus_are_free(monkeypatch, free
 
 def test_the_free_cpus_are_sampled_once_per_run_and_anew_for_the_next(monkeypatch):
     busy = iter([0.1, 9.0])
-    monkeypatch.setattr(partition, "others_busy", lambda: next(busy))
+    monkeypatch.setattr(partition, "load_average", lambda: next(busy))
     run = partition.FreeCpus()
     assert run() == run() == partition._cpus() - 0.1  # the early worker and the run agree
     assert partition.FreeCpus()() == partition._cpus() - 9.0  # a notebook's next run measures anew
@@ -90,7 +90,7 @@ def test_elsewhere_than_x86_64_two_processes_are_refused_and_auto_keeps_one(monk
     from vtol_cosim.master.registry import make_algorithm
 
     monkeypatch.setattr(partition.platform, "machine", lambda: "aarch64")
-    monkeypatch.setattr(partition, "others_busy", lambda: 0.0)
+    monkeypatch.setattr(partition, "load_average", lambda: 0.0)
     assert not partition.parallel_supported()
     with pytest.raises(
         ConfigurationError, match=r"^processes: 2 processes need an x86-64 machine, not aarch64$"

@@ -99,8 +99,11 @@ def test_archive_is_read_and_its_folder_removed(tmp_path, toy_fmu_dir):  # noqa:
 
 
 def test_a_kept_archive_is_unpacked_once_until_it_changes(tmp_path, toy_fmu_dir):  # noqa: F811
-    """keep=True: the next keeping open of the same unchanged archive reads the same folder; a
-    rewritten archive (or another) is unpacked anew and the old folder removed."""
+    """keep=KeptArchive(): the next open with it of the same unchanged archive reads the same folder;
+    a rewritten archive (or another) is unpacked anew and the old folder removed, and closing it
+    removes the last."""
+    from vtol_cosim.ssp.reader import KeptArchive
+
     folder = write_system(tmp_path / "unpacked", *feed(x0=2.0), fmu_dir=toy_fmu_dir)
     archive = tmp_path / "toy.ssp"
 
@@ -111,16 +114,20 @@ def test_a_kept_archive_is_unpacked_once_until_it_changes(tmp_path, toy_fmu_dir)
         os.utime(archive, ns=(stamp, stamp))  # each packing a modification time of its own
 
     pack(2_000_000_000)
-    with open_system(archive, keep=True) as system:
+    keep = KeptArchive()
+    with open_system(archive, keep=keep) as system:
         first = system.ssd_path.parent
-    with open_system(archive, keep=True) as system:
+    with open_system(archive, keep=keep) as system:
         assert system.ssd_path.parent == first and first.is_dir()
     with open_system(archive) as system:  # not keeping: a folder of its own, removed
         assert system.ssd_path.parent != first
     pack(3_000_000_000)
-    with open_system(archive, keep=True) as system:
-        assert system.ssd_path.parent != first
+    with open_system(archive, keep=keep) as system:
+        second = system.ssd_path.parent
+        assert second != first
     assert not first.exists()
+    keep.close()
+    assert not second.exists()
 
 
 def test_bad_parameter_values_are_all_reported(tmp_path, toy_fmu_dir):  # noqa: F811

@@ -60,8 +60,9 @@ from vtol_cosim.plan.fmu_contents import check_fmu_contents
 from vtol_cosim.plan.memory import check_memory
 from vtol_cosim.plan.model_description import read_fmu_info
 from vtol_cosim.plan.resolve import SIGNAL_TYPES, Plan, make_plan
+from vtol_cosim.session import Session
 from vtol_cosim.ssp.archive import unpack_budget
-from vtol_cosim.ssp.reader import System, open_system
+from vtol_cosim.ssp.reader import KeptArchive, System, open_system
 from vtol_cosim.ssp.schema import require_schema_valid
 from vtol_cosim.study.envelope import Envelope, flight_limits
 from vtol_cosim.study.summary import FlightSummary, is_flight, summarize
@@ -69,7 +70,6 @@ from vtol_cosim.study.summary import FlightSummary, is_flight, summarize
 if TYPE_CHECKING:
     import pandas
 
-    from vtol_cosim.master.kept import KeptInstances
 
 __all__ = ["Result", "Simulation", "SimulationState", "open_source", "run"]
 
@@ -127,7 +127,7 @@ class ScenarioSpec:
     coupling: CouplingSettings = field(default_factory=CouplingSettings)
     checkpoints: tuple[tuple[float, Path], ...] = ()  # (time, file) of each checkpoint to write
     resume_from: Path | None = None  # a checkpoint file this run continues (docs/checkpoints.md)
-    keep_instances: bool = False  # leave the FMU instances to the next run in this process (kept.py)
+    keep_instances: bool = False  # leave the FMU instances to the session's next run (kept.py)
     record: tuple[str, ...] | None = None  # the columns recorded (None: every output; not with checkpoints)
     # {"Controller": "my.fmu"} or {"Controller": ("my.fmu", {"theta": "pitch"})} (contract name:
     # the FMU's): fly these FMUs in those components' places, each checked against its component's
@@ -224,6 +224,7 @@ def run_scenario(
     progress: Callable[[float], None] | None = None,
     observers: Sequence[Observer] = (),
     supervise: Supervisor | None = None,
+    session: Session | None = None,
 ) -> RunResult:
     """Run one flight; raises a VtolCosimError (after writing what it has) if it cannot be completed.
 
@@ -234,19 +235,25 @@ def run_scenario(
     unless the run is refused before it flies, which puts them back). An interruption
     (KeyboardInterrupt, or `Interrupted` from an observer) writes the results up to there and
     raises `Interrupted`. `observers` are called with t after every communication point;
-    `supervise` wraps the flight (see `Supervisor`).
+    `supervise` wraps the flight (see `Supervisor`). `session`: what the run shares with the
+    caller's other runs (session.py: kept instances, unpacked FMUs, the plot process, the CPU
+    window); default a fresh one, closed when the run ends.
     """
+    if session is None:
+        with Session() as own:
+            return run_scenario(spec, progress, observers, supervise, own)
     if spec.record is not None and (spec.checkpoints or spec.resume_from is not None):
         raise ConfigurationError(
             "a checkpoint holds every output: record them all with checkpoints", element="record"
         )
     spec = one_process_for_checkpoints(spec)
-    with open_source(spec.source, spec.keep_instances, spec.replace) as system, ExitStack() as stack:
-        cpus_free = FreeCpus()  # measured once for the run: the early algorithm and the run's agree
+    kept_archive = session.archive if spec.keep_instances else None
+    with open_source(spec.source, replace=spec.replace, archive=kept_archive) as system, ExitStack() as stack:
+        cpus_free = FreeCpus(session.cpu.others_busy)  # measured once: the early algorithm's, the run's
         algorithm = _early_algorithm(system, spec, stack, cpus_free)
         grid, plan = checked_plan(system, spec)
         out = None if spec.out_dir is None else Path(os.path.abspath(spec.out_dir))
-        session = open_session(
+        checkpointing = open_session(
             plan, grid, spec.algorithm, spec.checkpoints, spec.resume_from, spec.keep_instances,
             spec.coupling.extrapolation, (out, RUN_FILES),
         )  # fmt: skip
@@ -256,7 +263,17 @@ def run_scenario(
         if out is not None:
             earlier = stack.enter_context(claimed_folder(out, RUN_FILES))
         return _execute(
-            spec, plan, grid, system.name, progress, algorithm, session, earlier, observers, supervise
+            spec,
+            plan,
+            grid,
+            system.name,
+            progress,
+            algorithm,
+            session,
+            checkpointing,
+            earlier,
+            observers,
+            supervise,
         )
 
 
@@ -276,15 +293,20 @@ def checked_plan(system: System, spec: ScenarioSpec) -> tuple[TimeGrid, Plan]:
 
 @contextmanager
 def open_source(
-    source: str | Path, keep_instances: bool = False, replace: Mapping[str, Any] | None = None
+    source: str | Path,
+    keep_instances: bool = False,
+    replace: Mapping[str, Any] | None = None,
+    archive: KeptArchive | None = None,
 ) -> Iterator[System]:
     """The system of `source` (a scenario name, an .ssp, an SSD folder or an .ssd) while the context
     lasts: the one step that turns what the caller names into a `System` (a scenario is built first
     if its archive is missing or stale), its unpacking counted against one budget (archive.py).
     `replace` flies other FMUs in some components' places, each checked against its component's
-    contract first (components/swap.py, docs/components.md)."""
+    contract first (components/swap.py, docs/components.md). `archive`: an .ssp stays unpacked in
+    it for the next open (a session's, reader.py); `keep_instances` is accepted for compatibility
+    and means nothing without one."""
     path = resolve_source(source)
-    with unpack_budget(), open_system(path, keep_instances) as system:
+    with unpack_budget(), open_system(path, archive) as system:
         yield replace_components(system, replace or {})
 
 
@@ -336,17 +358,18 @@ def _kept_instances(
     plan: Plan,
     grid: TimeGrid,
     algorithm: CouplingAlgorithm,
-    session: CheckpointSession | None,
-) -> tuple[KeptInstances | None, str | None]:
-    """The FMU instances an earlier run in this process kept that this run takes (kept.py), and,
+    checkpointing: CheckpointSession | None,
+    pool: kept.KeptPool,
+) -> tuple[kept.KeptInstances | None, str | None]:
+    """The FMU instances an earlier run of the session kept (in `pool`) that this run takes (kept.py), and,
     for a run from the start that keeps its own (no checkpoints), the key they are kept under and
     reset for (None: a run that cannot, kept.reset_key; or one that keeps none)."""
-    if session is not None:
-        return session.adopt(plan, grid), None
+    if checkpointing is not None:
+        return checkpointing.adopt(plan, grid, pool), None
     if not spec.keep_instances:
         return None, None
     key = kept.reset_key(plan, algorithm, outputs_read(plan, spec.record, recording=True))
-    return (None if key is None else kept.take(key)), key
+    return (None if key is None else pool.take(key)), key
 
 
 def _execute(
@@ -356,7 +379,8 @@ def _execute(
     scenario: str,
     progress: Callable[[float], None] | None,
     algorithm: CouplingAlgorithm,
-    session: CheckpointSession | None = None,
+    session: Session,
+    checkpointing: CheckpointSession | None = None,
     earlier: EarlierRun | None = None,
     observers: Sequence[Observer] = (),
     supervise: Supervisor | None = None,
@@ -365,7 +389,7 @@ def _execute(
     checkpoint whose changed parameters act before it), a run writes nothing and `earlier` puts the
     earlier run's files back: bad input loses nothing."""
     out_dir = None if spec.out_dir is None else Path(os.path.abspath(spec.out_dir))  # whatever an FMU's cwd
-    memory = MemorySink() if session is None else session.memory
+    memory = MemorySink() if checkpointing is None else checkpointing.memory
     sinks: list[Sink] = [memory]
     files: list[Path] = []
     if out_dir is not None and spec.outputs.csv:
@@ -373,9 +397,17 @@ def _execute(
         files.append(out_dir / "results.csv")
 
     try:
-        instances, reset_key = _kept_instances(spec, plan, grid, algorithm, session)
+        instances, reset_key = _kept_instances(spec, plan, grid, algorithm, checkpointing, session.kept)
         execution = Execution(
-            plan, grid, algorithm, sinks, progress, instances, spec.record, reset=reset_key is not None
+            plan,
+            grid,
+            algorithm,
+            sinks,
+            progress,
+            instances,
+            spec.record,
+            reset=reset_key is not None,
+            folders=session.folders,
         )
     except ConfigurationError:  # the algorithm's own checks against the plan (an --extrapolate name)
         if earlier is not None:
@@ -411,7 +443,7 @@ def _execute(
             report.end_time, report.communication_points = float(recorded.time[-1]), len(recorded.time)
         if out_dir is not None:
             summary = flight_summary(recorded, stopped, time.perf_counter() - started)
-            _write_outputs(spec.outputs, out_dir, recorded, summary, stopped, report)
+            _write_outputs(spec.outputs, out_dir, recorded, summary, stopped, report, session)
 
     def exiting(status: int) -> None:
         """An FMU's native code calls exit(status): keep what is recorded, then end the run failed."""
@@ -432,7 +464,7 @@ def _execute(
             guard.enter_context(_working_directory_kept())
             guard.enter_context(exits_refused())
             guard.enter_context(native_exits_caught(exiting))
-            report = _fly(execution, session, instances, reset_key)
+            report = _fly(execution, checkpointing, instances, session.kept, reset_key)
     except (Exception, KeyboardInterrupt) as error:  # noqa: BLE001 - recorded, then raised again below
         failure = error
         report = execution.report
@@ -451,7 +483,9 @@ def _execute(
     if refused and earlier is not None:
         earlier.restore()
     elif out_dir is not None:
-        written, output_error = _write_outputs(spec.outputs, out_dir, result, summary, failure, report)
+        written, output_error = _write_outputs(
+            spec.outputs, out_dir, result, summary, failure, report, session
+        )
         files += written
         failure = failure or output_error
     if failure is not None:
@@ -470,26 +504,27 @@ def _execute(
 
 def _fly(
     execution: Execution,
-    session: CheckpointSession | None,
-    instances: KeptInstances | None,
+    checkpointing: CheckpointSession | None,
+    instances: kept.KeptInstances | None,
+    pool: kept.KeptPool,
     reset_key: str | None = None,
 ) -> ExecutionReport:
-    """`execution.run()`, with the kept instances and the checkpoints clients of its calls: with a
-    session (checkpoint.py) see `_fly_checkpointed`; without one, a run with a `reset_key` keeps
-    its instances under it for the next run from the start in this process (kept.py) if it ended
-    well."""
-    if session is None and reset_key is None:
+    """`execution.run()`, with the kept instances and the checkpoints clients of its calls: with
+    `checkpointing` (checkpoint.py) see `_fly_checkpointed`; without, a run with a `reset_key`
+    keeps its instances under it in `pool` for the session's next run from the start (kept.py) if
+    it ended well."""
+    if checkpointing is None and reset_key is None:
         return execution.run()
     started = time.perf_counter()
     execution.initialize()
     try:
-        if session is not None:
-            _fly_checkpointed(execution, session, instances)
+        if checkpointing is not None:
+            _fly_checkpointed(execution, checkpointing, instances, pool)
         else:
             execution.advance()
             if execution.report.ended is None and reset_key is not None:
                 owner = execution.release_instances()
-                kept.keep(
+                pool.keep(
                     kept.KeptInstances(reset_key, execution.buffers, execution.slaves, np.zeros(0), owner)
                 )
     finally:
@@ -499,28 +534,32 @@ def _fly(
 
 
 def _fly_checkpointed(
-    execution: Execution, session: CheckpointSession, instances: KeptInstances | None
+    execution: Execution,
+    checkpointing: CheckpointSession,
+    instances: kept.KeptInstances | None,
+    pool: kept.KeptPool,
 ) -> None:
-    """Continue the checkpoint the session resumes once the FMUs are up (`instances`: the kept ones
-    the execution took, if any), stop at each save on the way, and keep the instances for the next
-    run in this process if the session asks and the run ended well."""
+    """Continue the checkpoint `checkpointing` resumes once the FMUs are up (`instances`: the kept
+    ones the execution took, if any), stop at each save on the way, and keep the instances in `pool`
+    for the session's next run if `checkpointing` asks and the run ended well."""
     report = execution.report
     start_row = None  # the outputs at the start, as the next run that takes these instances checks them
-    if session.keep:
-        start_row = session.start_row(execution) if instances is None else instances.start_row
+    if checkpointing.keep:
+        start_row = checkpointing.start_row(execution) if instances is None else instances.start_row
     with np.errstate(invalid="ignore", over="ignore"):  # non-finite outputs are the run's to report
-        if session.resume is not None:
-            session.restore(execution, execution.slaves, execution.adopted)
-    for t in session.times:
+        if checkpointing.resume is not None:
+            checkpointing.restore(execution, execution.slaves, execution.adopted)
+    for t in checkpointing.times:
         if t > report.end_time:
             execution.advance(t)
             if report.ended or report.end_time != t:
                 break
-            session.save(execution, execution.slaves, t)
+            checkpointing.save(execution, execution.slaves, t)
     else:
         execution.advance()
-    if session.keep and report.ended is None:
-        session.keep_instances(execution, execution.slaves, start_row, execution.release_instances())
+    if checkpointing.keep and report.ended is None:
+        owner = execution.release_instances()
+        checkpointing.keep_instances(execution, execution.slaves, start_row, owner, pool)
 
 
 @contextmanager
@@ -561,9 +600,10 @@ def _write_outputs(
     summary: FlightSummary | None,
     failure: BaseException | None,
     report: ExecutionReport,
+    session: Session,
 ) -> tuple[list[Path], OutputError | None]:
-    """Write the run's files; one that cannot be written (a full disk) does not stop the others.
-    Returns the files written and the first OutputError met."""
+    """Write the run's files (the plots by the session's plot process); one that cannot be written
+    (a full disk) does not stop the others. Returns the files written and the first OutputError met."""
     files: list[Path] = []
     errors: list[OutputError] = []
 
@@ -579,7 +619,7 @@ def _write_outputs(
     if outputs.plots and summary is not None and failure is None:
         from vtol_cosim.study.plots import write_flight_plots
 
-        plotting = write_flight_plots(result, summary, out_dir)  # drawn in its own process meanwhile
+        plotting = write_flight_plots(result, summary, out_dir, session.plots)  # drawn meanwhile
     if outputs.mat and len(result.time):
         attempt(lambda: write_mat(result, out_dir / "results.mat"))
     if outputs.summary and summary is not None:
@@ -693,6 +733,7 @@ def run(
     coupling: CouplingSettings | None = None,
     observers: Sequence[Observer] = (),
     replace: Mapping[str, Any] | None = None,
+    session: Session | None = None,
 ) -> Result:
     """Run `source` (a scenario name, an .ssp, an SSD folder or an .ssd) to its stop time.
 
@@ -705,6 +746,8 @@ def run(
     communication point. `replace` flies your FMUs in some components' places, each checked against
     its component's contract first: `{"Controller": "mine.fmu"}`, or `{"Controller": ("mine.fmu",
     {"theta": "pitch"})}` where your names differ (contract name: yours; docs/components.md).
+    `session`: a `vtol_cosim.Session` the run shares with your other runs (its plot process, so
+    that matplotlib starts once); default a fresh one, closed when the run ends.
     Bad input raises a ConfigurationError naming the argument (`step: ...`).
     """
     spec = _spec(
@@ -720,7 +763,7 @@ def run(
         coupling=CouplingSettings() if coupling is None else coupling,
         replace=replace or {},
     )
-    flown = run_scenario(spec, observers=observers)
+    flown = run_scenario(spec, observers=observers, session=session)
     assert flown.result is not None  # keep_result
     return Result(flown.scenario, flown.result, flown.report, flown.summary, flown.warnings, flown.files)
 
@@ -744,7 +787,8 @@ class Simulation:
     `initialize()` loads and initialises the FMUs (the constructor only reads and checks the
     system); `step()` goes to the next communication point, `simulate_until(t)` to t; `time` is the
     last point reached. Stepped to T, the recording is `run(stop=T)`'s bit for bit. The arguments
-    are `run`'s (one process); the FMUs are freed by `close()` or at the end of the `with`.
+    are `run`'s (one process; `session` too: its FMU folders are then the session's, else the
+    simulation's own); the FMUs are freed by `close()` or at the end of the `with`.
     """
 
     def __init__(
@@ -758,6 +802,7 @@ class Simulation:
         algorithm: str = "jacobi",
         coupling: CouplingSettings | None = None,
         replace: Mapping[str, Any] | None = None,
+        session: Session | None = None,
     ) -> None:
         spec = _spec(
             source,
@@ -771,10 +816,13 @@ class Simulation:
         )
         self._stack = ExitStack()
         try:
+            if session is None:
+                session = self._stack.enter_context(Session())  # the simulation's own, closed last
             system = self._stack.enter_context(open_source(spec.source, replace=spec.replace))
             grid, plan = checked_plan(system, spec)
             self._memory = MemorySink()
-            self._execution = Execution(plan, grid, _algorithm(spec, grid), [self._memory])
+            coupled = _algorithm(spec, grid, FreeCpus(session.cpu.others_busy))
+            self._execution = Execution(plan, grid, coupled, [self._memory], folders=session.folders)
             self._stack.callback(self._execution.close)  # before the system's files go
         except BaseException:
             self._stack.close()

@@ -32,6 +32,7 @@ from vtol_cosim.errors import (
     one_line,
     place,
 )
+from vtol_cosim.session import Session
 from vtol_cosim.wording import counted
 
 EPILOG = """\
@@ -256,13 +257,13 @@ def _names(text: str | None) -> tuple[str, ...] | None:
     return None if text is None else tuple(n.strip() for n in text.split(",") if n.strip())
 
 
-def _run_one(spec, label: str):
+def _run_one(spec, label: str, session: Session):
     from vtol_cosim.api import run_scenario
     from vtol_cosim.cli_interrupts import guard_run
 
     update, close = _progress_bar(spec.stop_time or 300.0, label)
     try:
-        return run_scenario(spec, update, supervise=guard_run)
+        return run_scenario(spec, update, supervise=guard_run, session=session)
     finally:
         close()
 
@@ -334,16 +335,9 @@ def _exit_code(*runs) -> int:  # noqa: ANN002 - api.RunResult
     return EXIT_FLIGHT_LOST if lost else 0
 
 
-def _start_plots() -> None:
-    """Start the plot process now: its imports then run on the other core while this one works."""
-    from vtol_cosim.study.plot_process import start_plot_process
-
-    start_plot_process()
-
-
 def _run(args: argparse.Namespace) -> int:
-    _start_plots()
-    run = _run_one(_spec(args, args.scenario, Path(args.out)), str(args.scenario))
+    args.session.plots.start()  # now: its imports then run on the other core while this one works
+    run = _run_one(_spec(args, args.scenario, Path(args.out)), str(args.scenario), args.session)
     _report(run)
     return _exit_code(run)
 
@@ -351,16 +345,16 @@ def _run(args: argparse.Namespace) -> int:
 def _paper(args: argparse.Namespace) -> int:
     from vtol_cosim.outputs.files import check_encodable, refuse_link
     from vtol_cosim.study.paper import write_comparison
-    from vtol_cosim.study.plot_process import drawn_at_end
 
-    _start_plots()
+    plots = args.session.plots
+    plots.start()  # now: its imports then run on the other core while this one works
     out = Path(args.out)
     check_encodable(out)
     summaries, runs = {}, []
-    with drawn_at_end():  # the second flight flies while the first one's plots are drawn
+    with plots.drawn_at_end():  # the second flight flies while the first one's plots are drawn
         for scenario in ("simultaneous", "staggered"):
             refuse_link(out / scenario)
-            run = _run_one(_spec(args, scenario, out / scenario), scenario)
+            run = _run_one(_spec(args, scenario, out / scenario), scenario, args.session)
             _report(run)
             summaries[scenario] = run.summary
             runs.append(run)
@@ -455,11 +449,12 @@ class _BuildHelp(argparse.Action):
     imported by every command)."""
 
     def __call__(self, parser, namespace, values, option_string=None) -> None:  # noqa: ANN001
-        from vtol_cosim.paths import CHECKOUT, user_cache_root
+        from vtol_cosim.paths import checkout, user_cache_root
 
         default = f"this installation's cache folder, {user_cache_root()}"
-        if CHECKOUT is not None:
-            inside = f"the clone vtol-cosim is installed from ({CHECKOUT}) when run inside it"
+        clone = checkout()
+        if clone is not None:
+            inside = f"the clone vtol-cosim is installed from ({clone}) when run inside it"
             default = f"{inside}, else {default}"
         parser.description = f"{parser.description} Default DIR: {default}."
         parser.print_help()
@@ -571,13 +566,16 @@ def _os_error_text(error: Exception) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command; every error becomes one line on stderr and an exit code (see the module docstring)."""
-    from vtol_cosim import cpu_load
+    from vtol_cosim.cpu_load import CpuWindow
 
-    cpu_load.start()  # what other work keeps busy is measured from here (--processes auto, plots)
+    # the command's session: what other work keeps busy is measured from here (--processes auto,
+    # plots); its plot process and folders go when the command ends
+    session = Session(CpuWindow.started())
     from vtol_cosim.cli_interrupts import terminate_like_interrupt
 
-    with standard_streams():
+    with session, standard_streams():
         args = make_parser().parse_args(argv)
+        args.session = session  # the commands that run flights run them in it
         terminate_like_interrupt()
         return _handle(args)
 

@@ -4,10 +4,11 @@ several times slower than one, and a fork only pays with a CPU to spare).
 
 The 1-minute load average, which they went by before, still holds the command that ran just
 before this one (the previous flight of a shell loop or of a benchmark) for a minute after it has
-ended: on a free machine every other run then took one process. Measured instead, from `start()`
-(the CLI calls it first thing) to the question: the CPU time the whole machine spent (/proc/stat)
-less what this process and its descendants spent (/proc/PID/stat), over the time between. Where
-that cannot be measured (no /proc, no start, a window too short to tell or too old to be current)
+ended: on a free machine every other run then took one process. Measured instead, from the start
+of a `CpuWindow` (each command's session starts one first thing) to the question: the CPU time
+the whole machine spent (/proc/stat) less what this process and its descendants spent
+(/proc/PID/stat), over the time between. Where
+that cannot be measured (no /proc, no window, a window too short to tell or too old to be current)
 the load average stands in.
 """
 
@@ -46,24 +47,33 @@ class Window:
         return min(max(0.0, self.machine - self.own), float(os.cpu_count() or 1))
 
 
-_start: CpuSample | None = None
+@dataclass(frozen=True)
+class CpuWindow:
+    """What other work keeps busy, measured from `start` (None: not measured, the load average
+    stands in). A `vtol_cosim.Session` owns one: each command measures from its own start."""
+
+    start: CpuSample | None = None
+
+    @classmethod
+    def started(cls) -> CpuWindow:
+        """A window beginning now."""
+        return cls(sample())
+
+    def others_busy(self) -> float:
+        """The CPUs busy with other work than ours: over the window (asked sooner than
+        `MIN_WINDOW_S` after its start, this waits until then), else the load average (0 where
+        neither is known)."""
+        first = self.start
+        if first is not None and time.monotonic() - first.at <= MAX_WINDOW_S:
+            time.sleep(max(0.0, first.at + MIN_WINDOW_S - time.monotonic()))
+            now = sample()
+            if now is not None:
+                return window(first, now).others
+        return load_average()
 
 
-def start() -> None:
-    """Begin the window that `others_busy` measures: each command its own (a process that runs
-    several, as a test session does, measures each from its own start)."""
-    global _start
-    _start = sample()
-
-
-def others_busy() -> float:
-    """The CPUs busy with other work than ours: over the window since `start()` (asked sooner than
-    `MIN_WINDOW_S` after it, this waits until then), else the load average (0 where neither is known)."""
-    if _start is not None and time.monotonic() - _start.at <= MAX_WINDOW_S:
-        time.sleep(max(0.0, _start.at + MIN_WINDOW_S - time.monotonic()))
-        now = sample()
-        if now is not None:
-            return window(_start, now).others
+def load_average() -> float:
+    """The 1-minute load average (0 where there is none)."""
     try:
         return os.getloadavg()[0]
     except (AttributeError, OSError):  # no load average (Windows)

@@ -22,15 +22,13 @@ import pythonfmu
 
 from vtol_cosim.build.fmus import (
     BUILD_FORMAT,
-    BUNDLED_PACKAGES,
     HOST_REQUIREMENTS,
-    WRAPPER_DIR,
     FmuSource,
     install_fmu,
     package_dir,
 )
 from vtol_cosim.build.reproducible import content_key, folder_parts
-from vtol_cosim.paths import FMI3_PACKAGE
+from vtol_cosim.paths import bundled_packages, fmi3_package, wrapper_dir
 
 SCRIPT = '''"""{name} as an FMI 3.0 co-simulation FMU, written by `vtol-cosim build --fmi-version 3`.
 
@@ -73,7 +71,7 @@ def fmu3_key(source: FmuSource) -> str:
     """The content key of the FMI 3.0 FMU of `source` (build/reproducible.py): its script, options
     and every file bundled, pythonfmu3's own included."""
     script = SCRIPT.format(name=source.model_identifier, module=source.script.stem)
-    folders = [*BUNDLED_PACKAGES, FMI3_PACKAGE, WRAPPER_DIR]
+    folders = [*bundled_packages(), fmi3_package(), wrapper_dir()]
     return content_key(
         [
             ("format", f"{BUILD_FORMAT} 3 {source.model_identifier} {sorted(OPTIONS.items())}".encode()),
@@ -102,6 +100,6 @@ def build_fmu3(source: FmuSource, dest_dir: Path) -> Path:
         fmi2_library.mkdir()
         for module in Path(pythonfmu.__file__).parent.glob("*.py"):
             shutil.copy2(module, fmi2_library)
-        bundled = [*BUNDLED_PACKAGES, FMI3_PACKAGE, WRAPPER_DIR, fmi2_library, requirements]
+        bundled = [*bundled_packages(), fmi3_package(), wrapper_dir(), fmi2_library, requirements]
         built = FmuBuilder.build_FMU(script, dest=work / "out", project_files=bundled, **OPTIONS)
         return install_fmu(Path(built), dest_dir / f"{source.model_identifier}.fmu", fmu3_key(source))

@@ -43,13 +43,14 @@ from vtol_cosim.build.reproducible import (
     write_if_changed,
     zip_bytes,
 )
+from vtol_cosim.paths import __getattr__ as __getattr__  # BUNDLED_PACKAGES, WRAPPER_DIR, ... when asked
 from vtol_cosim.paths import (
-    BUNDLED_PACKAGES,
-    FMI3_PACKAGE,
-    SCENARIO_DIR,
-    SYSTEM_SSD,
-    WRAPPER_DIR,
     build_dirs,
+    bundled_packages,
+    own_packages,
+    scenario_dir,
+    system_ssd,
+    wrapper_dir,
 )
 
 HOST_REQUIREMENTS = "numpy>=1.24\n"
@@ -73,7 +74,7 @@ def model_identifier_of(script: Path) -> str:
 
 def discover_fmu_sources() -> list[FmuSource]:
     """All wrappers `vtol_fmus/vtol_*.py` (found by file name; nothing is imported)."""
-    return [FmuSource(model_identifier_of(s), s) for s in sorted(WRAPPER_DIR.glob("vtol_*.py"))]
+    return [FmuSource(model_identifier_of(s), s) for s in sorted(wrapper_dir().glob("vtol_*.py"))]
 
 
 def check_wrapper(source: FmuSource) -> None:
@@ -104,7 +105,7 @@ def fmu2_key(source: FmuSource) -> str:
             ),
             ("requirements.txt", HOST_REQUIREMENTS.encode()),
             (source.script.name, source.script.read_bytes()),
-            *(part for folder in BUNDLED_PACKAGES for part in folder_parts(folder.name, folder)),
+            *(part for folder in bundled_packages() for part in folder_parts(folder.name, folder)),
             *folder_parts("pythonfmu", package_dir("pythonfmu")),
         ]
     )
@@ -124,7 +125,7 @@ def build_fmu(source: FmuSource, dest_dir: Path | None = None) -> Path:
         built = FmuBuilder.build_FMU(
             source.script,
             dest=Path(tmp) / f"{source.model_identifier}.fmu",
-            project_files=[*BUNDLED_PACKAGES, requirements],
+            project_files=[*bundled_packages(), requirements],
             **FMI2_OPTIONS,
         )
         return install_fmu(Path(built), dest_dir / f"{source.model_identifier}.fmu", fmu2_key(source))
@@ -185,9 +186,6 @@ def build_all(
     return [build(source, dest_dir) for source in _sources(stale)]
 
 
-OWN_PACKAGES = {"vtol_fmus": WRAPPER_DIR, "vtol_fmi3": FMI3_PACKAGE} | {p.name: p for p in BUNDLED_PACKAGES}
-
-
 BUILDERS = ("pythonfmu", "pythonfmu3")  # their files go into the FMUs too
 
 
@@ -211,7 +209,7 @@ def imports_own_sources() -> bool:
     """Whether this interpreter imports the FMU source packages from the installation's own folders
     and the builders (pythonfmu, pythonfmu3) from elsewhere than PYTHONPATH or the current folder,
     where others of the same names would be found first."""
-    if any(_locations(name) != [folder.resolve()] for name, folder in OWN_PACKAGES.items()):
+    if any(_locations(name) != [folder.resolve()] for name, folder in own_packages().items()):
         return False
     shadows = _shadowing_folders()
     return all(len(found) == 1 and found[0].parent not in shadows for found in map(_locations, BUILDERS))
@@ -241,7 +239,8 @@ def _build_isolated(dest_dir: Path, names: list[str], fmi_version: int) -> list[
 
 def scenario_names() -> list[str]:
     """Scenarios are the folders of `scenarios/` beside the SSD, each holding `<Component>.ssv` sets."""
-    return sorted(p.name for p in SCENARIO_DIR.iterdir() if p.is_dir()) if SCENARIO_DIR.is_dir() else []
+    folder = scenario_dir()
+    return sorted(p.name for p in folder.iterdir() if p.is_dir()) if folder.is_dir() else []
 
 
 def scenario_description(name: str) -> list[tuple[str, str]]:
@@ -249,7 +248,7 @@ def scenario_description(name: str) -> list[tuple[str, str]]:
     PayloadRelease (what a scenario is about: its releases) first, for `vtol-cosim list`."""
     from vtol_cosim.ssp.reader import parse_xml
 
-    ssvs = sorted((SCENARIO_DIR / name).glob("*.ssv"), key=lambda p: (p.stem != "PayloadRelease", p.stem))
+    ssvs = sorted((scenario_dir() / name).glob("*.ssv"), key=lambda p: (p.stem != "PayloadRelease", p.stem))
     described = [(p.stem, parse_xml(p).get("description", "")) for p in ssvs]
     return [(component, text) for component, text in described if text]
 
@@ -264,16 +263,16 @@ def _scenario_ssd(name: str) -> tuple[bytes, list[Path], list[str]]:
 
     from vtol_cosim.ssp.reader import NAMESPACES, parse_xml
 
-    root = parse_xml(SYSTEM_SSD)
+    root = parse_xml(system_ssd())
     root.set("name", name)
-    ssvs = sorted((SCENARIO_DIR / name).glob("*.ssv"))
+    ssvs = sorted((scenario_dir() / name).glob("*.ssv"))
     components = {
         c.get("name"): c for c in root.iterfind("ssd:System/ssd:Elements/ssd:Component", NAMESPACES)
     }
     for ssv in ssvs:
         component = components.get(ssv.stem)
         if component is None:
-            raise ValueError(f"{ssv}: no component '{ssv.stem}' in {SYSTEM_SSD}")
+            raise ValueError(f"{ssv}: no component '{ssv.stem}' in {system_ssd()}")
         bindings = etree.Element(f"{{{NAMESPACES['ssd']}}}ParameterBindings")
         etree.SubElement(bindings, f"{{{NAMESPACES['ssd']}}}ParameterBinding", source=f"resources/{ssv.name}")
         annotations = component.find("ssd:Annotations", NAMESPACES)

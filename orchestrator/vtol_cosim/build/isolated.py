@@ -11,13 +11,14 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from vtol_cosim.build.fmus import OWN_PACKAGES, build_all, imports_own_sources
+from vtol_cosim.build.fmus import build_all, imports_own_sources
+from vtol_cosim.paths import own_packages
 
 
 def main(argv: list[str]) -> int:
     dest, version, *names = argv
     if not imports_own_sources():
-        folders = ", ".join(f"{name} in {folder}" for name, folder in OWN_PACKAGES.items())
+        folders = ", ".join(f"{name} in {folder}" for name, folder in own_packages().items())
         print(
             f"the FMU sources this interpreter imports are not the installation's own ({folders})",
             file=sys.stderr,

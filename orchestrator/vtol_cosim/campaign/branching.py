@@ -33,6 +33,7 @@ from vtol_cosim.cli_interrupts import guard_run
 from vtol_cosim.errors import ConfigurationError, VtolCosimError
 from vtol_cosim.master.checkpoint import require_state_support
 from vtol_cosim.plan.resolve import make_plan
+from vtol_cosim.session import Session
 from vtol_cosim.ssp.reader import open_system
 
 POLL = 0.1  # s between looks for a parent's checkpoint
@@ -159,10 +160,13 @@ def checkpoint_file(folder: Path, run_id: str, at: float) -> Path:
     return folder / f"{run_id}-{at!r}.vck"
 
 
-def fly_branch(flight: Flight, archive: str, branch: Branch, folder: str) -> Outcome:
+def fly_branch(
+    flight: Flight, archive: str, branch: Branch, folder: str, session: Session | None = None
+) -> Outcome:
     """One flight of the tree in the current process: continued from its parent's checkpoint if it
     can be, else from 0; either way it writes its children's checkpoints. Its FMU instances stay
-    alive for the next flight in the process, which continues a checkpoint in them (master/kept.py)."""
+    alive in `session` (the flight process's) for its next flight, which continues a checkpoint in
+    them (master/kept.py)."""
     started = time.perf_counter()
     spec = ScenarioSpec(
         Path(archive),
@@ -183,7 +187,8 @@ def fly_branch(flight: Flight, archive: str, branch: Branch, folder: str) -> Out
     for attempt in attempts:
         resumed_at = branch.resume_at if attempt.resume_from is not None else None
         try:
-            run = run_scenario(attempt, supervise=guard_run)  # SIGINT: stop at the next point
+            # SIGINT: stop at the next point
+            run = run_scenario(attempt, supervise=guard_run, session=session)
         except VtolCosimError as failure:
             error = failure
             continue

@@ -20,6 +20,7 @@ from vtol_cosim.api import Outputs, ScenarioSpec, run_scenario
 from vtol_cosim.campaign.spec import Flight
 from vtol_cosim.cli_interrupts import guard_run
 from vtol_cosim.errors import VtolCosimError
+from vtol_cosim.session import Session
 from vtol_cosim.study.summary import SUMMARY_COLUMNS, FlightSummary
 
 OK = "ok"
@@ -44,8 +45,9 @@ class Outcome:
     wall_time: float
 
 
-def fly(flight: Flight, archive: str) -> Outcome:
-    """Run one flight from the archive with nothing written; every failure becomes an Outcome."""
+def fly(flight: Flight, archive: str, session: Session | None = None) -> Outcome:
+    """Run one flight from the archive with nothing written; every failure becomes an Outcome.
+    `session`: the flight process's, whose kept instances the flight resets and keeps."""
     started = time.perf_counter()
     spec = ScenarioSpec(
         Path(archive),
@@ -60,7 +62,7 @@ def fly(flight: Flight, archive: str) -> Outcome:
         **flight.settings.spec_fields(),
     )
     try:
-        run = run_scenario(spec, supervise=guard_run)  # SIGINT: stop at the next point (host.py)
+        run = run_scenario(spec, supervise=guard_run, session=session)  # SIGINT: stop at the next point
     except VtolCosimError as error:
         return Outcome(flight.run_id, FAILED, None, str(error), time.perf_counter() - started)
     except Exception as error:  # noqa: BLE001 - whatever stops a flight is recorded, the campaign goes on

@@ -53,11 +53,15 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
-from typing import IO, Any, BinaryIO
+from typing import IO, TYPE_CHECKING, Any, BinaryIO
 
 from vtol_cosim.errors import describe_exit
 from vtol_cosim.master.process_guard import OwnProcess
+
+if TYPE_CHECKING:
+    from vtol_cosim.session import Session
 
 RECYCLE_AFTER = 50
 CLOSE_TIMEOUT = 10.0
@@ -75,6 +79,14 @@ class HostTimedOut(HostDied):
 
 class HostError(Exception):
     """The call raised in the flight process; the message is the exception's type and text."""
+
+
+@dataclass(frozen=True)
+class InSession:
+    """A call the child makes with its own `vtol_cosim.Session` as the keyword `session`: the
+    flights of one child share it (the instances one keeps, the next takes)."""
+
+    function: Callable[..., Any]
 
 
 @dataclass(frozen=True)
@@ -103,7 +115,7 @@ class FlightHost:
     def pid(self) -> int | None:
         return None if self._child is None else self._child.process.pid
 
-    def call(self, function: Callable[..., Any], *args: Any, timeout: float | None = None) -> Any:
+    def call(self, function: Callable[..., Any] | InSession, *args: Any, timeout: float | None = None) -> Any:
         """`function(*args)` in the child process; both must pickle. After `timeout` seconds the
         child is killed and HostTimedOut raised."""
         if self._closed:
@@ -241,14 +253,17 @@ def _close(pipe: IO[bytes]) -> None:
         pass
 
 
-def serve(requests: BinaryIO, replies: BinaryIO) -> None:
-    """The child's loop: read (function, args), answer (True, result) or (False, "Type: message")."""
+def serve(requests: BinaryIO, replies: BinaryIO, session: Session) -> None:
+    """The child's loop: read (function, args), answer (True, result) or (False, "Type: message");
+    an `InSession` call gets `session`, the child's."""
     own = OwnProcess()
     while True:
         try:
             function, args = pickle.load(requests)
         except EOFError:
             return
+        if isinstance(function, InSession):
+            function = partial(function.function, session=session)
         try:
             reply = pickle.dumps((True, function(*args)), protocol=pickle.HIGHEST_PROTOCOL)
         except Exception as error:  # noqa: BLE001 - reported to the caller, the process goes on
@@ -289,14 +304,16 @@ def main() -> None:
     replies = os.fdopen(os.dup(1), "wb")
     os.dup2(2, 1)
     import vtol_cosim.campaign.flight  # noqa: F401 - warm: loaded before the first call arrives
+    from vtol_cosim.campaign import host  # this module by its name (run as __main__): its InSession
+    from vtol_cosim.session import Session
 
     try:
-        serve(sys.stdin.buffer, replies)
+        host.serve(sys.stdin.buffer, replies, Session())  # the process's, never closed: see below
     except KeyboardInterrupt:
         sys.exit(128 + signal.SIGINT)
     sys.stdout.flush()  # what the flights printed (to stderr, see above)
     sys.stderr.flush()
-    os._exit(0)  # nothing left to save: the system frees the kept FMU instances
+    os._exit(0)  # nothing left to save: the system frees the session's kept FMU instances
 
 
 if __name__ == "__main__":

@@ -34,7 +34,15 @@ from typing import Protocol, TypeVar
 from urllib.parse import urlsplit
 
 from vtol_cosim.campaign.flight import CRASHED, TIMEOUT, Outcome, fly
-from vtol_cosim.campaign.host import RECYCLE_AFTER, FlightHost, HostDied, HostError, HostTimedOut, close_all
+from vtol_cosim.campaign.host import (
+    RECYCLE_AFTER,
+    FlightHost,
+    HostDied,
+    HostError,
+    HostTimedOut,
+    InSession,
+    close_all,
+)
 from vtol_cosim.campaign.spec import Flight
 from vtol_cosim.errors import ConfigurationError
 
@@ -67,11 +75,12 @@ def single_spaced(text: str) -> str:
 def fly_in_host(
     host: FlightHost, flight: Flight, archive: str, timeout: float | None = None, via=fly, *extra
 ) -> Outcome:
-    """One flight in the host's process, `via(flight, archive, *extra)` (`fly` by default); a process
-    that dies makes a `crashed` outcome, one killed after `timeout` seconds a `timeout` outcome."""
+    """One flight in the host's process, `via(flight, archive, *extra, session=...)` (`fly` by
+    default) in the process's session; a process that dies makes a `crashed` outcome, one killed
+    after `timeout` seconds a `timeout` outcome."""
     started = time.perf_counter()
     try:
-        return host.call(via, flight, archive, *extra, timeout=timeout)
+        return host.call(InSession(via), flight, archive, *extra, timeout=timeout)
     except HostTimedOut as error:
         return Outcome(flight.run_id, TIMEOUT, None, single_spaced(str(error)), time.perf_counter() - started)
     except (HostDied, HostError) as error:

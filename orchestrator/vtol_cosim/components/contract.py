@@ -225,11 +225,11 @@ def our_fmus() -> dict[str, Path]:
 
 def contracts(fmus: dict[str, Path] | None = None) -> dict[str, Contract]:
     """Every component's contract, in the SSD's order, from the SSD and our FMUs (`our_fmus()`)."""
-    from vtol_cosim.paths import SCENARIO_DIR, SYSTEM_SSD
+    from vtol_cosim.paths import scenario_dir, system_ssd
 
     fmus = our_fmus() if fmus is None else fmus
-    system = read_ssd(SYSTEM_SSD)
+    system = read_ssd(system_ssd())
     return {
-        c.name: contract_of(system, c.name, read_fmu_info(fmus[Path(c.source).stem]), SCENARIO_DIR)
+        c.name: contract_of(system, c.name, read_fmu_info(fmus[Path(c.source).stem]), scenario_dir())
         for c in system.components
     }

@@ -144,7 +144,7 @@ def _fly_benches(report: Report, candidate: Candidate, ours: dict) -> None:
 
 def run_kit(replacement: Replacement) -> Report:
     """Check `replacement.fmu` against its role's contract, then fly the role's tests."""
-    from vtol_cosim.paths import SYSTEM_SSD
+    from vtol_cosim.paths import system_ssd
     from vtol_cosim.ssp.reader import read_ssd
 
     started = time.perf_counter()
@@ -158,7 +158,7 @@ def run_kit(replacement: Replacement) -> Report:
             f"no component {replacement.component!r} (components: {', '.join(all_contracts)})", element="--as"
         )
     contract = all_contracts[replacement.component]
-    system = read_ssd(SYSTEM_SSD)
+    system = read_ssd(system_ssd())
     names = [p.name for p in contract.parameters]
     report.contract = [p.message for p in contract_problems(system, replacement, info, names)]
     for parameter in contract.parameters:

@@ -52,6 +52,7 @@ from vtol_cosim.master.routing import SignalBuffers
 from vtol_cosim.master.slave import Slave
 from vtol_cosim.master.time_grid import TimeGrid
 from vtol_cosim.plan.resolve import ComponentPlan, Plan
+from vtol_cosim.ssp.archive import UnpackedFmus
 
 SAFETY, SHRINK_MIN, GROW_MAX = 0.9, 0.2, 2.0
 DISTURBANCE_STEPS = 50  # min steps over the tolerance that make an input a disturbance (see the module)
@@ -124,9 +125,14 @@ class AdaptiveJacobi(SerialAlgorithm):
         return super().buffers(plan)
 
     def open_slaves(
-        self, plan: Plan, buffers: SignalBuffers, stack: ExitStack, read_all: tuple[bool, ...]
+        self,
+        plan: Plan,
+        buffers: SignalBuffers,
+        stack: ExitStack,
+        read_all: tuple[bool, ...],
+        folders: UnpackedFmus,
     ) -> list[Slave]:
-        slaves = super().open_slaves(plan, buffers, stack, read_all)
+        slaves = super().open_slaves(plan, buffers, stack, read_all, folders)
         stack.callback(self._free_saved)  # before the slaves are freed
         return slaves
 

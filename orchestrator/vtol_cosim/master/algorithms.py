@@ -17,7 +17,7 @@ The algorithm interface (`CouplingAlgorithm`); registry.py names the algorithms 
     with algorithm:                                    # frees what it owns, on every path
         algorithm.start_early()                        # optional: slow set-up, before the plan exists
         buffers = algorithm.buffers(plan)              # the run's signal buffers (routing.py)
-        slaves = algorithm.open_slaves(plan, buffers, stack, read_all)   # one per component
+        slaves = algorithm.open_slaves(plan, buffers, stack, read_all, folders)   # one per component
         ... the execution initialises the slaves (instantiate ... exitInitializationMode) ...
         algorithm.start(CoupledRun(plan, buffers, slaves, router, timings))
         for t_next, n in algorithm.points(planned, grid):   # the grid's points, or its own
@@ -47,6 +47,7 @@ if TYPE_CHECKING:  # the command line imports this module for the registry's nam
     from vtol_cosim.master.slave import Slave
     from vtol_cosim.master.time_grid import TimeGrid
     from vtol_cosim.plan.resolve import Plan
+    from vtol_cosim.ssp.archive import UnpackedFmus
     from vtol_cosim.ssp.reader import System
 
 
@@ -86,9 +87,15 @@ class CouplingAlgorithm(Protocol):
     def buffers(self, plan: Plan) -> SignalBuffers: ...
 
     def open_slaves(
-        self, plan: Plan, buffers: SignalBuffers, stack: ExitStack, read_all: tuple[bool, ...]
+        self,
+        plan: Plan,
+        buffers: SignalBuffers,
+        stack: ExitStack,
+        read_all: tuple[bool, ...],
+        folders: UnpackedFmus,
     ) -> list[Any]:
-        """A slave per component; `read_all[k]`: component k gives every output after each step."""
+        """A slave per component; `read_all[k]`: component k gives every output after each step;
+        `folders`: where the FMUs are unpacked (the session's)."""
         ...
 
     def start(self, run: CoupledRun) -> None: ...
@@ -132,12 +139,18 @@ class SerialAlgorithm(FixedPoints):
         return SignalBuffers(plan)
 
     def open_slaves(
-        self, plan: Plan, buffers: SignalBuffers, stack: ExitStack, read_all: tuple[bool, ...]
+        self,
+        plan: Plan,
+        buffers: SignalBuffers,
+        stack: ExitStack,
+        read_all: tuple[bool, ...],
+        folders: UnpackedFmus,
     ) -> list[Slave]:
         from vtol_cosim.master.slaves import make_slave
 
         return [
-            stack.enter_context(make_slave(c, k, buffers, read_all[k])) for k, c in enumerate(plan.components)
+            stack.enter_context(make_slave(c, k, buffers, read_all[k], folders))
+            for k, c in enumerate(plan.components)
         ]
 
 

@@ -295,26 +295,28 @@ class CheckpointSession:
         ]
         return json.dumps([identity_hash(self.identity), grid.stop, fixed])
 
-    def adopt(self, plan: Plan, grid: TimeGrid) -> kept.KeptInstances | None:
+    def adopt(self, plan: Plan, grid: TimeGrid, pool: kept.KeptPool) -> kept.KeptInstances | None:
         """The kept instances, if this run continues a checkpoint with them: made for this system
         (`instance_key`), their outputs at the start the checkpoint's, and no component to fly
         again (that needs an instance at the start). Else None: the run makes its own. Only a run
-        that keeps its instances takes kept ones."""
+        that keeps its instances takes kept ones (from `pool`, its session's)."""
         if self.resume is None or not self.keep:
             return None
         changed = self._changed(plan)
         if changed.keys() - self._tuned(plan, changed, grid):
             return None
-        instances = kept.take(self.instance_key(plan, grid))
+        instances = pool.take(self.instance_key(plan, grid))
         if instances is not None and not _same_bits(instances.start_row, self._continued().rows[0, 1:]):
             instances.owner.close()
             return None
         return instances
 
-    def keep_instances(self, execution: Execution, slaves: list[Slave], start_row, owner) -> None:
-        """Leave the run's instances (freed by `owner`) to the next run in this process."""
+    def keep_instances(
+        self, execution: Execution, slaves: list[Slave], start_row, owner, pool: kept.KeptPool
+    ) -> None:
+        """Leave the run's instances (freed by `owner`) to the next run of the session (in `pool`)."""
         key = self.instance_key(execution.plan, execution.grid)
-        kept.keep(kept.KeptInstances(key, execution.buffers, slaves, start_row, owner))
+        pool.keep(kept.KeptInstances(key, execution.buffers, slaves, start_row, owner))
 
     @staticmethod
     def start_row(execution: Execution) -> np.ndarray:

@@ -28,6 +28,7 @@ from vtol_cosim.master.slave import Slave
 from vtol_cosim.master.time_grid import TimeGrid, event_points
 from vtol_cosim.outputs.recorders import Recorder, Sink
 from vtol_cosim.plan.resolve import SIGNAL_TYPES, Plan
+from vtol_cosim.ssp.archive import UnpackedFmus
 
 if TYPE_CHECKING:
     from vtol_cosim.master.kept import KeptInstances
@@ -94,7 +95,8 @@ class Execution:
     `reset` terminated, reset (fmi2Reset, fmi3Reset) and initialised as new ones for a run from
     the start (new ones are made if an FMU refuses the reset); the same results either way.
     `release_instances` hands this run's over to the caller. `recorded`: the columns the sinks get
-    (None: every output).
+    (None: every output). `folders`: where the FMUs are unpacked, the session's (`vtol_cosim.Session`;
+    default: folders of this execution's own, removed as its instances are freed).
     """
 
     def __init__(
@@ -107,8 +109,10 @@ class Execution:
         instances: KeptInstances | None = None,
         recorded: tuple[str, ...] | None = None,
         reset: bool = False,
+        folders: UnpackedFmus | None = None,
     ) -> None:
         self.plan = plan
+        self._folders = UnpackedFmus() if folders is None else folders
         self.grid = grid
         self.algorithm = make_algorithm(algorithm, grid.steps) if isinstance(algorithm, str) else algorithm
         self._instances = instances
@@ -166,7 +170,9 @@ class Execution:
                     owner.close()
                     fresh = True
             if fresh:
-                slaves = algorithm.open_slaves(self.plan, self.buffers, owner, self.recorder.reads_all)
+                slaves = algorithm.open_slaves(
+                    self.plan, self.buffers, owner, self.recorder.reads_all, self._folders
+                )
             router = Router(self.plan, self.buffers)
             self.recorder.open()
             stack.callback(self.recorder.close)

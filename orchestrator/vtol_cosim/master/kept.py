@@ -18,13 +18,13 @@ same names, the same outputs read and the same algorithm. It terminates and rese
 (fmi2Reset, fmi3Reset: the instance is as just instantiated) and initialises them as new ones,
 setting every parameter and start value again; so it saves unpacking, loading and instantiating.
 
-One set is kept per process (the last one); it is freed when another is kept, when a run cannot
-use it, and at exit.
+A `KeptPool` keeps one set (the last one); it is freed when another is kept, when a run cannot
+use it, and when the pool is released. Each `vtol_cosim.Session` owns one pool (a campaign's
+flight process one session): what one session kept, no other session takes.
 """
 
 from __future__ import annotations
 
-import atexit
 import json
 import threading
 from contextlib import ExitStack
@@ -53,32 +53,43 @@ class KeptInstances:
     owner: ExitStack
 
 
-_kept: KeptInstances | None = None
-_lock = threading.Lock()  # runs in threads of one process hand the one set over whole
+class KeptPool:
+    """The one set of instances kept for the next run of a session (see the module docstring)."""
 
+    def __init__(self) -> None:
+        self._kept: KeptInstances | None = None
+        self._lock = threading.Lock()  # runs in threads of one session hand the one set over whole
 
-def _swap(instances: KeptInstances | None) -> KeptInstances | None:
-    global _kept
-    with _lock:
-        kept, _kept = _kept, instances
-    return kept
+    @property
+    def kept(self) -> KeptInstances | None:
+        """The instances kept now, if any (still the pool's)."""
+        return self._kept
 
+    def _swap(self, instances: KeptInstances | None) -> KeptInstances | None:
+        with self._lock:
+            kept, self._kept = self._kept, instances
+        return kept
 
-def keep(instances: KeptInstances) -> None:
-    """Keep `instances` for the next run (freeing those kept before)."""
-    before = _swap(instances)
-    if before is not None:
-        before.owner.close()
+    def keep(self, instances: KeptInstances) -> None:
+        """Keep `instances` for the next run (freeing those kept before)."""
+        before = self._swap(instances)
+        if before is not None:
+            before.owner.close()
 
+    def take(self, key: str) -> KeptInstances | None:
+        """The kept instances if they were made for `key` (the caller then owns them); else None,
+        and whatever was kept is freed."""
+        kept = self._swap(None)
+        if kept is not None and kept.key != key:
+            kept.owner.close()
+            kept = None
+        return kept
 
-def take(key: str) -> KeptInstances | None:
-    """The kept instances if they were made for `key` (the caller then owns them); else None, and
-    whatever was kept is freed."""
-    kept = _swap(None)
-    if kept is not None and kept.key != key:
-        kept.owner.close()
-        kept = None
-    return kept
+    def release(self) -> None:
+        """Free the kept instances, if any."""
+        kept = self._swap(None)
+        if kept is not None:
+            kept.owner.close()
 
 
 def reset_key(plan: Plan, algorithm: object, read_all: tuple[bool, ...]) -> str | None:
@@ -96,13 +107,3 @@ def reset_key(plan: Plan, algorithm: object, read_all: tuple[bool, ...]) -> str 
     ssd = plan.system.ssd_path
     name = type(algorithm).__name__
     return json.dumps(["reset", str(ssd), list(file_identity(ssd)), name, list(read_all), files])
-
-
-def release() -> None:
-    """Free the kept instances, if any."""
-    kept = _swap(None)
-    if kept is not None:
-        kept.owner.close()
-
-
-atexit.register(release)

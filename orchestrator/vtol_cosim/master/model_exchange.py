@@ -41,6 +41,7 @@ from vtol_cosim.master.fmi_api import ENDED, StepEnd
 from vtol_cosim.master.routing import SignalBuffers
 from vtol_cosim.master.slave import BoundCall, Slave, native_groups
 from vtol_cosim.plan.resolve import ComponentPlan
+from vtol_cosim.ssp.archive import UnpackedFmus
 
 DEFAULT_TOLERANCE = 1e-6
 MAX_EVENT_ITERATIONS = 1000
@@ -67,12 +68,19 @@ class _Ended(Exception):
 class ModelExchangeSlave(Slave):
     """A component run through its FMU's model-exchange interface (see the module docstring)."""
 
-    def __init__(self, plan: ComponentPlan, k: int, buffers: SignalBuffers, read_all: bool = True) -> None:
+    def __init__(
+        self,
+        plan: ComponentPlan,
+        k: int,
+        buffers: SignalBuffers,
+        read_all: bool = True,
+        folders: UnpackedFmus | None = None,
+    ) -> None:
         if plan.info.fmi_version not in ("2.0", "3.0"):
             raise ConfigurationError(
                 f"{plan.name}: FMI {plan.info.fmi_version} model exchange is not supported (FMI 2.0, 3.0)"
             )
-        super().__init__(plan, k, buffers, read_all)
+        super().__init__(plan, k, buffers, read_all, folders)
         self._discrete = [  # per input batch (as Slave makes them): whether it sets a discrete input
             any(plan.info.variables[names[i]].variability != "continuous" for i in positions)
             for names, _ in buffers.input_layout(k).values()

@@ -39,7 +39,7 @@ from vtol_cosim.errors import ConfigurationError, FmuError, SimulationEnded, Ste
 from vtol_cosim.master.fmi_api import ENDED, FmiApi
 from vtol_cosim.master.routing import DTYPES, SignalBuffers
 from vtol_cosim.plan.resolve import ComponentPlan
-from vtol_cosim.ssp.archive import acquire_unpacked, release_unpacked
+from vtol_cosim.ssp.archive import UnpackedFmus
 
 # an FMI get or set bound to all its arguments, the FMI function's name, the slave it belongs to
 BoundCall = tuple[Callable[[], int], str, "Slave"]
@@ -137,13 +137,23 @@ def native_groups(plan: ComponentPlan, names: tuple[str, ...]) -> dict[str, list
 class Slave:
     """An instantiated FMU of one component; use as a context manager so it is always freed."""
 
-    def __init__(self, plan: ComponentPlan, k: int, buffers: SignalBuffers, read_all: bool = True) -> None:
-        """`read_all`: read every output after each step (to record them), not only the connected ones."""
+    def __init__(
+        self,
+        plan: ComponentPlan,
+        k: int,
+        buffers: SignalBuffers,
+        read_all: bool = True,
+        folders: UnpackedFmus | None = None,
+    ) -> None:
+        """`read_all`: read every output after each step (to record them), not only the connected ones;
+        `folders`: where its FMU is unpacked, shared with the other slaves of its session (default:
+        a folder of its own)."""
         self.name = plan.name
+        self._folders = UnpackedFmus() if folders is None else folders
         self.plan = plan
         self.api = FmiApi(plan.info.fmi_version, plan.info.identifier(plan.interface), plan.interface)
         self.tolerance: float | None = None  # given to the FMU at setupExperiment or initialisation
-        self._unpacked: tuple | None = None  # the key of its FMU's folder, shared by the run (archive.py)
+        self._unpacked: tuple | None = None  # the key of its FMU's folder, shared in `_folders` (archive.py)
         self._fmu: Any | None = None  # fmpy's FMU1Slave, FMU2Slave, ... (untyped: Any)
         self._initialized = False
         self._stepping = False
@@ -219,7 +229,7 @@ class Slave:
         description = self.plan.info.description
         token = description.instantiationToken if self.api.version == "3.0" else description.guid
         call = self.api.name("InstantiateSlave" if self.api.version == "1.0" else "Instantiate")
-        folder, self._unpacked = acquire_unpacked(Path(self.plan.info.path))
+        folder, self._unpacked = self._folders.acquire(Path(self.plan.info.path))
         try:
             self._fmu = self.api.fmpy_class(
                 guid=token,
@@ -328,7 +338,7 @@ class Slave:
                 pass
         unpacked, self._unpacked = self._unpacked, None
         if unpacked is not None:
-            release_unpacked(unpacked)
+            self._folders.release(unpacked)
 
     def reset(self, plan: ComponentPlan) -> None:
         """Terminate (if initialised) and fmi2Reset / fmi3Reset: the instance is then as just

@@ -12,8 +12,8 @@ Private folders are removed when their context ends, on errors and Ctrl-C too, a
 context never end, when the interpreter exits. Their names are made here (a fixed prefix and
 mkdtemp's random part), never from names found in the input.
 
-A run unpacks each distinct FMU file once (`unpacked_fmu`: components sharing an FMU share its
-folder, as in libcosim), and `unpack_budget` bounds what one run may unpack in all (the .ssp
+A session unpacks each distinct FMU file once (`UnpackedFmus`: components sharing an FMU share
+its folder, as in libcosim), and `unpack_budget` bounds what one run may unpack in all (the .ssp
 and every FMU), on top of the bound per archive.
 """
 
@@ -52,6 +52,8 @@ ZIP_ERRORS = (
     struct.error,
 )
 
+# every private folder not removed yet, whoever made it: what the process removes as it exits
+# (normally or at once, `remove_live_folders`), a fact of the process and nothing a run reads
 _live_folders: set[Path] = set()
 
 
@@ -217,16 +219,6 @@ def private_folder(prefix: str) -> Iterator[Path]:
         remove_private_folder(folder)
 
 
-@dataclass
-class _Unpacked:
-    folder: Path
-    users: int
-
-
-_unpacked: dict[tuple, _Unpacked] = {}
-_unpacked_lock = threading.Lock()
-
-
 def file_identity(path: Path) -> tuple[int, int, int, int]:
     """The file behind `path` as it is now (device, inode, size, mtime): equal for the same
     unchanged file, whatever the path it is reached by."""
@@ -234,35 +226,62 @@ def file_identity(path: Path) -> tuple[int, int, int, int]:
     return (info.st_dev, info.st_ino, info.st_size, info.st_mtime_ns)
 
 
-def acquire_unpacked(fmu: Path) -> tuple[Path, tuple]:
-    """The folder `fmu` is unpacked in (unpacked now unless an instance alive already has it) and
-    the key to hand back to `release_unpacked`."""
-    key = file_identity(fmu)  # one folder per distinct FMU file
-    with _unpacked_lock:
-        entry = _unpacked.get(key)
-        if entry is None:
-            folder = new_private_folder("vtol_fmu_")
-            try:
-                extract_archive(fmu, folder, "FMU (a zip archive with modelDescription.xml)")
-            except BaseException:
-                remove_private_folder(folder)
-                raise
-            entry = _unpacked[key] = _Unpacked(folder, 0)
-        entry.users += 1
-        return entry.folder, key
+@dataclass
+class _Unpacked:
+    folder: Path
+    users: int
 
 
-def release_unpacked(key: tuple) -> None:
-    """One user less of an unpacked FMU; the last one removes its folder."""
-    with _unpacked_lock:
-        entry = _unpacked.get(key)
-        if entry is None:
-            return
-        entry.users -= 1
-        if entry.users > 0:
-            return
-        del _unpacked[key]
-    remove_private_folder(entry.folder)
+class UnpackedFmus:
+    """The folders FMU files are unpacked in, one per distinct file, shared by the instances alive
+    that use it (counted) and removed with the last of them; owned by a `vtol_cosim.Session` (or by
+    whoever makes slaves without one), so that what one session unpacked is never another's."""
+
+    def __init__(self) -> None:
+        self._folders: dict[tuple, _Unpacked] = {}
+        self._lock = threading.Lock()  # runs in threads of one session share its folders
+
+    def acquire(self, fmu: Path) -> tuple[Path, tuple]:
+        """The folder `fmu` is unpacked in (unpacked now unless an instance alive already has it)
+        and the key to hand back to `release`."""
+        key = file_identity(fmu)  # one folder per distinct FMU file
+        with self._lock:
+            entry = self._folders.get(key)
+            if entry is None:
+                folder = new_private_folder("vtol_fmu_")
+                try:
+                    extract_archive(fmu, folder, "FMU (a zip archive with modelDescription.xml)")
+                except BaseException:
+                    remove_private_folder(folder)
+                    raise
+                entry = self._folders[key] = _Unpacked(folder, 0)
+            entry.users += 1
+            return entry.folder, key
+
+    def release(self, key: tuple) -> None:
+        """One user less of an unpacked FMU; the last one removes its folder."""
+        with self._lock:
+            entry = self._folders.get(key)
+            if entry is None:
+                return
+            entry.users -= 1
+            if entry.users > 0:
+                return
+            del self._folders[key]
+        remove_private_folder(entry.folder)
+
+    @property
+    def folders(self) -> list[Path]:
+        """The folders unpacked now."""
+        with self._lock:
+            return [entry.folder for entry in self._folders.values()]
+
+    def close(self) -> None:
+        """Remove every folder still unpacked (their instances must be freed first)."""
+        with self._lock:
+            entries, self._folders = list(self._folders.values()), {}
+        for entry in entries:
+            remove_private_folder(entry.folder)
 
 
 def remove_live_folders() -> None:

@@ -1293,32 +1293,47 @@ def read_ssd(path: Path, archive: Path | None = None) -> System:
 
 
 # -- archives and folders ------------------------------------------------------------------------
-_kept_archive: list[tuple[tuple, Path]] = []  # (the archive file's identity, where it is unpacked)
+class KeptArchive:
+    """The folder of the last archive opened with it, kept for the next open of the same unchanged
+    file (`file_identity`): a branching campaign's flights fly one private copy of the archive
+    (master/kept.py). Owned by a `vtol_cosim.Session`; `close` removes the folder."""
 
+    def __init__(self) -> None:
+        self._kept: tuple[tuple, Path] | None = None  # (the archive file's identity, where it is unpacked)
 
-def _kept_unpacked(path: Path) -> Path:
-    """The private folder `path` is unpacked in, kept from the last `open_system(..., keep=True)` of
-    the same unchanged file (`file_identity`); any other is removed."""
-    identity = file_identity(path)
-    if _kept_archive and _kept_archive[0][0] == identity:
-        return _kept_archive[0][1]
-    while _kept_archive:
-        remove_private_folder(_kept_archive.pop()[1])
-    folder = new_private_folder("vtol_ssp_")
-    try:
-        extract_archive(path, folder)
-    except BaseException:
-        remove_private_folder(folder)
-        raise
-    _kept_archive.append((identity, folder))
-    return folder
+    @property
+    def folder(self) -> Path | None:
+        """Where the kept archive is unpacked, if one is kept."""
+        return None if self._kept is None else self._kept[1]
+
+    def unpacked(self, path: Path) -> Path:
+        """The private folder `path` is unpacked in: the kept one if it is of the same unchanged
+        file, else a new one (the one kept before is removed)."""
+        identity = file_identity(path)
+        if self._kept is not None and self._kept[0] == identity:
+            return self._kept[1]
+        self.close()
+        folder = new_private_folder("vtol_ssp_")
+        try:
+            extract_archive(path, folder)
+        except BaseException:
+            remove_private_folder(folder)
+            raise
+        self._kept = (identity, folder)
+        return folder
+
+    def close(self) -> None:
+        """Remove the kept folder, if any."""
+        kept, self._kept = self._kept, None
+        if kept is not None:
+            remove_private_folder(kept[1])
 
 
 @contextmanager
-def _unpacked(path: Path, keep: bool) -> Iterator[Path]:
-    """The folder archive `path` is unpacked in: kept (`_kept_unpacked`) or private to the block."""
-    if keep:
-        yield _kept_unpacked(path)
+def _unpacked(path: Path, keep: KeptArchive | None) -> Iterator[Path]:
+    """The folder archive `path` is unpacked in: kept (`KeptArchive`) or private to the block."""
+    if keep is not None:
+        yield keep.unpacked(path)
         return
     with private_folder("vtol_ssp_") as folder:
         extract_archive(path, folder)
@@ -1326,13 +1341,13 @@ def _unpacked(path: Path, keep: bool) -> Iterator[Path]:
 
 
 @contextmanager
-def open_system(path: str | Path, keep: bool = False) -> Iterator[System]:
+def open_system(path: str | Path, keep: KeptArchive | None = None) -> Iterator[System]:
     """The `System` of an .ssp archive, an unpacked folder or an .ssd, while the context lasts.
 
     An archive is unpacked into a private temporary folder, removed when the context ends
-    (on errors and Ctrl-C too). `keep`: the folder stays for the next `keep` open of the same
-    unchanged archive in this process (a branching campaign's flights, which fly one private copy
-    of the archive, master/kept.py); it goes when another archive is kept, and at exit.
+    (on errors and Ctrl-C too). `keep`: the folder stays in it for the next open with it of the
+    same unchanged archive (a branching campaign's flights, which fly one private copy of the
+    archive, master/kept.py); it goes when another archive is kept, and when `keep` is closed.
     """
     path = Path(path)
     try:

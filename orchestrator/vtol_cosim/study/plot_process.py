@@ -7,31 +7,31 @@ Apart from plots.py, which imports numpy, so that the CLI starts it before its o
 
 from __future__ import annotations
 
-import atexit
 import json
 import os
 import pickle
 import subprocess
 import sys
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from vtol_cosim.cpu_load import others_busy
+from vtol_cosim.cpu_load import load_average
 
 if TYPE_CHECKING:
     from vtol_cosim.study.plots import FlightData
 
 
-def fork_pays() -> bool:
+def fork_pays(busy: Callable[[], float] = load_average) -> bool:
     """Whether the plots of a flight are worth drawing on two processes: while other work leaves a
-    CPU free (`cpu_load.others_busy`). The fork costs 0.3-0.4 s of CPU a flight of its own
-    (measured on the busy project machine), which only a CPU that would otherwise idle repays."""
+    CPU free (`busy`: the session's `CpuWindow.others_busy`). The fork costs 0.3-0.4 s of CPU a
+    flight of its own (measured on the busy project machine), which only a CPU that would otherwise
+    idle repays."""
     try:
-        return others_busy() < len(os.sched_getaffinity(0)) - 1
+        return busy() < len(os.sched_getaffinity(0)) - 1
     except AttributeError:  # no affinity (Windows, macOS): no fork either
         return False
 
@@ -43,7 +43,8 @@ class PlotProcess:
     line out), its stderr into a file (read for the reason when it fails: a pipe could fill and stall
     it); it ignores Ctrl-C (the run in front decides) and ends when its stdin closes."""
 
-    def __init__(self) -> None:
+    def __init__(self, busy: Callable[[], float] = load_average) -> None:
+        self._busy = busy
         self._stderr = tempfile.TemporaryFile()
         self._process = subprocess.Popen(
             [sys.executable, "-c", "from vtol_cosim.study.plots import serve; serve()"],
@@ -64,7 +65,7 @@ class PlotProcess:
     def submit(self, data: FlightData, out_dir: Path, fork: bool | None = None) -> None:
         """Draw a flight's plots into `out_dir`; `fork`: on two processes where it can (default: where
         it pays, `fork_pays`)."""
-        job = (data, str(out_dir), fork_pays() if fork is None else fork)
+        job = (data, str(out_dir), fork_pays(self._busy) if fork is None else fork)
         try:
             pickle.dump(job, self._stdin, protocol=pickle.HIGHEST_PROTOCOL)
             self._stdin.flush()
@@ -109,24 +110,6 @@ class PlotProcess:
         raise OSError(f"plots not written: {message[-1] if message else f'exit {self._process.returncode}'}")
 
 
-_process: PlotProcess | None = None
-
-
-def start_plot_process() -> PlotProcess:
-    """The process-wide `PlotProcess`, started now if none is running (closed at exit)."""
-    global _process
-    if _process is None or not _process.alive:
-        if _process is None:
-            atexit.register(_close_plot_process)
-        _process = PlotProcess()
-    return _process
-
-
-def _close_plot_process() -> None:
-    if _process is not None and _process.alive:
-        _process.close()
-
-
 @dataclass(frozen=True)
 class Drawing:
     """The plots of one flight being drawn by the plot process."""
@@ -140,29 +123,45 @@ class Drawing:
         return list(self.paths) if self.deferred else self.process.wait()
 
 
-_deferred = False
+class Plotter:
+    """A session's plot process (`vtol_cosim.Session.plots`): started when first needed (or early,
+    `start`), reused by the session's later flights, ended by `close`. `busy`: what other work
+    keeps busy (the session's CPU window), which decides whether a flight's plots fork."""
 
+    def __init__(self, busy: Callable[[], float] = load_average) -> None:
+        self._busy = busy
+        self._process: PlotProcess | None = None
+        self._deferred = False
 
-@contextmanager
-def drawn_at_end() -> Iterator[None]:
-    """Within the block, each flight's plots are waited for when the block ends instead of when its run
-    ends, so that the next flight starts while they are drawn (`vtol-cosim paper`)."""
-    global _deferred
-    _deferred = True
-    try:
-        yield
-    except BaseException:
-        _deferred = False
-        if _process is not None and _process.alive:
-            _process.close()  # lets what was submitted finish, reports nothing over the error in flight
-        raise
-    _deferred = False
-    if _process is not None and _process.alive:
-        _process.wait()
+    def start(self) -> PlotProcess:
+        """The session's `PlotProcess`, started now if none is running."""
+        if self._process is None or not self._process.alive:
+            self._process = PlotProcess(self._busy)
+        return self._process
 
+    def close(self) -> None:
+        """End the plot process, if one is running (once it has drawn what it was given)."""
+        process, self._process = self._process, None
+        if process is not None and process.alive:
+            process.close()
 
-def submit_flight(data: FlightData, out_dir: Path, paths: tuple[Path, ...]) -> Drawing:
-    """Hand a flight's plots (to be written as `paths`) to the plot process, started now if none was."""
-    process = start_plot_process()
-    process.submit(data, out_dir)
-    return Drawing(process, paths, _deferred)
+    @contextmanager
+    def drawn_at_end(self) -> Iterator[None]:
+        """Within the block, each flight's plots are waited for when the block ends instead of when
+        its run ends, so that the next flight starts while they are drawn (`vtol-cosim paper`)."""
+        self._deferred = True
+        try:
+            yield
+        except BaseException:
+            self._deferred = False
+            self.close()  # lets what was submitted finish, reports nothing over the error in flight
+            raise
+        self._deferred = False
+        if self._process is not None and self._process.alive:
+            self._process.wait()
+
+    def submit_flight(self, data: FlightData, out_dir: Path, paths: tuple[Path, ...]) -> Drawing:
+        """Hand a flight's plots (to be written as `paths`) to the plot process, started now if none was."""
+        process = self.start()
+        process.submit(data, out_dir)
+        return Drawing(process, paths, self._deferred)

@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from vtol_cosim.outputs.files import atomic_file
-from vtol_cosim.study.plot_process import Drawing, submit_flight
+from vtol_cosim.study.plot_process import Drawing, Plotter
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -388,7 +388,8 @@ def serve() -> None:
         sys.stdout.flush()
 
 
-def write_flight_plots(result: Result, summary: FlightSummary, out_dir: Path) -> Drawing:
-    """Hand a flight's plots to the plot process (plot_process.py); `.wait()` gives the files."""
+def write_flight_plots(result: Result, summary: FlightSummary, out_dir: Path, plotter: Plotter) -> Drawing:
+    """Hand a flight's plots to the plot process of `plotter` (the session's, plot_process.py);
+    `.wait()` gives the files."""
     data = flight_data(result, summary)
-    return submit_flight(data, out_dir, tuple(path for _, path, _ in _plots(data, Path(out_dir))))
+    return plotter.submit_flight(data, out_dir, tuple(path for _, path, _ in _plots(data, Path(out_dir))))

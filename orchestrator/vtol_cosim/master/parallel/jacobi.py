@@ -85,7 +85,7 @@ from vtol_cosim.master.routing import Router, SignalBuffers, buffer_bytes
 from vtol_cosim.master.slave import Slave
 from vtol_cosim.master.slaves import make_slave
 from vtol_cosim.plan.resolve import Plan
-from vtol_cosim.ssp.archive import new_private_folder, remove_private_folder
+from vtol_cosim.ssp.archive import UnpackedFmus, new_private_folder, remove_private_folder
 
 CLOSE_WAIT = 30.0  # s for the worker to free its instances and exit before it is killed
 _GO, _T, _H, _MAIN_ROUTED, _ROUTED, _DONE = (word(slot) for slot in (GO, T, H, MAIN_ROUTED, ROUTED, DONE))
@@ -308,7 +308,12 @@ class ParallelJacobi(FixedPoints):
         return SignalBuffers(plan, self._block.memory, CONTROL_BYTES)
 
     def open_slaves(
-        self, plan: Plan, buffers: SignalBuffers, stack: ExitStack, read_all: tuple[bool, ...]
+        self,
+        plan: Plan,
+        buffers: SignalBuffers,
+        stack: ExitStack,
+        read_all: tuple[bool, ...],
+        folders: UnpackedFmus,
     ) -> list[Slave | RemoteSlave]:
         """Our share as `Slave`s, the worker's as `RemoteSlave`s (the worker builds the real ones)."""
         self.start_early()
@@ -318,7 +323,7 @@ class ParallelJacobi(FixedPoints):
         slaves = [
             worker.proxy(plan, k)
             if k in self._share
-            else stack.enter_context(make_slave(c, k, buffers, read_all=read_all[k]))
+            else stack.enter_context(make_slave(c, k, buffers, read_all[k], folders))
             for k, c in enumerate(plan.components)
         ]
         stack.callback(worker.stop)  # before our slaves are freed: it frees its own meanwhile

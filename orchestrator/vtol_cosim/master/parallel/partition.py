@@ -14,7 +14,7 @@ import platform
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from vtol_cosim.cpu_load import others_busy
+from vtol_cosim.cpu_load import load_average
 from vtol_cosim.errors import ConfigurationError
 from vtol_cosim.plan.resolve import SIGNAL_TYPES, Plan
 
@@ -42,15 +42,15 @@ def parallel_supported() -> bool:
 class FreeCpus:
     """The CPUs free for one run: those this process may run on less those busy with other work,
     measured when first asked and the same for every later question of the run (the early worker
-    and the run agree); a new run measures anew. `busy` measures the others' load (default
-    `cpu_load.others_busy`; a test gives its own)."""
+    and the run agree); a new run measures anew. `busy` measures the others' load (the session's
+    `CpuWindow.others_busy`; default the load average; a test gives its own)."""
 
     busy: Callable[[], float] | None = None
     _free: float | None = field(default=None, init=False, repr=False)
 
     def __call__(self) -> float:
         if self._free is None:
-            self._free = _cpus() - (self.busy or others_busy)()
+            self._free = _cpus() - (self.busy or load_average)()
         return self._free
 
 

@@ -34,6 +34,7 @@ from vtol_cosim.master.routing import Router, SignalBuffers
 from vtol_cosim.master.slave import Slave
 from vtol_cosim.master.slaves import make_slave
 from vtol_cosim.plan.resolve import Plan
+from vtol_cosim.ssp.archive import UnpackedFmus
 
 INITIALIZATION = -1  # FAILED word: a failure before the first step
 
@@ -47,9 +48,11 @@ def serve(
     buffers = SignalBuffers(plan, block.memory, CONTROL_BYTES)
     share: tuple[int, ...] = setup["share"]
     failed = False
+    folders = UnpackedFmus()  # this process's own, removed after its slaves are freed
+    stack.callback(folders.close)
     try:
         slaves = {
-            k: stack.enter_context(make_slave(plan.components[k], k, buffers, setup["read_all"][k]))
+            k: stack.enter_context(make_slave(plan.components[k], k, buffers, setup["read_all"][k], folders))
             for k in share
         }
     except Exception as error:  # noqa: BLE001 - sent to the master, which raises it
