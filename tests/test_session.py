@@ -257,3 +257,18 @@ def test_no_module_keeps_process_wide_state_but_the_listed():
     }
     assert found - ALLOWED == set()
     assert ALLOWED - found == set()  # an entry no longer needed goes from the list
+
+
+def test_the_documented_session_example_runs(scenario_archive, tmp_path, monkeypatch):
+    """docs/api.md's Session example, shortened to 0.5 s: three flights in one session, each its
+    own folder with its plots (drawn by the one plot process of the session)."""
+    doc = (PACKAGE.parents[1] / "docs" / "api.md").read_text(encoding="utf-8")
+    example = doc.split("## `vtol_cosim.Session()`")[1].split("```python\n")[1].split("```")[0]
+    assert '"calm"' in example and "stop=10.0" in example
+    monkeypatch.chdir(tmp_path)
+    code = example.replace('"calm"', repr(str(scenario_archive("calm")))).replace("stop=10.0", "stop=0.5")
+    exec(code, {"vtol_cosim": vtol_cosim})  # noqa: S102
+    flown = [tmp_path / f"w{wind}" for wind in (5, 10, 15)]
+    assert all((folder / "altitude.png").is_file() for folder in flown)
+    csvs = [(folder / "results.csv").read_bytes() for folder in flown]
+    assert len(set(csvs)) == 3  # the wind differs, so does the flight

@@ -38,6 +38,7 @@ if TYPE_CHECKING:
     from vtol_cosim.master.execution import ExecutionReport
     from vtol_cosim.master.extrapolation import ExtrapolationSettings, InputExtrapolation
     from vtol_cosim.master.time_grid import TimeGrid
+    from vtol_cosim.session import Session
 
 _HOMES = {
     "run": "vtol_cosim.api",
@@ -45,6 +46,7 @@ _HOMES = {
     "Simulation": "vtol_cosim.api",
     "SimulationState": "vtol_cosim.api",
     "open_source": "vtol_cosim.api",
+    "Session": "vtol_cosim.session",
     "ExecutionReport": "vtol_cosim.master.execution",
     "TimeGrid": "vtol_cosim.master.time_grid",
     "CouplingSettings": "vtol_cosim.master.coupling_settings",
@@ -70,6 +72,7 @@ __all__ = [  # the names of _HOMES, written out for the tools that read __all__ 
     "Interrupted",
     "OutputError",
     "Result",
+    "Session",
     "Simulation",
     "SimulationEnded",
     "SimulationState",
