@@ -158,12 +158,6 @@ ALLOWED = {
     # the signals the command line's handlers received: signal dispositions are the process's
     ("cli_interrupts.py", "_pending"),
     ("cli_interrupts.py", "_acknowledged"),
-    # a Dask worker process's flight processes and archive copies, shared by the tasks Dask runs in it
-    ("campaign/runner.py", "_ARCHIVES"),
-    ("campaign/runner.py", "_ARCHIVES_LOCK"),
-    ("campaign/runner.py", "_HOSTS_LOCK"),
-    ("campaign/runner.py", "_FRESH"),
-    ("campaign/runner.py", "_IDLE"),
 }
 
 

@@ -17,14 +17,12 @@ either. A backend yields the flights' outcomes as they finish, in any order.
 
 from __future__ import annotations
 
-import atexit
 import hashlib
 import math
 import os
 import queue
 import shutil
 import tempfile
-import threading
 import time
 import uuid
 from collections.abc import Callable, Generator, Iterator, Sequence
@@ -260,7 +258,12 @@ class DaskCluster:
         self.description = (
             f"the Dask cluster at {address} ({len(threads)} workers, {sum(threads.values())} threads)"
         )
-        self.client.run(start_flight_processes, recycle_after, on_error="ignore")  # a flight says why
+        from vtol_cosim.campaign.dask_worker import FlightProcesses
+
+        try:  # every worker, and those that join later, start their flight processes now
+            self.client.register_plugin(FlightProcesses(recycle_after))
+        except Exception:  # noqa: BLE001, S110 - a worker that cannot: its flights say why
+            pass
 
     def outcomes(self, flights: Sequence[Flight], archive: Path) -> Generator[Outcome, None, None]:
         from distributed import as_completed as dask_completed
@@ -307,63 +310,16 @@ class DaskCluster:
 
 
 # -- in the Dask worker processes -----------------------------------------------------------------
-_ARCHIVES: dict[str, Path] = {}
-_ARCHIVES_LOCK = threading.Lock()
-_HOSTS_LOCK = threading.Lock()
-_FRESH: list[FlightHost] = []  # flight processes that have flown nothing yet
-_IDLE: dict[str, list[FlightHost]] = {}  # archive digest -> its flight processes not flying now
-
-
-def _local_archive(data: bytes, digest: str) -> Path:
-    """The archive as a file of this worker process (written once per process and archive)."""
-    with _ARCHIVES_LOCK:
-        path = _ARCHIVES.get(digest)
-        if path is None:
-            folder = Path(tempfile.mkdtemp(prefix="vtol_campaign_"))
-            atexit.register(shutil.rmtree, folder, ignore_errors=True)
-            path = folder / f"{digest[:16]}.ssp"
-            path.write_bytes(data)
-            _ARCHIVES[digest] = path
-        return path
-
-
-def start_flight_processes(recycle_after: int, dask_worker) -> None:
-    """Run by `Client.run` on every worker (which passes `dask_worker`): start one flight process per
-    thread of the worker, beyond those it has, so that their start-up overlaps the client's
-    preparation."""
-    wanted = dask_worker.state.nthreads
-    with _HOSTS_LOCK:
-        missing = wanted - len(_FRESH) - sum(len(hosts) for hosts in _IDLE.values())
-        for _ in range(max(0, missing)):
-            _FRESH.append(_new_host(recycle_after))
-            _FRESH[-1].start()
-
-
-def _new_host(recycle_after: int) -> FlightHost:
-    host = FlightHost(recycle_after)
-    atexit.register(host.close)
-    return host
-
-
-def _take_host(digest: str, recycle_after: int) -> FlightHost:
-    """An idle flight process that has flown this archive, else a fresh one. A flight process flies
-    one archive only (its FMUs' modules stay loaded): those of other archives are closed."""
-    with _HOSTS_LOCK:
-        for other in [d for d in _IDLE if d != digest]:
-            close_all(_IDLE.pop(other))
-        idle = _IDLE.get(digest) or _FRESH
-        if idle:
-            return idle.pop()
-    return _new_host(recycle_after)
-
-
 def fly_on_dask_worker(
     flight: Flight, data: bytes, digest: str, recycle_after: int, timeout: float | None = None
 ) -> Outcome:
-    """A Dask task: one flight in an idle flight process of the worker (one per thread flying)."""
-    host = _take_host(digest, recycle_after)
+    """A Dask task: one flight in an idle flight process of the worker (one per thread flying), which
+    the worker's `FlightProcesses` plugin owns (dask_worker.py)."""
+    from vtol_cosim.campaign.dask_worker import worker_processes
+
+    processes = worker_processes()
+    host = processes.take(digest)
     try:
-        return fly_in_host(host, flight, str(_local_archive(data, digest)), timeout)
+        return fly_in_host(host, flight, str(processes.archive(data, digest)), timeout)
     finally:
-        with _HOSTS_LOCK:
-            _IDLE.setdefault(digest, []).append(host)
+        processes.give_back(digest, host)
