@@ -16,7 +16,8 @@ life, `vtol_cosim.run` and `Simulation` the one given as `session=` or else a fr
 the call (or the simulation) ends. Two sessions share nothing; `close()` (or the end of a `with`)
 frees what a session holds: the kept instances, then the unpacked folders, then the plot process.
 Its parts are made when first asked for, so a session that never plots starts no plot process and
-imports nothing of the study.
+imports nothing of the study. Not a session's: the Python modules pythonfmu FMUs loaded
+(plan/fmu_contents.py), which are the interpreter's (`sys.modules`) whatever the session.
 """
 
 from __future__ import annotations

@@ -22,7 +22,7 @@ same; an output that differs refuses the run with one line naming the component,
 parameters and the time. Everything else (SSD, FMU files, start, step, algorithm) is the
 checkpoint's or the run is refused. Two processes (`--processes 2`) are refused with checkpoints.
 
-A run may instead take the FMU instances an earlier run in the process kept (kept.py): then
+A run may instead take the FMU instances an earlier run of its session kept (kept.py): then
 nothing is instantiated or initialised, the instances' outputs at the start must be the
 checkpoint's, and every FMU gets its saved state.
 """
@@ -256,7 +256,7 @@ def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
 class CheckpointSession:
     """What one run does with checkpoints: `saves` (time, where the checkpoint goes) in time order,
     and `resume`, the checkpoint it continues. `memory` is the run's in-memory recording. `keep`:
-    leave the FMU instances to the next run in this process when this one ends well (kept.py)."""
+    leave the FMU instances to the session's next run when this one ends well (kept.py)."""
 
     identity: dict
     memory: MemorySink
@@ -533,7 +533,7 @@ def open_session(
     """The run's checkpoints, all checked before anything runs: None when it has none.
 
     `save_at`: (time, file) of each checkpoint to write; `resume_from`: a checkpoint file to continue;
-    `keep`: leave the FMU instances to the next run in this process (kept.py); `extrapolation`:
+    `keep`: leave the FMU instances to the session's next run (kept.py); `extrapolation`:
     the run's input extrapolation (its history is saved and restored with the rest); `out`: the
     run's output folder and the files it writes there (a checkpoint may not be one).
     """

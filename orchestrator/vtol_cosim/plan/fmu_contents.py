@@ -72,7 +72,9 @@ def _python_modules(identity: tuple[str, int, int]) -> dict[str, str]:
 
 
 # module -> (component, FMU file, digest) of the pythonfmu FMUs that runs of this process loaded:
-# their modules stay in sys.modules, so a later run's FMU with another module of a name clashes too
+# their modules stay in sys.modules, so a later run's FMU with another module of a name clashes too.
+# The process's, not a session's (session.py): sys.modules is the interpreter's, and a record per
+# session would let two sessions silently run each other's module of one name
 _loaded: dict[str, tuple[str, Path, str]] = {}
 
 
