@@ -135,7 +135,7 @@ def test_each_session_has_its_own_plot_process():
     closing one session ends its process only."""
     with Session() as quiet:
         pass
-    assert quiet._plots is None  # never asked for: nothing started, nothing of the study imported
+    assert "plots" not in quiet._parts  # never asked for: nothing started
     with Session() as first, Session() as second:
         a, b = first.plots.start(), second.plots.start()
         assert a is not b and a.alive and b.alive

@@ -23,7 +23,8 @@ imports nothing of the study. Not a session's: the Python modules pythonfmu FMUs
 from __future__ import annotations
 
 import threading
-from typing import TYPE_CHECKING
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from vtol_cosim.cpu_load import CpuWindow
 
@@ -35,6 +36,8 @@ if TYPE_CHECKING:
 
 __all__ = ["Session"]
 
+T = TypeVar("T")
+
 
 class Session:
     """The state a user's runs share (see the module docstring); `cpu`: the CPU window (default:
@@ -43,10 +46,7 @@ class Session:
     def __init__(self, cpu: CpuWindow | None = None) -> None:
         self.cpu = CpuWindow() if cpu is None else cpu
         self._lock = threading.Lock()  # the parts are made once, also by runs in threads of one session
-        self._kept: KeptPool | None = None
-        self._folders: UnpackedFmus | None = None
-        self._archive: KeptArchive | None = None
-        self._plots: Plotter | None = None
+        self._parts: dict[str, Any] = {}
 
     def __enter__(self) -> Session:  # noqa: PYI034 - Python 3.10 has no typing.Self
         return self
@@ -54,58 +54,49 @@ class Session:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
+    def _part(self, name: str, make: Callable[[], T]) -> T:
+        with self._lock:
+            if name not in self._parts:
+                self._parts[name] = make()
+            part: T = self._parts[name]
+            return part
+
     @property
     def kept(self) -> KeptPool:
         """The FMU instances kept for the session's next run."""
-        with self._lock:
-            if self._kept is None:
-                from vtol_cosim.master.kept import KeptPool
+        from vtol_cosim.master.kept import KeptPool
 
-                self._kept = KeptPool()
-            return self._kept
+        return self._part("kept", KeptPool)
 
     @property
     def folders(self) -> UnpackedFmus:
         """The folders the session's FMU files are unpacked in."""
-        with self._lock:
-            if self._folders is None:
-                from vtol_cosim.ssp.archive import UnpackedFmus
+        from vtol_cosim.ssp.archive import UnpackedFmus
 
-                self._folders = UnpackedFmus()
-            return self._folders
+        return self._part("folders", UnpackedFmus)
 
     @property
     def archive(self) -> KeptArchive:
         """The .ssp archive kept unpacked for the session's next run of it."""
-        with self._lock:
-            if self._archive is None:
-                from vtol_cosim.ssp.reader import KeptArchive
+        from vtol_cosim.ssp.reader import KeptArchive
 
-                self._archive = KeptArchive()
-            return self._archive
+        return self._part("archive", KeptArchive)
 
     @property
     def plots(self) -> Plotter:
         """The session's plot process (started when a flight first needs it)."""
-        with self._lock:
-            if self._plots is None:
-                from vtol_cosim.study.plot_process import Plotter
+        from vtol_cosim.study.plot_process import Plotter
 
-                self._plots = Plotter(self.cpu.others_busy)
-            return self._plots
+        return self._part("plots", lambda: Plotter(self.cpu.others_busy))
 
     def close(self) -> None:
-        """Free what the session holds: its kept instances, unpacked folders and archive, its plot
-        process (once it has drawn what it was given). Closing twice does nothing; a closed session
-        may be used again (it starts empty)."""
+        """Free what the session holds: its kept instances (first: they use the folders), unpacked
+        folders and archive, its plot process (once it has drawn what it was given). Closing twice
+        does nothing; a closed session may be used again (it starts empty)."""
         with self._lock:
-            kept, folders, archive, plots = self._kept, self._folders, self._archive, self._plots
-            self._kept = self._folders = self._archive = self._plots = None
-        if kept is not None:
-            kept.release()  # first: the instances use the folders
-        if folders is not None:
-            folders.close()
-        if archive is not None:
-            archive.close()
-        if plots is not None:
-            plots.close()
+            parts, self._parts = self._parts, {}
+        if "kept" in parts:
+            parts["kept"].release()
+        for name in ("folders", "archive", "plots"):
+            if name in parts:
+                parts[name].close()
