@@ -70,7 +70,6 @@ from vtol_cosim.study.summary import FlightSummary, is_flight, summarize
 if TYPE_CHECKING:
     import pandas
 
-
 __all__ = ["Result", "Simulation", "SimulationState", "open_source", "run"]
 
 DEFAULT_STEP = 0.01
@@ -293,18 +292,14 @@ def checked_plan(system: System, spec: ScenarioSpec) -> tuple[TimeGrid, Plan]:
 
 @contextmanager
 def open_source(
-    source: str | Path,
-    keep_instances: bool = False,
-    replace: Mapping[str, Any] | None = None,
-    archive: KeptArchive | None = None,
+    source: str | Path, replace: Mapping[str, Any] | None = None, *, archive: KeptArchive | None = None
 ) -> Iterator[System]:
     """The system of `source` (a scenario name, an .ssp, an SSD folder or an .ssd) while the context
     lasts: the one step that turns what the caller names into a `System` (a scenario is built first
     if its archive is missing or stale), its unpacking counted against one budget (archive.py).
     `replace` flies other FMUs in some components' places, each checked against its component's
     contract first (components/swap.py, docs/components.md). `archive`: an .ssp stays unpacked in
-    it for the next open (a session's, reader.py); `keep_instances` is accepted for compatibility
-    and means nothing without one."""
+    it for the next open with it (a session's, reader.py)."""
     path = resolve_source(source)
     with unpack_budget(), open_system(path, archive) as system:
         yield replace_components(system, replace or {})
