@@ -91,8 +91,9 @@ class Session:
 
     def close(self) -> None:
         """Free what the session holds: its kept instances (first: they use the folders), unpacked
-        folders and archive, its plot process (once it has drawn what it was given). Closing twice
-        does nothing; a closed session may be used again (it starts empty)."""
+        folders and archive, its plot process (once it has drawn what it was given). Close the
+        `Simulation`s that use it first: their folders go too. Closing twice does nothing; a closed
+        session may be used again (it starts empty)."""
         with self._lock:
             parts, self._parts = self._parts, {}
         if "kept" in parts:
