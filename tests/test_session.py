@@ -155,6 +155,7 @@ ALLOWED = {
     ("plan/fmu_contents.py", "_loaded"),
     # every private temporary folder alive, removed as the process exits (also at once, os._exit)
     ("ssp/archive.py", "_live_folders"),
+    ("ssp/archive.py", "atexit"),
     # the signals the command line's handlers received: signal dispositions are the process's
     ("cli_interrupts.py", "_pending"),
     ("cli_interrupts.py", "_acknowledged"),
@@ -190,11 +191,14 @@ def _mutated(tree: ast.Module) -> set[str]:
 
 def module_state(source: str) -> set[str]:
     """The names a module keeps state in: module-level locks, module-level mutable containers but
-    the constant tables (UPPER_CASE, never changed in place), and every name rebound by `global`."""
+    the constant tables (UPPER_CASE, never changed in place), every name rebound by `global`, and
+    "atexit" for a handler registered at import."""
     tree = ast.parse(source)
     mutated = _mutated(tree)
     found: set[str] = set()
     for node in tree.body:
+        if isinstance(node, ast.Expr) and _called(node.value) == "register":
+            found.add("atexit")
         targets, value = [], None
         if isinstance(node, ast.Assign):
             targets, value = node.targets, node.value
@@ -218,6 +222,7 @@ def module_state(source: str) -> set[str]:
 def test_the_check_finds_module_state():
     """The check itself: what it must find, and constants it must leave alone."""
     source = """
+import atexit
 import threading
 from collections import defaultdict
 _cache: dict[str, int] = {}
@@ -237,8 +242,11 @@ def f():
     _current = 1
     POOL.append(TABLE["a"])
     REGISTRY["b"] = 2
+
+atexit.register(f)
 """
-    assert module_state(source) == {"_cache", "_seen", "_by_name", "_lock", "_current", "POOL", "REGISTRY"}
+    found = {"_cache", "_seen", "_by_name", "_lock", "_current", "POOL", "REGISTRY", "atexit"}
+    assert module_state(source) == found
 
 
 def test_no_module_keeps_process_wide_state_but_the_listed():
