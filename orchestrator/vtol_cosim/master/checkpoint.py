@@ -22,7 +22,7 @@ same; an output that differs refuses the run with one line naming the component,
 parameters and the time. Everything else (SSD, FMU files, start, step, algorithm) is the
 checkpoint's or the run is refused. Two processes (`--processes 2`) are refused with checkpoints.
 
-A run may instead take the FMU instances an earlier run in the process kept (kept.py): then
+A run may instead take the FMU instances an earlier run of its session kept (kept.py): then
 nothing is instantiated or initialised, the instances' outputs at the start must be the
 checkpoint's, and every FMU gets its saved state.
 """
@@ -256,7 +256,7 @@ def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
 class CheckpointSession:
     """What one run does with checkpoints: `saves` (time, where the checkpoint goes) in time order,
     and `resume`, the checkpoint it continues. `memory` is the run's in-memory recording. `keep`:
-    leave the FMU instances to the next run in this process when this one ends well (kept.py)."""
+    leave the FMU instances to the session's next run when this one ends well (kept.py)."""
 
     identity: dict
     memory: MemorySink
@@ -295,26 +295,28 @@ class CheckpointSession:
         ]
         return json.dumps([identity_hash(self.identity), grid.stop, fixed])
 
-    def adopt(self, plan: Plan, grid: TimeGrid) -> kept.KeptInstances | None:
+    def adopt(self, plan: Plan, grid: TimeGrid, pool: kept.KeptPool) -> kept.KeptInstances | None:
         """The kept instances, if this run continues a checkpoint with them: made for this system
         (`instance_key`), their outputs at the start the checkpoint's, and no component to fly
         again (that needs an instance at the start). Else None: the run makes its own. Only a run
-        that keeps its instances takes kept ones."""
+        that keeps its instances takes kept ones (from `pool`, its session's)."""
         if self.resume is None or not self.keep:
             return None
         changed = self._changed(plan)
         if changed.keys() - self._tuned(plan, changed, grid):
             return None
-        instances = kept.take(self.instance_key(plan, grid))
+        instances = pool.take(self.instance_key(plan, grid))
         if instances is not None and not _same_bits(instances.start_row, self._continued().rows[0, 1:]):
             instances.owner.close()
             return None
         return instances
 
-    def keep_instances(self, execution: Execution, slaves: list[Slave], start_row, owner) -> None:
-        """Leave the run's instances (freed by `owner`) to the next run in this process."""
+    def keep_instances(
+        self, execution: Execution, slaves: list[Slave], start_row, owner, pool: kept.KeptPool
+    ) -> None:
+        """Leave the run's instances (freed by `owner`) to the next run of the session (in `pool`)."""
         key = self.instance_key(execution.plan, execution.grid)
-        kept.keep(kept.KeptInstances(key, execution.buffers, slaves, start_row, owner))
+        pool.keep(kept.KeptInstances(key, execution.buffers, slaves, start_row, owner))
 
     @staticmethod
     def start_row(execution: Execution) -> np.ndarray:
@@ -531,7 +533,7 @@ def open_session(
     """The run's checkpoints, all checked before anything runs: None when it has none.
 
     `save_at`: (time, file) of each checkpoint to write; `resume_from`: a checkpoint file to continue;
-    `keep`: leave the FMU instances to the next run in this process (kept.py); `extrapolation`:
+    `keep`: leave the FMU instances to the session's next run (kept.py); `extrapolation`:
     the run's input extrapolation (its history is saved and restored with the rest); `out`: the
     run's output folder and the files it writes there (a checkpoint may not be one).
     """
