@@ -108,3 +108,19 @@ def test_importing_the_package_imports_nothing_heavy():
     loaded = set(json.loads(_python("import json, sys, vtol_cosim\nprint(json.dumps(sorted(sys.modules)))")))
     assert "vtol_cosim" in loaded
     assert not loaded & {"numpy", "fmpy", "pandas", "vtol_cosim.api", "vtol_cosim.master.execution"}
+
+
+def test_a_campaign_without_plots_never_imports_matplotlib(tmp_path):
+    """The summary a campaign prints (its excursions per release) reads the rows with pandas only."""
+    out = tmp_path / "campaign"
+    code = (
+        "import json, sys\n"
+        "from vtol_cosim.cli import main\n"
+        "sys.argv = ['vtol-cosim', 'campaign', 'simultaneous', '--runs', '2', '--workers', '1',\n"
+        f"            '--stop', '0.05', '--no-plots', '--out', {str(out)!r}]\n"
+        "code = main()\n"
+        "print(json.dumps([code, 'matplotlib' in sys.modules]))\n"
+    )
+    *_, last = _python(code).splitlines()
+    assert json.loads(last) == [0, False]
+    assert (out / "runs.parquet").is_file()

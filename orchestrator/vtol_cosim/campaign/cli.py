@@ -207,7 +207,7 @@ def _campaign(args: argparse.Namespace, scenario: str | Path, label: str | None)
 
 def _print_excursions(table, release_slots: int) -> None:
     """The excursion's spread for each kind of release (the stores it drops), as the plots group them."""
-    from vtol_cosim.campaign.plots import flown_and_kept, release_kinds, releases_by_stores
+    from vtol_cosim.campaign.releases import flown_and_kept, release_kinds, releases_by_stores
 
     frame, lost = flown_and_kept(table.to_pandas())
     if lost:

@@ -24,12 +24,10 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from vtol_cosim.campaign.flight import OK
-from vtol_cosim.campaign.rows import release_column
+from vtol_cosim.campaign.releases import flown_and_kept, kind_label, releases_by_stores, store_kinds
 from vtol_cosim.campaign.run import PreparedCampaign
 from vtol_cosim.campaign.spec import Variation
 from vtol_cosim.outputs.files import save_figure
-from vtol_cosim.study.summary import LOST
 
 W20_LEVELS = ((7.72, "light"), (15.4, "moderate"), (23.2, "severe"))
 W20_MATCH = 0.01
@@ -44,55 +42,12 @@ def _save(fig, path: Path) -> Path:
         plt.close(fig)
 
 
-def flown_and_kept(frame: pd.DataFrame) -> tuple[pd.DataFrame, int]:
-    """The rows of flights that ended ok with their aircraft, and how many ended ok but lost it."""
-    ok = frame[frame["status"] == OK]
-    lost = ok["outcome"] == LOST
-    return ok[~lost], int(lost.sum())
-
-
 def _counted(flights: int, lost: int) -> str:
     """`12 flights` or `12 flights; 3 lost ones left out` (a title's count)."""
     plural = "flight" if flights == 1 else "flights"
     return f"{flights} {plural}" + (
         f"; {lost} lost {'one' if lost == 1 else 'ones'} left out" if lost else ""
     )
-
-
-def releases_by_stores(frame: pd.DataFrame, release_slots: int) -> pd.DataFrame:
-    """One row per release measured: its flight's row (index `flight`), `stores` (the stores released
-    together, as runs.parquet joins them), `time` and `excursion`, with the flight's varied values.
-    A release is known by what it drops, not by its slot: in a release-time sweep slot 1 is the
-    left store in one flight, the right in another and both in a third."""
-    parts = []
-    for slot in range(1, release_slots + 1):
-        columns = {release_column(slot, name): name for name in ("stores", "time", "excursion")}
-        part = frame[list(columns)].rename(columns=columns)
-        part = part.assign(flight=frame.index).join(
-            frame.drop(columns=[c for c in frame if c.startswith("release")])
-        )
-        parts.append(part[part["excursion"].notna()])
-    if not parts:
-        return pd.DataFrame(columns=["flight", "stores", "time", "excursion"])
-    return pd.concat(parts, ignore_index=True)
-
-
-def _kinds(releases: pd.DataFrame) -> list[str]:
-    """The store sets released, single stores first, then by name."""
-    return sorted(releases["stores"].unique(), key=lambda s: (s.count("+"), s))
-
-
-def release_kinds(releases: pd.DataFrame) -> list[tuple[str, str]]:
-    """Each kind of release (`releases_by_stores`' `stores`) with its label: `left (150-200 s)`."""
-    return [(kind, _kind_label(releases, kind)) for kind in _kinds(releases)]
-
-
-def _kind_label(releases: pd.DataFrame, kind: str) -> str:
-    times = releases.loc[releases["stores"] == kind, "time"]
-    which = " + ".join(s.removeprefix("t_release_") for s in kind.split("+"))
-    when = f"{times.iloc[0]:g} s" if times.nunique() == 1 else f"{times.min():g}-{times.max():g} s"
-    together = "both " if "+" in kind else ""
-    return f"{together}{which} ({when})"
 
 
 def _draw_groups(ax, groups: list[np.ndarray], positions: list[float], width: float) -> None:
@@ -113,11 +68,11 @@ def _draw_groups(ax, groups: list[np.ndarray], positions: list[float], width: fl
 
 def excursion_by_release(frame: pd.DataFrame, release_slots: int, out_dir: Path, lost: int = 0) -> Path:
     releases = releases_by_stores(frame, release_slots)
-    kinds = _kinds(releases)
+    kinds = store_kinds(releases)
     fig, ax = plt.subplots(figsize=(max(5, 2.5 * len(kinds) + 2), 4.5))
     groups = [releases.loc[releases["stores"] == k, "excursion"].to_numpy() for k in kinds]
     _draw_groups(ax, groups, list(range(len(kinds))), 0.6)
-    ax.set_xticks(range(len(kinds)), [_kind_label(releases, k).replace(" (", "\n(") for k in kinds])
+    ax.set_xticks(range(len(kinds)), [kind_label(releases, k).replace(" (", "\n(") for k in kinds])
     ax.set_ylabel("altitude excursion [m]")
     ax.set_title(f"Altitude excursion at each release ({_counted(len(frame), lost)})")
     ax.grid(axis="y", alpha=0.3)
@@ -136,7 +91,7 @@ def excursion_against(
     frame: pd.DataFrame, variation: Variation, unit: str, release_slots: int, out_dir: Path, lost: int = 0
 ) -> Path:
     releases = releases_by_stores(frame, release_slots)
-    kinds = _kinds(releases)
+    kinds = store_kinds(releases)
     values = sorted(frame[variation.name].dropna().unique())
     if variation.numeric:
         positions = [float(v) for v in values]
@@ -154,7 +109,7 @@ def excursion_against(
         _draw_groups(ax, [g for g, _ in kept], [p for _, p in kept], width)
         ax.set_xticks(positions, [_value_label(variation, v) for v in values])
         ax.set_xlabel(f"{variation.name}" + (f" [{unit}]" if unit else ""))
-        ax.set_title(_kind_label(releases, kind))
+        ax.set_title(kind_label(releases, kind))
         ax.grid(axis="y", alpha=0.3)
     axes[0][0].set_ylabel("altitude excursion [m]")
     fig.suptitle(f"Altitude excursion against {variation.name} ({_counted(len(frame), lost)})")
