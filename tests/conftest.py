@@ -17,13 +17,17 @@ import pytest
 from fmpy import extract
 from interop_fmus.fixtures import toys  # noqa: F401 - the toy FMUs, for every interop test
 from vtol_cosim.build.fmus import archive_path, build_all, discover_fmu_sources, pack_scenario
+from vtol_cosim.master.compiled_loop import library_path
 
 
 def pytest_configure(config: pytest.Config) -> None:
-    """In CI the tests that compile C FMUs and hosts skip on no machine: without gcc the run stops
-    here, naming it, instead of passing with those tests skipped (outside CI they skip, saying why)."""
+    """In CI the tests that compile C FMUs and hosts, and those of the compiled step loop, skip on no
+    machine: without gcc or the loop's library the run stops here, naming it, instead of passing
+    with those tests skipped (outside CI they skip, saying why)."""
     if os.environ.get("CI") and shutil.which("gcc") is None:
         pytest.exit("CI needs gcc: the C FMUs and hosts of the tests are compiled with it", returncode=3)
+    if os.environ.get("CI") and library_path() is None:
+        pytest.exit("CI needs the compiled step loop: `pip install -e .` did not build it", returncode=3)
 
 
 @pytest.fixture(scope="session")

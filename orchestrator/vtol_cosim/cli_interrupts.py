@@ -167,6 +167,6 @@ def guard_run(execution: Execution, keep_recorded: Callable[[BaseException], Non
         finally:
             exit_now(signal_number, execution.recorder.last_time)
 
-    execution.observers.append(raise_if_interrupted)
+    execution.checks.append(raise_if_interrupted)
     with deferred_interrupts(overdue):
         yield

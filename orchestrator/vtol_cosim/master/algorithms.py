@@ -187,6 +187,29 @@ class FlatStep:
         """Read every slave's outputs (at t_end) into the buffers."""
         self._call_checked(self.gets, t_end)
 
+    def finish(self, call: int, status: int, t: float, h: float) -> None:
+        """Finish the step from t by h that a compiled loop (compiled_loop.py) stopped in: call `call`
+        (counted over the sets, the doSteps, the gets) returned `status`, the calls before it were
+        made; the rest as `set_and_step` and `get` make them, then `raise_if_ended`."""
+        n_sets, n_steps = len(self.sets), len(self.steps)
+        for i in range(call, n_sets + n_steps + len(self.gets)):
+            if i < n_sets:
+                function, name, slave = self.sets[i]
+                status = status if i == call else function()
+                if status > 1:
+                    slave.check(status, name, t)
+            elif i < n_sets + n_steps:
+                do_step, slave = self.steps[i - n_sets]
+                status = status if i == call else do_step(t, h, 1)
+                if status > 1:
+                    step_failed(slave, status, t, h, self.ended)
+            else:
+                function, name, slave = self.gets[i - n_sets - n_steps]
+                status = status if i == call else function()
+                if status > 1:
+                    slave.check(status, name, t + h)
+        raise_if_ended(self.ended)
+
 
 class Jacobi(SerialAlgorithm):
     """All FMUs step from the same inputs (the outputs at t): parallel in principle, one step of lag.
@@ -218,6 +241,11 @@ class Jacobi(SerialAlgorithm):
     def _set_inputs(self, t: float, h: float) -> None:
         """Fill the input buffers for the step from t by h: the outputs at t, routed (zero-order hold)."""
         self._router.route_all()
+
+    def compiled_kernel(self) -> FlatStep | None:
+        """The kernel a compiled loop may fly in place of `step` (compiled_loop.py): a Jacobi step is
+        `route_all` then this kernel's calls, nothing else."""
+        return self._calls
 
 
 class GaussSeidel(SerialAlgorithm):

@@ -11,6 +11,7 @@ slaves and does the steps; whatever it owns besides (another process) is its own
 
 from __future__ import annotations
 
+import itertools
 import math
 import time as wall
 from collections.abc import Callable, Iterator
@@ -22,11 +23,12 @@ import numpy as np
 
 from vtol_cosim.errors import FmuError, InitializationError, SimulationEnded, StepFailure
 from vtol_cosim.master.algorithms import CoupledRun, CouplingAlgorithm, StepTimings
+from vtol_cosim.master.compiled_loop import DONE, NOT_FINITE, CompiledLoop
 from vtol_cosim.master.registry import make_algorithm
 from vtol_cosim.master.routing import Router
 from vtol_cosim.master.slave import Slave
 from vtol_cosim.master.time_grid import TimeGrid, event_points
-from vtol_cosim.outputs.recorders import Recorder, Sink
+from vtol_cosim.outputs.recorders import BLOCK_ROWS, Recorder, Sink
 from vtol_cosim.plan.resolve import SIGNAL_TYPES, Plan
 
 if TYPE_CHECKING:
@@ -48,6 +50,7 @@ class ExecutionReport:
     initialization_iterations: int = 0
     ended: str | None = None  # the note of an FMU that ended the simulation, if one did
     note: str = ""  # what the algorithm says of its steps (an adaptive step's counts), if anything
+    compiled: bool = False  # whether the compiled loop flew the steps (compiled_loop.py)
 
 
 def _completed(ended: SimulationEnded, t: float, t_next: float) -> bool:
@@ -75,6 +78,18 @@ def _elementwise_same(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 Observer = Callable[[float], None]  # called with t after every communication point
+CHUNK_SECONDS = 0.002  # [s] a compiled loop's call aims at: the checks run about this often
+MAX_CHUNK = 256  # points of one compiled loop's call
+
+
+def _next_chunk(size: int, flown: int, seconds: float) -> int:
+    """The points of the next compiled call: about CHUNK_SECONDS' worth at the pace of the last one,
+    at most doubling, between 1 and MAX_CHUNK."""
+    if flown < size:  # the last call was cut short (the recorder's block, the end): same pace
+        return size
+    pace = seconds / flown if seconds > 0 else 0.0
+    wanted = MAX_CHUNK if pace == 0.0 else int(CHUNK_SECONDS / pace)
+    return max(1, min(MAX_CHUNK, 2 * size, wanted))
 
 
 class Execution:
@@ -107,6 +122,7 @@ class Execution:
         instances: KeptInstances | None = None,
         recorded: tuple[str, ...] | None = None,
         reset: bool = False,
+        compiled: bool = True,
     ) -> None:
         self.plan = plan
         self.grid = grid
@@ -118,7 +134,10 @@ class Execution:
         self.recorder = Recorder(plan, self.buffers, sinks or [], recorded)
         self.report = ExecutionReport()
         self.observers: list[Observer] = []
+        self.checks: list[Observer] = []
         self._progress = progress
+        self._compiled_wanted = compiled
+        self._compiled: CompiledLoop | None = None
         self._real_outputs = self.buffers.outputs["Real"]
         self._zeros = np.zeros_like(self._real_outputs)
         self._stack: ExitStack | None = None
@@ -174,6 +193,9 @@ class Execution:
                 if fresh or self._reset:
                     self._initialize(slaves, router, instantiate=fresh)
                 algorithm.start(CoupledRun(self.plan, self.buffers, slaves, router, self.report.timings))
+            if self._compiled_wanted:
+                kernel = getattr(algorithm, "compiled_kernel", lambda: None)()
+                self._compiled = CompiledLoop.build(kernel, slaves, router, self.buffers, self.recorder)
         except BaseException:
             stack.close()
             raise
@@ -187,7 +209,10 @@ class Execution:
         if self.report.ended is not None:
             return
         with np.errstate(invalid="ignore", over="ignore"):  # non-finite outputs are ours to report
-            self._loop(self.algorithm, until)
+            if self._compiled is not None and not self.observers:
+                self._fly_compiled(self._compiled, self.algorithm, until)
+            else:
+                self._loop(self.algorithm, until)
 
     def close(self) -> None:
         """Free every FMU instance and whatever the algorithm owns; closing twice does nothing."""
@@ -280,7 +305,7 @@ class Execution:
         )
         finite, outputs, zeros, clock = math.isfinite, self._real_outputs, self._zeros, wall.perf_counter
         progress, report_every = self._progress, max(1, self.grid.steps // 200)
-        observers = self.observers
+        observers = self.observers + self.checks
         t, points, recording = report.end_time, 0, 0.0
         try:
             for t_next, n in algorithm.points(self.points_between(t, until), self.grid):
@@ -315,6 +340,58 @@ class Execution:
             report.recording += recording
             report.note = algorithm.note()
 
+    def _fly_compiled(self, compiled: CompiledLoop, algorithm: CouplingAlgorithm, until: float) -> None:
+        """`_loop` with the steps flown by the compiled loop (compiled_loop.py), many points per call
+        (as many as take about CHUNK_SECONDS, as the recorder's block holds); the checks after each
+        call. A point the loop stops at is finished here, in Python, as `_loop` would fly it."""
+        report, recorder, timings = self.report, self.recorder, self.report.timings
+        progress, report_every = self._progress, max(1, self.grid.steps // 200)
+        planned: Iterator[tuple[float, int]] = algorithm.points(
+            self.points_between(report.end_time, until), self.grid
+        )
+        t, points, recording, size = report.end_time, 0, 0.0, 1
+        report.compiled = True
+        try:
+            while True:
+                chunk = list(
+                    itertools.islice(planned, min(size, recorder.free_rows) if recorder.active else size)
+                )
+                if not chunk:
+                    break
+                started = wall.perf_counter()
+                first_row = BLOCK_ROWS - recorder.free_rows if recorder.active else -1
+                flown = compiled.fly(t, [point for point, _ in chunk], first_row, timings)
+                if flown.points:
+                    committed = wall.perf_counter()
+                    recorder.commit(first_row, flown.points)
+                    recording += wall.perf_counter() - committed
+                    t, points = chunk[flown.points - 1][0], points + flown.points
+                    steps = [n for _, n in chunk[: flown.points] if n]
+                    if steps:
+                        report.grid_steps = steps[-1]
+                        if progress is not None and any(n % report_every == 0 for n in steps):
+                            progress(t)
+                if flown.code == NOT_FINITE:
+                    self._check_finite(chunk[flown.points][0])  # raises, naming the output
+                if flown.code != DONE:  # a status worse than a warning: `finish` raises
+                    t_next, n = chunk[flown.points]
+                    try:
+                        compiled.kernel.finish(flown.call, flown.status, t, t_next - t)
+                    except SimulationEnded as ended:
+                        self._end(ended, t, t_next, n)
+                        if _completed(ended, t, t_next):
+                            points, t = points + 1, t_next
+                        break
+                    raise RuntimeError(f"status {flown.status} at t = {t_next} was not raised")
+                for check in self.checks:
+                    check(t)
+                size = _next_chunk(size, len(chunk), wall.perf_counter() - started)
+        finally:
+            report.communication_points += points
+            report.end_time = t
+            report.recording += recording
+            report.note = algorithm.note()
+
     def _end(self, ended: SimulationEnded, t: float, t_next: float, n: int) -> None:
         """An FMU ended the simulation in the step from t to t_next: record t_next if that step was
         completed, and note who ended the run and when."""
@@ -336,7 +413,7 @@ class Execution:
             self.report.recording += wall.perf_counter() - clock
         self.report.communication_points += 1
         self.report.end_time = t
-        for observer in self.observers:
+        for observer in self.observers + self.checks:
             observer(t)
 
     def _check_finite(self, t: float) -> None:

@@ -179,6 +179,15 @@ class Router:
             compiled.append((out, inp, source, target, r.factor if scaled else None, r.offset))
         return tuple(compiled)
 
+    @property
+    def flat_routes(self) -> tuple | None:
+        """What `route_all` applies, as (outputs, inputs, source, target, factor or None, offset) per
+        type, for a compiled loop (compiled_loop.py); None if a mapping table or a String is among
+        them (those are Python's)."""
+        if self._all_tables or any(out.dtype == object for out, *_ in self._all):
+            return None
+        return self._all
+
     def route_into(self, k: int) -> None:
         for out, inp, source, target, factor, offset in self._per_component[k]:
             inp[target] = out[source] if factor is None else factor * out[source] + offset

@@ -29,8 +29,9 @@ import ctypes
 import re
 from collections import deque
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from fmpy.fmi1 import FMICallException
@@ -46,6 +47,28 @@ BoundCall = tuple[Callable[[], int], str, "Slave"]
 STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending", ENDED: "ended"}
 KEPT_MESSAGES = 20
 _INT32 = np.iinfo(np.int32)
+
+
+class NativeCall(NamedTuple):
+    """An FMI call as the addresses a compiled loop calls it with (a doStep has no references)."""
+
+    function: int
+    component: int
+    references: int = 0
+    size: int = 0
+    values: int = 0
+
+
+@dataclass(frozen=True)
+class NativeCalls:
+    """A slave's per-step calls for a compiled loop (compiled_loop.py): its sets, its doStep and its
+    gets, the same calls as `set_calls`, `step_call` and `get_calls`; `holds_gil`: the FMU is
+    pythonfmu's, whose calls take the GIL anyway (see `_hot_path_library`)."""
+
+    sets: tuple[NativeCall, ...]
+    step: NativeCall
+    gets: tuple[NativeCall, ...]
+    holds_gil: bool
 
 
 class _Batch:
@@ -76,6 +99,14 @@ class _Batch:
         target = values if staging is None else staging
         self.pointer: ctypes._Pointer[Any] = target.ctypes.data_as(ctypes.POINTER(c_type))
         self.checked = not direct and np.dtype(dtype).kind in "iu" and np.dtype(dtype).itemsize >= 4
+
+    def native(self, function: int, component: int) -> NativeCall | None:
+        """This batch's call as addresses for a compiled loop (compiled_loop.py), given its FMI
+        function's and the instance's; None if its values go through staging."""
+        if self.staging is not None:
+            return None
+        values = ctypes.cast(self.pointer, ctypes.c_void_p).value or 0
+        return NativeCall(function, component, ctypes.addressof(self.references), self.size.value, values)
 
     def call(
         self, api: FmiApi, dll: ctypes.CDLL, direction: str, component: ctypes.c_void_p, name: str
@@ -156,6 +187,7 @@ class Slave:
         self._step_outputs = self._batches(buffers.output_layout(k, read_all))
         self._inputs = self._batches(buffers.input_layout(k))
         self._strings = buffers.string_layout(k)
+        self.native: NativeCalls | None = None  # once instantiated (`_native_calls`)
 
     def _batches(self, layout: dict[str, tuple[tuple[str, ...], np.ndarray]]) -> list[_Batch]:
         return [
@@ -257,6 +289,29 @@ class Slave:
         self.get_calls += strings_out
         self.set_calls += strings_in
         self._bind_step(dll)
+        self.native = self._native_calls(dll)
+
+    def _native_calls(self, dll: ctypes.CDLL) -> NativeCalls | None:
+        """The per-step calls as addresses, for a compiled loop: only FMI 2.0 co-simulation with
+        every value in the buffers (no staging, no Strings); None otherwise."""
+        strings = len(self.set_calls) != len(self._inputs) or len(self.get_calls) != len(self._step_outputs)
+        if self.api.version != "2.0" or self.plan.interface != "CoSimulation" or strings:
+            return None
+
+        def address(base: str) -> int:
+            return ctypes.cast(dll[self.api.name(base)], ctypes.c_void_p).value or 0
+
+        component = self._component
+        sets = [b.native(address(f"Set{b.native_type}"), component) for b in self._inputs]
+        gets = [b.native(address(f"Get{b.native_type}"), component) for b in self._step_outputs]
+        if None in sets or None in gets:
+            return None
+        return NativeCalls(
+            tuple(c for c in sets if c is not None),
+            NativeCall(address("DoStep"), component),
+            tuple(c for c in gets if c is not None),
+            self._by_pythonfmu,
+        )
 
     def _bind_step(self, dll: ctypes.CDLL) -> None:
         """`step_call` (call it with t, h, 1; it returns the status), `_step_end` and `step_name`."""

@@ -315,6 +315,30 @@ class Recorder:
             if self._row == BLOCK_ROWS:
                 self.flush()
 
+    # -- rows a compiled loop writes (master/compiled_loop.py) ----------------------------------
+    @property
+    def blocks(self) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray, np.ndarray | None]]]:
+        """The time block and each type's (block, source buffer, gather or None): where `sample`
+        copies a row, for a compiled loop to write rows itself."""
+        return self._times, self._copies
+
+    @property
+    def free_rows(self) -> int:
+        """Rows left in the current blocks before they are handed to the sinks."""
+        return BLOCK_ROWS - self._row
+
+    def commit(self, first_row: int, count: int) -> None:
+        """Take the `count` rows a compiled loop wrote from `first_row` on (as `sample` would have,
+        one by one), handing full blocks to the sinks; nothing once closed."""
+        self._process.guard()
+        with self._lock:
+            if self._closed or count == 0 or self._row != first_row:  # closed meanwhile (a watchdog's close)
+                return
+            self._row = first_row + count
+            self.last_time = float(self._times[self._row - 1])
+            if self._row == BLOCK_ROWS:
+                self.flush()
+
     def replay(self, rows: np.ndarray) -> None:
         """Hand rows recorded earlier (a checkpoint's, column 0 the time) to the sinks, after those
         sampled so far."""
