@@ -27,8 +27,8 @@ wall times. The sweep: both release times over 6/12 .. 10/12 of the stop time (1
 ways, interleaved (each round in another order), and prints for each the median and range of the
 wall time, flights per second and CPU seconds per flight: `vtol-cosim campaign --no-plots` on
 --workers local workers (default 2), the same command on a loopback Dask cluster of as many
-single-thread worker processes that this script starts on 127.0.0.1 (its start-up and the
-restart of its workers before each round not counted), and the libcosim pool of
+single-thread worker processes that this script starts on 127.0.0.1, a new one for each round
+(its start-up not counted), and the libcosim pool of
 benchmarks/libcosim_pool.py (a fresh process per flight, nothing recorded). Walls are whole
 programs, from the start of the process to its end: interpreter, imports, flights, rows. CPU is
 every process's user + system time: the program and its descendants (rusage), for Dask also the
@@ -183,7 +183,7 @@ def versus(scenario: str, flights: int, stop: float, workers: int, repeat: int) 
     """The three ways side by side (see the module docstring)."""
     import logging
 
-    from distributed import Client, LocalCluster
+    from distributed import LocalCluster
 
     logging.getLogger("distributed.nanny").setLevel(logging.ERROR)  # "Restarting worker" each round
     archive = str(resolve_source(scenario))
@@ -200,17 +200,17 @@ def versus(scenario: str, flights: int, stop: float, workers: int, repeat: int) 
 
         return fly
 
-    cluster = LocalCluster(
-        n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
-    )
-    client = Client(cluster, set_as_default=False)
-    dask_command = program([*base, "--out", "{out}", "--scheduler", cluster.scheduler_address])
-
     def on_dask() -> tuple[float, float]:
-        client.restart()  # cold workers, as the local command's: not counted
-        before = tree_cpu()  # the cluster's processes are this one's children
-        wall, _ = dask_command()
-        return wall, tree_cpu() - before
+        """On a new cluster (cold workers, as the local command's; its start-up not counted)."""
+        cluster = LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+        )
+        try:
+            before = tree_cpu()  # the cluster's processes are this one's children
+            wall, _ = program([*base, "--out", "{out}", "--scheduler", cluster.scheduler_address])()
+            return wall, tree_cpu() - before
+        finally:
+            cluster.close()
 
     contenders = [
         Contender(
@@ -221,19 +221,15 @@ def versus(scenario: str, flights: int, stop: float, workers: int, repeat: int) 
     ]
     print(f"{scenario}: {flights} flights of {stop:g} s (seeds 0..{flights - 1} of campaign seed 0), "
           f"{repeat} rounds, interleaved; load average before: {os.getloadavg()[0]:.2f}")  # fmt: skip
-    try:
-        for round_ in range(repeat):
-            order = contenders[round_ % 3 :] + contenders[: round_ % 3]
-            for contender in order:
-                wall, cpu = contender.fly()
-                contender.walls.append(wall)
-                contender.cpus.append(cpu)
-                rate, per_flight = flights / wall, cpu / flights
-                print(f"  round {round_ + 1}: {contender.name}: {wall:.2f} s, {rate:.3f} flights/s, "
-                      f"{per_flight:.3f} CPU s/flight")  # fmt: skip
-    finally:
-        client.close()
-        cluster.close()
+    for round_ in range(repeat):
+        order = contenders[round_ % 3 :] + contenders[: round_ % 3]
+        for contender in order:
+            wall, cpu = contender.fly()
+            contender.walls.append(wall)
+            contender.cpus.append(cpu)
+            rate, per_flight = flights / wall, cpu / flights
+            print(f"  round {round_ + 1}: {contender.name}: {wall:.2f} s, {rate:.3f} flights/s, "
+                  f"{per_flight:.3f} CPU s/flight")  # fmt: skip
     print(f"load average after: {os.getloadavg()[0]:.2f}")
     print(f"{'':44s} {'wall [s]':>18s} {'flights/s':>20s} {'CPU s/flight':>20s}")
     for c in contenders:

@@ -45,16 +45,22 @@ def test_only_the_plant_gives_more_than_its_connected_outputs_for_the_summary(ar
     assert recorder.columns == tuple(c for c in plan.columns if c in SUMMARY_COLUMNS)
     assert set(recorder.columns) == set(SUMMARY_COLUMNS)
     # Plant.on_ground (the envelope's ground contact) is the one summary column no connection reads:
-    # only its component must give every output
+    # only its component gives more than its connected outputs, and of its types only the Booleans
     plant = plan.index("Plant")
-    assert recorder.reads_all == tuple(k == plant for k in range(len(plan.components)))
+    none: tuple[str, ...] = ()
+    assert recorder.reads_all == tuple(
+        ("Boolean",) if k == plant else none for k in range(len(plan.components))
+    )
+    slave_outputs = buffers.output_layout(plant, recorder.reads_all[plant])
+    assert "on_ground" in slave_outputs["Boolean"][0]
+    assert slave_outputs["Real"][0] == buffers.output_layout(plant, False)["Real"][0]  # connected ones
     connected = tuple(c for c in SUMMARY_COLUMNS if c != "Plant.on_ground")
-    assert Recorder(plan, buffers, [MemorySink()], connected).reads_all == (False,) * len(plan.components)
+    assert Recorder(plan, buffers, [MemorySink()], connected).reads_all == (none,) * len(plan.components)
     everything = Recorder(plan, buffers, [MemorySink()])
     assert everything.columns == plan.columns
     # every Trajectory output feeds the Controller: reading them all is reading the connected ones
     assert everything.reads_all[plant] and not everything.reads_all[plan.index("Trajectory")]
-    assert Recorder(plan, buffers, []).reads_all == (False,) * len(plan.components)
+    assert Recorder(plan, buffers, []).reads_all == (none,) * len(plan.components)
 
 
 def test_campaign_rows_are_those_of_single_runs_recording_every_output(archive, tmp_path):

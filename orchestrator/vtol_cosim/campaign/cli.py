@@ -11,12 +11,17 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from vtol_cosim.cli_coupling import add_flight_options, coupling_settings
 from vtol_cosim.cli_types import ascii_float, ascii_int
 from vtol_cosim.components.options import add_replace_options, swapped_source
 from vtol_cosim.errors import ConfigurationError
 from vtol_cosim.wording import counted
+
+if TYPE_CHECKING:
+    from vtol_cosim.campaign.runner import Backend
+    from vtol_cosim.campaign.spec import FlightSettings
 
 EXIT_INCOMPLETE = 1
 
@@ -105,7 +110,7 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
 BRANCHING_ALGORITHMS = ("jacobi", "gauss-seidel")
 
 
-def flight_settings(args: argparse.Namespace):
+def flight_settings(args: argparse.Namespace) -> FlightSettings:
     """The FlightSettings of `--set`, `--step`, `--algorithm`, the coupling options and `--envelope`."""
     from vtol_cosim.campaign.spec import FlightSettings
     from vtol_cosim.plan.checks import Override
@@ -121,16 +126,20 @@ def flight_settings(args: argparse.Namespace):
 
 
 def campaign_command(args: argparse.Namespace) -> int:
-    with swapped_source(args, Path(args.out)) as (scenario, label):  # the scenario itself without --replace
-        return _campaign(args, scenario, label)
+    """Check the options, start the flight processes, then read (and with --replace swap) the
+    system and prepare the campaign while they start; fly; print the rows' summary."""
+    settings = _checked_settings(args)
+    early = _early_backend(args)  # flight processes that start while the campaign is prepared
+    try:
+        with swapped_source(args, Path(args.out)) as (scenario, label):  # the scenario itself if no --replace
+            return _campaign(args, scenario, label, settings, early)
+    finally:
+        if early is not None:
+            early.close()
 
 
-def _campaign(args: argparse.Namespace, scenario: str | Path, label: str | None) -> int:
-    from vtol_cosim.campaign.run import prepare_campaign, run_campaign
-    from vtol_cosim.campaign.runner import Backend, DaskCluster, LocalPool, default_workers
-    from vtol_cosim.campaign.spec import Variation
-
-    variations = tuple(Variation.parse(text) for text in args.vary)
+def _checked_settings(args: argparse.Namespace) -> FlightSettings:
+    """Every flight's settings, refused where the campaign cannot fly them."""
     settings = flight_settings(args)
     if args.branch and args.scheduler:
         raise ConfigurationError(
@@ -144,27 +153,44 @@ def _campaign(args: argparse.Namespace, scenario: str | Path, label: str | None)
             "without extrapolation",
             element="--branch",
         )
-    early: Backend | None = None  # flight processes that start while the campaign is prepared
+    return settings
+
+
+def _early_backend(args: argparse.Namespace) -> Backend | None:
+    """The Dask cluster's or the local workers' flight processes, started now (None: --branch,
+    whose pool starts its own)."""
+    from vtol_cosim.campaign.runner import DaskCluster, LocalPool
+
     if args.scheduler:
-        early = DaskCluster(args.scheduler, flight_timeout=args.timeout)
-    elif not args.branch:
-        local = LocalPool(args.workers, timeout=args.timeout)
-        local.start_early()
-        early = local
-    try:
-        prepared = prepare_campaign(
-            scenario,
-            args.runs,
-            seed=args.seed,
-            variations=variations,
-            stop_time=args.stop,
-            settings=settings,
-            label=label,
-        )
-    except BaseException:
-        if early is not None:
-            early.close()
-        raise
+        return DaskCluster(args.scheduler, flight_timeout=args.timeout)
+    if args.branch:
+        return None
+    local = LocalPool(args.workers, timeout=args.timeout)
+    local.start_early()
+    return local
+
+
+def _campaign(
+    args: argparse.Namespace,
+    scenario: str | Path,
+    label: str | None,
+    settings: FlightSettings,
+    early: Backend | None,
+) -> int:
+    from vtol_cosim.campaign.run import prepare_campaign, run_campaign
+    from vtol_cosim.campaign.runner import default_workers
+    from vtol_cosim.campaign.spec import Variation
+
+    variations = tuple(Variation.parse(text) for text in args.vary)
+    prepared = prepare_campaign(
+        scenario,
+        args.runs,
+        seed=args.seed,
+        variations=variations,
+        stop_time=args.stop,
+        settings=settings,
+        label=label,
+    )
     backend: Backend
     if early is not None:
         backend = early
@@ -179,7 +205,8 @@ def _campaign(args: argparse.Namespace, scenario: str | Path, label: str | None)
         print(f"interrupted: the finished flights are in {out / 'runs.parquet'}; the same command resumes")
         raise
     finally:
-        backend.close()
+        if early is None:  # the early backend is the caller's to close
+            backend.close()
     counts = result.counts
     rate = result.flown / result.wall_time if result.wall_time > 0 else 0.0
     if result.flown:

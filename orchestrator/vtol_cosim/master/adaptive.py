@@ -48,7 +48,7 @@ from vtol_cosim.errors import ConfigurationError, SimulationEnded
 from vtol_cosim.master.algorithms import CoupledRun, FlatStep, SerialAlgorithm, raise_if_ended
 from vtol_cosim.master.coupling_settings import CouplingSettings
 from vtol_cosim.master.extrapolation import Extrapolator, event_restarts, slot_settings
-from vtol_cosim.master.routing import SignalBuffers
+from vtol_cosim.master.routing import ReadWhole, SignalBuffers
 from vtol_cosim.master.slave import Slave
 from vtol_cosim.master.time_grid import TimeGrid
 from vtol_cosim.plan.resolve import ComponentPlan, Plan
@@ -124,7 +124,7 @@ class AdaptiveJacobi(SerialAlgorithm):
         return super().buffers(plan)
 
     def open_slaves(
-        self, plan: Plan, buffers: SignalBuffers, stack: ExitStack, read_all: tuple[bool, ...]
+        self, plan: Plan, buffers: SignalBuffers, stack: ExitStack, read_all: tuple[ReadWhole, ...]
     ) -> list[Slave]:
         slaves = super().open_slaves(plan, buffers, stack, read_all)
         stack.callback(self._free_saved)  # before the slaves are freed

@@ -43,7 +43,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 from vtol_cosim.errors import SimulationEnded
 
 if TYPE_CHECKING:  # the command line imports this module for the registry's names: nothing heavy
-    from vtol_cosim.master.routing import Router, SignalBuffers
+    from vtol_cosim.master.routing import ReadWhole, Router, SignalBuffers
     from vtol_cosim.master.slave import Slave
     from vtol_cosim.master.time_grid import TimeGrid
     from vtol_cosim.plan.resolve import Plan
@@ -86,9 +86,10 @@ class CouplingAlgorithm(Protocol):
     def buffers(self, plan: Plan) -> SignalBuffers: ...
 
     def open_slaves(
-        self, plan: Plan, buffers: SignalBuffers, stack: ExitStack, read_all: tuple[bool, ...]
+        self, plan: Plan, buffers: SignalBuffers, stack: ExitStack, read_all: tuple[ReadWhole, ...]
     ) -> list[Any]:
-        """A slave per component; `read_all[k]`: component k gives every output after each step."""
+        """A slave per component; `read_all[k]`: the types of which component k gives every output
+        after each step."""
         ...
 
     def start(self, run: CoupledRun) -> None: ...
@@ -132,7 +133,7 @@ class SerialAlgorithm(FixedPoints):
         return SignalBuffers(plan)
 
     def open_slaves(
-        self, plan: Plan, buffers: SignalBuffers, stack: ExitStack, read_all: tuple[bool, ...]
+        self, plan: Plan, buffers: SignalBuffers, stack: ExitStack, read_all: tuple[ReadWhole, ...]
     ) -> list[Slave]:
         from vtol_cosim.master.slaves import make_slave
 

@@ -71,6 +71,7 @@ class _Plan(ctypes.Structure):
         ("copies", _P),
         ("n_copies", ctypes.c_int),
         ("times", _P),
+        ("written", _P),
     )
 
 
@@ -130,7 +131,7 @@ class CompiledLoop:
         copies = [self._copy(block, source, gather) for block, source, gather in blocks]
         self._copies = (_Copy * max(1, len(copies)))(*copies)
         real = buffers.outputs["Real"]
-        self._keep.append(real)
+        self._keep.extend([real, times, recorder.written])
         self._plan = _Plan(
             ctypes.addressof(self._routes_array),
             len(route_rows),
@@ -141,6 +142,7 @@ class CompiledLoop:
             ctypes.addressof(self._copies),
             len(copies),
             _address(times),
+            _address(recorder.written),
         )
         self._outcome = _Outcome()
         fly = library.vk_fly

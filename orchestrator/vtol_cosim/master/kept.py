@@ -36,7 +36,7 @@ import numpy as np
 from vtol_cosim.ssp.archive import file_identity
 
 if TYPE_CHECKING:
-    from vtol_cosim.master.routing import SignalBuffers
+    from vtol_cosim.master.routing import ReadWhole, SignalBuffers
     from vtol_cosim.master.slave import Slave
     from vtol_cosim.plan.resolve import Plan
 
@@ -81,7 +81,7 @@ def take(key: str) -> KeptInstances | None:
     return kept
 
 
-def reset_key(plan: Plan, algorithm: object, read_all: tuple[bool, ...]) -> str | None:
+def reset_key(plan: Plan, algorithm: object, read_all: tuple[ReadWhole, ...]) -> str | None:
     """What kept instances must have been made for to serve a run from the start after a reset
     (see the module docstring); None if this run's cannot be: not plain Jacobi or Gauss-Seidel in
     one process (others own more than the slaves), or an FMI 1.0 FMU (no reset to an instantiated

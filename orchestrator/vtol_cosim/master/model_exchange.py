@@ -38,7 +38,7 @@ import numpy as np
 from vtol_cosim.errors import ConfigurationError, FmuError, SimulationEnded, StepFailure
 from vtol_cosim.master import ode_solvers
 from vtol_cosim.master.fmi_api import ENDED, StepEnd
-from vtol_cosim.master.routing import SignalBuffers
+from vtol_cosim.master.routing import ReadWhole, SignalBuffers
 from vtol_cosim.master.slave import BoundCall, Slave, native_groups
 from vtol_cosim.plan.resolve import ComponentPlan
 
@@ -67,7 +67,9 @@ class _Ended(Exception):
 class ModelExchangeSlave(Slave):
     """A component run through its FMU's model-exchange interface (see the module docstring)."""
 
-    def __init__(self, plan: ComponentPlan, k: int, buffers: SignalBuffers, read_all: bool = True) -> None:
+    def __init__(
+        self, plan: ComponentPlan, k: int, buffers: SignalBuffers, read_all: ReadWhole = True
+    ) -> None:
         if plan.info.fmi_version not in ("2.0", "3.0"):
             raise ConfigurationError(
                 f"{plan.name}: FMI {plan.info.fmi_version} model exchange is not supported (FMI 2.0, 3.0)"

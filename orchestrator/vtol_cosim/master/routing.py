@@ -24,6 +24,9 @@ from vtol_cosim.plan.resolve import ROUTED_TYPES, SIGNAL_TYPES, Plan, Routes
 
 DTYPES = {"Real": np.float64, "Integer": np.int32, "Boolean": np.int32, "String": object}
 Layout = dict[str, tuple[tuple[str, ...], np.ndarray]]
+# the types of which a component gives every output after each step, not only its connected ones
+# (True: all types, False: none)
+ReadWhole = bool | tuple[str, ...]
 _ALIGN = 64  # every buffer starts on a cache line of its own
 
 
@@ -86,12 +89,13 @@ class SignalBuffers:
                 self._connected_outputs[t].append(tuple(names[s - offsets[k]] for s in first))
             self.output_position[t] = position
 
-    def output_layout(self, k: int, read_all: bool, types: tuple[str, ...] = SIGNAL_TYPES) -> Layout:
-        """Per type: the names of component k's outputs to read (all, or only the connected ones)
-        in buffer order, and the buffer view they are read into."""
+    def output_layout(self, k: int, read_all: ReadWhole, types: tuple[str, ...] = SIGNAL_TYPES) -> Layout:
+        """Per type: the names of component k's outputs to read (all, for the types `read_all`
+        names, or only the connected ones) in buffer order, and the buffer view they are read into."""
+        whole = SIGNAL_TYPES if read_all is True else () if read_all is False else read_all
         layout = {}
         for t in types:
-            names = self._output_names[t][k] if read_all else self._connected_outputs[t][k]
+            names = self._output_names[t][k] if t in whole else self._connected_outputs[t][k]
             start = self._plan.output_offsets[t][k]
             layout[t] = (names, self.outputs[t][start : start + len(names)])
         return layout

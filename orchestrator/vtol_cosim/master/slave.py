@@ -38,7 +38,7 @@ from fmpy.fmi1 import FMICallException
 
 from vtol_cosim.errors import ConfigurationError, FmuError, SimulationEnded, StepFailure
 from vtol_cosim.master.fmi_api import ENDED, FmiApi
-from vtol_cosim.master.routing import DTYPES, SignalBuffers
+from vtol_cosim.master.routing import DTYPES, ReadWhole, SignalBuffers
 from vtol_cosim.plan.resolve import ComponentPlan
 from vtol_cosim.ssp.archive import acquire_unpacked, release_unpacked
 
@@ -168,8 +168,11 @@ def native_groups(plan: ComponentPlan, names: tuple[str, ...]) -> dict[str, list
 class Slave:
     """An instantiated FMU of one component; use as a context manager so it is always freed."""
 
-    def __init__(self, plan: ComponentPlan, k: int, buffers: SignalBuffers, read_all: bool = True) -> None:
-        """`read_all`: read every output after each step (to record them), not only the connected ones."""
+    def __init__(
+        self, plan: ComponentPlan, k: int, buffers: SignalBuffers, read_all: ReadWhole = True
+    ) -> None:
+        """`read_all`: the types of which to read every output after each step (to record them; True:
+        all), not only the connected ones."""
         self.name = plan.name
         self.plan = plan
         self.api = FmiApi(plan.info.fmi_version, plan.info.identifier(plan.interface), plan.interface)

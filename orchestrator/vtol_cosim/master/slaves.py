@@ -4,12 +4,12 @@ that neither slave module imports the other's subclass."""
 
 from __future__ import annotations
 
-from vtol_cosim.master.routing import SignalBuffers
+from vtol_cosim.master.routing import ReadWhole, SignalBuffers
 from vtol_cosim.master.slave import Slave
 from vtol_cosim.plan.resolve import ComponentPlan
 
 
-def make_slave(plan: ComponentPlan, k: int, buffers: SignalBuffers, read_all: bool = True) -> Slave:
+def make_slave(plan: ComponentPlan, k: int, buffers: SignalBuffers, read_all: ReadWhole = True) -> Slave:
     """The slave of component `plan`: a `Slave`, or for model exchange a `ModelExchangeSlave`."""
     if plan.interface == "ModelExchange":
         from vtol_cosim.master.model_exchange import ModelExchangeSlave

@@ -74,7 +74,8 @@ typedef struct {
     size_t n_real_outputs;
     const vk_copy *copies;
     int n_copies;
-    double *times; /* the recorder's time column */
+    double *times;     /* the recorder's time column */
+    intptr_t *written; /* the rows written so far, for a close from another thread while this runs */
 } vk_plan;
 
 enum { VK_DONE = 0, VK_STATUS = 1, VK_NOT_FINITE = 2 };
@@ -135,6 +136,16 @@ static void vk_record(const vk_copy *c, int row)
         memcpy(to + j * c->item, from + (size_t)c->gather[j] * c->item, c->item);
 }
 
+/* The row count after the row itself: another thread that sees the count sees the row. */
+static void vk_publish(intptr_t *written, intptr_t rows)
+{
+#if defined(__GNUC__) || defined(__clang__)
+    __atomic_store_n(written, rows, __ATOMIC_RELEASE);
+#else
+    *(volatile intptr_t *)written = rows;
+#endif
+}
+
 static int vk_all_finite(const double *values, size_t n)
 {
     size_t k;
@@ -190,6 +201,7 @@ VK_EXPORT int vk_fly(const vk_plan *plan, double t, const double *points, int n_
             plan->times[first_row + p] = t_next;
             for (j = 0; j < plan->n_copies; ++j)
                 vk_record(&plan->copies[j], first_row + p);
+            vk_publish(plan->written, (intptr_t)(first_row + p + 1));
         }
         t = t_next;
     }

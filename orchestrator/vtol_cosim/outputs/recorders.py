@@ -22,7 +22,7 @@ if sys.platform == "linux":  # the only system whose pipes can be resized (fcntl
 
 from vtol_cosim.errors import OutputError
 from vtol_cosim.master.process_guard import OwnProcess
-from vtol_cosim.master.routing import SignalBuffers
+from vtol_cosim.master.routing import ReadWhole, SignalBuffers
 from vtol_cosim.outputs import csv_writer
 from vtol_cosim.outputs.files import create_exclusive
 from vtol_cosim.plan.resolve import SIGNAL_TYPES, Plan
@@ -240,16 +240,16 @@ def _recorded_slots(plan: Plan, columns: tuple[str, ...] | None) -> dict[str, np
     return slots
 
 
-def outputs_read(plan: Plan, columns: tuple[str, ...] | None, recording: bool) -> tuple[bool, ...]:
-    """Per component: whether recording `columns` (None: all) needs every output of it after each
-    step, not only the connected ones that every step reads anyway."""
-    unconnected: set[int] = set()
+def outputs_read(plan: Plan, columns: tuple[str, ...] | None, recording: bool) -> tuple[ReadWhole, ...]:
+    """Per component: the types of which recording `columns` (None: all) needs every output of it
+    after each step, not only the connected ones that every step reads anyway."""
+    unconnected: set[tuple[int, str]] = set()
     if recording:
         for t, slots in _recorded_slots(plan, columns).items():
             connected = {int(s) for routes in plan.routes for s in routes[t].source}
             owner = np.searchsorted(plan.output_offsets[t], slots, side="right") - 1
-            unconnected.update(int(k) for s, k in zip(slots, owner) if int(s) not in connected)
-    return tuple(k in unconnected for k in range(len(plan.components)))
+            unconnected.update((int(k), t) for s, k in zip(slots, owner) if int(s) not in connected)
+    return tuple(tuple(t for t in SIGNAL_TYPES if (k, t) in unconnected) for k in range(len(plan.components)))
 
 
 class Recorder:
@@ -262,9 +262,10 @@ class Recorder:
     sample whole against a `close` from another thread.
 
     `columns`: record only these of the plan's columns (those the system has, in the plan's order;
-    None: every output). `reads_all[k]`: whether component k must give every output after each
-    step, not only its connected ones (which every step reads anyway): only if one of those
-    recorded is not connected (a campaign flight records only what its summary reads, summary.py).
+    None: every output). `reads_all[k]`: the types of which component k must give every output
+    after each step, not only its connected ones (which every step reads anyway): those of which
+    one recorded output is not connected (a campaign flight records only what its summary reads,
+    summary.py: of the Plant's outputs only its Booleans then, for `on_ground`).
     """
 
     def __init__(
@@ -292,7 +293,11 @@ class Recorder:
         self._sinks = sinks
         self.active = bool(sinks)
         self.reads_all = outputs_read(plan, columns, self.active)
-        self.last_time: float | None = None  # of the last row sampled
+        self._last_time: float | None = None  # of the last row sampled
+        # rows a compiled loop has written while it runs (compiled_loop.py), before `commit` takes
+        # them: an emergency close from another thread (an interrupt the run cannot reach, an FMU
+        # ending the process) keeps them too
+        self.written = np.zeros(1, np.intp)
         self._lock = threading.Lock()
         self._closed = False
         self._process = OwnProcess()  # a copy of the flight an FMU forked ends here (process_guard.py)
@@ -311,9 +316,15 @@ class Recorder:
             for block, source, gather in self._copies:
                 block[row] = source if gather is None else source[gather]
             self._row = row + 1
-            self.last_time = time
+            self._last_time = time
             if self._row == BLOCK_ROWS:
                 self.flush()
+
+    @property
+    def last_time(self) -> float | None:
+        """The time of the last row recorded (sampled, or written by a compiled loop), if any."""
+        written = int(self.written[0])
+        return float(self._times[written - 1]) if written > self._row else self._last_time
 
     # -- rows a compiled loop writes (master/compiled_loop.py) ----------------------------------
     @property
@@ -335,7 +346,8 @@ class Recorder:
             if self._closed or count == 0 or self._row != first_row:  # closed meanwhile (a watchdog's close)
                 return
             self._row = first_row + count
-            self.last_time = float(self._times[self._row - 1])
+            self.written[0] = 0
+            self._last_time = float(self._times[self._row - 1])
             if self._row == BLOCK_ROWS:
                 self.flush()
 
@@ -347,7 +359,7 @@ class Recorder:
             if len(rows):
                 for sink in self._sinks:
                     sink.write(rows)
-                self.last_time = float(rows[-1, 0])
+                self._last_time = float(rows[-1, 0])
 
     def flush(self) -> None:
         count = self._row
@@ -372,6 +384,9 @@ class Recorder:
                 return
             self._process.guard()
             self._closed = True
+            written = int(self.written[0])
+            if written > self._row:  # a compiled loop's rows, closed from another thread while it runs
+                self._row, self._last_time = written, float(self._times[written - 1])
             self.flush()
             for sink in self._sinks:
                 sink.close()

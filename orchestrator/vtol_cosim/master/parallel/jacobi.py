@@ -81,7 +81,7 @@ from vtol_cosim.master.parallel.shared_block import (
     word,
 )
 from vtol_cosim.master.parallel.spin import spin_until
-from vtol_cosim.master.routing import Router, SignalBuffers, buffer_bytes
+from vtol_cosim.master.routing import ReadWhole, Router, SignalBuffers, buffer_bytes
 from vtol_cosim.master.slave import Slave
 from vtol_cosim.master.slaves import make_slave
 from vtol_cosim.plan.resolve import Plan
@@ -129,7 +129,7 @@ class WorkerProcess:
 
     # -- initialisation: calls over the socket -------------------------------------------------
     def setup(
-        self, plan: Plan, share: tuple[int, ...], block: SharedBlock, read_all: tuple[bool, ...]
+        self, plan: Plan, share: tuple[int, ...], block: SharedBlock, read_all: tuple[ReadWhole, ...]
     ) -> None:
         """Send the plan, the worker's share and the shared block; it builds its slaves from them."""
         self.block = block
@@ -308,7 +308,7 @@ class ParallelJacobi(FixedPoints):
         return SignalBuffers(plan, self._block.memory, CONTROL_BYTES)
 
     def open_slaves(
-        self, plan: Plan, buffers: SignalBuffers, stack: ExitStack, read_all: tuple[bool, ...]
+        self, plan: Plan, buffers: SignalBuffers, stack: ExitStack, read_all: tuple[ReadWhole, ...]
     ) -> list[Slave | RemoteSlave]:
         """Our share as `Slave`s, the worker's as `RemoteSlave`s (the worker builds the real ones)."""
         self.start_early()
