@@ -30,7 +30,16 @@ pytestmark = pytest.mark.skipif(
 )
 
 
-def fly(source, compiled: bool, stop: float, algorithm=None, record=None, overrides=(), observer=None):
+def fly(
+    source,
+    compiled: bool,
+    stop: float,
+    algorithm=None,
+    record=None,
+    overrides=(),
+    observer=None,
+    progress=None,
+):
     """(recorded rows, report, the exception that stopped the run or None) of one run; `algorithm`
     makes the run's algorithm from its grid (default: Jacobi)."""
     source = source if isinstance(source, str) else Path(source)
@@ -39,7 +48,7 @@ def fly(source, compiled: bool, stop: float, algorithm=None, record=None, overri
         grid, plan = checked_plan(system, spec)
         sink = MemorySink()
         coupling = "jacobi" if algorithm is None else algorithm(grid)
-        execution = Execution(plan, grid, coupling, [sink], recorded=record, compiled=compiled)
+        execution = Execution(plan, grid, coupling, [sink], progress, recorded=record, compiled=compiled)
         if observer is not None:
             execution.observers.append(observer)
         error = None
@@ -108,6 +117,15 @@ def test_a_failing_fmu_stops_both_loops_at_the_same_point_with_the_same_error(mo
     rows, report, error = same_run(folder, 1.0, overrides=failing)
     assert error is not None and words in str(error)
     assert list(rows[:, 0]) == pytest.approx([0.0, 0.1, 0.2, 0.3][: len(rows)])
+
+
+def test_progress_is_reported_at_the_same_points_by_both_loops():
+    """Every `steps // 200` grid steps: every 15 in a 30 s flight of 3000 steps."""
+    reported: dict[bool, list[float]] = {True: [], False: []}
+    for compiled in (True, False):
+        _, report, error = fly("simultaneous", compiled, 30.0, progress=reported[compiled].append)
+        assert error is None and report.compiled == compiled
+    assert reported[True] == reported[False] == pytest.approx([0.15 * k for k in range(1, 201)])
 
 
 def test_an_observer_of_every_point_is_called_at_every_point_by_the_python_loop():

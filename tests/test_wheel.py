@@ -95,6 +95,8 @@ def test_the_wheel_carries_the_ssd_the_scenarios_and_the_fmu_sources(wheel: Path
     for module in ("vtol_fmus/vtol_plant.py", "vtol_physics/airframe.py", "vtol_fmi/slave.py"):
         assert module in names
     assert not [n for n in names if n.endswith((".ssp", ".fmu"))]
+    if shutil.which("gcc"):  # built where a C compiler is found (CI has one): the compiled step loop
+        assert [n for n in names if n.startswith("vtol_cosim/master/_step_kernel.")]
 
 
 def test_every_package_of_the_sources_is_listed_for_the_wheel() -> None:

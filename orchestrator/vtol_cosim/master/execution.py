@@ -11,7 +11,6 @@ slaves and does the steps; whatever it owns besides (another process) is its own
 
 from __future__ import annotations
 
-import itertools
 import math
 import time as wall
 from collections.abc import Callable, Iterator
@@ -353,9 +352,7 @@ class Execution:
         report.compiled = True
         try:
             while True:
-                chunk = list(
-                    itertools.islice(planned, min(size, recorder.free_rows) if recorder.active else size)
-                )
+                chunk = self._chunk(planned, min(size, recorder.free_rows) if recorder.active else size)
                 if not chunk:
                     break
                 started = wall.perf_counter()
@@ -369,7 +366,7 @@ class Execution:
                     steps = [n for _, n in chunk[: flown.points] if n]
                     if steps:
                         report.grid_steps = steps[-1]
-                        if progress is not None and any(n % report_every == 0 for n in steps):
+                        if progress is not None and steps[-1] % report_every == 0:
                             progress(t)
                 if flown.code == NOT_FINITE:
                     self._check_finite(chunk[flown.points][0])  # raises, naming the output
@@ -391,6 +388,16 @@ class Execution:
             report.end_time = t
             report.recording += recording
             report.note = algorithm.note()
+
+    def _chunk(self, planned: Iterator[tuple[float, int]], size: int) -> list[tuple[float, int]]:
+        """The next `size` points, or fewer: up to the next grid step that reports progress (every
+        `steps // 200`), where `_loop` calls `progress`."""
+        every, chunk = max(1, self.grid.steps // 200), []
+        for point in planned:
+            chunk.append(point)
+            if len(chunk) == size or (self._progress is not None and point[1] and point[1] % every == 0):
+                break
+        return chunk
 
     def _end(self, ended: SimulationEnded, t: float, t_next: float, n: int) -> None:
         """An FMU ended the simulation in the step from t to t_next: record t_next if that step was
