@@ -38,7 +38,7 @@ import numpy as np
 from vtol_cosim.errors import ConfigurationError, FmuError, SimulationEnded, StepFailure
 from vtol_cosim.master import ode_solvers
 from vtol_cosim.master.fmi_api import ENDED, StepEnd
-from vtol_cosim.master.routing import SignalBuffers
+from vtol_cosim.master.routing import ReadWhole, SignalBuffers
 from vtol_cosim.master.slave import BoundCall, Slave, native_groups
 from vtol_cosim.plan.resolve import ComponentPlan
 from vtol_cosim.ssp.archive import UnpackedFmus
@@ -73,7 +73,7 @@ class ModelExchangeSlave(Slave):
         plan: ComponentPlan,
         k: int,
         buffers: SignalBuffers,
-        read_all: bool = True,
+        read_all: ReadWhole = True,
         folders: UnpackedFmus | None = None,
     ) -> None:
         if plan.info.fmi_version not in ("2.0", "3.0"):

@@ -4,14 +4,14 @@ that neither slave module imports the other's subclass."""
 
 from __future__ import annotations
 
-from vtol_cosim.master.routing import SignalBuffers
+from vtol_cosim.master.routing import ReadWhole, SignalBuffers
 from vtol_cosim.master.slave import Slave
 from vtol_cosim.plan.resolve import ComponentPlan
 from vtol_cosim.ssp.archive import UnpackedFmus
 
 
 def make_slave(
-    plan: ComponentPlan, k: int, buffers: SignalBuffers, read_all: bool, folders: UnpackedFmus
+    plan: ComponentPlan, k: int, buffers: SignalBuffers, read_all: ReadWhole, folders: UnpackedFmus
 ) -> Slave:
     """The slave of component `plan`: a `Slave`, or for model exchange a `ModelExchangeSlave`;
     its FMU unpacked in `folders` (the session's)."""
