@@ -60,7 +60,7 @@ from pathlib import Path
 
 from vtol_cosim.build.source import resolve_source
 from vtol_cosim.campaign.branching import BranchingPool
-from vtol_cosim.campaign.flight import Outcome
+from vtol_cosim.campaign.outcome import Outcome
 from vtol_cosim.campaign.run import CampaignResult, PreparedCampaign, prepare_campaign, run_campaign
 from vtol_cosim.campaign.runner import Backend, DaskCluster, LocalPool
 from vtol_cosim.campaign.spec import Flight, Variation, flight_seed

@@ -14,7 +14,8 @@ from pathlib import Path
 import pyarrow as pa
 import pytest
 from vtol_cosim.api import ScenarioSpec, run_scenario
-from vtol_cosim.campaign.flight import NOTHING_WRITTEN, OK, Outcome
+from vtol_cosim.campaign.flight import NOTHING_WRITTEN
+from vtol_cosim.campaign.outcome import OK, Outcome
 from vtol_cosim.campaign.rows import flight_row
 from vtol_cosim.campaign.run import prepare_campaign, run_campaign
 from vtol_cosim.campaign.runner import LocalPool

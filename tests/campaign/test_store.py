@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pyarrow.parquet as pq
 import pytest
-from vtol_cosim.campaign.flight import Outcome
+from vtol_cosim.campaign.outcome import Outcome
 from vtol_cosim.campaign.rows import flight_row, row_schema
 from vtol_cosim.campaign.spec import Campaign, Variation
 from vtol_cosim.campaign.store import RunStore

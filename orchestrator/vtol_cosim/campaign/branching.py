@@ -25,8 +25,9 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from vtol_cosim.api import ScenarioSpec, run_scenario, time_grid
-from vtol_cosim.campaign.flight import FAILED, NOTHING_WRITTEN, OK, Outcome
+from vtol_cosim.campaign.flight import NOTHING_WRITTEN
 from vtol_cosim.campaign.host import RECYCLE_AFTER, FlightHost
+from vtol_cosim.campaign.outcome import FAILED, OK, Outcome
 from vtol_cosim.campaign.runner import _snapshot, check_timeout, fly_in_host, on_hosts
 from vtol_cosim.campaign.spec import Flight
 from vtol_cosim.cli_interrupts import guard_run

@@ -126,11 +126,15 @@ def flight_settings(args: argparse.Namespace) -> FlightSettings:
 
 
 def campaign_command(args: argparse.Namespace) -> int:
-    """Check the options, start the flight processes, then read (and with --replace swap) the
+    """Start the flight processes, then check the options, read (and with --replace swap) the
     system and prepare the campaign while they start; fly; print the rows' summary."""
-    settings = _checked_settings(args)
+    if args.branch and args.scheduler:
+        raise ConfigurationError(
+            "--branch flies on local workers only, not with --scheduler", element="--branch"
+        )
     early = _early_backend(args)  # flight processes that start while the campaign is prepared
     try:
+        settings = _checked_settings(args)
         with swapped_source(args, Path(args.out)) as (scenario, label):  # the scenario itself if no --replace
             return _campaign(args, scenario, label, settings, early)
     finally:
@@ -141,10 +145,6 @@ def campaign_command(args: argparse.Namespace) -> int:
 def _checked_settings(args: argparse.Namespace) -> FlightSettings:
     """Every flight's settings, refused where the campaign cannot fly them."""
     settings = flight_settings(args)
-    if args.branch and args.scheduler:
-        raise ConfigurationError(
-            "--branch flies on local workers only, not with --scheduler", element="--branch"
-        )
     if args.branch and (
         settings.algorithm not in BRANCHING_ALGORITHMS or settings.coupling.extrapolation.active
     ):

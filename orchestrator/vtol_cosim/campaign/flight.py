@@ -1,7 +1,8 @@
 """One flight of a campaign, run in the current process, and what it gives back.
 
 It runs in a worker's flight process (see host.py), never in the process that schedules: that
-process only sees the `Outcome`, a small picklable record. A flight records only the columns its
+process only sees the `Outcome` (outcome.py), a small picklable record, and never imports this
+module or the master. A flight records only the columns its
 summary and outcome read (study/summary.py: SUMMARY_COLUMNS), all of them connected outputs but
 Plant.on_ground: only the Plant gives every output after each step, the other FMUs only their
 connected ones (about a tenth of a flight's time), the summary is the same; an output that no
@@ -13,36 +14,17 @@ instances, unpacked and loaded, stay in the process for the next flight, which r
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 from vtol_cosim.api import Outputs, ScenarioSpec, run_scenario
+from vtol_cosim.campaign.outcome import FAILED, OK, Outcome
 from vtol_cosim.campaign.spec import Flight
 from vtol_cosim.cli_interrupts import guard_run
 from vtol_cosim.errors import VtolCosimError
 from vtol_cosim.session import Session
-from vtol_cosim.study.summary import SUMMARY_COLUMNS, FlightSummary
+from vtol_cosim.study.summary import SUMMARY_COLUMNS
 
-OK = "ok"
-FAILED = "failed"
-CRASHED = "crashed"
-TIMEOUT = "timeout"
-FLY_AGAIN = (CRASHED, TIMEOUT)  # statuses a resumed campaign flies again
 NOTHING_WRITTEN = Outputs(csv=False, mat=False, summary=False, plots=False)
-
-
-@dataclass(frozen=True)
-class Outcome:
-    """How a flight ended: `ok` with its summary; `failed` (the co-simulation refused or stopped:
-    the same inputs fail again, so a resumed campaign keeps it); `crashed` (its process died or the
-    cluster lost it) or `timeout` (killed after --timeout seconds): a resumed campaign flies those
-    again. `wall_time` [s] is the flight's wall clock."""
-
-    run_id: str
-    status: str
-    summary: FlightSummary | None
-    error: str | None
-    wall_time: float
 
 
 def fly(flight: Flight, archive: str, session: Session | None = None) -> Outcome:

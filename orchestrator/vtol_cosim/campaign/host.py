@@ -42,6 +42,7 @@ ends every child's input first, then waits for them together (`close_all`).
 
 from __future__ import annotations
 
+import importlib
 import os
 import pickle
 import shutil
@@ -79,6 +80,19 @@ class HostTimedOut(HostDied):
 
 class HostError(Exception):
     """The call raised in the flight process; the message is the exception's type and text."""
+
+
+@dataclass(frozen=True)
+class ByName:
+    """A function named by its module and name, imported where it is called: how the scheduling
+    process hands a flight process `campaign.flight.fly` without importing it (and the master behind
+    it: the flight processes import that while the campaign is prepared)."""
+
+    module: str
+    name: str
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        return getattr(importlib.import_module(self.module), self.name)(*args, **kwargs)
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import pandas as pd
 
-from vtol_cosim.campaign.flight import OK
+from vtol_cosim.campaign.outcome import OK
 from vtol_cosim.campaign.rows import release_column
 from vtol_cosim.study.summary import LOST
 

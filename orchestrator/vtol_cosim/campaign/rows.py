@@ -24,7 +24,7 @@ from typing import Any
 
 import pyarrow as pa
 
-from vtol_cosim.campaign.flight import Outcome
+from vtol_cosim.campaign.outcome import Outcome
 from vtol_cosim.campaign.spec import Campaign, Flight
 from vtol_cosim.study.summary import FlightSummary, Release
 

@@ -22,8 +22,8 @@ import pyarrow.compute as pc
 
 from vtol_cosim.api import ScenarioSpec, resolve_source, seed_overrides, time_grid
 from vtol_cosim.build.fmus import scenario_names
-from vtol_cosim.campaign.flight import CRASHED, FAILED, OK, TIMEOUT
 from vtol_cosim.campaign.folder import CAMPAIGN_FILE, check_same_scenario, locked_folder, previous_definition
+from vtol_cosim.campaign.outcome import CRASHED, FAILED, OK, TIMEOUT
 from vtol_cosim.campaign.rows import flight_row, row_schema
 from vtol_cosim.campaign.runner import Backend
 from vtol_cosim.campaign.spec import Campaign, FlightSettings, Variation
@@ -190,15 +190,16 @@ def _run_locked(
     campaign = prepared.campaign
     refuse_link(out_dir / PARTS_DIR)
     schema = row_schema(campaign, prepared.release_slots, prepared.units)
-    store = RunStore(out_dir, schema)
-    check_same_scenario(out_dir, campaign.scenario, set(pc.unique(store.table()["scenario"]).to_pylist()))
+    store = RunStore(out_dir, schema)  # a new folder's store imports pandas (pyarrow does) at its first row
+    held = set(pc.unique(store.table()["scenario"]).to_pylist()) if store.held else set()
+    check_same_scenario(out_dir, campaign.scenario, held)
     say(campaign.describe())  # before listing the flights, which takes seconds for the largest campaigns
     flights = campaign.flights()
     by_id = {f.run_id: f for f in flights}
     done = store.done() & by_id.keys()
     todo = [f for f in flights if f.run_id not in done]
     earlier = previous_definition(out_dir)
-    if store.table().num_rows and earlier.get("settings", {}) != campaign.settings.identity():
+    if store.held and store.table().num_rows and earlier.get("settings", {}) != campaign.settings.identity():
         raise ConfigurationError(
             f"holds flights flown with other settings ({earlier.get('settings') or 'the defaults'}, not "
             f"{campaign.settings.identity() or 'the defaults'}): use another --out",

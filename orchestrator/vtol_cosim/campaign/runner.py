@@ -28,12 +28,12 @@ import uuid
 from collections.abc import Callable, Generator, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
-from typing import Protocol, TypeVar
+from typing import TYPE_CHECKING, Any, Protocol, TypeVar
 from urllib.parse import urlsplit
 
-from vtol_cosim.campaign.flight import CRASHED, TIMEOUT, Outcome, fly
 from vtol_cosim.campaign.host import (
     RECYCLE_AFTER,
+    ByName,
     FlightHost,
     HostDied,
     HostError,
@@ -41,8 +41,11 @@ from vtol_cosim.campaign.host import (
     InSession,
     close_all,
 )
-from vtol_cosim.campaign.spec import Flight
+from vtol_cosim.campaign.outcome import CRASHED, TIMEOUT, Outcome
 from vtol_cosim.errors import ConfigurationError
+
+if TYPE_CHECKING:
+    from vtol_cosim.campaign.spec import Flight
 
 T = TypeVar("T")
 CONNECT_TIMEOUT = 10.0
@@ -70,8 +73,16 @@ def single_spaced(text: str) -> str:
     return " ".join(text.split())
 
 
+FLY = ByName("vtol_cosim.campaign.flight", "fly")  # imported in the flight process only
+
+
 def fly_in_host(
-    host: FlightHost, flight: Flight, archive: str, timeout: float | None = None, via=fly, *extra
+    host: FlightHost,
+    flight: Flight,
+    archive: str,
+    timeout: float | None = None,
+    via: Callable[..., Outcome] = FLY,
+    *extra: Any,
 ) -> Outcome:
     """One flight in the host's process, `via(flight, archive, *extra, session=...)` (`fly` by
     default) in the process's session; a process that dies makes a `crashed` outcome, one killed

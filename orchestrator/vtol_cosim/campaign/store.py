@@ -23,7 +23,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from vtol_cosim.campaign.flight import FLY_AGAIN
+from vtol_cosim.campaign.outcome import FLY_AGAIN
 from vtol_cosim.errors import ConfigurationError
 from vtol_cosim.outputs.files import atomic_file
 
@@ -46,12 +46,32 @@ class RunStore:
     """The rows of every flight run into one folder, as a table with a fixed schema."""
 
     def __init__(self, out_dir: Path, schema: pa.Schema) -> None:
+        """The folder's rows are read (and checked against `schema`) now if it holds any (`held`);
+        a new folder's empty table is made when first asked for (pyarrow then imports pandas)."""
         self.path = out_dir / RUNS_FILE
         self.parts = out_dir / PARTS_DIR
         self.schema = schema
-        self._rows = self._read(self.path) if self.path.exists() else schema.empty_table()
+        self.held = self.path.exists() or (self.parts.is_dir() and any(self.parts.glob("*.parquet")))
         self._merged_parts: list[Path] = []
         self._new: list[dict[str, Any]] = []
+        self._loaded: pa.Table | None = self._load() if self.held else None
+
+    @property
+    def _rows(self) -> pa.Table:
+        if self._loaded is None:
+            self._loaded = self._load()
+        return self._loaded
+
+    @_rows.setter
+    def _rows(self, table: pa.Table) -> None:
+        self._loaded = table
+
+    def _load(self) -> pa.Table:
+        """runs.parquet and the parts left by a command that did not finish (the newest row of a run)."""
+        schema = self.schema
+        if not self.held:  # parts written since are this store's own rows, not leftovers
+            return schema.empty_table()
+        rows = self._read(self.path) if self.path.exists() else schema.empty_table()
         leftovers = []
         for part in sorted(self.parts.glob("*.parquet")) if self.parts.is_dir() else []:
             self._merged_parts.append(part)
@@ -62,7 +82,8 @@ class RunStore:
             self._check_schema(leftovers[-1].schema, part)
         if leftovers:
             parts = pa.concat_tables([t.cast(schema) for t in leftovers])
-            self._rows = pa.concat_tables([_without(self._rows, parts["run_id"].to_pylist()), parts])
+            rows = pa.concat_tables([_without(rows, parts["run_id"].to_pylist()), parts])
+        return rows
 
     def _read(self, path: Path) -> pa.Table:
         table = pq.read_table(path)
@@ -96,6 +117,8 @@ class RunStore:
 
     def done(self) -> set[str]:
         """Run ids that need not fly again: every row except crashed and timed-out ones."""
+        if not self.held and not self._new:
+            return set()
         table = self.table()
         again = pa.array(FLY_AGAIN, pa.string())
         return set(table.filter(pc.invert(pc.is_in(table["status"], value_set=again)))["run_id"].to_pylist())
