@@ -150,3 +150,18 @@ ALGORITHMS = {
 def test_other_algorithms_fly_in_python(algorithm):
     _, report, error = fly("simultaneous", True, 0.2, algorithm=algorithm)
     assert error is None and not report.compiled
+
+
+def test_a_jacobi_that_steps_its_own_way_flies_its_own_step():
+    """A subclass's `step` (here one that counts its calls) is never bypassed by the compiled loop."""
+    from vtol_cosim.master.algorithms import Jacobi
+
+    class Counting(Jacobi):
+        steps = 0
+
+        def step(self, t: float, h: float) -> None:
+            Counting.steps += 1
+            super().step(t, h)
+
+    rows, report, error = fly("simultaneous", True, 0.5, algorithm=lambda grid: Counting())
+    assert error is None and not report.compiled and Counting.steps == len(rows) - 1 == 50

@@ -257,8 +257,10 @@ class Jacobi(SerialAlgorithm):
 
     def compiled_kernel(self) -> FlatStep | None:
         """The kernel a compiled loop may fly in place of `step` (compiled_loop.py): a Jacobi step is
-        `route_all` then this kernel's calls, nothing else."""
-        return self._calls
+        `route_all` then this kernel's calls, nothing else; None for a subclass that steps otherwise
+        (its own `step` or `_set_inputs`: extrapolated inputs, a benchmark's timed calls)."""
+        plain = type(self).step is Jacobi.step and type(self)._set_inputs is Jacobi._set_inputs
+        return self._calls if plain else None
 
 
 class GaussSeidel(SerialAlgorithm):

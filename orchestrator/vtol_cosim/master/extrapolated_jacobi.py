@@ -30,7 +30,3 @@ class ExtrapolatedJacobi(Jacobi):
         self._router.route_all()
         self.extrapolator.push(t, self._inputs)
         self.extrapolator.predict(h, self._inputs)
-
-    def compiled_kernel(self) -> None:
-        """None: the inputs are predicted between the routing and the calls, in Python."""
-        return None
