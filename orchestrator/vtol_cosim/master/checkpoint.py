@@ -40,7 +40,7 @@ import numpy as np
 
 from vtol_cosim.errors import ConfigurationError, FmuError
 from vtol_cosim.master import kept
-from vtol_cosim.master.algorithms import gauss_seidel_order
+from vtol_cosim.master.algorithms import FlatStep, gauss_seidel_order, raise_if_ended
 from vtol_cosim.master.checkpoint_file import Checkpoint, identity_hash
 from vtol_cosim.master.checkpoint_header import COUNTERS
 from vtol_cosim.master.extrapolation import ExtrapolationSettings
@@ -437,6 +437,7 @@ class CheckpointSession:
         has_inputs = any(len(names) for names in plan.components[k].inputs.values())
         outputs = layout.of(k)
         flown = [np.zeros((len(rows), slots.size)) for _, slots, _ in outputs]  # what k gives, per type
+        kernel = FlatStep([slave])  # the algorithms' set/step kernel; every output read, to compare
         for i in range(len(rows) - 1):
             t, t_next = float(rows[i, 0]), float(rows[i + 1, 0])
             if has_inputs:
@@ -444,8 +445,8 @@ class CheckpointSession:
                 if earlier:
                     layout.write(rows[i + 1, 1:], earlier)
                 route()
-                slave.set_inputs(t)
-            slave.do_step(t, t_next - t)
+            kernel.set_and_step(t, t_next - t)
+            raise_if_ended(kernel.ended)
             slave.get_all_outputs(t_next)
             for values, (buffer, slots, _) in zip(flown, outputs):
                 values[i + 1] = buffer[slots]
