@@ -32,6 +32,7 @@ if TYPE_CHECKING:
     from vtol_cosim.outputs.recorders import Recorder
 
 LIBRARY_STEM = "_step_kernel"
+MAX_CHUNK = 256  # points of one call
 DONE, STATUS, NOT_FINITE = 0, 1, 2  # what vk_fly returns
 _COPY_REAL, _AFFINE_REAL, _COPY_INT32 = 0, 1, 2
 _P, _SIZE = ctypes.c_void_p, ctypes.c_size_t
@@ -145,6 +146,8 @@ class CompiledLoop:
             _address(recorder.written),
         )
         self._outcome = _Outcome()
+        self._points = np.zeros(MAX_CHUNK)
+        self._points_address = _address(self._points)
         fly = library.vk_fly
         fly.restype = ctypes.c_int
         fly.argtypes = (_P, ctypes.c_double, _P, ctypes.c_int, ctypes.c_int, _P)
@@ -233,10 +236,13 @@ class CompiledLoop:
     def fly(self, t: float, points: list[float], first_row: int, timings: StepTimings) -> Flown:
         """Fly from t through `points`, recording point p in the recorder's row first_row + p (no
         recording if first_row < 0); the time it took goes to `timings`."""
-        times = (ctypes.c_double * len(points))(*points)
-        code = self._fly(
-            self._plan_address, t, ctypes.addressof(times), len(points), first_row, self._outcome_address
+        count = len(points)
+        if count > MAX_CHUNK:
+            raise ValueError(f"at most {MAX_CHUNK} points a call, not {count}")
+        self._points[:count] = (
+            points  # one array for every call: a ctypes array type per length is cached forever
         )
+        code = self._fly(self._plan_address, t, self._points_address, count, first_row, self._outcome_address)
         outcome = self._outcome
         timings.fmi += outcome.fmi_seconds
         timings.routing += outcome.routing_seconds

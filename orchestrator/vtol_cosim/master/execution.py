@@ -22,7 +22,7 @@ import numpy as np
 
 from vtol_cosim.errors import FmuError, InitializationError, SimulationEnded, StepFailure
 from vtol_cosim.master.algorithms import CoupledRun, CouplingAlgorithm, StepTimings
-from vtol_cosim.master.compiled_loop import DONE, NOT_FINITE, CompiledLoop
+from vtol_cosim.master.compiled_loop import DONE, MAX_CHUNK, NOT_FINITE, CompiledLoop
 from vtol_cosim.master.registry import make_algorithm
 from vtol_cosim.master.routing import Router
 from vtol_cosim.master.slave import Slave
@@ -79,7 +79,6 @@ def _elementwise_same(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 Observer = Callable[[float], None]  # called with t after every communication point
 CHUNK_SECONDS = 0.002  # [s] a compiled loop's call aims at: the checks run about this often
-MAX_CHUNK = 256  # points of one compiled loop's call
 
 
 def _next_chunk(size: int, flown: int, seconds: float) -> int:
