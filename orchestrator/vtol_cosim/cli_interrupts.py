@@ -9,9 +9,10 @@ Python raises KeyboardInterrupt wherever the main thread happens to be when the 
 during a run that is almost always inside an FMU's own Python code (pythonfmu runs it in this
 interpreter), and pythonfmu 0.7 turns an exception escaping there into fmi2Fatal and a later
 crash of the process. So while FMUs run (`deferred_interrupts`), the handlers only note the
-signal; the master raises `Interrupted` at its next safe point (`raise_if_interrupted`, an
-observer of the execution called after every communication point), where the FMU instances
-can still be freed and the results closed.
+signal; the master raises `Interrupted` at its next safe point (`raise_if_interrupted`, one of
+the execution's `checks`: after every communication point of the Python loop, between the
+compiled loop's calls, about every 2 ms of steps), where the FMU instances can still be freed
+and the results closed.
 
 Python runs a handler only when the main thread executes Python code again, which it does not
 while an FMU's native step runs. The C-level handler also writes the signal's number to a

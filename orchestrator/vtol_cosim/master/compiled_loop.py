@@ -173,8 +173,6 @@ class CompiledLoop:
         natives = [native for native in found if native is not None]
         if kernel is None or path is None or routes is None or len(natives) != len(slaves):
             return None
-        if any(block.dtype.itemsize not in (4, 8) for block, _, _ in recorder.blocks[1]):
-            return None
         sets = [call for native in natives for call in native.sets]
         steps = [native.step for native in natives]
         gets = [call for native in natives for call in native.gets]
