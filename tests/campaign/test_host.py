@@ -25,6 +25,21 @@ def test_calls_run_in_a_child_that_is_replaced_after_recycle_after_calls(host):
     assert pids[0] == pids[1] != pids[2] == pids[3] != pids[4]
 
 
+def test_flight_processes_run_numpy_on_one_thread_unless_told_otherwise(host, monkeypatch):
+    """OpenBLAS starts no thread of its own in a flight process (ONE_THREAD); a caller's own setting
+    wins. The threads counted are the child's, numpy loaded (a flight process loads it at start)."""
+    assert host.call(os.getenv, "OPENBLAS_NUM_THREADS") == "1"
+    one = len(host.call(os.listdir, "/proc/self/task"))
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "2")
+    other = FlightHost()
+    try:
+        assert other.call(os.getenv, "OPENBLAS_NUM_THREADS") == "2"
+        threads = len(other.call(os.listdir, "/proc/self/task"))
+        assert threads == one + 1, "OpenBLAS's second thread: the setting reached numpy"
+    finally:
+        other.close()
+
+
 def test_a_crash_takes_only_the_flight_process(host):
     """A native crash (SIGSEGV from reading address 0) and an exit end the call, not the host."""
     first = host.call(os.getpid)

@@ -9,6 +9,7 @@ next time).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -127,11 +128,16 @@ def flight_settings(args: argparse.Namespace) -> FlightSettings:
 
 def campaign_command(args: argparse.Namespace) -> int:
     """Start the flight processes, then check the options, read (and with --replace swap) the
-    system and prepare the campaign while they start; fly; print the rows' summary."""
+    system and prepare the campaign while they start; fly; print the rows' summary. This process
+    too runs numpy on one thread (`host.one_thread_each`, before numpy is loaded): its own numpy work
+    is the rows, and OpenBLAS's thread would spin beside the starting flight processes."""
     if args.branch and args.scheduler:
         raise ConfigurationError(
             "--branch flies on local workers only, not with --scheduler", element="--branch"
         )
+    from vtol_cosim.campaign.host import one_thread_each
+
+    one_thread_each(os.environ)
     early = _early_backend(args)  # flight processes that start while the campaign is prepared
     try:
         settings = _checked_settings(args)

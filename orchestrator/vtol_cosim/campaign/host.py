@@ -31,6 +31,11 @@ an FMU forked may hold it open): its group is killed after a second (`_receive`)
 is recycled or closed takes its group with it; a copy of the child an FMU forks answers nothing
 (master/process_guard.py). Every child
 gets a private TMPDIR, removed when it ends, so a killed flight leaves no unpacked FMU behind.
+Every child also runs its numerical libraries on one thread (`ONE_THREAD`, unless the caller's
+environment says otherwise), as Dask's nanny starts its workers: a flight's numpy work is scalar,
+the campaign's parallelism is its processes, and OpenBLAS's own thread, started with numpy, spins
+about 0.1 s of CPU away from the other flights at every process start (measured: importing numpy
+and sleeping 0.5 s costs 0.24 CPU s, 0.13 with one thread).
 
 A host can be started before its first call (`start`): the child imports the flight's modules
 (vtol_cosim.campaign.flight: numpy, the master) at once, while the scheduling process still
@@ -52,7 +57,7 @@ import sys
 import tempfile
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, MutableMapping
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
@@ -68,6 +73,7 @@ RECYCLE_AFTER = 50
 CLOSE_TIMEOUT = 10.0
 ORPHAN_POLL = 1.0  # s between the child's looks at whether its parent is still there
 HOST_FOLDER_PREFIX = "vtol_host_"  # of each child's private TMPDIR
+ONE_THREAD = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
 
 
 class HostDied(Exception):
@@ -210,19 +216,27 @@ class FlightHost:
 
     def _start(self) -> _Child:
         self._folder = Path(tempfile.mkdtemp(prefix=HOST_FOLDER_PREFIX))
+        environ = {**os.environ, "TMPDIR": str(self._folder)}
+        one_thread_each(environ)
         process = subprocess.Popen(
             [sys.executable, "-m", "vtol_cosim.campaign.host"],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             close_fds=True,
             start_new_session=True,
-            env={**os.environ, "TMPDIR": str(self._folder)},
+            env=environ,
         )
         if process.stdin is None or process.stdout is None:  # never: both pipes were asked for above
             raise HostDied("the flight process was started without its pipes")
         self._child = _Child(process, process.stdin, process.stdout)
         self._calls = 0
         return self._child
+
+
+def one_thread_each(environ: MutableMapping[str, str]) -> None:
+    """Give `environ` the ONE_THREAD settings it does not have (see the module docstring)."""
+    for name, value in ONE_THREAD.items():
+        environ.setdefault(name, value)
 
 
 def _receive(child: _Child) -> Any:
