@@ -139,6 +139,42 @@ def test_dask_cluster_gives_identical_figures(local_run, archives, tmp_path):
     pd.testing.assert_frame_equal(figures(pd.read_parquet(out / "runs.parquet")), figures(local_run[1]))
 
 
+def _flight_pids(dask_worker) -> list[int]:
+    """The flight processes a Dask worker's plugin holds, fresh and idle (run on the worker)."""
+    from vtol_cosim.campaign.dask_worker import PLUGIN_NAME
+
+    plugin = dask_worker.plugins[PLUGIN_NAME]
+    hosts = plugin._fresh + [host for idle in plugin._idle.values() for host in idle]
+    return sorted(host.pid for host in hosts)
+
+
+@pytest.mark.slow
+def test_a_preloaded_scheduler_has_flight_processes_waiting_that_campaigns_keep(archives, tmp_path):
+    """`dask scheduler --preload vtol_cosim.campaign.dask_worker`: every worker starts its flight
+    process as it joins, before any campaign; two campaigns fly in those very processes (the
+    registration of the second changes nothing: idempotent), the second one's FMU instances reset
+    from the first's, and both give the same rows."""
+    from distributed import Client, LocalCluster
+
+    with (
+        LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None,
+            scheduler_kwargs={"preload": ["vtol_cosim.campaign.dask_worker"]},
+        ) as cluster,
+        Client(cluster.scheduler_address, set_as_default=False) as client,
+    ):  # fmt: skip
+        waiting = client.run(_flight_pids)
+        assert [len(pids) for pids in waiting.values()] == [1, 1] and None not in sum(waiting.values(), [])
+        tables = []
+        for name in ("first", "second"):
+            argv = [str(archives["simultaneous"]), "--runs", "4", "--stop", "3",
+                    "--out", str(tmp_path / name), "--scheduler", cluster.scheduler_address]  # fmt: skip
+            assert campaign(*argv) == 0
+            assert client.run(_flight_pids) == waiting
+            tables.append(figures(pd.read_parquet(tmp_path / name / "runs.parquet")))
+    pd.testing.assert_frame_equal(tables[0], tables[1])
+
+
 @pytest.mark.slow
 def test_a_failing_flight_is_a_row_and_release_timing_is_swept(archives, tmp_path, capsys):
     """Trajectory.circle_start_time = 1 s, before the take-off ends (a condition between parameters,

@@ -6,6 +6,12 @@ A flight process flies one archive only (its FMUs' modules stay loaded): idle on
 archive are closed when a flight of a new one needs one. The plugin starts one flight process per
 thread of the worker when it is set up (so that they load while the client prepares the campaign)
 and closes them, and removes the archive copies, when the worker tears it down.
+
+The plugin is idempotent: the scheduler keeps the first registration and gives it to every worker
+that joins; later campaigns' registrations change nothing, so their flights find the flight
+processes of the earlier ones, FMUs loaded for the same archive. A scheduler started with
+`--preload vtol_cosim.campaign.dask_worker` (`dask_setup`) registers it itself, so the workers
+start their flight processes as they join, before any campaign.
 """
 
 from __future__ import annotations
@@ -18,7 +24,7 @@ from typing import Any
 
 from distributed import WorkerPlugin, get_worker
 
-from vtol_cosim.campaign.host import FlightHost, close_all
+from vtol_cosim.campaign.host import RECYCLE_AFTER, FlightHost, close_all
 
 PLUGIN_NAME = "vtol-flight-processes"
 
@@ -27,6 +33,7 @@ class FlightProcesses(WorkerPlugin):
     """A worker's flight processes and archive copies (see the module docstring)."""
 
     name = PLUGIN_NAME
+    idempotent = True  # read by Client.register_plugin: see the module docstring
 
     def __init__(self, recycle_after: int) -> None:
         self._empty(recycle_after)
@@ -74,16 +81,19 @@ class FlightProcesses(WorkerPlugin):
                 self._archives[digest] = path
             return path
 
-    def take(self, digest: str) -> FlightHost:
+    def take(self, digest: str, recycle_after: int) -> FlightHost:
         """An idle flight process that has flown this archive, else a fresh one (those idle of
-        other archives are closed)."""
+        other archives are closed), replaced after `recycle_after` flights (the campaign's)."""
         with self._lock:
             others = [self._idle.pop(d) for d in [d for d in self._idle if d != digest]]
             idle = self._idle.get(digest) or self._fresh
             host = idle.pop() if idle else None
         for hosts in others:
             close_all(hosts)
-        return FlightHost(self.recycle_after) if host is None else host
+        if host is None:
+            return FlightHost(recycle_after)
+        host.recycle_after = recycle_after
+        return host
 
     def give_back(self, digest: str, host: FlightHost) -> None:
         """`host` is idle again, having flown this archive."""
@@ -96,3 +106,12 @@ def worker_processes() -> FlightProcesses:
     plugin = get_worker().plugins[PLUGIN_NAME]
     assert isinstance(plugin, FlightProcesses)  # registered under its name by DaskCluster
     return plugin
+
+
+async def dask_setup(scheduler: Any) -> None:
+    """`dask scheduler --preload vtol_cosim.campaign.dask_worker`: the scheduler registers the
+    plugin at its start, and every worker starts its flight processes as it joins."""
+    from distributed.protocol.pickle import dumps
+
+    plugin = dumps(FlightProcesses(RECYCLE_AFTER))
+    await scheduler.register_worker_plugin(None, plugin, PLUGIN_NAME, idempotent=True)

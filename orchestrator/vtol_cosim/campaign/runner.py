@@ -271,7 +271,9 @@ class DaskCluster:
         )
         from vtol_cosim.campaign.dask_worker import FlightProcesses
 
-        try:  # every worker, and those that join later, start their flight processes now
+        try:  # every worker, and those that join later, start their flight processes now (the
+            # plugin is idempotent: where an earlier campaign or the scheduler's preload registered
+            # it, the workers keep the flight processes they have, see dask_worker.py)
             self.client.register_plugin(FlightProcesses(recycle_after))
         except Exception:  # noqa: BLE001, S110 - a worker that cannot: its flights say why
             pass
@@ -329,7 +331,7 @@ def fly_on_dask_worker(
     from vtol_cosim.campaign.dask_worker import worker_processes
 
     processes = worker_processes()
-    host = processes.take(digest)
+    host = processes.take(digest, recycle_after)
     try:
         return fly_in_host(host, flight, str(processes.archive(data, digest)), timeout)
     finally:
