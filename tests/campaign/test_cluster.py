@@ -30,11 +30,14 @@ LOOPBACK = (
 )  # its HTTP server too
 
 
-def _script_lines(script: str, directive: str) -> tuple[list[str], str]:
+def _script_lines(script: str, directive: str) -> tuple[list[str], list[str], str]:
+    """The script's directives, its `export` lines and its one command."""
     lines = script.splitlines()
     assert lines[0] == "#!/usr/bin/env bash"
-    (command,) = [line for line in lines[1:] if line.strip() and not line.startswith("#")]
-    return [line for line in lines if line.startswith(directive)], command
+    body = [line for line in lines[1:] if line.strip() and not line.startswith("#")]
+    exports = [line for line in body if line.startswith("export ")]
+    (command,) = [line for line in body if line not in exports]
+    return [line for line in lines if line.startswith(directive)], exports, command
 
 
 @pytest.mark.parametrize(
@@ -54,8 +57,9 @@ def test_a_job_script_is_bash_that_runs_one_worker_of_cores_threads(system, dire
     path = tmp_path / "worker.sh"
     path.write_text(script)
     subprocess.run(["bash", "-n", str(path)], check=True)  # the batch system runs it with bash
-    directives, command = _script_lines(script, directive)
+    directives, exports, command = _script_lines(script, directive)
     assert set(expected) <= set(directives)
+    assert exports == ["export DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False"]  # WORKER_ENVIRONMENT
     job_id = {"slurm": "${SLURM_JOB_ID}", "pbs": "${PBS_JOBID}"}[system]
     assert command.startswith("/opt/vtol/bin/python -m distributed.cli.dask_worker tcp://127.0.0.1:8786 ")
     assert f"--name vtol-campaign-{job_id} " in command  # one name per job: a scheduler takes each once
@@ -139,16 +143,21 @@ def plain_cluster(tmp_path) -> Iterator[tuple[str, list[subprocess.Popen]]]:
 @pytest.mark.slow
 def test_a_worker_killed_mid_campaign_costs_only_its_flight(plain_cluster, scenario_archive, tmp_path):
     """SIGKILL the job (its shell, nanny and worker) while its worker holds a flight: the scheduler
-    gives that flight to the other worker; every row is there, equal to the rows of local workers."""
+    gives that flight to the other worker; every row is there, equal to the rows of local workers.
+    Flights of 60 s (about 0.4 s each): the job's worker still holds one after the first row is
+    written (flights of 10 s, 0.07 s each, could all end between two looks)."""
+    import dask
     from distributed import Client
 
     address, processes = plain_cluster
     job = processes[-1]
-    prepared = prepare_campaign(scenario_archive("simultaneous"), 8, stop_time=10.0)
+    prepared = prepare_campaign(scenario_archive("simultaneous"), 8, stop_time=60.0)
     with Client(address, timeout=30, set_as_default=False) as client:
         client.wait_for_workers(2, timeout=60)
         names = {info["name"]: worker for worker, info in client.scheduler_info()["workers"].items()}
         assert set(names) == {"plain", "vtol-campaign-7"}
+        profiling = client.run(dask.config.get, "distributed.worker.profile.enabled")
+        assert profiling == {names["plain"]: True, names["vtol-campaign-7"]: False}  # the job's export
         assert _listening(processes) and all(ip == "127.0.0.1" for ip in _listening(processes))
         lost: list[str] = []
 

@@ -26,6 +26,12 @@ from vtol_cosim.errors import ConfigurationError
 # which makes each job's worker name unique (a scheduler refuses a second worker of a name)
 JOB_CLASSES = {"slurm": ("SLURMCluster", "SLURM_JOB_ID"), "pbs": ("PBSCluster", "PBS_JOBID")}
 DEATH_TIMEOUT = 60  # s a worker waits for an unreachable scheduler before its job ends
+# What a campaign's worker is started with (the job scripts export it; docs/campaign.md's recipes
+# give it): Dask's sampling profiler off. Every 10 ms it walks the stack of every thread of the
+# worker, and a campaign worker's threads only wait on their flight processes' pipes (the flights
+# run there): measured on a 2-CPU machine, an otherwise idle worker took 0.35-0.40 CPU s per 8 s
+# with it, 0.19-0.20 without.
+WORKER_ENVIRONMENT = {"DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": "False"}
 
 
 def worker_job_script(
@@ -70,6 +76,7 @@ def worker_job_script(
         python=python or sys.executable,
         death_timeout=DEATH_TIMEOUT,
         worker_extra_args=list(worker_args),
+        job_script_prologue=[f"export {name}={value}" for name, value in WORKER_ENVIRONMENT.items()],
         job_name="vtol-campaign",
     )
     return job.job_script()
