@@ -66,6 +66,7 @@ from vtol_cosim.campaign.runner import Backend, DaskCluster, LocalPool
 from vtol_cosim.campaign.spec import Flight, Variation, flight_seed
 
 LIBCOSIM_POOL = Path(__file__).with_name("libcosim_pool.py")
+PRELOAD = "vtol_cosim.campaign.dask_worker"  # a scheduler preload: see dask_worker.py
 COMMAND = "import sys; from vtol_cosim.cli import main; sys.exit(main())"
 
 
@@ -183,7 +184,8 @@ def versus(scenario: str, flights: int, stop: float, workers: int, repeat: int) 
     """The three ways side by side (see the module docstring)."""
     import logging
 
-    from distributed import LocalCluster
+    import dask
+    from distributed import Client, LocalCluster
 
     logging.getLogger("distributed.nanny").setLevel(logging.ERROR)  # "Restarting worker" each round
     archive = str(resolve_source(scenario))
@@ -200,29 +202,41 @@ def versus(scenario: str, flights: int, stop: float, workers: int, repeat: int) 
 
         return fly
 
-    def on_dask() -> tuple[float, float]:
-        """On a new cluster (cold workers, as the local command's; its start-up not counted)."""
-        cluster = LocalCluster(
-            n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
-        )
-        try:
-            before = tree_cpu()  # the cluster's processes are this one's children
-            wall, _ = program([*base, "--out", "{out}", "--scheduler", cluster.scheduler_address])()
-            return wall, tree_cpu() - before
-        finally:
-            cluster.close()
+    def on_dask(as_recipe: bool) -> Callable[[], tuple[float, float]]:
+        def fly() -> tuple[float, float]:
+            """On a new cluster (its start-up not counted): Dask's defaults, cold workers; or as
+            docs/campaign.md's recipe starts one: the scheduler preloaded (the workers' flight
+            processes start as they join, dask_worker.py), the workers' profiler off (cluster.py)."""
+            settings = {"distributed.worker.profile.enabled": False} if as_recipe else {}
+            with dask.config.set(settings):  # what the nannies give their workers
+                cluster = LocalCluster(
+                    n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                    dashboard_address=None, scheduler_kwargs={"preload": [PRELOAD] if as_recipe else []},
+                )  # fmt: skip
+            try:
+                if as_recipe:  # their flight processes ready, as they are once a cluster has run a while
+                    with Client(cluster.scheduler_address, set_as_default=False) as client:
+                        client.run(wait_for_flight_processes)
+                before = tree_cpu()  # the cluster's processes are this one's children
+                wall, _ = program([*base, "--out", "{out}", "--scheduler", cluster.scheduler_address])()
+                return wall, tree_cpu() - before
+            finally:
+                cluster.close()
+
+        return fly
 
     contenders = [
         Contender(
             f"ours, {workers} local workers", program([*base, "--out", "{out}", "--workers", str(workers)])
         ),
-        Contender(f"ours, Dask on 127.0.0.1 ({workers} x 1 thread)", on_dask),
+        Contender(f"ours, Dask on 127.0.0.1 ({workers} x 1 thread)", on_dask(False)),
+        Contender(f"ours, Dask as the recipe ({workers} x 1 thread)", on_dask(True)),
         Contender(f"libcosim pool ({workers} processes)", program(libcosim)),
     ]
     print(f"{scenario}: {flights} flights of {stop:g} s (seeds 0..{flights - 1} of campaign seed 0), "
           f"{repeat} rounds, interleaved; load average before: {os.getloadavg()[0]:.2f}")  # fmt: skip
     for round_ in range(repeat):
-        order = contenders[round_ % 3 :] + contenders[: round_ % 3]
+        order = contenders[round_ % len(contenders) :] + contenders[: round_ % len(contenders)]
         for contender in order:
             wall, cpu = contender.fly()
             contender.walls.append(wall)
@@ -236,9 +250,17 @@ def versus(scenario: str, flights: int, stop: float, workers: int, repeat: int) 
         rates = [flights / w for w in c.walls]
         per = [cpu / flights for cpu in c.cpus]
         print(f"{c.name:44s} {spread(c.walls):>18s} {spread(rates, 3):>20s} {spread(per, 3):>20s}")
-    local, dask, pool = (statistics.median(c.walls) for c in contenders)
+    local, on_cluster, recipe, pool = (statistics.median(c.walls) for c in contenders)
     print(f"ours local / libcosim pool, flights/s (medians): {pool / local:.3f}")
-    print(f"Dask / local, wall (medians): {dask / local:.3f}")
+    print(f"Dask / local, wall (medians): {on_cluster / local:.3f}; as the recipe: {recipe / local:.3f}")
+
+
+def wait_for_flight_processes(dask_worker, timeout: float = 60.0) -> None:
+    """On a Dask worker: until each flight process its plugin started has loaded (answers a call)."""
+    from vtol_cosim.campaign.dask_worker import PLUGIN_NAME
+
+    for host in dask_worker.plugins[PLUGIN_NAME]._fresh:
+        host.call(os.getpid, timeout=timeout)
 
 
 def spread(values: list[float], digits: int = 2) -> str:
@@ -341,6 +363,21 @@ def scale(scenario: str, flights: int, stop: float, workers: int) -> None:
               f"({result.counts['ok']} ok); load average after: {os.getloadavg()[0]:.2f}")  # fmt: skip
 
 
+def as_installed() -> None:
+    """Run every process as after a pip install in a user's shell: our modules' bytecode written
+    (what pip does at install, and any first run) and PYTHONDONTWRITEBYTECODE, which some sandboxes
+    and CI set (this project's machine does), left out of the environment every process started
+    from here inherits (the Dask clusters' too). Otherwise every process compiles those of our
+    modules that have no bytecode yet from source (measured: 0.2 s of a campaign's start), which
+    libcosim's pool, loading no module of ours, never pays."""
+    import compileall
+
+    import vtol_cosim
+
+    os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
+    compileall.compile_dir(Path(vtol_cosim.__file__).parent, quiet=1)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="simultaneous")
@@ -358,6 +395,7 @@ def main() -> None:
     parser.add_argument("--scale", action="store_true", help="a long campaign's memory and throughput")
     parser.add_argument("--flights", type=int, help="--versus: flights (8); --scale: flights (1000)")
     args = parser.parse_args()
+    as_installed()
     if args.versus or args.scale:
         workers = (args.workers or [2])[0]
         if args.versus:
