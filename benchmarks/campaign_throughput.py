@@ -23,16 +23,19 @@ wall times. The sweep: both release times over 6/12 .. 10/12 of the stop time (1
     python benchmarks/campaign_throughput.py --versus          # 8 flights of 300 s, 2 workers, 3 rounds
     python benchmarks/campaign_throughput.py --versus --stop 60 --repeat 2
 
---versus flies the same flights (seeds 0 .. N-1 of campaign seed 0, --flights N, default 8) three
+--versus flies the same flights (seeds 0 .. N-1 of campaign seed 0, --flights N, default 8) four
 ways, interleaved (each round in another order), and prints for each the median and range of the
 wall time, flights per second and CPU seconds per flight: `vtol-cosim campaign --no-plots` on
 --workers local workers (default 2), the same command on a loopback Dask cluster of as many
 single-thread worker processes that this script starts on 127.0.0.1, a new one for each round
-(its start-up not counted), and the libcosim pool of
+(its start-up not counted), once with Dask's defaults and once as docs/campaign.md's recipe
+starts one (the scheduler preloaded: the flight processes up before the command; the workers'
+profiler off), and the libcosim pool of
 benchmarks/libcosim_pool.py (a fresh process per flight, nothing recorded). Walls are whole
 programs, from the start of the process to its end: interpreter, imports, flights, rows. CPU is
 every process's user + system time: the program and its descendants (rusage), for Dask also the
-cluster's processes and this one, where the scheduler runs.
+cluster's processes and this one, where the scheduler runs. Every mode runs its processes as
+after a pip install (`as_installed`).
 
     python benchmarks/campaign_throughput.py --scale                  # 1000 flights of 30 s, 2 workers
 
