@@ -175,6 +175,19 @@ def test_a_preloaded_scheduler_has_flight_processes_waiting_that_campaigns_keep(
     pd.testing.assert_frame_equal(tables[0], tables[1])
 
 
+def test_the_flight_process_preload_is_the_schedulers_only():
+    """On a worker it would be replaced at the first campaign: refused in one line naming the fix."""
+    import asyncio
+
+    from distributed import Worker
+    from vtol_cosim.campaign.dask_worker import dask_setup
+
+    worker = Worker.__new__(Worker)  # what a worker's preload is given; nothing of it is used
+    with pytest.raises(ConfigurationError, match="a scheduler's preload .*not a Worker's") as error:
+        asyncio.run(dask_setup(worker))
+    assert "\n" not in str(error.value)
+
+
 @pytest.mark.slow
 def test_a_failing_flight_is_a_row_and_release_timing_is_swept(archives, tmp_path, capsys):
     """Trajectory.circle_start_time = 1 s, before the take-off ends (a condition between parameters,

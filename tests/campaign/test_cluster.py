@@ -17,6 +17,7 @@ from pathlib import Path
 
 import pytest
 from vtol_cosim.campaign.cluster import main, worker_job_script
+from vtol_cosim.campaign.dask_worker import PLUGIN_NAME
 from vtol_cosim.campaign.run import prepare_campaign, run_campaign
 from vtol_cosim.campaign.runner import DaskCluster, LocalPool
 from vtol_cosim.errors import ConfigurationError
@@ -99,14 +100,14 @@ def _kill(process: subprocess.Popen) -> None:
 
 @pytest.fixture
 def plain_cluster(tmp_path) -> Iterator[tuple[str, list[subprocess.Popen]]]:
-    """`dask scheduler`, one plain `dask worker` (one thread) and one worker started by a SLURM job
-    script run by bash as the batch system would (its directives are comments): the scheduler's
-    address and the processes (the job's last)."""
+    """`dask scheduler` with the recipe's preload, one plain `dask worker` (one thread) and one
+    worker started by a SLURM job script run by bash as the batch system would (its directives are
+    comments): the scheduler's address and the processes (the job's last)."""
     file = tmp_path / "scheduler.json"
     python = sys.executable
     processes = [
         _start([python, "-m", "distributed.cli.dask_scheduler", "--port", "0", "--scheduler-file", str(file),
-                *LOOPBACK], tmp_path / "scheduler.log"),
+                "--preload", "vtol_cosim.campaign.dask_worker", *LOOPBACK], tmp_path / "scheduler.log"),
     ]  # fmt: skip
     try:
         deadline = time.monotonic() + 60
@@ -158,6 +159,8 @@ def test_a_worker_killed_mid_campaign_costs_only_its_flight(plain_cluster, scena
         assert set(names) == {"plain", "vtol-campaign-7"}
         profiling = client.run(dask.config.get, "distributed.worker.profile.enabled")
         assert profiling == {names["plain"]: True, names["vtol-campaign-7"]: False}  # the job's export
+        preloaded = client.run(lambda dask_worker: PLUGIN_NAME in dask_worker.plugins)
+        assert preloaded == {names["plain"]: True, names["vtol-campaign-7"]: True}  # before any campaign
         assert _listening(processes) and all(ip == "127.0.0.1" for ip in _listening(processes))
         lost: list[str] = []
 

@@ -25,6 +25,7 @@ from typing import Any
 from distributed import WorkerPlugin, get_worker
 
 from vtol_cosim.campaign.host import RECYCLE_AFTER, FlightHost, close_all
+from vtol_cosim.errors import ConfigurationError
 
 PLUGIN_NAME = "vtol-flight-processes"
 
@@ -110,8 +111,16 @@ def worker_processes() -> FlightProcesses:
 
 async def dask_setup(scheduler: Any) -> None:
     """`dask scheduler --preload vtol_cosim.campaign.dask_worker`: the scheduler registers the
-    plugin at its start, and every worker starts its flight processes as it joins."""
+    plugin at its start, and every worker starts its flight processes as it joins. A worker's
+    preload is refused: a plugin a worker added itself would be replaced, flight processes and
+    all, by the scheduler's at the first campaign."""
+    from distributed import Scheduler
     from distributed.protocol.pickle import dumps
 
+    if not isinstance(scheduler, Scheduler):
+        raise ConfigurationError(
+            f"{__name__} is a scheduler's preload (dask scheduler --preload {__name__}), not a "
+            f"{type(scheduler).__name__}'s: the workers get their flight processes from the scheduler"
+        )
     plugin = dumps(FlightProcesses(RECYCLE_AFTER))
     await scheduler.register_worker_plugin(None, plugin, PLUGIN_NAME, idempotent=True)
