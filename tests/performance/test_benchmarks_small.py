@@ -131,20 +131,22 @@ def test_the_studies_fly_in_wind():
 def test_campaign_throughput_flies_ours_on_dask_and_the_libcosim_pool_side_by_side():
     """A row per contender, each median inside its range, and the ratios those of the medians."""
     text = run("campaign_throughput.py", "--versus", "--stop", "2", "--flights", "2", "--repeat", "2")
-    assert text.count("  round ") == 6
+    names = ("ours, 2 local workers", "ours, Dask on 127.0.0.1", "ours, Dask as the recipe", "libcosim pool")
+    assert text.count("  round ") == 2 * len(names)
     medians = {}
-    for name in ("ours, 2 local workers", "ours, Dask on 127.0.0.1", "libcosim pool"):
+    for name in names:
         (line,) = [line for line in text.splitlines() if line.startswith(name) and "round" not in line]
         wall = line[44:].split()[:2]
         low, high = (float(x) for x in wall[1].strip("[]").split("-"))
         medians[name] = float(wall[0])
         assert 0 < low <= medians[name] <= high
-    local, dask, pool = medians.values()
+    local, dask, recipe, pool = medians.values()
     ratio = float(text.split("ours local / libcosim pool, flights/s (medians): ")[1].split()[0])
     assert ratio == pytest.approx(pool / local, abs=0.01 + 0.01 * ratio)
-    assert float(text.split("Dask / local, wall (medians): ")[1].split()[0]) == pytest.approx(
-        dask / local, abs=0.02
-    )
+    on_dask = text.split("Dask / local, wall (medians): ")[1].split()
+    assert float(on_dask[0].rstrip(";")) == pytest.approx(dask / local, abs=0.02)
+    assert on_dask[1:4] == ["as", "the", "recipe:"]
+    assert float(on_dask[4]) == pytest.approx(recipe / local, abs=0.02)
 
 
 @pytest.mark.slow
