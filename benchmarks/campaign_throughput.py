@@ -63,7 +63,6 @@ from pathlib import Path
 
 from vtol_cosim.build.source import resolve_source
 from vtol_cosim.campaign.branching import BranchingPool
-from vtol_cosim.campaign.cluster import WORKER_ENVIRONMENT
 from vtol_cosim.campaign.outcome import Outcome
 from vtol_cosim.campaign.run import CampaignResult, PreparedCampaign, prepare_campaign, run_campaign
 from vtol_cosim.campaign.runner import Backend, DaskCluster, LocalPool
@@ -211,7 +210,7 @@ def versus(scenario: str, flights: int, stop: float, workers: int, repeat: int) 
             """On a new cluster (its start-up not counted): Dask's defaults, cold workers; or as
             docs/campaign.md's recipe starts one: the scheduler preloaded (the workers' flight
             processes start as they join, dask_worker.py), the workers' profiler off (cluster.py)."""
-            settings = dask.config.collect_env(WORKER_ENVIRONMENT) if as_recipe else {}
+            settings = {"distributed.worker.profile.enabled": False} if as_recipe else {}
             with dask.config.set(settings):  # what the nannies give their workers
                 cluster = LocalCluster(
                     n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
