@@ -210,6 +210,7 @@ def versus(scenario: str, flights: int, stop: float, workers: int, repeat: int) 
             """On a new cluster (its start-up not counted): Dask's defaults, cold workers; or as
             docs/campaign.md's recipe starts one: the scheduler preloaded (the workers' flight
             processes start as they join, dask_worker.py), the workers' profiler off (cluster.py)."""
+            # cluster.WORKER_ENVIRONMENT's setting, as a key (dask.config.set replaces nested dicts)
             settings = {"distributed.worker.profile.enabled": False} if as_recipe else {}
             with dask.config.set(settings):  # what the nannies give their workers
                 cluster = LocalCluster(
