@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 import scipy.sparse
 from scipy.sparse.csgraph import connected_components
 
@@ -110,17 +111,23 @@ def test_importing_the_package_imports_nothing_heavy():
     assert not loaded & {"numpy", "fmpy", "pandas", "vtol_cosim.api", "vtol_cosim.master.execution"}
 
 
-def test_a_campaign_without_plots_never_imports_matplotlib(tmp_path):
-    """The summary a campaign prints (its excursions per release) reads the rows with pandas only."""
+@pytest.mark.parametrize("runs", [(2,), (2, 3)], ids=["new folder", "resumed"])
+def test_a_campaign_without_plots_never_imports_matplotlib_or_pandas(tmp_path, runs):
+    """The summary a campaign prints (its excursions per release) reads the rows as dicts, and its
+    rows are written and read back without pyarrow's pandas conversion (campaign/columns.py): in
+    a new folder, and in one that holds rows already."""
     out = tmp_path / "campaign"
-    code = (
-        "import json, sys\n"
-        "from vtol_cosim.cli import main\n"
-        "sys.argv = ['vtol-cosim', 'campaign', 'simultaneous', '--runs', '2', '--workers', '1',\n"
-        f"            '--stop', '0.05', '--no-plots', '--out', {str(out)!r}]\n"
-        "code = main()\n"
-        "print(json.dumps([code, 'matplotlib' in sys.modules]))\n"
-    )
-    *_, last = _python(code).splitlines()
-    assert json.loads(last) == [0, False]
+    for count in runs:
+        code = (
+            "import json, sys\n"
+            "from vtol_cosim.cli import main\n"
+            f"sys.argv = ['vtol-cosim', 'campaign', 'simultaneous', '--runs', '{count}', '--workers', '1',\n"
+            f"            '--stop', '0.05', '--no-plots', '--out', {str(out)!r}]\n"
+            "code = main()\n"
+            "print(json.dumps([code, 'matplotlib' in sys.modules, 'pandas' in sys.modules]))\n"
+        )
+        *lines, last = _python(code).splitlines()
+        assert json.loads(last) == [0, False, False]
+    flown = "flew 1 flight in" if len(runs) > 1 else "flew 2 flights in"  # the last command's
+    assert any(line.startswith(flown) for line in lines), lines
     assert (out / "runs.parquet").is_file()

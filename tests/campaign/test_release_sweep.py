@@ -5,15 +5,15 @@ puts the left store, the right one and both together into release slot 1)."""
 from __future__ import annotations
 
 import numpy as np
-import pandas as pd
 from vtol_cosim.campaign import plots
 from vtol_cosim.campaign.spec import Variation
 
 LEFT, RIGHT = "PayloadRelease.t_release_left", "PayloadRelease.t_release_right"
 
 
-def sweep() -> pd.DataFrame:
-    """The four flights of the sweep, each release's excursion a code of what it dropped and when."""
+def sweep() -> list[dict]:
+    """The four flights of the sweep (runs.parquet's rows as dicts), each release's excursion a code
+    of what it dropped and when."""
     rows = []
     for left in (150.0, 200.0):
         for right in (150.0, 200.0):
@@ -36,11 +36,11 @@ def sweep() -> pd.DataFrame:
             for slot in range(len(releases) + 1, 3):
                 row |= {
                     f"release{slot}_stores": None,
-                    f"release{slot}_time": np.nan,
-                    f"release{slot}_excursion": np.nan,
+                    f"release{slot}_time": None,
+                    f"release{slot}_excursion": None,
                 }
             rows.append(row)
-    return pd.DataFrame(rows)
+    return rows
 
 
 def test_each_kind_of_release_is_its_own_group_with_its_own_label(tmp_path, monkeypatch):
@@ -60,7 +60,7 @@ def test_the_printed_figures_group_the_releases_alike(capsys):
     import pyarrow as pa
     from vtol_cosim.campaign.cli import _print_excursions
 
-    _print_excursions(pa.Table.from_pandas(sweep()), 2)
+    _print_excursions(pa.Table.from_pylist(sweep()), 2)
     lines = capsys.readouterr().out.splitlines()
     assert [line.split(":")[0].strip() for line in lines] == [
         "release of left (150-200 s)",

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import statistics
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -21,6 +22,8 @@ from vtol_cosim.errors import ConfigurationError
 from vtol_cosim.wording import counted
 
 if TYPE_CHECKING:
+    import pyarrow as pa
+
     from vtol_cosim.campaign.runner import Backend
     from vtol_cosim.campaign.spec import FlightSettings
 
@@ -238,19 +241,19 @@ def _campaign(
     return 0
 
 
-def _print_excursions(table, release_slots: int) -> None:
+def _print_excursions(table: pa.Table, release_slots: int) -> None:
     """The excursion's spread for each kind of release (the stores it drops), as the plots group them."""
-    from vtol_cosim.campaign.releases import flown_and_kept, release_kinds, releases_by_stores
+    from vtol_cosim.campaign.releases import excursions, flown_and_kept, release_kinds, releases_by_stores
 
-    frame, lost = flown_and_kept(table.to_pandas())
+    rows, lost = flown_and_kept(table.to_pylist())
     if lost:
         print(
             f"  {counted(lost, 'lost flight')} (outcome lost in runs.parquet) left out of the figures below"
         )
-    releases = releases_by_stores(frame, release_slots)
+    releases = releases_by_stores(rows, release_slots)
     for kind, label in release_kinds(releases):
-        excursion = releases.loc[releases["stores"] == kind, "excursion"]
+        excursion = excursions(releases, kind)
         print(
-            f"  release of {label}: altitude excursion mean {excursion.mean():.3f} m, "
-            f"min {excursion.min():.3f}, max {excursion.max():.3f} over {counted(len(excursion), 'flight')}"
+            f"  release of {label}: altitude excursion mean {statistics.fmean(excursion):.3f} m, "
+            f"min {min(excursion):.3f}, max {max(excursion):.3f} over {counted(len(excursion), 'flight')}"
         )

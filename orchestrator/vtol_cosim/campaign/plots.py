@@ -15,6 +15,7 @@ Points are spread sideways by a fixed-seed jitter, so the same rows give the sam
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import matplotlib
@@ -22,9 +23,16 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
-import pandas as pd
 
-from vtol_cosim.campaign.releases import flown_and_kept, kind_label, releases_by_stores, store_kinds
+from vtol_cosim.campaign.releases import (
+    Row,
+    excursions,
+    flown_and_kept,
+    kind_label,
+    known,
+    releases_by_stores,
+    store_kinds,
+)
 from vtol_cosim.campaign.run import PreparedCampaign
 from vtol_cosim.campaign.spec import Variation
 from vtol_cosim.outputs.files import save_figure
@@ -66,15 +74,15 @@ def _draw_groups(ax, groups: list[np.ndarray], positions: list[float], width: fl
         ax.plot([position - 0.3 * width, position + 0.3 * width], [values.mean()] * 2, color="black", lw=2)
 
 
-def excursion_by_release(frame: pd.DataFrame, release_slots: int, out_dir: Path, lost: int = 0) -> Path:
-    releases = releases_by_stores(frame, release_slots)
+def excursion_by_release(rows: Sequence[Row], release_slots: int, out_dir: Path, lost: int = 0) -> Path:
+    releases = releases_by_stores(rows, release_slots)
     kinds = store_kinds(releases)
     fig, ax = plt.subplots(figsize=(max(5, 2.5 * len(kinds) + 2), 4.5))
-    groups = [releases.loc[releases["stores"] == k, "excursion"].to_numpy() for k in kinds]
+    groups = [np.array(excursions(releases, k)) for k in kinds]
     _draw_groups(ax, groups, list(range(len(kinds))), 0.6)
     ax.set_xticks(range(len(kinds)), [kind_label(releases, k).replace(" (", "\n(") for k in kinds])
     ax.set_ylabel("altitude excursion [m]")
-    ax.set_title(f"Altitude excursion at each release ({_counted(len(frame), lost)})")
+    ax.set_title(f"Altitude excursion at each release ({_counted(len(rows), lost)})")
     ax.grid(axis="y", alpha=0.3)
     return _save(fig, out_dir / "excursion_by_release.png")
 
@@ -88,11 +96,11 @@ def _value_label(variation: Variation, value) -> str:
 
 
 def excursion_against(
-    frame: pd.DataFrame, variation: Variation, unit: str, release_slots: int, out_dir: Path, lost: int = 0
+    rows: Sequence[Row], variation: Variation, unit: str, release_slots: int, out_dir: Path, lost: int = 0
 ) -> Path:
-    releases = releases_by_stores(frame, release_slots)
+    releases = releases_by_stores(rows, release_slots)
     kinds = store_kinds(releases)
-    values = sorted(frame[variation.name].dropna().unique())
+    values = sorted({row[variation.name] for row in rows if known(row[variation.name])})
     if variation.numeric:
         positions = [float(v) for v in values]
         gaps = np.diff(positions)
@@ -103,8 +111,8 @@ def excursion_against(
         1, len(kinds), figsize=(max(5, 4.5 * len(kinds)), 4.5), sharey=True, squeeze=False
     )
     for ax, kind in zip(axes[0], kinds):
-        of_kind = releases[releases["stores"] == kind]
-        groups = [of_kind.loc[of_kind[variation.name] == v, "excursion"].to_numpy() for v in values]
+        of_kind = [r for r in releases if r.stores == kind]
+        groups = [np.array([r.excursion for r in of_kind if r.flight[variation.name] == v]) for v in values]
         kept = [(g, p) for g, p in zip(groups, positions) if len(g)]
         _draw_groups(ax, [g for g, _ in kept], [p for _, p in kept], width)
         ax.set_xticks(positions, [_value_label(variation, v) for v in values])
@@ -112,14 +120,15 @@ def excursion_against(
         ax.set_title(kind_label(releases, kind))
         ax.grid(axis="y", alpha=0.3)
     axes[0][0].set_ylabel("altitude excursion [m]")
-    fig.suptitle(f"Altitude excursion against {variation.name} ({_counted(len(frame), lost)})")
+    fig.suptitle(f"Altitude excursion against {variation.name} ({_counted(len(rows), lost)})")
     return _save(fig, out_dir / f"excursion_vs_{variation.name}.png")
 
 
-def campaign_plots(frame: pd.DataFrame, prepared: PreparedCampaign, out_dir: Path) -> list[Path]:
-    """Every plot of the campaign from its rows; none if no flight ended ok, aircraft kept, with a release."""
-    ok, lost = flown_and_kept(frame)
-    if ok.empty or releases_by_stores(ok, prepared.release_slots).empty:
+def campaign_plots(rows: Sequence[Row], prepared: PreparedCampaign, out_dir: Path) -> list[Path]:
+    """Every plot of the campaign from its rows (runs.parquet's, as dicts); none if no flight ended
+    ok, aircraft kept, with a release."""
+    ok, lost = flown_and_kept(rows)
+    if not releases_by_stores(ok, prepared.release_slots):
         return []
     files = [excursion_by_release(ok, prepared.release_slots, out_dir, lost)]
     for variation in prepared.campaign.variations:

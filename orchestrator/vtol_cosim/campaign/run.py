@@ -22,6 +22,7 @@ import pyarrow.compute as pc
 
 from vtol_cosim.api import ScenarioSpec, resolve_source, seed_overrides, time_grid
 from vtol_cosim.build.fmus import scenario_names
+from vtol_cosim.campaign import columns
 from vtol_cosim.campaign.folder import CAMPAIGN_FILE, check_same_scenario, locked_folder, previous_definition
 from vtol_cosim.campaign.outcome import CRASHED, FAILED, OK, TIMEOUT
 from vtol_cosim.campaign.rows import flight_row, row_schema
@@ -190,7 +191,7 @@ def _run_locked(
     campaign = prepared.campaign
     refuse_link(out_dir / PARTS_DIR)
     schema = row_schema(campaign, prepared.release_slots, prepared.units)
-    store = RunStore(out_dir, schema)  # a new folder's store imports pandas (pyarrow does) at its first row
+    store = RunStore(out_dir, schema)
     held = set(pc.unique(store.table()["scenario"]).to_pylist()) if store.held else set()
     check_same_scenario(out_dir, campaign.scenario, held)
     say(campaign.describe())  # before listing the flights, which takes seconds for the largest campaigns
@@ -234,11 +235,11 @@ def _run_locked(
         store.compact(sort_keys)
     wall = time.perf_counter() - started
     table = store.table()
-    table = table.filter(pc.is_in(table["run_id"], value_set=pa.array(list(by_id), pa.string())))
+    table = table.filter(pc.is_in(table["run_id"], value_set=columns.array(list(by_id), pa.string())))
     table = table.sort_by([(key, "ascending") for key in sort_keys])
     files: tuple[Path, ...] = ()
     if plots:
         from vtol_cosim.campaign.plots import campaign_plots
 
-        files = tuple(campaign_plots(table.to_pandas(), prepared, out_dir))
+        files = tuple(campaign_plots(table.to_pylist(), prepared, out_dir))
     return CampaignResult(table, len(done), sum(counts.values()), counts, wall, files)

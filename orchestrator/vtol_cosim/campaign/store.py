@@ -23,6 +23,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
+from vtol_cosim.campaign import columns
 from vtol_cosim.campaign.outcome import FLY_AGAIN
 from vtol_cosim.errors import ConfigurationError
 from vtol_cosim.outputs.files import atomic_file
@@ -36,18 +37,25 @@ def _write(table: pa.Table, path: Path, durable: bool) -> None:
         pq.write_table(table, stream)
 
 
+def _read_file(path: Path) -> pa.Table:
+    with pq.ParquetFile(path) as file:
+        return file.read()
+
+
 def _without(table: pa.Table, run_ids: list[str]) -> pa.Table:
     if not run_ids or not len(table):
         return table
-    return table.filter(pc.invert(pc.is_in(table["run_id"], value_set=pa.array(run_ids, pa.string()))))
+    wanted = columns.array(run_ids, pa.string())
+    return table.filter(pc.invert(pc.is_in(table["run_id"], value_set=wanted)))
 
 
 class RunStore:
     """The rows of every flight run into one folder, as a table with a fixed schema."""
 
     def __init__(self, out_dir: Path, schema: pa.Schema) -> None:
-        """The folder's rows are read (and checked against `schema`) now if it holds any (`held`);
-        a new folder's empty table is made when first asked for (pyarrow then imports pandas)."""
+        """The folder's rows are read (and checked against `schema`) now if it holds any (`held`).
+        Tables are made with columns.py and read with `pq.ParquetFile`: pyarrow's own conversion
+        and `pq.read_table` would import pandas, which a campaign command never needs."""
         self.path = out_dir / RUNS_FILE
         self.parts = out_dir / PARTS_DIR
         self.schema = schema
@@ -70,13 +78,13 @@ class RunStore:
         """runs.parquet and the parts left by a command that did not finish (the newest row of a run)."""
         schema = self.schema
         if not self.held:  # parts written since are this store's own rows, not leftovers
-            return schema.empty_table()
-        rows = self._read(self.path) if self.path.exists() else schema.empty_table()
+            return columns.table([], schema)
+        rows = self._read(self.path) if self.path.exists() else columns.table([], schema)
         leftovers = []
         for part in sorted(self.parts.glob("*.parquet")) if self.parts.is_dir() else []:
             self._merged_parts.append(part)
             try:
-                leftovers.append(pq.read_table(part))
+                leftovers.append(_read_file(part))
             except (OSError, pa.ArrowException):
                 continue
             self._check_schema(leftovers[-1].schema, part)
@@ -86,7 +94,7 @@ class RunStore:
         return rows
 
     def _read(self, path: Path) -> pa.Table:
-        table = pq.read_table(path)
+        table = _read_file(path)
         self._check_schema(table.schema, path)
         return table.cast(self.schema)
 
@@ -104,7 +112,7 @@ class RunStore:
         """Persist one finished flight now."""
         self.parts.mkdir(parents=True, exist_ok=True)
         part = self.parts / f"{row['run_id']}.parquet"
-        _write(pa.Table.from_pylist([row], schema=self.schema), part, durable=False)
+        _write(columns.table([row], self.schema), part, durable=False)
         self._new.append(row)
         self._merged_parts.append(part)
 
@@ -112,7 +120,7 @@ class RunStore:
         """Every flight's row, the newest for each run id."""
         if not self._new:
             return self._rows
-        new = pa.Table.from_pylist(self._new, schema=self.schema)
+        new = columns.table(self._new, self.schema)
         return pa.concat_tables([_without(self._rows, new["run_id"].to_pylist()), new])
 
     def done(self) -> set[str]:
@@ -120,7 +128,7 @@ class RunStore:
         if not self.held and not self._new:
             return set()
         table = self.table()
-        again = pa.array(FLY_AGAIN, pa.string())
+        again = columns.array(FLY_AGAIN, pa.string())
         return set(table.filter(pc.invert(pc.is_in(table["status"], value_set=again)))["run_id"].to_pylist())
 
     def compact(self, sort_keys: list[str]) -> Path:
