@@ -31,9 +31,9 @@ def table(rows: Sequence[Mapping[str, Any]], schema: pa.Schema) -> pa.Table:
 def array(values: Sequence[Any], kind: pa.DataType) -> pa.Array:
     """`values` (None: null) as an array of `kind`: float64, int64, bool or string."""
     count = len(values)
-    valid = [value is not None for value in values]
-    nulls = count - sum(valid)
-    validity = None if nulls == 0 else pa.py_buffer(np.packbits(np.array(valid, dtype=bool), bitorder="little"))
+    valid = np.array([value is not None for value in values], dtype=bool)
+    nulls = count - int(valid.sum())
+    validity = None if nulls == 0 else pa.py_buffer(np.packbits(valid, bitorder="little"))
     if kind in _NUMBERS:
         if any(isinstance(value, (str, bytes)) for value in values):
             raise TypeError(f"text in a column of type {kind}")
