@@ -45,8 +45,8 @@ def _read_file(path: Path) -> pa.Table:
 def _without(table: pa.Table, run_ids: list[str]) -> pa.Table:
     if not run_ids or not len(table):
         return table
-    wanted = columns.array(run_ids, pa.string())
-    return table.filter(pc.invert(pc.is_in(table["run_id"], value_set=wanted)))
+    dropped = columns.array(run_ids, pa.string())
+    return table.filter(pc.invert(pc.is_in(table["run_id"], value_set=dropped)))
 
 
 class RunStore:
@@ -62,22 +62,12 @@ class RunStore:
         self.held = self.path.exists() or (self.parts.is_dir() and any(self.parts.glob("*.parquet")))
         self._merged_parts: list[Path] = []
         self._new: list[dict[str, Any]] = []
-        self._loaded: pa.Table | None = self._load() if self.held else None
-
-    @property
-    def _rows(self) -> pa.Table:
-        if self._loaded is None:
-            self._loaded = self._load()
-        return self._loaded
-
-    @_rows.setter
-    def _rows(self, table: pa.Table) -> None:
-        self._loaded = table
+        self._rows = self._load()
 
     def _load(self) -> pa.Table:
         """runs.parquet and the parts left by a command that did not finish (the newest row of a run)."""
         schema = self.schema
-        if not self.held:  # parts written since are this store's own rows, not leftovers
+        if not self.held:
             return columns.table([], schema)
         rows = self._read(self.path) if self.path.exists() else columns.table([], schema)
         leftovers = []
