@@ -62,12 +62,20 @@ def test_an_empty_table_has_the_schema_and_no_rows():
 
 @pytest.mark.parametrize(
     ("values", "kind"),
-    [(["1.5"], pa.float64()), ([b"7"], pa.int64()), ([1.5], pa.string())],
+    [
+        (["1.5"], pa.float64()),
+        ([b"7"], pa.int64()),
+        ([True], pa.int64()),
+        ([math.nan], pa.int64()),
+        ([1], pa.bool_()),
+        (["yes"], pa.bool_()),
+        ([1.5], pa.string()),
+    ],
 )
 def test_what_pyarrow_would_refuse_is_refused(values, kind):
     with pytest.raises((TypeError, pa.ArrowException)):
         pa.array(values, kind)  # the reference refuses it too
-    with pytest.raises(TypeError):
+    with pytest.raises((TypeError, ValueError)):
         columns.array(values, kind)
 
 

@@ -35,11 +35,14 @@ def array(values: Sequence[Any], kind: pa.DataType) -> pa.Array:
     nulls = count - int(valid.sum())
     validity = None if nulls == 0 else pa.py_buffer(np.packbits(valid, bitorder="little"))
     if kind in _NUMBERS:
-        if any(isinstance(value, (str, bytes)) for value in values):
-            raise TypeError(f"text in a column of type {kind}")
+        refused = (str, bytes, bool, np.bool_) if kind == pa.int64() else (str, bytes)
+        if any(isinstance(value, refused) for value in values):  # pyarrow refuses them too
+            raise TypeError(f"text or a truth value in a column of type {kind}")
         numbers = np.array([0 if value is None else value for value in values], dtype=_NUMBERS[kind])
         return pa.Array.from_buffers(kind, count, [validity, pa.py_buffer(numbers)], nulls)
     if kind == pa.bool_():
+        if not all(value is None or isinstance(value, (bool, np.bool_)) for value in values):
+            raise TypeError("a value that is not a truth value in a bool column")
         bits = np.packbits(np.array([bool(value) for value in values], dtype=bool), bitorder="little")
         return pa.Array.from_buffers(kind, count, [validity, pa.py_buffer(bits)], nulls)
     if kind == pa.string():
